@@ -1,0 +1,28 @@
+"""One exception family for the whole toolkit.
+
+Every error is raised where the bad value enters and names the field, the value and what was
+expected, so that a user sees ``ScenarioError: track.depth_mm = -5.0: must be > 0`` and not a
+traceback from inside numpy.
+"""
+
+
+class WagonInverseError(Exception):
+    """Base class of every error this toolkit raises on purpose."""
+
+
+class ScenarioError(WagonInverseError, ValueError):
+    """A wagon, track, run or sweep definition is invalid."""
+
+
+class SignalError(WagonInverseError, ValueError):
+    """A signal table (measured or simulated) is unusable: a missing or non-finite column,
+    a non-uniform or too coarse time base, an unknown channel name."""
+
+
+class SimulationError(WagonInverseError, RuntimeError):
+    """The forward model failed (diverged, solver error)."""
+
+
+def field_error(cls, field: str, value, expected: str) -> WagonInverseError:
+    """Build an error naming ``field``, its ``value`` and what was ``expected``."""
+    return cls(f"{field} = {value!r}: {expected}")

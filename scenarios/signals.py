@@ -1,0 +1,205 @@
+"""The ``Signals`` table: one run's time base, named channels and metadata.
+
+It is what forward/ writes, inverse/ reads and validation/ compares. Files are Parquet (default)
+or CSV, chosen by extension; metadata travels as Parquet key-value metadata or a JSON file of the
+same name beside a CSV. Writes are atomic (temporary file, then rename).
+"""
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import pandas as pd
+
+from . import channels
+from .errors import SignalError
+from .tomlio import atomic_write_bytes
+
+META_KEY = b"wagon_inverse"
+
+
+@dataclass
+class Signals:
+    """A run as a table.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame  Column ``time`` [s] plus channels named as in ``channels.md``
+    meta : dict  JSON-serialisable metadata (scenario, speed_kmh, load, seed, sample_rate_hz,
+        wagon parameter set, code version, config hash, ...)
+    """
+
+    data: pd.DataFrame
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if "time" not in self.data.columns:
+            raise SignalError("column 'time' is missing")
+        unknown = [c for c in self.data.columns if not channels.is_channel(c)]
+        if unknown:
+            raise SignalError(f"unknown column name {unknown[0]!r}: names follow "
+                              "<quantity>_<where>_<direction>_<position> (channels.md)")
+
+    # --- access ----------------------------------------------------------------------------
+    @property
+    def time(self) -> np.ndarray:
+        return self.data["time"].to_numpy(float)
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self.data.columns)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.data.columns:
+            raise SignalError(f"column {name!r} is missing")
+        return self.data[name].to_numpy(float)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.data.columns
+
+    @property
+    def dt(self) -> float:
+        t = self.time
+        if t.size < 2:
+            raise SignalError(f"column 'time' has {t.size} samples: need at least 2")
+        return float((t[-1] - t[0]) / (t.size - 1))
+
+    @property
+    def sample_rate(self) -> float:
+        return 1.0 / self.dt
+
+    @property
+    def speed_kmh(self) -> float:
+        """Speed from the metadata or a ``speed_kmh`` column; a clear error if neither."""
+        if "speed_kmh" in self.data.columns:
+            v = float(np.nanmean(self.data["speed_kmh"].to_numpy(float)))
+        elif "speed_kmh" in self.meta:
+            v = self.meta["speed_kmh"]
+        else:
+            raise SignalError("speed_kmh is missing: give it as metadata or as a column")
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise SignalError(f"speed_kmh = {v!r}: must be a number") from None
+        if not np.isfinite(v) or v <= 0:
+            raise SignalError(f"speed_kmh = {v!r}: must be a finite number > 0")
+        return v
+
+    def select(self, names: Iterable[str]) -> "Signals":
+        names = list(names)
+        self.require(names)
+        keep = ["time"] + [n for n in names if n != "time"]
+        return Signals(self.data[keep].copy(), dict(self.meta))
+
+    # --- checks ----------------------------------------------------------------------------
+    def require(self, names: Iterable[str]) -> None:
+        """Raise :class:`SignalError` naming the first missing or non-finite column."""
+        for n in names:
+            if n not in self.data.columns:
+                raise SignalError(f"column {n!r} is missing")
+            x = self.data[n].to_numpy(float)
+            bad = np.flatnonzero(~np.isfinite(x))
+            if bad.size:
+                raise SignalError(f"column {n!r} has a non-finite value at row {bad[0]} "
+                                  f"(time {self.time[bad[0]]:.6g} s)")
+
+    def check_time_base(self, min_rate_hz: float | None = None, rtol: float = 1e-3) -> float:
+        """Check that ``time`` is finite, increasing and uniform (and, if given, sampled at least
+        at ``min_rate_hz``); return the step [s]."""
+        self.require(["time"])
+        t = self.time
+        if t.size < 3:
+            raise SignalError(f"column 'time' has {t.size} samples: need at least 3")
+        d = np.diff(t)
+        if np.any(d <= 0):
+            i = int(np.flatnonzero(d <= 0)[0])
+            raise SignalError(f"column 'time' must increase: row {i + 1} ({t[i + 1]} s) "
+                              f"follows {t[i]} s")
+        h = self.dt
+        dev = np.max(np.abs(d - h))
+        if dev > rtol * h:
+            i = int(np.argmax(np.abs(d - h)))
+            raise SignalError(f"column 'time' is not uniform: step {d[i]:.6g} s at row {i + 1} "
+                              f"against the mean {h:.6g} s (resample first)")
+        if min_rate_hz is not None and 1.0 / h < min_rate_hz * (1 - 1e-6):
+            raise SignalError(f"sample rate {1.0 / h:.6g} Hz is too low: this method needs at "
+                              f"least {min_rate_hz:g} Hz")
+        return h
+
+    # --- files -----------------------------------------------------------------------------
+    def write(self, path: str | Path, float32: bool = False) -> Path:
+        """Write to Parquet or CSV (by extension), atomically."""
+        path = Path(path)
+        suffix = path.suffix.lower()
+        df = self.data
+        if float32:
+            df = df.astype({c: np.float32 for c in df.columns if c != "time"})
+        meta_json = json.dumps(self.meta, default=_json_default, sort_keys=True)
+        if suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pandas(df, preserve_index=False)
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   META_KEY: meta_json.encode()})
+            buf = io.BytesIO()
+            pq.write_table(table, buf)
+            atomic_write_bytes(path, buf.getvalue())
+        elif suffix == ".csv":
+            atomic_write_bytes(path.with_suffix(".json"), meta_json.encode())
+            atomic_write_bytes(path, df.to_csv(index=False).encode())
+        else:
+            raise SignalError(f"{path}: unknown file type {suffix!r}: use .parquet or .csv")
+        return path
+
+    @classmethod
+    def read(cls, path: str | Path) -> "Signals":
+        """Read a run written by :meth:`write` or a user's own CSV/Parquet."""
+        path = Path(path)
+        if not path.is_file():
+            raise SignalError(f"{path}: no such file")
+        suffix = path.suffix.lower()
+        meta: dict[str, Any] = {}
+        try:
+            if suffix == ".parquet":
+                import pyarrow.parquet as pq
+
+                table = pq.read_table(path)
+                raw = (table.schema.metadata or {}).get(META_KEY)
+                if raw:
+                    meta = json.loads(raw)
+                df = table.to_pandas()
+            elif suffix == ".csv":
+                df = pd.read_csv(path)
+                side = path.with_suffix(".json")
+                if side.is_file():
+                    meta = json.loads(side.read_text())
+            else:
+                raise SignalError(f"{path}: unknown file type {suffix!r}: use .parquet or .csv")
+        except SignalError:
+            raise
+        except Exception as exc:
+            raise SignalError(f"{path}: cannot read: {exc}") from None
+        for c in df.columns:
+            if df[c].dtype == object:
+                df[c] = pd.to_numeric(df[c], errors="coerce")
+        try:
+            return cls(df, meta)
+        except SignalError as exc:
+            raise SignalError(f"{path}: {exc}") from None
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")

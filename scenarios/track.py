@@ -1,0 +1,240 @@
+"""Track: left and right rail height irregularity as functions of distance.
+
+Every track is an object with ``heights(s) -> (left, right)``, vectorised, SI (m), positive up,
+left = +y. Distance s is measured along the track from the origin where the first axle stands at
+t = 0. ``alignment(s)`` gives lateral irregularity where the track has it (zero otherwise).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import fra
+from .errors import ScenarioError
+
+SHAPES = ("cosine", "half_sine", "triangle")
+
+
+def _bump(s: np.ndarray, start: float, length: float, shape: str) -> np.ndarray:
+    """Unit-depth defect shape: 0 outside [start, start+length], 1 at its deepest."""
+    u = (np.asarray(s, dtype=float) - start) / length
+    inside = (u >= 0.0) & (u <= 1.0)
+    if shape == "cosine":
+        f = 0.5 * (1.0 - np.cos(2 * np.pi * u))
+    elif shape == "half_sine":
+        f = np.sin(np.pi * u)
+    elif shape == "triangle":
+        f = 1.0 - np.abs(2 * u - 1.0)
+    else:
+        raise ScenarioError(f"track.shape = {shape!r}: must be one of {SHAPES}")
+    return np.where(inside, f, 0.0)
+
+
+@dataclass(frozen=True)
+class Track:
+    """Base class. Subclasses define :meth:`heights`."""
+
+    def heights(self, s) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def alignment(self, s) -> np.ndarray:
+        return np.zeros_like(np.asarray(s, dtype=float))
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """The stretch of track [m] where the irregularity is not zero."""
+        raise NotImplementedError  # pragma: no cover
+
+    def to_frame(self, dx: float = 0.05, margin: float = 5.0):
+        """Rail heights on a grid covering the irregularity: columns distance_m, left_m, right_m."""
+        import pandas as pd
+
+        a, b = self.extent
+        s = np.arange(a - margin, b + margin + dx / 2, dx)
+        left, right = self.heights(s)
+        return pd.DataFrame({"distance_m": s, "left_m": left, "right_m": right})
+
+
+@dataclass(frozen=True)
+class TopSurfaceDip(Track):
+    """Case 1: both rails dip by the same shape (paper Fig. 4(a)).
+
+    Parameters
+    ----------
+    length : float  Defect length [m] (paper: 7)
+    depth : float  Defect depth [m], > 0 (paper: 0.020)
+    start : float  Distance where the defect begins [m]
+    shape : str  "cosine" (1 − cos, our reading of the paper), "half_sine" or "triangle"
+    """
+
+    length: float = 7.0
+    depth: float = 0.020
+    start: float = 30.0
+    shape: str = "cosine"
+
+    def __post_init__(self):
+        _check_defect(self.length, self.depth, self.shape)
+
+    def heights(self, s):
+        z = -self.depth * _bump(s, self.start, self.length, self.shape)
+        return z, z.copy()
+
+    @property
+    def extent(self):
+        return (self.start, self.start + self.length)
+
+
+@dataclass(frozen=True)
+class CrossLevel(Track):
+    """Case 2: the left rail dips and the right rail rises by the same shape at the same place
+    (paper Fig. 4(b)); ``depth`` is each rail's excursion (our reading: 10 mm each)."""
+
+    length: float = 6.0
+    depth: float = 0.010
+    start: float = 30.0
+    shape: str = "cosine"
+
+    def __post_init__(self):
+        _check_defect(self.length, self.depth, self.shape)
+
+    def heights(self, s):
+        z = self.depth * _bump(s, self.start, self.length, self.shape)
+        return -z, z
+
+    @property
+    def extent(self):
+        return (self.start, self.start + self.length)
+
+
+def _check_defect(length, depth, shape):
+    if not (math.isfinite(length) and length > 0):
+        raise ScenarioError(f"track.length_m = {length!r}: must be > 0")
+    if not (math.isfinite(depth) and depth > 0):
+        raise ScenarioError(f"track.depth_mm = {depth * 1e3!r}: must be > 0 (the sign is set "
+                            "by the case: Case 1 dips, Case 2 dips left and rises right)")
+    if shape not in SHAPES:
+        raise ScenarioError(f"track.shape = {shape!r}: must be one of {SHAPES}")
+
+
+@dataclass(frozen=True)
+class TabulatedTrack(Track):
+    """Rail heights given at distances, linearly interpolated, zero outside the table."""
+
+    distance: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(2))
+    left: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(2))
+    right: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(2))
+    lateral: np.ndarray | None = field(repr=False, default=None)
+    name: str = "tabulated"
+
+    def __post_init__(self):
+        d = np.asarray(self.distance, dtype=float)
+        for nm, arr in (("distance", d), ("left", self.left), ("right", self.right)):
+            arr = np.asarray(arr, dtype=float)
+            if arr.ndim != 1 or arr.size != d.size:
+                raise ScenarioError(f"{self.name}: column {nm} must have {d.size} values")
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise ScenarioError(f"{self.name}: column {nm} has a non-finite value at row "
+                                    f"{bad[0]}")
+        if d.size < 2:
+            raise ScenarioError(f"{self.name}: needs at least 2 rows")
+        step = np.diff(d)
+        if np.any(step <= 0):
+            i = int(np.flatnonzero(step <= 0)[0])
+            raise ScenarioError(f"{self.name}: distance must increase strictly; row {i + 1} "
+                                f"({d[i + 1]} m) follows {d[i]} m")
+
+    def heights(self, s):
+        s = np.asarray(s, dtype=float)
+        return (np.interp(s, self.distance, self.left, left=0.0, right=0.0),
+                np.interp(s, self.distance, self.right, left=0.0, right=0.0))
+
+    def alignment(self, s):
+        if self.lateral is None:
+            return super().alignment(s)
+        return np.interp(np.asarray(s, dtype=float), self.distance, self.lateral, 0.0, 0.0)
+
+    @property
+    def extent(self):
+        return (float(self.distance[0]), float(self.distance[-1]))
+
+
+def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:
+    """A measured track from CSV with columns distance_m, left_m, right_m (optional lateral_m).
+
+    ``max_gap`` [m]: a larger step between rows is an error (a gap in the recording).
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such file")
+    try:
+        df = pd.read_csv(path)
+    except Exception as exc:  # pandas raises many types for bad CSV
+        raise ScenarioError(f"{path}: cannot read as CSV: {exc}") from None
+    for col in ("distance_m", "left_m", "right_m"):
+        if col not in df.columns:
+            raise ScenarioError(f"{path}: missing column {col!r} (have {list(df.columns)})")
+        df[col] = pd.to_numeric(df[col], errors="coerce")
+    d = df["distance_m"].to_numpy(float)
+    track = TabulatedTrack(distance=d, left=df["left_m"].to_numpy(float),
+                           right=df["right_m"].to_numpy(float),
+                           lateral=(pd.to_numeric(df["lateral_m"], errors="coerce").to_numpy(float)
+                                    if "lateral_m" in df.columns else None),
+                           name=str(path))
+    gaps = np.flatnonzero(np.diff(d) > max_gap)
+    if gaps.size:
+        i = int(gaps[0])
+        raise ScenarioError(f"{path}: gap of {d[i + 1] - d[i]:.3g} m after {d[i]} m "
+                            f"(more than max_gap = {max_gap} m)")
+    return track
+
+
+@dataclass(frozen=True)
+class RandomTrack(TabulatedTrack):
+    """Random track from an FRA class spectrum, reproducible from a seed."""
+
+    fra_class: int = 3
+    seed: int = 0
+
+
+def fra_track(fra_class: int = 3, length: float = 500.0, seed: int = 0, start: float = 30.0,
+              wavelength_min: float = fra.WAVELENGTH_VALID[0],
+              wavelength_max: float = fra.WAVELENGTH_VALID[1], dx: float = 0.25,
+              include_alignment: bool = False, taper: float = 10.0) -> RandomTrack:
+    """Random track of FRA class ``fra_class`` beginning at ``start`` [m], ``length`` [m] long.
+
+    Vertical profile and cross level have independent phases; left = profile + cross/2,
+    right = profile − cross/2. The first and last ``taper`` metres are faded in and out with a
+    cosine ramp so that the wagon enters from level track.
+    """
+    if not (math.isfinite(length) and length > 0):
+        raise ScenarioError(f"track.length_m = {length!r}: must be > 0")
+    if not (0 < wavelength_min < wavelength_max):
+        raise ScenarioError(f"track.wavelength_min_m = {wavelength_min!r}, wavelength_max_m = "
+                            f"{wavelength_max!r}: need 0 < min < max")
+    if not (0 < dx <= wavelength_min / 4):
+        raise ScenarioError(f"track.dx_m = {dx!r}: must be in (0, wavelength_min/4 = "
+                            f"{wavelength_min / 4}]")
+    fra._constants(fra_class)
+    rng = np.random.default_rng(seed)
+    x, prof = fra.synthesise(length, dx, fra_class, "vertical", wavelength_min, wavelength_max, rng)
+    _, cross = fra.synthesise(length, dx, fra_class, "crosslevel", wavelength_min,
+                              wavelength_max, rng)
+    lateral = None
+    if include_alignment:
+        _, lateral = fra.synthesise(length, dx, fra_class, "alignment", wavelength_min,
+                                    wavelength_max, rng)
+    ramp = np.ones_like(x)
+    if taper > 0:
+        r = np.clip(np.minimum(x, x[-1] - x) / taper, 0.0, 1.0)
+        ramp = 0.5 * (1 - np.cos(np.pi * r))
+    left, right = (prof + cross / 2) * ramp, (prof - cross / 2) * ramp
+    return RandomTrack(distance=x + start, left=left, right=right,
+                       lateral=None if lateral is None else lateral * ramp,
+                       name=f"FRA class {fra_class} (seed {seed})", fra_class=fra_class,
+                       seed=seed)
