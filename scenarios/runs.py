@@ -118,6 +118,8 @@ class WagonSpec(_Strict):
     load: Literal["loaded", "empty"] = "loaded"
     parameters: Optional[str] = None  # path of a parameter TOML (relative to the run file)
     overrides: dict[str, float] = Field(default_factory=dict)
+    scales: dict[str, float] = Field(default_factory=dict,
+                                     description="multiply nominal parameters, e.g. 1.1 = +10 %")
 
     def build(self, base: Path | None = None) -> WagonParameters:
         if self.parameters:
@@ -130,6 +132,13 @@ class WagonSpec(_Strict):
         w = w.with_load(self.load)
         if self.overrides:
             w = w.replace(**self.overrides)
+        if self.scales:
+            for k, f in self.scales.items():
+                if not (f > 0):
+                    raise ScenarioError(f"wagon.scales.{k} = {f!r}: must be > 0")
+                if not isinstance(getattr(w, k, None), float):
+                    raise ScenarioError(f"wagon.scales.{k}: not a scalar wagon parameter")
+            w = w.replace(**{k: getattr(w, k) * f for k, f in self.scales.items()})
         return w
 
 
