@@ -248,9 +248,14 @@ def _format_validation(exc: ValidationError, where: str) -> ScenarioError:
 
 def parse_run(data: dict[str, Any], where: str = "run") -> RunConfig:
     try:
-        return RunConfig.model_validate(data)
+        run = RunConfig.model_validate(data)
     except ValidationError as exc:
         raise _format_validation(exc, where) from None
+    try:
+        run.build_wagon()  # parameter names, overrides and scales are checked here
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    return run
 
 
 def load_run(path: str | Path) -> RunConfig:
