@@ -1,0 +1,80 @@
+"""The Signals table and its files."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenarios.errors import SignalError
+from scenarios.signals import Signals
+
+
+def make(n=100, fs=1000.0, **cols):
+    t = np.arange(n) / fs
+    data = {"time": t, "acc_carbody_z_b1l": np.sin(t), **cols}
+    return Signals(pd.DataFrame(data), {"speed_kmh": 60.0, "scenario": "x"})
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_round_trip_keeps_columns_and_metadata(tmp_path, suffix):
+    s = make(force_wr_z_w1l=np.full(100, 1.27e5))
+    p = s.write(tmp_path / f"run{suffix}")
+    r = Signals.read(p)
+    assert r.columns == s.columns and r.meta == s.meta
+    np.testing.assert_allclose(r["force_wr_z_w1l"], 1.27e5)
+    assert r.sample_rate == pytest.approx(1000.0)
+
+
+def test_write_leaves_no_temporary_files(tmp_path):
+    make().write(tmp_path / "run.parquet")
+    assert [p.name for p in tmp_path.iterdir()] == ["run.parquet"]
+
+
+def test_unknown_column_name_is_an_error():
+    with pytest.raises(SignalError, match="acc_body_z"):
+        make(acc_body_z=np.zeros(100))
+
+
+def test_missing_time_is_an_error():
+    with pytest.raises(SignalError, match="time"):
+        Signals(pd.DataFrame({"acc_carbody_z_b1l": [0.0]}))
+
+
+def test_require_names_missing_and_non_finite_columns():
+    s = make()
+    with pytest.raises(SignalError, match="acc_sideframe_z_b1l.*missing"):
+        s.require(["acc_sideframe_z_b1l"])
+    s.data.loc[5, "acc_carbody_z_b1l"] = np.nan
+    with pytest.raises(SignalError, match="acc_carbody_z_b1l.*non-finite.*row 5"):
+        s.require(["acc_carbody_z_b1l"])
+
+
+def test_time_base_checks():
+    s = make()
+    assert s.check_time_base(min_rate_hz=500) == pytest.approx(1e-3)
+    with pytest.raises(SignalError, match="too low"):
+        s.check_time_base(min_rate_hz=2000)
+    s.data.loc[50, "time"] += 3e-4
+    with pytest.raises(SignalError, match="not uniform"):
+        s.check_time_base()
+    s.data.loc[50, "time"] = 0.0
+    with pytest.raises(SignalError, match="must increase"):
+        s.check_time_base()
+
+
+def test_speed_from_metadata_or_column():
+    s = make()
+    assert s.speed_kmh == 60.0
+    s2 = Signals(s.data.assign(speed_kmh=40.0), {})
+    assert s2.speed_kmh == 40.0
+    with pytest.raises(SignalError, match="speed_kmh is missing"):
+        _ = Signals(s.data, {}).speed_kmh
+    with pytest.raises(SignalError, match="speed_kmh = -3"):
+        _ = Signals(s.data, {"speed_kmh": -3}).speed_kmh
+
+
+def test_unreadable_file_is_an_error(tmp_path):
+    p = tmp_path / "run.parquet"
+    p.write_bytes(b"not parquet")
+    with pytest.raises(SignalError, match="cannot read"):
+        Signals.read(p)
+    with pytest.raises(SignalError, match="unknown file type"):
+        make().write(tmp_path / "run.xlsx")

@@ -1,0 +1,73 @@
+"""Case 1 and Case 2 shapes, measured tracks from CSV."""
+import numpy as np
+import pytest
+
+from scenarios.errors import ScenarioError
+from scenarios.track import CrossLevel, TopSurfaceDip, read_track_csv
+
+
+def test_case1_dip_depth_length_and_both_rails():
+    t = TopSurfaceDip()
+    s = np.linspace(0, 60, 60001)
+    left, right = t.heights(s)
+    np.testing.assert_array_equal(left, right)
+    assert left.min() == pytest.approx(-0.020, abs=1e-9)
+    assert s[np.argmin(left)] == pytest.approx(30 + 3.5, abs=1e-3)
+    nonzero = s[left < -1e-12]
+    assert nonzero[0] == pytest.approx(30.0, abs=2e-3) and nonzero[-1] == pytest.approx(37.0, abs=2e-3)
+    assert left.max() <= 0.0
+
+
+def test_case2_left_dips_right_rises_same_shape():
+    t = CrossLevel()
+    s = np.linspace(0, 60, 60001)
+    left, right = t.heights(s)
+    np.testing.assert_allclose(left, -right)
+    assert left.min() == pytest.approx(-0.010, abs=1e-9)
+    assert right.max() == pytest.approx(0.010, abs=1e-9)
+    nonzero = s[np.abs(left) > 1e-12]
+    assert nonzero[-1] - nonzero[0] == pytest.approx(6.0, abs=4e-3)
+
+
+@pytest.mark.parametrize("shape", ["cosine", "half_sine", "triangle"])
+def test_shapes_have_the_given_depth(shape):
+    left, _ = TopSurfaceDip(length=5.0, depth=0.01, start=0.0, shape=shape).heights(
+        np.linspace(-1, 6, 7001))
+    assert left.min() == pytest.approx(-0.01, abs=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(depth=-0.02), "depth_mm"), (dict(depth=0.0), "depth_mm"), (dict(length=0.0), "length_m"),
+    (dict(shape="square"), "shape"),
+])
+def test_bad_defect_is_an_error(kwargs, field):
+    with pytest.raises(ScenarioError, match=field):
+        TopSurfaceDip(**kwargs)
+
+
+def test_measured_track_is_interpolated(tmp_path):
+    p = tmp_path / "t.csv"
+    p.write_text("distance_m,left_m,right_m\n0,0,0\n1,0.002,-0.002\n2,0,0\n")
+    t = read_track_csv(p)
+    left, right = t.heights(np.array([0.5, 1.0, 1.5, 5.0]))
+    np.testing.assert_allclose(left, [0.001, 0.002, 0.001, 0.0])
+    np.testing.assert_allclose(right, [-0.001, -0.002, -0.001, 0.0])
+
+
+@pytest.mark.parametrize("body, message", [
+    ("distance_m,left_m,right_m\n0,0,0\n2,0,0\n1,0,0\n", "increase"),
+    ("distance_m,left_m,right_m\n0,0,0\n0.5,nan,0\n1,0,0\n", "left.*non-finite"),
+    ("distance_m,left_m,right_m\n0,0,0\n0.5,abc,0\n1,0,0\n", "left.*non-finite"),
+    ("distance_m,left_m,right_m\n0,0,0\n0.5,0,0\n5,0,0\n", "gap"),
+    ("distance_m,left_m\n0,0\n1,0\n", "right_m"),
+])
+def test_bad_measured_track_is_an_error(tmp_path, body, message):
+    p = tmp_path / "t.csv"
+    p.write_text(body)
+    with pytest.raises(ScenarioError, match=message):
+        read_track_csv(p)
+
+
+def test_missing_track_file_is_an_error(tmp_path):
+    with pytest.raises(ScenarioError, match="no such file"):
+        read_track_csv(tmp_path / "nope.csv")

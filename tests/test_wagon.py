@@ -1,0 +1,88 @@
+"""Derived wagon values come from Appendix 1, not typed in."""
+import math
+
+import pytest
+
+from scenarios.errors import ScenarioError
+from scenarios.wagon import Body, WagonParameters
+
+
+def test_static_wheel_load_is_weight_over_eight_loaded(wagon):
+    # Appendix 1: 95617 + 2*665 + 4*481.75 + 4*1256.5 = 103 900 kg
+    assert wagon.total_mass == pytest.approx(103_900.0)
+    assert wagon.static_wheel_load == pytest.approx(103_900 * 9.81 / 8)
+    assert wagon.static_wheel_load / 1e3 == pytest.approx(127.4, abs=0.05)
+
+
+def test_static_wheel_load_is_weight_over_eight_empty(empty_wagon):
+    # Appendix 1 empty car body 11 770 kg gives 20 053 kg in all, so Q0 = 24.59 kN.
+    # (wagon-data.md quotes 36.0 kN, which would need 29.36 t: inconsistent with Appendix 1.)
+    assert empty_wagon.total_mass == pytest.approx(20_053.0)
+    assert empty_wagon.static_wheel_load / 1e3 == pytest.approx(24.59, abs=0.01)
+
+
+def test_static_nest_load_and_deflection(wagon):
+    assert wagon.static_nest_load == pytest.approx((95617 / 4 + 665 / 2) * 9.81)
+    assert wagon.nest_static_deflection * 1e3 == pytest.approx(54.5, abs=0.5)  # wagon-data ≈ 54 mm
+
+
+def test_geometry_derived_from_axles(wagon):
+    assert wagon.bogie_x == pytest.approx((-0.89, -12.86))
+    assert wagon.half_wheelbase == pytest.approx(0.89)
+    assert wagon.bogie_semi_distance == pytest.approx(5.985)
+    assert wagon.carbody_x == pytest.approx(-6.875)
+
+
+def test_equivalent_mass_of_equation_12(wagon):
+    lc = 5.985
+    assert wagon.equivalent_mass == pytest.approx(0.25 * (95617 + 1224438 / lc ** 2))
+
+
+def test_hertz_static_values_match_wagon_data(wagon):
+    assert wagon.hertz_static_compression * 1e3 == pytest.approx(0.13, abs=0.005)
+    assert wagon.hertz_static_stiffness / 1e9 == pytest.approx(1.5, abs=0.05)
+
+
+def test_loaded_bounce_about_two_hertz(wagon):
+    assert 1.8 < wagon.bounce_frequency < 2.4
+
+
+def test_parameter_set_round_trips_through_toml(tmp_path, wagon):
+    w = wagon.replace(nest_vertical_stiffness=4.0e6, wedge_type="constant").with_load("empty")
+    path = tmp_path / "w.toml"
+    w.save_toml(path)
+    assert WagonParameters.load_toml(path) == w
+
+
+def test_partial_toml_keeps_other_defaults(tmp_path):
+    path = tmp_path / "w.toml"
+    path.write_text('load = "empty"\n[carbody_empty]\nmass = 12000.0\n')
+    w = WagonParameters.load_toml(path)
+    assert w.carbody.mass == 12000.0 and w.carbody.iyy == 150722.0
+    assert w.bolster == WagonParameters().bolster
+
+
+@pytest.mark.parametrize("text, field", [
+    ("load = 'half'\n", "wagon.load"),
+    ("nest_vertical_stiffness = -1.0\n", "nest_vertical_stiffness"),
+    ("nest_stiffness = 1.0\n", "nest_stiffness"),
+    ("nest_vertical_stiffness = 'stiff'\n", "nest_vertical_stiffness"),
+    ("[wheelset]\nmass = 0.0\n", "wheelset.mass"),
+    ("[wheelset]\nmas = 1.0\n", "wheelset.mas"),
+])
+def test_bad_parameter_file_names_the_field(tmp_path, text, field):
+    path = tmp_path / "w.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        WagonParameters.load_toml(path)
+
+
+def test_unknown_parameter_in_replace_is_an_error(wagon):
+    with pytest.raises(ScenarioError, match="nest_stifness"):
+        wagon.replace(nest_stifness=1.0)
+
+
+def test_parameters_are_frozen(wagon):
+    with pytest.raises(Exception):
+        wagon.nest_vertical_stiffness = 1.0
+    assert isinstance(wagon.carbody, Body) and math.isclose(wagon.carbody.z, 1.98)
