@@ -1,0 +1,147 @@
+"""Metrics in the paper's conventions, and the CI gate."""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.signals import Signals
+from validation import gate, metrics
+from validation.cli import main
+
+
+def test_peak_error_is_pred_minus_true_over_true():
+    true = np.array([100.0, 166.4, 97.5])
+    pred = np.array([100.0, 163.4, 97.0])
+    e = metrics.peak_errors(true, pred)
+    assert e["err_max"] == pytest.approx((163.4 - 166.4) / 166.4)
+    assert e["err_min"] == pytest.approx((97.0 - 97.5) / 97.5)
+
+
+def test_time_history_error_relative_to_dynamic_part():
+    t = np.arange(1000) / 1000.0  # whole periods
+    true = 1e5 + 1e4 * np.sin(2 * np.pi * 3 * t)
+    assert metrics.time_history_error(true, true) == 0.0
+    assert metrics.time_history_error(true, true + 1e3) == pytest.approx(1e3 / (1e4 / np.sqrt(2)))
+
+
+def test_lag_of_a_delayed_signal():
+    dt = 1e-3
+    t = np.arange(0, 4, dt)
+    true = np.exp(-((t - 2) / 0.1) ** 2)
+    pred = np.exp(-((t - 2.025) / 0.1) ** 2)
+    assert metrics.lag(true, pred, dt) == pytest.approx(0.025, abs=dt)
+    assert metrics.correlation(true, true) == pytest.approx(1.0)
+
+
+def test_wheel_unloading_and_table1_sign_convention():
+    assert metrics.wheel_unloading(np.array([127.4, 50.96]), 127.4) == pytest.approx(0.6)
+    t = metrics.table1({10.0: (0.074, 0.091), 50.0: (0.342, 0.338)})
+    assert t["rows"]["10"]["error"] == pytest.approx(-0.23, abs=0.005)  # paper: -23 %
+    assert t["rows"]["50"]["error"] == pytest.approx(0.012, abs=0.001)  # paper: 1.2 %
+    assert t["error_avg"] == pytest.approx(np.mean([t["rows"]["10"]["error"], t["rows"]["50"]["error"]]))
+
+
+def _signals(values, **meta):
+    t = np.arange(len(values)) / 100.0
+    return Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": values}), meta)
+
+
+def test_compare_interpolates_and_skips_warmup():
+    truth = _signals(np.r_[np.zeros(50), np.full(150, 1.0e5)])
+    pred = _signals(np.r_[np.full(50, 9e9), np.full(150, 1.01e5)])
+    rows = metrics.compare(truth, pred, skip_s=0.5, q0=1.0e5)
+    r = rows["force_wr_z_w1l"]
+    assert r["err_max"] == pytest.approx(0.01) and r["wu_true"] == pytest.approx(0.0)
+
+
+def test_compare_needs_shared_force_columns():
+    t = np.arange(10) / 100.0
+    truth = Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": t}))
+    pred = Signals(pd.DataFrame({"time": t, "force_ps_z_w1l": t}))
+    with pytest.raises(SignalError, match="share no force column"):
+        metrics.compare(truth, pred)
+    with pytest.raises(SignalError, match="force_ps_z_w1l.*missing from the truth"):
+        metrics.compare(truth, pred, channels=["force_ps_z_w1l"])
+
+
+METRICS = {"cases": {"case1": {"methods": {"full2d": {"summary": {"wr_peak_error_max": 0.01}}}},
+                     "case2": {"methods": {"full2d": {"summary": {"wr_peak_error_max": 0.02,
+                                                                  "ps_peak_error_max": 0.03}}}}},
+           "table1": {"methods": {"simplified": {"rows": {
+               "10": {"error": -0.23}, "40": {"error": -0.05}, "80": {"error": 0.06}}}}}}
+
+
+def test_paper_thresholds_hold_on_good_metrics():
+    assert gate.check(METRICS, gate.load_thresholds()) == []
+
+
+def test_gate_lists_every_violated_limit_with_its_value():
+    bad = json.loads(json.dumps(METRICS))
+    bad["cases"]["case1"]["methods"]["full2d"]["summary"]["wr_peak_error_max"] = 0.025
+    bad["table1"]["methods"]["simplified"]["rows"]["80"]["error"] = -0.15
+    lines = gate.check(bad, gate.load_thresholds())
+    assert len(lines) == 2
+    assert "case1.methods.full2d.summary.wr_peak_error_max = 0.025" in lines[0]
+    assert "rows.80.error = -0.15" in lines[1]
+
+
+def test_gate_speed_filter_ignores_low_speeds():
+    # -23 % at 10 km/h is outside the 40-80 km/h band of the paper's limit
+    assert not any("rows.10" in x for x in gate.check(METRICS, gate.load_thresholds()))
+
+
+def test_gate_fails_on_a_missing_metric():
+    m = json.loads(json.dumps(METRICS))
+    del m["cases"]["case2"]
+    lines = gate.check(m, gate.load_thresholds())
+    assert sum("missing" in x for x in lines) == 2
+
+
+def test_check_command_exit_codes(tmp_path, capsys):
+    good, bad = tmp_path / "good.json", tmp_path / "bad.json"
+    good.write_text(json.dumps(METRICS))
+    m = json.loads(json.dumps(METRICS))
+    m["cases"]["case2"]["methods"]["full2d"]["summary"]["ps_peak_error_max"] = 0.05
+    bad.write_text(json.dumps(m))
+    assert main(["check", str(good)]) == 0
+    assert main(["check", str(bad)]) == 1
+    assert "ps_peak_error_max = 0.05" in capsys.readouterr().out
+    (tmp_path / "broken.json").write_text("{")
+    assert main(["check", str(tmp_path / "broken.json")]) == 2
+    assert main(["check", str(tmp_path / "none.json")]) == 2
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[[limit]]\nabs_max = 0.1\n", "metric: missing"),
+    ("[[limit]]\nmetric = 'a'\n", "exactly one of"),
+    ("[[limit]]\nmetric = 'a'\nabs_max = 'x'\n", "must be a number"),
+    ("[[limit]]\nmetric = 'a'\nmax = 1\nmin = 0\n", "exactly one of"),
+    ("[[limit]]\nmetric = 'a'\nmax = 1\ncolour = 2\n", "colour: unknown key"),
+    ("[thresholds]\n", "unknown key"),
+])
+def test_bad_thresholds_file_is_an_error(tmp_path, text, message):
+    p = tmp_path / "t.toml"
+    p.write_text(text)
+    with pytest.raises(ScenarioError, match=message):
+        gate.load_thresholds(p)
+
+
+def test_compare_command_writes_json(tmp_path, capsys):
+    truth = _signals(np.linspace(1.2e5, 1.3e5, 200), load="loaded")
+    pred = _signals(np.linspace(1.2e5, 1.31e5, 200))
+    truth.write(tmp_path / "t.parquet")
+    pred.write(tmp_path / "p.csv")
+    assert main(["compare", str(tmp_path / "t.parquet"), str(tmp_path / "p.csv"), "--json",
+                 str(tmp_path / "m.json")]) == 0
+    out = json.loads((tmp_path / "m.json").read_text())
+    assert out["channels"]["force_wr_z_w1l"]["err_max"] == pytest.approx(0.01 / 1.3, rel=1e-6)
+    assert "force_wr_z_w1l" in capsys.readouterr().out
+
+
+def test_compare_command_bad_input_exits_nonzero(tmp_path):
+    _signals(np.ones(20)).write(tmp_path / "t.parquet")
+    assert main(["compare", str(tmp_path / "t.parquet"), str(tmp_path / "missing.parquet"),
+                 "--json", str(tmp_path / "m.json")]) == 2
+    assert not (tmp_path / "m.json").exists()

@@ -1,0 +1,31 @@
+"""``wagon-inverse check``: the CI gate on a metrics file."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from validation import gate
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "check", help="exit 0 if every limit of thresholds.toml holds, 1 otherwise",
+        description="Check metrics.json (written by 'reproduce' or 'compare --json') against "
+                    "the limits of validation/thresholds.toml (relative peak errors as "
+                    "fractions: 0.018 = 1.8 %%). Lists every violated limit with its value.")
+    p.add_argument("metrics", type=Path, help="metrics.json")
+    p.add_argument("--thresholds", type=Path, default=gate.DEFAULT_THRESHOLDS,
+                   help="limits file (default: validation/thresholds.toml)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    limits = gate.load_thresholds(args.thresholds)
+    metrics = gate.read_metrics(args.metrics)
+    bad = gate.check(metrics, limits)
+    if bad:
+        print(f"{len(bad)} of {len(limits)} limits violated:")
+        for line in bad:
+            print(f"  FAIL {line}")
+        return 1
+    print(f"all {len(limits)} limits hold")
+    return 0

@@ -1,0 +1,52 @@
+"""``wagon-inverse reproduce``: the paper's comparisons end to end."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from scenarios.errors import ScenarioError
+from validation.pipeline import METHODS
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "reproduce", help="reproduce the paper's Case 1, Case 2 and Table 1 comparisons",
+        description="Simulate Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (FRA "
+                    "Class 3, 10...80 km/h) with the truth model, invert the noise-free "
+                    "accelerations with every method, and write report.md, the figures (PNG) "
+                    "and metrics.json into OUT. Forces in kN in the report, N in files.")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="shorter Table 1 track (for CI): about 2 minutes on 2 cores")
+    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
+    p.add_argument("--methods", default=",".join(METHODS),
+                   help=f"comma-separated inverse methods (default {','.join(METHODS)})")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from validation.reproduce import reproduce
+
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers = {args.workers}: must be >= 1")
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    if not methods:
+        raise ScenarioError("--methods: give at least one method")
+    import inverse
+
+    known = getattr(inverse, "METHODS", None)
+    if known is not None:
+        bad = [m for m in methods if m not in known]
+        if bad:
+            raise ScenarioError(f"--methods: unknown method {bad[0]!r}; known: {sorted(known)}")
+    t0 = time.perf_counter()
+    m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods)
+    print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
+    for name in ("case1", "case2"):
+        for meth, v in m["cases"][name]["methods"].items():
+            s = v["summary"]
+            print(f"  {name} {meth:<12} WR peak error {100 * s['wr_peak_error_max']:.2f} %"
+                  + (f", PS {100 * s['ps_peak_error_max']:.2f} %" if "ps_peak_error_max" in s else ""))
+    for meth, tab in m["table1"]["methods"].items():
+        print(f"  table1 {meth:<12} WU error average {100 * tab['error_avg']:.1f} %")
+    return 0

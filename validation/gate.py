@@ -1,0 +1,123 @@
+"""The CI gate: limits on numbers of ``metrics.json``, held in ``validation/thresholds.toml``.
+
+A limit names a dotted path into the metrics (``*`` matches every key at that level), and a
+bound: ``abs_max`` (|value| <= bound), ``max`` or ``min``. ``speeds_kmh = [lo, hi]`` keeps only
+the keys of a ``*`` that are speeds within the range. A path that matches nothing is a
+violation too: a metric that disappears must not pass silently.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from scenarios.errors import ScenarioError, WagonInverseError
+from scenarios.tomlio import read_toml
+
+DEFAULT_THRESHOLDS = Path(__file__).with_name("thresholds.toml")
+_BOUNDS = ("abs_max", "max", "min")
+
+
+class GateError(WagonInverseError, ValueError):
+    """A metrics or thresholds file is unusable."""
+
+
+@dataclass(frozen=True)
+class Limit:
+    metric: str
+    bound: str
+    value: float
+    why: str = ""
+    speeds_kmh: tuple[float, float] | None = None
+
+    def holds(self, x: float) -> bool:
+        if not isinstance(x, (int, float)) or math.isnan(x):
+            return False
+        if self.bound == "abs_max":
+            return abs(x) <= self.value
+        if self.bound == "max":
+            return x <= self.value
+        return x >= self.value
+
+    def describe(self) -> str:
+        op = {"abs_max": "|x| <=", "max": "x <=", "min": "x >="}[self.bound]
+        return f"{op} {self.value:g}"
+
+
+def load_thresholds(path: str | Path = DEFAULT_THRESHOLDS) -> list[Limit]:
+    data = read_toml(path)
+    unknown = set(data) - {"limit"}
+    if unknown:
+        raise ScenarioError(f"{path}: {sorted(unknown)[0]}: unknown key (use [[limit]] tables)")
+    limits = []
+    for i, item in enumerate(data.get("limit", [])):
+        where = f"{path}: limit[{i}]"
+        extra = set(item) - {"metric", "why", "speeds_kmh", *_BOUNDS}
+        if extra:
+            raise ScenarioError(f"{where}.{sorted(extra)[0]}: unknown key")
+        if not isinstance(item.get("metric"), str):
+            raise ScenarioError(f"{where}.metric: missing (a dotted path into metrics.json)")
+        bounds = [b for b in _BOUNDS if b in item]
+        if len(bounds) != 1:
+            raise ScenarioError(f"{where}: give exactly one of {_BOUNDS}")
+        value = item[bounds[0]]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}.{bounds[0]} = {value!r}: must be a number")
+        sp = item.get("speeds_kmh")
+        if sp is not None and (len(sp) != 2 or sp[0] > sp[1]):
+            raise ScenarioError(f"{where}.speeds_kmh = {sp!r}: must be [low, high]")
+        limits.append(Limit(item["metric"], bounds[0], float(value), item.get("why", ""),
+                            tuple(sp) if sp else None))
+    if not limits:
+        raise ScenarioError(f"{path}: no [[limit]] defined")
+    return limits
+
+
+def _resolve(node: Any, parts: list[str], prefix: str, speeds) -> list[tuple[str, Any]]:
+    if not parts:
+        return [(prefix, node)]
+    head, rest = parts[0], parts[1:]
+    if not isinstance(node, dict):
+        return []
+    if head == "*":
+        out = []
+        for k, v in node.items():
+            if speeds is not None:
+                try:
+                    if not speeds[0] <= float(k) <= speeds[1]:
+                        continue
+                except ValueError:
+                    continue
+            out += _resolve(v, rest, f"{prefix}.{k}" if prefix else k, speeds)
+        return out
+    if head not in node:
+        return []
+    return _resolve(node[head], rest, f"{prefix}.{head}" if prefix else head, speeds)
+
+
+def check(metrics: dict, limits: list[Limit]) -> list[str]:
+    """Every violated limit, as a line naming the metric, its value and the bound."""
+    bad = []
+    for lim in limits:
+        hits = _resolve(metrics, lim.metric.split("."), "", lim.speeds_kmh)
+        if not hits:
+            bad.append(f"{lim.metric}: missing from the metrics ({lim.describe()} required)")
+            continue
+        for name, x in hits:
+            if not lim.holds(x):
+                shown = f"{x:.4g}" if isinstance(x, (int, float)) else repr(x)
+                bad.append(f"{name} = {shown}: violates {lim.describe()}"
+                           + (f" ({lim.why})" if lim.why else ""))
+    return bad
+
+
+def read_metrics(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise GateError(f"{path}: no such file")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise GateError(f"{path}: not valid JSON: {exc}") from None

@@ -1,0 +1,146 @@
+"""Comparing predicted with true forces: the paper's peak errors, time-history error,
+correlation and lag, and wheel unloading (Table 1).
+
+Sign conventions follow the paper. Peak error = (predicted − true) / true, for the minimum and the
+maximum of a force. Table 1's error = (simulated − predicted) / simulated of the maximum WU (its
+7.4 vs 9.1 gives −23 %).
+"""
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+from scenarios.errors import SignalError
+from scenarios.signals import Signals
+
+
+def peak_errors(true: np.ndarray, pred: np.ndarray) -> dict[str, float]:
+    """Min and max of truth and prediction and their relative errors (pred − true) / true."""
+    t_min, t_max = float(np.min(true)), float(np.max(true))
+    p_min, p_max = float(np.min(pred)), float(np.max(pred))
+    return {"true_min": t_min, "true_max": t_max, "pred_min": p_min, "pred_max": p_max,
+            "err_min": _rel(p_min, t_min), "err_max": _rel(p_max, t_max)}
+
+
+def _rel(pred: float, true: float) -> float:
+    return (pred - true) / true if true != 0 else (0.0 if pred == 0 else math.inf)
+
+
+def time_history_error(true: np.ndarray, pred: np.ndarray) -> float:
+    """RMS(pred − true) / RMS(true − mean(true)): error relative to the dynamic part."""
+    dyn = np.sqrt(np.mean((true - np.mean(true)) ** 2))
+    err = np.sqrt(np.mean((pred - true) ** 2))
+    return float(err / dyn) if dyn > 0 else (0.0 if err == 0 else math.inf)
+
+
+def correlation(true: np.ndarray, pred: np.ndarray) -> float:
+    a, b = true - np.mean(true), pred - np.mean(pred)
+    den = np.sqrt(np.sum(a * a) * np.sum(b * b))
+    return float(np.sum(a * b) / den) if den > 0 else 0.0
+
+
+def lag(true: np.ndarray, pred: np.ndarray, dt: float, max_lag_s: float = 0.5) -> float:
+    """Delay of the prediction behind the truth [s] (positive: prediction late), from the peak
+    of the cross-correlation of the dynamic parts within ±max_lag_s."""
+    a, b = true - np.mean(true), pred - np.mean(pred)
+    n = a.size
+    m = int(min(max_lag_s / dt, n - 1))
+    if m < 1 or not np.any(a) or not np.any(b):
+        return 0.0
+    nfft = 1 << int(np.ceil(np.log2(2 * n)))
+    xc = np.fft.irfft(np.fft.rfft(b, nfft) * np.conj(np.fft.rfft(a, nfft)), nfft)
+    lags = np.concatenate([np.arange(0, m + 1), np.arange(-m, 0)])
+    vals = np.concatenate([xc[:m + 1], xc[-m:]])
+    return float(lags[int(np.argmax(vals))] * dt)
+
+
+def wheel_unloading(q: np.ndarray, q0: float) -> float:
+    """WU = (Q0 − Q_min) / Q0 of one wheel (1.0 = the wheel lifts)."""
+    if not q0 > 0:
+        raise SignalError(f"static wheel load Q0 = {q0!r}: must be > 0")
+    return float((q0 - np.min(q)) / q0)
+
+
+def compare_channel(true: np.ndarray, pred: np.ndarray, dt: float) -> dict[str, float]:
+    out = peak_errors(true, pred)
+    out.update(th_error=time_history_error(true, pred), corr=correlation(true, pred),
+               lag_s=lag(true, pred, dt))
+    return out
+
+
+def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None,
+            skip_s: float = 0.0, q0: float | None = None) -> dict:
+    """Compare every force channel the two tables share (or ``channels``).
+
+    ``skip_s`` [s] leaves out the start (filter warm-up). The prediction is interpolated onto the
+    truth's time base if the two differ. With ``q0`` [N], per-wheel WU of truth and prediction is
+    added for the ``force_wr_z_*`` channels.
+    """
+    t = truth.time
+    shared = [c for c in pred.columns if c.startswith("force_") and c in truth]
+    names = list(channels) if channels is not None else shared
+    if not names:
+        raise SignalError("truth and prediction share no force column (force_*): nothing to "
+                          "compare")
+    for c in names:
+        for which, sig in (("truth", truth), ("prediction", pred)):
+            if c not in sig:
+                raise SignalError(f"column {c!r} is missing from the {which}")
+    truth.require(names)
+    pred.require(names)
+    mask = t >= t[0] + skip_s
+    if mask.sum() < 3:
+        raise SignalError(f"skip_s = {skip_s}: leaves fewer than 3 samples")
+    same_base = pred.time.size == t.size and np.allclose(pred.time, t, rtol=0, atol=1e-9)
+    if not same_base and (pred.time[0] > t[mask][0] + 1e-9 or pred.time[-1] < t[-1] - 1e-9):
+        raise SignalError("the prediction's time base does not cover the truth's")
+    dt = truth.dt
+    result: dict[str, dict] = {}
+    for c in names:
+        x = truth[c][mask]
+        y = pred[c] if same_base else np.interp(t, pred.time, pred[c])
+        y = y[mask]
+        row = compare_channel(x, y, dt)
+        if q0 is not None and c.startswith("force_wr_z_"):
+            row["wu_true"] = wheel_unloading(x, q0)
+            row["wu_pred"] = wheel_unloading(y, q0)
+        result[c] = row
+    return result
+
+
+def summarise(channel_metrics: dict[str, dict]) -> dict[str, float]:
+    """Worst absolute peak error and time-history error per group (ss, ps, wr; vertical)."""
+    out: dict[str, float] = {}
+    for group in ("ss", "ps", "wr"):
+        rows = [v for k, v in channel_metrics.items() if k.startswith(f"force_{group}_z_")]
+        if not rows:
+            continue
+        out[f"{group}_peak_error_max"] = max(max(abs(r["err_min"]), abs(r["err_max"]))
+                                             for r in rows)
+        out[f"{group}_min_error_max"] = max(abs(r["err_min"]) for r in rows)
+        out[f"{group}_max_error_max"] = max(abs(r["err_max"]) for r in rows)
+        out[f"{group}_th_error_max"] = max(r["th_error"] for r in rows)
+        out[f"{group}_true_min"] = min(r["true_min"] for r in rows)
+        out[f"{group}_true_max"] = max(r["true_max"] for r in rows)
+        out[f"{group}_pred_min"] = min(r["pred_min"] for r in rows)
+        out[f"{group}_pred_max"] = max(r["pred_max"] for r in rows)
+    return out
+
+
+def table1(rows: dict[float, tuple[float, float]]) -> dict:
+    """The paper's Table 1 from {speed_kmh: (simulated max WU, predicted max WU)}.
+
+    Error per speed = (sim − pred) / sim; the average is over all speeds, as in the paper.
+    """
+    speeds = sorted(rows)
+    out = {"rows": {}, "speeds_kmh": speeds}
+    errs = []
+    for v in speeds:
+        sim, pred = rows[v]
+        err = (sim - pred) / sim if sim != 0 else (0.0 if pred == 0 else math.inf)
+        errs.append(err)
+        out["rows"][f"{v:g}"] = {"sim_wu": sim, "pred_wu": pred, "error": err}
+    out["error_avg"] = float(np.mean(errs)) if errs else math.nan
+    return out

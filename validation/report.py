@@ -1,0 +1,253 @@
+"""report.md and the paper-style figures of a reproduction."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from scenarios import fra
+from scenarios.runs import load_run, load_sweep
+from scenarios.signals import Signals
+from scenarios.tomlio import atomic_write_bytes
+from validation import paper
+from validation.figures import plt, save
+
+KN = 1e-3
+
+
+def _load(files: dict[str, str], key: str) -> Signals:
+    return Signals.read(files[key])
+
+
+def _panel(ax, t, series, title, ylabel):
+    for label, y, style in series:
+        ax.plot(t, y, style, label=label, lw=1)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+
+
+def fig4_tracks(path: Path) -> Path:
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
+    for ax, name, title in zip(axes, ("case1", "case2"), ("(a) Case 1: top surface",
+                                                          "(b) Case 2: cross level")):
+        df = load_run(name).build_track().to_frame(dx=0.02, margin=2.0)
+        ax.plot(df.distance_m, df.left_m * 1e3, label="left rail")
+        ax.plot(df.distance_m, df.right_m * 1e3, "--", label="right rail")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("distance [m]")
+        ax.set_ylabel("rail height [mm]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    return save(fig, path)
+
+
+def fig5_accelerations(path: Path, runs: dict[str, dict]) -> Path:
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex="col")
+    for col, name in enumerate(("case1", "case2")):
+        s = _load(runs[name], "truth")
+        for row, where in enumerate(("carbody", "sideframe")):
+            chans = [c for c in s.columns if c.startswith(f"acc_{where}_z_")]
+            _panel(axes[row, col], s.time, [(c.rsplit("_", 1)[1], s[c], "-") for c in chans],
+                   f"{'(a)' if col == 0 and row == 0 else ''} {where} vertical, {name}",
+                   "acceleration [m/s²]")
+    return save(fig, path)
+
+
+def _true_vs_pred(path: Path, runs: dict[str, dict], panels, methods) -> Path:
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.0 * len(panels)), squeeze=False)
+    for ax, (name, group, title) in zip(axes[:, 0], panels):
+        truth = _load(runs[name], "truth")
+        preds = {m: _load(runs[name], m) for m in methods if m in runs[name]}
+        chans = [c for c in truth.columns if c.startswith(f"force_{group}_z_")]
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for i, c in enumerate(chans):
+            col = colours[i % len(colours)]
+            ax.plot(truth.time, truth[c] * KN, "-", color=col, lw=1.2,
+                    label=f"{c.rsplit('_', 1)[1]} true")
+            for m, style in zip(preds, ("--", ":", "-.")):
+                if c in preds[m]:
+                    ax.plot(preds[m].time, preds[m][c] * KN, style, color=col, lw=1,
+                            label=f"{c.rsplit('_', 1)[1]} {m}")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("force [kN]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6, ncol=4)
+    return save(fig, path)
+
+
+def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    ax = axes[0]
+    base = load_sweep("table1").base
+    track = base.build_track()
+    lo, hi = base.track.wavelength_min_m, base.track.wavelength_max_m
+    omega = np.logspace(np.log10(2 * np.pi / hi), np.log10(2 * np.pi / lo), 200)
+    for comp, style in (("vertical", "-"), ("crosslevel", "--")):
+        ax.loglog(omega, fra.fra_psd(omega, base.track.fra_class, comp) * 1e4, style,
+                  label=f"FRA class {base.track.fra_class} {comp}")
+    from scipy import signal as sps
+
+    dx = float(track.distance[1] - track.distance[0])
+    for y, comp in (((track.left + track.right) / 2, "vertical"), (track.left - track.right,
+                                                                    "crosslevel")):
+        n, p = sps.welch(y, fs=1 / dx, nperseg=min(1024, y.size))
+        keep = n > 0
+        ax.loglog(2 * np.pi * n[keep], p[keep] / (2 * np.pi) * 1e4, ".", ms=3,
+                  label=f"realisation {comp}")
+    ax.set_xlabel("wavenumber Ω [rad/m]")
+    ax.set_ylabel("PSD [cm²/(rad/m)]")
+    ax.set_title("(a) track geometry spectra", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    key = next((k for k in runs if k.startswith("table1@60")), None)
+    ax = axes[1]
+    if key:
+        truth = _load(runs[key], "truth")
+        ax.plot(truth.time, truth["force_wr_z_w1l"] * KN, "-", lw=1, label="w1l true")
+        for m, style in zip(methods, ("--", ":")):
+            if m in runs[key]:
+                p = _load(runs[key], m)
+                ax.plot(p.time, p["force_wr_z_w1l"] * KN, style, lw=1, label=f"w1l {m}")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("wheel load [kN]")
+        ax.legend(fontsize=7)
+        ax.grid(True, alpha=0.3)
+    ax.set_title("(b) Class 3 track at 60 km/h", fontsize=9)
+    return save(fig, path)
+
+
+def fig_table1(path: Path, m: dict) -> Path:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t = m["table1"]
+    ax.plot(paper.TABLE1["speeds_kmh"], paper.TABLE1["sim_wu_pct"], "k-o", ms=4,
+            label="paper: VAMPIRE")
+    ax.plot(paper.TABLE1["speeds_kmh"], paper.TABLE1["pred_wu_pct"], "k--s", ms=4,
+            label="paper: inverse")
+    ax.plot(t["speeds_kmh"], np.array(t["sim_wu"]) * 100, "C0-o", ms=4, label="ours: truth")
+    for i, (name, tab) in enumerate(t["methods"].items()):
+        pred = [tab["rows"][f"{v:g}"]["pred_wu"] * 100 for v in t["speeds_kmh"]]
+        ax.plot(t["speeds_kmh"], pred, f"C{i + 1}--s", ms=4, label=f"ours: {name}")
+    ax.set_xlabel("speed [km/h]")
+    ax.set_ylabel("max wheel unloading [%]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    return save(fig, path)
+
+
+def write_report(out: Path, m: dict, results) -> Path:
+    out = Path(out)
+    runs = {label: r.files for label, r in results.items()}
+    methods = m["meta"]["methods"]
+    figs = {
+        "fig4": fig4_tracks(out / "fig4_track_defects.png").name,
+        "fig5": fig5_accelerations(out / "fig5_accelerations.png", runs).name,
+        "fig6": _true_vs_pred(out / "fig6_ss_forces.png", runs,
+                              [("case1", "ss", "(a, b) SS forces, Case 1"),
+                               ("case2", "ss", "(c, d) SS forces, Case 2")], methods).name,
+        "fig7": _true_vs_pred(out / "fig7_ps_wr_forces.png", runs,
+                              [("case1", "wr", "(a, b) WR forces, Case 1"),
+                               ("case2", "ps", "(c, d) PS forces, Case 2"),
+                               ("case2", "wr", "(e, f) WR forces, Case 2")], methods).name,
+        "fig9": fig9_spectra_and_60kmh(out / "fig9_spectra_60kmh.png", runs, methods).name,
+        "table1": fig_table1(out / "fig_table1_wheel_unloading.png", m).name,
+    }
+    text = render(m, figs)
+    atomic_write_bytes(out / "report.md", text.encode())
+    return out / "report.md"
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:+.1f} %"
+
+
+def render(m: dict, figs: dict[str, str]) -> str:
+    meta = m["meta"]
+    methods = meta["methods"]
+    lines = [
+        "# wagon-inverse: reproduction of the paper's comparisons",
+        "",
+        f"Code version {meta['code_version']}, {meta['created']}, {meta['workers']} worker(s), "
+        f"wall time {meta['wall_time_s']:.0f} s{' (quick: shorter Table 1 track)' if meta['quick'] else ''}.",
+        "",
+        "**What was run.** The 11-body three-piece-bogie wagon of the paper's Appendix 1 "
+        "(loaded), as our Exudyn truth model (forward/), over Case 1 (top-surface dip, 7 m, "
+        "20 mm, both rails), Case 2 (cross level, 6 m, left rail −10 mm, right rail +10 mm) at "
+        "60 km/h, and one realisation of FRA Class 3 track (vertical profile and cross level, "
+        f"{m['table1']['track_length_m']:g} m) at 10…80 km/h. Noise-free accelerations at "
+        f"the nest ends, the rail heights and the speed are the inverse's only inputs. Methods: "
+        f"{', '.join(methods)}. Errors of peaks are (predicted − true)/true; Table 1's error is "
+        "(simulated − predicted)/simulated as in the paper. Our truth model is not VAMPIRE: "
+        "its truth differs from the paper's, so compare the *errors*, not the forces.",
+        "",
+        f"![track defects]({figs['fig4']})",
+        "",
+        "## Case 1: top-surface dip, 60 km/h",
+        "",
+        "| | WR min kN | WR max kN | error of min | error of max | worst wheel peak error | TH error |",
+        "|---|---|---|---|---|---|---|",
+        f"| paper, VAMPIRE | {paper.CASE1['wr']['vampire'][0]} | {paper.CASE1['wr']['vampire'][1]} | | | | |",
+        f"| paper, inverse | {paper.CASE1['wr']['inverse'][0]} | {paper.CASE1['wr']['inverse'][1]} | "
+        f"{_pct(paper.CASE1['wr']['inverse'][0] / paper.CASE1['wr']['vampire'][0] - 1)} | "
+        f"{_pct(paper.CASE1['wr']['inverse'][1] / paper.CASE1['wr']['vampire'][1] - 1)} | ≤ 1.8 % | |",
+    ]
+    c1 = m["cases"]["case1"]["methods"]
+    first = next(iter(c1.values()))["summary"]
+    lines.append(f"| ours, truth | {first['wr_true_min'] / 1e3:.1f} | {first['wr_true_max'] / 1e3:.1f} | | | | |")
+    for name in methods:
+        s = c1[name]["summary"]
+        lines.append(f"| ours, {name} | {s['wr_pred_min'] / 1e3:.1f} | {s['wr_pred_max'] / 1e3:.1f} | "
+                     f"{_pct(s['wr_pred_min'] / s['wr_true_min'] - 1)} | "
+                     f"{_pct(s['wr_pred_max'] / s['wr_true_max'] - 1)} | "
+                     f"{100 * s['wr_peak_error_max']:.2f} % | {100 * s['wr_th_error_max']:.1f} % |")
+    lines += ["", "## Case 2: cross level, 60 km/h", "",
+              "| | PS min kN | PS max kN | WR min kN | WR max kN | worst PS peak error | worst WR peak error | WR TH error |",
+              "|---|---|---|---|---|---|---|---|",
+              f"| paper, VAMPIRE | {paper.CASE2['ps']['vampire'][0]} | {paper.CASE2['ps']['vampire'][1]} | "
+              f"{paper.CASE2['wr']['vampire'][0]} | {paper.CASE2['wr']['vampire'][1]} | | | |",
+              f"| paper, inverse | {paper.CASE2['ps']['inverse'][0]} | {paper.CASE2['ps']['inverse'][1]} | "
+              f"{paper.CASE2['wr']['inverse'][0]} | {paper.CASE2['wr']['inverse'][1]} | ≤ 3.9 % | ≤ 3.9 % | |"]
+    c2 = m["cases"]["case2"]["methods"]
+    s = next(iter(c2.values()))["summary"]
+    lines.append(f"| ours, truth | {s.get('ps_true_min', float('nan')) / 1e3:.1f} | "
+                 f"{s.get('ps_true_max', float('nan')) / 1e3:.1f} | {s['wr_true_min'] / 1e3:.1f} | "
+                 f"{s['wr_true_max'] / 1e3:.1f} | | | |")
+    for name in methods:
+        s = c2[name]["summary"]
+        ps = (f"{s['ps_pred_min'] / 1e3:.1f} | {s['ps_pred_max'] / 1e3:.1f}"
+              if "ps_pred_min" in s else "– | –")
+        lines.append(f"| ours, {name} | {ps} | {s['wr_pred_min'] / 1e3:.1f} | "
+                     f"{s['wr_pred_max'] / 1e3:.1f} | "
+                     f"{100 * s.get('ps_peak_error_max', float('nan')):.2f} % | "
+                     f"{100 * s['wr_peak_error_max']:.2f} % | {100 * s['wr_th_error_max']:.1f} % |")
+    lines += ["", "Secondary-suspension forces, worst peak error over the four nests:", "",
+              "| method | Case 1 SS | Case 2 SS |", "|---|---|---|"]
+    for name in methods:
+        a = c1[name]["summary"].get("ss_peak_error_max")
+        b = c2[name]["summary"].get("ss_peak_error_max")
+        lines.append(f"| {name} | {_pct(a)} | {_pct(b)} |")
+    lines += ["", f"![accelerations]({figs['fig5']})", "", f"![SS forces]({figs['fig6']})", "",
+              f"![PS and WR forces]({figs['fig7']})", "",
+              "## Table 1: maximum wheel unloading on Class 3 track", ""]
+    t = m["table1"]
+    speeds = t["speeds_kmh"]
+    head = "| speed km/h | " + " | ".join(f"{v:g}" for v in speeds) + " | average |"
+    lines += [head, "|---" * (len(speeds) + 2) + "|"]
+    p = paper.TABLE1
+    lines.append("| paper: simulated WU % | " + " | ".join(f"{x:g}" for x in p["sim_wu_pct"]) + " | |")
+    lines.append("| paper: predicted WU % | " + " | ".join(f"{x:g}" for x in p["pred_wu_pct"]) + " | |")
+    lines.append("| paper: error % | " + " | ".join(f"{x:g}" for x in p["error_pct"])
+                 + f" | {p['error_avg_pct']:g} |")
+    lines.append("| ours: truth WU % | " + " | ".join(f"{100 * x:.1f}" for x in t["sim_wu"]) + " | |")
+    for name, tab in t["methods"].items():
+        rows = [tab["rows"][f"{v:g}"] for v in speeds]
+        lines.append(f"| ours: {name} WU % | " + " | ".join(f"{100 * r['pred_wu']:.1f}" for r in rows) + " | |")
+        lines.append(f"| ours: {name} error % | " + " | ".join(f"{100 * r['error']:.1f}" for r in rows)
+                     + f" | {100 * tab['error_avg']:.1f} |")
+    lines += ["", f"![Table 1]({figs['table1']})", "", f"![spectra and 60 km/h]({figs['fig9']})",
+              "", "Every number above is in `metrics.json`; the run files (truth, measured "
+              "inputs, predictions) are in `runs/`.", ""]
+    return "\n".join(lines)
