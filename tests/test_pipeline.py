@@ -1,0 +1,51 @@
+"""The pipeline hands the inverse only what a wagon in service gives, and a reproduction is
+written whole or not at all."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenarios.signals import Signals
+from validation import reproduce as rep
+from validation.pipeline import measured_inputs, nominal_wagon
+from scenarios.runs import parse_run
+
+
+def test_inverse_inputs_hold_no_true_force_and_no_truth_metadata():
+    t = np.arange(10) / 1000.0
+    df = pd.DataFrame({"time": t, "acc_carbody_z_b1l": t, "track_z_w1l": t,
+                       "force_wr_z_w1l": t, "force_ss_z_b1l": t})
+    s = Signals(df, {"speed_kmh": 60.0, "load": "loaded", "wagon": {"x": 1}, "config": {}})
+    inp = measured_inputs(s)
+    assert inp.columns == ["time", "acc_carbody_z_b1l", "track_z_w1l"]
+    assert set(inp.meta) == {"speed_kmh", "load"}
+
+
+def test_inverse_gets_the_nominal_wagon_not_the_varied_one():
+    run = parse_run({"wagon": {"load": "empty", "scales": {"nest_vertical_stiffness": 1.2}}})
+    assert run.build_wagon().nest_vertical_stiffness == pytest.approx(1.2 * 4.36e6)
+    nom = nominal_wagon(run)
+    assert nom.nest_vertical_stiffness == 4.36e6 and nom.load == "empty"
+
+
+def test_reproduction_plan_is_the_papers():
+    jobs = rep.plan(quick=True, methods=("simplified",))
+    labels = [j.label for j in jobs]
+    assert labels[:2] == ["case1", "case2"]
+    assert labels[2:] == [f"table1@{v}" for v in (10, 20, 30, 40, 50, 60, 70, 80)]
+    assert all(j.run["track"]["length_m"] == rep.QUICK_TRACK_LENGTH_M for j in jobs[2:])
+    assert {j.run["track"]["seed"] for j in jobs[2:]} == {3}
+
+
+def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeypatch):
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "report.md").write_text("previous")
+
+    def boom(job):
+        raise RuntimeError("simulated failure")
+
+    monkeypatch.setattr(rep, "run_job", boom)
+    with pytest.raises(RuntimeError):
+        rep.reproduce(out, quick=True, workers=1, progress=False)
+    assert (out / "report.md").read_text() == "previous"
+    assert [p.name for p in tmp_path.iterdir()] == ["results"]
