@@ -35,10 +35,22 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal rights
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def make_dir_like_mkdir(path: str | Path) -> None:
+    """Give a folder made by ``tempfile.mkdtemp`` (0700) the rights ``mkdir`` would give."""
+    os.chmod(path, 0o777 & ~_umask())
 
 
 def write_toml_atomic(path: str | Path, data: dict[str, Any]) -> None:

@@ -128,8 +128,12 @@ class TabulatedTrack(Track):
     right: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(2))
     lateral: np.ndarray | None = field(repr=False, default=None)
     name: str = "tabulated"
+    interpolation: str = "linear"   # "linear" or "cubic" (C2 spline: no curvature kinks)
 
     def __post_init__(self):
+        if self.interpolation not in ("linear", "cubic"):
+            raise ScenarioError(f"track.interpolation = {self.interpolation!r}: must be "
+                                "'linear' or 'cubic'")
         d = np.asarray(self.distance, dtype=float)
         for nm, arr in (("distance", d), ("left", self.left), ("right", self.right)):
             arr = np.asarray(arr, dtype=float)
@@ -147,15 +151,26 @@ class TabulatedTrack(Track):
             raise ScenarioError(f"{self.name}: distance must increase strictly; row {i + 1} "
                                 f"({d[i + 1]} m) follows {d[i]} m")
 
-    def heights(self, s):
+    def _interp(self, s, values: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
-        return (np.interp(s, self.distance, self.left, left=0.0, right=0.0),
-                np.interp(s, self.distance, self.right, left=0.0, right=0.0))
+        if self.interpolation == "linear":
+            return np.interp(s, self.distance, values, left=0.0, right=0.0)
+        from scipy.interpolate import CubicSpline
+
+        key = id(values)
+        cache = self.__dict__.setdefault("_splines", {})
+        if key not in cache:
+            cache[key] = CubicSpline(self.distance, values, bc_type="clamped")
+        inside = (s >= self.distance[0]) & (s <= self.distance[-1])
+        return np.where(inside, cache[key](np.clip(s, self.distance[0], self.distance[-1])), 0.0)
+
+    def heights(self, s):
+        return self._interp(s, self.left), self._interp(s, self.right)
 
     def alignment(self, s):
         if self.lateral is None:
             return super().alignment(s)
-        return np.interp(np.asarray(s, dtype=float), self.distance, self.lateral, 0.0, 0.0)
+        return self._interp(s, self.lateral)
 
     @property
     def extent(self):
@@ -196,7 +211,11 @@ def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:
 
 @dataclass(frozen=True)
 class RandomTrack(TabulatedTrack):
-    """Random track from an FRA class spectrum, reproducible from a seed."""
+    """Random track from an FRA class spectrum, reproducible from a seed.
+
+    Interpolated with a C2 cubic spline: linear interpolation of a 0.25 m grid would put a
+    curvature impulse under the wheel every 0.25 m, a tone (67 Hz at 60 km/h) that excites the
+    wheelset on its contact stiffness and is no part of the spectrum."""
 
     fra_class: int = 3
     seed: int = 0
@@ -237,4 +256,4 @@ def fra_track(fra_class: int = 3, length: float = 500.0, seed: int = 0, start: f
     return RandomTrack(distance=x + start, left=left, right=right,
                        lateral=None if lateral is None else lateral * ramp,
                        name=f"FRA class {fra_class} (seed {seed})", fra_class=fra_class,
-                       seed=seed)
+                       seed=seed, interpolation="cubic")

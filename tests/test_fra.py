@@ -73,3 +73,13 @@ def test_track_starts_and_ends_level():
 def test_bad_random_track_is_an_error(kwargs, field):
     with pytest.raises(ScenarioError, match=field):
         fra_track(**kwargs)
+
+
+def test_random_track_is_smooth_between_grid_points():
+    t = fra_track(3, length=200, seed=1, taper=0.0)
+    s = np.linspace(60.0, 120.0, 24001)
+    left, _ = t.heights(s)
+    np.testing.assert_allclose(t.heights(t.distance[200:210])[0], t.left[200:210], atol=1e-12)
+    curvature = np.diff(left, 2) / (s[1] - s[0]) ** 2
+    # a C2 spline has continuous curvature: no jump between neighbouring samples
+    assert np.max(np.abs(np.diff(curvature))) < 0.02 * np.max(np.abs(curvature))

@@ -56,30 +56,67 @@ def fig5_accelerations(path: Path, runs: dict[str, dict]) -> Path:
     return save(fig, path)
 
 
-def _true_vs_pred(path: Path, runs: dict[str, dict], panels, methods) -> Path:
-    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.0 * len(panels)), squeeze=False)
-    for ax, (name, group, title) in zip(axes[:, 0], panels):
+def _side_filter(name: str):
+    """Case 1 is symmetric: like the paper, show the right side only."""
+    return (lambda c: c.endswith("r")) if name == "case1" else (lambda c: True)
+
+
+def _force_axis(ax, s: Signals, chans, title, styles="-"):
+    for c in chans:
+        ax.plot(s.time, s[c] * KN, styles, lw=1, label=c.rsplit("_", 1)[1])
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [kN]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=4)
+
+
+def _true_vs_pred(path: Path, runs: dict[str, dict], panels, method: str) -> Path:
+    """Paper layout: a row per panel, the truth on the left, ``method``'s prediction on the
+    right, same axis limits."""
+    fig, axes = plt.subplots(len(panels), 2, figsize=(12, 3.2 * len(panels)), squeeze=False)
+    letters = iter("abcdefgh")
+    for row, (name, group, what) in enumerate(panels):
         truth = _load(runs[name], "truth")
-        preds = {m: _load(runs[name], m) for m in methods if m in runs[name]}
-        chans = [c for c in truth.columns if c.startswith(f"force_{group}_z_")]
-        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        for i, c in enumerate(chans):
-            col = colours[i % len(colours)]
-            ax.plot(truth.time, truth[c] * KN, "-", color=col, lw=1.2,
-                    label=f"{c.rsplit('_', 1)[1]} true")
-            for m, style in zip(preds, ("--", ":", "-.")):
-                if c in preds[m]:
-                    ax.plot(preds[m].time, preds[m][c] * KN, style, color=col, lw=1,
-                            label=f"{c.rsplit('_', 1)[1]} {m}")
-        ax.set_title(title, fontsize=9)
+        pred = _load(runs[name], method)
+        keep = _side_filter(name)
+        chans = [c for c in truth.columns if c.startswith(f"force_{group}_z_") and keep(c)
+                 and c in pred]
+        _force_axis(axes[row, 0], truth, chans, f"({next(letters)}) truth: {what}, {name}")
+        _force_axis(axes[row, 1], pred, chans, f"({next(letters)}) {method}: {what}, {name}")
+        lo = min(min(truth[c].min(), pred[c].min()) for c in chans) * KN
+        hi = max(max(truth[c].max(), pred[c].max()) for c in chans) * KN
+        pad = 0.05 * (hi - lo + 1e-9)
+        for ax in axes[row]:
+            ax.set_ylim(lo - pad, hi + pad)
+    return save(fig, path)
+
+
+def fig_methods(path: Path, runs: dict[str, dict], methods) -> Path:
+    """Every method against the truth on the most unloaded wheel of each case."""
+    names = [n for n in ("case1", "case2") if n in runs]
+    fig, axes = plt.subplots(len(names), 1, figsize=(10, 3.4 * len(names)), squeeze=False)
+    for ax, name in zip(axes[:, 0], names):
+        truth = _load(runs[name], "truth")
+        wr = [c for c in truth.columns if c.startswith("force_wr_z_")]
+        c = min(wr, key=lambda x: truth[x].min())
+        ax.plot(truth.time, truth[c] * KN, "k-", lw=1.6, label="truth")
+        for m in methods:
+            if m in runs[name]:
+                p = _load(runs[name], m)
+                ax.plot(p.time, p[c] * KN, lw=1, label=m)
+        ax.set_title(f"{name}: wheel load of {c.rsplit('_', 1)[1]} (most unloaded), every method",
+                     fontsize=9)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("force [kN]")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6, ncol=4)
+        ax.legend(fontsize=7, ncol=len(methods) + 1)
     return save(fig, path)
 
 
 def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
+    """(a) the FRA Class 3 spectra and the realisation's Welch PSD; (b) at 60 km/h, 3 s around
+    the deepest unloading of the most unloaded wheel, the truth and every method."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     ax = axes[0]
     base = load_sweep("table1").base
@@ -98,6 +135,9 @@ def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
         keep = n > 0
         ax.loglog(2 * np.pi * n[keep], p[keep] / (2 * np.pi) * 1e4, ".", ms=3,
                   label=f"realisation {comp}")
+    band = fra.fra_psd(omega, base.track.fra_class, "vertical") * 1e4
+    ax.set_xlim(omega[0] * 0.8, omega[-1] * 1.25)
+    ax.set_ylim(band.min() * 1e-2, band.max() * 10)
     ax.set_xlabel("wavenumber Ω [rad/m]")
     ax.set_ylabel("PSD [cm²/(rad/m)]")
     ax.set_title("(a) track geometry spectra", fontsize=9)
@@ -107,11 +147,16 @@ def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
     ax = axes[1]
     if key:
         truth = _load(runs[key], "truth")
-        ax.plot(truth.time, truth["force_wr_z_w1l"] * KN, "-", lw=1, label="w1l true")
-        for m, style in zip(methods, ("--", ":")):
+        wr = [c for c in truth.columns if c.startswith("force_wr_z_")]
+        c = min(wr, key=lambda x: truth[x].min())
+        i = int(np.argmin(truth[c]))
+        win = (truth.time > truth.time[i] - 1.5) & (truth.time < truth.time[i] + 1.5)
+        ax.plot(truth.time[win], truth[c][win] * KN, "k-", lw=1.6, label=f"{c[-3:]} truth")
+        for m in methods:
             if m in runs[key]:
                 p = _load(runs[key], m)
-                ax.plot(p.time, p["force_wr_z_w1l"] * KN, style, lw=1, label=f"w1l {m}")
+                w = (p.time > truth.time[i] - 1.5) & (p.time < truth.time[i] + 1.5)
+                ax.plot(p.time[w], p[c][w] * KN, lw=1, label=f"{c[-3:]} {m}")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("wheel load [kN]")
         ax.legend(fontsize=7)
@@ -146,12 +191,12 @@ def write_report(out: Path, m: dict, results) -> Path:
         "fig4": fig4_tracks(out / "fig4_track_defects.png").name,
         "fig5": fig5_accelerations(out / "fig5_accelerations.png", runs).name,
         "fig6": _true_vs_pred(out / "fig6_ss_forces.png", runs,
-                              [("case1", "ss", "(a, b) SS forces, Case 1"),
-                               ("case2", "ss", "(c, d) SS forces, Case 2")], methods).name,
+                              [("case1", "ss", "SS forces"), ("case2", "ss", "SS forces")],
+                              methods[0]).name,
         "fig7": _true_vs_pred(out / "fig7_ps_wr_forces.png", runs,
-                              [("case1", "wr", "(a, b) WR forces, Case 1"),
-                               ("case2", "ps", "(c, d) PS forces, Case 2"),
-                               ("case2", "wr", "(e, f) WR forces, Case 2")], methods).name,
+                              [("case1", "wr", "WR forces"), ("case2", "ps", "PS forces"),
+                               ("case2", "wr", "WR forces")], methods[0]).name,
+        "methods": fig_methods(out / "fig_methods.png", runs, methods).name,
         "fig9": fig9_spectra_and_60kmh(out / "fig9_spectra_60kmh.png", runs, methods).name,
         "table1": fig_table1(out / "fig_table1_wheel_unloading.png", m).name,
     }
@@ -231,6 +276,7 @@ def render(m: dict, figs: dict[str, str]) -> str:
         lines.append(f"| {name} | {_pct(a)} | {_pct(b)} |")
     lines += ["", f"![accelerations]({figs['fig5']})", "", f"![SS forces]({figs['fig6']})", "",
               f"![PS and WR forces]({figs['fig7']})", "",
+              f"![every method]({figs['methods']})", "",
               "## Table 1: maximum wheel unloading on Class 3 track", ""]
     t = m["table1"]
     speeds = t["speeds_kmh"]

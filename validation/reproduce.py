@@ -17,7 +17,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from scenarios.runs import load_run, load_sweep
-from scenarios.tomlio import atomic_write_bytes
+from scenarios.tomlio import atomic_write_bytes, make_dir_like_mkdir
 from validation import engine, metrics, paper
 from validation.pipeline import METHODS, Job, JobResult, job_for, run_job
 
@@ -33,26 +33,38 @@ def code_version() -> str:
         return "0.1.0+source"
 
 
-def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None) -> list[Job]:
-    """The jobs of a reproduction: case1, case2, then the Table 1 speeds."""
+FIGURE_SPEED_KMH = 60.0
+"""The Table 1 speed whose time histories the report plots (the paper's Fig. 9(b))."""
+
+
+def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None,
+         keep_runs: bool = False) -> list[Job]:
+    """The jobs of a reproduction: case1, case2, then the Table 1 speeds.
+
+    Run files (truth, measured inputs, predictions) are kept for the runs the figures need;
+    ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep).
+    """
     jobs = [job_for(load_run(name), methods, runs_dir, label=name) for name in ("case1", "case2")]
     sweep = load_sweep("table1")
     for point, run in sweep.runs():
         if quick:
             run = run.with_changes(**{"track.length_m": QUICK_TRACK_LENGTH_M})
-        jobs.append(job_for(run, methods, runs_dir, label=f"table1@{run.speed_kmh:g}"))
+        keep = keep_runs or run.speed_kmh == FIGURE_SPEED_KMH
+        jobs.append(job_for(run, methods, runs_dir if keep else None,
+                            label=f"table1@{run.speed_kmh:g}"))
     return jobs
 
 
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
-              methods=METHODS, progress: bool | None = None) -> dict:
+              methods=METHODS, progress: bool | None = None, keep_runs: bool = False) -> dict:
     """Run the reproduction into ``out``; return the metrics."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
+    make_dir_like_mkdir(stage)
     try:
         t0 = time.perf_counter()
-        jobs = plan(quick, methods, str(stage / "runs"))
+        jobs = plan(quick, methods, str(stage / "runs"), keep_runs)
         results: dict[str, JobResult] = {}
         for i, res in engine.map_unordered(run_job, jobs, workers=workers, desc="reproduce",
                                            progress=progress):

@@ -19,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="shorter Table 1 track (for CI): about 2 minutes on 2 cores")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
+    p.add_argument("--keep-runs", action="store_true",
+                   help="keep every run's files in OUT/runs (default: those the figures need)")
     p.add_argument("--methods", default=",".join(METHODS),
                    help=f"comma-separated inverse methods (default {','.join(METHODS)})")
     p.set_defaults(func=run)
@@ -40,7 +42,8 @@ def run(args) -> int:
         if bad:
             raise ScenarioError(f"--methods: unknown method {bad[0]!r}; known: {sorted(known)}")
     t0 = time.perf_counter()
-    m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods)
+    m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
+                  keep_runs=args.keep_runs)
     print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
     for name in ("case1", "case2"):
         for meth, v in m["cases"][name]["methods"].items():
