@@ -1,0 +1,276 @@
+"""``invert(signals, method=...)``: measured accelerations (+ speed, nominal wagon, rail heights)
+to predicted SS, PS and WR forces on the input's time base.
+
+Methods (see each module for the physics):
+
+========================  =====================================  ===============================
+method                    SS forces                              PS and WR forces
+========================  =====================================  ===============================
+``full2d`` (paper)        Kelvin–Voigt from double integration,  28-DoF sideframe + wheelset
+                          viscous wedge c_eq                     model, Zhai (or Newmark)
+``simplified`` (paper)    eq. (13) from the car-body acc. alone  3-DoF vertical chains (Fig. 8)
+``rigidbody`` (ours)      Newton–Euler of the rigid car body;    28-DoF model as ``full2d``
+                          warp from Kelvin–Voigt, Coulomb wedge
+``equilibrium`` (ours)    as ``rigidbody``                       sideframe and wheelset
+                                                                 Newton–Euler with the axlebox
+                                                                 accelerations, no integration
+========================  =====================================  ===============================
+
+Everything is checked before any work: the method and options, the speed, the time base and its
+rate, every column the method needs (missing or non-finite columns are named).
+"""
+from __future__ import annotations
+
+import logging
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.signals import Signals
+from scenarios.wagon import LOAD_STATES, WagonParameters
+
+from . import bogie, equilibrium, secondary, simplified
+from .integration import LONGEST_WAVELENGTH_M, drift_cutoff_hz
+
+log = logging.getLogger(__name__)
+
+METHODS = ("full2d", "simplified", "rigidbody", "equilibrium")
+
+MIN_RATE_HZ = 200.0
+"""Lowest input sample rate [Hz] accepted: the inputs are interpolated (cubic) to the internal
+step, and a 1.5 m rail wavelength (the shortest of the FRA band) at 80 km/h is 15 Hz; the wheel
+loads respond up to the sideframe and wheelset modes (tens of Hz)."""
+
+_REQUIRED = {
+    "full2d": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.TRACK_Z),
+    "simplified": (ch.ACC_CARBODY_Z, ch.TRACK_Z),
+    "rigidbody": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.TRACK_Z),
+    "equilibrium": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.ACC_AXLEBOX_Z),
+}
+_LATERAL = {
+    "full2d": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
+    "simplified": (),
+    "rigidbody": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
+    "equilibrium": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
+}
+
+OPTIONS = {
+    # name: (default, what)
+    "integrator": ("zhai", "bogie model integrator: 'zhai' (explicit) or 'newmark' (implicit)"),
+    "step": (None, "largest internal step [s] (default 3.5e-5 zhai, 1e-3 newmark)"),
+    "drift": ("highpass", "drift control of the double integration: 'highpass' or 'none'"),
+    "longest_wavelength_m": (LONGEST_WAVELENGTH_M, "longest track wavelength kept [m]"),
+    "ss_damping": (None, "wedge model: 'viscous' (default full2d) or 'coulomb' (default ours)"),
+    "c_eq": (None, "equivalent viscous damping of a nest [N s/m] (default: energy balance)"),
+    "scheme": ("newmark", "double-integration scheme: 'newmark' or 'zhai'"),
+    "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
+    "creep": (True, "include creep forces in the 28-DoF model"),
+    "lateral": (True, "use the lateral accelerations when all of them are present"),
+}
+
+
+@dataclass
+class InverseResult:
+    """Predicted forces and what the method did.
+
+    Attributes
+    ----------
+    forces : Signals  ``time`` + ``force_ss_z_*``, ``force_ps_z_*``, ``force_wr_z_*`` (and
+        lateral ones where the method gives them) [N], on the input's time base
+    info : dict  method, load, speed, steps, filters and cut-offs, wedge damping, warnings,
+        wall time
+    """
+
+    forces: Signals
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def method(self) -> str:
+        return self.info["method"]
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.info.get("warnings", [])
+
+
+def _resolve_wagon(signals: Signals, wagon: WagonParameters | None, warnings: list[str]):
+    meta_load = signals.meta.get("load")
+    if meta_load is not None and meta_load not in LOAD_STATES:
+        raise ScenarioError(f"metadata load = {meta_load!r}: must be one of {LOAD_STATES}")
+    if wagon is None:
+        return WagonParameters(load=meta_load or "loaded")
+    if not isinstance(wagon, WagonParameters):
+        raise ScenarioError(f"wagon = {wagon!r}: must be a WagonParameters")
+    if meta_load is not None and meta_load != wagon.load:
+        warnings.append(f"metadata load {meta_load!r} differs from wagon.load {wagon.load!r}: "
+                        "using the wagon's")
+    return wagon
+
+
+def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, float, float, bool]:
+    """Validate everything before any work; return (options, dt [s], speed [m/s], lateral)."""
+    if not isinstance(signals, Signals):
+        raise SignalError(f"signals = {type(signals).__name__}: must be a Signals table")
+    if method not in METHODS:
+        raise ScenarioError(f"method = {method!r}: unknown; choose one of {', '.join(METHODS)}")
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise ScenarioError(f"option {unknown[0]!r}: unknown; known options: "
+                            f"{', '.join(sorted(OPTIONS))}")
+    opts = {k: v for k, (v, _) in OPTIONS.items()}
+    opts.update(options)
+    if opts["integrator"] not in bogie.INTEGRATORS:
+        raise ScenarioError(f"integrator = {opts['integrator']!r}: must be one of "
+                            f"{bogie.INTEGRATORS}")
+    if opts["drift"] not in ("highpass", "none"):
+        raise ScenarioError(f"drift = {opts['drift']!r}: must be 'highpass' or 'none'")
+    if opts["ss_damping"] not in (None,) + secondary.DAMPING_MODELS:
+        raise ScenarioError(f"ss_damping = {opts['ss_damping']!r}: must be one of "
+                            f"{secondary.DAMPING_MODELS}")
+    if opts["step"] is not None and not (isinstance(opts["step"], (int, float))
+                                         and opts["step"] > 0):
+        raise ScenarioError(f"step = {opts['step']!r}: must be a number > 0 [s]")
+    if not (isinstance(opts["longest_wavelength_m"], (int, float))
+            and opts["longest_wavelength_m"] > 0):
+        raise ScenarioError(f"longest_wavelength_m = {opts['longest_wavelength_m']!r}: "
+                            "must be > 0")
+    if opts["c_eq"] is not None and not (isinstance(opts["c_eq"], (int, float))
+                                         and opts["c_eq"] >= 0):
+        raise ScenarioError(f"c_eq = {opts['c_eq']!r}: must be a number >= 0 [N s/m]")
+    speed_ms = signals.speed_kmh / 3.6
+    dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
+    for group in _REQUIRED[method]:
+        signals.require(group)
+    lateral = False
+    if opts["lateral"] and _LATERAL[method]:
+        names = [n for g in _LATERAL[method] for n in g]
+        if all(n in signals for n in names):
+            signals.require(names)
+            lateral = True
+    return opts, dt, speed_ms, lateral
+
+
+def _matrix(signals: Signals, names) -> np.ndarray:
+    return np.column_stack([signals[n] for n in names])
+
+
+def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
+           **options) -> InverseResult:
+    """Predict the SS, PS and WR forces of a run from its accelerations.
+
+    Parameters
+    ----------
+    signals : Signals  ``time`` [s, uniform, ≥ 200 Hz], accelerations [m/s², gravity not
+        included], ``track_z_w*`` [m] for the methods that use the rail heights, ``speed_kmh``
+        (metadata or column) [km/h, > 0]; optional ``load`` metadata ("loaded" | "empty")
+    method : str  "full2d" | "simplified" | "rigidbody" | "equilibrium"
+    wagon : WagonParameters or None  Nominal wagon; default from ``signals.meta["load"]``
+        (loaded if absent)
+    **options : see ``OPTIONS`` (integrator, step [s], drift, longest_wavelength_m, ss_damping,
+        c_eq [N s/m], scheme, eq13_static, creep, lateral)
+
+    Returns
+    -------
+    InverseResult
+    """
+    warnings: list[str] = []
+    opts, dt, speed_ms, lateral = check_inputs(signals, method, options)
+    wagon = _resolve_wagon(signals, wagon, warnings)
+    t0 = _time.perf_counter()
+    info: dict[str, Any] = {"method": method, "load": wagon.load, "speed_kmh": speed_ms * 3.6,
+                            "input_step_s": dt, "lateral": lateral}
+    if _LATERAL[method] and not lateral:
+        warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
+                        "taken as zero")
+    cutoff = None
+    if opts["drift"] == "highpass":
+        cutoff = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opts["longest_wavelength_m"])
+    info["drift"] = opts["drift"]
+    info["highpass_cutoff_hz"] = cutoff
+    acc_cz = _matrix(signals, ch.ACC_CARBODY_Z)
+    acc_cy = _matrix(signals, ch.ACC_CARBODY_Y) if lateral else None
+    acc_sy = _matrix(signals, ch.ACC_SIDEFRAME_Y) if lateral else None
+    cols: dict[str, np.ndarray] = {}
+
+    # --- step 1: the nest forces --------------------------------------------------------------
+    if method == "simplified":
+        fss_z = secondary.eq13(acc_cz, wagon, opts["eq13_static"])
+        fss_y = None
+        info["ss_model"] = f"eq13 (static: {opts['eq13_static']})"
+        info["equivalent_mass_kg"] = wagon.equivalent_mass
+        if opts["eq13_static"] == "paper":
+            f13 = 0.5 * wagon.equivalent_mass * wagon.gravity
+            warnings.append(f"eq. (13) as printed gives a static nest force {f13 / 1e3:.1f} kN, "
+                            f"not the static nest load {wagon.static_nest_load / 1e3:.1f} kN "
+                            f"({100 * (f13 / wagon.static_nest_load - 1):+.1f} %)")
+    else:
+        damping = opts["ss_damping"] or ("viscous" if method == "full2d" else "coulomb")
+        kv = secondary.kelvin_voigt(acc_cz, _matrix(signals, ch.ACC_SIDEFRAME_Z), dt, wagon,
+                                    cutoff, damping, opts["c_eq"], opts["scheme"], acc_cy, acc_sy)
+        info.update(ss_damping=damping, ss_stiffness_n_m=kv["k"], scheme=opts["scheme"])
+        if damping == "viscous":
+            info["wedge_c_eq_n_s_m"] = kv["c_eq"]
+        if method == "full2d":
+            fss_z, fss_y = kv["z"], kv["y"]
+            info["ss_model"] = "kelvin_voigt"
+        else:
+            rb = secondary.rigid_body(acc_cz, wagon, warp=secondary.warp_of(kv["z"]),
+                                      acc_carbody_y=acc_cy)
+            fss_z = rb["z"]
+            fss_y = rb["y"] if lateral else None
+            info["ss_model"] = "rigid_body (warp from kelvin_voigt)"
+    for m, name in enumerate(ch.FORCE_SS_Z):
+        cols[name] = fss_z[:, m]
+    if fss_y is not None:
+        for m, name in enumerate(ch.FORCE_SS_Y):
+            cols[name] = fss_y[:, m]
+
+    # --- steps 2-3: the bogies ------------------------------------------------------------------
+    if method == "simplified":
+        ps, wr, sinfo = simplified.simulate_chains(fss_z, _matrix(signals, ch.TRACK_Z), dt, wagon)
+        info.update({f"bogie_{k}": v for k, v in sinfo.items()})
+        info["bogie_model"] = "3-DoF vertical chains (car body M_e, half sideframe, half wheelset)"
+        groups = {ch.FORCE_PS_Z: ps, ch.FORCE_WR_Z: wr}
+    elif method == "equilibrium":
+        eq = equilibrium.bogie_equilibrium(fss_z, _matrix(signals, ch.ACC_SIDEFRAME_Z),
+                                           _matrix(signals, ch.ACC_AXLEBOX_Z), wagon, fss_y,
+                                           acc_sy)
+        info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
+        groups = {ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
+        if lateral:
+            groups.update({ch.FORCE_PS_Y: eq["ps_y"], ch.FORCE_WR_Y: eq["wr_y"]})
+    else:
+        n = fss_z.shape[0]
+        x_in = np.zeros((n, bogie.N_IN))
+        x_in[:, :4] = fss_z
+        if fss_y is not None:
+            x_in[:, 4:8] = fss_y
+        x_in[:, 8:] = _matrix(signals, ch.TRACK_Z)
+        rec, binfo = bogie.simulate_bogies(x_in, dt, wagon, speed_ms, opts["integrator"],
+                                           opts["step"], bool(opts["creep"]))
+        info.update({f"bogie_{k}": v for k, v in binfo.items()})
+        info["bogie_model"] = "28-DoF sideframes + wheelsets, eqs. (1)-(11)"
+        groups = {ch.FORCE_PS_Z: rec[:, 0:8], ch.FORCE_PS_Y: rec[:, 8:16],
+                  ch.FORCE_WR_Z: rec[:, 16:24], ch.FORCE_WR_Y: rec[:, 24:32]}
+    for names, arr in groups.items():
+        for m, name in enumerate(names):
+            cols[name] = arr[:, m]
+    wr_min = min(float(cols[n].min()) for n in ch.FORCE_WR_Z)
+    if wr_min <= 0:
+        warnings.append(f"a wheel unloads completely (minimum predicted wheel load "
+                        f"{wr_min:.0f} N)")
+    info["warnings"] = warnings
+    info["wall_s"] = _time.perf_counter() - t0
+    for w in warnings:
+        log.warning(w)
+    data = pd.DataFrame({"time": signals.time, **cols})
+    meta = {k: v for k, v in signals.meta.items()}
+    meta.update({"inverse_method": method, "load": wagon.load,
+                 "speed_kmh": speed_ms * 3.6,
+                 "inverse_info": {k: v for k, v in info.items() if k != "warnings"}})
+    return InverseResult(Signals(data, meta), info)

@@ -1,0 +1,385 @@
+"""The paper's 28-DoF sideframe and wheelset model (equations (1)–(11)), driven by the spring-nest
+(SS) forces and the rail heights, solved with Zhai's explicit method or implicit Newmark-β.
+
+Degrees of freedom, from static equilibrium, SI, axes x forward, y left, z up (``wagon-data.md``):
+
+- 4 sideframes (bogie i = 1, 2; side l = +y, r = −y): lateral v, vertical w, pitch θ (about y;
+  a point x ahead of the centre moves by −x θ),
+- 4 wheelsets (i, j = front, rear): lateral v, vertical w, roll φ (about x; the left side rises by
+  y φ), yaw ψ (about z).
+
+Elements:
+
+- primary suspension per axlebox (at x = ±L_w, y = ±y_sf): Kelvin–Voigt vertically
+  (k_pz, c_pz), springs laterally (k_py) and longitudinally (k_px, at the height H = r0 − z_sf
+  of the axle above the sideframe centre, which gives the H_wSf term of eq. (1));
+- Hertz contact, eq. (5): Q = C_H δ^{3/2}, δ = δ0 + μ(x) − (w ± B φ), zero when the wheel lifts;
+  δ0 is the static compression at the nominal wheel load, μ the rail height under the wheel;
+- Kalker linear creep, eq. (6), coefficients scaled by (Q/Q0)^{2/3} (``wagon-data.md``), with the
+  Johnson–Vermeulen saturation, eqs. (7)–(10);
+- wheelset gyroscopic moments ± J_spin (V/r0) (φ̇, ψ̇) of eq. (4) (the paper writes J_Wx; the spin
+  inertia of a wheelset is about its axle, the y axis: J_Wy = 98.5 kg m², Appendix 1);
+- the SS forces act on each sideframe centre: vertical (compression +, so they push the sideframe
+  down), lateral (the force of the nest on the bolster, so −F on the sideframe); gravity on every
+  body.
+
+Recorded per wheel (w1l, w1r, …, w4r): the primary vertical force (compression +), the primary
+lateral force on the sideframe (+y), the wheel load Q and the lateral creep force on the wheel
+(+y).
+
+Limits: no sideframe roll or yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
+spin creep ignored (as in the paper); the primary lateral and longitudinal springs are linear.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from scenarios.errors import ScenarioError
+from scenarios.wagon import WagonParameters
+
+from .integration import substeps
+
+NDOF = 28
+N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
+N_REC = 32     # records: PS z (8), PS y (8), WR z (8), WR y (8)
+
+# parameter vector layout
+(P_MSF, P_JSF, P_MW, P_JWX, P_JWSPIN, P_JWZ, P_LW, P_YP, P_B, P_R0, P_H, P_KPZ, P_CPZ, P_KPY,
+ P_KPX, P_FP0, P_CH, P_DELTA0, P_Q0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP) = range(26)
+N_PAR = 26
+
+
+def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True) -> np.ndarray:
+    """The model's parameter vector from the nominal wagon (``scenarios.wagon``).
+
+    Parameters
+    ----------
+    wagon : WagonParameters  Nominal parameter set
+    speed_ms : float  Wagon speed V [m/s]
+    creep : bool  Include creep forces (False: vertical-only checks)
+    """
+    p = np.zeros(N_PAR)
+    p[P_MSF] = wagon.sideframe.mass
+    p[P_JSF] = wagon.sideframe.iyy
+    p[P_MW] = wagon.wheelset.mass
+    p[P_JWX] = wagon.wheelset.ixx
+    p[P_JWSPIN] = wagon.wheelset.iyy
+    p[P_JWZ] = wagon.wheelset.izz
+    p[P_LW] = wagon.half_wheelbase
+    p[P_YP] = wagon.sideframe_y
+    p[P_B] = wagon.contact_half_distance
+    p[P_R0] = wagon.wheel_radius
+    p[P_H] = wagon.wheel_radius - wagon.sideframe.z
+    p[P_KPZ] = wagon.primary_vertical_stiffness
+    p[P_CPZ] = wagon.primary_vertical_damping
+    p[P_KPY] = wagon.primary_lateral_stiffness
+    p[P_KPX] = wagon.primary_longitudinal_stiffness
+    p[P_FP0] = wagon.static_primary_load
+    p[P_CH] = wagon.hertz_coefficient
+    p[P_DELTA0] = wagon.hertz_static_compression
+    p[P_Q0] = wagon.static_wheel_load
+    p[P_FX] = wagon.creep_longitudinal
+    p[P_FY] = wagon.creep_lateral
+    p[P_MU] = wagon.friction_coefficient
+    p[P_LAMBDA] = wagon.conicity
+    p[P_V] = speed_ms
+    p[P_G] = wagon.gravity
+    p[P_CREEP] = 1.0 if creep else 0.0
+    return p
+
+
+def highest_frequency(wagon: WagonParameters) -> float:
+    """Estimate of ω_max [rad/s]: wheelset roll on the Hertz contacts and primary springs."""
+    kh = wagon.hertz_static_stiffness
+    b, yp = wagon.contact_half_distance, wagon.sideframe_y
+    kp = wagon.primary_vertical_stiffness
+    w_roll = math.sqrt((2 * kh * b * b + 2 * kp * yp * yp) / wagon.wheelset.ixx)
+    w_bounce = math.sqrt((2 * kh + 2 * kp) / wagon.wheelset.mass)
+    w_pitch = math.sqrt(2 * kp * wagon.half_wheelbase ** 2 / wagon.sideframe.iyy)
+    return max(w_roll, w_bounce, w_pitch)
+
+
+@njit(cache=True)
+def _saturate(fx, fy, ex, ey, mun):
+    """Johnson–Vermeulen saturation of the linear creep forces, eqs. (7)–(10)."""
+    fr = math.sqrt(fx * fx + fy * fy)
+    if fr <= 0.0 or mun <= 0.0:
+        return 0.0, 0.0
+    if fr <= 3.0 * mun:
+        r = fr / mun
+        fbar = mun * (r - r * r / 3.0 + r * r * r / 27.0)
+        return fx / fr * fbar, fy / fr * fbar
+    e = math.sqrt(ex * ex + ey * ey)
+    if e <= 0.0:
+        return 0.0, 0.0
+    # complete slip: the force opposes the creepage, magnitude mu_k N (eq. (10))
+    return -ex / e * mun, -ey / e * mun
+
+
+@njit(cache=True)
+def accelerations(q, qd, u, p, acc, rec):
+    """Equations of motion (1)–(4): fill ``acc`` (28) and the recorded forces ``rec`` (32).
+
+    ``u`` holds the inputs at this time: F_ss,z (4), F_ss,y (4), rail heights (8).
+    """
+    msf = p[P_MSF]; jsf = p[P_JSF]; mw = p[P_MW]; jwx = p[P_JWX]; jspin = p[P_JWSPIN]
+    jwz = p[P_JWZ]; lw = p[P_LW]; yp = p[P_YP]; bc = p[P_B]; r0 = p[P_R0]; hh = p[P_H]
+    kpz = p[P_KPZ]; cpz = p[P_CPZ]; kpy = p[P_KPY]; kpx = p[P_KPX]; fp0 = p[P_FP0]
+    ch = p[P_CH]; d0 = p[P_DELTA0]; q0 = p[P_Q0]; f33 = p[P_FX]; f11 = p[P_FY]; mu = p[P_MU]
+    lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]
+    omega = vel / r0
+    for i in range(2):
+        base = 14 * i
+        # the sideframe rows of acc first accumulate forces and moments, then are divided
+        for s in range(2):
+            nest = 2 * i + s
+            sb = base + 3 * s
+            acc[sb] = -u[4 + nest]                 # reaction of the nest's lateral force
+            acc[sb + 1] = -u[nest] - msf * g       # nest compression pushes the sideframe down
+            acc[sb + 2] = 0.0
+        for j in range(2):
+            wb = base + 6 + 4 * j
+            vw = q[wb]; ww = q[wb + 1]; phw = q[wb + 2]; psw = q[wb + 3]
+            dvw = qd[wb]; dww = qd[wb + 1]; dphw = qd[wb + 2]; dpsw = qd[wb + 3]
+            xa = lw if j == 0 else -lw
+            fwy = 0.0
+            fwz = -mw * g
+            mwx = jspin * omega * dpsw
+            mwz = -jspin * omega * dphw
+            wheelset = 2 * i + j
+            for s in range(2):
+                sgn = 1.0 if s == 0 else -1.0
+                sb = base + 3 * s
+                vs = q[sb]; ws = q[sb + 1]; th = q[sb + 2]
+                dvs = qd[sb]; dws = qd[sb + 1]; dth = qd[sb + 2]
+                # primary vertical (compression +): sideframe point minus axlebox point
+                dz = (ws - xa * th) - (ww + sgn * yp * phw)
+                ddz = (dws - xa * dth) - (dww + sgn * yp * dphw)
+                fpz = fp0 - kpz * dz - cpz * ddz
+                # primary lateral, on the sideframe (+y)
+                fpy = -kpy * (vs - vw)
+                # primary longitudinal deflection: wheelset yaw minus sideframe pitch at axle height
+                dx = (-sgn * yp * psw) - hh * th
+                fpx_sf = kpx * dx
+                acc[sb] += fpy
+                acc[sb + 1] += fpz
+                acc[sb + 2] += hh * fpx_sf - xa * fpz
+                fwz -= fpz
+                fwy -= fpy
+                mwx -= sgn * yp * fpz
+                mwz += sgn * yp * fpx_sf
+                # wheel-rail normal force, eq. (5)
+                wheel = 2 * wheelset + s
+                delta = d0 + u[8 + wheel] - (ww + sgn * bc * phw)
+                qn = ch * delta * math.sqrt(delta) if delta > 0.0 else 0.0
+                fcx = 0.0
+                fcy = 0.0
+                if creep > 0.0 and qn > 0.0:
+                    ex = -sgn * (lam * vw / r0 + bc * dpsw / vel)
+                    ey = dvw / vel - psw
+                    scale = (qn / q0) ** (2.0 / 3.0)
+                    fcx, fcy = _saturate(-f33 * scale * ex, -f11 * scale * ey, ex, ey, mu * qn)
+                fwz += qn
+                fwy += fcy
+                mwx += sgn * bc * qn + r0 * fcy
+                mwz += -sgn * bc * fcx - sgn * bc * psw * fcy
+                rec[wheel] = fpz
+                rec[8 + wheel] = fpy
+                rec[16 + wheel] = qn
+                rec[24 + wheel] = fcy
+            acc[wb] = fwy / mw
+            acc[wb + 1] = fwz / mw
+            acc[wb + 2] = mwx / jwx
+            acc[wb + 3] = mwz / jwz
+        for s in range(2):
+            sb = base + 3 * s
+            acc[sb] = acc[sb] / msf
+            acc[sb + 1] = acc[sb + 1] / msf
+            acc[sb + 2] = acc[sb + 2] / jsf
+
+
+@njit(cache=True)
+def _interp(x, pos, out):
+    """Catmull–Rom cubic interpolation of the rows of ``x`` at fractional row ``pos``."""
+    n = x.shape[0]
+    i = int(math.floor(pos))
+    if i >= n - 1:
+        i = n - 2
+    if i < 0:
+        i = 0
+    f = pos - i
+    i0 = i - 1 if i > 0 else 0
+    i3 = i + 2 if i + 2 < n else n - 1
+    for c in range(x.shape[1]):
+        p0 = x[i0, c]; p1 = x[i, c]; p2 = x[i + 1, c]; p3 = x[i3, c]
+        out[c] = p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+                                                + f * (3.0 * (p1 - p2) + p3 - p0)))
+
+
+@njit(cache=True)
+def solve_zhai(x_in, nsub, dt_in, p, psi, phi):
+    """Zhai's explicit method with ``nsub`` steps per input sample; returns records (n, 32) and
+    the final state (q, qd)."""
+    n = x_in.shape[0]
+    h = dt_in / nsub
+    q = np.zeros(NDOF); qd = np.zeros(NDOF)
+    a = np.zeros(NDOF); a_prev = np.zeros(NDOF)
+    u = np.zeros(N_IN)
+    rec = np.zeros(N_REC)
+    out = np.empty((n, N_REC))
+    _interp(x_in, 0.0, u)
+    accelerations(q, qd, u, p, a, rec)
+    out[0, :] = rec
+    first = True
+    for k in range(n - 1):
+        for m in range(nsub):
+            ps = 0.0 if first else psi
+            ph = 0.0 if first else phi
+            for d in range(NDOF):
+                qn = q[d] + h * qd[d] + (0.5 + ps) * h * h * a[d] - ps * h * h * a_prev[d]
+                qd[d] = qd[d] + (1.0 + ph) * h * a[d] - ph * h * a_prev[d]
+                q[d] = qn
+                a_prev[d] = a[d]
+            first = False
+            _interp(x_in, k + (m + 1.0) / nsub, u)
+            accelerations(q, qd, u, p, a, rec)
+        out[k + 1, :] = rec
+    return out, q, qd
+
+
+@njit(cache=True)
+def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
+    """Implicit Newmark-β (γ = ½, β = ¼) with Newton iterations on the end accelerations (the
+    Jacobian by finite differences, once per step). Returns records, final state and the largest
+    number of Newton iterations used."""
+    n = x_in.shape[0]
+    h = dt_in / nsub
+    beta = 0.25; gamma = 0.5
+    q = np.zeros(NDOF); qd = np.zeros(NDOF); a = np.zeros(NDOF)
+    an = np.zeros(NDOF); qn = np.zeros(NDOF); qdn = np.zeros(NDOF)
+    f0 = np.zeros(NDOF); f1 = np.zeros(NDOF)
+    jac = np.zeros((NDOF, NDOF))
+    u = np.zeros(N_IN)
+    rec = np.zeros(N_REC)
+    out = np.empty((n, N_REC))
+    _interp(x_in, 0.0, u)
+    accelerations(q, qd, u, p, a, rec)
+    out[0, :] = rec
+    eps = 1e-9 / (beta * h * h)
+    worst = 0
+    jinv = np.zeros((NDOF, NDOF))
+    refresh = True
+    age = 0
+    da = np.zeros(NDOF)
+    for k in range(n - 1):
+        for m in range(nsub):
+            _interp(x_in, k + (m + 1.0) / nsub, u)
+            for d in range(NDOF):
+                an[d] = a[d]
+            converged = False
+            for it in range(max_iter):
+                for d in range(NDOF):
+                    qn[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
+                    qdn[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                accelerations(qn, qdn, u, p, f0, rec)
+                if refresh:
+                    # modified Newton: the Jacobian of the residual a₊ - A(u₊(a₊), v₊(a₊)) by
+                    # finite differences, kept while it converges fast
+                    for c in range(NDOF):
+                        qn[c] += beta * h * h * eps
+                        qdn[c] += gamma * h * eps
+                        accelerations(qn, qdn, u, p, f1, rec)
+                        qn[c] -= beta * h * h * eps
+                        qdn[c] -= gamma * h * eps
+                        for r in range(NDOF):
+                            jac[r, c] = -(f1[r] - f0[r]) / eps
+                        jac[c, c] += 1.0
+                    jinv[:, :] = np.linalg.inv(jac)
+                    refresh = False
+                    age = 0
+                big = 0.0
+                for r in range(NDOF):
+                    s_ = 0.0
+                    for c in range(NDOF):
+                        s_ -= jinv[r, c] * (an[c] - f0[c])
+                    da[r] = s_
+                for d in range(NDOF):
+                    an[d] += da[d]
+                    if abs(da[d]) > big:
+                        big = abs(da[d])
+                if it + 1 > worst:
+                    worst = it + 1
+                if big * beta * h * h < tol:
+                    converged = True
+                    break
+                if it >= 3:
+                    refresh = True
+            age += 1
+            if age > 200 or not converged:
+                refresh = True
+            for d in range(NDOF):
+                q[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
+                qd[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                a[d] = an[d]
+        accelerations(q, qd, u, p, f0, rec)
+        out[k + 1, :] = rec
+    return out, q, qd, worst
+
+
+INTEGRATORS = ("zhai", "newmark")
+PAPER_STEP = 3.5e-5
+"""The paper's largest step for its explicit integration [s]."""
+NEWMARK_STEP = 1.0e-3
+"""Default step of the implicit Newmark integrator [s] (at most the input step)."""
+
+
+def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
+                    integrator: str = "zhai", step: float | None = None, creep: bool = True,
+                    newton_tol: float = 1e-13, newton_max_iter: int = 20) -> tuple[np.ndarray, dict]:
+    """Solve eq. (11) for the four sideframes and wheelsets.
+
+    Parameters
+    ----------
+    x_in : array (n, 16)  Inputs on the input time base: F_ss,z b1l b1r b2l b2r [N, compression +],
+        F_ss,y b1l … [N], rail heights w1l w1r … w4r [m, up +]
+    dt_in : float  Input step [s]
+    wagon : WagonParameters  Nominal wagon
+    speed_ms : float  V [m/s]
+    integrator : str  "zhai" (explicit, ψ = φ = ½) or "newmark" (implicit, γ = ½, β = ¼)
+    step : float or None  Largest internal step [s]; default 3.5e-5 (zhai) or 1e-3 (newmark).
+        The internal step is dt_in / ceil(dt_in / step), so the outputs land on the input samples.
+    creep : bool  Include creep forces
+
+    Returns
+    -------
+    records : array (n, 32)  PS z, PS y, WR z, WR y per wheel (w1l … w4r) [N]
+    info : dict  step, sub-steps, integrator, stability margin, Newton iterations
+    """
+    if integrator not in INTEGRATORS:
+        raise ScenarioError(f"integrator = {integrator!r}: must be one of {INTEGRATORS}")
+    if step is None:
+        step = PAPER_STEP if integrator == "zhai" else NEWMARK_STEP
+    if not (step > 0):
+        raise ScenarioError(f"step = {step!r}: must be > 0 s")
+    nsub = substeps(dt_in, step)
+    h = dt_in / nsub
+    p = parameters(wagon, speed_ms, creep)
+    x_in = np.ascontiguousarray(x_in, dtype=float)
+    wmax = highest_frequency(wagon)
+    info = {"integrator": integrator, "step_s": h, "substeps": nsub,
+            "h_omega_max": h * wmax}
+    if integrator == "zhai":
+        if h * wmax >= 2.0:
+            raise ScenarioError(f"step = {h:.3g} s: Zhai's explicit method needs h ω_max < 2 "
+                                f"(ω_max ≈ {wmax:.0f} rad/s, so h < {2 / wmax:.3g} s); use a "
+                                "smaller step or integrator='newmark'")
+        out, _, _ = solve_zhai(x_in, nsub, dt_in, p, 0.5, 0.5)
+    else:
+        out, _, _, worst = solve_newmark(x_in, nsub, dt_in, p, newton_tol, newton_max_iter)
+        info["newton_iterations_max"] = int(worst)
+    if not np.all(np.isfinite(out)):
+        raise ScenarioError(f"the bogie model diverged ({integrator}, step {h:.3g} s)")
+    return out, info

@@ -1,0 +1,181 @@
+"""Time integration: the step formulas of Zhai's explicit method and of Newmark-β, the double
+integration of a measured acceleration, and its drift control.
+
+Zhai's explicit two-step method (Zhai, IJNME 1996; the paper's "modified Newmark-β", ref. 15)::
+
+    u₊ = u + h v + (½ + ψ) h² a − ψ h² a₋
+    v₊ = v + (1 + φ) h a − φ h a₋
+
+with ψ = φ = ½ (ψ = φ = 0 on the first step, where a₋ is unknown). It is explicit: a₊ follows
+from the equations of motion at (u₊, v₊). It is conditionally stable, h ω_max < 2 for an
+undamped oscillator.
+
+Newmark-β with γ = ½, β = ¼ (average acceleration) is implicit and unconditionally stable::
+
+    u₊ = u + h v + h² (a + a₊) / 4
+    v₊ = v + h (a + a₊) / 2
+
+For a *measured* acceleration both a and a₊ are known, so Newmark is explicit and exact for an
+acceleration that is linear between samples; it is the default for the double integration of
+step 1. Drift control: a zero-phase high-pass (Butterworth, applied forwards and backwards) after
+each integration, with a cut-off tied to the speed and the longest track wavelength that matters
+(:func:`drift_cutoff_hz`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from scipy import signal as sps
+
+from scenarios.errors import ScenarioError
+
+ZHAI_PSI = 0.5
+ZHAI_PHI = 0.5
+
+LONGEST_WAVELENGTH_M = 40.0
+"""Longest track wavelength [m] whose effect on the spring-nest deflection is kept by default.
+The nest deflection responds to the rail height like a second-order high-pass around the car-body
+bounce frequency (≈ 2 Hz loaded): a wavelength λ excites at V/λ, and wavelengths much longer than
+V / f_bounce move car body and sideframe together. 40 m is the upper end of the band over which
+track quality is usually assessed (FRA class RMS, ``wagon-data.md``: 1.524–40 m)."""
+
+
+@njit(cache=True, inline="always")
+def zhai_step(u, v, a, a_prev, h, psi, phi):
+    """One step of Zhai's explicit method [same units as u, v, a]; returns (u₊, v₊)."""
+    u_new = u + h * v + (0.5 + psi) * h * h * a - psi * h * h * a_prev
+    v_new = v + (1.0 + phi) * h * a - phi * h * a_prev
+    return u_new, v_new
+
+
+@njit(cache=True, inline="always")
+def newmark_step(u, v, a, a_new, h, gamma=0.5, beta=0.25):
+    """One step of Newmark-β given the end acceleration; returns (u₊, v₊)."""
+    u_new = u + h * v + h * h * ((0.5 - beta) * a + beta * a_new)
+    v_new = v + h * ((1.0 - gamma) * a + gamma * a_new)
+    return u_new, v_new
+
+
+@njit(cache=True)
+def _integrate_newmark(acc, h, u0, v0):
+    n = acc.shape[0]
+    u = np.empty(n)
+    v = np.empty(n)
+    u[0] = u0
+    v[0] = v0
+    for k in range(n - 1):
+        u[k + 1], v[k + 1] = newmark_step(u[k], v[k], acc[k], acc[k + 1], h, 0.5, 0.25)
+    return u, v
+
+
+@njit(cache=True)
+def _integrate_zhai(acc, h, u0, v0, psi, phi):
+    n = acc.shape[0]
+    u = np.empty(n)
+    v = np.empty(n)
+    u[0] = u0
+    v[0] = v0
+    for k in range(n - 1):
+        if k == 0:
+            u[1], v[1] = zhai_step(u[0], v[0], acc[0], acc[0], h, 0.0, 0.0)
+        else:
+            u[k + 1], v[k + 1] = zhai_step(u[k], v[k], acc[k], acc[k - 1], h, psi, phi)
+    return u, v
+
+
+def integrate_acceleration(acc: np.ndarray, dt: float, scheme: str = "newmark",
+                           u0: float = 0.0, v0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity and displacement of a sampled acceleration, without drift control.
+
+    Parameters
+    ----------
+    acc : array  Acceleration samples [m/s²], uniform step
+    dt : float  Sample step [s]
+    scheme : str  "newmark" (γ = ½, β = ¼: exact for piecewise-linear acceleration) or "zhai"
+        (explicit, ψ = φ = ½, the paper's)
+    u0, v0 : float  Initial displacement [m] and velocity [m/s]
+
+    Returns
+    -------
+    (u, v) : arrays  Displacement [m] and velocity [m/s] at the samples
+    """
+    acc = np.ascontiguousarray(acc, dtype=float)
+    if scheme == "newmark":
+        return _integrate_newmark(acc, float(dt), float(u0), float(v0))
+    if scheme == "zhai":
+        return _integrate_zhai(acc, float(dt), float(u0), float(v0), ZHAI_PSI, ZHAI_PHI)
+    raise ScenarioError(f"integration scheme = {scheme!r}: must be 'newmark' or 'zhai'")
+
+
+def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
+                    longest_wavelength_m: float = LONGEST_WAVELENGTH_M) -> float:
+    """High-pass cut-off [Hz] of the drift control: f_c = min(V / λ_max, f_bounce / 5).
+
+    V / λ_max keeps every wavelength up to λ_max at this speed; the cap f_bounce / 5 keeps the
+    filter's loss at the car-body bounce (where the nest deflection peaks) below 0.3 % at any
+    speed (two zero-phase 2nd-order passes: gain (r⁴/(1+r⁴))² at r = f/f_c).
+
+    Parameters
+    ----------
+    speed_ms : float  Wagon speed [m/s]
+    bounce_hz : float  Car-body bounce frequency [Hz]
+    longest_wavelength_m : float  λ_max [m]
+    """
+    if not (speed_ms > 0 and longest_wavelength_m > 0):
+        raise ScenarioError(f"drift cut-off: speed {speed_ms!r} m/s and longest wavelength "
+                            f"{longest_wavelength_m!r} m must be > 0")
+    return min(speed_ms / longest_wavelength_m, bounce_hz / 5.0)
+
+
+def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
+    """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x]."""
+    nyq = 0.5 / dt
+    if not (0 < cutoff_hz < nyq):
+        raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
+    sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
+    n = x.size
+    padlen = min(n - 1, int(3.0 / (cutoff_hz * dt)))
+    return sps.sosfiltfilt(sos, x, padtype="odd", padlen=padlen)
+
+
+def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
+                     scheme: str = "newmark") -> tuple[np.ndarray, np.ndarray]:
+    """Displacement and velocity of a measured acceleration with drift control.
+
+    The mean is taken off the acceleration; each integral is high-passed (zero phase) at
+    ``cutoff_hz`` before it is integrated again. ``cutoff_hz=None`` integrates from rest with no
+    filtering (exact for noise-free signals that start in static equilibrium).
+
+    Parameters
+    ----------
+    acc : array  [m/s²]
+    dt : float  [s]
+    cutoff_hz : float or None  High-pass cut-off [Hz]
+    scheme : str  "newmark" or "zhai"
+
+    Returns
+    -------
+    (u, v) : arrays  [m], [m/s]
+    """
+    acc = np.asarray(acc, dtype=float)
+    if cutoff_hz is None:
+        return integrate_acceleration(acc, dt, scheme)
+    a = acc - acc.mean()
+    _, v = integrate_acceleration(a, dt, scheme)
+    v = highpass(v, dt, cutoff_hz)
+    # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
+    u = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)))
+    u = highpass(u, dt, cutoff_hz)
+    return u, v
+
+
+def stable_step_zhai(omega_max: float, safety: float = 0.5) -> float:
+    """Largest step [s] for Zhai's method with margin: h = safety × 2 / ω_max."""
+    return safety * 2.0 / omega_max
+
+
+def substeps(dt_in: float, h_max: float) -> int:
+    """Number of internal steps per input sample so that the step is at most ``h_max``."""
+    return max(1, int(math.ceil(dt_in / h_max - 1e-9)))

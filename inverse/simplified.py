@@ -1,0 +1,105 @@
+"""The paper's simplified vertical inverse model (Figure 8, eqs. (12)–(13)).
+
+Three vertical DoFs per wheel, a chain from the car body to the rail:
+
+1. the car body at the nest, the equivalent mass M_e of eq. (12) — its equation of motion *is*
+   eq. (13), M_e (a_m + g) = F_ss, with a_m measured, so this DoF is prescribed by the
+   accelerometer and gives the SS force without integration;
+2. half a sideframe (m_sf / 2) over the wheel, on the primary Kelvin–Voigt spring;
+3. half a wheelset (m_w / 2) on the Hertz contact (5), with the rail height μ(x) under the wheel.
+
+Why these three: they are the masses a vertical force passes through between the accelerometer
+and the rail, each carrying its own spring (nest, primary, contact); the wheel and the sideframe
+are needed because their inertia (about 1.7 t per axle) enters the wheel load directly, and the
+Hertz spring because the rail height under the wheel drives the wheelset. Pitch of the sideframe
+and roll of the wheelset are dropped: the two halves of a sideframe move independently (each
+nest's force splits equally between its two axleboxes) and each wheel sees only its own rail.
+DoFs 2 and 3 are integrated with Zhai's explicit method (ψ = φ = ½).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from scenarios.wagon import WagonParameters
+
+from .bogie import _interp
+from .integration import substeps
+
+SIMPLIFIED_STEP = 2.5e-4
+"""Internal step [s]: h ω_max ≈ 0.4 for the half wheelset on the Hertz and primary springs."""
+
+
+@njit(cache=True)
+def _chain_acc(zs, vs, zw, vw, fss, rail, p, acc):
+    msf2 = p[0]; mw2 = p[1]; kp = p[2]; cp = p[3]; fp0 = p[4]; ch = p[5]; d0 = p[6]; g = p[7]
+    for w in range(8):
+        fp = fp0 - kp * (zs[w] - zw[w]) - cp * (vs[w] - vw[w])
+        delta = d0 + rail[w] - zw[w]
+        qn = ch * delta * math.sqrt(delta) if delta > 0.0 else 0.0
+        acc[w] = (-0.5 * fss[w // 2] + fp - msf2 * g) / msf2
+        acc[8 + w] = (-fp + qn - mw2 * g) / mw2
+        acc[16 + w] = fp
+        acc[24 + w] = qn
+
+
+@njit(cache=True)
+def solve_chains(x_in, nsub, dt_in, p, q0):
+    """Zhai's method on the 8 chains from the state ``q0`` (16, at rest); ``x_in`` (n, 12):
+    F_ss (4 nests), rail (8 wheels). Returns (n, 16): PS force, WR force per wheel [N]."""
+    n = x_in.shape[0]
+    h = dt_in / nsub
+    q = q0.copy(); v = np.zeros(16); a = np.zeros(32); a_prev = np.zeros(16)
+    u = np.zeros(12)
+    out = np.empty((n, 16))
+    _interp(x_in, 0.0, u)
+    _chain_acc(q[:8], v[:8], q[8:], v[8:], u[:4], u[4:], p, a)
+    out[0, :] = a[16:]
+    first = True
+    for k in range(n - 1):
+        for m in range(nsub):
+            ps = 0.0 if first else 0.5
+            for d in range(16):
+                qn = q[d] + h * v[d] + (0.5 + ps) * h * h * a[d] - ps * h * h * a_prev[d]
+                v[d] = v[d] + (1.0 + ps) * h * a[d] - ps * h * a_prev[d]
+                q[d] = qn
+                a_prev[d] = a[d]
+            first = False
+            _interp(x_in, k + (m + 1.0) / nsub, u)
+            _chain_acc(q[:8], v[:8], q[8:], v[8:], u[:4], u[4:], p, a)
+        out[k + 1, :] = a[16:]
+    return out
+
+
+def simulate_chains(fss_z: np.ndarray, rail: np.ndarray, dt_in: float, wagon: WagonParameters,
+                    step: float = SIMPLIFIED_STEP) -> tuple[np.ndarray, np.ndarray, dict]:
+    """PS and WR forces of the simplified model.
+
+    Parameters
+    ----------
+    fss_z : array (n, 4)  Nest forces b1l … b2r [N, compression +]
+    rail : array (n, 8)  Rail heights under w1l … w4r [m]
+    dt_in : float  [s]
+    wagon : WagonParameters
+
+    Returns
+    -------
+    (ps, wr, info) : arrays (n, 8) [N] and a dict with the step
+    """
+    nsub = substeps(dt_in, step)
+    p = np.array([wagon.sideframe.mass / 2, wagon.wheelset.mass / 2,
+                  wagon.primary_vertical_stiffness, wagon.primary_vertical_damping,
+                  wagon.static_primary_load, wagon.hertz_coefficient,
+                  wagon.hertz_static_compression, wagon.gravity])
+    x = np.ascontiguousarray(np.column_stack([fss_z, rail]), dtype=float)
+    # start at rest in the static equilibrium of the first samples (no start-up transient)
+    g = wagon.gravity
+    fp = 0.5 * np.repeat(x[0, :4], 2) + p[0] * g
+    qn = np.maximum(fp + p[1] * g, 0.0)
+    zw = p[6] + x[0, 4:] - (qn / p[5]) ** (2.0 / 3.0)
+    zs = zw + (p[4] - fp) / p[2]
+    out = solve_chains(x, nsub, dt_in, p, np.concatenate([zs, zw]))
+    return out[:, :8], out[:, 8:], {"step_s": dt_in / nsub, "substeps": nsub,
+                                    "integrator": "zhai"}
