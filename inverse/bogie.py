@@ -40,7 +40,7 @@ from numba import njit
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
-from .integration import substeps
+from .integration import newmark_step, substeps, zhai_step
 
 NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
@@ -239,9 +239,7 @@ def solve_zhai(x_in, nsub, dt_in, p, psi, phi):
             ps = 0.0 if first else psi
             ph = 0.0 if first else phi
             for d in range(NDOF):
-                qn = q[d] + h * qd[d] + (0.5 + ps) * h * h * a[d] - ps * h * h * a_prev[d]
-                qd[d] = qd[d] + (1.0 + ph) * h * a[d] - ph * h * a_prev[d]
-                q[d] = qn
+                q[d], qd[d] = zhai_step(q[d], qd[d], a[d], a_prev[d], h, ps, ph)
                 a_prev[d] = a[d]
             first = False
             _interp(x_in, k + (m + 1.0) / nsub, u)
@@ -282,8 +280,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
             converged = False
             for it in range(max_iter):
                 for d in range(NDOF):
-                    qn[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
-                    qdn[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                    qn[d], qdn[d] = newmark_step(q[d], qd[d], a[d], an[d], h, gamma, beta)
                 accelerations(qn, qdn, u, p, f0, rec)
                 if refresh:
                     # modified Newton: the Jacobian of the residual a₊ - A(u₊(a₊), v₊(a₊)) by
@@ -321,8 +318,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
             if age > 200 or not converged:
                 refresh = True
             for d in range(NDOF):
-                q[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
-                qd[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                q[d], qd[d] = newmark_step(q[d], qd[d], a[d], an[d], h, gamma, beta)
                 a[d] = an[d]
         accelerations(q, qd, u, p, f0, rec)
         out[k + 1, :] = rec

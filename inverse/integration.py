@@ -130,14 +130,19 @@ def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
 
 
 def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
-    """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x]."""
+    """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x].
+
+    The straight line fitted to the record is taken off first and the ends are padded by
+    reflection, so that neither a drift nor a non-zero value at an end starts a transient.
+    """
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
     sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
     n = x.size
     padlen = min(n - 1, int(3.0 / (cutoff_hz * dt)))
-    return sps.sosfiltfilt(sos, x, padtype="odd", padlen=padlen)
+    x = sps.detrend(np.asarray(x, dtype=float), type="linear")
+    return sps.sosfiltfilt(sos, x, padtype="even", padlen=padlen)
 
 
 def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,

@@ -26,7 +26,7 @@ from numba import njit
 from scenarios.wagon import WagonParameters
 
 from .bogie import _interp
-from .integration import substeps
+from .integration import newmark_step, substeps, zhai_step
 
 SIMPLIFIED_STEP = 2.5e-4
 """Internal step [s]: h ω_max ≈ 0.4 for the half wheelset on the Hertz and primary springs."""
@@ -62,9 +62,7 @@ def solve_chains(x_in, nsub, dt_in, p, q0):
         for m in range(nsub):
             ps = 0.0 if first else 0.5
             for d in range(16):
-                qn = q[d] + h * v[d] + (0.5 + ps) * h * h * a[d] - ps * h * h * a_prev[d]
-                v[d] = v[d] + (1.0 + ps) * h * a[d] - ps * h * a_prev[d]
-                q[d] = qn
+                q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ps)
                 a_prev[d] = a[d]
             first = False
             _interp(x_in, k + (m + 1.0) / nsub, u)
