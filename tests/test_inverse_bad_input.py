@@ -1,0 +1,117 @@
+"""Bad input gets a clear error before any work, and the CLI writes nothing and exits != 0."""
+import numpy as np
+import pytest
+
+import inverse
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from validation.cli import main
+
+from inverse_helpers import quiet_run
+
+
+def test_unknown_method_is_named():
+    with pytest.raises(ScenarioError, match="method = 'fancy'.*full2d"):
+        inverse.invert(quiet_run(), "fancy")
+
+
+def test_unknown_option_is_named():
+    with pytest.raises(ScenarioError, match="option 'stpe'"):
+        inverse.invert(quiet_run(), "full2d", stpe=1e-4)
+
+
+@pytest.mark.parametrize("method, column", [
+    ("full2d", "acc_carbody_z_b2l"), ("full2d", "acc_sideframe_z_b1r"),
+    ("full2d", "track_z_w3l"), ("simplified", "acc_carbody_z_b1l"),
+    ("simplified", "track_z_w4r"), ("rigidbody", "track_z_w1l"),
+    ("equilibrium", "acc_axlebox_z_w2r"),
+])
+def test_missing_column_is_named(method, column):
+    sig = quiet_run()
+    sig.data = sig.data.drop(columns=[column])
+    with pytest.raises(SignalError, match=f"'{column}' is missing"):
+        inverse.invert(sig, method)
+
+
+def test_equilibrium_needs_no_track():
+    sig = quiet_run(columns=ch.ACCELERATIONS)
+    res = inverse.invert(sig, "equilibrium")
+    assert set(ch.FORCE_WR_Z) <= set(res.forces.columns)
+
+
+def test_non_finite_sample_is_named_with_its_time():
+    sig = quiet_run()
+    sig.data.loc[500, "acc_sideframe_z_b2r"] = np.nan
+    with pytest.raises(SignalError, match="acc_sideframe_z_b2r.*non-finite.*row 500"):
+        inverse.invert(sig, "full2d")
+
+
+def test_non_uniform_time_base():
+    sig = quiet_run()
+    sig.data.loc[700:, "time"] += 0.0005
+    with pytest.raises(SignalError, match="not uniform"):
+        inverse.invert(sig, "full2d")
+
+
+def test_too_low_a_sample_rate():
+    with pytest.raises(SignalError, match="too low.*200"):
+        inverse.invert(quiet_run(rate_hz=100.0), "simplified")
+
+
+@pytest.mark.parametrize("speed", [None, 0.0, -10.0])
+def test_missing_or_non_positive_speed(speed):
+    with pytest.raises(SignalError, match="speed_kmh"):
+        inverse.invert(quiet_run(speed_kmh=speed), "full2d")
+
+
+def test_bad_load_in_metadata():
+    with pytest.raises(ScenarioError, match="load = 'half'"):
+        inverse.invert(quiet_run(load="half"), "full2d")
+
+
+def test_zhai_step_beyond_the_stability_limit_is_refused():
+    with pytest.raises(ScenarioError, match="h ω_max < 2"):
+        inverse.invert(quiet_run(), "full2d", step=1e-3)
+
+
+def test_cli_writes_predicted_forces(tmp_path):
+    run = tmp_path / "run.parquet"
+    quiet_run().write(run)
+    out = tmp_path / "pred.parquet"
+    assert main(["invert", str(run), "--method", "rigidbody", "--out", str(out)]) == 0
+    from scenarios.signals import Signals
+
+    pred = Signals.read(out)
+    assert set(ch.FORCE_SS_Z + ch.FORCE_PS_Z + ch.FORCE_WR_Z) <= set(pred.columns)
+    np.testing.assert_allclose(pred["time"], quiet_run()["time"])
+
+
+@pytest.mark.parametrize("drop, extra, message", [
+    ("track_z_w2l", [], "track_z_w2l"),
+    ("acc_carbody_z_b1r", [], "acc_carbody_z_b1r"),
+    (None, ["--method", "bogus"], "invalid choice"),
+])
+def test_cli_bad_input_exits_non_zero_and_writes_nothing(tmp_path, capsys, drop, extra,
+                                                         message):
+    sig = quiet_run()
+    if drop:
+        sig.data = sig.data.drop(columns=[drop])
+    run = tmp_path / "run.parquet"
+    sig.write(run)
+    out = tmp_path / "pred.parquet"
+    try:
+        rc = main(["invert", str(run), "--out", str(out)] + extra)
+    except SystemExit as exc:       # argparse rejects a bad choice itself
+        rc = exc.code
+    assert rc != 0
+    assert not out.exists()
+    assert message in capsys.readouterr().err
+
+
+def test_cli_missing_speed(tmp_path, capsys):
+    run = tmp_path / "run.csv"
+    quiet_run(speed_kmh=None).write(run)
+    out = tmp_path / "pred.csv"
+    assert main(["invert", str(run), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert "speed_kmh" in capsys.readouterr().err
