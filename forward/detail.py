@@ -1,0 +1,127 @@
+"""Parameters the forward (truth) model needs beyond ``scenarios.wagon.WagonParameters``.
+
+``wagon-data.md`` gives stiffnesses, clearances and contact constants; a 3-D multibody model
+also needs a few geometric and numerical details that the data sheet leaves out (where the
+centre bowl sits, how wide a spring nest is, small structural damping, the stiffness of a
+sticking friction wedge). They live here, one frozen dataclass, each marked **assumed
+(forward model)** with the reasoning, so that none is a constant hidden in the model code.
+None of them was tuned to match the paper's VAMPIRE figures.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from scenarios.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class ModelDetail:
+    """Geometry, small damping and solver details of the Exudyn wagon model. SI units."""
+
+    # --- car body / bolster interface ------------------------------------------------------
+    centre_bowl_height: float = 0.70
+    """Height of the centre bowl (car-body / bolster contact) above rail [m]; assumed, typical
+    centre-plate height of a three-piece bogie."""
+    centre_bowl_radius: float = 0.178
+    """Rim radius of the centre bowl [m]; assumed, 14 in (356 mm) bowl. The vertical contact is
+    four one-sided points on this rim, so the body can rock on the rim and lift off."""
+    centre_bowl_damping: float = 2.0e5
+    """Contact damping of the whole centre bowl [N s/m] (acts only while in contact); assumed,
+    about 2 % of critical for the bolster on the bowl stiffness."""
+    centre_bowl_horizontal_stiffness: float = 1.0e8
+    """Centre pin / bowl rim, longitudinal and lateral [N/m]; assumed near rigid."""
+    centre_bowl_yaw_stiffness: float = 1.0e5
+    """Bogie yaw against the car body [N m/rad]; assumed small (bowl friction is not modelled)."""
+    centre_bowl_yaw_damping: float = 5.0e4
+    """Bogie yaw damping against the car body [N m s/rad]; assumed, stands for bowl and side
+    bearer friction in yaw."""
+    side_bearer_damping: float = 5.0e4
+    """Contact damping of one side bearer while closed [N s/m]; assumed."""
+
+    coupler_stiffness: float = 5.0e6
+    """Longitudinal restraint of the car body by the train (draft gear) [N/m]; assumed. In the
+    moving-irregularity formulation the wagon's rolling motion in x is otherwise neutral and
+    drifts."""
+    coupler_damping: float = 2.0e5
+    """Longitudinal damping of the car body by the train [N s/m]; assumed."""
+
+    # --- spring nest ---------------------------------------------------------------------
+    nest_half_spread: float = 0.15
+    """Half width (x and y) of the 3 x 3 coil group of one nest [m]; assumed. Gives the nest
+    its rotational stiffness (2/3) k a²."""
+    nest_vertical_damping: float = 5.0e3
+    """Coil internal damping per nest, vertical [N s/m]; assumed (< 1 % critical)."""
+    nest_lateral_damping: float = 5.0e3
+    """Coil internal damping per nest, lateral and longitudinal [N s/m]; assumed."""
+    gib_damping: float = 2.0e4
+    """Damping of a closed bolster gib [N s/m]; assumed."""
+
+    # --- friction wedges -------------------------------------------------------------------
+    wedge_sticking_stiffness: float = 5.0e7
+    """Tangential stiffness of a sticking wedge (bristle model) [N/m]; assumed: 24 kN break-out
+    after about 0.5 mm, the order of the column-face contact compliance."""
+    wedge_sticking_damping: float = 2.0e4
+    """Damping of the sticking bristle [N s/m]; assumed."""
+    wedges_per_side: int = 2
+    """Friction wedges per spring nest (Barber S-2: 2)."""
+
+    # --- primary (adapter / pedestal) -----------------------------------------------------
+    primary_lateral_shear_stiffness: float = 1.0e6
+    """Lateral stiffness inside the ±5 mm pedestal clearance [N/m]; assumed: stands for the
+    adapter friction and the pendulum action of the sideframe, keeps the sideframe centred."""
+    primary_lateral_damping: float = 2.0e4
+    """Lateral and longitudinal damping per axlebox [N s/m]; assumed."""
+    primary_roll_stiffness: float = 1.0e6
+    """Sideframe roll against the axle bearing [N m/rad]; assumed: 100 MN/m over a ±0.1 m wide
+    adapter seat."""
+    primary_yaw_stiffness: float = 1.0e4
+    """Adapter yaw in the pedestal jaws [N m/rad]; assumed small (the wheelset's yaw against the
+    bogie comes from the longitudinal springs of the two axleboxes)."""
+    primary_spin_stiffness: float = 1.0e3
+    """Spin of the wheelset against the sideframe [N m/rad]; a tiny value so that the static
+    problem is regular (the bearing turns freely; creep governs the spin)."""
+    primary_rotational_damping: float = 1.0e3
+    """Rotational damping per axlebox [N m s/rad]; assumed."""
+
+    # --- wheel-rail ------------------------------------------------------------------------
+    creep_force_floor: float = 1.0
+    """Added to mu_k N when forming the Johnson-Vermeulen ratio [N], so that an unloaded wheel
+    (N = 0) gives creep force 0 and never 0/0."""
+    include_normal_force_tilt: bool = True
+    """Add the lateral component -/+ lambda N of the normal force on the coned tread to the
+    lateral wheel-rail force."""
+
+    # --- solver ------------------------------------------------------------------------------
+    spectral_radius: float = 0.8
+    """Generalized-alpha spectral radius at infinite frequency; damps the contact's numerical
+    high-frequency response."""
+    newton_absolute_tolerance: float = 1e-5
+    """Newton residual tolerance (exudyn-notes §5: 1e-10 stagnates at the noise floor)."""
+    newton_relative_tolerance: float = 1e-8
+    newton_max_iterations: int = 25
+    divergence_displacement: float = 0.5
+    """A body displaced more than this from its static position means the run diverged [m]."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool):
+                continue
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ScenarioError(f"detail.{f.name} = {v!r}: must be a finite number >= 0")
+        if not 0.0 <= self.spectral_radius <= 1.0:
+            raise ScenarioError(f"detail.spectral_radius = {self.spectral_radius!r}: must be "
+                                "in [0, 1]")
+
+    def replace(self, **changes: Any) -> "ModelDetail":
+        names = {f.name for f in dataclasses.fields(self)}
+        for k in changes:
+            if k not in names:
+                raise ScenarioError(f"detail.{k}: unknown parameter; known: {sorted(names)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)

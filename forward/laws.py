@@ -1,0 +1,181 @@
+"""Force laws of the wagon's connection elements, written once for two kinds of numbers.
+
+Each law takes a math namespace ``M``: :data:`NUMPY` evaluates it on arrays (tests, checks,
+post-processing) and :func:`symbolic` builds the Exudyn symbolic expression that the solver
+evaluates as a compiled user function. One source for both, so the element that is tested is
+the element that is simulated.
+
+Conventions (those of Exudyn's ``RigidBodySpringDamper``): ``u``, ``rot``, ``v``, ``w`` are the
+displacement, small rotation (roll, pitch, yaw), velocity and angular velocity of marker 1
+relative to marker 0, in marker 0's frame; a law returns the 6 generalised spring forces
+``r``, and **body 1 receives −r, body 0 receives +r**. All SI.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MathNamespace:
+    where: Callable[[Any, Any, Any], Any]
+    pos: Callable[[Any], Any]          # max(x, 0)
+    sqrt: Callable[[Any], Any]
+
+
+NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt)
+
+
+def symbolic() -> MathNamespace:
+    import exudyn as exu
+
+    es = exu.symbolic
+
+    def _r(x):
+        return x if not isinstance(x, (int, float)) else es.Real(float(x))
+
+    return MathNamespace(where=lambda c, a, b: es.IfThenElse(c, _r(a), _r(b)),
+                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt)
+
+
+# --- elementary characteristics ---------------------------------------------------------------
+def dead_zone(u, clearance: float, M: MathNamespace = NUMPY):
+    """Penetration beyond a symmetric clearance: 0 inside [−c, c], u − c above, u + c below [m]."""
+    return M.pos(u - clearance) - M.pos(-u - clearance)
+
+
+def hertz_normal_force(penetration, hertz_coefficient: float, M: MathNamespace = NUMPY):
+    """Equation (5): N = C_H δ^1.5 for δ > 0, exactly 0 when the wheel lifts [N]."""
+    return hertz_coefficient * M.pos(penetration) ** 1.5
+
+
+def one_sided_contact(closure, velocity, stiffness: float, damping: float,
+                      M: MathNamespace = NUMPY):
+    """Compression-only contact: k c − d ċ while the closure c > 0, never pulling [N]."""
+    return M.where(closure > 0, M.pos(stiffness * closure - damping * velocity), 0.0)
+
+
+# --- wheel-rail contact -------------------------------------------------------------------------
+def creep_forces(ex, ey, normal, f11: float, f22: float, q_ref: float, mu: float,
+                 floor: float, M: MathNamespace = NUMPY):
+    """Kalker linear creep (eq. (6), coefficients scaled by (N/Q0)^(2/3)) saturated by
+    Johnson-Vermeulen (eqs. (7)-(10)). Returns the forces on the wheel (Fx, Fy) [N]."""
+    scale = (M.pos(normal) / q_ref) ** (2.0 / 3.0)
+    fx = -f11 * scale * ex
+    fy = -f22 * scale * ey
+    fr = M.sqrt(fx * fx + fy * fy)
+    mun = mu * normal
+    beta = fr / (mun + floor)
+    s = 1.0 - beta / 3.0 + beta * beta / 27.0
+    en = M.sqrt(ex * ex + ey * ey) + 1e-12
+    Fx = M.where(beta <= 3.0, fx * s, -mun * ex / en)
+    Fy = M.where(beta <= 3.0, fy * s, -mun * ey / en)
+    return Fx, Fy
+
+
+def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail,
+               q_ref: float, M: MathNamespace = NUMPY):
+    """One wheel on its rail: marker 0 on the ground at the nominal contact point at rail level,
+    marker 1 on the wheelset at the contact point (r0 below the axle, ±B_Wlr), both at
+    zero penetration in the reference configuration.
+
+    side : +1 left wheel, −1 right wheel. rail_height [m, +up]. Returns r (6 values): body 1
+    (the wheelset) receives (Fx, Fy, N) = −r[:3].
+    """
+    lam, r0 = wagon.conicity, wagon.wheel_radius
+    delta0 = (wagon.static_wheel_load / wagon.hertz_coefficient) ** (2.0 / 3.0)
+    pen = delta0 + rail_height - u[2]
+    normal = hertz_normal_force(pen, wagon.hertz_coefficient, M)
+    y_wheelset = u[1] - r0 * rot[0]
+    # creepages: slip of the contact point over the rail divided by V (spin neglected);
+    # the rolling-radius difference lambda*y/r0 and the yaw angle enter as in eq. (6)
+    ex = (v[0] - side * speed * lam * y_wheelset / r0) / speed
+    ey = (v[1] - speed * rot[2]) / speed
+    fx, fy = creep_forces(ex, ey, normal, wagon.creep_longitudinal, wagon.creep_lateral, q_ref,
+                          wagon.friction_coefficient, detail.creep_force_floor, M)
+    flange = -side * wagon.flange_stiffness * M.pos(side * y_wheelset - wagon.flange_clearance)
+    lateral = fy + flange
+    if detail.include_normal_force_tilt:
+        lateral = lateral - side * lam * normal
+    return [-fx, -lateral, -normal, 0.0, 0.0, 0.0]
+
+
+# --- secondary suspension ------------------------------------------------------------------------
+def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
+                M: MathNamespace = NUMPY):
+    """Spring nest between sideframe (marker 0) and bolster (marker 1): load coils, coil bind
+    40 mm below the loaded static position, lateral coil shear and the bolster gibs.
+
+    Returns r; the bolster receives −r. −r[2] is the nest's vertical force (compression +).
+    """
+    kz, ky = wagon.nest_vertical_stiffness, wagon.nest_lateral_stiffness
+    a2 = detail.nest_half_spread ** 2
+    compression = static_compression - u[2]
+    loaded = wagon.with_load("loaded")
+    bind_at = loaded.static_nest_load / kz + wagon.coil_bind_clearance
+    fz = kz * compression + wagon.coil_bind_stiffness * M.pos(compression - bind_at) \
+        - detail.nest_vertical_damping * v[2]
+    fy = ky * u[1] + detail.nest_lateral_damping * v[1] \
+        + wagon.gib_stiffness * dead_zone(u[1], wagon.gib_clearance, M) \
+        + M.where(u[1] * u[1] > wagon.gib_clearance ** 2, detail.gib_damping * v[1], 0.0)
+    fx = ky * u[0] + detail.nest_lateral_damping * v[0]
+    k_tilt = 2.0 / 3.0 * kz * a2
+    k_yaw = 4.0 / 3.0 * ky * a2
+    return [fx, fy, -fz, k_tilt * rot[0], k_tilt * rot[1], k_yaw * rot[2]]
+
+
+def centre_bowl(u, rot, v, w, *, static_compression: float, wagon, detail,
+                M: MathNamespace = NUMPY):
+    """One-sided centre bowl between bolster (marker 0) and car body (marker 1): four contact
+    points on the bowl rim, each compression-only, so the body rocks on the rim and can lift;
+    a stiff centre pin horizontally. Returns r; the car body receives −r."""
+    k = wagon.centre_bowl_stiffness / 4.0
+    d = detail.centre_bowl_damping / 4.0
+    rb = detail.centre_bowl_radius
+    fz = 0.0
+    mx = 0.0
+    my = 0.0
+    for x, y in ((rb, 0.0), (-rb, 0.0), (0.0, rb), (0.0, -rb)):
+        dz = u[2] + y * rot[0] - x * rot[1]
+        dvz = v[2] + y * w[0] - x * w[1]
+        f = one_sided_contact(static_compression - dz, dvz, k, d, M)
+        fz = fz + f
+        mx = mx + y * f
+        my = my - x * f
+    kh = detail.centre_bowl_horizontal_stiffness
+    dh = detail.centre_bowl_damping
+    return [kh * u[0] + dh * v[0], kh * u[1] + dh * v[1], -fz, -mx, -my,
+            detail.centre_bowl_yaw_stiffness * rot[2] + detail.centre_bowl_yaw_damping * w[2]]
+
+
+def side_bearers(u, rot, v, w, *, wagon, detail, M: MathNamespace = NUMPY):
+    """The two side bearers of one bolster (at ±side_bearer_y), gap ``side_bearer_clearance``
+    at the static position; markers as for :func:`centre_bowl`. Returns r."""
+    fz = 0.0
+    mx = 0.0
+    for y in (wagon.side_bearer_y, -wagon.side_bearer_y):
+        dz = u[2] + y * rot[0]
+        dvz = v[2] + y * w[0]
+        f = one_sided_contact(-dz - wagon.side_bearer_clearance, dvz,
+                              wagon.side_bearer_stiffness, detail.side_bearer_damping, M)
+        fz = fz + f
+        mx = mx + y * f
+    return [0.0, 0.0, -fz, -mx, 0.0, 0.0]
+
+
+# --- primary suspension ------------------------------------------------------------------------
+def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace = NUMPY):
+    """Adapter / pedestal of one axlebox between sideframe (marker 0) and wheelset (marker 1):
+    vertical spring-damper, lateral shear inside the ±5 mm pedestal clearance then the pedestal
+    stop, longitudinal stiffness. Returns r = the force on the sideframe (compression +z)."""
+    kz, cz = wagon.primary_vertical_stiffness, wagon.primary_vertical_damping
+    fz = static_load + kz * u[2] + cz * v[2]
+    fy = detail.primary_lateral_shear_stiffness * u[1] + detail.primary_lateral_damping * v[1] \
+        + wagon.primary_lateral_stiffness * dead_zone(u[1], wagon.primary_lateral_clearance, M)
+    fx = wagon.primary_longitudinal_stiffness * u[0] + detail.primary_lateral_damping * v[0]
+    dr = detail.primary_rotational_damping
+    return [fx, fy, fz, detail.primary_roll_stiffness * rot[0] + dr * w[0],
+            detail.primary_spin_stiffness * rot[1] + dr * w[1],
+            detail.primary_yaw_stiffness * rot[2] + dr * w[2]]

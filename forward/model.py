@@ -1,0 +1,260 @@
+"""The 11-body three-piece-bogie wagon as an Exudyn model.
+
+Moving-irregularity formulation: the bodies do not travel in x; wheel j, at axle position x_j,
+sees the rail heights at s = V t + x_j, set at every step by :class:`WagonModel.pre_step`.
+Every body starts at its Appendix-1 position (``wagon-data.md``), which is the static position
+up to the small corrections that ``SolveStatic`` finds: each connection element carries its
+static preload in its own force law (``forward.laws``), so there is no initial displacement.
+
+Bodies use Tait-Bryan (Rxyz) nodes; connection elements are ``RigidBodySpringDamper`` items
+with symbolic force-torque user functions (compiled expression trees, no Python in the
+solver loop) and, for the friction wedges, bristle-model ``CoordinateSpringDamperExt`` items.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from scenarios.wagon import WagonParameters
+
+from . import laws
+from .detail import ModelDetail
+
+log = logging.getLogger(__name__)
+
+SIDES = (("l", +1), ("r", -1))          # channel suffix, sign of y
+
+
+def _exudyn():
+    import exudyn as exu
+    from exudyn.advancedUtilities import CreateSymbolicUserFunction
+    from exudyn import itemInterface as ii
+    from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+    return exu, ii, CreateSymbolicUserFunction, RigidBodyInertia
+
+
+@dataclass
+class WagonModel:
+    """An assembled Exudyn system with the indices of its bodies, elements and sensors."""
+
+    wagon: WagonParameters
+    detail: ModelDetail
+    speed: float
+    SC: object = None
+    mbs: object = None
+    bodies: dict = field(default_factory=dict)          # name -> ObjectIndex
+    nodes: dict = field(default_factory=dict)           # name -> NodeIndex
+    elements: dict = field(default_factory=dict)        # name -> ObjectIndex
+    wedge_data_nodes: dict = field(default_factory=dict)
+    wedge_coordinate_markers: dict = field(default_factory=dict)
+    rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
+    sensors: dict = field(default_factory=dict)         # name -> SensorIndex
+    _keep: list = field(default_factory=list)           # symbolic functions must stay alive
+
+    # ------------------------------------------------------------------------------------------
+    @property
+    def wheels(self) -> list[tuple[str, int, int]]:
+        """(position name like 'w1l', axle index 0..3, side sign)."""
+        return [(f"w{j + 1}{s}", j, sg) for j in range(4) for s, sg in SIDES]
+
+    @property
+    def nests(self) -> list[tuple[str, int, int]]:
+        """(position name like 'b1l', bogie index 0..1, side sign)."""
+        return [(f"b{i + 1}{s}", i, sg) for i in range(2) for s, sg in SIDES]
+
+
+def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None,
+                output_period: float = 1e-3) -> WagonModel:
+    """Create and assemble the Exudyn model (excitation at zero, wedges inactive)."""
+    exu, ii, CreateSymbolicUserFunction, RigidBodyInertia = _exudyn()
+    es = exu.symbolic
+    detail = detail or ModelDetail()
+    m = WagonModel(wagon=wagon, detail=detail, speed=speed)
+    m.SC = exu.SystemContainer()
+    mbs = m.mbs = m.SC.AddSystem()
+    g = [0.0, 0.0, -wagon.gravity]
+    M = laws.symbolic()
+
+    ground = mbs.CreateGround()
+    m.bodies["ground"] = ground
+
+    def body(name, b, pos):
+        o = mbs.CreateRigidBody(
+            inertia=RigidBodyInertia(mass=b.mass, inertiaTensor=np.diag([b.ixx, b.iyy, b.izz])),
+            referencePosition=list(pos), gravity=g, nodeType=exu.NodeType.RotationRxyz)
+        m.bodies[name] = o
+        m.nodes[name] = mbs.GetObject(o)["nodeNumber"]
+        return o
+
+    cb = wagon.carbody
+    body("carbody", cb, (wagon.carbody_x, 0.0, cb.z))
+    ysf = wagon.sideframe_y
+    for i, xb in enumerate(wagon.bogie_x):
+        body(f"bolster{i + 1}", wagon.bolster, (xb, 0.0, wagon.bolster.z))
+        for s, sg in SIDES:
+            body(f"sideframe{i + 1}{s}", wagon.sideframe, (xb, sg * ysf, wagon.sideframe.z))
+    for j, xa in enumerate(wagon.axle_x):
+        body(f"wheelset{j + 1}", wagon.wheelset, (xa, 0.0, wagon.wheel_radius))
+
+    def rigid_marker(name, global_point):
+        """A rigid marker on body ``name`` at a point given in global reference coordinates."""
+        if name == "ground":
+            local = list(global_point)
+        else:
+            local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, name))
+        return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.bodies[name], localPosition=local))
+
+    def rbsd(name, body0, body1, point0, point1, law):
+        """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, M)``."""
+        mk0, mk1 = rigid_marker(body0, point0), rigid_marker(body1, point1)
+        o = mbs.AddObject(ii.ObjectConnectorRigidBodySpringDamper(
+            name=name, markerNumbers=[mk0, mk1], stiffness=np.zeros((6, 6)),
+            damping=np.zeros((6, 6))))
+
+        def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
+               stiffness, damping, rotJ0, rotJ1, offset):
+            r = law(displacement, rotation, velocity, angularVelocity)
+            return [x if not isinstance(x, (int, float)) else es.Real(float(x)) for x in r]
+
+        sf = CreateSymbolicUserFunction(mbs, UF, "springForceTorqueUserFunction", o)
+        mbs.SetObjectParameter(o, "springForceTorqueUserFunction", sf)
+        m._keep.append(sf)
+        m.elements[name] = o
+        return o
+
+    # --- the train holds the car body longitudinally (draft gear) -----------------------------
+    p = (wagon.carbody_x, 0.0, cb.z)
+    mk0, mk1 = rigid_marker("ground", p), rigid_marker("carbody", p)
+    m.elements["coupler"] = mbs.AddObject(ii.ObjectConnectorCartesianSpringDamper(
+        name="coupler", markerNumbers=[mk0, mk1], stiffness=[detail.coupler_stiffness, 0, 0],
+        damping=[detail.coupler_damping, 0, 0]))
+
+    # --- car body / bolster: centre bowls and side bearers ------------------------------------
+    zb = detail.centre_bowl_height
+    bowl_compression = (cb.mass * wagon.gravity / 2.0) / wagon.centre_bowl_stiffness
+    for i, xb in enumerate(wagon.bogie_x):
+        p = (xb, 0.0, zb)
+        rbsd(f"centre_bowl_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
+             lambda u, r, v, w: laws.centre_bowl(u, r, v, w, static_compression=bowl_compression,
+                                                 wagon=wagon, detail=detail, M=M))
+        rbsd(f"side_bearers_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
+             lambda u, r, v, w: laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail, M=M))
+
+    # --- spring nests and friction wedges -------------------------------------------------------
+    nest_compression = wagon.static_nest_load / wagon.nest_vertical_stiffness
+    n_ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+    mk_ground_coord = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n_ground, coordinate=0))
+    for pos, i, sg in m.nests:
+        xb = wagon.bogie_x[i]
+        p = (xb, sg * ysf, wagon.sideframe.z)
+        sf_name, bo_name = f"sideframe{i + 1}{pos[-1]}", f"bolster{i + 1}"
+        rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
+             lambda u, r, v, w: laws.spring_nest(u, r, v, w, static_compression=nest_compression,
+                                                 wagon=wagon, detail=detail, M=M))
+        mk_rel = mbs.AddMarker(ii.MarkerBodiesRelativeTranslationCoordinate(
+            bodyNumbers=[m.bodies[sf_name], m.bodies[bo_name]],
+            localPosition0=list(np.asarray(p) - _ref_pos(mbs, m, sf_name)),
+            localPosition1=list(np.asarray(p) - _ref_pos(mbs, m, bo_name)),
+            axis0=[0.0, 0.0, 1.0]))
+        n_data = mbs.AddNode(ii.NodeGenericData(initialCoordinates=[0.0, 0.0, 0.0],
+                                                numberOfDataCoordinates=3))
+        o = mbs.AddObject(ii.ObjectConnectorCoordinateSpringDamperExt(
+            name=f"friction_wedges_{pos}", markerNumbers=[mk_ground_coord, mk_rel],
+            nodeNumber=n_data, stiffness=0.0, damping=0.0,
+            dynamicFrictionForce=wedge_friction_levels(wagon, detail)[0],
+            staticFrictionOffsetForce=0.0,
+            stickingStiffness=detail.wedge_sticking_stiffness,
+            stickingDamping=detail.wedge_sticking_damping,
+            frictionProportionalZone=0.0, activeConnector=False))
+        m.elements[f"friction_wedges_{pos}"] = o
+        m.wedge_data_nodes[pos] = n_data
+        m.wedge_coordinate_markers[pos] = mk_rel
+
+    # --- primary suspension ------------------------------------------------------------------
+    primary_load = wagon.static_primary_load
+    for pos, j, sg in m.wheels:
+        xa = wagon.axle_x[j]
+        bogie = 0 if j < 2 else 1
+        p = (xa, sg * ysf, wagon.wheel_radius)
+        rbsd(f"primary_{pos}", f"sideframe{bogie + 1}{pos[-1]}", f"wheelset{j + 1}", p, p,
+             lambda u, r, v, w: laws.primary(u, r, v, w, static_load=primary_load, wagon=wagon,
+                                             detail=detail, M=M))
+
+    # --- wheel-rail contacts -----------------------------------------------------------------
+    q_ref = wagon.with_load("loaded").static_wheel_load
+    B = wagon.contact_half_distance
+    for pos, j, sg in m.wheels:
+        xa = wagon.axle_x[j]
+        zr = es.Real(f"rail_{pos}_{id(m)}", 0.0)
+        m.rail_height_vars[pos] = zr
+        rbsd(f"wheel_rail_{pos}", "ground", f"wheelset{j + 1}", (xa, sg * B, 0.0),
+             (xa, sg * B, 0.0),
+             (lambda zr_, sg_: lambda u, r, v, w: laws.wheel_rail(
+                 u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
+                 M=M))(zr, sg))
+
+    _add_sensors(m, output_period)
+    mbs.Assemble()
+    return m
+
+
+def wedge_friction_levels(wagon: WagonParameters, detail: ModelDetail) -> tuple[float, float]:
+    """Friction force of the wedges of one nest in compression and in extension [N], at the
+    static position.
+
+    ``variable`` (load-proportional): mu_w x nest spring force, the same both ways (the actual
+    value follows the nest force during the run). ``constant`` (control springs): wedge on a
+    control spring of static compression equal to the loaded nest deflection; column friction
+    mu_c, wedge angle alpha: column normal force F_c / (tan(alpha) -/+ mu_c), so friction
+    mu_c F_c / (tan(alpha) - mu_c) when the bolster moves down, mu_c F_c / (tan(alpha) + mu_c)
+    when it moves up; independent of the car-body load.
+    """
+    if wagon.wedge_type == "variable":
+        f = wagon.wedge_friction_ratio * wagon.static_nest_load
+        return f, f
+    loaded = wagon.with_load("loaded")
+    fc = wagon.wedge_control_stiffness * loaded.static_nest_load / loaded.nest_vertical_stiffness
+    ta, mu = math.tan(wagon.wedge_angle), wagon.wedge_column_friction
+    n = detail.wedges_per_side
+    return n * mu * fc / (ta - mu), n * mu * fc / (ta + mu)
+
+
+def _ref_pos(mbs, m: WagonModel, name: str) -> np.ndarray:
+    node = m.nodes[name]
+    return np.asarray(mbs.GetNode(node)["referenceCoordinates"][:3], float)
+
+
+def _add_sensors(m: WagonModel, period: float) -> None:
+    exu, ii, _, _ = _exudyn()
+    mbs, wagon, detail = m.mbs, m.wagon, m.detail
+    OV = exu.OutputVariableType
+
+    def body_acc(name, body, global_point):
+        local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, body))
+        m.sensors[name] = mbs.AddSensor(ii.SensorBody(
+            bodyNumber=m.bodies[body], localPosition=local, storeInternal=True,
+            writeToFile=False, outputVariableType=OV.Acceleration))
+
+    def obj(name, o, ov):
+        m.sensors[name] = mbs.AddSensor(ii.SensorObject(
+            objectNumber=o, storeInternal=True, writeToFile=False, outputVariableType=ov))
+
+    zb = detail.centre_bowl_height
+    for pos, i, sg in m.nests:
+        xb = wagon.bogie_x[i]
+        body_acc(f"acc_carbody_{pos}", "carbody", (xb, sg * wagon.sideframe_y, zb))
+        body_acc(f"acc_sideframe_{pos}", f"sideframe{i + 1}{pos[-1]}",
+                 (xb, sg * wagon.sideframe_y, wagon.sideframe.z))
+        obj(f"nest_{pos}", m.elements[f"spring_nest_{pos}"], OV.ForceLocal)
+        obj(f"wedge_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Force)
+    for i, xb in enumerate(wagon.bogie_x):
+        body_acc(f"acc_carbody_b{i + 1}", "carbody", (xb, 0.0, zb))
+    for pos, j, sg in m.wheels:
+        body_acc(f"acc_axlebox_{pos}", f"wheelset{j + 1}",
+                 (wagon.axle_x[j], sg * wagon.sideframe_y, wagon.wheel_radius))
+        obj(f"primary_{pos}", m.elements[f"primary_{pos}"], OV.ForceLocal)
+        obj(f"wheel_rail_{pos}", m.elements[f"wheel_rail_{pos}"], OV.ForceLocal)
