@@ -83,9 +83,16 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     m.bodies["ground"] = ground
 
     def body(name, b, pos):
-        o = mbs.CreateRigidBody(
-            inertia=RigidBodyInertia(mass=b.mass, inertiaTensor=np.diag([b.ixx, b.iyy, b.izz])),
-            referencePosition=list(pos), gravity=g, nodeType=exu.NodeType.RotationRxyz)
+        inertia = RigidBodyInertia(mass=b.mass, inertiaTensor=np.eye(3))
+        # Appendix 1's bolster (241.05, 24.3, 139 kg m²) breaks the triangle inequality
+        # Iyy + Izz >= Ixx; it is used as published (the pitch inertia barely matters), without
+        # Exudyn's console warning.
+        inertia.inertiaTensor = np.diag([b.ixx, b.iyy, b.izz])
+        if b.iyy + b.izz < b.ixx or b.ixx + b.izz < b.iyy or b.ixx + b.iyy < b.izz:
+            log.debug("%s: inertia tensor %s breaks the triangle inequality", name,
+                      (b.ixx, b.iyy, b.izz))
+        o = mbs.CreateRigidBody(inertia=inertia, referencePosition=list(pos), gravity=g,
+                                nodeType=exu.NodeType.RotationRxyz)
         m.bodies[name] = o
         m.nodes[name] = mbs.GetObject(o)["nodeNumber"]
         return o

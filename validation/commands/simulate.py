@@ -1,0 +1,61 @@
+"""``wagon-inverse simulate``: run the Exudyn truth model over a track and write the signals."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from scenarios import runs
+from scenarios.errors import ScenarioError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="simulate the 11-body wagon (truth model) and write its signals",
+        description="Simulate the 11-body three-piece-bogie wagon in Exudyn over the run's "
+                    "track and write true, noise-free signals (accelerations in m/s² without "
+                    "gravity, forces in N with compression / wheel load positive, rail heights "
+                    "in m) at the run's output rate. RUN is case1, case2 (shipped run files) or "
+                    "a run TOML file. The file type follows the extension of --out: .parquet "
+                    "(metadata inside) or .csv (metadata in a .json beside it).")
+    p.add_argument("run", metavar="RUN", help="case1 | case2 | FILE.toml")
+    p.add_argument("--out", required=True, type=Path, help="output file (.parquet or .csv)")
+    p.add_argument("--speed-kmh", type=float, help="wagon speed [km/h] (overrides the run file)")
+    p.add_argument("--load", choices=("loaded", "empty"), help="load state of the car body")
+    p.add_argument("--step-s", type=float, help="fixed time step [s] (default 5e-4)")
+    p.add_argument("--duration-s", type=float,
+                   help="simulated time [s] (default: until the last axle is solver.settle_s "
+                        "past the irregularity)")
+    p.add_argument("--output-rate-hz", type=float, help="output sample rate [Hz] (default 1000)")
+    p.set_defaults(func=run)
+
+
+def build_run(args) -> runs.RunConfig:
+    cfg = runs.load_run(args.run)
+    changes = {}
+    if args.speed_kmh is not None:
+        changes["speed_kmh"] = args.speed_kmh
+    if args.load is not None:
+        changes["wagon.load"] = args.load
+    if args.step_s is not None:
+        changes["solver.step_s"] = args.step_s
+    if args.duration_s is not None:
+        changes["duration_s"] = args.duration_s
+    if args.output_rate_hz is not None:
+        changes["output_rate_hz"] = args.output_rate_hz
+    return cfg.with_changes(**changes) if changes else cfg
+
+
+def run(args) -> int:
+    suffix = args.out.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise ScenarioError(f"--out = {str(args.out)!r}: the file type must be .parquet or .csv")
+    cfg = build_run(args)
+    from forward import simulate
+
+    signals = simulate(cfg, progress=sys.stderr.isatty())
+    signals.write(args.out)
+    m = signals.meta
+    print(f"wrote {args.out}: {cfg.name}, {m['speed_kmh']:g} km/h, {m['load']}, "
+          f"{len(signals.data)} samples at {m['sample_rate_hz']:g} Hz, "
+          f"{len(signals.columns) - 1} channels ({m['wall_time_s']:.1f} s wall)")
+    return 0
