@@ -9,9 +9,10 @@ method                    SS forces                              PS and WR force
 ``full2d`` (paper)        Kelvin–Voigt from double integration,  28-DoF sideframe + wheelset
                           viscous wedge c_eq                     model, Zhai (or Newmark)
 ``simplified`` (paper)    eq. (13) from the car-body acc. alone  3-DoF vertical chains (Fig. 8)
-``rigidbody`` (ours)      Newton–Euler of the rigid car body;    28-DoF model as ``full2d``
-                          warp from Kelvin–Voigt, Coulomb wedge
-``equilibrium`` (ours)    as ``rigidbody``                       sideframe and wheelset
+``rigidbody`` (ours)      Newton–Euler of the rigid car body     28-DoF model as ``full2d``
+                          and bolsters; warp from the rails
+``equilibrium`` (ours)    as ``rigidbody``, warp from the        sideframe and wheelset
+                          integrated axlebox accelerations
                                                                  Newton–Euler with the axlebox
                                                                  accelerations, no integration
 ========================  =====================================  ===============================
@@ -35,7 +36,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import bogie, equilibrium, secondary, simplified
-from .integration import LONGEST_WAVELENGTH_M, drift_cutoff_hz
+from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +72,9 @@ OPTIONS = {
     "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
     "creep": (True, "include creep forces in the 28-DoF model"),
     "lateral": (True, "use the lateral accelerations when all of them are present"),
+    "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
+                        "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
+    "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
 }
 
 
@@ -208,22 +212,34 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
             warnings.append(f"eq. (13) as printed gives a static nest force {f13 / 1e3:.1f} kN, "
                             f"not the static nest load {wagon.static_nest_load / 1e3:.1f} kN "
                             f"({100 * (f13 / wagon.static_nest_load - 1):+.1f} %)")
-    else:
-        damping = opts["ss_damping"] or ("viscous" if method == "full2d" else "coulomb")
+    elif method == "full2d":
+        damping = opts["ss_damping"] or "viscous"
         kv = secondary.kelvin_voigt(acc_cz, _matrix(signals, ch.ACC_SIDEFRAME_Z), dt, wagon,
                                     cutoff, damping, opts["c_eq"], opts["scheme"], acc_cy, acc_sy)
-        info.update(ss_damping=damping, ss_stiffness_n_m=kv["k"], scheme=opts["scheme"])
+        info.update(ss_model="kelvin_voigt", ss_damping=damping, ss_stiffness_n_m=kv["k"],
+                    scheme=opts["scheme"])
         if damping == "viscous":
             info["wedge_c_eq_n_s_m"] = kv["c_eq"]
-        if method == "full2d":
-            fss_z, fss_y = kv["z"], kv["y"]
-            info["ss_model"] = "kelvin_voigt"
+        fss_z, fss_y = kv["z"], kv["y"]
+    else:
+        if method == "rigidbody":
+            warp = secondary.track_warp_force(_matrix(signals, ch.TRACK_Z), wagon)
+            info["ss_warp"] = "nest stiffness x sideframe warp from the rail heights"
         else:
-            rb = secondary.rigid_body(acc_cz, wagon, warp=secondary.warp_of(kv["z"]),
-                                      acc_carbody_y=acc_cy)
-            fss_z = rb["z"]
-            fss_y = rb["y"] if lateral else None
-            info["ss_model"] = "rigid_body (warp from kelvin_voigt)"
+            # the sideframes follow their axleboxes (near-rigid primary): integrate those
+            acc_ab = _matrix(signals, ch.ACC_AXLEBOX_Z)
+            z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
+                                    for m in range(8)])
+            warp = secondary.track_warp_force(z_ab, wagon)
+            info["ss_warp"] = "nest stiffness x sideframe warp from the axlebox displacements"
+        rb = secondary.rigid_body(acc_cz, wagon, dt, warp=warp, acc_carbody_y=acc_cy,
+                                  sensor_height_m=opts["sensor_height_m"],
+                                  bolster_compliance=bool(opts["bolster_compliance"]))
+        fss_z = rb["z"]
+        fss_y = rb["y"] if lateral else None
+        info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),
+                    sensor_height_m=opts["sensor_height_m"],
+                    bolster_compliance=bool(opts["bolster_compliance"]))
     for m, name in enumerate(ch.FORCE_SS_Z):
         cols[name] = fss_z[:, m]
     if fss_y is not None:

@@ -145,30 +145,45 @@ def eq13(acc_carbody_z: np.ndarray, wagon: WagonParameters, static: str = "paper
     raise ScenarioError(f"eq13 static = {static!r}: must be 'paper' or 'nominal'")
 
 
-def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters,
+CARBODY_SENSOR_HEIGHT_M = 0.70
+"""Height above rail [m] of the car-body accelerometers (at the nests and over the bogie centres):
+centre-bowl level, where the truth model (``forward``) and a typical installation put them. Only
+the lateral channels need it (the roll of the car body moves a point below the mass centre
+sideways); give the real height with the ``sensor_height_m`` option."""
+
+
+def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
                warp: np.ndarray | None = None, acc_carbody_y: np.ndarray | None = None,
-               nest_height_m: float | None = None) -> dict:
+               sensor_height_m: float = CARBODY_SENSOR_HEIGHT_M,
+               bolster_compliance: bool = True) -> dict:
     """Nest forces from the Newton–Euler equations of the rigid car body with its bolsters.
 
-    With a_bs the car-body vertical acceleration above nest (b, s), a_b = (a_bl + a_br)/2 the
-    one over bogie b (the bolster moves with it: the centre bowl is near rigid):
+    With a_bs the car-body vertical acceleration above nest (b, s) and a_b = (a_bl + a_br)/2 the
+    one over bogie b:
 
-    - bounce and pitch, per bogie: S_1 = F_1l + F_1r = (M_c/4)(a_1 + a_2 + 2g)
-      + J_cy (a_1 − a_2) / (4 L_c²) + m_b (a_1 + g), and S_2 likewise;
-    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_cx φ̈ − (z_c − z_n) Σ F_y, with
-      φ̈ = Σ_b (a_bl − a_br) / (4 y_n) and Σ F_y = M_c ÿ_c from the lateral accelerations
-      (taken at the car-body mass centre; dropped if absent);
-    - warp W = (F_1l − F_1r) − (F_2l − F_2r): statically indeterminate for a rigid body, taken
-      from ``warp`` (the Kelvin–Voigt forces) or zero.
+    - bounce and pitch, per bogie: the centre bowl carries P_1 = (M_c/4)(a_1 + a_2 + 2g)
+      + J_cy (a_1 − a_2) / (4 L_c²) (P_2 likewise), and the two nests of bogie b carry
+      S_b = P_b + m_b (a_bolster + g). The bolster rides on the stiff centre bowl (k_cb): its
+      motion relative to the car body is δ = P_b / k_cb, so a_bolster = a_b + P̈_b / k_cb
+      (``bolster_compliance``; it matters only above ≈ 50 Hz, where the bolster rings on the bowl
+      at sqrt(k_cb / m_b) / 2π ≈ 195 Hz and a friction-wedge reversal shows up);
+    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_x φ̈ − (z_c − z_n) M ÿ_c, with
+      φ̈ = Σ_b (a_bl − a_br) / (4 y_n), ÿ_c the lateral acceleration of the mass centre (from the
+      lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈) and z_n the
+      height where the nests and gibs push the bolster sideways (the bolster's centre); without
+      lateral signals the lateral term is dropped;
+    - warp W = (F_1l − F_1r) − (F_2l − F_2r): a rigid body cannot sense it; taken from ``warp``
+      or zero.
 
     Parameters
     ----------
     acc_carbody_z : array (n, 4)  [m/s²]
     wagon : WagonParameters
+    dt : float  Sample step [s]
     warp : array (n,) or None  Warp combination of the nest forces [N]
     acc_carbody_y : array (n, 2) or None  Lateral car-body accelerations over bogies 1, 2 [m/s²]
-    nest_height_m : float or None  Height of the nests' lateral force above rail [m]; default the
-        sideframe centre height
+    sensor_height_m : float  Height of the car-body accelerometers above rail [m]
+    bolster_compliance : bool  Correct for the bolster's motion on the centre bowl
 
     Returns
     -------
@@ -178,26 +193,32 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters,
     cb, bol, g = wagon.carbody, wagon.bolster, wagon.gravity
     lc = wagon.bogie_semi_distance
     yn = wagon.sideframe_y
-    zn = wagon.sideframe.z if nest_height_m is None else nest_height_m
+    zn = bol.z
     a = np.asarray(acc_carbody_z, dtype=float)
     a1 = 0.5 * (a[:, 0] + a[:, 1])
     a2 = 0.5 * (a[:, 2] + a[:, 3])
     m4 = cb.mass / 4.0
     j4 = cb.iyy / (4.0 * lc * lc)
-    s1 = m4 * (a1 + a2 + 2 * g) + j4 * (a1 - a2) + bol.mass * (a1 + g)
-    s2 = m4 * (a1 + a2 + 2 * g) + j4 * (a2 - a1) + bol.mass * (a2 + g)
+    p1 = m4 * (a1 + a2 + 2 * g) + j4 * (a1 - a2)
+    p2 = m4 * (a1 + a2 + 2 * g) + j4 * (a2 - a1)
+    s_b = []
+    for p, ab in ((p1, a1), (p2, a2)):
+        a_bolster = ab
+        if bolster_compliance:
+            a_bolster = ab + np.gradient(np.gradient(p, dt), dt) / wagon.centre_bowl_stiffness
+        s_b.append(p + bol.mass * (a_bolster + g))
+    s1, s2 = s_b
     phi_dd = ((a[:, 0] - a[:, 1]) + (a[:, 2] - a[:, 3])) / (4.0 * yn)
     roll_moment = (cb.ixx + 2 * bol.ixx) * phi_dd
     fy = None
     if acc_carbody_y is not None:
-        ay = np.asarray(acc_carbody_y, dtype=float)
+        ay = np.asarray(acc_carbody_y, dtype=float) - (cb.z - sensor_height_m) * phi_dd[:, None]
         ay_c = 0.5 * (ay[:, 0] + ay[:, 1])
-        roll_moment = roll_moment - (cb.z - zn) * cb.mass * ay_c
+        roll_moment = roll_moment - (cb.z - zn) * (cb.mass + 2 * bol.mass) * ay_c
         # lateral and yaw inertia of the car body shared by the bogies like bounce and pitch
         jz4 = cb.izz / (4.0 * lc * lc)
         y1 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 0] - ay[:, 1]) + bol.mass * ay[:, 0]
         y2 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 1] - ay[:, 0]) + bol.mass * ay[:, 1]
-        # the nests push the bolster: the car body's inertia force is their reaction's sum
         fy = np.column_stack([y1 / 2, y1 / 2, y2 / 2, y2 / 2])
     sum_diff = roll_moment / yn
     w = np.zeros_like(a1) if warp is None else np.asarray(warp, dtype=float)
@@ -207,6 +228,28 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters,
     return {"z": fz, "y": fy}
 
 
+def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:
+    """Warp of the nest forces [N] imposed by the track's twist: for a rigid car body the nests'
+    warp deflection is minus the sideframes' warp, and the sideframes follow the rails
+    (:func:`sideframe_from_track`), so W = k_nest × [(z_1l − z_1r) − (z_2l − z_2r)]_sideframes.
+    Wedge friction and the bolsters' rocking on the centre bowls are left out."""
+    z = sideframe_from_track(track_z)
+    return nest_stiffness(wagon) * ((z[:, 0] - z[:, 1]) - (z[:, 2] - z[:, 3]))
+
+
 def warp_of(fz: np.ndarray) -> np.ndarray:
     """Warp combination (F_1l − F_1r) − (F_2l − F_2r) of four nest forces [N]."""
     return (fz[:, 0] - fz[:, 1]) - (fz[:, 2] - fz[:, 3])
+
+
+def sideframe_from_track(track_z: np.ndarray) -> np.ndarray:
+    """Vertical position of each sideframe centre [m] (nests b1l … b2r) from the rail heights
+    under its two wheels (w1l … w4r): their mean. The primary (100 MN/m per axlebox) and the
+    Hertz contacts (≈ 1.5 GN/m) deflect by a fraction of a millimetre under the dynamic load, two
+    orders below the nest's deflection, so the sideframe follows the rails."""
+    r = np.asarray(track_z, dtype=float)
+    out = np.empty((r.shape[0], 4))
+    for i in range(2):
+        for s in range(2):
+            out[:, 2 * i + s] = 0.5 * (r[:, 2 * (2 * i) + s] + r[:, 2 * (2 * i + 1) + s])
+    return out
