@@ -1,0 +1,177 @@
+"""The inverse models on problems with known answers (no truth model needed)."""
+import math
+
+import numpy as np
+import pytest
+
+import inverse
+from inverse import bogie, secondary, simplified
+from scenarios import channels as ch
+from scenarios.wagon import WagonParameters
+
+from inverse_helpers import quiet_run
+
+V = 60 / 3.6
+
+
+@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium"])
+@pytest.mark.parametrize("load", ["loaded", "empty"])
+def test_standing_wagon_gives_static_loads(method, load):
+    w = WagonParameters(load=load)
+    f = inverse.invert(quiet_run(load=load), method).forces
+    for n in ch.FORCE_SS_Z:
+        np.testing.assert_allclose(f[n], w.static_nest_load, rtol=1e-9)
+    for n in ch.FORCE_PS_Z:
+        np.testing.assert_allclose(f[n], w.static_primary_load, rtol=1e-9)
+    for n in ch.FORCE_WR_Z:
+        np.testing.assert_allclose(f[n], w.static_wheel_load, rtol=1e-9)
+
+
+def test_static_wheel_load_is_weight_over_eight(wagon):
+    assert wagon.static_wheel_load == pytest.approx(wagon.total_mass * 9.81 / 8)
+
+
+def test_equivalent_mass_is_eq12(wagon):
+    cb = wagon.carbody
+    assert wagon.equivalent_mass == pytest.approx(0.25 * (cb.mass + cb.iyy / 5.985 ** 2))
+
+
+def test_eq13_as_printed_misses_the_static_nest_load(wagon):
+    """Eq. (13) at rest gives 0.125 (M_c + J_cy/L_c²) g = 159.2 kN per nest; the nest carries
+    (M_c/4 + m_b/2) g = 237.8 kN: the printed formula is 33 % low (loaded)."""
+    f13 = secondary.eq13(np.zeros((1, 4)), wagon, "paper")[0, 0]
+    assert f13 == pytest.approx(159.17e3, rel=1e-3)
+    assert wagon.static_nest_load == pytest.approx(237.76e3, rel=1e-3)
+    assert f13 / wagon.static_nest_load - 1 == pytest.approx(-0.331, abs=1e-3)
+    assert secondary.eq13(np.zeros((1, 4)), wagon, "nominal")[0, 0] == pytest.approx(
+        wagon.static_nest_load)
+
+
+def test_simplified_model_carries_eq13_static_force_to_the_rail(wagon):
+    res = inverse.invert(quiet_run(), "simplified")
+    f13 = 0.5 * wagon.equivalent_mass * wagon.gravity
+    expect = f13 / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
+    for n in ch.FORCE_WR_Z:
+        np.testing.assert_allclose(res.forces[n], expect, rtol=1e-9)
+    assert any("eq. (13)" in w for w in res.warnings)
+
+
+def test_equivalent_wedge_damping_balances_energy(wagon):
+    c = secondary.equivalent_wedge_damping(wagon, amplitude_m=0.01)
+    omega = 2 * math.pi * wagon.bounce_frequency
+    friction = wagon.wedge_friction_ratio * wagon.static_nest_load
+    # energy per cycle: damper π c ω X² equals wedge 4 F_f X
+    assert math.pi * c * omega * 0.01 ** 2 == pytest.approx(4 * friction * 0.01)
+    assert secondary.equivalent_wedge_damping(wagon, 0.02) == pytest.approx(c / 2)
+
+
+def test_kelvin_voigt_recovers_a_known_nest_deflection(wagon):
+    dt, f, x = 1e-3, 2.0, 0.01
+    t = np.arange(8001) * dt
+    om = 2 * math.pi * f
+    ramp = np.clip(t / 1.0, 0, 1)            # start at rest, then a steady 2 Hz oscillation
+    dz = x * ramp ** 3 * np.sin(om * t)
+    acc = np.gradient(np.gradient(dz, dt), dt)
+    acc_cb = np.column_stack([acc] * 4)
+    acc_sf = np.zeros_like(acc_cb)
+    c = 1e5
+    for cutoff, tol in ((None, 2e-3), (0.4, 1.5e-2)):
+        out = secondary.kelvin_voigt(acc_cb, acc_sf, dt, wagon, cutoff, "viscous", c_eq=c)
+        expect = (wagon.static_nest_load - secondary.nest_stiffness(wagon) * dz
+                  - c * np.gradient(dz, dt))
+        dyn = np.max(np.abs(expect - wagon.static_nest_load))
+        mid = slice(1500, -1500)
+        assert np.max(np.abs(out["z"][mid, 0] - expect[mid])) < tol * dyn
+
+
+def test_rigid_body_bounce_loads_every_nest_with_a_quarter_car_and_half_a_bolster(wagon):
+    dt = 1e-3
+    t = np.arange(3001) * dt
+    a = 1.5 * np.sin(2 * math.pi * 2 * t)
+    out = secondary.rigid_body(np.column_stack([a] * 4), wagon, dt, bolster_compliance=False)
+    expect = (wagon.carbody.mass / 4 + wagon.bolster.mass / 2) * (a + wagon.gravity)
+    for m in range(4):
+        np.testing.assert_allclose(out["z"][:, m], expect, rtol=1e-12)
+    # at 2 Hz the bolster's motion on the centre bowl changes nothing that matters
+    out2 = secondary.rigid_body(np.column_stack([a] * 4), wagon, dt)
+    np.testing.assert_allclose(out2["z"][5:-5], out["z"][5:-5], rtol=5e-5)
+
+
+def test_rigid_body_pitch_and_roll_follow_newton_euler(wagon):
+    dt = 1e-3
+    n = 2001
+    alpha, phidd = 0.2, 0.3                       # pitch [rad/s², front up] and roll [rad/s²]
+    lc, yn = wagon.bogie_semi_distance, wagon.sideframe_y
+    a = np.zeros((n, 4))
+    a[:, 0] = lc * alpha + yn * phidd
+    a[:, 1] = lc * alpha - yn * phidd
+    a[:, 2] = -lc * alpha + yn * phidd
+    a[:, 3] = -lc * alpha - yn * phidd
+    f = secondary.rigid_body(a, wagon, dt, bolster_compliance=False)["z"]
+    cb, bol = wagon.carbody, wagon.bolster
+    s1, s2 = f[:, 0] + f[:, 1], f[:, 2] + f[:, 3]
+    # moment about the car-body centre: J α = L_c (P1 - P2), P = S - m_b (a_b + g)
+    p1 = s1 - bol.mass * (lc * alpha + wagon.gravity)
+    p2 = s2 - bol.mass * (-lc * alpha + wagon.gravity)
+    np.testing.assert_allclose(lc * (p1 - p2), cb.iyy * alpha, rtol=1e-9)
+    roll = yn * ((f[:, 0] - f[:, 1]) + (f[:, 2] - f[:, 3]))
+    np.testing.assert_allclose(roll, (cb.ixx + 2 * bol.ixx) * phidd, rtol=1e-9)
+    np.testing.assert_allclose(s1 + s2, (cb.mass + 2 * bol.mass) * wagon.gravity, rtol=1e-9)
+
+
+def dip_inputs(wagon, n=3001, dt=1e-3, depth=0.02, length=7.0, start=20.0):
+    t = np.arange(n) * dt
+    x = np.zeros((n, bogie.N_IN))
+    x[:, :4] = wagon.static_nest_load
+    for k, ax in enumerate(wagon.axle_x):
+        u = (V * t - ax - start) / length
+        z = np.where((u >= 0) & (u <= 1), -0.5 * depth * (1 - np.cos(2 * np.pi * u)), 0.0)
+        x[:, 8 + 2 * k] = z
+        x[:, 9 + 2 * k] = z
+    return x
+
+
+def test_zhai_and_newmark_converge_to_the_same_answer(wagon):
+    x = dip_inputs(wagon)
+    ref, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "zhai", step=1e-5)
+    zhai, info = bogie.simulate_bogies(x, 1e-3, wagon, V, "zhai")
+    assert info["step_s"] <= 3.5e-5 and info["h_omega_max"] < 2
+    errors = []
+    for step in (5e-4, 2.5e-4, 1.25e-4):
+        nm, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "newmark", step=step)
+        errors.append(np.max(np.abs(nm[:, 16:24] - ref[:, 16:24])))
+    assert np.max(np.abs(zhai[:, 16:24] - ref[:, 16:24])) < 20.0          # N, of 127 kN
+    assert errors[2] < 100.0
+    assert errors[0] / errors[1] > 2.5 and errors[1] / errors[2] > 2.5    # second order
+    # at the default 1 ms the implicit step misses only the lightly damped wheelset ringing
+    from scipy.signal import butter, sosfiltfilt
+
+    nm1, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "newmark")
+    sos = butter(4, 50 / 500, output="sos")
+    assert np.max(np.abs(sosfiltfilt(sos, nm1 - ref, axis=0)[:, 16:24])) < 50.0
+
+
+def test_quasi_static_nest_load_reaches_the_rails_with_the_roll_lever(wagon):
+    """A slow extra load ΔF on nest b1l: each of its axleboxes takes ΔF/2, and the wheelset's
+    roll balance sends ΔQ_l = ΔF/4 (1 + y_p/B) to the left wheel, the rest to the right."""
+    n, dt, dF = 4001, 1e-3, 20e3
+    x = np.zeros((n, bogie.N_IN))
+    x[:, :4] = wagon.static_nest_load
+    t = np.arange(n) * dt
+    x[:, 0] += dF * 0.5 * (1 - np.cos(np.pi * np.clip(t / 3.0, 0, 1)))
+    rec, _ = bogie.simulate_bogies(x, dt, wagon, V, "newmark", creep=False)
+    ratio = wagon.sideframe_y / wagon.contact_half_distance
+    assert rec[-1, 0] - wagon.static_primary_load == pytest.approx(dF / 2, rel=2e-3)
+    assert rec[-1, 16] - wagon.static_wheel_load == pytest.approx(dF / 4 * (1 + ratio), rel=2e-3)
+    assert rec[-1, 17] - wagon.static_wheel_load == pytest.approx(dF / 4 * (1 - ratio),
+                                                                  abs=0.01 * dF)
+
+
+def test_simplified_chains_follow_a_slow_nest_force(wagon):
+    n, dt = 3001, 1e-3
+    t = np.arange(n) * dt
+    fss = np.full((n, 4), wagon.static_nest_load) + 10e3 * np.sin(2 * math.pi * 0.5 * t)[:, None]
+    ps, wr, info = simplified.simulate_chains(fss, np.zeros((n, 8)), dt, wagon)
+    expect = fss[:, 0] / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
+    assert np.max(np.abs(wr[:, 0] - expect)) < 100.0
+    assert info["step_s"] <= simplified.SIMPLIFIED_STEP
