@@ -149,18 +149,40 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
     speed_ms = signals.speed_kmh / 3.6
     dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
     for group in _REQUIRED[method]:
-        signals.require(group)
+        _require(signals, group)
     lateral = False
     if opts["lateral"] and _LATERAL[method]:
         names = [n for g in _LATERAL[method] for n in g]
         if all(n in signals for n in names):
-            signals.require(names)
+            _require(signals, names)
             lateral = True
     return opts, dt, speed_ms, lateral
 
 
+def _require(signals: Signals, names) -> None:
+    """``Signals.require`` (which names the first missing or non-finite column), with a fast path
+    for the common case where everything is there and finite."""
+    names = list(names)
+    if all(n in signals for n in names) and all(np.isfinite(_column(signals, n)).all()
+                                                for n in names):
+        return
+    signals.require(names)
+
+
+_VALUES: dict[int, tuple] = {}
+"""Numeric copy of the table being inverted, for the duration of one ``invert`` call only
+(pandas column access costs more than the simplified model itself)."""
+
+
+def _column(signals: Signals, name: str) -> np.ndarray:
+    cache = _VALUES.get(id(signals))
+    if cache is None or cache[0] is not signals.data or name not in cache[2]:
+        return signals.data[name].to_numpy(dtype=float)
+    return cache[1][:, cache[2][name]]
+
+
 def _matrix(signals: Signals, names) -> np.ndarray:
-    return np.column_stack([signals[n] for n in names])
+    return np.column_stack([_column(signals, n) for n in names])
 
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
@@ -182,6 +204,18 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     -------
     InverseResult
     """
+    if isinstance(signals, Signals):
+        numeric = signals.data.select_dtypes("number")
+        _VALUES[id(signals)] = (signals.data, numeric.to_numpy(dtype=float),
+                                {c: i for i, c in enumerate(numeric.columns)})
+    try:
+        return _invert(signals, method, wagon, options)
+    finally:
+        _VALUES.pop(id(signals), None)
+
+
+def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
+            options: dict) -> InverseResult:
     warnings: list[str] = []
     opts, dt, speed_ms, lateral = check_inputs(signals, method, options)
     wagon = _resolve_wagon(signals, wagon, warnings)
@@ -284,7 +318,9 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     info["wall_s"] = _time.perf_counter() - t0
     for w in warnings:
         log.warning(w)
-    data = pd.DataFrame({"time": signals.time, **cols})
+    names = list(cols)
+    data = pd.DataFrame(np.column_stack([signals.time] + [cols[n] for n in names]),
+                        columns=["time"] + names)
     meta = {k: v for k, v in signals.meta.items()}
     meta.update({"inverse_method": method, "load": wagon.load,
                  "speed_kmh": speed_ms * 3.6,

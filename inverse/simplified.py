@@ -33,14 +33,16 @@ SIMPLIFIED_STEP = 2.5e-4
 
 
 @njit(cache=True)
-def _chain_acc(zs, vs, zw, vw, fss, rail, p, acc):
+def _chain_acc(q, v, u, p, acc):
+    """Accelerations (16) and forces of the 8 chains: q, v = sideframe halves (0-7) and half
+    wheelsets (8-15); u = F_ss (4 nests), rail heights (8); acc[16:24] PS, acc[24:32] WR."""
     msf2 = p[0]; mw2 = p[1]; kp = p[2]; cp = p[3]; fp0 = p[4]; ch = p[5]; d0 = p[6]; g = p[7]
     for w in range(8):
-        fp = fp0 - kp * (zs[w] - zw[w]) - cp * (vs[w] - vw[w])
-        delta = d0 + rail[w] - zw[w]
+        fp = fp0 - kp * (q[w] - q[8 + w]) - cp * (v[w] - v[8 + w])
+        delta = d0 + u[4 + w] - q[8 + w]
         qn = ch * delta * math.sqrt(delta) if delta > 0.0 else 0.0
-        acc[w] = (-0.5 * fss[w // 2] + fp - msf2 * g) / msf2
-        acc[8 + w] = (-fp + qn - mw2 * g) / mw2
+        acc[w] = (-0.5 * u[w // 2] + fp) / msf2 - g
+        acc[8 + w] = (qn - fp) / mw2 - g
         acc[16 + w] = fp
         acc[24 + w] = qn
 
@@ -55,7 +57,7 @@ def solve_chains(x_in, nsub, dt_in, p, q0):
     u = np.zeros(12)
     out = np.empty((n, 16))
     _interp(x_in, 0.0, u)
-    _chain_acc(q[:8], v[:8], q[8:], v[8:], u[:4], u[4:], p, a)
+    _chain_acc(q, v, u, p, a)
     out[0, :] = a[16:]
     first = True
     for k in range(n - 1):
@@ -65,8 +67,12 @@ def solve_chains(x_in, nsub, dt_in, p, q0):
                 q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ps)
                 a_prev[d] = a[d]
             first = False
-            _interp(x_in, k + (m + 1.0) / nsub, u)
-            _chain_acc(q[:8], v[:8], q[8:], v[8:], u[:4], u[4:], p, a)
+            if m == nsub - 1:
+                for c in range(12):
+                    u[c] = x_in[k + 1, c]
+            else:
+                _interp(x_in, k + (m + 1.0) / nsub, u)
+            _chain_acc(q, v, u, p, a)
         out[k + 1, :] = a[16:]
     return out
 
