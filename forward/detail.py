@@ -98,10 +98,18 @@ class ModelDetail:
     spectral_radius: float = 0.8
     """Generalized-alpha spectral radius at infinite frequency; damps the contact's numerical
     high-frequency response."""
-    newton_absolute_tolerance: float = 1e-5
-    """Newton residual tolerance (exudyn-notes §5: 1e-10 stagnates at the noise floor)."""
-    newton_relative_tolerance: float = 1e-8
+    newton_absolute_tolerance: float = 1e-1
+    """Newton residual tolerance [N]. Exudyn-notes §5: 1e-10 stagnates at the noise floor. With
+    this value and ``newton_relative_tolerance`` = 1e-4, Case 1 takes 1.08 Newton iterations per
+    step, and wheel loads differ by at most 31 N (0.02 % of Q0) from a 1e-5 / 1e-10 run, which
+    takes 3.1 iterations per step and 50 % more time."""
+    newton_relative_tolerance: float = 1e-4
     newton_max_iterations: int = 25
+    discontinuous_tolerance: float = 1e-3
+    """Tolerance of the post-Newton (stick/slip switching) iteration of the friction wedges.
+    Exudyn's default (1) accepts steps with an unresolved switch, which showed as single-sample
+    sideframe acceleration spikes of 90 m/s²; at 1e-2 and below the results no longer change."""
+    discontinuous_max_iterations: int = 10
     divergence_displacement: float = 0.5
     """A body displaced more than this from its static position means the run diverged [m]."""
 

@@ -9,6 +9,10 @@ Conventions (those of Exudyn's ``RigidBodySpringDamper``): ``u``, ``rot``, ``v``
 displacement, small rotation (roll, pitch, yaw), velocity and angular velocity of marker 1
 relative to marker 0, in marker 0's frame; a law returns the 6 generalised spring forces
 ``r``, and **body 1 receives −r, body 0 receives +r**. All SI.
+
+Exudyn evaluates a symbolic expression as a tree: a sub-expression used twice is evaluated
+twice. The laws are therefore written so that expensive pieces (Hertz penetration, creep ratio)
+appear as few times as possible.
 """
 from __future__ import annotations
 
@@ -23,9 +27,11 @@ class MathNamespace:
     where: Callable[[Any, Any, Any], Any]
     pos: Callable[[Any], Any]          # max(x, 0)
     sqrt: Callable[[Any], Any]
+    min: Callable[[Any, Any], Any]
 
 
-NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt)
+NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt,
+                      min=np.minimum)
 
 
 def symbolic() -> MathNamespace:
@@ -37,7 +43,7 @@ def symbolic() -> MathNamespace:
         return x if not isinstance(x, (int, float)) else es.Real(float(x))
 
     return MathNamespace(where=lambda c, a, b: es.IfThenElse(c, _r(a), _r(b)),
-                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt)
+                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt, min=es.min)
 
 
 # --- elementary characteristics ---------------------------------------------------------------
@@ -58,21 +64,33 @@ def one_sided_contact(closure, velocity, stiffness: float, damping: float,
 
 
 # --- wheel-rail contact -------------------------------------------------------------------------
-def creep_forces(ex, ey, normal, f11: float, f22: float, q_ref: float, mu: float,
-                 floor: float, M: MathNamespace = NUMPY):
-    """Kalker linear creep (eq. (6), coefficients scaled by (N/Q0)^(2/3)) saturated by
-    Johnson-Vermeulen (eqs. (7)-(10)). Returns the forces on the wheel (Fx, Fy) [N]."""
-    scale = (M.pos(normal) / q_ref) ** (2.0 / 3.0)
-    fx = -f11 * scale * ex
-    fy = -f22 * scale * ey
-    fr = M.sqrt(fx * fx + fy * fy)
-    mun = mu * normal
-    beta = fr / (mun + floor)
-    s = 1.0 - beta / 3.0 + beta * beta / 27.0
-    en = M.sqrt(ex * ex + ey * ey) + 1e-12
-    Fx = M.where(beta <= 3.0, fx * s, -mun * ex / en)
-    Fy = M.where(beta <= 3.0, fy * s, -mun * ey / en)
-    return Fx, Fy
+def johnson_vermeulen_factor(beta, M: MathNamespace = NUMPY):
+    """Ratio of saturated to linear creep force, eqs. (7)-(9): with β = f_r / (μ N),
+    f̄_r / f_r = [1 − (1 − β/3)³] / β for β ≤ 3 (the cubic of eq. (8) rewritten) and 1/β beyond,
+    i.e. |F| = μ N in full slip. β appears once under ``min`` so that the compiled expression
+    stays small; at β = 0 the factor is 0 but multiplies a zero force."""
+    b = M.min(beta, 3.0)
+    return (1.0 - (1.0 - b / 3.0) ** 3) / (beta + 1e-12)
+
+
+def creep_forces(ex, ey, penetration, wagon, q_ref: float, floor: float,
+                 M: MathNamespace = NUMPY):
+    """Kalker linear creep (eq. (6)), coefficients scaled by (N/Q0)^(2/3), saturated by
+    Johnson-Vermeulen (eqs. (7)-(9)). Returns the forces on the wheel (Fx, Fy) [N].
+
+    With Hertz, (N/Q0)^(2/3) = δ (C_H/Q0)^(2/3), so the scale is linear in the penetration δ.
+    In full slip the force is μ N along the Kalker force (f_x, f_y): continuous at β = 3; eq.
+    (10) of the paper takes the creepage direction instead, which differs by a few degrees
+    because f11 ≠ f22.
+    """
+    p = M.pos(penetration)
+    ch, mu = wagon.hertz_coefficient, wagon.friction_coefficient
+    k = (ch / q_ref) ** (2.0 / 3.0) * p
+    f11, f22 = wagon.creep_longitudinal, wagon.creep_lateral
+    g = M.sqrt((f11 * ex) ** 2 + (f22 * ey) ** 2)
+    beta = k * g / (mu * ch * p ** 1.5 + floor)
+    factor = k * johnson_vermeulen_factor(beta, M)
+    return -f11 * ex * factor, -f22 * ey * factor
 
 
 def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail,
@@ -91,10 +109,9 @@ def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail
     y_wheelset = u[1] - r0 * rot[0]
     # creepages: slip of the contact point over the rail divided by V (spin neglected);
     # the rolling-radius difference lambda*y/r0 and the yaw angle enter as in eq. (6)
-    ex = (v[0] - side * speed * lam * y_wheelset / r0) / speed
-    ey = (v[1] - speed * rot[2]) / speed
-    fx, fy = creep_forces(ex, ey, normal, wagon.creep_longitudinal, wagon.creep_lateral, q_ref,
-                          wagon.friction_coefficient, detail.creep_force_floor, M)
+    ex = v[0] / speed - side * (lam / r0) * y_wheelset
+    ey = v[1] / speed - rot[2]
+    fx, fy = creep_forces(ex, ey, pen, wagon, q_ref, detail.creep_force_floor, M)
     flange = -side * wagon.flange_stiffness * M.pos(side * y_wheelset - wagon.flange_clearance)
     lateral = fy + flange
     if detail.include_normal_force_tilt:

@@ -50,6 +50,8 @@ def _settings(detail: ModelDetail, step: float, duration: float, write_period: f
     ss.timeIntegration.newton.absoluteTolerance = detail.newton_absolute_tolerance
     ss.timeIntegration.newton.relativeTolerance = detail.newton_relative_tolerance
     ss.timeIntegration.newton.maxIterations = detail.newton_max_iterations
+    ss.timeIntegration.discontinuous.iterationTolerance = detail.discontinuous_tolerance
+    ss.timeIntegration.discontinuous.maxIterations = detail.discontinuous_max_iterations
     ss.staticSolver.verboseMode = 0
     ss.displayStatistics = False
     ss.displayComputationTime = False
