@@ -59,7 +59,9 @@ def hertz_normal_force(penetration, hertz_coefficient: float, M: MathNamespace =
 
 def one_sided_contact(closure, velocity, stiffness: float, damping: float,
                       M: MathNamespace = NUMPY):
-    """Compression-only contact: k c − d ċ while the closure c > 0, never pulling [N]."""
+    """Compression-only contact: k c + d ċ while the closure c > 0, never pulling [N].
+
+    ``velocity`` is the opening velocity −ċ."""
     return M.where(closure > 0, M.pos(stiffness * closure - damping * velocity), 0.0)
 
 
@@ -122,8 +124,9 @@ def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail
 # --- secondary suspension ------------------------------------------------------------------------
 def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
                 M: MathNamespace = NUMPY):
-    """Spring nest between sideframe (marker 0) and bolster (marker 1): load coils, coil bind
-    40 mm below the loaded static position, lateral coil shear and the bolster gibs.
+    """Spring nest between sideframe (marker 0) and bolster (marker 1): load coils (compression
+    only), coil bind 40 mm below the loaded static position, lateral coil shear and the bolster
+    gibs.
 
     Returns r; the bolster receives −r. −r[2] is the nest's vertical force (compression +).
     """
@@ -132,8 +135,9 @@ def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
     compression = static_compression - u[2]
     loaded = wagon.with_load("loaded")
     bind_at = loaded.static_nest_load / kz + wagon.coil_bind_clearance
-    fz = kz * compression + wagon.coil_bind_stiffness * M.pos(compression - bind_at) \
-        - detail.nest_vertical_damping * v[2]
+    # the coils sit in their seats: they push, they never pull
+    fz = one_sided_contact(compression, v[2], kz, detail.nest_vertical_damping, M) \
+        + wagon.coil_bind_stiffness * M.pos(compression - bind_at)
     fy = ky * u[1] + detail.nest_lateral_damping * v[1] \
         + wagon.gib_stiffness * dead_zone(u[1], wagon.gib_clearance, M) \
         + M.where(u[1] * u[1] > wagon.gib_clearance ** 2, detail.gib_damping * v[1], 0.0)
@@ -185,10 +189,11 @@ def side_bearers(u, rot, v, w, *, wagon, detail, M: MathNamespace = NUMPY):
 # --- primary suspension ------------------------------------------------------------------------
 def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace = NUMPY):
     """Adapter / pedestal of one axlebox between sideframe (marker 0) and wheelset (marker 1):
-    vertical spring-damper, lateral shear inside the ±5 mm pedestal clearance then the pedestal
+    compression-only vertical spring-damper, lateral shear inside the ±5 mm pedestal clearance then the pedestal
     stop, longitudinal stiffness. Returns r = the force on the sideframe (compression +z)."""
     kz, cz = wagon.primary_vertical_stiffness, wagon.primary_vertical_damping
-    fz = static_load + kz * u[2] + cz * v[2]
+    # the sideframe rests on the adapter: a lifted wheelset hangs free, it does not pull
+    fz = one_sided_contact(static_load / kz + u[2], -v[2], kz, cz, M)
     fy = detail.primary_lateral_shear_stiffness * u[1] + detail.primary_lateral_damping * v[1] \
         + wagon.primary_lateral_stiffness * dead_zone(u[1], wagon.primary_lateral_clearance, M)
     fx = wagon.primary_longitudinal_stiffness * u[0] + detail.primary_lateral_damping * v[0]

@@ -44,7 +44,10 @@ def _settings(detail: ModelDetail, step: float, duration: float, write_period: f
     ss.solution.sensors.writePeriod = write_period
     ss.timeIntegration.endTime = duration
     ss.timeIntegration.numberOfSteps = max(1, int(round(duration / step)))
-    ss.timeIntegration.adaptiveStep = False
+    # fixed step h; only if Newton fails (a wheel landing after a lift, a primary closing) is
+    # the step cut and regrown, so the results stay on the h-grid except around such events
+    ss.timeIntegration.adaptiveStep = True
+    ss.timeIntegration.minimumStepSize = step * 1e-3
     ss.timeIntegration.verboseMode = 0
     ss.timeIntegration.generalizedAlpha.spectralRadius = detail.spectral_radius
     ss.timeIntegration.newton.absoluteTolerance = detail.newton_absolute_tolerance
@@ -110,6 +113,7 @@ class _PreStep:
             rows.append(left if sg > 0 else right)
             self.vars.append(model.rail_height_vars[pos])
         self.heights = np.asarray(rows, float)
+        self.track = track
         self.nest_elements = [model.elements[f"spring_nest_{p}"] for p, _, _ in model.nests]
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
         self.variable = wagon.wedge_type == "variable"
@@ -122,12 +126,23 @@ class _PreStep:
         self.failed: str | None = None
         self.last_t = 0.0
         self.k_last_bar = 0
+        self.k_checked = -1
+
+    def _heights_at(self, t: float) -> np.ndarray:
+        wagon, out = self.model.wagon, []
+        for pos, j, sg in self.model.wheels:
+            left, right = self.track.heights(np.array([self.model.speed * t + wagon.axle_x[j]]))
+            out.append(float((left if sg > 0 else right)[0]))
+        return np.asarray(out)
 
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
             k = self.heights.shape[1] - 1
-        col = self.heights[:, k]
+        if abs(t - k * self.step) < 1e-9 * self.step + 1e-12:
+            col = self.heights[:, k]
+        else:  # a cut step: off the precomputed grid
+            col = self._heights_at(t)
         for var, z in zip(self.vars, col):
             var.SetValue(float(z))
         if self.variable:
@@ -141,7 +156,8 @@ class _PreStep:
                     mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[0])
                 elif vz > 1e-4:
                     mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[1])
-        if k % 20 == 0:
+        if k % 20 == 0 and k != self.k_checked:
+            self.k_checked = k
             q = mbs.systemData.GetODE2Coordinates()
             big = np.max(np.abs(q)) if len(q) else 0.0
             if not np.isfinite(big) or big > self.limit:
@@ -178,6 +194,13 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     SimulationError  If the static solve or the time integration fails or diverges; the
         message names the simulated time.
     """
+    return simulate_model(run, progress=progress, detail=detail)[1]
+
+
+def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
+                   ) -> tuple[WagonModel, Signals]:
+    """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
+    element outputs such as the wedge friction force, for checks of single elements)."""
     import exudyn as exu
 
     detail = detail or ModelDetail()
@@ -235,7 +258,7 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
         "exudyn_version": exu.__version__,
     }
     log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
-    return Signals(data, meta)
+    return model, Signals(data, meta)
 
 
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
