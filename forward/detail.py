@@ -87,7 +87,7 @@ class ModelDetail:
     """Rotational damping per axlebox [N m s/rad]; assumed."""
 
     # --- wheel-rail ------------------------------------------------------------------------
-    creep_force_floor: float = 1.0
+    creep_force_floor: float = 1e-6
     """Added to mu_k N when forming the Johnson-Vermeulen ratio [N], so that an unloaded wheel
     (N = 0) gives creep force 0 and never 0/0."""
     include_normal_force_tilt: bool = True

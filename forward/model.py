@@ -258,6 +258,7 @@ def _add_sensors(m: WagonModel, period: float) -> None:
                  (xb, sg * wagon.sideframe_y, wagon.sideframe.z))
         obj(f"nest_{pos}", m.elements[f"spring_nest_{pos}"], OV.ForceLocal)
         obj(f"wedge_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Force)
+        obj(f"wedge_velocity_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Velocity)
     for i, xb in enumerate(wagon.bogie_x):
         body_acc(f"acc_carbody_b{i + 1}", "carbody", (xb, 0.0, zb))
     for pos, j, sg in m.wheels:

@@ -276,7 +276,7 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     for pos, j, sg in model.wheels:
         cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
     for pos, i, sg in model.nests:
-        # the bolster receives -r from the nest and +F from the wedges' coordinate connector
+        # the bolster receives -r from the nest and -F from the wedges' coordinate connector
         cols[f"force_ss_z_{pos}"] = -S[f"nest_{pos}"][:, 3] + WEDGE_SIGN * S[f"wedge_{pos}"][:, 1]
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
@@ -302,6 +302,7 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     return df[order]
 
 
-WEDGE_SIGN = 1.0
-"""Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster
-(checked by ``tests/test_forward_elements.py``)."""
+WEDGE_SIGN = -1.0
+"""Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
+the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
+negative (checked by ``tests/test_forward_runs.py``)."""
