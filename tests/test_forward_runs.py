@@ -1,0 +1,257 @@
+"""The Exudyn truth model end to end: static equilibrium, the paper's Case 1 and Case 2,
+convergence in the time step, body frequencies, the friction wedges and a lifting wheel.
+
+Each simulated case runs once per module (module-scoped fixtures)."""
+import numpy as np
+import pytest
+
+from forward import ModelDetail, simulate
+from forward.model import build_model, wedge_friction_levels
+from forward.simulation import simulate_model, static_state
+from scenarios import channels
+from scenarios.errors import SimulationError
+from scenarios.runs import load_run
+from scenarios.wagon import WagonParameters
+
+
+def wr_z(sig):
+    return sig.data[list(channels.FORCE_WR_Z)].to_numpy()
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return simulate_model(load_run("case1"))
+
+
+@pytest.fixture(scope="module")
+def case2():
+    return simulate_model(load_run("case2"))
+
+
+@pytest.fixture(scope="module")
+def case1_half_step():
+    run = load_run("case1")
+    return simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 2}))
+
+
+# --- static equilibrium --------------------------------------------------------------------
+@pytest.mark.parametrize("load", ["loaded", "empty"])
+def test_static_wheel_load_is_weight_over_eight(load):
+    import exudyn as exu
+
+    wagon = WagonParameters(load=load)
+    model = build_model(wagon, speed=60 / 3.6)
+    static_state(model)
+    for pos, _, _ in model.wheels:
+        q = -model.mbs.GetObjectOutput(model.elements[f"wheel_rail_{pos}"],
+                                       exu.OutputVariableType.ForceLocal)[2]
+        assert q == pytest.approx(wagon.total_mass * wagon.gravity / 8, rel=1e-3)
+    for pos, _, _ in model.nests:
+        f = -model.mbs.GetObjectOutput(model.elements[f"spring_nest_{pos}"],
+                                       exu.OutputVariableType.ForceLocal)[2]
+        assert f == pytest.approx(wagon.static_nest_load, rel=1e-3)
+
+
+def test_signals_start_from_the_static_loads(case1):
+    _, sig = case1
+    wagon = load_run("case1").build_wagon()
+    first = sig.data.iloc[0]
+    for c in channels.FORCE_WR_Z:
+        assert first[c] == pytest.approx(wagon.static_wheel_load, rel=1e-3)
+    for c in channels.FORCE_SS_Z:
+        assert first[c] == pytest.approx(wagon.static_nest_load, rel=1e-3)
+    for c in channels.FORCE_PS_Z:
+        assert first[c] == pytest.approx(wagon.static_primary_load, rel=1e-3)
+    for c in channels.ACCELERATIONS:           # kinematic acceleration: no gravity at rest
+        assert abs(first[c]) < 1e-6
+
+
+# --- the signals table --------------------------------------------------------------------
+def test_signals_carry_every_channel_uniform_time_and_metadata(case1):
+    _, sig = case1
+    run = load_run("case1")
+    assert list(sig.columns) == list(channels.ALL)
+    assert sig.check_time_base() == pytest.approx(1e-3)
+    assert sig.time[-1] == pytest.approx(run.resolved_duration(), abs=1e-3)
+    sig.require(sig.columns)                        # all finite
+    for key in ("scenario", "speed_kmh", "load", "seed", "sample_rate_hz", "step_s", "wagon",
+                "config", "config_hash", "code_version", "track_kind", "static_wheel_load_N"):
+        assert key in sig.meta
+    assert sig.meta["config_hash"] == run.config_hash()
+    assert sig.meta["speed_kmh"] == 60.0 and sig.meta["load"] == "loaded"
+    assert sig.meta["track_kind"] == "case1"
+
+
+def test_track_channels_are_the_rail_heights_under_each_wheel(case1):
+    _, sig = case1
+    run = load_run("case1")
+    track, wagon = run.build_track(), run.build_wagon()
+    left, _ = track.heights(run.speed * sig.time + wagon.axle_x[2])
+    assert np.allclose(sig["track_z_w3l"], left)
+    assert sig["track_z_w1l"].min() == pytest.approx(-0.020, abs=1e-4)
+
+
+# --- the paper's cases ----------------------------------------------------------------------
+def test_case1_left_and_right_wheels_agree(case1):
+    _, sig = case1
+    for j in range(1, 5):
+        ql, qr = sig[f"force_wr_z_w{j}l"], sig[f"force_wr_z_w{j}r"]
+        assert np.max(np.abs(ql - qr)) <= 0.005 * np.max(ql)
+
+
+def test_case1_dip_unloads_and_overloads_the_wheels(case1):
+    _, sig = case1
+    q0 = sig.meta["static_wheel_load_N"]
+    q = wr_z(sig)
+    assert q.min() < 0.95 * q0 and q.max() > 1.05 * q0
+
+
+def test_case2_is_antisymmetric_like_the_track(case2):
+    _, sig = case2
+    q0 = sig.meta["static_wheel_load_N"]
+    assert np.allclose(sig["track_z_w1l"], -sig["track_z_w1r"])
+    for j in range(1, 5):
+        dl = sig[f"force_wr_z_w{j}l"] - q0
+        dr = sig[f"force_wr_z_w{j}r"] - q0
+        # the right wheel's dynamic load mirrors the left's; the symmetric remainder comes from
+        # the centre bowl rocking on its rim (which lifts the body) and the side bearers
+        assert np.corrcoef(dl, dr)[0, 1] < -0.9
+        assert np.max(np.abs(dl + dr)) < 0.5 * np.max(np.abs(dl - dr)) / 2
+
+
+@pytest.fixture(scope="module")
+def case2_mirrored(tmp_path_factory):
+    """Case 2 with the rails swapped (left rises, right dips), as a track file."""
+    run = load_run("case2")
+    frame = run.build_track().to_frame(dx=0.01, margin=5.0)
+    frame = frame.rename(columns={"left_m": "right_m", "right_m": "left_m"})
+    path = tmp_path_factory.mktemp("mirror") / "case2_mirrored.csv"
+    frame[["distance_m", "left_m", "right_m"]].to_csv(path, index=False)
+    mirrored = run.with_changes(**{"track": {"kind": "file", "path": str(path)},
+                                   "duration_s": run.resolved_duration()})
+    return simulate(mirrored)
+
+
+def test_case2_mirrored_track_gives_the_mirrored_response(case2, case2_mirrored):
+    _, sig = case2
+    q0 = sig.meta["static_wheel_load_N"]
+    for j in range(1, 5):
+        a, b = sig[f"force_wr_z_w{j}l"], case2_mirrored[f"force_wr_z_w{j}r"]
+        assert np.max(np.abs(a - b)) < 0.005 * q0
+        ya, yb = sig[f"force_wr_y_w{j}l"], case2_mirrored[f"force_wr_y_w{j}r"]
+        assert np.max(np.abs(ya + yb)) < 0.005 * q0          # lateral flips sign
+    for p in ("b1", "b2"):
+        assert np.allclose(sig[f"acc_carbody_y_{p}"], -case2_mirrored[f"acc_carbody_y_{p}"],
+                           atol=0.01)
+
+
+def test_halving_the_time_step_changes_wheel_rail_peaks_by_under_one_percent(case1,
+                                                                           case1_half_step):
+    _, sig = case1
+    q, q_half = wr_z(sig), wr_z(case1_half_step)
+    for stat in (np.max, np.min):
+        assert stat(q) == pytest.approx(stat(q_half), rel=0.01)
+    assert np.max(np.abs(q.max(axis=0) - q_half.max(axis=0))) < 0.01 * q.max()
+
+
+# --- frequencies --------------------------------------------------------------------------
+def _body_frequencies(load):
+    model = build_model(WagonParameters(load=load), speed=60 / 3.6)
+    static_state(model)
+    for pos in model.wedge_data_nodes:       # linearised: wedges free (slipping), springs only
+        model.mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"],
+                                     "activeConnector", False)
+    ev, vec = model.mbs.ComputeODE2Eigenvalues(computeComplexEigenvalues=False,
+                                               useAbsoluteValues=True)
+    ev, vec = np.asarray(ev), np.abs(np.asarray(vec))
+    idx = model.mbs.systemData.GetObjectLTGODE2(model.bodies["carbody"])
+    share = vec ** 2 / np.sum(vec ** 2, axis=0)
+    f = np.sqrt(np.abs(ev)) / (2 * np.pi)
+    return f[np.argmax(share[idx[2]])], f[np.argmax(share[idx[4]])]
+
+
+def test_body_bounce_and_pitch_frequencies_lie_in_the_literature_range(record_property):
+    bounce, pitch = _body_frequencies("loaded")
+    record_property("loaded_bounce_hz", bounce)
+    record_property("loaded_pitch_hz", pitch)
+    print(f"loaded: bounce {bounce:.2f} Hz, pitch {pitch:.2f} Hz")
+    assert 1.7 <= bounce <= 2.5           # wagon-data.md: about 2 Hz
+    assert 2.5 <= pitch <= 4.5            # pitch above bounce (J/(M Lc²) = 0.36)
+    wagon = WagonParameters()
+    assert bounce < wagon.bounce_frequency    # contact and primary in series soften it
+    bounce_e, pitch_e = _body_frequencies("empty")
+    print(f"empty: bounce {bounce_e:.2f} Hz, pitch {pitch_e:.2f} Hz")
+    assert 4.0 <= bounce_e <= 7.0
+
+
+# --- friction wedges --------------------------------------------------------------------------
+def _wedge(model, pos):
+    S = {k: np.asarray(model.mbs.GetSensorStoredData(model.sensors[k]))
+         for k in (f"wedge_{pos}", f"wedge_velocity_{pos}", f"nest_{pos}")}
+    return (S[f"wedge_{pos}"][:, 0], S[f"wedge_{pos}"][:, 1],
+            S[f"wedge_velocity_{pos}"][:, 1], -S[f"nest_{pos}"][:, 3])
+
+
+def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
+    model, _ = case1
+    mu = model.wagon.wedge_friction_ratio
+    for pos, _, _ in model.nests:
+        t, f, v, nest = _wedge(model, pos)
+        ratio = np.abs(f) / (mu * nest)
+        assert ratio.max() == pytest.approx(1.0, abs=0.01)   # Coulomb limit (one-step lag)
+        sliding = ratio > 0.99
+        assert sliding.sum() > 20
+        # while sliding, the friction on the bolster (-f) opposes the relative velocity
+        assert np.mean(np.sign(f[sliding]) == np.sign(v[sliding])) > 0.9
+        # the hysteresis loop of force against nest stroke has positive area: energy is taken
+        assert np.sum(f * v) * (t[1] - t[0]) > 0
+
+
+def test_constant_wedges_slip_at_the_control_spring_friction():
+    run = load_run("case1").with_changes(**{"duration_s": 3.0})
+    wagon = run.build_wagon().replace(wedge_type="constant")
+    model, sig = _simulate_with_wagon(run, wagon)
+    comp, ext = wedge_friction_levels(wagon, model.detail)
+    assert comp > ext > 0
+    for pos, _, _ in model.nests:
+        t, f, v, nest = _wedge(model, pos)
+        # Coulomb limit; a few samples at stick/slip switches overshoot by 1-5 %
+        assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
+        assert np.max(np.abs(f)) <= comp * 1.1
+        assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
+        assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
+    assert np.all(np.isfinite(wr_z(sig)))
+
+
+def _simulate_with_wagon(run, wagon):
+    """simulate_model with a wagon that a run file cannot express (wedge_type is text)."""
+    import forward.simulation as fs
+
+    class _Run:
+        def __getattr__(self, name):
+            return getattr(run, name)
+
+        def build_wagon(self):
+            return wagon
+
+    return fs.simulate_model(_Run())
+
+
+# --- a lifting wheel and a diverging run ---------------------------------------------------
+def test_empty_wagon_over_a_deep_dip_lifts_a_wheel():
+    run = load_run("case1").with_changes(**{
+        "wagon.load": "empty", "track.depth_mm": 60.0, "track.length_m": 4.0,
+        "speed_kmh": 80.0, "solver.settle_s": 0.5})
+    sig = simulate(run)
+    q = wr_z(sig)
+    assert np.all(np.isfinite(sig.data.to_numpy()))
+    assert q.min() == 0.0                        # exactly zero while in the air
+    assert np.sum(q == 0.0) > 10
+    assert np.all(q >= 0.0)
+    assert np.all(sig.data[list(channels.FORCE_PS_Z)].to_numpy() >= 0.0)
+
+
+def test_diverging_run_raises_an_error_naming_the_time():
+    run = load_run("case1")
+    with pytest.raises(SimulationError, match=r"diverged at t = (1\.[89]|2\.[0-3])\d* s"):
+        simulate(run, detail=ModelDetail(divergence_displacement=0.002))
