@@ -9,6 +9,10 @@ Conventions (those of Exudyn's ``RigidBodySpringDamper``): ``u``, ``rot``, ``v``
 displacement, small rotation (roll, pitch, yaw), velocity and angular velocity of marker 1
 relative to marker 0, in marker 0's frame; a law returns the 6 generalised spring forces
 ``r``, and **body 1 receives −r, body 0 receives +r**. All SI.
+
+Exudyn evaluates a symbolic expression as a tree: a sub-expression used twice is evaluated
+twice. The laws are therefore written so that expensive pieces (Hertz penetration, creep ratio)
+appear as few times as possible.
 """
 from __future__ import annotations
 
@@ -23,9 +27,11 @@ class MathNamespace:
     where: Callable[[Any, Any, Any], Any]
     pos: Callable[[Any], Any]          # max(x, 0)
     sqrt: Callable[[Any], Any]
+    min: Callable[[Any, Any], Any]
 
 
-NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt)
+NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt,
+                      min=np.minimum)
 
 
 def symbolic() -> MathNamespace:
@@ -37,7 +43,7 @@ def symbolic() -> MathNamespace:
         return x if not isinstance(x, (int, float)) else es.Real(float(x))
 
     return MathNamespace(where=lambda c, a, b: es.IfThenElse(c, _r(a), _r(b)),
-                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt)
+                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt, min=es.min)
 
 
 # --- elementary characteristics ---------------------------------------------------------------
@@ -53,26 +59,40 @@ def hertz_normal_force(penetration, hertz_coefficient: float, M: MathNamespace =
 
 def one_sided_contact(closure, velocity, stiffness: float, damping: float,
                       M: MathNamespace = NUMPY):
-    """Compression-only contact: k c − d ċ while the closure c > 0, never pulling [N]."""
+    """Compression-only contact: k c + d ċ while the closure c > 0, never pulling [N].
+
+    ``velocity`` is the opening velocity −ċ."""
     return M.where(closure > 0, M.pos(stiffness * closure - damping * velocity), 0.0)
 
 
 # --- wheel-rail contact -------------------------------------------------------------------------
-def creep_forces(ex, ey, normal, f11: float, f22: float, q_ref: float, mu: float,
-                 floor: float, M: MathNamespace = NUMPY):
-    """Kalker linear creep (eq. (6), coefficients scaled by (N/Q0)^(2/3)) saturated by
-    Johnson-Vermeulen (eqs. (7)-(10)). Returns the forces on the wheel (Fx, Fy) [N]."""
-    scale = (M.pos(normal) / q_ref) ** (2.0 / 3.0)
-    fx = -f11 * scale * ex
-    fy = -f22 * scale * ey
-    fr = M.sqrt(fx * fx + fy * fy)
-    mun = mu * normal
-    beta = fr / (mun + floor)
-    s = 1.0 - beta / 3.0 + beta * beta / 27.0
-    en = M.sqrt(ex * ex + ey * ey) + 1e-12
-    Fx = M.where(beta <= 3.0, fx * s, -mun * ex / en)
-    Fy = M.where(beta <= 3.0, fy * s, -mun * ey / en)
-    return Fx, Fy
+def johnson_vermeulen_factor(beta, M: MathNamespace = NUMPY):
+    """Ratio of saturated to linear creep force, eqs. (7)-(9): with β = f_r / (μ N),
+    f̄_r / f_r = [1 − (1 − β/3)³] / β for β ≤ 3 (the cubic of eq. (8) rewritten) and 1/β beyond,
+    i.e. |F| = μ N in full slip. β appears once under ``min`` so that the compiled expression
+    stays small; at β = 0 the factor is 0 but multiplies a zero force."""
+    b = M.min(beta, 3.0)
+    return (1.0 - (1.0 - b / 3.0) ** 3) / (beta + 1e-12)
+
+
+def creep_forces(ex, ey, penetration, wagon, q_ref: float, floor: float,
+                 M: MathNamespace = NUMPY):
+    """Kalker linear creep (eq. (6)), coefficients scaled by (N/Q0)^(2/3), saturated by
+    Johnson-Vermeulen (eqs. (7)-(9)). Returns the forces on the wheel (Fx, Fy) [N].
+
+    With Hertz, (N/Q0)^(2/3) = δ (C_H/Q0)^(2/3), so the scale is linear in the penetration δ.
+    In full slip the force is μ N along the Kalker force (f_x, f_y): continuous at β = 3; eq.
+    (10) of the paper takes the creepage direction instead, which differs by a few degrees
+    because f11 ≠ f22.
+    """
+    p = M.pos(penetration)
+    ch, mu = wagon.hertz_coefficient, wagon.friction_coefficient
+    k = (ch / q_ref) ** (2.0 / 3.0) * p
+    f11, f22 = wagon.creep_longitudinal, wagon.creep_lateral
+    g = M.sqrt((f11 * ex) ** 2 + (f22 * ey) ** 2)
+    beta = k * g / (mu * ch * p ** 1.5 + floor)
+    factor = k * johnson_vermeulen_factor(beta, M)
+    return -f11 * ex * factor, -f22 * ey * factor
 
 
 def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail,
@@ -91,10 +111,9 @@ def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail
     y_wheelset = u[1] - r0 * rot[0]
     # creepages: slip of the contact point over the rail divided by V (spin neglected);
     # the rolling-radius difference lambda*y/r0 and the yaw angle enter as in eq. (6)
-    ex = (v[0] - side * speed * lam * y_wheelset / r0) / speed
-    ey = (v[1] - speed * rot[2]) / speed
-    fx, fy = creep_forces(ex, ey, normal, wagon.creep_longitudinal, wagon.creep_lateral, q_ref,
-                          wagon.friction_coefficient, detail.creep_force_floor, M)
+    ex = v[0] / speed - side * (lam / r0) * y_wheelset
+    ey = v[1] / speed - rot[2]
+    fx, fy = creep_forces(ex, ey, pen, wagon, q_ref, detail.creep_force_floor, M)
     flange = -side * wagon.flange_stiffness * M.pos(side * y_wheelset - wagon.flange_clearance)
     lateral = fy + flange
     if detail.include_normal_force_tilt:
@@ -105,8 +124,9 @@ def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail
 # --- secondary suspension ------------------------------------------------------------------------
 def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
                 M: MathNamespace = NUMPY):
-    """Spring nest between sideframe (marker 0) and bolster (marker 1): load coils, coil bind
-    40 mm below the loaded static position, lateral coil shear and the bolster gibs.
+    """Spring nest between sideframe (marker 0) and bolster (marker 1): load coils (compression
+    only), coil bind 40 mm below the loaded static position, lateral coil shear and the bolster
+    gibs.
 
     Returns r; the bolster receives −r. −r[2] is the nest's vertical force (compression +).
     """
@@ -115,8 +135,9 @@ def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
     compression = static_compression - u[2]
     loaded = wagon.with_load("loaded")
     bind_at = loaded.static_nest_load / kz + wagon.coil_bind_clearance
-    fz = kz * compression + wagon.coil_bind_stiffness * M.pos(compression - bind_at) \
-        - detail.nest_vertical_damping * v[2]
+    # the coils sit in their seats: they push, they never pull
+    fz = one_sided_contact(compression, v[2], kz, detail.nest_vertical_damping, M) \
+        + wagon.coil_bind_stiffness * M.pos(compression - bind_at)
     fy = ky * u[1] + detail.nest_lateral_damping * v[1] \
         + wagon.gib_stiffness * dead_zone(u[1], wagon.gib_clearance, M) \
         + M.where(u[1] * u[1] > wagon.gib_clearance ** 2, detail.gib_damping * v[1], 0.0)
@@ -168,10 +189,11 @@ def side_bearers(u, rot, v, w, *, wagon, detail, M: MathNamespace = NUMPY):
 # --- primary suspension ------------------------------------------------------------------------
 def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace = NUMPY):
     """Adapter / pedestal of one axlebox between sideframe (marker 0) and wheelset (marker 1):
-    vertical spring-damper, lateral shear inside the ±5 mm pedestal clearance then the pedestal
+    compression-only vertical spring-damper, lateral shear inside the ±5 mm pedestal clearance then the pedestal
     stop, longitudinal stiffness. Returns r = the force on the sideframe (compression +z)."""
     kz, cz = wagon.primary_vertical_stiffness, wagon.primary_vertical_damping
-    fz = static_load + kz * u[2] + cz * v[2]
+    # the sideframe rests on the adapter: a lifted wheelset hangs free, it does not pull
+    fz = one_sided_contact(static_load / kz + u[2], -v[2], kz, cz, M)
     fy = detail.primary_lateral_shear_stiffness * u[1] + detail.primary_lateral_damping * v[1] \
         + wagon.primary_lateral_stiffness * dead_zone(u[1], wagon.primary_lateral_clearance, M)
     fx = wagon.primary_longitudinal_stiffness * u[0] + detail.primary_lateral_damping * v[0]
