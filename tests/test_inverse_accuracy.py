@@ -5,10 +5,6 @@ The truth model (forward/, Exudyn) is simulated once per case for this module. P
 RMS(pred − true) / RMS(true − mean(true)). The bounds below are what the methods achieve today
 (regression guards, a little above the measured figures); where they are looser than the paper's
 targets (Case 1 WR 1.8 %, Case 2 PS and WR 3.9 %) the target is missed, see the inverse note.
-The SS forces are compared with the nest force that the truth's own sideframes feel,
-PS_front + PS_rear − m_sf (a_sf + g), because the truth's ``force_ss_z`` channel does not
-satisfy that balance (it differs from it by up to ±49 kN: the friction wedges' force enters it
-with the wrong sign; reported to the forward model's owner).
 """
 import logging
 
@@ -50,15 +46,16 @@ def history_error(pred, true) -> float:
     return float(np.sqrt(np.mean((pred - true) ** 2)) / np.std(true))
 
 
-def sideframe_balance_ss(sig: Signals, wagon: WagonParameters) -> dict:
-    out = {}
-    for nest in ch.BOGIE_SIDES:
-        b, side = int(nest[1]), nest[2]
-        out[f"force_ss_z_{nest}"] = (sig[f"force_ps_z_w{2 * b - 1}{side}"]
-                                     + sig[f"force_ps_z_w{2 * b}{side}"]
-                                     - wagon.sideframe.mass * (sig[f"acc_sideframe_z_{nest}"]
-                                                               + wagon.gravity))
-    return out
+def test_truth_nest_force_balances_its_sideframe(case1, case2):
+    """The truth's own consistency, which the SS comparisons rely on: force_ss_z equals
+    PS_front + PS_rear − m_sf (a_sf + g) (sideframe vertical balance)."""
+    w = WagonParameters()
+    for sig in (case1, case2):
+        for nest in ch.BOGIE_SIDES:
+            b, side = int(nest[1]), nest[2]
+            balance = (sig[f"force_ps_z_w{2 * b - 1}{side}"] + sig[f"force_ps_z_w{2 * b}{side}"]
+                       - w.sideframe.mass * (sig[f"acc_sideframe_z_{nest}"] + w.gravity))
+            assert np.max(np.abs(balance - sig[f"force_ss_z_{nest}"])) < 500.0
 
 
 @pytest.fixture(scope="module")
@@ -84,27 +81,21 @@ def test_the_inverse_does_not_see_the_truth(case1, predictions):
         np.testing.assert_array_equal(full[n], predictions["case1", "rigidbody"][n])
 
 
-def test_case1_rigidbody_wheel_loads_within_2_5_percent(case1, predictions):
+def test_case1_rigidbody_wheel_loads_within_1_percent(case1, predictions):
     e = peak_errors(predictions["case1", "rigidbody"], case1, ch.FORCE_WR_Z)
-    assert np.max(np.abs(e)) < 0.025, e
-
-
-def test_case1_rigidbody_primary_forces_within_2_percent(case1, predictions):
-    e = peak_errors(predictions["case1", "rigidbody"], case1, ch.FORCE_PS_Z)
-    assert np.max(np.abs(e)) < 0.02, e
-
-
-def test_case1_rigidbody_nest_forces_within_1_percent(case1, predictions):
-    truth = Signals(case1.data.assign(**sideframe_balance_ss(case1, WagonParameters())),
-                    case1.meta)
-    e = peak_errors(predictions["case1", "rigidbody"], truth, ch.FORCE_SS_Z)
     assert np.max(np.abs(e)) < 0.01, e
+
+
+def test_case1_rigidbody_primary_and_nest_forces_within_1_percent(case1, predictions):
+    pred = predictions["case1", "rigidbody"]
+    assert np.max(np.abs(peak_errors(pred, case1, ch.FORCE_PS_Z))) < 0.01
+    assert np.max(np.abs(peak_errors(pred, case1, ch.FORCE_SS_Z))) < 0.01
 
 
 def test_case1_rigidbody_time_histories(case1, predictions):
     pred = predictions["case1", "rigidbody"]
-    assert max(history_error(pred[n], case1[n]) for n in ch.FORCE_WR_Z) < 0.20
-    assert max(history_error(pred[n], case1[n]) for n in ch.FORCE_PS_Z) < 0.15
+    for group, bound in ((ch.FORCE_WR_Z, 0.15), (ch.FORCE_PS_Z, 0.15), (ch.FORCE_SS_Z, 0.15)):
+        assert max(history_error(pred[n], case1[n]) for n in group) < bound
 
 
 def test_case1_left_and_right_wheels_agree(predictions):
@@ -117,31 +108,35 @@ def test_case1_left_and_right_wheels_agree(predictions):
 def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
     a, b = predictions["case1", "rigidbody"], predictions["case1", "rigidbody-newmark"]
     for n in ch.FORCE_WR_Z:
-        assert abs(a[n].max() / b[n].max() - 1) < 0.03
-        assert abs(a[n].min() / b[n].min() - 1) < 0.03
+        assert abs(a[n].max() / b[n].max() - 1) < 0.005
+        assert abs(a[n].min() / b[n].min() - 1) < 0.005
 
 
 def test_case2_rigidbody_primary_and_wheel_loads(case2, predictions):
-    """Paper target 3.9 % missed: 8 % (PS) and 14 % (WR) after the wedges' friction reversals."""
+    """PS within the paper's 3.9 %; WR misses it (6 %): the left/right split of each bogie's
+    nest forces (the warp) is friction-locked in the truth and taken as purely elastic here."""
     pred = predictions["case2", "rigidbody"]
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.09
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.15
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.039
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.07
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.03
     assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z) < 0.40
 
 
-def test_paper_full2d_is_limited_by_the_double_integration(case1, case2, predictions):
-    """The paper's Kelvin–Voigt nest forces from integrated sideframe accelerations: the truth's
-    sideframes jolt at each wedge reversal and their 1 kHz accelerations do not integrate back
-    to their motion, so full2d stays far from the truth (27-30 % on the wheel loads)."""
-    for name, sig in (("case1", case1), ("case2", case2)):
+def test_paper_full2d_is_limited_by_its_viscous_wedge(case1, case2, predictions):
+    """The paper's Kelvin–Voigt nest forces with an equivalent viscous wedge: 6-9 % on the wheel
+    load peaks, time histories 55-90 % (the wedge's friction is not viscous)."""
+    for name, sig, bound in (("case1", case1, 0.10), ("case2", case2, 0.08)):
         e = np.max(np.abs(peak_errors(predictions[name, "full2d"], sig, ch.FORCE_WR_Z)))
-        assert 0.05 < e < 0.35
+        assert e < bound
+        assert max(history_error(predictions[name, "full2d"][n], sig[n])
+                   for n in ch.FORCE_WR_Z) < 1.0
 
 
-def test_equilibrium_needs_no_track_but_feels_the_sideframe_jolts(case1, predictions):
-    e = peak_errors(predictions["case1", "equilibrium"], case1, ch.FORCE_WR_Z)
-    assert np.max(np.abs(e[:, 1])) < 0.02        # maxima
-    assert np.max(np.abs(e[:, 0])) < 0.20        # minima: sideframe inertia spikes
+def test_equilibrium_without_track_matches_rigidbody(case1, case2, predictions):
+    e1 = peak_errors(predictions["case1", "equilibrium"], case1, ch.FORCE_WR_Z)
+    e2 = peak_errors(predictions["case2", "equilibrium"], case2, ch.FORCE_WR_Z)
+    assert np.max(np.abs(e1)) < 0.01
+    assert np.max(np.abs(e2)) < 0.09
 
 
 def test_simplified_as_printed_is_a_third_low(case1, predictions):
