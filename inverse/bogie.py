@@ -24,8 +24,10 @@ Elements:
   body.
 
 Recorded per wheel (w1l, w1r, …, w4r): the primary vertical force (compression +), the primary
-lateral force on the sideframe (+y), the wheel load Q and the lateral creep force on the wheel
-(+y).
+lateral force on the sideframe (+y), the wheel load Q and the lateral force of the rail on the
+wheel (+y): creep force plus the lateral part of the normal force, which the tread's cone angle
+(tan γ = λ) tilts inwards (−λ Q on the left wheel, +λ Q on the right: it cancels on a wheelset
+with equal loads and gives the gravitational stiffness otherwise).
 
 Limits: no sideframe roll or yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
 spin creep ignored (as in the paper); the primary lateral and longitudinal springs are linear.
@@ -182,14 +184,16 @@ def accelerations(q, qd, u, p, acc, rec):
                     ey = dvw / vel - psw
                     scale = (qn / q0) ** (2.0 / 3.0)
                     fcx, fcy = _saturate(-f33 * scale * ex, -f11 * scale * ey, ex, ey, mu * qn)
+                # the normal force is tilted by the tread's cone angle (tan = λ), inwards
+                fly = fcy - sgn * lam * qn
                 fwz += qn
-                fwy += fcy
-                mwx += sgn * bc * qn + r0 * fcy
-                mwz += -sgn * bc * fcx - sgn * bc * psw * fcy
+                fwy += fly
+                mwx += sgn * bc * qn + r0 * fly
+                mwz += -sgn * bc * fcx - sgn * bc * psw * fly
                 rec[wheel] = fpz
                 rec[8 + wheel] = fpy
                 rec[16 + wheel] = qn
-                rec[24 + wheel] = fcy
+                rec[24 + wheel] = fly
             acc[wb] = fwy / mw
             acc[wb + 1] = fwz / mw
             acc[wb + 2] = mwx / jwx

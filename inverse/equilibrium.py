@@ -72,11 +72,16 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
                 ay = (0.5 * (acc_sideframe_y[:, 2 * i] + acc_sideframe_y[:, 2 * i + 1])
                       if acc_sideframe_y is not None else 0.0)
                 creep_y = ps_y[:, wl] + ps_y[:, wr_] + mw * ay
-                wr_y[:, wl] = wr_y[:, wr_] = 0.5 * creep_y
+                wr_y[:, wl] = 0.5 * creep_y
+                wr_y[:, wr_] = 0.5 * creep_y
             diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[:, wl] - ps[:, wr_])
                     - r0 * creep_y) / bc
             wr[:, wl] = 0.5 * (total + diff)
             wr[:, wr_] = 0.5 * (total - diff)
+            if lateral:
+                # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
+                wr_y[:, wl] -= wagon.conicity * wr[:, wl]
+                wr_y[:, wr_] += wagon.conicity * wr[:, wr_]
     out = {"ps_z": ps, "wr_z": wr}
     if lateral:
         out["ps_y"] = ps_y

@@ -153,7 +153,9 @@ def test_zhai_and_newmark_converge_to_the_same_answer(wagon):
 
 def test_quasi_static_nest_load_reaches_the_rails_with_the_roll_lever(wagon):
     """A slow extra load ΔF on nest b1l: each of its axleboxes takes ΔF/2, and the wheelset's
-    roll balance sends ΔQ_l = ΔF/4 (1 + y_p/B) to the left wheel, the rest to the right."""
+    roll balance sends ΔQ_l = ΔF/4 (1 + y_p/B) to the left wheel, the rest to the right (flat
+    treads: with a cone angle the unequal wheel loads also push the wheelset sideways)."""
+    wagon = wagon.replace(conicity=0.0)
     n, dt, dF = 4001, 1e-3, 20e3
     x = np.zeros((n, bogie.N_IN))
     x[:, :4] = wagon.static_nest_load
