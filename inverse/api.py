@@ -3,19 +3,18 @@ to predicted SS, PS and WR forces on the input's time base.
 
 Methods (see each module for the physics):
 
-========================  =====================================  ===============================
-method                    SS forces                              PS and WR forces
-========================  =====================================  ===============================
-``full2d`` (paper)        Kelvin–Voigt from double integration,  28-DoF sideframe + wheelset
-                          viscous wedge c_eq                     model, Zhai (or Newmark)
-``simplified`` (paper)    eq. (13) from the car-body acc. alone  3-DoF vertical chains (Fig. 8)
-``rigidbody`` (ours)      Newton–Euler of the rigid car body     28-DoF model as ``full2d``
-                          and bolsters; warp from the rails
-``equilibrium`` (ours)    as ``rigidbody``, warp from the        sideframe and wheelset
-                          integrated axlebox accelerations
-                                                                 Newton–Euler with the axlebox
-                                                                 accelerations, no integration
-========================  =====================================  ===============================
+- ``full2d`` (the paper): SS forces by Kelvin–Voigt from the double-integrated car-body and
+  sideframe accelerations with an equivalent viscous wedge c_eq (:mod:`inverse.secondary`);
+  PS and WR forces from the 28-DoF sideframe + wheelset model, Zhai or Newmark
+  (:mod:`inverse.bogie`).
+- ``simplified`` (the paper): SS forces by eq. (13) from the car-body accelerations alone; PS
+  and WR forces from 3-DoF vertical chains (:mod:`inverse.simplified`).
+- ``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
+  integration; the warp from the rails' twist); PS and WR forces from the 28-DoF model.
+- ``equilibrium`` (ours): SS forces as ``rigidbody`` (the warp from the integrated axlebox
+  accelerations); PS and WR forces by Newton–Euler of the sideframes and wheelsets with the
+  measured sideframe and axlebox accelerations (no time stepping, no track needed,
+  :mod:`inverse.equilibrium`).
 
 Everything is checked before any work: the method and options, the speed, the time base and its
 rate, every column the method needs (missing or non-finite columns are named).
