@@ -146,3 +146,14 @@ def test_simplified_as_printed_is_a_third_low(case1, predictions):
     pred = predictions["case1", "simplified"]
     for n in ch.FORCE_WR_Z:
         assert np.median(pred[n]) / w.static_wheel_load - 1 == pytest.approx(-0.31, abs=0.01)
+
+
+def test_case2_lateral_forces_follow_the_truth(case2, predictions):
+    """Lateral forces (from the lateral accelerations, the rigid-body split and the bogie model):
+    in phase with the truth (correlation > 0.98) and their peaks within 2.5 kN."""
+    pred = predictions["case2", "rigidbody"]
+    for names in (ch.FORCE_SS_Y, ch.FORCE_PS_Y, ch.FORCE_WR_Y):
+        for n in names:
+            assert np.corrcoef(pred[n], case2[n])[0, 1] > 0.98, n
+            assert abs(pred[n].min() - case2[n].min()) < 2.5e3, n
+            assert abs(pred[n].max() - case2[n].max()) < 2.5e3, n
