@@ -56,8 +56,8 @@ def _settings(detail: ModelDetail, step: float, duration: float, write_period: f
     ss.timeIntegration.discontinuous.iterationTolerance = detail.discontinuous_tolerance
     ss.timeIntegration.discontinuous.maxIterations = detail.discontinuous_max_iterations
     ss.staticSolver.verboseMode = 0
-    ss.displayStatistics = False
-    ss.displayComputationTime = False
+    ss.show.statistics = False
+    ss.show.computationTime = False
     return ss
 
 
@@ -97,13 +97,11 @@ def static_state(model: WagonModel) -> None:
 
 class _PreStep:
     """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; divergence
-    watch; progress."""
+    watch; progress. Kept lean: it runs in Python at every step."""
 
     def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None):
-        import exudyn as exu
-
-        self.model, self.step, self.bar = model, step, bar
-        wagon = model.wagon
+        self.model, self.step, self.bar, self.track = model, step, bar, track
+        wagon, mbs = model.wagon, model.mbs
         n = int(round(duration / step)) + 3
         t = np.arange(n) * step
         self.vars = []
@@ -113,15 +111,16 @@ class _PreStep:
             rows.append(left if sg > 0 else right)
             self.vars.append(model.rail_height_vars[pos])
         self.heights = np.asarray(rows, float)
-        self.track = track
-        self.nest_elements = [model.elements[f"spring_nest_{p}"] for p, _, _ in model.nests]
+        # steps at which some rail height differs from the step before (level track: none)
+        self.changes = np.ones(n, bool)
+        self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
-        self.OV_d = exu.OutputVariableType.DisplacementLocal
-        self.OV_v = exu.OutputVariableType.VelocityLocal
+        self.last_level = np.full(len(self.wedge_elements), np.nan)
+        self.nest_map = _nest_displacement_map(model)
         self.limit = model.detail.divergence_displacement
         self.failed: str | None = None
         self.last_t = 0.0
@@ -135,30 +134,40 @@ class _PreStep:
             out.append(float((left if sg > 0 else right)[0]))
         return np.asarray(out)
 
+    def _set_wedges(self, mbs, levels) -> None:
+        last = self.last_level
+        for i, f in enumerate(levels):
+            if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
+                mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
+                last[i] = f
+
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
             k = self.heights.shape[1] - 1
-        if abs(t - k * self.step) < 1e-9 * self.step + 1e-12:
-            col = self.heights[:, k]
-        else:  # a cut step: off the precomputed grid
-            col = self._heights_at(t)
-        for var, z in zip(self.vars, col):
-            var.SetValue(float(z))
-        if self.variable:
-            for nest, wedge in zip(self.nest_elements, self.wedge_elements):
-                c = self.c0 - mbs.GetObjectOutput(nest, self.OV_d)[2]
-                mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.mu_k * max(c, 0.0))
+        on_grid = abs(t - k * self.step) < 1e-9 * self.step + 1e-12
+        if not on_grid:        # a cut step: off the precomputed grid
+            for var, z in zip(self.vars, self._heights_at(t)):
+                var.SetValue(float(z))
+            self.k_rails = -1
+        elif self.changes[k] or getattr(self, "k_rails", -1) != k - 1:
+            for var, z in zip(self.vars, self.heights[:, k]):
+                var.SetValue(float(z))
+            self.k_rails = k
         else:
-            for nest, wedge in zip(self.nest_elements, self.wedge_elements):
-                vz = mbs.GetObjectOutput(nest, self.OV_v)[2]
-                if vz < -1e-4:
-                    mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[0])
-                elif vz > 1e-4:
-                    mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[1])
+            self.k_rails = k
+        sd = mbs.systemData
+        q = sd.GetODE2Coordinates()
+        if self.variable:
+            c = self.c0 - self.nest_map @ q
+            self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
+        else:
+            vz = self.nest_map @ sd.GetODE2Coordinates_t()
+            lv = [self.levels[0] if v < -1e-4 else self.levels[1] if v > 1e-4 else last
+                  for v, last in zip(vz, self.last_level)]
+            self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
         if k % 20 == 0 and k != self.k_checked:
             self.k_checked = k
-            q = mbs.systemData.GetODE2Coordinates()
             big = np.max(np.abs(q)) if len(q) else 0.0
             if not np.isfinite(big) or big > self.limit:
                 self.failed = (f"the model diverged at t = {self.last_t:.4f} s (a body moved "
@@ -169,6 +178,24 @@ class _PreStep:
                 self.k_last_bar = k
         self.last_t = t
         return True
+
+
+def _nest_displacement_map(model: WagonModel) -> np.ndarray:
+    """Rows a_i with a_i · q = vertical displacement of the bolster over the sideframe at nest i
+    (small rotations, Tait-Bryan angles as rotation vector): the wedges' friction level needs it
+    at every step, and one matrix product is cheaper than four element outputs."""
+    mbs, wagon = model.mbs, model.wagon
+    n = len(mbs.systemData.GetODE2Coordinates())
+    A = np.zeros((len(model.nests), n))
+    for r, (pos, i, sg) in enumerate(model.nests):
+        p = np.array([wagon.bogie_x[i], sg * wagon.sideframe_y, wagon.sideframe.z])
+        for name, sign in ((f"bolster{i + 1}", 1.0), (f"sideframe{i + 1}{pos[-1]}", -1.0)):
+            idx = mbs.systemData.GetObjectLTGODE2(model.bodies[name])
+            d = p - np.asarray(mbs.GetNode(model.nodes[name])["referenceCoordinates"][:3])
+            A[r, idx[2]] += sign
+            A[r, idx[3]] += sign * d[1]       # roll about x lifts +y
+            A[r, idx[4]] -= sign * d[0]       # pitch about y lowers +x
+    return A
 
 
 def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) -> Signals:
@@ -306,3 +333,11 @@ WEDGE_SIGN = -1.0
 """Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
 the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
 negative (checked by ``tests/test_forward_runs.py``)."""
+
+WEDGE_LEVEL_TOLERANCE = 5e-3
+"""Relative change of a wedge's friction level below which the element is not updated.
+
+Every ``SetObjectParameter`` during the run perturbs the integration a little (measured on Case
+1: updating all four wedges at every step moved wheel loads by up to 1.3 kN and raised the RMS
+difference to a run at h/4 from 1.5 % to 4.1 %; at h/4 the update rate hardly matters). So the
+level is set only when it has moved by 0.5 % (about 120 N of a 24 kN friction force)."""
