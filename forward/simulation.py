@@ -205,16 +205,18 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     ----------
     run : scenarios.runs.RunConfig  Wagon, load, track, speed [km/h], duration, output rate
         [Hz], solver step [s]
-    progress : bool  Show a tqdm bar of simulated time (for terminals)
+    progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
+        ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
     detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
 
     Returns
     -------
     Signals  ``time`` [s] at ``run.output_rate_hz`` and every channel of ``channels.md``
         (accelerations without gravity [m/s²], forces [N] compression / wheel load positive,
-        rail heights [m]); metadata as listed in ``forward/README`` (scenario, speed_kmh, load,
-        seed, sample_rate_hz, step_s, wagon, config, config_hash, code_version, track_kind,
-        static_wheel_load_N).
+        rail heights [m]); metadata (see ``forward/README.md``): scenario, speed_kmh, load, seed,
+        sample_rate_hz, step_s, duration_s, wagon, config, config_hash, code_version,
+        track_kind, static_wheel_load_N, model_detail, wall_time_s, forward_model,
+        exudyn_version.
 
     Raises
     ------
@@ -242,12 +244,14 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     t0 = _time.perf_counter()
     model = build_model(wagon, run.speed, detail, write_period)
     static_state(model)
-    bar = None
-    if progress:
+    bar, own_bar = None, False
+    if hasattr(progress, "update"):
+        bar = progress                      # a bar made by the caller (the CLI)
+    elif progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}", unit="step",
-                   dynamic_ncols=True, file=sys.stderr)
+        bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
+                            unit="step", dynamic_ncols=True, file=sys.stderr), True
     pre = _PreStep(model, track, step, duration, bar)
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
@@ -259,7 +263,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     except Exception as exc:
         error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
     finally:
-        if bar is not None:
+        if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()
     if pre.failed:

@@ -256,3 +256,16 @@ def test_diverging_run_raises_an_error_naming_the_time():
     run = load_run("case1")
     with pytest.raises(SimulationError, match=r"diverged at t = (1\.[89]|2\.[0-3])\d* s"):
         simulate(run, detail=ModelDetail(divergence_displacement=0.002))
+
+
+def test_random_fra_track_feeds_the_tabulated_rail_heights():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 3, "length_m": 40.0, "seed": 7, "start_m": 2.0},
+        "duration_s": 2.0})
+    sig = simulate(run)
+    track, wagon = run.build_track(), run.build_wagon()
+    left, right = track.heights(run.speed * sig.time + wagon.axle_x[0])
+    assert np.allclose(sig["track_z_w1l"], left) and np.allclose(sig["track_z_w1r"], right)
+    assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
+    q = wr_z(sig)
+    assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]

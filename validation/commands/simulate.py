@@ -1,7 +1,6 @@
 """``wagon-inverse simulate``: run the Exudyn truth model over a track and write the signals."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from scenarios import runs
@@ -51,8 +50,12 @@ def run(args) -> int:
         raise ScenarioError(f"--out = {str(args.out)!r}: the file type must be .parquet or .csv")
     cfg = build_run(args)
     from forward import simulate
+    from validation.engine import progress_bar
 
-    signals = simulate(cfg, progress=sys.stderr.isatty())
+    steps = int(round(cfg.resolved_duration() / cfg.solver.step_s))
+    with progress_bar(steps, f"simulate {cfg.name}") as bar:
+        bar.unit = "step"
+        signals = simulate(cfg, progress=bar)
     signals.write(args.out)
     m = signals.meta
     print(f"wrote {args.out}: {cfg.name}, {m['speed_kmh']:g} km/h, {m['load']}, "
