@@ -269,3 +269,30 @@ def test_random_fra_track_feeds_the_tabulated_rail_heights():
     assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
     q = wr_z(sig)
     assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
+
+
+# --- slow checks ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_case1_wheel_unloading_grows_with_speed_from_20_to_100_kmh():
+    run = load_run("case1")
+    unloading = []
+    for v in (20.0, 40.0, 60.0, 80.0, 100.0):
+        sig = simulate(run.with_changes(speed_kmh=v))
+        q0 = sig.meta["static_wheel_load_N"]
+        q = wr_z(sig)
+        assert np.all(np.isfinite(q))
+        unloading.append((q0 - q.min()) / q0)
+    assert np.all(np.diff(unloading) > 0)
+    assert 0.0 < unloading[0] and unloading[-1] < 0.9
+
+
+@pytest.mark.slow
+def test_quarter_step_reference_agrees_with_the_default_step(case1):
+    run = load_run("case1")
+    _, sig = case1
+    ref = simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))
+    q, qr = wr_z(sig), wr_z(ref)
+    assert np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) < 0.01 * qr.max()
+    assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
+    for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
+        assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
