@@ -216,9 +216,11 @@ def test_constant_wedges_slip_at_the_control_spring_friction():
     assert comp > ext > 0
     for pos, _, _ in model.nests:
         t, f, v, nest = _wedge(model, pos)
-        # Coulomb limit; a few samples at stick/slip switches overshoot by 1-5 %
+        # Coulomb limit; at a stick-to-slip switch the bristle's damping force d_s v adds to it
+        # for one step
+        d_s = model.detail.wedge_sticking_damping
         assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
-        assert np.max(np.abs(f)) <= comp * 1.1
+        assert np.all(np.abs(f) <= comp * 1.01 + d_s * np.abs(v))
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
