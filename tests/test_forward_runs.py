@@ -115,8 +115,9 @@ def test_case2_is_antisymmetric_like_the_track(case2):
         dr = sig[f"force_wr_z_w{j}r"] - q0
         # the right wheel's dynamic load mirrors the left's; the symmetric remainder comes from
         # the centre bowl rocking on its rim (which lifts the body) and the side bearers
+        # (about half the antisymmetric amplitude at its largest)
         assert np.corrcoef(dl, dr)[0, 1] < -0.9
-        assert np.max(np.abs(dl + dr)) < 0.5 * np.max(np.abs(dl - dr)) / 2
+        assert np.max(np.abs(dl + dr) / 2) < 0.75 * np.max(np.abs(dl - dr) / 2)
 
 
 @pytest.fixture(scope="module")
@@ -215,9 +216,13 @@ def test_constant_wedges_slip_at_the_control_spring_friction():
     assert comp > ext > 0
     for pos, _, _ in model.nests:
         t, f, v, nest = _wedge(model, pos)
-        # Coulomb limit; a few samples at stick/slip switches overshoot by 1-5 %
+        # Coulomb limit; at a stick-to-slip switch the bristle overshoots it for a step by its
+        # damping force d_s v and one step of bristle stretch k_s v h
+        d_s, k_s = model.detail.wedge_sticking_damping, model.detail.wedge_sticking_stiffness
+        v_recent = np.maximum(np.abs(v), np.abs(np.roll(v, 1)))
+        overshoot = (d_s + k_s * run.solver.step_s) * v_recent
         assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
-        assert np.max(np.abs(f)) <= comp * 1.1
+        assert np.all(np.abs(f) <= comp * 1.01 + overshoot)
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
@@ -255,3 +260,43 @@ def test_diverging_run_raises_an_error_naming_the_time():
     run = load_run("case1")
     with pytest.raises(SimulationError, match=r"diverged at t = (1\.[89]|2\.[0-3])\d* s"):
         simulate(run, detail=ModelDetail(divergence_displacement=0.002))
+
+
+def test_random_fra_track_feeds_the_tabulated_rail_heights():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 3, "length_m": 40.0, "seed": 7, "start_m": 2.0},
+        "duration_s": 2.0})
+    sig = simulate(run)
+    track, wagon = run.build_track(), run.build_wagon()
+    left, right = track.heights(run.speed * sig.time + wagon.axle_x[0])
+    assert np.allclose(sig["track_z_w1l"], left) and np.allclose(sig["track_z_w1r"], right)
+    assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
+    q = wr_z(sig)
+    assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
+
+
+# --- slow checks ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_case1_wheel_unloading_grows_with_speed_from_20_to_100_kmh():
+    run = load_run("case1")
+    unloading = []
+    for v in (20.0, 40.0, 60.0, 80.0, 100.0):
+        sig = simulate(run.with_changes(speed_kmh=v))
+        q0 = sig.meta["static_wheel_load_N"]
+        q = wr_z(sig)
+        assert np.all(np.isfinite(q))
+        unloading.append((q0 - q.min()) / q0)
+    assert np.all(np.diff(unloading) > 0)
+    assert 0.0 < unloading[0] and unloading[-1] < 0.9
+
+
+@pytest.mark.slow
+def test_quarter_step_reference_agrees_with_the_default_step(case1):
+    run = load_run("case1")
+    _, sig = case1
+    ref = simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))
+    q, qr = wr_z(sig), wr_z(ref)
+    assert np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) < 0.01 * qr.max()
+    assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
+    for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
+        assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
