@@ -10,8 +10,8 @@ Three ways, one function each:
 - :func:`eq13` — the paper's simplified eq. (13): F = 0.125 (M_c + J_cy / L_c²)(a_m + g).
 - :func:`rigid_body` — Newton–Euler of the rigid car body and bolsters: bounce, pitch and roll of
   the four nest forces from the four car-body accelerations (and the lateral ones), without any
-  integration; only the warp (twist) combination, which a rigid body cannot sense, is taken from
-  :func:`kelvin_voigt`.
+  integration; only the warp (twist) combination, which a rigid body cannot sense, comes from
+  elsewhere: :func:`track_warp_force`, the nests' stiffness times the sideframes' twist.
 
 All forces in N, nests ordered b1l, b1r, b2l, b2r; lateral forces are those of the nest on the
 bolster (+y).

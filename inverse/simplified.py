@@ -26,7 +26,7 @@ from numba import njit
 from scenarios.wagon import WagonParameters
 
 from .bogie import _interp
-from .integration import newmark_step, substeps, zhai_step
+from .integration import substeps, zhai_step
 
 SIMPLIFIED_STEP = 2.5e-4
 """Internal step [s]: h ω_max ≈ 0.4 for the half wheelset on the Hertz and primary springs."""
