@@ -74,6 +74,8 @@ OPTIONS = {
     "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
                         "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
     "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
+    "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
+                             "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
 }
 
 
@@ -256,18 +258,22 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
         fss_z, fss_y = kv["z"], kv["y"]
     else:
         if method == "rigidbody":
-            warp = secondary.track_warp_force(_matrix(signals, ch.TRACK_Z), wagon)
-            info["ss_warp"] = "nest stiffness x sideframe warp from the rail heights"
+            zsf = secondary.sideframe_from_track(_matrix(signals, ch.TRACK_Z))
+            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
+                               "sideframe twist from the rail heights")
         else:
             # the sideframes follow their axleboxes (near-rigid primary): integrate those
             acc_ab = _matrix(signals, ch.ACC_AXLEBOX_Z)
             z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
                                     for m in range(8)])
-            warp = secondary.track_warp_force(z_ab, wagon)
-            info["ss_warp"] = "nest stiffness x sideframe warp from the axlebox displacements"
-        rb = secondary.rigid_body(acc_cz, wagon, dt, warp=warp, acc_carbody_y=acc_cy,
+            zsf = secondary.sideframe_from_track(z_ab)
+            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
+                               "sideframe twist from the integrated axlebox accelerations")
+        rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
                                   sensor_height_m=opts["sensor_height_m"],
-                                  bolster_compliance=bool(opts["bolster_compliance"]))
+                                  bolster_compliance=bool(opts["bolster_compliance"]),
+                                  sideframe_z=zsf,
+                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"])
         fss_z = rb["z"]
         fss_y = rb["y"] if lateral else None
         info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),

@@ -152,10 +152,17 @@ the lateral channels need it (the roll of the car body moves a point below the m
 sideways); give the real height with the ``sensor_height_m`` option."""
 
 
+CENTRE_BOWL_RADIUS_M = 0.178
+"""Radius of the centre bowl (centre plate) [m]: a 14-inch (356 mm) plate, usual on freight
+bogies (assumed; the nominal parameter set has none). The bolster can carry a roll moment up to
+its load times this radius before it tips on the bowl's edge."""
+
+
 def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
                warp: np.ndarray | None = None, acc_carbody_y: np.ndarray | None = None,
                sensor_height_m: float = CARBODY_SENSOR_HEIGHT_M,
-               bolster_compliance: bool = True) -> dict:
+               bolster_compliance: bool = True, sideframe_z: np.ndarray | None = None,
+               centre_bowl_radius_m: float = CENTRE_BOWL_RADIUS_M) -> dict:
     """Nest forces from the Newton–Euler equations of the rigid car body with its bolsters.
 
     With a_bs the car-body vertical acceleration above nest (b, s) and a_b = (a_bl + a_br)/2 the
@@ -172,8 +179,9 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
       lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈) and z_n the
       height where the nests and gibs push the bolster sideways (the bolster's centre); without
       lateral signals the lateral term is dropped;
-    - warp W = (F_1l − F_1r) − (F_2l − F_2r): a rigid body cannot sense it; taken from ``warp``
-      or zero.
+    - warp W = (F_1l − F_1r) − (F_2l − F_2r): a rigid body cannot sense it; taken from ``warp``,
+      or, given the sideframe heights, from :func:`rocking_warp` (the nests' stiffness in series
+      with the bolsters' rocking on the centre bowls), or zero.
 
     Parameters
     ----------
@@ -184,6 +192,9 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
     acc_carbody_y : array (n, 2) or None  Lateral car-body accelerations over bogies 1, 2 [m/s²]
     sensor_height_m : float  Height of the car-body accelerometers above rail [m]
     bolster_compliance : bool  Correct for the bolster's motion on the centre bowl
+    sideframe_z : array (n, 4) or None  Sideframe heights at the nests b1l … b2r [m] (from the
+        rails or the axleboxes), for the warp when ``warp`` is not given
+    centre_bowl_radius_m : float  [m], for :func:`rocking_warp`
 
     Returns
     -------
@@ -221,7 +232,13 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
         y2 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 1] - ay[:, 0]) + bol.mass * ay[:, 1]
         fy = np.column_stack([y1 / 2, y1 / 2, y2 / 2, y2 / 2])
     sum_diff = roll_moment / yn
-    w = np.zeros_like(a1) if warp is None else np.asarray(warp, dtype=float)
+    if warp is not None:
+        w = np.asarray(warp, dtype=float)
+    elif sideframe_z is not None:
+        w = rocking_warp(sideframe_z, roll_moment, s1 - bol.mass * g, s2 - bol.mass * g, wagon,
+                         centre_bowl_radius_m)
+    else:
+        w = np.zeros_like(a1)
     d1 = 0.5 * (sum_diff + w)
     d2 = 0.5 * (sum_diff - w)
     fz = np.column_stack([0.5 * (s1 + d1), 0.5 * (s1 - d1), 0.5 * (s2 + d2), 0.5 * (s2 - d2)])
@@ -235,6 +252,54 @@ def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:
     Wedge friction and the bolsters' rocking on the centre bowls are left out."""
     z = sideframe_from_track(track_z)
     return nest_stiffness(wagon) * ((z[:, 0] - z[:, 1]) - (z[:, 2] - z[:, 3]))
+
+
+def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: np.ndarray,
+                 bowl_load_2: np.ndarray, wagon: WagonParameters,
+                 centre_bowl_radius_m: float = CENTRE_BOWL_RADIUS_M) -> np.ndarray:
+    """Warp of the nest forces [N] from the track's twist, with the bolsters free to rock.
+
+    Each bogie passes a roll moment T_b = y_n (F_bl − F_br) from its sideframes through its
+    nests (roll stiffness k_r = 2 k_nest y_n²) and its bolster to the car body. The bolster sits
+    on the centre bowl: it does not rock while |T_b| ≤ P_b r_cb (P_b the bowl load, r_cb its
+    radius); beyond, it tips on the bowl's edge and rolls freely through the side-bearer
+    clearance β0 = c_sb / y_sb, then against the side bearer (k_sb y_sb²). With the car body
+    rigid, the roll compliances of the two bogies meet the twist:
+    h(T_1) − h(T_2) = θ_1 − θ_2, h(T) = T / k_r + β(T), θ_b = (z_bl − z_br) / (2 y_n) the
+    sideframes' roll, and T_1 + T_2 = the car body's roll moment (Newton–Euler). h is monotonic,
+    so each sample is solved by bisection. Wedge friction is left out. With r_cb → ∞ this is
+    :func:`track_warp_force`.
+
+    Parameters
+    ----------
+    sideframe_z : array (n, 4)  [m]
+    roll_moment : array (n,)  T_1 + T_2 [N m]
+    bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
+    wagon : WagonParameters
+    centre_bowl_radius_m : float  [m]
+    """
+    yn = wagon.sideframe_y
+    k_roll = 2.0 * nest_stiffness(wagon) * yn * yn
+    k_sb = wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2
+    beta0 = wagon.side_bearer_clearance / wagon.side_bearer_y
+    z = np.asarray(sideframe_z, dtype=float)
+    twist = (z[:, 0] - z[:, 1] - z[:, 2] + z[:, 3]) / (2.0 * yn)
+    cap1 = np.maximum(bowl_load_1, 0.0) * centre_bowl_radius_m
+    cap2 = np.maximum(bowl_load_2, 0.0) * centre_bowl_radius_m
+
+    def h(t, cap):
+        a = np.abs(t)
+        return t / k_roll + np.sign(t) * np.where(a <= cap, 0.0, beta0 + (a - cap) / k_sb)
+
+    span = np.abs(roll_moment) + k_roll * np.abs(twist) + 1.0
+    lo, hi = -span, span
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        high = h(mid, cap1) - h(roll_moment - mid, cap2) > twist
+        hi = np.where(high, mid, hi)
+        lo = np.where(high, lo, mid)
+    t1 = 0.5 * (lo + hi)
+    return (2.0 * t1 - roll_moment) / yn
 
 
 def warp_of(fz: np.ndarray) -> np.ndarray:

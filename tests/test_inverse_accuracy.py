@@ -29,6 +29,11 @@ def case2():
     return forward.simulate(load_run("case2"))
 
 
+@pytest.fixture(scope="module")
+def case2_empty():
+    return forward.simulate(load_run("case2").with_changes(**{"wagon.load": "empty"}))
+
+
 def inputs_only(sig: Signals) -> Signals:
     """What a measurement gives: accelerations, rail heights, time, speed and load."""
     keep = ["time"] + [c for c in sig.columns if c.startswith(("acc_", "track_"))]
@@ -164,3 +169,13 @@ def test_case2_lateral_forces_follow_the_truth(case2, predictions):
             assert np.corrcoef(pred[n], case2[n])[0, 1] > 0.98, n
             assert abs(pred[n].min() - case2[n].min()) < 2.5e3, n
             assert abs(pred[n].max() - case2[n].max()) < 2.5e3, n
+
+
+def test_case2_empty_wagon(case2_empty):
+    """Empty: the bolsters rock on their lightly loaded centre bowls, which the warp model
+    follows (SS 2 %, PS 4.4 %); the truth's wheel loads swing ±10 kN more than its primary forces
+    (lateral and flange dynamics the 2-D inverse lacks): WR peaks off by up to 34 %."""
+    pred = inverse.invert(inputs_only(case2_empty), "rigidbody").forces
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.03
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.05
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.40

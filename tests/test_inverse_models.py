@@ -177,3 +177,41 @@ def test_simplified_chains_follow_a_slow_nest_force(wagon):
     expect = fss[:, 0] / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
     assert np.max(np.abs(wr[:, 0] - expect)) < 100.0
     assert info["step_s"] <= simplified.SIMPLIFIED_STEP
+
+
+def twisted_sideframes(n, twist_m):
+    """Sideframe heights with bogie 1 rolled by ``twist_m`` left-up relative to bogie 2."""
+    z = np.zeros((n, 4))
+    z[:, 0] = 0.5 * twist_m
+    z[:, 1] = -0.5 * twist_m
+    return z
+
+
+def test_rocking_warp_is_elastic_while_the_bowls_hold(wagon):
+    n = 5
+    z = twisted_sideframes(n, 0.01)
+    big = np.full(n, 1e9)                        # a bowl that never lets the bolster tip
+    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
+    expect = secondary.nest_stiffness(wagon) * 0.01
+    np.testing.assert_allclose(w, expect, rtol=1e-6)
+    np.testing.assert_allclose(secondary.track_warp_force(
+        np.repeat(z, 2, axis=1)[:, [0, 2, 1, 3, 4, 6, 5, 7]], wagon), expect, rtol=1e-12)
+
+
+def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
+    """Unloaded bowls: the bolsters rock freely through the side-bearer gaps, so a twist the
+    gaps can absorb (both bogies together: 2 β0 of relative roll) loads no nest."""
+    n = 3
+    beta0 = wagon.side_bearer_clearance / wagon.side_bearer_y
+    small = 0.8 * 2 * beta0 * 2 * wagon.sideframe_y          # 80 % of what the gaps absorb
+    zero = np.zeros(n)
+    w = secondary.rocking_warp(twisted_sideframes(n, small), zero, zero, zero, wagon)
+    np.testing.assert_allclose(w, 0.0, atol=1.0)
+    # beyond the gaps the side bearers take it, in series with the nests
+    large = 2.0 * 2 * beta0 * 2 * wagon.sideframe_y
+    w = secondary.rocking_warp(twisted_sideframes(n, large), zero, zero, zero, wagon)
+    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_sb = wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2
+    rel = large / (2 * wagon.sideframe_y) - 2 * beta0         # roll left after the gaps close
+    t = rel / (2 / k_roll + 2 / k_sb)
+    np.testing.assert_allclose(w, 2 * t / wagon.sideframe_y, rtol=1e-6)
