@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
@@ -35,7 +36,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import bogie, equilibrium, secondary, simplified
-from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz
+from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
 log = logging.getLogger(__name__)
 
@@ -70,6 +71,9 @@ OPTIONS = {
     "scheme": ("newmark", "double-integration scheme: 'newmark' or 'zhai'"),
     "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
     "creep": (True, "include creep forces in the 28-DoF model"),
+    "detrend": (True, "rigidbody/equilibrium/simplified: take the straight line fitted to the "
+                      "record off the car-body accelerations (accelerometer bias and drift)"),
+    "lowpass_hz": (None, "zero-phase low-pass of every acceleration before use [Hz] (noisy data)"),
     "lateral": (True, "use the lateral accelerations when all of them are present"),
     "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
                         "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
@@ -144,6 +148,9 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
             and opts["longest_wavelength_m"] > 0):
         raise ScenarioError(f"longest_wavelength_m = {opts['longest_wavelength_m']!r}: "
                             "must be > 0")
+    if opts["lowpass_hz"] is not None and not (isinstance(opts["lowpass_hz"], (int, float))
+                                               and opts["lowpass_hz"] > 0):
+        raise ScenarioError(f"lowpass_hz = {opts['lowpass_hz']!r}: must be a number > 0 [Hz]")
     if opts["c_eq"] is not None and not (isinstance(opts["c_eq"], (int, float))
                                          and opts["c_eq"] >= 0):
         raise ScenarioError(f"c_eq = {opts['c_eq']!r}: must be a number >= 0 [N s/m]")
@@ -231,9 +238,27 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
         cutoff = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opts["longest_wavelength_m"])
     info["drift"] = opts["drift"]
     info["highpass_cutoff_hz"] = cutoff
-    acc_cz = _matrix(signals, ch.ACC_CARBODY_Z)
-    acc_cy = _matrix(signals, ch.ACC_CARBODY_Y) if lateral else None
-    acc_sy = _matrix(signals, ch.ACC_SIDEFRAME_Y) if lateral else None
+    lp = opts["lowpass_hz"]
+    info["lowpass_hz"] = lp
+    info["carbody_detrend"] = bool(opts["detrend"]) and method != "full2d"
+
+    def acc(names, carbody=False):
+        """Accelerations as the method uses them: low-passed if asked; the car body's also
+        detrended (straight line fitted to the record taken off) where they enter a force
+        directly (rigid body, eq. (13)) and drift control is on, so that an accelerometer bias or
+        slow drift does not become a force error: a kinematic acceleration averages to zero over
+        a record that starts and ends at the same speed, and the static part of the forces comes
+        from gravity."""
+        a = _matrix(signals, names)
+        if lp is not None:
+            a = lowpass(a, dt, lp)
+        if carbody and opts["detrend"] and method != "full2d":
+            a = sps.detrend(a, axis=0, type="linear")
+        return a
+
+    acc_cz = acc(ch.ACC_CARBODY_Z, carbody=True)
+    acc_cy = acc(ch.ACC_CARBODY_Y, carbody=True) if lateral else None
+    acc_sy = acc(ch.ACC_SIDEFRAME_Y) if lateral else None
     cols: dict[str, np.ndarray] = {}
 
     # --- step 1: the nest forces --------------------------------------------------------------
@@ -249,7 +274,7 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
                             f"({100 * (f13 / wagon.static_nest_load - 1):+.1f} %)")
     elif method == "full2d":
         damping = opts["ss_damping"] or "viscous"
-        kv = secondary.kelvin_voigt(acc_cz, _matrix(signals, ch.ACC_SIDEFRAME_Z), dt, wagon,
+        kv = secondary.kelvin_voigt(acc_cz, acc(ch.ACC_SIDEFRAME_Z), dt, wagon,
                                     cutoff, damping, opts["c_eq"], opts["scheme"], acc_cy, acc_sy)
         info.update(ss_model="kelvin_voigt", ss_damping=damping, ss_stiffness_n_m=kv["k"],
                     scheme=opts["scheme"])
@@ -263,7 +288,7 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
                                "sideframe twist from the rail heights")
         else:
             # the sideframes follow their axleboxes (near-rigid primary): integrate those
-            acc_ab = _matrix(signals, ch.ACC_AXLEBOX_Z)
+            acc_ab = acc(ch.ACC_AXLEBOX_Z)
             z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
                                     for m in range(8)])
             zsf = secondary.sideframe_from_track(z_ab)
@@ -292,8 +317,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
         info["bogie_model"] = "3-DoF vertical chains (car body M_e, half sideframe, half wheelset)"
         groups = {ch.FORCE_PS_Z: ps, ch.FORCE_WR_Z: wr}
     elif method == "equilibrium":
-        eq = equilibrium.bogie_equilibrium(fss_z, _matrix(signals, ch.ACC_SIDEFRAME_Z),
-                                           _matrix(signals, ch.ACC_AXLEBOX_Z), wagon, fss_y,
+        eq = equilibrium.bogie_equilibrium(fss_z, acc(ch.ACC_SIDEFRAME_Z),
+                                           acc(ch.ACC_AXLEBOX_Z), wagon, fss_y,
                                            acc_sy)
         info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
         groups = {ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}

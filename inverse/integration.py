@@ -145,6 +145,15 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     return sps.sosfiltfilt(sos, x, padtype="even", padlen=padlen)
 
 
+def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
+    """Zero-phase Butterworth low-pass along the first axis [same units as x]."""
+    nyq = 0.5 / dt
+    if not (0 < cutoff_hz < nyq):
+        raise ScenarioError(f"low-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
+    sos = sps.butter(order, cutoff_hz / nyq, btype="lowpass", output="sos")
+    return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0, padtype="even")
+
+
 def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
                      scheme: str = "newmark") -> tuple[np.ndarray, np.ndarray]:
     """Displacement and velocity of a measured acceleration with drift control.
