@@ -201,3 +201,14 @@ def test_case2_empty_wagon(case2_empty):
     assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.03
     assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.05
     assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.40
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed_kmh", [30.0, 80.0])
+def test_rigidbody_at_other_speeds(speed_kmh):
+    """Case 1 stays within 1 % at 30 and 80 km/h; Case 2's WR error (the warp) stays under 9 %."""
+    for case, wr_bound, ps_bound in (("case1", 0.01, 0.01), ("case2", 0.09, 0.05)):
+        sig = forward.simulate(load_run(case).with_changes(speed_kmh=speed_kmh))
+        pred = inverse.invert(inputs_only(sig), "rigidbody").forces
+        assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_WR_Z))) < wr_bound, case
+        assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_PS_Z))) < ps_bound, case
