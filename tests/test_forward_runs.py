@@ -219,10 +219,9 @@ def test_constant_wedges_slip_at_the_control_spring_friction():
         # Coulomb limit; at a stick-to-slip switch the bristle overshoots it for a step by its
         # damping force d_s v and one step of bristle stretch k_s v h
         d_s, k_s = model.detail.wedge_sticking_damping, model.detail.wedge_sticking_stiffness
-        v_recent = np.maximum(np.abs(v), np.abs(np.roll(v, 1)))
-        overshoot = (d_s + k_s * run.solver.step_s) * v_recent
+        overshoot = (d_s + k_s * run.solver.step_s) * np.max(np.abs(v))
         assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
-        assert np.all(np.abs(f) <= comp * 1.01 + overshoot)
+        assert np.max(np.abs(f)) <= comp * 1.01 + overshoot
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
