@@ -83,8 +83,8 @@ class ModelDetail:
     """Adapter yaw in the pedestal jaws [N m/rad]; assumed small (the wheelset's yaw against the
     bogie comes from the longitudinal springs of the two axleboxes)."""
     primary_spin_stiffness: float = 1.0e3
-    """Spin of the wheelset against the sideframe [N m/rad]; a tiny value so that the static
-    problem is regular (the bearing turns freely; creep governs the spin)."""
+    """Pitch of the sideframe against the axle bearing [N m/rad]; tiny (the bearing turns
+    freely; the wheelset's own spin perturbation is constrained, it rolls at V/r0)."""
     primary_rotational_damping: float = 1.0e3
     """Rotational damping per axlebox [N m s/rad]; assumed."""
 

@@ -96,23 +96,25 @@ def creep_forces(ex, ey, penetration, wagon, q_ref: float, floor: float,
 
 
 def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail,
-               q_ref: float, M: MathNamespace = NUMPY):
+               q_ref: float, rail_lateral=0.0, rail_lateral_velocity=0.0,
+               M: MathNamespace = NUMPY):
     """One wheel on its rail: marker 0 on the ground at the nominal contact point at rail level,
     marker 1 on the wheelset at the contact point (r0 below the axle, ±B_Wlr), both at
     zero penetration in the reference configuration.
 
-    side : +1 left wheel, −1 right wheel. rail_height [m, +up]. Returns r (6 values): body 1
-    (the wheelset) receives (Fx, Fy, N) = −r[:3].
+    side : +1 left wheel, −1 right wheel. rail_height [m, +up]; rail_lateral [m, +left] and its
+    rate [m/s]: the track's alignment under this axle. Returns r (6 values): body 1 (the
+    wheelset) receives (Fx, Fy, N) = −r[:3].
     """
     lam, r0 = wagon.conicity, wagon.wheel_radius
     delta0 = (wagon.static_wheel_load / wagon.hertz_coefficient) ** (2.0 / 3.0)
     pen = delta0 + rail_height - u[2]
     normal = hertz_normal_force(pen, wagon.hertz_coefficient, M)
-    y_wheelset = u[1] - r0 * rot[0]
+    y_wheelset = u[1] - r0 * rot[0] - rail_lateral          # wheelset over the track centre
     # creepages: slip of the contact point over the rail divided by V (spin neglected);
     # the rolling-radius difference lambda*y/r0 and the yaw angle enter as in eq. (6)
     ex = v[0] / speed - side * (lam / r0) * y_wheelset
-    ey = v[1] / speed - rot[2]
+    ey = (v[1] - rail_lateral_velocity) / speed - rot[2]
     fx, fy = creep_forces(ex, ey, pen, wagon, q_ref, detail.creep_force_floor, M)
     flange = -side * wagon.flange_stiffness * M.pos(side * y_wheelset - wagon.flange_clearance)
     lateral = fy + flange

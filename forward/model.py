@@ -52,6 +52,7 @@ class WagonModel:
     wedge_data_nodes: dict = field(default_factory=dict)
     wedge_coordinate_markers: dict = field(default_factory=dict)
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
+    rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
     sensors: dict = field(default_factory=dict)         # name -> SensorIndex
     _keep: list = field(default_factory=list)           # symbolic functions must stay alive
 
@@ -106,6 +107,12 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             body(f"sideframe{i + 1}{s}", wagon.sideframe, (xb, sg * ysf, wagon.sideframe.z))
     for j, xa in enumerate(wagon.axle_x):
         body(f"wheelset{j + 1}", wagon.wheelset, (xa, 0.0, wagon.wheel_radius))
+        # The wheelset rolls at exactly V/r0 (as in eq. (6)): its spin perturbation is fixed.
+        # Left free, it drifts without bound whenever the loads differ from side to side on a
+        # displaced wheelset (the creep-free rolling radius is then not r0), which would run
+        # the Tait-Bryan pitch angle into its singularity on long runs.
+        m.elements[f"rolling_wheelset{j + 1}"] = mbs.CreateCoordinateConstraint(
+            itemNumbers=[None, m.bodies[f"wheelset{j + 1}"]], coordinates=[None, 4])
 
     def rigid_marker(name, global_point):
         """A rigid marker on body ``name`` at a point given in global reference coordinates."""
@@ -194,15 +201,19 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     # --- wheel-rail contacts -----------------------------------------------------------------
     q_ref = wagon.with_load("loaded").static_wheel_load
     B = wagon.contact_half_distance
+    for j in range(4):
+        m.rail_lateral_vars[j] = (es.Real(f"align_{j}_{id(m)}", 0.0),
+                                  es.Real(f"align_rate_{j}_{id(m)}", 0.0))
     for pos, j, sg in m.wheels:
         xa = wagon.axle_x[j]
         zr = es.Real(f"rail_{pos}_{id(m)}", 0.0)
         m.rail_height_vars[pos] = zr
+        yr, vyr = m.rail_lateral_vars[j]
         rbsd(f"wheel_rail_{pos}", "ground", f"wheelset{j + 1}", (xa, sg * B, 0.0),
              (xa, sg * B, 0.0),
-             (lambda zr_, sg_: lambda u, r, v, w: laws.wheel_rail(
+             (lambda zr_, sg_, yr_, vyr_: lambda u, r, v, w: laws.wheel_rail(
                  u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
-                 M=M))(zr, sg))
+                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr))
 
     _add_sensors(m, output_period)
     mbs.Assemble()

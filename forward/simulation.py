@@ -69,6 +69,9 @@ def static_state(model: WagonModel) -> None:
     mbs = model.mbs
     for var in model.rail_height_vars.values():
         var.SetValue(0.0)
+    for pair in model.rail_lateral_vars.values():
+        for var in pair:
+            var.SetValue(0.0)
     for pos in model.wedge_data_nodes:
         mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", False)
     ss = _settings(model.detail, 1e-3, 1.0, 1e-3)
@@ -106,12 +109,18 @@ class _PreStep:
         t = np.arange(n) * step
         self.vars = []
         rows = []
+        # rail heights under each wheel on the step grid
         for pos, j, sg in model.wheels:
             left, right = track.heights(model.speed * t + wagon.axle_x[j])
             rows.append(left if sg > 0 else right)
             self.vars.append(model.rail_height_vars[pos])
+        # alignment (lateral rail position, same for both rails) and its rate under each axle
+        for j in range(4):
+            y = np.asarray(track.alignment(model.speed * t + wagon.axle_x[j]), float)
+            rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
+            self.vars += list(model.rail_lateral_vars[j])
         self.heights = np.asarray(rows, float)
-        # steps at which some rail height differs from the step before (level track: none)
+        # steps at which some rail input differs from the step before (level track: none)
         self.changes = np.ones(n, bool)
         self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
@@ -121,6 +130,7 @@ class _PreStep:
         self.levels = wedge_friction_levels(wagon, model.detail)
         self.last_level = np.full(len(self.wedge_elements), np.nan)
         self.nest_map = _nest_displacement_map(model)
+        self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
         self.failed: str | None = None
         self.last_t = 0.0
@@ -128,11 +138,11 @@ class _PreStep:
         self.k_checked = -1
 
     def _heights_at(self, t: float) -> np.ndarray:
-        wagon, out = self.model.wagon, []
-        for pos, j, sg in self.model.wheels:
-            left, right = self.track.heights(np.array([self.model.speed * t + wagon.axle_x[j]]))
-            out.append(float((left if sg > 0 else right)[0]))
-        return np.asarray(out)
+        """Rail inputs at an off-grid time (a cut step): interpolated in the step table."""
+        x = t / self.step
+        k = min(max(int(x), 0), self.heights.shape[1] - 2)
+        a = x - k
+        return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
 
     def _set_wedges(self, mbs, levels) -> None:
         last = self.last_level
@@ -170,14 +180,28 @@ class _PreStep:
             self.k_checked = k
             big = np.max(np.abs(q)) if len(q) else 0.0
             if not np.isfinite(big) or big > self.limit:
-                self.failed = (f"the model diverged at t = {self.last_t:.4f} s (a body moved "
-                               f"{big:.3g} m from its static position)")
+                i = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
+                body, coord = self.coordinate_names[i]
+                self.failed = (f"the model diverged at t = {self.last_t:.4f} s ({body} "
+                               f"{coord} = {q[i]:.3g} from its static position, limit "
+                               f"{self.limit:g})")
                 return False
             if self.bar is not None and k - self.k_last_bar >= 200:
                 self.bar.update(k - self.k_last_bar)
                 self.k_last_bar = k
         self.last_t = t
         return True
+
+
+def _coordinate_names(model: WagonModel) -> list[tuple[str, str]]:
+    names = [("?", "?")] * len(model.mbs.systemData.GetODE2Coordinates())
+    for body, o in model.bodies.items():
+        if body == "ground":
+            continue
+        for i, c in zip(model.mbs.systemData.GetObjectLTGODE2(o),
+                        ("x [m]", "y [m]", "z [m]", "roll [rad]", "pitch [rad]", "yaw [rad]")):
+            names[i] = (body, c)
+    return names
 
 
 def _nest_displacement_map(model: WagonModel) -> np.ndarray:

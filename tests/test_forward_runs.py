@@ -299,3 +299,16 @@ def test_quarter_step_reference_agrees_with_the_default_step(case1):
     assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
     for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
         assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
+
+
+def test_track_alignment_moves_the_wheelsets_laterally():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
+                  "include_alignment": True},
+        "duration_s": 3.0})
+    sig = simulate(run)
+    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
+    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
+    assert np.max(np.abs(net)) > 1e3
+    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
+    assert np.all(np.isfinite(sig.data.to_numpy()))
