@@ -280,6 +280,11 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
+    # Exudyn prints notes (memory allocations, solver-failure banners) to stdout; keep the
+    # console of a CLI or a sweep clean unless debugging. Failures are raised below instead.
+    quiet = not log.isEnabledFor(logging.DEBUG)
+    if quiet:
+        exu.SetWriteToConsole(False)
     try:
         ok = model.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
         if not ok:
@@ -287,6 +292,8 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     except Exception as exc:
         error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
     finally:
+        if quiet:
+            exu.SetWriteToConsole(True)
         if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()
