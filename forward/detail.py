@@ -63,10 +63,12 @@ class ModelDetail:
     wedge_sticking_stiffness: float = 5.0e7
     """Tangential stiffness of a sticking wedge (bristle model) [N/m]; assumed: 24 kN break-out
     after about 0.5 mm, the order of the column-face contact compliance."""
-    wedge_sticking_damping: float = 1.0e5
-    """Damping of the sticking bristle [N s/m]; assumed: about 4 % of critical for the loaded
+    wedge_sticking_damping: float = 5.0e4
+    """Damping of the sticking bristle [N s/m]; assumed: about 2 % of critical for the loaded
     car body on four locked nests (about 10 Hz). With 2e4 (1 %) the locked body rang at 10 Hz
-    for seconds after the dip; wheel-load peaks changed by under 0.6 kN between the two."""
+    for seconds after the dip; with 1e5 the damping force, which vanishes when the wedge
+    breaks away, gave a sideframe a 90 m/s² one-sample kick in Case 2. Wheel-load peaks moved
+    by under 0.6 kN over that range."""
     wedges_per_side: int = 2
     """Friction wedges per spring nest (Barber S-2: 2)."""
 

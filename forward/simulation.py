@@ -284,7 +284,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     # console of a CLI or a sweep clean unless debugging. Failures are raised below instead.
     quiet = not log.isEnabledFor(logging.DEBUG)
     if quiet:
-        exu.SetWriteToConsole(False)
+        exu.config.printToConsole = False
     try:
         ok = model.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
         if not ok:
@@ -293,7 +293,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
     finally:
         if quiet:
-            exu.SetWriteToConsole(True)
+            exu.config.printToConsole = True
         if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()

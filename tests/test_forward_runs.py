@@ -202,8 +202,11 @@ def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
         assert ratio.max() == pytest.approx(1.0, abs=0.01)   # Coulomb limit (one-step lag)
         sliding = ratio > 0.99
         assert sliding.sum() > 20
-        # while sliding, the friction on the bolster (-f) opposes the relative velocity
-        assert np.mean(np.sign(f[sliding]) == np.sign(v[sliding])) > 0.9
+        # while sliding (not just at the limit while the bristle springs back), the friction on
+        # the bolster (-f) opposes the relative velocity
+        moving = sliding & (np.abs(v) > 2e-3)
+        assert moving.sum() > 10
+        assert np.mean(np.sign(f[moving]) == np.sign(v[moving])) > 0.95
         # the hysteresis loop of force against nest stroke has positive area: energy is taken
         assert np.sum(f * v) * (t[1] - t[0]) > 0
 
@@ -312,3 +315,20 @@ def test_track_alignment_moves_the_wheelsets_laterally():
     assert np.max(np.abs(net)) > 1e3
     assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
     assert np.all(np.isfinite(sig.data.to_numpy()))
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_sideframe_acceleration_obeys_newtons_law(case, case1, case2):
+    """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
+    consistent with the force channels (no solver artefacts at stick/slip switches)."""
+    model, sig = {"case1": case1, "case2": case2}[case]
+    wagon = model.wagon
+    m = wagon.sideframe.mass
+    for pos, i, sg in model.nests:
+        s = pos[-1]
+        a, b = (1, 2) if i == 0 else (3, 4)
+        net = (sig[f"force_ps_z_w{a}{s}"] + sig[f"force_ps_z_w{b}{s}"] - sig[f"force_ss_z_{pos}"]
+               - m * wagon.gravity)
+        acc = sig[f"acc_sideframe_z_{pos}"]
+        assert np.max(np.abs(acc)) < 20.0
+        assert np.max(np.abs(m * acc - net)) < 0.02 * np.max(np.abs(net)) + 50.0
