@@ -283,6 +283,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     # Exudyn prints notes (memory allocations, solver-failure banners) to stdout; keep the
     # console of a CLI or a sweep clean unless debugging. Failures are raised below instead.
     quiet = not log.isEnabledFor(logging.DEBUG)
+    console = exu.config.printToConsole
     if quiet:
         exu.config.printToConsole = False
     try:
@@ -293,7 +294,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
     finally:
         if quiet:
-            exu.config.printToConsole = True
+            exu.config.printToConsole = console
         if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()
