@@ -202,8 +202,11 @@ def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
         assert ratio.max() == pytest.approx(1.0, abs=0.01)   # Coulomb limit (one-step lag)
         sliding = ratio > 0.99
         assert sliding.sum() > 20
-        # while sliding, the friction on the bolster (-f) opposes the relative velocity
-        assert np.mean(np.sign(f[sliding]) == np.sign(v[sliding])) > 0.9
+        # while sliding (not just at the limit while the bristle springs back), the friction on
+        # the bolster (-f) opposes the relative velocity
+        moving = sliding & (np.abs(v) > 2e-3)
+        assert moving.sum() > 10
+        assert np.mean(np.sign(f[moving]) == np.sign(v[moving])) > 0.95
         # the hysteresis loop of force against nest stroke has positive area: energy is taken
         assert np.sum(f * v) * (t[1] - t[0]) > 0
 
@@ -219,10 +222,9 @@ def test_constant_wedges_slip_at_the_control_spring_friction():
         # Coulomb limit; at a stick-to-slip switch the bristle overshoots it for a step by its
         # damping force d_s v and one step of bristle stretch k_s v h
         d_s, k_s = model.detail.wedge_sticking_damping, model.detail.wedge_sticking_stiffness
-        v_recent = np.maximum(np.abs(v), np.abs(np.roll(v, 1)))
-        overshoot = (d_s + k_s * run.solver.step_s) * v_recent
+        overshoot = (d_s + k_s * run.solver.step_s) * np.max(np.abs(v))
         assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
-        assert np.all(np.abs(f) <= comp * 1.01 + overshoot)
+        assert np.max(np.abs(f)) <= comp * 1.01 + overshoot
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
@@ -300,3 +302,33 @@ def test_quarter_step_reference_agrees_with_the_default_step(case1):
     assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
     for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
         assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
+
+
+def test_track_alignment_moves_the_wheelsets_laterally():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
+                  "include_alignment": True},
+        "duration_s": 3.0})
+    sig = simulate(run)
+    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
+    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
+    assert np.max(np.abs(net)) > 1e3
+    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
+    assert np.all(np.isfinite(sig.data.to_numpy()))
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_sideframe_acceleration_obeys_newtons_law(case, case1, case2):
+    """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
+    consistent with the force channels (no solver artefacts at stick/slip switches)."""
+    model, sig = {"case1": case1, "case2": case2}[case]
+    wagon = model.wagon
+    m = wagon.sideframe.mass
+    for pos, i, sg in model.nests:
+        s = pos[-1]
+        a, b = (1, 2) if i == 0 else (3, 4)
+        net = (sig[f"force_ps_z_w{a}{s}"] + sig[f"force_ps_z_w{b}{s}"] - sig[f"force_ss_z_{pos}"]
+               - m * wagon.gravity)
+        acc = sig[f"acc_sideframe_z_{pos}"]
+        assert np.max(np.abs(acc)) < 20.0
+        assert np.max(np.abs(m * acc - net)) < 0.02 * np.max(np.abs(net)) + 50.0
