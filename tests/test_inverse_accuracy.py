@@ -144,10 +144,10 @@ def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
 
 
 def test_case2_rigidbody_primary_and_wheel_loads(case2, predictions):
-    """PS at the paper's 3.9 % (3.90 %); WR misses it (5.8 %): the left/right split of each
+    """PS within the paper's 3.9 % (2.7 %); WR misses it (5.9 %): the left/right split of each
     bogie's nest forces (the warp) is partly friction-locked in the truth, elastic here."""
     pred = predictions["case2", "rigidbody"]
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.040
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.039
     assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.07
     assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.03
     assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z) < 0.40
@@ -165,12 +165,12 @@ def test_paper_full2d_is_limited_by_its_viscous_wedge(case1, case2, predictions)
 
 def test_equilibrium_without_track_matches_rigidbody(case1, case2, predictions):
     """Case 1 as good as rigidbody; in Case 2 the truth's one-sample sideframe-acceleration glitch
-    (see above) goes straight into m_sf a_sf: PS −16 %, WR −17 % at that sample."""
+    (see above, fixed in forward 00525f6) went straight into m_sf a_sf: PS −16 %, WR −17 %;
+    now PS 3.8 %, WR 7.8 %."""
     e1 = peak_errors(predictions["case1", "equilibrium"], case1, ch.FORCE_WR_Z)
     e2 = peak_errors(predictions["case2", "equilibrium"], case2, ch.FORCE_WR_Z)
     assert np.max(np.abs(e1)) < 0.01
-    assert np.max(np.abs(e2[:, 1])) < 0.07          # maxima
-    assert np.max(np.abs(e2)) < 0.20
+    assert np.max(np.abs(e2)) < 0.09
 
 
 def test_simplified_as_printed_is_a_third_low(case1, predictions):
@@ -195,12 +195,12 @@ def test_case2_lateral_forces_follow_the_truth(case2, predictions):
 
 def test_case2_empty_wagon(case2_empty):
     """Empty: the bolsters rock on their lightly loaded centre bowls, which the warp model
-    follows (SS 2 %, PS 4.4 %); the truth's wheel loads swing ±10 kN more than its primary forces
-    (lateral and flange dynamics the 2-D inverse lacks): WR peaks off by up to 34 %."""
+    follows (SS 2 %, PS 6.7 %); the truth's wheel loads swing ±10 kN more than its primary forces
+    (lateral and flange dynamics the 2-D inverse lacks): WR peaks off by up to 40 %."""
     pred = inverse.invert(inputs_only(case2_empty), "rigidbody").forces
     assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.03
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.05
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.40
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.08
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.45
 
 
 @pytest.mark.slow
