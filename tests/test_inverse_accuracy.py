@@ -53,9 +53,10 @@ def history_error(pred, true) -> float:
 
 def test_truth_nest_force_balances_its_sideframe(case1, case2):
     """The truth's own consistency, which the SS comparisons and the equilibrium method rely on:
-    force_ss_z = PS_front + PS_rear − m_sf (a_sf + g) (sideframe vertical balance). The truth
-    has isolated glitches in its sideframe accelerations (Case 2, b1r, t = 2.238 s: one sample of
-    −92 m/s² with smooth forces, 47 kN of imbalance): allow a few such samples."""
+    force_ss_z = PS_front + PS_rear − m_sf (a_sf + g) (sideframe vertical balance). Earlier truth
+    versions had isolated one-sample kicks in the sideframe accelerations at wedge reversals
+    (Case 2, b1r, t = 2.238 s: −92 m/s² with smooth forces, 47 kN of imbalance): a few such
+    samples are tolerated, a systematic imbalance is not."""
     w = WagonParameters()
     for sig in (case1, case2):
         for nest in ch.BOGIE_SIDES:
