@@ -1,0 +1,379 @@
+"""``simulate(run) -> Signals``: static equilibrium, then the run over the track.
+
+Recipe of ``../shared/exudyn-notes.md`` §5: solve the static equilibrium with the rails level
+and the friction wedges inactive, copy it to the initial state, initialise the wedges' bristle
+data at the current relative position, activate the wedges, then integrate with implicit
+generalized-alpha at the fixed step ``run.solver.step_s``. Rail heights under each wheel and the
+load-dependent wedge friction are set once per step (the pre-step callback receives the end
+time of the step, so the rail input is exact for the implicit solver; the wedge friction level
+lags one step, 0.5 ms).
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import logging
+import math
+import sys
+import time as _time
+
+import numpy as np
+import pandas as pd
+
+from scenarios import channels
+from scenarios.errors import SimulationError
+from scenarios.signals import Signals
+
+from .detail import ModelDetail
+from .model import WagonModel, build_model, wedge_friction_levels
+
+log = logging.getLogger(__name__)
+
+
+def _code_version() -> str:
+    try:
+        return importlib.metadata.version("wagon-inverse")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        return "0.1.0"
+
+
+def _settings(detail: ModelDetail, step: float, duration: float, write_period: float):
+    import exudyn as exu
+
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = write_period
+    ss.timeIntegration.endTime = duration
+    ss.timeIntegration.numberOfSteps = max(1, int(round(duration / step)))
+    # fixed step h; only if Newton fails (a wheel landing after a lift, a primary closing) is
+    # the step cut and regrown, so the results stay on the h-grid except around such events
+    ss.timeIntegration.adaptiveStep = True
+    ss.timeIntegration.minimumStepSize = step * 1e-3
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.generalizedAlpha.spectralRadius = detail.spectral_radius
+    ss.timeIntegration.newton.absoluteTolerance = detail.newton_absolute_tolerance
+    ss.timeIntegration.newton.relativeTolerance = detail.newton_relative_tolerance
+    ss.timeIntegration.newton.maxIterations = detail.newton_max_iterations
+    ss.timeIntegration.discontinuous.iterationTolerance = detail.discontinuous_tolerance
+    ss.timeIntegration.discontinuous.maxIterations = detail.discontinuous_max_iterations
+    ss.staticSolver.verboseMode = 0
+    ss.show.statistics = False
+    ss.show.computationTime = False
+    return ss
+
+
+def static_state(model: WagonModel) -> None:
+    """Solve the static equilibrium (rails level, wedges inactive) and make it the initial
+    state; then initialise and activate the friction wedges."""
+    import exudyn as exu
+
+    mbs = model.mbs
+    for var in model.rail_height_vars.values():
+        var.SetValue(0.0)
+    for pair in model.rail_lateral_vars.values():
+        for var in pair:
+            var.SetValue(0.0)
+    for pos in model.wedge_data_nodes:
+        mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", False)
+    ss = _settings(model.detail, 1e-3, 1.0, 1e-3)
+    ss.staticSolver.newton.absoluteTolerance = 1e-6
+    ss.staticSolver.newton.relativeTolerance = 1e-10
+    try:
+        ok = mbs.SolveStatic(ss)
+    except Exception as exc:  # exudyn raises its own error types
+        raise SimulationError(f"static equilibrium failed: {exc}") from None
+    if not ok:
+        raise SimulationError("static equilibrium failed: the static solver did not converge")
+    st = mbs.systemData.GetSystemState(exu.ConfigurationType.Current)
+    mbs.systemData.SetSystemState(st, configuration=exu.ConfigurationType.Initial)
+    data = np.array(mbs.systemData.GetDataCoordinates(exu.ConfigurationType.Initial))
+    for pos, node in model.wedge_data_nodes.items():
+        q0 = mbs.GetMarkerOutput(model.wedge_coordinate_markers[pos],
+                                 exu.OutputVariableType.Coordinates,
+                                 configuration=exu.ConfigurationType.Current)
+        q0 = float(np.atleast_1d(q0)[0])
+        ltg = mbs.systemData.GetNodeLTGData(node)
+        data[ltg[0]:ltg[0] + 3] = [0.0, q0, 0.0]
+        mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", True)
+    mbs.systemData.SetDataCoordinates(data, configuration=exu.ConfigurationType.Initial)
+    mbs.systemData.SetDataCoordinates(data, configuration=exu.ConfigurationType.Current)
+
+
+class _PreStep:
+    """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; divergence
+    watch; progress. Kept lean: it runs in Python at every step."""
+
+    def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None):
+        self.model, self.step, self.bar, self.track = model, step, bar, track
+        wagon, mbs = model.wagon, model.mbs
+        n = int(round(duration / step)) + 3
+        t = np.arange(n) * step
+        self.vars = []
+        rows = []
+        # rail heights under each wheel on the step grid
+        for pos, j, sg in model.wheels:
+            left, right = track.heights(model.speed * t + wagon.axle_x[j])
+            rows.append(left if sg > 0 else right)
+            self.vars.append(model.rail_height_vars[pos])
+        # alignment (lateral rail position, same for both rails) and its rate under each axle
+        for j in range(4):
+            y = np.asarray(track.alignment(model.speed * t + wagon.axle_x[j]), float)
+            rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
+            self.vars += list(model.rail_lateral_vars[j])
+        self.heights = np.asarray(rows, float)
+        # steps at which some rail input differs from the step before (level track: none)
+        self.changes = np.ones(n, bool)
+        self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
+        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
+        self.variable = wagon.wedge_type == "variable"
+        self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
+        self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
+        self.levels = wedge_friction_levels(wagon, model.detail)
+        self.last_level = np.full(len(self.wedge_elements), np.nan)
+        self.nest_map = _nest_displacement_map(model)
+        self.coordinate_names = _coordinate_names(model)
+        self.limit = model.detail.divergence_displacement
+        self.failed: str | None = None
+        self.last_t = 0.0
+        self.k_last_bar = 0
+        self.k_checked = -1
+
+    def _heights_at(self, t: float) -> np.ndarray:
+        """Rail inputs at an off-grid time (a cut step): interpolated in the step table."""
+        x = t / self.step
+        k = min(max(int(x), 0), self.heights.shape[1] - 2)
+        a = x - k
+        return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
+
+    def _set_wedges(self, mbs, levels) -> None:
+        last = self.last_level
+        for i, f in enumerate(levels):
+            if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
+                mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
+                last[i] = f
+
+    def __call__(self, mbs, t):
+        k = int(t / self.step + 0.5)
+        if k >= self.heights.shape[1]:
+            k = self.heights.shape[1] - 1
+        on_grid = abs(t - k * self.step) < 1e-9 * self.step + 1e-12
+        if not on_grid:        # a cut step: off the precomputed grid
+            for var, z in zip(self.vars, self._heights_at(t)):
+                var.SetValue(float(z))
+            self.k_rails = -1
+        elif self.changes[k] or getattr(self, "k_rails", -1) != k - 1:
+            for var, z in zip(self.vars, self.heights[:, k]):
+                var.SetValue(float(z))
+            self.k_rails = k
+        else:
+            self.k_rails = k
+        sd = mbs.systemData
+        q = sd.GetODE2Coordinates()
+        if self.variable:
+            c = self.c0 - self.nest_map @ q
+            self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
+        else:
+            vz = self.nest_map @ sd.GetODE2Coordinates_t()
+            lv = [self.levels[0] if v < -1e-4 else self.levels[1] if v > 1e-4 else last
+                  for v, last in zip(vz, self.last_level)]
+            self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
+        if k % 20 == 0 and k != self.k_checked:
+            self.k_checked = k
+            big = np.max(np.abs(q)) if len(q) else 0.0
+            if not np.isfinite(big) or big > self.limit:
+                i = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
+                body, coord = self.coordinate_names[i]
+                self.failed = (f"the model diverged at t = {self.last_t:.4f} s ({body} "
+                               f"{coord} = {q[i]:.3g} from its static position, limit "
+                               f"{self.limit:g})")
+                return False
+            if self.bar is not None and k - self.k_last_bar >= 200:
+                self.bar.update(k - self.k_last_bar)
+                self.k_last_bar = k
+        self.last_t = t
+        return True
+
+
+def _coordinate_names(model: WagonModel) -> list[tuple[str, str]]:
+    names = [("?", "?")] * len(model.mbs.systemData.GetODE2Coordinates())
+    for body, o in model.bodies.items():
+        if body == "ground":
+            continue
+        for i, c in zip(model.mbs.systemData.GetObjectLTGODE2(o),
+                        ("x [m]", "y [m]", "z [m]", "roll [rad]", "pitch [rad]", "yaw [rad]")):
+            names[i] = (body, c)
+    return names
+
+
+def _nest_displacement_map(model: WagonModel) -> np.ndarray:
+    """Rows a_i with a_i · q = vertical displacement of the bolster over the sideframe at nest i
+    (small rotations, Tait-Bryan angles as rotation vector): the wedges' friction level needs it
+    at every step, and one matrix product is cheaper than four element outputs."""
+    mbs, wagon = model.mbs, model.wagon
+    n = len(mbs.systemData.GetODE2Coordinates())
+    A = np.zeros((len(model.nests), n))
+    for r, (pos, i, sg) in enumerate(model.nests):
+        p = np.array([wagon.bogie_x[i], sg * wagon.sideframe_y, wagon.sideframe.z])
+        for name, sign in ((f"bolster{i + 1}", 1.0), (f"sideframe{i + 1}{pos[-1]}", -1.0)):
+            idx = mbs.systemData.GetObjectLTGODE2(model.bodies[name])
+            d = p - np.asarray(mbs.GetNode(model.nodes[name])["referenceCoordinates"][:3])
+            A[r, idx[2]] += sign
+            A[r, idx[3]] += sign * d[1]       # roll about x lifts +y
+            A[r, idx[4]] -= sign * d[0]       # pitch about y lowers +x
+    return A
+
+
+def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) -> Signals:
+    """Simulate one run with the 11-body Exudyn wagon; return true, noise-free signals.
+
+    Parameters
+    ----------
+    run : scenarios.runs.RunConfig  Wagon, load, track, speed [km/h], duration, output rate
+        [Hz], solver step [s]
+    progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
+        ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
+    detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
+
+    Returns
+    -------
+    Signals  ``time`` [s] at ``run.output_rate_hz`` and every channel of ``channels.md``
+        (accelerations without gravity [m/s²], forces [N] compression / wheel load positive,
+        rail heights [m]); metadata (see ``forward/README.md``): scenario, speed_kmh, load, seed,
+        sample_rate_hz, step_s, duration_s, wagon, config, config_hash, code_version,
+        track_kind, static_wheel_load_N, model_detail, wall_time_s, forward_model,
+        exudyn_version.
+
+    Raises
+    ------
+    SimulationError  If the static solve or the time integration fails or diverges; the
+        message names the simulated time.
+    """
+    return simulate_model(run, progress=progress, detail=detail)[1]
+
+
+def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
+                   ) -> tuple[WagonModel, Signals]:
+    """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
+    element outputs such as the wedge friction force, for checks of single elements)."""
+    import exudyn as exu
+
+    detail = detail or ModelDetail()
+    wagon = run.build_wagon()
+    track = run.build_track()
+    step = float(run.solver.step_s)
+    duration = float(run.resolved_duration(wagon, track))
+    period = 1.0 / run.output_rate_hz
+    ratio = period / step
+    exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
+    write_period = round(ratio) * step if exact else step
+    t0 = _time.perf_counter()
+    model = build_model(wagon, run.speed, detail, write_period)
+    static_state(model)
+    bar, own_bar = None, False
+    if hasattr(progress, "update"):
+        bar = progress                      # a bar made by the caller (the CLI)
+    elif progress:
+        from tqdm import tqdm
+
+        bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
+                            unit="step", dynamic_ncols=True, file=sys.stderr), True
+    pre = _PreStep(model, track, step, duration, bar)
+    model.mbs.SetPreStepUserFunction(pre)
+    ss = _settings(detail, step, duration, write_period)
+    error = None
+    # Exudyn prints notes (memory allocations, solver-failure banners) to stdout; keep the
+    # console of a CLI or a sweep clean unless debugging. Failures are raised below instead.
+    quiet = not log.isEnabledFor(logging.DEBUG)
+    console = exu.config.printToConsole
+    if quiet:
+        exu.config.printToConsole = False
+    try:
+        ok = model.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+        if not ok:
+            error = "the solver did not converge"
+    except Exception as exc:
+        error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
+    finally:
+        if quiet:
+            exu.config.printToConsole = console
+        if own_bar:
+            bar.close()
+    t_end = model.mbs.systemData.GetTime()
+    if pre.failed:
+        raise SimulationError(f"{run.name}: {pre.failed}")
+    if error is not None or t_end < duration - 0.5 * step:
+        raise SimulationError(f"{run.name}: time integration failed at t = {t_end:.4f} s "
+                              f"of {duration:.4f} s ({error or 'stopped early'})")
+    wall = _time.perf_counter() - t0
+    data = _collect(model, track, run.output_rate_hz, duration, exact)
+    bad = [c for c in data.columns if not np.all(np.isfinite(data[c].to_numpy()))]
+    if bad:
+        i = int(np.flatnonzero(~np.isfinite(data[bad[0]].to_numpy()))[0])
+        raise SimulationError(f"{run.name}: non-finite {bad[0]} at t = {data.time.iloc[i]:.4f} s")
+    seed = getattr(track, "seed", None)
+    meta = {
+        "scenario": run.name, "speed_kmh": float(run.speed_kmh), "load": wagon.load,
+        "seed": seed, "sample_rate_hz": float(run.output_rate_hz), "step_s": step,
+        "duration_s": duration, "wagon": wagon.to_dict(), "config": run.resolved(),
+        "config_hash": run.config_hash(), "code_version": _code_version(),
+        "track_kind": run.track.kind, "static_wheel_load_N": wagon.static_wheel_load,
+        "model_detail": detail.to_dict(), "wall_time_s": wall,
+        "forward_model": "exudyn 11-body three-piece-bogie wagon, generalized-alpha",
+        "exudyn_version": exu.__version__,
+    }
+    log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
+    return model, Signals(data, meta)
+
+
+def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
+             ) -> pd.DataFrame:
+    mbs, wagon = model.mbs, model.wagon
+    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
+    t = S["acc_carbody_b1"][:, 0]
+    cols: dict[str, np.ndarray] = {}
+    for pos, i, sg in model.nests:
+        cols[f"acc_carbody_z_{pos}"] = S[f"acc_carbody_{pos}"][:, 3]
+        cols[f"acc_sideframe_z_{pos}"] = S[f"acc_sideframe_{pos}"][:, 3]
+        cols[f"acc_sideframe_y_{pos}"] = S[f"acc_sideframe_{pos}"][:, 2]
+    for i in range(2):
+        cols[f"acc_carbody_y_b{i + 1}"] = S[f"acc_carbody_b{i + 1}"][:, 2]
+    for pos, j, sg in model.wheels:
+        cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
+    for pos, i, sg in model.nests:
+        # the bolster receives -r from the nest and -F from the wedges' coordinate connector
+        cols[f"force_ss_z_{pos}"] = -S[f"nest_{pos}"][:, 3] + WEDGE_SIGN * S[f"wedge_{pos}"][:, 1]
+    for pos, i, sg in model.nests:
+        cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
+    for pos, j, sg in model.wheels:
+        cols[f"force_ps_z_{pos}"] = S[f"primary_{pos}"][:, 3]
+    for pos, j, sg in model.wheels:
+        cols[f"force_ps_y_{pos}"] = S[f"primary_{pos}"][:, 2]
+    for pos, j, sg in model.wheels:
+        cols[f"force_wr_z_{pos}"] = -S[f"wheel_rail_{pos}"][:, 3]
+    for pos, j, sg in model.wheels:
+        cols[f"force_wr_y_{pos}"] = -S[f"wheel_rail_{pos}"][:, 2]
+    n_out = int(math.floor(duration * rate + 1e-9)) + 1
+    grid = np.arange(n_out) / rate
+    if exact and len(t) >= n_out and np.max(np.abs(t[:n_out] - grid)) < 1e-9 + 1e-6 / rate:
+        out = {k: v[:n_out] for k, v in cols.items()}
+    else:
+        out = {k: np.interp(grid, t, v) for k, v in cols.items()}
+    for pos, j, sg in model.wheels:
+        left, right = track.heights(model.speed * grid + wagon.axle_x[j])
+        out[f"track_z_{pos}"] = left if sg > 0 else right
+    df = pd.DataFrame({"time": grid, **out})
+    order = [c for c in channels.ALL if c in df.columns]
+    return df[order]
+
+
+WEDGE_SIGN = -1.0
+"""Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
+the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
+negative (checked by ``tests/test_forward_runs.py``)."""
+
+WEDGE_LEVEL_TOLERANCE = 5e-3
+"""Relative change of a wedge's friction level below which the element is not updated.
+
+Every ``SetObjectParameter`` during the run perturbs the integration a little (measured on Case
+1: updating all four wedges at every step moved wheel loads by up to 1.3 kN and raised the RMS
+difference to a run at h/4 from 1.5 % to 4.1 %; at h/4 the update rate hardly matters). So the
+level is set only when it has moved by 0.5 % (about 120 N of a 24 kN friction force)."""
