@@ -49,3 +49,25 @@ def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeyp
         rep.reproduce(out, quick=True, workers=1, progress=False)
     assert (out / "report.md").read_text() == "previous"
     assert [p.name for p in tmp_path.iterdir()] == ["results"]
+
+
+def test_method_variants_map_to_inverse_methods_with_options():
+    from validation.pipeline import METHODS, known_methods, method_spec
+
+    assert method_spec("simplified_nominal") == ("simplified", {"eq13_static": "nominal"})
+    assert method_spec("full2d") == ("full2d", {})
+    assert set(METHODS) <= set(known_methods())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--methods", "full2d,magic"], "unknown method 'magic'"),
+    (["--methods", ","], "at least one method"),
+    (["--workers", "0"], "--workers = 0"),
+])
+def test_reproduce_rejects_bad_options_before_running(tmp_path, capsys, args, message):
+    from validation.cli import main
+
+    out = tmp_path / "res"
+    assert main(["reproduce", "--out", str(out), *args]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()

@@ -19,7 +19,27 @@ from validation import metrics
 
 log = logging.getLogger(__name__)
 
-METHODS = ("full2d", "simplified")
+METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium")
+"""Inverse methods a reproduction runs by default, by the names the report uses."""
+
+VARIANTS = {
+    # eq. (13) as printed puts the static nest force 33 % low (inverse/README.md); the paper's
+    # own Table 1 (9.1 % WU at 10 km/h) cannot have come from that, so the reproduction also
+    # runs eq. (13)'s dynamic part on the nominal static nest load.
+    "simplified_nominal": ("simplified", {"eq13_static": "nominal"}),
+}
+"""Report names that stand for an inverse method with options."""
+
+
+def method_spec(name: str) -> tuple[str, dict]:
+    """(inverse method, options) of a report name."""
+    return VARIANTS.get(name, (name, {}))
+
+
+def known_methods() -> list[str]:
+    import inverse
+
+    return sorted(set(inverse.METHODS) | set(VARIANTS))
 SKIP_S = 0.5
 """Seconds left out at the start of every comparison: the inverse filters' warm-up. The shipped
 runs put the first irregularity 30 m ahead, so nothing of the track is lost."""
@@ -84,7 +104,8 @@ def run_job(job: Job) -> JobResult:
     info: dict[str, Any] = {}
     for method in job.methods:
         t1 = time.perf_counter()
-        res = inverse.invert(inputs, method=method, wagon=nominal)
+        base_method, options = method_spec(method)
+        res = inverse.invert(inputs, method=base_method, wagon=nominal, **options)
         wall[method] = time.perf_counter() - t1
         pred = res.forces
         info[method] = res.info

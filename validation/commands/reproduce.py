@@ -34,13 +34,12 @@ def run(args) -> int:
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     if not methods:
         raise ScenarioError("--methods: give at least one method")
-    import inverse
+    from validation.pipeline import known_methods
 
-    known = getattr(inverse, "METHODS", None)
-    if known is not None:
-        bad = [m for m in methods if m not in known]
-        if bad:
-            raise ScenarioError(f"--methods: unknown method {bad[0]!r}; known: {sorted(known)}")
+    known = known_methods()
+    bad = [m for m in methods if m not in known]
+    if bad:
+        raise ScenarioError(f"--methods: unknown method {bad[0]!r}; known: {known}")
     t0 = time.perf_counter()
     m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
                   keep_runs=args.keep_runs)
