@@ -13,6 +13,7 @@ from scenarios.tomlio import atomic_write_bytes  # noqa: E402
 
 
 def save(fig, path: str | Path, dpi: int = 120) -> Path:
+    fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     plt.close(fig)
