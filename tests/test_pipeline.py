@@ -31,9 +31,12 @@ def test_reproduction_plan_is_the_papers():
     jobs = rep.plan(quick=True, methods=("simplified",))
     labels = [j.label for j in jobs]
     assert labels[:2] == ["case1", "case2"]
-    assert labels[2:] == [f"table1@{v}" for v in (10, 20, 30, 40, 50, 60, 70, 80)]
-    assert all(j.run["track"]["length_m"] == rep.QUICK_TRACK_LENGTH_M for j in jobs[2:])
-    assert {j.run["track"]["seed"] for j in jobs[2:]} == {3}
+    assert labels[2:] == [f"table1@{v}" for v in (40, 50, 60, 70, 80)]
+    full = rep.plan(quick=False, methods=("simplified",))
+    assert [j.label for j in full[2:]] == [f"table1@{v}" for v in (10, 20, 30, 40, 50, 60, 70, 80)]
+    # the same track realisation at every speed, quick or not
+    assert {j.run["track"]["seed"] for j in jobs[2:] + full[2:]} == {3}
+    assert {j.run["track"]["length_m"] for j in jobs[2:] + full[2:]} == {400.0}
 
 
 def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeypatch):

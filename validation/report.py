@@ -216,7 +216,7 @@ def render(m: dict, figs: dict[str, str]) -> str:
         "# wagon-inverse: reproduction of the paper's comparisons",
         "",
         f"Code version {meta['code_version']}, {meta['created']}, {meta['workers']} worker(s), "
-        f"wall time {meta['wall_time_s']:.0f} s{' (quick: shorter Table 1 track)' if meta['quick'] else ''}.",
+        f"wall time {meta['wall_time_s']:.0f} s{' (quick: Table 1 at 40-80 km/h only)' if meta['quick'] else ''}.",
         "",
         "**What was run.** The 11-body three-piece-bogie wagon of the paper's Appendix 1 "
         "(loaded), as our Exudyn truth model (forward/), over Case 1 (top-surface dip, 7 m, "
@@ -283,10 +283,11 @@ def render(m: dict, figs: dict[str, str]) -> str:
     head = "| speed km/h | " + " | ".join(f"{v:g}" for v in speeds) + " | average |"
     lines += [head, "|---" * (len(speeds) + 2) + "|"]
     p = paper.TABLE1
-    lines.append("| paper: simulated WU % | " + " | ".join(f"{x:g}" for x in p["sim_wu_pct"]) + " | |")
-    lines.append("| paper: predicted WU % | " + " | ".join(f"{x:g}" for x in p["pred_wu_pct"]) + " | |")
-    lines.append("| paper: error % | " + " | ".join(f"{x:g}" for x in p["error_pct"])
-                 + f" | {p['error_avg_pct']:g} |")
+    idx = [p["speeds_kmh"].index(v) for v in speeds if v in p["speeds_kmh"]]
+    lines.append("| paper: simulated WU % | " + " | ".join(f"{p['sim_wu_pct'][i]:g}" for i in idx) + " | |")
+    lines.append("| paper: predicted WU % | " + " | ".join(f"{p['pred_wu_pct'][i]:g}" for i in idx) + " | |")
+    lines.append("| paper: error % | " + " | ".join(f"{p['error_pct'][i]:g}" for i in idx)
+                 + f" | {p['error_avg_pct']:g} (10-80) |")
     lines.append("| ours: truth WU % | " + " | ".join(f"{100 * x:.1f}" for x in t["sim_wu"]) + " | |")
     for name, tab in t["methods"].items():
         rows = [tab["rows"][f"{v:g}"] for v in speeds]

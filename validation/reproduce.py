@@ -23,7 +23,10 @@ from validation.pipeline import METHODS, Job, JobResult, job_for, run_job
 
 log = logging.getLogger(__name__)
 
-QUICK_TRACK_LENGTH_M = 100.0
+QUICK_SPEEDS_KMH = (40.0, 50.0, 60.0, 70.0, 80.0)
+"""``--quick`` runs Table 1 at these speeds only: the band the gate holds (the paper's "normal
+operation speed"), on the same track, so CI gates the very numbers a full run reports. The low
+speeds are the costly ones (10 km/h alone is 160 s simulated)."""
 
 
 def code_version() -> str:
@@ -47,8 +50,8 @@ def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None,
     jobs = [job_for(load_run(name), methods, runs_dir, label=name) for name in ("case1", "case2")]
     sweep = load_sweep("table1")
     for point, run in sweep.runs():
-        if quick:
-            run = run.with_changes(**{"track.length_m": QUICK_TRACK_LENGTH_M})
+        if quick and run.speed_kmh not in QUICK_SPEEDS_KMH:
+            continue
         keep = keep_runs or run.speed_kmh == FIGURE_SPEED_KMH
         jobs.append(job_for(run, methods, runs_dir if keep else None,
                             label=f"table1@{run.speed_kmh:g}"))
@@ -107,7 +110,7 @@ def assemble_metrics(results: dict[str, JobResult], methods, quick: bool, wall: 
         table["methods"][m]["wr_th_error"] = {
             f"{r.speed_kmh:g}": r.metrics[m]["summary"].get("wr_th_error_max") for r in t1_runs}
     table["wall_s"] = {f"{r.speed_kmh:g}": r.wall_s for r in t1_runs}
-    table["track_length_m"] = QUICK_TRACK_LENGTH_M if quick else load_sweep("table1").base.track.length_m
+    table["track_length_m"] = load_sweep("table1").base.track.length_m
     return {
         "meta": {"code_version": code_version(), "quick": quick, "methods": list(methods),
                  "wall_time_s": wall, "workers": workers or engine.default_workers(),
