@@ -25,6 +25,7 @@ from scenarios.signals import Signals
 
 from .detail import ModelDetail
 from .model import WagonModel, build_model, wedge_friction_levels
+from .rails import RailInput
 
 log = logging.getLogger(__name__)
 
@@ -261,6 +262,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     track = run.build_track()
     step = float(run.solver.step_s)
     duration = float(run.resolved_duration(wagon, track))
+    rails = RailInput(track)
     period = 1.0 / run.output_rate_hz
     ratio = period / step
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
@@ -276,7 +278,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
 
         bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
                             unit="step", dynamic_ncols=True, file=sys.stderr), True
-    pre = _PreStep(model, track, step, duration, bar)
+    pre = _PreStep(model, rails, step, duration, bar)
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
@@ -304,7 +306,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         raise SimulationError(f"{run.name}: time integration failed at t = {t_end:.4f} s "
                               f"of {duration:.4f} s ({error or 'stopped early'})")
     wall = _time.perf_counter() - t0
-    data = _collect(model, track, run.output_rate_hz, duration, exact)
+    data = _collect(model, rails, run.output_rate_hz, duration, exact)
     bad = [c for c in data.columns if not np.all(np.isfinite(data[c].to_numpy()))]
     if bad:
         i = int(np.flatnonzero(~np.isfinite(data[bad[0]].to_numpy()))[0])
