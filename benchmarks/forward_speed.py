@@ -68,12 +68,13 @@ def main(argv=None) -> int:
 
     if args.profile:
         from forward.model import build_model
+        from forward.rails import RailInput
         from forward.simulation import _PreStep, _settings, static_state
 
         wagon, track = run.build_wagon(), run.build_track()
         m = build_model(wagon, run.speed)
         static_state(m)
-        pre = _PreStep(m, track, run.solver.step_s, duration)
+        pre = _PreStep(m, RailInput(track), run.solver.step_s, duration)
         m.mbs.SetPreStepUserFunction(pre)
         ss = _settings(m.detail, run.solver.step_s, duration, 1e-3)
         ss.show.computationTime = True

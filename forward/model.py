@@ -1,7 +1,8 @@
 """The 11-body three-piece-bogie wagon as an Exudyn model.
 
 Moving-irregularity formulation: the bodies do not travel in x; wheel j, at axle position x_j,
-sees the rail heights at s = V t + x_j, set at every step by :class:`WagonModel.pre_step`.
+sees the rail heights at s = V t + x_j, set at every step by the pre-step callback of
+``forward.simulation``.
 Every body starts at its Appendix-1 position (``wagon-data.md``), which is the static position
 up to the small corrections that ``SolveStatic`` finds: each connection element carries its
 static preload in its own force law (``forward.laws``), so there is no initial displacement.
@@ -68,9 +69,12 @@ class WagonModel:
         return [(f"b{i + 1}{s}", i, sg) for i in range(2) for s, sg in SIDES]
 
 
-def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None,
-                output_period: float = 1e-3) -> WagonModel:
-    """Create and assemble the Exudyn model (excitation at zero, wedges inactive)."""
+def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None
+                ) -> WagonModel:
+    """Create and assemble the Exudyn model (excitation at zero, wedges inactive).
+
+    speed [m/s] enters the creepages. Sensors store at the solver's
+    ``solution.sensors.writePeriod``."""
     exu, ii, CreateSymbolicUserFunction, RigidBodyInertia = _exudyn()
     es = exu.symbolic
     detail = detail or ModelDetail()
@@ -215,7 +219,7 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
                  u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
                  rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr))
 
-    _add_sensors(m, output_period)
+    _add_sensors(m)
     mbs.Assemble()
     return m
 
@@ -246,7 +250,7 @@ def _ref_pos(mbs, m: WagonModel, name: str) -> np.ndarray:
     return np.asarray(mbs.GetNode(node)["referenceCoordinates"][:3], float)
 
 
-def _add_sensors(m: WagonModel, period: float) -> None:
+def _add_sensors(m: WagonModel) -> None:
     exu, ii, _, _ = _exudyn()
     mbs, wagon, detail = m.mbs, m.wagon, m.detail
     OV = exu.OutputVariableType

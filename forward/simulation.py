@@ -268,7 +268,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
-    model = build_model(wagon, run.speed, detail, write_period)
+    model = build_model(wagon, run.speed, detail)
     static_state(model)
     bar, own_bar = None, False
     if hasattr(progress, "update"):
