@@ -212,10 +212,14 @@ def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
         assert np.sum(f * v) * (t[1] - t[0]) > 0
 
 
-def test_constant_wedges_slip_at_the_control_spring_friction():
-    run = load_run("case1").with_changes(**{"duration_s": 3.0})
-    wagon = run.build_wagon().replace(wedge_type="constant")
-    model, sig = _simulate_with_wagon(run, wagon)
+def test_constant_wedges_slip_at_the_control_spring_friction(tmp_path):
+    # the wedge type is chosen in a wagon parameter file, as a user would
+    WagonParameters(wedge_type="constant").save_toml(tmp_path / "constant_wedges.toml")
+    run = load_run("case1").with_changes(**{
+        "duration_s": 3.0, "wagon.parameters": str(tmp_path / "constant_wedges.toml")})
+    model, sig = simulate_model(run)
+    wagon = model.wagon
+    assert wagon.wedge_type == "constant"
     comp, ext = wedge_friction_levels(wagon, model.detail)
     assert comp > ext > 0
     for pos, _, _ in model.nests:
@@ -229,20 +233,6 @@ def test_constant_wedges_slip_at_the_control_spring_friction():
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
-
-
-def _simulate_with_wagon(run, wagon):
-    """simulate_model with a wagon that a run file cannot express (wedge_type is text)."""
-    import forward.simulation as fs
-
-    class _Run:
-        def __getattr__(self, name):
-            return getattr(run, name)
-
-        def build_wagon(self):
-            return wagon
-
-    return fs.simulate_model(_Run())
 
 
 # --- a lifting wheel and a diverging run ---------------------------------------------------
