@@ -63,12 +63,21 @@ class ModelDetail:
     wedge_sticking_stiffness: float = 5.0e7
     """Tangential stiffness of a sticking wedge (bristle model) [N/m]; assumed: 24 kN break-out
     after about 0.5 mm, the order of the column-face contact compliance."""
-    wedge_sticking_damping: float = 5.0e4
-    """Damping of the sticking bristle [N s/m]; assumed: about 2 % of critical for the loaded
-    car body on four locked nests (about 10 Hz). With 2e4 (1 %) the locked body rang at 10 Hz
-    for seconds after the dip; with 1e5 the damping force, which vanishes when the wedge
-    breaks away, gave a sideframe a 90 m/s² one-sample kick in Case 2. Wheel-load peaks moved
-    by under 0.6 kN over that range."""
+    wedge_sticking_damping_ratio: float = 0.02
+    """Damping of the sticking bristle as a fraction of critical for the sprung mass of one
+    nest (a quarter car body and half a bolster) on the bristle stiffness; assumed. Gives
+    4.4e4 N s/m loaded, 1.6e4 N s/m empty. A fixed value cannot suit both loads: the empty
+    wedges' friction is only 3.2 kN, and 5e4 N s/m at a few cm/s of bristle motion would
+    rival it. Loaded, 1 % let the locked car body ring at 10 Hz for seconds after the dip;
+    4 % made the damping force, which vanishes when the wedge breaks away, kick a sideframe by
+    90 m/s² for one sample in Case 2. Wheel-load peaks moved by under 0.6 kN over that range."""
+
+    def wedge_sticking_damping(self, wagon) -> float:
+        """Bristle damping [N s/m] for this wagon's load state."""
+        m = wagon.carbody.mass / 4.0 + wagon.bolster.mass / 2.0
+        return 2.0 * self.wedge_sticking_damping_ratio * math.sqrt(
+            self.wedge_sticking_stiffness * m)
+
     wedges_per_side: int = 2
     """Friction wedges per spring nest (Barber S-2: 2)."""
 

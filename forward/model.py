@@ -186,7 +186,7 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             dynamicFrictionForce=wedge_friction_levels(wagon, detail)[0],
             staticFrictionOffsetForce=0.0,
             stickingStiffness=detail.wedge_sticking_stiffness,
-            stickingDamping=detail.wedge_sticking_damping,
+            stickingDamping=detail.wedge_sticking_damping(wagon),
             frictionProportionalZone=0.0, activeConnector=False))
         m.elements[f"friction_wedges_{pos}"] = o
         m.wedge_data_nodes[pos] = n_data
