@@ -340,9 +340,17 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         cols[f"acc_carbody_y_b{i + 1}"] = S[f"acc_carbody_b{i + 1}"][:, 2]
     for pos, j, sg in model.wheels:
         cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
+    m_sf = wagon.sideframe.mass
     for pos, i, sg in model.nests:
-        # the bolster receives -r from the nest and -F from the wedges' coordinate connector
-        cols[f"force_ss_z_{pos}"] = -S[f"nest_{pos}"][:, 3] + WEDGE_SIGN * S[f"wedge_{pos}"][:, 1]
+        # The nest's total vertical force (coils + wedges) is the sideframe's vertical balance:
+        # PS front + PS rear - m (g + a). The element sum -r_z(nest) - F(wedges) gives the same
+        # (tests/test_forward_runs.py), except that at some slip reversals Exudyn records the
+        # wedge force already switched for the next step, which showed as one-sample errors of
+        # twice the friction force; the balance has no such glitch.
+        a, b = (1, 2) if i == 0 else (3, 4)
+        s = pos[-1]
+        cols[f"force_ss_z_{pos}"] = (S[f"primary_w{a}{s}"][:, 3] + S[f"primary_w{b}{s}"][:, 3]
+                                     - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 3]))
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
     for pos, j, sg in model.wheels:
@@ -371,6 +379,17 @@ WEDGE_SIGN = -1.0
 """Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
 the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
 negative (checked by ``tests/test_forward_runs.py``)."""
+
+
+def nest_force_from_elements(model: WagonModel) -> dict[str, np.ndarray]:
+    """Each nest's vertical force as the sum of its elements, -r_z(coils) + wedge force on the
+    bolster, at the stored sensor times (a check of ``force_ss_z``)."""
+    out = {}
+    for pos, _, _ in model.nests:
+        nest = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"nest_{pos}"]))
+        wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
+        out[pos] = -nest[:, 3] + WEDGE_SIGN * wedge[:, 1]
+    return out
 
 WEDGE_LEVEL_TOLERANCE = 5e-3
 """Relative change of a wedge's friction level below which the element is not updated.

@@ -309,6 +309,79 @@ def case2_empty():
 
 
 @pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
+def test_nest_force_is_the_sum_of_coils_and_wedges(case, request):
+    """force_ss_z comes from the sideframe's vertical balance (PS front + PS rear - m (g + a));
+    the sum of the nest's elements (coils -r_z, wedges) must give the same. At some slip
+    reversals Exudyn records the wedge force already switched for the next step: the element sum
+    then errs by twice the friction force for one to four samples (the empty wagon, with 3.6 kN
+    of friction and frequent reversals, in about 0.3 % of its samples)."""
+    from forward.simulation import nest_force_from_elements
+
+    model, sig = request.getfixturevalue(case)
+    elements = nest_force_from_elements(model)
+    for pos, _, _ in model.nests:
+        balance = sig[f"force_ss_z_{pos}"]
+        direct = elements[pos][:len(balance)]
+        miss = np.abs(direct - balance) > 0.02 * np.max(np.abs(balance - balance[0])) + 50.0
+        assert np.mean(miss) < 0.005
+        edges = np.flatnonzero(np.diff(np.r_[0, miss.astype(int), 0]))   # starts, ends
+        assert np.max(np.diff(edges)[::2], initial=0) <= 5
+        assert np.max(np.abs(sig[f"acc_sideframe_z_{pos}"])) < 20.0
+
+
+def test_random_fra_track_feeds_the_tabulated_rail_heights():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 3, "length_m": 40.0, "seed": 7, "start_m": 2.0},
+        "duration_s": 2.0})
+    sig = simulate(run)
+    track, wagon = run.build_track(), run.build_wagon()
+    s = run.speed * sig.time + wagon.axle_x[0]
+    left, right = track.heights(s)
+    # the wheels see the table through a C2 spline (forward/rails.py): the same values at the
+    # rows, within 0.2 mm of the polygon between them
+    assert np.max(np.abs(sig["track_z_w1l"] - left)) < 2e-4
+    assert np.max(np.abs(sig["track_z_w1r"] - right)) < 2e-4
+    rails = RailInput(track)
+    assert np.allclose(rails.heights(track.distance)[0], track.left, atol=1e-12)
+    assert np.allclose(sig["track_z_w1l"], rails.heights(s)[0])
+    assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
+    q = wr_z(sig)
+    assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
+
+
+def test_random_track_wheel_loads_converge_in_the_time_step():
+    """Table 1's track (FRA Class 3) at 60 km/h: a polygonal rail would excite the 200 Hz
+    contact mode at every table row and the peaks would follow the step (196 / 213 / 220 kN);
+    through the spline they converge."""
+    from scenarios.runs import load_any
+
+    _, run = load_any("table1").runs()[5]
+    run = run.with_changes(duration_s=3.5)
+    q = wr_z(simulate(run))
+    q_half = wr_z(simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 2})))
+    assert q.max() == pytest.approx(q_half.max(), rel=0.01)
+    assert q.min() == pytest.approx(q_half.min(), rel=0.01)
+
+
+def test_track_alignment_moves_the_wheelsets_laterally():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
+                  "include_alignment": True},
+        "duration_s": 3.0})
+    sig = simulate(run)
+    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
+    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
+    assert np.max(np.abs(net)) > 1e3
+    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
+    assert np.all(np.isfinite(sig.data.to_numpy()))
+
+
+@pytest.fixture(scope="module")
+def case2_empty():
+    return simulate_model(load_run("case2").with_changes(**{"wagon.load": "empty"}))
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
 def test_sideframe_acceleration_obeys_newtons_law(case, request):
     """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
     consistent with the force channels. At some slip reversals of a wedge the recorded wedge
