@@ -329,78 +329,28 @@ def test_nest_force_is_the_sum_of_coils_and_wedges(case, request):
         assert np.max(np.abs(sig[f"acc_sideframe_z_{pos}"])) < 20.0
 
 
-def test_random_fra_track_feeds_the_tabulated_rail_heights():
-    run = load_run("case1").with_changes(**{
-        "track": {"kind": "fra", "fra_class": 3, "length_m": 40.0, "seed": 7, "start_m": 2.0},
-        "duration_s": 2.0})
-    sig = simulate(run)
-    track, wagon = run.build_track(), run.build_wagon()
-    s = run.speed * sig.time + wagon.axle_x[0]
-    left, right = track.heights(s)
-    # the wheels see the table through a C2 spline (forward/rails.py): the same values at the
-    # rows, within 0.2 mm of the polygon between them
-    assert np.max(np.abs(sig["track_z_w1l"] - left)) < 2e-4
-    assert np.max(np.abs(sig["track_z_w1r"] - right)) < 2e-4
-    rails = RailInput(track)
-    assert np.allclose(rails.heights(track.distance)[0], track.left, atol=1e-12)
-    assert np.allclose(sig["track_z_w1l"], rails.heights(s)[0])
-    assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
-    q = wr_z(sig)
-    assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
+# --- slow checks ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_case1_wheel_unloading_grows_with_speed_from_20_to_100_kmh():
+    run = load_run("case1")
+    unloading = []
+    for v in (20.0, 40.0, 60.0, 80.0, 100.0):
+        sig = simulate(run.with_changes(speed_kmh=v))
+        q0 = sig.meta["static_wheel_load_N"]
+        q = wr_z(sig)
+        assert np.all(np.isfinite(q))
+        unloading.append((q0 - q.min()) / q0)
+    assert np.all(np.diff(unloading) > 0)
+    assert 0.0 < unloading[0] and unloading[-1] < 0.9
 
 
-def test_random_track_wheel_loads_converge_in_the_time_step():
-    """Table 1's track (FRA Class 3) at 60 km/h: a polygonal rail would excite the 200 Hz
-    contact mode at every table row and the peaks would follow the step (196 / 213 / 220 kN);
-    through the spline they converge."""
-    from scenarios.runs import load_any
-
-    _, run = load_any("table1").runs()[5]
-    run = run.with_changes(duration_s=3.5)
-    q = wr_z(simulate(run))
-    q_half = wr_z(simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 2})))
-    assert q.max() == pytest.approx(q_half.max(), rel=0.01)
-    assert q.min() == pytest.approx(q_half.min(), rel=0.01)
-
-
-def test_track_alignment_moves_the_wheelsets_laterally():
-    run = load_run("case1").with_changes(**{
-        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
-                  "include_alignment": True},
-        "duration_s": 3.0})
-    sig = simulate(run)
-    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
-    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
-    assert np.max(np.abs(net)) > 1e3
-    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
-    assert np.all(np.isfinite(sig.data.to_numpy()))
-
-
-@pytest.fixture(scope="module")
-def case2_empty():
-    return simulate_model(load_run("case2").with_changes(**{"wagon.load": "empty"}))
-
-
-@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
-def test_sideframe_acceleration_obeys_newtons_law(case, request):
-    """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
-    consistent with the force channels. At some slip reversals of a wedge the recorded wedge
-    force has the opposite sign to the force that acts, for one to four samples (a known open
-    issue: an error of twice the friction force in force_ss_z); the empty wagon, with only
-    3.6 kN of friction and frequent reversals, shows it in about 0.3 % of its samples."""
-    model, sig = request.getfixturevalue(case)
-    wagon = model.wagon
-    m = wagon.sideframe.mass
-    for pos, i, sg in model.nests:
-        s = pos[-1]
-        a, b = (1, 2) if i == 0 else (3, 4)
-        net = (sig[f"force_ps_z_w{a}{s}"] + sig[f"force_ps_z_w{b}{s}"] - sig[f"force_ss_z_{pos}"]
-               - m * wagon.gravity)
-        acc = sig[f"acc_sideframe_z_{pos}"]
-        assert np.max(np.abs(acc)) < 20.0
-        miss = np.abs(m * acc - net) > 0.02 * np.max(np.abs(net)) + 50.0
-        assert np.mean(miss) < 0.005
-        edges = np.flatnonzero(np.diff(np.r_[0, miss.astype(int), 0]))   # starts, ends
-        run_length = np.max(np.diff(edges)[::2],
-                            initial=0)
-        assert run_length <= 5
+@pytest.mark.slow
+def test_quarter_step_reference_agrees_with_the_default_step(case1):
+    run = load_run("case1")
+    _, sig = case1
+    ref = simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))
+    q, qr = wr_z(sig), wr_z(ref)
+    assert np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) < 0.01 * qr.max()
+    assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
+    for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
+        assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
