@@ -25,6 +25,7 @@ from scenarios.signals import Signals
 
 from .detail import ModelDetail
 from .model import WagonModel, build_model, wedge_friction_levels
+from .rails import RailInput
 
 log = logging.getLogger(__name__)
 
@@ -261,12 +262,13 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     track = run.build_track()
     step = float(run.solver.step_s)
     duration = float(run.resolved_duration(wagon, track))
+    rails = RailInput(track)
     period = 1.0 / run.output_rate_hz
     ratio = period / step
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
-    model = build_model(wagon, run.speed, detail, write_period)
+    model = build_model(wagon, run.speed, detail)
     static_state(model)
     bar, own_bar = None, False
     if hasattr(progress, "update"):
@@ -276,7 +278,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
 
         bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
                             unit="step", dynamic_ncols=True, file=sys.stderr), True
-    pre = _PreStep(model, track, step, duration, bar)
+    pre = _PreStep(model, rails, step, duration, bar)
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
@@ -304,7 +306,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         raise SimulationError(f"{run.name}: time integration failed at t = {t_end:.4f} s "
                               f"of {duration:.4f} s ({error or 'stopped early'})")
     wall = _time.perf_counter() - t0
-    data = _collect(model, track, run.output_rate_hz, duration, exact)
+    data = _collect(model, rails, run.output_rate_hz, duration, exact)
     bad = [c for c in data.columns if not np.all(np.isfinite(data[c].to_numpy()))]
     if bad:
         i = int(np.flatnonzero(~np.isfinite(data[bad[0]].to_numpy()))[0])
@@ -338,9 +340,17 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         cols[f"acc_carbody_y_b{i + 1}"] = S[f"acc_carbody_b{i + 1}"][:, 2]
     for pos, j, sg in model.wheels:
         cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
+    m_sf = wagon.sideframe.mass
     for pos, i, sg in model.nests:
-        # the bolster receives -r from the nest and -F from the wedges' coordinate connector
-        cols[f"force_ss_z_{pos}"] = -S[f"nest_{pos}"][:, 3] + WEDGE_SIGN * S[f"wedge_{pos}"][:, 1]
+        # The nest's total vertical force (coils + wedges) is the sideframe's vertical balance:
+        # PS front + PS rear - m (g + a). The element sum -r_z(nest) - F(wedges) gives the same
+        # (tests/test_forward_runs.py), except that at some slip reversals Exudyn records the
+        # wedge force already switched for the next step, which showed as one-sample errors of
+        # twice the friction force; the balance has no such glitch.
+        a, b = (1, 2) if i == 0 else (3, 4)
+        s = pos[-1]
+        cols[f"force_ss_z_{pos}"] = (S[f"primary_w{a}{s}"][:, 3] + S[f"primary_w{b}{s}"][:, 3]
+                                     - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 3]))
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
     for pos, j, sg in model.wheels:
@@ -369,6 +379,17 @@ WEDGE_SIGN = -1.0
 """Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
 the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
 negative (checked by ``tests/test_forward_runs.py``)."""
+
+
+def nest_force_from_elements(model: WagonModel) -> dict[str, np.ndarray]:
+    """Each nest's vertical force as the sum of its elements, -r_z(coils) + wedge force on the
+    bolster, at the stored sensor times (a check of ``force_ss_z``)."""
+    out = {}
+    for pos, _, _ in model.nests:
+        nest = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"nest_{pos}"]))
+        wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
+        out[pos] = -nest[:, 3] + WEDGE_SIGN * wedge[:, 1]
+    return out
 
 WEDGE_LEVEL_TOLERANCE = 5e-3
 """Relative change of a wedge's friction level below which the element is not updated.

@@ -7,6 +7,7 @@ import pytest
 
 from forward import ModelDetail, simulate
 from forward.model import build_model, wedge_friction_levels
+from forward.rails import RailInput
 from forward.simulation import simulate_model, static_state
 from scenarios import channels
 from scenarios.errors import SimulationError
@@ -211,37 +212,28 @@ def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
         assert np.sum(f * v) * (t[1] - t[0]) > 0
 
 
-def test_constant_wedges_slip_at_the_control_spring_friction():
-    run = load_run("case1").with_changes(**{"duration_s": 3.0})
-    wagon = run.build_wagon().replace(wedge_type="constant")
-    model, sig = _simulate_with_wagon(run, wagon)
+def test_constant_wedges_slip_at_the_control_spring_friction(tmp_path):
+    # the wedge type is chosen in a wagon parameter file, as a user would
+    WagonParameters(wedge_type="constant").save_toml(tmp_path / "constant_wedges.toml")
+    run = load_run("case1").with_changes(**{
+        "duration_s": 3.0, "wagon.parameters": str(tmp_path / "constant_wedges.toml")})
+    model, sig = simulate_model(run)
+    wagon = model.wagon
+    assert wagon.wedge_type == "constant"
     comp, ext = wedge_friction_levels(wagon, model.detail)
     assert comp > ext > 0
     for pos, _, _ in model.nests:
         t, f, v, nest = _wedge(model, pos)
         # Coulomb limit; at a stick-to-slip switch the bristle overshoots it for a step by its
         # damping force d_s v and one step of bristle stretch k_s v h
-        d_s, k_s = model.detail.wedge_sticking_damping, model.detail.wedge_sticking_stiffness
+        d_s = model.detail.wedge_sticking_damping(wagon)
+        k_s = model.detail.wedge_sticking_stiffness
         overshoot = (d_s + k_s * run.solver.step_s) * np.max(np.abs(v))
         assert np.quantile(np.abs(f), 0.99) <= comp * 1.01
         assert np.max(np.abs(f)) <= comp * 1.01 + overshoot
         assert np.max(np.abs(f)) >= 0.99 * ext         # it slides at least once
         assert np.sum(np.abs(np.abs(f) - comp) < 0.01 * comp) > 10   # slides down at mu F_c/...
     assert np.all(np.isfinite(wr_z(sig)))
-
-
-def _simulate_with_wagon(run, wagon):
-    """simulate_model with a wagon that a run file cannot express (wedge_type is text)."""
-    import forward.simulation as fs
-
-    class _Run:
-        def __getattr__(self, name):
-            return getattr(run, name)
-
-        def build_wagon(self):
-            return wagon
-
-    return fs.simulate_model(_Run())
 
 
 # --- a lifting wheel and a diverging run ---------------------------------------------------
@@ -270,11 +262,71 @@ def test_random_fra_track_feeds_the_tabulated_rail_heights():
         "duration_s": 2.0})
     sig = simulate(run)
     track, wagon = run.build_track(), run.build_wagon()
-    left, right = track.heights(run.speed * sig.time + wagon.axle_x[0])
-    assert np.allclose(sig["track_z_w1l"], left) and np.allclose(sig["track_z_w1r"], right)
+    s = run.speed * sig.time + wagon.axle_x[0]
+    left, right = track.heights(s)
+    # the wheels see the table through a C2 spline (forward/rails.py): the same values at the
+    # rows, within 0.2 mm of the polygon between them
+    assert np.max(np.abs(sig["track_z_w1l"] - left)) < 2e-4
+    assert np.max(np.abs(sig["track_z_w1r"] - right)) < 2e-4
+    rails = RailInput(track)
+    assert np.allclose(rails.heights(track.distance)[0], track.left, atol=1e-12)
+    assert np.allclose(sig["track_z_w1l"], rails.heights(s)[0])
     assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
     q = wr_z(sig)
     assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
+
+
+def test_random_track_wheel_loads_converge_in_the_time_step():
+    """Table 1's track (FRA Class 3) at 60 km/h: a polygonal rail would excite the 200 Hz
+    contact mode at every table row and the peaks would follow the step (196 / 213 / 220 kN);
+    through the spline they converge."""
+    from scenarios.runs import load_any
+
+    _, run = load_any("table1").runs()[5]
+    run = run.with_changes(duration_s=3.5)
+    q = wr_z(simulate(run))
+    q_half = wr_z(simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 2})))
+    assert q.max() == pytest.approx(q_half.max(), rel=0.01)
+    assert q.min() == pytest.approx(q_half.min(), rel=0.01)
+
+
+def test_track_alignment_moves_the_wheelsets_laterally():
+    run = load_run("case1").with_changes(**{
+        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
+                  "include_alignment": True},
+        "duration_s": 3.0})
+    sig = simulate(run)
+    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
+    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
+    assert np.max(np.abs(net)) > 1e3
+    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
+    assert np.all(np.isfinite(sig.data.to_numpy()))
+
+
+@pytest.fixture(scope="module")
+def case2_empty():
+    return simulate_model(load_run("case2").with_changes(**{"wagon.load": "empty"}))
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
+def test_nest_force_is_the_sum_of_coils_and_wedges(case, request):
+    """force_ss_z comes from the sideframe's vertical balance (PS front + PS rear - m (g + a));
+    the sum of the nest's elements (coils -r_z, wedges) must give the same. At some slip
+    reversals Exudyn records the wedge force already switched for the next step: the element sum
+    then errs by twice the friction force for one to four samples (the empty wagon, with 3.6 kN
+    of friction and frequent reversals, in about 0.3 % of its samples)."""
+    from forward.simulation import nest_force_from_elements
+
+    model, sig = request.getfixturevalue(case)
+    elements = nest_force_from_elements(model)
+    for pos, _, _ in model.nests:
+        balance = sig[f"force_ss_z_{pos}"]
+        direct = elements[pos][:len(balance)]
+        miss = np.abs(direct - balance) > 0.02 * np.max(np.abs(balance - balance[0])) + 50.0
+        assert np.mean(miss) < 0.005
+        edges = np.flatnonzero(np.diff(np.r_[0, miss.astype(int), 0]))   # starts, ends
+        assert np.max(np.diff(edges)[::2], initial=0) <= 5
+        assert np.max(np.abs(sig[f"acc_sideframe_z_{pos}"])) < 20.0
 
 
 # --- slow checks ---------------------------------------------------------------------------
@@ -302,33 +354,3 @@ def test_quarter_step_reference_agrees_with_the_default_step(case1):
     assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
     for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
         assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
-
-
-def test_track_alignment_moves_the_wheelsets_laterally():
-    run = load_run("case1").with_changes(**{
-        "track": {"kind": "fra", "fra_class": 5, "length_m": 60.0, "seed": 1, "start_m": 2.0,
-                  "include_alignment": True},
-        "duration_s": 3.0})
-    sig = simulate(run)
-    lateral = sig.data[list(channels.FORCE_WR_Y)].to_numpy()
-    net = lateral[:, 0::2] + lateral[:, 1::2]        # per axle: the tread tilt cancels
-    assert np.max(np.abs(net)) > 1e3
-    assert np.max(np.abs(sig.data[list(channels.ACC_CARBODY_Y)].to_numpy())) > 0.01
-    assert np.all(np.isfinite(sig.data.to_numpy()))
-
-
-@pytest.mark.parametrize("case", ["case1", "case2"])
-def test_sideframe_acceleration_obeys_newtons_law(case, case1, case2):
-    """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
-    consistent with the force channels (no solver artefacts at stick/slip switches)."""
-    model, sig = {"case1": case1, "case2": case2}[case]
-    wagon = model.wagon
-    m = wagon.sideframe.mass
-    for pos, i, sg in model.nests:
-        s = pos[-1]
-        a, b = (1, 2) if i == 0 else (3, 4)
-        net = (sig[f"force_ps_z_w{a}{s}"] + sig[f"force_ps_z_w{b}{s}"] - sig[f"force_ss_z_{pos}"]
-               - m * wagon.gravity)
-        acc = sig[f"acc_sideframe_z_{pos}"]
-        assert np.max(np.abs(acc)) < 20.0
-        assert np.max(np.abs(m * acc - net)) < 0.02 * np.max(np.abs(net)) + 50.0
