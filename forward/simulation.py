@@ -25,7 +25,6 @@ from scenarios.signals import Signals
 
 from .detail import ModelDetail
 from .model import WagonModel, build_model, wedge_friction_levels
-from .rails import RailInput
 
 log = logging.getLogger(__name__)
 
@@ -262,7 +261,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     track = run.build_track()
     step = float(run.solver.step_s)
     duration = float(run.resolved_duration(wagon, track))
-    rails = RailInput(track)
+    rails = track  # heights(s), alignment(s): tables through a C2 spline (scenarios.track)
     period = 1.0 / run.output_rate_hz
     ratio = period / step
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1

@@ -128,7 +128,12 @@ class TabulatedTrack(Track):
     right: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(2))
     lateral: np.ndarray | None = field(repr=False, default=None)
     name: str = "tabulated"
-    interpolation: str = "linear"   # "linear" or "cubic" (C2 spline: no curvature kinks)
+    interpolation: str = "cubic"
+    """"cubic": a C2 spline through every row (not-a-knot ends), for tables of 4 rows or more;
+    "linear": straight lines. A polygon's slope jumps at every row, and on a rigid rail with
+    Hertz contact each kink is a small impact that excites the wheelset's ~200 Hz contact mode
+    (FRA Class 3 at 60 km/h: maximum wheel load 196 / 213 / 220 kN at h = 5e-4 / 2.5e-4 /
+    1.25e-4 s with linear interpolation; 160.7 kN at all three with the spline)."""
 
     def __post_init__(self):
         if self.interpolation not in ("linear", "cubic"):
@@ -153,14 +158,14 @@ class TabulatedTrack(Track):
 
     def _interp(self, s, values: np.ndarray) -> np.ndarray:
         s = np.asarray(s, dtype=float)
-        if self.interpolation == "linear":
+        if self.interpolation == "linear" or len(self.distance) < 4:
             return np.interp(s, self.distance, values, left=0.0, right=0.0)
         from scipy.interpolate import CubicSpline
 
         key = id(values)
         cache = self.__dict__.setdefault("_splines", {})
         if key not in cache:
-            cache[key] = CubicSpline(self.distance, values, bc_type="clamped")
+            cache[key] = CubicSpline(np.asarray(self.distance, float), np.asarray(values, float))
         inside = (s >= self.distance[0]) & (s <= self.distance[-1])
         return np.where(inside, cache[key](np.clip(s, self.distance[0], self.distance[-1])), 0.0)
 
@@ -211,11 +216,8 @@ def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:
 
 @dataclass(frozen=True)
 class RandomTrack(TabulatedTrack):
-    """Random track from an FRA class spectrum, reproducible from a seed.
-
-    Interpolated with a C2 cubic spline: linear interpolation of a 0.25 m grid would put a
-    curvature impulse under the wheel every 0.25 m, a tone (67 Hz at 60 km/h) that excites the
-    wheelset on its contact stiffness and is no part of the spectrum."""
+    """Random track from an FRA class spectrum, reproducible from a seed (interpolated by the
+    C2 spline of :class:`TabulatedTrack`)."""
 
     fra_class: int = 3
     seed: int = 0
@@ -256,4 +258,4 @@ def fra_track(fra_class: int = 3, length: float = 500.0, seed: int = 0, start: f
     return RandomTrack(distance=x + start, left=left, right=right,
                        lateral=None if lateral is None else lateral * ramp,
                        name=f"FRA class {fra_class} (seed {seed})", fra_class=fra_class,
-                       seed=seed, interpolation="cubic")
+                       seed=seed)

@@ -2,12 +2,12 @@
 convergence in the time step, body frequencies, the friction wedges and a lifting wheel.
 
 Each simulated case runs once per module (module-scoped fixtures)."""
+import dataclasses
 import numpy as np
 import pytest
 
 from forward import ModelDetail, simulate
 from forward.model import build_model, wedge_friction_levels
-from forward.rails import RailInput
 from forward.simulation import simulate_model, static_state
 from scenarios import channels
 from scenarios.errors import SimulationError
@@ -263,14 +263,13 @@ def test_random_fra_track_feeds_the_tabulated_rail_heights():
     sig = simulate(run)
     track, wagon = run.build_track(), run.build_wagon()
     s = run.speed * sig.time + wagon.axle_x[0]
-    left, right = track.heights(s)
-    # the wheels see the table through a C2 spline (forward/rails.py): the same values at the
+    left, right = dataclasses.replace(track, interpolation="linear").heights(s)
+    # the wheels see the table through a C2 spline (scenarios.track): the same values at the
     # rows, within 0.2 mm of the polygon between them
     assert np.max(np.abs(sig["track_z_w1l"] - left)) < 2e-4
     assert np.max(np.abs(sig["track_z_w1r"] - right)) < 2e-4
-    rails = RailInput(track)
-    assert np.allclose(rails.heights(track.distance)[0], track.left, atol=1e-12)
-    assert np.allclose(sig["track_z_w1l"], rails.heights(s)[0])
+    assert np.allclose(track.heights(track.distance)[0], track.left, atol=1e-12)
+    assert np.allclose(sig["track_z_w1l"], track.heights(s)[0])
     assert sig.meta["seed"] == 7 and sig.meta["track_kind"] == "fra"
     q = wr_z(sig)
     assert np.all(np.isfinite(q)) and q.max() > 1.02 * sig.meta["static_wheel_load_N"]
