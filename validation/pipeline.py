@@ -77,6 +77,7 @@ class JobResult:
     wall_s: dict[str, float] = field(default_factory=dict)
     simulated_s: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
+    config_hash: str = ""
 
 
 def run_job(job: Job) -> JobResult:
@@ -115,7 +116,7 @@ def run_job(job: Job) -> JobResult:
         result_metrics[method] = {"channels": rows, "summary": metrics.summarise(rows)}
         wu[method] = max(r["wu_pred"] for c, r in rows.items() if "wu_pred" in r)
     return JobResult(run.name, job.label, run.speed_kmh, result_metrics, wu, files, wall,
-                     float(truth.time[-1] - truth.time[0]), _jsonable(info))
+                     float(truth.time[-1] - truth.time[0]), _jsonable(info), run.config_hash())
 
 
 def nominal_wagon(run: RunConfig):

@@ -205,6 +205,29 @@ def write_report(out: Path, m: dict, results) -> Path:
     return out / "report.md"
 
 
+_SHOWN = [("nest_vertical_stiffness", 1e-6, "MN/m", "spring nest, vertical, per side"),
+          ("nest_lateral_stiffness", 1e-6, "MN/m", "spring nest, lateral, per side"),
+          ("wedge_type", None, "", "friction wedges"),
+          ("wedge_friction_ratio", 1.0, "", "wedge friction / nest force"),
+          ("primary_vertical_stiffness", 1e-6, "MN/m", "primary, vertical, per axlebox"),
+          ("hertz_coefficient", 1e-11, "1e11 N/m^1.5", "Hertz coefficient C_H"),
+          ("friction_coefficient", 1.0, "", "wheel-rail friction"),
+          ("conicity", 1.0, "", "wheel conicity")]
+
+
+def _parameters(w: dict) -> str:
+    """The main parameters of the nominal set (all of them are in metrics.json)."""
+    if not w:
+        return ""
+    rows = []
+    for key, scale, unit, what in _SHOWN:
+        if key in w:
+            v = w[key] if scale is None else f"{w[key] * scale:g}"
+            rows.append(f"{what} {v}{' ' + unit if unit else ''}")
+    return ("**Wagon parameters** (`scenarios/wagon.py`, sources in `wagon-data.md`): "
+            + "; ".join(rows) + ". The full set is under `meta.wagon` in `metrics.json`.")
+
+
 def _pct(x) -> str:
     return "–" if x is None else f"{100 * x:+.1f} %"
 
@@ -227,6 +250,8 @@ def render(m: dict, figs: dict[str, str]) -> str:
         f"{', '.join(methods)}. Errors of peaks are (predicted − true)/true; Table 1's error is "
         "(simulated − predicted)/simulated as in the paper. Our truth model is not VAMPIRE: "
         "its truth differs from the paper's, so compare the *errors*, not the forces.",
+        "",
+        _parameters(meta.get("wagon", {})),
         "",
         f"![track defects]({figs['fig4']})",
         "",

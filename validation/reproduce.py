@@ -113,6 +113,8 @@ def assemble_metrics(results: dict[str, JobResult], methods, quick: bool, wall: 
     table["track_length_m"] = load_sweep("table1").base.track.length_m
     return {
         "meta": {"code_version": code_version(), "quick": quick, "methods": list(methods),
+                 "wagon": load_run("case1").build_wagon().to_dict(),
+                 "run_config_hashes": {k: r.config_hash for k, r in results.items()},
                  "wall_time_s": wall, "workers": workers or engine.default_workers(),
                  "python": platform.python_version(), "machine": platform.machine(),
                  "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
