@@ -71,6 +71,8 @@ OPTIONS = {
     "scheme": ("newmark", "double-integration scheme: 'newmark' or 'zhai'"),
     "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
     "creep": (True, "include creep forces in the 28-DoF model"),
+    "primary_roll": (True, "28-DoF model: primary roll stiffness between sideframes and wheelset "
+                           "bearings (False: the paper's eqs. (1)-(4) exactly)"),
     "detrend": (True, "rigidbody/equilibrium/simplified: take the straight line fitted to the "
                       "record off the car-body accelerations (accelerometer bias and drift)"),
     "lowpass_hz": (None, "zero-phase low-pass of every acceleration before use [Hz] (noisy data)"),
@@ -332,7 +334,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
             x_in[:, 4:8] = fss_y
         x_in[:, 8:] = _matrix(signals, ch.TRACK_Z)
         rec, binfo = bogie.simulate_bogies(x_in, dt, wagon, speed_ms, opts["integrator"],
-                                           opts["step"], bool(opts["creep"]))
+                                           opts["step"], bool(opts["creep"]),
+                                           bool(opts["primary_roll"]))
         info.update({f"bogie_{k}": v for k, v in binfo.items()})
         info["bogie_model"] = "28-DoF sideframes + wheelsets, eqs. (1)-(11)"
         groups = {ch.FORCE_PS_Z: rec[:, 0:8], ch.FORCE_PS_Y: rec[:, 8:16],

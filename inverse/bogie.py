@@ -50,11 +50,13 @@ N_REC = 32     # records: PS z (8), PS y (8), WR z (8), WR y (8)
 
 # parameter vector layout
 (P_MSF, P_JSF, P_MW, P_JWX, P_JWSPIN, P_JWZ, P_LW, P_YP, P_B, P_R0, P_H, P_KPZ, P_CPZ, P_KPY,
- P_KPX, P_FP0, P_CH, P_DELTA0, P_Q0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP) = range(26)
-N_PAR = 26
+ P_KPX, P_FP0, P_CH, P_DELTA0, P_Q0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP,
+ P_KPR) = range(27)
+N_PAR = 27
 
 
-def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True) -> np.ndarray:
+def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
+               primary_roll: bool = True) -> np.ndarray:
     """The model's parameter vector from the nominal wagon (``scenarios.wagon``).
 
     Parameters
@@ -62,6 +64,8 @@ def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True) -> n
     wagon : WagonParameters  Nominal parameter set
     speed_ms : float  Wagon speed V [m/s]
     creep : bool  Include creep forces (False: vertical-only checks)
+    primary_roll : bool  Include the primary roll stiffness (sideframe roll against the axle
+        bearings); False gives the paper's eqs. (1)–(4) exactly
     """
     p = np.zeros(N_PAR)
     p[P_MSF] = wagon.sideframe.mass
@@ -90,6 +94,7 @@ def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True) -> n
     p[P_V] = speed_ms
     p[P_G] = wagon.gravity
     p[P_CREEP] = 1.0 if creep else 0.0
+    p[P_KPR] = wagon.primary_roll_stiffness if primary_roll else 0.0
     return p
 
 
@@ -131,10 +136,15 @@ def accelerations(q, qd, u, p, acc, rec):
     jwz = p[P_JWZ]; lw = p[P_LW]; yp = p[P_YP]; bc = p[P_B]; r0 = p[P_R0]; hh = p[P_H]
     kpz = p[P_KPZ]; cpz = p[P_CPZ]; kpy = p[P_KPY]; kpx = p[P_KPX]; fp0 = p[P_FP0]
     ch = p[P_CH]; d0 = p[P_DELTA0]; q0 = p[P_Q0]; f33 = p[P_FX]; f11 = p[P_FY]; mu = p[P_MU]
-    lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]
+    lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]; kpr = p[P_KPR]
     omega = vel / r0
     for i in range(2):
         base = 14 * i
+        # sideframe roll, quasi-static: each sideframe sits on the bearings of both wheelsets
+        # through the primary roll stiffness k_pr (its roll inertia, 79 kg m², is negligible
+        # against 2 k_pr), so it rolls with their mean, and each axlebox passes the moment
+        # k_pr (φ_sf − φ_w) to its wheelset
+        phi_sf = 0.5 * (q[base + 6 + 2] + q[base + 10 + 2])
         # the sideframe rows of acc first accumulate forces and moments, then are divided
         for s in range(2):
             nest = 2 * i + s
@@ -149,7 +159,7 @@ def accelerations(q, qd, u, p, acc, rec):
             xa = lw if j == 0 else -lw
             fwy = 0.0
             fwz = -mw * g
-            mwx = jspin * omega * dpsw
+            mwx = jspin * omega * dpsw + 2.0 * kpr * (phi_sf - phw)
             mwz = -jspin * omega * dphw
             wheelset = 2 * i + j
             for s in range(2):
@@ -338,6 +348,7 @@ NEWMARK_STEP = 1.0e-3
 
 def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
                     integrator: str = "zhai", step: float | None = None, creep: bool = True,
+                    primary_roll: bool = True,
                     newton_tol: float = 1e-13, newton_max_iter: int = 20) -> tuple[np.ndarray, dict]:
     """Solve eq. (11) for the four sideframes and wheelsets.
 
@@ -366,7 +377,7 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
         raise ScenarioError(f"step = {step!r}: must be > 0 s")
     nsub = substeps(dt_in, step)
     h = dt_in / nsub
-    p = parameters(wagon, speed_ms, creep)
+    p = parameters(wagon, speed_ms, creep, primary_roll)
     x_in = np.ascontiguousarray(x_in, dtype=float)
     wmax = highest_frequency(wagon)
     info = {"integrator": integrator, "step_s": h, "substeps": nsub,

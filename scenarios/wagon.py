@@ -88,6 +88,8 @@ class WagonParameters:
     primary_lateral_stiffness: float = 10e6     # assumed: after clearance [N/m]
     primary_lateral_clearance: float = 0.005    # assumed [m]
     primary_longitudinal_stiffness: float = 10e6  # assumed: as lateral [N/m]
+    primary_roll_stiffness: float = 1.0e6       # assumed: sideframe roll against the axle
+    # bearing, per axlebox [N m/rad]: 100 MN/m over a +/-0.1 m wide adapter seat
 
     # --- wheel-rail contact ----------------------------------------------------------------
     hertz_coefficient: float = 0.86e11          # lit: Zhai, C_H [N/m^1.5]
