@@ -80,6 +80,8 @@ OPTIONS = {
     "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
                         "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
     "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
+    "warp": ("friction", "rigidbody/equilibrium: nest warp with Coulomb wedges ('friction') or "
+                         "elastic nests ('elastic')"),
     "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
                              "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
 }
@@ -300,7 +302,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
                                   sensor_height_m=opts["sensor_height_m"],
                                   bolster_compliance=bool(opts["bolster_compliance"]),
                                   sideframe_z=zsf,
-                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"])
+                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"],
+                                  warp_model=opts["warp"])
         fss_z = rb["z"]
         fss_y = rb["y"] if lateral else None
         info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),

@@ -191,11 +191,52 @@ def test_rocking_warp_is_elastic_while_the_bowls_hold(wagon):
     n = 5
     z = twisted_sideframes(n, 0.01)
     big = np.full(n, 1e9)                        # a bowl that never lets the bolster tip
-    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
+    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon, bowl_compliance=False)
     expect = secondary.nest_stiffness(wagon) * 0.01
     np.testing.assert_allclose(w, expect, rtol=1e-6)
     np.testing.assert_allclose(secondary.track_warp_force(
         np.repeat(z, 2, axis=1)[:, [0, 2, 1, 3, 4, 6, 5, 7]], wagon), expect, rtol=1e-12)
+    # the centre plate's own roll stiffness k_cb r²/2 in series with the nests' 2 k y²
+    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
+    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    np.testing.assert_allclose(w, expect * k_bowl / (k_roll + k_bowl), rtol=1e-6)
+
+
+def test_centre_plate_softens_once_its_rim_lifts_and_tips_at_load_times_radius(wagon):
+    """Ring of compression-only springs: linear up to T = P r / 2, softer beyond, and it never
+    carries more than P r (there it tips on its edge)."""
+    from inverse.secondary import _RING_G, _RING_RHO, _bowl_moment
+    kb, r, load = wagon.centre_bowl_stiffness, secondary.CENTRE_BOWL_RADIUS_M, 4.0e5
+    beta_lift = load / (kb * r)
+    for beta in (0.5 * beta_lift, beta_lift):
+        assert _bowl_moment(beta, load, kb, r, _RING_G, _RING_RHO) == pytest.approx(
+            0.5 * kb * r * r * beta)
+    m = [_bowl_moment(f * beta_lift, load, kb, r, _RING_G, _RING_RHO) for f in (1.0, 1.01,
+                                                                               2, 10, 1000)]
+    assert m[1] == pytest.approx(m[0], rel=0.02)                  # continuous at the lift
+    assert all(b > a for a, b in zip(m, m[1:]))
+    assert m[2] < 0.5 * kb * r * r * 2 * beta_lift                # softer than linear
+    assert m[-1] < load * r and m[-1] > 0.99 * load * r
+
+
+def test_friction_warp_is_elastic_without_friction_and_locks_a_twist_with_it(wagon):
+    """μ_w = 0: the elastic rocking warp. With the wedges, a twist that comes and goes leaves a
+    warp locked in the nests (the wedges stick on the way back), and the warp at the peak is
+    larger than the elastic one."""
+    n = 400
+    shape = np.sin(np.linspace(0, math.pi, n)) ** 2
+    z = twisted_sideframes(n, 0.012) * shape[:, None]
+    big = np.full(n, 2 * wagon.static_nest_load)
+    s = np.full(n, 2 * wagon.static_nest_load)
+    zero = np.zeros(n)
+    elastic = secondary.rocking_warp(z, zero, big, big, wagon)
+    free = secondary.friction_warp(z, zero, s, s, big, big,
+                                   wagon.replace(wedge_friction_ratio=0.0))
+    np.testing.assert_allclose(free, elastic, rtol=1e-6, atol=1.0)
+    locked = secondary.friction_warp(z, zero, s, s, big, big, wagon)
+    assert abs(locked[n // 2]) > 1.1 * abs(elastic[n // 2])
+    assert abs(locked[-1]) > 5e3 and abs(elastic[-1]) < 1.0
 
 
 def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
