@@ -324,7 +324,7 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     elif method == "equilibrium":
         eq = equilibrium.bogie_equilibrium(fss_z, acc(ch.ACC_SIDEFRAME_Z),
                                            acc(ch.ACC_AXLEBOX_Z), wagon, fss_y,
-                                           acc_sy)
+                                           acc_sy, z_ab if opts["primary_roll"] else None)
         info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
         groups = {ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
         if lateral:

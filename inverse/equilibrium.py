@@ -11,7 +11,9 @@ integrated:
   lateral creep force of the wheelset from the bogie's lateral balance (zero without lateral
   signals).
 
-No track input, no drift, no step-size limit; it needs axlebox accelerometers. Neglected: the
+No track input, no drift, no step-size limit; it needs axlebox accelerometers. The primary roll
+stiffness's moment on each wheelset comes from the wheelsets' roll (the integrated axlebox
+accelerations). Neglected: the
 longitudinal (H_wSf) term of the sideframe pitch, the gyroscopic moment and the primary's
 compliance between sideframe and axlebox.
 """
@@ -24,7 +26,8 @@ from scenarios.wagon import WagonParameters
 
 def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebox_z: np.ndarray,
                       wagon: WagonParameters, fss_y: np.ndarray | None = None,
-                      acc_sideframe_y: np.ndarray | None = None) -> dict:
+                      acc_sideframe_y: np.ndarray | None = None,
+                      axlebox_z: np.ndarray | None = None) -> dict:
     """PS and WR forces per wheel (w1l … w4r) from equilibrium.
 
     Parameters
@@ -35,6 +38,10 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     wagon : WagonParameters
     fss_y : array (n, 4) or None  Lateral nest forces on the bolsters [N]
     acc_sideframe_y : array (n, 4) or None  [m/s²]
+    axlebox_z : array (n, 8) or None  Axlebox heights [m] (double-integrated), for the roll
+        moment of the primary roll stiffness: each sideframe rolls with the mean of its two
+        wheelsets (as in :mod:`inverse.bogie`) and each axlebox passes k_pr (φ_sf − φ_w) to its
+        wheelset; None leaves it out
 
     Returns
     -------
@@ -51,6 +58,15 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     lateral = fss_y is not None
     ps_y = np.zeros((n, 8)) if lateral else None
     wr_y = np.zeros((n, 8)) if lateral else None
+    roll_moment = np.zeros((n, 4))
+    if axlebox_z is not None:
+        z = np.asarray(axlebox_z, dtype=float)
+        phi = np.column_stack([(z[:, 2 * k] - z[:, 2 * k + 1]) / (2 * yp) for k in range(4)])
+        for i in range(2):
+            phi_sf = 0.5 * (phi[:, 2 * i] + phi[:, 2 * i + 1])
+            for j in range(2):
+                roll_moment[:, 2 * i + j] = (2.0 * wagon.primary_roll_stiffness
+                                             * (phi_sf - phi[:, 2 * i + j]))
     for i in range(2):
         for s in range(2):
             nest = 2 * i + s
@@ -75,7 +91,7 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
                 wr_y[:, wl] = 0.5 * creep_y
                 wr_y[:, wr_] = 0.5 * creep_y
             diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[:, wl] - ps[:, wr_])
-                    - r0 * creep_y) / bc
+                    - r0 * creep_y - roll_moment[:, k]) / bc
             wr[:, wl] = 0.5 * (total + diff)
             wr[:, wr_] = 0.5 * (total - diff)
             if lateral:
