@@ -10,7 +10,9 @@ Methods (see each module for the physics):
 - ``simplified`` (the paper): SS forces by eq. (13) from the car-body accelerations alone; PS
   and WR forces from 3-DoF vertical chains (:mod:`inverse.simplified`).
 - ``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
-  integration; the warp from the rails' twist); PS and WR forces from the 28-DoF model.
+  integration; the warp from the rails' twist through Coulomb-wedge nests and bolsters rocking
+  on their centre plates); PS and WR forces from the 28-DoF model (with the primary roll
+  stiffness).
 - ``equilibrium`` (ours): SS forces as ``rigidbody`` (the warp from the integrated axlebox
   accelerations); PS and WR forces by Newton–Euler of the sideframes and wheelsets with the
   measured sideframe and axlebox accelerations (no time stepping, no track needed,
@@ -87,6 +89,13 @@ OPTIONS = {
 }
 
 
+_WARP_TEXT = {
+    "friction": ("Coulomb-wedge nests (friction history per nest) in series with the bolsters "
+                 "rocking on their centre plates"),
+    "elastic": "elastic nests in series with the bolsters rocking on their centre plates",
+}
+
+
 @dataclass
 class InverseResult:
     """Predicted forces and what the method did.
@@ -145,6 +154,8 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
     if opts["ss_damping"] not in (None,) + secondary.DAMPING_MODELS:
         raise ScenarioError(f"ss_damping = {opts['ss_damping']!r}: must be one of "
                             f"{secondary.DAMPING_MODELS}")
+    if opts["warp"] not in secondary.WARP_MODELS:
+        raise ScenarioError(f"warp = {opts['warp']!r}: must be one of {secondary.WARP_MODELS}")
     if opts["step"] is not None and not (isinstance(opts["step"], (int, float))
                                          and opts["step"] > 0):
         raise ScenarioError(f"step = {opts['step']!r}: must be a number > 0 [s]")
@@ -210,7 +221,7 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     wagon : WagonParameters or None  Nominal wagon; default from ``signals.meta["load"]``
         (loaded if absent)
     **options : see ``OPTIONS`` (integrator, step [s], drift, longest_wavelength_m, ss_damping,
-        c_eq [N s/m], scheme, eq13_static, creep, lateral)
+        c_eq [N s/m], scheme, eq13_static, creep, primary_roll, warp, lateral, …)
 
     Returns
     -------
@@ -288,16 +299,16 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     else:
         if method == "rigidbody":
             zsf = secondary.sideframe_from_track(_matrix(signals, ch.TRACK_Z))
-            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
-                               "sideframe twist from the rail heights")
+            info["ss_warp"] = (_WARP_TEXT[opts["warp"]] + ", sideframe twist from the rail "
+                               "heights")
         else:
             # the sideframes follow their axleboxes (near-rigid primary): integrate those
             acc_ab = acc(ch.ACC_AXLEBOX_Z)
             z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
                                     for m in range(8)])
             zsf = secondary.sideframe_from_track(z_ab)
-            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
-                               "sideframe twist from the integrated axlebox accelerations")
+            info["ss_warp"] = (_WARP_TEXT[opts["warp"]] + ", sideframe twist from the "
+                               "integrated axlebox accelerations")
         rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
                                   sensor_height_m=opts["sensor_height_m"],
                                   bolster_compliance=bool(opts["bolster_compliance"]),

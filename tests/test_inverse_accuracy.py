@@ -3,8 +3,9 @@
 The truth model (forward/, Exudyn) is simulated once per case for this module. Peak error =
 (pred − true)/true of the minimum and of the maximum of each force; time-history error =
 RMS(pred − true) / RMS(true − mean(true)). The bounds below are what the methods achieve today
-(regression guards, a little above the measured figures); where they are looser than the paper's
-targets (Case 1 WR 1.8 %, Case 2 PS and WR 3.9 %) the target is missed, see the inverse note.
+(regression guards, a little above the measured figures, truth at forward e4f41cd); where they are
+looser than the paper's targets (Case 1 WR 1.8 %, Case 2 PS and WR 3.9 %) the target is missed,
+see the inverse note.
 """
 import logging
 
@@ -145,19 +146,42 @@ def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
 
 
 def test_case2_rigidbody_primary_and_wheel_loads(case2, predictions):
-    """PS within the paper's 3.9 % (2.7 %); WR misses it (5.9 %): the left/right split of each
-    bogie's nest forces (the warp) is partly friction-locked in the truth, elastic here."""
+    """Within the paper's 3.9 %: SS 1.2 %, PS 1.3 %, WR 2.2 % (time histories 11-13 %), with the
+    warp through Coulomb-wedge nests and the primary roll stiffness in the bogie model (before:
+    SS 2.6 %, PS 2.7 %, WR 5.9 %, time histories 34-37 %)."""
     pred = predictions["case2", "rigidbody"]
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.039
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.07
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.03
-    assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z) < 0.40
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.016
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.026
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.015
+    assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z) < 0.15
+    assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_SS_Z) < 0.13
+
+
+def test_case2_warp_needs_the_wedges_and_the_roll_stiffness(case2, predictions):
+    """Each of the two additions matters on its own: elastic nests (warp='elastic') or the
+    paper's bogie equations without the primary roll stiffness (primary_roll=False) miss the
+    paper's 3.9 % or come close to it, and their time histories are two to three times worse."""
+    logging.disable(logging.WARNING)
+    try:
+        measured = inputs_only(case2)
+        elastic = inverse.invert(measured, "rigidbody", warp="elastic").forces
+        no_roll = inverse.invert(measured, "rigidbody", primary_roll=False).forces
+    finally:
+        logging.disable(logging.NOTSET)
+    best = predictions["case2", "rigidbody"]
+    for pred in (elastic, no_roll):
+        assert (np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z)))
+                > 1.3 * np.max(np.abs(peak_errors(best, case2, ch.FORCE_WR_Z))))
+        assert (max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z)
+                > 2.0 * max(history_error(best[n], case2[n]) for n in ch.FORCE_WR_Z))
 
 
 def test_paper_full2d_is_limited_by_its_viscous_wedge(case1, case2, predictions):
-    """The paper's Kelvin–Voigt nest forces with an equivalent viscous wedge: 7-9 % on the wheel
-    load peaks, time histories 75-90 % (the wedge's friction is not viscous)."""
-    for name, sig, bound in (("case1", case1, 0.10), ("case2", case2, 0.10)):
+    """The paper's Kelvin–Voigt nest forces with an equivalent viscous wedge: 8.5 % (Case 1) and
+    6.7 % (Case 2) on the wheel load peaks, time histories 50-90 %: the truth's wedges stick
+    through most of the motion (the nests move about 1 mm while their forces swing by ±30 kN),
+    which no damper on the integrated relative motion can reproduce."""
+    for name, sig, bound in (("case1", case1, 0.09), ("case2", case2, 0.075)):
         e = np.max(np.abs(peak_errors(predictions[name, "full2d"], sig, ch.FORCE_WR_Z)))
         assert e < bound
         assert max(history_error(predictions[name, "full2d"][n], sig[n])
@@ -165,13 +189,16 @@ def test_paper_full2d_is_limited_by_its_viscous_wedge(case1, case2, predictions)
 
 
 def test_equilibrium_without_track_matches_rigidbody(case1, case2, predictions):
-    """Case 1 as good as rigidbody; in Case 2 the truth's one-sample sideframe-acceleration glitch
-    (see above, fixed in forward 00525f6) went straight into m_sf a_sf: PS −16 %, WR −17 %;
-    now PS 3.8 %, WR 7.8 %."""
+    """Case 1 as good as rigidbody; Case 2 PS 1.6 %, WR 1.6 % (the primary roll moment from the
+    integrated axlebox rolls; 7.8 % without), but its time histories (43-48 %) suffer from the
+    high-passed axlebox displacements, which give the twist a slow tail before and after the
+    cross level."""
     e1 = peak_errors(predictions["case1", "equilibrium"], case1, ch.FORCE_WR_Z)
     e2 = peak_errors(predictions["case2", "equilibrium"], case2, ch.FORCE_WR_Z)
     assert np.max(np.abs(e1)) < 0.01
-    assert np.max(np.abs(e2)) < 0.09
+    assert np.max(np.abs(e2)) < 0.02
+    e2 = peak_errors(predictions["case2", "equilibrium"], case2, ch.FORCE_PS_Z)
+    assert np.max(np.abs(e2)) < 0.02
 
 
 def test_simplified_as_printed_is_a_third_low(case1, predictions):
@@ -196,19 +223,21 @@ def test_case2_lateral_forces_follow_the_truth(case2, predictions):
 
 def test_case2_empty_wagon(case2_empty):
     """Empty: the bolsters rock on their lightly loaded centre bowls, which the warp model
-    follows (SS 2 %, PS 6.7 %); the truth's wheel loads swing ±10 kN more than its primary forces
-    (lateral and flange dynamics the 2-D inverse lacks): WR peaks off by up to 40 %."""
+    follows (SS 4.1 %, PS 9.8 %); the wheel loads swing ±10 kN more than the primary forces,
+    which the primary roll stiffness between the wheelsets explains: WR 13.9 % (51 % with
+    primary_roll=False)."""
     pred = inverse.invert(inputs_only(case2_empty), "rigidbody").forces
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.03
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.08
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.45
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.045
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.105
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.15
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("speed_kmh", [30.0, 80.0])
 def test_rigidbody_at_other_speeds(speed_kmh):
-    """Case 1 stays within 1 % at 30 and 80 km/h; Case 2's WR error (the warp) stays under 9 %."""
-    for case, wr_bound, ps_bound in (("case1", 0.01, 0.01), ("case2", 0.09, 0.05)):
+    """Case 1 stays within 1 % at 30 and 80 km/h; Case 2 within 3.5 % (WR 2.5 % at 30 km/h,
+    3.0 % at 80 km/h; PS 2.0 and 2.1 %)."""
+    for case, wr_bound, ps_bound in (("case1", 0.01, 0.01), ("case2", 0.035, 0.025)):
         sig = forward.simulate(load_run(case).with_changes(speed_kmh=speed_kmh))
         pred = inverse.invert(inputs_only(sig), "rigidbody").forces
         assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_WR_Z))) < wr_bound, case

@@ -20,6 +20,12 @@ def test_unknown_option_is_named():
         inverse.invert(quiet_run(), "full2d", stpe=1e-4)
 
 
+@pytest.mark.parametrize("option, value", [("warp", "plastic"), ("ss_damping", "magic")])
+def test_bad_option_value_is_named(option, value):
+    with pytest.raises(ScenarioError, match=f"{option} = '{value}'"):
+        inverse.invert(quiet_run(), "rigidbody", **{option: value})
+
+
 @pytest.mark.parametrize("method, column", [
     ("full2d", "acc_carbody_z_b2l"), ("full2d", "acc_sideframe_z_b1r"),
     ("full2d", "track_z_w3l"), ("simplified", "acc_carbody_z_b1l"),

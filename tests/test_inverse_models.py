@@ -256,3 +256,26 @@ def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
     rel = large / (2 * wagon.sideframe_y) - 2 * beta0         # roll left after the gaps close
     t = rel / (2 / k_roll + 2 / k_sb)
     np.testing.assert_allclose(w, 2 * t / wagon.sideframe_y, rtol=1e-6)
+
+
+def test_primary_roll_stiffness_passes_a_moment_between_wheelsets_of_different_roll(wagon):
+    """Rails rolled under the front wheelset only: its sideframes roll by half as much (they sit
+    on both wheelsets' bearings), so each of the front wheelset's two axleboxes passes
+    k_pr (φ_sf − φ_w) = −k_pr φ_1 / 2 to it: Q_l − Q_r changes by k_pr φ_1 / B, and the rear
+    wheelset's by the opposite. Without the roll stiffness (the paper's eqs. (1)–(4)) the
+    wheel loads do not change."""
+    n, dt = 1501, 1e-3
+    ramp = np.clip(np.arange(n) * dt / 0.8, 0, 1)
+    ramp = ramp * ramp * (3 - 2 * ramp)
+    rail = 2e-3
+    x_in = np.zeros((n, bogie.N_IN))
+    x_in[:, :4] = wagon.static_nest_load
+    x_in[:, 8] = rail * ramp           # w1l up
+    x_in[:, 9] = -rail * ramp          # w1r down
+    phi1 = 2 * rail / (2 * wagon.contact_half_distance)
+    expect = wagon.primary_roll_stiffness * phi1 / wagon.contact_half_distance
+    for roll, k in ((True, 1.0), (False, 0.0)):
+        rec, _ = bogie.simulate_bogies(x_in, dt, wagon, 60 / 3.6, primary_roll=roll)
+        wr = rec[-200:, 16:24].mean(axis=0)
+        assert wr[0] - wr[1] == pytest.approx(k * expect, rel=0.05, abs=100.0)
+        assert wr[2] - wr[3] == pytest.approx(-k * expect, rel=0.05, abs=100.0)

@@ -86,3 +86,10 @@ def test_parameters_are_frozen(wagon):
     with pytest.raises(Exception):
         wagon.nest_vertical_stiffness = 1.0
     assert isinstance(wagon.carbody, Body) and math.isclose(wagon.carbody.z, 1.98)
+
+
+def test_primary_roll_stiffness_is_a_nominal_parameter(wagon):
+    """Sideframe roll against the axle bearing, per axlebox (assumed: 100 MN/m over a ±0.1 m
+    wide adapter seat); the inverse's bogie model reads it from here."""
+    assert wagon.primary_roll_stiffness == pytest.approx(1.0e6)
+    assert wagon.replace(primary_roll_stiffness=2e6).primary_roll_stiffness == 2e6
