@@ -336,28 +336,52 @@ def _bowl_moment(beta, load, kb, r, ring_g, ring_rho):
 def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
     """Roll of the bolster relative to the car body [rad] under roll moment t [N m]: on the
     centre plate (``_bowl_moment``), then through the side-bearer clearance β0 against the side
-    bearers (k_sb, roll stiffness of a pair). Odd in t; found by bisection."""
+    bearers (k_sb, roll stiffness of a pair). Odd in t. Closed form while the side bearers are
+    open (the plate's tables inverted), bisection once they bear."""
     a = abs(t)
     if a == 0.0:
         return 0.0
     cap = max(load, 0.0) * r
-    # upper bound: the side bearers alone carry it (plus the full-contact plate rotation)
-    hi = beta0 + a / k_sb
-    if math.isfinite(kb) and kb > 0.0:
-        hi += 2.0 * a / (kb * r * r)
-    if a < cap and (not math.isfinite(kb)):
-        return 0.0
-    lo = 0.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        m = _bowl_moment(mid, load, kb, r, ring_g, ring_rho)
-        if mid > beta0:
-            m += k_sb * (mid - beta0)
-        if m > a:
-            hi = mid
+    finite = math.isfinite(kb)
+    if a < cap:
+        if not finite:
+            return 0.0
+        if a <= 0.5 * cap:
+            b = 2.0 * a / (kb * r * r)
         else:
-            lo = mid
-    b = 0.5 * (lo + hi)
+            # ring_rho decreases along the table: search it backwards for T/(P r)
+            rho = a / cap
+            n = ring_rho.shape[0]
+            lo = 0
+            hi = n - 1
+            if rho >= ring_rho[0]:
+                g = ring_g[0]
+            else:
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    if ring_rho[mid] >= rho:
+                        lo = mid
+                    else:
+                        hi = mid
+                f = (ring_rho[lo] - rho) / (ring_rho[lo] - ring_rho[hi])
+                g = ring_g[lo] + f * (ring_g[hi] - ring_g[lo])
+            b = math.pi * load / (kb * r * g)
+        if b <= beta0:
+            return b if t > 0.0 else -b
+    elif not finite:
+        b = beta0 + (a - cap) / k_sb
+        return b if t > 0.0 else -b
+    # the side bearers bear: bisection on β for plate + side bearers
+    lo_b = beta0
+    hi_b = beta0 + a / k_sb
+    for _ in range(60):
+        mid = 0.5 * (lo_b + hi_b)
+        m = _bowl_moment(mid, load, kb, r, ring_g, ring_rho) + k_sb * (mid - beta0)
+        if m > a:
+            hi_b = mid
+        else:
+            lo_b = mid
+    b = 0.5 * (lo_b + hi_b)
     return b if t > 0.0 else -b
 
 
