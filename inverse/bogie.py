@@ -13,6 +13,11 @@ Elements:
 - primary suspension per axlebox (at x = ±L_w, y = ±y_sf): Kelvin–Voigt vertically
   (k_pz, c_pz), springs laterally (k_py) and longitudinally (k_px, at the height H = r0 − z_sf
   of the axle above the sideframe centre, which gives the H_wSf term of eq. (1));
+- primary roll stiffness k_pr per axlebox (``WagonParameters.primary_roll_stiffness``; not in
+  eqs. (1)–(4), ``primary_roll=False`` drops it): each sideframe rolls against its two axle
+  bearings; its roll inertia is negligible against 2 k_pr, so its roll is quasi-static, the
+  mean of its two wheelsets' rolls, and each axlebox passes k_pr (φ_sf − φ_w) to its wheelset
+  (the two wheelsets of a bogie, rolled differently by a cross level, load each other's wheels);
 - Hertz contact, eq. (5): Q = C_H δ^{3/2}, δ = δ0 + μ(x) − (w ± B φ), zero when the wheel lifts;
   δ0 is the static compression at the nominal wheel load, μ the rail height under the wheel;
 - Kalker linear creep, eq. (6), coefficients scaled by (Q/Q0)^{2/3} (``wagon-data.md``), with the
@@ -29,7 +34,7 @@ wheel (+y): creep force plus the lateral part of the normal force, which the tre
 (tan γ = λ) tilts inwards (−λ Q on the left wheel, +λ Q on the right: it cancels on a wheelset
 with equal loads and gives the gravitational stiffness otherwise).
 
-Limits: no sideframe roll or yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
+Limits: sideframe roll only quasi-static (above), no sideframe yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
 spin creep ignored (as in the paper); the primary lateral and longitudinal springs are linear.
 """
 from __future__ import annotations

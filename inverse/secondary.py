@@ -11,7 +11,10 @@ Three ways, one function each:
 - :func:`rigid_body` — Newton–Euler of the rigid car body and bolsters: bounce, pitch and roll of
   the four nest forces from the four car-body accelerations (and the lateral ones), without any
   integration; only the warp (twist) combination, which a rigid body cannot sense, comes from
-  elsewhere: :func:`track_warp_force`, the nests' stiffness times the sideframes' twist.
+  elsewhere: the sideframes' twist through Coulomb-wedge nests, each with its own stick/slip
+  history, in series with the bolsters rolling on their centre plates (:func:`friction_warp`),
+  or through elastic nests (:func:`rocking_warp`); :func:`track_warp_force` is the plain
+  nest stiffness times the twist.
 
 All forces in N, nests ordered b1l, b1r, b2l, b2r; lateral forces are those of the nest on the
 bolster (+y).
