@@ -309,6 +309,11 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
             zsf = secondary.sideframe_from_track(z_ab)
             info["ss_warp"] = (_WARP_TEXT[opts["warp"]] + ", sideframe twist from the "
                                "integrated axlebox accelerations")
+        if opts["warp"] == "friction" and wagon.wedge_type != "variable":
+            warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
+                            "load-proportional wedges (friction = wedge_friction_ratio x coil "
+                            "force); use warp='elastic' or set wedge_friction_ratio to the "
+                            "equivalent ratio")
         rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
                                   sensor_height_m=opts["sensor_height_m"],
                                   bolster_compliance=bool(opts["bolster_compliance"]),
