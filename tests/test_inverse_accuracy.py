@@ -242,3 +242,23 @@ def test_rigidbody_at_other_speeds(speed_kmh):
         pred = inverse.invert(inputs_only(sig), "rigidbody").forces
         assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_WR_Z))) < wr_bound, case
         assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_PS_Z))) < ps_bound, case
+
+
+@pytest.mark.slow
+def test_rigidbody_on_the_random_track():
+    """Table 1's FRA Class 3 track at 60 km/h (profile and cross level): SS 2.1 %, PS 2.0 %,
+    WR 2.6 % on the peaks, time histories 8-13 % (before the Coulomb-wedge warp and the primary
+    roll stiffness: 6.7 %, 6.5 %, 6.2 %, 24-37 %)."""
+    from scenarios.runs import load_sweep
+
+    run = next(r for _, r in load_sweep("table1").runs() if r.speed_kmh == 60.0)
+    sig = forward.simulate(run)
+    logging.disable(logging.WARNING)
+    try:
+        pred = inverse.invert(inputs_only(sig), "rigidbody").forces
+    finally:
+        logging.disable(logging.NOTSET)
+    for group, bound, th in ((ch.FORCE_SS_Z, 0.025, 0.10), (ch.FORCE_PS_Z, 0.025, 0.11),
+                             (ch.FORCE_WR_Z, 0.03, 0.15)):
+        assert np.max(np.abs(peak_errors(pred, sig, group))) < bound
+        assert max(history_error(pred[n], sig[n]) for n in group) < th
