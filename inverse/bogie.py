@@ -15,7 +15,7 @@ Elements:
   of the axle above the sideframe centre, which gives the H_wSf term of eq. (1));
 - primary roll stiffness k_pr per axlebox (``WagonParameters.primary_roll_stiffness``; not in
   eqs. (1)–(4), ``primary_roll=False`` drops it): each sideframe rolls against its two axle
-  bearings; its roll inertia is negligible against 2 k_pr, so its roll is quasi-static, the
+  bearings; its roll inertia (79 kg m²) is small against 2 k_pr, so its roll is quasi-static, the
   mean of its two wheelsets' rolls, and each axlebox passes k_pr (φ_sf − φ_w) to its wheelset
   (the two wheelsets of a bogie, rolled differently by a cross level, load each other's wheels);
 - Hertz contact, eq. (5): Q = C_H δ^{3/2}, δ = δ0 + μ(x) − (w ± B φ), zero when the wheel lifts;
@@ -34,8 +34,10 @@ wheel (+y): creep force plus the lateral part of the normal force, which the tre
 (tan γ = λ) tilts inwards (−λ Q on the left wheel, +λ Q on the right: it cancels on a wheelset
 with equal loads and gives the gravitational stiffness otherwise).
 
-Limits: sideframe roll only quasi-static (above), no sideframe yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
-spin creep ignored (as in the paper); the primary lateral and longitudinal springs are linear.
+Limits: sideframe roll only quasi-static (above; its own roll mode on 2 k_pr is at ≈ 25 Hz, the
+nest's roll stiffness against the bolster is left out), no sideframe yaw, no lateral clearances,
+no gravitational (contact-angle) stiffness, spin creep ignored (as in the paper); the primary
+lateral and longitudinal springs are linear.
 """
 from __future__ import annotations
 
