@@ -309,25 +309,48 @@ def case2_empty():
 
 
 @pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
-def test_sideframe_acceleration_obeys_newtons_law(case, request):
-    """m a = PS front + PS rear - SS - m g for each sideframe: the acceleration channels are
-    consistent with the force channels. At some slip reversals of a wedge the recorded wedge
-    force has the opposite sign to the force that acts, for one to four samples (a known open
-    issue: an error of twice the friction force in force_ss_z); the empty wagon, with only
-    3.6 kN of friction and frequent reversals, shows it in about 0.3 % of its samples."""
+def test_nest_force_is_the_sum_of_coils_and_wedges(case, request):
+    """force_ss_z comes from the sideframe's vertical balance (PS front + PS rear - m (g + a));
+    the sum of the nest's elements (coils -r_z, wedges) must give the same. At some slip
+    reversals Exudyn records the wedge force already switched for the next step: the element sum
+    then errs by twice the friction force for one to four samples (the empty wagon, with 3.6 kN
+    of friction and frequent reversals, in about 0.3 % of its samples)."""
+    from forward.simulation import nest_force_from_elements
+
     model, sig = request.getfixturevalue(case)
-    wagon = model.wagon
-    m = wagon.sideframe.mass
-    for pos, i, sg in model.nests:
-        s = pos[-1]
-        a, b = (1, 2) if i == 0 else (3, 4)
-        net = (sig[f"force_ps_z_w{a}{s}"] + sig[f"force_ps_z_w{b}{s}"] - sig[f"force_ss_z_{pos}"]
-               - m * wagon.gravity)
-        acc = sig[f"acc_sideframe_z_{pos}"]
-        assert np.max(np.abs(acc)) < 20.0
-        miss = np.abs(m * acc - net) > 0.02 * np.max(np.abs(net)) + 50.0
+    elements = nest_force_from_elements(model)
+    for pos, _, _ in model.nests:
+        balance = sig[f"force_ss_z_{pos}"]
+        direct = elements[pos][:len(balance)]
+        miss = np.abs(direct - balance) > 0.02 * np.max(np.abs(balance - balance[0])) + 50.0
         assert np.mean(miss) < 0.005
         edges = np.flatnonzero(np.diff(np.r_[0, miss.astype(int), 0]))   # starts, ends
-        run_length = np.max(np.diff(edges)[::2],
-                            initial=0)
-        assert run_length <= 5
+        assert np.max(np.diff(edges)[::2], initial=0) <= 5
+        assert np.max(np.abs(sig[f"acc_sideframe_z_{pos}"])) < 20.0
+
+
+# --- slow checks ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_case1_wheel_unloading_grows_with_speed_from_20_to_100_kmh():
+    run = load_run("case1")
+    unloading = []
+    for v in (20.0, 40.0, 60.0, 80.0, 100.0):
+        sig = simulate(run.with_changes(speed_kmh=v))
+        q0 = sig.meta["static_wheel_load_N"]
+        q = wr_z(sig)
+        assert np.all(np.isfinite(q))
+        unloading.append((q0 - q.min()) / q0)
+    assert np.all(np.diff(unloading) > 0)
+    assert 0.0 < unloading[0] and unloading[-1] < 0.9
+
+
+@pytest.mark.slow
+def test_quarter_step_reference_agrees_with_the_default_step(case1):
+    run = load_run("case1")
+    _, sig = case1
+    ref = simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))
+    q, qr = wr_z(sig), wr_z(ref)
+    assert np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) < 0.01 * qr.max()
+    assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
+    for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
+        assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
