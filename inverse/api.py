@@ -84,6 +84,8 @@ OPTIONS = {
     "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
     "warp": ("friction", "rigidbody/equilibrium: nest warp with Coulomb wedges ('friction') or "
                          "elastic nests ('elastic')"),
+    "gravity_roll": (True, "rigidbody/equilibrium: gravitational roll moment of the rolled car "
+                           "body in the roll balance"),
     "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
                              "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
 }
@@ -319,7 +321,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
                                   bolster_compliance=bool(opts["bolster_compliance"]),
                                   sideframe_z=zsf,
                                   centre_bowl_radius_m=opts["centre_bowl_radius_m"],
-                                  warp_model=opts["warp"])
+                                  warp_model=opts["warp"],
+                                  gravity_roll=bool(opts["gravity_roll"]))
         fss_z = rb["z"]
         fss_y = rb["y"] if lateral else None
         info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),

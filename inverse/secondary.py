@@ -167,7 +167,7 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
                sensor_height_m: float = CARBODY_SENSOR_HEIGHT_M,
                bolster_compliance: bool = True, sideframe_z: np.ndarray | None = None,
                centre_bowl_radius_m: float = CENTRE_BOWL_RADIUS_M,
-               warp_model: str = "friction") -> dict:
+               warp_model: str = "friction", gravity_roll: bool = True) -> dict:
     """Nest forces from the Newton–Euler equations of the rigid car body with its bolsters.
 
     With a_bs the car-body vertical acceleration above nest (b, s) and a_b = (a_bl + a_br)/2 the
@@ -183,7 +183,12 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
       φ̈ = Σ_b (a_bl − a_br) / (4 y_n), ÿ_c the lateral acceleration of the mass centre (from the
       lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈) and z_n the
       height where the nests and gibs push the bolster sideways (the bolster's centre); without
-      lateral signals the lateral term is dropped;
+      lateral signals the lateral term is dropped. Given the sideframe heights, the gravitational
+      moment −M_c g (z_c − z_n) φ of the rolled car body is added (``gravity_roll``): its mass
+      centre, 1.5 m above the nests, moves sideways over them by (z_c − z_n) φ; at 10 mrad that
+      is 14 kN m, 18 kN on F_l − F_r. φ comes from the rails and the warp model's nest and
+      bolster roll deflections (θ_1 − ρ_1 − β_1, see :func:`friction_warp`), not from an
+      integration;
     - warp W = (F_1l − F_1r) − (F_2l − F_2r): a rigid body cannot sense it; taken from ``warp``,
       or, given the sideframe heights, from :func:`rocking_warp` (the nests' stiffness in series
       with the bolsters' rocking on the centre bowls), or zero.
@@ -202,6 +207,9 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
     centre_bowl_radius_m : float  [m], for :func:`rocking_warp`
     warp_model : str  "friction" (:func:`friction_warp`, Coulomb wedges) or "elastic"
         (:func:`rocking_warp`, the wedges left out)
+    gravity_roll : bool  With the sideframe heights: add the car body's gravitational roll
+        moment −M_c g (z_c − z_n) φ to the roll balance, φ the car body's roll from the rails
+        and the nest and bolster roll deflections of the warp model (no integration)
 
     Returns
     -------
@@ -240,17 +248,20 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
         y1 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 0] - ay[:, 1]) + bol.mass * ay[:, 0]
         y2 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 1] - ay[:, 0]) + bol.mass * ay[:, 1]
         fy = np.column_stack([y1 / 2, y1 / 2, y2 / 2, y2 / 2])
-    sum_diff = roll_moment / yn
     if warp is not None:
         w = np.asarray(warp, dtype=float)
-    elif sideframe_z is not None and warp_model == "friction":
-        w = friction_warp(sideframe_z, roll_moment, s1, s2, s1 - bol.mass * g,
-                          s2 - bol.mass * g, wagon, centre_bowl_radius_m)
     elif sideframe_z is not None:
-        w = rocking_warp(sideframe_z, roll_moment, s1 - bol.mass * g, s2 - bol.mass * g, wagon,
-                         centre_bowl_radius_m)
+        friction = warp_model == "friction"
+        f0 = wagon.static_nest_load
+        k_grav = cb.mass * g * (cb.z - zn) if gravity_roll else 0.0
+        w, roll_moment = _warp(sideframe_z, roll_moment, s1 if friction else 2 * f0,
+                               s2 if friction else 2 * f0, s1 - bol.mass * g, s2 - bol.mass * g,
+                               wagon, centre_bowl_radius_m,
+                               wagon.wedge_friction_ratio if friction else 0.0,
+                               WEDGE_STICK_RATIO, True, k_grav)
     else:
         w = np.zeros_like(a1)
+    sum_diff = roll_moment / yn
     d1 = 0.5 * (sum_diff + w)
     d2 = 0.5 * (sum_diff - w)
     fz = np.column_stack([0.5 * (s1 + d1), 0.5 * (s1 - d1), 0.5 * (s2 + d2), 0.5 * (s2 - d2)])
@@ -410,15 +421,20 @@ def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
 
 @njit(cache=True)
 def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, r, beta0,
-               k_sb, ring_g, ring_rho):
+               k_sb, ring_g, ring_rho, theta1, k_grav):
     """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
-    nests' friction states are advanced. Returns T_1 (n,)."""
+    nests' friction states are advanced. With k_grav > 0 the car body's gravitational roll
+    moment −k_grav φ is added to T_1 + T_2, φ = θ_1 − ρ_1 − β_1 the car body's roll from the
+    previous sample (it changes little in a millisecond). Returns T_1 and T_1 + T_2 (n,)."""
     n = twist.shape[0]
     t1_out = np.empty(n)
+    d_out = np.empty(n)
     state_c = np.zeros(4)
     state_f = np.zeros(4)
+    phi = 0.0
     for i in range(n):
-        d = roll_moment[i]
+        d = roll_moment[i] - k_grav * phi
+        d_out[i] = d
         span = abs(d) + 2.0 * k * yn * yn * (abs(twist[i]) + 0.05) + 1.0
         lo = -span
         hi = span
@@ -450,11 +466,16 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
                 fm = 0.5 * (sb + tb / yn) if s == 0 else 0.5 * (sb - tb / yn)
                 state_c[m], state_f[m] = _nest_compression(fm, state_c[m], state_f[m], f0, k,
                                                            ks, mu)
-    return t1_out
+        phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - _bolster_roll(
+            t1, load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
+    return t1_out, d_out
 
 
 def _warp(sideframe_z, roll_moment, nest_sum_1, nest_sum_2, bowl_load_1, bowl_load_2, wagon,
-          centre_bowl_radius_m, mu, stick_ratio, bowl_compliance):
+          centre_bowl_radius_m, mu, stick_ratio, bowl_compliance, gravity_roll=0.0):
+    """(warp W [N], T_1 + T_2 [N m] used) for :func:`friction_warp` and :func:`rocking_warp`;
+    ``gravity_roll`` [N m/rad] is the car body's gravitational roll stiffness (see
+    :func:`rigid_body`)."""
     yn = wagon.sideframe_y
     k = nest_stiffness(wagon)
     z = np.asarray(sideframe_z, dtype=float)
@@ -466,12 +487,14 @@ def _warp(sideframe_z, roll_moment, nest_sum_1, nest_sum_2, bowl_load_1, bowl_lo
         return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
 
     kb = wagon.centre_bowl_stiffness if bowl_compliance else math.inf
-    t1 = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
-                    col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
-                    wagon.static_nest_load, k, stick_ratio * k, mu, kb, centre_bowl_radius_m,
-                    wagon.side_bearer_clearance / wagon.side_bearer_y,
-                    wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO)
-    return (2.0 * t1 - roll_moment) / yn
+    theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
+    t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
+                       col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
+                       wagon.static_nest_load, k, stick_ratio * k, mu, kb, centre_bowl_radius_m,
+                       wagon.side_bearer_clearance / wagon.side_bearer_y,
+                       wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
+                       theta1, float(gravity_roll))
+    return (2.0 * t1 - d) / yn, d
 
 
 def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:
@@ -524,7 +547,7 @@ def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: 
     """
     f0 = wagon.static_nest_load
     return _warp(sideframe_z, roll_moment, 2 * f0, 2 * f0, bowl_load_1, bowl_load_2, wagon,
-                 centre_bowl_radius_m, 0.0, WEDGE_STICK_RATIO, bowl_compliance)
+                 centre_bowl_radius_m, 0.0, WEDGE_STICK_RATIO, bowl_compliance)[0]
 
 
 def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: np.ndarray,
@@ -563,4 +586,4 @@ def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: 
         raise ScenarioError(f"wedge stick ratio = {stick_ratio!r}: must be > 0")
     return _warp(sideframe_z, roll_moment, nest_sum_1, nest_sum_2, bowl_load_1, bowl_load_2,
                  wagon, centre_bowl_radius_m, wagon.wedge_friction_ratio, stick_ratio,
-                 bowl_compliance)
+                 bowl_compliance)[0]

@@ -111,18 +111,20 @@ def test_case1_rigidbody_time_histories(case1, predictions):
 
 def test_case1_accelerometer_bias_and_drift_are_taken_off(case1):
     """A bias of 0.05 m/s² and a slow drift on every accelerometer: the car-body accelerations
-    are detrended before they enter the rigid-body balance (else WR errs by 5 %)."""
+    are detrended before they enter the rigid-body balance: WR 1.0 % (else it errs by 5 %; the
+    residual drift's spurious roll reaches the friction warp and the gravitational roll moment:
+    0.84 % with neither)."""
     from scenarios.sensors import SensorModel
 
     measured = SensorModel(bias=0.05, drift_rms=0.02, seed=2).apply(inputs_only(case1))
     pred = inverse.invert(measured, "rigidbody").forces
-    assert np.max(np.abs(peak_errors(pred, case1, ch.FORCE_WR_Z))) < 0.01
+    assert np.max(np.abs(peak_errors(pred, case1, ch.FORCE_WR_Z))) < 0.011
     raw = inverse.invert(measured, "rigidbody", detrend=False).forces
     assert np.max(np.abs(peak_errors(raw, case1, ch.FORCE_WR_Z))) > 0.03
 
 
 def test_case1_noisy_accelerometers_need_the_low_pass(case1):
-    """White noise of 0.1 m/s² RMS at 1 kHz: 16 % on the WR peaks unfiltered, 2.4 % with a 40 Hz
+    """White noise of 0.1 m/s² RMS at 1 kHz: 16 % on the WR peaks unfiltered, 2.2 % with a 40 Hz
     zero-phase low-pass on the accelerations."""
     from scenarios.sensors import SensorModel
 
@@ -146,13 +148,14 @@ def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
 
 
 def test_case2_rigidbody_primary_and_wheel_loads(case2, predictions):
-    """Within the paper's 3.9 %: SS 1.2 %, PS 1.3 %, WR 2.2 % (time histories 11-13 %), with the
-    warp through Coulomb-wedge nests and the primary roll stiffness in the bogie model (before:
-    SS 2.6 %, PS 2.7 %, WR 5.9 %, time histories 34-37 %)."""
+    """Within the paper's 3.9 %: SS 1.1 %, PS 1.1 %, WR 2.2 % (time histories 12-13 %), with the
+    warp through Coulomb-wedge nests, the gravitational roll moment and the primary roll
+    stiffness in the bogie model (before: SS 2.6 %, PS 2.7 %, WR 5.9 %, time histories
+    34-37 %)."""
     pred = predictions["case2", "rigidbody"]
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.016
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.026
-    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.015
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_PS_Z))) < 0.013
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_WR_Z))) < 0.024
+    assert np.max(np.abs(peak_errors(pred, case2, ch.FORCE_SS_Z))) < 0.013
     assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_WR_Z) < 0.15
     assert max(history_error(pred[n], case2[n]) for n in ch.FORCE_SS_Z) < 0.13
 
@@ -189,8 +192,8 @@ def test_paper_full2d_is_limited_by_its_viscous_wedge(case1, case2, predictions)
 
 
 def test_equilibrium_without_track_matches_rigidbody(case1, case2, predictions):
-    """Case 1 as good as rigidbody; Case 2 PS 1.6 %, WR 1.6 % (the primary roll moment from the
-    integrated axlebox rolls; 7.8 % without), but its time histories (43-48 %) suffer from the
+    """Case 1 as good as rigidbody; Case 2 PS 1.6 %, WR 1.9 % (the primary roll moment from the
+    integrated axlebox rolls; 7.8 % before), but its time histories (43-48 %) suffer from the
     high-passed axlebox displacements, which give the twist a slow tail before and after the
     cross level."""
     e1 = peak_errors(predictions["case1", "equilibrium"], case1, ch.FORCE_WR_Z)
@@ -223,21 +226,21 @@ def test_case2_lateral_forces_follow_the_truth(case2, predictions):
 
 def test_case2_empty_wagon(case2_empty):
     """Empty: the bolsters rock on their lightly loaded centre bowls, which the warp model
-    follows (SS 4.1 %, PS 9.8 %); the wheel loads swing ±10 kN more than the primary forces,
-    which the primary roll stiffness between the wheelsets explains: WR 13.9 % (51 % with
+    follows (SS 5.5 %, PS 10.4 %); the wheel loads swing ±10 kN more than the primary forces,
+    which the primary roll stiffness between the wheelsets explains: WR 14.6 % (50 % with
     primary_roll=False)."""
     pred = inverse.invert(inputs_only(case2_empty), "rigidbody").forces
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.045
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.105
-    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.15
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_SS_Z))) < 0.06
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_PS_Z))) < 0.11
+    assert np.max(np.abs(peak_errors(pred, case2_empty, ch.FORCE_WR_Z))) < 0.16
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("speed_kmh", [30.0, 80.0])
 def test_rigidbody_at_other_speeds(speed_kmh):
-    """Case 1 stays within 1 % at 30 and 80 km/h; Case 2 within 3.5 % (WR 2.5 % at 30 km/h,
-    3.0 % at 80 km/h; PS 2.0 and 2.1 %)."""
-    for case, wr_bound, ps_bound in (("case1", 0.01, 0.01), ("case2", 0.035, 0.025)):
+    """Case 1 stays within 1 % at 30 and 80 km/h; Case 2 within 3 % (WR 2.1 % at 30 km/h,
+    2.6 % at 80 km/h; PS 1.6 and 1.5 %)."""
+    for case, wr_bound, ps_bound in (("case1", 0.01, 0.01), ("case2", 0.03, 0.02)):
         sig = forward.simulate(load_run(case).with_changes(speed_kmh=speed_kmh))
         pred = inverse.invert(inputs_only(sig), "rigidbody").forces
         assert np.max(np.abs(peak_errors(pred, sig, ch.FORCE_WR_Z))) < wr_bound, case
@@ -246,9 +249,10 @@ def test_rigidbody_at_other_speeds(speed_kmh):
 
 @pytest.mark.slow
 def test_rigidbody_on_the_random_track():
-    """Table 1's FRA Class 3 track at 60 km/h (profile and cross level): SS 2.1 %, PS 2.0 %,
-    WR 2.6 % on the peaks, time histories 8-13 % (before the Coulomb-wedge warp and the primary
-    roll stiffness: 6.7 %, 6.5 %, 6.2 %, 24-37 %)."""
+    """Table 1's FRA Class 3 track at 60 km/h (profile and cross level): SS 1.5 %, PS 1.9 %,
+    WR 3.1 % on the peaks (the 28-DoF model fed the truth's SS forces: 3.2 %), time histories
+    6-11 % (before the Coulomb-wedge warp, the gravitational roll moment and the primary roll
+    stiffness: 6.7 %, 6.5 %, 6.2 %, 24-37 %)."""
     from scenarios.runs import load_sweep
 
     run = next(r for _, r in load_sweep("table1").runs() if r.speed_kmh == 60.0)
@@ -258,7 +262,7 @@ def test_rigidbody_on_the_random_track():
         pred = inverse.invert(inputs_only(sig), "rigidbody").forces
     finally:
         logging.disable(logging.NOTSET)
-    for group, bound, th in ((ch.FORCE_SS_Z, 0.025, 0.10), (ch.FORCE_PS_Z, 0.025, 0.11),
-                             (ch.FORCE_WR_Z, 0.03, 0.15)):
+    for group, bound, th in ((ch.FORCE_SS_Z, 0.02, 0.08), (ch.FORCE_PS_Z, 0.022, 0.09),
+                             (ch.FORCE_WR_Z, 0.035, 0.13)):
         assert np.max(np.abs(peak_errors(pred, sig, group))) < bound
         assert max(history_error(pred[n], sig[n]) for n in group) < th
