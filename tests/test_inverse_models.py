@@ -279,3 +279,30 @@ def test_primary_roll_stiffness_passes_a_moment_between_wheelsets_of_different_r
         wr = rec[-200:, 16:24].mean(axis=0)
         assert wr[0] - wr[1] == pytest.approx(k * expect, rel=0.05, abs=100.0)
         assert wr[2] - wr[3] == pytest.approx(-k * expect, rel=0.05, abs=100.0)
+
+
+def test_gravitational_roll_moment_loads_the_low_side_of_a_canted_wagon(wagon):
+    """Both bogies' sideframes rolled left-up by θ (a cant, no twist), car body at rest: its mass
+    centre, (z_c − z_n) above the nests, leans over the right nests. With elastic nests and
+    plates (per-bogie roll stiffness k_b) the static balance T = −k_g φ, φ = θ − T / (2 k_b)
+    gives T = −k_g θ / (1 − k_g / (2 k_b)), k_g = M_c g (z_c − z_n); without the term, T = 0."""
+    n, dt = 400, 1e-3
+    theta = 0.01
+    ramp = np.clip(np.arange(n) / 200.0, 0, 1)
+    z = np.zeros((n, 4))
+    for b in range(2):
+        z[:, 2 * b] = wagon.sideframe_y * theta * ramp
+        z[:, 2 * b + 1] = -wagon.sideframe_y * theta * ramp
+    acc = np.zeros((n, 4))
+    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    k_b = 1.0 / (1.0 / k_roll + 1.0 / k_bowl)
+    k_g = wagon.carbody.mass * wagon.gravity * (wagon.carbody.z - wagon.bolster.z)
+    expect = -k_g * theta / (1.0 - k_g / (2.0 * k_b))
+    out = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic")["z"]
+    t = wagon.sideframe_y * ((out[:, 0] - out[:, 1]) + (out[:, 2] - out[:, 3]))
+    assert t[-1] == pytest.approx(expect, rel=0.02)
+    assert out[-1, 1] > out[-1, 0]                       # the right (low) nests carry more
+    none = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
+                                gravity_roll=False)["z"]
+    np.testing.assert_allclose(none[-1, 0], none[-1, 1], atol=1.0)
