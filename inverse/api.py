@@ -10,7 +10,9 @@ Methods (see each module for the physics):
 - ``simplified`` (the paper): SS forces by eq. (13) from the car-body accelerations alone; PS
   and WR forces from 3-DoF vertical chains (:mod:`inverse.simplified`).
 - ``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
-  integration; the warp from the rails' twist); PS and WR forces from the 28-DoF model.
+  integration; the warp from the rails' twist through Coulomb-wedge nests and bolsters rocking
+  on their centre plates); PS and WR forces from the 28-DoF model (with the primary roll
+  stiffness).
 - ``equilibrium`` (ours): SS forces as ``rigidbody`` (the warp from the integrated axlebox
   accelerations); PS and WR forces by Newton–Euler of the sideframes and wheelsets with the
   measured sideframe and axlebox accelerations (no time stepping, no track needed,
@@ -71,6 +73,8 @@ OPTIONS = {
     "scheme": ("newmark", "double-integration scheme: 'newmark' or 'zhai'"),
     "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
     "creep": (True, "include creep forces in the 28-DoF model"),
+    "primary_roll": (True, "28-DoF model: primary roll stiffness between sideframes and wheelset "
+                           "bearings (False: the paper's eqs. (1)-(4) exactly)"),
     "detrend": (True, "rigidbody/equilibrium/simplified: take the straight line fitted to the "
                       "record off the car-body accelerations (accelerometer bias and drift)"),
     "lowpass_hz": (None, "zero-phase low-pass of every acceleration before use [Hz] (noisy data)"),
@@ -78,8 +82,19 @@ OPTIONS = {
     "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
                         "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
     "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
+    "warp": ("friction", "rigidbody/equilibrium: nest warp with Coulomb wedges ('friction') or "
+                         "elastic nests ('elastic')"),
+    "gravity_roll": (True, "rigidbody/equilibrium: gravitational roll moment of the rolled car "
+                           "body in the roll balance"),
     "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
                              "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
+}
+
+
+_WARP_TEXT = {
+    "friction": ("Coulomb-wedge nests (friction history per nest) in series with the bolsters "
+                 "rocking on their centre plates"),
+    "elastic": "elastic nests in series with the bolsters rocking on their centre plates",
 }
 
 
@@ -141,6 +156,8 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
     if opts["ss_damping"] not in (None,) + secondary.DAMPING_MODELS:
         raise ScenarioError(f"ss_damping = {opts['ss_damping']!r}: must be one of "
                             f"{secondary.DAMPING_MODELS}")
+    if opts["warp"] not in secondary.WARP_MODELS:
+        raise ScenarioError(f"warp = {opts['warp']!r}: must be one of {secondary.WARP_MODELS}")
     if opts["step"] is not None and not (isinstance(opts["step"], (int, float))
                                          and opts["step"] > 0):
         raise ScenarioError(f"step = {opts['step']!r}: must be a number > 0 [s]")
@@ -206,7 +223,7 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     wagon : WagonParameters or None  Nominal wagon; default from ``signals.meta["load"]``
         (loaded if absent)
     **options : see ``OPTIONS`` (integrator, step [s], drift, longest_wavelength_m, ss_damping,
-        c_eq [N s/m], scheme, eq13_static, creep, lateral)
+        c_eq [N s/m], scheme, eq13_static, creep, primary_roll, warp, lateral, …)
 
     Returns
     -------
@@ -284,21 +301,28 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     else:
         if method == "rigidbody":
             zsf = secondary.sideframe_from_track(_matrix(signals, ch.TRACK_Z))
-            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
-                               "sideframe twist from the rail heights")
+            info["ss_warp"] = (_WARP_TEXT[opts["warp"]] + ", sideframe twist from the rail "
+                               "heights")
         else:
             # the sideframes follow their axleboxes (near-rigid primary): integrate those
             acc_ab = acc(ch.ACC_AXLEBOX_Z)
             z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
                                     for m in range(8)])
             zsf = secondary.sideframe_from_track(z_ab)
-            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
-                               "sideframe twist from the integrated axlebox accelerations")
+            info["ss_warp"] = (_WARP_TEXT[opts["warp"]] + ", sideframe twist from the "
+                               "integrated axlebox accelerations")
+        if opts["warp"] == "friction" and wagon.wedge_type != "variable":
+            warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
+                            "load-proportional wedges (friction = wedge_friction_ratio x coil "
+                            "force); use warp='elastic' or set wedge_friction_ratio to the "
+                            "equivalent ratio")
         rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
                                   sensor_height_m=opts["sensor_height_m"],
                                   bolster_compliance=bool(opts["bolster_compliance"]),
                                   sideframe_z=zsf,
-                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"])
+                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"],
+                                  warp_model=opts["warp"],
+                                  gravity_roll=bool(opts["gravity_roll"]))
         fss_z = rb["z"]
         fss_y = rb["y"] if lateral else None
         info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),
@@ -319,7 +343,7 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     elif method == "equilibrium":
         eq = equilibrium.bogie_equilibrium(fss_z, acc(ch.ACC_SIDEFRAME_Z),
                                            acc(ch.ACC_AXLEBOX_Z), wagon, fss_y,
-                                           acc_sy)
+                                           acc_sy, z_ab if opts["primary_roll"] else None)
         info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
         groups = {ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
         if lateral:
@@ -332,7 +356,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
             x_in[:, 4:8] = fss_y
         x_in[:, 8:] = _matrix(signals, ch.TRACK_Z)
         rec, binfo = bogie.simulate_bogies(x_in, dt, wagon, speed_ms, opts["integrator"],
-                                           opts["step"], bool(opts["creep"]))
+                                           opts["step"], bool(opts["creep"]),
+                                           bool(opts["primary_roll"]))
         info.update({f"bogie_{k}": v for k, v in binfo.items()})
         info["bogie_model"] = "28-DoF sideframes + wheelsets, eqs. (1)-(11)"
         groups = {ch.FORCE_PS_Z: rec[:, 0:8], ch.FORCE_PS_Y: rec[:, 8:16],

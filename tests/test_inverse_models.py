@@ -191,11 +191,52 @@ def test_rocking_warp_is_elastic_while_the_bowls_hold(wagon):
     n = 5
     z = twisted_sideframes(n, 0.01)
     big = np.full(n, 1e9)                        # a bowl that never lets the bolster tip
-    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
+    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon, bowl_compliance=False)
     expect = secondary.nest_stiffness(wagon) * 0.01
     np.testing.assert_allclose(w, expect, rtol=1e-6)
     np.testing.assert_allclose(secondary.track_warp_force(
         np.repeat(z, 2, axis=1)[:, [0, 2, 1, 3, 4, 6, 5, 7]], wagon), expect, rtol=1e-12)
+    # the centre plate's own roll stiffness k_cb r²/2 in series with the nests' 2 k y²
+    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
+    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    np.testing.assert_allclose(w, expect * k_bowl / (k_roll + k_bowl), rtol=1e-6)
+
+
+def test_centre_plate_softens_once_its_rim_lifts_and_tips_at_load_times_radius(wagon):
+    """Ring of compression-only springs: linear up to T = P r / 2, softer beyond, and it never
+    carries more than P r (there it tips on its edge)."""
+    from inverse.secondary import _RING_G, _RING_RHO, _bowl_moment
+    kb, r, load = wagon.centre_bowl_stiffness, secondary.CENTRE_BOWL_RADIUS_M, 4.0e5
+    beta_lift = load / (kb * r)
+    for beta in (0.5 * beta_lift, beta_lift):
+        assert _bowl_moment(beta, load, kb, r, _RING_G, _RING_RHO) == pytest.approx(
+            0.5 * kb * r * r * beta)
+    m = [_bowl_moment(f * beta_lift, load, kb, r, _RING_G, _RING_RHO) for f in (1.0, 1.01,
+                                                                               2, 10, 1000)]
+    assert m[1] == pytest.approx(m[0], rel=0.02)                  # continuous at the lift
+    assert all(b > a for a, b in zip(m, m[1:]))
+    assert m[2] < 0.5 * kb * r * r * 2 * beta_lift                # softer than linear
+    assert m[-1] < load * r and m[-1] > 0.99 * load * r
+
+
+def test_friction_warp_is_elastic_without_friction_and_locks_a_twist_with_it(wagon):
+    """μ_w = 0: the elastic rocking warp. With the wedges, a twist that comes and goes leaves a
+    warp locked in the nests (the wedges stick on the way back), and the warp at the peak is
+    larger than the elastic one."""
+    n = 400
+    shape = np.sin(np.linspace(0, math.pi, n)) ** 2
+    z = twisted_sideframes(n, 0.012) * shape[:, None]
+    big = np.full(n, 2 * wagon.static_nest_load)
+    s = np.full(n, 2 * wagon.static_nest_load)
+    zero = np.zeros(n)
+    elastic = secondary.rocking_warp(z, zero, big, big, wagon)
+    free = secondary.friction_warp(z, zero, s, s, big, big,
+                                   wagon.replace(wedge_friction_ratio=0.0))
+    np.testing.assert_allclose(free, elastic, rtol=1e-6, atol=1.0)
+    locked = secondary.friction_warp(z, zero, s, s, big, big, wagon)
+    assert abs(locked[n // 2]) > 1.1 * abs(elastic[n // 2])
+    assert abs(locked[-1]) > 5e3 and abs(elastic[-1]) < 1.0
 
 
 def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
@@ -215,3 +256,53 @@ def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
     rel = large / (2 * wagon.sideframe_y) - 2 * beta0         # roll left after the gaps close
     t = rel / (2 / k_roll + 2 / k_sb)
     np.testing.assert_allclose(w, 2 * t / wagon.sideframe_y, rtol=1e-6)
+
+
+def test_primary_roll_stiffness_passes_a_moment_between_wheelsets_of_different_roll(wagon):
+    """Rails rolled under the front wheelset only: its sideframes roll by half as much (they sit
+    on both wheelsets' bearings), so each of the front wheelset's two axleboxes passes
+    k_pr (φ_sf − φ_w) = −k_pr φ_1 / 2 to it: Q_l − Q_r changes by k_pr φ_1 / B, and the rear
+    wheelset's by the opposite. Without the roll stiffness (the paper's eqs. (1)–(4)) the
+    wheel loads do not change."""
+    n, dt = 1501, 1e-3
+    ramp = np.clip(np.arange(n) * dt / 0.8, 0, 1)
+    ramp = ramp * ramp * (3 - 2 * ramp)
+    rail = 2e-3
+    x_in = np.zeros((n, bogie.N_IN))
+    x_in[:, :4] = wagon.static_nest_load
+    x_in[:, 8] = rail * ramp           # w1l up
+    x_in[:, 9] = -rail * ramp          # w1r down
+    phi1 = 2 * rail / (2 * wagon.contact_half_distance)
+    expect = wagon.primary_roll_stiffness * phi1 / wagon.contact_half_distance
+    for roll, k in ((True, 1.0), (False, 0.0)):
+        rec, _ = bogie.simulate_bogies(x_in, dt, wagon, 60 / 3.6, primary_roll=roll)
+        wr = rec[-200:, 16:24].mean(axis=0)
+        assert wr[0] - wr[1] == pytest.approx(k * expect, rel=0.05, abs=100.0)
+        assert wr[2] - wr[3] == pytest.approx(-k * expect, rel=0.05, abs=100.0)
+
+
+def test_gravitational_roll_moment_loads_the_low_side_of_a_canted_wagon(wagon):
+    """Both bogies' sideframes rolled left-up by θ (a cant, no twist), car body at rest: its mass
+    centre, (z_c − z_n) above the nests, leans over the right nests. With elastic nests and
+    plates (per-bogie roll stiffness k_b) the static balance T = −k_g φ, φ = θ − T / (2 k_b)
+    gives T = −k_g θ / (1 − k_g / (2 k_b)), k_g = M_c g (z_c − z_n); without the term, T = 0."""
+    n, dt = 400, 1e-3
+    theta = 0.01
+    ramp = np.clip(np.arange(n) / 200.0, 0, 1)
+    z = np.zeros((n, 4))
+    for b in range(2):
+        z[:, 2 * b] = wagon.sideframe_y * theta * ramp
+        z[:, 2 * b + 1] = -wagon.sideframe_y * theta * ramp
+    acc = np.zeros((n, 4))
+    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    k_b = 1.0 / (1.0 / k_roll + 1.0 / k_bowl)
+    k_g = wagon.carbody.mass * wagon.gravity * (wagon.carbody.z - wagon.bolster.z)
+    expect = -k_g * theta / (1.0 - k_g / (2.0 * k_b))
+    out = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic")["z"]
+    t = wagon.sideframe_y * ((out[:, 0] - out[:, 1]) + (out[:, 2] - out[:, 3]))
+    assert t[-1] == pytest.approx(expect, rel=0.02)
+    assert out[-1, 1] > out[-1, 0]                       # the right (low) nests carry more
+    none = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
+                                gravity_roll=False)["z"]
+    np.testing.assert_allclose(none[-1, 0], none[-1, 1], atol=1.0)
