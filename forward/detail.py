@@ -87,9 +87,6 @@ class ModelDetail:
     adapter friction and the pendulum action of the sideframe, keeps the sideframe centred."""
     primary_lateral_damping: float = 2.0e4
     """Lateral and longitudinal damping per axlebox [N s/m]; assumed."""
-    primary_roll_stiffness: float = 1.0e6
-    """Sideframe roll against the axle bearing [N m/rad]; assumed: 100 MN/m over a ±0.1 m wide
-    adapter seat."""
     primary_yaw_stiffness: float = 1.0e4
     """Adapter yaw in the pedestal jaws [N m/rad]; assumed small (the wheelset's yaw against the
     bogie comes from the longitudinal springs of the two axleboxes)."""

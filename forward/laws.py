@@ -200,6 +200,6 @@ def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace
         + wagon.primary_lateral_stiffness * dead_zone(u[1], wagon.primary_lateral_clearance, M)
     fx = wagon.primary_longitudinal_stiffness * u[0] + detail.primary_lateral_damping * v[0]
     dr = detail.primary_rotational_damping
-    return [fx, fy, fz, detail.primary_roll_stiffness * rot[0] + dr * w[0],
+    return [fx, fy, fz, wagon.primary_roll_stiffness * rot[0] + dr * w[0],
             detail.primary_spin_stiffness * rot[1] + dr * w[1],
             detail.primary_yaw_stiffness * rot[2] + dr * w[2]]
