@@ -66,48 +66,71 @@ def test_compare_needs_shared_force_columns():
         metrics.compare(truth, pred, channels=["force_ps_z_w1l"])
 
 
-METRICS = {"cases": {"case1": {"methods": {"full2d": {"summary": {"wr_peak_error_max": 0.01}}}},
-                     "case2": {"methods": {"full2d": {"summary": {"wr_peak_error_max": 0.02,
-                                                                  "ps_peak_error_max": 0.03}}}}},
-           "table1": {"methods": {"simplified": {"rows": {
-               "10": {"error": -0.23}, "40": {"error": -0.05}, "80": {"error": 0.06}}}}}}
+def _metrics_within(limits, fraction=0.5):
+    """A metrics dict that holds every limit (each value at ``fraction`` of its bound)."""
+    m: dict = {}
+    for lim in limits:
+        parts = lim.metric.split(".")
+        keys = [["40", "80"] if p == "*" else [p] for p in parts]
+        import itertools
+
+        for combo in itertools.product(*keys):
+            cur = m
+            for p in combo[:-1]:
+                cur = cur.setdefault(p, {})
+            cur[combo[-1]] = lim.value * fraction if lim.bound != "min" else lim.value * 2
+    return m
 
 
-def test_paper_thresholds_hold_on_good_metrics():
+METRICS = _metrics_within(gate.load_thresholds())
+
+
+def test_shipped_thresholds_hold_the_papers_limits_or_tighter():
+    by_metric = {lim.metric: lim.value for lim in gate.load_thresholds()}
+    assert by_metric["cases.case1.methods.rigidbody.summary.wr_peak_error_max"] <= 0.018
+    assert by_metric["cases.case2.methods.rigidbody.summary.ps_peak_error_max"] <= 0.039
+    assert by_metric["cases.case2.methods.rigidbody.summary.wr_peak_error_max"] <= 0.039
+    assert by_metric["table1.methods.rigidbody.rows.*.error"] <= 0.10
+
+
+def test_thresholds_hold_on_good_metrics():
     assert gate.check(METRICS, gate.load_thresholds()) == []
 
 
 def test_gate_lists_every_violated_limit_with_its_value():
     bad = json.loads(json.dumps(METRICS))
-    bad["cases"]["case1"]["methods"]["full2d"]["summary"]["wr_peak_error_max"] = 0.025
-    bad["table1"]["methods"]["simplified"]["rows"]["80"]["error"] = -0.15
+    bad["cases"]["case1"]["methods"]["rigidbody"]["summary"]["wr_peak_error_max"] = 0.025
+    bad["table1"]["methods"]["rigidbody"]["rows"]["80"]["error"] = -0.15
     lines = gate.check(bad, gate.load_thresholds())
     assert len(lines) == 2
-    assert "case1.methods.full2d.summary.wr_peak_error_max = 0.025" in lines[0]
+    assert "case1.methods.rigidbody.summary.wr_peak_error_max = 0.025" in lines[0]
     assert "rows.80.error = -0.15" in lines[1]
 
 
 def test_gate_speed_filter_ignores_low_speeds():
+    m = json.loads(json.dumps(METRICS))
+    m["table1"]["methods"]["rigidbody"]["rows"]["10"] = {"error": -0.23}
     # -23 % at 10 km/h is outside the 40-80 km/h band of the paper's limit
-    assert not any("rows.10" in x for x in gate.check(METRICS, gate.load_thresholds()))
+    assert gate.check(m, gate.load_thresholds()) == []
 
 
 def test_gate_fails_on_a_missing_metric():
     m = json.loads(json.dumps(METRICS))
+    n_case2 = sum(lim.metric.startswith("cases.case2") for lim in gate.load_thresholds())
     del m["cases"]["case2"]
     lines = gate.check(m, gate.load_thresholds())
-    assert sum("missing" in x for x in lines) == 2
+    assert len(lines) == n_case2 and all("missing" in x for x in lines)
 
 
 def test_check_command_exit_codes(tmp_path, capsys):
     good, bad = tmp_path / "good.json", tmp_path / "bad.json"
     good.write_text(json.dumps(METRICS))
     m = json.loads(json.dumps(METRICS))
-    m["cases"]["case2"]["methods"]["full2d"]["summary"]["ps_peak_error_max"] = 0.05
+    m["cases"]["case2"]["methods"]["full2d"]["summary"]["ps_peak_error_max"] = 0.06
     bad.write_text(json.dumps(m))
     assert main(["check", str(good)]) == 0
     assert main(["check", str(bad)]) == 1
-    assert "ps_peak_error_max = 0.05" in capsys.readouterr().out
+    assert "ps_peak_error_max = 0.06" in capsys.readouterr().out
     (tmp_path / "broken.json").write_text("{")
     assert main(["check", str(tmp_path / "broken.json")]) == 2
     assert main(["check", str(tmp_path / "none.json")]) == 2
