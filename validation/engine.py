@@ -1,8 +1,14 @@
 """One way to run many independent jobs: a local process pool (default, nothing to start) or an
-existing Dask distributed cluster. Used by sweeps (reproduce, dataset)."""
+existing Dask distributed cluster. Used by sweeps (reproduce, dataset).
+
+Stopping early is part of the contract: when the caller stops iterating (an exception, Ctrl-C,
+SIGTERM turned into ``KeyboardInterrupt``), jobs not yet started are cancelled and the local
+worker processes are ended, so that no job keeps running behind the caller's back.
+"""
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -10,48 +16,94 @@ from typing import Any, Callable, Iterable, Iterator
 
 log = logging.getLogger(__name__)
 
+# "spawn": a worker starts from a clean interpreter, whatever threads (Dask, tqdm) the parent
+# runs and whatever file locks it holds; the cost is one import of the toolkit per worker.
+DEFAULT_START_METHOD = "spawn"
+
 
 def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
                else (os.cpu_count() or 1))
 
 
-def progress_bar(total: int, desc: str, enabled: bool | None = None):
-    """A tqdm bar on a terminal, a silent stand-in otherwise."""
+def progress_bar(total: int, desc: str, enabled: bool | None = None, initial: int = 0):
+    """A tqdm bar (with ETA) on a terminal, a silent stand-in otherwise."""
     if enabled is None:
         enabled = sys.stderr.isatty()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, disable=not enabled, unit="run", dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, desc=desc, disable=not enabled, unit="run",
+                dynamic_ncols=True)
 
 
 def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int | None = None,
                   scheduler: str | None = None, desc: str = "runs",
-                  progress: bool | None = None) -> Iterator[tuple[int, Any]]:
+                  progress: bool | None = None, bar=None,
+                  start_method: str = DEFAULT_START_METHOD) -> Iterator[tuple[int, Any]]:
     """Apply ``func`` to every item; yield ``(index, result)`` as each finishes.
 
     ``func`` must be picklable (a module-level function). ``workers=1`` runs in this process
-    (easiest to debug). ``scheduler="tcp://HOST:PORT"`` sends the jobs to a Dask cluster.
-    Exceptions inside ``func`` propagate; wrap ``func`` to record failures instead.
+    (easiest to debug). ``scheduler="tcp://HOST:PORT"`` sends the jobs to a Dask cluster (its
+    workers must be able to import ``func``'s module). ``bar``: a progress bar of the caller's
+    to update instead of one made here. Exceptions inside ``func`` propagate; wrap ``func`` to
+    record failures instead.
     """
     items = list(items)
     workers = workers or default_workers()
-    with progress_bar(len(items), desc, progress) as bar:
+    own_bar = bar is None
+    if own_bar:
+        bar = progress_bar(len(items), desc, progress)
+    try:
+        if not items:
+            return
         if scheduler:
-            from dask.distributed import Client, as_completed as dask_completed
-
-            with Client(scheduler) as client:
-                futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
-                for fut in dask_completed(futures):
-                    yield futures[fut], fut.result()
-                    bar.update()
+            yield from _dask(func, items, scheduler, bar)
         elif workers == 1 or len(items) <= 1:
             for i, it in enumerate(items):
                 yield i, func(it)
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
-                futures = {pool.submit(func, it): i for i, it in enumerate(items)}
-                for fut in as_completed(futures):
-                    yield futures[fut], fut.result()
-                    bar.update()
+            yield from _pool(func, items, min(workers, len(items)), start_method, bar)
+    finally:
+        if own_bar:
+            bar.close()
+
+
+def _pool(func, items, workers, start_method, bar):
+    ctx = multiprocessing.get_context(start_method)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    futures = {pool.submit(func, it): i for i, it in enumerate(items)}
+    finished = False
+    try:
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+            bar.update()
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:
+            # stopped early: drop the queue and end the running jobs now, not after them
+            procs = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            for p in procs:
+                p.join(timeout=5)
+            log.info("process pool stopped early: %d workers ended", len(procs))
+
+
+def _dask(func, items, scheduler, bar):
+    from dask.distributed import Client, as_completed as dask_completed
+
+    with Client(scheduler) as client:
+        futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
+        try:
+            for fut in dask_completed(futures):
+                yield futures[fut], fut.result()
+                bar.update()
+        finally:
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                client.cancel(pending)

@@ -1,0 +1,52 @@
+"""``wagon-inverse dataset``: a sweep of forward runs as a dataset folder (resumable)."""
+from __future__ import annotations
+
+import signal
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "dataset", help="compute a sweep of runs as a dataset for training/testing estimators",
+        description="Run every point of a sweep through the truth model and the sensor model and "
+                    "write one Parquet file per run (measured accelerations, true forces), "
+                    "manifest.parquet and README.md into --out. Run the same command again to "
+                    "resume: only missing or damaged runs are computed. Exit code 0 when every "
+                    "run is done, 1 when some failed (they are listed in the manifest), 2 on a "
+                    "bad sweep file or folder (nothing is computed).")
+    p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or a shipped name (ml_small)")
+    p.add_argument("--out", required=True, type=Path, help="dataset folder")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                   help="run on this Dask distributed scheduler; --out must be a folder every "
+                        "worker can write to")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="compute runs that failed in an earlier build again")
+    p.add_argument("--simulate", metavar="MODULE:FUNCTION", default="forward:simulate",
+                   help="truth model: a function run -> Signals (default forward:simulate)")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_true", default=None,
+                     help="always show the progress bar")
+    bar.add_argument("--no-progress", dest="progress", action="store_false",
+                     help="never show the progress bar (default: only on a terminal)")
+    p.set_defaults(func=run)
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def run(args) -> int:
+    from validation import datasets
+
+    # SIGTERM (a batch system, `kill`) stops like Ctrl-C: workers ended, manifest current
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        summary = datasets.build(args.sweep, args.out, workers=args.workers,
+                                 scheduler=args.scheduler, simulate=args.simulate,
+                                 retry_failed=args.retry_failed, progress=args.progress)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(summary.line(f"dataset {Path(str(args.sweep)).stem}"))
+    return 1 if summary.failed else 0

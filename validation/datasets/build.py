@@ -1,0 +1,310 @@
+"""Building a dataset from a sweep: plan (what is done, what is damaged, what is missing), run the
+missing runs through :mod:`validation.engine`, keep the manifest current after every run.
+
+Resume is the normal path: a first build is a resume with nothing done. Only one build may work
+on a folder at a time (a lock file); a second one stops with a clear error.
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import fcntl
+import hashlib
+import json
+import logging
+import os
+import time
+import uuid
+from pathlib import Path
+from typing import Any, Callable
+
+from scenarios.errors import ScenarioError, WagonInverseError
+from scenarios.runs import SweepConfig, load_sweep
+
+from .. import engine
+from . import manifest as mf
+from . import readme
+from .worker import DEFAULT_SIMULATE, Job, compute_run
+
+log = logging.getLogger(__name__)
+
+
+class DatasetError(WagonInverseError):
+    """A dataset folder cannot be used (another build holds it, it holds another sweep)."""
+
+
+@dataclasses.dataclass
+class BuildSummary:
+    """What a build did. ``skipped``: already done and intact; ``adopted``: finished by an
+    earlier, interrupted build but missing from its manifest; ``damaged``: recomputed because the
+    file was missing, truncated or changed."""
+
+    folder: Path
+    total: int
+    computed: int = 0
+    failed: int = 0
+    skipped: int = 0
+    adopted: int = 0
+    damaged: int = 0
+    wall_s: float = 0.0
+    session: str = ""
+
+    @property
+    def complete(self) -> bool:
+        return self.computed + self.failed + self.skipped + self.adopted == self.total
+
+    def line(self, name: str = "dataset") -> str:
+        m, s = divmod(self.wall_s, 60)
+        return (f"{name}: {self.total} runs: {self.computed} computed, {self.failed} failed, "
+                f"{self.skipped + self.adopted} skipped (already done), {self.damaged} damaged "
+                f"and recomputed, in {int(m)}m{s:04.1f}s -> {self.folder}")
+
+
+def sweep_hash(pairs) -> str:
+    blob = json.dumps([run.config_hash() for _, run in pairs]).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def preflight(sweep: SweepConfig) -> list:
+    """Expand the sweep and check every run far enough that a bad value fails now, naming the
+    field, and not hours later in a worker."""
+    pairs = sweep.runs()
+    for i, (pt, run) in enumerate(pairs):
+        try:
+            wagon = run.build_wagon()
+            track = run.build_track()
+            duration = run.resolved_duration(wagon, track)
+            fs = run.sensors.sample_rate_hz
+            if fs is not None:
+                from fractions import Fraction
+
+                r = Fraction(fs / run.output_rate_hz).limit_denominator(1000)
+                if abs(r.numerator / r.denominator - fs / run.output_rate_hz) > 1e-6 * fs:
+                    raise ScenarioError(f"sensors.sample_rate_hz = {fs}: not a simple ratio of "
+                                        f"output_rate_hz = {run.output_rate_hz}")
+            if duration * run.output_rate_hz < 3:
+                raise ScenarioError(f"duration_s = {duration:g} at output_rate_hz = "
+                                    f"{run.output_rate_hz:g}: fewer than 3 samples")
+        except ScenarioError as exc:
+            raise ScenarioError(f"{sweep.where}: run {i} ({pt}): {exc}") from None
+    return pairs
+
+
+def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int | None = None,
+          scheduler: str | None = None, simulate: str | Callable = DEFAULT_SIMULATE,
+          retry_failed: bool = False, progress: bool | None = None,
+          on_result: Callable[[dict], None] | None = None) -> BuildSummary:
+    """Compute every run of ``sweep`` that ``folder`` does not hold yet.
+
+    Parameters
+    ----------
+    sweep : SweepConfig, or a sweep file path or shipped name (``ml_small``)
+    folder : path  Dataset folder; created if needed. On a cluster, a folder every worker sees.
+    workers : int  Local worker processes (default: one per core); ignored with ``scheduler``
+    scheduler : str  Address of a Dask scheduler (``tcp://host:8786``)
+    simulate : ``"module:function"`` or callable  Truth model, ``forward:simulate`` by default.
+        With more than one worker it must be a ``module:function`` string or a module-level
+        function, so that workers can import it.
+    retry_failed : bool  Compute failed runs again (by default a failure is an outcome)
+    progress : bool  Progress bar; default: only on a terminal
+
+    Returns
+    -------
+    BuildSummary
+    """
+    t_start = time.perf_counter()
+    source_text = None
+    if not isinstance(sweep, SweepConfig):
+        from scenarios.runs import resolve_path
+
+        path = resolve_path(sweep)
+        sweep = load_sweep(path)
+        source_text = path.read_text()
+    if workers is not None and workers < 1:
+        raise ScenarioError(f"--workers = {workers}: must be >= 1")
+    pairs = preflight(sweep)          # every error before anything is written
+    s_hash = sweep_hash(pairs)
+    folder = Path(folder)
+    session = uuid.uuid4().hex[:12]
+
+    folder.mkdir(parents=True, exist_ok=True)
+    with _lock(folder):
+        meta = _dataset_meta(sweep, s_hash, len(pairs))
+        old_rows, old_meta = _existing(folder)
+        if old_meta and old_meta.get("sweep_hash") != s_hash:
+            raise DatasetError(
+                f"{folder} holds the dataset of another sweep ({old_meta.get('sweep_name')!r}, "
+                f"hash {old_meta.get('sweep_hash')}; this one is {sweep.name!r}, hash {s_hash}): "
+                "choose another --out")
+        (folder / mf.RUNS_DIR).mkdir(exist_ok=True)
+        _remove_temporaries(folder)
+        if source_text is not None:
+            mf.atomic_write(folder / "sweep.toml", source_text.encode())
+        journal = _Journal(folder / mf.LOG, session)
+        journal.write(event="start", runs=len(pairs), sweep=sweep.name, sweep_hash=s_hash)
+
+        summary = BuildSummary(folder=folder, total=len(pairs), session=session)
+        axis_keys = list(sweep.axes)
+        rows: list[dict[str, Any]] = []
+        jobs: list[Job] = []
+        sim_spec = simulate if isinstance(simulate, str) else simulate
+        for i, (pt, run) in enumerate(pairs):
+            rid, chash = run.name, run.config_hash()
+            row = mf.empty_row(i, rid, chash)
+            row.update({mf.AXIS_PREFIX + k: mf.axis_value(v) for k, v in pt.items()})
+            prev = old_rows.get(rid)
+            state = _state_of(folder, prev, chash, rid, retry_failed)
+            if state[0] in ("skipped", "adopted"):
+                row.update({k: v for k, v in state[1].items() if k in mf.COLUMNS})
+                setattr(summary, state[0], getattr(summary, state[0]) + 1)
+                if state[0] == "adopted":
+                    journal.write(event="adopted", run=rid, attempt=row.get("attempt"))
+            else:
+                if state[0] == "damaged":
+                    summary.damaged += 1
+                    journal.write(event="damaged", run=rid, reason=state[1])
+                    log.warning("%s: %s: computing it again", rid, state[1])
+                jobs.append(Job(i, rid, run, dict(pt), str(folder.resolve()), session,
+                                sweep.name, sweep.seed, sim_spec))
+            rows.append(row)
+
+        def flush():
+            mf.write(folder / mf.MANIFEST, mf.to_frame(rows, axis_keys), meta)
+
+        flush()
+        readme.write(folder, sweep, meta, axis_keys)
+        bar = engine.progress_bar(len(jobs), f"{sweep.name}", progress)
+        try:
+            for k, rec in engine.map_unordered(compute_run, jobs, workers=workers,
+                                               scheduler=scheduler, bar=bar):
+                job = jobs[k]
+                rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
+                flush()  # after every run: a kill loses at most the runs still in flight
+                journal.write(event="computed" if rec["status"] == "ok" else "failed",
+                              run=job.run_id, attempt=rec.get("attempt"),
+                              wall_s=round(rec.get("wall_s") or 0.0, 3),
+                              **({"error": rec["error"]} if rec["status"] != "ok" else {}))
+                if rec["status"] == "ok":
+                    summary.computed += 1
+                else:
+                    summary.failed += 1
+                    log.warning("%s failed: %s", job.run_id, rec["error"])
+                    bar.write(f"{job.run_id}: failed: {rec['error']}")
+                bar.set_postfix(failed=summary.failed, refresh=False)
+                if on_result:
+                    on_result(rec)
+        finally:
+            bar.close()
+            summary.wall_s = time.perf_counter() - t_start
+            journal.write(event="end", complete=summary.complete, computed=summary.computed,
+                          failed=summary.failed, skipped=summary.skipped + summary.adopted,
+                          wall_s=round(summary.wall_s, 3))
+    return summary
+
+
+def _state_of(folder: Path, prev: dict | None, chash: str, rid: str, retry_failed: bool):
+    """("skipped", row) | ("adopted", record) | ("damaged", reason) | ("todo", None)."""
+    if prev is not None and prev.get("config_hash") == chash:
+        if prev.get("status") == "ok":
+            ok, why = mf.file_is_intact(folder, prev)
+            if ok:
+                return "skipped", prev
+            return "damaged", why
+        if prev.get("status") == "failed" and not retry_failed:
+            return "skipped", prev
+    rec = mf.read_outcome(folder, rid, chash)
+    if rec is not None and not (rec["status"] == "failed" and retry_failed):
+        return "adopted", rec
+    return "todo", None
+
+
+def _existing(folder: Path) -> tuple[dict[str, dict], dict]:
+    path = folder / mf.MANIFEST
+    if not path.is_file():
+        return {}, {}
+    try:
+        df, meta = mf.read(path)
+    except Exception as exc:  # noqa: BLE001 - rebuilt from the run files
+        log.warning("%s unreadable (%s): rebuilding it from the run files", path, exc)
+        return {}, {}
+    rows = {}
+    for r in df.to_dict("records"):
+        rows[r["run_id"]] = {k: (None if _isna(v) else v) for k, v in r.items()}
+    return rows, meta
+
+
+def _isna(v) -> bool:
+    try:
+        import pandas as pd
+
+        return bool(pd.isna(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def _dataset_meta(sweep: SweepConfig, s_hash: str, n: int) -> dict[str, Any]:
+    from .worker import code_version
+
+    return {"sweep_name": sweep.name, "sweep_seed": sweep.seed, "sweep_hash": s_hash,
+            "runs": n, "axes": list(sweep.axes), "source": sweep.where,
+            "base": sweep.base.resolved(), "code_version": code_version(),
+            "format": 1}
+
+
+def _remove_temporaries(folder: Path) -> None:
+    """Half-written files of a killed build (``.NAME.XXXX.tmp``): never taken for results."""
+    for d in (folder, folder / mf.RUNS_DIR):
+        for p in d.glob(".*.tmp"):
+            p.unlink(missing_ok=True)
+
+
+class _Journal:
+    """``log.jsonl``: one JSON line per event, appended by the coordinator only. A line cut by a
+    kill is skipped by readers."""
+
+    def __init__(self, path: Path, session: str):
+        self.path, self.session = path, session
+
+    def write(self, **fields) -> None:
+        fields = {"time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds"),
+                  "session": self.session, **fields}
+        with open(self.path, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(fields, default=str) + "\n")
+            fh.flush()
+
+
+def read_log(folder: str | Path) -> list[dict[str, Any]]:
+    """Events of every build of a dataset folder, oldest first."""
+    path = Path(folder) / mf.LOG
+    out = []
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue
+    return out
+
+
+class _lock:
+    def __init__(self, folder: Path):
+        self.path = folder / ".lock"
+
+    def __enter__(self):
+        self.fh = open(self.path, "a+")
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise DatasetError(f"{self.path.parent}: another dataset build is working on this "
+                               "folder (lock file .lock is held)") from None
+        self.fh.seek(0)
+        self.fh.truncate()
+        self.fh.write(f"{os.getpid()}\n")
+        self.fh.flush()
+        return self
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+        self.fh.close()
+        return False
