@@ -49,4 +49,4 @@ def run(args) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     print(summary.line(f"dataset {Path(str(args.sweep)).stem}"))
-    return 1 if summary.failed else 0
+    return 1 if summary.failed or summary.failed_earlier else 0

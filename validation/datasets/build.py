@@ -18,7 +18,11 @@ import uuid
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+import pandas as pd
+
 from scenarios.errors import ScenarioError, WagonInverseError
+from scenarios.signals import Signals
 from scenarios.runs import SweepConfig, load_sweep
 
 from .. import engine
@@ -37,7 +41,8 @@ class DatasetError(WagonInverseError):
 class BuildSummary:
     """What a build did. ``skipped``: already done and intact; ``adopted``: finished by an
     earlier, interrupted build but missing from its manifest; ``damaged``: recomputed because the
-    file was missing, truncated or changed."""
+    file was missing, truncated or changed; ``failed_earlier``: skipped runs that are recorded
+    failures (not retried without ``retry_failed``)."""
 
     folder: Path
     total: int
@@ -46,6 +51,7 @@ class BuildSummary:
     skipped: int = 0
     adopted: int = 0
     damaged: int = 0
+    failed_earlier: int = 0
     wall_s: float = 0.0
     session: str = ""
 
@@ -55,9 +61,10 @@ class BuildSummary:
 
     def line(self, name: str = "dataset") -> str:
         m, s = divmod(self.wall_s, 60)
-        return (f"{name}: {self.total} runs: {self.computed} computed, {self.failed} failed, "
-                f"{self.skipped + self.adopted} skipped (already done), {self.damaged} damaged "
-                f"and recomputed, in {int(m)}m{s:04.1f}s -> {self.folder}")
+        earlier = f" (+{self.failed_earlier} earlier)" if self.failed_earlier else ""
+        return (f"{name}: {self.total} runs: {self.computed} computed, {self.failed} failed"
+                f"{earlier}, {self.skipped + self.adopted} skipped (already done), "
+                f"{self.damaged} damaged and recomputed, in {int(m)}m{s:04.1f}s -> {self.folder}")
 
 
 def sweep_hash(pairs) -> str:
@@ -74,14 +81,11 @@ def preflight(sweep: SweepConfig) -> list:
             wagon = run.build_wagon()
             track = run.build_track()
             duration = run.resolved_duration(wagon, track)
-            fs = run.sensors.sample_rate_hz
-            if fs is not None:
-                from fractions import Fraction
-
-                r = Fraction(fs / run.output_rate_hz).limit_denominator(1000)
-                if abs(r.numerator / r.denominator - fs / run.output_rate_hz) > 1e-6 * fs:
-                    raise ScenarioError(f"sensors.sample_rate_hz = {fs}: not a simple ratio of "
-                                        f"output_rate_hz = {run.output_rate_hz}")
+            if run.sensors.sample_rate_hz is not None:
+                # the sensor model itself, on a few samples at the simulated rate
+                t = np.arange(32) / run.output_rate_hz
+                run.build_sensors().apply(Signals(pd.DataFrame(
+                    {"time": t, "acc_carbody_z_b1l": np.zeros_like(t)})))
             if duration * run.output_rate_hz < 3:
                 raise ScenarioError(f"duration_s = {duration:g} at output_rate_hz = "
                                     f"{run.output_rate_hz:g}: fewer than 3 samples")
@@ -157,6 +161,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
             if state[0] in ("skipped", "adopted"):
                 row.update({k: v for k, v in state[1].items() if k in mf.COLUMNS})
                 setattr(summary, state[0], getattr(summary, state[0]) + 1)
+                summary.failed_earlier += row["status"] == "failed"
                 if state[0] == "adopted":
                     journal.write(event="adopted", run=rid, attempt=row.get("attempt"))
             else:
