@@ -209,7 +209,7 @@ class RunConfig(_Strict):
         """A copy with dotted fields changed, e.g. ``{"track.seed": 3, "speed_kmh": 40}``."""
         d = self.resolved()
         for key, value in dotted.items():
-            _set_dotted(d, key, value)
+            _set_dotted(d, key, copy.deepcopy(value))  # never share a sweep's axis tables
         d["base_dir"] = self.base_dir
         return parse_run(d, where=self.name)
 
@@ -317,15 +317,19 @@ class SweepConfig:
         for i, (pt, child) in enumerate(zip(pts, children)):
             s_track, s_sens = (int(x) for x in child.generate_state(2))
             changes = dict(pt)
-            if isinstance(self.base.track, FraTrackSpec) and self.base.track.seed is None \
-                    and "track.seed" not in changes:
-                changes["track.seed"] = s_track
-            if self.base.sensors.seed is None and "sensors.seed" not in changes:
-                changes["sensors.seed"] = s_sens
             label = "_".join(f"{k.split('.')[-1]}-{_short(v)}" for k, v in pt.items())
             changes["name"] = f"{self.name}_{i:04d}" + (f"_{label}" if label else "")
             try:
                 run = self.base.with_changes(**changes)
+                # seeds the run still lacks, also when an axis replaced the whole track or
+                # sensors table (track = [{kind="case1"}, {kind="fra"}])
+                late = {}
+                if isinstance(run.track, FraTrackSpec) and run.track.seed is None:
+                    late["track.seed"] = s_track
+                if run.sensors.seed is None:
+                    late["sensors.seed"] = s_sens
+                if late:
+                    run = run.with_changes(**late)
             except ScenarioError as exc:
                 raise ScenarioError(f"{self.where}: run {i} ({pt}): {exc}") from None
             out.append((pt, run))

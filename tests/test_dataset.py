@@ -84,6 +84,37 @@ def manifest(folder):
     return datasets.read_manifest(folder).set_index("run_id")
 
 
+# --- sweeps ----------------------------------------------------------------------------------
+def test_shipped_ml_small_varies_speed_load_track_sensors_and_suspension():
+    from scenarios.runs import load_sweep
+
+    runs = [r for _, r in datasets.preflight(load_sweep("ml_small"))]
+    assert 24 <= len(runs) <= 72
+    assert {r.speed_kmh for r in runs} == {40.0, 70.0}
+    assert {r.wagon.load for r in runs} == {"loaded", "empty"}
+    assert {(r.track.kind, getattr(r.track, "fra_class", None)) for r in runs} == {
+        ("case1", None), ("fra", 3), ("fra", 5)}
+    assert len({r.sensors.noise_rms for r in runs}) == 2
+    assert {tuple(sorted(r.wagon.scales)) for r in runs} == {
+        (), ("nest_vertical_stiffness", "wedge_friction_ratio")}
+    fra = [r.track.seed for r in runs if r.track.kind == "fra"]
+    assert None not in fra and len(set(fra)) == len(fra)        # one track realisation per run
+    assert len({r.sensors.seed for r in runs}) == len(runs)
+
+
+def test_a_track_axis_replacing_the_table_still_gets_per_run_seeds():
+    data = sweep_dict()
+    data["axes"] = {"track": [{"kind": "case1", "start_m": 2.0}, {"kind": "fra", "length_m": 30.0}],
+                    "sensors": [{"noise_rms": 0.1}, {"noise_rms": 0.2}]}
+    sweep = parse_sweep(data)
+    runs = [r for _, r in sweep.runs()]
+    assert [r.track.kind for r in runs] == ["case1", "case1", "fra", "fra"]
+    assert runs[2].track.seed is not None and runs[2].track.seed != runs[3].track.seed
+    assert all(r.sensors.seed is not None for r in runs)
+    assert sweep.axes["track"][1] == {"kind": "fra", "length_m": 30.0}   # axis left untouched
+    assert [r.config_hash() for r in runs] == [r.config_hash() for _, r in sweep.runs()]
+
+
 # --- reproducibility -------------------------------------------------------------------------
 def test_same_sweep_same_seed_gives_identical_arrays_run_by_run(tmp_path):
     build(tmp_path / "a")
@@ -308,7 +339,7 @@ def _calls(path):
     return [line.split()[0] for line in path.read_text().splitlines()] if path.exists() else []
 
 
-@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM])
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_killed_sweep_resumes_complete_with_no_run_computed_twice(tmp_path, how):
     data = sweep_dict(speeds=(20.0, 30.0, 40.0, 50.0, 60.0))          # 10 runs
     path = write_sweep(tmp_path / "s.toml", data)
