@@ -282,10 +282,11 @@ def write_sweep(path, data):
     return path
 
 
-def cli(*args, env=None, **kw):
+def cli(*args, env=None, simulate=FAKE, **kw):
+    """The dataset command in its own process group (so a test can kill all of it)."""
     e = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", **(env or {}))
     return subprocess.Popen([sys.executable, "-m", "validation.cli", "dataset", *map(str, args),
-                             "--simulate", FAKE], cwd=ROOT, env=e, stdout=subprocess.PIPE,
+                             "--simulate", simulate], cwd=ROOT, env=e, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
 
 

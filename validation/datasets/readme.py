@@ -60,7 +60,7 @@ can be reproduced on its own from its configuration.
   like the accelerations so that the table has one time base. `force_wr_z_*` is the wheel load
   Q (N, ≥ 0), `force_ss_z_*` the spring-nest force, gravity included, compression positive.
 - Parquet key-value metadata `wagon_inverse` (JSON): `config` (the fully resolved run
-  configuration), `config_hash`, `run_id`, `speed_kmh`, `load`, `seed`, `sweep` (name, seed, this
+  configuration), `config_hash`, `run_id`, `speed_kmh`, `load`, `seeds` (track, sensors), `sweep` (name, seed, this
   run's axis values), `sensors`, `sample_rate_hz`, `code_version`, and `dataset_record` (the
   run's manifest row as written by its worker). Read it with `scenarios.signals.Signals.read`.
 

@@ -115,7 +115,7 @@ def compute_run(job: Job) -> dict[str, Any]:
             measured.meta, run_id=job.run_id, run_index=job.run_index,
             config=job.run.resolved(), config_hash=rec["config_hash"],
             scenario=job.run.name, speed_kmh=job.run.speed_kmh, load=job.run.wagon.load,
-            seed={"track": rec["track_seed"], "sensors": rec["sensor_seed"]},
+            seeds={"track": rec["track_seed"], "sensors": rec["sensor_seed"]},
             sweep={"name": job.sweep_name, "seed": job.sweep_seed, "axes": job.axes},
             code_version=code_version(), measured=True,
             dataset_record={k: v for k, v in rec.items() if k not in ("sha256", "size_bytes")})
