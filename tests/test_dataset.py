@@ -93,7 +93,7 @@ def test_shipped_ml_small_varies_speed_load_track_sensors_and_suspension():
     assert {r.speed_kmh for r in runs} == {40.0, 70.0}
     assert {r.wagon.load for r in runs} == {"loaded", "empty"}
     assert {(r.track.kind, getattr(r.track, "fra_class", None)) for r in runs} == {
-        ("case1", None), ("fra", 3), ("fra", 5)}
+        ("case1", None), ("fra", 5), ("fra", 6)}
     assert len({r.sensors.noise_rms for r in runs}) == 2
     assert {tuple(sorted(r.wagon.scales)) for r in runs} == {
         (), ("nest_vertical_stiffness", "wedge_friction_ratio")}
@@ -352,7 +352,7 @@ def test_killed_sweep_resumes_complete_with_no_run_computed_twice(tmp_path, how)
         os.killpg(p.pid, signal.SIGKILL)
     else:                          # a polite stop of the command only: it ends its workers
         os.kill(p.pid, signal.SIGTERM)
-    p.communicate(timeout=30)
+    stdout, _ = p.communicate(timeout=30)
     assert p.returncode != 0
     time.sleep(1.0)                # any worker left behind would write now
     done_at_kill = {f.stem: Signals.read(f).meta["dataset_record"]["attempt"]
@@ -363,6 +363,7 @@ def test_killed_sweep_resumes_complete_with_no_run_computed_twice(tmp_path, how)
         m = manifest(out)          # the manifest of a stopped build is whole and says so
         assert set(m["status"]) <= {"ok", "pending"} and (m["status"] == "pending").any()
         assert len(first_calls) < 10   # queued runs were not started behind our back
+        assert "interrupted:" in stdout and "to do (run the same command again)" in stdout
     p = cli(path, "--out", out, env={"FAKE_SIM_CALLS": str(calls)})
     stdout, err = p.communicate(timeout=120)
     assert p.returncode == 0, err

@@ -42,11 +42,16 @@ def run(args) -> int:
 
     # SIGTERM (a batch system, `kill`) stops like Ctrl-C: workers ended, manifest current
     previous = signal.signal(signal.SIGTERM, _terminate)
+    name = f"dataset {Path(str(args.sweep)).stem}"
     try:
         summary = datasets.build(args.sweep, args.out, workers=args.workers,
                                  scheduler=args.scheduler, simulate=args.simulate,
                                  retry_failed=args.retry_failed, progress=args.progress)
+    except KeyboardInterrupt as exc:
+        if getattr(exc, "summary", None) is not None:
+            print(exc.summary.line(name), flush=True)
+        raise
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print(summary.line(f"dataset {Path(str(args.sweep)).stem}"))
+    print(summary.line(name))
     return 1 if summary.failed or summary.failed_earlier else 0

@@ -53,18 +53,25 @@ class BuildSummary:
     damaged: int = 0
     failed_earlier: int = 0
     wall_s: float = 0.0
+    interrupted: bool = False
     session: str = ""
 
     @property
     def complete(self) -> bool:
-        return self.computed + self.failed + self.skipped + self.adopted == self.total
+        return self.done == self.total
 
     def line(self, name: str = "dataset") -> str:
         m, s = divmod(self.wall_s, 60)
         earlier = f" (+{self.failed_earlier} earlier)" if self.failed_earlier else ""
         return (f"{name}: {self.total} runs: {self.computed} computed, {self.failed} failed"
                 f"{earlier}, {self.skipped + self.adopted} skipped (already done), "
-                f"{self.damaged} damaged and recomputed, in {int(m)}m{s:04.1f}s -> {self.folder}")
+                f"{self.damaged} damaged and recomputed, in {int(m)}m{s:04.1f}s -> {self.folder}"
+                + (f"; interrupted: {self.total - self.done} to do (run the same command again)"
+                   if self.interrupted else ""))
+
+    @property
+    def done(self) -> int:
+        return self.computed + self.failed + self.skipped + self.adopted
 
 
 def sweep_hash(pairs) -> str:
@@ -151,7 +158,6 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         axis_keys = list(sweep.axes)
         rows: list[dict[str, Any]] = []
         jobs: list[Job] = []
-        sim_spec = simulate if isinstance(simulate, str) else simulate
         for i, (pt, run) in enumerate(pairs):
             rid, chash = run.name, run.config_hash()
             row = mf.empty_row(i, rid, chash)
@@ -170,7 +176,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                     journal.write(event="damaged", run=rid, reason=state[1])
                     log.warning("%s: %s: computing it again", rid, state[1])
                 jobs.append(Job(i, rid, run, dict(pt), str(folder.resolve()), session,
-                                sweep.name, sweep.seed, sim_spec))
+                                sweep.name, sweep.seed, simulate))
             rows.append(row)
 
         def flush():
@@ -193,17 +199,23 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                     summary.computed += 1
                 else:
                     summary.failed += 1
-                    log.warning("%s failed: %s", job.run_id, rec["error"])
-                    bar.write(f"{job.run_id}: failed: {rec['error']}")
+                    if bar.disable:
+                        log.warning("%s failed: %s", job.run_id, rec["error"])
+                    else:  # above the bar, not through it
+                        bar.write(f"failed: {rec['error']}")
                 bar.set_postfix(failed=summary.failed, refresh=False)
                 if on_result:
                     on_result(rec)
+        except KeyboardInterrupt as exc:
+            summary.interrupted = True
+            exc.summary = summary       # the command prints it
+            raise
         finally:
             bar.close()
             summary.wall_s = time.perf_counter() - t_start
             journal.write(event="end", complete=summary.complete, computed=summary.computed,
                           failed=summary.failed, skipped=summary.skipped + summary.adopted,
-                          wall_s=round(summary.wall_s, 3))
+                          interrupted=summary.interrupted, wall_s=round(summary.wall_s, 3))
     return summary
 
 
