@@ -444,3 +444,29 @@ def test_dask_cluster_gives_the_process_pool_result(tmp_path):
     assert list(a) == list(b)
     for rid in a:
         pd.testing.assert_frame_equal(a[rid], b[rid])
+
+
+def test_cli_sends_the_runs_to_a_dask_scheduler(tmp_path):
+    from dask.distributed import LocalCluster
+
+    path = write_sweep(tmp_path / "s.toml", sweep_dict())
+    build(tmp_path / "pool")
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
+                      dashboard_address=None) as cluster:      # workers in this process
+        p = cli(path, "--out", tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+        out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert "4 runs: 4 computed" in out
+    m = manifest(tmp_path / "dask")
+    assert m["host"].str.startswith(f"{os.uname().nodename}:{os.getpid()}").all()  # in-cluster
+    a, b = arrays(tmp_path / "pool"), arrays(tmp_path / "dask")
+    for rid in a:
+        pd.testing.assert_frame_equal(a[rid], b[rid])
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+    path = write_sweep(tmp_path / "s.toml", sweep_dict())
+    p = cli(path, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1",
+            env={"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 2 and "cannot connect to a Dask scheduler" in err, err

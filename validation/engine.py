@@ -97,7 +97,14 @@ def _pool(func, items, workers, start_method, bar):
 def _dask(func, items, scheduler, bar):
     from dask.distributed import Client, as_completed as dask_completed
 
-    with Client(scheduler) as client:
+    from scenarios.errors import WagonInverseError
+
+    try:
+        client = Client(scheduler)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise WagonInverseError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
+                                f"there ({type(exc).__name__}: {exc})") from None
+    with client:
         futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
         try:
             for fut in dask_completed(futures):
