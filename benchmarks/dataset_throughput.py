@@ -3,8 +3,10 @@
 Prints, for each: runs per hour, simulated seconds per wall second, and the dataset size per
 simulated hour; then the parallel speed-up (2 workers against 1; target >= 1.7 on 2 cores).
 Wall times include everything a user waits for: worker start-up, sensor model, files, manifest.
+"Workers busy" is the time spent inside runs over workers x wall time: what the engine loses to
+start-up and scheduling, whatever else the machine is doing.
 
-    python benchmarks/dataset_throughput.py [--runs 12] [--duration-s 3] [--simulate MOD:FUNC]
+    python benchmarks/dataset_throughput.py [--runs 16] [--duration-s 3] [--simulate MOD:FUNC]
 """
 from __future__ import annotations
 
@@ -44,12 +46,13 @@ def measure(sweep, workers: int, simulate: str) -> dict:
         print(f"  warning: {s.failed} runs failed", file=sys.stderr)
     return dict(workers=workers, runs=len(ok), wall_s=wall, runs_per_hour=len(ok) / wall * 3600,
                 sim_per_wall=sim_s / wall, mb_per_sim_hour=size / sim_s * 3600 / 1e6,
-                cpu_s_per_run=float(ok["wall_s"].mean()))
+                cpu_s_per_run=float(ok["wall_s"].mean()),
+                busy=float(ok["wall_s"].sum()) / (workers * wall))
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=12)
+    ap.add_argument("--runs", type=int, default=16)
     ap.add_argument("--duration-s", type=float, default=3.0)
     ap.add_argument("--simulate", default="forward:simulate")
     args = ap.parse_args(argv)
@@ -57,17 +60,23 @@ def main(argv=None) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"sweep: {len(sweep)} runs x {args.duration_s:g} s simulated, 500 Hz, Case 1 dip, "
           f"40-100 km/h, loaded and empty; {cores} cores; truth model {args.simulate}")
+    if hasattr(os, "getloadavg"):   # other work on the machine skews the 2-worker figure
+        print("load average before: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     results = []
     for w in (1, 2):
         r = measure(sweep, w, args.simulate)
         results.append(r)
         print(f"workers={w}: {r['runs']} runs in {r['wall_s']:.1f} s wall: "
               f"{r['runs_per_hour']:.0f} runs/h, {r['sim_per_wall']:.2f} simulated s per wall s, "
-              f"{r['cpu_s_per_run']:.2f} s per run in its worker, "
-              f"{r['mb_per_sim_hour']:.1f} MB per simulated hour")
+              f"{r['cpu_s_per_run']:.2f} s per run in its worker, workers busy "
+              f"{r['busy']:.0%} of the time, {r['mb_per_sim_hour']:.1f} MB per simulated hour")
     ratio = results[1]["sim_per_wall"] / results[0]["sim_per_wall"]
     print(f"parallel speed-up, 2 workers / 1: {ratio:.2f}x (efficiency {ratio / 2:.0%}; "
           f"target >= 1.7x on 2 cores)")
+    per_run = results[1]["cpu_s_per_run"] / results[0]["cpu_s_per_run"]
+    if per_run > 1.1:
+        print(f"note: a run took {per_run:.2f}x longer with 2 workers than with 1: the cores were "
+              "not free (other processes), which the speed-up above includes")
     return 0
 
 

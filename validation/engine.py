@@ -16,9 +16,12 @@ from typing import Any, Callable, Iterable, Iterator
 
 log = logging.getLogger(__name__)
 
-# "spawn": a worker starts from a clean interpreter, whatever threads (Dask, tqdm) the parent
-# runs and whatever file locks it holds; the cost is one import of the toolkit per worker.
-DEFAULT_START_METHOD = "spawn"
+# Workers never fork the caller itself (its threads - Dask, tqdm, Arrow - and its file locks
+# must not leak into them): "forkserver" forks them from a clean server process that has
+# imported the toolkit once (``preload``), so a pool starts in about the time of one import;
+# "spawn" (where there is no forkserver) imports it in every worker.
+DEFAULT_START_METHOD = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                        else "spawn")
 
 
 def default_workers() -> int:
@@ -39,14 +42,16 @@ def progress_bar(total: int, desc: str, enabled: bool | None = None, initial: in
 def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int | None = None,
                   scheduler: str | None = None, desc: str = "runs",
                   progress: bool | None = None, bar=None,
-                  start_method: str = DEFAULT_START_METHOD) -> Iterator[tuple[int, Any]]:
+                  start_method: str | None = None, preload: Iterable[str] = ()
+                  ) -> Iterator[tuple[int, Any]]:
     """Apply ``func`` to every item; yield ``(index, result)`` as each finishes.
 
     ``func`` must be picklable (a module-level function). ``workers=1`` runs in this process
     (easiest to debug). ``scheduler="tcp://HOST:PORT"`` sends the jobs to a Dask cluster (its
     workers must be able to import ``func``'s module). ``bar``: a progress bar of the caller's
-    to update instead of one made here. Exceptions inside ``func`` propagate; wrap ``func`` to
-    record failures instead.
+    to update instead of one made here. ``preload``: modules the local workers need (imported
+    once, before the workers start, with the forkserver method). Exceptions inside ``func``
+    propagate; wrap ``func`` to record failures instead.
     """
     items = list(items)
     workers = workers or default_workers()
@@ -63,14 +68,19 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
                 yield i, func(it)
                 bar.update()
         else:
-            yield from _pool(func, items, min(workers, len(items)), start_method, bar)
+            yield from _pool(func, items, min(workers, len(items)),
+                             start_method or DEFAULT_START_METHOD, tuple(preload), bar)
     finally:
         if own_bar:
             bar.close()
 
 
-def _pool(func, items, workers, start_method, bar):
+def _pool(func, items, workers, start_method, preload, bar):
     ctx = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":
+        # only effective before this process's fork server starts; the module of ``func``
+        # also makes the server pass sys.path on, so workers import what the caller imports
+        ctx.set_forkserver_preload([func.__module__, *preload])
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
     futures = {pool.submit(func, it): i for i, it in enumerate(items)}
     finished = False

@@ -186,8 +186,9 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         readme.write(folder, sweep, meta, axis_keys)
         bar = engine.progress_bar(len(jobs), f"{sweep.name}", progress)
         try:
+            preload = [simulate.partition(":")[0]] if isinstance(simulate, str) else []
             for k, rec in engine.map_unordered(compute_run, jobs, workers=workers,
-                                               scheduler=scheduler, bar=bar):
+                                               scheduler=scheduler, bar=bar, preload=preload):
                 job = jobs[k]
                 rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
                 flush()  # after every run: a kill loses at most the runs still in flight
