@@ -32,6 +32,9 @@ from .worker import DEFAULT_SIMULATE, Job, compute_run
 
 log = logging.getLogger(__name__)
 
+MANIFEST_INTERVAL_S = 0.5
+"""Shortest time between two rewrites of the manifest while runs finish [s]."""
+
 
 class DatasetError(WagonInverseError):
     """A dataset folder cannot be used (another build holds it, it holds another sweep)."""
@@ -179,9 +182,19 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                                 sweep.name, sweep.seed, simulate))
             rows.append(row)
 
-        def flush():
-            mf.write(folder / mf.MANIFEST, mf.to_frame(rows, axis_keys), meta)
+        last_flush = [0.0]
 
+        def flush(force: bool = True) -> None:
+            # atomic replace; at most every MANIFEST_INTERVAL_S while runs finish, so that a
+            # big cluster does not spend its coordinator rewriting the manifest; a result not
+            # yet listed when a kill comes is adopted from its file at resume
+            now = time.monotonic()
+            if force or now - last_flush[0] >= MANIFEST_INTERVAL_S:
+                mf.write(folder / mf.MANIFEST, mf.to_frame(rows, axis_keys), meta)
+                last_flush[0] = now
+                unflushed[0] = 0
+
+        unflushed = [0]
         flush()
         readme.write(folder, sweep, meta, axis_keys)
         bar = engine.progress_bar(len(jobs), f"{sweep.name}", progress)
@@ -191,7 +204,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                                                scheduler=scheduler, bar=bar, preload=preload):
                 job = jobs[k]
                 rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
-                flush()  # after every run: a kill loses at most the runs still in flight
+                unflushed[0] += 1
+                flush(force=False)
                 journal.write(event="computed" if rec["status"] == "ok" else "failed",
                               run=job.run_id, attempt=rec.get("attempt"),
                               wall_s=round(rec.get("wall_s") or 0.0, 3),
@@ -212,6 +226,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
             exc.summary = summary       # the command prints it
             raise
         finally:
+            if unflushed[0]:
+                flush()
             bar.close()
             summary.wall_s = time.perf_counter() - t_start
             journal.write(event="end", complete=summary.complete, computed=summary.computed,

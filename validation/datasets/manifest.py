@@ -5,9 +5,10 @@ The run files are the truth and the manifest is their index. Each run's outcome 
 written atomically by the worker that computed it (``runs/<run_id>.parquet`` for a finished run,
 ``runs/<run_id>.failed.json`` for a failed one), carrying its own record (status, timings,
 summary figures, attempt id) in its metadata. The coordinator alone writes the manifest, by
-replacing it atomically after each finished run. A kill can therefore only lose the latest
-manifest update, never a result: on resume, a finished run's file that the manifest does not list
-is verified and adopted instead of being computed again.
+replacing it atomically as runs finish (at most every ``MANIFEST_INTERVAL_S``, and at the end).
+A kill can therefore only lose the latest manifest updates, never a result: on resume, a finished
+run's file that the manifest does not list is verified and adopted instead of being computed
+again.
 """
 from __future__ import annotations
 

@@ -66,7 +66,8 @@ can be reproduced on its own from its configuration.
 
 ### The manifest
 
-One row per run of the sweep, in sweep order, written atomically after every finished run.
+One row per run of the sweep, in sweep order, replaced atomically as runs finish (at most
+twice a second) and at the end of a build.
 `axes.<key>` columns hold each run's axis values (tables as JSON text).
 
 | column | type | meaning |
