@@ -34,12 +34,15 @@ FAKE = "test_dataset:fake_simulate"
 
 def fake_simulate(run, *, progress=False):
     """Truth-model stand-in: same interface as ``forward.simulate``. Fails (as a diverging
-    simulation would) above 150 km/h; sleeps ``FAKE_SIM_SLEEP_S`` seconds per run."""
+    simulation would) above 150 km/h, kills its own process at 140 km/h; sleeps
+    ``FAKE_SIM_SLEEP_S`` seconds per run."""
     calls = os.environ.get("FAKE_SIM_CALLS")
     if calls:  # one line per call, written by the truth model itself: counts computations
         with open(calls, "a") as fh:
             fh.write(f"{run.name} {os.getpid()}\n")
     time.sleep(float(os.environ.get("FAKE_SIM_SLEEP_S", "0")))
+    if run.speed_kmh == 140.0:    # as the OOM killer or a crash in compiled code would
+        os.kill(os.getpid(), signal.SIGKILL)
     if run.speed_kmh > 150:
         raise SimulationError(f"diverged at t = 0.1 s (speed_kmh = {run.speed_kmh})")
     wagon, track = run.build_wagon(), run.build_track()
@@ -256,6 +259,19 @@ def test_failed_run_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_path):
     retry = build(tmp_path, data, retry_failed=True)
     assert (retry.computed, retry.failed, retry.skipped) == (0, 2, 2)
     assert len(datasets.load(tmp_path)) == 2     # load returns the finished runs only
+
+
+def test_a_run_that_kills_its_worker_is_recorded_and_the_sweep_goes_on(tmp_path):
+    data = sweep_dict(speeds=(40.0, 140.0, 60.0, 80.0))
+    s = build(tmp_path, data, workers=2)
+    assert (s.computed, s.failed) == (6, 2)
+    m = manifest(tmp_path)
+    dead = m[m["speed_kmh"] == 140.0]
+    assert (dead["status"] == "failed").all()
+    assert dead["error"].str.contains("WorkerDied: the worker process died").all()
+    assert (m[m["speed_kmh"] != 140.0]["status"] == "ok").all()
+    assert (tmp_path / "runs" / f"{dead.index[0]}.failed.json").is_file()
+    assert build(tmp_path, data, workers=2).failed_earlier == 2
 
 
 def test_another_sweep_in_the_same_folder_is_refused(tmp_path):

@@ -51,7 +51,8 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
     workers must be able to import ``func``'s module). ``bar``: a progress bar of the caller's
     to update instead of one made here. ``preload``: modules the local workers need (imported
     once, before the workers start, with the forkserver method). Exceptions inside ``func``
-    propagate; wrap ``func`` to record failures instead.
+    propagate; wrap ``func`` to record failures instead. A job whose worker process dies (not
+    possible to catch inside ``func``) gets a :class:`WorkerDied` instance as its result.
     """
     items = list(items)
     workers = workers or default_workers()
@@ -75,33 +76,95 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
             bar.close()
 
 
+class WorkerDied(Exception):
+    """A job's worker process ended without giving a result: a crash in compiled code, the OOM
+    killer, ``kill -9``. Yielded as that job's result (not raised), so that the caller can record
+    it and go on."""
+
+
+_STARTED = None   # in a pool worker: shared flags, set when a job starts
+
+
+def _init_worker(started) -> None:
+    global _STARTED
+    _STARTED = started
+
+
+def _traced(func, i, item):
+    _STARTED[i] = 1
+    return func(item)
+
+
 def _pool(func, items, workers, start_method, preload, bar):
+    """Process pool; when a worker dies, the jobs it may have been running are run again one at
+    a time, and a job that kills its worker even alone gets a :class:`WorkerDied` result."""
+    from concurrent.futures.process import BrokenProcessPool
+
     ctx = multiprocessing.get_context(start_method)
     if start_method == "forkserver":
         # only effective before this process's fork server starts; the module of ``func``
         # also makes the server pass sys.path on, so workers import what the caller imports
         ctx.set_forkserver_preload([func.__module__, *preload])
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-    futures = {pool.submit(func, it): i for i, it in enumerate(items)}
-    finished = False
-    try:
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+    todo = list(range(len(items)))
+    while todo:
+        started = ctx.Array("b", len(items), lock=False)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx,
+                                   initializer=_init_worker, initargs=(started,))
+        futures = {pool.submit(_traced, func, i, items[i]): i for i in todo}
+        done, broken, finished = set(), False, False
+        try:
+            for fut in as_completed(futures):
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                done.add(futures[fut])
+                yield futures[fut], result
+                bar.update()
+            finished = True
+        finally:
+            _stop(pool, finished)
+        if not broken:
+            return
+        suspects = [i for i in todo if i not in done and started[i]]
+        log.warning("a worker process died; running %d job(s) it may have held one at a time",
+                    len(suspects))
+        for i in suspects:
+            yield i, _alone(func, items[i], ctx)
             bar.update()
-        finished = True
+        todo = [i for i in todo if i not in done and i not in suspects]
+
+
+def _alone(func, item, ctx):
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+    fut = pool.submit(func, item)
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    try:
+        return fut.result()
+    except BrokenProcessPool:
+        codes = [p.exitcode for p in procs]
+        return WorkerDied(f"the worker process died while running this job alone (exit code "
+                          f"{codes[0] if codes else '?'}: a crash, the OOM killer or kill -9)")
     finally:
-        if finished:
-            pool.shutdown(wait=True)
-        else:
-            # stopped early: drop the queue and end the running jobs now, not after them
-            procs = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for p in procs:
-                if p.is_alive():
-                    p.terminate()
-            for p in procs:
-                p.join(timeout=5)
-            log.info("process pool stopped early: %d workers ended", len(procs))
+        _stop(pool, True)
+
+
+def _stop(pool, finished: bool) -> None:
+    if finished:
+        pool.shutdown(wait=True)
+        return
+    # stopped early: drop the queue and end the running jobs now, not after them
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+    log.info("process pool stopped early: %d workers ended", len(procs))
 
 
 def _dask(func, items, scheduler, bar):
@@ -115,10 +178,16 @@ def _dask(func, items, scheduler, bar):
         raise WagonInverseError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
                                 f"there ({type(exc).__name__}: {exc})") from None
     with client:
+        from distributed.scheduler import KilledWorker
+
         futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
         try:
             for fut in dask_completed(futures):
-                yield futures[fut], fut.result()
+                try:
+                    result = fut.result()
+                except KilledWorker as exc:   # the scheduler gave up after workers died
+                    result = WorkerDied(f"Dask workers died running this job: {exc}")
+                yield futures[fut], result
                 bar.update()
         finally:
             pending = [f for f in futures if not f.done()]

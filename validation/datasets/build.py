@@ -28,7 +28,7 @@ from scenarios.runs import SweepConfig, load_sweep
 from .. import engine
 from . import manifest as mf
 from . import readme
-from .worker import DEFAULT_SIMULATE, Job, compute_run
+from .worker import DEFAULT_SIMULATE, Job, compute_run, record_death
 
 log = logging.getLogger(__name__)
 
@@ -203,6 +203,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
             for k, rec in engine.map_unordered(compute_run, jobs, workers=workers,
                                                scheduler=scheduler, bar=bar, preload=preload):
                 job = jobs[k]
+                if isinstance(rec, engine.WorkerDied):
+                    rec = record_death(job, str(rec))
                 rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
                 unflushed[0] += 1
                 flush(force=False)

@@ -132,5 +132,17 @@ def compute_run(job: Job) -> dict[str, Any]:
     return rec
 
 
+def record_death(job: Job, error: str) -> dict[str, Any]:
+    """The failed record of a run whose worker process died (written by the coordinator)."""
+    rec = dict(run_index=job.run_index, run_id=job.run_id, config_hash=job.run.config_hash(),
+               attempt=uuid.uuid4().hex, session=job.session, status="failed",
+               error=f"WorkerDied: {error}", file=None, computed_at=_now(),
+               host=f"{socket.gethostname()}:coordinator")
+    rec.update(run_identity(job.run))
+    mf.atomic_write(Path(job.folder) / mf.RUNS_DIR / f"{job.run_id}.failed.json",
+                    json.dumps(rec, indent=1, default=str).encode())
+    return rec
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
