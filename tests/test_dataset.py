@@ -232,6 +232,30 @@ def test_finished_run_missing_from_the_manifest_is_adopted_not_recomputed(tmp_pa
     assert (after.loc[keep, "sha256"] == m.loc[keep, "sha256"]).all()
 
 
+def test_keep_clean_keeps_the_truth_model_signals_and_checks_them_too(tmp_path):
+    build(tmp_path)
+    s = build(tmp_path, keep_clean=True)          # finished runs lack their clean file
+    assert (s.damaged, s.computed) == (4, 4)
+    m = manifest(tmp_path)
+    assert m["clean_file"].str.endswith(".clean.parquet").all()
+    runs = dict((r.name, r) for _, r in parse_sweep(sweep_dict()).runs())
+    clean, measured = datasets.load(tmp_path, clean=True), datasets.load(tmp_path)
+    for rid, frame in clean.items():
+        truth = fake_simulate(runs[rid])
+        np.testing.assert_array_equal(frame["acc_carbody_z_b1l"].to_numpy(),
+                                      truth["acc_carbody_z_b1l"].astype(np.float32))
+        assert not np.allclose(frame["acc_carbody_z_b1l"], measured[rid]["acc_carbody_z_b1l"])
+    path = tmp_path / m["clean_file"].iloc[0]
+    path.write_bytes(path.read_bytes()[:100])
+    again = build(tmp_path)                       # kept from now on, without asking again
+    assert (again.damaged, again.computed, again.skipped) == (1, 1, 3)
+    assert "**are kept**" in (tmp_path / "README.md").read_text()
+    with pytest.raises(Exception, match="keep-clean"):
+        other = tmp_path / "other"
+        build(other)
+        datasets.load(other, clean=True)
+
+
 def test_half_written_temporary_files_are_never_taken_for_runs(tmp_path):
     build(tmp_path)
     m = manifest(tmp_path)

@@ -23,6 +23,8 @@ def register(sub) -> None:
                         "worker can write to")
     p.add_argument("--retry-failed", action="store_true",
                    help="compute runs that failed in an earlier build again")
+    p.add_argument("--keep-clean", action="store_true",
+                   help="also keep the truth model's clean signals (runs/<id>.clean.parquet)")
     p.add_argument("--simulate", metavar="MODULE:FUNCTION", default="forward:simulate",
                    help="truth model: a function run -> Signals (default forward:simulate)")
     bar = p.add_mutually_exclusive_group()
@@ -46,7 +48,8 @@ def run(args) -> int:
     try:
         summary = datasets.build(args.sweep, args.out, workers=args.workers,
                                  scheduler=args.scheduler, simulate=args.simulate,
-                                 retry_failed=args.retry_failed, progress=args.progress)
+                                 retry_failed=args.retry_failed, keep_clean=args.keep_clean,
+                                 progress=args.progress)
     except KeyboardInterrupt as exc:
         if getattr(exc, "summary", None) is not None:
             print(exc.summary.line(name), flush=True)

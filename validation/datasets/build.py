@@ -106,7 +106,7 @@ def preflight(sweep: SweepConfig) -> list:
 
 def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int | None = None,
           scheduler: str | None = None, simulate: str | Callable = DEFAULT_SIMULATE,
-          retry_failed: bool = False, progress: bool | None = None,
+          retry_failed: bool = False, keep_clean: bool = False, progress: bool | None = None,
           on_result: Callable[[dict], None] | None = None) -> BuildSummary:
     """Compute every run of ``sweep`` that ``folder`` does not hold yet.
 
@@ -120,6 +120,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         With more than one worker it must be a ``module:function`` string or a module-level
         function, so that workers can import it.
     retry_failed : bool  Compute failed runs again (by default a failure is an outcome)
+    keep_clean : bool  Also keep the truth model's clean signals (``runs/<id>.clean.parquet``);
+        finished runs without one are computed again
     progress : bool  Progress bar; default: only on a terminal
 
     Returns
@@ -143,8 +145,9 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
 
     folder.mkdir(parents=True, exist_ok=True)
     with _lock(folder):
-        meta = _dataset_meta(sweep, s_hash, len(pairs))
         old_rows, old_meta = _existing(folder)
+        keep_clean = keep_clean or bool(old_meta.get("keep_clean"))   # once kept, always kept
+        meta = dict(_dataset_meta(sweep, s_hash, len(pairs)), keep_clean=keep_clean)
         if old_meta and old_meta.get("sweep_hash") != s_hash:
             raise DatasetError(
                 f"{folder} holds the dataset of another sweep ({old_meta.get('sweep_name')!r}, "
@@ -166,7 +169,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
             row = mf.empty_row(i, rid, chash)
             row.update({mf.AXIS_PREFIX + k: mf.axis_value(v) for k, v in pt.items()})
             prev = old_rows.get(rid)
-            state = _state_of(folder, prev, chash, rid, retry_failed)
+            state = _state_of(folder, prev, chash, rid, retry_failed, keep_clean)
             if state[0] in ("skipped", "adopted"):
                 row.update({k: v for k, v in state[1].items() if k in mf.COLUMNS})
                 setattr(summary, state[0], getattr(summary, state[0]) + 1)
@@ -179,7 +182,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                     journal.write(event="damaged", run=rid, reason=state[1])
                     log.warning("%s: %s: computing it again", rid, state[1])
                 jobs.append(Job(i, rid, run, dict(pt), str(folder.resolve()), session,
-                                sweep.name, sweep.seed, simulate))
+                                sweep.name, sweep.seed, simulate, keep_clean))
             rows.append(row)
 
         last_flush = [0.0]
@@ -196,7 +199,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
 
         unflushed = [0]
         flush()
-        readme.write(folder, sweep, meta, axis_keys)
+        readme.write(folder, sweep, meta, axis_keys, keep_clean)
         bar = engine.progress_bar(len(jobs), f"{sweep.name}", progress)
         try:
             preload = [simulate.partition(":")[0]] if isinstance(simulate, str) else []
@@ -238,17 +241,18 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     return summary
 
 
-def _state_of(folder: Path, prev: dict | None, chash: str, rid: str, retry_failed: bool):
+def _state_of(folder: Path, prev: dict | None, chash: str, rid: str, retry_failed: bool,
+              keep_clean: bool = False):
     """("skipped", row) | ("adopted", record) | ("damaged", reason) | ("todo", None)."""
     if prev is not None and prev.get("config_hash") == chash:
         if prev.get("status") == "ok":
-            ok, why = mf.file_is_intact(folder, prev)
+            ok, why = mf.file_is_intact(folder, prev, keep_clean)
             if ok:
                 return "skipped", prev
             return "damaged", why
         if prev.get("status") == "failed" and not retry_failed:
             return "skipped", prev
-    rec = mf.read_outcome(folder, rid, chash)
+    rec = mf.read_outcome(folder, rid, chash, keep_clean)
     if rec is not None and not (rec["status"] == "failed" and retry_failed):
         return "adopted", rec
     return "todo", None

@@ -85,7 +85,7 @@ def _select(df: pd.DataFrame, split: str | None) -> pd.DataFrame:
 
 def load(folder: str | Path, split: str | None = None, *, columns: Iterable[str] | None = None,
          fractions: Sequence[float] = DEFAULT_FRACTIONS, group_by: str | None = None,
-         ) -> dict[str, pd.DataFrame]:
+         clean: bool = False) -> dict[str, pd.DataFrame]:
     """Finished runs of a dataset as pandas frames, in sweep order.
 
     Parameters
@@ -94,6 +94,8 @@ def load(folder: str | Path, split: str | None = None, *, columns: Iterable[str]
     split : ``"train"``, ``"val"``, ``"test"`` or None (all finished runs)
     columns : names, optional  Channels to keep (``time`` is always kept)
     fractions, group_by : as in :func:`read_manifest`
+    clean : bool  Read the clean signals (truth model, no sensor model) instead of the measured
+        ones; needs a dataset built with ``keep_clean``
 
     Returns
     -------
@@ -104,7 +106,10 @@ def load(folder: str | Path, split: str | None = None, *, columns: Iterable[str]
     df = _select(read_manifest(folder, fractions, group_by), split)
     out: dict[str, pd.DataFrame] = {}
     for row in df.to_dict("records"):
-        sig = Signals.read(folder / row["file"])
+        if clean and not (isinstance(row.get("clean_file"), str) and row["clean_file"]):
+            raise WagonInverseError(f"{row['run_id']}: no clean file (build the dataset with "
+                                    "--keep-clean)")
+        sig = Signals.read(folder / row["clean_file" if clean else "file"])
         if columns is not None:
             sig = sig.select(columns)
         frame = sig.data

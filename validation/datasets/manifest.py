@@ -40,6 +40,10 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "file": ("string", "run file, relative to the dataset folder"),
     "size_bytes": ("Int64", "size of the run file [bytes]"),
     "sha256": ("string", "sha256 checksum of the run file (hex)"),
+    "clean_file": ("string", "with --keep-clean: the truth model's clean signals (all columns "
+                   "at the simulated rate, no sensor model)"),
+    "clean_size_bytes": ("Int64", "size of the clean file [bytes]"),
+    "clean_sha256": ("string", "sha256 checksum of the clean file (hex)"),
     "speed_kmh": ("float64", "wagon speed [km/h]"),
     "load": ("string", "load state: loaded | empty"),
     "track_kind": ("string", "case1 | case2 | fra | file"),
@@ -138,23 +142,35 @@ def sha256_file(path: Path) -> tuple[str, int]:
     return h.hexdigest(), size
 
 
-def file_is_intact(folder: Path, row: dict[str, Any]) -> tuple[bool, str]:
-    """Whether a finished run's file is present with the manifest's size and checksum."""
-    if not row.get("file"):
+def file_is_intact(folder: Path, row: dict[str, Any], keep_clean: bool = False
+                   ) -> tuple[bool, str]:
+    """Whether a finished run's file (and, if wanted, its clean file) is present with the
+    manifest's size and checksum."""
+    ok, why = _intact(folder, row.get("file"), row.get("size_bytes"), row.get("sha256"))
+    if ok and keep_clean:
+        ok, why = _intact(folder, row.get("clean_file"), row.get("clean_size_bytes"),
+                          row.get("clean_sha256"))
+        why = why and f"clean file: {why}"
+    return ok, why
+
+
+def _intact(folder: Path, file: str | None, size_bytes, sha256: str | None) -> tuple[bool, str]:
+    if not file:
         return False, "no file recorded"
-    path = folder / row["file"]
+    path = folder / file
     if not path.is_file():
         return False, "file missing"
     size = path.stat().st_size
-    if row.get("size_bytes") is not None and size != int(row["size_bytes"]):
-        return False, f"size {size} bytes, manifest says {int(row['size_bytes'])}"
+    if size_bytes is not None and size != int(size_bytes):
+        return False, f"size {size} bytes, manifest says {int(size_bytes)}"
     digest, _ = sha256_file(path)
-    if digest != row.get("sha256"):
+    if digest != sha256:
         return False, "checksum mismatch"
     return True, ""
 
 
-def read_outcome(folder: Path, run_id: str, config_hash: str) -> dict[str, Any] | None:
+def read_outcome(folder: Path, run_id: str, config_hash: str, keep_clean: bool = False
+                 ) -> dict[str, Any] | None:
     """The record a worker left for ``run_id`` (file metadata or failure note), if it is whole,
     readable and of this configuration; ``None`` otherwise."""
     runs = folder / RUNS_DIR
@@ -172,7 +188,10 @@ def read_outcome(folder: Path, run_id: str, config_hash: str) -> dict[str, Any] 
         if rec and rec.get("config_hash") == config_hash and rec.get("status") == "ok":
             digest, size = sha256_file(data)
             rec = dict(rec, sha256=digest, size_bytes=size)
-            candidates.append(rec)
+            if not keep_clean or _intact(folder, rec.get("clean_file"),
+                                         rec.get("clean_size_bytes"),
+                                         rec.get("clean_sha256"))[0]:
+                candidates.append(rec)
     failed = runs / f"{run_id}.failed.json"
     if failed.is_file():
         try:

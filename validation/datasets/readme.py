@@ -10,12 +10,20 @@ from . import manifest as mf
 from .loading import DEFAULT_FRACTIONS
 
 
-def render(sweep: SweepConfig, meta: dict[str, Any], axis_keys: list[str]) -> str:
+def render(sweep: SweepConfig, meta: dict[str, Any], axis_keys: list[str],
+           keep_clean: bool = False) -> str:
     axes = "\n".join(f"| `{k}` | {', '.join(f'`{mf.axis_value(v)}`' for v in sweep.axes[k])} |"
                      for k in axis_keys) or "| (none) | one run |"
     cols = "\n".join(f"| `{c}` | {dtype.lower()} | {text} |"
                      for c, (dtype, text) in mf.COLUMNS.items())
     tr, va, te = DEFAULT_FRACTIONS
+    clean_text = (
+        "The clean accelerations **are kept** in this dataset (it was built with "
+        "`--keep-clean`): `runs/<run_id>.clean.parquet`, listed in the manifest's `clean_*` "
+        "columns; read them with `datasets.load(folder, clean=True)`." if keep_clean else
+        "The clean accelerations are **not kept** (build with `--keep-clean` to keep them): they "
+        "are reproducible exactly from the run's configuration with\n  "
+        "`forward.simulate(RunConfig.model_validate(meta[\"config\"]))`.")
     return f"""# Dataset `{meta['sweep_name']}`
 
 Synthetic measurements of the three-piece-bogie freight wagon: accelerations as the sensors would
@@ -43,6 +51,7 @@ can be reproduced on its own from its configuration.
 | file | content |
 |---|---|
 | `runs/<run_id>.parquet` | one run: a table, one row per sample |
+| `runs/<run_id>.clean.parquet` | with `--keep-clean` only: the truth model's output for the run, unchanged (clean accelerations, all columns, simulated rate) |
 | `runs/<run_id>.failed.json` | a run that failed: its error and traceback (no data file) |
 | `manifest.parquet` | one row per run (below); its key-value metadata `wagon_inverse_dataset` holds the sweep name, seed, hash and base configuration |
 | `log.jsonl` | every event of every build: start, computed, failed, adopted, damaged, end |
@@ -54,8 +63,7 @@ can be reproduced on its own from its configuration.
   (float64, uniform), `acc_*` [m/s²], `force_*` [N], `track_z_*` [m]; signals are float32.
 - `acc_*` are the **measured** accelerations: the run's sensor model (white noise, bias, drift,
   quantisation, resampling to `sensors.sample_rate_hz`) applied to the truth model's kinematic
-  accelerations. The clean accelerations are **not kept**: they are reproducible exactly from the
-  run's configuration with `forward.simulate(RunConfig.model_validate(meta["config"]))`.
+  accelerations. {clean_text}
 - `force_*` and `track_z_*` are the **true** values, noise-free, resampled to the sensor rate
   like the accelerations so that the table has one time base. `force_wr_z_*` is the wheel load
   Q (N, ≥ 0), `force_ss_z_*` the spring-nest force, gravity included, compression positive.
@@ -101,6 +109,7 @@ retried unless `--retry-failed` is given.
 """
 
 
-def write(folder: Path, sweep: SweepConfig, meta: dict[str, Any], axis_keys: list[str]) -> None:
-    text = render(sweep, meta, axis_keys).replace("{folder}", str(folder))
+def write(folder: Path, sweep: SweepConfig, meta: dict[str, Any], axis_keys: list[str],
+          keep_clean: bool = False) -> None:
+    text = render(sweep, meta, axis_keys, keep_clean).replace("{folder}", str(folder))
     mf.atomic_write(folder / "README.md", text.encode())

@@ -39,6 +39,7 @@ class Job:
     sweep_name: str
     sweep_seed: int
     simulate: str = DEFAULT_SIMULATE   # "module:function"
+    keep_clean: bool = False           # also write the truth model's clean signals
 
 
 def resolve_simulate(spec: str | Callable) -> Callable:
@@ -95,6 +96,7 @@ def compute_run(job: Job) -> dict[str, Any]:
     folder = Path(job.folder)
     runs_dir = folder / mf.RUNS_DIR
     data_path = runs_dir / f"{job.run_id}.parquet"
+    clean_path = runs_dir / f"{job.run_id}.clean.parquet"
     failed_path = runs_dir / f"{job.run_id}.failed.json"
     rec: dict[str, Any] = dict(
         run_index=job.run_index, run_id=job.run_id, config_hash=job.run.config_hash(),
@@ -119,6 +121,14 @@ def compute_run(job: Job) -> dict[str, Any]:
             sweep={"name": job.sweep_name, "seed": job.sweep_seed, "axes": job.axes},
             code_version=code_version(), measured=True,
             dataset_record={k: v for k, v in rec.items() if k not in ("sha256", "size_bytes")})
+        if job.keep_clean:   # written first: the measured file is what marks a run done
+            clean.meta = dict(clean.meta, run_id=job.run_id, config_hash=rec["config_hash"],
+                              measured=False)
+            clean.write(clean_path, float32=True)
+            rec["clean_file"] = f"{mf.RUNS_DIR}/{clean_path.name}"
+            rec["clean_sha256"], rec["clean_size_bytes"] = mf.sha256_file(clean_path)
+            measured.meta["dataset_record"].update(
+                {k: rec[k] for k in ("clean_file", "clean_sha256", "clean_size_bytes")})
         measured.write(data_path, float32=True)
         rec["sha256"], rec["size_bytes"] = mf.sha256_file(data_path)
         failed_path.unlink(missing_ok=True)  # an earlier failure of this run is superseded
@@ -128,6 +138,7 @@ def compute_run(job: Job) -> dict[str, Any]:
                    traceback=traceback.format_exc(limit=8))
         mf.atomic_write(failed_path, json.dumps(rec, indent=1, default=str).encode())
         data_path.unlink(missing_ok=True)  # a damaged earlier file must not be taken for this run
+        clean_path.unlink(missing_ok=True)
         rec.pop("traceback")
     return rec
 
