@@ -342,15 +342,15 @@ def cli(*args, env=None, simulate=FAKE, **kw):
     ({"sweep": {"seed": -1}}, "seed"),
     ({"axes": {"speed_kmh": 40.0}}, "axes.speed_kmh"),
 ])
-def test_bad_sweep_file_names_the_field_and_writes_nothing(tmp_path, change, field):
+def test_bad_sweep_file_names_the_field_and_writes_nothing(tmp_path, capsys, change, field):
     data = sweep_dict()
     for k, v in change.items():
         data[k] = {**data[k], **v} if k != "axes" else v
     path = write_sweep(tmp_path / "bad.toml", data)
-    p = cli(path, "--out", tmp_path / "out")
-    out, err = p.communicate(timeout=60)
-    assert p.returncode == 2, err
-    assert field in err, err
+    rc = cli_main(["dataset", str(path), "--out", str(tmp_path / "out"), "--simulate", FAKE])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert field in err and "ScenarioError" in err, err
     assert not (tmp_path / "out").exists()
 
 
@@ -504,9 +504,21 @@ def test_cli_sends_the_runs_to_a_dask_scheduler(tmp_path):
         pd.testing.assert_frame_equal(a[rid], b[rid])
 
 
-def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
+    import dask
+
     path = write_sweep(tmp_path / "s.toml", sweep_dict())
-    p = cli(path, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1",
-            env={"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
-    out, err = p.communicate(timeout=120)
-    assert p.returncode == 2 and "cannot connect to a Dask scheduler" in err, err
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        rc = cli_main(["dataset", str(path), "--out", str(tmp_path / "out"), "--simulate", FAKE,
+                       "--scheduler", "tcp://127.0.0.1:1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "cannot connect to a Dask scheduler" in err, err
+
+
+def test_bad_sweep_exit_status_of_the_command(tmp_path):
+    data = sweep_dict()
+    data["axes"]["wagon.load"] = ["loaded", "half"]
+    p = cli(write_sweep(tmp_path / "bad.toml", data), "--out", tmp_path / "out")
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and "wagon.load" in err and "'half'" in err, err
+    assert not (tmp_path / "out").exists()
