@@ -63,8 +63,12 @@ class ModelDetail:
     wedge_sticking_stiffness: float = 5.0e7
     """Tangential stiffness of a sticking wedge (bristle model) [N/m]; assumed: 24 kN break-out
     after about 0.5 mm, the order of the column-face contact compliance."""
-    wedge_sticking_damping: float = 2.0e4
-    """Damping of the sticking bristle [N s/m]; assumed."""
+    wedge_sticking_damping: float = 5.0e4
+    """Damping of the sticking bristle [N s/m]; assumed: about 2 % of critical for the loaded
+    car body on four locked nests (about 10 Hz). With 2e4 (1 %) the locked body rang at 10 Hz
+    for seconds after the dip; with 1e5 the damping force, which vanishes when the wedge
+    breaks away, gave a sideframe a 90 m/s² one-sample kick in Case 2. Wheel-load peaks moved
+    by under 0.6 kN over that range."""
     wedges_per_side: int = 2
     """Friction wedges per spring nest (Barber S-2: 2)."""
 
@@ -81,13 +85,13 @@ class ModelDetail:
     """Adapter yaw in the pedestal jaws [N m/rad]; assumed small (the wheelset's yaw against the
     bogie comes from the longitudinal springs of the two axleboxes)."""
     primary_spin_stiffness: float = 1.0e3
-    """Spin of the wheelset against the sideframe [N m/rad]; a tiny value so that the static
-    problem is regular (the bearing turns freely; creep governs the spin)."""
+    """Pitch of the sideframe against the axle bearing [N m/rad]; tiny (the bearing turns
+    freely; the wheelset's own spin perturbation is constrained, it rolls at V/r0)."""
     primary_rotational_damping: float = 1.0e3
     """Rotational damping per axlebox [N m s/rad]; assumed."""
 
     # --- wheel-rail ------------------------------------------------------------------------
-    creep_force_floor: float = 1.0
+    creep_force_floor: float = 1e-6
     """Added to mu_k N when forming the Johnson-Vermeulen ratio [N], so that an unloaded wheel
     (N = 0) gives creep force 0 and never 0/0."""
     include_normal_force_tilt: bool = True
@@ -98,10 +102,18 @@ class ModelDetail:
     spectral_radius: float = 0.8
     """Generalized-alpha spectral radius at infinite frequency; damps the contact's numerical
     high-frequency response."""
-    newton_absolute_tolerance: float = 1e-5
-    """Newton residual tolerance (exudyn-notes §5: 1e-10 stagnates at the noise floor)."""
-    newton_relative_tolerance: float = 1e-8
+    newton_absolute_tolerance: float = 1e-1
+    """Newton residual tolerance [N]. Exudyn-notes §5: 1e-10 stagnates at the noise floor. With
+    this value and ``newton_relative_tolerance`` = 1e-4, Case 1 takes 1.08 Newton iterations per
+    step, and wheel loads differ by at most 31 N (0.02 % of Q0) from a 1e-5 / 1e-10 run, which
+    takes 3.1 iterations per step and 50 % more time."""
+    newton_relative_tolerance: float = 1e-4
     newton_max_iterations: int = 25
+    discontinuous_tolerance: float = 1e-3
+    """Tolerance of the post-Newton (stick/slip switching) iteration of the friction wedges.
+    Exudyn's default (1) accepts steps with an unresolved switch, which showed as single-sample
+    sideframe acceleration spikes of 90 m/s²; at 1e-2 and below the results no longer change."""
+    discontinuous_max_iterations: int = 10
     divergence_displacement: float = 0.5
     """A body displaced more than this from its static position means the run diverged [m]."""
 

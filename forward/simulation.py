@@ -44,15 +44,20 @@ def _settings(detail: ModelDetail, step: float, duration: float, write_period: f
     ss.solution.sensors.writePeriod = write_period
     ss.timeIntegration.endTime = duration
     ss.timeIntegration.numberOfSteps = max(1, int(round(duration / step)))
-    ss.timeIntegration.adaptiveStep = False
+    # fixed step h; only if Newton fails (a wheel landing after a lift, a primary closing) is
+    # the step cut and regrown, so the results stay on the h-grid except around such events
+    ss.timeIntegration.adaptiveStep = True
+    ss.timeIntegration.minimumStepSize = step * 1e-3
     ss.timeIntegration.verboseMode = 0
     ss.timeIntegration.generalizedAlpha.spectralRadius = detail.spectral_radius
     ss.timeIntegration.newton.absoluteTolerance = detail.newton_absolute_tolerance
     ss.timeIntegration.newton.relativeTolerance = detail.newton_relative_tolerance
     ss.timeIntegration.newton.maxIterations = detail.newton_max_iterations
+    ss.timeIntegration.discontinuous.iterationTolerance = detail.discontinuous_tolerance
+    ss.timeIntegration.discontinuous.maxIterations = detail.discontinuous_max_iterations
     ss.staticSolver.verboseMode = 0
-    ss.displayStatistics = False
-    ss.displayComputationTime = False
+    ss.show.statistics = False
+    ss.show.computationTime = False
     return ss
 
 
@@ -64,6 +69,9 @@ def static_state(model: WagonModel) -> None:
     mbs = model.mbs
     for var in model.rail_height_vars.values():
         var.SetValue(0.0)
+    for pair in model.rail_lateral_vars.values():
+        for var in pair:
+            var.SetValue(0.0)
     for pos in model.wedge_data_nodes:
         mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", False)
     ss = _settings(model.detail, 1e-3, 1.0, 1e-3)
@@ -92,65 +100,126 @@ def static_state(model: WagonModel) -> None:
 
 class _PreStep:
     """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; divergence
-    watch; progress."""
+    watch; progress. Kept lean: it runs in Python at every step."""
 
     def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None):
-        import exudyn as exu
-
-        self.model, self.step, self.bar = model, step, bar
-        wagon = model.wagon
+        self.model, self.step, self.bar, self.track = model, step, bar, track
+        wagon, mbs = model.wagon, model.mbs
         n = int(round(duration / step)) + 3
         t = np.arange(n) * step
         self.vars = []
         rows = []
+        # rail heights under each wheel on the step grid
         for pos, j, sg in model.wheels:
             left, right = track.heights(model.speed * t + wagon.axle_x[j])
             rows.append(left if sg > 0 else right)
             self.vars.append(model.rail_height_vars[pos])
+        # alignment (lateral rail position, same for both rails) and its rate under each axle
+        for j in range(4):
+            y = np.asarray(track.alignment(model.speed * t + wagon.axle_x[j]), float)
+            rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
+            self.vars += list(model.rail_lateral_vars[j])
         self.heights = np.asarray(rows, float)
-        self.nest_elements = [model.elements[f"spring_nest_{p}"] for p, _, _ in model.nests]
+        # steps at which some rail input differs from the step before (level track: none)
+        self.changes = np.ones(n, bool)
+        self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
-        self.OV_d = exu.OutputVariableType.DisplacementLocal
-        self.OV_v = exu.OutputVariableType.VelocityLocal
+        self.last_level = np.full(len(self.wedge_elements), np.nan)
+        self.nest_map = _nest_displacement_map(model)
+        self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
         self.failed: str | None = None
         self.last_t = 0.0
         self.k_last_bar = 0
+        self.k_checked = -1
+
+    def _heights_at(self, t: float) -> np.ndarray:
+        """Rail inputs at an off-grid time (a cut step): interpolated in the step table."""
+        x = t / self.step
+        k = min(max(int(x), 0), self.heights.shape[1] - 2)
+        a = x - k
+        return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
+
+    def _set_wedges(self, mbs, levels) -> None:
+        last = self.last_level
+        for i, f in enumerate(levels):
+            if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
+                mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
+                last[i] = f
 
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
             k = self.heights.shape[1] - 1
-        col = self.heights[:, k]
-        for var, z in zip(self.vars, col):
-            var.SetValue(float(z))
-        if self.variable:
-            for nest, wedge in zip(self.nest_elements, self.wedge_elements):
-                c = self.c0 - mbs.GetObjectOutput(nest, self.OV_d)[2]
-                mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.mu_k * max(c, 0.0))
+        on_grid = abs(t - k * self.step) < 1e-9 * self.step + 1e-12
+        if not on_grid:        # a cut step: off the precomputed grid
+            for var, z in zip(self.vars, self._heights_at(t)):
+                var.SetValue(float(z))
+            self.k_rails = -1
+        elif self.changes[k] or getattr(self, "k_rails", -1) != k - 1:
+            for var, z in zip(self.vars, self.heights[:, k]):
+                var.SetValue(float(z))
+            self.k_rails = k
         else:
-            for nest, wedge in zip(self.nest_elements, self.wedge_elements):
-                vz = mbs.GetObjectOutput(nest, self.OV_v)[2]
-                if vz < -1e-4:
-                    mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[0])
-                elif vz > 1e-4:
-                    mbs.SetObjectParameter(wedge, "dynamicFrictionForce", self.levels[1])
-        if k % 20 == 0:
-            q = mbs.systemData.GetODE2Coordinates()
+            self.k_rails = k
+        sd = mbs.systemData
+        q = sd.GetODE2Coordinates()
+        if self.variable:
+            c = self.c0 - self.nest_map @ q
+            self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
+        else:
+            vz = self.nest_map @ sd.GetODE2Coordinates_t()
+            lv = [self.levels[0] if v < -1e-4 else self.levels[1] if v > 1e-4 else last
+                  for v, last in zip(vz, self.last_level)]
+            self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
+        if k % 20 == 0 and k != self.k_checked:
+            self.k_checked = k
             big = np.max(np.abs(q)) if len(q) else 0.0
             if not np.isfinite(big) or big > self.limit:
-                self.failed = (f"the model diverged at t = {self.last_t:.4f} s (a body moved "
-                               f"{big:.3g} m from its static position)")
+                i = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
+                body, coord = self.coordinate_names[i]
+                self.failed = (f"the model diverged at t = {self.last_t:.4f} s ({body} "
+                               f"{coord} = {q[i]:.3g} from its static position, limit "
+                               f"{self.limit:g})")
                 return False
             if self.bar is not None and k - self.k_last_bar >= 200:
                 self.bar.update(k - self.k_last_bar)
                 self.k_last_bar = k
         self.last_t = t
         return True
+
+
+def _coordinate_names(model: WagonModel) -> list[tuple[str, str]]:
+    names = [("?", "?")] * len(model.mbs.systemData.GetODE2Coordinates())
+    for body, o in model.bodies.items():
+        if body == "ground":
+            continue
+        for i, c in zip(model.mbs.systemData.GetObjectLTGODE2(o),
+                        ("x [m]", "y [m]", "z [m]", "roll [rad]", "pitch [rad]", "yaw [rad]")):
+            names[i] = (body, c)
+    return names
+
+
+def _nest_displacement_map(model: WagonModel) -> np.ndarray:
+    """Rows a_i with a_i · q = vertical displacement of the bolster over the sideframe at nest i
+    (small rotations, Tait-Bryan angles as rotation vector): the wedges' friction level needs it
+    at every step, and one matrix product is cheaper than four element outputs."""
+    mbs, wagon = model.mbs, model.wagon
+    n = len(mbs.systemData.GetODE2Coordinates())
+    A = np.zeros((len(model.nests), n))
+    for r, (pos, i, sg) in enumerate(model.nests):
+        p = np.array([wagon.bogie_x[i], sg * wagon.sideframe_y, wagon.sideframe.z])
+        for name, sign in ((f"bolster{i + 1}", 1.0), (f"sideframe{i + 1}{pos[-1]}", -1.0)):
+            idx = mbs.systemData.GetObjectLTGODE2(model.bodies[name])
+            d = p - np.asarray(mbs.GetNode(model.nodes[name])["referenceCoordinates"][:3])
+            A[r, idx[2]] += sign
+            A[r, idx[3]] += sign * d[1]       # roll about x lifts +y
+            A[r, idx[4]] -= sign * d[0]       # pitch about y lowers +x
+    return A
 
 
 def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) -> Signals:
@@ -160,22 +229,31 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     ----------
     run : scenarios.runs.RunConfig  Wagon, load, track, speed [km/h], duration, output rate
         [Hz], solver step [s]
-    progress : bool  Show a tqdm bar of simulated time (for terminals)
+    progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
+        ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
     detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
 
     Returns
     -------
     Signals  ``time`` [s] at ``run.output_rate_hz`` and every channel of ``channels.md``
         (accelerations without gravity [m/s²], forces [N] compression / wheel load positive,
-        rail heights [m]); metadata as listed in ``forward/README`` (scenario, speed_kmh, load,
-        seed, sample_rate_hz, step_s, wagon, config, config_hash, code_version, track_kind,
-        static_wheel_load_N).
+        rail heights [m]); metadata (see ``forward/README.md``): scenario, speed_kmh, load, seed,
+        sample_rate_hz, step_s, duration_s, wagon, config, config_hash, code_version,
+        track_kind, static_wheel_load_N, model_detail, wall_time_s, forward_model,
+        exudyn_version.
 
     Raises
     ------
     SimulationError  If the static solve or the time integration fails or diverges; the
         message names the simulated time.
     """
+    return simulate_model(run, progress=progress, detail=detail)[1]
+
+
+def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
+                   ) -> tuple[WagonModel, Signals]:
+    """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
+    element outputs such as the wedge friction force, for checks of single elements)."""
     import exudyn as exu
 
     detail = detail or ModelDetail()
@@ -190,16 +268,24 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     t0 = _time.perf_counter()
     model = build_model(wagon, run.speed, detail, write_period)
     static_state(model)
-    bar = None
-    if progress:
+    bar, own_bar = None, False
+    if hasattr(progress, "update"):
+        bar = progress                      # a bar made by the caller (the CLI)
+    elif progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}", unit="step",
-                   dynamic_ncols=True, file=sys.stderr)
+        bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
+                            unit="step", dynamic_ncols=True, file=sys.stderr), True
     pre = _PreStep(model, track, step, duration, bar)
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
+    # Exudyn prints notes (memory allocations, solver-failure banners) to stdout; keep the
+    # console of a CLI or a sweep clean unless debugging. Failures are raised below instead.
+    quiet = not log.isEnabledFor(logging.DEBUG)
+    console = exu.config.printToConsole
+    if quiet:
+        exu.config.printToConsole = False
     try:
         ok = model.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
         if not ok:
@@ -207,7 +293,9 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     except Exception as exc:
         error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[-1] if str(exc) else ''}"
     finally:
-        if bar is not None:
+        if quiet:
+            exu.config.printToConsole = console
+        if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()
     if pre.failed:
@@ -233,7 +321,7 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
         "exudyn_version": exu.__version__,
     }
     log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
-    return Signals(data, meta)
+    return model, Signals(data, meta)
 
 
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
@@ -251,7 +339,7 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     for pos, j, sg in model.wheels:
         cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
     for pos, i, sg in model.nests:
-        # the bolster receives -r from the nest and +F from the wedges' coordinate connector
+        # the bolster receives -r from the nest and -F from the wedges' coordinate connector
         cols[f"force_ss_z_{pos}"] = -S[f"nest_{pos}"][:, 3] + WEDGE_SIGN * S[f"wedge_{pos}"][:, 1]
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
@@ -277,6 +365,15 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     return df[order]
 
 
-WEDGE_SIGN = 1.0
-"""Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster
-(checked by ``tests/test_forward_elements.py``)."""
+WEDGE_SIGN = -1.0
+"""Sign that turns the wedge connector's ``Force`` output into the upward force on the bolster:
+the output has the sign of the relative velocity (bolster up = +), and the bolster receives its
+negative (checked by ``tests/test_forward_runs.py``)."""
+
+WEDGE_LEVEL_TOLERANCE = 5e-3
+"""Relative change of a wedge's friction level below which the element is not updated.
+
+Every ``SetObjectParameter`` during the run perturbs the integration a little (measured on Case
+1: updating all four wedges at every step moved wheel loads by up to 1.3 kN and raised the RMS
+difference to a run at h/4 from 1.5 % to 4.1 %; at h/4 the update rate hardly matters). So the
+level is set only when it has moved by 0.5 % (about 120 N of a 24 kN friction force)."""
