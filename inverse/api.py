@@ -3,18 +3,18 @@ to predicted SS, PS and WR forces on the input's time base.
 
 Methods (see each module for the physics):
 
-========================  =====================================  ===============================
-method                    SS forces                              PS and WR forces
-========================  =====================================  ===============================
-``full2d`` (paper)        Kelvin–Voigt from double integration,  28-DoF sideframe + wheelset
-                          viscous wedge c_eq                     model, Zhai (or Newmark)
-``simplified`` (paper)    eq. (13) from the car-body acc. alone  3-DoF vertical chains (Fig. 8)
-``rigidbody`` (ours)      Newton–Euler of the rigid car body;    28-DoF model as ``full2d``
-                          warp from Kelvin–Voigt, Coulomb wedge
-``equilibrium`` (ours)    as ``rigidbody``                       sideframe and wheelset
-                                                                 Newton–Euler with the axlebox
-                                                                 accelerations, no integration
-========================  =====================================  ===============================
+- ``full2d`` (the paper): SS forces by Kelvin–Voigt from the double-integrated car-body and
+  sideframe accelerations with an equivalent viscous wedge c_eq (:mod:`inverse.secondary`);
+  PS and WR forces from the 28-DoF sideframe + wheelset model, Zhai or Newmark
+  (:mod:`inverse.bogie`).
+- ``simplified`` (the paper): SS forces by eq. (13) from the car-body accelerations alone; PS
+  and WR forces from 3-DoF vertical chains (:mod:`inverse.simplified`).
+- ``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
+  integration; the warp from the rails' twist); PS and WR forces from the 28-DoF model.
+- ``equilibrium`` (ours): SS forces as ``rigidbody`` (the warp from the integrated axlebox
+  accelerations); PS and WR forces by Newton–Euler of the sideframes and wheelsets with the
+  measured sideframe and axlebox accelerations (no time stepping, no track needed,
+  :mod:`inverse.equilibrium`).
 
 Everything is checked before any work: the method and options, the speed, the time base and its
 rate, every column the method needs (missing or non-finite columns are named).
@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
@@ -35,7 +36,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import bogie, equilibrium, secondary, simplified
-from .integration import LONGEST_WAVELENGTH_M, drift_cutoff_hz
+from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
 log = logging.getLogger(__name__)
 
@@ -70,7 +71,15 @@ OPTIONS = {
     "scheme": ("newmark", "double-integration scheme: 'newmark' or 'zhai'"),
     "eq13_static": ("paper", "simplified: static part of eq. (13), 'paper' or 'nominal'"),
     "creep": (True, "include creep forces in the 28-DoF model"),
+    "detrend": (True, "rigidbody/equilibrium/simplified: take the straight line fitted to the "
+                      "record off the car-body accelerations (accelerometer bias and drift)"),
+    "lowpass_hz": (None, "zero-phase low-pass of every acceleration before use [Hz] (noisy data)"),
     "lateral": (True, "use the lateral accelerations when all of them are present"),
+    "sensor_height_m": (secondary.CARBODY_SENSOR_HEIGHT_M,
+                        "rigidbody/equilibrium: car-body accelerometer height above rail [m]"),
+    "bolster_compliance": (True, "rigidbody/equilibrium: bolster motion on the centre bowl"),
+    "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
+                             "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
 }
 
 
@@ -139,24 +148,49 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
             and opts["longest_wavelength_m"] > 0):
         raise ScenarioError(f"longest_wavelength_m = {opts['longest_wavelength_m']!r}: "
                             "must be > 0")
+    if opts["lowpass_hz"] is not None and not (isinstance(opts["lowpass_hz"], (int, float))
+                                               and opts["lowpass_hz"] > 0):
+        raise ScenarioError(f"lowpass_hz = {opts['lowpass_hz']!r}: must be a number > 0 [Hz]")
     if opts["c_eq"] is not None and not (isinstance(opts["c_eq"], (int, float))
                                          and opts["c_eq"] >= 0):
         raise ScenarioError(f"c_eq = {opts['c_eq']!r}: must be a number >= 0 [N s/m]")
     speed_ms = signals.speed_kmh / 3.6
     dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
     for group in _REQUIRED[method]:
-        signals.require(group)
+        _require(signals, group)
     lateral = False
     if opts["lateral"] and _LATERAL[method]:
         names = [n for g in _LATERAL[method] for n in g]
         if all(n in signals for n in names):
-            signals.require(names)
+            _require(signals, names)
             lateral = True
     return opts, dt, speed_ms, lateral
 
 
+def _require(signals: Signals, names) -> None:
+    """``Signals.require`` (which names the first missing or non-finite column), with a fast path
+    for the common case where everything is there and finite."""
+    names = list(names)
+    if all(n in signals for n in names) and all(np.isfinite(_column(signals, n)).all()
+                                                for n in names):
+        return
+    signals.require(names)
+
+
+_VALUES: dict[int, tuple] = {}
+"""Numeric copy of the table being inverted, for the duration of one ``invert`` call only
+(pandas column access costs more than the simplified model itself)."""
+
+
+def _column(signals: Signals, name: str) -> np.ndarray:
+    cache = _VALUES.get(id(signals))
+    if cache is None or cache[0] is not signals.data or name not in cache[2]:
+        return signals.data[name].to_numpy(dtype=float)
+    return cache[1][:, cache[2][name]]
+
+
 def _matrix(signals: Signals, names) -> np.ndarray:
-    return np.column_stack([signals[n] for n in names])
+    return np.column_stack([_column(signals, n) for n in names])
 
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
@@ -178,6 +212,18 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     -------
     InverseResult
     """
+    if isinstance(signals, Signals):
+        numeric = signals.data.select_dtypes("number")
+        _VALUES[id(signals)] = (signals.data, numeric.to_numpy(dtype=float),
+                                {c: i for i, c in enumerate(numeric.columns)})
+    try:
+        return _invert(signals, method, wagon, options)
+    finally:
+        _VALUES.pop(id(signals), None)
+
+
+def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
+            options: dict) -> InverseResult:
     warnings: list[str] = []
     opts, dt, speed_ms, lateral = check_inputs(signals, method, options)
     wagon = _resolve_wagon(signals, wagon, warnings)
@@ -192,9 +238,27 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         cutoff = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opts["longest_wavelength_m"])
     info["drift"] = opts["drift"]
     info["highpass_cutoff_hz"] = cutoff
-    acc_cz = _matrix(signals, ch.ACC_CARBODY_Z)
-    acc_cy = _matrix(signals, ch.ACC_CARBODY_Y) if lateral else None
-    acc_sy = _matrix(signals, ch.ACC_SIDEFRAME_Y) if lateral else None
+    lp = opts["lowpass_hz"]
+    info["lowpass_hz"] = lp
+    info["carbody_detrend"] = bool(opts["detrend"]) and method != "full2d"
+
+    def acc(names, carbody=False):
+        """Accelerations as the method uses them: low-passed if asked; the car body's also
+        detrended (straight line fitted to the record taken off) where they enter a force
+        directly (rigid body, eq. (13)) and drift control is on, so that an accelerometer bias or
+        slow drift does not become a force error: a kinematic acceleration averages to zero over
+        a record that starts and ends at the same speed, and the static part of the forces comes
+        from gravity."""
+        a = _matrix(signals, names)
+        if lp is not None:
+            a = lowpass(a, dt, lp)
+        if carbody and opts["detrend"] and method != "full2d":
+            a = sps.detrend(a, axis=0, type="linear")
+        return a
+
+    acc_cz = acc(ch.ACC_CARBODY_Z, carbody=True)
+    acc_cy = acc(ch.ACC_CARBODY_Y, carbody=True) if lateral else None
+    acc_sy = acc(ch.ACC_SIDEFRAME_Y) if lateral else None
     cols: dict[str, np.ndarray] = {}
 
     # --- step 1: the nest forces --------------------------------------------------------------
@@ -208,22 +272,38 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
             warnings.append(f"eq. (13) as printed gives a static nest force {f13 / 1e3:.1f} kN, "
                             f"not the static nest load {wagon.static_nest_load / 1e3:.1f} kN "
                             f"({100 * (f13 / wagon.static_nest_load - 1):+.1f} %)")
-    else:
-        damping = opts["ss_damping"] or ("viscous" if method == "full2d" else "coulomb")
-        kv = secondary.kelvin_voigt(acc_cz, _matrix(signals, ch.ACC_SIDEFRAME_Z), dt, wagon,
+    elif method == "full2d":
+        damping = opts["ss_damping"] or "viscous"
+        kv = secondary.kelvin_voigt(acc_cz, acc(ch.ACC_SIDEFRAME_Z), dt, wagon,
                                     cutoff, damping, opts["c_eq"], opts["scheme"], acc_cy, acc_sy)
-        info.update(ss_damping=damping, ss_stiffness_n_m=kv["k"], scheme=opts["scheme"])
+        info.update(ss_model="kelvin_voigt", ss_damping=damping, ss_stiffness_n_m=kv["k"],
+                    scheme=opts["scheme"])
         if damping == "viscous":
             info["wedge_c_eq_n_s_m"] = kv["c_eq"]
-        if method == "full2d":
-            fss_z, fss_y = kv["z"], kv["y"]
-            info["ss_model"] = "kelvin_voigt"
+        fss_z, fss_y = kv["z"], kv["y"]
+    else:
+        if method == "rigidbody":
+            zsf = secondary.sideframe_from_track(_matrix(signals, ch.TRACK_Z))
+            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
+                               "sideframe twist from the rail heights")
         else:
-            rb = secondary.rigid_body(acc_cz, wagon, warp=secondary.warp_of(kv["z"]),
-                                      acc_carbody_y=acc_cy)
-            fss_z = rb["z"]
-            fss_y = rb["y"] if lateral else None
-            info["ss_model"] = "rigid_body (warp from kelvin_voigt)"
+            # the sideframes follow their axleboxes (near-rigid primary): integrate those
+            acc_ab = acc(ch.ACC_AXLEBOX_Z)
+            z_ab = np.column_stack([double_integrate(acc_ab[:, m], dt, cutoff, opts["scheme"])[0]
+                                    for m in range(8)])
+            zsf = secondary.sideframe_from_track(z_ab)
+            info["ss_warp"] = ("nests in series with the bolsters rocking on the centre bowls, "
+                               "sideframe twist from the integrated axlebox accelerations")
+        rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
+                                  sensor_height_m=opts["sensor_height_m"],
+                                  bolster_compliance=bool(opts["bolster_compliance"]),
+                                  sideframe_z=zsf,
+                                  centre_bowl_radius_m=opts["centre_bowl_radius_m"])
+        fss_z = rb["z"]
+        fss_y = rb["y"] if lateral else None
+        info.update(ss_model="rigid_body", ss_stiffness_n_m=secondary.nest_stiffness(wagon),
+                    sensor_height_m=opts["sensor_height_m"],
+                    bolster_compliance=bool(opts["bolster_compliance"]))
     for m, name in enumerate(ch.FORCE_SS_Z):
         cols[name] = fss_z[:, m]
     if fss_y is not None:
@@ -237,8 +317,8 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         info["bogie_model"] = "3-DoF vertical chains (car body M_e, half sideframe, half wheelset)"
         groups = {ch.FORCE_PS_Z: ps, ch.FORCE_WR_Z: wr}
     elif method == "equilibrium":
-        eq = equilibrium.bogie_equilibrium(fss_z, _matrix(signals, ch.ACC_SIDEFRAME_Z),
-                                           _matrix(signals, ch.ACC_AXLEBOX_Z), wagon, fss_y,
+        eq = equilibrium.bogie_equilibrium(fss_z, acc(ch.ACC_SIDEFRAME_Z),
+                                           acc(ch.ACC_AXLEBOX_Z), wagon, fss_y,
                                            acc_sy)
         info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
         groups = {ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
@@ -268,7 +348,9 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     info["wall_s"] = _time.perf_counter() - t0
     for w in warnings:
         log.warning(w)
-    data = pd.DataFrame({"time": signals.time, **cols})
+    names = list(cols)
+    data = pd.DataFrame(np.column_stack([signals.time] + [cols[n] for n in names]),
+                        columns=["time"] + names)
     meta = {k: v for k, v in signals.meta.items()}
     meta.update({"inverse_method": method, "load": wagon.load,
                  "speed_kmh": speed_ms * 3.6,

@@ -24,8 +24,10 @@ Elements:
   body.
 
 Recorded per wheel (w1l, w1r, …, w4r): the primary vertical force (compression +), the primary
-lateral force on the sideframe (+y), the wheel load Q and the lateral creep force on the wheel
-(+y).
+lateral force on the sideframe (+y), the wheel load Q and the lateral force of the rail on the
+wheel (+y): creep force plus the lateral part of the normal force, which the tread's cone angle
+(tan γ = λ) tilts inwards (−λ Q on the left wheel, +λ Q on the right: it cancels on a wheelset
+with equal loads and gives the gravitational stiffness otherwise).
 
 Limits: no sideframe roll or yaw, no lateral clearances, no gravitational (contact-angle) stiffness,
 spin creep ignored (as in the paper); the primary lateral and longitudinal springs are linear.
@@ -40,7 +42,7 @@ from numba import njit
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
-from .integration import substeps
+from .integration import newmark_step, substeps, zhai_step
 
 NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
@@ -182,14 +184,16 @@ def accelerations(q, qd, u, p, acc, rec):
                     ey = dvw / vel - psw
                     scale = (qn / q0) ** (2.0 / 3.0)
                     fcx, fcy = _saturate(-f33 * scale * ex, -f11 * scale * ey, ex, ey, mu * qn)
+                # the normal force is tilted by the tread's cone angle (tan = λ), inwards
+                fly = fcy - sgn * lam * qn
                 fwz += qn
-                fwy += fcy
-                mwx += sgn * bc * qn + r0 * fcy
-                mwz += -sgn * bc * fcx - sgn * bc * psw * fcy
+                fwy += fly
+                mwx += sgn * bc * qn + r0 * fly
+                mwz += -sgn * bc * fcx - sgn * bc * psw * fly
                 rec[wheel] = fpz
                 rec[8 + wheel] = fpy
                 rec[16 + wheel] = qn
-                rec[24 + wheel] = fcy
+                rec[24 + wheel] = fly
             acc[wb] = fwy / mw
             acc[wb + 1] = fwz / mw
             acc[wb + 2] = mwx / jwx
@@ -239,9 +243,7 @@ def solve_zhai(x_in, nsub, dt_in, p, psi, phi):
             ps = 0.0 if first else psi
             ph = 0.0 if first else phi
             for d in range(NDOF):
-                qn = q[d] + h * qd[d] + (0.5 + ps) * h * h * a[d] - ps * h * h * a_prev[d]
-                qd[d] = qd[d] + (1.0 + ph) * h * a[d] - ph * h * a_prev[d]
-                q[d] = qn
+                q[d], qd[d] = zhai_step(q[d], qd[d], a[d], a_prev[d], h, ps, ph)
                 a_prev[d] = a[d]
             first = False
             _interp(x_in, k + (m + 1.0) / nsub, u)
@@ -282,8 +284,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
             converged = False
             for it in range(max_iter):
                 for d in range(NDOF):
-                    qn[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
-                    qdn[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                    qn[d], qdn[d] = newmark_step(q[d], qd[d], a[d], an[d], h, gamma, beta)
                 accelerations(qn, qdn, u, p, f0, rec)
                 if refresh:
                     # modified Newton: the Jacobian of the residual a₊ - A(u₊(a₊), v₊(a₊)) by
@@ -321,8 +322,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
             if age > 200 or not converged:
                 refresh = True
             for d in range(NDOF):
-                q[d] = q[d] + h * qd[d] + h * h * ((0.5 - beta) * a[d] + beta * an[d])
-                qd[d] = qd[d] + h * ((1.0 - gamma) * a[d] + gamma * an[d])
+                q[d], qd[d] = newmark_step(q[d], qd[d], a[d], an[d], h, gamma, beta)
                 a[d] = an[d]
         accelerations(q, qd, u, p, f0, rec)
         out[k + 1, :] = rec

@@ -10,8 +10,8 @@ Three ways, one function each:
 - :func:`eq13` — the paper's simplified eq. (13): F = 0.125 (M_c + J_cy / L_c²)(a_m + g).
 - :func:`rigid_body` — Newton–Euler of the rigid car body and bolsters: bounce, pitch and roll of
   the four nest forces from the four car-body accelerations (and the lateral ones), without any
-  integration; only the warp (twist) combination, which a rigid body cannot sense, is taken from
-  :func:`kelvin_voigt`.
+  integration; only the warp (twist) combination, which a rigid body cannot sense, comes from
+  elsewhere: :func:`track_warp_force`, the nests' stiffness times the sideframes' twist.
 
 All forces in N, nests ordered b1l, b1r, b2l, b2r; lateral forces are those of the nest on the
 bolster (+y).
@@ -145,30 +145,56 @@ def eq13(acc_carbody_z: np.ndarray, wagon: WagonParameters, static: str = "paper
     raise ScenarioError(f"eq13 static = {static!r}: must be 'paper' or 'nominal'")
 
 
-def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters,
+CARBODY_SENSOR_HEIGHT_M = 0.70
+"""Height above rail [m] of the car-body accelerometers (at the nests and over the bogie centres):
+centre-bowl level, where the truth model (``forward``) and a typical installation put them. Only
+the lateral channels need it (the roll of the car body moves a point below the mass centre
+sideways); give the real height with the ``sensor_height_m`` option."""
+
+
+CENTRE_BOWL_RADIUS_M = 0.178
+"""Radius of the centre bowl (centre plate) [m]: a 14-inch (356 mm) plate, usual on freight
+bogies (assumed; the nominal parameter set has none). The bolster can carry a roll moment up to
+its load times this radius before it tips on the bowl's edge."""
+
+
+def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float,
                warp: np.ndarray | None = None, acc_carbody_y: np.ndarray | None = None,
-               nest_height_m: float | None = None) -> dict:
+               sensor_height_m: float = CARBODY_SENSOR_HEIGHT_M,
+               bolster_compliance: bool = True, sideframe_z: np.ndarray | None = None,
+               centre_bowl_radius_m: float = CENTRE_BOWL_RADIUS_M) -> dict:
     """Nest forces from the Newton–Euler equations of the rigid car body with its bolsters.
 
-    With a_bs the car-body vertical acceleration above nest (b, s), a_b = (a_bl + a_br)/2 the
-    one over bogie b (the bolster moves with it: the centre bowl is near rigid):
+    With a_bs the car-body vertical acceleration above nest (b, s) and a_b = (a_bl + a_br)/2 the
+    one over bogie b:
 
-    - bounce and pitch, per bogie: S_1 = F_1l + F_1r = (M_c/4)(a_1 + a_2 + 2g)
-      + J_cy (a_1 − a_2) / (4 L_c²) + m_b (a_1 + g), and S_2 likewise;
-    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_cx φ̈ − (z_c − z_n) Σ F_y, with
-      φ̈ = Σ_b (a_bl − a_br) / (4 y_n) and Σ F_y = M_c ÿ_c from the lateral accelerations
-      (taken at the car-body mass centre; dropped if absent);
-    - warp W = (F_1l − F_1r) − (F_2l − F_2r): statically indeterminate for a rigid body, taken
-      from ``warp`` (the Kelvin–Voigt forces) or zero.
+    - bounce and pitch, per bogie: the centre bowl carries P_1 = (M_c/4)(a_1 + a_2 + 2g)
+      + J_cy (a_1 − a_2) / (4 L_c²) (P_2 likewise), and the two nests of bogie b carry
+      S_b = P_b + m_b (a_bolster + g). The bolster rides on the stiff centre bowl (k_cb): its
+      motion relative to the car body is δ = P_b / k_cb, so a_bolster = a_b + P̈_b / k_cb
+      (``bolster_compliance``; it matters only above ≈ 50 Hz, where the bolster rings on the bowl
+      at sqrt(k_cb / m_b) / 2π ≈ 195 Hz and a friction-wedge reversal shows up);
+    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_x φ̈ − (z_c − z_n) M ÿ_c, with
+      φ̈ = Σ_b (a_bl − a_br) / (4 y_n), ÿ_c the lateral acceleration of the mass centre (from the
+      lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈) and z_n the
+      height where the nests and gibs push the bolster sideways (the bolster's centre); without
+      lateral signals the lateral term is dropped;
+    - warp W = (F_1l − F_1r) − (F_2l − F_2r): a rigid body cannot sense it; taken from ``warp``,
+      or, given the sideframe heights, from :func:`rocking_warp` (the nests' stiffness in series
+      with the bolsters' rocking on the centre bowls), or zero.
 
     Parameters
     ----------
     acc_carbody_z : array (n, 4)  [m/s²]
     wagon : WagonParameters
+    dt : float  Sample step [s]
     warp : array (n,) or None  Warp combination of the nest forces [N]
     acc_carbody_y : array (n, 2) or None  Lateral car-body accelerations over bogies 1, 2 [m/s²]
-    nest_height_m : float or None  Height of the nests' lateral force above rail [m]; default the
-        sideframe centre height
+    sensor_height_m : float  Height of the car-body accelerometers above rail [m]
+    bolster_compliance : bool  Correct for the bolster's motion on the centre bowl
+    sideframe_z : array (n, 4) or None  Sideframe heights at the nests b1l … b2r [m] (from the
+        rails or the axleboxes), for the warp when ``warp`` is not given
+    centre_bowl_radius_m : float  [m], for :func:`rocking_warp`
 
     Returns
     -------
@@ -178,35 +204,117 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters,
     cb, bol, g = wagon.carbody, wagon.bolster, wagon.gravity
     lc = wagon.bogie_semi_distance
     yn = wagon.sideframe_y
-    zn = wagon.sideframe.z if nest_height_m is None else nest_height_m
+    zn = bol.z
     a = np.asarray(acc_carbody_z, dtype=float)
     a1 = 0.5 * (a[:, 0] + a[:, 1])
     a2 = 0.5 * (a[:, 2] + a[:, 3])
     m4 = cb.mass / 4.0
     j4 = cb.iyy / (4.0 * lc * lc)
-    s1 = m4 * (a1 + a2 + 2 * g) + j4 * (a1 - a2) + bol.mass * (a1 + g)
-    s2 = m4 * (a1 + a2 + 2 * g) + j4 * (a2 - a1) + bol.mass * (a2 + g)
+    p1 = m4 * (a1 + a2 + 2 * g) + j4 * (a1 - a2)
+    p2 = m4 * (a1 + a2 + 2 * g) + j4 * (a2 - a1)
+    s_b = []
+    for p, ab in ((p1, a1), (p2, a2)):
+        a_bolster = ab
+        if bolster_compliance:
+            a_bolster = ab + np.gradient(np.gradient(p, dt), dt) / wagon.centre_bowl_stiffness
+        s_b.append(p + bol.mass * (a_bolster + g))
+    s1, s2 = s_b
     phi_dd = ((a[:, 0] - a[:, 1]) + (a[:, 2] - a[:, 3])) / (4.0 * yn)
     roll_moment = (cb.ixx + 2 * bol.ixx) * phi_dd
     fy = None
     if acc_carbody_y is not None:
-        ay = np.asarray(acc_carbody_y, dtype=float)
+        ay = np.asarray(acc_carbody_y, dtype=float) - (cb.z - sensor_height_m) * phi_dd[:, None]
         ay_c = 0.5 * (ay[:, 0] + ay[:, 1])
-        roll_moment = roll_moment - (cb.z - zn) * cb.mass * ay_c
+        roll_moment = roll_moment - (cb.z - zn) * (cb.mass + 2 * bol.mass) * ay_c
         # lateral and yaw inertia of the car body shared by the bogies like bounce and pitch
         jz4 = cb.izz / (4.0 * lc * lc)
         y1 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 0] - ay[:, 1]) + bol.mass * ay[:, 0]
         y2 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 1] - ay[:, 0]) + bol.mass * ay[:, 1]
-        # the nests push the bolster: the car body's inertia force is their reaction's sum
         fy = np.column_stack([y1 / 2, y1 / 2, y2 / 2, y2 / 2])
     sum_diff = roll_moment / yn
-    w = np.zeros_like(a1) if warp is None else np.asarray(warp, dtype=float)
+    if warp is not None:
+        w = np.asarray(warp, dtype=float)
+    elif sideframe_z is not None:
+        w = rocking_warp(sideframe_z, roll_moment, s1 - bol.mass * g, s2 - bol.mass * g, wagon,
+                         centre_bowl_radius_m)
+    else:
+        w = np.zeros_like(a1)
     d1 = 0.5 * (sum_diff + w)
     d2 = 0.5 * (sum_diff - w)
     fz = np.column_stack([0.5 * (s1 + d1), 0.5 * (s1 - d1), 0.5 * (s2 + d2), 0.5 * (s2 - d2)])
     return {"z": fz, "y": fy}
 
 
+def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:
+    """Warp of the nest forces [N] imposed by the track's twist: for a rigid car body the nests'
+    warp deflection is minus the sideframes' warp, and the sideframes follow the rails
+    (:func:`sideframe_from_track`), so W = k_nest × [(z_1l − z_1r) − (z_2l − z_2r)]_sideframes.
+    Wedge friction and the bolsters' rocking on the centre bowls are left out."""
+    z = sideframe_from_track(track_z)
+    return nest_stiffness(wagon) * ((z[:, 0] - z[:, 1]) - (z[:, 2] - z[:, 3]))
+
+
+def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: np.ndarray,
+                 bowl_load_2: np.ndarray, wagon: WagonParameters,
+                 centre_bowl_radius_m: float = CENTRE_BOWL_RADIUS_M) -> np.ndarray:
+    """Warp of the nest forces [N] from the track's twist, with the bolsters free to rock.
+
+    Each bogie passes a roll moment T_b = y_n (F_bl − F_br) from its sideframes through its
+    nests (roll stiffness k_r = 2 k_nest y_n²) and its bolster to the car body. The bolster sits
+    on the centre bowl: it does not rock while |T_b| ≤ P_b r_cb (P_b the bowl load, r_cb its
+    radius); beyond, it tips on the bowl's edge and rolls freely through the side-bearer
+    clearance β0 = c_sb / y_sb, then against the side bearer (k_sb y_sb²). With the car body
+    rigid, the roll compliances of the two bogies meet the twist:
+    h(T_1) − h(T_2) = θ_1 − θ_2, h(T) = T / k_r + β(T), θ_b = (z_bl − z_br) / (2 y_n) the
+    sideframes' roll, and T_1 + T_2 = the car body's roll moment (Newton–Euler). h is monotonic,
+    so each sample is solved by bisection. Wedge friction is left out. With r_cb → ∞ this is
+    :func:`track_warp_force`.
+
+    Parameters
+    ----------
+    sideframe_z : array (n, 4)  [m]
+    roll_moment : array (n,)  T_1 + T_2 [N m]
+    bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
+    wagon : WagonParameters
+    centre_bowl_radius_m : float  [m]
+    """
+    yn = wagon.sideframe_y
+    k_roll = 2.0 * nest_stiffness(wagon) * yn * yn
+    k_sb = wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2
+    beta0 = wagon.side_bearer_clearance / wagon.side_bearer_y
+    z = np.asarray(sideframe_z, dtype=float)
+    twist = (z[:, 0] - z[:, 1] - z[:, 2] + z[:, 3]) / (2.0 * yn)
+    cap1 = np.maximum(bowl_load_1, 0.0) * centre_bowl_radius_m
+    cap2 = np.maximum(bowl_load_2, 0.0) * centre_bowl_radius_m
+
+    def h(t, cap):
+        a = np.abs(t)
+        return t / k_roll + np.sign(t) * np.where(a <= cap, 0.0, beta0 + (a - cap) / k_sb)
+
+    span = np.abs(roll_moment) + k_roll * np.abs(twist) + 1.0
+    lo, hi = -span, span
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        high = h(mid, cap1) - h(roll_moment - mid, cap2) > twist
+        hi = np.where(high, mid, hi)
+        lo = np.where(high, lo, mid)
+    t1 = 0.5 * (lo + hi)
+    return (2.0 * t1 - roll_moment) / yn
+
+
 def warp_of(fz: np.ndarray) -> np.ndarray:
     """Warp combination (F_1l − F_1r) − (F_2l − F_2r) of four nest forces [N]."""
     return (fz[:, 0] - fz[:, 1]) - (fz[:, 2] - fz[:, 3])
+
+
+def sideframe_from_track(track_z: np.ndarray) -> np.ndarray:
+    """Vertical position of each sideframe centre [m] (nests b1l … b2r) from the rail heights
+    under its two wheels (w1l … w4r): their mean. The primary (100 MN/m per axlebox) and the
+    Hertz contacts (≈ 1.5 GN/m) deflect by a fraction of a millimetre under the dynamic load, two
+    orders below the nest's deflection, so the sideframe follows the rails."""
+    r = np.asarray(track_z, dtype=float)
+    out = np.empty((r.shape[0], 4))
+    for i in range(2):
+        for s in range(2):
+            out[:, 2 * i + s] = 0.5 * (r[:, 2 * (2 * i) + s] + r[:, 2 * (2 * i + 1) + s])
+    return out
