@@ -96,7 +96,7 @@ def test_shipped_ml_small_varies_speed_load_track_sensors_and_suspension():
     assert {r.speed_kmh for r in runs} == {40.0, 70.0}
     assert {r.wagon.load for r in runs} == {"loaded", "empty"}
     assert {(r.track.kind, getattr(r.track, "fra_class", None)) for r in runs} == {
-        ("case1", None), ("fra", 5), ("fra", 6)}
+        ("case1", None), ("fra", 3), ("fra", 5)}
     assert len({r.sensors.noise_rms for r in runs}) == 2
     assert {tuple(sorted(r.wagon.scales)) for r in runs} == {
         (), ("nest_vertical_stiffness", "wedge_friction_ratio")}
