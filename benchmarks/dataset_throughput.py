@@ -47,6 +47,7 @@ def measure(sweep, workers: int, simulate: str) -> dict:
     return dict(workers=workers, runs=len(ok), wall_s=wall, runs_per_hour=len(ok) / wall * 3600,
                 sim_per_wall=sim_s / wall, mb_per_sim_hour=size / sim_s * 3600 / 1e6,
                 cpu_s_per_run=float(ok["wall_s"].mean()),
+                cpu_per_wall=float(ok["cpu_s"].sum() / ok["wall_s"].sum()),
                 busy=float(ok["wall_s"].sum()) / (workers * wall))
 
 
@@ -75,8 +76,14 @@ def main(argv=None) -> int:
           f"target >= 1.7x on 2 cores)")
     per_run = results[1]["cpu_s_per_run"] / results[0]["cpu_s_per_run"]
     if per_run > 1.1:
-        print(f"note: a run took {per_run:.2f}x longer with 2 workers than with 1: the cores were "
-              "not free (other processes), which the speed-up above includes")
+        # a run's CPU time does not depend on how many processes share the cores; the share of
+        # worker time spent in runs is what the engine loses. On free cores the speed-up is then
+        # about 2 x busy(2) / busy(1).
+        est = 2 * results[1]["busy"] / results[0]["busy"]
+        print(f"note: a run took {per_run:.2f}x longer with 2 workers than with 1 (runs got "
+              f"{results[0]['cpu_per_wall']:.0%} / {results[1]['cpu_per_wall']:.0%} of a core): "
+              "the cores were not free (other processes), which the speed-up above includes; "
+              f"on free cores the engine's overheads allow about {est:.2f}x")
     return 0
 
 

@@ -55,6 +55,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "n_samples": ("Int64", "rows in the run file"),
     "sim_duration_s": ("float64", "simulated time [s]"),
     "wall_s": ("float64", "wall time to compute the run (simulation, sensors, file) [s]"),
+    "cpu_s": ("float64", "CPU time of the worker process for the run [s]"),
     "q0_kn": ("float64", "static wheel load Q0 of the run's wagon [kN]"),
     "q_min_kn": ("float64", "smallest true wheel load over all wheels [kN]"),
     "q_max_kn": ("float64", "largest true wheel load over all wheels [kN]"),

@@ -92,7 +92,7 @@ def compute_run(job: Job) -> dict[str, Any]:
     Any exception of the run itself (divergence, bad parameters, a bug) becomes a ``failed``
     record with the error, so that the sweep goes on.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     folder = Path(job.folder)
     runs_dir = folder / mf.RUNS_DIR
     data_path = runs_dir / f"{job.run_id}.parquet"
@@ -112,7 +112,8 @@ def compute_run(job: Job) -> dict[str, Any]:
         measured = job.run.build_sensors().apply(clean)
         rec.update(status="ok", file=f"{mf.RUNS_DIR}/{data_path.name}",
                    sample_rate_hz=float(measured.sample_rate), n_samples=len(measured.data),
-                   wall_s=time.perf_counter() - t0, computed_at=_now())
+                   wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+                   computed_at=_now())
         measured.meta = dict(
             measured.meta, run_id=job.run_id, run_index=job.run_index,
             config=job.run.resolved(), config_hash=rec["config_hash"],
@@ -134,8 +135,8 @@ def compute_run(job: Job) -> dict[str, Any]:
         failed_path.unlink(missing_ok=True)  # an earlier failure of this run is superseded
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
         rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", file=None,
-                   wall_s=time.perf_counter() - t0, computed_at=_now(),
-                   traceback=traceback.format_exc(limit=8))
+                   wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+                   computed_at=_now(), traceback=traceback.format_exc(limit=8))
         mf.atomic_write(failed_path, json.dumps(rec, indent=1, default=str).encode())
         data_path.unlink(missing_ok=True)  # a damaged earlier file must not be taken for this run
         clean_path.unlink(missing_ok=True)
