@@ -9,7 +9,7 @@ reproducible, on one machine or a Dask cluster.
 ``build`` writes one Parquet file per run, ``manifest.parquet`` and a ``README.md`` describing
 both; ``load`` and ``windows`` read them back with a reproducible split by run.
 """
-from .build import BuildSummary, DatasetError, build, preflight, read_log
+from .building import BuildSummary, DatasetError, build, preflight, read_log
 from .loading import (DEFAULT_FRACTIONS, DEFAULT_INPUTS, DEFAULT_TARGETS, SPLITS, Windows, load,
                       read_manifest, split_of, windows)
 from .worker import Job, compute_run

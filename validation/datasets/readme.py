@@ -14,7 +14,7 @@ def render(sweep: SweepConfig, meta: dict[str, Any], axis_keys: list[str],
            keep_clean: bool = False) -> str:
     axes = "\n".join(f"| `{k}` | {', '.join(f'`{mf.axis_value(v)}`' for v in sweep.axes[k])} |"
                      for k in axis_keys) or "| (none) | one run |"
-    cols = "\n".join(f"| `{c}` | {dtype.lower()} | {text} |"
+    cols = "\n".join(f"| `{c}` | {dtype.lower()} | {text.replace('|', chr(92) + '|')} |"
                      for c, (dtype, text) in mf.COLUMNS.items())
     tr, va, te = DEFAULT_FRACTIONS
     clean_text = (
@@ -86,8 +86,8 @@ twice a second) and at the end of a build.
 
 By run, never by sample: a run belongs to one split, decided by the first 8 bytes of
 `sha256(run_id)` read as a number u in [0, 1): train if u < {tr}, validation if u < {tr + va:g},
-test otherwise (fractions {tr} / {va} / {te}). The split of a run therefore never changes when
-runs are added, and does not depend on the order they were computed in. Other fractions, or
+test otherwise (fractions {tr} / {va} / {te}). A run's split depends on its id alone: not on
+the other runs, the order they were computed in or the machine. Other fractions, or
 grouping runs (e.g. `group_by="track_seed"` so that one track realisation never appears in two
 splits), are arguments of the loader.
 
