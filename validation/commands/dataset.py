@@ -19,8 +19,10 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                   help="run on this Dask distributed scheduler; --out must be a folder every "
-                        "worker can write to")
+                   help="run on this Dask distributed scheduler (e.g. started with "
+                        "`dask scheduler` and `dask worker tcp://HOST:8786 --nthreads 1` on each "
+                        "machine); the workers need this toolkit installed and must see --out "
+                        "under the same path")
     p.add_argument("--retry-failed", action="store_true",
                    help="compute runs that failed in an earlier build again")
     p.add_argument("--keep-clean", action="store_true",

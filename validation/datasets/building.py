@@ -123,6 +123,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     keep_clean : bool  Also keep the truth model's clean signals (``runs/<id>.clean.parquet``);
         finished runs without one are computed again
     progress : bool  Progress bar; default: only on a terminal
+    on_result : callable, optional  Called with each run's record as it finishes
 
     Returns
     -------
@@ -141,6 +142,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     pairs = preflight(sweep)          # every error before anything is written
     s_hash = sweep_hash(pairs)
     folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise DatasetError(f"--out {folder}: exists and is not a folder")
     session = uuid.uuid4().hex[:12]
 
     folder.mkdir(parents=True, exist_ok=True)
