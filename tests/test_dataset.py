@@ -418,6 +418,11 @@ def test_killed_sweep_resumes_complete_with_no_run_computed_twice(tmp_path, how)
     assert len(second_calls) == len(set(second_calls))
     for rid, row in m.iterrows():
         assert Signals.read(out / row["file"]).meta["dataset_record"]["attempt"] == row["attempt"]
+    events = datasets.read_log(out)                  # the build log agrees
+    computed = [e["run"] for e in events if e["event"] == "computed"]
+    adopted = [e["run"] for e in events if e["event"] == "adopted"]
+    assert len(computed) == len(set(computed)) and set(computed) | set(adopted) == set(m.index)
+    assert [e["event"] for e in events].count("start") == 2
 
 
 # --- loading ---------------------------------------------------------------------------------
