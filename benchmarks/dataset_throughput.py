@@ -6,7 +6,7 @@ Wall times include everything a user waits for: worker start-up, sensor model, f
 "Workers busy" is the time spent inside runs over workers x wall time: what the engine loses to
 start-up and scheduling, whatever else the machine is doing.
 
-    python benchmarks/dataset_throughput.py [--runs 16] [--duration-s 3] [--simulate MOD:FUNC]
+    python benchmarks/dataset_throughput.py [--runs 16] [--duration-s 8] [--simulate MOD:FUNC]
 """
 from __future__ import annotations
 
@@ -24,12 +24,14 @@ from validation import datasets  # noqa: E402
 
 
 def fixed_sweep(runs: int, duration_s: float):
-    """``runs`` runs of the loaded and empty wagon over the Case 1 dip at 40..100 km/h."""
-    speeds = [40.0 + 60.0 * i / max(1, runs // 2 - 1) for i in range(max(1, runs // 2))]
+    """``runs`` runs of the loaded and empty wagon on FRA class 4 track (one realisation per
+    run) at 40..80 km/h."""
+    speeds = [40.0 + 40.0 * i / max(1, runs // 2 - 1) for i in range(max(1, runs // 2))]
     return parse_sweep({
         "sweep": {"name": "throughput", "seed": 1},
         "base": {"name": "throughput", "duration_s": duration_s, "output_rate_hz": 500.0,
-                 "track": {"kind": "case1", "start_m": 2.0}, "sensors": {"noise_rms": 0.02}},
+                 "track": {"kind": "fra", "fra_class": 4, "length_m": 200.0, "start_m": 2.0},
+                 "sensors": {"noise_rms": 0.02}},
         "axes": {"speed_kmh": speeds, "wagon.load": ["loaded", "empty"]}})
 
 
@@ -54,13 +56,13 @@ def measure(sweep, workers: int, simulate: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=16)
-    ap.add_argument("--duration-s", type=float, default=3.0)
+    ap.add_argument("--duration-s", type=float, default=8.0)
     ap.add_argument("--simulate", default="forward:simulate")
     args = ap.parse_args(argv)
     sweep = fixed_sweep(args.runs, args.duration_s)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(f"sweep: {len(sweep)} runs x {args.duration_s:g} s simulated, 500 Hz, Case 1 dip, "
-          f"40-100 km/h, loaded and empty; {cores} cores; truth model {args.simulate}")
+    print(f"sweep: {len(sweep)} runs x {args.duration_s:g} s simulated, 500 Hz, FRA class 4, "
+          f"40-80 km/h, loaded and empty; {cores} cores; truth model {args.simulate}")
     if hasattr(os, "getloadavg"):   # other work on the machine skews the 2-worker figure
         print("load average before: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     results = []
