@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 
 from scenarios import channels
-from scenarios.errors import ScenarioError, SimulationError
+from scenarios.errors import SimulationError
 from scenarios.runs import parse_sweep
 from scenarios.signals import Signals
 from validation import datasets
@@ -128,7 +128,8 @@ def test_same_sweep_same_seed_gives_identical_arrays_run_by_run(tmp_path):
         assert a[rid].columns.tolist() == b[rid].columns.tolist()
         for c in a[rid].columns:
             np.testing.assert_array_equal(a[rid][c].to_numpy(), b[rid][c].to_numpy(), err_msg=c)
-    assert (manifest(tmp_path / "a")["config_hash"] == manifest(tmp_path / "b")["config_hash"]).all()
+    ma, mb = manifest(tmp_path / "a"), manifest(tmp_path / "b")
+    assert (ma["config_hash"] == mb["config_hash"]).all()
 
 
 def test_different_seed_gives_a_different_track(tmp_path):
