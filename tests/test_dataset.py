@@ -224,11 +224,14 @@ def test_finished_run_missing_from_the_manifest_is_adopted_not_recomputed(tmp_pa
     m = manifest(tmp_path)
     (tmp_path / "manifest.parquet").unlink()   # as if killed before its first update landed
     (tmp_path / "runs" / f"{m.index[2]}.parquet").unlink()   # and this one was in flight
+    cut = tmp_path / "runs" / f"{m.index[3]}.parquet"           # and this one is unreadable
+    cut.write_bytes(cut.read_bytes()[:-500])
     s = build(tmp_path)
-    assert (s.adopted, s.computed) == (3, 1)
+    assert (s.adopted, s.computed) == (2, 2)
     after = manifest(tmp_path)
     assert (after["status"] == "ok").all()
-    keep = [r for r in m.index if r != m.index[2]]
+    assert after.loc[m.index[3], "attempt"] != m.loc[m.index[3], "attempt"]
+    keep = list(m.index[:2])
     assert (after.loc[keep, "attempt"] == m.loc[keep, "attempt"]).all()
     assert (after.loc[keep, "sha256"] == m.loc[keep, "sha256"]).all()
 
