@@ -132,8 +132,11 @@ def compute_run(job: Job) -> dict[str, Any]:
                 {k: rec[k] for k in ("clean_file", "clean_sha256", "clean_size_bytes")})
         measured.write(data_path, float32=True)
         rec["sha256"], rec["size_bytes"] = mf.sha256_file(data_path)
+        rec["wall_s"], rec["cpu_s"] = time.perf_counter() - t0, time.process_time() - c0
         failed_path.unlink(missing_ok=True)  # an earlier failure of this run is superseded
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
+        for k in ("clean_file", "clean_sha256", "clean_size_bytes", "sha256", "size_bytes"):
+            rec.pop(k, None)
         rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", file=None,
                    wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
                    computed_at=_now(), traceback=traceback.format_exc(limit=8))
