@@ -113,3 +113,23 @@ def test_real_killed_build_resumes_without_computing_a_run_twice(tmp_path):
     assert len(m) == 8 and (m["status"] == "ok").all()
     for rid, attempt in done.items():
         assert m.loc[rid, "attempt"] == attempt
+
+
+@pytest.mark.slow
+def test_example_trains_ridge_on_ml_small_and_compares_with_full2d(tmp_path):
+    """The shipped example end to end: 48 real runs (about 2 minutes on 2 cores)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, str(root / "examples" / "train_ridge.py"), "--data",
+                        str(tmp_path / "ml_small")], cwd=root, capture_output=True, text=True,
+                       timeout=1800, env=dict(os.environ, PYTHONPATH=str(root)))
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert "48 runs: 48 computed, 0 failed" in p.stdout
+    rmse = {line.split(",")[1].split(":")[0].strip(): float(line.split(":")[1].split()[0])
+            for line in p.stdout.splitlines() if line.startswith("test RMSE")}
+    assert set(rmse) == {"ridge", "full2d"}
+    q0_loaded = 127.4
+    assert all(0 < v < 0.2 * q0_loaded for v in rmse.values()), rmse
