@@ -531,3 +531,20 @@ def test_bad_sweep_exit_status_of_the_command(tmp_path):
     out, err = p.communicate(timeout=60)
     assert p.returncode == 2 and "wagon.load" in err and "'half'" in err, err
     assert not (tmp_path / "out").exists()
+
+
+def _square_or_die(x):
+    if x == 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return x * x
+
+
+def test_engine_worker_death_raises_by_default_and_is_isolated_on_request():
+    from validation import engine
+
+    with pytest.raises(engine.WorkerDied, match="worker process died"):
+        list(engine.map_unordered(_square_or_die, range(6), workers=2, progress=False))
+    out = dict(engine.map_unordered(_square_or_die, range(6), workers=2, progress=False,
+                                    worker_died="yield"))
+    assert isinstance(out.pop(2), engine.WorkerDied)
+    assert out == {0: 0, 1: 1, 3: 9, 4: 16, 5: 25}

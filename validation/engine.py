@@ -42,8 +42,8 @@ def progress_bar(total: int, desc: str, enabled: bool | None = None, initial: in
 def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int | None = None,
                   scheduler: str | None = None, desc: str = "runs",
                   progress: bool | None = None, bar=None,
-                  start_method: str | None = None, preload: Iterable[str] = ()
-                  ) -> Iterator[tuple[int, Any]]:
+                  start_method: str | None = None, preload: Iterable[str] = (),
+                  worker_died: str = "raise") -> Iterator[tuple[int, Any]]:
     """Apply ``func`` to every item; yield ``(index, result)`` as each finishes.
 
     ``func`` must be picklable (a module-level function). ``workers=1`` runs in this process
@@ -51,8 +51,10 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
     workers must be able to import ``func``'s module). ``bar``: a progress bar of the caller's
     to update instead of one made here. ``preload``: modules the local workers need (imported
     once, before the workers start, with the forkserver method). Exceptions inside ``func``
-    propagate; wrap ``func`` to record failures instead. A job whose worker process dies (not
-    possible to catch inside ``func``) gets a :class:`WorkerDied` instance as its result.
+    propagate; wrap ``func`` to record failures instead. A worker process that dies (which
+    ``func`` cannot catch) raises :class:`WorkerDied`; with ``worker_died="yield"`` the jobs it
+    may have held are run again one at a time instead, and a job that kills its worker even
+    alone gets a :class:`WorkerDied` instance as its result, so that the others go on.
     """
     items = list(items)
     workers = workers or default_workers()
@@ -62,15 +64,21 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
     try:
         if not items:
             return
+        if worker_died not in ("raise", "yield"):
+            raise ValueError(f"worker_died = {worker_died!r}: must be 'raise' or 'yield'")
         if scheduler:
-            yield from _dask(func, items, scheduler, bar)
+            for i, res in _dask(func, items, scheduler, bar):
+                if isinstance(res, WorkerDied) and worker_died == "raise":
+                    raise res
+                yield i, res
         elif workers == 1 or len(items) <= 1:
             for i, it in enumerate(items):
                 yield i, func(it)
                 bar.update()
         else:
             yield from _pool(func, items, min(workers, len(items)),
-                             start_method or DEFAULT_START_METHOD, tuple(preload), bar)
+                             start_method or DEFAULT_START_METHOD, tuple(preload), bar,
+                             worker_died == "yield")
     finally:
         if own_bar:
             bar.close()
@@ -95,9 +103,10 @@ def _traced(func, i, item):
     return func(item)
 
 
-def _pool(func, items, workers, start_method, preload, bar):
-    """Process pool; when a worker dies, the jobs it may have been running are run again one at
-    a time, and a job that kills its worker even alone gets a :class:`WorkerDied` result."""
+def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
+    """Process pool. When a worker dies: raise :class:`WorkerDied`, or (``isolate``) run the
+    jobs it may have been running again one at a time; a job that kills its worker even alone
+    gets a :class:`WorkerDied` result."""
     from concurrent.futures.process import BrokenProcessPool
 
     ctx = multiprocessing.get_context(start_method)
@@ -116,7 +125,10 @@ def _pool(func, items, workers, start_method, preload, bar):
             for fut in as_completed(futures):
                 try:
                     result = fut.result()
-                except BrokenProcessPool:
+                except BrokenProcessPool as exc:
+                    if not isolate:
+                        raise WorkerDied("a worker process died (a crash, the OOM killer or "
+                                         "kill -9) while running one of the jobs") from exc
                     broken = True
                     continue
                 done.add(futures[fut])

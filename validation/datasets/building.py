@@ -207,7 +207,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         try:
             preload = [simulate.partition(":")[0]] if isinstance(simulate, str) else []
             for k, rec in engine.map_unordered(compute_run, jobs, workers=workers,
-                                               scheduler=scheduler, bar=bar, preload=preload):
+                                               scheduler=scheduler, bar=bar, preload=preload,
+                                               worker_died="yield"):
                 job = jobs[k]
                 if isinstance(rec, engine.WorkerDied):
                     rec = record_death(job, str(rec))
