@@ -212,13 +212,15 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                 job = jobs[k]
                 if isinstance(rec, engine.WorkerDied):
                     rec = record_death(job, str(rec))
-                rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
-                unflushed[0] += 1
-                flush(force=False)
+                # the log first: a stop between the two can only leave a run logged but not
+                # listed, and a listed run is never unlogged (an unlisted one is adopted later)
                 journal.write(event="computed" if rec["status"] == "ok" else "failed",
                               run=job.run_id, attempt=rec.get("attempt"),
                               wall_s=round(rec.get("wall_s") or 0.0, 3),
                               **({"error": rec["error"]} if rec["status"] != "ok" else {}))
+                rows[job.run_index].update({c: v for c, v in rec.items() if c in mf.COLUMNS})
+                unflushed[0] += 1
+                flush(force=False)
                 if rec["status"] == "ok":
                     summary.computed += 1
                 else:
