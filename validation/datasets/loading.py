@@ -60,7 +60,8 @@ def read_manifest(folder: str | Path, fractions: Sequence[float] = DEFAULT_FRACT
     folder : path  Dataset folder (holding ``manifest.parquet``)
     fractions : (float, float, float)  Train, validation and test fractions
     group_by : str, optional  A manifest column (e.g. ``track_seed``): runs sharing its value land
-        in the same split. Default: each run on its own (by ``run_id``).
+        in the same split; runs where it is empty (e.g. ``track_seed`` of the Case 1 and 2
+        tracks) form one group. Default: each run on its own (by ``run_id``).
     """
     path = Path(folder) / mf.MANIFEST
     if not path.is_file():
