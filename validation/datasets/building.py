@@ -85,7 +85,12 @@ def sweep_hash(pairs) -> str:
 def preflight(sweep: SweepConfig) -> list:
     """Expand the sweep and check every run far enough that a bad value fails now, naming the
     field, and not hours later in a worker."""
+    return _preflight(sweep)[0]
+
+
+def _preflight(sweep: SweepConfig) -> tuple[list, dict[str, float]]:
     pairs = sweep.runs()
+    durations: dict[str, float] = {}
     for i, (pt, run) in enumerate(pairs):
         try:
             wagon = run.build_wagon()
@@ -99,9 +104,10 @@ def preflight(sweep: SweepConfig) -> list:
             if duration * run.output_rate_hz < 3:
                 raise ScenarioError(f"duration_s = {duration:g} at output_rate_hz = "
                                     f"{run.output_rate_hz:g}: fewer than 3 samples")
+            durations[run.name] = duration
         except ScenarioError as exc:
             raise ScenarioError(f"{sweep.where}: run {i} ({pt}): {exc}") from None
-    return pairs
+    return pairs, durations
 
 
 def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int | None = None,
@@ -139,7 +145,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         source_text = path.read_text()
     if workers is not None and workers < 1:
         raise ScenarioError(f"--workers = {workers}: must be >= 1")
-    pairs = preflight(sweep)          # every error before anything is written
+    pairs, durations = _preflight(sweep)      # every error before anything is written
     s_hash = sweep_hash(pairs)
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
@@ -188,6 +194,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
                                 sweep.name, sweep.seed, simulate, keep_clean))
             rows.append(row)
 
+        # longest simulated runs first, so that the last to finish are short ones
+        jobs.sort(key=lambda j: (-durations[j.run_id], j.run_index))
         last_flush = [0.0]
 
         def flush(force: bool = True) -> None:
