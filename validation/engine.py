@@ -1,8 +1,14 @@
 """One way to run many independent jobs: a local process pool (default, nothing to start) or an
-existing Dask distributed cluster. Used by sweeps (reproduce, dataset)."""
+existing Dask distributed cluster. Used by sweeps (reproduce, dataset).
+
+Stopping early is part of the contract: when the caller stops iterating (an exception, Ctrl-C,
+SIGTERM turned into ``KeyboardInterrupt``), jobs not yet started are cancelled and the local
+worker processes are ended, so that no job keeps running behind the caller's back.
+"""
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -10,48 +16,192 @@ from typing import Any, Callable, Iterable, Iterator
 
 log = logging.getLogger(__name__)
 
+# Workers never fork the caller itself (its threads - Dask, tqdm, Arrow - and its file locks
+# must not leak into them): "forkserver" forks them from a clean server process that has
+# imported the toolkit once (``preload``), so a pool starts in about the time of one import;
+# "spawn" (where there is no forkserver) imports it in every worker.
+DEFAULT_START_METHOD = ("forkserver" if "forkserver" in multiprocessing.get_all_start_methods()
+                        else "spawn")
+
 
 def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
                else (os.cpu_count() or 1))
 
 
-def progress_bar(total: int, desc: str, enabled: bool | None = None):
-    """A tqdm bar on a terminal, a silent stand-in otherwise."""
+def progress_bar(total: int, desc: str, enabled: bool | None = None, initial: int = 0):
+    """A tqdm bar (with ETA) on a terminal, a silent stand-in otherwise."""
     if enabled is None:
         enabled = sys.stderr.isatty()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, disable=not enabled, unit="run", dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, desc=desc, disable=not enabled, unit="run",
+                dynamic_ncols=True)
 
 
 def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int | None = None,
                   scheduler: str | None = None, desc: str = "runs",
-                  progress: bool | None = None) -> Iterator[tuple[int, Any]]:
+                  progress: bool | None = None, bar=None,
+                  start_method: str | None = None, preload: Iterable[str] = (),
+                  worker_died: str = "raise") -> Iterator[tuple[int, Any]]:
     """Apply ``func`` to every item; yield ``(index, result)`` as each finishes.
 
     ``func`` must be picklable (a module-level function). ``workers=1`` runs in this process
-    (easiest to debug). ``scheduler="tcp://HOST:PORT"`` sends the jobs to a Dask cluster.
-    Exceptions inside ``func`` propagate; wrap ``func`` to record failures instead.
+    (easiest to debug). ``scheduler="tcp://HOST:PORT"`` sends the jobs to a Dask cluster (its
+    workers must be able to import ``func``'s module). ``bar``: a progress bar of the caller's
+    to update instead of one made here. ``preload``: modules the local workers need (imported
+    once, before the workers start, with the forkserver method). Exceptions inside ``func``
+    propagate; wrap ``func`` to record failures instead. A worker process that dies (which
+    ``func`` cannot catch) raises :class:`WorkerDied`; with ``worker_died="yield"`` the jobs it
+    may have held are run again one at a time instead, and a job that kills its worker even
+    alone gets a :class:`WorkerDied` instance as its result, so that the others go on.
     """
     items = list(items)
     workers = workers or default_workers()
-    with progress_bar(len(items), desc, progress) as bar:
+    own_bar = bar is None
+    if own_bar:
+        bar = progress_bar(len(items), desc, progress)
+    try:
+        if not items:
+            return
+        if worker_died not in ("raise", "yield"):
+            raise ValueError(f"worker_died = {worker_died!r}: must be 'raise' or 'yield'")
         if scheduler:
-            from dask.distributed import Client, as_completed as dask_completed
-
-            with Client(scheduler) as client:
-                futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
-                for fut in dask_completed(futures):
-                    yield futures[fut], fut.result()
-                    bar.update()
+            for i, res in _dask(func, items, scheduler, bar):
+                if isinstance(res, WorkerDied) and worker_died == "raise":
+                    raise res
+                yield i, res
         elif workers == 1 or len(items) <= 1:
             for i, it in enumerate(items):
                 yield i, func(it)
                 bar.update()
         else:
-            with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
-                futures = {pool.submit(func, it): i for i, it in enumerate(items)}
-                for fut in as_completed(futures):
-                    yield futures[fut], fut.result()
-                    bar.update()
+            yield from _pool(func, items, min(workers, len(items)),
+                             start_method or DEFAULT_START_METHOD, tuple(preload), bar,
+                             worker_died == "yield")
+    finally:
+        if own_bar:
+            bar.close()
+
+
+class WorkerDied(Exception):
+    """A job's worker process ended without giving a result: a crash in compiled code, the OOM
+    killer, ``kill -9``. Yielded as that job's result (not raised), so that the caller can record
+    it and go on."""
+
+
+_STARTED = None   # in a pool worker: shared flags, set when a job starts
+
+
+def _init_worker(started) -> None:
+    global _STARTED
+    _STARTED = started
+
+
+def _traced(func, i, item):
+    _STARTED[i] = 1
+    return func(item)
+
+
+def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
+    """Process pool. When a worker dies: raise :class:`WorkerDied`, or (``isolate``) run the
+    jobs it may have been running again one at a time; a job that kills its worker even alone
+    gets a :class:`WorkerDied` result."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    ctx = multiprocessing.get_context(start_method)
+    if start_method == "forkserver":
+        # only effective before this process's fork server starts; the module of ``func``
+        # also makes the server pass sys.path on, so workers import what the caller imports
+        ctx.set_forkserver_preload([func.__module__, *preload])
+    todo = list(range(len(items)))
+    while todo:
+        started = ctx.Array("b", len(items), lock=False)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx,
+                                   initializer=_init_worker, initargs=(started,))
+        futures = {pool.submit(_traced, func, i, items[i]): i for i in todo}
+        done, broken, finished = set(), False, False
+        try:
+            for fut in as_completed(futures):
+                try:
+                    result = fut.result()
+                except BrokenProcessPool as exc:
+                    if not isolate:
+                        raise WorkerDied("a worker process died (a crash, the OOM killer or "
+                                         "kill -9) while running one of the jobs") from exc
+                    broken = True
+                    continue
+                done.add(futures[fut])
+                yield futures[fut], result
+                bar.update()
+            finished = True
+        finally:
+            _stop(pool, finished)
+        if not broken:
+            return
+        suspects = [i for i in todo if i not in done and started[i]]
+        log.warning("a worker process died; running %d job(s) it may have held one at a time",
+                    len(suspects))
+        for i in suspects:
+            yield i, _alone(func, items[i], ctx)
+            bar.update()
+        todo = [i for i in todo if i not in done and i not in suspects]
+
+
+def _alone(func, item, ctx):
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+    fut = pool.submit(func, item)
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    try:
+        return fut.result()
+    except BrokenProcessPool:
+        codes = [p.exitcode for p in procs]
+        return WorkerDied(f"the worker process died while running this job alone (exit code "
+                          f"{codes[0] if codes else '?'}: a crash, the OOM killer or kill -9)")
+    finally:
+        _stop(pool, True)
+
+
+def _stop(pool, finished: bool) -> None:
+    if finished:
+        pool.shutdown(wait=True)
+        return
+    # stopped early: drop the queue and end the running jobs now, not after them
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+    log.info("process pool stopped early: %d workers ended", len(procs))
+
+
+def _dask(func, items, scheduler, bar):
+    from dask.distributed import Client, as_completed as dask_completed
+
+    from scenarios.errors import WagonInverseError
+
+    try:
+        client = Client(scheduler)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise WagonInverseError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
+                                f"there ({type(exc).__name__}: {exc})") from None
+    with client:
+        from distributed.scheduler import KilledWorker
+
+        futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
+        try:
+            for fut in dask_completed(futures):
+                try:
+                    result = fut.result()
+                except KilledWorker as exc:   # the scheduler gave up after workers died
+                    result = WorkerDied(f"Dask workers died running this job: {exc}")
+                yield futures[fut], result
+                bar.update()
+        finally:
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                client.cancel(pending)
