@@ -15,13 +15,13 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
 import pandas as pd
+
+from scenarios.tomlio import atomic_write_bytes
 
 MANIFEST = "manifest.parquet"
 RUNS_DIR = "runs"
@@ -119,18 +119,7 @@ def read(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 def atomic_write(path: Path, data: bytes) -> None:
     """Temporary file in the same folder, flushed to disk, then renamed over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, data, fsync=True)
 
 
 def sha256_file(path: Path) -> tuple[str, int]:
