@@ -81,9 +81,14 @@ class JobResult:
 
 
 def run_job(job: Job) -> JobResult:
-    """Simulate, measure, invert with every method, compare."""
+    """Simulate, measure, invert with every method, compare.
+
+    The inverse's warnings are not logged here (a sweep would repeat them once a run): they
+    are kept in the result's ``info[method]["warnings"]`` and listed in the report."""
     import forward
     import inverse
+
+    logging.getLogger("inverse").setLevel(logging.ERROR)
 
     run = parse_run(job.run, where=job.label or "run")
     wagon = run.build_wagon()

@@ -228,6 +228,25 @@ def _parameters(w: dict) -> str:
             + "; ".join(rows) + ". The full set is under `meta.wagon` in `metrics.json`.")
 
 
+def _warnings(m: dict) -> list[str]:
+    """What the inverse methods warned about, once per method and message."""
+    seen: dict[str, dict[str, list[str]]] = {}
+    for case in m["cases"].values():
+        for method, info in case.get("info", {}).items():
+            for w in (info or {}).get("warnings", []):
+                seen.setdefault(method, {}).setdefault(w, []).append(case.get("label", ""))
+    for method, info in m["table1"].get("info", {}).items():
+        for w in info:
+            seen.setdefault(method, {}).setdefault(w, [])
+    if not seen:
+        return []
+    out = ["", "## Warnings of the inverse methods", ""]
+    for method, msgs in seen.items():
+        for w in msgs:
+            out.append(f"- `{method}`: {w}")
+    return out
+
+
 def _pct(x) -> str:
     return "–" if x is None else f"{100 * x:+.1f} %"
 
@@ -319,7 +338,9 @@ def render(m: dict, figs: dict[str, str]) -> str:
         lines.append(f"| ours: {name} WU % | " + " | ".join(f"{100 * r['pred_wu']:.1f}" for r in rows) + " | |")
         lines.append(f"| ours: {name} error % | " + " | ".join(f"{100 * r['error']:.1f}" for r in rows)
                      + f" | {100 * tab['error_avg']:.1f} |")
-    lines += ["", f"![Table 1]({figs['table1']})", "", f"![spectra and 60 km/h]({figs['fig9']})",
+    lines += ["", f"![Table 1]({figs['table1']})", "", f"![spectra and 60 km/h]({figs['fig9']})"]
+    lines += _warnings(m)
+    lines += [
               "", "Every number above is in `metrics.json`; the run files (truth, measured "
               "inputs, predictions) are in `runs/`.", ""]
     return "\n".join(lines)

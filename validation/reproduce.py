@@ -110,6 +110,8 @@ def assemble_metrics(results: dict[str, JobResult], methods, quick: bool, wall: 
         table["methods"][m]["wr_th_error"] = {
             f"{r.speed_kmh:g}": r.metrics[m]["summary"].get("wr_th_error_max") for r in t1_runs}
     table["wall_s"] = {f"{r.speed_kmh:g}": r.wall_s for r in t1_runs}
+    table["info"] = {m: sorted({w for r in t1_runs for w in (r.info.get(m) or {}).get("warnings", [])})
+                     for m in methods}
     table["track_length_m"] = load_sweep("table1").base.track.length_m
     return {
         "meta": {"code_version": code_version(), "quick": quick, "methods": list(methods),
