@@ -59,7 +59,27 @@ class Track:
 
 
 @dataclass(frozen=True)
-class TopSurfaceDip(Track):
+class _IsolatedDefect(Track):
+    """A single defect of one shape between ``start`` and ``start + length``."""
+
+    length: float = 7.0
+    depth: float = 0.020
+    start: float = 30.0
+    shape: str = "cosine"
+
+    def __post_init__(self):
+        _check_defect(self.length, self.depth, self.shape)
+
+    def _unit(self, s) -> np.ndarray:
+        return self.depth * _bump(s, self.start, self.length, self.shape)
+
+    @property
+    def extent(self):
+        return (self.start, self.start + self.length)
+
+
+@dataclass(frozen=True)
+class TopSurfaceDip(_IsolatedDefect):
     """Case 1: both rails dip by the same shape (paper Fig. 4(a)).
 
     Parameters
@@ -70,43 +90,22 @@ class TopSurfaceDip(Track):
     shape : str  "cosine" (1 − cos, our reading of the paper), "half_sine" or "triangle"
     """
 
-    length: float = 7.0
-    depth: float = 0.020
-    start: float = 30.0
-    shape: str = "cosine"
-
-    def __post_init__(self):
-        _check_defect(self.length, self.depth, self.shape)
-
     def heights(self, s):
-        z = -self.depth * _bump(s, self.start, self.length, self.shape)
+        z = -self._unit(s)
         return z, z.copy()
-
-    @property
-    def extent(self):
-        return (self.start, self.start + self.length)
 
 
 @dataclass(frozen=True)
-class CrossLevel(Track):
+class CrossLevel(_IsolatedDefect):
     """Case 2: the left rail dips and the right rail rises by the same shape at the same place
     (paper Fig. 4(b)); ``depth`` is each rail's excursion (our reading: 10 mm each)."""
 
     length: float = 6.0
     depth: float = 0.010
-    start: float = 30.0
-    shape: str = "cosine"
-
-    def __post_init__(self):
-        _check_defect(self.length, self.depth, self.shape)
 
     def heights(self, s):
-        z = self.depth * _bump(s, self.start, self.length, self.shape)
+        z = self._unit(s)
         return -z, z
-
-    @property
-    def extent(self):
-        return (self.start, self.start + self.length)
 
 
 def _check_defect(length, depth, shape):
