@@ -20,6 +20,7 @@ from .errors import SignalError
 from .tomlio import atomic_write_bytes
 
 META_KEY = b"wagon_inverse"
+FILE_TYPES = (".parquet", ".csv")
 
 
 @dataclass
@@ -131,9 +132,19 @@ class Signals:
         return h
 
     # --- files -----------------------------------------------------------------------------
+    @staticmethod
+    def check_path(path: str | Path) -> Path:
+        """The file type follows the extension: raise before any work if it is neither
+        .parquet nor .csv."""
+        path = Path(path)
+        if path.suffix.lower() not in FILE_TYPES:
+            raise SignalError(f"{path}: unknown file type {path.suffix.lower()!r}: use .parquet "
+                              "or .csv")
+        return path
+
     def write(self, path: str | Path, float32: bool = False) -> Path:
         """Write to Parquet or CSV (by extension), atomically."""
-        path = Path(path)
+        path = self.check_path(path)
         suffix = path.suffix.lower()
         df = self.data
         if float32:
@@ -152,8 +163,6 @@ class Signals:
         elif suffix == ".csv":
             atomic_write_bytes(path.with_suffix(".json"), meta_json.encode())
             atomic_write_bytes(path, df.to_csv(index=False).encode())
-        else:
-            raise SignalError(f"{path}: unknown file type {suffix!r}: use .parquet or .csv")
         return path
 
     @classmethod
@@ -162,7 +171,7 @@ class Signals:
         path = Path(path)
         if not path.is_file():
             raise SignalError(f"{path}: no such file")
-        suffix = path.suffix.lower()
+        suffix = cls.check_path(path).suffix.lower()
         meta: dict[str, Any] = {}
         try:
             if suffix == ".parquet":
@@ -178,10 +187,6 @@ class Signals:
                 side = path.with_suffix(".json")
                 if side.is_file():
                     meta = json.loads(side.read_text())
-            else:
-                raise SignalError(f"{path}: unknown file type {suffix!r}: use .parquet or .csv")
-        except SignalError:
-            raise
         except Exception as exc:
             raise SignalError(f"{path}: cannot read: {exc}") from None
         for c in df.columns:

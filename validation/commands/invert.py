@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from scenarios.errors import ScenarioError
 from scenarios.signals import Signals
 
 
@@ -45,8 +44,7 @@ def run(args) -> int:
     from inverse import invert
     from scenarios.wagon import WagonParameters
 
-    if args.out.suffix.lower() not in (".parquet", ".csv"):
-        raise ScenarioError(f"--out {args.out}: use a .parquet or .csv file name")
+    Signals.check_path(args.out)
     signals = Signals.read(args.run)
     options = {}
     for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),

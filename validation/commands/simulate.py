@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scenarios import runs
-from scenarios.errors import ScenarioError
+from scenarios.signals import Signals
 
 
 def register(sub) -> None:
@@ -45,9 +45,7 @@ def build_run(args) -> runs.RunConfig:
 
 
 def run(args) -> int:
-    suffix = args.out.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise ScenarioError(f"--out = {str(args.out)!r}: the file type must be .parquet or .csv")
+    Signals.check_path(args.out)
     cfg = build_run(args)
     from forward import simulate
     from validation.engine import progress_bar
