@@ -20,7 +20,7 @@ from scenarios.signals import Signals
 CONFIGS = [
     ("full2d", {"integrator": "zhai"}, "Zhai explicit, paper step ≤ 3.5e-5 s"),
     ("full2d", {"integrator": "newmark"}, "implicit Newmark, 1e-3 s"),
-    ("full2d", {"integrator": "newmark", "step": 2.5e-4}, "implicit Newmark, 2.5e-4 s"),
+    ("full2d", {"integrator": "newmark", "step_s": 2.5e-4}, "implicit Newmark, 2.5e-4 s"),
     ("rigidbody", {}, "rigid car body + 28-DoF, Zhai 3.5e-5 s"),
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),
@@ -52,7 +52,7 @@ def main() -> None:
     args = ap.parse_args()
     sig, what = signals()
     duration = sig.time[-1] - sig.time[0]
-    short = Signals(sig.data.iloc[:300].reset_index(drop=True), dict(sig.meta))
+    short = Signals(sig.data.iloc[:1100].reset_index(drop=True), dict(sig.meta))  # >= 1 s
     print(f"input: {what}, {duration:.2f} s at {sig.sample_rate:.0f} Hz; numba compile excluded")
     print(f"{'method':<12} {'configuration':<42} {'step [s]':>10} {'wall s/sim s':>13} "
           f"{'x real time':>12}")

@@ -55,6 +55,10 @@ NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
 N_REC = 32     # records: PS z (8), PS y (8), WR z (8), WR y (8)
 
+# named blocks of the input (n, N_IN) and record (n, N_REC) arrays
+IN_SS_Z, IN_SS_Y, IN_TRACK_Z = slice(0, 4), slice(4, 8), slice(8, 16)
+REC_PS_Z, REC_PS_Y, REC_WR_Z, REC_WR_Y = slice(0, 8), slice(8, 16), slice(16, 24), slice(24, 32)
+
 # parameter vector layout
 (P_MSF, P_JSF, P_MW, P_JWX, P_JWSPIN, P_JWZ, P_LW, P_YP, P_B, P_R0, P_H, P_KPZ, P_CPZ, P_KPY,
  P_KPX, P_FP0, P_CH, P_DELTA0, P_Q0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP,

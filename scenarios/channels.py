@@ -11,6 +11,14 @@ BOGIE_SIDES = ("b1l", "b1r", "b2l", "b2r")
 WHEELS = tuple(f"w{i}{s}" for i in range(1, 5) for s in "lr")
 BOGIES = ("b1", "b2")
 
+NEST_WHEELS = {f"b{i}{s}": (f"w{2 * i - 1}{s}", f"w{2 * i}{s}") for i in (1, 2) for s in "lr"}
+"""Spring nest (sideframe centre) -> the (front, rear) wheels of its sideframe, same side."""
+NEST_WHEEL_INDEX = tuple((WHEELS.index(f), WHEELS.index(r)) for f, r in NEST_WHEELS.values())
+"""The same by position: nest index (in ``BOGIE_SIDES``) -> (front, rear) wheel index (in
+``WHEELS``); nest 0 (b1l) sits over wheels 0 (w1l) and 2 (w2l)."""
+WHEELSET_WHEELS = tuple((2 * k, 2 * k + 1) for k in range(4))
+"""Wheelset k (0-3, front to rear) -> its (left, right) wheel index in ``WHEELS``."""
+
 ACC_CARBODY_Z = tuple(f"acc_carbody_z_{p}" for p in BOGIE_SIDES)
 ACC_CARBODY_Y = tuple(f"acc_carbody_y_{b}" for b in BOGIES)
 ACC_SIDEFRAME_Z = tuple(f"acc_sideframe_z_{p}" for p in BOGIE_SIDES)
@@ -23,6 +31,12 @@ FORCE_PS_Y = tuple(f"force_ps_y_{w}" for w in WHEELS)
 FORCE_WR_Z = tuple(f"force_wr_z_{w}" for w in WHEELS)
 FORCE_WR_Y = tuple(f"force_wr_y_{w}" for w in WHEELS)
 TRACK_Z = tuple(f"track_z_{w}" for w in WHEELS)
+
+CARBODY_SENSOR_HEIGHT_M = 0.70
+"""Height above rail [m] of the car-body accelerometers when a measurement does not say
+(metadata ``carbody_sensor_height_m``): centre-bowl level, a typical installation over the
+bogie centres and nests. Only the lateral car-body channels depend on it (the car body's roll
+moves a point below its mass centre sideways)."""
 
 ACCELERATIONS = ACC_CARBODY_Z + ACC_CARBODY_Y + ACC_SIDEFRAME_Z + ACC_SIDEFRAME_Y + ACC_AXLEBOX_Z
 FORCES = FORCE_SS_Z + FORCE_SS_Y + FORCE_PS_Z + FORCE_PS_Y + FORCE_WR_Z + FORCE_WR_Y

@@ -81,6 +81,8 @@ class WagonParameters:
     side_bearer_clearance: float = 0.006        # assumed [m]
     side_bearer_stiffness: float = 25e6         # assumed [N/m]
     centre_bowl_stiffness: float = 1e9          # assumed: one-sided vertical [N/m]
+    centre_bowl_radius: float = 0.178           # assumed: a 14-inch (356 mm) centre plate,
+    #   a usual freight-bogie size, not in the paper; the bolster tips beyond load x radius [m]
 
     # --- primary suspension (adapter-pedestal), per axlebox --------------------------------
     primary_vertical_stiffness: float = 100e6   # assumed: near rigid [N/m]

@@ -20,10 +20,14 @@ def test_unknown_option_is_named():
         inverse.invert(quiet_run(), "full2d", stpe=1e-4)
 
 
-@pytest.mark.parametrize("option, value", [("warp", "plastic"), ("ss_damping", "magic")])
-def test_bad_option_value_is_named(option, value):
-    with pytest.raises(ScenarioError, match=f"{option} = '{value}'"):
-        inverse.invert(quiet_run(), "rigidbody", **{option: value})
+@pytest.mark.parametrize("method, option, value", [
+    ("rigidbody", "warp", "plastic"), ("full2d", "ss_damping", "magic"),
+    ("full2d", "step_s", -1.0), ("equilibrium", "longest_wavelength_m", 0.0),
+    ("simplified", "lowpass_hz", float("nan")), ("rigidbody", "creep", "yes"),
+])
+def test_bad_option_value_is_named(method, option, value):
+    with pytest.raises(ScenarioError, match=f"option {option} = "):
+        inverse.invert(quiet_run(), method, **{option: value})
 
 
 @pytest.mark.parametrize("method, column", [
@@ -77,7 +81,7 @@ def test_bad_load_in_metadata():
 
 def test_zhai_step_beyond_the_stability_limit_is_refused():
     with pytest.raises(ScenarioError, match="h ω_max < 2"):
-        inverse.invert(quiet_run(), "full2d", step=1e-3)
+        inverse.invert(quiet_run(), "full2d", step_s=1e-3)
 
 
 def test_cli_writes_predicted_forces(tmp_path):

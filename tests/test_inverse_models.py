@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import inverse
-from inverse import bogie, secondary, simplified
+from inverse import bogie, carbody, chains, nest, warp
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
@@ -39,11 +39,11 @@ def test_equivalent_mass_is_eq12(wagon):
 def test_eq13_as_printed_misses_the_static_nest_load(wagon):
     """Eq. (13) at rest gives 0.125 (M_c + J_cy/L_c²) g = 159.2 kN per nest; the nest carries
     (M_c/4 + m_b/2) g = 237.8 kN: the printed formula is 33 % low (loaded)."""
-    f13 = secondary.eq13(np.zeros((1, 4)), wagon, "paper")[0, 0]
+    f13 = carbody.eq13(np.zeros((1, 4)), wagon, "paper")[0, 0]
     assert f13 == pytest.approx(159.17e3, rel=1e-3)
     assert wagon.static_nest_load == pytest.approx(237.76e3, rel=1e-3)
     assert f13 / wagon.static_nest_load - 1 == pytest.approx(-0.331, abs=1e-3)
-    assert secondary.eq13(np.zeros((1, 4)), wagon, "nominal")[0, 0] == pytest.approx(
+    assert carbody.eq13(np.zeros((1, 4)), wagon, "nominal")[0, 0] == pytest.approx(
         wagon.static_nest_load)
 
 
@@ -57,12 +57,12 @@ def test_simplified_model_carries_eq13_static_force_to_the_rail(wagon):
 
 
 def test_equivalent_wedge_damping_balances_energy(wagon):
-    c = secondary.equivalent_wedge_damping(wagon, amplitude_m=0.01)
+    c = nest.equivalent_wedge_damping(wagon, amplitude_m=0.01)
     omega = 2 * math.pi * wagon.bounce_frequency
     friction = wagon.wedge_friction_ratio * wagon.static_nest_load
     # energy per cycle: damper π c ω X² equals wedge 4 F_f X
     assert math.pi * c * omega * 0.01 ** 2 == pytest.approx(4 * friction * 0.01)
-    assert secondary.equivalent_wedge_damping(wagon, 0.02) == pytest.approx(c / 2)
+    assert nest.equivalent_wedge_damping(wagon, 0.02) == pytest.approx(c / 2)
 
 
 def test_kelvin_voigt_recovers_a_known_nest_deflection(wagon):
@@ -76,8 +76,8 @@ def test_kelvin_voigt_recovers_a_known_nest_deflection(wagon):
     acc_sf = np.zeros_like(acc_cb)
     c = 1e5
     for cutoff, tol in ((None, 2e-3), (0.4, 1.5e-2)):
-        out = secondary.kelvin_voigt(acc_cb, acc_sf, dt, wagon, cutoff, "viscous", c_eq=c)
-        expect = (wagon.static_nest_load - secondary.nest_stiffness(wagon) * dz
+        out = nest.kelvin_voigt(acc_cb, acc_sf, dt, wagon, cutoff, "viscous", c_eq=c)
+        expect = (wagon.static_nest_load - nest.nest_stiffness(wagon) * dz
                   - c * np.gradient(dz, dt))
         dyn = np.max(np.abs(expect - wagon.static_nest_load))
         mid = slice(1500, -1500)
@@ -88,12 +88,12 @@ def test_rigid_body_bounce_loads_every_nest_with_a_quarter_car_and_half_a_bolste
     dt = 1e-3
     t = np.arange(3001) * dt
     a = 1.5 * np.sin(2 * math.pi * 2 * t)
-    out = secondary.rigid_body(np.column_stack([a] * 4), wagon, dt, bolster_compliance=False)
+    out = carbody.rigid_body(np.column_stack([a] * 4), wagon, dt, bolster_compliance=False)
     expect = (wagon.carbody.mass / 4 + wagon.bolster.mass / 2) * (a + wagon.gravity)
     for m in range(4):
         np.testing.assert_allclose(out["z"][:, m], expect, rtol=1e-12)
     # at 2 Hz the bolster's motion on the centre bowl changes nothing that matters
-    out2 = secondary.rigid_body(np.column_stack([a] * 4), wagon, dt)
+    out2 = carbody.rigid_body(np.column_stack([a] * 4), wagon, dt)
     np.testing.assert_allclose(out2["z"][5:-5], out["z"][5:-5], rtol=5e-5)
 
 
@@ -107,7 +107,7 @@ def test_rigid_body_pitch_and_roll_follow_newton_euler(wagon):
     a[:, 1] = lc * alpha - yn * phidd
     a[:, 2] = -lc * alpha + yn * phidd
     a[:, 3] = -lc * alpha - yn * phidd
-    f = secondary.rigid_body(a, wagon, dt, bolster_compliance=False)["z"]
+    f = carbody.rigid_body(a, wagon, dt, bolster_compliance=False)["z"]
     cb, bol = wagon.carbody, wagon.bolster
     s1, s2 = f[:, 0] + f[:, 1], f[:, 2] + f[:, 3]
     # moment about the car-body centre: J α = L_c (P1 - P2), P = S - m_b (a_b + g)
@@ -173,10 +173,10 @@ def test_simplified_chains_follow_a_slow_nest_force(wagon):
     n, dt = 3001, 1e-3
     t = np.arange(n) * dt
     fss = np.full((n, 4), wagon.static_nest_load) + 10e3 * np.sin(2 * math.pi * 0.5 * t)[:, None]
-    ps, wr, info = simplified.simulate_chains(fss, np.zeros((n, 8)), dt, wagon)
+    ps, wr, info = chains.simulate_chains(fss, np.zeros((n, 8)), dt, wagon)
     expect = fss[:, 0] / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
     assert np.max(np.abs(wr[:, 0] - expect)) < 100.0
-    assert info["step_s"] <= simplified.SIMPLIFIED_STEP
+    assert info["step_s"] <= chains.SIMPLIFIED_STEP
 
 
 def twisted_sideframes(n, twist_m):
@@ -191,23 +191,23 @@ def test_rocking_warp_is_elastic_while_the_bowls_hold(wagon):
     n = 5
     z = twisted_sideframes(n, 0.01)
     big = np.full(n, 1e9)                        # a bowl that never lets the bolster tip
-    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon, bowl_compliance=False)
-    expect = secondary.nest_stiffness(wagon) * 0.01
+    w = warp.rocking_warp(z, np.zeros(n), big, big, wagon, bowl_compliance=False)
+    expect = nest.nest_stiffness(wagon) * 0.01
     np.testing.assert_allclose(w, expect, rtol=1e-6)
-    np.testing.assert_allclose(secondary.track_warp_force(
+    np.testing.assert_allclose(warp.track_warp_force(
         np.repeat(z, 2, axis=1)[:, [0, 2, 1, 3, 4, 6, 5, 7]], wagon), expect, rtol=1e-12)
     # the centre plate's own roll stiffness k_cb r²/2 in series with the nests' 2 k y²
-    w = secondary.rocking_warp(z, np.zeros(n), big, big, wagon)
-    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
-    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    w = warp.rocking_warp(z, np.zeros(n), big, big, wagon)
+    k_roll = 2 * nest.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = warp.bowl_roll_stiffness(wagon)
     np.testing.assert_allclose(w, expect * k_bowl / (k_roll + k_bowl), rtol=1e-6)
 
 
 def test_centre_plate_softens_once_its_rim_lifts_and_tips_at_load_times_radius(wagon):
     """Ring of compression-only springs: linear up to T = P r / 2, softer beyond, and it never
     carries more than P r (there it tips on its edge)."""
-    from inverse.secondary import _RING_G, _RING_RHO, _bowl_moment
-    kb, r, load = wagon.centre_bowl_stiffness, secondary.CENTRE_BOWL_RADIUS_M, 4.0e5
+    from inverse.warp import _RING_G, _RING_RHO, _bowl_moment
+    kb, r, load = wagon.centre_bowl_stiffness, wagon.centre_bowl_radius, 4.0e5
     beta_lift = load / (kb * r)
     for beta in (0.5 * beta_lift, beta_lift):
         assert _bowl_moment(beta, load, kb, r, _RING_G, _RING_RHO) == pytest.approx(
@@ -230,11 +230,11 @@ def test_friction_warp_is_elastic_without_friction_and_locks_a_twist_with_it(wag
     big = np.full(n, 2 * wagon.static_nest_load)
     s = np.full(n, 2 * wagon.static_nest_load)
     zero = np.zeros(n)
-    elastic = secondary.rocking_warp(z, zero, big, big, wagon)
-    free = secondary.friction_warp(z, zero, s, s, big, big,
+    elastic = warp.rocking_warp(z, zero, big, big, wagon)
+    free = warp.friction_warp(z, zero, s, s, big, big,
                                    wagon.replace(wedge_friction_ratio=0.0))
     np.testing.assert_allclose(free, elastic, rtol=1e-6, atol=1.0)
-    locked = secondary.friction_warp(z, zero, s, s, big, big, wagon)
+    locked = warp.friction_warp(z, zero, s, s, big, big, wagon)
     assert abs(locked[n // 2]) > 1.1 * abs(elastic[n // 2])
     assert abs(locked[-1]) > 5e3 and abs(elastic[-1]) < 1.0
 
@@ -246,12 +246,12 @@ def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
     beta0 = wagon.side_bearer_clearance / wagon.side_bearer_y
     small = 0.8 * 2 * beta0 * 2 * wagon.sideframe_y          # 80 % of what the gaps absorb
     zero = np.zeros(n)
-    w = secondary.rocking_warp(twisted_sideframes(n, small), zero, zero, zero, wagon)
+    w = warp.rocking_warp(twisted_sideframes(n, small), zero, zero, zero, wagon)
     np.testing.assert_allclose(w, 0.0, atol=1.0)
     # beyond the gaps the side bearers take it, in series with the nests
     large = 2.0 * 2 * beta0 * 2 * wagon.sideframe_y
-    w = secondary.rocking_warp(twisted_sideframes(n, large), zero, zero, zero, wagon)
-    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    w = warp.rocking_warp(twisted_sideframes(n, large), zero, zero, zero, wagon)
+    k_roll = 2 * nest.nest_stiffness(wagon) * wagon.sideframe_y ** 2
     k_sb = wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2
     rel = large / (2 * wagon.sideframe_y) - 2 * beta0         # roll left after the gaps close
     t = rel / (2 / k_roll + 2 / k_sb)
@@ -294,15 +294,15 @@ def test_gravitational_roll_moment_loads_the_low_side_of_a_canted_wagon(wagon):
         z[:, 2 * b] = wagon.sideframe_y * theta * ramp
         z[:, 2 * b + 1] = -wagon.sideframe_y * theta * ramp
     acc = np.zeros((n, 4))
-    k_roll = 2 * secondary.nest_stiffness(wagon) * wagon.sideframe_y ** 2
-    k_bowl = secondary.bowl_roll_stiffness(wagon)
+    k_roll = 2 * nest.nest_stiffness(wagon) * wagon.sideframe_y ** 2
+    k_bowl = warp.bowl_roll_stiffness(wagon)
     k_b = 1.0 / (1.0 / k_roll + 1.0 / k_bowl)
     k_g = wagon.carbody.mass * wagon.gravity * (wagon.carbody.z - wagon.bolster.z)
     expect = -k_g * theta / (1.0 - k_g / (2.0 * k_b))
-    out = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic")["z"]
+    out = carbody.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic")["z"]
     t = wagon.sideframe_y * ((out[:, 0] - out[:, 1]) + (out[:, 2] - out[:, 3]))
     assert t[-1] == pytest.approx(expect, rel=0.02)
     assert out[-1, 1] > out[-1, 0]                       # the right (low) nests carry more
-    none = secondary.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
+    none = carbody.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
                                 gravity_roll=False)["z"]
     np.testing.assert_allclose(none[-1, 0], none[-1, 1], atol=1.0)

@@ -54,12 +54,14 @@ def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeyp
     assert [p.name for p in tmp_path.iterdir()] == ["results"]
 
 
-def test_method_variants_map_to_inverse_methods_with_options():
-    from validation.pipeline import METHODS, known_methods, method_spec
+def test_the_pipeline_runs_the_registry_s_methods():
+    import inverse
+    from validation.pipeline import METHODS, known_methods
 
-    assert method_spec("simplified_nominal") == ("simplified", {"eq13_static": "nominal"})
-    assert method_spec("full2d") == ("full2d", {})
-    assert set(METHODS) <= set(known_methods())
+    assert METHODS == inverse.METHODS and known_methods() == list(inverse.METHODS)
+    nominal = inverse.get("simplified_nominal").make_options()
+    assert nominal.eq13_static == "nominal"
+    assert inverse.get("simplified").make_options().eq13_static == "paper"
 
 
 @pytest.mark.parametrize("args, message", [

@@ -7,39 +7,26 @@ are stripped before :func:`inverse.invert` is called.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from inverse import METHODS, invert
 from scenarios.runs import RunConfig, parse_run
 from scenarios.signals import Signals
 from validation import metrics
 
 log = logging.getLogger(__name__)
 
-METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium")
-"""Inverse methods a reproduction runs by default, by the names the report uses."""
-
-VARIANTS = {
-    # eq. (13) as printed puts the static nest force 33 % low (inverse/README.md); the paper's
-    # own Table 1 (9.1 % WU at 10 km/h) cannot have come from that, so the reproduction also
-    # runs eq. (13)'s dynamic part on the nominal static nest load.
-    "simplified_nominal": ("simplified", {"eq13_static": "nominal"}),
-}
-"""Report names that stand for an inverse method with options."""
-
-
-def method_spec(name: str) -> tuple[str, dict]:
-    """(inverse method, options) of a report name."""
-    return VARIANTS.get(name, (name, {}))
-
 
 def known_methods() -> list[str]:
-    import inverse
+    """Every inverse method a comparison can run (the registry's names)."""
+    return list(METHODS)
 
-    return sorted(set(inverse.METHODS) | set(VARIANTS))
+
 SKIP_S = 0.5
 """Seconds left out at the start of every comparison: the inverse filters' warm-up. The shipped
 runs put the first irregularity 30 m ahead, so nothing of the track is lost."""
@@ -83,12 +70,9 @@ class JobResult:
 def run_job(job: Job) -> JobResult:
     """Simulate, measure, invert with every method, compare.
 
-    The inverse's warnings are not logged here (a sweep would repeat them once a run): they
-    are kept in the result's ``info[method]["warnings"]`` and listed in the report."""
+    The inverse's warnings are not logged while it runs here (a sweep would repeat them once a
+    run): they are kept in the result's ``info[method]["warnings"]`` and listed in the report."""
     import forward
-    import inverse
-
-    logging.getLogger("inverse").setLevel(logging.ERROR)
 
     run = parse_run(job.run, where=job.label or "run")
     wagon = run.build_wagon()
@@ -110,8 +94,8 @@ def run_job(job: Job) -> JobResult:
     info: dict[str, Any] = {}
     for method in job.methods:
         t1 = time.perf_counter()
-        base_method, options = method_spec(method)
-        res = inverse.invert(inputs, method=base_method, wagon=nominal, **options)
+        with _quiet("inverse"):
+            res = invert(inputs, method=method, wagon=nominal)
         wall[method] = time.perf_counter() - t1
         pred = res.forces
         info[method] = res.info
@@ -122,6 +106,18 @@ def run_job(job: Job) -> JobResult:
         wu[method] = max(r["wu_pred"] for c, r in rows.items() if "wu_pred" in r)
     return JobResult(run.name, job.label, run.speed_kmh, result_metrics, wu, files, wall,
                      float(truth.time[-1] - truth.time[0]), _jsonable(info), run.config_hash())
+
+
+@contextlib.contextmanager
+def _quiet(logger: str):
+    """Only errors from ``logger`` while the block runs; its level is restored afterwards."""
+    lg = logging.getLogger(logger)
+    old = lg.level
+    lg.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        lg.setLevel(old)
 
 
 def nominal_wagon(run: RunConfig):

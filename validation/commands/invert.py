@@ -8,8 +8,9 @@ from scenarios.signals import Signals
 
 
 def register(sub) -> None:
-    from inverse.api import METHODS
+    import inverse
 
+    methods = "; ".join(f"{m} = {inverse.get(m).summary}" for m in inverse.METHODS)
     p = sub.add_parser(
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
         description="Read a run (Parquet or CSV, channels.md names): time [s, uniform, >= 200 Hz], "
@@ -17,43 +18,86 @@ def register(sub) -> None:
                     "(full2d, simplified, rigidbody) and speed_kmh [km/h] (metadata or column). "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
                     "(and lateral ones where the method gives them) on the same time base. "
-                    "Methods: full2d = the paper's 2-D model (Kelvin-Voigt SS forces from "
-                    "double integration + 28-DoF sideframe/wheelset model); simplified = eq. (13) "
-                    "+ 3-DoF vertical chains; rigidbody = rigid car-body Newton-Euler SS forces + "
-                    "the 28-DoF model; equilibrium = rigid car body + sideframe/wheelset "
-                    "Newton-Euler from sideframe and axlebox accelerations (no track needed).")
+                    f"Methods: {methods}. The method options below are those of "
+                    "inverse.invert; each names the methods it applies to.")
     p.add_argument("run", type=Path, help="input run file (.parquet or .csv)")
-    p.add_argument("--method", default="full2d", choices=METHODS,
+    p.add_argument("--method", default="full2d", choices=inverse.METHODS,
                    help="inverse method (default full2d)")
     p.add_argument("--load", choices=("loaded", "empty"),
-                   help="load state (default: the file's metadata, else loaded)")
+                   help="load state (default: the file's 'load' metadata; one of the two is "
+                        "required)")
     p.add_argument("--out", required=True, type=Path, help="output file (.parquet or .csv)")
-    p.add_argument("--integrator", choices=("zhai", "newmark"),
-                   help="bogie model integrator (default zhai, the paper's explicit method)")
-    p.add_argument("--step-s", type=float,
-                   help="largest internal step [s] (default 3.5e-5 zhai, 1e-3 newmark)")
-    p.add_argument("--drift", choices=("highpass", "none"),
-                   help="drift control of the double integration (default highpass)")
-    p.add_argument("--longest-wavelength-m", type=float,
-                   help="longest track wavelength kept by the drift high-pass [m] (default 40)")
+    p.add_argument("--carbody-sensor-height-m", type=float,
+                   help="height of the car-body accelerometers above rail [m] (default: the "
+                        "file's carbody_sensor_height_m metadata, else 0.70)")
     p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
+    group = p.add_argument_group("method options (from each method's option set)")
+    for name, spec in method_flags().items():
+        group.add_argument(spec["flag"], dest=f"opt_{name}", default=None, **spec["kwargs"])
     p.set_defaults(func=run)
+
+
+def method_flags() -> dict[str, dict]:
+    """One command-line flag per option name of any method: ``--lowpass-hz``, ``--eq13-static``,
+    ``--creep/--no-creep`` … with type, choices and a help naming the unit, the methods it
+    applies to and their defaults."""
+    import argparse
+
+    import inverse
+
+    found: dict[str, dict] = {}
+    for m in inverse.METHODS:
+        for d in inverse.options_of(m).describe():
+            entry = found.setdefault(d["name"], {"desc": d, "methods": {}})
+            entry["methods"][m] = d["default"]
+    flags = {}
+    for name, entry in found.items():
+        d = entry["desc"]
+        defaults = {repr(v) if isinstance(v, str) else str(v) for v in entry["methods"].values()}
+        if defaults == {"None"}:
+            default = ""      # the doc names the method's own default
+        elif len(defaults) == 1:
+            default = f"; default {defaults.pop()}"
+        else:
+            default = "; default " + ", ".join(f"{v!r} ({m})" if isinstance(v, str) else f"{v} ({m})"
+                                             for m, v in entry["methods"].items())
+        unit = f" [{d['unit']}]" if d["unit"] else ""
+        only = (f"; {', '.join(entry['methods'])} only"
+                if len(entry["methods"]) < len(inverse.METHODS) else "")
+        help_ = f"{d['doc']}{unit}{only}{default}"
+        kwargs: dict = {"help": help_.replace("%", "%%")}
+        if d["kind"] == "bool":
+            kwargs["action"] = argparse.BooleanOptionalAction
+        else:
+            kwargs["type"] = {"float": float, "int": int, "str": str}[d["kind"]]
+            if d["choices"]:
+                kwargs["choices"] = d["choices"]
+            if d["unit"]:
+                kwargs["metavar"] = d["unit"].replace(" ", "")
+        flags[name] = {"flag": "--" + name.replace("_", "-"), "kwargs": kwargs,
+                       "methods": tuple(entry["methods"])}
+    return flags
 
 
 def run(args) -> int:
     from inverse import invert
+    from scenarios.errors import ScenarioError
     from scenarios.wagon import WagonParameters
 
     Signals.check_path(args.out)
-    signals = Signals.read(args.run)
     options = {}
-    for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),
-                     ("longest_wavelength_m", "longest_wavelength_m")):
-        v = getattr(args, opt)
-        if v is not None:
-            options[key] = v
+    for name, spec in method_flags().items():
+        v = getattr(args, f"opt_{name}")
+        if v is None:
+            continue
+        if args.method not in spec["methods"]:
+            raise ScenarioError(f"{spec['flag']}: does not apply to method {args.method!r} "
+                                f"(only {', '.join(spec['methods'])})")
+        options[name] = v
+    signals = Signals.read(args.run)
     wagon = WagonParameters(load=args.load) if args.load else None
-    result = invert(signals, method=args.method, wagon=wagon, **options)
+    result = invert(signals, method=args.method, wagon=wagon,
+                    carbody_sensor_height_m=args.carbody_sensor_height_m, **options)
     result.forces.write(args.out)
     if args.info:
         from scenarios.tomlio import atomic_write_bytes

@@ -1,0 +1,221 @@
+"""Checks that the measured input can be what it claims, run by :func:`inverse.invert` for every
+method before (:func:`check_inputs`) and after (:func:`check_result`) the estimate.
+
+A check refuses (:class:`~scenarios.errors.SignalError` naming the channel or field and the
+figure) what would give silently wrong forces; it warns where the input is suspicious but can
+still be right. The thresholds are physical bounds, not fitted to any run:
+
+- gravity left in / not in m/s²: a vertical acceleration of a wagon on track averages to about
+  zero (a mean a over T seconds would move the body by a T²/2); a mean beyond
+  :data:`MAX_VERTICAL_MEAN_G` × g is gravity or a unit error, not a sensor bias (accelerometer
+  biases stay below ~0.1 g);
+- magnitude: an RMS beyond :data:`MAX_RMS_G` × g (on the dynamic part) is no wagon's motion;
+- units (g instead of m/s²): the sideframes and axleboxes follow the rails (near-rigid primary,
+  stiff Hertz contacts), so below :data:`UNIT_CHECK_BAND_HZ` their vertical accelerations match
+  the second derivative of the rail heights under them; an RMS ratio outside
+  [1/:data:`MAX_RAIL_RATIO`, :data:`MAX_RAIL_RATIO`] is a scale error (1/9.81 = 0.10 for g);
+- dead channels: a channel constant to within :data:`DEAD_STD_MS2` while another of the same
+  direction (vertical, lateral) moves (:data:`MOVING_STD_MS2`); every channel of a direction
+  constant is a warning (a symmetric, purely vertical excitation leaves the lateral ones quiet);
+- clipped channels: the extreme value held in :data:`CLIP_MIN_PLATEAUS` or more separate flat
+  runs (a continuous signal reaches its maximum once);
+- inconsistent channels: a channel whose RMS is below 1/:data:`MAX_SIBLING_RATIO` of the median
+  of its group's (the other positions of the same quantity and direction) when that moves;
+- speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
+- the result: a wheel load beyond :data:`DIVERGED_LOAD_FACTOR` × the static wheel load is a
+  diverged solution, an error naming the time and the wheel.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal as sps
+
+from scenarios import channels as ch
+from scenarios.errors import SignalError
+from scenarios.wagon import GRAVITY, WagonParameters
+
+from .inputs import Inputs
+from .warp import sideframe_from_track
+
+MAX_SPEED_KMH = 200.0
+"""Highest speed [km/h] accepted: the nominal wagon's range (freight wagons run at up to
+120-140 km/h; the truth model's run files stop at 200)."""
+
+MIN_RECORD_S = 1.0
+"""Shortest record [s]: twice the inverse filters' warm-up (0.5 s) that a comparison skips."""
+
+MAX_VERTICAL_MEAN_G = 0.25
+"""Largest |mean| of a vertical acceleration, in g, taken as a sensor bias."""
+
+MAX_RMS_G = 5.0
+"""Largest RMS of an acceleration about its mean, in g."""
+
+DEAD_STD_MS2 = 1e-6
+"""A channel whose standard deviation is below this [m/s²] is constant (two orders below any
+accelerometer's noise and quantisation, ~1e-4 m/s² and more)."""
+
+MOVING_STD_MS2 = 1e-3
+"""A channel with at least this standard deviation [m/s²] carries a real motion."""
+
+CLIP_MIN_PLATEAUS = 3
+"""Separate runs of two or more samples at the channel's extreme value that mark it clipped."""
+
+MAX_SIBLING_RATIO = 20.0
+"""A channel this many times quieter (RMS) than the median of its group is inconsistent."""
+
+UNIT_CHECK_BAND_HZ = 20.0
+"""Low-pass [Hz] of the rail-following units check (well below the sideframe-wheelset modes)."""
+
+MAX_RAIL_RATIO = 3.0
+"""Largest RMS ratio (either way) between a rail-following acceleration and the rails' own."""
+
+MIN_RAIL_ACC_MS2 = 0.02
+"""Below this RMS of the rails' acceleration [m/s²] the units check has nothing to compare."""
+
+DIVERGED_LOAD_FACTOR = 10.0
+"""A predicted wheel load beyond this many static wheel loads is a diverged solution (impacts of
+wheel flats reach 3-5 times)."""
+
+
+def check_record(duration_s: float, speed_kmh: float) -> None:
+    """Record length and speed bounds."""
+    if not speed_kmh <= MAX_SPEED_KMH:
+        raise SignalError(f"speed_kmh = {speed_kmh:g}: above the {MAX_SPEED_KMH:g} km/h this "
+                          "wagon model covers (a unit error? speed is in km/h)")
+    if not duration_s >= MIN_RECORD_S:
+        raise SignalError(f"column 'time' spans {duration_s:.3g} s: need at least "
+                          f"{MIN_RECORD_S:g} s")
+
+
+def _acc_columns(inputs: Inputs) -> list[str]:
+    return [n for n in inputs.columns if n.startswith("acc_")]
+
+
+def check_inputs(inputs: Inputs) -> list[str]:
+    """The acceleration checks above on every acceleration the method uses; returns warnings,
+    raises :class:`SignalError` for what cannot be right."""
+    warnings: list[str] = []
+    names = _acc_columns(inputs)
+    if not names:
+        return warnings
+    g = GRAVITY
+    std = {n: float(np.std(inputs.columns[n])) for n in names}
+    alive = [n for n in names if std[n] > DEAD_STD_MS2]
+    for n in names:
+        mean = float(np.mean(inputs.columns[n]))
+        if "_z_" in n and abs(mean) > MAX_VERTICAL_MEAN_G * g:
+            what = ("gravity left in (subtract it)" if abs(abs(mean) - g) < 0.25 * g
+                    else "in g with gravity left in? (give m/s², gravity not included)"
+                    if abs(abs(mean) - 1.0) < 0.25 else "not a kinematic acceleration in m/s²")
+            raise SignalError(f"column {n!r} has a mean of {mean:.3g} m/s², beyond "
+                              f"{MAX_VERTICAL_MEAN_G:g} g: {what}")
+        if std[n] > MAX_RMS_G * g:
+            raise SignalError(f"column {n!r} has an RMS of {std[n]:.3g} m/s² "
+                              f"(> {MAX_RMS_G:g} g): not in m/s²?")
+    for direction, family in (("vertical", [n for n in names if "_z_" in n]),
+                              ("lateral", [n for n in names if "_y_" in n])):
+        dead = [n for n in family if std[n] <= DEAD_STD_MS2]
+        if not dead:
+            continue
+        moving = [n for n in family if std[n] >= MOVING_STD_MS2]
+        if moving:
+            raise SignalError(f"column {dead[0]!r} is constant ({np.mean(inputs.columns[dead[0]]):.3g}"
+                              f" m/s²) while {moving[0]!r} moves (RMS {std[moving[0]]:.3g} m/s²): "
+                              "a dead sensor (leave the column out if the method can do "
+                              "without it)")
+        if len(dead) == len(family):
+            warnings.append(f"every {direction} acceleration is constant: no {direction} "
+                            "excitation, or dead sensors")
+    for n in alive:
+        plateaus = _extreme_plateaus(inputs.columns[n])
+        if plateaus >= CLIP_MIN_PLATEAUS:
+            warnings.append(f"column {n!r} looks clipped: its extreme value is held flat in "
+                            f"{plateaus} separate runs; forces near those peaks are too small")
+    for group in (ch.ACC_CARBODY_Z, ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Z, ch.ACC_SIDEFRAME_Y,
+                  ch.ACC_AXLEBOX_Z):
+        present = [n for n in group if n in inputs.columns and n in alive]
+        if len(present) < 2:
+            continue
+        med = float(np.median([std[n] for n in present]))
+        if med < MOVING_STD_MS2:
+            continue
+        for n in present:
+            if std[n] * MAX_SIBLING_RATIO < med:
+                raise SignalError(f"column {n!r} has an RMS of {std[n]:.3g} m/s², "
+                                  f"{med / std[n]:.0f} times below the other "
+                                  f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
+                                  "a dead, disconnected or mis-scaled sensor")
+    _check_rail_following(inputs)
+    return warnings
+
+
+def _extreme_plateaus(x: np.ndarray) -> int:
+    """Largest number of separate runs (≥ 2 samples) at the top or the bottom value."""
+    best = 0
+    for level in (x.max(), x.min()):
+        at = np.concatenate([[False], x == level, [False]])
+        starts = np.flatnonzero(at[1:-1] & ~at[:-2])
+        ends = np.flatnonzero(at[1:-1] & ~at[2:])
+        best = max(best, int(np.count_nonzero(ends - starts >= 1)))
+    return best
+
+
+def _rail_acceleration(z: np.ndarray, dt: float) -> np.ndarray:
+    return np.gradient(np.gradient(z, dt, axis=0), dt, axis=0)
+
+
+def _band(x: np.ndarray, dt: float) -> np.ndarray:
+    nyq = 0.5 / dt
+    cut = min(UNIT_CHECK_BAND_HZ, 0.4 * nyq)
+    sos = sps.butter(4, cut / nyq, output="sos")
+    y = sps.sosfiltfilt(sos, x, axis=0, padtype="even")
+    return y - y.mean(axis=0)
+
+
+def _check_rail_following(inputs: Inputs) -> None:
+    """Units check of the sideframe and axlebox vertical channels against the rail heights."""
+    if not all(n in inputs.columns for n in ch.TRACK_Z):
+        return
+    rails = inputs.block(ch.TRACK_Z)
+    pairs = []
+    if all(n in inputs.columns for n in ch.ACC_SIDEFRAME_Z):
+        pairs.append((ch.ACC_SIDEFRAME_Z, sideframe_from_track(rails)))
+    if all(n in inputs.columns for n in ch.ACC_AXLEBOX_Z):
+        pairs.append((ch.ACC_AXLEBOX_Z, rails))
+    if not pairs or inputs.n < 16:
+        return
+    for names, z in pairs:
+        ref = _band(_rail_acceleration(z, inputs.dt), inputs.dt)
+        meas = _band(inputs.block(names), inputs.dt)
+        r_ref = float(np.sqrt(np.mean(ref ** 2)))
+        if r_ref < MIN_RAIL_ACC_MS2:
+            continue
+        r_meas = float(np.sqrt(np.mean(meas ** 2)))
+        ratio = r_meas / r_ref
+        if not (1.0 / MAX_RAIL_RATIO <= ratio <= MAX_RAIL_RATIO):
+            hint = " (1/9.81: in g, not m/s²?)" if 0.06 < ratio < 0.16 else ""
+            raise SignalError(
+                f"columns {names[0].rsplit('_', 1)[0]}_*: RMS {r_meas:.3g} m/s² below "
+                f"{UNIT_CHECK_BAND_HZ:g} Hz against {r_ref:.3g} m/s² of the rail heights they "
+                f"follow, ratio {ratio:.3g}{hint}: the accelerations must be in m/s²")
+
+
+def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method: str) -> list[str]:
+    """Refuse a diverged solution (naming the time and the wheel); warn where a wheel unloads."""
+    q0 = wagon.static_wheel_load
+    limit = DIVERGED_LOAD_FACTOR * q0
+    worst_name, worst_i, worst = None, 0, 0.0
+    for name in ch.FORCE_WR_Z:
+        f = np.abs(forces[name])
+        i = int(np.argmax(f))
+        if f[i] > worst:
+            worst_name, worst_i, worst = name, i, float(f[i])
+    if worst > limit or not np.isfinite(worst):
+        raise SignalError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
+                          f"{worst_name.rsplit('_', 1)[-1]}, time {time[worst_i]:.4g} s, "
+                          f"beyond {DIVERGED_LOAD_FACTOR:g} x the static "
+                          f"{q0 / 1e3:.1f} kN; nothing written")
+    wr_min = min(float(forces[n].min()) for n in ch.FORCE_WR_Z)
+    if wr_min <= 0:
+        return [f"a wheel unloads completely (minimum predicted wheel load {wr_min:.0f} N)"]
+    return []

@@ -1,0 +1,101 @@
+"""What a method is given: the measured columns it needs, extracted once into an explicit object.
+
+:func:`inverse.invert` builds one :class:`Inputs` per call from the user's
+:class:`~scenarios.signals.Signals` table (after the checks) and passes it to the method's
+``estimate``; nothing about the call is kept anywhere else.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import signal as sps
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.signals import Signals
+
+from .integration import lowpass
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """The measured inputs of one inversion.
+
+    Attributes
+    ----------
+    time : array (n,)  [s], uniform
+    dt : float  Sample step [s]
+    speed_ms : float  Wagon speed [m/s]
+    columns : mapping  channel name -> array (n,) of every column the method may use (finite)
+    lateral : bool  The lateral accelerations are present and used
+    carbody_sensor_height_m : float  Height of the car-body accelerometers above rail [m]
+    meta : mapping  The table's metadata (read only)
+    """
+
+    time: np.ndarray
+    dt: float
+    speed_ms: float
+    columns: Mapping[str, np.ndarray]
+    lateral: bool = False
+    carbody_sensor_height_m: float = ch.CARBODY_SENSOR_HEIGHT_M
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return self.time.shape[0]
+
+    def block(self, names) -> np.ndarray:
+        """Columns ``names`` as an (n, k) array, in that order."""
+        try:
+            return np.column_stack([self.columns[n] for n in names])
+        except KeyError as e:
+            raise SignalError(f"column {e.args[0]!r} is missing") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+    @classmethod
+    def from_signals(cls, signals: Signals, names, dt: float, speed_ms: float,
+                     lateral: bool = False,
+                     carbody_sensor_height_m: float | None = None) -> "Inputs":
+        """Extract ``names`` (those present) from ``signals`` once, as float arrays.
+
+        ``carbody_sensor_height_m``: the argument, else the metadata key of the same name, else
+        :data:`scenarios.channels.CARBODY_SENSOR_HEIGHT_M`."""
+        present = [n for n in dict.fromkeys(names) if n in signals]
+        values = signals.data[present].to_numpy(dtype=float) if present else np.empty((0, 0))
+        cols = {n: np.ascontiguousarray(values[:, i]) for i, n in enumerate(present)}
+        height = carbody_sensor_height_m
+        where = "carbody_sensor_height_m"
+        if height is None:
+            height = signals.meta.get("carbody_sensor_height_m", ch.CARBODY_SENSOR_HEIGHT_M)
+            where = "metadata carbody_sensor_height_m"
+        try:
+            height = float(height)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"{where} = {height!r}: must be a number [m]") from None
+        if not (np.isfinite(height) and 0.0 <= height <= 5.0):
+            raise ScenarioError(f"{where} = {height!r}: must be a height above rail in "
+                                "[0, 5] m")
+        return cls(signals.time, float(dt), float(speed_ms), MappingProxyType(cols),
+                   bool(lateral), height, MappingProxyType(dict(signals.meta)))
+
+
+def accelerations(inputs: Inputs, names, lowpass_hz: float | None = None,
+                  detrend: bool = False) -> np.ndarray:
+    """Accelerations ``names`` (n, k) as a method uses them: low-passed (zero phase) if
+    ``lowpass_hz``, and with the straight line fitted to the record taken off if ``detrend``.
+
+    Detrending is for the car-body accelerations where they enter a force directly (rigid body,
+    eq. (13)): an accelerometer bias or slow drift would otherwise become a force error, while a
+    kinematic acceleration averages to zero over a record that starts and ends at the same
+    speed (the static part of the forces comes from gravity)."""
+    a = inputs.block(names)
+    if lowpass_hz is not None:
+        a = lowpass(a, inputs.dt, lowpass_hz)
+    if detrend:
+        a = sps.detrend(a, axis=0, type="linear")
+    return a

@@ -1,0 +1,40 @@
+"""``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
+integration; the warp from the rails' twist through Coulomb-wedge nests and bolsters rocking on
+their centre plates, :mod:`inverse.carbody`, :mod:`inverse.warp`); PS and WR forces from the
+28-DoF model with the primary roll stiffness (:mod:`inverse.bogie`)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from scenarios import channels as ch
+from scenarios.wagon import WagonParameters
+
+from ..inputs import Inputs, accelerations
+from ..options import (BogieOptions, DetrendOptions, FilterOptions, LateralOptions,
+                       RigidBodyOptions)
+from ..registry import Estimate, Method
+from . import _steps
+
+
+@dataclass(frozen=True)
+class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
+                       BogieOptions):
+    pass
+
+
+def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) -> Estimate:
+    est = Estimate()
+    _steps.note_filters(est, options, detrend=options.detrend)
+    acc_cz = accelerations(inputs, ch.ACC_CARBODY_Z, options.lowpass_hz, options.detrend)
+    fss_z, fss_y = _steps.rigid_body_nests(est, inputs, wagon, options, acc_cz,
+                                           _steps.rails_sideframes(inputs), "the rail heights")
+    _steps.nest_forces(est, fss_z, fss_y)
+    _steps.bogie_28dof(est, inputs, wagon, options, fss_z, fss_y)
+    return est
+
+
+METHODS = (Method(
+    "rigidbody", estimate, RigidbodyOptions,
+    required=ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z + ch.TRACK_Z,
+    optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y,
+    summary="rigid car-body Newton-Euler SS forces + the 28-DoF model", order=30),)

@@ -1,0 +1,117 @@
+"""Spring-nest (load coils + friction wedges) forces from the relative motion of its two ends:
+the paper's step 1 (:func:`kelvin_voigt`), and the nominal nest properties the other models use.
+
+F = F0 − k Δz − c Δż on top of the static nest load F0 (Δz = z_carbody − z_sideframe, so
+compression is +). The wedge's friction is either an equivalent viscous c (``damping="viscous"``,
+the paper's Kelvin–Voigt) or Coulomb friction proportional to the spring force
+(``damping="coulomb"``, the nominal wedge of the wagon data). All forces in N, nests ordered
+b1l, b1r, b2l, b2r; lateral forces are those of the nest on the bolster (+y).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scenarios.errors import ScenarioError
+from scenarios.wagon import WagonParameters
+
+from .integration import double_integrate
+
+WEDGE_REFERENCE_AMPLITUDE_M = 0.010
+"""Nest deflection amplitude [m] at which the equivalent viscous damping of the friction wedge
+dissipates as much energy per cycle as the wedge (a 20 mm dip or a 10 mm cross level at 60 km/h
+moves the loaded nests by about this much)."""
+
+COULOMB_VELOCITY_MS = 0.002
+"""Regularisation of sign(Δż) for Coulomb friction, tanh(Δż / v_ε) [m/s]."""
+
+DAMPING_MODELS = ("viscous", "coulomb")
+
+
+def nest_stiffness(wagon: WagonParameters) -> float:
+    """Vertical stiffness of one spring nest with its two wedge control springs in parallel
+    [N/m]."""
+    return wagon.nest_vertical_stiffness + 2.0 * wagon.wedge_control_stiffness
+
+
+def equivalent_wedge_damping(wagon: WagonParameters,
+                             amplitude_m: float = WEDGE_REFERENCE_AMPLITUDE_M) -> float:
+    """Equivalent viscous damping of one nest's friction wedges [N s/m].
+
+    Energy balance over one cycle of amplitude X at the car-body bounce frequency ω_b: the wedge
+    dissipates 4 F_f X with F_f = μ_w F0 (friction proportional to the static nest load), a
+    damper π c ω_b X²; so c = 4 μ_w F0 / (π ω_b X). Nominal values only (μ_w, F0, ω_b from the
+    wagon parameters), never fitted to a run.
+
+    Parameters
+    ----------
+    wagon : WagonParameters
+    amplitude_m : float  Reference deflection amplitude X [m]
+    """
+    if not amplitude_m > 0:
+        raise ScenarioError(f"wedge reference amplitude = {amplitude_m!r} m: must be > 0")
+    omega = 2 * math.pi * wagon.bounce_frequency
+    return 4.0 * wagon.wedge_friction_ratio * wagon.static_nest_load / (math.pi * omega
+                                                                       * amplitude_m)
+
+
+def relative_motion(acc_top: np.ndarray, acc_bottom: np.ndarray, dt: float,
+                    cutoff_hz: float | None, scheme: str = "newmark"):
+    """Relative displacement and velocity top − bottom [m, m/s] of a suspension element from the
+    accelerations of its two ends [m/s²]."""
+    return double_integrate(np.asarray(acc_top) - np.asarray(acc_bottom), dt, cutoff_hz, scheme)
+
+
+def kelvin_voigt(acc_carbody_z: np.ndarray, acc_sideframe_z: np.ndarray, dt: float,
+                 wagon: WagonParameters, cutoff_hz: float | None, damping: str = "viscous",
+                 c_eq: float | None = None, scheme: str = "newmark",
+                 acc_carbody_y: np.ndarray | None = None,
+                 acc_sideframe_y: np.ndarray | None = None) -> dict:
+    """Nest forces from the double integration of the nest-end accelerations (paper step 1).
+
+    Parameters
+    ----------
+    acc_carbody_z, acc_sideframe_z : arrays (n, 4)  Vertical accelerations at the car-body and
+        sideframe ends of the nests b1l, b1r, b2l, b2r [m/s²]
+    dt : float  Sample step [s]
+    wagon : WagonParameters  Nominal wagon (F0, k, μ_w)
+    cutoff_hz : float or None  Drift-control high-pass [Hz] (None: integrate from rest)
+    damping : str  "viscous" (c_eq Δż) or "coulomb" (μ_w |F_spring| tanh(Δż / v_ε))
+    c_eq : float or None  Viscous damping [N s/m]; default :func:`equivalent_wedge_damping`
+    scheme : str  "newmark" or "zhai" (the paper's)
+    acc_carbody_y : array (n, 2) or None  Lateral car-body accelerations over bogies 1, 2 [m/s²]
+    acc_sideframe_y : array (n, 4) or None  Lateral sideframe accelerations [m/s²]
+
+    Returns
+    -------
+    dict with ``z`` (n, 4), ``y`` (n, 4) or None, ``dz`` (n, 4) relative displacement [m],
+    ``c_eq`` [N s/m], ``k`` [N/m]
+    """
+    if damping not in DAMPING_MODELS:
+        raise ScenarioError(f"ss damping = {damping!r}: must be one of {DAMPING_MODELS}")
+    k = nest_stiffness(wagon)
+    f0 = wagon.static_nest_load
+    c = equivalent_wedge_damping(wagon) if c_eq is None else float(c_eq)
+    n = acc_carbody_z.shape[0]
+    fz = np.empty((n, 4))
+    dz_all = np.empty((n, 4))
+    for m in range(4):
+        dz, dv = relative_motion(acc_carbody_z[:, m], acc_sideframe_z[:, m], dt, cutoff_hz,
+                                 scheme)
+        spring = f0 - k * dz
+        if damping == "viscous":
+            fz[:, m] = spring - c * dv
+        else:
+            fz[:, m] = spring - wagon.wedge_friction_ratio * np.abs(spring) * np.tanh(
+                dv / COULOMB_VELOCITY_MS)
+        dz_all[:, m] = dz
+    fy = None
+    if acc_carbody_y is not None and acc_sideframe_y is not None:
+        ky = wagon.nest_lateral_stiffness
+        fy = np.empty((n, 4))
+        for m in range(4):
+            dy, _ = relative_motion(acc_sideframe_y[:, m], acc_carbody_y[:, m // 2], dt,
+                                    cutoff_hz, scheme)
+            fy[:, m] = ky * dy        # force of the nest on the bolster, +y
+    return {"z": fz, "y": fy, "dz": dz_all, "c_eq": c, "k": k}

@@ -1,0 +1,111 @@
+"""The registry of inverse methods.
+
+Every module in :mod:`inverse.methods` declares its method(s) as :class:`Method` entries in a
+module-level ``METHODS`` tuple: the name, the channels it needs and those it uses when present,
+its option set (a frozen :class:`~inverse.options.Options` dataclass) and one
+``estimate(inputs, wagon, options) -> Estimate``. :func:`methods` finds them; nothing outside
+``inverse/`` lists method names (the command line, the reproduction, the datasets and the gate
+read :data:`inverse.METHODS`).
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from scenarios.errors import ScenarioError
+
+from .options import Options
+
+
+@dataclass
+class Estimate:
+    """What a method's ``estimate`` returns.
+
+    Attributes
+    ----------
+    forces : dict  channel name (``force_*``) -> array (n,) [N]; the nest forces
+        ``force_ss_z_*`` and wheel loads ``force_wr_z_*`` at least
+    info : dict  what the method did (models, steps, cut-offs, ...), JSON-able values
+    warnings : list of str  things the user should know about the result
+    """
+
+    forces: dict[str, np.ndarray] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def put(self, names, block: np.ndarray) -> None:
+        """Store the columns of ``block`` (n, len(names)) under ``names``."""
+        block = np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape[1] != len(names):
+            raise ValueError(f"block of shape {block.shape} for {len(names)} channels")
+        for m, name in enumerate(names):
+            self.forces[name] = block[:, m]
+
+
+@dataclass(frozen=True)
+class Method:
+    """One inverse method.
+
+    Attributes
+    ----------
+    name : str  As the user writes it (``invert(..., method=name)``, ``--method``)
+    estimate : callable  ``estimate(inputs, wagon, options) -> Estimate``
+    options : type  Its frozen option dataclass (a subclass of :class:`Options`)
+    required : tuple of channel names  Needed (missing or non-finite: an error)
+    optional : tuple of channel names  Used when all of them are present (the lateral ones)
+    summary : str  One line for ``--help`` and the README
+    origin : str  "paper" or "ours"
+    order : int  Place in :data:`inverse.METHODS` (the paper's first)
+    """
+
+    name: str
+    estimate: Callable
+    options: type = Options
+    required: tuple[str, ...] = ()
+    optional: tuple[str, ...] = ()
+    summary: str = ""
+    origin: str = "ours"
+    order: int = 100
+
+    def __post_init__(self):
+        if not (isinstance(self.options, type) and issubclass(self.options, Options)):
+            raise TypeError(f"method {self.name!r}: options must be an Options dataclass")
+
+    def make_options(self, **kwargs) -> Options:
+        """The method's option set from keyword arguments (unknown or bad ones named)."""
+        return self.options.from_kwargs(self.name, **kwargs)
+
+
+def _discover() -> dict[str, Method]:
+    from . import methods as package
+
+    found: dict[str, Method] = {}
+    for mod in pkgutil.iter_modules(package.__path__):
+        if mod.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{package.__name__}.{mod.name}")
+        for m in getattr(module, "METHODS", ()):
+            if m.name in found:
+                raise RuntimeError(f"inverse method {m.name!r} declared twice "
+                                   f"({module.__name__})")
+            found[m.name] = m
+    return dict(sorted(found.items(), key=lambda kv: (kv[1].order, kv[0])))
+
+
+_REGISTRY = _discover()
+
+METHODS: tuple[str, ...] = tuple(_REGISTRY)
+"""Every method's name, the paper's first: the one list of methods."""
+
+
+def get(name: str) -> Method:
+    """The method called ``name``; an unknown name is an error listing the known ones."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ScenarioError(f"method = {name!r}: unknown; choose one of "
+                            f"{', '.join(METHODS)}") from None

@@ -1,0 +1,362 @@
+"""The warp of the nest forces, which a rigid car body cannot sense, from the sideframes' twist.
+
+Each bogie passes a roll moment from its sideframes through its nests (Coulomb-wedge nests, each
+with its own stick/slip history, or elastic ones) and its bolster, rocking on its centre plate
+and side bearers, to the car body: :func:`nest_warp` (used by :func:`inverse.carbody.rigid_body`),
+with the two special cases :func:`friction_warp` and :func:`rocking_warp`;
+:func:`track_warp_force` is the plain nest stiffness times the twist.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError
+from scenarios.wagon import WagonParameters
+
+from .nest import nest_stiffness
+
+RING_TABLE_SIZE = 4000
+"""Points of the centre plate's lifted-rim tables (θ0 from 1e-3 to π)."""
+
+WARP_BISECTION_STEPS = 64
+"""Bisection steps on T_1 per sample (the bracket shrinks by 2^64: to the last bit)."""
+
+WARP_BRACKET_TWIST_RAD = 0.05
+"""Extra twist [rad] added to the sample's own when bracketing T_1 (a safe over-estimate of
+the nest and bolster roll deflections)."""
+
+BOLSTER_BISECTION_STEPS = 60
+"""Bisection steps on the bolster roll once the side bearers bear."""
+
+
+def sideframe_from_track(track_z: np.ndarray) -> np.ndarray:
+    """Vertical position of each sideframe centre [m] (nests b1l … b2r) from the rail heights
+    under its two wheels (w1l … w4r): their mean. The primary (100 MN/m per axlebox) and the
+    Hertz contacts (≈ 1.5 GN/m) deflect by a fraction of a millimetre under the dynamic load, two
+    orders below the nest's deflection, so the sideframe follows the rails."""
+    r = np.asarray(track_z, dtype=float)
+    return np.column_stack([0.5 * (r[:, front] + r[:, rear])
+                            for front, rear in ch.NEST_WHEEL_INDEX])
+
+
+WEDGE_STICK_RATIO = 1000.0
+"""Stiffness of a sticking friction wedge as a multiple of the nest stiffness (4.8 GN/m). It
+regularises the ideal Coulomb stick (a stuck wedge locks its nest) so that the nest law stays
+invertible; the figures converge as it grows, and 1000 is the rigid-stick limit (the
+convergence figures are in ``inverse/README.md``). Not fitted to a truth run."""
+
+WARP_MODELS = ("friction", "elastic")
+
+
+def _ring_tables(n: int = RING_TABLE_SIZE):
+    """Tables of the centre plate on a ring of compression-only springs (vertical stiffness K,
+    radius r) under load P and roll moment T, once part of the rim has lifted (T > P r / 2).
+    With θ0 the half-angle of the rim still in contact: g(θ0) = sin θ0 − θ0 cos θ0 =
+    π P / (K r β) (β the plate's rotation) and T / (P r) = (θ0 − sin θ0 cos θ0) / (2 g(θ0)),
+    which runs from ½ (θ0 = π, the rim just lifts) to 1 (θ0 → 0, the plate tips on its edge).
+    Returns θ0-ordered arrays g (increasing) and T/(P r) (decreasing)."""
+    th = np.linspace(1e-3, math.pi, n)
+    g = np.sin(th) - th * np.cos(th)
+    rho = (th - np.sin(th) * np.cos(th)) / (2.0 * g)
+    return np.ascontiguousarray(g), np.ascontiguousarray(rho)
+
+
+_RING_G, _RING_RHO = _ring_tables()
+
+
+@njit(cache=True)
+def _interp_sorted(x, xs, ys):
+    """Linear interpolation in a table with increasing xs (clamped)."""
+    n = xs.shape[0]
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[n - 1]:
+        return ys[n - 1]
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    f = (x - xs[lo]) / (xs[hi] - xs[lo])
+    return ys[lo] + f * (ys[hi] - ys[lo])
+
+
+@njit(cache=True)
+def _bowl_moment(beta, load, kb, r, ring_g, ring_rho):
+    """Roll moment [N m] the centre plate carries at rotation β ≥ 0 under load P (ring of
+    compression-only springs, total vertical stiffness kb; kb = inf: rigid plate)."""
+    if load <= 0.0:
+        return 0.0
+    if not math.isfinite(kb):
+        return load * r if beta > 0.0 else 0.0
+    if r * beta * kb <= load:                       # the whole rim in contact
+        return 0.5 * kb * r * r * beta
+    x = math.pi * load / (kb * r * beta)            # = g(θ0) in (0, π)
+    # ring_g increases with θ0 and ring_rho decreases: T/(P r) at g = x
+    return load * r * _interp_sorted(x, ring_g, ring_rho)
+
+
+@njit(cache=True)
+def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
+    """Roll of the bolster relative to the car body [rad] under roll moment t [N m]: on the
+    centre plate (``_bowl_moment``), then through the side-bearer clearance β0 against the side
+    bearers (k_sb, roll stiffness of a pair). Odd in t. Closed form while the side bearers are
+    open (the plate's tables inverted), bisection once they bear."""
+    a = abs(t)
+    if a == 0.0:
+        return 0.0
+    cap = max(load, 0.0) * r
+    finite = math.isfinite(kb)
+    if a < cap:
+        if not finite:
+            return 0.0
+        if a <= 0.5 * cap:
+            b = 2.0 * a / (kb * r * r)
+        else:
+            # ring_rho decreases along the table: search it backwards for T/(P r)
+            rho = a / cap
+            n = ring_rho.shape[0]
+            lo = 0
+            hi = n - 1
+            if rho >= ring_rho[0]:
+                g = ring_g[0]
+            else:
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    if ring_rho[mid] >= rho:
+                        lo = mid
+                    else:
+                        hi = mid
+                f = (ring_rho[lo] - rho) / (ring_rho[lo] - ring_rho[hi])
+                g = ring_g[lo] + f * (ring_g[hi] - ring_g[lo])
+            b = math.pi * load / (kb * r * g)
+        if b <= beta0:
+            return b if t > 0.0 else -b
+    elif not finite:
+        b = beta0 + (a - cap) / k_sb
+        return b if t > 0.0 else -b
+    # the side bearers bear: bisection on β for plate + side bearers
+    lo_b = beta0
+    hi_b = beta0 + a / k_sb
+    for _ in range(BOLSTER_BISECTION_STEPS):
+        mid = 0.5 * (lo_b + hi_b)
+        m = _bowl_moment(mid, load, kb, r, ring_g, ring_rho) + k_sb * (mid - beta0)
+        if m > a:
+            hi_b = mid
+        else:
+            lo_b = mid
+    b = 0.5 * (lo_b + hi_b)
+    return b if t > 0.0 else -b
+
+
+@njit(cache=True)
+def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
+    """Coulomb nest (load coils + wedges, compression c from the static position [m]), given its
+    total force [N] and its previous state: the friction f = F − F0 − k c of its wedges stays
+    within ±μ_w (F0 + k c) (friction proportional to the coil force, ``wagon-data.md``); while it
+    does, the wedges stick (stiffness ks in parallel with k), else they slide. μ_w = 0 gives the
+    elastic nest c = (F − F0) / k. Returns (c, f)."""
+    if mu <= 0.0:
+        return (force - f0) / k, 0.0
+    fs_prev = f0 + k * c_prev
+    c = c_prev + (force - fs_prev - f_prev) / (k + ks)
+    f = force - f0 - k * c
+    lim = mu * max(f0 + k * c, 0.0)
+    if abs(f) <= lim:
+        return c, f
+    s = 1.0 if f > 0.0 else -1.0
+    c = (force / (1.0 + mu * s) - f0) / k
+    return c, force - f0 - k * c
+
+
+@njit(cache=True)
+def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, r, beta0,
+               k_sb, ring_g, ring_rho, theta1, k_grav):
+    """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
+    nests' friction states are advanced. With k_grav > 0 the car body's gravitational roll
+    moment −k_grav φ is added to T_1 + T_2, φ = θ_1 − ρ_1 − β_1 the car body's roll from the
+    previous sample (it changes little in a millisecond). Returns T_1 and T_1 + T_2 (n,)."""
+    n = twist.shape[0]
+    t1_out = np.empty(n)
+    d_out = np.empty(n)
+    state_c = np.zeros(4)
+    state_f = np.zeros(4)
+    phi = 0.0
+    for i in range(n):
+        d = roll_moment[i] - k_grav * phi
+        d_out[i] = d
+        span = abs(d) + 2.0 * k * yn * yn * (abs(twist[i]) + WARP_BRACKET_TWIST_RAD) + 1.0
+        lo = -span
+        hi = span
+        for _ in range(WARP_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            res = 0.0
+            for b in range(2):
+                tb = mid if b == 0 else d - mid
+                sb = s1[i] if b == 0 else s2[i]
+                load = load1[i] if b == 0 else load2[i]
+                cl, _f = _nest_compression(0.5 * (sb + tb / yn), state_c[2 * b],
+                                           state_f[2 * b], f0, k, ks, mu)
+                cr, _f = _nest_compression(0.5 * (sb - tb / yn), state_c[2 * b + 1],
+                                           state_f[2 * b + 1], f0, k, ks, mu)
+                h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb, load, kb, r, beta0, k_sb,
+                                                           ring_g, ring_rho)
+                res += h if b == 0 else -h
+            if res > twist[i]:
+                hi = mid
+            else:
+                lo = mid
+        t1 = 0.5 * (lo + hi)
+        t1_out[i] = t1
+        for b in range(2):
+            tb = t1 if b == 0 else d - t1
+            sb = s1[i] if b == 0 else s2[i]
+            for s in range(2):
+                m = 2 * b + s
+                fm = 0.5 * (sb + tb / yn) if s == 0 else 0.5 * (sb - tb / yn)
+                state_c[m], state_f[m] = _nest_compression(fm, state_c[m], state_f[m], f0, k,
+                                                           ks, mu)
+        phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - _bolster_roll(
+            t1, load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
+    return t1_out, d_out
+
+
+def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, nest_sum_2,
+              bowl_load_1, bowl_load_2, wagon: WagonParameters, friction_ratio: float,
+              stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
+              gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Warp of the nest forces [N] and the roll moment T_1 + T_2 [N m] it used.
+
+    The compatibility of :func:`friction_warp` (``friction_ratio`` μ_w > 0: Coulomb wedges) or
+    :func:`rocking_warp` (μ_w = 0: elastic nests), solved per sample.
+
+    Parameters
+    ----------
+    sideframe_z : array (n, 4)  Sideframe heights at the nests b1l … b2r [m]
+    roll_moment : array (n,)  T_1 + T_2 from Newton–Euler [N m]
+    nest_sum_1, nest_sum_2 : arrays (n,) or floats  Vertical force of each bogie's two nests [N]
+    bowl_load_1, bowl_load_2 : arrays (n,) or floats  Vertical centre-bowl loads [N]
+    wagon : WagonParameters  (nest stiffness and static load, centre bowl stiffness and radius,
+        side bearers)
+    friction_ratio : float  μ_w of the wedges (0: elastic nests)
+    stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
+    bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
+    gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
+        [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2
+    """
+    if not stick_ratio > 0:
+        raise ScenarioError(f"wedge stick ratio = {stick_ratio!r}: must be > 0")
+    yn = wagon.sideframe_y
+    k = nest_stiffness(wagon)
+    z = np.asarray(sideframe_z, dtype=float)
+    twist = (z[:, 0] - z[:, 1] - z[:, 2] + z[:, 3]) / (2.0 * yn)
+    roll_moment = np.ascontiguousarray(roll_moment, dtype=float)
+    n = twist.shape[0]
+
+    def col(x):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
+
+    kb = wagon.centre_bowl_stiffness if bowl_compliance else math.inf
+    theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
+    t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
+                       col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
+                       wagon.static_nest_load, k, stick_ratio * k, float(friction_ratio), kb,
+                       wagon.centre_bowl_radius,
+                       wagon.side_bearer_clearance / wagon.side_bearer_y,
+                       wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
+                       theta1, float(gravity_roll_stiffness))
+    return (2.0 * t1 - d) / yn, d
+
+
+def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:
+    """Warp of the nest forces [N] imposed by the track's twist: for a rigid car body the nests'
+    warp deflection is minus the sideframes' warp, and the sideframes follow the rails
+    (:func:`sideframe_from_track`), so W = k_nest × [(z_1l − z_1r) − (z_2l − z_2r)]_sideframes.
+    Wedge friction and the bolsters' rocking on the centre bowls are left out."""
+    z = sideframe_from_track(track_z)
+    return nest_stiffness(wagon) * ((z[:, 0] - z[:, 1]) - (z[:, 2] - z[:, 3]))
+
+
+def bowl_roll_stiffness(wagon: WagonParameters) -> float:
+    """Roll stiffness of the bolster on its centre plate while the whole rim bears [N m/rad]: the
+    nominal vertical stiffness k_cb spread round the rim of radius r, k_cb r² / 2 (1.6e7 N m/rad
+    for 1 GN/m and 0.178 m, against 6.4e6 N m/rad for the two nests of a bogie in roll: in series
+    with them it is not negligible). Beyond T = P r / 2 the rim lifts on one side and the plate
+    softens until it tips at T = P r (:func:`_bowl_moment`)."""
+    return 0.5 * wagon.centre_bowl_stiffness * wagon.centre_bowl_radius ** 2
+
+
+def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: np.ndarray,
+                 bowl_load_2: np.ndarray, wagon: WagonParameters,
+                 bowl_compliance: bool = True) -> np.ndarray:
+    """Warp of the nest forces [N] from the track's twist, elastic nests, the bolsters free to
+    rock.
+
+    Each bogie passes a roll moment T_b = y_n (F_bl − F_br) from its sideframes through its
+    nests (roll stiffness k_r = 2 k_nest y_n²) and its bolster to the car body. The bolster sits
+    on the centre plate, a ring of radius r_cb with the nominal vertical stiffness k_cb
+    (``bowl_compliance``; else rigid): it rolls by 2 T / (k_cb r²) while the whole rim bears,
+    softens once the rim lifts on one side (T > P_b r_cb / 2) and tips on its edge at
+    T = P_b r_cb (P_b the bowl load); it then rolls freely through the side-bearer clearance
+    β0 = c_sb / y_sb and against the side bearers (k_sb y_sb²). With the car body rigid, the
+    roll compliances of the two bogies meet the twist:
+    h(T_1) − h(T_2) = θ_1 − θ_2, h(T) = T / k_r + β(T), θ_b = (z_bl − z_br) / (2 y_n) the
+    sideframes' roll, and T_1 + T_2 = the car body's roll moment (Newton–Euler). h is monotonic,
+    so each sample is solved by bisection. Wedge friction is left out (see
+    :func:`friction_warp`). With a rigid plate and r_cb → ∞ this is :func:`track_warp_force`.
+
+    Parameters
+    ----------
+    sideframe_z : array (n, 4)  [m]
+    roll_moment : array (n,)  T_1 + T_2 [N m]
+    bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
+    wagon : WagonParameters  (its ``centre_bowl_radius`` is r_cb)
+    bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
+    """
+    f0 = wagon.static_nest_load
+    return nest_warp(sideframe_z, roll_moment, nest_sum_1=2 * f0, nest_sum_2=2 * f0,
+                     bowl_load_1=bowl_load_1, bowl_load_2=bowl_load_2, wagon=wagon,
+                     friction_ratio=0.0, bowl_compliance=bowl_compliance)[0]
+
+
+def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: np.ndarray,
+                  nest_sum_2: np.ndarray, bowl_load_1: np.ndarray, bowl_load_2: np.ndarray,
+                  wagon: WagonParameters,
+                  stick_ratio: float = WEDGE_STICK_RATIO,
+                  bowl_compliance: bool = True) -> np.ndarray:
+    """Warp of the nest forces [N] from the track's twist, with Coulomb friction wedges in each
+    nest and the bolsters rocking on their centre plates (:func:`rocking_warp` with friction).
+
+    The same compatibility as :func:`rocking_warp`, ρ_1 + β_1 − (ρ_2 + β_2) = θ_1 − θ_2 (nest roll
+    deflection ρ_b = (c_bl − c_br) / (2 y_n), bolster roll β_b(T_b), sideframe roll θ_b), but
+    each nest's compression c follows from its force through its own friction history
+    (:func:`_nest_compression`): the wedges stick until their friction reaches μ_w × the coil
+    force, then slide. Each nest's force is known once the bogie's roll moment T_b is chosen
+    (F_bl,r = (S_b ± T_b / y_n) / 2, with the nest sums S_b and T_1 + T_2 from Newton–Euler), so
+    no car-body displacement is integrated: the compressions come from the forces, and the
+    bounce and roll of the car body, which set each wedge's sliding direction, enter through
+    S_b and T_b. T_1 is found by bisection per sample (the compatibility is monotonic in T_1),
+    then the four nests' states are advanced. A twist that the wedges lock stays locked after
+    the bogie has passed it, as in a real three-piece bogie.
+
+    Parameters
+    ----------
+    sideframe_z : array (n, 4)  [m]
+    roll_moment : array (n,)  T_1 + T_2 [N m]
+    nest_sum_1, nest_sum_2 : arrays (n,)  Vertical force of the two nests of each bogie [N]
+    bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
+    wagon : WagonParameters  (nest stiffness, static nest load, μ_w, centre bowl, side bearers)
+    stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
+    bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
+    """
+    return nest_warp(sideframe_z, roll_moment, nest_sum_1=nest_sum_1, nest_sum_2=nest_sum_2,
+                     bowl_load_1=bowl_load_1, bowl_load_2=bowl_load_2, wagon=wagon,
+                     friction_ratio=wagon.wedge_friction_ratio, stick_ratio=stick_ratio,
+                     bowl_compliance=bowl_compliance)[0]
