@@ -15,11 +15,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from scenarios.errors import ScenarioError
+from scenarios.params import ParameterSet
 
 
 @dataclass(frozen=True)
-class ModelDetail:
+class ModelDetail(ParameterSet):
     """Geometry, small damping and solver details of the Exudyn wagon model. SI units."""
+
+    PREFIX = "detail"             # names the set in errors (not a field)
 
     # --- car body / bolster interface ------------------------------------------------------
     centre_bowl_height: float = 0.70
@@ -134,12 +137,3 @@ class ModelDetail:
             raise ScenarioError(f"detail.spectral_radius = {self.spectral_radius!r}: must be "
                                 "in [0, 1]")
 
-    def replace(self, **changes: Any) -> "ModelDetail":
-        names = {f.name for f in dataclasses.fields(self)}
-        for k in changes:
-            if k not in names:
-                raise ScenarioError(f"detail.{k}: unknown parameter; known: {sorted(names)}")
-        return dataclasses.replace(self, **changes)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)

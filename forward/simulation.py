@@ -10,7 +10,6 @@ lags one step, 0.5 ms).
 """
 from __future__ import annotations
 
-import importlib.metadata
 import logging
 import math
 import sys
@@ -22,18 +21,16 @@ import pandas as pd
 from scenarios import channels
 from scenarios.errors import SimulationError
 from scenarios.signals import Signals
+from scenarios.version import code_version
 
 from .detail import ModelDetail
 from .model import WagonModel, build_model, wedge_friction_levels
 
 log = logging.getLogger(__name__)
 
-
-def _code_version() -> str:
-    try:
-        return importlib.metadata.version("wagon-inverse")
-    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
-        return "0.1.0"
+WEDGE_REVERSAL_SPEED_MS = 1e-4
+"""Nest compression speed [m/s] beyond which a constant-friction wedge takes the level of the
+new sliding direction; within ±this it keeps its last level (no chatter at a reversal)."""
 
 
 def _settings(detail: ModelDetail, step: float, duration: float, write_period: float):
@@ -173,7 +170,8 @@ class _PreStep:
             self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
         else:
             vz = self.nest_map @ sd.GetODE2Coordinates_t()
-            lv = [self.levels[0] if v < -1e-4 else self.levels[1] if v > 1e-4 else last
+            eps = WEDGE_REVERSAL_SPEED_MS
+            lv = [self.levels[0] if v < -eps else self.levels[1] if v > eps else last
                   for v, last in zip(vz, self.last_level)]
             self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
         if k % 20 == 0 and k != self.k_checked:
@@ -315,7 +313,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         "scenario": run.name, "speed_kmh": float(run.speed_kmh), "load": wagon.load,
         "seed": seed, "sample_rate_hz": float(run.output_rate_hz), "step_s": step,
         "duration_s": duration, "wagon": wagon.to_dict(), "config": run.resolved(),
-        "config_hash": run.config_hash(), "code_version": _code_version(),
+        "config_hash": run.config_hash(), "code_version": code_version(),
         "track_kind": run.track.kind, "static_wheel_load_N": wagon.static_wheel_load,
         "model_detail": detail.to_dict(), "wall_time_s": wall,
         "forward_model": "exudyn 11-body three-piece-bogie wagon, generalized-alpha",
@@ -346,9 +344,8 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         # (tests/test_forward_runs.py), except that at some slip reversals Exudyn records the
         # wedge force already switched for the next step, which showed as one-sample errors of
         # twice the friction force; the balance has no such glitch.
-        a, b = (1, 2) if i == 0 else (3, 4)
-        s = pos[-1]
-        cols[f"force_ss_z_{pos}"] = (S[f"primary_w{a}{s}"][:, 3] + S[f"primary_w{b}{s}"][:, 3]
+        front, rear = channels.NEST_WHEELS[pos]
+        cols[f"force_ss_z_{pos}"] = (S[f"primary_{front}"][:, 3] + S[f"primary_{rear}"][:, 3]
                                      - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 3]))
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios import channels as ch
-from scenarios.errors import ScenarioError, SignalError
+from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
@@ -122,7 +122,8 @@ def _require(signals: Signals, names) -> None:
 
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
-           carbody_sensor_height_m: float | None = None, **options) -> InverseResult:
+           carbody_sensor_height_m: float | None = None, diverged: str = "raise",
+           **options) -> InverseResult:
     """Predict the SS, PS and WR forces of a run from its accelerations.
 
     Parameters
@@ -136,6 +137,9 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     carbody_sensor_height_m : float or None  Height of the car-body accelerometers above rail
         [m]; default the metadata key of that name, else
         :data:`scenarios.channels.CARBODY_SENSOR_HEIGHT_M`
+    diverged : str  "raise": a diverged result (:func:`inverse.checks.check_result`) is an
+        :class:`~scenarios.errors.InversionError`; "warn": it is returned with a warning (a
+        study of where a method fails, as the reproduction's Table 1)
     **options : the method's options (``inverse.options_of(method)``); one the method does not
         take is an error naming it
 
@@ -143,12 +147,20 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     -------
     InverseResult
     """
+    if diverged not in ("raise", "warn"):
+        raise ScenarioError(f"diverged = {diverged!r}: must be 'raise' or 'warn'")
     spec, opts, inputs, wagon, warnings = prepare(signals, method, wagon,
                                                   carbody_sensor_height_m, **options)
     t0 = _time.perf_counter()
     est = spec.estimate(inputs, wagon, opts)
     warnings = warnings + est.warnings
-    warnings += checks.check_result(est.forces, inputs.time, wagon, spec.name)
+    try:
+        warnings += checks.check_result(est.forces, inputs.time, wagon, spec.name)
+    except InversionError as exc:
+        if diverged == "raise":
+            raise
+        warnings.append(str(exc).replace("; nothing written", ""))
+        warnings += checks.unloading_warnings(est.forces)
     info: dict[str, Any] = {"method": spec.name, "options": opts.to_dict(), "load": wagon.load,
                             "speed_kmh": inputs.speed_ms * 3.6, "input_step_s": inputs.dt,
                             "lateral": inputs.lateral}

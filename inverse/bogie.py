@@ -55,6 +55,14 @@ NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
 N_REC = 32     # records: PS z (8), PS y (8), WR z (8), WR y (8)
 
+# Newton refresh rules of the implicit Newmark integrator (solve_newmark)
+JACOBIAN_PERTURBATION_M = 1e-9
+"""Displacement perturbation [m] of the finite-difference Jacobian columns."""
+NEWTON_SLOW_ITERATIONS = 3
+"""An iteration count beyond which the (modified Newton) Jacobian is rebuilt."""
+JACOBIAN_MAX_AGE_STEPS = 200
+"""Steps after which the Jacobian is rebuilt even while Newton converges fast."""
+
 # named blocks of the input (n, N_IN) and record (n, N_REC) arrays
 IN_SS_Z, IN_SS_Y, IN_TRACK_Z = slice(0, 4), slice(4, 8), slice(8, 16)
 REC_PS_Z, REC_PS_Y, REC_WR_Z, REC_WR_Y = slice(0, 8), slice(8, 16), slice(16, 24), slice(24, 32)
@@ -146,7 +154,9 @@ def accelerations(q, qd, u, p, acc, rec):
     msf = p[P_MSF]; jsf = p[P_JSF]; mw = p[P_MW]; jwx = p[P_JWX]; jspin = p[P_JWSPIN]
     jwz = p[P_JWZ]; lw = p[P_LW]; yp = p[P_YP]; bc = p[P_B]; r0 = p[P_R0]; hh = p[P_H]
     kpz = p[P_KPZ]; cpz = p[P_CPZ]; kpy = p[P_KPY]; kpx = p[P_KPX]; fp0 = p[P_FP0]
-    ch = p[P_CH]; d0 = p[P_DELTA0]; q0 = p[P_Q0]; f33 = p[P_FX]; f11 = p[P_FY]; mu = p[P_MU]
+    # Kalker's f11 (longitudinal) and f22 (lateral), named as in forward/laws.py (the paper's
+    # eq. (6) writes f33 for the longitudinal and f11 for the lateral coefficient)
+    ch = p[P_CH]; d0 = p[P_DELTA0]; q0 = p[P_Q0]; f11 = p[P_FX]; f22 = p[P_FY]; mu = p[P_MU]
     lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]; kpr = p[P_KPR]
     omega = vel / r0
     for i in range(2):
@@ -204,7 +214,7 @@ def accelerations(q, qd, u, p, acc, rec):
                     ex = -sgn * (lam * vw / r0 + bc * dpsw / vel)
                     ey = dvw / vel - psw
                     scale = (qn / q0) ** (2.0 / 3.0)
-                    fcx, fcy = _saturate(-f33 * scale * ex, -f11 * scale * ey, ex, ey, mu * qn)
+                    fcx, fcy = _saturate(-f11 * scale * ex, -f22 * scale * ey, ex, ey, mu * qn)
                 # the normal force is tilted by the tread's cone angle (tan = λ), inwards
                 fly = fcy - sgn * lam * qn
                 fwz += qn
@@ -291,7 +301,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     _interp(x_in, 0.0, u)
     accelerations(q, qd, u, p, a, rec)
     out[0, :] = rec
-    eps = 1e-9 / (beta * h * h)
+    eps = JACOBIAN_PERTURBATION_M / (beta * h * h)
     worst = 0
     jinv = np.zeros((NDOF, NDOF))
     refresh = True
@@ -337,10 +347,10 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
                 if big * beta * h * h < tol:
                     converged = True
                     break
-                if it >= 3:
+                if it >= NEWTON_SLOW_ITERATIONS:
                     refresh = True
             age += 1
-            if age > 200 or not converged:
+            if age > JACOBIAN_MAX_AGE_STEPS or not converged:
                 refresh = True
             for d in range(NDOF):
                 q[d], qd[d] = newmark_step(q[d], qd[d], a[d], an[d], h, gamma, beta)

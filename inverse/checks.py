@@ -8,12 +8,14 @@ still be right. The thresholds are physical bounds, not fitted to any run:
 - gravity left in / not in m/s²: a vertical acceleration of a wagon on track averages to about
   zero (a mean a over T seconds would move the body by a T²/2); a mean beyond
   :data:`MAX_VERTICAL_MEAN_G` × g is gravity or a unit error, not a sensor bias (accelerometer
-  biases stay below ~0.1 g);
+  biases stay below ~0.1 g); every vertical channel of a group with a mean within
+  :data:`G_UNIT_MEAN_TOLERANCE` of ±1 m/s² is gravity in g (a bias is not the same on all);
 - magnitude: an RMS beyond :data:`MAX_RMS_G` × g (on the dynamic part) is no wagon's motion;
 - units (g instead of m/s²): the sideframes and axleboxes follow the rails (near-rigid primary,
   stiff Hertz contacts), so below :data:`UNIT_CHECK_BAND_HZ` their vertical accelerations match
-  the second derivative of the rail heights under them; an RMS ratio outside
-  [1/:data:`MAX_RAIL_RATIO`, :data:`MAX_RAIL_RATIO`] is a scale error (1/9.81 = 0.10 for g);
+  the second derivative of the rail heights under them and cannot be much quieter (they may be
+  louder: wedge stick-slip, wheelset modes); an RMS ratio below 1/:data:`MAX_RAIL_RATIO` is a
+  scale error (1/9.81 = 0.10 for g);
 - dead channels: a channel constant to within :data:`DEAD_STD_MS2` while another of the same
   direction (vertical, lateral) moves (:data:`MOVING_STD_MS2`); every channel of a direction
   constant is a warning (a symmetric, purely vertical excitation leaves the lateral ones quiet);
@@ -31,7 +33,7 @@ import numpy as np
 from scipy import signal as sps
 
 from scenarios import channels as ch
-from scenarios.errors import SignalError
+from scenarios.errors import InversionError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
 from .inputs import Inputs
@@ -46,6 +48,10 @@ MIN_RECORD_S = 1.0
 
 MAX_VERTICAL_MEAN_G = 0.25
 """Largest |mean| of a vertical acceleration, in g, taken as a sensor bias."""
+
+G_UNIT_MEAN_TOLERANCE = 0.1
+"""Every vertical channel of a group with a mean within this of ±1 [m/s²] is gravity in g (a
+bias is not the same 1.0 on every sensor)."""
 
 MAX_RMS_G = 5.0
 """Largest RMS of an acceleration about its mean, in g."""
@@ -67,7 +73,7 @@ UNIT_CHECK_BAND_HZ = 20.0
 """Low-pass [Hz] of the rail-following units check (well below the sideframe-wheelset modes)."""
 
 MAX_RAIL_RATIO = 3.0
-"""Largest RMS ratio (either way) between a rail-following acceleration and the rails' own."""
+"""A rail-following acceleration may not be this many times quieter (RMS) than the rails'."""
 
 MIN_RAIL_ACC_MS2 = 0.02
 """Below this RMS of the rails' acceleration [m/s²] the units check has nothing to compare."""
@@ -112,6 +118,13 @@ def check_inputs(inputs: Inputs) -> list[str]:
         if std[n] > MAX_RMS_G * g:
             raise SignalError(f"column {n!r} has an RMS of {std[n]:.3g} m/s² "
                               f"(> {MAX_RMS_G:g} g): not in m/s²?")
+    for group in (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.ACC_AXLEBOX_Z):
+        present = [n for n in group if n in inputs.columns]
+        means = [float(np.mean(inputs.columns[n])) for n in present]
+        if present and all(abs(abs(m) - 1.0) < G_UNIT_MEAN_TOLERANCE for m in means):
+            raise SignalError(f"column {present[0]!r} has a mean of {means[0]:.3g} m/s², and "
+                              f"every {group[0].rsplit('_', 1)[0]}_* channel one of ±1: in g "
+                              "with gravity left in? (give m/s², gravity not included)")
     for direction, family in (("vertical", [n for n in names if "_z_" in n]),
                               ("lateral", [n for n in names if "_y_" in n])):
         dead = [n for n in family if std[n] <= DEAD_STD_MS2]
@@ -119,10 +132,10 @@ def check_inputs(inputs: Inputs) -> list[str]:
             continue
         moving = [n for n in family if std[n] >= MOVING_STD_MS2]
         if moving:
-            raise SignalError(f"column {dead[0]!r} is constant ({np.mean(inputs.columns[dead[0]]):.3g}"
-                              f" m/s²) while {moving[0]!r} moves (RMS {std[moving[0]]:.3g} m/s²): "
-                              "a dead sensor (leave the column out if the method can do "
-                              "without it)")
+            level = float(np.mean(inputs.columns[dead[0]]))
+            raise SignalError(f"column {dead[0]!r} is constant ({level:.3g} m/s²) while "
+                              f"{moving[0]!r} moves (RMS {std[moving[0]]:.3g} m/s²): a dead "
+                              "sensor (leave the column out if the method can do without it)")
         if len(dead) == len(family):
             warnings.append(f"every {direction} acceleration is constant: no {direction} "
                             "excitation, or dead sensors")
@@ -192,7 +205,7 @@ def _check_rail_following(inputs: Inputs) -> None:
             continue
         r_meas = float(np.sqrt(np.mean(meas ** 2)))
         ratio = r_meas / r_ref
-        if not (1.0 / MAX_RAIL_RATIO <= ratio <= MAX_RAIL_RATIO):
+        if ratio < 1.0 / MAX_RAIL_RATIO:
             hint = " (1/9.81: in g, not m/s²?)" if 0.06 < ratio < 0.16 else ""
             raise SignalError(
                 f"columns {names[0].rsplit('_', 1)[0]}_*: RMS {r_meas:.3g} m/s² below "
@@ -201,7 +214,8 @@ def _check_rail_following(inputs: Inputs) -> None:
 
 
 def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method: str) -> list[str]:
-    """Refuse a diverged solution (naming the time and the wheel); warn where a wheel unloads."""
+    """Refuse a diverged solution (naming the time and the wheel, :class:`InversionError`);
+    return the warnings on the result (:func:`unloading_warnings`)."""
     q0 = wagon.static_wheel_load
     limit = DIVERGED_LOAD_FACTOR * q0
     worst_name, worst_i, worst = None, 0, 0.0
@@ -211,10 +225,15 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
         if f[i] > worst:
             worst_name, worst_i, worst = name, i, float(f[i])
     if worst > limit or not np.isfinite(worst):
-        raise SignalError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
+        raise InversionError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
                           f"{worst_name.rsplit('_', 1)[-1]}, time {time[worst_i]:.4g} s, "
                           f"beyond {DIVERGED_LOAD_FACTOR:g} x the static "
                           f"{q0 / 1e3:.1f} kN; nothing written")
+    return unloading_warnings(forces)
+
+
+def unloading_warnings(forces: dict) -> list[str]:
+    """A warning if a predicted wheel load reaches zero."""
     wr_min = min(float(forces[n].min()) for n in ch.FORCE_WR_Z)
     if wr_min <= 0:
         return [f"a wheel unloads completely (minimum predicted wheel load {wr_min:.0f} N)"]

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
 
@@ -61,7 +62,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     roll_moment = np.zeros((n, 4))
     if axlebox_z is not None:
         z = np.asarray(axlebox_z, dtype=float)
-        phi = np.column_stack([(z[:, 2 * k] - z[:, 2 * k + 1]) / (2 * yp) for k in range(4)])
+        phi = np.column_stack([(z[:, left] - z[:, right]) / (2 * yp)
+                               for left, right in ch.WHEELSET_WHEELS])
         for i in range(2):
             phi_sf = 0.5 * (phi[:, 2 * i] + phi[:, 2 * i + 1])
             for j in range(2):
@@ -70,7 +72,7 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     for i in range(2):
         for s in range(2):
             nest = 2 * i + s
-            wf, wrr = 2 * (2 * i) + s, 2 * (2 * i + 1) + s
+            wf, wrr = ch.NEST_WHEEL_INDEX[nest]
             total = fss_z[:, nest] + msf * (acc_sideframe_z[:, nest] + g)
             pitch = jsf * (acc_axlebox_z[:, wf] - acc_axlebox_z[:, wrr]) / (4 * lw * lw)
             ps[:, wf] = 0.5 * total + pitch
@@ -80,7 +82,7 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
                 ps_y[:, wf] = ps_y[:, wrr] = 0.5 * (fss_y[:, nest] + msf * ay)
         for j in range(2):
             k = 2 * i + j
-            wl, wr_ = 2 * k, 2 * k + 1
+            wl, wr_ = ch.WHEELSET_WHEELS[k]
             al, ar = acc_axlebox_z[:, wl], acc_axlebox_z[:, wr_]
             total = ps[:, wl] + ps[:, wr_] + mw * (0.5 * (al + ar) + g)
             creep_y = np.zeros(n)

@@ -185,11 +185,6 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     return u, v
 
 
-def stable_step_zhai(omega_max: float, safety: float = 0.5) -> float:
-    """Largest step [s] for Zhai's method with margin: h = safety × 2 / ω_max."""
-    return safety * 2.0 / omega_max
-
-
 def substeps(dt_in: float, h_max: float) -> int:
     """Number of internal steps per input sample so that the step is at most ``h_max``."""
     return max(1, int(math.ceil(dt_in / h_max - 1e-9)))

@@ -52,8 +52,3 @@ EXTRA_COLUMNS = ("time", "speed_kmh", "distance")
 def is_channel(name: str) -> bool:
     """True if ``name`` follows the naming scheme (or is ``time``/``speed_kmh``/``distance``)."""
     return name in EXTRA_COLUMNS or bool(_PATTERN.match(name))
-
-
-def position_of(name: str) -> str:
-    """The position part (``b1l``, ``w3r`` ...) of a channel name."""
-    return name.rsplit("_", 1)[-1]

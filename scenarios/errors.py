@@ -23,6 +23,5 @@ class SimulationError(WagonInverseError, RuntimeError):
     """The forward model failed (diverged, solver error)."""
 
 
-def field_error(cls, field: str, value, expected: str) -> WagonInverseError:
-    """Build an error naming ``field``, its ``value`` and what was ``expected``."""
-    return cls(f"{field} = {value!r}: {expected}")
+class InversionError(WagonInverseError, RuntimeError):
+    """An inverse method's solution is unusable (diverged)."""

@@ -17,7 +17,8 @@ import pandas as pd
 
 from . import channels
 from .errors import SignalError
-from .tomlio import atomic_write_bytes
+from .atomic import atomic_write_bytes
+from .jsonable import jsonable
 
 META_KEY = b"wagon_inverse"
 FILE_TYPES = (".parquet", ".csv")
@@ -149,7 +150,7 @@ class Signals:
         df = self.data
         if float32:
             df = df.astype({c: np.float32 for c in df.columns if c != "time"})
-        meta_json = json.dumps(self.meta, default=_json_default, sort_keys=True)
+        meta_json = json.dumps(jsonable(self.meta, strict=True), sort_keys=True)
         if suffix == ".parquet":
             import pyarrow as pa
             import pyarrow.parquet as pq
@@ -196,15 +197,3 @@ class Signals:
             return cls(df, meta)
         except SignalError as exc:
             raise SignalError(f"{path}: {exc}") from None
-
-
-def _json_default(o):
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o)}")

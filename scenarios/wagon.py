@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .params import ParameterSet
 from .tomlio import read_toml, write_toml_atomic
 
 GRAVITY = 9.81
@@ -43,12 +44,14 @@ class Body:
 
 
 @dataclass(frozen=True)
-class WagonParameters:
+class WagonParameters(ParameterSet):
     """Nominal parameter set of the 11-body three-piece-bogie wagon.
 
     Sources: ``paper`` = Appendix 1 of the seed paper; ``lit``/``derived``/``assumed`` as in
     ``../shared/wagon-data.md``. ``load`` selects which car body is used ("loaded" or "empty").
     """
+
+    PREFIX = "wagon"              # names the set in errors (not a field)
 
     load: str = "loaded"
 
@@ -134,14 +137,6 @@ class WagonParameters:
     def with_load(self, load: str) -> "WagonParameters":
         return dataclasses.replace(self, load=load)
 
-    def replace(self, **changes: Any) -> "WagonParameters":
-        """A copy with some fields changed (validated again)."""
-        names = {f.name for f in dataclasses.fields(self)}
-        for k in changes:
-            if k not in names:
-                raise ScenarioError(f"wagon.{k}: unknown parameter; known: {sorted(names)}")
-        return dataclasses.replace(self, **changes)
-
     # --- derived geometry --------------------------------------------------------------------
     @property
     def bogie_x(self) -> tuple[float, float]:
@@ -214,11 +209,6 @@ class WagonParameters:
         return math.sqrt(4 * self.nest_vertical_stiffness / self.carbody.mass) / (2 * math.pi)
 
     # --- TOML ------------------------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["axle_x"] = list(self.axle_x)
-        return d
-
     @classmethod
     def from_dict(cls, data: dict[str, Any], where: str = "wagon") -> "WagonParameters":
         names = {f.name: f for f in dataclasses.fields(cls)}

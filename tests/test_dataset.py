@@ -481,6 +481,7 @@ def test_windows_stack_runs_without_crossing_them(tmp_path):
 
 
 # --- engines ---------------------------------------------------------------------------------
+@pytest.mark.dask
 def test_dask_cluster_gives_the_process_pool_result(tmp_path):
     from dask.distributed import LocalCluster
 
@@ -495,6 +496,7 @@ def test_dask_cluster_gives_the_process_pool_result(tmp_path):
         pd.testing.assert_frame_equal(a[rid], b[rid])
 
 
+@pytest.mark.dask
 def test_cli_sends_the_runs_to_a_dask_scheduler(tmp_path):
     from dask.distributed import LocalCluster
 
@@ -513,6 +515,7 @@ def test_cli_sends_the_runs_to_a_dask_scheduler(tmp_path):
         pd.testing.assert_frame_equal(a[rid], b[rid])
 
 
+@pytest.mark.dask
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
     import dask
 

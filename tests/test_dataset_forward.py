@@ -58,6 +58,7 @@ def test_real_runs_hold_measured_accelerations_and_true_forces(pool_dataset):
     assert case1.loc[80.0, "max_wu"] > case1.loc[40.0, "max_wu"]
 
 
+@pytest.mark.dask
 def test_real_dask_cluster_gives_the_process_pool_arrays(pool_dataset, tmp_path):
     from dask.distributed import LocalCluster
 

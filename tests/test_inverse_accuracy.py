@@ -20,21 +20,6 @@ from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 
 
-@pytest.fixture(scope="module")
-def case1():
-    return forward.simulate(load_run("case1"))
-
-
-@pytest.fixture(scope="module")
-def case2():
-    return forward.simulate(load_run("case2"))
-
-
-@pytest.fixture(scope="module")
-def case2_empty():
-    return forward.simulate(load_run("case2").with_changes(**{"wagon.load": "empty"}))
-
-
 def inputs_only(sig: Signals) -> Signals:
     """What a measurement gives: accelerations, rail heights, time, speed and load."""
     keep = ["time"] + [c for c in sig.columns if c.startswith(("acc_", "track_"))]
@@ -50,23 +35,6 @@ def peak_errors(pred: Signals, true: Signals, names) -> np.ndarray:
 
 def history_error(pred, true) -> float:
     return float(np.sqrt(np.mean((pred - true) ** 2)) / np.std(true))
-
-
-def test_truth_nest_force_balances_its_sideframe(case1, case2):
-    """The truth's own consistency, which the SS comparisons and the equilibrium method rely on:
-    force_ss_z = PS_front + PS_rear − m_sf (a_sf + g) (sideframe vertical balance). Earlier truth
-    versions had isolated one-sample kicks in the sideframe accelerations at wedge reversals
-    (Case 2, b1r, t = 2.238 s: −92 m/s² with smooth forces, 47 kN of imbalance): a few such
-    samples are tolerated, a systematic imbalance is not."""
-    w = WagonParameters()
-    for sig in (case1, case2):
-        for nest in ch.BOGIE_SIDES:
-            b, side = int(nest[1]), nest[2]
-            balance = (sig[f"force_ps_z_w{2 * b - 1}{side}"] + sig[f"force_ps_z_w{2 * b}{side}"]
-                       - w.sideframe.mass * (sig[f"acc_sideframe_z_{nest}"] + w.gravity))
-            off = np.abs(balance - sig[f"force_ss_z_{nest}"])
-            assert np.sqrt(np.mean(off ** 2)) < 1e3
-            assert np.count_nonzero(off > 1e3) <= 3
 
 
 @pytest.fixture(scope="module")

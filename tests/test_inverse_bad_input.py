@@ -7,15 +7,14 @@ from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
 from validation.cli import main
 
-from inverse_helpers import quiet_run
 
 
-def test_unknown_method_is_named():
+def test_unknown_method_is_named(quiet_run):
     with pytest.raises(ScenarioError, match="method = 'fancy'.*full2d"):
         inverse.invert(quiet_run(), "fancy")
 
 
-def test_unknown_option_is_named():
+def test_unknown_option_is_named(quiet_run):
     with pytest.raises(ScenarioError, match="option 'stpe'"):
         inverse.invert(quiet_run(), "full2d", stpe=1e-4)
 
@@ -25,7 +24,7 @@ def test_unknown_option_is_named():
     ("full2d", "step_s", -1.0), ("equilibrium", "longest_wavelength_m", 0.0),
     ("simplified", "lowpass_hz", float("nan")), ("rigidbody", "creep", "yes"),
 ])
-def test_bad_option_value_is_named(method, option, value):
+def test_bad_option_value_is_named(method, option, value, quiet_run):
     with pytest.raises(ScenarioError, match=f"option {option} = "):
         inverse.invert(quiet_run(), method, **{option: value})
 
@@ -36,55 +35,55 @@ def test_bad_option_value_is_named(method, option, value):
     ("simplified", "track_z_w4r"), ("rigidbody", "track_z_w1l"),
     ("equilibrium", "acc_axlebox_z_w2r"),
 ])
-def test_missing_column_is_named(method, column):
+def test_missing_column_is_named(method, column, quiet_run):
     sig = quiet_run()
     sig.data = sig.data.drop(columns=[column])
     with pytest.raises(SignalError, match=f"'{column}' is missing"):
         inverse.invert(sig, method)
 
 
-def test_equilibrium_needs_no_track():
+def test_equilibrium_needs_no_track(quiet_run):
     sig = quiet_run(columns=ch.ACCELERATIONS)
     res = inverse.invert(sig, "equilibrium")
     assert set(ch.FORCE_WR_Z) <= set(res.forces.columns)
 
 
-def test_non_finite_sample_is_named_with_its_time():
+def test_non_finite_sample_is_named_with_its_time(quiet_run):
     sig = quiet_run()
     sig.data.loc[500, "acc_sideframe_z_b2r"] = np.nan
     with pytest.raises(SignalError, match="acc_sideframe_z_b2r.*non-finite.*row 500"):
         inverse.invert(sig, "full2d")
 
 
-def test_non_uniform_time_base():
+def test_non_uniform_time_base(quiet_run):
     sig = quiet_run()
     sig.data.loc[700:, "time"] += 0.0005
     with pytest.raises(SignalError, match="not uniform"):
         inverse.invert(sig, "full2d")
 
 
-def test_too_low_a_sample_rate():
+def test_too_low_a_sample_rate(quiet_run):
     with pytest.raises(SignalError, match="too low.*200"):
         inverse.invert(quiet_run(rate_hz=100.0), "simplified")
 
 
 @pytest.mark.parametrize("speed", [None, 0.0, -10.0])
-def test_missing_or_non_positive_speed(speed):
+def test_missing_or_non_positive_speed(speed, quiet_run):
     with pytest.raises(SignalError, match="speed_kmh"):
         inverse.invert(quiet_run(speed_kmh=speed), "full2d")
 
 
-def test_bad_load_in_metadata():
+def test_bad_load_in_metadata(quiet_run):
     with pytest.raises(ScenarioError, match="load = 'half'"):
         inverse.invert(quiet_run(load="half"), "full2d")
 
 
-def test_zhai_step_beyond_the_stability_limit_is_refused():
+def test_zhai_step_beyond_the_stability_limit_is_refused(quiet_run):
     with pytest.raises(ScenarioError, match="h ω_max < 2"):
         inverse.invert(quiet_run(), "full2d", step_s=1e-3)
 
 
-def test_cli_writes_predicted_forces(tmp_path):
+def test_cli_writes_predicted_forces(tmp_path, quiet_run):
     run = tmp_path / "run.parquet"
     quiet_run().write(run)
     out = tmp_path / "pred.parquet"
@@ -102,7 +101,7 @@ def test_cli_writes_predicted_forces(tmp_path):
     (None, ["--method", "bogus"], "invalid choice"),
 ])
 def test_cli_bad_input_exits_non_zero_and_writes_nothing(tmp_path, capsys, drop, extra,
-                                                         message):
+                                                         message, quiet_run):
     sig = quiet_run()
     if drop:
         sig.data = sig.data.drop(columns=[drop])
@@ -118,7 +117,7 @@ def test_cli_bad_input_exits_non_zero_and_writes_nothing(tmp_path, capsys, drop,
     assert message in capsys.readouterr().err
 
 
-def test_cli_missing_speed(tmp_path, capsys):
+def test_cli_missing_speed(tmp_path, capsys, quiet_run):
     run = tmp_path / "run.csv"
     quiet_run(speed_kmh=None).write(run)
     out = tmp_path / "pred.csv"

@@ -9,14 +9,13 @@ from inverse import bogie, carbody, chains, nest, warp
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
-from inverse_helpers import quiet_run
 
 V = 60 / 3.6
 
 
 @pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium"])
 @pytest.mark.parametrize("load", ["loaded", "empty"])
-def test_standing_wagon_gives_static_loads(method, load):
+def test_standing_wagon_gives_static_loads(method, load, quiet_run):
     w = WagonParameters(load=load)
     f = inverse.invert(quiet_run(load=load), method).forces
     for n in ch.FORCE_SS_Z:
@@ -47,7 +46,7 @@ def test_eq13_as_printed_misses_the_static_nest_load(wagon):
         wagon.static_nest_load)
 
 
-def test_simplified_model_carries_eq13_static_force_to_the_rail(wagon):
+def test_simplified_model_carries_eq13_static_force_to_the_rail(wagon, quiet_run):
     res = inverse.invert(quiet_run(), "simplified")
     f13 = 0.5 * wagon.equivalent_mass * wagon.gravity
     expect = f13 / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
@@ -57,12 +56,19 @@ def test_simplified_model_carries_eq13_static_force_to_the_rail(wagon):
 
 
 def test_equivalent_wedge_damping_balances_energy(wagon):
-    c = nest.equivalent_wedge_damping(wagon, amplitude_m=0.01)
+    """Over one cycle of x = X sin(ω_b t), the damper c ẋ and the wedge friction μ_w F0 sign(ẋ)
+    dissipate the same energy: both integrated numerically over the motion (not the closed
+    form rearranged)."""
+    x_amp = 0.01
+    c = nest.equivalent_wedge_damping(wagon, amplitude_m=x_amp)
     omega = 2 * math.pi * wagon.bounce_frequency
+    t = np.linspace(0.0, 2 * math.pi / omega, 200001)
+    v = x_amp * omega * np.cos(omega * t)
     friction = wagon.wedge_friction_ratio * wagon.static_nest_load
-    # energy per cycle: damper π c ω X² equals wedge 4 F_f X
-    assert math.pi * c * omega * 0.01 ** 2 == pytest.approx(4 * friction * 0.01)
-    assert nest.equivalent_wedge_damping(wagon, 0.02) == pytest.approx(c / 2)
+    e_damper = np.trapezoid(c * v * v, t)
+    e_wedge = np.trapezoid(friction * np.abs(v), t)
+    assert e_damper == pytest.approx(e_wedge, rel=1e-6)
+    assert nest.equivalent_wedge_damping(wagon, 2 * x_amp) == pytest.approx(c / 2)
 
 
 def test_kelvin_voigt_recovers_a_known_nest_deflection(wagon):

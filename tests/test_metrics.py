@@ -40,7 +40,8 @@ def test_wheel_unloading_and_table1_sign_convention():
     t = metrics.table1({10.0: (0.074, 0.091), 50.0: (0.342, 0.338)})
     assert t["rows"]["10"]["error"] == pytest.approx(-0.23, abs=0.005)  # paper: -23 %
     assert t["rows"]["50"]["error"] == pytest.approx(0.012, abs=0.001)  # paper: 1.2 %
-    assert t["error_avg"] == pytest.approx(np.mean([t["rows"]["10"]["error"], t["rows"]["50"]["error"]]))
+    # by hand: ((0.074 - 0.091) / 0.074 + (0.342 - 0.338) / 0.342) / 2 = (-0.22973 + 0.01170) / 2
+    assert t["error_avg"] == pytest.approx(-0.10902, abs=1e-5)
 
 
 def _signals(values, **meta):

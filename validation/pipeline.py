@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from inverse import METHODS, invert
+from scenarios.jsonable import jsonable
 from scenarios.runs import RunConfig, parse_run
 from scenarios.signals import Signals
 from validation import metrics
@@ -95,7 +96,8 @@ def run_job(job: Job) -> JobResult:
     for method in job.methods:
         t1 = time.perf_counter()
         with _quiet("inverse"):
-            res = invert(inputs, method=method, wagon=nominal)
+            # a reproduction reports where a method fails (full2d at 10-20 km/h): kept, warned
+            res = invert(inputs, method=method, wagon=nominal, diverged="warn")
         wall[method] = time.perf_counter() - t1
         pred = res.forces
         info[method] = res.info
@@ -105,7 +107,7 @@ def run_job(job: Job) -> JobResult:
         result_metrics[method] = {"channels": rows, "summary": metrics.summarise(rows)}
         wu[method] = max(r["wu_pred"] for c, r in rows.items() if "wu_pred" in r)
     return JobResult(run.name, job.label, run.speed_kmh, result_metrics, wu, files, wall,
-                     float(truth.time[-1] - truth.time[0]), _jsonable(info), run.config_hash())
+                     float(truth.time[-1] - truth.time[0]), jsonable(info, max_array=16), run.config_hash())
 
 
 @contextlib.contextmanager
@@ -125,22 +127,6 @@ def nominal_wagon(run: RunConfig):
     its load state, without the run's overrides and scales, which stand for the real wagon
     differing from its drawings."""
     return run.with_changes(**{"wagon.overrides": {}, "wagon.scales": {}}).build_wagon()
-
-
-def _jsonable(x):
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist() if x.size <= 16 else f"array{x.shape}"
-    if isinstance(x, (str, int, float, bool)) or x is None:
-        return x
-    return str(x)
 
 
 def job_for(run: RunConfig, methods=METHODS, out_dir: str | Path | None = None,

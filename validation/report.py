@@ -8,9 +8,9 @@ import numpy as np
 from scenarios import fra
 from scenarios.runs import load_run, load_sweep
 from scenarios.signals import Signals
-from scenarios.tomlio import atomic_write_bytes
+from scenarios.atomic import atomic_write_bytes
 from validation import paper
-from validation.figures import plt, save
+from validation.figures import fig4_tracks, save, subplots
 
 KN = 1e-3
 
@@ -29,23 +29,8 @@ def _panel(ax, t, series, title, ylabel):
     ax.legend(fontsize=7, ncol=2)
 
 
-def fig4_tracks(path: Path) -> Path:
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
-    for ax, name, title in zip(axes, ("case1", "case2"), ("(a) Case 1: top surface",
-                                                          "(b) Case 2: cross level")):
-        df = load_run(name).build_track().to_frame(dx=0.02, margin=2.0)
-        ax.plot(df.distance_m, df.left_m * 1e3, label="left rail")
-        ax.plot(df.distance_m, df.right_m * 1e3, "--", label="right rail")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("distance [m]")
-        ax.set_ylabel("rail height [mm]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-    return save(fig, path)
-
-
 def fig5_accelerations(path: Path, runs: dict[str, dict]) -> Path:
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex="col")
+    fig, axes = subplots(2, 2, figsize=(11, 6), sharex="col")
     for col, name in enumerate(("case1", "case2")):
         s = _load(runs[name], "truth")
         for row, where in enumerate(("carbody", "sideframe")):
@@ -74,7 +59,7 @@ def _force_axis(ax, s: Signals, chans, title, styles="-"):
 def _true_vs_pred(path: Path, runs: dict[str, dict], panels, method: str) -> Path:
     """Paper layout: a row per panel, the truth on the left, ``method``'s prediction on the
     right, same axis limits."""
-    fig, axes = plt.subplots(len(panels), 2, figsize=(12, 3.2 * len(panels)), squeeze=False)
+    fig, axes = subplots(len(panels), 2, figsize=(12, 3.2 * len(panels)), squeeze=False)
     letters = iter("abcdefgh")
     for row, (name, group, what) in enumerate(panels):
         truth = _load(runs[name], "truth")
@@ -95,7 +80,7 @@ def _true_vs_pred(path: Path, runs: dict[str, dict], panels, method: str) -> Pat
 def fig_methods(path: Path, runs: dict[str, dict], methods) -> Path:
     """Every method against the truth on the most unloaded wheel of each case."""
     names = [n for n in ("case1", "case2") if n in runs]
-    fig, axes = plt.subplots(len(names), 1, figsize=(10, 3.4 * len(names)), squeeze=False)
+    fig, axes = subplots(len(names), 1, figsize=(10, 3.4 * len(names)), squeeze=False)
     for ax, name in zip(axes[:, 0], names):
         truth = _load(runs[name], "truth")
         wr = [c for c in truth.columns if c.startswith("force_wr_z_")]
@@ -117,7 +102,7 @@ def fig_methods(path: Path, runs: dict[str, dict], methods) -> Path:
 def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
     """(a) the FRA Class 3 spectra and the realisation's Welch PSD; (b) at 60 km/h, 3 s around
     the deepest unloading of the most unloaded wheel, the truth and every method."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = subplots(1, 2, figsize=(11, 4))
     ax = axes[0]
     base = load_sweep("table1").base
     track = base.build_track()
@@ -166,7 +151,7 @@ def fig9_spectra_and_60kmh(path: Path, runs: dict[str, dict], methods) -> Path:
 
 
 def fig_table1(path: Path, m: dict) -> Path:
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     t = m["table1"]
     ax.plot(paper.TABLE1["speeds_kmh"], paper.TABLE1["sim_wu_pct"], "k-o", ms=4,
             label="paper: VAMPIRE")

@@ -13,11 +13,11 @@ import platform
 import shutil
 import tempfile
 import time
-from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from scenarios.runs import load_run, load_sweep
 from scenarios.tomlio import atomic_write_bytes, make_dir_like_mkdir
+from scenarios.version import code_version
 from validation import engine, metrics, paper
 from validation.pipeline import METHODS, Job, JobResult, job_for, run_job
 
@@ -27,13 +27,6 @@ QUICK_SPEEDS_KMH = (40.0, 50.0, 60.0, 70.0, 80.0)
 """``--quick`` runs Table 1 at these speeds only: the band the gate holds (the paper's "normal
 operation speed"), on the same track, so CI gates the very numbers a full run reports. The low
 speeds are the costly ones (10 km/h alone is 160 s simulated)."""
-
-
-def code_version() -> str:
-    try:
-        return importlib_metadata.version("wagon-inverse")
-    except importlib_metadata.PackageNotFoundError:  # pragma: no cover - source checkout
-        return "0.1.0+source"
 
 
 FIGURE_SPEED_KMH = 60.0

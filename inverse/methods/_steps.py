@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from scenarios import channels as ch
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from .. import bogie
@@ -15,6 +16,10 @@ from ..nest import nest_stiffness
 from ..options import BogieOptions, DriftOptions, FilterOptions
 from ..registry import Estimate
 from ..warp import sideframe_from_track
+
+MIN_CUTOFF_CYCLES = 0.1
+"""The drift high-pass needs a record of at least this many periods of its cut-off (a record
+covering a tenth of the longest wavelength kept has nothing to separate it from)."""
 
 WARP_TEXT = {
     "friction": ("Coulomb-wedge nests (friction history per nest) in series with the bolsters "
@@ -30,6 +35,14 @@ def drift_cutoff(inputs: Inputs, wagon: WagonParameters, options: DriftOptions,
     if options.drift == "highpass":
         cutoff = drift_cutoff_hz(inputs.speed_ms, wagon.bounce_frequency,
                                  options.longest_wavelength_m)
+        duration = float(inputs.time[-1] - inputs.time[0])
+        if cutoff * duration < MIN_CUTOFF_CYCLES:
+            covered = inputs.speed_ms * duration
+            raise ScenarioError(
+                f"option longest_wavelength_m = {options.longest_wavelength_m:g}: the drift "
+                f"high-pass at {cutoff:.3g} Hz cannot act on a {duration:.3g} s record "
+                f"({covered:.0f} m); keep it below {covered / MIN_CUTOFF_CYCLES:.0f} m or use "
+                "drift='none'")
     est.info.update(drift=options.drift, highpass_cutoff_hz=cutoff, scheme=options.scheme)
     return cutoff
 

@@ -100,7 +100,7 @@ def run(args) -> int:
                     carbody_sensor_height_m=args.carbody_sensor_height_m, **options)
     result.forces.write(args.out)
     if args.info:
-        from scenarios.tomlio import atomic_write_bytes
+        from scenarios.atomic import atomic_write_bytes
 
         atomic_write_bytes(args.info, json.dumps(result.info, indent=2, default=str).encode())
     for w in result.warnings:

@@ -20,6 +20,7 @@ import numpy as np
 from scenarios import channels
 from scenarios.errors import SimulationError
 from scenarios.runs import FraTrackSpec, RunConfig
+from scenarios.version import code_version
 
 from . import manifest as mf
 
@@ -47,15 +48,6 @@ def resolve_simulate(spec: str | Callable) -> Callable:
         return spec
     module, _, name = spec.partition(":")
     return getattr(importlib.import_module(module), name or "simulate")
-
-
-def code_version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("wagon-inverse")
-    except Exception:  # noqa: BLE001 - not installed: running from a checkout
-        return "unknown"
 
 
 def run_identity(run: RunConfig) -> dict[str, Any]:

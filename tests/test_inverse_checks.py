@@ -1,0 +1,133 @@
+"""The input checks (inverse/checks.py): each refuses or warns on a doctored input that would
+otherwise give silently wrong forces, and lets the undoctored truth run through."""
+import numpy as np
+import pytest
+
+import inverse
+from scenarios import channels as ch
+from scenarios.errors import InversionError, ScenarioError, SignalError
+from scenarios.signals import Signals
+from scenarios.wagon import GRAVITY, WagonParameters
+
+
+def measured(truth: Signals) -> Signals:
+    keep = ["time"] + [c for c in truth.columns if c.startswith(("acc_", "track_"))]
+    return Signals(truth.data[keep].copy(), {"speed_kmh": truth.meta["speed_kmh"],
+                                            "load": truth.meta["load"]})
+
+
+@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium", "simplified"])
+def test_the_undoctored_truth_passes_every_check(case1, case2, method):
+    for truth in (case1, case2):
+        *_, warnings = inverse.prepare(measured(truth), method)
+        assert not any("clipped" in w for w in warnings)
+
+
+@pytest.mark.parametrize("method", ["full2d", "rigidbody"])
+def test_accelerations_in_g_are_refused(case1, method):
+    sig = measured(case1)
+    for c in ch.ACCELERATIONS:
+        sig.data[c] = sig.data[c] / GRAVITY
+    with pytest.raises(SignalError, match=r"acc_sideframe_z_\*.*ratio 0.1.*in g"):
+        inverse.invert(sig, method)
+
+
+def test_gravity_left_in_is_refused(case1):
+    sig = measured(case1)
+    for c in ch.ACC_CARBODY_Z:
+        sig.data[c] = sig.data[c] + GRAVITY        # an accelerometer at rest reads +g
+    with pytest.raises(SignalError, match="acc_carbody_z_b1l.*mean of 9.8.*gravity left in"):
+        inverse.invert(sig, "equilibrium")
+
+
+def test_g_with_gravity_left_in_is_refused(case1):
+    sig = measured(case1)
+    for c in ch.ACC_CARBODY_Z:
+        sig.data[c] = (sig.data[c] - GRAVITY) / GRAVITY
+    with pytest.raises(SignalError, match="mean of -1.*in g with gravity"):
+        inverse.invert(sig, "simplified")
+
+
+def test_an_rms_beyond_5_g_is_refused(case1):
+    sig = measured(case1)
+    sig.data["acc_axlebox_z_w3r"] = sig.data["acc_axlebox_z_w3r"] * 1000.0   # mm/s²
+    with pytest.raises(SignalError, match="acc_axlebox_z_w3r.*RMS.*> 5 g"):
+        inverse.invert(sig, "equilibrium")
+
+
+def test_a_dead_lateral_sensor_is_refused(case2):
+    sig = measured(case2)
+    sig.data["acc_carbody_y_b2"] = 0.0
+    with pytest.raises(SignalError, match="'acc_carbody_y_b2' is constant.*dead sensor"):
+        inverse.invert(sig, "rigidbody")
+
+
+def test_a_dead_vertical_sensor_is_refused(case1):
+    sig = measured(case1)
+    sig.data["acc_sideframe_z_b2r"] = 0.0
+    with pytest.raises(SignalError, match="'acc_sideframe_z_b2r' is constant"):
+        inverse.invert(sig, "full2d")
+
+
+def test_quiet_lateral_channels_of_a_symmetric_excitation_only_warn(case1):
+    """Case 1 excites no lateral motion: its lateral channels are constant, which is right."""
+    *_, warnings = inverse.prepare(measured(case1), "rigidbody")
+    assert any("every lateral acceleration is constant" in w for w in warnings)
+
+
+def test_a_lateral_channel_inconsistent_with_its_group_is_refused(case2):
+    sig = measured(case2)
+    sig.data["acc_sideframe_y_b1l"] = sig.data["acc_sideframe_y_b1l"] * 0.01
+    with pytest.raises(SignalError, match="acc_sideframe_y_b1l.*times below the other"):
+        inverse.invert(sig, "rigidbody")
+
+
+def test_a_clipped_channel_is_warned_about(case1):
+    sig = measured(case1)
+    a = sig.data["acc_carbody_z_b1l"].to_numpy()
+    top = 0.5 * a.max()
+    sig.data["acc_carbody_z_b1l"] = np.minimum(a, top)
+    *_, warnings = inverse.prepare(sig, "rigidbody")
+    assert any("'acc_carbody_z_b1l' looks clipped" in w for w in warnings)
+
+
+def test_a_measurement_without_load_is_not_inverted_as_loaded(quiet_run):
+    with pytest.raises(ScenarioError, match="load state unknown.*--load"):
+        inverse.invert(quiet_run(load=None), "simplified")
+    res = inverse.invert(quiet_run(load=None), "simplified", wagon=WagonParameters(load="empty"))
+    assert res.info["load"] == "empty"
+
+
+@pytest.mark.parametrize("speed", [200.1, 2000.0])
+def test_speed_above_the_model_s_range_is_refused(quiet_run, speed):
+    with pytest.raises(SignalError, match=f"speed_kmh = {speed:g}: above the 200 km/h"):
+        inverse.invert(quiet_run(speed_kmh=speed), "simplified")
+
+
+def test_a_five_sample_record_is_refused(quiet_run):
+    with pytest.raises(SignalError, match="spans 0.004 s: need at least 1 s"):
+        inverse.invert(quiet_run(duration_s=0.004), "simplified")
+
+
+def test_a_diverged_result_is_an_error_naming_wheel_and_time(quiet_run, wagon):
+    """A result with a wheel load of thousands of kN (as full2d gave on long Class 3 runs at
+    10-20 km/h) is refused, naming the wheel and the time; a sound one passes."""
+    res = inverse.invert(quiet_run(), "simplified_nominal")
+    forces = {n: res.forces[n].copy() for n in ch.FORCE_WR_Z}
+    assert inverse.checks.check_result(forces, res.forces.time, wagon, "x") == []
+    i = int(np.searchsorted(res.forces.time, 1.5))
+    forces["force_wr_z_w3l"][i] = 1.6e8
+    with pytest.raises(InversionError, match=r"'x' diverged: wheel load 1.6e\+05 kN at w3l, "
+                                          r"time 1.5 s"):
+        inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+
+
+def test_an_unreachable_drift_wavelength_is_a_clear_error(quiet_run):
+    sig = quiet_run(duration_s=3.0)
+    rng = np.random.default_rng(0)
+    for c in ch.ACCELERATIONS:
+        sig.data[c] = 0.01 * rng.standard_normal(len(t := sig.time))
+    assert len(t) == 3001
+    for method in ("full2d", "equilibrium"):
+        with pytest.raises(ScenarioError, match="longest_wavelength_m = 1e\\+09.*3 s record"):
+            inverse.invert(sig, method, longest_wavelength_m=1e9)
