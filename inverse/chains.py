@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
+from scenarios import channels as ch_names
 from scenarios.wagon import WagonParameters
 
 from .bogie import _interp
@@ -31,17 +32,24 @@ from .integration import substeps, zhai_step
 SIMPLIFIED_STEP = 2.5e-4
 """Internal step [s]: h ω_max ≈ 0.4 for the half wheelset on the Hertz and primary springs."""
 
+# parameter vector slots of the chains
+(C_MSF2, C_MW2, C_KP, C_CP, C_FP0, C_CH, C_D0, C_G) = range(8)
+N_CHAIN_PAR = 8
+
+_NEST_OF_WHEEL = ch_names.WHEEL_NEST_INDEX   # wheel -> the nest over its sideframe half
+
 
 @njit(cache=True)
 def _chain_acc(q, v, u, p, acc):
     """Accelerations (16) and forces of the 8 chains: q, v = sideframe halves (0-7) and half
     wheelsets (8-15); u = F_ss (4 nests), rail heights (8); acc[16:24] PS, acc[24:32] WR."""
-    msf2 = p[0]; mw2 = p[1]; kp = p[2]; cp = p[3]; fp0 = p[4]; ch = p[5]; d0 = p[6]; g = p[7]
+    msf2 = p[C_MSF2]; mw2 = p[C_MW2]; kp = p[C_KP]; cp = p[C_CP]; fp0 = p[C_FP0]
+    ch = p[C_CH]; d0 = p[C_D0]; g = p[C_G]
     for w in range(8):
         fp = fp0 - kp * (q[w] - q[8 + w]) - cp * (v[w] - v[8 + w])
         delta = d0 + u[4 + w] - q[8 + w]
         qn = ch * delta * math.sqrt(delta) if delta > 0.0 else 0.0
-        acc[w] = (-0.5 * u[w // 2] + fp) / msf2 - g
+        acc[w] = (-0.5 * u[_NEST_OF_WHEEL[w]] + fp) / msf2 - g
         acc[8 + w] = (qn - fp) / mw2 - g
         acc[16 + w] = fp
         acc[24 + w] = qn
@@ -93,17 +101,18 @@ def simulate_chains(fss_z: np.ndarray, rail: np.ndarray, dt_in: float, wagon: Wa
     (ps, wr, info) : arrays (n, 8) [N] and a dict with the step
     """
     nsub = substeps(dt_in, step)
-    p = np.array([wagon.sideframe.mass / 2, wagon.wheelset.mass / 2,
-                  wagon.primary_vertical_stiffness, wagon.primary_vertical_damping,
-                  wagon.static_primary_load, wagon.hertz_coefficient,
-                  wagon.hertz_static_compression, wagon.gravity])
+    p = np.empty(N_CHAIN_PAR)
+    p[C_MSF2], p[C_MW2] = wagon.sideframe.mass / 2, wagon.wheelset.mass / 2
+    p[C_KP], p[C_CP] = wagon.primary_vertical_stiffness, wagon.primary_vertical_damping
+    p[C_FP0], p[C_CH] = wagon.static_primary_load, wagon.hertz_coefficient
+    p[C_D0], p[C_G] = wagon.hertz_static_compression, wagon.gravity
     x = np.ascontiguousarray(np.column_stack([fss_z, rail]), dtype=float)
     # start at rest in the static equilibrium of the first samples (no start-up transient)
     g = wagon.gravity
-    fp = 0.5 * np.repeat(x[0, :4], 2) + p[0] * g
-    qn = np.maximum(fp + p[1] * g, 0.0)
-    zw = p[6] + x[0, 4:] - (qn / p[5]) ** (2.0 / 3.0)
-    zs = zw + (p[4] - fp) / p[2]
+    fp = 0.5 * x[0, list(_NEST_OF_WHEEL)] + p[C_MSF2] * g
+    qn = np.maximum(fp + p[C_MW2] * g, 0.0)
+    zw = p[C_D0] + x[0, 4:] - (qn / p[C_CH]) ** (2.0 / 3.0)
+    zs = zw + (p[C_FP0] - fp) / p[C_KP]
     out = solve_chains(x, nsub, dt_in, p, np.concatenate([zs, zw]))
     return out[:, :8], out[:, 8:], {"step_s": dt_in / nsub, "substeps": nsub,
                                     "integrator": "zhai"}

@@ -16,6 +16,10 @@ NEST_WHEELS = {f"b{i}{s}": (f"w{2 * i - 1}{s}", f"w{2 * i}{s}") for i in (1, 2) 
 NEST_WHEEL_INDEX = tuple((WHEELS.index(f), WHEELS.index(r)) for f, r in NEST_WHEELS.values())
 """The same by position: nest index (in ``BOGIE_SIDES``) -> (front, rear) wheel index (in
 ``WHEELS``); nest 0 (b1l) sits over wheels 0 (w1l) and 2 (w2l)."""
+WHEEL_NEST_INDEX = tuple(next(i for i, fr in enumerate(NEST_WHEEL_INDEX) if w in fr)
+                         for w in range(len(WHEELS)))
+"""Wheel index -> the index of the nest above its sideframe (the inverse of the map above):
+w1l -> b1l, w1r -> b1r, w2l -> b1l, …"""
 WHEELSET_WHEELS = tuple((2 * k, 2 * k + 1) for k in range(4))
 """Wheelset k (0-3, front to rear) -> its (left, right) wheel index in ``WHEELS``."""
 

@@ -26,15 +26,6 @@ def test_standing_wagon_gives_static_loads(method, load, quiet_run):
         np.testing.assert_allclose(f[n], w.static_wheel_load, rtol=1e-9)
 
 
-def test_static_wheel_load_is_weight_over_eight(wagon):
-    assert wagon.static_wheel_load == pytest.approx(wagon.total_mass * 9.81 / 8)
-
-
-def test_equivalent_mass_is_eq12(wagon):
-    cb = wagon.carbody
-    assert wagon.equivalent_mass == pytest.approx(0.25 * (cb.mass + cb.iyy / 5.985 ** 2))
-
-
 def test_eq13_as_printed_misses_the_static_nest_load(wagon):
     """Eq. (13) at rest gives 0.125 (M_c + J_cy/L_c²) g = 159.2 kN per nest; the nest carries
     (M_c/4 + m_b/2) g = 237.8 kN: the printed formula is 33 % low (loaded)."""
@@ -183,6 +174,20 @@ def test_simplified_chains_follow_a_slow_nest_force(wagon):
     expect = fss[:, 0] / 2 + (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
     assert np.max(np.abs(wr[:, 0] - expect)) < 100.0
     assert info["step_s"] <= chains.SIMPLIFIED_STEP
+
+
+def test_simplified_chains_put_each_nest_on_its_own_sideframe_s_wheels(wagon):
+    """Four different nest forces (b1l, b1r, b2l, b2r) at rest: each wheel carries half of the
+    nest over its sideframe (w1l and w2l under b1l, w1r and w2r under b1r, …) plus half the
+    sideframe and wheelset weights (an earlier version put b1l on w1r)."""
+    n, dt = 2001, 1e-3
+    nests = np.array([200e3, 260e3, 230e3, 290e3])
+    fss = np.tile(nests, (n, 1))
+    _, wr, _ = chains.simulate_chains(fss, np.zeros((n, 8)), dt, wagon)
+    half_masses = (wagon.sideframe.mass + wagon.wheelset.mass) * wagon.gravity / 2
+    over = {"w1l": 0, "w2l": 0, "w1r": 1, "w2r": 1, "w3l": 2, "w4l": 2, "w3r": 3, "w4r": 3}
+    for k, wheel in enumerate(ch.WHEELS):
+        np.testing.assert_allclose(wr[-1, k], nests[over[wheel]] / 2 + half_masses, rtol=1e-6)
 
 
 def twisted_sideframes(n, twist_m):

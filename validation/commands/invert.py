@@ -10,12 +10,16 @@ from scenarios.signals import Signals
 def register(sub) -> None:
     import inverse
 
+    from scenarios import channels as ch
+
     methods = "; ".join(f"{m} = {inverse.get(m).summary}" for m in inverse.METHODS)
+    on_rails = ", ".join(m for m in inverse.METHODS if ch.TRACK_Z[0] in inverse.get(m).required)
     p = sub.add_parser(
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
         description="Read a run (Parquet or CSV, channels.md names): time [s, uniform, >= 200 Hz], "
                     "accelerations [m/s², gravity not included], rail heights track_z_w* [m] "
-                    "(full2d, simplified, rigidbody) and speed_kmh [km/h] (metadata or column). "
+                    f"({on_rails}) and speed_kmh [km/h] (metadata or column), 'load' metadata "
+                    "or --load. "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
                     "(and lateral ones where the method gives them) on the same time base. "
                     f"Methods: {methods}. The method options below are those of "
