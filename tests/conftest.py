@@ -55,27 +55,43 @@ def quiet_run():
     return _quiet_run
 
 
-@pytest.fixture(scope="session")
-def case1():
-    """Case 1 of the paper (isolated dip, loaded, 60 km/h), simulated once per session."""
-    import forward
+def _simulated(name, **changes):
+    from forward.simulation import simulate_model
     from scenarios.runs import load_run
 
-    return forward.simulate(load_run("case1"))
-
-
-@pytest.fixture(scope="session")
-def case2():
-    """Case 2 of the paper (cross level, loaded, 60 km/h), simulated once per session."""
-    import forward
-    from scenarios.runs import load_run
-
-    return forward.simulate(load_run("case2"))
+    run = load_run(name)
+    return simulate_model(run.with_changes(**changes) if changes else run)
 
 
 @pytest.fixture(scope="session")
-def case2_empty():
-    import forward
-    from scenarios.runs import load_run
+def case1_model():
+    """(WagonModel, Signals) of Case 1 of the paper (isolated dip, loaded, 60 km/h), simulated
+    once per test session for every test file."""
+    return _simulated("case1")
 
-    return forward.simulate(load_run("case2").with_changes(**{"wagon.load": "empty"}))
+
+@pytest.fixture(scope="session")
+def case2_model():
+    """(WagonModel, Signals) of Case 2 (cross level, loaded, 60 km/h), once per session."""
+    return _simulated("case2")
+
+
+@pytest.fixture(scope="session")
+def case2_empty_model():
+    return _simulated("case2", **{"wagon.load": "empty"})
+
+
+@pytest.fixture(scope="session")
+def case1(case1_model):
+    """The true signals of Case 1 (see ``case1_model``)."""
+    return case1_model[1]
+
+
+@pytest.fixture(scope="session")
+def case2(case2_model):
+    return case2_model[1]
+
+
+@pytest.fixture(scope="session")
+def case2_empty(case2_empty_model):
+    return case2_empty_model[1]

@@ -1,7 +1,8 @@
 """The Exudyn truth model end to end: static equilibrium, the paper's Case 1 and Case 2,
 convergence in the time step, body frequencies, the friction wedges and a lifting wheel.
 
-Each simulated case runs once per module (module-scoped fixtures)."""
+Case 1, Case 2 and Case 2 empty are simulated once per test session (tests/conftest.py),
+for this file and the inverse tests."""
 import dataclasses
 import numpy as np
 import pytest
@@ -19,14 +20,15 @@ def wr_z(sig):
     return sig.data[list(channels.FORCE_WR_Z)].to_numpy()
 
 
-@pytest.fixture(scope="module")
-def case1():
-    return simulate_model(load_run("case1"))
+@pytest.fixture
+def case1(case1_model):
+    """(model, signals) of Case 1, simulated once per session (conftest)."""
+    return case1_model
 
 
-@pytest.fixture(scope="module")
-def case2():
-    return simulate_model(load_run("case2"))
+@pytest.fixture
+def case2(case2_model):
+    return case2_model
 
 
 @pytest.fixture(scope="module")
@@ -302,9 +304,9 @@ def test_track_alignment_moves_the_wheelsets_laterally():
     assert np.all(np.isfinite(sig.data.to_numpy()))
 
 
-@pytest.fixture(scope="module")
-def case2_empty():
-    return simulate_model(load_run("case2").with_changes(**{"wagon.load": "empty"}))
+@pytest.fixture
+def case2_empty(case2_empty_model):
+    return case2_empty_model
 
 
 @pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
