@@ -1,4 +1,4 @@
-"""Channel names (``../shared/channels.md``): ``<quantity>_<where>_<direction>_<position>``.
+"""Channel names (``scenarios/channels.md``): ``<quantity>_<where>_<direction>_<position>``.
 
 One list for forward/ (which writes them), inverse/ (which reads them), validation/ (which
 compares them) and users' own measurements.

@@ -224,7 +224,7 @@ def _set_dotted(d: dict, key: str, value: Any) -> None:
     cur[parts[-1]] = value
 
 
-def _format_validation(exc: ValidationError, where: str) -> ScenarioError:
+def format_validation(exc: ValidationError, where: str) -> ScenarioError:
     lines = []
     for err in exc.errors():
         loc = [str(x) for x in err["loc"] if not (isinstance(x, str) and x in
@@ -250,7 +250,7 @@ def parse_run(data: dict[str, Any], where: str = "run") -> RunConfig:
     try:
         run = RunConfig.model_validate(data)
     except ValidationError as exc:
-        raise _format_validation(exc, where) from None
+        raise format_validation(exc, where) from None
     try:
         run.build_wagon()  # parameter names, overrides and scales are checked here
     except ScenarioError as exc:
@@ -353,7 +353,7 @@ def parse_sweep(data: dict[str, Any], where: str = "sweep", base_dir: str | None
     try:
         header = SweepHeader.model_validate(data.get("sweep", {}))
     except ValidationError as exc:
-        raise _format_validation(exc, f"{where}: sweep") from None
+        raise format_validation(exc, f"{where}: sweep") from None
     base_data = dict(data.get("base", {}))
     base_data.setdefault("base_dir", base_dir)
     base = parse_run(base_data, where=f"{where}: base")

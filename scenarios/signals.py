@@ -17,7 +17,7 @@ import pandas as pd
 
 from . import channels
 from .errors import SignalError
-from .tomlio import atomic_write_bytes
+from .tomlio import atomic_write_bytes, atomic_write_files
 
 META_KEY = b"wagon_inverse"
 FILE_TYPES = (".parquet", ".csv")
@@ -43,7 +43,7 @@ class Signals:
         unknown = [c for c in self.data.columns if not channels.is_channel(c)]
         if unknown:
             raise SignalError(f"unknown column name {unknown[0]!r}: names follow "
-                              "<quantity>_<where>_<direction>_<position> (channels.md)")
+                              "<quantity>_<where>_<direction>_<position> (scenarios/channels.md)")
 
     # --- access ----------------------------------------------------------------------------
     @property
@@ -161,8 +161,8 @@ class Signals:
             pq.write_table(table, buf)
             atomic_write_bytes(path, buf.getvalue())
         elif suffix == ".csv":
-            atomic_write_bytes(path.with_suffix(".json"), meta_json.encode())
-            atomic_write_bytes(path, df.to_csv(index=False).encode())
+            atomic_write_files([(path, df.to_csv(index=False).encode()),
+                                (path.with_suffix(".json"), meta_json.encode())])
         return path
 
     @classmethod
@@ -191,7 +191,12 @@ class Signals:
             raise SignalError(f"{path}: cannot read: {exc}") from None
         for c in df.columns:
             if df[c].dtype == object:
-                df[c] = pd.to_numeric(df[c], errors="coerce")
+                num = pd.to_numeric(df[c], errors="coerce")
+                bad = np.flatnonzero(num.isna().to_numpy() & df[c].notna().to_numpy())
+                if bad.size:
+                    raise SignalError(f"{path}: column {c!r}, row {bad[0]}: "
+                                      f"{df[c].iloc[bad[0]]!r} is not a number")
+                df[c] = num
         try:
             return cls(df, meta)
         except SignalError as exc:

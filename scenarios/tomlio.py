@@ -29,20 +29,40 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 def atomic_write_bytes(path: str | Path, data: bytes, fsync: bool = False) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder, then rename, so a
     reader never sees half a file. ``fsync`` flushes the data to disk before the rename (for an
-    index that must survive a power loss)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    index that must survive a power loss). An :class:`OSError` names ``path``, not the
+    temporary file."""
+    atomic_write_files([(path, data)], fsync=fsync)
+
+
+def atomic_write_files(files, fsync: bool = False) -> None:
+    """Write several ``(path, bytes)`` at once: every temporary file first, then the renames,
+    so that a full disk or an interrupt leaves the old files (all of them) in place."""
+    temps: list[tuple[str, Path]] = []
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            if fsync:
-                fh.flush()
-                os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal rights
-        os.replace(tmp, path)
+        for path, data in files:
+            path = Path(path)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                           suffix=".tmp")
+                temps.append((tmp, path))
+                with os.fdopen(fd, "wb") as fh:
+                    fh.write(data)
+                    if fsync:
+                        fh.flush()
+                        os.fsync(fh.fileno())
+                os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600: give normal rights
+            except OSError as exc:
+                # name the file the user asked for, not the temporary one
+                raise OSError(exc.errno, exc.strerror, str(path)) from None
+        for tmp, path in temps:
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror, str(path)) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        for tmp, _ in temps:
+            Path(tmp).unlink(missing_ok=True)
         raise
 
 

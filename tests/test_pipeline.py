@@ -6,6 +6,7 @@ import pytest
 
 from scenarios.signals import Signals
 from validation import reproduce as rep
+from validation.outputs import STAMP
 from validation.pipeline import measured_inputs, nominal_wagon
 from scenarios.runs import parse_run
 
@@ -43,6 +44,7 @@ def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeyp
     out = tmp_path / "results"
     out.mkdir()
     (out / "report.md").write_text("previous")
+    (out / STAMP).write_text("")          # an earlier reproduction's folder
 
     def boom(job):
         raise RuntimeError("simulated failure")
@@ -52,6 +54,7 @@ def test_failed_reproduction_leaves_previous_results_untouched(tmp_path, monkeyp
         rep.reproduce(out, quick=True, workers=1, progress=False)
     assert (out / "report.md").read_text() == "previous"
     assert [p.name for p in tmp_path.iterdir()] == ["results"]
+    assert sorted(p.name for p in out.iterdir()) == sorted([STAMP, "report.md"])
 
 
 def test_method_variants_map_to_inverse_methods_with_options():

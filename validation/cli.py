@@ -1,19 +1,31 @@
 """The ``wagon-inverse`` command line.
 
 Each subcommand lives in ``validation/commands/<name>.py`` with ``register(subparsers)`` that adds
-its parser and sets ``func``. Errors of the toolkit's family end the program with a one-line
-message and exit code 2; nothing is half-written, because every file is written atomically.
+its parser and sets ``func``. Every failure a user can cause ends the program with one line
+naming the field or path, and a non-zero exit: 2 for a bad input or an unusable output (an error
+of the toolkit's family, or of the file system such as a read-only folder or a full disk), 130
+for an interrupt (Ctrl-C, SIGTERM). Nothing is half-written, because every file is written
+atomically. Anything else is a bug: one line saying so and where to report it, with the
+traceback under ``--debug`` or ``WAGON_INVERSE_DEBUG=1``.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import logging
+import os
 import sys
+import traceback
 
 from scenarios.errors import WagonInverseError
+from validation import interrupts
+from validation.outputs import describe_os_error
 
 COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset")
+
+EXIT_ERROR = 2
+EXIT_INTERNAL = 3
+EXIT_INTERRUPTED = 130
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,8 +33,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="wagon-inverse",
         description="Wheel-rail contact forces of a three-piece-bogie freight wagon from "
                     "accelerations: truth model (Exudyn), inverse models, validation. "
-                    "Units: SI inside; speeds in km/h (speed_kmh), forces in files in N.")
+                    "Units: SI inside; speeds in km/h (speed_kmh), forces in files in N. "
+                    "Channel names and the run-file format: scenarios/channels.md in the "
+                    "installed package.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error (also "
+                             "WAGON_INVERSE_DEBUG=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -42,17 +59,39 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
-    try:
-        rc = args.func(args)
-    except WagonInverseError as exc:
-        print(f"wagon-inverse {args.command}: error: {type(exc).__name__}: {exc}",
-              file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"wagon-inverse {args.command}: interrupted", file=sys.stderr)
-        return 130
-    return int(rc or 0)
+        return EXIT_ERROR
+    prefix = f"wagon-inverse {args.command}"
+    with interrupts.watch():
+        try:
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt:
+            return _interrupted(prefix)
+        except WagonInverseError as exc:
+            if interrupts.requested():   # a solver's report of the Ctrl-C
+                return _interrupted(prefix)
+            print(f"{prefix}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return EXIT_ERROR
+        except OSError as exc:
+            if interrupts.requested():
+                return _interrupted(prefix)
+            print(f"{prefix}: error: {describe_os_error(exc)}", file=sys.stderr)
+            return EXIT_ERROR
+        except Exception as exc:  # noqa: BLE001 - a bug: say so, do not hide it
+            if interrupts.requested():
+                return _interrupted(prefix)
+            if args.debug or os.environ.get("WAGON_INVERSE_DEBUG"):
+                traceback.print_exc()
+            where = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            print(f"{prefix}: internal error: {type(exc).__name__}"
+                  f"{': ' + where if where else ''} (a bug in wagon-inverse: please report it "
+                  "with the command line; rerun with --debug for the traceback)",
+                  file=sys.stderr)
+            return EXIT_INTERNAL
+
+
+def _interrupted(prefix: str) -> int:
+    print(f"{prefix}: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,7 +10,10 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
 import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Callable, Iterable, Iterator
 
@@ -91,11 +94,52 @@ class WorkerDied(Exception):
 
 
 _STARTED = None   # in a pool worker: shared flags, set when a job starts
+WATCHDOG_PERIOD_S = 1.0
+"""How often a pool worker checks that its coordinator still lives [s]."""
 
 
-def _init_worker(started) -> None:
+def _init_worker(started, coordinator: int | None = None) -> None:
     global _STARTED
     _STARTED = started
+    # Ctrl-C reaches the whole process group: the coordinator alone decides (it ends the
+    # workers); a worker that saw it would report its run as failed
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if coordinator is not None:
+        die_with(coordinator)
+
+
+def die_with(coordinator: int) -> None:
+    """End this process when the ``coordinator`` process ends, even by SIGKILL: the kernel's
+    parent-death signal (Linux) and, as a fallback, a thread that checks every
+    :data:`WATCHDOG_PERIOD_S`."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)       # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no libc: the thread remains
+            pass
+    if not process_alive(coordinator):            # died before the signal was armed
+        os._exit(1)
+
+    def watch():
+        while process_alive(coordinator):
+            time.sleep(WATCHDOG_PERIOD_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="coordinator-watchdog", daemon=True).start()
+
+
+def process_alive(pid: int) -> bool:
+    """True if a process ``pid`` exists (on this machine)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # pragma: no cover - exists, owned by someone else
+        return True
+    return True
 
 
 def _traced(func, i, item):
@@ -118,10 +162,12 @@ def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
     while todo:
         started = ctx.Array("b", len(items), lock=False)
         pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx,
-                                   initializer=_init_worker, initargs=(started,))
-        futures = {pool.submit(_traced, func, i, items[i]): i for i in todo}
+                                   initializer=_init_worker, initargs=(started, os.getpid()))
+        futures: dict = {}
         done, broken, finished = set(), False, False
-        try:
+        try:   # submitting is inside the guard: a stop while queueing ends the pool too
+            for i in todo:
+                futures[pool.submit(_traced, func, i, items[i])] = i
             for fut in as_completed(futures):
                 try:
                     result = fut.result()
@@ -151,17 +197,22 @@ def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
 def _alone(func, item, ctx):
     from concurrent.futures.process import BrokenProcessPool
 
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
-    fut = pool.submit(func, item)
-    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_init_worker,
+                               initargs=(None, os.getpid()))
+    procs, finished = [], False
     try:
-        return fut.result()
+        fut = pool.submit(func, item)
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        result = fut.result()
+        finished = True
+        return result
     except BrokenProcessPool:
+        finished = True
         codes = [p.exitcode for p in procs]
         return WorkerDied(f"the worker process died while running this job alone (exit code "
                           f"{codes[0] if codes else '?'}: a crash, the OOM killer or kill -9)")
     finally:
-        _stop(pool, True)
+        _stop(pool, finished)
 
 
 def _stop(pool, finished: bool) -> None:
@@ -192,8 +243,10 @@ def _dask(func, items, scheduler, bar):
     with client:
         from distributed.scheduler import KilledWorker
 
-        futures = {client.submit(func, it, pure=False): i for i, it in enumerate(items)}
+        futures: dict = {}
         try:
+            for i, it in enumerate(items):
+                futures[client.submit(func, it, pure=False)] = i
             for fut in dask_completed(futures):
                 try:
                     result = fut.result()

@@ -1,4 +1,4 @@
-"""Paper-style figures (matplotlib, Agg backend, PNG)."""
+"""Paper-style figures (matplotlib, Agg backend; PNG, JPEG, PDF or SVG by suffix)."""
 from __future__ import annotations
 
 import io
@@ -12,10 +12,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 from scenarios.tomlio import atomic_write_bytes  # noqa: E402
 
 
+FORMATS = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".pdf": "pdf", ".svg": "svg"}
+"""Figure file types, by suffix (the written bytes follow the suffix)."""
+
+
 def save(fig, path: str | Path, dpi: int = 120) -> Path:
+    fmt = FORMATS.get(Path(path).suffix.lower())
+    if fmt is None:
+        from validation.outputs import OutputError
+
+        plt.close(fig)
+        raise OutputError(f"{path}: unknown figure type {Path(path).suffix!r}: use "
+                          + ", ".join(FORMATS))
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
     return Path(path)

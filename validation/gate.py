@@ -118,6 +118,12 @@ def read_metrics(path: str | Path) -> dict:
     if not path.is_file():
         raise GateError(f"{path}: no such file")
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise GateError(f"{path}: not valid JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise GateError(f"{path}: not a metrics file (a JSON object is expected)")
+    if data.get("kind") == "compare" or ("channels" in data and "cases" not in data):
+        raise GateError(f"{path}: is the output of 'compare --json' (one pair of files); check "
+                        "reads the metrics.json that 'reproduce' writes")
+    return data

@@ -28,6 +28,27 @@ def _rel(pred: float, true: float) -> float:
     return (pred - true) / true if true != 0 else (0.0 if pred == 0 else math.inf)
 
 
+NEAR_ZERO_FRACTION = 0.05
+"""A peak smaller than this share of its channel's scale is "near zero": its error relative to
+itself says nothing (0.01 kN against 0.02 kN is 100 %), so it is given relative to the scale."""
+
+
+def scaled_peak_errors(row: dict, floor: float = 0.0) -> dict[str, float | str]:
+    """Peak errors for display: relative to the true peak, or, where that peak is near zero,
+    relative to the channel's scale max(|true min|, |true max|, true max - true min, ``floor``)
+    [N] (``basis`` says which, per peak: "true" or "scale")."""
+    t_min, t_max = row["true_min"], row["true_max"]
+    scale = max(abs(t_min), abs(t_max), t_max - t_min, floor)
+    out: dict[str, float | str] = {"scale_N": scale}
+    for k in ("min", "max"):
+        t, p = row[f"true_{k}"], row[f"pred_{k}"]
+        if scale > 0 and abs(t) < NEAR_ZERO_FRACTION * scale:
+            out[f"err_{k}"], out[f"basis_{k}"] = (p - t) / scale, "scale"
+        else:
+            out[f"err_{k}"], out[f"basis_{k}"] = row[f"err_{k}"], "true"
+    return out
+
+
 def time_history_error(true: np.ndarray, pred: np.ndarray) -> float:
     """RMS(pred − true) / RMS(true − mean(true)): error relative to the dynamic part."""
     dyn = np.sqrt(np.mean((true - np.mean(true)) ** 2))

@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import platform
 import shutil
+import socket
+import sys
 import tempfile
 import time
 from importlib import metadata as importlib_metadata
@@ -18,7 +21,7 @@ from pathlib import Path
 
 from scenarios.runs import load_run, load_sweep
 from scenarios.tomlio import atomic_write_bytes, make_dir_like_mkdir
-from validation import engine, metrics, paper
+from validation import engine, metrics, outputs, paper, resources
 from validation.pipeline import METHODS, Job, JobResult, job_for, run_job
 
 log = logging.getLogger(__name__)
@@ -41,43 +44,66 @@ FIGURE_SPEED_KMH = 60.0
 
 
 def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None,
-         keep_runs: bool = False) -> list[Job]:
+         keep_runs: bool = False, workers: int | None = None) -> list[Job]:
     """The jobs of a reproduction: case1, case2, then the Table 1 speeds.
 
     Run files (truth, measured inputs, predictions) are kept for the runs the figures need;
-    ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep).
+    ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep). Every run is checked
+    against the memory it may use (``workers`` at once) before any starts.
     """
-    jobs = [job_for(load_run(name), methods, runs_dir, label=name) for name in ("case1", "case2")]
+    w = workers or engine.default_workers()
+    selected = [(load_run(name), runs_dir, name) for name in ("case1", "case2")]
     sweep = load_sweep("table1")
     for point, run in sweep.runs():
         if quick and run.speed_kmh not in QUICK_SPEEDS_KMH:
             continue
         keep = keep_runs or run.speed_kmh == FIGURE_SPEED_KMH
-        jobs.append(job_for(run, methods, runs_dir if keep else None,
-                            label=f"table1@{run.speed_kmh:g}"))
-    return jobs
+        selected.append((run, runs_dir if keep else None, f"table1@{run.speed_kmh:g}"))
+    for run, _, label in selected:
+        resources.check_run(run, f"reproduce {label}", workers=min(w, len(selected)))
+    return [job_for(run, methods, where, label=label) for run, where, label in selected]
 
 
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
               methods=METHODS, progress: bool | None = None, keep_runs: bool = False) -> dict:
-    """Run the reproduction into ``out``; return the metrics."""
+    """Run the reproduction into ``out``; return the metrics.
+
+    ``out`` must be missing, empty, or a folder an earlier reproduction wrote (it carries the
+    stamp :data:`validation.outputs.STAMP`): anything else is refused before any work, so that
+    no user file is ever replaced. The results are built in ``.NAME.partial-*`` beside ``out``
+    and swapped in when complete; partial folders left by a killed reproduction (owner process
+    gone) are removed at the next start.
+    """
     out = Path(out)
+    outputs.check([outputs.Output("--out", out, folder=True)])
+    outputs.check_replaceable("--out", out)
+    out = Path(os.path.abspath(out))
+    _recover(out)
+    jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs, workers=workers)
+    plan(**jobs_plan)                     # every run checked before the folder is made
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
     make_dir_like_mkdir(stage)
+    (stage / OWNER).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     try:
         t0 = time.perf_counter()
-        jobs = plan(quick, methods, str(stage / "runs"), keep_runs)
+        jobs = plan(runs_dir=str(stage / "runs"), **jobs_plan)
         results: dict[str, JobResult] = {}
+        lines = progress is False or (progress is None and not sys.stderr.isatty())
         for i, res in engine.map_unordered(run_job, jobs, workers=workers, desc="reproduce",
                                            progress=progress):
             results[jobs[i].label] = res
+            if lines:   # no bar without a terminal: one line per finished job
+                print(f"reproduce: {len(results)}/{len(jobs)} {jobs[i].label} done "
+                      f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
         atomic_write_bytes(stage / "metrics.json", json.dumps(m, indent=2).encode())
         from validation import report
 
         report.write_report(stage, m, results)
+        (stage / OWNER).unlink()
+        outputs.stamp(stage, "reproduce")
         if out.exists():
             old = out.with_name(f".{out.name}.old")
             shutil.rmtree(old, ignore_errors=True)
@@ -90,6 +116,31 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+
+
+OWNER = ".owner"
+"""In a partial folder: ``PID HOST`` of the reproduction building it."""
+
+
+def _recover(out: Path) -> None:
+    """Tidy what a killed reproduction into ``out`` left: its partial folders (owner gone) and a
+    swap cut between its two renames (the previous results, put back)."""
+    host = socket.gethostname()
+    for stage in out.parent.glob(f".{out.name}.partial-*"):
+        try:
+            pid, owner_host = (stage / OWNER).read_text().split()
+            pid = int(pid)
+        except (OSError, ValueError):
+            continue              # not ours, or still being created: leave it
+        if owner_host == host and not engine.process_alive(pid):
+            log.info("removing %s, left by a stopped reproduction (pid %d)", stage, pid)
+            shutil.rmtree(stage, ignore_errors=True)
+    old = out.with_name(f".{out.name}.old")
+    if old.is_dir() and (old / outputs.STAMP).is_file():
+        if out.exists():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.rename(out)
 
 
 def assemble_metrics(results: dict[str, JobResult], methods, quick: bool, wall: float,

@@ -9,10 +9,12 @@ from validation import gate
 def register(sub) -> None:
     p = sub.add_parser(
         "check", help="exit 0 if every limit of thresholds.toml holds, 1 otherwise",
-        description="Check metrics.json (written by 'reproduce' or 'compare --json') against "
-                    "the limits of validation/thresholds.toml (relative peak errors as "
-                    "fractions: 0.018 = 1.8 %%). Lists every violated limit with its value.")
-    p.add_argument("metrics", type=Path, help="metrics.json")
+        description="Check the metrics.json that 'reproduce' writes against the limits of "
+                    "validation/thresholds.toml (relative peak errors as fractions: 0.018 = "
+                    "1.8 percent). Lists every violated limit with its value. (The JSON of "
+                    "'compare --json' describes one pair of files, not the reproduction: it is "
+                    "refused.)")
+    p.add_argument("metrics", type=Path, help="metrics.json written by 'reproduce'")
     p.add_argument("--thresholds", type=Path, default=gate.DEFAULT_THRESHOLDS,
                    help="limits file (default: validation/thresholds.toml)")
     p.set_defaults(func=run)

@@ -2,47 +2,77 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+from scenarios.errors import ScenarioError
 from scenarios.signals import Signals
 from scenarios.tomlio import atomic_write_bytes
 from scenarios.wagon import WagonParameters
-from validation import metrics
+from validation import metrics, outputs
+
+SCALE_FLOOR_OF_Q0 = 0.01
+"""Smallest channel scale for near-zero peaks: 1 % of the static wheel load Q0."""
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "compare", help="compare predicted with true forces (peaks, time history, WU)",
         description="Compare every force column (force_*, N) that TRUTH and PRED share: min and "
-                    "max of each and their relative errors (pred - true)/true, time-history "
-                    "error RMS(pred - true)/RMS(true - mean), correlation, lag [s], and wheel "
-                    "unloading (Q0 - Qmin)/Q0 of the wheel loads.")
+                    "max of each and their relative errors (pred - true)/true; for a peak near "
+                    "zero (below 5 %% of the channel's scale, max(|min|, |max|, max - min, "
+                    "1 %% of Q0)) the error relative to that scale instead, marked 's'. Also "
+                    "the time-history error RMS(pred - true)/RMS(true - mean), correlation, lag "
+                    "[s], and wheel unloading WU = (Q0 - Qmin)/Q0 of every wheel load, true and "
+                    "predicted.")
     p.add_argument("truth", type=Path, help="run file with the true forces (.parquet/.csv)")
     p.add_argument("pred", type=Path, help="file with the predicted forces (.parquet/.csv)")
-    p.add_argument("--json", type=Path, help="also write the numbers here")
+    p.add_argument("--json", type=Path, help="also write the numbers here (.json)")
     p.add_argument("--skip-s", type=float, default=0.0,
-                   help="leave out the first seconds (filter warm-up) [s]")
+                   help="leave out the first seconds (filter warm-up) [s], >= 0")
     p.add_argument("--load", choices=["loaded", "empty"],
                    help="load state for Q0 (default: the truth file's metadata, else loaded)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if not (math.isfinite(args.skip_s) and args.skip_s >= 0):
+        raise ScenarioError(f"--skip-s = {args.skip_s}: must be a finite number >= 0")
+    outputs.check([outputs.Output("--json", args.json, outputs.JSON_SUFFIXES)
+                   if args.json else None], inputs=[args.truth, args.pred])
     truth, pred = Signals.read(args.truth), Signals.read(args.pred)
+    duration = float(truth.time[-1] - truth.time[0]) if len(truth.data) else 0.0
+    if args.skip_s >= duration:
+        raise ScenarioError(f"--skip-s = {args.skip_s:g}: not shorter than the truth's "
+                            f"{duration:g} s")
     load = args.load or truth.meta.get("load", "loaded")
     q0 = truth.meta.get("static_wheel_load_N") or WagonParameters(load=load).static_wheel_load
     rows = metrics.compare(truth, pred, skip_s=args.skip_s, q0=q0)
     summary = metrics.summarise(rows)
-    print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>7} {'true max':>9} "
-          f"{'pred max':>9} {'err':>7} {'TH err':>7} {'corr':>6} {'lag ms':>7}")
+    print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>8} {'true max':>9} "
+          f"{'pred max':>9} {'err':>8} {'TH err':>7} {'corr':>6} {'lag ms':>7}")
     for c, r in rows.items():
+        e = metrics.scaled_peak_errors(r, SCALE_FLOOR_OF_Q0 * q0)
+        r["display_errors"] = e
+        mark = {k: "s" if e[f"basis_{k}"] == "scale" else "%" for k in ("min", "max")}
         print(f"{c:<18} {r['true_min'] / 1e3:9.2f} {r['pred_min'] / 1e3:9.2f} "
-              f"{100 * r['err_min']:6.2f}% {r['true_max'] / 1e3:9.2f} {r['pred_max'] / 1e3:9.2f} "
-              f"{100 * r['err_max']:6.2f}% {100 * r['th_error']:6.1f}% {r['corr']:6.3f} "
-              f"{1e3 * r['lag_s']:7.1f}")
-    print("(forces in kN)")
+              f"{100 * e['err_min']:7.2f}{mark['min']} {r['true_max'] / 1e3:9.2f} "
+              f"{r['pred_max'] / 1e3:9.2f} {100 * e['err_max']:7.2f}{mark['max']} "
+              f"{100 * r['th_error']:6.1f}% {r['corr']:6.3f} {1e3 * r['lag_s']:7.1f}")
+    print("(forces in kN; err in % of the true peak, or 's': in % of the channel's scale, the "
+          "peak being near zero)")
+    wheels = [(c, r) for c, r in rows.items() if "wu_true" in r]
+    if wheels:
+        print(f"wheel unloading WU = (Q0 - Qmin)/Q0, Q0 = {q0 / 1e3:.2f} kN ({load}):")
+        for c, r in wheels:
+            print(f"  {c:<18} true {100 * r['wu_true']:6.1f} %  pred {100 * r['wu_pred']:6.1f} %"
+                  f"  diff {100 * (r['wu_pred'] - r['wu_true']):+6.1f} points")
+        wt = max(r["wu_true"] for _, r in wheels)
+        wp = max(r["wu_pred"] for _, r in wheels)
+        summary.update(wu_true_max=wt, wu_pred_max=wp)
+        print(f"  max WU: true {100 * wt:.1f} %, pred {100 * wp:.1f} %")
     if args.json:
-        out = {"channels": rows, "summary": summary, "q0_N": q0,
+        out = {"kind": "compare", "channels": rows, "summary": summary, "q0_N": q0,
                "truth": str(args.truth), "pred": str(args.pred)}
         atomic_write_bytes(args.json, json.dumps(out, indent=2).encode())
     return 0

@@ -1,8 +1,9 @@
 """``wagon-inverse dataset``: a sweep of forward runs as a dataset folder (resumable)."""
 from __future__ import annotations
 
-import signal
 from pathlib import Path
+
+from validation import interrupts
 
 
 def register(sub) -> None:
@@ -10,10 +11,13 @@ def register(sub) -> None:
         "dataset", help="compute a sweep of runs as a dataset for training/testing estimators",
         description="Run every point of a sweep through the truth model and the sensor model and "
                     "write one Parquet file per run (measured accelerations, true forces), "
-                    "manifest.parquet and README.md into --out. Run the same command again to "
-                    "resume: only missing or damaged runs are computed. Exit code 0 when every "
-                    "run is done, 1 when some failed (they are listed in the manifest), 2 on a "
-                    "bad sweep file or folder (nothing is computed).")
+                    "manifest.parquet and README.md into --out. Before starting it prints the "
+                    "number of runs and estimates of time and disk, and refuses a sweep above "
+                    "2000 runs, 24 h or the free disk space unless --yes. Run the same command "
+                    "again to resume: only missing or damaged runs are computed (an interrupted "
+                    "run is computed again, it is not a failure). Exit code 0 when every run is "
+                    "done, 1 when some failed (they are listed in the manifest), 2 on a bad "
+                    "sweep file or folder (nothing is computed), 130 when interrupted.")
     p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or a shipped name (ml_small)")
     p.add_argument("--out", required=True, type=Path, help="dataset folder")
     p.add_argument("--workers", type=int, default=None,
@@ -22,13 +26,16 @@ def register(sub) -> None:
                    help="run on this Dask distributed scheduler (e.g. started with "
                         "`dask scheduler` and `dask worker tcp://HOST:8786 --nthreads 1` on each "
                         "machine); the workers need this toolkit installed and must see --out "
-                        "under the same path")
+                        "under the same path; needs the dask extra: "
+                        "pip install 'wagon-inverse[dask]'")
     p.add_argument("--retry-failed", action="store_true",
                    help="compute runs that failed in an earlier build again")
     p.add_argument("--keep-clean", action="store_true",
                    help="also keep the truth model's clean signals (runs/<id>.clean.parquet)")
     p.add_argument("--simulate", metavar="MODULE:FUNCTION", default="forward:simulate",
                    help="truth model: a function run -> Signals (default forward:simulate)")
+    p.add_argument("--yes", action="store_true",
+                   help="start a sweep above the size limits (runs, time, free disk)")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="always show the progress bar")
@@ -37,26 +44,20 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 def run(args) -> int:
     from validation import datasets
 
-    # SIGTERM (a batch system, `kill`) stops like Ctrl-C: workers ended, manifest current
-    previous = signal.signal(signal.SIGTERM, _terminate)
     name = f"dataset {Path(str(args.sweep)).stem}"
     try:
-        summary = datasets.build(args.sweep, args.out, workers=args.workers,
-                                 scheduler=args.scheduler, simulate=args.simulate,
-                                 retry_failed=args.retry_failed, keep_clean=args.keep_clean,
-                                 progress=args.progress)
+        with interrupts.sigterm_stops():   # workers ended, manifest current
+            summary = datasets.build(args.sweep, args.out, workers=args.workers,
+                                     scheduler=args.scheduler, simulate=args.simulate,
+                                     retry_failed=args.retry_failed, keep_clean=args.keep_clean,
+                                     progress=args.progress, yes=args.yes,
+                                     announce=lambda line: print(line, flush=True))
     except KeyboardInterrupt as exc:
         if getattr(exc, "summary", None) is not None:
             print(exc.summary.line(name), flush=True)
         raise
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     print(summary.line(name))
     return 1 if summary.failed or summary.failed_earlier else 0

@@ -12,7 +12,7 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
-        description="Read a run (Parquet or CSV, channels.md names): time [s, uniform, >= 200 Hz], "
+        description="Read a run (Parquet or CSV, channel names of scenarios/channels.md): time [s, uniform, >= 200 Hz], "
                     "accelerations [m/s², gravity not included], rail heights track_z_w* [m] "
                     "(full2d, simplified, rigidbody) and speed_kmh [km/h] (metadata or column). "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
@@ -44,7 +44,11 @@ def run(args) -> int:
     from inverse import invert
     from scenarios.wagon import WagonParameters
 
-    Signals.check_path(args.out)
+    from validation import outputs
+
+    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
+                   outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
+                   if args.info else None], inputs=[args.run])
     signals = Signals.read(args.run)
     options = {}
     for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),

@@ -5,6 +5,7 @@ import time
 from pathlib import Path
 
 from scenarios.errors import ScenarioError
+from validation import interrupts
 from validation.pipeline import METHODS
 
 
@@ -14,8 +15,11 @@ def register(sub) -> None:
         description="Simulate Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (FRA "
                     "Class 3, 10...80 km/h) with the truth model, invert the noise-free "
                     "accelerations with every method, and write report.md, the figures (PNG) "
-                    "and metrics.json into OUT. Forces in kN in the report, N in files.")
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+                    "and metrics.json into OUT. Forces in kN in the report, N in files. OUT must be "
+                    "new, empty or an earlier reproduction's folder (stamped): nothing else is "
+                    "replaced. Without a terminal, one line per finished run on stderr.")
+    p.add_argument("--out", type=Path, default=Path("results"),
+                   help="output folder (default results), replaced as a whole when complete")
     p.add_argument("--quick", action="store_true",
                    help="Table 1 at 40-80 km/h only, the speeds the gate holds (for CI): "
                         "about 2 minutes on 2 cores")
@@ -42,8 +46,9 @@ def run(args) -> int:
     if bad:
         raise ScenarioError(f"--methods: unknown method {bad[0]!r}; known: {known}")
     t0 = time.perf_counter()
-    m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
-                  keep_runs=args.keep_runs)
+    with interrupts.sigterm_stops():
+        m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
+                      keep_runs=args.keep_runs)
     print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
     for name in ("case1", "case2"):
         for meth, v in m["cases"][name]["methods"].items():

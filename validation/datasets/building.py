@@ -25,7 +25,7 @@ from scenarios.errors import ScenarioError, WagonInverseError
 from scenarios.signals import Signals
 from scenarios.runs import SweepConfig, load_sweep
 
-from .. import engine
+from .. import engine, outputs, resources
 from . import manifest as mf
 from . import readme
 from .worker import DEFAULT_SIMULATE, Job, compute_run, record_death
@@ -82,13 +82,13 @@ def sweep_hash(pairs) -> str:
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
-def preflight(sweep: SweepConfig) -> list:
+def preflight(sweep: SweepConfig, workers: int = 1) -> list:
     """Expand the sweep and check every run far enough that a bad value fails now, naming the
-    field, and not hours later in a worker."""
-    return _preflight(sweep)[0]
+    field, and not hours later in a worker (also its memory, ``workers`` runs at once)."""
+    return _preflight(sweep, workers)[0]
 
 
-def _preflight(sweep: SweepConfig) -> tuple[list, dict[str, float]]:
+def _preflight(sweep: SweepConfig, workers: int = 1) -> tuple[list, dict[str, float]]:
     pairs = sweep.runs()
     durations: dict[str, float] = {}
     for i, (pt, run) in enumerate(pairs):
@@ -104,6 +104,7 @@ def _preflight(sweep: SweepConfig) -> tuple[list, dict[str, float]]:
             if duration * run.output_rate_hz < 3:
                 raise ScenarioError(f"duration_s = {duration:g} at output_rate_hz = "
                                     f"{run.output_rate_hz:g}: fewer than 3 samples")
+            resources.check_run(run, "run", duration, workers=min(workers, len(pairs)))
             durations[run.name] = duration
         except ScenarioError as exc:
             raise ScenarioError(f"{sweep.where}: run {i} ({pt}): {exc}") from None
@@ -113,7 +114,8 @@ def _preflight(sweep: SweepConfig) -> tuple[list, dict[str, float]]:
 def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int | None = None,
           scheduler: str | None = None, simulate: str | Callable = DEFAULT_SIMULATE,
           retry_failed: bool = False, keep_clean: bool = False, progress: bool | None = None,
-          on_result: Callable[[dict], None] | None = None) -> BuildSummary:
+          on_result: Callable[[dict], None] | None = None, yes: bool = False,
+          announce: Callable[[str], None] | None = None) -> BuildSummary:
     """Compute every run of ``sweep`` that ``folder`` does not hold yet.
 
     Parameters
@@ -130,6 +132,10 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         finished runs without one are computed again
     progress : bool  Progress bar; default: only on a terminal
     on_result : callable, optional  Called with each run's record as it finishes
+    yes : bool  Start even above the limits of :func:`validation.resources.check_sweep`
+        (number of runs, estimated time, free disk)
+    announce : callable, optional  Called with one line (runs, time and disk estimates)
+        before anything is computed
 
     Returns
     -------
@@ -145,11 +151,23 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         source_text = path.read_text()
     if workers is not None and workers < 1:
         raise ScenarioError(f"--workers = {workers}: must be >= 1")
-    pairs, durations = _preflight(sweep)      # every error before anything is written
-    s_hash = sweep_hash(pairs)
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise DatasetError(f"--out {folder}: exists and is not a folder")
+    outputs.check([outputs.Output("--out", folder, folder=True)],
+                  inputs=[path] if source_text is not None else [])
+    if scheduler:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise DatasetError(f"--scheduler {scheduler}: needs Dask, which is not installed: "
+                               "pip install 'wagon-inverse[dask]'") from None
+    n_workers = 1 if scheduler else (workers or engine.default_workers())
+    pairs, durations = _preflight(sweep, n_workers)   # every error before anything is written
+    size = resources.check_sweep(
+        [resources.estimate(run, durations[run.name]) for _, run in pairs], n_workers, folder,
+        f"sweep {sweep.name}", yes=yes, keep_clean=keep_clean)
+    if announce:
+        announce(size.line(f"sweep {sweep.name}"))
+    s_hash = sweep_hash(pairs)
     session = uuid.uuid4().hex[:12]
 
     folder.mkdir(parents=True, exist_ok=True)

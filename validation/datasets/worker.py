@@ -21,6 +21,7 @@ from scenarios import channels
 from scenarios.errors import SimulationError
 from scenarios.runs import FraTrackSpec, RunConfig
 
+from .. import interrupts
 from . import manifest as mf
 
 DEFAULT_SIMULATE = "forward:simulate"
@@ -135,6 +136,9 @@ def compute_run(job: Job) -> dict[str, Any]:
         rec["wall_s"], rec["cpu_s"] = time.perf_counter() - t0, time.process_time() - c0
         failed_path.unlink(missing_ok=True)  # an earlier failure of this run is superseded
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
+        # a Ctrl-C inside the solver comes out as a solver failure: a stopped run is not a
+        # failed one (a rerun computes it), so nothing is recorded
+        interrupts.reraise()
         for k in ("clean_file", "clean_sha256", "clean_size_bytes", "sha256", "size_bytes"):
             rec.pop(k, None)
         rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", file=None,

@@ -1,0 +1,187 @@
+"""Output paths, checked before any work: one checker for every command.
+
+A command lists what it will write (:class:`Output`) and what it reads; :func:`check` refuses,
+with one line naming the option and the path, anything that would lose data or fail late:
+
+- a file output whose suffix the writer does not produce (``--out t.parquet`` from a CSV writer);
+- a file output that is a folder, or a folder output that is a file;
+- a parent that is a file, or a folder that cannot be written;
+- an output that is one of the inputs, also through a symbolic or hard link
+  (``os.path.samefile``), or two outputs that are the same file;
+- a CSV's metadata file (``NAME.json`` beside ``NAME.csv``) counts as written / read too.
+
+Nothing is created by the check. A folder that a command replaces as a whole (``reproduce
+--out``) carries a stamp file (:data:`STAMP`); :func:`check_replaceable` refuses a folder without
+one unless it is empty.
+"""
+from __future__ import annotations
+
+import errno
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+from scenarios.errors import WagonInverseError
+
+STAMP = ".wagon-inverse-output"
+"""Marks a folder written as a whole by this toolkit (``reproduce --out``): only such a folder
+(or an empty one) is replaced by a later run."""
+
+SIGNAL_SUFFIXES = (".parquet", ".csv")
+PLOT_SUFFIXES = (".png", ".jpg", ".jpeg", ".pdf", ".svg")   # validation.figures.FORMATS
+JSON_SUFFIXES = (".json",)
+
+
+class OutputError(WagonInverseError, ValueError):
+    """An output path cannot be written safely (it is an input, a folder, not writable...)."""
+
+
+@dataclass(frozen=True)
+class Output:
+    """One path a command writes.
+
+    Parameters
+    ----------
+    option : str  The option that names it (``--out``), quoted in errors
+    path : path  Where
+    suffixes : tuple of str  File types the writer produces (lower case, with the dot); empty
+        with ``folder=True``
+    folder : bool  The output is a folder (created if missing)
+    """
+
+    option: str
+    path: Path
+    suffixes: tuple[str, ...] = ()
+    folder: bool = False
+
+    def files(self) -> list[Path]:
+        """Every file written under this name: a CSV signal file also writes ``NAME.json``."""
+        p = Path(self.path)
+        if not self.folder and p.suffix.lower() == ".csv" and ".json" not in self.suffixes:
+            return [p, p.with_suffix(".json")]
+        return [p]
+
+
+def sidecars(path: str | Path) -> list[Path]:
+    """An input and the files read with it (a CSV run's metadata ``NAME.json``)."""
+    p = Path(path)
+    return [p, p.with_suffix(".json")] if p.suffix.lower() == ".csv" else [p]
+
+
+def check(outputs: Iterable[Output | None], inputs: Iterable[str | Path | None] = ()) -> None:
+    """Raise :class:`OutputError` if any output cannot be written safely; create nothing."""
+    outputs = [o for o in outputs if o is not None and o.path is not None]
+    read = [p for i in inputs if i is not None for p in sidecars(i)]
+    seen: list[tuple[Output, Path]] = []
+    for out in outputs:
+        _check_one(out)
+        for f in out.files():
+            for i in read:
+                if _same(f, i):
+                    raise OutputError(f"{out.option} {out.path}: is the input {i} (the same file"
+                                      f"{'' if Path(f) == Path(i) else ', through a link'}): "
+                                      "choose another output name")
+            for other, g in seen:
+                if _same(f, g):
+                    raise OutputError(f"{out.option} {out.path}: writes {f}, which "
+                                      f"{other.option} {other.path} writes too: choose "
+                                      "different names")
+            seen.append((out, f))
+
+
+def _check_one(out: Output) -> None:
+    p = Path(out.path)
+    where = f"{out.option} {p}"
+    if str(out.path) == "":
+        raise OutputError(f"{out.option}: empty path")
+    if out.folder:
+        if p.exists() and not p.is_dir():
+            raise OutputError(f"{where}: exists and is not a folder")
+        if p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
+            raise OutputError(f"{where}: folder is not writable")
+        _writable_parent(where, p)
+        return
+    suffix = p.suffix.lower()
+    if out.suffixes and suffix not in out.suffixes:
+        raise OutputError(f"{where}: unknown file type {suffix or '(none)'!r}: use "
+                          + " or ".join(out.suffixes))
+    for f in out.files():
+        if f.is_dir():
+            raise OutputError(f"{out.option} {f}: is a folder, not a file")
+        if f.exists() and not f.is_file():
+            raise OutputError(f"{out.option} {f}: exists and is not a regular file")
+    _writable_parent(where, p)
+
+
+def _writable_parent(where: str, p: Path) -> None:
+    """The nearest existing ancestor must be a folder this process may create files in."""
+    parent = Path(os.path.abspath(p)).parent
+    while not parent.exists():
+        if parent.is_symlink():
+            raise OutputError(f"{where}: {parent} is a broken link")
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{where}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{where}: folder {parent} is not writable")
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        return False
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_replaceable(option: str, folder: str | Path) -> None:
+    """A folder that will be replaced as a whole must be missing, empty or stamped by us, and
+    not the current folder or one holding it."""
+    p = Path(folder)
+    if not p.exists():
+        return
+    if not p.is_dir():
+        raise OutputError(f"{option} {p}: exists and is not a folder")
+    here = Path.cwd().resolve()
+    if p.resolve() == here or p.resolve() in here.parents:
+        raise OutputError(f"{option} {p}: is the current folder or holds it: give a new "
+                          "folder name (e.g. results)")
+    if (p / STAMP).is_file() or not any(p.iterdir()):
+        return
+    raise OutputError(f"{option} {p}: exists and was not written by wagon-inverse (no {STAMP} "
+                      "stamp): it would be replaced; choose a new folder or remove it yourself")
+
+
+def stamp(folder: str | Path, what: str) -> None:
+    """Mark ``folder`` as written by ``what`` (a command), so that a later run may replace it."""
+    from scenarios.tomlio import atomic_write_bytes
+
+    atomic_write_bytes(Path(folder) / STAMP,
+                       f"written by wagon-inverse {what}; replaced by the next run into this "
+                       "folder\n".encode())
+
+
+_ERRNO_WORDS = {
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+    errno.EROFS: "read-only file system",
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EISDIR: "is a folder, not a file",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.ENOENT: "no such file or folder",
+    errno.EEXIST: "already exists",
+    errno.ENAMETOOLONG: "name too long",
+    errno.EMFILE: "too many open files",
+    errno.EIO: "input/output error",
+    errno.EXDEV: "on another file system",
+}
+
+
+def describe_os_error(exc: OSError) -> str:
+    """One line for an :class:`OSError`: the path(s) and the problem in words."""
+    words = _ERRNO_WORDS.get(exc.errno) or (exc.strerror or str(exc)).lower()
+    paths = [p for p in (exc.filename, getattr(exc, "filename2", None)) if p]
+    return f"{' -> '.join(str(p) for p in paths)}: {words}" if paths else words

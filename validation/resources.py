@@ -1,0 +1,181 @@
+"""What a run or a sweep will cost, estimated before it starts, and refused when it cannot fit.
+
+The truth model's memory grows with the number of time steps (rail inputs precomputed on the step
+grid) and with the number of stored output samples (Exudyn's sensor storage, then the signal
+table). The coefficients below are upper estimates from peak-RSS measurements of
+``forward.simulate`` on Case 1 (1 s simulated at steps 5e-4...1e-5 s and output rates
+1...20 kHz: about 170 B per step and 4.2 kB per stored sample, above a 250 MB base); they are
+meant to tell a run that fits from one that would take the machine down (``--step-s 1e-9``), not
+to predict to the megabyte.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+from pathlib import Path
+
+from scenarios.errors import ScenarioError
+
+BASE_BYTES = 300e6
+"""Python, Exudyn, numpy and the model before the first step [B]."""
+BYTES_PER_STEP = 256.0
+"""Rail heights and alignment under every wheel, on the step grid [B per time step]."""
+BYTES_PER_STORED_SAMPLE = 5e3
+"""Exudyn sensor storage and the signal table, all channels [B per stored sample]."""
+WALL_S_PER_STEP = 1.5e-4
+"""Upper estimate of the truth model's wall time per step on one core [s] (for sweep
+announcements; measured about 1.1e-4 s on a shared 2-core machine)."""
+FILE_BYTES_PER_VALUE = 4.2
+"""A dataset file: float32 columns, Parquet, little compression of noisy signals [B]."""
+CHANNELS = 72
+"""Columns of a truth-model run file (time and every channel)."""
+MAX_STEPS = 500_000_000
+"""No run takes more time steps than this (about a day of wall time)."""
+MEMORY_FRACTION = 0.8
+"""Share of the memory available at the start that runs may use together."""
+
+
+class ResourceError(ScenarioError):
+    """A run or a sweep would not fit in memory, on disk or in a sensible time."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunEstimate:
+    """The cost of one truth-model run.
+
+    Parameters
+    ----------
+    steps : int  Time steps
+    stored_samples : int  Output samples the solver stores (every step if the output period
+        is not a whole number of steps)
+    memory_bytes : float  Peak memory of the run [B]
+    wall_s : float  Wall time on one core (upper estimate) [s]
+    file_bytes : float  Size of the run's measured file in a dataset [B]
+    """
+
+    steps: int
+    stored_samples: int
+    memory_bytes: float
+    wall_s: float
+    file_bytes: float
+
+
+def estimate(run, duration_s: float | None = None) -> RunEstimate:
+    """Estimate the cost of ``run`` (a :class:`scenarios.runs.RunConfig`)."""
+    duration = float(run.resolved_duration() if duration_s is None else duration_s)
+    step = float(run.solver.step_s)
+    steps = int(round(duration / step))
+    ratio = 1.0 / (run.output_rate_hz * step)
+    every = round(ratio) if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else 1
+    stored = steps // every + 1
+    out_rate = run.sensors.sample_rate_hz or run.output_rate_hz
+    return RunEstimate(
+        steps=steps, stored_samples=stored,
+        memory_bytes=BASE_BYTES + BYTES_PER_STEP * steps + BYTES_PER_STORED_SAMPLE * stored,
+        wall_s=WALL_S_PER_STEP * steps,
+        file_bytes=FILE_BYTES_PER_VALUE * CHANNELS * (duration * out_rate + 1))
+
+
+def available_memory() -> float:
+    """Memory available to new processes now [B] (``MemAvailable``; total memory elsewhere)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return float("inf")
+
+
+def check_run(run, where: str, duration_s: float | None = None, workers: int = 1,
+              memory_bytes: float | None = None) -> RunEstimate:
+    """Refuse a run that cannot fit: more than :data:`MAX_STEPS` steps, or more memory than its
+    share (``workers`` runs at once) of :data:`MEMORY_FRACTION` of the available memory."""
+    est = estimate(run, duration_s)
+    if est.steps > MAX_STEPS:
+        raise ResourceError(
+            f"{where}: {est.steps:.3g} time steps (duration {est.steps * run.solver.step_s:g} s "
+            f"at solver.step_s = {run.solver.step_s:g} s): above the limit of {MAX_STEPS:.3g} "
+            f"steps (about {MAX_STEPS * WALL_S_PER_STEP / 3600:.0f} h); use a larger step")
+    avail = available_memory() if memory_bytes is None else memory_bytes
+    limit = MEMORY_FRACTION * avail / max(1, workers)
+    if est.memory_bytes > limit:
+        share = f" per run with {workers} workers" if workers > 1 else ""
+        raise ResourceError(
+            f"{where}: needs about {_size(est.memory_bytes)} of memory ({est.steps:.3g} steps "
+            f"of {run.solver.step_s:g} s, {est.stored_samples:.3g} stored samples at "
+            f"output_rate_hz = {run.output_rate_hz:g}): above the limit of {_size(limit)}"
+            f"{share} ({MEMORY_FRACTION:.0%} of {_size(avail)} available); use a larger "
+            "solver.step_s, a shorter duration_s or a lower output_rate_hz")
+    return est
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepEstimate:
+    runs: int
+    wall_s: float
+    disk_bytes: float
+    workers: int
+
+    def line(self, name: str) -> str:
+        return (f"{name}: {self.runs} runs, about {_duration(self.wall_s)} on {self.workers} "
+                f"worker{'s' if self.workers != 1 else ''} and {_size(self.disk_bytes)} on disk "
+                "(upper estimates)")
+
+
+MAX_SWEEP_RUNS = 2000
+"""A sweep with more runs than this starts only when asked to (``--yes``)."""
+MAX_SWEEP_WALL_S = 24 * 3600.0
+"""A sweep estimated to take longer than this starts only when asked to (``--yes``)."""
+
+
+def check_sweep(estimates: list[RunEstimate], workers: int, folder: str | Path, name: str,
+                yes: bool = False, keep_clean: bool = False) -> SweepEstimate:
+    """Sum the runs' estimates; refuse (unless ``yes``) a sweep above :data:`MAX_SWEEP_RUNS`,
+    :data:`MAX_SWEEP_WALL_S` or the free space of ``folder``'s disk."""
+    disk = sum(e.file_bytes for e in estimates) * (2 if keep_clean else 1)
+    total = SweepEstimate(len(estimates), sum(e.wall_s for e in estimates) / max(1, workers),
+                          disk, workers)
+    if yes:
+        return total
+    free = _free_space(folder)
+    why = []
+    if total.runs > MAX_SWEEP_RUNS:
+        why.append(f"more than {MAX_SWEEP_RUNS} runs")
+    if total.wall_s > MAX_SWEEP_WALL_S:
+        why.append(f"longer than {_duration(MAX_SWEEP_WALL_S)}")
+    if total.disk_bytes > free:
+        why.append(f"more than the {_size(free)} free on the disk of {folder}")
+    if why:
+        raise ResourceError(f"{total.line(name)}: {', '.join(why)}; give --yes to start anyway")
+    return total
+
+
+def _free_space(folder: str | Path) -> float:
+    p = Path(os.path.abspath(folder))
+    while not p.exists():
+        p = p.parent
+    try:
+        return float(shutil.disk_usage(p).free)
+    except OSError:  # pragma: no cover
+        return float("inf")
+
+
+def _size(b: float) -> str:
+    for unit, f in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if b >= f:
+            return f"{b / f:.3g} {unit}"
+    return f"{b:.0f} B"
+
+
+def _duration(s: float) -> str:
+    if s >= 3600:
+        return f"{s / 3600:.3g} h"
+    if s >= 60:
+        return f"{s / 60:.3g} min"
+    return f"{s:.0f} s"
