@@ -190,7 +190,7 @@ class Signals:
         except Exception as exc:
             raise SignalError(f"{path}: cannot read: {exc}") from None
         for c in df.columns:
-            if df[c].dtype == object:
+            if not pd.api.types.is_numeric_dtype(df[c]):   # text (object or str dtype)
                 num = pd.to_numeric(df[c], errors="coerce")
                 bad = np.flatnonzero(num.isna().to_numpy() & df[c].notna().to_numpy())
                 if bad.size:

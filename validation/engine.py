@@ -110,8 +110,10 @@ def _init_worker(started, coordinator: int | None = None) -> None:
 
 def die_with(coordinator: int) -> None:
     """End this process when the ``coordinator`` process ends, even by SIGKILL: the kernel's
-    parent-death signal (Linux) and, as a fallback, a thread that checks every
-    :data:`WATCHDOG_PERIOD_S`."""
+    parent-death signal (Linux; it fires when the worker's parent ends) and a thread that checks
+    the coordinator every :data:`WATCHDOG_PERIOD_S`. The thread is what counts with
+    "forkserver": a worker's parent is then the fork server, which stays up as long as its
+    workers hold its pipe."""
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -132,12 +134,21 @@ def die_with(coordinator: int) -> None:
 
 
 def process_alive(pid: int) -> bool:
-    """True if a process ``pid`` exists (on this machine)."""
+    """True if a process ``pid`` runs (on this machine); an ended process that its parent has
+    not yet reaped (a zombie) counts as ended."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            state = fh.read().rsplit(b")", 1)[-1].split()[0]
+        return state not in (b"Z", b"X")
+    except FileNotFoundError:
+        return False
+    except OSError:  # pragma: no cover - no /proc: ask the kernel
+        pass
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:   # pragma: no cover - exists, owned by someone else
+    except PermissionError:  # pragma: no cover - exists, owned by someone else
         return True
     return True
 

@@ -136,6 +136,23 @@ def _same(a: Path, b: Path) -> bool:
     return os.path.realpath(a) == os.path.realpath(b)
 
 
+def check_free_space(option: str, path: str | Path, need_bytes: float) -> None:
+    """Refuse before any work when the disk that will hold ``path`` has less than
+    ``need_bytes`` free (an estimate of what the command writes)."""
+    import shutil
+
+    p = Path(os.path.abspath(path))
+    while not p.exists():
+        p = p.parent
+    try:
+        free = shutil.disk_usage(p).free
+    except OSError:  # pragma: no cover - cannot tell: the write itself will say
+        return
+    if free < need_bytes:
+        raise OutputError(f"{option} {path}: about {need_bytes / 1e6:.3g} MB needed, "
+                          f"{free / 1e6:.3g} MB free on its disk")
+
+
 def check_replaceable(option: str, folder: str | Path) -> None:
     """A folder that will be replaced as a whole must be missing, empty or stamped by us, and
     not the current folder or one holding it."""

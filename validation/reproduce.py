@@ -51,17 +51,22 @@ def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None,
     ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep). Every run is checked
     against the memory it may use (``workers`` at once) before any starts.
     """
-    w = workers or engine.default_workers()
-    selected = [(load_run(name), runs_dir, name) for name in ("case1", "case2")]
-    sweep = load_sweep("table1")
-    for point, run in sweep.runs():
+    return [job_for(run, methods, runs_dir if keep else None, label=label)
+            for run, keep, label in _runs(quick, keep_runs, workers)]
+
+
+def _runs(quick: bool, keep_runs: bool, workers: int | None):
+    """(run, keep its files, label) of every job, each checked against its memory share."""
+    selected = [(load_run(name), True, name) for name in ("case1", "case2")]
+    for point, run in load_sweep("table1").runs():
         if quick and run.speed_kmh not in QUICK_SPEEDS_KMH:
             continue
         keep = keep_runs or run.speed_kmh == FIGURE_SPEED_KMH
-        selected.append((run, runs_dir if keep else None, f"table1@{run.speed_kmh:g}"))
+        selected.append((run, keep, f"table1@{run.speed_kmh:g}"))
+    w = min(workers or engine.default_workers(), len(selected))
     for run, _, label in selected:
-        resources.check_run(run, f"reproduce {label}", workers=min(w, len(selected)))
-    return [job_for(run, methods, where, label=label) for run, where, label in selected]
+        resources.check_run(run, f"reproduce {label}", workers=w)
+    return selected
 
 
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
@@ -80,12 +85,15 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     out = Path(os.path.abspath(out))
     _recover(out)
     jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs, workers=workers)
-    plan(**jobs_plan)                     # every run checked before the folder is made
+    # every run checked before the folder is made; the figures, report and kept runs must fit
+    need = REPORT_BYTES + sum(2 * resources.estimate(run).file_bytes * (2 + len(methods))
+                              for run, keep, _ in _runs(quick, keep_runs, workers) if keep)
+    outputs.check_free_space("--out", out, need)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
-    make_dir_like_mkdir(stage)
-    (stage / OWNER).write_text(f"{os.getpid()} {socket.gethostname()}\n")
     try:
+        make_dir_like_mkdir(stage)
+        (stage / OWNER).write_text(f"{os.getpid()} {socket.gethostname()}\n")
         t0 = time.perf_counter()
         jobs = plan(runs_dir=str(stage / "runs"), **jobs_plan)
         results: dict[str, JobResult] = {}
@@ -118,6 +126,8 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
         raise
 
 
+REPORT_BYTES = 20e6
+"""Room for report.md, metrics.json and the figures [B]."""
 OWNER = ".owner"
 """In a partial folder: ``PID HOST`` of the reproduction building it."""
 

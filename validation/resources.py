@@ -178,4 +178,4 @@ def _duration(s: float) -> str:
         return f"{s / 3600:.3g} h"
     if s >= 60:
         return f"{s / 60:.3g} min"
-    return f"{s:.0f} s"
+    return f"{max(s, 1.0):.0f} s"

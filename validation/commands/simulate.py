@@ -58,6 +58,7 @@ def run(args) -> int:
     from validation.resources import check_run
 
     est = check_run(cfg, f"simulate {cfg.name}")
+    outputs.check_free_space("--out", args.out, 2 * est.file_bytes)   # float64 columns
     from forward import simulate
     from validation.engine import progress_bar
 

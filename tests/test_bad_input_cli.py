@@ -1,0 +1,533 @@
+"""Bad or awkward input at the command line: one line naming the field or path, a non-zero exit,
+no traceback, and nothing on disk created or changed.
+
+One table with cases of every class of failure (data loss, resources, interrupts, one-line
+errors, commands doing what they say); every subcommand against a read-only folder, a full disk
+and a folder where its output file should be; signals (Ctrl-C, SIGKILL) in their own processes.
+"""
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenarios.signals import Signals
+from validation import engine, outputs
+from validation.cli import main
+
+HERE = Path(__file__).parent
+ROOT = HERE.parent
+FAKE = "test_dataset:fake_simulate"
+
+
+def snapshot(folder: Path) -> dict:
+    """Every path under ``folder`` with its type, size, mtime and content hash."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        st = p.lstat()
+        digest = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else None
+        out[str(p.relative_to(folder))] = (p.is_dir(), st.st_size, st.st_mtime_ns, digest)
+    return out
+
+
+def run_cli(args, capsys):
+    rc = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def assert_refused(rc, err, names, code=2):
+    assert rc == code, err
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    for n in names:
+        assert str(n) in lines[0], (n, err)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A short truth-model run and a prediction from it (shared, read-only for the tests)."""
+    d = tmp_path_factory.mktemp("runs")
+    truth, pred = d / "truth.parquet", d / "pred.parquet"
+    assert main(["simulate", "case1", "--duration-s", "0.6", "--output-rate-hz", "500",
+                 "--out", str(truth)]) == 0
+    assert main(["invert", str(truth), "--method", "equilibrium", "--out", str(pred)]) == 0
+    sig = Signals.read(truth)
+    sig.write(d / "truth.csv")            # with its metadata truth.json beside it
+    return {"truth": truth, "pred": pred, "csv": d / "truth.csv", "dir": d}
+
+
+def tiny_sweep(path: Path, n_speeds: int = 2) -> Path:
+    speeds = ", ".join(f"{40.0 + 0.01 * i:.2f}" for i in range(n_speeds))
+    path.write_text(textwrap.dedent(f"""\
+        [sweep]
+        name = "tiny"
+        seed = 1
+        [base]
+        name = "tiny"
+        duration_s = 0.5
+        output_rate_hz = 200.0
+        [base.track]
+        kind = "case1"
+        [axes]
+        speed_kmh = [{speeds}]
+        """))
+    return path
+
+
+# --- one table: a case (at least) of every class ---------------------------------------------
+def _user_folder(tmp):
+    (tmp / "mine").mkdir()
+    (tmp / "mine" / "thesis.tex").write_text("years of work")
+    return tmp / "mine"
+
+
+def _user_file(tmp):
+    (tmp / "notes.txt").write_text("keep me")
+    return tmp / "notes.txt"
+
+
+def _symlink_to_input(tmp, runs):
+    (tmp / "link.parquet").symlink_to(runs["truth"])
+    return tmp / "link.parquet"
+
+
+def _hardlink_to_input(tmp, runs):
+    os.link(runs["pred"], tmp / "hard.parquet")
+    return tmp / "hard.parquet"
+
+
+def _big_sweep(tmp):
+    return tiny_sweep(tmp / "big.toml", n_speeds=2001)
+
+
+CASES = [
+    # 1. data loss
+    ("reproduce into a folder of the user's", "loss",
+     lambda t, r: ["reproduce", "--quick", "--out", _user_folder(t)], ["mine", "not written"]),
+    ("reproduce onto a file", "loss",
+     lambda t, r: ["reproduce", "--quick", "--out", _user_file(t)], ["notes.txt", "not a folder"]),
+    ("reproduce into the current folder", "loss",
+     lambda t, r: ["reproduce", "--quick", "--out", "."], ["--out .", "current folder"]),
+    ("invert onto its own input", "loss",
+     lambda t, r: ["invert", r["truth"], "--out", r["truth"]], ["truth.parquet", "input"]),
+    ("invert onto its input through a symlink", "loss",
+     lambda t, r: ["invert", r["truth"], "--out", _symlink_to_input(t, r)],
+     ["link.parquet", "through a link"]),
+    ("invert onto its input through a hard link", "loss",
+     lambda t, r: ["invert", r["pred"], "--out", _hardlink_to_input(t, r)],
+     ["hard.parquet", "through a link"]),
+    ("compare --json with a suffix it does not write", "loss",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--json", t / "c.parquet"],
+     ["--json", "unknown file type"]),
+    ("compare --json onto the CSV input's metadata file", "loss",
+     lambda t, r: ["compare", r["csv"], r["pred"], "--json", r["csv"].with_suffix(".json")],
+     ["truth.json", "input"]),
+    ("invert --info onto the metadata file of its own CSV output", "loss",
+     lambda t, r: ["invert", r["truth"], "--out", t / "p.csv", "--info", t / "p.json"],
+     ["--info", "p.json", "writes"]),
+    ("track --out with a suffix it does not write", "loss",
+     lambda t, r: ["track", "case1", "--out", t / "t.txt"], ["t.txt", ".txt"]),
+    ("track --plot with a suffix it does not write", "loss",
+     lambda t, r: ["track", "case1", "--out", t / "t.csv", "--plot", t / "t.gif"],
+     ["--plot", ".gif"]),
+    ("dataset into its own sweep file", "loss",
+     lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "s.toml"],
+     ["s.toml", "not a folder"]),
+    # 2. resources
+    ("simulate with a 1 ns step", "resources",
+     lambda t, r: ["simulate", "case1", "--step-s", "1e-9", "--out", t / "s.parquet"],
+     ["case1", "limit", "step"]),
+    ("simulate with a fine step and a long duration", "resources",
+     lambda t, r: ["simulate", "case1", "--step-s", "1e-6", "--duration-s", "400",
+                   "--out", t / "s.parquet"], ["memory", "limit"]),
+    ("a sweep of 2001 runs without --yes", "resources",
+     lambda t, r: ["dataset", _big_sweep(t), "--out", t / "ds", "--simulate", FAKE],
+     ["2001 runs", "--yes"]),
+    # 4. one-line errors
+    ("track class3 of length 0", "errors",
+     lambda t, r: ["track", "class3", "--length-m", "0", "--out", t / "t.csv"], ["--length-m"]),
+    ("track class3 of length nan", "errors",
+     lambda t, r: ["track", "class3", "--length-m", "nan", "--out", t / "t.csv"],
+     ["--length-m", "nan"]),
+    ("track class3 with a negative seed", "errors",
+     lambda t, r: ["track", "class3", "--seed", "-1", "--out", t / "t.csv"], ["seed", "-1"]),
+    ("text in a numeric CSV column", "errors",
+     lambda t, r: ["invert", _text_csv(t), "--out", t / "p.parquet"], ["acc_carbody_z_b1l",
+                                                                        "'abc'", "row 1"]),
+    ("dataset --scheduler without dask", "errors",
+     lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--scheduler",
+                   "tcp://localhost:1"], ["--scheduler", "pip install"]),
+    ("check on the output of compare --json", "errors",
+     lambda t, r: ["check", _compare_json(t)], ["c.json", "compare --json"]),
+    # 6. commands doing what they say
+    ("track case1 with --length-m", "does-what-it-says",
+     lambda t, r: ["track", "case1", "--length-m", "100", "--out", t / "t.csv"],
+     ["--length-m", "classN"]),
+    ("compare --skip-s negative", "does-what-it-says",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--skip-s=-5"], ["--skip-s", "-5"]),
+    ("compare --skip-s beyond the record", "does-what-it-says",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--skip-s", "100"], ["--skip-s", "100"]),
+]
+
+
+def _text_csv(tmp):
+    p = tmp / "text.csv"
+    p.write_text("time,acc_carbody_z_b1l\n0,1\n0.001,abc\n0.002,1\n")
+    return p
+
+
+def _compare_json(tmp):
+    p = tmp / "c.json"
+    p.write_text(json.dumps({"kind": "compare", "channels": {}, "summary": {}}))
+    return p
+
+
+@pytest.mark.parametrize("what, klass, make, names", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_and_changes_nothing(tmp_path, monkeypatch, capsys, runs, what,
+                                                   klass, make, names):
+    monkeypatch.chdir(tmp_path)
+    if "dask" in what:
+        monkeypatch.setitem(sys.modules, "dask.distributed", None)   # as if not installed
+    args = make(tmp_path, runs)
+    before, before_runs = snapshot(tmp_path), snapshot(runs["dir"])
+    rc, _, err = run_cli(args, capsys)
+    assert_refused(rc, err, names)
+    assert snapshot(tmp_path) == before
+    assert snapshot(runs["dir"]) == before_runs
+
+
+# --- every subcommand against a read-only folder, a full disk, a folder in place of the file -
+def _commands(d: Path, runs, sweep: Path):
+    """(name, argv, output path) of every subcommand writing into ``d``."""
+    return [
+        ("track", ["track", "case1", "--out", d / "t.csv"], d / "t.csv"),
+        ("simulate", ["simulate", "case1", "--duration-s", "0.3", "--out", d / "s.parquet"],
+         d / "s.parquet"),
+        ("invert", ["invert", runs["truth"], "--method", "equilibrium", "--out",
+                    d / "p.parquet"], d / "p.parquet"),
+        ("compare", ["compare", runs["truth"], runs["pred"], "--json", d / "c.json"],
+         d / "c.json"),
+        ("reproduce", ["reproduce", "--quick", "--out", d / "r.csv"], None),
+        ("dataset", ["dataset", sweep, "--out", d / "ds", "--workers", "1", "--simulate", FAKE],
+         None),
+    ]
+
+
+def _mount(target: Path, options: str) -> bool:
+    if os.geteuid() != 0:
+        return False
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(target)],
+                       capture_output=True)
+    return r.returncode == 0
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A folder nobody may write into: a read-only tmpfs (as root), else mode 0555."""
+    d = tmp_path / "ro"
+    d.mkdir()
+    mounted = _mount(d, "ro,size=64k")
+    if not mounted:
+        d.chmod(0o555)
+    yield d
+    if mounted:
+        subprocess.run(["umount", str(d)], check=True)
+    else:
+        d.chmod(0o755)
+
+
+@pytest.fixture
+def full_disk(tmp_path, monkeypatch):
+    """A folder on a full disk: a tiny tmpfs filled up (as root), else every write into it
+    fails with ENOSPC (mocked in this process)."""
+    d = tmp_path / "full"
+    d.mkdir()
+    mounted = _mount(d, "size=64k")
+    if mounted:
+        with open(d / ".filler", "wb") as fh:
+            try:
+                fh.write(b"\0" * (1 << 20))
+            except OSError as exc:
+                assert exc.errno == errno.ENOSPC
+    else:
+        _mock_full(monkeypatch, d)
+    yield d
+    if mounted:
+        subprocess.run(["umount", str(d)], check=True)
+
+
+def _mock_full(monkeypatch, d: Path):
+    import shutil
+    import tempfile
+
+    def inside(p):
+        return str(os.path.abspath(p)).startswith(str(d))
+
+    def refuse(p):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(p))
+
+    real_mkstemp, real_mkdtemp, real_open = tempfile.mkstemp, tempfile.mkdtemp, open
+    real_mkdir, real_usage = Path.mkdir, shutil.disk_usage
+    monkeypatch.setattr(tempfile, "mkstemp", lambda *a, dir=None, **k: refuse(dir)
+                        if dir is not None and inside(dir) else real_mkstemp(*a, dir=dir, **k))
+    monkeypatch.setattr(tempfile, "mkdtemp", lambda *a, dir=None, **k: refuse(dir)
+                        if dir is not None and inside(dir) else real_mkdtemp(*a, dir=dir, **k))
+    monkeypatch.setattr(Path, "mkdir", lambda self, *a, **k: refuse(self) if inside(self)
+                        else real_mkdir(self, *a, **k))
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real_usage(p)._replace(free=0)
+                        if inside(p) else real_usage(p))
+
+    def fake_open(file, mode="r", *a, **k):
+        if isinstance(file, (str, Path)) and any(c in mode for c in "wax+") and inside(file):
+            refuse(file)
+        return real_open(file, mode, *a, **k)
+
+    monkeypatch.setattr("builtins.open", fake_open)
+
+
+@pytest.mark.parametrize("condition", ["read_only", "full_disk", "folder_in_place"])
+def test_every_command_against_an_unwritable_output(request, tmp_path, monkeypatch, capsys,
+                                                     runs, condition):
+    monkeypatch.chdir(tmp_path)
+    sweep = tiny_sweep(tmp_path / "s.toml")
+    if condition == "folder_in_place":
+        d = tmp_path / "place"
+        d.mkdir()
+    else:
+        d = request.getfixturevalue(condition)
+    for name, args, out_file in _commands(d, runs, sweep):
+        if condition == "folder_in_place":
+            if out_file is None:       # folder outputs: a file where the folder should be
+                target = Path(args[args.index("--out") + 1])
+                target.write_text("a file")
+            else:
+                out_file.mkdir()
+        before = snapshot(d)
+        rc, _, err = run_cli(args, capsys)
+        assert_refused(rc, err, [d], code=2)
+        assert snapshot(d) == before, name
+    # check writes nothing: it works from a read-only folder or a full disk alike
+    metrics = runs["dir"] / "m.json"
+    metrics.write_text(json.dumps({"cases": {}}))
+    rc, out, err = run_cli(["check", metrics], capsys)
+    assert rc == 1 and "Traceback" not in err and "limits violated" in out
+
+
+# --- what the commands write --------------------------------------------------------------
+def test_track_writes_what_the_suffix_says(tmp_path):
+    for name in ("t.parquet", "t.csv"):
+        assert main(["track", "case2", "--out", str(tmp_path / name)]) == 0
+    a = pd.read_parquet(tmp_path / "t.parquet")
+    b = pd.read_csv(tmp_path / "t.csv")
+    assert (tmp_path / "t.parquet").read_bytes()[:4] == b"PAR1"
+    np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-12, atol=1e-15)
+    magic = {"png": b"\x89PNG", "jpg": b"\xff\xd8\xff", "pdf": b"%PDF", "svg": b"<?xml"}
+    for suffix, head in magic.items():
+        p = tmp_path / f"x.{suffix}"
+        assert main(["track", "case1", "--out", str(tmp_path / "t.csv"), "--plot", str(p)]) == 0
+        assert p.read_bytes()[:len(head)] == head, suffix
+
+
+def test_simulate_applies_the_sensor_model_and_says_so(tmp_path):
+    run = tmp_path / "noisy.toml"
+    run.write_text('[track]\nkind = "case1"\n[sensors]\nnoise_rms = 0.05\nseed = 3\n')
+    common = ["--duration-s", "0.4", "--output-rate-hz", "500"]
+    assert main(["simulate", str(run), *common, "--out", str(tmp_path / "m.parquet")]) == 0
+    assert main(["simulate", str(run), *common, "--no-sensors",
+                 "--out", str(tmp_path / "c.parquet")]) == 0
+    m, c = Signals.read(tmp_path / "m.parquet"), Signals.read(tmp_path / "c.parquet")
+    assert m.meta["measured"] is True and m.meta["sensor_model"]["noise_rms"] == 0.05
+    assert c.meta["measured"] is False
+    noise = m["acc_carbody_z_b1l"] - c["acc_carbody_z_b1l"]
+    assert np.std(noise) == pytest.approx(0.05, rel=0.15)         # the model's RMS
+    for col in ("force_wr_z_w1l", "force_ss_z_b1l", "track_z_w1l"):
+        np.testing.assert_array_equal(m[col], c[col])              # true forces: noise-free
+
+
+def test_compare_gives_near_zero_peaks_relative_to_the_channel_scale(tmp_path, capsys):
+    t = np.arange(0, 1, 1e-3)
+    q = 50e3 + 5e3 * np.sin(2 * np.pi * 3 * t)
+    y = 4e3 * np.sin(2 * np.pi * 2 * t)           # a lateral force: min and max far from 0
+    y_true = y.copy()
+    y_true[y_true > 0] *= 0.002                   # true max ~8 N: near zero
+    truth = Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": q, "force_wr_y_w1l": y_true}),
+                    {"load": "loaded", "static_wheel_load_N": 50e3})
+    pred = Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": q * 0.99,
+                                 "force_wr_y_w1l": y_true + 16.0}))
+    truth.write(tmp_path / "t.parquet")
+    pred.write(tmp_path / "p.parquet")
+    rc, out, _ = run_cli(["compare", tmp_path / "t.parquet", tmp_path / "p.parquet", "--json",
+                          tmp_path / "c.json"], capsys)
+    assert rc == 0
+    row = json.loads((tmp_path / "c.json").read_text())["channels"]["force_wr_y_w1l"]
+    e = row["display_errors"]
+    # the true max is 8 N: against itself a 16 N offset is 200 %; against the channel's scale
+    # (max - min = 4008 N) 0.4 %
+    assert e["basis_max"] == "scale" and e["err_max"] == pytest.approx(16.0 / 4008.0, rel=1e-6)
+    assert abs(row["err_max"]) > 1.5
+    assert e["basis_min"] == "true" and e["err_min"] == pytest.approx(row["err_min"])
+    # wheel unloading is shown, as the help says: (Q0 - Qmin)/Q0 = 5/50 true, 1 - 0.99*0.9 pred
+    assert "wheel unloading" in out and "true   10.0 %" in out and "pred   10.9 %" in out
+
+
+def test_check_help_has_no_doubled_percent(capsys):
+    with pytest.raises(SystemExit):
+        main(["check", "--help"])
+    text = capsys.readouterr().out
+    assert "%%" not in text and "reproduce" in text
+
+
+# --- interrupts, kills, stale folders -----------------------------------------------------
+def _popen(args, **kw):
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}")
+    return subprocess.Popen([sys.executable, "-m", "validation.cli", *map(str, args)], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, **kw)
+
+
+def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
+    out = tmp_path / "s.parquet"
+    out.write_bytes(b"previous")
+    p = _popen(["simulate", "case1", "--step-s", "5e-5", "--out", out])
+    time.sleep(6.0)                    # past the imports: inside the time integration
+    assert p.poll() is None
+    os.killpg(p.pid, signal.SIGINT)    # Ctrl-C reaches the whole process group
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err and "failed" not in err
+    assert out.read_bytes() == b"previous"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.parquet"]
+
+
+def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_path):
+    sweep = tiny_sweep(tmp_path / "s.toml", n_speeds=6)
+    out = tmp_path / "ds"
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", FAKE_SIM_SLEEP_S="1.0")
+    p = subprocess.Popen([sys.executable, "-m", "validation.cli", "dataset", str(sweep),
+                          "--out", str(out), "--workers", "2", "--simulate", FAKE], cwd=ROOT,
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    t0 = time.time()
+    while not list((out / "runs").glob("*.parquet")) and time.time() - t0 < 60:
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    t_stop = time.time()
+    stdout, err = p.communicate(timeout=30)
+    assert time.time() - t_stop < 10, "stopping took too long"
+    assert p.returncode == 130, err
+    assert not list((out / "runs").glob("*.failed.json")), "an interrupted run became a failure"
+    assert "Traceback" not in err
+    rc = main(["dataset", str(sweep), "--out", str(out), "--simulate", FAKE, "--workers", "1"])
+    assert rc == 0
+    m = pd.read_parquet(out / "manifest.parquet")
+    assert len(m) == 6 and (m["status"] == "ok").all()
+
+
+_STOP_SCRIPT = """
+import os, sys, time
+sys.path[:0] = [{root!r}, {here!r}]
+from validation import engine
+import test_bad_input_cli as t
+pids = os.path.join({tmp!r}, "pids")
+for _ in engine.map_unordered(t.sleeper, [pids] * {n}, workers=2, progress=False):
+    pass
+"""
+
+
+def sleeper(pids_file):
+    """A job that records its worker's pid, then sleeps."""
+    with open(pids_file, "a") as fh:
+        fh.write(f"{os.getpid()}\n")
+    time.sleep(30)
+
+
+def _worker_pids(tmp_path, timeout=60):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        f = tmp_path / "pids"
+        if f.exists() and len(set(f.read_text().split())) >= 2:
+            return {int(x) for x in f.read_text().split()}
+        time.sleep(0.05)
+    raise AssertionError("the workers did not start")
+
+
+def _wait_gone(pids, timeout):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if not any(engine.process_alive(pid) for pid in pids):
+            return time.time() - t0
+        time.sleep(0.05)
+    raise AssertionError(f"workers {[p for p in pids if engine.process_alive(p)]} outlived "
+                         "the stop")
+
+
+@pytest.mark.parametrize("how", ["SIGINT to a sweep of 20000 jobs", "SIGKILL"])
+def test_stopping_a_sweep_is_prompt_and_leaves_no_worker(tmp_path, how):
+    n = 20000 if how.startswith("SIGINT") else 4
+    code = _STOP_SCRIPT.format(root=str(ROOT), here=str(HERE), tmp=str(tmp_path), n=n)
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    pids = _worker_pids(tmp_path)
+    if how == "SIGKILL":
+        p.kill()                      # the coordinator alone: its workers must follow it
+    else:
+        os.killpg(p.pid, signal.SIGINT)
+    p.communicate(timeout=30)
+    took = _wait_gone(pids, timeout=10)
+    assert took < 5.0
+
+
+def test_a_later_reproduction_removes_only_stale_partial_folders(tmp_path):
+    from validation import reproduce as rep
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "results"
+    host = os.uname().nodename
+    stale, live, foreign = (tmp_path / f".results.partial-{k}" for k in ("a", "b", "c"))
+    for d, owner in ((stale, f"{dead.pid} {host}"), (live, f"{os.getpid()} {host}"),
+                     (foreign, None)):
+        d.mkdir()
+        (d / "runs").mkdir()
+        if owner:
+            (d / rep.OWNER).write_text(owner + "\n")
+    rep._recover(out)
+    assert not stale.exists() and live.exists() and foreign.exists()
+
+
+def test_a_swap_cut_between_its_renames_is_undone(tmp_path):
+    from validation import reproduce as rep
+
+    old = tmp_path / ".results.old"
+    old.mkdir()
+    (old / outputs.STAMP).write_text("")
+    (old / "report.md").write_text("previous")
+    rep._recover(tmp_path / "results")
+    assert (tmp_path / "results" / "report.md").read_text() == "previous" and not old.exists()
+
+
+def test_an_internal_error_says_so_without_a_traceback(monkeypatch, capsys, tmp_path):
+    import validation.commands.track as track
+
+    def bug(*a, **k):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(track, "resolve_track", bug)
+    rc, _, err = run_cli(["track", "case1", "--out", tmp_path / "t.csv"], capsys)
+    assert rc == 3 and "internal error" in err and "ZeroDivisionError" in err
+    assert "Traceback" not in err and "--debug" in err
+    rc, _, err = run_cli(["--debug", "track", "case1", "--out", tmp_path / "t.csv"], capsys)
+    assert rc == 3 and "Traceback" in err
