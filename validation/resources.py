@@ -2,11 +2,10 @@
 
 The truth model's memory grows with the number of time steps (rail inputs precomputed on the step
 grid) and with the number of stored output samples (Exudyn's sensor storage, then the signal
-table). The coefficients below are upper estimates from peak-RSS measurements of
-``forward.simulate`` on Case 1 (1 s simulated at steps 5e-4...1e-5 s and output rates
-1...20 kHz: about 170 B per step and 4.2 kB per stored sample, above a 250 MB base); they are
-meant to tell a run that fits from one that would take the machine down (``--step-s 1e-9``), not
-to predict to the megabyte.
+table). The coefficients below are upper estimates of what ``benchmarks/simulate_memory.py`` measures
+(peak RSS of Case 1 runs at several steps and output rates, printed beside these values); they
+are meant to tell a run that fits from one that would take the machine down (``--step-s
+1e-9``), not to predict to the megabyte.
 """
 from __future__ import annotations
 
@@ -23,9 +22,9 @@ BYTES_PER_STEP = 256.0
 """Rail heights and alignment under every wheel, on the step grid [B per time step]."""
 BYTES_PER_STORED_SAMPLE = 5e3
 """Exudyn sensor storage and the signal table, all channels [B per stored sample]."""
-WALL_S_PER_STEP = 1.5e-4
+WALL_S_PER_STEP = 3e-4
 """Upper estimate of the truth model's wall time per step on one core [s] (for sweep
-announcements; measured about 1.1e-4 s on a shared 2-core machine)."""
+announcements; the benchmark prints the measured value)."""
 FILE_BYTES_PER_VALUE = 4.2
 """A dataset file: float32 columns, Parquet, little compression of noisy signals [B]."""
 CHANNELS = 72

@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from scenarios.errors import SignalError
 from scenarios.signals import Signals
 
 
@@ -57,7 +60,17 @@ def run(args) -> int:
         if v is not None:
             options[key] = v
     wagon = WagonParameters(load=args.load) if args.load else None
-    result = invert(signals, method=args.method, wagon=wagon, **options)
+    try:
+        result = invert(signals, method=args.method, wagon=wagon, **options)
+    except (np.linalg.LinAlgError, FloatingPointError) as exc:
+        # numerics that break on an option far outside its useful range (a drift high-pass
+        # corner of 1e-8 Hz from --longest-wavelength-m 1e9): name what was given
+        given = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
+                          if k in ("integrator", "step_s", "drift", "longest_wavelength_m")
+                          and v is not None) or "the defaults"
+        raise SignalError(f"{args.run}: method {args.method} failed numerically "
+                          f"({type(exc).__name__}: {exc}) with {given}: an option is outside "
+                          "its useful range") from None
     result.forces.write(args.out)
     if args.info:
         from scenarios.tomlio import atomic_write_bytes

@@ -21,8 +21,8 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default results), replaced as a whole when complete")
     p.add_argument("--quick", action="store_true",
-                   help="Table 1 at 40-80 km/h only, the speeds the gate holds (for CI): "
-                        "about 2 minutes on 2 cores")
+                   help="Table 1 at 40-80 km/h only, the speeds the gate holds (for CI); "
+                        "the README gives a measured time, and every run prints its own")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep every run's files in OUT/runs (default: those the figures need)")
