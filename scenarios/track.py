@@ -48,11 +48,19 @@ class Track:
         """The stretch of track [m] where the irregularity is not zero."""
         raise NotImplementedError  # pragma: no cover
 
+    MAX_FRAME_ROWS = 20_000_000
+    """Largest grid :meth:`to_frame` makes (about 1 GB as CSV)."""
+
     def to_frame(self, dx: float = 0.05, margin: float = 5.0):
         """Rail heights on a grid covering the irregularity: columns distance_m, left_m, right_m."""
         import pandas as pd
 
         a, b = self.extent
+        rows = (b - a + 2 * margin) / dx
+        if not rows <= self.MAX_FRAME_ROWS:
+            raise ScenarioError(f"dx_m = {dx:g}: {rows:.3g} rows over {b - a + 2 * margin:g} m, "
+                                f"above the limit of {self.MAX_FRAME_ROWS:.3g}; use a larger "
+                                "spacing")
         s = np.arange(a - margin, b + margin + dx / 2, dx)
         left, right = self.heights(s)
         return pd.DataFrame({"distance_m": s, "left_m": left, "right_m": right})

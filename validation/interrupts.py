@@ -50,6 +50,8 @@ def reraise() -> None:
 
 
 def _terminate(signum, frame):
+    global _requested
+    _requested = True
     raise KeyboardInterrupt(f"signal {signum}")
 
 
