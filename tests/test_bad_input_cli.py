@@ -386,11 +386,15 @@ def test_compare_gives_near_zero_peaks_relative_to_the_channel_scale(tmp_path, c
     assert "wheel unloading" in out and "true   10.0 %" in out and "pred   10.9 %" in out
 
 
-def test_check_help_has_no_doubled_percent(capsys):
+@pytest.mark.parametrize("command", ["track", "simulate", "invert", "compare", "reproduce",
+                                     "check", "dataset"])
+def test_help_shows_no_doubled_percent(capsys, command):
     with pytest.raises(SystemExit):
-        main(["check", "--help"])
-    text = capsys.readouterr().out
-    assert "%%" not in text and "reproduce" in text
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "%%" not in text and len(text) > 200
+    if command == "check":
+        assert "'reproduce' writes" in text
 
 
 # --- interrupts, kills, stale folders -----------------------------------------------------

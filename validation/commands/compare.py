@@ -20,8 +20,8 @@ def register(sub) -> None:
         "compare", help="compare predicted with true forces (peaks, time history, WU)",
         description="Compare every force column (force_*, N) that TRUTH and PRED share: min and "
                     "max of each and their relative errors (pred - true)/true; for a peak near "
-                    "zero (below 5 %% of the channel's scale, max(|min|, |max|, max - min, "
-                    "1 %% of Q0)) the error relative to that scale instead, marked 's'. Also "
+                    "zero (below 5 % of the channel's scale, max(|min|, |max|, max - min, "
+                    "1 % of Q0)) the error relative to that scale instead, marked 's'. Also "
                     "the time-history error RMS(pred - true)/RMS(true - mean), correlation, lag "
                     "[s], and wheel unloading WU = (Q0 - Qmin)/Q0 of every wheel load, true and "
                     "predicted.")
