@@ -31,7 +31,7 @@ ALL = ("time",) + ACCELERATIONS + FORCES + TRACK_Z
 _PATTERN = re.compile(
     r"^(acc|force|disp|track)_(carbody|bolster|sideframe|axlebox|ss|ps|wr)?_?(z|y)_"
     r"(b[12][lr]?|w[1-4][lr])$")
-# Columns besides channels that a table may carry (speed as a column, per channels.md).
+# Columns besides channels that a table may carry (speed as a column, per scenarios/channels.md).
 EXTRA_COLUMNS = ("time", "speed_kmh", "distance")
 
 

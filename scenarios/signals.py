@@ -29,7 +29,7 @@ class Signals:
 
     Parameters
     ----------
-    data : pandas.DataFrame  Column ``time`` [s] plus channels named as in ``channels.md``
+    data : pandas.DataFrame  Column ``time`` [s] plus channels named as in ``scenarios/channels.md``
     meta : dict  JSON-serialisable metadata (scenario, speed_kmh, load, seed, sample_rate_hz,
         wagon parameter set, code version, config hash, ...)
     """

@@ -59,8 +59,9 @@ can be reproduced on its own from its configuration.
 
 ### A run file
 
-- Columns named as in `channels.md` (`<quantity>_<where>_<direction>_<position>`): `time` [s]
-  (float64, uniform), `acc_*` [m/s²], `force_*` [N], `track_z_*` [m]; signals are float32.
+- Columns named as in `scenarios/channels.md` of the wagon-inverse package
+  (`<quantity>_<where>_<direction>_<position>`): `time` [s] (float64, uniform), `acc_*`
+  [m/s²], `force_*` [N], `track_z_*` [m]; signals are float32.
 - `acc_*` are the **measured** accelerations: the run's sensor model (white noise, bias, drift,
   quantisation, resampling to `sensors.sample_rate_hz`) applied to the truth model's kinematic
   accelerations. {clean_text}
