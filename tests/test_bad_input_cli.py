@@ -538,3 +538,40 @@ def test_an_internal_error_says_so_without_a_traceback(monkeypatch, capsys, tmp_
     assert "Traceback" not in err and "--debug" in err
     rc, _, err = run_cli(["--debug", "track", "case1", "--out", tmp_path / "t.csv"], capsys)
     assert rc == 3 and "Traceback" in err
+
+
+# --- the size estimates, by hand ------------------------------------------------------------
+def test_run_estimate_counts_steps_and_stored_samples_by_hand():
+    from scenarios.runs import load_run
+    from validation import resources as rs
+
+    run = load_run("case1").with_changes(**{"solver.step_s": 1e-4, "duration_s": 2.0,
+                                            "output_rate_hz": 1000.0})
+    e = rs.estimate(run)
+    assert e.steps == 20000 and e.stored_samples == 2001        # every 10th step stored
+    assert e.memory_bytes == pytest.approx(rs.BASE_BYTES + 20000 * rs.BYTES_PER_STEP
+                                           + 2001 * rs.BYTES_PER_STORED_SAMPLE)
+    odd = rs.estimate(run.with_changes(**{"solver.step_s": 3e-4}))
+    assert odd.stored_samples == odd.steps + 1                 # 1 ms is no whole number of steps
+    with pytest.raises(rs.ResourceError, match=r"memory.*limit of .*1 GB available"):
+        rs.check_run(run.with_changes(**{"solver.step_s": 1e-6}), "r", memory_bytes=1e9)
+    with pytest.raises(rs.ResourceError, match="per run with 4 workers"):
+        rs.check_run(run, "r", workers=4, memory_bytes=4 * rs.estimate(run).memory_bytes)
+    rs.check_run(run, "r", workers=1, memory_bytes=2 * rs.estimate(run).memory_bytes)
+
+
+def test_sweep_above_the_limits_needs_yes(tmp_path):
+    from validation import resources as rs
+
+    one = rs.RunEstimate(steps=1000, stored_samples=1001, memory_bytes=3e8, wall_s=10.0,
+                         file_bytes=1e6)
+    ok = rs.check_sweep([one] * 10, 2, tmp_path, "s")
+    assert ok.wall_s == pytest.approx(50.0) and ok.disk_bytes == pytest.approx(1e7)
+    assert "10 runs" in ok.line("s") and "10 MB" in ok.line("s")
+    many = [one] * (rs.MAX_SWEEP_RUNS + 1)
+    with pytest.raises(rs.ResourceError, match=f"more than {rs.MAX_SWEEP_RUNS} runs.*--yes"):
+        rs.check_sweep(many, 2, tmp_path, "s")
+    assert rs.check_sweep(many, 2, tmp_path, "s", yes=True).runs == rs.MAX_SWEEP_RUNS + 1
+    huge = rs.RunEstimate(1, 1, 1.0, 1.0, file_bytes=1e18)     # more than any disk holds
+    with pytest.raises(rs.ResourceError, match="free on the disk"):
+        rs.check_sweep([huge], 1, tmp_path, "s")
