@@ -110,7 +110,6 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
         from validation import report
 
         report.write_report(stage, m, results)
-        (stage / OWNER).unlink()
         outputs.stamp(stage, "reproduce")
         if out.exists():
             old = out.with_name(f".{out.name}.old")
@@ -120,6 +119,7 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
             shutil.rmtree(old, ignore_errors=True)
         else:
             stage.rename(out)
+        (out / OWNER).unlink(missing_ok=True)   # kept until here: a kill before leaves it stale
         return m
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
