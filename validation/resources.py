@@ -2,10 +2,10 @@
 
 The truth model's memory grows with the number of time steps (rail inputs precomputed on the step
 grid) and with the number of stored output samples (Exudyn's sensor storage, then the signal
-table). The coefficients below are upper estimates of what ``benchmarks/simulate_memory.py`` measures
-(peak RSS of Case 1 runs at several steps and output rates, printed beside these values); they
-are meant to tell a run that fits from one that would take the machine down (``--step-s
-1e-9``), not to predict to the megabyte.
+table). The coefficients below are upper estimates of what ``benchmarks/simulate_memory.py``
+measures (peak RSS of Case 1 runs at several steps and output rates, printed beside these
+values); they are meant to tell a run that fits from one that would take the machine down
+(``--step-s 1e-9``), not to predict to the megabyte.
 """
 from __future__ import annotations
 

@@ -17,8 +17,9 @@ def register(sub) -> None:
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
         description="Read a run (Parquet or CSV; channel names and file format: "
                     "scenarios/channels.md in the installed package): time [s, uniform, "
-                    ">= 200 Hz], accelerations [m/s², gravity not included], rail heights track_z_w* [m] "
-                    "(full2d, simplified, rigidbody) and speed_kmh [km/h] (metadata or column). "
+                    ">= 200 Hz], accelerations [m/s², gravity not included], rail heights "
+                    "track_z_w* [m] (full2d, simplified, rigidbody) and speed_kmh [km/h] "
+                    "(metadata or column). "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
                     "(and lateral ones where the method gives them) on the same time base. "
                     "Methods: full2d = the paper's 2-D model (Kelvin-Voigt SS forces from "

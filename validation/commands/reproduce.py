@@ -15,9 +15,9 @@ def register(sub) -> None:
         description="Simulate Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (FRA "
                     "Class 3, 10...80 km/h) with the truth model, invert the noise-free "
                     "accelerations with every method, and write report.md, the figures (PNG) "
-                    "and metrics.json into OUT. Forces in kN in the report, N in files. OUT must be "
-                    "new, empty or an earlier reproduction's folder (stamped): nothing else is "
-                    "replaced. Without a terminal, one line per finished run on stderr.")
+                    "and metrics.json into OUT. Forces in kN in the report, N in files. OUT "
+                    "must be new, empty or an earlier reproduction's folder (stamped): nothing "
+                    "else is replaced. Without a terminal, one line per finished run on stderr.")
     p.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default results), replaced as a whole when complete")
     p.add_argument("--quick", action="store_true",
