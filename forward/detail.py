@@ -16,6 +16,10 @@ from typing import Any
 
 from scenarios.errors import ScenarioError
 
+SECONDARY_MODELS = ("wedges", "kelvin_voigt")
+TRACK_MODELS = ("rigid", "flexible")
+_CHOICES = {"secondary": SECONDARY_MODELS, "track": TRACK_MODELS}
+
 
 @dataclass(frozen=True)
 class ModelDetail:
@@ -81,6 +85,63 @@ class ModelDetail:
     wedges_per_side: int = 2
     """Friction wedges per spring nest (Barber S-2: 2)."""
 
+    secondary: str = "wedges"
+    """Model of the vertical secondary suspension. ``"wedges"``: load coils (compression only,
+    coil bind) with stick/slip friction wedges, the wagon as built. ``"kelvin_voigt"``: the
+    paper-assumption truth, exactly what the paper's inverse assumes: per nest a linear spring
+    of the inverse's stiffness (coils + wedge control springs) and a viscous damper of the
+    inverse's equivalent wedge damping, both from the nominal parameters
+    (``scenarios.suspension``), no friction, no coil bind; everything else unchanged."""
+
+    # --- track -------------------------------------------------------------------------------
+    track: str = "rigid"
+    """``"rigid"``: the wheels run on rigid rails (the rail heights are the track geometry).
+    ``"flexible"``: under each wheel a vertical track moving with the wagon, three masses in
+    series (rail, sleeper, ballast) on rail pad, ballast and subgrade springs and dampers
+    (Zhai's ballasted track); the geometry is then the unloaded rail height."""
+    track_pad_stiffness: float = 65e6
+    """Rail pad (fastening) stiffness per rail seat [N/m]; lit: Zhai's ballasted track."""
+    track_pad_damping: float = 75e3
+    """Rail pad damping per rail seat [N s/m]; lit: Zhai's ballasted track."""
+    track_ballast_stiffness: float = 137.75e6
+    """Ballast stiffness under one rail seat [N/m]; lit: Zhai."""
+    track_ballast_damping: float = 58.8e3
+    """Ballast damping under one rail seat [N s/m]; lit: Zhai."""
+    track_ballast_mass: float = 531.0
+    """Vibrating ballast mass under one rail seat [kg]; lit: Zhai."""
+    track_subgrade_stiffness: float = 77.5e6
+    """Subgrade stiffness under one rail seat [N/m]; lit: Zhai."""
+    track_subgrade_damping: float = 31.15e3
+    """Subgrade damping under one rail seat [N s/m]; lit: Zhai."""
+    track_sleeper_mass: float = 125.0
+    """Half a concrete sleeper (one rail seat) [kg]; assumed (a 250 kg mono-block sleeper)."""
+    track_sleeper_spacing: float = 0.6
+    """Sleeper spacing [m]; lit: Zhai."""
+    track_rail_bending_stiffness: float = 6.625e6
+    """E I of one rail [N m²]; lit: UIC 60 rail (I = 3217 cm⁴, E = 206 GPa)."""
+    track_rail_mass_per_m: float = 60.64
+    """Mass of one rail per metre [kg/m]; lit: UIC 60 rail."""
+
+    def track_support_count(self) -> float:
+        """Number of rail seats that carry one wheel statically [-].
+
+        Winkler beam: rail E I on a foundation of modulus u = k_s / a (k_s the series stiffness
+        of pad, ballast and subgrade of one seat, a the sleeper spacing) deflects under a wheel
+        load Q by Q β / (2 u), β = (u / (4 E I))^(1/4); so the wheel sees k = 2 u / β, which is
+        k_s times this number (2.9 with Zhai's values: 81 MN/m per wheel)."""
+        ks = 1.0 / (1.0 / self.track_pad_stiffness + 1.0 / self.track_ballast_stiffness
+                    + 1.0 / self.track_subgrade_stiffness)
+        u = ks / self.track_sleeper_spacing
+        beta = (u / (4.0 * self.track_rail_bending_stiffness)) ** 0.25
+        return 2.0 * u / beta / ks
+
+    def track_wheel_stiffness(self) -> float:
+        """Static vertical track stiffness under one wheel [N/m]: the seats' series stiffness
+        times :meth:`track_support_count`."""
+        ks = 1.0 / (1.0 / self.track_pad_stiffness + 1.0 / self.track_ballast_stiffness
+                    + 1.0 / self.track_subgrade_stiffness)
+        return ks * self.track_support_count()
+
     # --- primary (adapter / pedestal) -----------------------------------------------------
     primary_lateral_shear_stiffness: float = 1.0e6
     """Lateral stiffness inside the ±5 mm pedestal clearance [N/m]; assumed: stands for the
@@ -124,9 +185,13 @@ class ModelDetail:
     """A body displaced more than this from its static position means the run diverged [m]."""
 
     def __post_init__(self) -> None:
+        for name, allowed in _CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ScenarioError(f"detail.{name} = {getattr(self, name)!r}: must be one of "
+                                    f"{allowed}")
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if isinstance(v, bool):
+            if isinstance(v, bool) or f.name in _CHOICES:
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ScenarioError(f"detail.{f.name} = {v!r}: must be a finite number >= 0")

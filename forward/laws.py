@@ -203,3 +203,15 @@ def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace
     return [fx, fy, fz, wagon.primary_roll_stiffness * rot[0] + dr * w[0],
             detail.primary_spin_stiffness * rot[1] + dr * w[1],
             detail.primary_yaw_stiffness * rot[2] + dr * w[2]]
+
+
+def kelvin_voigt_nest(u, rot, v, w, *, static_load: float, stiffness: float, damping: float,
+                      wagon, detail, M: MathNamespace = NUMPY):
+    """The paper's secondary suspension, for the paper-assumption truth: the vertical force of
+    the nest is F0 + k (compression − F0/k) + c × compression rate, linear both ways (no
+    friction, no coil bind, it may pull); lateral, longitudinal and rotational behaviour as
+    :func:`spring_nest`. Markers as for :func:`spring_nest`; returns r."""
+    r = spring_nest(u, rot, v, w, static_compression=static_load / stiffness, wagon=wagon,
+                    detail=detail, M=M)
+    r[2] = -(static_load - stiffness * u[2] - damping * v[2])
+    return r

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scenarios import suspension
 from scenarios.wagon import WagonParameters
 
 from . import laws
@@ -55,6 +56,7 @@ class WagonModel:
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
     rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
     sensors: dict = field(default_factory=dict)         # name -> SensorIndex
+    track_bodies: dict = field(default_factory=dict)    # "rail_w1l" ... -> ObjectIndex
     _keep: list = field(default_factory=list)           # symbolic functions must stay alive
 
     # ------------------------------------------------------------------------------------------
@@ -126,12 +128,15 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, name))
         return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.bodies[name], localPosition=local))
 
-    def rbsd(name, body0, body1, point0, point1, law):
-        """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, M)``."""
-        mk0, mk1 = rigid_marker(body0, point0), rigid_marker(body1, point1)
+    def rbsd(name, body0, body1, point0, point1, law, marker0=None, rotation0=None):
+        """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, M)``; ``marker0``
+        replaces the marker on ``body0`` (a track mass), ``rotation0`` turns its frame."""
+        mk0 = rigid_marker(body0, point0) if marker0 is None else marker0
+        mk1 = rigid_marker(body1, point1)
+        extra = {} if rotation0 is None else {"rotationMarker0": rotation0}
         o = mbs.AddObject(ii.ObjectConnectorRigidBodySpringDamper(
             name=name, markerNumbers=[mk0, mk1], stiffness=np.zeros((6, 6)),
-            damping=np.zeros((6, 6))))
+            damping=np.zeros((6, 6)), **extra))
 
         def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
                stiffness, damping, rotJ0, rotJ1, offset):
@@ -166,10 +171,18 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     nest_compression = wagon.static_nest_load / wagon.nest_vertical_stiffness
     n_ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     mk_ground_coord = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=n_ground, coordinate=0))
+    kv = detail.secondary == "kelvin_voigt"
+    k_kv, c_kv = suspension.nest_stiffness(wagon), suspension.equivalent_wedge_damping(wagon)
     for pos, i, sg in m.nests:
         xb = wagon.bogie_x[i]
         p = (xb, sg * ysf, wagon.sideframe.z)
         sf_name, bo_name = f"sideframe{i + 1}{pos[-1]}", f"bolster{i + 1}"
+        if kv:
+            rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
+                 lambda u, r, v, w: laws.kelvin_voigt_nest(
+                     u, r, v, w, static_load=wagon.static_nest_load, stiffness=k_kv,
+                     damping=c_kv, wagon=wagon, detail=detail, M=M))
+            continue            # the paper-assumption truth: no friction wedges
         rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
              lambda u, r, v, w: laws.spring_nest(u, r, v, w, static_compression=nest_compression,
                                                  wagon=wagon, detail=detail, M=M))
@@ -213,15 +226,73 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         zr = es.Real(f"rail_{pos}_{id(m)}", 0.0)
         m.rail_height_vars[pos] = zr
         yr, vyr = m.rail_lateral_vars[j]
+        marker0 = rotation0 = None
+        if detail.track == "flexible":
+            marker0 = _add_track_column(m, pos, (xa, sg * B, 0.0))
+            rotation0 = _TRACK_FRAME.T          # the contact frame stays the global one
         rbsd(f"wheel_rail_{pos}", "ground", f"wheelset{j + 1}", (xa, sg * B, 0.0),
              (xa, sg * B, 0.0),
              (lambda zr_, sg_, yr_, vyr_: lambda u, r, v, w: laws.wheel_rail(
                  u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
-                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr))
+                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr),
+             marker0=marker0, rotation0=rotation0)
 
     _add_sensors(m)
     mbs.Assemble()
     return m
+
+
+_TRACK_FRAME = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+"""Orientation of a track mass (Exudyn's Mass1D moves along its local x): local x = global z."""
+
+TRACK_LAYERS = ("rail", "sleeper", "ballast")
+
+
+def track_column(detail: ModelDetail) -> dict[str, tuple[float, float, float]]:
+    """The lumped vertical track under one wheel: for each layer (rail, sleeper, ballast) its
+    mass [kg] and the stiffness [N/m] and damping [N s/m] of the element below it (rail pad,
+    ballast, subgrade). The rail seats' values are multiplied by the number of seats that carry
+    the wheel (``ModelDetail.track_support_count``), the rail's mass is that of the rail over
+    as many sleeper spacings."""
+    n = detail.track_support_count()
+    return {
+        "rail": (detail.track_rail_mass_per_m * n * detail.track_sleeper_spacing,
+                 n * detail.track_pad_stiffness, n * detail.track_pad_damping),
+        "sleeper": (n * detail.track_sleeper_mass, n * detail.track_ballast_stiffness,
+                    n * detail.track_ballast_damping),
+        "ballast": (n * detail.track_ballast_mass, n * detail.track_subgrade_stiffness,
+                    n * detail.track_subgrade_damping),
+    }
+
+
+def _add_track_column(m: WagonModel, pos: str, point) -> int:
+    """Rail, sleeper and ballast masses under wheel ``pos`` (vertical coordinates, no gravity:
+    the track's own weight is carried before the wagon arrives), chained by spring-dampers to
+    the ground. Returns a rigid marker on the rail mass for the wheel-rail contact."""
+    exu, ii, _, _ = _exudyn()
+    mbs = m.mbs
+    below = None
+    markers = []
+    for layer, (mass, k, c) in track_column(m.detail).items():
+        node = mbs.AddNode(ii.NodeGenericODE2(referenceCoordinates=[0.0],
+                                              initialCoordinates=[0.0],
+                                              initialCoordinates_t=[0.0],
+                                              numberOfODE2Coordinates=1))
+        o = mbs.AddObject(ii.ObjectMass1D(physicsMass=mass, nodeNumber=node,
+                                          referencePosition=list(point),
+                                          referenceRotation=_TRACK_FRAME.tolist()))
+        m.track_bodies[f"{layer}_{pos}"] = o
+        markers.append((mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0)),
+                        k, c, layer))
+    ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+    markers.append((mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0)),
+                    0.0, 0.0, "ground"))
+    for (mk, k, c, layer), (mk_below, _, _, _) in zip(markers[:-1], markers[1:]):
+        m.elements[f"track_{layer}_{pos}"] = mbs.AddObject(
+            ii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[mk_below, mk],
+                                                     stiffness=k, damping=c))
+    return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.track_bodies[f"rail_{pos}"],
+                                            localPosition=[0.0, 0.0, 0.0]))
 
 
 def wedge_friction_levels(wagon: WagonParameters, detail: ModelDetail) -> tuple[float, float]:
@@ -272,8 +343,9 @@ def _add_sensors(m: WagonModel) -> None:
         body_acc(f"acc_sideframe_{pos}", f"sideframe{i + 1}{pos[-1]}",
                  (xb, sg * wagon.sideframe_y, wagon.sideframe.z))
         obj(f"nest_{pos}", m.elements[f"spring_nest_{pos}"], OV.ForceLocal)
-        obj(f"wedge_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Force)
-        obj(f"wedge_velocity_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Velocity)
+        if f"friction_wedges_{pos}" in m.elements:
+            obj(f"wedge_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Force)
+            obj(f"wedge_velocity_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Velocity)
     for i, xb in enumerate(wagon.bogie_x):
         body_acc(f"acc_carbody_b{i + 1}", "carbody", (xb, 0.0, zb))
     for pos, j, sg in m.wheels:

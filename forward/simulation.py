@@ -123,7 +123,8 @@ class _PreStep:
         # steps at which some rail input differs from the step before (level track: none)
         self.changes = np.ones(n, bool)
         self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
-        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
+        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests
+                               if f"friction_wedges_{p}" in model.elements]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
@@ -145,6 +146,8 @@ class _PreStep:
         return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
 
     def _set_wedges(self, mbs, levels) -> None:
+        if not self.wedge_elements:        # paper-assumption truth: no wedges
+            return
         last = self.last_level
         for i, f in enumerate(levels):
             if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
