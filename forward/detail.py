@@ -91,7 +91,9 @@ class ModelDetail:
     paper-assumption truth, exactly what the paper's inverse assumes: per nest a linear spring
     of the inverse's stiffness (coils + wedge control springs) and a viscous damper of the
     inverse's equivalent wedge damping, both from the nominal parameters
-    (``scenarios.suspension``), no friction, no coil bind; everything else unchanged."""
+    (``scenarios.suspension``), no friction, no coil bind; and the bolster held to the car
+    body (it does not rock on the centre bowl), because the paper's nests sit between the car
+    body and the sideframes, where its accelerometers are. Everything else unchanged."""
 
     # --- track -------------------------------------------------------------------------------
     track: str = "rigid"

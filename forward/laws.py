@@ -215,3 +215,22 @@ def kelvin_voigt_nest(u, rot, v, w, *, static_load: float, stiffness: float, dam
                     detail=detail, M=M)
     r[2] = -(static_load - stiffness * u[2] - damping * v[2])
     return r
+
+
+def centre_bowl_clamped(u, rot, v, w, *, static_compression: float, wagon, detail,
+                        M: MathNamespace = NUMPY):
+    """The bolster held to the car body, for the paper-assumption truth: the paper's inverse
+    puts the nests between car body and sideframes, so the car-body accelerometers must see
+    the top of the nests; the bolster neither rocks on the bowl rim nor lifts. Linear: vertical
+    the bowl stiffness, roll and pitch that stiffness over the side bearers' spread
+    (k_cb y_sb²), horizontal and yaw as :func:`centre_bowl`. Markers as for
+    :func:`centre_bowl`; returns r."""
+    k, d = wagon.centre_bowl_stiffness, detail.centre_bowl_damping
+    k_rot = k * wagon.side_bearer_y ** 2
+    d_rot = d * wagon.side_bearer_y ** 2
+    r = centre_bowl(u, rot, v, w, static_compression=static_compression, wagon=wagon,
+                    detail=detail, M=M)
+    r[2] = -(k * (static_compression - u[2]) - d * v[2])
+    r[3] = k_rot * rot[0] + d_rot * w[0]
+    r[4] = k_rot * rot[1] + d_rot * w[1]
+    return r

@@ -161,9 +161,11 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     bowl_compression = (cb.mass * wagon.gravity / 2.0) / wagon.centre_bowl_stiffness
     for i, xb in enumerate(wagon.bogie_x):
         p = (xb, 0.0, zb)
+        bowl = laws.centre_bowl_clamped if detail.secondary == "kelvin_voigt" else \
+            laws.centre_bowl
         rbsd(f"centre_bowl_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
-             lambda u, r, v, w: laws.centre_bowl(u, r, v, w, static_compression=bowl_compression,
-                                                 wagon=wagon, detail=detail, M=M))
+             lambda u, r, v, w: bowl(u, r, v, w, static_compression=bowl_compression,
+                                     wagon=wagon, detail=detail, M=M))
         rbsd(f"side_bearers_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
              lambda u, r, v, w: laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail, M=M))
 

@@ -235,6 +235,7 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
         ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
     detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
+        (default: the run's ``detail`` table over the defaults)
 
     Returns
     -------
@@ -259,7 +260,8 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     element outputs such as the wedge friction force, for checks of single elements)."""
     import exudyn as exu
 
-    detail = detail or ModelDetail()
+    if detail is None:
+        detail = ModelDetail().replace(**dict(getattr(run, "detail", None) or {}))
     wagon = run.build_wagon()
     track = run.build_track()
     step = float(run.solver.step_s)

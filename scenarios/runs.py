@@ -70,11 +70,13 @@ class FraTrackSpec(_Strict):
     dx_m: float = Field(default=0.25, gt=0)
     taper_m: float = Field(default=10.0, ge=0)
     include_alignment: bool = False
+    crosslevel_scale: float = Field(default=1.0, ge=0, le=10,
+                                    description="cross level x this (0: off)")
 
     def build(self) -> track_mod.Track:
         return track_mod.fra_track(self.fra_class, self.length_m, self.seed or 0, self.start_m,
                                    self.wavelength_min_m, self.wavelength_max_m, self.dx_m,
-                                   self.include_alignment, self.taper_m)
+                                   self.include_alignment, self.taper_m, self.crosslevel_scale)
 
 
 class FileTrackSpec(_Strict):
@@ -153,6 +155,9 @@ class RunConfig(_Strict):
     track: TrackSpec = Field(default_factory=lambda: DefectTrackSpec(kind="case1"))
     sensors: SensorSpec = Field(default_factory=SensorSpec)
     solver: SolverSpec = Field(default_factory=SolverSpec)
+    detail: dict[str, Union[float, int, bool, str]] = Field(
+        default_factory=dict, description="truth-model details (forward.ModelDetail fields), "
+        "e.g. secondary = 'kelvin_voigt', track = 'flexible'")
     base_dir: Optional[str] = Field(default=None, exclude=True)
 
     @field_validator("name")
@@ -198,8 +203,14 @@ class RunConfig(_Strict):
 
     # --- identity --------------------------------------------------------------------------
     def resolved(self) -> dict[str, Any]:
-        """The full configuration with every default filled in (JSON-serialisable)."""
-        return self.model_dump(mode="json")
+        """The full configuration with every default filled in (JSON-serialisable). An empty
+        ``detail`` table is left out, so that runs without one keep their hash."""
+        d = self.model_dump(mode="json")
+        if not d.get("detail"):
+            d.pop("detail", None)
+        if d.get("track", {}).get("crosslevel_scale") == 1.0:
+            d["track"].pop("crosslevel_scale")
+        return d
 
     def config_hash(self) -> str:
         blob = json.dumps(self.resolved(), sort_keys=True).encode()

@@ -225,13 +225,18 @@ class RandomTrack(TabulatedTrack):
 def fra_track(fra_class: int = 3, length: float = 500.0, seed: int = 0, start: float = 30.0,
               wavelength_min: float = fra.WAVELENGTH_VALID[0],
               wavelength_max: float = fra.WAVELENGTH_VALID[1], dx: float = 0.25,
-              include_alignment: bool = False, taper: float = 10.0) -> RandomTrack:
+              include_alignment: bool = False, taper: float = 10.0,
+              crosslevel_scale: float = 1.0) -> RandomTrack:
     """Random track of FRA class ``fra_class`` beginning at ``start`` [m], ``length`` [m] long.
 
     Vertical profile and cross level have independent phases; left = profile + cross/2,
-    right = profile − cross/2. The first and last ``taper`` metres are faded in and out with a
-    cosine ramp so that the wagon enters from level track.
+    right = profile − cross/2, the cross level multiplied by ``crosslevel_scale`` (1: as the
+    spectrum gives it; 0: no cross level; the random numbers, hence the profile, stay the
+    same). The first and last ``taper`` metres are faded in and out with a cosine ramp so that
+    the wagon enters from level track.
     """
+    if not (math.isfinite(crosslevel_scale) and crosslevel_scale >= 0):
+        raise ScenarioError(f"track.crosslevel_scale = {crosslevel_scale!r}: must be >= 0")
     if not (math.isfinite(length) and length > 0):
         raise ScenarioError(f"track.length_m = {length!r}: must be > 0")
     if not (0 < wavelength_min < wavelength_max):
@@ -245,6 +250,7 @@ def fra_track(fra_class: int = 3, length: float = 500.0, seed: int = 0, start: f
     x, prof = fra.synthesise(length, dx, fra_class, "vertical", wavelength_min, wavelength_max, rng)
     _, cross = fra.synthesise(length, dx, fra_class, "crosslevel", wavelength_min,
                               wavelength_max, rng)
+    cross = cross * crosslevel_scale
     lateral = None
     if include_alignment:
         _, lateral = fra.synthesise(length, dx, fra_class, "alignment", wavelength_min,
