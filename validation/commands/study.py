@@ -1,0 +1,27 @@
+"""``wagon-inverse study``: the studies that explain the reproduction (``validation.studies``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from validation import studies
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "study", help="paper-assumption truth, wedge stick sweep, twist response, track "
+                      "flexibility, Table 1 study",
+        description="Run the studies of validation/studies.py and write studies.md, "
+                    "studies.json and figures into OUT (built aside, moved into place when "
+                    "whole). The full set takes long (the Table 1 study alone is 320 runs).")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--only", nargs="+", choices=studies.STUDIES, default=list(studies.STUDIES),
+                   help="which studies (default: all)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--quick", action="store_true", help="fewer points, for a first look")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    studies.run_studies(args.out, args.only, args.workers, args.quick)
+    print(f"wrote {args.out / 'studies.md'}")
+    return 0
