@@ -128,15 +128,14 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, name))
         return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.bodies[name], localPosition=local))
 
-    def rbsd(name, body0, body1, point0, point1, law, marker0=None, rotation0=None):
+    def rbsd(name, body0, body1, point0, point1, law, marker0=None):
         """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, M)``; ``marker0``
-        replaces the marker on ``body0`` (a track mass), ``rotation0`` turns its frame."""
+        replaces the marker on ``body0`` (the rail of a flexible track)."""
         mk0 = rigid_marker(body0, point0) if marker0 is None else marker0
         mk1 = rigid_marker(body1, point1)
-        extra = {} if rotation0 is None else {"rotationMarker0": rotation0}
         o = mbs.AddObject(ii.ObjectConnectorRigidBodySpringDamper(
             name=name, markerNumbers=[mk0, mk1], stiffness=np.zeros((6, 6)),
-            damping=np.zeros((6, 6)), **extra))
+            damping=np.zeros((6, 6))))
 
         def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
                stiffness, damping, rotJ0, rotJ1, offset):
@@ -228,24 +227,20 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         zr = es.Real(f"rail_{pos}_{id(m)}", 0.0)
         m.rail_height_vars[pos] = zr
         yr, vyr = m.rail_lateral_vars[j]
-        marker0 = rotation0 = None
+        marker0 = None
         if detail.track == "flexible":
             marker0 = _add_track_column(m, pos, (xa, sg * B, 0.0))
-            rotation0 = _TRACK_FRAME.T          # the contact frame stays the global one
         rbsd(f"wheel_rail_{pos}", "ground", f"wheelset{j + 1}", (xa, sg * B, 0.0),
              (xa, sg * B, 0.0),
              (lambda zr_, sg_, yr_, vyr_: lambda u, r, v, w: laws.wheel_rail(
                  u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
                  rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr),
-             marker0=marker0, rotation0=rotation0)
+             marker0=marker0)
 
     _add_sensors(m)
     mbs.Assemble()
     return m
 
-
-_TRACK_FRAME = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-"""Orientation of a track mass (Exudyn's Mass1D moves along its local x): local x = global z."""
 
 TRACK_LAYERS = ("rail", "sleeper", "ballast")
 
@@ -268,22 +263,32 @@ def track_column(detail: ModelDetail) -> dict[str, tuple[float, float, float]]:
 
 
 def _add_track_column(m: WagonModel, pos: str, point) -> int:
-    """Rail, sleeper and ballast masses under wheel ``pos`` (vertical coordinates, no gravity:
+    """Rail, sleeper and ballast masses under wheel ``pos`` (vertical motion only, no gravity:
     the track's own weight is carried before the wagon arrives), chained by spring-dampers to
-    the ground. Returns a rigid marker on the rail mass for the wheel-rail contact."""
-    exu, ii, _, _ = _exudyn()
+    the ground. The rail is a rigid body held in every direction but z (the contact needs a
+    rigid marker that moves with it), sleeper and ballast are single coordinates. Returns a
+    rigid marker on the rail for the wheel-rail contact."""
+    exu, ii, _, RigidBodyInertia = _exudyn()
     mbs = m.mbs
-    below = None
-    markers = []
-    for layer, (mass, k, c) in track_column(m.detail).items():
+    col = track_column(m.detail)
+    mass = col["rail"][0]
+    inertia = RigidBodyInertia(mass=mass, inertiaTensor=np.eye(3) * mass * 0.01)
+    rail = mbs.CreateRigidBody(inertia=inertia, referencePosition=list(point),
+                               gravity=[0.0, 0.0, 0.0], nodeType=exu.NodeType.RotationRxyz)
+    m.track_bodies[f"rail_{pos}"] = rail
+    rail_node = mbs.GetObject(rail)["nodeNumber"]
+    for c in (0, 1, 3, 4, 5):
+        mbs.CreateCoordinateConstraint(itemNumbers=[None, rail], coordinates=[None, c])
+    markers = [(mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=rail_node, coordinate=2)),)
+               + col["rail"][1:] + ("rail",)]
+    for layer in ("sleeper", "ballast"):
+        mass, k, c = col[layer]
         node = mbs.AddNode(ii.NodeGenericODE2(referenceCoordinates=[0.0],
                                               initialCoordinates=[0.0],
                                               initialCoordinates_t=[0.0],
                                               numberOfODE2Coordinates=1))
-        o = mbs.AddObject(ii.ObjectMass1D(physicsMass=mass, nodeNumber=node,
-                                          referencePosition=list(point),
-                                          referenceRotation=_TRACK_FRAME.tolist()))
-        m.track_bodies[f"{layer}_{pos}"] = o
+        m.track_bodies[f"{layer}_{pos}"] = mbs.AddObject(ii.ObjectMass1D(
+            mass=mass, nodeNumber=node, referencePosition=list(point)))
         markers.append((mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0)),
                         k, c, layer))
     ground = mbs.AddNode(ii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
@@ -293,8 +298,7 @@ def _add_track_column(m: WagonModel, pos: str, point) -> int:
         m.elements[f"track_{layer}_{pos}"] = mbs.AddObject(
             ii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[mk_below, mk],
                                                      stiffness=k, damping=c))
-    return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.track_bodies[f"rail_{pos}"],
-                                            localPosition=[0.0, 0.0, 0.0]))
+    return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=rail, localPosition=[0.0, 0.0, 0.0]))
 
 
 def wedge_friction_levels(wagon: WagonParameters, detail: ModelDetail) -> tuple[float, float]:
