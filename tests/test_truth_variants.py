@@ -1,5 +1,6 @@
 """The truth model's variants: the paper-assumption secondary suspension (the inverse's own
 Kelvin-Voigt nest, where full2d must reach the paper's accuracy) and the flexible track."""
+import functools
 import math
 
 import numpy as np
@@ -20,11 +21,16 @@ from validation.pipeline import SKIP_S, measured_inputs, nominal_wagon
 KV = ModelDetail(secondary="kelvin_voigt")
 
 
-def _full2d_errors(kind, **options):
+@functools.lru_cache(maxsize=None)
+def _kv_truth(kind):
     run = load_run(kind)
     truth = forward.simulate(run, detail=KV)
-    inputs = measured_inputs(run.build_sensors().apply(truth))
-    res = inverse.invert(inputs, method="full2d", wagon=nominal_wagon(run), **options)
+    return run, truth, measured_inputs(run.build_sensors().apply(truth))
+
+
+def _full2d_errors(kind, method="full2d", **options):
+    run, truth, inputs = _kv_truth(kind)
+    res = inverse.invert(inputs, method=method, wagon=nominal_wagon(run), **options)
     q0 = run.build_wagon().static_wheel_load
     return metrics.summarise(metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0))
 
@@ -34,6 +40,15 @@ def test_full2d_on_paper_assumption_truth_case1_within_one_percent():
     assert s["wr_peak_error_max"] <= 0.01
     assert s["ps_peak_error_max"] <= 0.01
     assert s["ss_peak_error_max"] <= 0.01
+
+
+def test_simplified_eq13_on_paper_assumption_truth_case1_within_paper_accuracy():
+    """Case 1 moves the car body in bounce and pitch only, the motions eq. (12) lumps into
+    M_e; with the static nest load (eq13_static="nominal") eq. (13) is within the paper's
+    1.8 %."""
+    s = _full2d_errors("case1", method="simplified", eq13_static="nominal")
+    assert s["wr_peak_error_max"] <= 0.018
+    assert s["ss_peak_error_max"] <= 0.018
 
 
 def test_full2d_on_paper_assumption_truth_case2_within_two_percent():
@@ -110,3 +125,17 @@ def test_run_file_detail_table_reaches_the_truth_and_is_checked():
     bad = parse_run({"detail": {"no_such": 1.0}, "duration_s": 0.1})
     with pytest.raises(ScenarioError, match="detail.no_such"):
         forward.simulate(bad)
+
+
+def test_twist_keeps_equilibrium_and_mirrors(wagon):
+    from forward.twist import twist_rails, wheel_loads
+
+    plus = wheel_loads(wagon, twist_rails("bogie_centres", 0.005))
+    minus = wheel_loads(wagon, {k: -v for k, v in twist_rails("bogie_centres", 0.005).items()})
+    weight = wagon.total_mass * wagon.gravity
+    assert sum(plus.values()) == pytest.approx(weight, rel=1e-6)
+    for j in range(1, 5):                      # a mirrored twist mirrors the wheel loads
+        assert plus[f"w{j}l"] == pytest.approx(minus[f"w{j}r"], rel=1e-4)
+    # the twisted bogie pair: what one wheel loses its partner gains; unloading at the rear
+    # bogie's left wheel (diagonal to the raised front-left rail)
+    assert plus["w3l"] < wagon.static_wheel_load < plus["w3r"]

@@ -247,6 +247,18 @@ def _warnings(m: dict) -> list[str]:
     return out
 
 
+def _studies_pointer() -> list[str]:
+    """Where the studies that explain the differences live (too heavy for this report)."""
+    from validation import studies
+
+    return ["## Why our figures differ from the paper's", "",
+            "`wagon-inverse study --out DIR` (`validation/studies.py`) runs "
+            + ", ".join(f"`{s}`" for s in studies.STUDIES) + ": the paper's methods on a truth "
+            "built to the paper's assumptions, the full2d error against the wedges' stick "
+            "fraction, the wagon's twist response, the track flexibility and Table 1 against "
+            "speed with the cross level scaled. Its report is `DIR/studies.md`.", ""]
+
+
 def _pct(x) -> str:
     return "–" if x is None else f"{100 * x:+.1f} %"
 
@@ -343,4 +355,5 @@ def render(m: dict, figs: dict[str, str]) -> str:
     lines += [
               "", "Every number above is in `metrics.json`; the run files (truth, measured "
               "inputs, predictions) are in `runs/`.", ""]
+    lines += _studies_pointer()
     return "\n".join(lines)

@@ -234,18 +234,21 @@ TWISTS_MM = (2.0, 5.0, 10.0, 20.0)
 
 
 def twist(twists_mm=TWISTS_MM) -> dict:
-    from forward.twist import TWIST_BASES, twist_response
+    """Quasi-static twist response, loaded and empty, both bases, wedges free and locked."""
+    from forward.twist import TWIST_BASES, WEDGE_STATES, twist_response
     from scenarios.wagon import WagonParameters
 
     rows = []
     for load in ("loaded", "empty"):
         w = WagonParameters().with_load(load)
         for base in TWIST_BASES:
-            for h in twists_mm:
-                r = twist_response(w, base, h * 1e-3)
-                rows.append({"load": load, "base": base, "twist_mm": h,
-                             "max_unloading": r["max_unloading"],
-                             "unloading_per_mm": r["unloading_per_mm"], "wheel": r["wheel"]})
+            for wedges in WEDGE_STATES:
+                for h in twists_mm:
+                    r = twist_response(w, base, h * 1e-3, wedges=wedges)
+                    rows.append({"load": load, "base": base, "wedges": wedges, "twist_mm": h,
+                                 "max_unloading": r["max_unloading"],
+                                 "unloading_per_mm": r["unloading_per_mm"],
+                                 "wheel": r["wheel"]})
     return {"rows": rows}
 
 
@@ -254,10 +257,13 @@ def twist_md(d: dict) -> list[str]:
              "Static equilibrium of the full model on twisted rails (EN 14363 / AAR M-1001 "
              "form): bogie-centre twist = cross level h under the front bogie, rear bogie "
              "level; wheelbase twist = cross level h under the first wheelset only. Friction "
-             "wedges inactive (elastic response). ΔQ/Q0 of the most unloaded wheel.", "",
-             "| load | base | twist mm | max ΔQ/Q0 | per mm | wheel |", "|---|---|---|---|---|---|"]
+             "wedges free (inactive: elastic response) or locked (a spring of the sticking "
+             "stiffness, no friction limit): a real test's hysteresis lies between. ΔQ/Q0 of "
+             "the most unloaded wheel.", "",
+             "| load | base | wedges | twist mm | max ΔQ/Q0 | per mm | wheel |",
+             "|---|---|---|---|---|---|---|"]
     for r in d["rows"]:
-        lines.append(f"| {r['load']} | {r['base']} | {r['twist_mm']:g} | "
+        lines.append(f"| {r['load']} | {r['base']} | {r['wedges']} | {r['twist_mm']:g} | "
                      f"{100 * r['max_unloading']:.2f} % | {100 * r['unloading_per_mm']:.3f} %/mm "
                      f"| {r['wheel']} |")
     return lines + [""]
