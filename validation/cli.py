@@ -21,7 +21,8 @@ from scenarios.errors import WagonInverseError
 from validation import interrupts
 from validation.outputs import describe_os_error
 
-COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset")
+COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
+            "study")
 
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3
