@@ -5,7 +5,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .atomic import atomic_write_bytes, make_dir_like_mkdir  # noqa: F401  (old import path)
+from .atomic import (atomic_write_bytes, atomic_write_files,  # noqa: F401  (old import path)
+                     make_dir_like_mkdir)
 from .errors import ScenarioError
 
 if sys.version_info >= (3, 11):

@@ -1,4 +1,4 @@
-"""Paper-style figures (matplotlib, PNG).
+"""Paper-style figures (matplotlib; PNG, JPEG, PDF or SVG by suffix).
 
 Figures are built as :class:`matplotlib.figure.Figure` objects, not through pyplot, so importing
 this module or drawing a reproduction's figures leaves the user's backend (a notebook's inline
@@ -20,10 +20,20 @@ def subplots(nrows: int = 1, ncols: int = 1, *, figsize=None, **kwargs):
     return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
+FORMATS = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".pdf": "pdf", ".svg": "svg"}
+"""Figure file types, by suffix (the written bytes follow the suffix)."""
+
+
 def save(fig, path: str | Path, dpi: int = 120) -> Path:
+    fmt = FORMATS.get(Path(path).suffix.lower())
+    if fmt is None:
+        from validation.outputs import OutputError
+
+        raise OutputError(f"{path}: unknown figure type {Path(path).suffix!r}: use "
+                          + ", ".join(FORMATS))
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
     atomic_write_bytes(path, buf.getvalue())
     return Path(path)
 

@@ -41,8 +41,8 @@ def drift_cutoff(inputs: Inputs, wagon: WagonParameters, options: DriftOptions,
             raise ScenarioError(
                 f"option longest_wavelength_m = {options.longest_wavelength_m:g}: the drift "
                 f"high-pass at {cutoff:.3g} Hz cannot act on a {duration:.3g} s record "
-                f"({covered:.0f} m); keep it below {covered / MIN_CUTOFF_CYCLES:.0f} m or use "
-                "drift='none'")
+                f"({covered:.0f} m), outside its useful range; keep it below "
+                f"{covered / MIN_CUTOFF_CYCLES:.0f} m or use drift='none'")
     est.info.update(drift=options.drift, highpass_cutoff_hz=cutoff, scheme=options.scheme)
     return cutoff
 

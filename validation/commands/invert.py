@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from scenarios.errors import SignalError
 from scenarios.signals import Signals
 
 
@@ -16,10 +19,11 @@ def register(sub) -> None:
     on_rails = ", ".join(m for m in inverse.METHODS if ch.TRACK_Z[0] in inverse.get(m).required)
     p = sub.add_parser(
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
-        description="Read a run (Parquet or CSV, channels.md names): time [s, uniform, >= 200 Hz], "
-                    "accelerations [m/s², gravity not included], rail heights track_z_w* [m] "
-                    f"({on_rails}) and speed_kmh [km/h] (metadata or column), 'load' metadata "
-                    "or --load. "
+        description="Read a run (Parquet or CSV; channel names and file format: "
+                    "scenarios/channels.md in the installed package): time [s, uniform, "
+                    ">= 200 Hz], accelerations [m/s², gravity not included], rail heights "
+                    f"track_z_w* [m] ({on_rails}) and speed_kmh [km/h] (metadata or column), "
+                    "'load' metadata or --load. "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
                     "(and lateral ones where the method gives them) on the same time base. "
                     f"Methods: {methods}. The method options below are those of "
@@ -87,9 +91,12 @@ def run(args) -> int:
     from inverse import invert
     from scenarios.errors import ScenarioError
     from scenarios.wagon import WagonParameters
+    from validation import outputs
 
-    Signals.check_path(args.out)
-    options = {}
+    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
+                   outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
+                   if args.info else None], inputs=[args.run])
+    options, given = {}, []
     for name, spec in method_flags().items():
         v = getattr(args, f"opt_{name}")
         if v is None:
@@ -98,10 +105,25 @@ def run(args) -> int:
             raise ScenarioError(f"{spec['flag']}: does not apply to method {args.method!r} "
                                 f"(only {', '.join(spec['methods'])})")
         options[name] = v
+        given.append(f"{spec['flag']} {v}")
     signals = Signals.read(args.run)
     wagon = WagonParameters(load=args.load) if args.load else None
-    result = invert(signals, method=args.method, wagon=wagon,
-                    carbody_sensor_height_m=args.carbody_sensor_height_m, **options)
+    flags = method_flags()
+    try:
+        result = invert(signals, method=args.method, wagon=wagon,
+                        carbody_sensor_height_m=args.carbody_sensor_height_m, **options)
+    except ScenarioError as exc:
+        # the library names options as Python does; here they are flags, and the file is named
+        msg = str(exc)
+        for name, spec in flags.items():
+            msg = msg.replace(f"option {name} =", f"{spec['flag']} =")
+        raise ScenarioError(f"{args.run}: {msg}") from None
+    except (np.linalg.LinAlgError, FloatingPointError) as exc:
+        # numerics that break on an option far outside its useful range: name what was given
+        raise SignalError(f"{args.run}: method {args.method} failed numerically "
+                          f"({type(exc).__name__}: {exc}) with "
+                          f"{', '.join(given) or 'the defaults'}: an option is outside its "
+                          "useful range") from None
     result.forces.write(args.out)
     if args.info:
         from scenarios.atomic import atomic_write_bytes
