@@ -95,7 +95,7 @@ def run_job(job: Job) -> JobResult:
     info: dict[str, Any] = {}
     for method in job.methods:
         t1 = time.perf_counter()
-        with _quiet("inverse"):
+        with quiet("inverse"):
             # a reproduction reports where a method fails (full2d at 10-20 km/h): kept, warned
             res = invert(inputs, method=method, wagon=nominal, diverged="warn")
         wall[method] = time.perf_counter() - t1
@@ -111,7 +111,7 @@ def run_job(job: Job) -> JobResult:
 
 
 @contextlib.contextmanager
-def _quiet(logger: str):
+def quiet(logger: str):
     """Only errors from ``logger`` while the block runs; its level is restored afterwards."""
     lg = logging.getLogger(logger)
     old = lg.level

@@ -34,12 +34,9 @@ def case_job(item: dict) -> dict:
     with ``item["methods"]``; the inverse is told the nominal wagon, with ``item["nominal"]``
     changes (a design value it would know, such as μ_w). Returns peak errors, true peaks,
     wedge stick fractions and wall times."""
-    import logging
-
     import inverse
     from forward.simulation import simulate_model
-
-    logging.getLogger("inverse").setLevel(logging.ERROR)
+    from validation.pipeline import quiet
     run = parse_run(item["run"], where=item.get("label", "study"))
     t0 = time.perf_counter()
     model, truth = simulate_model(run)
@@ -57,7 +54,8 @@ def case_job(item: dict) -> dict:
     for name in item.get("methods", ()):
         base, opts = STUDY_VARIANTS.get(name) or (name, {})   # registry names as they are
         opts = {**opts, **item.get("options", {}).get(name, {})}
-        res = inverse.invert(inputs, method=base, wagon=nominal, **opts)
+        with quiet("inverse"):        # its warnings once per run would flood the console
+            res = inverse.invert(inputs, method=base, wagon=nominal, **opts)
         summary = metrics.summarise(metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0))
         out["methods"][name] = {k: float(summary[k]) for k in PEAK_KEYS}
     return out
@@ -198,11 +196,9 @@ def wedge_sweep_md(d: dict, fig: str) -> list[str]:
 
 
 def wedge_sweep_figure(d: dict, path) -> str:
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from validation.figures import subplots
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig, ax = subplots(figsize=(6.5, 4.2))
     ks = sorted({r["k_stick"] for r in d["rows"] if r["k_stick"] is not None})
     for k, mk in zip(ks, "osd^v"):
         rows = [r for r in d["rows"] if r["k_stick"] == k]
@@ -225,7 +221,6 @@ def wedge_sweep_figure(d: dict, path) -> str:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return str(path)
 
 
@@ -329,13 +324,11 @@ def table1_md(d: dict, fig: str) -> list[str]:
 
 
 def table1_figure(d: dict, path) -> str:
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    from validation.figures import subplots
 
     p = paper.TABLE1
     loads = list(d["wu"])
-    fig, axes = plt.subplots(1, len(loads), figsize=(5.2 * len(loads), 4), squeeze=False)
+    fig, axes = subplots(1, len(loads), figsize=(5.2 * len(loads), 4), squeeze=False)
     for ax, load in zip(axes[0], loads):
         for scale, by_v in d["wu"][load].items():
             sp = d["speeds_kmh"]
@@ -351,7 +344,6 @@ def table1_figure(d: dict, path) -> str:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return str(path)
 
 
