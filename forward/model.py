@@ -68,6 +68,21 @@ class WagonModel:
         """(position name like 'b1l', bogie index 0..1, side sign)."""
         return [(f"b{i + 1}{s}", i, sg) for i in range(2) for s, sg in SIDES]
 
+    def close(self) -> None:
+        """Free the Exudyn system: its items, sensor storage and user functions.
+
+        Python's garbage collector cannot free a model by itself: the symbolic user functions
+        hold the ``MainSystem``, and the ``MainSystem`` (in C++) holds the user functions and
+        the pre-step callback, a reference cycle the collector does not see. Without this a
+        process that simulates run after run keeps every model it built (about 3 MB per
+        8-second run). Idempotent; the model is unusable afterwards."""
+        if self.SC is not None:
+            self.SC.Reset()
+        self._keep.clear()
+        self.rail_height_vars.clear()
+        self.rail_lateral_vars.clear()
+        self.SC = self.mbs = None
+
 
 def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None
                 ) -> WagonModel:
@@ -136,6 +151,8 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
                stiffness, damping, rotJ0, rotJ1, offset):
             r = law(displacement, rotation, velocity, angularVelocity)
+            if isinstance(r, es.Vector):      # a vector expression (laws.MathNamespace.axpy)
+                return r
             return [x if not isinstance(x, (int, float)) else es.Real(float(x)) for x in r]
 
         sf = CreateSymbolicUserFunction(mbs, UF, "springForceTorqueUserFunction", o)

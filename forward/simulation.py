@@ -247,27 +247,42 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     SimulationError  If the static solve or the time integration fails or diverges; the
         message names the simulated time.
     """
-    return simulate_model(run, progress=progress, detail=detail)[1]
+    model, signals = simulate_model(run, progress=progress, detail=detail)
+    model.close()   # a process that simulates run after run must not keep the models
+    return signals
 
 
 def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
                    ) -> tuple[WagonModel, Signals]:
     """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
-    element outputs such as the wedge friction force, for checks of single elements)."""
-    import exudyn as exu
-
+    element outputs such as the wedge friction force, for checks of single elements). The
+    caller owns the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an
+    error it is freed here."""
     detail = detail or ModelDetail()
     wagon = run.build_wagon()
-    track = run.build_track()
+    track = run.build_track()  # heights(s), alignment(s): tables through a C2 spline
     step = float(run.solver.step_s)
     duration = float(run.resolved_duration(wagon, track))
-    rails = track  # heights(s), alignment(s): tables through a C2 spline (scenarios.track)
     period = 1.0 / run.output_rate_hz
     ratio = period / step
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
     model = build_model(wagon, run.speed, detail)
+    try:
+        return model, _solve(model, run, track, step, duration, write_period, exact, t0,
+                             progress)
+    except BaseException:
+        model.close()
+        raise
+
+
+def _solve(model: WagonModel, run, track, step: float, duration: float, write_period: float,
+           exact: bool, t0: float, progress) -> Signals:
+    """Static equilibrium, time integration and output of a built model."""
+    import exudyn as exu
+
+    detail, wagon, rails = model.detail, model.wagon, track
     static_state(model)
     bar, own_bar = None, False
     if hasattr(progress, "update"):
@@ -322,7 +337,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         "exudyn_version": exu.__version__,
     }
     log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
-    return model, Signals(data, meta)
+    return Signals(data, meta)
 
 
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
