@@ -1,92 +1,184 @@
-"""Speed of the forward (truth) model: wall seconds per simulated second for Case 1, loaded,
-60 km/h, default settings, and the wheel-rail force peak error against a run at a quarter of
-the step.
+"""Speed of the forward (truth) model: seconds per simulated second for Case 1 (loaded, 60 km/h,
+default step), for this checkout and for a baseline commit in the same sitting, and the
+wheel-rail force peaks against a run at a quarter of the step.
 
-    python benchmarks/forward_speed.py [--repeat 3] [--fast] [--profile]
+    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
 
-``--fast`` imports Exudyn's fast module (no range checks, needs AVX2); ``--profile`` prints
-Exudyn's CPU-time split of one run. Target (issue 3): <= 0.3 s per simulated second with
-< 1 % peak error.
+Each configuration runs in a fresh process, the configurations taking turns, ``--repeat`` times;
+the best time of each is printed (other processes sharing the cores only ever add time). CPU
+time is this process's own; wall time is what a user waits for. Both cover the whole
+``simulate()``: build, static equilibrium, time integration, output. Configurations:
+
+* ``baseline``: the code of ``--baseline`` (a git commit, default the state before the speed
+  work; exported with ``git archive``, run on the same interpreter and Exudyn);
+* ``regular``: this checkout on Exudyn's regular module (``EXUDYN_MODULE=regular``);
+* ``this``: this checkout as a user gets it (Exudyn's fast module where the CPU has AVX2).
+
+``--profile`` adds, for this checkout, Exudyn's CPU-time split and the share of the Python
+pre-step callback (cProfile). Goal (issue 13): <= 0.1 s per simulated second with the peaks
+within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
 
 import argparse
-import statistics
+import json
+import os
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE = "5d11e80"
+"""main when the speed work started (0.22 s CPU per simulated second on the 2-core machine)."""
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=3, help="timed repeats (best and median)")
-    p.add_argument("--fast", action="store_true", help="use exudyn's fast module")
-    p.add_argument("--profile", action="store_true", help="print Exudyn's CPU-time split")
-    args = p.parse_args(argv)
-    if args.fast:
-        sys.exudynFast = True
+# --- child: one run of one configuration ---------------------------------------------------------
+def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
+    sys.path.insert(0, root)
     import numpy as np
-    import exudyn as exu
 
     from forward.simulation import simulate_model
     from scenarios import channels
     from scenarios.runs import load_run
 
-    run = load_run("case1")
-    duration = run.resolved_duration()
-    walls, cpus = [], []
-    for _ in range(max(1, args.repeat)):
-        t0, c0 = time.perf_counter(), time.process_time()
-        model, sig = simulate_model(run)
-        walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
-        it = model.mbs.sys["dynamicSolver"].it
-    steps, newton = it.currentStepIndex, it.newtonStepsCount
-    print(f"exudyn {exu.__version__}{' (fast module)' if args.fast else ''}; Case 1 loaded "
-          f"{run.speed_kmh:g} km/h, h = {run.solver.step_s:g} s, {duration:.3f} s simulated, "
-          f"{steps} steps, {newton / steps:.2f} Newton iterations per step")
-    per = [w / duration for w in walls]
-    print(f"wall per simulated second: best {min(per):.3f} s/s, median "
-          f"{statistics.median(per):.3f} s/s; CPU time of this process: best "
-          f"{min(cpus) / duration:.3f} s/s (whole simulate(): build, static, run, output; "
-          f"{len(per)} repeats; wall times rise when other processes share the cores)")
-
-    t0 = time.perf_counter()
-    ref = simulate_model(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))[1]
-    t_ref = time.perf_counter() - t0
+    run = load_run(case)
+    if step_factor != 1.0:
+        run = run.with_changes(**{"solver.step_s": run.solver.step_s * step_factor})
+    if profile:
+        return _profile(run, simulate_model)
+    t0, c0 = time.perf_counter(), time.process_time()
+    model, sig = simulate_model(run)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    it = model.mbs.sys["dynamicSolver"].it
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
-    qr = ref.data[list(channels.FORCE_WR_Z)].to_numpy()
-    e_max = np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) / qr.max()
-    e_min = np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) / qr.min()
-    e_rms = np.sqrt(np.mean((q - qr) ** 2)) / np.sqrt(np.mean((qr - qr.mean(axis=0)) ** 2))
-    print(f"WR peak error vs h/4 ({t_ref / duration:.3f} s/s): max {100 * e_max:.3f} %, "
-          f"min {100 * e_min:.3f} %; WR max {q.max() / 1e3:.2f} kN (h/4: {qr.max() / 1e3:.2f}), "
-          f"min {q.min() / 1e3:.2f} kN (h/4: {qr.min() / 1e3:.2f}); dynamic RMS error "
-          f"{100 * e_rms:.2f} %")
+    import exudyn
 
-    if args.profile:
-        from forward.model import build_model
-        from forward.rails import RailInput
-        from forward.simulation import _PreStep, _settings, static_state
+    return dict(wall=wall, cpu=cpu, duration=float(sig.meta["duration_s"]),
+                step=float(run.solver.step_s), steps=int(it.currentStepIndex),
+                newton=int(it.newtonStepsCount), q_max=q.max(axis=0).tolist(),
+                q_min=q.min(axis=0).tolist(),
+                fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
 
-        wagon, track = run.build_wagon(), run.build_track()
-        m = build_model(wagon, run.speed)
-        static_state(m)
-        pre = _PreStep(m, RailInput(track), run.solver.step_s, duration)
-        m.mbs.SetPreStepUserFunction(pre)
-        ss = _settings(m.detail, run.solver.step_s, duration, 1e-3)
+
+def _profile(run, simulate_model) -> dict:
+    """Exudyn's own timers (printed by the solver) and cProfile's view of the Python side."""
+    import cProfile
+    import logging
+    import pstats
+
+    import forward.simulation as fs
+
+    settings = fs._settings
+
+    def timed(*a, **k):
+        ss = settings(*a, **k)
         ss.show.computationTime = True
-        ss.show.statistics = True
-        ss.timeIntegration.verboseMode = 1
-        m.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
-        t0 = time.perf_counter()
-        n = 2000
-        for k in range(n):
-            pre(m.mbs, k * run.solver.step_s)
-        print(f"pre-step callback (rail heights, wedge friction): "
-              f"{(time.perf_counter() - t0) / n * 1e6:.1f} µs per step")
+        return ss
+
+    fs._settings = timed
+    logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
+    pr = cProfile.Profile()
+    pr.enable()
+    simulate_model(run)
+    pr.disable()
+    st = pstats.Stats(pr)
+    total = st.total_tt
+    pre = sum(v[3] for k, v in st.stats.items() if k[2] == "__call__" and "simulation" in k[0])
+    solve = sum(v[3] for k, v in st.stats.items() if k[2] == "SolveSystem")
+    return dict(total=total, pre=pre, solve=solve)
+
+
+def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
+               profile: bool = False) -> dict:
+    cmd = [sys.executable, __file__, "--child", root, "--case", case,
+           "--step-factor", repr(step_factor)] + (["--profile"] if profile else [])
+    out = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
+    if profile:
+        sys.stdout.write("".join(line + "\n" for line in out.stdout.splitlines()
+                                 if not line.startswith("{")))
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def export(ref: str, into: str) -> str:
+    """The tree of commit ``ref`` of this repository, exported into a folder."""
+    tar = Path(into) / "tree.tar"
+    subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o", str(tar), ref],
+                   check=True)
+    dest = Path(into) / "tree"
+    with tarfile.open(tar) as t:
+        t.extractall(dest)
+    return str(dest)
+
+
+def _peak_error(a: dict, ref: dict) -> tuple[float, float]:
+    import numpy as np
+
+    hi, lo = np.array(a["q_max"]), np.array(a["q_min"])
+    rhi, rlo = np.array(ref["q_max"]), np.array(ref["q_min"])
+    return (float(np.max(np.abs(hi - rhi)) / rhi.max()),
+            float(np.max(np.abs(lo - rlo)) / rlo.min()))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=3, help="runs per configuration (best kept)")
+    p.add_argument("--baseline", default=BASELINE, help="git commit to compare with ('' = none)")
+    p.add_argument("--case", default="case1", help="run file (default case1)")
+    p.add_argument("--profile", action="store_true", help="print where the time goes")
+    p.add_argument("--child", help=argparse.SUPPRESS)
+    p.add_argument("--step-factor", type=float, default=1.0, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(args.child, args.case, args.step_factor, args.profile)))
+        return 0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        configs = {}
+        if args.baseline:
+            configs["baseline"] = (export(args.baseline, tmp), {"EXUDYN_MODULE": "regular"})
+        configs["regular"] = (str(ROOT), {"EXUDYN_MODULE": "regular"})
+        configs["this"] = (str(ROOT), {})
+        runs: dict[str, list[dict]] = {k: [] for k in configs}
+        for _ in range(max(1, args.repeat)):
+            for name, (root, env) in configs.items():
+                runs[name].append(_run_child(root, args.case, env))
+        ref = _run_child(str(ROOT), args.case, {}, step_factor=0.25)
+
+        r0 = runs["this"][0]
+        print(f"exudyn {r0['exudyn']}; {args.case}, h = {r0['step']:g} s, {r0['duration']:.3f} s "
+              f"simulated, {r0['steps']} steps, {r0['newton'] / r0['steps']:.2f} Newton "
+              f"iterations per step; best of {args.repeat} runs per configuration")
+        best = {}
+        for name, rs in runs.items():
+            cpu = min(r["cpu"] for r in rs) / rs[0]["duration"]
+            wall = min(r["wall"] for r in rs) / rs[0]["duration"]
+            best[name] = cpu
+            e_hi, e_lo = _peak_error(rs[0], ref)
+            label = {"baseline": f"baseline {args.baseline}", "regular": "this, regular module",
+                     "this": "this" + (" (fast module)" if rs[0]["fast"] else "")}[name]
+            print(f"  {label:28s} CPU {cpu:.3f} s/s, wall {wall:.3f} s/s; WR peaks vs h/4: max "
+                  f"{100 * e_hi:.3f} %, min {100 * e_lo:.3f} %; WR {max(rs[0]['q_max']) / 1e3:.2f}"
+                  f" / {min(rs[0]['q_min']) / 1e3:.2f} kN")
+        print(f"  h/4 reference: WR {max(ref['q_max']) / 1e3:.2f} / {min(ref['q_min']) / 1e3:.2f}"
+              f" kN")
+        if "baseline" in runs:
+            e_hi, e_lo = _peak_error(runs["this"][0], runs["baseline"][0])
+            print(f"speed-up against the baseline (CPU): {best['baseline'] / best['this']:.2f}x "
+                  f"({best['baseline'] / best['regular']:.2f}x on the regular module); WR peaks "
+                  f"moved by max {100 * e_hi:.4f} %, min {100 * e_lo:.4f} % against it")
+        print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: "
+              f"{'met' if best['this'] <= 0.1 else 'NOT met'} (CPU {best['this']:.3f} s/s)")
+        if args.profile:
+            print("profile of this checkout (Exudyn's timers, then the Python side):")
+            prof = _run_child(str(ROOT), args.case, {}, profile=True)
+            print(f"  cProfile: SolveSystem {prof['solve']:.2f} s of {prof['total']:.2f} s, "
+                  f"inside it the Python pre-step callback {prof['pre']:.2f} s "
+                  f"({100 * prof['pre'] / prof['total']:.0f} %)")
     return 0
 
 

@@ -12,7 +12,9 @@ relative to marker 0, in marker 0's frame; a law returns the 6 generalised sprin
 
 Exudyn evaluates a symbolic expression as a tree: a sub-expression used twice is evaluated
 twice. The laws are therefore written so that expensive pieces (Hertz penetration, creep ratio)
-appear as few times as possible.
+appear as few times as possible; a scalar that several of the 6 forces share (the creep
+saturation factor, the force of one centre-bowl contact point) multiplies a whole vector once
+through :attr:`MathNamespace.axpy` instead of appearing in each component.
 """
 from __future__ import annotations
 
@@ -28,10 +30,17 @@ class MathNamespace:
     pos: Callable[[Any], Any]          # max(x, 0)
     sqrt: Callable[[Any], Any]
     min: Callable[[Any, Any], Any]
+    axpy: Callable[[Any, list, Any], Any]
+    """``axpy(s, a, b)``: the vector s·a + b of a scalar s and vectors a, b (lists or the result
+    of another ``axpy``), with s evaluated once."""
+
+
+def _axpy_numpy(s, a, b):
+    return [s * x + y for x, y in zip(a, b)]
 
 
 NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt,
-                      min=np.minimum)
+                      min=np.minimum, axpy=_axpy_numpy)
 
 
 def symbolic() -> MathNamespace:
@@ -42,8 +51,12 @@ def symbolic() -> MathNamespace:
     def _r(x):
         return x if not isinstance(x, (int, float)) else es.Real(float(x))
 
+    def _v(x):
+        return x if isinstance(x, es.Vector) else es.Vector([_r(y) for y in x])
+
     return MathNamespace(where=lambda c, a, b: es.IfThenElse(c, _r(a), _r(b)),
-                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt, min=es.min)
+                         pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt, min=es.min,
+                         axpy=lambda s, a, b: _v(a) * _r(s) + _v(b))
 
 
 # --- elementary characteristics ---------------------------------------------------------------
@@ -78,21 +91,29 @@ def johnson_vermeulen_factor(beta, M: MathNamespace = NUMPY):
 def creep_forces(ex, ey, penetration, wagon, q_ref: float, floor: float,
                  M: MathNamespace = NUMPY):
     """Kalker linear creep (eq. (6)), coefficients scaled by (N/Q0)^(2/3), saturated by
-    Johnson-Vermeulen (eqs. (7)-(9)). Returns the forces on the wheel (Fx, Fy) [N].
+    Johnson-Vermeulen (eqs. (7)-(9)). Returns the forces on the wheel (Fx, Fy) [N]
+    = −(f11 ex, f22 ey) × :func:`creep_factor`.
 
     With Hertz, (N/Q0)^(2/3) = δ (C_H/Q0)^(2/3), so the scale is linear in the penetration δ.
     In full slip the force is μ N along the Kalker force (f_x, f_y): continuous at β = 3; eq.
     (10) of the paper takes the creepage direction instead, which differs by a few degrees
     because f11 ≠ f22.
     """
+    factor = creep_factor(ex, ey, penetration, wagon, q_ref, floor, M)
+    return -wagon.creep_longitudinal * ex * factor, -wagon.creep_lateral * ey * factor
+
+
+def creep_factor(ex, ey, penetration, wagon, q_ref: float, floor: float,
+                 M: MathNamespace = NUMPY):
+    """The scale s of :func:`creep_forces`: (Fx, Fy) = −(f11 ex, f22 ey) s, with s = k(δ) times
+    the Johnson-Vermeulen factor [1/1]."""
     p = M.pos(penetration)
     ch, mu = wagon.hertz_coefficient, wagon.friction_coefficient
     k = (ch / q_ref) ** (2.0 / 3.0) * p
     f11, f22 = wagon.creep_longitudinal, wagon.creep_lateral
     g = M.sqrt((f11 * ex) ** 2 + (f22 * ey) ** 2)
     beta = k * g / (mu * ch * p ** 1.5 + floor)
-    factor = k * johnson_vermeulen_factor(beta, M)
-    return -f11 * ex * factor, -f22 * ey * factor
+    return k * johnson_vermeulen_factor(beta, M)
 
 
 def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail,
@@ -115,12 +136,14 @@ def wheel_rail(u, rot, v, rail_height, side: int, *, speed: float, wagon, detail
     # the rolling-radius difference lambda*y/r0 and the yaw angle enter as in eq. (6)
     ex = v[0] / speed - side * (lam / r0) * y_wheelset
     ey = (v[1] - rail_lateral_velocity) / speed - rot[2]
-    fx, fy = creep_forces(ex, ey, pen, wagon, q_ref, detail.creep_force_floor, M)
+    factor = creep_factor(ex, ey, pen, wagon, q_ref, detail.creep_force_floor, M)
     flange = -side * wagon.flange_stiffness * M.pos(side * y_wheelset - wagon.flange_clearance)
-    lateral = fy + flange
-    if detail.include_normal_force_tilt:
-        lateral = lateral - side * lam * normal
-    return [-fx, -lateral, -normal, 0.0, 0.0, 0.0]
+    # r = -(fx, fy + flange + tilt, N) with (fx, fy) = -(f11 ex, f22 ey) factor and the tilt
+    # -side lam N: the factor and N each scale one vector, so each is evaluated once
+    tilt = side * lam if detail.include_normal_force_tilt else 0.0
+    creep = [wagon.creep_longitudinal * ex, wagon.creep_lateral * ey, 0.0, 0.0, 0.0, 0.0]
+    r = M.axpy(normal, [0.0, tilt, -1.0, 0.0, 0.0, 0.0], [0.0, -flange, 0.0, 0.0, 0.0, 0.0])
+    return M.axpy(factor, creep, r)
 
 
 # --- secondary suspension ------------------------------------------------------------------------
@@ -157,35 +180,30 @@ def centre_bowl(u, rot, v, w, *, static_compression: float, wagon, detail,
     k = wagon.centre_bowl_stiffness / 4.0
     d = detail.centre_bowl_damping / 4.0
     rb = detail.centre_bowl_radius
-    fz = 0.0
-    mx = 0.0
-    my = 0.0
+    kh = detail.centre_bowl_horizontal_stiffness
+    dh = detail.centre_bowl_damping
+    r = [kh * u[0] + dh * v[0], kh * u[1] + dh * v[1], 0.0, 0.0, 0.0,
+         detail.centre_bowl_yaw_stiffness * rot[2] + detail.centre_bowl_yaw_damping * w[2]]
     for x, y in ((rb, 0.0), (-rb, 0.0), (0.0, rb), (0.0, -rb)):
         dz = u[2] + y * rot[0] - x * rot[1]
         dvz = v[2] + y * w[0] - x * w[1]
         f = one_sided_contact(static_compression - dz, dvz, k, d, M)
-        fz = fz + f
-        mx = mx + y * f
-        my = my - x * f
-    kh = detail.centre_bowl_horizontal_stiffness
-    dh = detail.centre_bowl_damping
-    return [kh * u[0] + dh * v[0], kh * u[1] + dh * v[1], -fz, -mx, -my,
-            detail.centre_bowl_yaw_stiffness * rot[2] + detail.centre_bowl_yaw_damping * w[2]]
+        # the point's force f up on the car body: r_z -= f, r_roll -= y f, r_pitch += x f
+        r = M.axpy(f, [0.0, 0.0, -1.0, -y, x, 0.0], r)
+    return r
 
 
 def side_bearers(u, rot, v, w, *, wagon, detail, M: MathNamespace = NUMPY):
     """The two side bearers of one bolster (at ±side_bearer_y), gap ``side_bearer_clearance``
     at the static position; markers as for :func:`centre_bowl`. Returns r."""
-    fz = 0.0
-    mx = 0.0
+    r = [0.0] * 6
     for y in (wagon.side_bearer_y, -wagon.side_bearer_y):
         dz = u[2] + y * rot[0]
         dvz = v[2] + y * w[0]
         f = one_sided_contact(-dz - wagon.side_bearer_clearance, dvz,
                               wagon.side_bearer_stiffness, detail.side_bearer_damping, M)
-        fz = fz + f
-        mx = mx + y * f
-    return [0.0, 0.0, -fz, -mx, 0.0, 0.0]
+        r = M.axpy(f, [0.0, 0.0, -1.0, -y, 0.0, 0.0], r)
+    return r
 
 
 # --- primary suspension ------------------------------------------------------------------------

@@ -30,7 +30,9 @@ SIDES = (("l", +1), ("r", -1))          # channel suffix, sign of y
 
 
 def _exudyn():
-    import exudyn as exu
+    from .exudyn_module import load
+
+    exu = load()
     from exudyn.advancedUtilities import CreateSymbolicUserFunction
     from exudyn import itemInterface as ii
     from exudyn.rigidBodyUtilities import RigidBodyInertia

@@ -128,8 +128,13 @@ class _PreStep:
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
-        self.last_level = np.full(len(self.wedge_elements), np.nan)
+        self.last_level = [math.nan] * len(self.wedge_elements)
         self.nest_map = _nest_displacement_map(model)
+        # the map's few non-zeros per nest as (coordinate, factor) pairs: plain Python floats
+        # over them cost less per step than numpy on 4-element arrays
+        self.nest_terms = [[(int(j), float(row[j])) for j in np.flatnonzero(row)]
+                           for row in self.nest_map]
+        self.k_rails = -1
         self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
         self.failed: str | None = None
@@ -151,6 +156,11 @@ class _PreStep:
                 mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
                 last[i] = f
 
+    def _nest_values(self, x) -> list[float]:
+        """nest_map @ x for a coordinate vector x (positions or velocities), in floats."""
+        x = x.tolist()
+        return [sum(a * x[j] for j, a in terms) for terms in self.nest_terms]
+
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
@@ -160,22 +170,23 @@ class _PreStep:
             for var, z in zip(self.vars, self._heights_at(t)):
                 var.SetValue(float(z))
             self.k_rails = -1
-        elif self.changes[k] or getattr(self, "k_rails", -1) != k - 1:
-            for var, z in zip(self.vars, self.heights[:, k]):
-                var.SetValue(float(z))
+        elif self.changes[k] or self.k_rails != k - 1:
+            for var, z in zip(self.vars, self.heights[:, k].tolist()):
+                var.SetValue(z)
             self.k_rails = k
         else:
             self.k_rails = k
         sd = mbs.systemData
         q = sd.GetODE2Coordinates()
         if self.variable:
-            c = self.c0 - self.nest_map @ q
-            self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
+            c0, mu_k = self.c0, self.mu_k
+            self._set_wedges(mbs, [mu_k * (c0 - d) if d < c0 else 0.0
+                                   for d in self._nest_values(q)])
         else:
-            vz = self.nest_map @ sd.GetODE2Coordinates_t()
             lv = [self.levels[0] if v < -1e-4 else self.levels[1] if v > 1e-4 else last
-                  for v, last in zip(vz, self.last_level)]
-            self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
+                  for v, last in zip(self._nest_values(sd.GetODE2Coordinates_t()),
+                                     self.last_level)]
+            self._set_wedges(mbs, [self.levels[0] if math.isnan(x) else x for x in lv])
         if k % 20 == 0 and k != self.k_checked:
             self.k_checked = k
             big = np.max(np.abs(q)) if len(q) else 0.0
