@@ -11,8 +11,11 @@ time is this process's own; wall time is what a user waits for. Both cover the w
 
 * ``baseline``: the code of ``--baseline`` (a git commit, default the state before the speed
   work; exported with ``git archive``, run on the same interpreter and Exudyn);
-* ``regular``: this checkout on Exudyn's regular module (``EXUDYN_MODULE=regular``);
-* ``this``: this checkout as a user gets it (Exudyn's fast module where the CPU has AVX2).
+* ``this``: this checkout as a user gets it;
+* ``fast``: this checkout on Exudyn's fast module (``EXUDYN_MODULE=fast``: no range checks,
+  AVX2). Not the default: the module is chosen once per process at the first ``import
+  exudyn``, and its results differ from the regular module's in the last bits, so a dataset
+  would depend on which module a worker happened to load.
 
 ``--profile`` adds, for this checkout, Exudyn's CPU-time split and the share of the Python
 pre-step callback (cProfile). Goal (issue 13): <= 0.1 s per simulated second with the peaks
@@ -21,6 +24,7 @@ within 0.1 % of the h/4 run.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import subprocess
@@ -38,8 +42,6 @@ BASELINE = "5d11e80"
 # --- child: one run of one configuration ---------------------------------------------------------
 def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
     sys.path.insert(0, root)
-    import numpy as np
-
     from forward.simulation import simulate_model
     from scenarios import channels
     from scenarios.runs import load_run
@@ -49,8 +51,12 @@ def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
         run = run.with_changes(**{"solver.step_s": run.solver.step_s * step_factor})
     if profile:
         return _profile(run, simulate_model)
+    # what simulate() records (this checkout: no single-element sensors); the model is kept
+    # for the solver's statistics
+    kw = {"element_sensors": False} if "element_sensors" in inspect.signature(
+        simulate_model).parameters else {}
     t0, c0 = time.perf_counter(), time.process_time()
-    model, sig = simulate_model(run)
+    model, sig = simulate_model(run, **kw)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     it = model.mbs.sys["dynamicSolver"].it
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
@@ -82,7 +88,7 @@ def _profile(run, simulate_model) -> dict:
     logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
     pr = cProfile.Profile()
     pr.enable()
-    simulate_model(run)
+    simulate_model(run, element_sensors=False)
     pr.disable()
     st = pstats.Stats(pr)
     total = st.total_tt
@@ -141,13 +147,13 @@ def main(argv=None) -> int:
         configs = {}
         if args.baseline:
             configs["baseline"] = (export(args.baseline, tmp), {"EXUDYN_MODULE": "regular"})
-        configs["regular"] = (str(ROOT), {"EXUDYN_MODULE": "regular"})
-        configs["this"] = (str(ROOT), {})
+        configs["this"] = (str(ROOT), {"EXUDYN_MODULE": "regular"})
+        configs["fast"] = (str(ROOT), {"EXUDYN_MODULE": "fast"})
         runs: dict[str, list[dict]] = {k: [] for k in configs}
         for _ in range(max(1, args.repeat)):
             for name, (root, env) in configs.items():
                 runs[name].append(_run_child(root, args.case, env))
-        ref = _run_child(str(ROOT), args.case, {}, step_factor=0.25)
+        ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, step_factor=0.25)
 
         r0 = runs["this"][0]
         print(f"exudyn {r0['exudyn']}; {args.case}, h = {r0['step']:g} s, {r0['duration']:.3f} s "
@@ -159,8 +165,9 @@ def main(argv=None) -> int:
             wall = min(r["wall"] for r in rs) / rs[0]["duration"]
             best[name] = cpu
             e_hi, e_lo = _peak_error(rs[0], ref)
-            label = {"baseline": f"baseline {args.baseline}", "regular": "this, regular module",
-                     "this": "this" + (" (fast module)" if rs[0]["fast"] else "")}[name]
+            label = {"baseline": f"baseline {args.baseline}", "this": "this checkout",
+                     "fast": "this, fast module" + ("" if rs[0]["fast"] else " (NOT loaded)")
+                     }[name]
             print(f"  {label:28s} CPU {cpu:.3f} s/s, wall {wall:.3f} s/s; WR peaks vs h/4: max "
                   f"{100 * e_hi:.3f} %, min {100 * e_lo:.3f} %; WR {max(rs[0]['q_max']) / 1e3:.2f}"
                   f" / {min(rs[0]['q_min']) / 1e3:.2f} kN")
@@ -169,13 +176,13 @@ def main(argv=None) -> int:
         if "baseline" in runs:
             e_hi, e_lo = _peak_error(runs["this"][0], runs["baseline"][0])
             print(f"speed-up against the baseline (CPU): {best['baseline'] / best['this']:.2f}x "
-                  f"({best['baseline'] / best['regular']:.2f}x on the regular module); WR peaks "
+                  f"({best['baseline'] / best['fast']:.2f}x with the fast module); WR peaks "
                   f"moved by max {100 * e_hi:.4f} %, min {100 * e_lo:.4f} % against it")
         print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: "
               f"{'met' if best['this'] <= 0.1 else 'NOT met'} (CPU {best['this']:.3f} s/s)")
         if args.profile:
             print("profile of this checkout (Exudyn's timers, then the Python side):")
-            prof = _run_child(str(ROOT), args.case, {}, profile=True)
+            prof = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, profile=True)
             print(f"  cProfile: SolveSystem {prof['solve']:.2f} s of {prof['total']:.2f} s, "
                   f"inside it the Python pre-step callback {prof['pre']:.2f} s "
                   f"({100 * prof['pre'] / prof['total']:.0f} %)")

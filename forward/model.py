@@ -30,9 +30,7 @@ SIDES = (("l", +1), ("r", -1))          # channel suffix, sign of y
 
 
 def _exudyn():
-    from .exudyn_module import load
-
-    exu = load()
+    import exudyn as exu
     from exudyn.advancedUtilities import CreateSymbolicUserFunction
     from exudyn import itemInterface as ii
     from exudyn.rigidBodyUtilities import RigidBodyInertia

@@ -258,17 +258,25 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     SimulationError  If the static solve or the time integration fails or diverges; the
         message names the simulated time.
     """
-    model, signals = simulate_model(run, progress=progress, detail=detail)
+    model, signals = simulate_model(run, progress=progress, detail=detail,
+                                    element_sensors=False)
     model.close()   # a process that simulates run after run must not keep the models
     return signals
 
 
-def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
-                   ) -> tuple[WagonModel, Signals]:
+ELEMENT_SENSORS = ("wedge_",)
+"""Name prefixes of the model's sensors that no output channel needs (the wedges' force and
+velocity, for checks of single elements). :func:`simulate` does not record them: storing the
+wedge outputs cost 7 % of a Case 1 run."""
+
+
+def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None,
+                   element_sensors: bool = True) -> tuple[WagonModel, Signals]:
     """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
-    element outputs such as the wedge friction force, for checks of single elements). The
-    caller owns the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an
-    error it is freed here."""
+    element outputs such as the wedge friction force, for checks of single elements;
+    ``element_sensors=False`` leaves those of :data:`ELEMENT_SENSORS` empty). The caller owns
+    the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an error it is
+    freed here."""
     detail = detail or ModelDetail()
     wagon = run.build_wagon()
     track = run.build_track()  # heights(s), alignment(s): tables through a C2 spline
@@ -280,6 +288,10 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
     model = build_model(wagon, run.speed, detail)
+    if not element_sensors:
+        for name, sensor in model.sensors.items():
+            if name.startswith(ELEMENT_SENSORS):
+                model.mbs.SetSensorParameter(sensor, "storeInternal", False)
     try:
         return model, _solve(model, run, track, step, duration, write_period, exact, t0,
                              progress)
@@ -354,7 +366,8 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
              ) -> pd.DataFrame:
     mbs, wagon = model.mbs, model.wagon
-    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
+    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()
+         if mbs.GetSensorParameter(v, "storeInternal")}
     t = S["acc_carbody_b1"][:, 0]
     cols: dict[str, np.ndarray] = {}
     for pos, i, sg in model.nests:
