@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib.metadata
 import logging
 import math
+import operator
 import sys
 import time as _time
 
@@ -120,9 +121,11 @@ class _PreStep:
             rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
             self.vars += list(model.rail_lateral_vars[j])
         self.heights = np.asarray(rows, float)
-        # steps at which some rail input differs from the step before (level track: none)
-        self.changes = np.ones(n, bool)
-        self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
+        # the rail inputs that differ from the step before (an isolated dip: a few wheels for
+        # a few hundred steps; level track: none), and the steps with any such input
+        self.row_changes = np.ones(self.heights.shape, bool)
+        self.row_changes[:, 1:] = self.heights[:, 1:] != self.heights[:, :-1]
+        self.changes = np.any(self.row_changes, axis=0)
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
@@ -132,8 +135,9 @@ class _PreStep:
         self.nest_map = _nest_displacement_map(model)
         # the map's few non-zeros per nest as (coordinate, factor) pairs: plain Python floats
         # over them cost less per step than numpy on 4-element arrays
-        self.nest_terms = [[(int(j), float(row[j])) for j in np.flatnonzero(row)]
-                           for row in self.nest_map]
+        self.nest_terms = [(operator.itemgetter(*np.flatnonzero(row).tolist(), 0),
+                            [float(row[j]) for j in np.flatnonzero(row)] + [0.0])
+                           for row in self.nest_map]   # (+ a zero term: always a tuple)
         self.k_rails = -1
         self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
@@ -159,7 +163,7 @@ class _PreStep:
     def _nest_values(self, x) -> list[float]:
         """nest_map @ x for a coordinate vector x (positions or velocities), in floats."""
         x = x.tolist()
-        return [sum(a * x[j] for j, a in terms) for terms in self.nest_terms]
+        return [sum(map(operator.mul, pick(x), a)) for pick, a in self.nest_terms]
 
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
@@ -170,9 +174,15 @@ class _PreStep:
             for var, z in zip(self.vars, self._heights_at(t)):
                 var.SetValue(float(z))
             self.k_rails = -1
-        elif self.changes[k] or self.k_rails != k - 1:
+        elif self.k_rails != k - 1:     # after a cut step or a jump: set them all
             for var, z in zip(self.vars, self.heights[:, k].tolist()):
                 var.SetValue(z)
+            self.k_rails = k
+        elif self.changes[k]:           # the next step: set those that change
+            for var, z, new in zip(self.vars, self.heights[:, k].tolist(),
+                                   self.row_changes[:, k].tolist()):
+                if new:
+                    var.SetValue(z)
             self.k_rails = k
         else:
             self.k_rails = k
