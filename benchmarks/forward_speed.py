@@ -17,8 +17,8 @@ time is this process's own; wall time is what a user waits for. Both cover the w
   exudyn``, and its results differ from the regular module's in the last bits, so a dataset
   would depend on which module a worker happened to load.
 
-``--profile`` adds, for this checkout, Exudyn's CPU-time split and the share of the Python
-pre-step callback (cProfile). Goal (issue 13): <= 0.1 s per simulated second with the peaks
+``--profile`` adds Exudyn's CPU-time split of one run of this checkout ("ODE2RHS": force
+evaluation, "Python": the pre-step callback, "writeSolution": the sensors). Goal (issue 13): <= 0.1 s per simulated second with the peaks
 within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
@@ -70,10 +70,9 @@ def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
 
 
 def _profile(run, simulate_model) -> dict:
-    """Exudyn's own timers (printed by the solver) and cProfile's view of the Python side."""
-    import cProfile
+    """One run with Exudyn's own CPU-time split printed by the solver ("Python" is the pre-step
+    callback, "writeSolution" the sensors, "ODE2RHS" the force evaluation)."""
     import logging
-    import pstats
 
     import forward.simulation as fs
 
@@ -82,19 +81,13 @@ def _profile(run, simulate_model) -> dict:
     def timed(*a, **k):
         ss = settings(*a, **k)
         ss.show.computationTime = True
+        ss.timeIntegration.verboseMode = 1
         return ss
 
     fs._settings = timed
     logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
-    pr = cProfile.Profile()
-    pr.enable()
     simulate_model(run, element_sensors=False)
-    pr.disable()
-    st = pstats.Stats(pr)
-    total = st.total_tt
-    pre = sum(v[3] for k, v in st.stats.items() if k[2] == "__call__" and "simulation" in k[0])
-    solve = sum(v[3] for k, v in st.stats.items() if k[2] == "SolveSystem")
-    return dict(total=total, pre=pre, solve=solve)
+    return {}
 
 
 def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
@@ -105,8 +98,8 @@ def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
     if out.returncode != 0:
         raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
     if profile:
-        sys.stdout.write("".join(line + "\n" for line in out.stdout.splitlines()
-                                 if not line.startswith("{")))
+        sys.stdout.write("".join(f"  {line}\n" for line in out.stdout.splitlines()
+                                 if "%" in line or line.startswith("  total time")))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -181,11 +174,8 @@ def main(argv=None) -> int:
         print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: "
               f"{'met' if best['this'] <= 0.1 else 'NOT met'} (CPU {best['this']:.3f} s/s)")
         if args.profile:
-            print("profile of this checkout (Exudyn's timers, then the Python side):")
-            prof = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, profile=True)
-            print(f"  cProfile: SolveSystem {prof['solve']:.2f} s of {prof['total']:.2f} s, "
-                  f"inside it the Python pre-step callback {prof['pre']:.2f} s "
-                  f"({100 * prof['pre'] / prof['total']:.0f} %)")
+            print("where the time goes in this checkout (Exudyn's CPU-time split of one run):")
+            _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, profile=True)
     return 0
 
 

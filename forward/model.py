@@ -74,8 +74,9 @@ class WagonModel:
         Python's garbage collector cannot free a model by itself: the symbolic user functions
         hold the ``MainSystem``, and the ``MainSystem`` (in C++) holds the user functions and
         the pre-step callback, a reference cycle the collector does not see. Without this a
-        process that simulates run after run keeps every model it built (about 3 MB per
-        8-second run). Idempotent; the model is unusable afterwards."""
+        process that simulates run after run keeps every model it built, sensor data included
+        (``benchmarks/worker_memory.py --keep-models`` shows the growth). Idempotent; the model
+        is unusable afterwards."""
         if self.SC is not None:
             self.SC.Reset()
         self._keep.clear()

@@ -276,8 +276,8 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
 
 ELEMENT_SENSORS = ("wedge_",)
 """Name prefixes of the model's sensors that no output channel needs (the wedges' force and
-velocity, for checks of single elements). :func:`simulate` does not record them: storing the
-wedge outputs cost 7 % of a Case 1 run."""
+velocity, for checks of single elements). :func:`simulate` does not record them: every
+recorded sensor is evaluated at each output sample."""
 
 
 def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None,

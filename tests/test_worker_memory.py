@@ -26,7 +26,8 @@ def _rss_mb() -> float:
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_simulate_frees_its_model():
     """20 short runs in this process: RSS grows by less than 0.2 MB per run. The old path
-    (models never freed) grew by about 1.1 MB per 0.2 s run, so the bound can fail."""
+    (models never freed) grows by about 1 MB per short run (``benchmarks/worker_memory.py
+    --keep-models``), so the bound can fail."""
     from forward import simulate
 
     run = parse_run(SHORT)
