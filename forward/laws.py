@@ -30,6 +30,7 @@ class MathNamespace:
     pos: Callable[[Any], Any]          # max(x, 0)
     sqrt: Callable[[Any], Any]
     min: Callable[[Any, Any], Any]
+    hypot: Callable[[Any, Any], Any]   # sqrt(a² + b²)
     axpy: Callable[[Any, list, Any], Any]
     """``axpy(s, a, b)``: the vector s·a + b of a scalar s and vectors a, b (lists or the result
     of another ``axpy``), with s evaluated once."""
@@ -40,7 +41,7 @@ def _axpy_numpy(s, a, b):
 
 
 NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt,
-                      min=np.minimum, axpy=_axpy_numpy)
+                      min=np.minimum, hypot=np.hypot, axpy=_axpy_numpy)
 
 
 def symbolic() -> MathNamespace:
@@ -56,6 +57,7 @@ def symbolic() -> MathNamespace:
 
     return MathNamespace(where=lambda c, a, b: es.IfThenElse(c, _r(a), _r(b)),
                          pos=lambda x: es.max(x, 0.0), sqrt=es.sqrt, min=es.min,
+                         hypot=lambda a, b: es.Vector([_r(a), _r(b)]).NormL2(),
                          axpy=lambda s, a, b: _v(a) * _r(s) + _v(b))
 
 
@@ -111,7 +113,7 @@ def creep_factor(ex, ey, penetration, wagon, q_ref: float, floor: float,
     ch, mu = wagon.hertz_coefficient, wagon.friction_coefficient
     k = (ch / q_ref) ** (2.0 / 3.0) * p
     f11, f22 = wagon.creep_longitudinal, wagon.creep_lateral
-    g = M.sqrt((f11 * ex) ** 2 + (f22 * ey) ** 2)
+    g = M.hypot(f11 * ex, f22 * ey)
     beta = k * g / (mu * ch * p ** 1.5 + floor)
     return k * johnson_vermeulen_factor(beta, M)
 
