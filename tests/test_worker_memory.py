@@ -53,7 +53,8 @@ def test_close_is_idempotent_and_frees_the_system():
 @pytest.mark.slow
 def test_worker_memory_flat_over_300_runs():
     """The benchmark's figure: 300 short runs through the dataset worker in ONE worker process,
-    RSS from the end of the first run to the end within 50 MB (the old path: +317 MB)."""
+    RSS from the end of the first run to the end within 50 MB (the old path, ``--keep-models``:
+    about +310 MB)."""
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "worker_memory.py"),
                           "--runs", "300", "--json"], capture_output=True, text=True,
                          check=True, timeout=1800)
