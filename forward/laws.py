@@ -182,10 +182,7 @@ def centre_bowl(u, rot, v, w, *, static_compression: float, wagon, detail,
     k = wagon.centre_bowl_stiffness / 4.0
     d = detail.centre_bowl_damping / 4.0
     rb = detail.centre_bowl_radius
-    kh = detail.centre_bowl_horizontal_stiffness
-    dh = detail.centre_bowl_damping
-    r = [kh * u[0] + dh * v[0], kh * u[1] + dh * v[1], 0.0, 0.0, 0.0,
-         detail.centre_bowl_yaw_stiffness * rot[2] + detail.centre_bowl_yaw_damping * w[2]]
+    r = _centre_pin(u, rot, v, w, detail)
     for x, y in ((rb, 0.0), (-rb, 0.0), (0.0, rb), (0.0, -rb)):
         dz = u[2] + y * rot[0] - x * rot[1]
         dvz = v[2] + y * w[0] - x * w[1]
@@ -193,6 +190,14 @@ def centre_bowl(u, rot, v, w, *, static_compression: float, wagon, detail,
         # the point's force f up on the car body: r_z -= f, r_roll -= y f, r_pitch += x f
         r = M.axpy(f, [0.0, 0.0, -1.0, -y, x, 0.0], r)
     return r
+
+
+def _centre_pin(u, rot, v, w, detail) -> list:
+    """The centre pin's horizontal and yaw forces of the centre bowl (the other three zero)."""
+    kh = detail.centre_bowl_horizontal_stiffness
+    dh = detail.centre_bowl_damping
+    return [kh * u[0] + dh * v[0], kh * u[1] + dh * v[1], 0.0, 0.0, 0.0,
+            detail.centre_bowl_yaw_stiffness * rot[2] + detail.centre_bowl_yaw_damping * w[2]]
 
 
 def side_bearers(u, rot, v, w, *, wagon, detail, M: MathNamespace = NUMPY):
@@ -223,3 +228,33 @@ def primary(u, rot, v, w, *, static_load: float, wagon, detail, M: MathNamespace
     return [fx, fy, fz, wagon.primary_roll_stiffness * rot[0] + dr * w[0],
             detail.primary_spin_stiffness * rot[1] + dr * w[1],
             detail.primary_yaw_stiffness * rot[2] + dr * w[2]]
+
+
+def kelvin_voigt_nest(u, rot, v, w, *, static_load: float, stiffness: float, damping: float,
+                      wagon, detail, M: MathNamespace = NUMPY):
+    """The paper's secondary suspension, for the paper-assumption truth: the vertical force of
+    the nest is F0 + k (compression − F0/k) + c × compression rate, linear both ways (no
+    friction, no coil bind, it may pull); lateral, longitudinal and rotational behaviour as
+    :func:`spring_nest`. Markers as for :func:`spring_nest`; returns r."""
+    r = spring_nest(u, rot, v, w, static_compression=static_load / stiffness, wagon=wagon,
+                    detail=detail, M=M)
+    r[2] = -(static_load - stiffness * u[2] - damping * v[2])
+    return r
+
+
+def centre_bowl_clamped(u, rot, v, w, *, static_compression: float, wagon, detail,
+                        M: MathNamespace = NUMPY):
+    """The bolster held to the car body, for the paper-assumption truth: the paper's inverse
+    puts the nests between car body and sideframes, so the car-body accelerometers must see
+    the top of the nests; the bolster neither rocks on the bowl rim nor lifts. Linear: vertical
+    the bowl stiffness, roll and pitch that stiffness over the side bearers' spread
+    (k_cb y_sb²), horizontal and yaw as :func:`centre_bowl`. Markers as for
+    :func:`centre_bowl`; returns r."""
+    k, d = wagon.centre_bowl_stiffness, detail.centre_bowl_damping
+    k_rot = k * wagon.side_bearer_y ** 2
+    d_rot = d * wagon.side_bearer_y ** 2
+    r = _centre_pin(u, rot, v, w, detail)
+    r[2] = -(k * (static_compression - u[2]) - d * v[2])
+    r[3] = k_rot * rot[0] + d_rot * w[0]
+    r[4] = k_rot * rot[1] + d_rot * w[1]
+    return r

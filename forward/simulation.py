@@ -126,7 +126,8 @@ class _PreStep:
         self.row_changes = np.ones(self.heights.shape, bool)
         self.row_changes[:, 1:] = self.heights[:, 1:] != self.heights[:, :-1]
         self.changes = np.any(self.row_changes, axis=0)
-        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
+        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests
+                               if f"friction_wedges_{p}" in model.elements]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
@@ -154,6 +155,8 @@ class _PreStep:
         return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
 
     def _set_wedges(self, mbs, levels) -> None:
+        if not self.wedge_elements:        # paper-assumption truth: no wedges
+            return
         last = self.last_level
         for i, f in enumerate(levels):
             if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
@@ -188,7 +191,9 @@ class _PreStep:
             self.k_rails = k
         sd = mbs.systemData
         q = sd.GetODE2Coordinates()
-        if self.variable:
+        if not self.wedge_elements:          # paper-assumption truth: no wedges
+            pass
+        elif self.variable:
             c0, mu_k = self.c0, self.mu_k
             self._set_wedges(mbs, [mu_k * (c0 - d) if d < c0 else 0.0
                                    for d in self._nest_values(q)])
@@ -253,6 +258,7 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
         ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
     detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
+        (default: the run's ``detail`` table over the defaults)
 
     Returns
     -------
@@ -287,7 +293,8 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     ``element_sensors=False`` leaves those of :data:`ELEMENT_SENSORS` empty). The caller owns
     the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an error it is
     freed here."""
-    detail = detail or ModelDetail()
+    if detail is None:
+        detail = ModelDetail().replace(**dict(getattr(run, "detail", None) or {}))
     wagon = run.build_wagon()
     track = run.build_track()  # heights(s), alignment(s): tables through a C2 spline
     step = float(run.solver.step_s)
