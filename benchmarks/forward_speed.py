@@ -26,6 +26,8 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import math
+import re
 import os
 import subprocess
 import sys
@@ -87,7 +89,63 @@ def _profile(run, simulate_model) -> dict:
     fs._settings = timed
     logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
     simulate_model(run, element_sensors=False)
+    fs._settings = settings
+    logging.getLogger("forward.simulation").setLevel(logging.WARNING)
+    _force_evaluation_split(run)
     return {}
+
+
+def _force_evaluation_split(run) -> None:
+    """CPU time of one evaluation of the force vector (Exudyn's "ODE2RHS") at the static
+    state, whole and without each family of connection elements (deactivated in turn), and
+    the share of the symbolic force laws in it (the family's user functions removed)."""
+    import exudyn as exu
+
+    import forward.simulation as fs
+    from forward.model import build_model
+
+    model = build_model(run.build_wagon(), run.speed)
+    fs.static_state(model)
+    mbs = model.mbs
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.InitializeSolver(mbs, fs._settings(model.detail, 5e-4, 1.0, 1e-3))
+
+    def rhs_us(n=2000, repeat=7):
+        best = math.inf
+        for _ in range(repeat):
+            c0 = time.process_time()
+            for _ in range(n):
+                solver.ComputeODE2RHS(mbs)
+            best = min(best, (time.process_time() - c0) / n)
+        return best * 1e6
+
+    families: dict[str, list] = {}
+    for name, o in model.elements.items():
+        families.setdefault(re.sub(r"(_[wb]\d[lr]?|\d)$", "", name), []).append(o)
+    whole = rhs_us()
+    for o in (o for objs in families.values() for o in objs):
+        mbs.SetObjectParameter(o, "activeConnector", False)
+    bodies = rhs_us()
+    for o in (o for objs in families.values() for o in objs):
+        mbs.SetObjectParameter(o, "activeConnector", True)
+    print(f"  force evaluation at the static state: {whole:.1f} µs CPU (bodies alone "
+          f"{bodies:.1f} µs); without each family of elements / of which its force laws:")
+    for fam, objs in families.items():
+        for o in objs:
+            mbs.SetObjectParameter(o, "activeConnector", False)
+        off = rhs_us()
+        for o in objs:
+            mbs.SetObjectParameter(o, "activeConnector", True)
+        law = ""
+        if "springForceTorqueUserFunction" in mbs.GetObject(objs[0]):
+            kept = [mbs.GetObjectParameter(o, "springForceTorqueUserFunction") for o in objs]
+            for o in objs:
+                mbs.SetObjectParameter(o, "springForceTorqueUserFunction", 0)
+            law = f" / {whole - rhs_us():.1f} µs"
+            for o, f in zip(objs, kept):
+                mbs.SetObjectParameter(o, "springForceTorqueUserFunction", f)
+        print(f"    {fam:22s} x{len(objs)}: {whole - off:.1f} µs{law}")
+    model.close()
 
 
 def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
