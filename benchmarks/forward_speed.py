@@ -17,8 +17,9 @@ time is this process's own; wall time is what a user waits for. Both cover the w
   exudyn``, and its results differ from the regular module's in the last bits, so a dataset
   would depend on which module a worker happened to load.
 
-``--profile`` adds Exudyn's CPU-time split of one run of this checkout ("ODE2RHS": force
-evaluation, "Python": the pre-step callback, "writeSolution": the sensors). Goal (issue 13): <= 0.1 s per simulated second with the peaks
+``--profile`` adds, for the baseline and this checkout, Exudyn's CPU-time split of one run
+("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors)
+and the cost of one force evaluation by family of elements. Goal (issue 13): <= 0.1 s per simulated second with the peaks
 within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
@@ -53,12 +54,8 @@ def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
         run = run.with_changes(**{"solver.step_s": run.solver.step_s * step_factor})
     if profile:
         return _profile(run, simulate_model)
-    # what simulate() records (this checkout: no single-element sensors); the model is kept
-    # for the solver's statistics
-    kw = {"element_sensors": False} if "element_sensors" in inspect.signature(
-        simulate_model).parameters else {}
     t0, c0 = time.perf_counter(), time.process_time()
-    model, sig = simulate_model(run, **kw)
+    model, sig = simulate_model(run, **_simulate_options(simulate_model))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     it = model.mbs.sys["dynamicSolver"].it
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
@@ -69,6 +66,14 @@ def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
                 newton=int(it.newtonStepsCount), q_max=q.max(axis=0).tolist(),
                 q_min=q.min(axis=0).tolist(),
                 fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
+
+
+def _simulate_options(simulate_model) -> dict:
+    """What ``simulate()`` records (this checkout: no single-element sensors), through
+    ``simulate_model``, which keeps the model for the solver's statistics."""
+    if "element_sensors" in inspect.signature(simulate_model).parameters:
+        return {"element_sensors": False}
+    return {}
 
 
 def _profile(run, simulate_model) -> dict:
@@ -88,7 +93,7 @@ def _profile(run, simulate_model) -> dict:
 
     fs._settings = timed
     logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
-    simulate_model(run, element_sensors=False)
+    simulate_model(run, **_simulate_options(simulate_model))
     fs._settings = settings
     logging.getLogger("forward.simulation").setLevel(logging.WARNING)
     _force_evaluation_split(run)
@@ -145,7 +150,8 @@ def _force_evaluation_split(run) -> None:
             for o, f in zip(objs, kept):
                 mbs.SetObjectParameter(o, "springForceTorqueUserFunction", f)
         print(f"    {fam:22s} x{len(objs)}: {whole - off:.1f} µs{law}")
-    model.close()
+    if hasattr(model, "close"):
+        model.close()
 
 
 def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
@@ -157,7 +163,8 @@ def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
         raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
     if profile:
         sys.stdout.write("".join(f"  {line}\n" for line in out.stdout.splitlines()
-                                 if "%" in line or line.startswith("  total time")))
+                                 if "%" in line or "µs" in line
+                                 or line.startswith("  total time")))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -232,8 +239,11 @@ def main(argv=None) -> int:
         print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: "
               f"{'met' if best['this'] <= 0.1 else 'NOT met'} (CPU {best['this']:.3f} s/s)")
         if args.profile:
-            print("where the time goes in this checkout (Exudyn's CPU-time split of one run):")
-            _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, profile=True)
+            for name in ("baseline", "this"):
+                if name in configs:
+                    print(f"where the time goes, {name} (Exudyn's CPU-time split of one run):")
+                    _run_child(configs[name][0], args.case, {"EXUDYN_MODULE": "regular"},
+                               profile=True)
     return 0
 
 
