@@ -3,6 +3,7 @@ default step), for this checkout and for a baseline commit in the same sitting, 
 wheel-rail force peaks against a run at a quarter of the step.
 
     python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
+                                       [--step-s H]
 
 Each configuration runs in a fresh process, the configurations taking turns, ``--repeat`` times;
 the best time of each is printed (other processes sharing the cores only ever add time). CPU
@@ -43,15 +44,16 @@ BASELINE = "5d11e80"
 
 
 # --- child: one run of one configuration ---------------------------------------------------------
-def child(root: str, case: str, step_factor: float, profile: bool) -> dict:
+def child(root: str, case: str, step: float | None, step_factor: float, profile: bool) -> dict:
     sys.path.insert(0, root)
     from forward.simulation import simulate_model
     from scenarios import channels
     from scenarios.runs import load_run
 
     run = load_run(case)
-    if step_factor != 1.0:
-        run = run.with_changes(**{"solver.step_s": run.solver.step_s * step_factor})
+    h = (step or run.solver.step_s) * step_factor
+    if h != run.solver.step_s:
+        run = run.with_changes(**{"solver.step_s": h})
     if profile:
         return _profile(run, simulate_model)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -154,10 +156,11 @@ def _force_evaluation_split(run) -> None:
         model.close()
 
 
-def _run_child(root: str, case: str, env: dict, step_factor: float = 1.0,
-               profile: bool = False) -> dict:
+def _run_child(root: str, case: str, env: dict, step: float | None = None,
+               step_factor: float = 1.0, profile: bool = False) -> dict:
     cmd = [sys.executable, __file__, "--child", root, "--case", case,
-           "--step-factor", repr(step_factor)] + (["--profile"] if profile else [])
+           "--step-factor", repr(step_factor)] + (["--profile"] if profile else []) + (
+               ["--step-s", repr(step)] if step else [])
     out = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True)
     if out.returncode != 0:
         raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
@@ -194,11 +197,14 @@ def main(argv=None) -> int:
     p.add_argument("--baseline", default=BASELINE, help="git commit to compare with ('' = none)")
     p.add_argument("--case", default="case1", help="run file (default case1)")
     p.add_argument("--profile", action="store_true", help="print where the time goes")
+    p.add_argument("--step-s", type=float, help="solver step for every configuration and "
+                   "4x finer for the reference (default: the run file's)")
     p.add_argument("--child", help=argparse.SUPPRESS)
     p.add_argument("--step-factor", type=float, default=1.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
-        print(json.dumps(child(args.child, args.case, args.step_factor, args.profile)))
+        print(json.dumps(child(args.child, args.case, args.step_s, args.step_factor,
+                               args.profile)))
         return 0
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -210,8 +216,9 @@ def main(argv=None) -> int:
         runs: dict[str, list[dict]] = {k: [] for k in configs}
         for _ in range(max(1, args.repeat)):
             for name, (root, env) in configs.items():
-                runs[name].append(_run_child(root, args.case, env))
-        ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, step_factor=0.25)
+                runs[name].append(_run_child(root, args.case, env, args.step_s))
+        ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, args.step_s,
+                         step_factor=0.25)
 
         r0 = runs["this"][0]
         print(f"exudyn {r0['exudyn']}; {args.case}, h = {r0['step']:g} s, {r0['duration']:.3f} s "
@@ -236,14 +243,16 @@ def main(argv=None) -> int:
             print(f"speed-up against the baseline (CPU): {best['baseline'] / best['this']:.2f}x "
                   f"({best['baseline'] / best['fast']:.2f}x with the fast module); WR peaks "
                   f"moved by max {100 * e_hi:.4f} %, min {100 * e_lo:.4f} % against it")
-        print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: "
-              f"{'met' if best['this'] <= 0.1 else 'NOT met'} (CPU {best['this']:.3f} s/s)")
+        e_this = max(_peak_error(runs["this"][0], ref))
+        met = best["this"] <= 0.1 and e_this <= 1e-3
+        print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: {'met' if met else 'NOT met'} "
+              f"(CPU {best['this']:.3f} s/s, peaks {100 * e_this:.3f} %)")
         if args.profile:
             for name in ("baseline", "this"):
                 if name in configs:
                     print(f"where the time goes, {name} (Exudyn's CPU-time split of one run):")
                     _run_child(configs[name][0], args.case, {"EXUDYN_MODULE": "regular"},
-                               profile=True)
+                               args.step_s, profile=True)
     return 0
 
 
