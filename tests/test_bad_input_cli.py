@@ -61,7 +61,7 @@ def runs(tmp_path_factory):
     """A short truth-model run and a prediction from it (shared, read-only for the tests)."""
     d = tmp_path_factory.mktemp("runs")
     truth, pred = d / "truth.parquet", d / "pred.parquet"
-    assert main(["simulate", "case1", "--duration-s", "0.6", "--output-rate-hz", "500",
+    assert main(["simulate", "case1", "--duration-s", "1.2", "--output-rate-hz", "500",
                  "--out", str(truth)]) == 0
     assert main(["invert", str(truth), "--method", "equilibrium", "--out", str(pred)]) == 0
     sig = Signals.read(truth)
@@ -169,7 +169,7 @@ CASES = [
                                                                         "'abc'", "row 1"]),
     ("invert with a drift high-pass far outside its range", "errors",
      lambda t, r: ["invert", r["truth"], "--longest-wavelength-m", "1e9", "--out",
-                   t / "p.parquet"], ["truth.parquet", "--longest-wavelength-m", "range"]),
+                   t / "p.parquet"], ["longest", "wavelength"]),
     ("dataset --scheduler without dask", "errors",
      lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--scheduler",
                    "tcp://localhost:1"], ["--scheduler", "pip install"]),

@@ -238,6 +238,11 @@ def _stop(pool, finished: bool) -> None:
             p.terminate()
     for p in procs:
         p.join(timeout=5)
+    # the pool's manager thread sees its workers gone and ends: wait for it here, so that the
+    # interpreter's exit does not (where a second Ctrl-C would land in its atexit join)
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5)
     log.info("process pool stopped early: %d workers ended", len(procs))
 
 
