@@ -117,6 +117,9 @@ CASES = [
     # 1. data loss
     ("reproduce into a folder of the user's", "loss",
      lambda t, r: ["reproduce", "--quick", "--out", _user_folder(t)], ["mine", "not written"]),
+    ("study into a folder of the user's", "loss",
+     lambda t, r: ["study", "--quick", "--only", "twist", "--out", _user_folder(t)],
+     ["mine", "not written"]),
     ("reproduce onto a file", "loss",
      lambda t, r: ["reproduce", "--quick", "--out", _user_file(t)], ["notes.txt", "not a folder"]),
     ("reproduce into the current folder", "loss",

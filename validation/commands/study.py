@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from validation import studies
+from validation import outputs, studies
 
 
 def register(sub) -> None:
@@ -12,7 +12,8 @@ def register(sub) -> None:
                       "flexibility, Table 1 study",
         description="Run the studies of validation/studies.py and write studies.md, "
                     "studies.json and figures into OUT (built aside, moved into place when "
-                    "whole). The full set takes long (the Table 1 study alone is 320 runs).")
+                    "whole; OUT must be new, empty or written by an earlier study). The full "
+                    "set takes long (the Table 1 study alone is 320 runs).")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--only", nargs="+", choices=studies.STUDIES, default=list(studies.STUDIES),
                    help="which studies (default: all)")
@@ -22,6 +23,11 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    # OUT is replaced as a whole: only a folder that a study wrote (stamped), or a new or
+    # empty one, never a user's folder or file
+    outputs.check([outputs.Output("--out", args.out, folder=True)])
+    outputs.check_replaceable("--out", args.out)
     studies.run_studies(args.out, args.only, args.workers, args.quick)
+    outputs.stamp(args.out, "study")
     print(f"wrote {args.out / 'studies.md'}")
     return 0
