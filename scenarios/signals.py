@@ -170,7 +170,8 @@ class Signals:
         """Read a run written by :meth:`write` or a user's own CSV/Parquet."""
         path = Path(path)
         if not path.is_file():
-            raise SignalError(f"{path}: no such file")
+            what = "is a folder, not a run file" if path.is_dir() else "no such file"
+            raise SignalError(f"{path}: {what}")
         suffix = cls.check_path(path).suffix.lower()
         meta: dict[str, Any] = {}
         try:

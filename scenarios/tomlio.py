@@ -18,7 +18,8 @@ else:  # pragma: no cover
 def read_toml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such file")
+        what = "is a folder, not a file" if path.is_dir() else "no such file"
+        raise ScenarioError(f"{path}: {what}")
     try:
         with path.open("rb") as fh:
             return tomllib.load(fh)

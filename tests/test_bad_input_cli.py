@@ -173,6 +173,8 @@ CASES = [
     ("invert with a drift high-pass far outside its range", "errors",
      lambda t, r: ["invert", r["truth"], "--longest-wavelength-m", "1e9", "--out",
                    t / "p.parquet"], ["longest", "wavelength"]),
+    ("invert reading a folder", "errors",
+     lambda t, r: ["invert", t, "--out", t / "p.parquet"], ["is a folder"]),
     ("dataset --scheduler without dask", "errors",
      lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--scheduler",
                    "tcp://localhost:1"], ["--scheduler", "pip install"]),
