@@ -1,5 +1,5 @@
 """The freight wagon: bodies (paper, Appendix 1), geometry and the suspension and contact
-parameters that the paper leaves out (``../shared/wagon-data.md``).
+parameters that the paper leaves out (``scenarios/wagon-data.md``).
 
 A parameter set is data: one frozen dataclass, every default with its source. Derived values
 (total mass, static wheel load, static nest load, L_c, equivalent mass of equation (12)) are
@@ -47,7 +47,7 @@ class WagonParameters:
     """Nominal parameter set of the 11-body three-piece-bogie wagon.
 
     Sources: ``paper`` = Appendix 1 of the seed paper; ``lit``/``derived``/``assumed`` as in
-    ``../shared/wagon-data.md``. ``load`` selects which car body is used ("loaded" or "empty").
+    ``scenarios/wagon-data.md``. ``load`` selects which car body is used ("loaded" or "empty").
     """
 
     load: str = "loaded"

@@ -1,5 +1,5 @@
-"""The paper's own figures (``../shared/wagon-data.md``, "Figures from the paper to compare
-with"), for the report. VAMPIRE = simulated; inverse = the paper's prediction. Forces in kN."""
+"""The paper's own figures (tabulated in ``scenarios/wagon-data.md``, "The paper's results, to
+compare with"), for the report. VAMPIRE = simulated; inverse = the paper's prediction. Forces in kN."""
 
 CASE1 = {"wr": {"vampire": (97.5, 166.4), "inverse": (97.0, 163.4)}, "max_error": 0.018}
 CASE2 = {"ps": {"vampire": (103.0, 141.0), "inverse": (100.0, 144.4)},
