@@ -1,92 +1,258 @@
-"""Speed of the forward (truth) model: wall seconds per simulated second for Case 1, loaded,
-60 km/h, default settings, and the wheel-rail force peak error against a run at a quarter of
-the step.
+"""Speed of the forward (truth) model: seconds per simulated second for Case 1 (loaded, 60 km/h,
+default step), for this checkout and for a baseline commit in the same sitting, and the
+wheel-rail force peaks against a run at a quarter of the step.
 
-    python benchmarks/forward_speed.py [--repeat 3] [--fast] [--profile]
+    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
+                                       [--step-s H]
 
-``--fast`` imports Exudyn's fast module (no range checks, needs AVX2); ``--profile`` prints
-Exudyn's CPU-time split of one run. Target (issue 3): <= 0.3 s per simulated second with
-< 1 % peak error.
+Each configuration runs in a fresh process, the configurations taking turns, ``--repeat`` times;
+the best time of each is printed (other processes sharing the cores only ever add time). CPU
+time is this process's own; wall time is what a user waits for. Both cover the whole
+``simulate()``: build, static equilibrium, time integration, output. Configurations:
+
+* ``baseline``: the code of ``--baseline`` (a git commit, default the state before the speed
+  work; exported with ``git archive``, run on the same interpreter and Exudyn);
+* ``this``: this checkout as a user gets it;
+* ``fast``: this checkout on Exudyn's fast module (``EXUDYN_MODULE=fast``: no range checks,
+  AVX2). Not the default: the module is chosen once per process at the first ``import
+  exudyn``, and its results differ from the regular module's in the last bits, so a dataset
+  would depend on which module a worker happened to load.
+
+``--profile`` adds, for the baseline and this checkout, Exudyn's CPU-time split of one run
+("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors)
+and the cost of one force evaluation by family of elements. Goal (issue 13): <= 0.1 s per simulated second with the peaks
+within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
 
 import argparse
-import statistics
+import inspect
+import json
+import math
+import re
+import os
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE = "5d11e80"
+"""main when the speed work started (0.22 s CPU per simulated second on the 2-core machine)."""
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=3, help="timed repeats (best and median)")
-    p.add_argument("--fast", action="store_true", help="use exudyn's fast module")
-    p.add_argument("--profile", action="store_true", help="print Exudyn's CPU-time split")
-    args = p.parse_args(argv)
-    if args.fast:
-        sys.exudynFast = True
-    import numpy as np
-    import exudyn as exu
-
+# --- child: one run of one configuration ---------------------------------------------------------
+def child(root: str, case: str, step: float | None, step_factor: float, profile: bool) -> dict:
+    sys.path.insert(0, root)
     from forward.simulation import simulate_model
     from scenarios import channels
     from scenarios.runs import load_run
 
-    run = load_run("case1")
-    duration = run.resolved_duration()
-    walls, cpus = [], []
-    for _ in range(max(1, args.repeat)):
-        t0, c0 = time.perf_counter(), time.process_time()
-        model, sig = simulate_model(run)
-        walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
-        it = model.mbs.sys["dynamicSolver"].it
-    steps, newton = it.currentStepIndex, it.newtonStepsCount
-    print(f"exudyn {exu.__version__}{' (fast module)' if args.fast else ''}; Case 1 loaded "
-          f"{run.speed_kmh:g} km/h, h = {run.solver.step_s:g} s, {duration:.3f} s simulated, "
-          f"{steps} steps, {newton / steps:.2f} Newton iterations per step")
-    per = [w / duration for w in walls]
-    print(f"wall per simulated second: best {min(per):.3f} s/s, median "
-          f"{statistics.median(per):.3f} s/s; CPU time of this process: best "
-          f"{min(cpus) / duration:.3f} s/s (whole simulate(): build, static, run, output; "
-          f"{len(per)} repeats; wall times rise when other processes share the cores)")
-
-    t0 = time.perf_counter()
-    ref = simulate_model(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))[1]
-    t_ref = time.perf_counter() - t0
+    run = load_run(case)
+    h = (step or run.solver.step_s) * step_factor
+    if h != run.solver.step_s:
+        run = run.with_changes(**{"solver.step_s": h})
+    if profile:
+        return _profile(run, simulate_model)
+    t0, c0 = time.perf_counter(), time.process_time()
+    model, sig = simulate_model(run, **_simulate_options(simulate_model))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    it = model.mbs.sys["dynamicSolver"].it
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
-    qr = ref.data[list(channels.FORCE_WR_Z)].to_numpy()
-    e_max = np.max(np.abs(q.max(axis=0) - qr.max(axis=0))) / qr.max()
-    e_min = np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) / qr.min()
-    e_rms = np.sqrt(np.mean((q - qr) ** 2)) / np.sqrt(np.mean((qr - qr.mean(axis=0)) ** 2))
-    print(f"WR peak error vs h/4 ({t_ref / duration:.3f} s/s): max {100 * e_max:.3f} %, "
-          f"min {100 * e_min:.3f} %; WR max {q.max() / 1e3:.2f} kN (h/4: {qr.max() / 1e3:.2f}), "
-          f"min {q.min() / 1e3:.2f} kN (h/4: {qr.min() / 1e3:.2f}); dynamic RMS error "
-          f"{100 * e_rms:.2f} %")
+    import exudyn
 
-    if args.profile:
-        from forward.model import build_model
-        from forward.rails import RailInput
-        from forward.simulation import _PreStep, _settings, static_state
+    return dict(wall=wall, cpu=cpu, duration=float(sig.meta["duration_s"]),
+                step=float(run.solver.step_s), steps=int(it.currentStepIndex),
+                newton=int(it.newtonStepsCount), q_max=q.max(axis=0).tolist(),
+                q_min=q.min(axis=0).tolist(),
+                fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
 
-        wagon, track = run.build_wagon(), run.build_track()
-        m = build_model(wagon, run.speed)
-        static_state(m)
-        pre = _PreStep(m, RailInput(track), run.solver.step_s, duration)
-        m.mbs.SetPreStepUserFunction(pre)
-        ss = _settings(m.detail, run.solver.step_s, duration, 1e-3)
+
+def _simulate_options(simulate_model) -> dict:
+    """What ``simulate()`` records (this checkout: no single-element sensors), through
+    ``simulate_model``, which keeps the model for the solver's statistics."""
+    if "element_sensors" in inspect.signature(simulate_model).parameters:
+        return {"element_sensors": False}
+    return {}
+
+
+def _profile(run, simulate_model) -> dict:
+    """One run with Exudyn's own CPU-time split printed by the solver ("Python" is the pre-step
+    callback, "writeSolution" the sensors, "ODE2RHS" the force evaluation)."""
+    import logging
+
+    import forward.simulation as fs
+
+    settings = fs._settings
+
+    def timed(*a, **k):
+        ss = settings(*a, **k)
         ss.show.computationTime = True
-        ss.show.statistics = True
         ss.timeIntegration.verboseMode = 1
-        m.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
-        t0 = time.perf_counter()
-        n = 2000
-        for k in range(n):
-            pre(m.mbs, k * run.solver.step_s)
-        print(f"pre-step callback (rail heights, wedge friction): "
-              f"{(time.perf_counter() - t0) / n * 1e6:.1f} µs per step")
+        return ss
+
+    fs._settings = timed
+    logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
+    simulate_model(run, **_simulate_options(simulate_model))
+    fs._settings = settings
+    logging.getLogger("forward.simulation").setLevel(logging.WARNING)
+    _force_evaluation_split(run)
+    return {}
+
+
+def _force_evaluation_split(run) -> None:
+    """CPU time of one evaluation of the force vector (Exudyn's "ODE2RHS") at the static
+    state, whole and without each family of connection elements (deactivated in turn), and
+    the share of the symbolic force laws in it (the family's user functions removed)."""
+    import exudyn as exu
+
+    import forward.simulation as fs
+    from forward.model import build_model
+
+    model = build_model(run.build_wagon(), run.speed)
+    fs.static_state(model)
+    mbs = model.mbs
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.InitializeSolver(mbs, fs._settings(model.detail, 5e-4, 1.0, 1e-3))
+
+    def rhs_us(n=2000, repeat=7):
+        best = math.inf
+        for _ in range(repeat):
+            c0 = time.process_time()
+            for _ in range(n):
+                solver.ComputeODE2RHS(mbs)
+            best = min(best, (time.process_time() - c0) / n)
+        return best * 1e6
+
+    families: dict[str, list] = {}
+    for name, o in model.elements.items():
+        families.setdefault(re.sub(r"(_[wb]\d[lr]?|\d)$", "", name), []).append(o)
+    whole = rhs_us()
+    for o in (o for objs in families.values() for o in objs):
+        mbs.SetObjectParameter(o, "activeConnector", False)
+    bodies = rhs_us()
+    for o in (o for objs in families.values() for o in objs):
+        mbs.SetObjectParameter(o, "activeConnector", True)
+    print(f"  force evaluation at the static state: {whole:.1f} µs CPU (bodies alone "
+          f"{bodies:.1f} µs); without each family of elements / of which its force laws:")
+    for fam, objs in families.items():
+        for o in objs:
+            mbs.SetObjectParameter(o, "activeConnector", False)
+        off = rhs_us()
+        for o in objs:
+            mbs.SetObjectParameter(o, "activeConnector", True)
+        law = ""
+        if "springForceTorqueUserFunction" in mbs.GetObject(objs[0]):
+            kept = [mbs.GetObjectParameter(o, "springForceTorqueUserFunction") for o in objs]
+            for o in objs:
+                mbs.SetObjectParameter(o, "springForceTorqueUserFunction", 0)
+            law = f" / {whole - rhs_us():.1f} µs"
+            for o, f in zip(objs, kept):
+                mbs.SetObjectParameter(o, "springForceTorqueUserFunction", f)
+        print(f"    {fam:22s} x{len(objs)}: {whole - off:.1f} µs{law}")
+    if hasattr(model, "close"):
+        model.close()
+
+
+def _run_child(root: str, case: str, env: dict, step: float | None = None,
+               step_factor: float = 1.0, profile: bool = False) -> dict:
+    cmd = [sys.executable, __file__, "--child", root, "--case", case,
+           "--step-factor", repr(step_factor)] + (["--profile"] if profile else []) + (
+               ["--step-s", repr(step)] if step else [])
+    out = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
+    if profile:
+        sys.stdout.write("".join(f"  {line}\n" for line in out.stdout.splitlines()
+                                 if "%" in line or "µs" in line
+                                 or line.startswith("  total time")))
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def export(ref: str, into: str) -> str:
+    """The tree of commit ``ref`` of this repository, exported into a folder."""
+    tar = Path(into) / "tree.tar"
+    subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", "-o", str(tar), ref],
+                   check=True)
+    dest = Path(into) / "tree"
+    with tarfile.open(tar) as t:
+        t.extractall(dest)
+    return str(dest)
+
+
+def _peak_error(a: dict, ref: dict) -> tuple[float, float]:
+    import numpy as np
+
+    hi, lo = np.array(a["q_max"]), np.array(a["q_min"])
+    rhi, rlo = np.array(ref["q_max"]), np.array(ref["q_min"])
+    return (float(np.max(np.abs(hi - rhi)) / rhi.max()),
+            float(np.max(np.abs(lo - rlo)) / rlo.min()))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeat", type=int, default=3, help="runs per configuration (best kept)")
+    p.add_argument("--baseline", default=BASELINE, help="git commit to compare with ('' = none)")
+    p.add_argument("--case", default="case1", help="run file (default case1)")
+    p.add_argument("--profile", action="store_true", help="print where the time goes")
+    p.add_argument("--step-s", type=float, help="solver step for every configuration and "
+                   "4x finer for the reference (default: the run file's)")
+    p.add_argument("--child", help=argparse.SUPPRESS)
+    p.add_argument("--step-factor", type=float, default=1.0, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(args.child, args.case, args.step_s, args.step_factor,
+                               args.profile)))
+        return 0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        configs = {}
+        if args.baseline:
+            configs["baseline"] = (export(args.baseline, tmp), {"EXUDYN_MODULE": "regular"})
+        configs["this"] = (str(ROOT), {"EXUDYN_MODULE": "regular"})
+        configs["fast"] = (str(ROOT), {"EXUDYN_MODULE": "fast"})
+        runs: dict[str, list[dict]] = {k: [] for k in configs}
+        for _ in range(max(1, args.repeat)):
+            for name, (root, env) in configs.items():
+                runs[name].append(_run_child(root, args.case, env, args.step_s))
+        ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, args.step_s,
+                         step_factor=0.25)
+
+        r0 = runs["this"][0]
+        print(f"exudyn {r0['exudyn']}; {args.case}, h = {r0['step']:g} s, {r0['duration']:.3f} s "
+              f"simulated, {r0['steps']} steps, {r0['newton'] / r0['steps']:.2f} Newton "
+              f"iterations per step; best of {args.repeat} runs per configuration")
+        best = {}
+        for name, rs in runs.items():
+            cpu = min(r["cpu"] for r in rs) / rs[0]["duration"]
+            wall = min(r["wall"] for r in rs) / rs[0]["duration"]
+            best[name] = cpu
+            e_hi, e_lo = _peak_error(rs[0], ref)
+            label = {"baseline": f"baseline {args.baseline}", "this": "this checkout",
+                     "fast": "this, fast module" + ("" if rs[0]["fast"] else " (NOT loaded)")
+                     }[name]
+            print(f"  {label:28s} CPU {cpu:.3f} s/s, wall {wall:.3f} s/s; WR peaks vs h/4: max "
+                  f"{100 * e_hi:.3f} %, min {100 * e_lo:.3f} %; WR {max(rs[0]['q_max']) / 1e3:.2f}"
+                  f" / {min(rs[0]['q_min']) / 1e3:.2f} kN")
+        print(f"  h/4 reference: WR {max(ref['q_max']) / 1e3:.2f} / {min(ref['q_min']) / 1e3:.2f}"
+              f" kN")
+        if "baseline" in runs:
+            e_hi, e_lo = _peak_error(runs["this"][0], runs["baseline"][0])
+            print(f"speed-up against the baseline (CPU): {best['baseline'] / best['this']:.2f}x "
+                  f"({best['baseline'] / best['fast']:.2f}x with the fast module); WR peaks "
+                  f"moved by max {100 * e_hi:.4f} %, min {100 * e_lo:.4f} % against it")
+        e_this = max(_peak_error(runs["this"][0], ref))
+        met = best["this"] <= 0.1 and e_this <= 1e-3
+        print(f"goal <= 0.1 s/s with peaks within 0.1 % of h/4: {'met' if met else 'NOT met'} "
+              f"(CPU {best['this']:.3f} s/s, peaks {100 * e_this:.3f} %)")
+        if args.profile:
+            for name in ("baseline", "this"):
+                if name in configs:
+                    print(f"where the time goes, {name} (Exudyn's CPU-time split of one run):")
+                    _run_child(configs[name][0], args.case, {"EXUDYN_MODULE": "regular"},
+                               args.step_s, profile=True)
     return 0
 
 
