@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
+import operator
 import sys
 import time as _time
 
@@ -117,17 +118,25 @@ class _PreStep:
             rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
             self.vars += list(model.rail_lateral_vars[j])
         self.heights = np.asarray(rows, float)
-        # steps at which some rail input differs from the step before (level track: none)
-        self.changes = np.ones(n, bool)
-        self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
+        # the rail inputs that differ from the step before (an isolated dip: a few wheels for
+        # a few hundred steps; level track: none), and the steps with any such input
+        self.row_changes = np.ones(self.heights.shape, bool)
+        self.row_changes[:, 1:] = self.heights[:, 1:] != self.heights[:, :-1]
+        self.changes = np.any(self.row_changes, axis=0)
         self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests
                                if f"friction_wedges_{p}" in model.elements]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
-        self.last_level = np.full(len(self.wedge_elements), np.nan)
+        self.last_level = [math.nan] * len(self.wedge_elements)
         self.nest_map = _nest_displacement_map(model)
+        # the map's few non-zeros per nest as (coordinate, factor) pairs: plain Python floats
+        # over them cost less per step than numpy on 4-element arrays
+        self.nest_terms = [(operator.itemgetter(*np.flatnonzero(row).tolist(), 0),
+                            [float(row[j]) for j in np.flatnonzero(row)] + [0.0])
+                           for row in self.nest_map]   # (+ a zero term: always a tuple)
+        self.k_rails = -1
         self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
         self.failed: str | None = None
@@ -151,6 +160,11 @@ class _PreStep:
                 mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
                 last[i] = f
 
+    def _nest_values(self, x) -> list[float]:
+        """nest_map @ x for a coordinate vector x (positions or velocities), in floats."""
+        x = x.tolist()
+        return [sum(map(operator.mul, pick(x), a)) for pick, a in self.nest_terms]
+
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
@@ -160,23 +174,32 @@ class _PreStep:
             for var, z in zip(self.vars, self._heights_at(t)):
                 var.SetValue(float(z))
             self.k_rails = -1
-        elif self.changes[k] or getattr(self, "k_rails", -1) != k - 1:
-            for var, z in zip(self.vars, self.heights[:, k]):
-                var.SetValue(float(z))
+        elif self.k_rails != k - 1:     # after a cut step or a jump: set them all
+            for var, z in zip(self.vars, self.heights[:, k].tolist()):
+                var.SetValue(z)
+            self.k_rails = k
+        elif self.changes[k]:           # the next step: set those that change
+            for var, z, new in zip(self.vars, self.heights[:, k].tolist(),
+                                   self.row_changes[:, k].tolist()):
+                if new:
+                    var.SetValue(z)
             self.k_rails = k
         else:
             self.k_rails = k
         sd = mbs.systemData
         q = sd.GetODE2Coordinates()
-        if self.variable:
-            c = self.c0 - self.nest_map @ q
-            self._set_wedges(mbs, self.mu_k * np.maximum(c, 0.0))
+        if not self.wedge_elements:          # paper-assumption truth: no wedges
+            pass
+        elif self.variable:
+            c0, mu_k = self.c0, self.mu_k
+            self._set_wedges(mbs, [mu_k * (c0 - d) if d < c0 else 0.0
+                                   for d in self._nest_values(q)])
         else:
-            vz = self.nest_map @ sd.GetODE2Coordinates_t()
             eps = WEDGE_REVERSAL_SPEED_MS
             lv = [self.levels[0] if v < -eps else self.levels[1] if v > eps else last
-                  for v, last in zip(vz, self.last_level)]
-            self._set_wedges(mbs, [self.levels[0] if np.isnan(x) else x for x in lv])
+                  for v, last in zip(self._nest_values(sd.GetODE2Coordinates_t()),
+                                     self.last_level)]
+            self._set_wedges(mbs, [self.levels[0] if math.isnan(x) else x for x in lv])
         if k % 20 == 0 and k != self.k_checked:
             self.k_checked = k
             big = np.max(np.abs(q)) if len(q) else 0.0
@@ -249,28 +272,55 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     SimulationError  If the static solve or the time integration fails or diverges; the
         message names the simulated time.
     """
-    return simulate_model(run, progress=progress, detail=detail)[1]
+    model, signals = simulate_model(run, progress=progress, detail=detail,
+                                    element_sensors=False)
+    model.close()   # a process that simulates run after run must not keep the models
+    return signals
 
 
-def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None
-                   ) -> tuple[WagonModel, Signals]:
+ELEMENT_SENSORS = ("wedge_",)
+"""Name prefixes of the model's sensors that no output channel needs (the wedges' force and
+velocity, for checks of single elements). :func:`simulate` does not record them: every
+recorded sensor is evaluated at each output sample."""
+
+
+def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None,
+                   element_sensors: bool = True) -> tuple[WagonModel, Signals]:
     """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
-    element outputs such as the wedge friction force, for checks of single elements)."""
-    import exudyn as exu
-
+    element outputs such as the wedge friction force, for checks of single elements;
+    ``element_sensors=False`` leaves those of :data:`ELEMENT_SENSORS` empty). The caller owns
+    the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an error it is
+    freed here."""
     if detail is None:
         detail = ModelDetail().replace(**dict(getattr(run, "detail", None) or {}))
     wagon = run.build_wagon()
-    track = run.build_track()
+    track = run.build_track()  # heights(s), alignment(s): tables through a C2 spline
     step = float(run.solver.step_s)
     duration = float(run.resolved_duration(wagon, track))
-    rails = track  # heights(s), alignment(s): tables through a C2 spline (scenarios.track)
     period = 1.0 / run.output_rate_hz
     ratio = period / step
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
     model = build_model(wagon, run.speed, detail)
+    if not element_sensors:
+        for name, sensor in model.sensors.items():
+            if name.startswith(ELEMENT_SENSORS):
+                model.mbs.SetSensorParameter(sensor, "storeInternal", False)
+    try:
+        return model, _solve(model, run, track, step, duration, write_period, exact, t0,
+                             progress)
+    except BaseException:
+        model.close()
+        raise
+
+
+def _solve(model: WagonModel, run, track, step: float, duration: float, write_period: float,
+           exact: bool, t0: float, progress) -> Signals:
+    """Static equilibrium, time integration and output of a built model."""
+    import exudyn as exu
+
+    detail, wagon, rails = model.detail, model.wagon, track
     static_state(model)
     bar, own_bar = None, False
     if hasattr(progress, "update"):
@@ -325,13 +375,14 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
         "exudyn_version": exu.__version__,
     }
     log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
-    return model, Signals(data, meta)
+    return Signals(data, meta)
 
 
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
              ) -> pd.DataFrame:
     mbs, wagon = model.mbs, model.wagon
-    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
+    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()
+         if mbs.GetSensorParameter(v, "storeInternal")}
     t = S["acc_carbody_b1"][:, 0]
     cols: dict[str, np.ndarray] = {}
     for pos, i, sg in model.nests:
