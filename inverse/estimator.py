@@ -1,0 +1,132 @@
+"""Linear-Gaussian state estimation with steady-state gains: Kalman filter and RTS smoother.
+
+The model is the time-invariant discrete system::
+
+    x[k+1] = A x[k] + w[k],   w ~ N(0, Q)
+    y[k]   = C x[k] + v[k],   v ~ N(0, R)
+
+For a long record of a time-invariant model the Kalman gain and the Rauch–Tung–Striebel
+smoother gain settle within a few time constants; using their limits from the start costs only
+a short warm-up and turns both passes into fixed linear recursions (no per-sample matrix
+inversion). The limits come from the discrete algebraic Riccati equation
+(:func:`scipy.linalg.solve_discrete_are`, a maintained, numerically careful solver; `filterpy`
+would add a dependency for a per-sample loop we do not need) and, for the smoother's error
+covariance, the discrete Lyapunov equation (:func:`scipy.linalg.solve_discrete_lyapunov`).
+
+The recursions run over many independent channels that share the model at once (the batch axis
+of ``y``), compiled with numba.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy import linalg
+
+from scenarios.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """Steady-state quantities of a time-invariant model (all arrays).
+
+    Attributes
+    ----------
+    A, C, Q, R : the model
+    K : gain of the filter, x_f = x_p + K (y − C x_p)
+    P_pred : error covariance of the one-step prediction x_p
+    P_filt : error covariance of the filtered state x_f
+    G : smoother gain, x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k])
+    P_smooth : error covariance of the smoothed state
+    """
+
+    A: np.ndarray
+    C: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    K: np.ndarray
+    P_pred: np.ndarray
+    P_filt: np.ndarray
+    G: np.ndarray
+    P_smooth: np.ndarray
+
+
+def steady_state(A, C, Q, R) -> SteadyState:
+    """Steady-state Kalman and RTS gains and covariances of ``(A, C, Q, R)``.
+
+    Raises :class:`ScenarioError` if the Riccati equation has no stabilising solution (the
+    model is not detectable from its measurements or not stabilisable by its noise)."""
+    A, C, Q, R = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, C, Q, R))
+    n = A.shape[0]
+    if A.shape != (n, n) or C.shape[1] != n or Q.shape != (n, n) or R.shape != (C.shape[0],) * 2:
+        raise ScenarioError(f"estimator model: inconsistent shapes A{A.shape} C{C.shape} "
+                            f"Q{Q.shape} R{R.shape}")
+    try:
+        P = linalg.solve_discrete_are(A.T, C.T, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ScenarioError(f"estimator model: no steady-state Kalman gain ({exc})") from None
+    P = 0.5 * (P + P.T)
+    S = C @ P @ C.T + R
+    K = linalg.solve(S, C @ P, assume_a="pos").T
+    Pf = (np.eye(n) - K @ C) @ P
+    Pf = 0.5 * (Pf + Pf.T)
+    G = linalg.solve(P, A @ Pf, assume_a="pos").T
+    Ps = linalg.solve_discrete_lyapunov(G, Pf - G @ P @ G.T)
+    Ps = 0.5 * (Ps + Ps.T)
+    return SteadyState(A, C, Q, R, K, P, Pf, G, Ps)
+
+
+@njit(cache=True)
+def _recursion(F, U, reverse):
+    """x[k] = F x[k∓1] + U[k] for U of shape (n, dim, batch); x before the first sample is 0."""
+    n, dim, nb = U.shape
+    X = np.empty_like(U)
+    x = np.zeros((dim, nb))
+    for step in range(n):
+        k = n - 1 - step if reverse else step
+        x = F @ x + U[k]
+        X[k] = x
+    return X
+
+
+def _batch(y: np.ndarray) -> tuple[np.ndarray, bool]:
+    y = np.asarray(y, dtype=float)
+    if y.ndim == 2:
+        return y[:, :, None], True
+    if y.ndim != 3:
+        raise ScenarioError(f"estimator input: shape {y.shape}, needs (n, m) or (n, m, batch)")
+    return y, False
+
+
+def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
+    """Filtered states x_f[k] (causal: sample k uses y[0..k] only).
+
+    ``y``: (n, m) or (n, m, batch) measurements; returns (n, dim) or (n, dim, batch).
+    """
+    yb, single = _batch(y)
+    if yb.shape[1] != ss.C.shape[0]:
+        raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
+                            f"{ss.C.shape[0]}")
+    F = (np.eye(ss.A.shape[0]) - ss.K @ ss.C) @ ss.A
+    U = np.einsum("ij,njb->nib", ss.K, yb)
+    X = _recursion(np.ascontiguousarray(F), np.ascontiguousarray(U), False)
+    return X[:, :, 0] if single else X
+
+
+def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
+    """RTS-smoothed states from the filtered ones (uses the whole record)."""
+    single = xf.ndim == 2
+    xb = xf[:, :, None] if single else xf
+    n = xb.shape[0]
+    I_GA = np.eye(ss.A.shape[0]) - ss.G @ ss.A
+    U = np.einsum("ij,njb->nib", I_GA, xb)
+    U[n - 1] = xb[n - 1]            # the last smoothed state is the last filtered one
+    X = _recursion(np.ascontiguousarray(ss.G), np.ascontiguousarray(U), True)
+    return X[:, :, 0] if single else X
+
+
+def output_std(P: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """Standard deviation of each output H x for a state error covariance P."""
+    H = np.atleast_2d(H)
+    return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", H, P, H), 0.0))
