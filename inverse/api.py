@@ -37,12 +37,12 @@ from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
-from . import bogie, equilibrium, secondary, simplified
+from . import bogie, equilibrium, kalman, secondary, simplified
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
 log = logging.getLogger(__name__)
 
-METHODS = ("full2d", "simplified", "rigidbody", "equilibrium")
+METHODS = ("full2d", "simplified", "rigidbody", "equilibrium", "kalman")
 
 MIN_RATE_HZ = 200.0
 """Lowest input sample rate [Hz] accepted: the inputs are interpolated (cubic) to the internal
@@ -54,12 +54,14 @@ _REQUIRED = {
     "simplified": (ch.ACC_CARBODY_Z, ch.TRACK_Z),
     "rigidbody": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.TRACK_Z),
     "equilibrium": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.ACC_AXLEBOX_Z),
+    "kalman": (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z),
 }
 _LATERAL = {
     "full2d": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
     "simplified": (),
     "rigidbody": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
     "equilibrium": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
+    "kalman": (ch.ACC_CARBODY_Y, ch.ACC_SIDEFRAME_Y),
 }
 
 OPTIONS = {
@@ -88,6 +90,12 @@ OPTIONS = {
                            "body in the roll balance"),
     "centre_bowl_radius_m": (secondary.CENTRE_BOWL_RADIUS_M,
                              "rigidbody/equilibrium: centre bowl radius for the warp [m]"),
+    "noise_rms": (None, "kalman: accelerometer noise RMS [m/s²] (default: from the data, or the "
+                        "sensor layout)"),
+    "online": (False, "kalman: causal filter only (online mode) instead of the RTS smoother"),
+    "axlebox": (True, "kalman: use the axlebox accelerations when all are present"),
+    "band_draws": (8, "kalman: sensor-noise draws for the uncertainty bands (0: none)"),
+    "band_parameters": (True, "kalman: bands include the stated parameter uncertainty"),
 }
 
 
@@ -168,6 +176,11 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
     if opts["lowpass_hz"] is not None and not (isinstance(opts["lowpass_hz"], (int, float))
                                                and opts["lowpass_hz"] > 0):
         raise ScenarioError(f"lowpass_hz = {opts['lowpass_hz']!r}: must be a number > 0 [Hz]")
+    if opts["noise_rms"] is not None and not (isinstance(opts["noise_rms"], (int, float))
+                                              and opts["noise_rms"] >= 0):
+        raise ScenarioError(f"noise_rms = {opts['noise_rms']!r}: must be a number >= 0 [m/s²]")
+    if not (isinstance(opts["band_draws"], int) and 0 <= opts["band_draws"] <= 100):
+        raise ScenarioError(f"band_draws = {opts['band_draws']!r}: must be an integer 0-100")
     if opts["c_eq"] is not None and not (isinstance(opts["c_eq"], (int, float))
                                          and opts["c_eq"] >= 0):
         raise ScenarioError(f"c_eq = {opts['c_eq']!r}: must be a number >= 0 [N s/m]")
@@ -244,6 +257,8 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     warnings: list[str] = []
     opts, dt, speed_ms, lateral = check_inputs(signals, method, options)
     wagon = _resolve_wagon(signals, wagon, warnings)
+    if method == "kalman":
+        return _invert_kalman(signals, wagon, opts, dt, speed_ms, lateral, warnings)
     t0 = _time.perf_counter()
     info: dict[str, Any] = {"method": method, "load": wagon.load, "speed_kmh": speed_ms * 3.6,
                             "input_step_s": dt, "lateral": lateral}
@@ -379,5 +394,58 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters | None,
     meta = {k: v for k, v in signals.meta.items()}
     meta.update({"inverse_method": method, "load": wagon.load,
                  "speed_kmh": speed_ms * 3.6,
+                 "inverse_info": {k: v for k, v in info.items() if k != "warnings"}})
+    return InverseResult(Signals(data, meta), info)
+
+
+def _invert_kalman(signals: Signals, wagon: WagonParameters, opts: dict, dt: float,
+                   speed_ms: float, lateral: bool, warnings: list[str]) -> InverseResult:
+    """The ``kalman`` method (:mod:`inverse.kalman`): forces and their bands (``std_force_*``)."""
+    t0 = _time.perf_counter()
+    info: dict[str, Any] = {"method": "kalman", "load": wagon.load, "speed_kmh": speed_ms * 3.6,
+                            "input_step_s": dt, "lateral": lateral,
+                            "smoother": "causal filter (online)" if opts["online"] else "RTS"}
+    groups = {"carbody_z": ch.ACC_CARBODY_Z, "sideframe_z": ch.ACC_SIDEFRAME_Z}
+    if lateral:
+        groups.update(carbody_y=ch.ACC_CARBODY_Y, sideframe_y=ch.ACC_SIDEFRAME_Y)
+    if opts["axlebox"] and all(n in signals for n in ch.ACC_AXLEBOX_Z):
+        _require(signals, ch.ACC_AXLEBOX_Z)
+        groups["axlebox_z"] = ch.ACC_AXLEBOX_Z
+    acc, noise = {}, {}
+    for key, names in groups.items():
+        a = _matrix(signals, names)
+        if opts["lowpass_hz"] is not None:
+            a = lowpass(a, dt, opts["lowpass_hz"])
+        if opts["detrend"]:
+            # a kinematic acceleration averages to zero over a record that starts and ends at
+            # rest: bias and slow drift are taken off with the fitted straight line
+            a = sps.detrend(a, axis=0, type="linear")
+        acc[key] = a
+        noise[key] = (np.full(a.shape[1], max(float(opts["noise_rms"]), kalman.NOISE_FLOOR))
+                      if opts["noise_rms"] is not None else kalman.estimate_noise(a))
+    if opts["warp"] == "friction" and wagon.wedge_type != "variable":
+        warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
+                        "load-proportional wedges")
+    forces, std = kalman.estimate_forces(acc, dt, speed_ms, wagon, opts, noise, info)
+    cols: dict[str, np.ndarray] = {}
+    for names, arr in forces.items():
+        for m, name in enumerate(names):
+            cols[name] = arr[:, m]
+    for names, arr in std.items():
+        for m, name in enumerate(names):
+            cols[f"std_{name}"] = arr[:, m]
+    wr_min = min(float(cols[n].min()) for n in ch.FORCE_WR_Z)
+    if wr_min <= 0:
+        warnings.append(f"a wheel unloads completely (minimum predicted wheel load "
+                        f"{wr_min:.0f} N)")
+    info["warnings"] = warnings
+    info["wall_s"] = _time.perf_counter() - t0
+    for w in warnings:
+        log.warning(w)
+    names = list(cols)
+    data = pd.DataFrame(np.column_stack([signals.time] + [cols[n] for n in names]),
+                        columns=["time"] + names)
+    meta = dict(signals.meta)
+    meta.update({"inverse_method": "kalman", "load": wagon.load, "speed_kmh": speed_ms * 3.6,
                  "inverse_info": {k: v for k, v in info.items() if k != "warnings"}})
     return InverseResult(Signals(data, meta), info)

@@ -35,8 +35,16 @@ _PATTERN = re.compile(
 EXTRA_COLUMNS = ("time", "speed_kmh", "distance")
 
 
+STD_PREFIX = "std_"
+"""``std_<channel>``: one standard deviation of an estimated channel (its uncertainty band),
+in the channel's unit."""
+
+
 def is_channel(name: str) -> bool:
-    """True if ``name`` follows the naming scheme (or is ``time``/``speed_kmh``/``distance``)."""
+    """True if ``name`` follows the naming scheme (or is ``time``/``speed_kmh``/``distance``,
+    or ``std_`` + a channel: the band of an estimate)."""
+    if name.startswith(STD_PREFIX):
+        name = name[len(STD_PREFIX):]
     return name in EXTRA_COLUMNS or bool(_PATTERN.match(name))
 
 

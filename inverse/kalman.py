@@ -1,0 +1,330 @@
+"""``kalman``: a joint input–state estimator of the wagon that needs no track geometry.
+
+Sensors: the four car-body vertical accelerometers and the four sideframe ones (at the nests)
+are required; the car-body and sideframe lateral ones and the eight axlebox ones are used when
+present. Everything else is estimated:
+
+1. **Measured accelerations** (each channel its own model): the acceleration is a state with an
+   integrated-random-walk model (x = [a, ȧ], white jerk of intensity q), measured with white
+   noise of the sensor's RMS σ_n. σ_n comes from the sensor layout or the ``noise_rms``
+   option, else from the data (the robust spread of the second difference, where white noise
+   dominates a smooth kinematic signal); q is the maximum-likelihood value (innovations of the
+   steady-state filter) on a grid. The RTS smoother (offline) or the filter alone (online,
+   causal) gives the acceleration and its error variance. With noise-free data it passes the
+   signal through; with noise it is the Wiener-optimal low-pass for that channel.
+2. **Track input as states** (one model per rail and bogie): the rail height r under the
+   leading wheelset is a stationary second-order process (corner at the longest wavelength
+   kept, ``longest_wavelength_m``: drift control); the trailing wheelset runs over the same rail
+   τ = 2 L_w / V later, so the state is a delay line of r over τ (at a reduced rate). Measured:
+   the sideframe's vertical acceleration (the mean of its two wheelsets': the primary and the
+   Hertz contacts deflect by < 1 % of the rail motion) and, if present, the axleboxes'. The
+   smoothed states give each wheelset's height, roll and acceleration and the sideframe's pitch
+   and twist, which a rigid body cannot sense and the paper takes from the track geometry.
+   A rail wave of wavelength 2 × 2 L_w (3.56 m) moves the wheelsets but not the sideframe: with
+   sideframe sensors only it is seen through the prior, and its error is in the covariance.
+3. **Forces**: nest forces by Newton–Euler of the rigid car body and bolsters
+   (:func:`inverse.secondary.rigid_body`) with the warp from the estimated sideframe twist
+   through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the
+   sideframes and wheelsets (:func:`inverse.equilibrium.bogie_equilibrium`) with the
+   estimated wheelset accelerations and rolls (the primary roll moment).
+4. **Bands**: for every force channel a standard deviation ``std_<channel>`` [N]: the sensor
+   noise propagated through the same chain (a set of noise draws passed through the
+   estimators, whose error they are, and through steps 3), and the stated uncertainty of
+   the parameters the forces hang on (:data:`PARAMETER_UNCERTAINTY`, one-sided sensitivities),
+   summed in quadrature.
+
+Steady-state gains (:mod:`inverse.estimator`) make every pass a fixed linear recursion.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy import signal as sps
+
+from scenarios import channels as ch
+from scenarios.wagon import WagonParameters
+
+from . import equilibrium, estimator, secondary
+from .integration import LONGEST_WAVELENGTH_M
+
+PARAMETER_UNCERTAINTY = {
+    # name: (kind, 1-sigma) -- the ranges of the robustness suite taken as 2 sigma
+    "primary_roll_stiffness": ("factor", math.sqrt(3.0)),   # x0.3 ... x3 (assumed value)
+    "wedge_friction_ratio": ("relative", 0.15),              # +/-30 %
+    "nest_vertical_stiffness": ("relative", 0.05),           # +/-10 %
+}
+"""Parameters whose stated uncertainty the bands carry: kind ("relative": p (1 + s), "factor":
+p s) and one standard deviation. The car-body mass (payload) is not among them: the load is
+the user's to give (``WagonParameters``), and a payload error shifts every wheel load by its
+share of the weight, which no band from accelerations can tell from the truth."""
+
+MODEL_ERROR_FRACTION = 0.05
+"""Model error of "the sideframe moves as the mean of its wheelsets", as a fraction of the RMS
+sideframe acceleration, added to the sensor noise of that measurement: the primary and Hertz
+springs (≈ 94 MN/m in series) deflect by ≈ 0.2 mm under ±20 kN against rail motions of
+10–20 mm (1–2 %), taken with a margin."""
+
+NOISE_FLOOR = 1e-4
+"""Smallest sensor noise RMS [m/s²] assumed (keeps the Riccati equations regular)."""
+
+_Q_GRID = np.logspace(-2, 8, 21)   # jerk intensities tried for each channel [(m/s³)² s]
+
+
+def estimate_noise(a: np.ndarray) -> np.ndarray:
+    """White-noise RMS of each column from the spread of its second difference (MAD, robust
+    against the sparse large values of a kinematic signal); for white noise the second
+    difference has variance 6 σ²."""
+    d2 = np.diff(np.asarray(a, dtype=float), n=2, axis=0)
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    return np.maximum(1.4826 * mad / math.sqrt(6.0), NOISE_FLOOR)
+
+
+def _irw_model(dt: float, q: float, noise: float) -> estimator.SteadyState:
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    Q = q * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    return estimator.steady_state(A, [[1.0, 0.0]], Q, [[noise ** 2]])
+
+
+def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray) -> float:
+    xf = estimator.run_filter(ss, y[:, None])
+    pred = np.vstack([np.zeros((1, 2)), xf[:-1] @ ss.A.T])
+    e = y - pred[:, 0]
+    s = float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0])
+    m = max(1, len(y) // 50)       # skip the warm-up
+    return -0.5 * float(np.sum(np.log(s) + e[m:] ** 2 / s))
+
+
+def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False
+                         ) -> dict[str, Any]:
+    """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
+    error std and the models (per column)."""
+    out = np.empty_like(a)
+    std = np.empty(a.shape[1])
+    models = []
+    for j in range(a.shape[1]):
+        y = a[:, j]
+        best = max(((_log_likelihood(m, y), i, m) for i, m in
+                    enumerate(_irw_model(dt, q, noise[j]) for q in _Q_GRID)),
+                   key=lambda t: t[0])[2]
+        xf = estimator.run_filter(best, y[:, None])
+        x = xf if online else estimator.run_smoother(best, xf)
+        out[:, j] = x[:, 0]
+        P = best.P_filt if online else best.P_smooth
+        std[j] = math.sqrt(P[0, 0])
+        models.append(best)
+    return {"a": out, "std": std, "models": models}
+
+
+def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
+    """What the step-1 estimators make of a pure noise input (their noise error)."""
+    out = np.empty_like(eps)
+    for j, m in enumerate(models):
+        xf = estimator.run_filter(m, eps[:, j:j + 1])
+        out[:, j] = (xf if online else estimator.run_smoother(m, xf))[:, 0]
+    return out
+
+
+class RailEstimator:
+    """Step 2 for one bogie: the delay-line model of its two rails (left, right share it).
+
+    Parameters
+    ----------
+    dt : float  Input step [s]
+    speed_ms : float  [m/s]
+    wagon : WagonParameters
+    acc_rms : float  RMS of the leading wheelset's vertical acceleration (the process's level)
+        [m/s²]
+    noise_sideframe, noise_axlebox : float  Noise RMS of the sideframe and axlebox channels at
+        the input rate [m/s²] (model error included); ``noise_axlebox=None``: no axlebox sensors
+    longest_wavelength_m : float  Corner of the rail process [m]
+    """
+
+    def __init__(self, dt, speed_ms, wagon, acc_rms, noise_sideframe, noise_axlebox=None,
+                 longest_wavelength_m=LONGEST_WAVELENGTH_M):
+        tau = 2 * wagon.half_wheelbase / speed_ms
+        fs = 1.0 / dt
+        self.decimation = max(1, int(fs // max(100.0, 24.0 / tau)))
+        self.h = h = dt * self.decimation
+        self.delay = N = max(2, int(round(tau / h)))
+        dim = N + 3
+        A = np.zeros((dim, dim))
+        p = math.exp(-2 * math.pi * speed_ms / longest_wavelength_m * h)
+        A[0, 0], A[0, 1] = 2 * p, -p * p
+        A[np.arange(1, dim), np.arange(dim - 1)] = 1.0
+        Q = np.zeros((dim, dim))
+        Q[0, 0] = (max(acc_rms, 1e-3) * h * h) ** 2
+        front = np.zeros(dim)
+        front[0:3] = (1.0, -2.0, 1.0)
+        rear = np.zeros(dim)
+        rear[N:N + 3] = (1.0, -2.0, 1.0)
+        front, rear = front / h ** 2, rear / h ** 2
+        # white noise through the anti-alias low-pass at 0.4 of the reduced rate
+        shrink = min(1.0, 0.8 / self.decimation)
+        rows, r = [0.5 * (front + rear)], [noise_sideframe ** 2 * shrink]
+        if noise_axlebox is not None:
+            rows += [front, rear]
+            r += [noise_axlebox ** 2 * shrink] * 2
+        self.ss = estimator.steady_state(A, np.array(rows), Q, np.diag(r))
+        height = np.zeros((2, dim))
+        height[0, 1], height[1, N + 1] = 1.0, 1.0
+        self.H_height = height                   # leading, trailing wheelset height at k-1
+        self.H_acc = np.array([front, rear])     # their accelerations at k-1
+
+    def _down(self, x: np.ndarray) -> np.ndarray:
+        if self.decimation > 1:
+            nyq = 0.5 / (self.h / self.decimation)
+            sos = sps.butter(4, 0.4 / self.h / nyq, output="sos")
+            x = sps.sosfiltfilt(sos, x, axis=0, padtype="even")
+        return x[::self.decimation]
+
+    def estimate(self, acc_sideframe: np.ndarray, acc_axlebox: np.ndarray | None,
+                 online: bool) -> dict[str, np.ndarray]:
+        """Rails of one bogie. ``acc_sideframe`` (n, 2) left, right; ``acc_axlebox`` (n, 4)
+        leading l, r, trailing l, r or None. Returns heights and accelerations (n, 4) in the
+        wheel order (leading l, r, trailing l, r) at the input rate."""
+        n = acc_sideframe.shape[0]
+        ys = [self._down(acc_sideframe)]
+        if acc_axlebox is not None:
+            ys += [self._down(acc_axlebox[:, 0:2]), self._down(acc_axlebox[:, 2:4])]
+        y = np.stack(ys, axis=1)                    # (n_e, m, 2 rails)
+        xf = estimator.run_filter(self.ss, y)
+        x = xf if online else estimator.run_smoother(self.ss, xf)
+        heights = np.einsum("ij,njb->nib", self.H_height, x)     # (n_e, 2, rails)
+        accs = np.einsum("ij,njb->nib", self.H_acc, x)
+        t_e = (np.arange(x.shape[0]) - 1) * self.h               # outputs refer to k-1
+        t = np.arange(n) * self.h / self.decimation
+
+        def up(v):
+            cols = [v[:, 0, 0], v[:, 0, 1], v[:, 1, 0], v[:, 1, 1]]
+            return np.column_stack([np.interp(t, t_e, c) for c in cols])
+
+        return {"z": up(heights), "acc": up(accs)}
+
+    def smoothed_std(self, online: bool) -> dict[str, np.ndarray]:
+        P = self.ss.P_filt if online else self.ss.P_smooth
+        return {"z": estimator.output_std(P, self.H_height),
+                "acc": estimator.output_std(P, self.H_acc)}
+
+
+def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -> dict:
+    """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics."""
+    rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
+                              sensor_height_m=opts["sensor_height_m"],
+                              bolster_compliance=bool(opts["bolster_compliance"]),
+                              sideframe_z=z_sf,
+                              centre_bowl_radius_m=opts["centre_bowl_radius_m"],
+                              warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+    eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
+                                       z_w if opts["primary_roll"] else None)
+    out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
+    if rb["y"] is not None:
+        out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
+                    ch.FORCE_WR_Y: eq["wr_y"]})
+    return out
+
+
+def _perturbed(wagon: WagonParameters, name: str) -> WagonParameters:
+    kind, s = PARAMETER_UNCERTAINTY[name]
+    v = getattr(wagon, name)
+    return wagon.replace(**{name: v * s if kind == "factor" else v * (1 + s)})
+
+
+def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
+    if n <= 1:
+        return np.sqrt(x)
+    k = np.ones(n) / n
+    return np.sqrt(np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, x))
+
+
+def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
+                    wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
+                    info: dict) -> tuple[dict, dict]:
+    """Steps 1–4. ``acc``: "carbody_z" (n,4), "sideframe_z" (n,4) and optionally "carbody_y"
+    (n,2), "sideframe_y" (n,4), "axlebox_z" (n,8) [m/s², detrended]; ``noise``: the same keys,
+    noise RMS per column [m/s²]. Returns (forces per channel group, std per channel group)."""
+    online = bool(opts["online"])
+    n = acc["carbody_z"].shape[0]
+    sm = {k: smooth_accelerations(v, dt, noise[k], online) for k, v in acc.items()}
+    a = {k: v["a"] for k, v in sm.items()}
+    info["noise_rms_m_s2"] = {k: [float(x) for x in v] for k, v in noise.items()}
+    info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
+
+    has_ab = "axlebox_z" in acc
+    sf_noise = float(np.max(noise["sideframe_z"]))
+    rms_sf = float(np.sqrt(np.mean(a["sideframe_z"] ** 2)))
+    sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
+    ab_noise = (math.hypot(float(np.max(noise["axlebox_z"])),
+                           MODEL_ERROR_FRACTION * float(np.sqrt(np.mean(a["axlebox_z"] ** 2))))
+                if has_ab else None)
+    acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"] ** 2))) if has_ab
+               else math.sqrt(2.0) * rms_sf)
+    rails = RailEstimator(dt, speed_ms, wagon, acc_rms, sf_total, ab_noise,
+                          opts["longest_wavelength_m"])
+    info.update(rail_model_rate_hz=1.0 / rails.h, rail_model_delay_samples=rails.delay,
+                sensors="car body + sideframes" + (" + axleboxes" if has_ab else ""))
+
+    def kinematics(raw_sz, raw_ab, smooth_sz):
+        est = [rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
+                              raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None else None, online)
+               for b in range(2)]
+        z_w = np.hstack([e["z"] for e in est])
+        acc_w = np.hstack([e["acc"] for e in est])
+        # the wheelsets move with their sideframe plus the estimated difference (which keeps
+        # the sideframe's measured high frequencies)
+        acc_w = acc_w - _sideframe_of(acc_w)[:, WHEEL_SIDEFRAME] + smooth_sz[:, WHEEL_SIDEFRAME]
+        return acc_w, z_w, secondary.sideframe_from_track(z_w)
+
+    acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
+    if has_ab:
+        acc_w = a["axlebox_z"]
+    args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
+    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts)
+
+    var = {g: np.zeros_like(v) for g, v in forces.items()}
+    # sensor noise: draws through the same estimators and force equations
+    draws = int(opts["band_draws"])
+    rng = np.random.default_rng(12345)
+    window = max(1, int(round(0.1 / dt)))
+    if draws > 0:
+        acc_var = {g: np.zeros_like(v) for g, v in forces.items()}
+        for _ in range(draws):
+            e = {k: _pass_noise(sm[k]["models"], rng.standard_normal(v.shape) * noise[k],
+                                online) for k, v in acc.items()}
+            e_sz_raw = rng.standard_normal(acc["sideframe_z"].shape) * sf_total
+            e_ab_raw = (rng.standard_normal(acc["axlebox_z"].shape) * ab_noise
+                        if has_ab else None)
+            acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
+                                             acc["axlebox_z"] + e_ab_raw if has_ab else None,
+                                             a["sideframe_z"] + e["sideframe_z"])
+            if has_ab:
+                acc_w2 = a["axlebox_z"] + e["axlebox_z"]
+            args2 = tuple(None if v is None else v + e[k] for k, v in
+                          zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
+            f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts)
+            for g in forces:
+                acc_var[g] += (f2[g] - forces[g]) ** 2 / draws
+        for g in forces:
+            var[g] += acc_var[g]
+    # parameters: one-sided sensitivities
+    if opts["band_parameters"]:
+        for name in PARAMETER_UNCERTAINTY:
+            if name == "primary_roll_stiffness" and not opts["primary_roll"]:
+                continue
+            f2 = _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, name), dt, opts)
+            for g in forces:
+                var[g] += (f2[g] - forces[g]) ** 2
+    std = {g: _moving_rms(v, window) for g, v in var.items()}
+    info["band"] = {"sensor_noise_draws": draws,
+                    "parameters": list(PARAMETER_UNCERTAINTY) if opts["band_parameters"] else []}
+    return forces, std
+
+
+WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])
+"""The sideframe (b1l, b1r, b2l, b2r) of each wheel (w1l … w4r)."""
+
+
+def _sideframe_of(acc_w: np.ndarray) -> np.ndarray:
+    """Mean of each sideframe's two wheels: (n, 8) w1l … w4r -> (n, 4) b1l … b2r."""
+    return 0.5 * (acc_w[:, [0, 1, 4, 5]] + acc_w[:, [2, 3, 6, 7]])
