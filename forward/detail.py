@@ -72,6 +72,12 @@ class ModelDetail:
     4 % made the damping force, which vanishes when the wedge breaks away, kick a sideframe by
     90 m/s² for one sample in Case 2. Wheel-load peaks moved by under 0.6 kN over that range."""
 
+    wedge_regularisation_velocity: float = 0.0
+    """Model form of the friction wedges. 0 (default): the bristle stick/slip model above.
+    > 0: regularised Coulomb friction, proportional to the relative velocity below this value
+    [m/s] (no stick state: the wedge acts as a stiff viscous damper at small velocities, the
+    paper's own assumption); the robustness suite uses it as a model-form mismatch."""
+
     def wedge_sticking_damping(self, wagon) -> float:
         """Bristle damping [N s/m] for this wagon's load state."""
         m = wagon.carbody.mass / 4.0 + wagon.bolster.mass / 2.0

@@ -187,7 +187,8 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             staticFrictionOffsetForce=0.0,
             stickingStiffness=detail.wedge_sticking_stiffness,
             stickingDamping=detail.wedge_sticking_damping(wagon),
-            frictionProportionalZone=0.0, activeConnector=False))
+            frictionProportionalZone=detail.wedge_regularisation_velocity,
+            activeConnector=False))
         m.elements[f"friction_wedges_{pos}"] = o
         m.wedge_data_nodes[pos] = n_data
         m.wedge_coordinate_markers[pos] = mk_rel

@@ -64,17 +64,49 @@ def steady_state(A, C, Q, R) -> SteadyState:
                             f"Q{Q.shape} R{R.shape}")
     try:
         P = linalg.solve_discrete_are(A.T, C.T, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ScenarioError(f"estimator model: no steady-state Kalman gain ({exc})") from None
+    except (np.linalg.LinAlgError, ValueError):
+        # the Schur method gives up on badly scaled models (delay lines of a slow process
+        # measured through its second difference): the doubling algorithm does not reorder
+        # anything and converges quadratically where a stabilising solution exists
+        P = riccati_doubling(A, C, Q, R)
     P = 0.5 * (P + P.T)
     S = C @ P @ C.T + R
     K = linalg.solve(S, C @ P, assume_a="pos").T
     Pf = (np.eye(n) - K @ C) @ P
+    if not (np.all(np.isfinite(P)) and
+            np.max(np.abs(np.linalg.eigvals((np.eye(n) - K @ C) @ A))) < 1.0):
+        raise ScenarioError("estimator model: no stabilising steady-state Kalman gain (the model "
+                            "is not detectable from its measurements)")
     Pf = 0.5 * (Pf + Pf.T)
     G = linalg.solve(P, A @ Pf, assume_a="pos").T
     Ps = linalg.solve_discrete_lyapunov(G, Pf - G @ P @ G.T)
     Ps = 0.5 * (Ps + Ps.T)
     return SteadyState(A, C, Q, R, K, P, Pf, G, Ps)
+
+
+def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.ndarray:
+    """Prediction covariance of the filter DARE P = A P Aᵀ − A P Cᵀ (C P Cᵀ + R)⁻¹ C P Aᵀ + Q by
+    the structured doubling algorithm (Chu, Fan, Lin, Wang 2004)."""
+    n = A.shape[0]
+    Ak = A.T.copy()
+    Gk = C.T @ linalg.solve(R, C)
+    Hk = Q.copy()
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        W = eye + Gk @ Hk
+        WA = linalg.solve(W, Ak)
+        WG = linalg.solve(W, Gk)
+        H_new = Hk + Ak.T @ Hk @ WA
+        Gk = Gk + Ak @ WG @ Ak.T
+        Ak = Ak @ WA
+        done = np.linalg.norm(H_new - Hk) <= tol * max(1.0, np.linalg.norm(H_new))
+        Hk = 0.5 * (H_new + H_new.T)
+        if done:
+            return Hk
+        if not np.all(np.isfinite(Hk)):
+            break
+    raise ScenarioError("estimator model: no steady-state Kalman gain (the Riccati equation "
+                        "did not converge: the model is not detectable from its measurements)")
 
 
 @njit(cache=True)

@@ -65,3 +65,14 @@ def test_undetectable_model_is_refused():
     # an unstable mode that is not measured has no steady state
     with pytest.raises(ScenarioError, match="estimator model"):
         estimator.steady_state(np.diag([1.1, 0.5]), [[0.0, 1.0]], np.eye(2), [[1.0]])
+
+
+def test_doubling_agrees_with_the_schur_solver():
+    rng = np.random.default_rng(3)
+    A = np.diag([0.99, 0.9, 0.5]) + 0.05 * rng.standard_normal((3, 3))
+    C = rng.standard_normal((2, 3))
+    Q, R = np.diag([1.0, 0.1, 0.01]), np.diag([0.5, 2.0])
+    from scipy import linalg
+
+    ref = linalg.solve_discrete_are(A.T, C.T, Q, R)
+    assert np.allclose(estimator.riccati_doubling(A, C, Q, R), ref, rtol=1e-8, atol=1e-10)

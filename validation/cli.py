@@ -13,7 +13,8 @@ import sys
 
 from scenarios.errors import WagonInverseError
 
-COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset")
+COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
+            "robustness")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -63,6 +63,23 @@ def wheel_unloading(q: np.ndarray, q0: float) -> float:
     return float((q0 - np.min(q)) / q0)
 
 
+BAND_Z95 = 1.959963984540054
+"""Half width of a two-sided 95 % normal band in standard deviations."""
+
+
+def band_coverage(true: np.ndarray, pred: np.ndarray, std: np.ndarray,
+                  z: float = BAND_Z95) -> float:
+    """Fraction of samples whose true value lies inside the band pred ± z·std (edges
+    included)."""
+    true, pred, std = (np.asarray(v, dtype=float) for v in (true, pred, std))
+    if not (true.shape == pred.shape == std.shape) or true.size == 0:
+        raise SignalError(f"band coverage: shapes {true.shape}, {pred.shape}, {std.shape} "
+                          "must agree and be non-empty")
+    if np.any(std < 0) or not np.all(np.isfinite(std)):
+        raise SignalError("band coverage: the standard deviations must be finite and >= 0")
+    return float(np.mean(np.abs(true - pred) <= z * std))
+
+
 def compare_channel(true: np.ndarray, pred: np.ndarray, dt: float) -> dict[str, float]:
     out = peak_errors(true, pred)
     out.update(th_error=time_history_error(true, pred), corr=correlation(true, pred),
@@ -76,7 +93,9 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
 
     ``skip_s`` [s] leaves out the start (filter warm-up). The prediction is interpolated onto the
     truth's time base if the two differ. With ``q0`` [N], per-wheel WU of truth and prediction is
-    added for the ``force_wr_z_*`` channels.
+    added for the ``force_wr_z_*`` channels. Where the prediction has a band (``std_<channel>``,
+    one standard deviation), ``coverage95`` is the fraction of true samples inside its 95 %
+    band.
     """
     t = truth.time
     shared = [c for c in pred.columns if c.startswith("force_") and c in truth]
@@ -103,6 +122,10 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
         y = pred[c] if same_base else np.interp(t, pred.time, pred[c])
         y = y[mask]
         row = compare_channel(x, y, dt)
+        band = f"std_{c}"
+        if band in pred.columns:
+            sd = pred[band] if same_base else np.interp(t, pred.time, pred[band])
+            row["coverage95"] = band_coverage(x, y, sd[mask])
         if q0 is not None and c.startswith("force_wr_z_"):
             row["wu_true"] = wheel_unloading(x, q0)
             row["wu_pred"] = wheel_unloading(y, q0)
@@ -126,6 +149,10 @@ def summarise(channel_metrics: dict[str, dict]) -> dict[str, float]:
         out[f"{group}_true_max"] = max(r["true_max"] for r in rows)
         out[f"{group}_pred_min"] = min(r["pred_min"] for r in rows)
         out[f"{group}_pred_max"] = max(r["pred_max"] for r in rows)
+        covered = [r["coverage95"] for r in rows if "coverage95" in r]
+        if covered:
+            out[f"{group}_coverage95_min"] = min(covered)
+            out[f"{group}_coverage95_max"] = max(covered)
     return out
 
 

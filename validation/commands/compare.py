@@ -41,6 +41,10 @@ def run(args) -> int:
               f"{100 * r['err_max']:6.2f}% {100 * r['th_error']:6.1f}% {r['corr']:6.3f} "
               f"{1e3 * r['lag_s']:7.1f}")
     print("(forces in kN)")
+    covered = {c: r["coverage95"] for c, r in rows.items() if "coverage95" in r}
+    if covered:
+        print("95 % band coverage (fraction of true samples inside pred ± 1.96 std_*): "
+              + ", ".join(f"{c} {100 * v:.1f} %" for c, v in covered.items()))
     if args.json:
         out = {"channels": rows, "summary": summary, "q0_N": q0,
                "truth": str(args.truth), "pred": str(args.pred)}

@@ -1,0 +1,46 @@
+"""``wagon-inverse robustness``: the mismatch and sensor suite (:mod:`validation.robustness`)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from scenarios.wagon import WagonParameters
+
+
+def register(sub) -> None:
+    from validation import robustness
+
+    p = sub.add_parser(
+        "robustness", help="run the truth with what the inverse cannot know, invert with the "
+                           "nominal wagon: tables, figure, metrics",
+        description="Parameter perturbations (wedge friction, type and model form, nest and "
+                    "primary roll stiffness, centre bowl, side bearers, car-body mass) and "
+                    "sensor perturbations (noise, bias, drift, 200 Hz, an accelerometer 0.2 m "
+                    "off, speed ±2 %) on Case 1, Case 2 and a Class 3 track at 10-80 km/h; the "
+                    "inverse always gets the nominal wagon. Writes robustness.json (check it "
+                    "with: wagon-inverse check DIR/robustness.json --thresholds "
+                    "validation/thresholds_robustness.toml), robustness.md and robustness.png.")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{len(robustness.QUICK)} perturbations on Case 1, Case 2 and a "
+                        f"{robustness.QUICK_CLASS3_LENGTH_M:g} m Class 3 track at "
+                        f"{', '.join(f'{v:g}' for v in robustness.QUICK_CLASS3_SPEEDS_KMH)} "
+                        "km/h (CI-sized)")
+    p.add_argument("--methods", default=",".join(robustness.METHODS),
+                   help="comma-separated, from: " + ", ".join(robustness.METHODS))
+    p.add_argument("--wagon", type=Path,
+                   help="wagon parameter TOML the inverse gets instead of the nominal one (a "
+                        "self-calibrated wagon, `wagon-inverse calibrate`)")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from validation import robustness
+
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
+    m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
+                             methods=methods, nominal=nominal)
+    print(robustness.render(m))
+    print(f"wrote {args.out / 'robustness.json'}, robustness.md, robustness.png")
+    return 0

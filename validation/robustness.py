@@ -1,0 +1,437 @@
+"""The mismatch and sensor suite: the truth runs with what the inverse cannot know, and the
+inverse is given the **nominal** wagon.
+
+A *perturbation* changes the truth (wagon parameters, the forward model's details, its wedge
+model form) or the measurement (noise, bias, drift, sampling rate, an accelerometer off its
+spot, the speed the inverse is told). Runs that share a truth share one simulation: a job is
+one case (Case 1, Case 2, a Class 3 track at one speed, loaded or empty) with one truth
+perturbation, and it inverts every measurement perturbation of that truth with every method.
+
+Outputs (``run_suite``): ``robustness.json`` (metrics the gate reads: ``--thresholds``
+``validation/thresholds_robustness.toml``), ``robustness.md`` (one table per method: rows the
+perturbations, columns Case 1 WR, Case 2 PS and WR, Class 3 WU error per speed, 95 % band
+coverage) and ``robustness.png`` (error against perturbation size).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError
+from scenarios.runs import load_run, load_sweep, parse_run
+from scenarios.signals import Signals
+from scenarios.tomlio import atomic_write_bytes
+from scenarios.wagon import Body, WagonParameters
+
+log = logging.getLogger(__name__)
+
+METHODS = {
+    # report name: (inverse method, options)
+    "kalman": ("kalman", {"axlebox": False}),
+    "kalman_axlebox": ("kalman", {"axlebox": True}),
+    "rigidbody": ("rigidbody", {}),
+}
+"""Methods the suite runs: ``kalman`` from car-body and sideframe accelerations only (no track
+geometry, no axleboxes), ``kalman_axlebox`` with the axlebox accelerations too, and
+``rigidbody`` (rail heights needed) for reference. Default options everywhere."""
+
+SKIP_S = 0.5
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """One row of the suite.
+
+    Attributes
+    ----------
+    name : str  row label
+    family : str  what is varied (one curve of the figure)
+    size : float  signed size on the figure's axis (fraction for parameters, m/s² for noise ...)
+    scales : dict  truth wagon parameters multiplied by these factors
+    wagon : dict  truth wagon parameters replaced by these values
+    carbody_mass : float  truth car-body mass factor (its inertias scale alike: payload)
+    detail : dict  forward-model details (``forward.detail.ModelDetail``) replaced
+    sensors : dict  ``scenarios.sensors.SensorModel`` fields of the measurement
+    speed_factor : float  the inverse is told the speed times this
+    offset_m : tuple (dx, dy)  the car-body accelerometer b1l sits this far from its nominal
+        spot [m] (its signal is the rigid car body's acceleration there)
+    """
+
+    name: str
+    family: str
+    size: float = 0.0
+    scales: dict = field(default_factory=dict)
+    wagon: dict = field(default_factory=dict)
+    carbody_mass: float = 1.0
+    detail: dict = field(default_factory=dict)
+    sensors: dict = field(default_factory=dict)
+    speed_factor: float = 1.0
+    offset_m: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def truth_key(self) -> str:
+        """Perturbations with the same key share one truth simulation."""
+        return json.dumps([self.scales, self.wagon, self.carbody_mass, self.detail],
+                          sort_keys=True)
+
+
+def _p(name, family, size, **kw) -> Perturbation:
+    return Perturbation(name, family, size, **kw)
+
+
+NOMINAL = _p("nominal", "nominal", 0.0)
+
+PERTURBATIONS = (
+    NOMINAL,
+    _p("wedge friction -30 %", "wedge friction", -0.3, scales={"wedge_friction_ratio": 0.7}),
+    _p("wedge friction +30 %", "wedge friction", 0.3, scales={"wedge_friction_ratio": 1.3}),
+    _p("wedge type constant", "wedge form", 1.0, wagon={"wedge_type": "constant"}),
+    _p("wedge regularised (viscous at small velocity)", "wedge form", 2.0,
+       detail={"wedge_regularisation_velocity": 0.01}),
+    _p("nest stiffness -10 %", "nest stiffness", -0.1, scales={"nest_vertical_stiffness": 0.9}),
+    _p("nest stiffness +10 %", "nest stiffness", 0.1, scales={"nest_vertical_stiffness": 1.1}),
+    _p("primary roll x0.3", "primary roll stiffness", -0.7,
+       scales={"primary_roll_stiffness": 0.3}),
+    _p("primary roll x3", "primary roll stiffness", 2.0, scales={"primary_roll_stiffness": 3.0}),
+    _p("primary roll none", "primary roll stiffness", -1.0,
+       wagon={"primary_roll_stiffness": 0.0}),
+    _p("centre-bowl damping x0.3", "centre bowl", -0.7,
+       detail={"centre_bowl_yaw_damping": 1.5e4, "centre_bowl_damping": 6e4}),
+    _p("centre-bowl damping x3", "centre bowl", 2.0,
+       detail={"centre_bowl_yaw_damping": 1.5e5, "centre_bowl_damping": 6e5}),
+    _p("side-bearer clearance 3 mm", "side bearer", -0.5, wagon={"side_bearer_clearance": 0.003}),
+    _p("side-bearer clearance 12 mm", "side bearer", 1.0, wagon={"side_bearer_clearance": 0.012}),
+    _p("car-body mass -5 %", "car-body mass", -0.05, carbody_mass=0.95),
+    _p("car-body mass +5 %", "car-body mass", 0.05, carbody_mass=1.05),
+    _p("noise 0.02 m/s²", "noise", 0.02, sensors={"noise_rms": 0.02}),
+    _p("noise 0.05 m/s²", "noise", 0.05, sensors={"noise_rms": 0.05}),
+    _p("noise 0.1 m/s²", "noise", 0.10, sensors={"noise_rms": 0.10}),
+    _p("bias 0.05 m/s²", "bias", 0.05, sensors={"bias": 0.05}),
+    _p("noise 0.05 + bias 0.05 m/s²", "noise + bias", 0.05,
+       sensors={"noise_rms": 0.05, "bias": 0.05}),
+    _p("drift 0.02 m/s²", "drift", 0.02, sensors={"drift_rms": 0.02}),
+    _p("200 Hz sampling", "sampling", 200.0, sensors={"sample_rate_hz": 200.0}),
+    _p("accelerometer 0.2 m off (x)", "sensor position", 0.2, offset_m=(0.2, 0.0)),
+    _p("accelerometer 0.2 m off (y)", "sensor position", 0.2, offset_m=(0.0, -0.2)),
+    _p("speed -2 %", "speed", -0.02, speed_factor=0.98),
+    _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
+)
+"""The full suite. Not in it: speed varying during the record (braking 80 → 40 km/h): the
+truth model runs at one constant speed (its track moves under the wagon at V)."""
+
+QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
+         "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
+         "accelerometer 0.2 m off (x)", "speed +2 %")
+"""The quick suite's rows (CI-sized)."""
+
+CLASS3_SPEEDS_KMH = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0)
+QUICK_CLASS3_SPEEDS_KMH = (40.0, 80.0)
+QUICK_CLASS3_LENGTH_M = 150.0
+"""The quick suite's Class 3 track: the first 150 m of Table 1's realisation."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """A truth scenario: ``kind`` "case1" | "case2" | "class3", load, speed."""
+
+    kind: str
+    load: str = "loaded"
+    speed_kmh: float = 60.0
+    track_length_m: float | None = None
+
+    @property
+    def key(self) -> str:
+        base = self.kind if self.kind != "class3" else f"class3_{self.speed_kmh:g}"
+        return base if self.load == "loaded" else f"{base}_empty"
+
+    def run(self):
+        if self.kind in ("case1", "case2"):
+            run = load_run(self.kind)
+        else:
+            run = load_sweep("table1").base
+            if self.track_length_m:
+                run = run.with_changes(**{"track.length_m": self.track_length_m})
+        return run.with_changes(**{"speed_kmh": self.speed_kmh, "wagon.load": self.load,
+                                   "name": self.key})
+
+
+def cases(quick: bool) -> list[Case]:
+    if quick:
+        return ([Case("case1"), Case("case2")]
+                + [Case("class3", speed_kmh=v, track_length_m=QUICK_CLASS3_LENGTH_M)
+                   for v in QUICK_CLASS3_SPEEDS_KMH])
+    return ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
+            + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
+
+
+def perturbations(quick: bool) -> list[Perturbation]:
+    return [p for p in PERTURBATIONS if not quick or p.name in QUICK]
+
+
+# --- one job: one truth, all its measurement perturbations, all methods ---------------------
+@dataclass
+class SuiteJob:
+    case: Case
+    truth: list[Perturbation]        # share one truth (same truth_key); first one defines it
+    methods: tuple[str, ...]
+    nominal: dict | None = None      # WagonParameters.to_dict() the inverse gets (None: nominal)
+
+
+def truth_wagon(run, p: Perturbation) -> WagonParameters:
+    w = run.build_wagon()
+    changes = dict(p.wagon)
+    changes.update({k: getattr(w, k) * f for k, f in p.scales.items()})
+    if p.carbody_mass != 1.0:
+        name = "carbody_loaded" if w.load == "loaded" else "carbody_empty"
+        b = getattr(w, name)
+        f = p.carbody_mass
+        changes[name] = Body(b.mass * f, b.ixx * f, b.iyy * f, b.izz * f, b.z)
+    return w.replace(**changes) if changes else w
+
+
+def _simulate(run, wagon: WagonParameters, detail_changes: dict) -> Signals:
+    """The truth with a wagon that differs from the run file's (the run's wagon builder is
+    bypassed, nothing else changes)."""
+    import forward
+    from forward.detail import ModelDetail
+
+    class _Run:
+        def __init__(self, run, wagon):
+            self._run, self._wagon = run, wagon
+
+        def __getattr__(self, name):
+            return getattr(self._run, name)
+
+        def build_wagon(self):
+            return self._wagon
+
+        def resolved_duration(self, wagon=None, track=None):
+            return self._run.resolved_duration(self._wagon, track)
+
+    return forward.simulate(_Run(run, wagon), detail=ModelDetail().replace(**detail_changes))
+
+
+def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float) -> Signals:
+    """The car-body accelerometer b1l moved by (dx, dy) [m]: the rigid car body's vertical
+    acceleration at that point, interpolated linearly along x (b1 → b2) and y (l → r)."""
+    d = signals.data.copy()
+    a = {p: d[f"acc_carbody_z_{p}"].to_numpy(float) for p in ch.BOGIE_SIDES}
+    span_x = wagon.bogie_x[1] - wagon.bogie_x[0]          # b1 → b2 (negative x)
+    span_y = -2 * wagon.sideframe_y                          # l → r
+    new = (a["b1l"] + dx / span_x * (a["b2l"] - a["b1l"])
+           + dy / span_y * (a["b1r"] - a["b1l"]))
+    d["acc_carbody_z_b1l"] = new
+    return Signals(d, dict(signals.meta))
+
+
+def run_suite_job(job: SuiteJob) -> dict[str, Any]:
+    """Simulate one truth; measure, invert and compare every perturbation of it."""
+    import inverse
+    from validation import metrics, pipeline
+
+    logging.getLogger("inverse").setLevel(logging.ERROR)
+    run = job.case.run()
+    p0 = job.truth[0]
+    wagon = truth_wagon(run, p0)
+    nominal = (WagonParameters.from_dict(job.nominal) if job.nominal
+               else WagonParameters().with_load(run.wagon.load))
+    t0 = time.perf_counter()
+    truth = _simulate(run, wagon, p0.detail)
+    out: dict[str, Any] = {"case": job.case.key, "forward_s": time.perf_counter() - t0,
+                           "rows": {}}
+    q0 = wagon.static_wheel_load
+    wu_true = max(metrics.wheel_unloading(truth[c], q0) for c in ch.FORCE_WR_Z)
+    for p in job.truth:
+        sensors = run.build_sensors()
+        sensors = dataclasses.replace(sensors, seed=1, **p.sensors)
+        measured = pipeline.measured_inputs(sensors.apply(truth))
+        if p.offset_m != (0.0, 0.0):
+            measured = offset_sensor(measured, wagon, *p.offset_m)
+        if p.speed_factor != 1.0:
+            measured.meta["speed_kmh"] = measured.meta["speed_kmh"] * p.speed_factor
+        row: dict[str, Any] = {}
+        for name in job.methods:
+            method, options = METHODS[name]
+            t1 = time.perf_counter()
+            try:
+                res = inverse.invert(measured, method=method, wagon=nominal, **options)
+            except ScenarioError as exc:
+                row[name] = {"error": str(exc)}
+                continue
+            rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
+            s = metrics.summarise(rows)
+            wu_pred = max(r["wu_pred"] for r in rows.values() if "wu_pred" in r)
+            row[name] = {"wr_peak_error_max": s["wr_peak_error_max"],
+                         "ps_peak_error_max": s["ps_peak_error_max"],
+                         "ss_peak_error_max": s["ss_peak_error_max"],
+                         "wu_true": wu_true, "wu_pred": wu_pred,
+                         "wu_error": (wu_true - wu_pred) / wu_true if wu_true else math.nan,
+                         "coverage95": s.get("wr_coverage95_min"),
+                         "wall_s": time.perf_counter() - t1}
+        out["rows"][p.name] = row
+    return out
+
+
+# --- the suite -------------------------------------------------------------------------------
+def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None
+         ) -> list[SuiteJob]:
+    out = []
+    groups: dict[str, list[Perturbation]] = {}
+    for p in perturbations(quick):
+        groups.setdefault(p.truth_key, []).append(p)
+    for case in cases(quick):
+        for ps in groups.values():
+            nom = nominal.with_load(case.load).to_dict() if nominal is not None else None
+            out.append(SuiteJob(case, ps, tuple(methods), nom))
+    # longest first (Class 3 at low speed), so that the pool ends together
+    out.sort(key=lambda j: -(1.0 / j.case.speed_kmh if j.case.kind == "class3" else 0.0))
+    return out
+
+
+def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
+    """metrics: methods → perturbation → {case1_wr, case2_ps, case2_wr, class3_wu{speed},
+    coverage95, …}, plus the worst of each over the perturbations."""
+    by_case: dict[str, dict] = {r["case"]: {} for r in results}
+    for r in results:
+        by_case[r["case"]].update(r["rows"])
+    m: dict[str, Any] = {"quick": quick, "methods": {}}
+    for name in methods:
+        rows: dict[str, dict] = {}
+        for p in perturbations(quick):
+            row: dict[str, Any] = {"family": p.family, "size": p.size}
+            wu: dict[str, float] = {}
+            cover = []
+            for case, per in by_case.items():
+                res = per.get(p.name, {}).get(name)
+                if not res or "error" in res:
+                    continue
+                if res.get("coverage95") is not None:
+                    cover.append(res["coverage95"])
+                if case.startswith("class3_"):
+                    speed = case.split("_")[1]
+                    if not case.endswith("_empty"):
+                        wu[speed] = res["wu_error"]
+                    continue
+                row[f"{case}_wr"] = res["wr_peak_error_max"]
+                row[f"{case}_ps"] = res["ps_peak_error_max"]
+            row["class3_wu"] = wu
+            if cover:
+                row["coverage95_min"] = min(cover)
+                row["coverage95_max"] = max(cover)
+            rows[p.name] = row
+        worst: dict[str, float] = {}
+        for key in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr", "case2_empty_wr"):
+            vals = [r[key] for r in rows.values() if key in r]
+            if vals:
+                worst[key] = max(vals)
+        wus = [v for r in rows.values() for v in r["class3_wu"].values()]
+        if wus:
+            worst["class3_wu_abs"] = max(abs(v) for v in wus)
+        covs = [r["coverage95_min"] for r in rows.values() if "coverage95_min" in r]
+        if covs:
+            worst["coverage95_min"] = min(covs)
+            worst["coverage95_max"] = max(r["coverage95_max"] for r in rows.values()
+                                          if "coverage95_max" in r)
+        nom = rows.get("nominal", {})
+        nb = rows.get("noise 0.05 + bias 0.05 m/s²", {})
+        for case in ("case1", "case2"):
+            k = f"{case}_wr"
+            if k in nom and k in nb and nom[k] > 0:
+                worst[f"{case}_noise_bias_ratio"] = nb[k] / nom[k]
+        m["methods"][name] = {"rows": rows, "worst": worst}
+    return m
+
+
+def _pct(x) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.2f} %"
+
+
+def render(m: dict) -> str:
+    lines = ["# Robustness suite" + (" (quick)" if m["quick"] else ""), "",
+             "Truth with the perturbation, inverse with the nominal wagon and default options. "
+             "Case columns: worst peak error over all wheels (min and max); Class 3: wheel "
+             "unloading error (true − predicted)/true per speed; coverage: fraction of true "
+             "wheel loads inside the 95 % band (worst wheel; min–max over the cases).", ""]
+    for name, mm in m["methods"].items():
+        rows = mm["rows"]
+        speeds = sorted({s for r in rows.values() for s in r["class3_wu"]}, key=float)
+        cols = [c for c in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr",
+                            "case2_empty_wr") if any(c in r for r in rows.values())]
+        head = ["perturbation"] + [c.replace("_", " ") for c in cols] + \
+            [f"WU {s} km/h" for s in speeds] + ["coverage 95 %"]
+        lines += [f"## {name}", "", "| " + " | ".join(head) + " |",
+                  "|" + "---|" * len(head)]
+        for pname, r in rows.items():
+            cov = (f"{100 * r['coverage95_min']:.0f}–{100 * r['coverage95_max']:.0f} %"
+                   if "coverage95_min" in r else "–")
+            cells = [pname] + [_pct(r.get(c)) for c in cols] + \
+                [_pct(r["class3_wu"].get(s)) for s in speeds] + [cov]
+            lines.append("| " + " | ".join(cells) + " |")
+        w = mm["worst"]
+        lines += ["", "Worst over the rows: " + ", ".join(
+            f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
+            for k, v in w.items()), ""]
+    lines += ["Not run: speed varying during the record (braking 80 → 40 km/h); the truth model "
+              "runs at one constant speed.", ""]
+    return "\n".join(lines)
+
+
+def figure(m: dict, path: Path) -> Path:
+    """Error against perturbation size: one panel per family, one line per method."""
+    from validation.figures import plt, save
+
+    fams = [f for f in dict.fromkeys(r["family"] for mm in m["methods"].values()
+                                     for r in mm["rows"].values()) if f != "nominal"]
+    n = max(1, len(fams))
+    ncol = min(4, n)
+    nrow = math.ceil(n / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False)
+    for ax, fam in zip(axes.flat, fams):
+        for name, mm in m["methods"].items():
+            pts = [(0.0, mm["rows"]["nominal"])] if "nominal" in mm["rows"] else []
+            pts += [(r["size"], r) for r in mm["rows"].values() if r["family"] == fam]
+            pts.sort(key=lambda t: t[0])
+            xs = [x for x, _ in pts]
+            ys = [100 * max(r.get("case1_wr", 0.0), r.get("case2_wr", 0.0)) for _, r in pts]
+            ax.plot(xs, ys, "o-", label=name)
+        ax.set_title(fam, fontsize=9)
+        ax.set_ylabel("worst WR peak error [%]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(fams):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    return save(fig, path)
+
+
+def run_suite(out: Path, quick: bool = False, workers: int | None = None,
+              methods=tuple(METHODS), nominal: WagonParameters | None = None,
+              progress: bool | None = None) -> dict[str, Any]:
+    """Run the suite into ``out``; returns the metrics."""
+    from validation.engine import map_unordered
+
+    for name in methods:
+        if name not in METHODS:
+            raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "
+                                f"{', '.join(METHODS)}")
+    todo = jobs(quick, methods, nominal)
+    results = [None] * len(todo)
+    for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",
+                                progress=progress, preload=("inverse", "forward")):
+        results[i] = res
+    m = collect(results, quick, methods)
+    m["forward_runs"] = len(todo)
+    m["calibrated"] = nominal is not None
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
+    atomic_write_bytes(out / "robustness.md", render(m).encode())
+    figure(m, out / "robustness.png")
+    return m
