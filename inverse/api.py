@@ -421,8 +421,15 @@ def _invert_kalman(signals: Signals, wagon: WagonParameters, opts: dict, dt: flo
             # rest: bias and slow drift are taken off with the fitted straight line
             a = sps.detrend(a, axis=0, type="linear")
         acc[key] = a
-        noise[key] = (np.full(a.shape[1], max(float(opts["noise_rms"]), kalman.NOISE_FLOOR))
-                      if opts["noise_rms"] is not None else kalman.estimate_noise(a))
+        if opts["noise_rms"] is not None:
+            noise[key] = np.full(a.shape[1], max(float(opts["noise_rms"]), kalman.NOISE_FLOOR))
+        else:
+            # a sensor layout's stated noise where it gives one (> 0), else from the data
+            stated = signals.meta.get("channel_noise_rms") or {}
+            est = kalman.estimate_noise(a)
+            noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
+                                   if stated.get(n, 0) > 0 else est[j]
+                                   for j, n in enumerate(names)])
     if opts["warp"] == "friction" and wagon.wedge_type != "variable":
         warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
                         "load-proportional wedges")

@@ -37,6 +37,7 @@ Steady-state gains (:mod:`inverse.estimator`) make every pass a fixed linear rec
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -69,7 +70,8 @@ springs (≈ 94 MN/m in series) deflect by ≈ 0.2 mm under ±20 kN against rail
 NOISE_FLOOR = 1e-4
 """Smallest sensor noise RMS [m/s²] assumed (keeps the Riccati equations regular)."""
 
-_Q_GRID = np.logspace(-2, 8, 21)   # jerk intensities tried for each channel [(m/s³)² s]
+_RATIO_GRID = tuple(np.logspace(0.0, 16.0, 17))
+"""Jerk intensity over noise variance, q / σ_n² [1/s⁵], tried for each channel (a decade apart)."""
 
 
 def estimate_noise(a: np.ndarray) -> np.ndarray:
@@ -81,17 +83,21 @@ def estimate_noise(a: np.ndarray) -> np.ndarray:
     return np.maximum(1.4826 * mad / math.sqrt(6.0), NOISE_FLOOR)
 
 
-def _irw_model(dt: float, q: float, noise: float) -> estimator.SteadyState:
+@functools.lru_cache(maxsize=256)
+def _irw_unit(dt: float, ratio: float) -> estimator.SteadyState:
+    """The integrated-random-walk model at unit noise variance: gains depend on q / σ_n² only,
+    covariances scale with σ_n²."""
     A = np.array([[1.0, dt], [0.0, 1.0]])
-    Q = q * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
-    return estimator.steady_state(A, [[1.0, 0.0]], Q, [[noise ** 2]])
+    Q = ratio * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    return estimator.steady_state(A, [[1.0, 0.0]], Q, [[1.0]])
 
 
-def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray) -> float:
+def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray, noise: float) -> float:
+    """Log-likelihood of the innovations of the steady-state filter (unit model, noise σ)."""
     xf = estimator.run_filter(ss, y[:, None])
     pred = np.vstack([np.zeros((1, 2)), xf[:-1] @ ss.A.T])
     e = y - pred[:, 0]
-    s = float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0])
+    s = float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0]) * noise ** 2
     m = max(1, len(y) // 50)       # skip the warm-up
     return -0.5 * float(np.sum(np.log(s) + e[m:] ** 2 / s))
 
@@ -105,14 +111,14 @@ def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bo
     models = []
     for j in range(a.shape[1]):
         y = a[:, j]
-        best = max(((_log_likelihood(m, y), i, m) for i, m in
-                    enumerate(_irw_model(dt, q, noise[j]) for q in _Q_GRID)),
+        best = max(((_log_likelihood(m, y, noise[j]), i, m) for i, m in
+                    enumerate(_irw_unit(float(dt), r) for r in _RATIO_GRID)),
                    key=lambda t: t[0])[2]
         xf = estimator.run_filter(best, y[:, None])
         x = xf if online else estimator.run_smoother(best, xf)
         out[:, j] = x[:, 0]
         P = best.P_filt if online else best.P_smooth
-        std[j] = math.sqrt(P[0, 0])
+        std[j] = math.sqrt(P[0, 0]) * noise[j]
         models.append(best)
     return {"a": out, "std": std, "models": models}
 

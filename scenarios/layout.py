@@ -1,0 +1,289 @@
+"""Sensor layout: where the accelerometers of a real installation sit and how to read them.
+
+A layout TOML lists the physical accelerometers. For each: the rigid ``body`` it is fixed to
+(``carbody``, ``sideframe_b1l`` … ``sideframe_b2r``, ``axlebox_w1l`` … ``axlebox_w4r``), its
+``position_m = [x, y, z]`` in the wagon frame (x forward, y left, z up, origin at the first
+axle's centre at rail level), its ``units`` ("m/s2" or "g"), its ``noise_rms`` (in those
+units), and its measuring ``axes``: for each the ``column`` of the user's file and the
+``direction`` the positive reading points to in the wagon frame ("+z", "-y", … or a vector
+[x, y, z], normalised). The ``[speed]`` table names the speed source: a ``column`` (with
+``units`` "km/h" or "m/s") or a constant ``value_kmh``; without it, the file's metadata.
+
+:func:`apply` turns a user's table into the channels the inverse methods read
+(``channels.md``): per body, the rigid body's acceleration (a₀ at a reference point and the
+angular acceleration α, small rotations) is fitted to its sensors by least squares, each axis
+measuring n · (a₀ + α × (p − p₀)); the channels are then that acceleration at their nominal
+spots and directions (car body: vertical above each nest, lateral over each bogie centre at the
+centre-bowl height 0.70 m; sideframes: at the nest; axleboxes: at the axle). A channel that the
+body's sensors do not determine is left out (a method that needs it names it). The noise of each
+channel follows from the sensors' noise through the same fit (``meta["channel_noise_rms"]``).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import channels as ch
+from .errors import ScenarioError, SignalError
+from .signals import Signals
+from .tomlio import read_toml
+from .wagon import WagonParameters
+
+STANDARD_GRAVITY = 9.80665
+"""1 g [m/s²] (the unit's definition)."""
+
+UNITS = {"m/s2": 1.0, "m/s²": 1.0, "g": STANDARD_GRAVITY}
+CARBODY_SENSOR_HEIGHT_M = 0.70
+"""Height of the nominal car-body channels [m] (``inverse.secondary.CARBODY_SENSOR_HEIGHT_M``):
+the lateral ones refer to it."""
+
+_DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0),
+               "+z": (0, 0, 1), "-z": (0, 0, -1)}
+_BODIES = ("carbody",) + tuple(f"sideframe_{p}" for p in ch.BOGIE_SIDES) + \
+    tuple(f"axlebox_{w}" for w in ch.WHEELS)
+
+
+@dataclass(frozen=True)
+class Axis:
+    column: str
+    direction: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Accelerometer:
+    body: str
+    position_m: tuple[float, float, float]
+    axes: tuple[Axis, ...]
+    units: str = "m/s2"
+    noise_rms: float = 0.0
+
+    @property
+    def scale(self) -> float:
+        return UNITS[self.units]
+
+
+@dataclass(frozen=True)
+class SensorLayout:
+    accelerometers: tuple[Accelerometer, ...]
+    speed_column: str | None = None
+    speed_units: str = "km/h"
+    speed_value_kmh: float | None = None
+    name: str = "layout"
+
+    # --- reading ------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "layout") -> "SensorLayout":
+        unknown = set(data) - {"name", "speed", "accelerometer"}
+        if unknown:
+            raise ScenarioError(f"{where}: {sorted(unknown)[0]}: unknown key (a layout has "
+                                "name, [speed] and [[accelerometer]] tables)")
+        accs = data.get("accelerometer")
+        if not isinstance(accs, list) or not accs:
+            raise ScenarioError(f"{where}: needs at least one [[accelerometer]] table")
+        out, columns = [], set()
+        for i, a in enumerate(accs):
+            w = f"{where}: accelerometer[{i}]"
+            extra = set(a) - {"body", "position_m", "axes", "units", "noise_rms", "name"}
+            if extra:
+                raise ScenarioError(f"{w}.{sorted(extra)[0]}: unknown key")
+            body = a.get("body")
+            if body not in _BODIES:
+                raise ScenarioError(f"{w}.body = {body!r}: must be one of carbody, "
+                                    "sideframe_b1l … sideframe_b2r, axlebox_w1l … axlebox_w4r")
+            pos = a.get("position_m")
+            if not (isinstance(pos, list) and len(pos) == 3 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in pos)):
+                raise ScenarioError(f"{w}.position_m = {pos!r}: must be [x, y, z] in metres")
+            units = a.get("units", "m/s2")
+            if units not in UNITS:
+                raise ScenarioError(f"{w}.units = {units!r}: must be 'm/s2' or 'g'")
+            noise = a.get("noise_rms", 0.0)
+            if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
+                raise ScenarioError(f"{w}.noise_rms = {noise!r}: must be a number >= 0 "
+                                    f"(in {units})")
+            axes = a.get("axes")
+            if not isinstance(axes, list) or not axes:
+                raise ScenarioError(f"{w}.axes: needs a list of {{column, direction}} tables")
+            parsed = []
+            for j, ax in enumerate(axes):
+                wa = f"{w}.axes[{j}]"
+                if not isinstance(ax, dict) or set(ax) - {"column", "direction"}:
+                    raise ScenarioError(f"{wa}: must be a table with column and direction")
+                col = ax.get("column")
+                if not isinstance(col, str) or not col:
+                    raise ScenarioError(f"{wa}.column: missing (the column in the data file)")
+                if col in columns:
+                    raise ScenarioError(f"{wa}.column = {col!r}: used twice")
+                columns.add(col)
+                parsed.append(Axis(col, _direction(ax.get("direction"), f"{wa}.direction")))
+            out.append(Accelerometer(body, tuple(float(v) for v in pos), tuple(parsed), units,
+                                     float(noise)))
+        speed = data.get("speed", {})
+        if not isinstance(speed, dict) or set(speed) - {"column", "units", "value_kmh"}:
+            raise ScenarioError(f"{where}: speed: a table with column (+ units) or value_kmh")
+        s_units = speed.get("units", "km/h")
+        if s_units not in ("km/h", "m/s"):
+            raise ScenarioError(f"{where}: speed.units = {s_units!r}: must be 'km/h' or 'm/s'")
+        value = speed.get("value_kmh")
+        if value is not None and not (isinstance(value, (int, float)) and value > 0):
+            raise ScenarioError(f"{where}: speed.value_kmh = {value!r}: must be > 0")
+        return cls(tuple(out), speed.get("column"), s_units,
+                   None if value is None else float(value), str(data.get("name", "layout")))
+
+    @classmethod
+    def load_toml(cls, path: str | Path) -> "SensorLayout":
+        p = resolve_layout(path)
+        return cls.from_dict(read_toml(p), where=str(p))
+
+    # --- transfer -----------------------------------------------------------------------------
+    def apply(self, df: pd.DataFrame, meta: dict | None = None,
+              wagon: WagonParameters | None = None, where: str = "data") -> Signals:
+        """The user's table (their column names) as a :class:`Signals` table of standard
+        channels; ``time`` must be a column."""
+        wagon = wagon or WagonParameters()
+        meta = dict(meta or {})
+        if "time" not in df.columns:
+            raise SignalError(f"{where}: column 'time' is missing")
+        for a in self.accelerometers:
+            for ax in a.axes:
+                if ax.column not in df.columns:
+                    raise SignalError(f"{where}: column {ax.column!r} (layout: {a.body} "
+                                      f"accelerometer at {list(a.position_m)}) is missing")
+        out = {"time": pd.to_numeric(df["time"], errors="coerce").to_numpy(float)}
+        noise: dict[str, float] = {}
+        for body in dict.fromkeys(a.body for a in self.accelerometers):
+            sensors = [a for a in self.accelerometers if a.body == body]
+            rows, cols, sig = [], [], []
+            for a in sensors:
+                for ax in a.axes:
+                    rows.append(_row(np.array(ax.direction), np.array(a.position_m)))
+                    cols.append(pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float)
+                                * a.scale)
+                    sig.append(a.noise_rms * a.scale)
+            S = np.array(rows)
+            Y = np.column_stack(cols)
+            S_pinv = np.linalg.pinv(S, rcond=1e-9)
+            for name, direction, pos in _targets(body, wagon):
+                t = _row(np.array(direction), np.array(pos))
+                if np.linalg.norm(t @ S_pinv @ S - t) > 1e-6 * max(1.0, np.linalg.norm(t)):
+                    continue   # not determined by this body's sensors: left out
+                w = t @ S_pinv
+                out[name] = Y @ w
+                noise[name] = float(math.sqrt(np.sum((w * np.array(sig)) ** 2)))
+        if self.speed_value_kmh is not None:
+            meta["speed_kmh"] = self.speed_value_kmh
+        elif self.speed_column is not None:
+            if self.speed_column not in df.columns:
+                raise SignalError(f"{where}: speed column {self.speed_column!r} (layout) is "
+                                  "missing")
+            v = pd.to_numeric(df[self.speed_column], errors="coerce").to_numpy(float)
+            out["speed_kmh"] = v * (3.6 if self.speed_units == "m/s" else 1.0)
+        meta["channel_noise_rms"] = noise
+        meta["layout"] = self.name
+        return Signals(pd.DataFrame(out), meta)
+
+    def required_channels(self, wagon: WagonParameters | None = None) -> list[str]:
+        """The standard channels this layout determines."""
+        df = pd.DataFrame({"time": [0.0, 1.0], **{ax.column: [0.0, 0.0] for a in
+                                                   self.accelerometers for ax in a.axes}})
+        return [c for c in self.apply(df, wagon=wagon).columns if c.startswith("acc_")]
+
+
+def _direction(value, where: str) -> tuple[float, float, float]:
+    if isinstance(value, str):
+        if value not in _DIRECTIONS:
+            raise ScenarioError(f"{where} = {value!r}: must be one of {', '.join(_DIRECTIONS)} "
+                                "or a vector [x, y, z]")
+        return tuple(float(v) for v in _DIRECTIONS[value])
+    if isinstance(value, list) and len(value) == 3 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        n = math.sqrt(sum(v * v for v in value))
+        if not (n > 0 and math.isfinite(n)):
+            raise ScenarioError(f"{where} = {value!r}: must not be zero")
+        return tuple(float(v) / n for v in value)
+    raise ScenarioError(f"{where} = {value!r}: must be one of {', '.join(_DIRECTIONS)} or a "
+                        "vector [x, y, z]")
+
+
+def _row(n: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Reading of an axis n at point p of a rigid body with acceleration a₀ (at the origin) and
+    angular acceleration α: n · (a₀ + α × p) = [n, p × n] · [a₀, α]."""
+    return np.concatenate([n, np.cross(p, n)])
+
+
+def _targets(body: str, wagon: WagonParameters):
+    """(channel, direction, nominal position) of the standard channels on ``body``."""
+    ys = {"l": wagon.sideframe_y, "r": -wagon.sideframe_y}
+    z_up, y_left = (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)
+    out = []
+    if body == "carbody":
+        for i, b in enumerate(ch.BOGIES):
+            for s in "lr":
+                out.append((f"acc_carbody_z_{b}{s}", z_up,
+                            (wagon.bogie_x[i], ys[s], CARBODY_SENSOR_HEIGHT_M)))
+        for i, b in enumerate(ch.BOGIES):
+            out.append((f"acc_carbody_y_{b}", y_left,
+                        (wagon.bogie_x[i], 0.0, CARBODY_SENSOR_HEIGHT_M)))
+    elif body.startswith("sideframe_"):
+        pos = body.split("_")[1]
+        i = int(pos[1]) - 1
+        p = (wagon.bogie_x[i], ys[pos[2]], wagon.sideframe.z)
+        out += [(f"acc_sideframe_z_{pos}", z_up, p), (f"acc_sideframe_y_{pos}", y_left, p)]
+    else:
+        w = body.split("_")[1]
+        k = int(w[1]) - 1
+        out.append((f"acc_axlebox_z_{w}", z_up, (wagon.axle_x[k], ys[w[2]],
+                                                 wagon.wheel_radius)))
+    return out
+
+
+DATA_DIR = Path(__file__).parent / "data"
+
+
+def resolve_layout(name: str | Path) -> Path:
+    """A layout file, or the name of a shipped one (``layout_paper``, ``layout_minimal``)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    for cand in (DATA_DIR / p.name, DATA_DIR / f"{p.name}.toml"):
+        if cand.is_file() and cand.name.startswith("layout_"):
+            return cand
+    shipped = sorted(x.stem for x in DATA_DIR.glob("layout_*.toml"))
+    raise ScenarioError(f"{name}: no such layout file (shipped: {', '.join(shipped)})")
+
+
+def read_with_layout(path: str | Path, layout: SensorLayout,
+                     wagon: WagonParameters | None = None) -> Signals:
+    """Read a user's Parquet/CSV file whose columns the layout names."""
+    path = Path(path)
+    if not path.is_file():
+        raise SignalError(f"{path}: no such file")
+    meta: dict[str, Any] = {}
+    try:
+        if path.suffix.lower() == ".parquet":
+            import pyarrow.parquet as pq
+
+            table = pq.read_table(path)
+            raw = (table.schema.metadata or {}).get(b"wagon_inverse")
+            if raw:
+                meta = json.loads(raw)
+            df = table.to_pandas()
+        elif path.suffix.lower() == ".csv":
+            df = pd.read_csv(path)
+            side = path.with_suffix(".json")
+            if side.is_file():
+                meta = json.loads(side.read_text())
+        else:
+            raise SignalError(f"{path}: unknown file type (use .parquet or .csv)")
+    except SignalError:
+        raise
+    except Exception as exc:
+        raise SignalError(f"{path}: cannot read: {exc}") from None
+    return layout.apply(df, meta, wagon, where=str(path))

@@ -1,0 +1,107 @@
+"""Sensor layouts: parsing, and a rotated, offset accelerometer round-tripping to the same
+channels and forces."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import forward
+import inverse
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.layout import STANDARD_GRAVITY, SensorLayout
+from scenarios.runs import load_run
+from scenarios.wagon import WagonParameters
+from validation import pipeline
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return forward.simulate(load_run("case1"))
+
+
+def _layout_dict(name="paper"):
+    from scenarios.tomlio import read_toml
+    from scenarios.layout import resolve_layout
+
+    return read_toml(resolve_layout(f"layout_{name}"))
+
+
+def test_shipped_layouts_read_and_name_their_channels():
+    paper = SensorLayout.load_toml("layout_paper")
+    minimal = SensorLayout.load_toml("layout_minimal")
+    assert set(paper.required_channels()) == set(ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y
+                                                 + ch.ACC_SIDEFRAME_Z + ch.ACC_SIDEFRAME_Y
+                                                 + ch.ACC_AXLEBOX_Z)
+    assert set(minimal.required_channels()) == set(ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"body": "roof"}, "body"), ({"units": "mg"}, "units"), ({"position_m": [1, 2]}, "position_m"),
+    ({"noise_rms": -1}, "noise_rms"), ({"axes": [{"column": "a", "direction": "up"}]}, "direction"),
+])
+def test_bad_layout_is_one_line_naming_the_field(change, message):
+    d = _layout_dict("minimal")
+    d["accelerometer"][0].update(change)
+    with pytest.raises(ScenarioError, match=message):
+        SensorLayout.from_dict(d)
+
+
+def test_missing_column_is_named(case1):
+    layout = SensorLayout.load_toml("layout_minimal")
+    df = case1.data.drop(columns=["acc_sideframe_z_b2r"])
+    with pytest.raises(SignalError, match="acc_sideframe_z_b2r"):
+        layout.apply(df, case1.meta)
+
+
+def test_rotated_offset_sensor_in_g_round_trips_to_the_same_forces(case1):
+    wagon = WagonParameters()
+    d = case1.data
+    # the car body is rigid: its vertical acceleration is a plane over (x, y), its lateral one
+    # at height z is the lateral channel at 0.70 m minus the roll acceleration times (z - 0.70)
+    (x1, x2), yl = wagon.bogie_x, wagon.sideframe_y
+    zl = {p: d[f"acc_carbody_z_{p}"].to_numpy() for p in ch.BOGIE_SIDES}
+    roll = 0.5 * ((zl["b1l"] - zl["b1r"]) + (zl["b2l"] - zl["b2r"])) / (2 * yl)
+
+    def vertical(x, y):
+        f = (x - x1) / (x2 - x1)
+        left = zl["b1l"] + f * (zl["b2l"] - zl["b1l"])
+        right = zl["b1r"] + f * (zl["b2r"] - zl["b1r"])
+        return right + (y + yl) / (2 * yl) * (left - right)
+
+    def lateral(x, z):
+        f = (x - x1) / (x2 - x1)
+        y1, y2 = d["acc_carbody_y_b1"].to_numpy(), d["acc_carbody_y_b2"].to_numpy()
+        return y1 + f * (y2 - y1) - roll * (z - 0.70)
+
+    # the b1l accelerometer: 0.3 m behind and 0.2 m inboard of the nest, 0.5 m higher, tilted
+    # 15 degrees about x towards the left, mounted upside down and reading in g
+    pos = (x1 - 0.3, yl - 0.2, 1.2)
+    th = math.radians(15.0)
+    n = (0.0, -math.sin(th), -math.cos(th))          # its positive axis points down-right
+    reading = (n[1] * lateral(pos[0], pos[2]) + n[2] * vertical(pos[0], pos[1])) / STANDARD_GRAVITY
+    user = d.drop(columns=["acc_carbody_z_b1l"]).copy()
+    user["sensor_7"] = reading
+    layout = _layout_dict("paper")
+    first = layout["accelerometer"][0]
+    first.update(position_m=list(pos), units="g",
+                 axes=[{"column": "sensor_7", "direction": [0.0, math.sin(th), math.cos(th)]}])
+    first["axes"][0]["direction"] = [-v for v in first["axes"][0]["direction"]]
+    got = SensorLayout.from_dict(layout).apply(user, case1.meta, wagon)
+    np.testing.assert_allclose(got["acc_carbody_z_b1l"], d["acc_carbody_z_b1l"],
+                               atol=1e-6 * np.abs(d["acc_carbody_z_b1l"]).max() + 1e-9)
+    ref = inverse.invert(pipeline.measured_inputs(case1), method="kalman", band_draws=0)
+    res = inverse.invert(pipeline.measured_inputs(got), method="kalman", band_draws=0)
+    for c in ch.FORCE_WR_Z:
+        assert np.max(np.abs(res.forces[c] - ref.forces[c])) < 1.0    # N, on 110-145 kN
+
+
+def test_layout_noise_reaches_the_estimator(case1):
+    layout = _layout_dict("minimal")
+    for a in layout["accelerometer"]:
+        a["noise_rms"] = 0.05
+    got = SensorLayout.from_dict(layout).apply(case1.data, case1.meta)
+    assert got.meta["channel_noise_rms"]["acc_sideframe_z_b1l"] == pytest.approx(0.05)
+    res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
+    assert res.info["noise_rms_m_s2"]["sideframe_z"] == pytest.approx([0.05] * 4)
