@@ -94,7 +94,7 @@ OPTIONS = {
                         "sensor layout)"),
     "online": (False, "kalman: causal filter only (online mode) instead of the RTS smoother"),
     "axlebox": (True, "kalman: use the axlebox accelerations when all are present"),
-    "band_draws": (8, "kalman: sensor-noise draws for the uncertainty bands (0: none)"),
+    "band_draws": (4, "kalman: sensor-noise draws for the uncertainty bands (0: none)"),
     "band_parameters": (True, "kalman: bands include the stated parameter uncertainty"),
 }
 
@@ -416,17 +416,21 @@ def _invert_kalman(signals: Signals, wagon: WagonParameters, opts: dict, dt: flo
         a = _matrix(signals, names)
         if opts["lowpass_hz"] is not None:
             a = lowpass(a, dt, opts["lowpass_hz"])
+        calib = slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if opts["online"] \
+            else slice(None)
         if opts["detrend"]:
             # a kinematic acceleration averages to zero over a record that starts and ends at
-            # rest: bias and slow drift are taken off with the fitted straight line
-            a = sps.detrend(a, axis=0, type="linear")
+            # rest: bias and slow drift are taken off with the fitted straight line (online:
+            # the bias, the mean over the first seconds)
+            a = (a - a[calib].mean(axis=0) if opts["online"]
+                 else sps.detrend(a, axis=0, type="linear"))
         acc[key] = a
         if opts["noise_rms"] is not None:
             noise[key] = np.full(a.shape[1], max(float(opts["noise_rms"]), kalman.NOISE_FLOOR))
         else:
             # a sensor layout's stated noise where it gives one (> 0), else from the data
             stated = signals.meta.get("channel_noise_rms") or {}
-            est = kalman.estimate_noise(a)
+            est = kalman.estimate_noise(a[calib])
             noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
                                    if stated.get(n, 0) > 0 else est[j]
                                    for j, n in enumerate(names)])

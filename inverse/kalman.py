@@ -102,16 +102,23 @@ def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray, noise: float) -> f
     return -0.5 * float(np.sum(np.log(s) + e[m:] ** 2 / s))
 
 
-def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False
-                         ) -> dict[str, Any]:
+ONLINE_CALIBRATION_S = 2.0
+"""Online mode: the noise levels, the jerk intensities, the bias and the rail process's level
+come from the first seconds of the record (the wagon at its start), then stay fixed, so that
+no output depends on later samples."""
+
+
+def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False,
+                         calibration: int | None = None) -> dict[str, Any]:
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
-    error std and the models (per column)."""
+    error std and the models (per column). The jerk intensity is chosen on the first
+    ``calibration`` samples (default all)."""
     out = np.empty_like(a)
     std = np.empty(a.shape[1])
     models = []
     for j in range(a.shape[1]):
         y = a[:, j]
-        best = max(((_log_likelihood(m, y, noise[j]), i, m) for i, m in
+        best = max(((_log_likelihood(m, y[:calibration], noise[j]), i, m) for i, m in
                     enumerate(_irw_unit(float(dt), r) for r in _RATIO_GRID)),
                    key=lambda t: t[0])[2]
         xf = estimator.run_filter(best, y[:, None])
@@ -178,11 +185,12 @@ class RailEstimator:
         self.H_height = height                   # leading, trailing wheelset height at k-1
         self.H_acc = np.array([front, rear])     # their accelerations at k-1
 
-    def _down(self, x: np.ndarray) -> np.ndarray:
+    def _down(self, x: np.ndarray, online: bool) -> np.ndarray:
         if self.decimation > 1:
             nyq = 0.5 / (self.h / self.decimation)
             sos = sps.butter(4, 0.4 / self.h / nyq, output="sos")
-            x = sps.sosfiltfilt(sos, x, axis=0, padtype="even")
+            x = (sps.sosfilt(sos, x, axis=0) if online      # causal (a few ms of lag)
+                 else sps.sosfiltfilt(sos, x, axis=0, padtype="even"))
         return x[::self.decimation]
 
     def estimate(self, acc_sideframe: np.ndarray, acc_axlebox: np.ndarray | None,
@@ -191,9 +199,10 @@ class RailEstimator:
         leading l, r, trailing l, r or None. Returns heights and accelerations (n, 4) in the
         wheel order (leading l, r, trailing l, r) at the input rate."""
         n = acc_sideframe.shape[0]
-        ys = [self._down(acc_sideframe)]
+        ys = [self._down(acc_sideframe, online)]
         if acc_axlebox is not None:
-            ys += [self._down(acc_axlebox[:, 0:2]), self._down(acc_axlebox[:, 2:4])]
+            ys += [self._down(acc_axlebox[:, 0:2], online),
+                   self._down(acc_axlebox[:, 2:4], online)]
         y = np.stack(ys, axis=1)                    # (n_e, m, 2 rails)
         xf = estimator.run_filter(self.ss, y)
         x = xf if online else estimator.run_smoother(self.ss, xf)
@@ -252,19 +261,20 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     noise RMS per column [m/s²]. Returns (forces per channel group, std per channel group)."""
     online = bool(opts["online"])
     n = acc["carbody_z"].shape[0]
-    sm = {k: smooth_accelerations(v, dt, noise[k], online) for k, v in acc.items()}
+    calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
+    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib) for k, v in acc.items()}
     a = {k: v["a"] for k, v in sm.items()}
     info["noise_rms_m_s2"] = {k: [float(x) for x in v] for k, v in noise.items()}
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
 
     has_ab = "axlebox_z" in acc
     sf_noise = float(np.max(noise["sideframe_z"]))
-    rms_sf = float(np.sqrt(np.mean(a["sideframe_z"] ** 2)))
+    rms_sf = float(np.sqrt(np.mean(a["sideframe_z"][:calib] ** 2)))
     sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
-    ab_noise = (math.hypot(float(np.max(noise["axlebox_z"])),
-                           MODEL_ERROR_FRACTION * float(np.sqrt(np.mean(a["axlebox_z"] ** 2))))
+    ab_noise = (math.hypot(float(np.max(noise["axlebox_z"])), MODEL_ERROR_FRACTION
+                           * float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))))
                 if has_ab else None)
-    acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"] ** 2))) if has_ab
+    acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))) if has_ab
                else math.sqrt(2.0) * rms_sf)
     rails = RailEstimator(dt, speed_ms, wagon, acc_rms, sf_total, ab_noise,
                           opts["longest_wavelength_m"])

@@ -133,6 +133,8 @@ QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small
          "accelerometer 0.2 m off (x)", "speed +2 %")
 """The quick suite's rows (CI-sized)."""
 
+QUICK_METHODS = ("kalman", "rigidbody")
+
 CLASS3_SPEEDS_KMH = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0)
 QUICK_CLASS3_SPEEDS_KMH = (40.0, 80.0)
 QUICK_CLASS3_LENGTH_M = 150.0
@@ -413,11 +415,13 @@ def figure(m: dict, path: Path) -> Path:
 
 
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
-              methods=tuple(METHODS), nominal: WagonParameters | None = None,
+              methods=None, nominal: WagonParameters | None = None,
               progress: bool | None = None) -> dict[str, Any]:
-    """Run the suite into ``out``; returns the metrics."""
+    """Run the suite into ``out``; returns the metrics. ``methods``: default all of
+    :data:`METHODS` (quick: :data:`QUICK_METHODS`)."""
     from validation.engine import map_unordered
 
+    methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
     for name in methods:
         if name not in METHODS:
             raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "

@@ -25,8 +25,9 @@ def register(sub) -> None:
                         f"{robustness.QUICK_CLASS3_LENGTH_M:g} m Class 3 track at "
                         f"{', '.join(f'{v:g}' for v in robustness.QUICK_CLASS3_SPEEDS_KMH)} "
                         "km/h (CI-sized)")
-    p.add_argument("--methods", default=",".join(robustness.METHODS),
-                   help="comma-separated, from: " + ", ".join(robustness.METHODS))
+    p.add_argument("--methods",
+                   help="comma-separated, from: " + ", ".join(robustness.METHODS) + " (default "
+                        "all; --quick: " + ", ".join(robustness.QUICK_METHODS) + ")")
     p.add_argument("--wagon", type=Path,
                    help="wagon parameter TOML the inverse gets instead of the nominal one (a "
                         "self-calibrated wagon, `wagon-inverse calibrate`)")
@@ -37,7 +38,8 @@ def register(sub) -> None:
 def run(args) -> int:
     from validation import robustness
 
-    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    methods = (tuple(m.strip() for m in args.methods.split(",") if m.strip())
+               if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
     m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
                              methods=methods, nominal=nominal)

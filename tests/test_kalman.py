@@ -1,0 +1,102 @@
+"""The ``kalman`` method: no track geometry, its online (causal) form, its bands."""
+import numpy as np
+import pytest
+
+import forward
+import inverse
+from scenarios import channels as ch
+from scenarios.runs import load_run
+from scenarios.signals import Signals
+from scenarios.wagon import WagonParameters
+from validation import metrics, pipeline
+
+
+def _truth(name):
+    return forward.simulate(load_run(name))
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return _truth("case1")
+
+
+@pytest.fixture(scope="module")
+def case2():
+    return _truth("case2")
+
+
+def _no_track(truth: Signals) -> Signals:
+    """Car-body and sideframe accelerations only: no rail heights, no axleboxes."""
+    s = pipeline.measured_inputs(truth)
+    keep = ["time"] + [c for c in s.columns if c.startswith(("acc_carbody", "acc_sideframe"))]
+    return Signals(s.data[keep].copy(), s.meta)
+
+
+def _wr_error(truth, res):
+    rows = metrics.compare(truth, res.forces, skip_s=0.5,
+                           q0=WagonParameters().static_wheel_load)
+    return metrics.summarise(rows)
+
+
+@pytest.mark.parametrize("case, limit", [("case1", 0.010), ("case2", 0.030)])
+def test_no_track_geometry_car_body_and_sideframes_only(case, limit, request):
+    truth = request.getfixturevalue(case)
+    res = inverse.invert(_no_track(truth), method="kalman", band_draws=0)
+    s = _wr_error(truth, res)
+    # the paper's limits are 1.8 % (Case 1) and 3.9 % (Case 2) with the track geometry given
+    assert s["wr_peak_error_max"] <= limit
+    assert s["ps_peak_error_max"] <= limit
+    assert "axleboxes" not in res.info["sensors"]
+
+
+def test_static_wheel_loads_are_weight_over_eight(case1):
+    res = inverse.invert(_no_track(case1), method="kalman", band_draws=0,
+                         band_parameters=False)
+    q0 = WagonParameters().static_wheel_load
+    early = res.forces.time < 0.4                 # level track before the dip
+    for c in ch.FORCE_WR_Z:
+        assert np.mean(res.forces[c][early]) == pytest.approx(q0, rel=2e-3)
+    total = sum(np.mean(res.forces[c][early]) for c in ch.FORCE_WR_Z)
+    assert total == pytest.approx(8 * q0, rel=1e-3)
+
+
+def test_online_mode_is_causal(case1):
+    inp = _no_track(case1)
+    d = inp.data.copy()
+    t_change = 3.0
+    late = d["time"] >= t_change
+    for c in [c for c in d.columns if c.startswith("acc_")]:
+        d.loc[late, c] += 0.5
+    changed = Signals(d, inp.meta)
+    kw = dict(method="kalman", online=True, band_draws=0, band_parameters=False)
+    a = inverse.invert(inp, **kw).forces
+    b = inverse.invert(changed, **kw).forces
+    before = a.time < t_change - 0.01               # interpolation: one reduced-rate step
+    after = a.time > t_change + 0.1
+    for c in ch.FORCE_WR_Z:
+        assert np.array_equal(a[c][before], b[c][before])
+        assert not np.allclose(a[c][after], b[c][after])
+
+
+def test_bands_cover_and_grow_with_noise(case1):
+    from scenarios.sensors import SensorModel
+
+    clean = inverse.invert(_no_track(case1), method="kalman")
+    noisy_in = _no_track(SensorModel(noise_rms=0.1, seed=3).apply(case1))
+    noisy = inverse.invert(noisy_in, method="kalman")
+    for c in ch.FORCE_WR_Z:
+        assert np.all(clean.forces[f"std_{c}"] > 0)
+        assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
+    s = _wr_error(case1, clean)
+    assert 0.85 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 1.0
+
+
+def test_band_coverage_counts_by_hand():
+    true = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    pred = np.array([0.0, 1.5, 2.0, 0.0, 4.0])
+    std = np.array([0.1, 0.2, 0.0, 1.0, 1.0])
+    # inside |true - pred| <= 1.96 std: sample 0 (0 <= 0.196), 2 (0 <= 0, edge), 4; out: 1
+    # (0.5 > 0.392) and 3 (3 > 1.96)
+    assert metrics.band_coverage(true, pred, std) == pytest.approx(3 / 5)
+    # z = 2.6: sample 1 comes in (0.5 <= 0.52), sample 3 stays out (3 > 2.6)
+    assert metrics.band_coverage(true, pred, std, z=2.6) == pytest.approx(4 / 5)
