@@ -219,7 +219,13 @@ def _simulate(run, wagon: WagonParameters, detail_changes: dict) -> Signals:
         def resolved_duration(self, wagon=None, track=None):
             return self._run.resolved_duration(self._wagon, track)
 
-    return forward.simulate(_Run(run, wagon), detail=ModelDetail().replace(**detail_changes))
+    import contextlib
+    import io
+
+    # the regularised wedge makes Exudyn note on stdout that the wedges' data nodes go unused
+    with contextlib.redirect_stdout(io.StringIO()):
+        return forward.simulate(_Run(run, wagon),
+                                detail=ModelDetail().replace(**detail_changes))
 
 
 def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float) -> Signals:

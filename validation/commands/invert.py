@@ -36,6 +36,11 @@ def register(sub) -> None:
                    help="drift control of the double integration (default highpass)")
     p.add_argument("--longest-wavelength-m", type=float,
                    help="longest track wavelength kept by the drift high-pass [m] (default 40)")
+    p.add_argument("--layout", type=Path,
+                   help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal): "
+                        "the file's own column names, sensor positions, polarity, units (g or "
+                        "m/s²) and noise, transferred to the standard channels by rigid-body "
+                        "kinematics")
     p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
     p.set_defaults(func=run)
 
@@ -45,7 +50,12 @@ def run(args) -> int:
     from scenarios.wagon import WagonParameters
 
     Signals.check_path(args.out)
-    signals = Signals.read(args.run)
+    if args.layout:
+        from scenarios.layout import SensorLayout, read_with_layout
+
+        signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
+    else:
+        signals = Signals.read(args.run)
     options = {}
     for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),
                      ("longest_wavelength_m", "longest_wavelength_m")):
