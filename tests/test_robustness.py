@@ -1,0 +1,83 @@
+"""The robustness suite's pieces: perturbations of the truth and the sensors, tables, metrics."""
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from scenarios import channels as ch
+from scenarios.signals import Signals
+from scenarios.wagon import WagonParameters
+from validation import robustness as rb
+
+
+def test_offset_sensor_follows_the_rigid_body():
+    w = WagonParameters()
+    t = np.linspace(0.0, 1.0, 11)
+    # pure pitch + roll acceleration field a_z(x, y) = 2 + 0.3 x - 0.5 y
+    field = {p: 2.0 + 0.3 * w.bogie_x[int(p[1]) - 1]
+             - 0.5 * (w.sideframe_y if p[2] == "l" else -w.sideframe_y) for p in ch.BOGIE_SIDES}
+    df = pd.DataFrame({"time": t, **{f"acc_carbody_z_{p}": np.full_like(t, v)
+                                     for p, v in field.items()}})
+    got = rb.offset_sensor(Signals(df, {}), w, 0.2, -0.2)
+    x, y = w.bogie_x[0] + 0.2, w.sideframe_y - 0.2
+    assert got["acc_carbody_z_b1l"] == pytest.approx(2.0 + 0.3 * x - 0.5 * y)
+    assert np.array_equal(got["acc_carbody_z_b2r"], df["acc_carbody_z_b2r"])
+
+
+def test_truth_wagon_payload_scales_mass_and_inertia():
+    run = rb.Case("case1").run()
+    p = next(x for x in rb.PERTURBATIONS if x.name == "car-body mass +5 %")
+    w = rb.truth_wagon(run, p)
+    n = WagonParameters()
+    assert w.carbody.mass == pytest.approx(1.05 * n.carbody.mass)
+    assert w.carbody.iyy == pytest.approx(1.05 * n.carbody.iyy)
+    assert w.carbody.z == n.carbody.z
+    q = next(x for x in rb.PERTURBATIONS if x.name == "primary roll x3")
+    assert rb.truth_wagon(run, q).primary_roll_stiffness == pytest.approx(
+        3 * n.primary_roll_stiffness)
+
+
+def test_every_truth_perturbation_is_a_valid_model():
+    from forward.detail import ModelDetail
+
+    run = rb.Case("case2", "empty").run()
+    for p in rb.PERTURBATIONS:
+        rb.truth_wagon(run, p)
+        ModelDetail().replace(**p.detail)
+    assert set(rb.QUICK) <= {p.name for p in rb.PERTURBATIONS}
+
+
+def test_jobs_share_a_truth_per_case():
+    jobs = rb.jobs(quick=True)
+    keys = {(j.case.key, j.truth[0].truth_key) for j in jobs}
+    assert len(keys) == len(jobs)
+    n_truth = len({p.truth_key for p in rb.perturbations(True)})
+    assert len(jobs) == n_truth * len(rb.cases(True))
+
+
+def _fake(case, name, wr, ps, wu, cov):
+    return {"case": case, "rows": {name: {"kalman": {
+        "wr_peak_error_max": wr, "ps_peak_error_max": ps, "ss_peak_error_max": ps,
+        "wu_true": 0.2, "wu_pred": 0.2 * (1 - wu), "wu_error": wu, "coverage95": cov}}}}
+
+
+def test_collect_render_and_figure(tmp_path):
+    res = [_fake("case1", "nominal", 0.004, 0.003, 0.01, 0.95),
+           _fake("case2", "nominal", 0.02, 0.01, 0.02, 0.91),
+           _fake("class3_40", "nominal", 0.03, 0.02, -0.03, 0.97),
+           _fake("case1", "noise 0.05 + bias 0.05 m/s²", 0.006, 0.004, 0.01, 0.99),
+           _fake("case2", "noise 0.05 + bias 0.05 m/s²", 0.025, 0.01, 0.02, 0.93),
+           _fake("class3_40", "noise 0.05 + bias 0.05 m/s²", 0.03, 0.02, 0.06, 0.96)]
+    m = rb.collect(res, quick=True, methods=("kalman",))
+    w = m["methods"]["kalman"]["worst"]
+    assert w["case1_wr"] == 0.006 and w["case2_wr"] == 0.025
+    assert w["class3_wu_abs"] == 0.06
+    assert w["coverage95_min"] == 0.91 and w["coverage95_max"] == 0.99
+    assert w["case1_noise_bias_ratio"] == pytest.approx(1.5)
+    text = rb.render(m)
+    assert "| nominal | 0.40 % |" in text and "| 3.00 % |" not in text   # Class 3: WU only
+    assert "| -3.00 % |" in text
+    rb.figure(m, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 1000
+    json.dumps(m)
