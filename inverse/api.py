@@ -94,6 +94,9 @@ OPTIONS = {
                         "sensor layout)"),
     "online": (False, "kalman: causal filter only (online mode) instead of the RTS smoother"),
     "axlebox": (True, "kalman: use the axlebox accelerations when all are present"),
+    "wheelsets": ("estimated", "kalman without axleboxes: wheelset motion from the rail "
+                               "delay-line estimator ('estimated') or that of their sideframe "
+                               "('sideframe')"),
     "band_draws": (4, "kalman: sensor-noise draws for the uncertainty bands (0: none)"),
     "band_parameters": (True, "kalman: bands include the stated parameter uncertainty"),
 }
@@ -179,6 +182,9 @@ def check_inputs(signals: Signals, method: str, options: dict) -> tuple[dict, fl
     if opts["noise_rms"] is not None and not (isinstance(opts["noise_rms"], (int, float))
                                               and opts["noise_rms"] >= 0):
         raise ScenarioError(f"noise_rms = {opts['noise_rms']!r}: must be a number >= 0 [m/s²]")
+    if opts["wheelsets"] not in ("estimated", "sideframe"):
+        raise ScenarioError(f"wheelsets = {opts['wheelsets']!r}: must be 'estimated' or "
+                            "'sideframe'")
     if not (isinstance(opts["band_draws"], int) and 0 <= opts["band_draws"] <= 100):
         raise ScenarioError(f"band_draws = {opts['band_draws']!r}: must be an integer 0-100")
     if opts["c_eq"] is not None and not (isinstance(opts["c_eq"], (int, float))

@@ -78,7 +78,12 @@ def steady_state(A, C, Q, R) -> SteadyState:
         raise ScenarioError("estimator model: no stabilising steady-state Kalman gain (the model "
                             "is not detectable from its measurements)")
     Pf = 0.5 * (Pf + Pf.T)
-    G = linalg.solve(P, A @ Pf, assume_a="pos").T
+    try:
+        G = linalg.solve(P, A @ Pf, assume_a="pos").T
+    except (np.linalg.LinAlgError, ValueError):
+        # a state known exactly from its past (a delay line measured precisely): P is
+        # singular, the pseudo-inverse gives the same smoother on its range
+        G = (Pf @ A.T) @ linalg.pinvh(P)
     Ps = linalg.solve_discrete_lyapunov(G, Pf - G @ P @ G.T)
     Ps = 0.5 * (Ps + Ps.T)
     return SteadyState(A, C, Q, R, K, P, Pf, G, Ps)

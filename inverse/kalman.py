@@ -42,13 +42,14 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy import linalg
 from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
 from . import equilibrium, estimator, secondary
-from .integration import LONGEST_WAVELENGTH_M
+from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
 PARAMETER_UNCERTAINTY = {
     # name: (kind, 1-sigma) -- the ranges of the robustness suite taken as 2 sigma
@@ -60,6 +61,12 @@ PARAMETER_UNCERTAINTY = {
 p s) and one standard deviation. The car-body mass (payload) is not among them: the load is
 the user's to give (``WagonParameters``), and a payload error shifts every wheel load by its
 share of the weight, which no band from accelerations can tell from the truth."""
+
+SHORTEST_WAVELENGTH_M = 1.5
+"""Shortest rail wavelength the rail process carries [m]: the lower end of the band over which
+track geometry is measured and classed (FRA, 1.524 m); above V / 1.5 m its acceleration rolls
+off. Without that roll-off the prior would put rail motion at every frequency where the
+sideframe cannot see it (the wheelsets 2 L_w apart in antiphase: (2k + 1) V / (4 L_w))."""
 
 MODEL_ERROR_FRACTION = 0.05
 """Model error of "the sideframe moves as the mean of its wheelsets", as a fraction of the RMS
@@ -142,37 +149,43 @@ def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
 class RailEstimator:
     """Step 2 for one bogie: the delay-line model of its two rails (left, right share it).
 
+    The state is the rail's vertical acceleration under the leading wheelset (as the wagon
+    sees it at speed V) over the last τ = 2 L_w / V: [u_k, u_k-1, …, u_k-N] at a reduced rate.
+    u is white noise through a critically damped second-order low-pass at V / shortest
+    wavelength (the rail band). The trailing wheelset's acceleration is u_k-N. All states are
+    accelerations of one level, so the Riccati equation is well conditioned.
+
     Parameters
     ----------
     dt : float  Input step [s]
     speed_ms : float  [m/s]
     wagon : WagonParameters
-    acc_rms : float  RMS of the leading wheelset's vertical acceleration (the process's level)
-        [m/s²]
+    acc_rms : float  RMS of the wheelsets' vertical acceleration (the process's level) [m/s²]
     noise_sideframe, noise_axlebox : float  Noise RMS of the sideframe and axlebox channels at
         the input rate [m/s²] (model error included); ``noise_axlebox=None``: no axlebox sensors
-    longest_wavelength_m : float  Corner of the rail process [m]
+    shortest_wavelength_m : float  Upper end of the rail band [m]
     """
 
     def __init__(self, dt, speed_ms, wagon, acc_rms, noise_sideframe, noise_axlebox=None,
-                 longest_wavelength_m=LONGEST_WAVELENGTH_M):
+                 shortest_wavelength_m=SHORTEST_WAVELENGTH_M):
         tau = 2 * wagon.half_wheelbase / speed_ms
         fs = 1.0 / dt
         self.decimation = max(1, int(fs // max(100.0, 24.0 / tau)))
         self.h = h = dt * self.decimation
         self.delay = N = max(2, int(round(tau / h)))
-        dim = N + 3
+        dim = N + 2                     # u_k … u_k-N and u_k-N-1 (the AR(2) memory)
         A = np.zeros((dim, dim))
-        p = math.exp(-2 * math.pi * speed_ms / longest_wavelength_m * h)
-        A[0, 0], A[0, 1] = 2 * p, -p * p
+        pu = math.exp(-2 * math.pi * speed_ms / shortest_wavelength_m * h)
+        A[0, 0], A[0, 1] = 2 * pu, -pu * pu
         A[np.arange(1, dim), np.arange(dim - 1)] = 1.0
+        comp = np.array([[2 * pu, -pu * pu], [1.0, 0.0]])
+        var1 = linalg.solve_discrete_lyapunov(comp, np.diag([1.0, 0.0]))[0, 0]
         Q = np.zeros((dim, dim))
-        Q[0, 0] = (max(acc_rms, 1e-3) * h * h) ** 2
+        Q[0, 0] = max(acc_rms, 1e-3) ** 2 / var1      # stationary RMS of u = acc_rms
         front = np.zeros(dim)
-        front[0:3] = (1.0, -2.0, 1.0)
+        front[0] = 1.0
         rear = np.zeros(dim)
-        rear[N:N + 3] = (1.0, -2.0, 1.0)
-        front, rear = front / h ** 2, rear / h ** 2
+        rear[N] = 1.0
         # white noise through the anti-alias low-pass at 0.4 of the reduced rate
         shrink = min(1.0, 0.8 / self.decimation)
         rows, r = [0.5 * (front + rear)], [noise_sideframe ** 2 * shrink]
@@ -180,10 +193,7 @@ class RailEstimator:
             rows += [front, rear]
             r += [noise_axlebox ** 2 * shrink] * 2
         self.ss = estimator.steady_state(A, np.array(rows), Q, np.diag(r))
-        height = np.zeros((2, dim))
-        height[0, 1], height[1, N + 1] = 1.0, 1.0
-        self.H_height = height                   # leading, trailing wheelset height at k-1
-        self.H_acc = np.array([front, rear])     # their accelerations at k-1
+        self.H_acc = np.array([front, rear])     # leading, trailing wheelset acceleration
 
     def _down(self, x: np.ndarray, online: bool) -> np.ndarray:
         if self.decimation > 1:
@@ -194,10 +204,9 @@ class RailEstimator:
         return x[::self.decimation]
 
     def estimate(self, acc_sideframe: np.ndarray, acc_axlebox: np.ndarray | None,
-                 online: bool) -> dict[str, np.ndarray]:
-        """Rails of one bogie. ``acc_sideframe`` (n, 2) left, right; ``acc_axlebox`` (n, 4)
-        leading l, r, trailing l, r or None. Returns heights and accelerations (n, 4) in the
-        wheel order (leading l, r, trailing l, r) at the input rate."""
+                 online: bool) -> np.ndarray:
+        """Wheelset accelerations of one bogie (n, 4): leading l, r, trailing l, r, at the input
+        rate. ``acc_sideframe`` (n, 2) left, right; ``acc_axlebox`` (n, 4) or None."""
         n = acc_sideframe.shape[0]
         ys = [self._down(acc_sideframe, online)]
         if acc_axlebox is not None:
@@ -206,21 +215,27 @@ class RailEstimator:
         y = np.stack(ys, axis=1)                    # (n_e, m, 2 rails)
         xf = estimator.run_filter(self.ss, y)
         x = xf if online else estimator.run_smoother(self.ss, xf)
-        heights = np.einsum("ij,njb->nib", self.H_height, x)     # (n_e, 2, rails)
-        accs = np.einsum("ij,njb->nib", self.H_acc, x)
-        t_e = (np.arange(x.shape[0]) - 1) * self.h               # outputs refer to k-1
+        accs = np.einsum("ij,njb->nib", self.H_acc, x)           # (n_e, 2, rails)
+        t_e = np.arange(x.shape[0]) * self.h
         t = np.arange(n) * self.h / self.decimation
+        cols = [accs[:, 0, 0], accs[:, 0, 1], accs[:, 1, 0], accs[:, 1, 1]]
+        return np.column_stack([np.interp(t, t_e, c) for c in cols])
 
-        def up(v):
-            cols = [v[:, 0, 0], v[:, 0, 1], v[:, 1, 0], v[:, 1, 1]]
-            return np.column_stack([np.interp(t, t_e, c) for c in cols])
+    def acc_std(self, online: bool) -> np.ndarray:
+        """Error std of the leading and trailing wheelset accelerations [m/s²]."""
+        return estimator.output_std(self.ss.P_filt if online else self.ss.P_smooth, self.H_acc)
 
-        return {"z": up(heights), "acc": up(accs)}
 
-    def smoothed_std(self, online: bool) -> dict[str, np.ndarray]:
-        P = self.ss.P_filt if online else self.ss.P_smooth
-        return {"z": estimator.output_std(P, self.H_height),
-                "acc": estimator.output_std(P, self.H_acc)}
+def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) -> np.ndarray:
+    """Heights from accelerations (columns) with drift control: zero-phase (offline, as the
+    other methods) or causal (online: trapezoidal integration, each integral high-passed by a
+    causal 2nd-order Butterworth)."""
+    if not online:
+        return np.column_stack([double_integrate(acc[:, m], dt, cutoff)[0]
+                                for m in range(acc.shape[1])])
+    sos = sps.butter(2, cutoff * 2 * dt, btype="highpass", output="sos")
+    v = sps.sosfilt(sos, np.cumsum(acc - acc[:1], axis=0) * dt, axis=0)
+    return sps.sosfilt(sos, np.cumsum(v, axis=0) * dt, axis=0)
 
 
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -> dict:
@@ -275,22 +290,30 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                            * float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))))
                 if has_ab else None)
     acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))) if has_ab
-               else math.sqrt(2.0) * rms_sf)
-    rails = RailEstimator(dt, speed_ms, wagon, acc_rms, sf_total, ab_noise,
-                          opts["longest_wavelength_m"])
+               else rms_sf)
+    rails = RailEstimator(dt, speed_ms, wagon, acc_rms, sf_total, ab_noise)
     info.update(rail_model_rate_hz=1.0 / rails.h, rail_model_delay_samples=rails.delay,
                 sensors="car body + sideframes" + (" + axleboxes" if has_ab else ""))
 
+    cutoff = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opts["longest_wavelength_m"])
+    wheelsets = opts["wheelsets"]
+
     def kinematics(raw_sz, raw_ab, smooth_sz):
-        est = [rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
-                              raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None else None, online)
-               for b in range(2)]
-        z_w = np.hstack([e["z"] for e in est])
-        acc_w = np.hstack([e["acc"] for e in est])
-        # the wheelsets move with their sideframe plus the estimated difference (which keeps
-        # the sideframe's measured high frequencies)
-        acc_w = acc_w - _sideframe_of(acc_w)[:, WHEEL_SIDEFRAME] + smooth_sz[:, WHEEL_SIDEFRAME]
-        return acc_w, z_w, secondary.sideframe_from_track(z_w)
+        # the sideframes' own heights: their accelerations integrated twice (drift
+        # high-pass as the other methods); each wheelset's from its estimated acceleration
+        z_sf = _integrate_twice(smooth_sz, dt, cutoff, online)
+        if wheelsets == "sideframe":
+            # the wheelsets follow their sideframe's motion within the rail band: above
+            # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
+            # kicks of tens of m/s² where a wedge breaks away) while the 1.3 t wheelsets on
+            # their Hertz contacts follow the rails
+            acc_w = lowpass(smooth_sz, dt, min(speed_ms / SHORTEST_WAVELENGTH_M,
+                                               0.4 / dt))[:, WHEEL_SIDEFRAME]
+            return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
+        acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
+                                          raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None
+                                          else None, online) for b in range(2)])
+        return acc_w, _integrate_twice(acc_w, dt, cutoff, online), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
     if has_ab:
@@ -331,6 +354,12 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             f2 = _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, name), dt, opts)
             for g in forces:
                 var[g] += (f2[g] - forces[g]) ** 2
+    if wheelsets == "estimated":
+        # the rail estimator's own error covariance: each wheel load carries half its
+        # wheelset's mass times the wheelset's acceleration error
+        sa = rails.acc_std(online)
+        wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
+        var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
     std = {g: _moving_rms(v, window) for g, v in var.items()}
     info["band"] = {"sensor_noise_draws": draws,
                     "parameters": list(PARAMETER_UNCERTAINTY) if opts["band_parameters"] else []}
