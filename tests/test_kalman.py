@@ -87,8 +87,10 @@ def test_bands_cover_and_grow_with_noise(case1):
     for c in ch.FORCE_WR_Z:
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
-    s = _wr_error(case1, clean)
-    assert 0.85 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 1.0
+    # where the sensor noise dominates the error, the 95 % band holds 90-98 % of the truth
+    # (noise-free, the model's own error, which the band does not carry, dominates)
+    s = _wr_error(case1, noisy)
+    assert 0.90 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 0.98
 
 
 def test_band_coverage_counts_by_hand():
