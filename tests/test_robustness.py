@@ -81,3 +81,18 @@ def test_collect_render_and_figure(tmp_path):
     rb.figure(m, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
     json.dumps(m)
+
+
+def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
+    from pathlib import Path
+
+    from validation import gate
+
+    limits = gate.load_thresholds(Path(rb.__file__).with_name("thresholds_robustness.toml"))
+    assert limits
+    for lim in limits:
+        parts = lim.metric.split(".")
+        assert parts[0] == "methods" and parts[1] in rb.METHODS
+        assert parts[2] in ("rows", "worst")
+        if parts[2] == "rows":
+            assert parts[3] in {p.name for p in rb.PERTURBATIONS}
