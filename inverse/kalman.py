@@ -23,7 +23,7 @@ present. Everything else is estimated:
    A rail wave of wavelength 2 × 2 L_w (3.56 m) moves the wheelsets but not the sideframe: with
    sideframe sensors only it is seen through the prior, and its error is in the covariance.
 3. **Forces**: nest forces by Newton–Euler of the rigid car body and bolsters
-   (:func:`inverse.secondary.rigid_body`) with the warp from the estimated sideframe twist
+   (:func:`inverse.carbody.rigid_body`) with the warp from the estimated sideframe twist
    through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the
    sideframes and wheelsets (:func:`inverse.equilibrium.bogie_equilibrium`) with the
    estimated wheelset accelerations and rolls (the primary roll moment).
@@ -48,7 +48,9 @@ from scipy import signal as sps
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
-from . import equilibrium, estimator, secondary
+from . import equilibrium, estimator
+from .carbody import rigid_body
+from .warp import sideframe_from_track
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
 PARAMETER_UNCERTAINTY = {
@@ -240,12 +242,10 @@ def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) ->
 
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics."""
-    rb = secondary.rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
-                              sensor_height_m=opts["sensor_height_m"],
-                              bolster_compliance=bool(opts["bolster_compliance"]),
-                              sideframe_z=z_sf,
-                              centre_bowl_radius_m=opts["centre_bowl_radius_m"],
-                              warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+    rb = rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
+                    sensor_height_m=opts["sensor_height_m"],
+                    bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
+                    warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}

@@ -29,7 +29,7 @@ from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 from scenarios.runs import load_run, load_sweep, parse_run
 from scenarios.signals import Signals
-from scenarios.tomlio import atomic_write_bytes
+from scenarios.atomic import atomic_write_bytes
 from scenarios.wagon import Body, WagonParameters
 
 log = logging.getLogger(__name__)
@@ -395,14 +395,14 @@ def render(m: dict) -> str:
 
 def figure(m: dict, path: Path) -> Path:
     """Error against perturbation size: one panel per family, one line per method."""
-    from validation.figures import plt, save
+    from validation.figures import save, subplots
 
     fams = [f for f in dict.fromkeys(r["family"] for mm in m["methods"].values()
                                      for r in mm["rows"].values()) if f != "nominal"]
     n = max(1, len(fams))
     ncol = min(4, n)
     nrow = math.ceil(n / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False)
+    fig, axes = subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False)
     for ax, fam in zip(axes.flat, fams):
         for name, mm in m["methods"].items():
             pts = [(0.0, mm["rows"]["nominal"])] if "nominal" in mm["rows"] else []

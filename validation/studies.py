@@ -20,7 +20,7 @@ import numpy as np
 
 from scenarios.runs import load_run, parse_run
 from validation import engine, metrics, paper
-from validation.pipeline import SKIP_S, measured_inputs, method_spec, nominal_wagon
+from validation.pipeline import SKIP_S, measured_inputs, nominal_wagon
 
 KV = {"secondary": "kelvin_voigt"}
 STUDY_VARIANTS = {"full2d_nodrift": ("full2d", {"drift": "none"})}
@@ -55,7 +55,7 @@ def case_job(item: dict) -> dict:
                            "stick_fraction": stick_fractions(model, truth, run),
                            "truth": _peaks(truth, q0), "methods": {}}
     for name in item.get("methods", ()):
-        base, opts = STUDY_VARIANTS.get(name) or method_spec(name)
+        base, opts = STUDY_VARIANTS.get(name) or (name, {})   # registry names as they are
         opts = {**opts, **item.get("options", {}).get(name, {})}
         res = inverse.invert(inputs, method=base, wagon=nominal, **opts)
         summary = metrics.summarise(metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0))

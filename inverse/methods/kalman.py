@@ -1,0 +1,102 @@
+"""``kalman`` (ours): a joint input–state estimator that needs no track geometry — car-body and
+sideframe accelerations (axleboxes optional), a band ``std_force_*`` for every force, an online
+(causal) mode (:mod:`inverse.kalman`, :mod:`inverse.estimator`)."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios import channels as ch
+from scenarios.wagon import WagonParameters
+
+from .. import kalman
+from ..inputs import Inputs
+from ..integration import LONGEST_WAVELENGTH_M, lowpass
+from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
+                       RigidBodyOptions, option)
+from ..registry import Estimate, Method
+from . import _steps
+
+
+@dataclass(frozen=True)
+class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
+                    PrimaryRollOptions):
+    noise_rms: float | None = option(
+        "float", None, "accelerometer noise RMS (default: the sensor layout's, else from the "
+                       "data)", unit="m/s²", ge=0.0, optional=True)
+    online: bool = option("bool", False, "causal filter only (online mode) instead of the RTS "
+                                         "smoother")
+    axlebox: bool = option("bool", True, "use the axlebox accelerations when all are present")
+    wheelsets: str = option("str", "estimated", "wheelset motion without axleboxes: from the "
+                                                "rail delay-line estimator (estimated) or that "
+                                                "of their sideframe (sideframe)",
+                            choices=("estimated", "sideframe"))
+    band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none)",
+                             ge=0)
+    band_parameters: bool = option("bool", True, "bands include the stated parameter "
+                                                 "uncertainty")
+    longest_wavelength_m: float = option("float", LONGEST_WAVELENGTH_M, "longest track "
+                                         "wavelength kept by the drift high-pass", unit="m",
+                                         gt=0.0)
+
+
+def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> Estimate:
+    est = Estimate()
+    _steps.note_filters(est, options, detrend=options.detrend)
+    opts = dataclasses.asdict(options)
+    opts["sensor_height_m"] = inputs.carbody_sensor_height_m
+    dt = inputs.dt
+    groups = {"carbody_z": ch.ACC_CARBODY_Z, "sideframe_z": ch.ACC_SIDEFRAME_Z}
+    if inputs.lateral:
+        groups.update(carbody_y=ch.ACC_CARBODY_Y, sideframe_y=ch.ACC_SIDEFRAME_Y)
+    if options.axlebox and all(n in inputs for n in ch.ACC_AXLEBOX_Z):
+        groups["axlebox_z"] = ch.ACC_AXLEBOX_Z
+    calib = (slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if options.online
+             else slice(None))
+    stated = dict(inputs.meta.get("channel_noise_rms") or {})
+    acc, noise = {}, {}
+    for key, names in groups.items():
+        a = inputs.block(names)
+        if options.lowpass_hz is not None:
+            a = lowpass(a, dt, options.lowpass_hz)
+        if options.detrend:
+            # a kinematic acceleration averages to zero over a record that starts and ends at
+            # rest: bias and slow drift are taken off with the fitted straight line (online:
+            # the bias, the mean over the first seconds)
+            a = (a - a[calib].mean(axis=0) if options.online
+                 else _detrend(a))
+        acc[key] = a
+        if options.noise_rms is not None:
+            noise[key] = np.full(a.shape[1], max(float(options.noise_rms), kalman.NOISE_FLOOR))
+        else:
+            # a sensor layout's stated noise where it gives one (> 0), else from the data
+            est_noise = kalman.estimate_noise(a[calib])
+            noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
+                                   if stated.get(n, 0) > 0 else est_noise[j]
+                                   for j, n in enumerate(names)])
+    if options.warp == "friction" and wagon.wedge_type != "variable":
+        est.warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
+                            "load-proportional wedges")
+    est.info["smoother"] = "causal filter (online)" if options.online else "RTS"
+    forces, std = kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, est.info)
+    for names, arr in forces.items():
+        est.put(names, arr)
+    for names, arr in std.items():
+        est.put(tuple(ch.STD_PREFIX + n for n in names), arr)
+    return est
+
+
+def _detrend(a: np.ndarray) -> np.ndarray:
+    from scipy import signal as sps
+
+    return sps.detrend(a, axis=0, type="linear")
+
+
+METHODS = (Method(
+    "kalman", estimate, KalmanOptions,
+    required=ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z,
+    optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y, extra=ch.ACC_AXLEBOX_Z,
+    summary="joint input-state Kalman/RTS estimator from car-body and sideframe accelerations "
+            "(no track needed; axleboxes optional), with bands std_force_*", order=50),)
