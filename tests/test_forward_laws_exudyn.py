@@ -47,6 +47,8 @@ def exudyn_forces(law, u, rot, v, w):
     def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
            stiffness, damping, rotJ0, rotJ1, offset):
         r = law(displacement, rotation, velocity, angularVelocity, sym)
+        if not isinstance(r, (list, tuple)):     # a law that returns one symbolic vector (axpy)
+            return r
         return [x if not isinstance(x, (int, float)) else es.Real(float(x)) for x in r]
 
     sf = CreateSymbolicUserFunction(mbs, UF, "springForceTorqueUserFunction", o)

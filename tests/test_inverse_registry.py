@@ -17,7 +17,7 @@ from validation.cli import main
 
 def test_one_list_of_methods_in_the_paper_s_order():
     assert inverse.METHODS[:3] == ("full2d", "simplified", "simplified_nominal")
-    assert set(inverse.METHODS) == {"full2d", "simplified", "simplified_nominal", "rigidbody",
+    assert set(inverse.METHODS) == {"full2d", "simplified", "simplified_nominal", "rigidbody", "kalman",
                                     "equilibrium"}
     for name in inverse.METHODS:
         m = inverse.get(name)
