@@ -102,7 +102,10 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
             lateral = True
     warnings: list[str] = []
     wagon = resolve_wagon(signals, wagon, warnings)
-    names = spec.required + (spec.optional if lateral else ())
+    extra = spec.extra if spec.extra and all(n in signals for n in spec.extra) else ()
+    if extra:
+        _require(signals, extra)
+    names = spec.required + (spec.optional if lateral else ()) + extra
     inputs = Inputs.from_signals(signals, names, dt, speed_ms, lateral, carbody_sensor_height_m)
     warnings += checks.check_inputs(inputs)
     if spec.optional and not lateral:
@@ -170,6 +173,7 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     for w in warnings:
         log.warning(w)
     names = [n for n in ch.FORCES if n in est.forces]
+    names += [b for b in (ch.STD_PREFIX + n for n in ch.FORCES) if b in est.forces]  # bands
     data = pd.DataFrame(np.column_stack([inputs.time] + [est.forces[n] for n in names]),
                         columns=["time"] + names)
     meta = dict(signals.meta)

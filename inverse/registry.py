@@ -57,6 +57,8 @@ class Method:
     options : type  Its frozen option dataclass (a subclass of :class:`Options`)
     required : tuple of channel names  Needed (missing or non-finite: an error)
     optional : tuple of channel names  Used when all of them are present (the lateral ones)
+    extra : tuple of channel names  Also used when all of them are present, whatever
+        ``lateral`` says (the axleboxes of ``kalman``)
     summary : str  One line for ``--help`` and the README
     origin : str  "paper" or "ours"
     order : int  Place in :data:`inverse.METHODS` (the paper's first)
@@ -67,6 +69,7 @@ class Method:
     options: type = Options
     required: tuple[str, ...] = ()
     optional: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
     summary: str = ""
     origin: str = "ours"
     order: int = 100

@@ -22,7 +22,7 @@ from validation import interrupts
 from validation.outputs import describe_os_error
 
 COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
-            "study")
+            "study", "robustness")
 
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3

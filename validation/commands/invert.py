@@ -38,6 +38,11 @@ def register(sub) -> None:
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
                         "file's carbody_sensor_height_m metadata, else 0.70)")
+    p.add_argument("--layout", type=Path,
+                   help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal): "
+                        "the file's own column names, sensor positions, polarity, units (g or "
+                        "m/s²) and noise, transferred to the standard channels by rigid-body "
+                        "kinematics")
     p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
     group = p.add_argument_group("method options (from each method's option set)")
     for name, spec in method_flags().items():
@@ -106,7 +111,12 @@ def run(args) -> int:
                                 f"(only {', '.join(spec['methods'])})")
         options[name] = v
         given.append(f"{spec['flag']} {v}")
-    signals = Signals.read(args.run)
+    if args.layout:
+        from scenarios.layout import SensorLayout, read_with_layout
+
+        signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
+    else:
+        signals = Signals.read(args.run)
     wagon = WagonParameters(load=args.load) if args.load else None
     flags = method_flags()
     try:
