@@ -30,13 +30,14 @@ present. Everything else is estimated:
 4. **Bands**: for every force channel a standard deviation ``std_<channel>`` [N]: the sensor
    noise propagated through the same chain (a set of noise draws passed through the
    estimators, whose error they are, and through steps 3), and the stated uncertainty of
-   the parameters the forces hang on (:data:`PARAMETER_UNCERTAINTY`, one-sided sensitivities),
-   summed in quadrature.
+   the parameters the forces hang on (:data:`PARAMETER_FIELDS`, the speed and the car-body
+   sensor positions: one-sided sensitivities at one standard deviation), summed in quadrature.
 
 Steady-state gains (:mod:`inverse.estimator`) make every pass a fixed linear recursion.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Any
@@ -53,16 +54,18 @@ from .carbody import rigid_body
 from .warp import sideframe_from_track
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 
-PARAMETER_UNCERTAINTY = {
-    # name: (kind, 1-sigma) -- the ranges of the robustness suite taken as 2 sigma
-    "primary_roll_stiffness": ("factor", math.sqrt(3.0)),   # x0.3 ... x3 (assumed value)
-    "wedge_friction_ratio": ("relative", 0.15),              # +/-30 %
-    "nest_vertical_stiffness": ("relative", 0.05),           # +/-10 %
+PARAMETER_FIELDS = {
+    # option (one standard deviation): wagon parameter, kind
+    "band_primary_roll_factor": ("primary_roll_stiffness", "factor"),
+    "band_wedge_friction": ("wedge_friction_ratio", "relative"),
+    "band_nest_stiffness": ("nest_vertical_stiffness", "relative"),
+    "band_carbody_mass": ("carbody", "relative"),
 }
-"""Parameters whose stated uncertainty the bands carry: kind ("relative": p (1 + s), "factor":
-p s) and one standard deviation. The car-body mass (payload) is not among them: the load is
-the user's to give (``WagonParameters``), and a payload error shifts every wheel load by its
-share of the weight, which no band from accelerations can tell from the truth."""
+"""The wagon parameters whose stated uncertainty (the ``band_*`` options of the method,
+:class:`inverse.methods.kalman.BandOptions`) the bands carry: "relative" p (1 + s), "factor"
+p s. ``carbody``: the car body's mass with its inertias (the payload). The speed
+(``band_speed``) and the car-body accelerometers' positions (``band_sensor_position_m``) are
+carried as well (:func:`estimate_forces`)."""
 
 SHORTEST_WAVELENGTH_M = 1.5
 """Shortest rail wavelength the rail process carries [m]: the lower end of the band over which
@@ -255,10 +258,30 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -
     return out
 
 
-def _perturbed(wagon: WagonParameters, name: str) -> WagonParameters:
-    kind, s = PARAMETER_UNCERTAINTY[name]
-    v = getattr(wagon, name)
-    return wagon.replace(**{name: v * s if kind == "factor" else v * (1 + s)})
+def _perturbed(wagon: WagonParameters, option: str, sigma: float) -> WagonParameters:
+    """The wagon with one parameter moved by one standard deviation ``sigma``."""
+    name, kind = PARAMETER_FIELDS[option]
+    f = sigma if kind == "factor" else 1.0 + sigma
+    if name == "carbody":
+        b = wagon.carbody
+        field = "carbody_loaded" if wagon.load == "loaded" else "carbody_empty"
+        return wagon.replace(**{field: dataclasses.replace(
+            b, mass=b.mass * f, ixx=b.ixx * f, iyy=b.iyy * f, izz=b.izz * f)})
+    return wagon.replace(**{name: getattr(wagon, name) * f})
+
+
+def _moved_sensors(acc_cz: np.ndarray, wagon: WagonParameters, sigma_m: float):
+    """The car-body vertical accelerations (b1l, b1r, b2l, b2r) with one sensor at a time
+    moved by ``sigma_m`` along x, then along y: the rigid car body's acceleration there,
+    from the gradient between the sensors (as a sensor off its spot measures)."""
+    bx = wagon.bogie_x
+    xs = np.array([bx[0], bx[0], bx[1], bx[1]])
+    ys = np.array([1.0, -1.0, 1.0, -1.0]) * wagon.sideframe_y
+    for j in range(4):
+        for other, span in ((j ^ 2, xs[j ^ 2] - xs[j]), (j ^ 1, ys[j ^ 1] - ys[j])):
+            moved = acc_cz.copy()
+            moved[:, j] += sigma_m * (acc_cz[:, other] - acc_cz[:, j]) / span
+            yield moved
 
 
 def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
@@ -291,14 +314,20 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                 if has_ab else None)
     acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))) if has_ab
                else rms_sf)
-    rails = RailEstimator(dt, speed_ms, wagon, acc_rms, sf_total, ab_noise)
+    def rail_estimator(v):
+        return RailEstimator(dt, v, wagon, acc_rms, sf_total, ab_noise)
+
+    rails = rail_estimator(speed_ms)
     info.update(rail_model_rate_hz=1.0 / rails.h, rail_model_delay_samples=rails.delay,
                 sensors="car body + sideframes" + (" + axleboxes" if has_ab else ""))
 
-    cutoff = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opts["longest_wavelength_m"])
+    def drift_cutoff(v):
+        return drift_cutoff_hz(v, wagon.bounce_frequency, opts["longest_wavelength_m"])
+
     wheelsets = opts["wheelsets"]
 
-    def kinematics(raw_sz, raw_ab, smooth_sz):
+    def kinematics(raw_sz, raw_ab, smooth_sz, v=speed_ms, rails=rails):
+        cutoff = drift_cutoff(v)
         # the sideframes' own heights: their accelerations integrated twice (drift
         # high-pass as the other methods); each wheelset's from its estimated acceleration
         z_sf = _integrate_twice(smooth_sz, dt, cutoff, online)
@@ -307,7 +336,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
             # kicks of tens of m/s² where a wedge breaks away) while the 1.3 t wheelsets on
             # their Hertz contacts follow the rails
-            acc_w = lowpass(smooth_sz, dt, min(speed_ms / SHORTEST_WAVELENGTH_M,
+            acc_w = lowpass(smooth_sz, dt, min(v / SHORTEST_WAVELENGTH_M,
                                                0.4 / dt))[:, WHEEL_SIDEFRAME]
             return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
         acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
@@ -346,12 +375,11 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                 acc_var[g] += (f2[g] - forces[g]) ** 2 / draws
         for g in forces:
             var[g] += acc_var[g]
-    # parameters: one-sided sensitivities
+    # the stated parameter uncertainty: one-sided sensitivities, one standard deviation each
+    carried = []
     if opts["band_parameters"]:
-        for name in PARAMETER_UNCERTAINTY:
-            if name == "primary_roll_stiffness" and not opts["primary_roll"]:
-                continue
-            f2 = _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, name), dt, opts)
+        for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
+                                    kinematics, rail_estimator, carried):
             for g in forces:
                 var[g] += (f2[g] - forces[g]) ** 2
     if wheelsets == "estimated":
@@ -361,9 +389,36 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
         var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
     std = {g: _moving_rms(v, window) for g, v in var.items()}
-    info["band"] = {"sensor_noise_draws": draws,
-                    "parameters": list(PARAMETER_UNCERTAINTY) if opts["band_parameters"] else []}
+    info["band"] = {"sensor_noise_draws": draws, "parameters": carried}
     return forces, std
+
+
+def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
+                      rail_estimator, carried):
+    """The forces with each stated uncertainty at one standard deviation (one at a time);
+    ``carried`` gets the names of those carried."""
+    for option, (name, kind) in PARAMETER_FIELDS.items():
+        sigma = float(opts[option])
+        if sigma == (1.0 if kind == "factor" else 0.0) or (
+                name == "primary_roll_stiffness" and not opts["primary_roll"]):
+            continue
+        carried.append(option)
+        yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts)
+    sigma = float(opts["band_speed"])
+    if sigma > 0:
+        # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
+        carried.append("band_speed")
+        v = speed_ms * (1.0 + sigma)
+        acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"], acc.get("axlebox_z"),
+                                         a["sideframe_z"], v, rail_estimator(v))
+        if "axlebox_z" in acc:
+            acc_w2 = a["axlebox_z"]
+        yield _forces(*args, acc_w2, z_w2, z_sf2, wagon, dt, opts)
+    sigma = float(opts["band_sensor_position_m"])
+    if sigma > 0:
+        carried.append("band_sensor_position_m")
+        for moved in _moved_sensors(args[0], wagon, sigma):
+            yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

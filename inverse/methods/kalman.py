@@ -4,6 +4,7 @@ sideframe accelerations (axleboxes optional), a band ``std_force_*`` for every f
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,8 +22,34 @@ from . import _steps
 
 
 @dataclass(frozen=True)
+class BandOptions:
+    """The stated uncertainty of what the nominal model assumes, one standard deviation each
+    (a stated range taken as ±2 sigma). The bands carry each one's effect on the forces
+    (:func:`inverse.kalman.parameter_sensitivities`); 0 (1 for a factor) leaves it out. A
+    user who knows the wagon better narrows them."""
+
+    band_carbody_mass: float = option(
+        "float", 0.025, "band: car-body mass (payload) relative 1-sigma uncertainty (payload "
+        "known to ±5 %)", ge=0.0)
+    band_primary_roll_factor: float = option(
+        "float", math.sqrt(3.0), "band: primary roll stiffness 1-sigma factor (an assumed "
+        "value, x0.3 … x3 plausible; 1: known)", ge=1.0)
+    band_wedge_friction: float = option(
+        "float", 0.15, "band: wedge friction relative 1-sigma uncertainty (design range "
+        "0.08–0.13 about 0.10: ±30 %)", ge=0.0)
+    band_nest_stiffness: float = option(
+        "float", 0.05, "band: spring nest vertical stiffness relative 1-sigma uncertainty "
+        "(coil tolerance ±10 %)", ge=0.0)
+    band_speed: float = option(
+        "float", 0.01, "band: speed relative 1-sigma uncertainty (odometry/GNSS ±2 %)", ge=0.0)
+    band_sensor_position_m: float = option(
+        "float", 0.1, "band: car-body accelerometer position 1-sigma uncertainty along x and "
+        "y (mounted within ±0.2 m of its nominal spot)", unit="m", ge=0.0)
+
+
+@dataclass(frozen=True)
 class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
-                    PrimaryRollOptions):
+                    PrimaryRollOptions, BandOptions):
     noise_rms: float | None = option(
         "float", None, "accelerometer noise RMS (default: the sensor layout's, else from the "
                        "data)", unit="m/s²", ge=0.0, optional=True)
