@@ -81,16 +81,60 @@ def test_online_mode_is_causal(case1):
 def test_bands_cover_and_grow_with_noise(case1):
     from scenarios.sensors import SensorModel
 
-    clean = inverse.invert(_no_track(case1), method="kalman")
+    # the sensor-noise part of the band alone (the parameter part: the tests below)
+    clean = inverse.invert(_no_track(case1), method="kalman", band_parameters=False)
     noisy_in = _no_track(SensorModel(noise_rms=0.1, seed=3).apply(case1))
-    noisy = inverse.invert(noisy_in, method="kalman")
+    noisy = inverse.invert(noisy_in, method="kalman", band_parameters=False)
     for c in ch.FORCE_WR_Z:
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
     # where the sensor noise dominates the error, the 95 % band holds 90-98 % of the truth
-    # (noise-free, the model's own error, which the band does not carry, dominates)
     s = _wr_error(case1, noisy)
     assert 0.90 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 0.98
+
+
+NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
+                     band_nest_stiffness=0.0, band_speed=0.0, band_sensor_position_m=0.0)
+
+
+def test_parameter_band_payload_share_and_quadrature_sum(case1):
+    from scenarios.wagon import GRAVITY
+
+    inp = _no_track(case1)
+
+    def std(**kw):
+        res = inverse.invert(inp, method="kalman", band_draws=0, **{**NO_PARAMETERS, **kw})
+        return np.column_stack([res.forces[f"std_{c}"] for c in ch.FORCE_WR_Z]), res
+
+    s0, r0 = std()
+    s_mass, _ = std(band_carbody_mass=0.04)
+    s_speed, _ = std(band_speed=0.03)
+    s_both, r_both = std(band_carbody_mass=0.04, band_speed=0.03)
+    assert r0.info["band"]["parameters"] == []
+    assert r_both.info["band"]["parameters"] == ["band_carbody_mass", "band_speed"]
+    # at rest on the level track before the dip a payload error moves each wheel load by its
+    # eighth of the car body's weight (hand calculation: 0.04 x 95 617 kg x 9.81 / 8)
+    t = r0.forces.time
+    rest = (t > 0.15) & (t < 0.35)
+    extra = np.sqrt(s_mass[rest] ** 2 - s0[rest] ** 2)
+    mc = WagonParameters().carbody.mass
+    assert np.allclose(extra, 0.04 * mc * GRAVITY / 8, rtol=2e-3)
+    assert s_speed.max() > s0.max()
+    # independent contributions add in quadrature (variances, then the same moving RMS)
+    assert np.allclose(s_both ** 2, s_mass ** 2 + s_speed ** 2 - s0 ** 2, rtol=1e-6,
+                       atol=1.0)
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_noise_free_band_covers_with_the_stated_parameter_uncertainty(case, request):
+    truth = request.getfixturevalue(case)
+    inp = _no_track(truth)
+    bare = _wr_error(truth, inverse.invert(inp, method="kalman", band_parameters=False))
+    full = _wr_error(truth, inverse.invert(inp, method="kalman"))
+    # without the parameters the model's own error is outside the band most of the time;
+    # with the stated uncertainties (payload ±5 % dominating) the nominal truth is inside
+    assert bare["wr_coverage95_max"] < 0.90
+    assert full["wr_coverage95_min"] >= 0.95
 
 
 def test_band_coverage_counts_by_hand():

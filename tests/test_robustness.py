@@ -75,7 +75,10 @@ def test_collect_render_and_figure(tmp_path):
     assert w["class3_wu_abs"] == 0.06
     assert w["coverage95_min"] == 0.91 and w["coverage95_max"] == 0.99
     assert w["case1_noise_bias_ratio"] == pytest.approx(1.5)
+    nominal = m["methods"]["kalman"]["rows"]["nominal"]
+    assert nominal["case1_coverage95"] == 0.95 and nominal["case2_coverage95"] == 0.91
     text = rb.render(m)
+    assert "| 91–97 % | 95.0 % | 91.0 % |" in text        # all cases, then Case 1, Case 2
     assert "| nominal | 0.40 % |" in text and "| 3.00 % |" not in text   # Class 3: WU only
     assert "| -3.00 % |" in text
     rb.figure(m, tmp_path / "f.png")

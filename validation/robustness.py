@@ -324,6 +324,8 @@ def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
                     continue
                 if res.get("coverage95") is not None:
                     cover.append(res["coverage95"])
+                    if case in ("case1", "case2"):
+                        row[f"{case}_coverage95"] = res["coverage95"]
                 if case.startswith("class3_"):
                     speed = case.split("_")[1]
                     if not case.endswith("_empty"):
@@ -368,21 +370,26 @@ def render(m: dict) -> str:
              "Truth with the perturbation, inverse with the nominal wagon and default options. "
              "Case columns: worst peak error over all wheels (min and max); Class 3: wheel "
              "unloading error (true − predicted)/true per speed; coverage: fraction of true "
-             "wheel loads inside the 95 % band (worst wheel; min–max over the cases).", ""]
+             "wheel loads inside the 95 % band (worst wheel; min–max over the cases; then Case 1 "
+             "and Case 2 alone).", ""]
     for name, mm in m["methods"].items():
         rows = mm["rows"]
         speeds = sorted({s for r in rows.values() for s in r["class3_wu"]}, key=float)
         cols = [c for c in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr",
                             "case2_empty_wr") if any(c in r for r in rows.values())]
+        covs = [c for c in ("case1_coverage95", "case2_coverage95")
+                if any(c in r for r in rows.values())]
         head = ["perturbation"] + [c.replace("_", " ") for c in cols] + \
-            [f"WU {s} km/h" for s in speeds] + ["coverage 95 %"]
+            [f"WU {s} km/h" for s in speeds] + ["coverage 95 %"] + \
+            [f"{c[:5]} coverage" for c in covs]
         lines += [f"## {name}", "", "| " + " | ".join(head) + " |",
                   "|" + "---|" * len(head)]
         for pname, r in rows.items():
             cov = (f"{100 * r['coverage95_min']:.0f}–{100 * r['coverage95_max']:.0f} %"
                    if "coverage95_min" in r else "–")
             cells = [pname] + [_pct(r.get(c)) for c in cols] + \
-                [_pct(r["class3_wu"].get(s)) for s in speeds] + [cov]
+                [_pct(r["class3_wu"].get(s)) for s in speeds] + [cov] + \
+                [f"{100 * r[c]:.1f} %" if c in r else "–" for c in covs]
             lines.append("| " + " | ".join(cells) + " |")
         w = mm["worst"]
         lines += ["", "Worst over the rows: " + ", ".join(
