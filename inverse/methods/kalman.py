@@ -63,7 +63,7 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
     band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none)",
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
-                                                 "uncertainty")
+                                                 "uncertainty (the band_* options)")
     longest_wavelength_m: float = option("float", LONGEST_WAVELENGTH_M, "longest track "
                                          "wavelength kept by the drift high-pass", unit="m",
                                          gt=0.0)
