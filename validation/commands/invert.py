@@ -22,12 +22,16 @@ def register(sub) -> None:
                     "+ 3-DoF vertical chains; rigidbody = rigid car-body Newton-Euler SS forces + "
                     "the 28-DoF model; equilibrium = rigid car body + sideframe/wheelset "
                     "Newton-Euler from sideframe and axlebox accelerations (no track needed).")
-    p.add_argument("run", type=Path, help="input run file (.parquet or .csv)")
+    p.add_argument("run", type=Path,
+                   help="input run file (.parquet or .csv); a quoted glob pattern or a folder "
+                        "inverts every file it names into the folder --out (batch)")
     p.add_argument("--method", default="full2d", choices=METHODS,
                    help="inverse method (default full2d)")
     p.add_argument("--load", choices=("loaded", "empty"),
                    help="load state (default: the file's metadata, else loaded)")
-    p.add_argument("--out", required=True, type=Path, help="output file (.parquet or .csv)")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output file (.parquet or .csv); for a batch, the output folder "
+                        "(one .parquet per input and manifest.json)")
     p.add_argument("--integrator", choices=("zhai", "newmark"),
                    help="bogie model integrator (default zhai, the paper's explicit method)")
     p.add_argument("--step-s", type=float,
@@ -37,30 +41,35 @@ def register(sub) -> None:
     p.add_argument("--longest-wavelength-m", type=float,
                    help="longest track wavelength kept by the drift high-pass [m] (default 40)")
     p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
+    from validation.batch import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from inverse import invert
     from scenarios.wagon import WagonParameters
 
-    Signals.check_path(args.out)
-    signals = Signals.read(args.run)
     options = {}
     for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),
                      ("longest_wavelength_m", "longest_wavelength_m")):
         v = getattr(args, opt)
         if v is not None:
             options[key] = v
+    from validation import batch, streaming
+
+    if batch.is_batch(args.run):
+        return batch.run_command(args, options)
+    Signals.check_path(args.out)
     wagon = WagonParameters(load=args.load) if args.load else None
-    result = invert(signals, method=args.method, wagon=wagon, **options)
-    result.forces.write(args.out)
+    result = streaming.invert_file(args.run, args.out, method=args.method, wagon=wagon,
+                                   chunk_s=args.chunk_s, **options)
     if args.info:
         from scenarios.tomlio import atomic_write_bytes
 
         atomic_write_bytes(args.info, json.dumps(result.info, indent=2, default=str).encode())
     for w in result.warnings:
         print(f"warning: {w}")
-    print(f"wrote {args.out} ({len(result.forces.data)} rows, method {args.method}, "
-          f"{result.info['wall_s']:.2f} s)")
+    print(f"wrote {args.out} ({result.rows} rows, method {args.method}, "
+          f"{result.wall_s:.2f} s)")
     return 0

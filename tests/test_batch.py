@@ -1,0 +1,88 @@
+"""Batch inversion: one bad file among good ones, the manifest, resuming."""
+import json
+
+import numpy as np
+import pytest
+
+import inverse
+from inverse_helpers import quiet_run
+from scenarios.signals import Signals
+from validation import batch
+from validation.cli import main
+
+
+def _bumpy(seed, duration_s=3.0):
+    """A standing wagon whose car body and sideframes shake a little (a different file per
+    seed)."""
+    sig = quiet_run(duration_s=duration_s)
+    rng = np.random.default_rng(seed)
+    t = sig.time
+    for c in sig.columns:
+        if c.startswith("acc_"):
+            sig.data[c] = 0.3 * np.sin(2 * np.pi * (1.5 + rng.random()) * t)
+    return sig
+
+
+@pytest.fixture
+def folder(tmp_path):
+    src = tmp_path / "in"
+    for i in range(3):
+        _bumpy(i).write(src / f"run{i}.parquet")
+    bad = _bumpy(9)
+    bad.data = bad.data.drop(columns=["acc_carbody_z_b2r"])
+    bad.write(src / "run_bad.parquet")
+    return src
+
+
+def _manifest(out):
+    return json.loads((out / batch.MANIFEST).read_text())
+
+
+def test_one_bad_file_never_stops_the_others(folder, tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                 "simplified", "--workers", "2"])
+    assert code == 1
+    text = capsys.readouterr().out
+    assert "run_bad.parquet: SignalError" in text and "acc_carbody_z_b2r" in text
+    doc = _manifest(out)
+    assert doc["counts"] == {"ok": 3, "failed": 1}
+    by_name = {e["input"].rsplit("/", 1)[-1]: e for e in doc["files"]}
+    assert "acc_carbody_z_b2r" in by_name["run_bad.parquet"]["error"]
+    assert not (out / "run_bad.parquet").exists()
+    for i in range(3):
+        e = by_name[f"run{i}.parquet"]
+        assert e["status"] == "ok"
+        assert e["output_sha256"] == batch.sha256_file(out / e["output"])
+        assert e["input_sha256"] == batch.sha256_file(folder / f"run{i}.parquet")
+        # the batch's file is the single-file inversion's forces
+        whole = inverse.invert(Signals.read(folder / f"run{i}.parquet"), method="simplified")
+        got = Signals.read(out / e["output"]).data
+        np.testing.assert_allclose(got.to_numpy(), whole.forces.data.to_numpy(), atol=1e-3)
+        q = whole.forces.data[[c for c in got.columns if c.startswith("force_wr_z_")]]
+        assert e["peak_wr_kN"] == pytest.approx(q.to_numpy().max() / 1e3)
+
+
+def test_rerun_skips_finished_files_and_recomputes_damaged_ones(folder, tmp_path):
+    out = tmp_path / "out"
+    first = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+    assert (first["ok"], first["failed"], first["skipped"]) == (3, 1, 0)
+    again = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+    assert (again["ok"], again["failed"], again["skipped"]) == (3, 1, 3)
+    # a damaged output and a changed input are computed again, the third file is not
+    damaged = out / "run0.parquet"
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    _bumpy(5).write(folder / "run1.parquet")
+    third = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+    assert (third["ok"], third["skipped"]) == (3, 1)
+    Signals.read(damaged)                     # readable again
+    # other settings are other results: nothing is skipped
+    other = batch.invert_batch(folder / "*.parquet", out, method="rigidbody", workers=1)
+    assert other["skipped"] == 0
+
+
+def test_no_matching_file_is_a_one_line_error(tmp_path, capsys):
+    code = main(["invert", str(tmp_path / "*.parquet"), "--out", str(tmp_path / "o")])
+    assert code != 0
+    err = capsys.readouterr().err
+    assert "no input files match" in err and "Traceback" not in err

@@ -1,0 +1,122 @@
+"""Chunked inversion of a long recording equals the whole-file inversion (seams included)."""
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+import inverse
+from scenarios.errors import SignalError
+from scenarios.runs import parse_run
+from scenarios.signals import META_KEY, Signals
+from scenarios.wagon import WagonParameters
+from validation import streaming
+from validation.pipeline import measured_inputs
+
+TOLERANCE = 1e-3
+"""Largest difference allowed between chunked and whole-file forces, as a fraction of the
+static wheel load Q0 (issue 13)."""
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """An FRA class 3 track at 60 km/h, 250 m (about 18 s at 1 kHz), as measured, written in
+    row groups smaller than the chunks and not aligned with them."""
+    run = parse_run({"name": "fra3", "speed_kmh": 60.0, "output_rate_hz": 1000.0,
+                     "track": {"kind": "fra", "fra_class": 3, "length_m": 250.0, "seed": 1}},
+                    where="test")
+    import forward
+
+    measured = measured_inputs(run.build_sensors().apply(forward.simulate(run)))
+    path = tmp_path_factory.mktemp("long") / "fra3.parquet"
+    table = pa.Table.from_pandas(measured.data, preserve_index=False)
+    table = table.replace_schema_metadata({META_KEY: pd.io.json.dumps(measured.meta).encode()})
+    pq.write_table(table, path, row_group_size=2500)
+    return path, measured
+
+
+def _worst_seam_error(recording, tmp_path, method):
+    path, measured = recording
+    q0 = WagonParameters().static_wheel_load
+    whole = inverse.invert(measured, method=method).forces.data
+    wr = whole[[c for c in whole.columns if c.startswith("force_wr_z_")]].to_numpy()
+    peak_row = int(np.unravel_index(np.argmax(np.abs(wr - q0)), wr.shape)[0])
+    chunk_s = peak_row / 2 / 1000.0          # the second seam falls on the largest WR peak
+    res = streaming.invert_file(path, tmp_path / f"{method}.parquet", method=method,
+                                chunk_s=chunk_s, read_rows=3001)
+    chunked = Signals.read(res.path).data
+    assert list(chunked.columns) == list(whole.columns)
+    assert res.windows >= 4
+    # the record is longer than one window: some windows touch neither end of the file
+    assert res.rows > 2 * (res.overlap.lead_s + res.overlap.lag_s) * 1000 + 2 * peak_row / 2
+    np.testing.assert_array_equal(chunked["time"].to_numpy(), whole["time"].to_numpy())
+    diff = np.abs(chunked.to_numpy()[:, 1:] - whole.to_numpy()[:, 1:]) / q0
+    return diff.max(), diff[peak_row - 5:peak_row + 5].max()
+
+
+@pytest.mark.parametrize("method", ["rigidbody", "full2d", "equilibrium", "simplified"])
+def test_chunked_inversion_equals_whole_file_with_a_seam_on_the_peak(recording, tmp_path,
+                                                                      method):
+    worst, at_seam = _worst_seam_error(recording, tmp_path, method)
+    assert worst < TOLERANCE
+    assert at_seam < TOLERANCE
+
+
+def test_csv_in_blocks_equals_parquet(recording, tmp_path):
+    path, measured = recording
+    csv = tmp_path / "fra3.csv"
+    measured.write(csv)
+    a = streaming.invert_file(csv, tmp_path / "a.csv", method="simplified", chunk_s=3.0,
+                              read_rows=1777)
+    b = streaming.invert_file(path, tmp_path / "b.parquet", method="simplified", chunk_s=3.0)
+    da, db = Signals.read(a.path), Signals.read(b.path)
+    np.testing.assert_allclose(da.data.to_numpy(), db.data.to_numpy(), rtol=0, atol=1e-6 * 1e5)
+    assert da.meta["inverse_method"] == "simplified"
+
+
+def test_streaming_detrend_line_is_the_least_squares_line(tmp_path):
+    """The first pass's running sums give the line scipy fits to the whole record."""
+    from scipy import signal as sps
+
+    rng = np.random.default_rng(3)
+    n = 10_007
+    a = 0.3 + 2e-5 * np.arange(n) + rng.standard_normal(n)
+    df = pd.DataFrame({"time": np.arange(n) * 1e-3, "acc_carbody_z_b1l": a})
+    path = tmp_path / "line.parquet"
+    Signals(df, {"speed_kmh": 60.0}).write(path)
+    fp = streaming.first_pass(path, ["acc_carbody_z_b1l"])
+    a0, slope = fp.trend["acc_carbody_z_b1l"]
+    np.testing.assert_allclose(a - (a0 + slope * np.arange(n)), sps.detrend(a), atol=1e-12)
+    assert fp.rows == n and fp.dt == pytest.approx(1e-3)
+
+
+def test_bogie_memory_decays_in_proportion_to_speed():
+    """The slowest mode of the bogie model is the wheelsets' lateral creep mode: the creep
+    damping is f / V and its decay rate k / c grows in proportion to V."""
+    w = WagonParameters()
+    s30, s60, s120 = (streaming.bogie_decay_rate(w, v / 3.6) for v in (30, 60, 120))
+    assert s60 / s30 == pytest.approx(2.0, rel=0.05)
+    assert s120 / s60 == pytest.approx(2.0, rel=0.05)
+
+
+def test_overlap_covers_the_drift_highpass_settling(wagon):
+    ov = streaming.overlaps("full2d", wagon, 60 / 3.6, {})
+    fc = inverse.integration.drift_cutoff_hz(60 / 3.6, wagon.bounce_frequency)
+    # exp(-zeta * 2 pi fc * t) = 1e-4 with zeta = 1/sqrt(2)
+    assert ov.lag_s == pytest.approx(np.log(1e4) / (2 * np.pi * fc / np.sqrt(2)))
+    assert ov.lead_s >= ov.lag_s
+    assert streaming.overlaps("full2d", wagon, 60 / 3.6, {"drift": "none"}).lag_s < 0.1
+
+
+def test_a_bad_block_leaves_no_file(tmp_path):
+    from inverse_helpers import quiet_run
+
+    sig = quiet_run(duration_s=6.0)
+    sig.data.loc[5000, "acc_carbody_z_b1l"] = np.nan
+    src = tmp_path / "bad.parquet"
+    sig.write(src)
+    dst = tmp_path / "out.parquet"
+    with pytest.raises(SignalError, match="acc_carbody_z_b1l"):
+        streaming.invert_file(src, dst, method="simplified", chunk_s=1.0, read_rows=500,
+                              drift="none")
+    assert list(tmp_path.iterdir()) == [src]

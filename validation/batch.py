@@ -1,0 +1,214 @@
+"""Batch inversion of many recordings: ``wagon-inverse invert 'DIR/*.parquet' --out OUTDIR``.
+
+Every input file is inverted chunk by chunk (:mod:`validation.streaming`) by the same engine as
+the dataset builds (:mod:`validation.engine`: a local process pool, or a Dask cluster with
+``scheduler``). The output folder holds one forces file per input (same stem, Parquet) and
+``manifest.json``, which lists per input: its path, size and sha256, the output's path and
+sha256, the status (``ok`` or ``failed`` with a one-line error), the summary figures (max wheel
+unloading, peak wheel load), the inverse's warnings, rows, windows and wall time.
+
+One file failing never stops the others: its error is recorded and the batch goes on (a worker
+process that dies is recorded as such). The manifest is replaced atomically after every file, so
+an interrupted batch loses nothing that finished. A rerun skips a file whose manifest entry is
+``ok`` for the same input checksum, method and options and whose output still has the recorded
+checksum; it computes again a file that failed, changed, or whose output is missing or damaged.
+"""
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import logging
+import time
+from pathlib import Path
+from typing import Any, Iterable
+
+from scenarios.errors import ScenarioError, WagonInverseError
+from scenarios.tomlio import atomic_write_bytes
+
+log = logging.getLogger(__name__)
+
+MANIFEST = "manifest.json"
+MANIFEST_VERSION = 1
+
+
+def is_batch(run: str | Path) -> bool:
+    """Whether an ``invert`` input names many files: a glob pattern or a folder."""
+    s = str(run)
+    return any(c in s for c in "*?[") or Path(s).is_dir()
+
+
+def expand_inputs(pattern: str | Path) -> list[Path]:
+    """Input files of a batch: the files a glob pattern matches, or the .parquet and .csv files
+    of a folder, sorted; an error naming the pattern if there are none."""
+    s = str(pattern)
+    if Path(s).is_dir():
+        files = [p for p in Path(s).iterdir() if p.suffix.lower() in (".parquet", ".csv")]
+    else:
+        files = [Path(p) for p in glob.glob(s, recursive=True)]
+    files = sorted(p for p in files if p.is_file())
+    if not files:
+        raise ScenarioError(f"{s}: no input files match")
+    return files
+
+
+def sha256_file(path: str | Path, block: int = 1 << 20) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(block):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_manifest(out_dir: Path) -> dict[str, dict]:
+    """Entries of an existing manifest by input path ({} if none or unreadable: then every file
+    is computed again)."""
+    path = out_dir / MANIFEST
+    if not path.is_file():
+        return {}
+    try:
+        doc = json.loads(path.read_text())
+        return {e["input"]: e for e in doc["files"]}
+    except (ValueError, KeyError, TypeError) as exc:
+        log.warning("%s: unreadable (%s): every file is inverted again", path, exc)
+        return {}
+
+
+def write_manifest(out_dir: Path, entries: Iterable[dict], settings: dict) -> Path:
+    entries = sorted(entries, key=lambda e: e["input"])
+    counts = {s: sum(e["status"] == s for e in entries) for s in ("ok", "failed")}
+    doc = {"version": MANIFEST_VERSION, "settings": settings, "counts": counts,
+           "files": entries}
+    path = out_dir / MANIFEST
+    atomic_write_bytes(path, json.dumps(doc, indent=1, default=str).encode(), fsync=True)
+    return path
+
+
+def _finished(entry: dict | None, input_sha: str, settings: dict, out_dir: Path) -> bool:
+    if not entry or entry.get("status") != "ok" or entry.get("input_sha256") != input_sha:
+        return False
+    if entry.get("settings") != settings:
+        return False
+    out = out_dir / entry["output"]
+    return out.is_file() and sha256_file(out) == entry.get("output_sha256")
+
+
+def invert_one(job: dict) -> dict:
+    """Invert one file (a pool job): the manifest entry, ``failed`` with a one-line error if it
+    cannot be inverted."""
+    from scenarios.wagon import WagonParameters
+
+    from . import streaming
+
+    logging.getLogger("inverse").setLevel(logging.ERROR)
+    entry = {k: job[k] for k in ("input", "input_sha256", "input_size_bytes", "output",
+                                 "settings")}
+    t0 = time.perf_counter()
+    s = job["settings"]
+    try:
+        wagon = WagonParameters(load=s["load"]) if s.get("load") else None
+        res = streaming.invert_file(job["input_path"], job["output_path"], method=s["method"],
+                                    wagon=wagon, chunk_s=s["chunk_s"], **s["options"])
+    except (WagonInverseError, OSError, ValueError, MemoryError) as exc:
+        entry.update(status="failed", error=f"{type(exc).__name__}: {exc}".splitlines()[0],
+                     wall_s=time.perf_counter() - t0)
+        return entry
+    entry.update(status="ok", error=None, output_sha256=sha256_file(res.path), rows=res.rows,
+                 windows=res.windows, wall_s=res.wall_s, warnings=res.warnings,
+                 **res.summary)
+    return entry
+
+
+def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d",
+                 options: dict | None = None, load: str | None = None,
+                 chunk_s: float | None = None, workers: int | None = None,
+                 scheduler: str | None = None, progress: bool | None = None) -> dict[str, Any]:
+    """Invert every file ``pattern`` names into ``out_dir``; see the module's docstring.
+
+    Returns
+    -------
+    dict with ``manifest`` (path), ``ok``, ``failed``, ``skipped`` (counts), ``entries``
+    """
+    from . import engine, streaming
+
+    files = expand_inputs(pattern)
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ScenarioError(f"--out {out_dir}: exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stems: dict[str, Path] = {}
+    for f in files:
+        if f.stem in stems:
+            raise ScenarioError(f"{f} and {stems[f.stem]}: the same file name; the outputs "
+                                "would overwrite each other")
+        stems[f.stem] = f
+    settings = {"method": method, "options": dict(options or {}), "load": load,
+                "chunk_s": float(chunk_s or streaming.CHUNK_S)}
+    old = read_manifest(out_dir)
+    entries: dict[str, dict] = {}
+    jobs = []
+    skipped = 0
+    for f in files:
+        key = str(f)
+        sha = sha256_file(f)
+        if _finished(old.get(key), sha, settings, out_dir):
+            entries[key] = old[key]
+            skipped += 1
+            continue
+        jobs.append({"input": key, "input_path": str(f.resolve()), "input_sha256": sha,
+                     "input_size_bytes": f.stat().st_size, "output": f"{f.stem}.parquet",
+                     "output_path": str((out_dir / f"{f.stem}.parquet").resolve()),
+                     "settings": settings})
+    for key, e in old.items():          # inputs of earlier batches into the same folder
+        entries.setdefault(key, e)
+    for i, rec in engine.map_unordered(invert_one, jobs, workers=workers, scheduler=scheduler,
+                                       desc="files", progress=progress,
+                                       worker_died="yield"):
+        if isinstance(rec, engine.WorkerDied):
+            rec = {**{k: jobs[i][k] for k in ("input", "input_sha256", "input_size_bytes",
+                                              "output", "settings")},
+                   "status": "failed", "error": f"WorkerDied: {rec}"}
+        entries[rec["input"]] = rec
+        write_manifest(out_dir, entries.values(), settings)
+        if rec["status"] == "ok":
+            log.info("%s: ok (%d rows, max WU %.1f %%, %.1f s)", rec["input"], rec["rows"],
+                     rec["max_wu_percent"], rec["wall_s"])
+        else:
+            log.info("%s: failed: %s", rec["input"], rec["error"])
+    path = write_manifest(out_dir, entries.values(), settings)
+    this = [entries[str(f)] for f in files]
+    return {"manifest": path, "ok": sum(e["status"] == "ok" for e in this),
+            "failed": sum(e["status"] == "failed" for e in this), "skipped": skipped,
+            "entries": this}
+
+
+# --- the command-line hook (``wagon-inverse invert``) -------------------------------------------
+
+def add_arguments(p) -> None:
+    """The chunking and batch flags of ``invert``."""
+    from .streaming import CHUNK_S
+
+    p.add_argument("--chunk-s", type=float, default=CHUNK_S,
+                   help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}); "
+                        "the overlaps follow from the method's filters")
+    p.add_argument("--workers", type=int,
+                   help="batch: parallel worker processes (default: one per core)")
+    p.add_argument("--scheduler",
+                   help="batch: address of a Dask distributed scheduler (tcp://HOST:PORT)")
+
+
+def run_command(args, options: dict) -> int:
+    """``invert PATTERN --out DIR``: print one line per failed file and the counts; exit 1 if
+    any file failed."""
+    if args.info:
+        raise ScenarioError("--info: not for a batch (the manifest holds what each file did)")
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers {args.workers}: must be >= 1")
+    out = invert_batch(args.run, args.out, args.method, options, args.load, args.chunk_s,
+                       args.workers, args.scheduler)
+    for e in out["entries"]:
+        if e["status"] == "failed":
+            print(f"failed: {e['input']}: {e['error']}")
+    print(f"{out['ok']} ok ({out['skipped']} already done), {out['failed']} failed; "
+          f"manifest {out['manifest']}")
+    return 1 if out["failed"] else 0

@@ -1,0 +1,516 @@
+"""Chunked inversion of a long recording: memory bounded by the chunk, whatever the length.
+
+A recording is read block by block (Parquet record batches, CSV row blocks) and inverted in
+windows: a chunk of ``chunk_s`` seconds with ``lead_s`` of history before it and ``lag_s`` of
+look-ahead after it; only the chunk's rows are kept and written out as they come (to a temporary
+file renamed at the end). The overlaps are derived from what carries memory in the inverse
+(:func:`overlaps`):
+
+- the drift high-pass (zero phase: a second-order Butterworth forwards and backwards): its
+  impulse response decays as exp(−ζ ω_c |t|), ζ = 1/√2, on both sides of a sample;
+- an optional zero-phase low-pass, likewise;
+- the 28-DoF bogie model, stepped from static equilibrium at the window's start: its slowest
+  mode (the wheelsets' lateral motion against the creep forces, a decay rate about proportional
+  to the speed: 0.76 s⁻¹ at 10 km/h, 4.6 s⁻¹ at 60 km/h for the nominal wagon) from the model's
+  own equations linearised about the static state (:func:`bogie_decay_rate`);
+- the friction wedges of the warp model: a wedge's stick/slip state forgets its past once the
+  wedge slides; a twist the wedges lock stays locked until then, so a window that starts inside
+  such a lock sees it released. The lead covers the filters and the bogie; the wedges slide within
+  it on any track with irregularities (the chunking test checks the result on Case 2, a twist
+  placed on a chunk seam).
+
+Whole-record operations are replaced by their streaming equivalents, with the same result:
+the straight line fitted to the whole record (``detrend``, car-body accelerations) is computed in
+a first pass over the file (sums of k, k², a, k a per channel) and taken off before the windows
+are inverted (the inverse is then told ``detrend=False``); a ``speed_kmh`` column is averaged over
+the whole file. The time base is checked by the inverse window by window (windows overlap).
+
+The latency of this overlap-and-discard form, for an online installation, is ``chunk_s +
+lag_s``: a sample's forces are final once the look-ahead after its chunk has arrived. A causal
+estimator that keeps its own state (a filter form of a joint input-state estimator) plugs in as
+another :class:`BlockInverse`: ``feed`` a block of rows, get back the rows whose forces are
+final, ``finish`` at the end; its latency is its own.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Protocol
+
+import numpy as np
+import pandas as pd
+
+from scenarios import channels as ch
+from scenarios.errors import SignalError
+from scenarios.signals import META_KEY, Signals, _json_default
+from scenarios.tomlio import atomic_write_bytes
+from scenarios.wagon import WagonParameters
+
+log = logging.getLogger(__name__)
+
+CHUNK_S = 120.0
+"""Default chunk [s]: 120 000 rows at 1 kHz, a few hundred MB of working memory in the
+inverse; the overlaps add a few per cent of computing."""
+
+SETTLING = 1e-4
+"""Fraction to which every memory of the inverse (filter, bogie transient) has decayed at the
+edge of the kept chunk: exp(−σ t) = 1e-4 at t = ln(1e4) / σ."""
+
+RAMP_S = 1.0
+"""Length of the quasi-static ramp [s] that takes the bogie model from level rails to a window's
+first rail heights (slow against its vertical modes, 30-100 Hz and more)."""
+
+READ_ROWS = 65536
+"""Rows per block read from the file."""
+
+_INPUT_PREFIXES = ("acc_", "track_")
+
+
+def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
+    """Slowest decay rate σ [1/s] of the inverse's 28-DoF bogie model about its static state.
+
+    The equations of motion (:func:`inverse.bogie.accelerations`) are linearised by central
+    differences at the static state (static nest loads, level rails) and σ is the smallest −Re λ
+    of the state matrix over the modes that decay; modes with λ = 0 (a free lateral drift of the
+    bogie with its wheelsets: no force) carry no memory into the forces."""
+    from inverse import bogie
+
+    p = bogie.parameters(wagon, speed_ms)
+    n = bogie.NDOF
+    u = np.zeros(bogie.N_IN)
+    u[:4] = wagon.static_nest_load
+    acc, rec = np.zeros(n), np.zeros(bogie.N_REC)
+
+    def f(q, qd):
+        bogie.accelerations(q, qd, u, p, acc, rec)
+        return acc.copy()
+
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    zero = np.zeros(n)
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-7
+        a[n:, j] = (f(e, zero) - f(-e, zero)) / 2e-7
+        a[n:, n + j] = (f(zero, e) - f(zero, -e)) / 2e-7
+    rates = -np.linalg.eigvals(a).real
+    decaying = rates[rates > 1e-6 * max(rates.max(), 1.0)]
+    return float(decaying.min())
+
+
+@dataclass(frozen=True)
+class Overlaps:
+    """History before (``lead_s``) and look-ahead after (``lag_s``) each chunk [s], and what
+    set them."""
+
+    lead_s: float
+    lag_s: float
+    ramp_s: float = 0.0
+    sources: dict[str, float] = field(default_factory=dict)
+
+
+def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict) -> Overlaps:
+    """The overlaps the inverse ``method`` needs so that a chunk's forces equal the whole-file
+    ones (every memory decayed to :data:`SETTLING`), see the module's docstring."""
+    from inverse.api import OPTIONS
+    from inverse.integration import drift_cutoff_hz
+
+    opt = {k: v for k, (v, _) in OPTIONS.items()}
+    opt.update(options)
+    ln = math.log(1.0 / SETTLING)
+    zeta = 1.0 / math.sqrt(2.0)
+    both: dict[str, float] = {"interpolation": 0.01}   # cubic interpolation, np.gradient
+    causal: dict[str, float] = {}
+    if opt["drift"] == "highpass":
+        fc = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opt["longest_wavelength_m"])
+        both["drift_highpass"] = ln / (zeta * 2 * math.pi * fc)
+    if opt["lowpass_hz"] is not None:
+        both["lowpass"] = ln / (zeta * 2 * math.pi * float(opt["lowpass_hz"]))
+    if method != "equilibrium":
+        causal["bogie_model"] = ln / bogie_decay_rate(wagon, speed_ms)
+    sources = {**both, **causal}
+    ramp = RAMP_S if method != "equilibrium" else 0.0
+    return Overlaps(max(sources.values()), max(both.values()), ramp, sources)
+
+
+class BlockInverse(Protocol):
+    """What :func:`invert_file` drives: rows in, final forces out, in order."""
+
+    latency_s: float
+
+    def feed(self, block: pd.DataFrame) -> list[pd.DataFrame]: ...
+
+    def finish(self) -> list[pd.DataFrame]: ...
+
+
+class OverlapInverse:
+    """Overlap-and-discard around :func:`inverse.invert`: windows of lead + chunk + lag rows,
+    the chunk kept.
+
+    Parameters
+    ----------
+    method : str  Inverse method
+    wagon : WagonParameters  Nominal wagon
+    options : dict  Inverse options (``detrend`` is handled here, see ``trend``)
+    meta : dict  Metadata of the recording (speed_kmh, load)
+    dt : float  Sample step [s]
+    chunk_s : float  Kept rows per window [s]
+    overlap : Overlaps
+    trend : dict or None  Column -> (intercept, slope per row) of the whole-record line, taken
+        off those columns before the inverse sees them
+    """
+
+    def __init__(self, method: str, wagon: WagonParameters, options: dict, meta: dict,
+                 dt: float, chunk_s: float, overlap: Overlaps,
+                 trend: dict[str, tuple[float, float]] | None = None):
+        self.method, self.wagon, self.meta = method, wagon, dict(meta)
+        self.options = dict(options)
+        if trend is not None:
+            self.options["detrend"] = False
+        self.trend = trend or {}
+        self.chunk = max(1, int(round(chunk_s / dt)))
+        self.lead = int(math.ceil(overlap.lead_s / dt))
+        self.lag = int(math.ceil(overlap.lag_s / dt))
+        self.ramp = int(math.ceil(overlap.ramp_s / dt))
+        self.dt = dt
+        self.latency_s = (self.chunk + self.lag) * dt
+        self.buffer: pd.DataFrame | None = None
+        self.buffer_start = 0            # file row of buffer's first row
+        self.next_row = 0                # file row of the first row not yet given out
+        self.windows = 0
+        self.warnings: list[str] = []
+        self.info: dict[str, Any] | None = None
+        self.result_meta: dict[str, Any] | None = None
+
+    def feed(self, block: pd.DataFrame) -> list[pd.DataFrame]:
+        self.buffer = block if self.buffer is None else pd.concat([self.buffer, block],
+                                                                  ignore_index=True)
+        out = []
+        while self.buffer_start + len(self.buffer) - self.next_row >= self.chunk + self.lag + 1:
+            out.append(self._window(self.next_row + self.chunk))
+        return out
+
+    def finish(self) -> list[pd.DataFrame]:
+        if self.buffer is None or self.buffer_start + len(self.buffer) <= self.next_row:
+            return []
+        return [self._window(self.buffer_start + len(self.buffer))]
+
+    def _window(self, stop: int) -> pd.DataFrame:
+        lo = max(self.buffer_start, self.next_row - self.lead)
+        hi = min(self.buffer_start + len(self.buffer), stop + self.lag)
+        rows = self.buffer.iloc[lo - self.buffer_start:hi - self.buffer_start]
+        data = rows.reset_index(drop=True).copy()
+        k = np.arange(lo, hi, dtype=float)
+        for name, (a0, slope) in self.trend.items():
+            data[name] = data[name].to_numpy(float) - (a0 + slope * k)
+        ramp = self.ramp if lo > 0 else 0
+        if ramp:
+            data = pd.concat([_static_ramp(data.iloc[0], ramp, self.dt), data],
+                             ignore_index=True)
+        res = _invert(Signals(data, self.meta), self.method, self.wagon, self.options)
+        if self.info is None:
+            self.info, self.result_meta = res.info, res.forces.meta
+        for w in res.warnings:
+            if w not in self.warnings:
+                self.warnings.append(w)
+        first = ramp + self.next_row - lo
+        kept = res.forces.data.iloc[first:first + stop - self.next_row].reset_index(drop=True)
+        self.windows += 1
+        self.next_row = stop
+        drop = max(0, self.next_row - self.lead - self.buffer_start)
+        if drop:
+            self.buffer = self.buffer.iloc[drop:].reset_index(drop=True)
+            self.buffer_start += drop
+        return kept
+
+
+def _static_ramp(first: pd.Series, rows: int, dt: float) -> pd.DataFrame:
+    """Rows before a window that bring the inverse from its starting state (the wagon at rest
+    in static equilibrium on level rails) to the window's first rail heights: accelerations
+    zero, rail heights rising smoothly (half cosine) from zero to the first row's."""
+    i = np.arange(rows, dtype=float)
+    s = 0.5 * (1.0 - np.cos(np.pi * (i + 1) / (rows + 1)))
+    cols = {"time": first["time"] - (rows - i) * dt}
+    for name in first.index:
+        if name != "time":
+            cols[name] = s * first[name] if name.startswith("track_") else np.zeros(rows)
+    return pd.DataFrame(cols)[list(first.index)]
+
+
+def _invert(signals: Signals, method: str, wagon: WagonParameters, options: dict):
+    import inverse
+
+    return inverse.invert(signals, method=method, wagon=wagon, **options)
+
+
+# --- reading -----------------------------------------------------------------------------------
+
+def read_meta(path: Path) -> dict[str, Any]:
+    """Metadata of a run file without reading its rows."""
+    if path.suffix.lower() == ".parquet":
+        import pyarrow.parquet as pq
+
+        raw = (pq.read_schema(path).metadata or {}).get(META_KEY)
+        return json.loads(raw) if raw else {}
+    side = path.with_suffix(".json")
+    return json.loads(side.read_text()) if side.is_file() else {}
+
+
+def input_columns(path: Path) -> list[str]:
+    """The columns of a run file the inverse may use (time, accelerations, rail heights,
+    speed)."""
+    if path.suffix.lower() == ".parquet":
+        import pyarrow.parquet as pq
+
+        names = pq.read_schema(path).names
+    else:
+        names = list(pd.read_csv(path, nrows=0).columns)
+    if "time" not in names:
+        raise SignalError(f"{path}: column 'time' is missing")
+    return ["time"] + [c for c in names if c.startswith(_INPUT_PREFIXES) or c == "speed_kmh"]
+
+
+def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterator[pd.DataFrame]:
+    """Blocks of rows of a run file (Parquet record batches or CSV blocks), numeric."""
+    try:
+        if path.suffix.lower() == ".parquet":
+            import pyarrow.parquet as pq
+
+            with pq.ParquetFile(path) as pf:
+                for batch in pf.iter_batches(batch_size=rows, columns=columns):
+                    yield batch.to_pandas()
+        else:
+            with pd.read_csv(path, usecols=columns, chunksize=rows) as reader:
+                for block in reader:
+                    yield block[columns].apply(pd.to_numeric, errors="coerce")
+    except (OSError, ValueError) as exc:
+        raise SignalError(f"{path}: cannot read: {exc}") from None
+
+
+@dataclass
+class FirstPass:
+    """What the whole record gives before the windows: rows, mean speed, detrend lines."""
+
+    rows: int
+    dt: float
+    speed_kmh: float | None
+    trend: dict[str, tuple[float, float]]
+
+
+def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
+    """One pass over ``time``, ``speed_kmh`` and ``trend_columns``: the straight line fitted to
+    each of those by least squares over the row number (as ``scipy.signal.detrend``), from
+    running sums."""
+    names = list(dict.fromkeys(["time", *trend_columns]))
+    cols = input_columns(path)
+    if "speed_kmh" in cols:
+        names.append("speed_kmh")
+    n, sk, skk = 0, 0.0, 0.0
+    sa = {c: 0.0 for c in trend_columns}
+    ska = {c: 0.0 for c in trend_columns}
+    speed_sum, speed_n = 0.0, 0
+    t_first = t_last = None
+    for block in iter_blocks(path, names):
+        t = block["time"].to_numpy(float)
+        if t.size == 0:
+            continue
+        k = np.arange(n, n + t.size, dtype=float)
+        for c in trend_columns:
+            a = block[c].to_numpy(float)
+            sa[c] += float(a.sum())
+            ska[c] += float(k @ a)
+        sk += float(k.sum())
+        skk += float(k @ k)
+        if "speed_kmh" in block:
+            v = block["speed_kmh"].to_numpy(float)
+            speed_sum += float(np.nansum(v))
+            speed_n += int(np.isfinite(v).sum())
+        t_first = t[0] if t_first is None else t_first
+        t_last = t[-1]
+        n += t.size
+    if n < 3:
+        raise SignalError(f"{path}: column 'time' has {n} samples: need at least 3")
+    trend = {}
+    det = n * skk - sk * sk
+    for c in trend_columns:
+        slope = (n * ska[c] - sk * sa[c]) / det
+        trend[c] = ((sa[c] - slope * sk) / n, slope)
+    speed = speed_sum / speed_n if speed_n else None
+    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend)
+
+
+# --- writing -----------------------------------------------------------------------------------
+
+class _StreamWriter:
+    """Rows appended to a temporary file beside ``path``, renamed onto it by ``close``."""
+
+    def __init__(self, path: Path, meta: dict[str, Any]):
+        self.path = Signals.check_path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.meta_json = json.dumps(meta, default=_json_default, sort_keys=True)
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                   suffix=".tmp")
+        os.close(fd)
+        self.tmp = Path(tmp)
+        self.parquet = self.path.suffix.lower() == ".parquet"
+        self.writer = None
+        self.rows = 0
+
+    def write(self, df: pd.DataFrame) -> None:
+        if self.parquet:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pandas(df, preserve_index=False)
+            if self.writer is None:
+                schema = table.schema.with_metadata({META_KEY: self.meta_json.encode()})
+                self.writer = pq.ParquetWriter(self.tmp, schema)
+            self.writer.write_table(table.replace_schema_metadata(self.writer.schema.metadata))
+        else:
+            df.to_csv(self.tmp, mode="a", header=self.rows == 0, index=False)
+        self.rows += len(df)
+
+    def close(self) -> Path:
+        if self.writer is not None:
+            self.writer.close()
+        with open(self.tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(self.tmp, 0o644)
+        if not self.parquet:
+            atomic_write_bytes(self.path.with_suffix(".json"), self.meta_json.encode())
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        if self.writer is not None:
+            try:
+                self.writer.close()
+            except Exception:  # the temporary file goes anyway
+                pass
+        self.tmp.unlink(missing_ok=True)
+
+
+@dataclass
+class StreamResult:
+    """What :func:`invert_file` did."""
+
+    path: Path
+    rows: int
+    windows: int
+    chunk_s: float
+    overlap: Overlaps
+    latency_s: float
+    wall_s: float
+    warnings: list[str]
+    info: dict[str, Any]
+    summary: dict[str, float]
+
+
+def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
+                wagon: WagonParameters | None = None, chunk_s: float = CHUNK_S,
+                read_rows: int = READ_ROWS, **options) -> StreamResult:
+    """Invert the run file ``src`` chunk by chunk into ``dst`` (Parquet or CSV by extension).
+
+    The forces equal those of ``inverse.invert`` on the whole file (see the module's docstring
+    for how and where not exactly); memory is bounded by ``chunk_s`` + the overlaps, not by the
+    file's length.
+
+    Parameters
+    ----------
+    src, dst : path  Input run file, output file
+    method : str  Inverse method
+    wagon : WagonParameters or None  Nominal wagon; default from the file's ``load`` metadata
+    chunk_s : float  Rows kept per window [s]
+    read_rows : int  Rows per block read from the file
+    **options : inverse options
+
+    Returns
+    -------
+    StreamResult
+    """
+    t0 = time.perf_counter()
+    src, dst = Path(src), Signals.check_path(dst)
+    if not src.is_file():
+        raise SignalError(f"{src}: no such file")
+    Signals.check_path(src)
+    if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
+        raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")
+    meta = read_meta(src)
+    if wagon is None:
+        from scenarios.wagon import LOAD_STATES
+
+        load = meta.get("load", "loaded")
+        if load not in LOAD_STATES:
+            raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
+        wagon = WagonParameters(load=load)
+    cols = input_columns(src)
+    detrend = bool(options.get("detrend", True)) and method != "full2d"
+    trend_cols = [c for c in (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y) if c in cols] if detrend \
+        else []
+    first = first_pass(src, trend_cols)
+    if first.speed_kmh is not None:
+        meta["speed_kmh"] = first.speed_kmh
+        cols = [c for c in cols if c != "speed_kmh"]
+    speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
+    overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
+    stream = OverlapInverse(method, wagon, options, meta, first.dt, chunk_s, overlap,
+                            first.trend if detrend else None)
+    writer = None
+    summary = _Summary(wagon.static_wheel_load)
+    try:
+        for block in iter_blocks(src, cols, read_rows):
+            for out in stream.feed(block):
+                writer = _emit(writer, dst, out, stream, summary, detrend)
+        for out in stream.finish():
+            writer = _emit(writer, dst, out, stream, summary, detrend)
+        if writer is None:
+            raise SignalError(f"{src}: no rows")
+        path = writer.close()
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    return StreamResult(path, writer.rows, stream.windows, chunk_s, overlap, stream.latency_s,
+                        time.perf_counter() - t0, stream.warnings, stream.info or {},
+                        summary.figures())
+
+
+def _emit(writer, dst, out, stream, summary, detrend):
+    if writer is None:
+        if detrend and stream.info.get("carbody_detrend"):
+            raise SignalError("the inverse still detrends a window: cannot chunk it exactly")
+        meta = dict(stream.result_meta)
+        info = dict(meta.get("inverse_info", {}))
+        info.pop("wall_s", None)
+        info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
+                    lead_rows=stream.lead, lag_rows=stream.lag)
+        meta["inverse_info"] = info
+        writer = _StreamWriter(dst, meta)
+    writer.write(out)
+    summary.add(out)
+    return writer
+
+
+class _Summary:
+    """Running figures of the predicted forces: max wheel unloading, peak wheel load."""
+
+    def __init__(self, q0: float):
+        self.q0 = q0
+        self.wr_max = -math.inf
+        self.wr_min = math.inf
+
+    def add(self, df: pd.DataFrame) -> None:
+        wr = df[[c for c in ch.FORCE_WR_Z if c in df]].to_numpy(float)
+        if wr.size:
+            self.wr_max = max(self.wr_max, float(wr.max()))
+            self.wr_min = min(self.wr_min, float(wr.min()))
+
+    def figures(self) -> dict[str, float]:
+        return {"peak_wr_kN": self.wr_max / 1e3,
+                "max_wu_percent": 100.0 * (1.0 - self.wr_min / self.q0)}
