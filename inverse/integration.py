@@ -132,8 +132,12 @@ def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
 def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
     """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x].
 
-    The straight line fitted to the record is taken off first and the ends are padded by
-    reflection, so that neither a drift nor a non-zero value at an end starts a transient.
+    The ends are padded by point reflection (the record continued through its end value with
+    its end slope), so that neither a drift nor a non-zero value at an end starts a transient:
+    the filter takes off a straight line exactly, so none is fitted to the whole record. The
+    output at a sample depends only on the record within the filter's settling time of it
+    (≈ 2 / f_c for 1e-4), which lets a long recording be inverted chunk by chunk with the same
+    result.
     """
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
@@ -141,8 +145,7 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
     n = x.size
     padlen = min(n - 1, int(3.0 / (cutoff_hz * dt)))
-    x = sps.detrend(np.asarray(x, dtype=float), type="linear")
-    return sps.sosfiltfilt(sos, x, padtype="even", padlen=padlen)
+    return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), padtype="odd", padlen=padlen)
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:

@@ -1,4 +1,6 @@
 """Chunked inversion of a long recording equals the whole-file inversion (seams included)."""
+import json
+
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -7,30 +9,67 @@ import pytest
 
 import inverse
 from scenarios.errors import SignalError
-from scenarios.runs import parse_run
 from scenarios.signals import META_KEY, Signals
 from scenarios.wagon import WagonParameters
 from validation import streaming
-from validation.pipeline import measured_inputs
 
 TOLERANCE = 1e-3
 """Largest difference allowed between chunked and whole-file forces, as a fraction of the
 static wheel load Q0 (issue 13)."""
 
 
+def wagon_on_fra_track(duration_s=14.0, speed_kmh=60.0, seed=1):
+    """Measured-like signals of a wagon running over an FRA class 4 track (no truth model):
+    the rail heights under each wheel, the axleboxes and sideframes following them (the
+    sideframe at the mean of its two axles), the rigid car body bouncing, pitching and rolling on
+    a 2 Hz, 20 % damped suspension, lateral accelerations from band-limited noise."""
+    from scipy import signal as sps
+
+    from scenarios import channels as ch
+    from scenarios.track import fra_track
+
+    w = WagonParameters()
+    rate = 1000.0
+    t = np.arange(int(duration_s * rate) + 1) / rate
+    v = speed_kmh / 3.6
+    track = fra_track(4, length=v * duration_s + 20.0, seed=seed, start=20.0)
+    data = {"time": t}
+    rails = {}
+    for j, x in enumerate(w.axle_x):
+        left, right = track.heights(v * t + x)
+        rails[f"w{j + 1}l"], rails[f"w{j + 1}r"] = left, right
+
+    def acc(z):
+        return np.gradient(np.gradient(z, t), t)
+
+    for name in ch.WHEELS:
+        data[f"track_z_{name}"] = rails[name]
+        data[f"acc_axlebox_z_{name}"] = acc(rails[name])
+    wn = 2 * np.pi * 2.0
+    body = sps.bilinear([wn * wn], [1.0, 2 * 0.2 * wn, wn * wn], fs=rate)
+    z_sf = {f"b{b}{s}": 0.5 * (rails[f"w{2 * b - 1}{s}"] + rails[f"w{2 * b}{s}"])
+            for b in (1, 2) for s in "lr"}
+    roll = sps.lfilter(*body, 0.25 * (z_sf["b1l"] - z_sf["b1r"] + z_sf["b2l"] - z_sf["b2r"]))
+    for b in (1, 2):
+        bounce = sps.lfilter(*body, 0.5 * (z_sf[f"b{b}l"] + z_sf[f"b{b}r"]))
+        for s, sign in (("l", 1.0), ("r", -1.0)):
+            data[f"acc_sideframe_z_b{b}{s}"] = acc(z_sf[f"b{b}{s}"])
+            data[f"acc_carbody_z_b{b}{s}"] = acc(bounce + sign * roll)
+    rng = np.random.default_rng(seed)
+    sos = sps.butter(2, 5.0 / (rate / 2), output="sos")
+    for c in (*ch.ACC_CARBODY_Y, *ch.ACC_SIDEFRAME_Y):
+        data[c] = 0.5 * sps.sosfilt(sos, rng.standard_normal(t.size))
+    return Signals(pd.DataFrame(data), {"speed_kmh": speed_kmh, "load": "loaded"})
+
+
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
-    """An FRA class 3 track at 60 km/h, 250 m (about 18 s at 1 kHz), as measured, written in
-    row groups smaller than the chunks and not aligned with them."""
-    run = parse_run({"name": "fra3", "speed_kmh": 60.0, "output_rate_hz": 1000.0,
-                     "track": {"kind": "fra", "fra_class": 3, "length_m": 250.0, "seed": 1}},
-                    where="test")
-    import forward
-
-    measured = measured_inputs(run.build_sensors().apply(forward.simulate(run)))
+    """14 s at 1 kHz on an FRA class 4 track, written in row groups smaller than the chunks and
+    not aligned with them."""
+    measured = wagon_on_fra_track()
     path = tmp_path_factory.mktemp("long") / "fra3.parquet"
     table = pa.Table.from_pandas(measured.data, preserve_index=False)
-    table = table.replace_schema_metadata({META_KEY: pd.io.json.dumps(measured.meta).encode()})
+    table = table.replace_schema_metadata({META_KEY: json.dumps(measured.meta).encode()})
     pq.write_table(table, path, row_group_size=2500)
     return path, measured
 
@@ -41,17 +80,22 @@ def _worst_seam_error(recording, tmp_path, method):
     whole = inverse.invert(measured, method=method).forces.data
     wr = whole[[c for c in whole.columns if c.startswith("force_wr_z_")]].to_numpy()
     peak_row = int(np.unravel_index(np.argmax(np.abs(wr - q0)), wr.shape)[0])
-    chunk_s = peak_row / 2 / 1000.0          # the second seam falls on the largest WR peak
+    k = max(2, round(peak_row / 2000))
+    chunk_rows = peak_row // k                 # seam k lands within k rows of the peak
     res = streaming.invert_file(path, tmp_path / f"{method}.parquet", method=method,
-                                chunk_s=chunk_s, read_rows=3001)
+                                chunk_s=chunk_rows / 1000.0, read_rows=3001)
     chunked = Signals.read(res.path).data
     assert list(chunked.columns) == list(whole.columns)
-    assert res.windows >= 4
-    # the record is longer than one window: some windows touch neither end of the file
-    assert res.rows > 2 * (res.overlap.lead_s + res.overlap.lag_s) * 1000 + 2 * peak_row / 2
+    assert res.windows >= 3
+    # some window touches neither end of the record
+    lead, lag = 1000 * res.overlap.lead_s, 1000 * res.overlap.lag_s
+    assert any(i * chunk_rows > lead and (i + 1) * chunk_rows + lag < res.rows
+               for i in range(res.windows))
     np.testing.assert_array_equal(chunked["time"].to_numpy(), whole["time"].to_numpy())
     diff = np.abs(chunked.to_numpy()[:, 1:] - whole.to_numpy()[:, 1:]) / q0
-    return diff.max(), diff[peak_row - 5:peak_row + 5].max()
+    seam = k * chunk_rows
+    assert abs(seam - peak_row) <= k
+    return diff.max(), diff[seam - 20:seam + 20].max()
 
 
 @pytest.mark.parametrize("method", ["rigidbody", "full2d", "equilibrium", "simplified"])

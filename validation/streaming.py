@@ -72,6 +72,12 @@ READ_ROWS = 65536
 _INPUT_PREFIXES = ("acc_", "track_")
 
 
+DOUBLE_INTEGRATING = ("full2d", "equilibrium")
+"""Methods whose forces depend on a double integration with the drift high-pass (full2d: the
+nest deflections; equilibrium: the axlebox heights for the warp); the others use the
+accelerations and rail heights as they are."""
+
+
 def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
     """Slowest decay rate σ [1/s] of the inverse's 28-DoF bogie model about its static state.
 
@@ -127,7 +133,7 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     zeta = 1.0 / math.sqrt(2.0)
     both: dict[str, float] = {"interpolation": 0.01}   # cubic interpolation, np.gradient
     causal: dict[str, float] = {}
-    if opt["drift"] == "highpass":
+    if opt["drift"] == "highpass" and method in DOUBLE_INTEGRATING:
         fc = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opt["longest_wavelength_m"])
         both["drift_highpass"] = ln / (zeta * 2 * math.pi * fc)
     if opt["lowpass_hz"] is not None:
