@@ -129,23 +129,41 @@ def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
     return min(speed_ms / longest_wavelength_m, bounce_hz / 5.0)
 
 
+HIGHPASS_PAD_PERIODS = 3.0
+"""Padding of the drift high-pass at each end of a record, in periods of its cut-off (3 / f_c),
+also the length of record over which the line it reflects about is fitted."""
+
+
 def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
     """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x].
 
-    The ends are padded by point reflection (the record continued through its end value with
-    its end slope), so that neither a drift nor a non-zero value at an end starts a transient:
-    the filter takes off a straight line exactly, so none is fitted to the whole record. The
-    output at a sample depends only on the record within the filter's settling time of it
-    (≈ 2 / f_c for 1e-4), which lets a long recording be inverted chunk by chunk with the same
-    result.
+    Each end is padded by reflection about the straight line fitted to the record next to it
+    (over the padding length, :data:`HIGHPASS_PAD_PERIODS` / f_c): the local trend continues, the oscillation about it is
+    mirrored, so that neither a drift nor a non-zero value at an end starts a transient. The
+    filter takes off a straight line exactly, so no line fitted to the whole record is needed:
+    the output at a sample depends only on the record within the filter's settling time of it
+    (≈ 2 / f_c for 1e-4) and within 3 / f_c of the record's ends, which lets a long recording be
+    inverted chunk by chunk with the same result. A record shorter than the padding is
+    reflected about its own line (the straight line fitted to the whole record).
     """
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
     sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
+    x = np.asarray(x, dtype=float)
     n = x.size
-    padlen = min(n - 1, int(3.0 / (cutoff_hz * dt)))
-    return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), padtype="odd", padlen=padlen)
+    pad = min(n - 1, int(HIGHPASS_PAD_PERIODS / (cutoff_hz * dt)))
+    j = np.arange(1, pad + 1, dtype=float)
+    head = x[pad:0:-1] - 2.0 * _slope(x[:pad + 1]) * j[::-1]
+    tail = x[-2:-pad - 2:-1] + 2.0 * _slope(x[-pad - 1:]) * j
+    y = sps.sosfiltfilt(sos, np.concatenate([head, x, tail]), padtype=None)
+    return y[pad:pad + n]
+
+
+def _slope(x: np.ndarray) -> float:
+    """Slope per sample of the straight line fitted to x by least squares."""
+    k = np.arange(x.size, dtype=float) - 0.5 * (x.size - 1)
+    return float(k @ x / (k @ k)) if x.size > 1 else 0.0
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:

@@ -18,11 +18,12 @@ TOLERANCE = 1e-3
 static wheel load Q0 (issue 13)."""
 
 
-def wagon_on_fra_track(duration_s=14.0, speed_kmh=60.0, seed=1):
+def wagon_on_fra_track(duration_s=24.0, speed_kmh=60.0, seed=1):
     """Measured-like signals of a wagon running over an FRA class 4 track (no truth model):
     the rail heights under each wheel, the axleboxes and sideframes following them (the
     sideframe at the mean of its two axles), the rigid car body bouncing, pitching and rolling on
-    a 2 Hz, 20 % damped suspension, lateral accelerations from band-limited noise."""
+    a 2 Hz, 20 % damped suspension, lateral accelerations from band-limited noise (the
+    same for both sideframes of a bogie)."""
     from scipy import signal as sps
 
     from scenarios import channels as ch
@@ -57,14 +58,17 @@ def wagon_on_fra_track(duration_s=14.0, speed_kmh=60.0, seed=1):
             data[f"acc_carbody_z_b{b}{s}"] = acc(bounce + sign * roll)
     rng = np.random.default_rng(seed)
     sos = sps.butter(2, 5.0 / (rate / 2), output="sos")
-    for c in (*ch.ACC_CARBODY_Y, *ch.ACC_SIDEFRAME_Y):
-        data[c] = 0.5 * sps.sosfilt(sos, rng.standard_normal(t.size))
+    for b in ch.BOGIES:
+        # the two sideframes of a bogie move sideways together (their wheelsets join them)
+        data[f"acc_carbody_y_{b}"] = 0.5 * sps.sosfilt(sos, rng.standard_normal(t.size))
+        data[f"acc_sideframe_y_{b}l"] = data[f"acc_sideframe_y_{b}r"] = 0.5 * sps.sosfilt(
+            sos, rng.standard_normal(t.size))
     return Signals(pd.DataFrame(data), {"speed_kmh": speed_kmh, "load": "loaded"})
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
-    """14 s at 1 kHz on an FRA class 4 track, written in row groups smaller than the chunks and
+    """24 s at 1 kHz on an FRA class 4 track, written in row groups smaller than the chunks and
     not aligned with them."""
     measured = wagon_on_fra_track()
     path = tmp_path_factory.mktemp("long") / "fra3.parquet"
@@ -79,9 +83,12 @@ def _worst_seam_error(recording, tmp_path, method):
     q0 = WagonParameters().static_wheel_load
     whole = inverse.invert(measured, method=method).forces.data
     wr = whole[[c for c in whole.columns if c.startswith("force_wr_z_")]].to_numpy()
-    peak_row = int(np.unravel_index(np.argmax(np.abs(wr - q0)), wr.shape)[0])
-    k = max(2, round(peak_row / 2000))
-    chunk_rows = peak_row // k                 # seam k lands within k rows of the peak
+    # the largest WR peak away from the record's ends (8 s), and a seam on it: chunk k ends
+    # within k rows of the peak
+    inner = slice(8000, len(wr) - 8000)
+    peak_row = 8000 + int(np.unravel_index(np.argmax(np.abs(wr[inner] - q0)), wr[inner].shape)[0])
+    k = peak_row // 4000
+    chunk_rows = peak_row // k
     res = streaming.invert_file(path, tmp_path / f"{method}.parquet", method=method,
                                 chunk_s=chunk_rows / 1000.0, read_rows=3001)
     chunked = Signals.read(res.path).data
@@ -146,8 +153,10 @@ def test_bogie_memory_decays_in_proportion_to_speed():
 def test_overlap_covers_the_drift_highpass_settling(wagon):
     ov = streaming.overlaps("full2d", wagon, 60 / 3.6, {})
     fc = inverse.integration.drift_cutoff_hz(60 / 3.6, wagon.bounce_frequency)
-    # exp(-zeta * 2 pi fc * t) = 1e-4 with zeta = 1/sqrt(2)
-    assert ov.lag_s == pytest.approx(np.log(1e4) / (2 * np.pi * fc / np.sqrt(2)))
+    # exp(-zeta * 2 pi fc * t) = 1e-4 with zeta = 1/sqrt(2) at t = 2.07 / fc, less than the
+    # end padding 3 / fc
+    assert np.log(1e4) / (2 * np.pi * fc / np.sqrt(2)) == pytest.approx(2.07 / fc, rel=2e-3)
+    assert ov.lag_s == pytest.approx(3.0 / fc)
     assert ov.lead_s >= ov.lag_s
     assert streaming.overlaps("full2d", wagon, 60 / 3.6, {"drift": "none"}).lag_s < 0.1
 

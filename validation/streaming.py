@@ -7,7 +7,9 @@ file renamed at the end). The overlaps are derived from what carries memory in t
 (:func:`overlaps`):
 
 - the drift high-pass (zero phase: a second-order Butterworth forwards and backwards): its
-  impulse response decays as exp(−ζ ω_c |t|), ζ = 1/√2, on both sides of a sample;
+  impulse response decays as exp(−ζ ω_c |t|), ζ = 1/√2, on both sides of a sample, and at a
+  record's ends it reflects about the line fitted to the last 3 / f_c, which a window at the
+  file's end must hold whole: the larger of the two;
 - an optional zero-phase low-pass, likewise;
 - the 28-DoF bogie model, stepped from static equilibrium at the window's start: its slowest
   mode (the wheelsets' lateral motion against the creep forces, a decay rate about proportional
@@ -125,7 +127,7 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     """The overlaps the inverse ``method`` needs so that a chunk's forces equal the whole-file
     ones (every memory decayed to :data:`SETTLING`), see the module's docstring."""
     from inverse.api import OPTIONS
-    from inverse.integration import drift_cutoff_hz
+    from inverse.integration import HIGHPASS_PAD_PERIODS, drift_cutoff_hz
 
     opt = {k: v for k, (v, _) in OPTIONS.items()}
     opt.update(options)
@@ -135,7 +137,9 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     causal: dict[str, float] = {}
     if opt["drift"] == "highpass" and method in DOUBLE_INTEGRATING:
         fc = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opt["longest_wavelength_m"])
-        both["drift_highpass"] = ln / (zeta * 2 * math.pi * fc)
+        # settling of the filter, and the stretch at a record's end whose line it reflects
+        # about (a window at the file's end must hold all of it)
+        both["drift_highpass"] = max(ln / (zeta * 2 * math.pi * fc), HIGHPASS_PAD_PERIODS / fc)
     if opt["lowpass_hz"] is not None:
         both["lowpass"] = ln / (zeta * 2 * math.pi * float(opt["lowpass_hz"]))
     if method != "equilibrium":
