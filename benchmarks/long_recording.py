@@ -86,17 +86,22 @@ def main() -> None:
     ap.add_argument("--method", default="rigidbody", help="inverse method")
     ap.add_argument("--chunk-s", type=float, help="invert's --chunk-s (default its own)")
     ap.add_argument("--track-m", type=float, default=600.0, help="simulated track length [m]")
-    ap.add_argument("--dir", type=Path, help="working folder (default a temporary one, removed)")
+    ap.add_argument("--dir", type=Path, help="working folder, kept; a recording of the same "
+                    "length there is reused (default a temporary folder, removed)")
     args = ap.parse_args()
     work = args.dir or Path(tempfile.mkdtemp(prefix="long_recording_"))
     work.mkdir(parents=True, exist_ok=True)
     try:
         src = work / "recording.parquet"
         t0 = time.perf_counter()
-        rows = build(src, args.hours, args.track_m)
+        rows = int(args.hours * 3600 * RATE_HZ)
+        if src.is_file() and pq.ParquetFile(src).metadata.num_rows == rows:
+            how = "reused"
+        else:
+            rows = build(src, args.hours, args.track_m)
+            how = f"built in {time.perf_counter() - t0:.0f} s"
         print(f"recording: {args.hours:g} h at {RATE_HZ:.0f} Hz = {rows} rows, "
-              f"{src.stat().st_size / 2**20:.0f} MB on disk, built in "
-              f"{time.perf_counter() - t0:.0f} s")
+              f"{src.stat().st_size / 2**20:.0f} MB on disk, {how}")
         cmd = [sys.executable, "-m", "validation", "invert", str(src), "--out",
                str(work / "forces.parquet"), "--method", args.method]
         if args.chunk_s:

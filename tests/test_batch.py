@@ -86,3 +86,20 @@ def test_no_matching_file_is_a_one_line_error(tmp_path, capsys):
     assert code != 0
     err = capsys.readouterr().err
     assert "no input files match" in err and "Traceback" not in err
+
+
+@pytest.mark.dask
+def test_a_dask_cluster_gives_the_process_pool_result(folder, tmp_path):
+    from dask.distributed import LocalCluster
+
+    pool = batch.invert_batch(folder / "run*.parquet", tmp_path / "pool", method="simplified",
+                              workers=1)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        dask = batch.invert_batch(folder / "run*.parquet", tmp_path / "dask",
+                                  method="simplified", scheduler=cluster.scheduler_address)
+    assert (dask["ok"], dask["failed"]) == (pool["ok"], pool["failed"]) == (3, 1)
+    for a, b in zip(pool["entries"], dask["entries"]):
+        assert a["status"] == b["status"]
+        if a["status"] == "ok":
+            assert a["output_sha256"] == b["output_sha256"]

@@ -292,7 +292,9 @@ def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterat
         if path.suffix.lower() == ".parquet":
             import pyarrow.parquet as pq
 
-            with pq.ParquetFile(path) as pf:
+            # no pre-buffering: with it, the reader keeps every column chunk it has read
+            # (memory grows with the file, pyarrow 26)
+            with pq.ParquetFile(path, pre_buffer=False, buffer_size=1 << 20) as pf:
                 for batch in pf.iter_batches(batch_size=rows, columns=columns):
                     yield batch.to_pandas()
         else:
