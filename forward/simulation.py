@@ -123,7 +123,8 @@ class _PreStep:
         # steps at which some rail input differs from the step before (level track: none)
         self.changes = np.ones(n, bool)
         self.changes[1:] = np.any(self.heights[:, 1:] != self.heights[:, :-1], axis=0)
-        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests]
+        self.wedge_elements = [model.elements[f"friction_wedges_{p}"] for p, _, _ in model.nests
+                               if f"friction_wedges_{p}" in model.elements]
         self.variable = wagon.wedge_type == "variable"
         self.mu_k = wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
@@ -145,6 +146,8 @@ class _PreStep:
         return (1.0 - a) * self.heights[:, k] + a * self.heights[:, k + 1]
 
     def _set_wedges(self, mbs, levels) -> None:
+        if not self.wedge_elements:        # paper-assumption truth: no wedges
+            return
         last = self.last_level
         for i, f in enumerate(levels):
             if not abs(f - last[i]) <= WEDGE_LEVEL_TOLERANCE * abs(last[i]):  # nan: set
@@ -232,6 +235,7 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     progress : bool or bar  True: show a tqdm bar of time steps on stderr; or an object with
         ``update(n)`` (a tqdm bar the caller made) that receives the number of steps done
     detail : ModelDetail, optional  Forward-model details beyond the wagon parameter set
+        (default: the run's ``detail`` table over the defaults)
 
     Returns
     -------
@@ -256,7 +260,8 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     element outputs such as the wedge friction force, for checks of single elements)."""
     import exudyn as exu
 
-    detail = detail or ModelDetail()
+    if detail is None:
+        detail = ModelDetail().replace(**dict(getattr(run, "detail", None) or {}))
     wagon = run.build_wagon()
     track = run.build_track()
     step = float(run.solver.step_s)

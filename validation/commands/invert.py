@@ -4,6 +4,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from scenarios.errors import SignalError
 from scenarios.signals import Signals
 
 
@@ -12,9 +15,11 @@ def register(sub) -> None:
 
     p = sub.add_parser(
         "invert", help="predict wheel-rail, primary and secondary forces from accelerations",
-        description="Read a run (Parquet or CSV, channels.md names): time [s, uniform, >= 200 Hz], "
-                    "accelerations [m/s², gravity not included], rail heights track_z_w* [m] "
-                    "(full2d, simplified, rigidbody) and speed_kmh [km/h] (metadata or column). "
+        description="Read a run (Parquet or CSV; channel names and file format: "
+                    "scenarios/channels.md in the installed package): time [s, uniform, "
+                    ">= 200 Hz], accelerations [m/s², gravity not included], rail heights "
+                    "track_z_w* [m] (full2d, simplified, rigidbody) and speed_kmh [km/h] "
+                    "(metadata or column). "
                     "Write the predicted forces [N] force_ss_z_*, force_ps_z_*, force_wr_z_* "
                     "(and lateral ones where the method gives them) on the same time base. "
                     "Methods: full2d = the paper's 2-D model (Kelvin-Voigt SS forces from "
@@ -56,14 +61,26 @@ def run(args) -> int:
         v = getattr(args, opt)
         if v is not None:
             options[key] = v
-    from validation import batch, streaming
+    from validation import batch, outputs, streaming
 
     if batch.is_batch(args.run):
         return batch.run_command(args, options)
-    Signals.check_path(args.out)
+    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
+                   outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
+                   if args.info else None], inputs=[args.run])
     wagon = WagonParameters(load=args.load) if args.load else None
-    result = streaming.invert_file(args.run, args.out, method=args.method, wagon=wagon,
-                                   chunk_s=args.chunk_s, **options)
+    try:
+        result = streaming.invert_file(args.run, args.out, method=args.method, wagon=wagon,
+                                       chunk_s=args.chunk_s, **options)
+    except (np.linalg.LinAlgError, FloatingPointError) as exc:
+        # numerics that break on an option far outside its useful range (a drift high-pass
+        # corner of 1e-8 Hz from --longest-wavelength-m 1e9): name what was given
+        given = ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
+                          if k in ("integrator", "step_s", "drift", "longest_wavelength_m")
+                          and v is not None) or "the defaults"
+        raise SignalError(f"{args.run}: method {args.method} failed numerically "
+                          f"({type(exc).__name__}: {exc}) with {given}: an option is outside "
+                          "its useful range") from None
     if args.info:
         from scenarios.tomlio import atomic_write_bytes
 
