@@ -299,10 +299,28 @@ def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterat
                     yield batch.to_pandas()
         else:
             with pd.read_csv(path, usecols=columns, chunksize=rows) as reader:
+                start = 0
                 for block in reader:
-                    yield block[columns].apply(pd.to_numeric, errors="coerce")
+                    yield _numeric(block[columns], path, start)
+                    start += len(block)
+    except SignalError:
+        raise
     except (OSError, ValueError) as exc:
         raise SignalError(f"{path}: cannot read: {exc}") from None
+
+
+def _numeric(block: pd.DataFrame, path: Path, start: int) -> pd.DataFrame:
+    """A CSV block as numbers; text in a column is an error naming the column, row and value
+    (as :meth:`Signals.read`)."""
+    for c in block.columns:
+        if not pd.api.types.is_numeric_dtype(block[c]):
+            num = pd.to_numeric(block[c], errors="coerce")
+            bad = np.flatnonzero(num.isna().to_numpy() & block[c].notna().to_numpy())
+            if bad.size:
+                raise SignalError(f"{path}: column {c!r}, row {start + bad[0]}: "
+                                  f"{block[c].iloc[bad[0]]!r} is not a number")
+            block = block.assign(**{c: num})
+    return block
 
 
 @dataclass
@@ -319,10 +337,13 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     """One pass over ``time``, ``speed_kmh`` and ``trend_columns``: the straight line fitted to
     each of those by least squares over the row number (as ``scipy.signal.detrend``), from
     running sums."""
-    names = list(dict.fromkeys(["time", *trend_columns]))
     cols = input_columns(path)
-    if "speed_kmh" in cols:
-        names.append("speed_kmh")
+    if path.suffix.lower() == ".csv":      # every column read once, so text is found first
+        names = cols
+    else:
+        names = list(dict.fromkeys(["time", *trend_columns]))
+        if "speed_kmh" in cols:
+            names.append("speed_kmh")
     n, sk, skk = 0, 0.0, 0.0
     sa = {c: 0.0 for c in trend_columns}
     ska = {c: 0.0 for c in trend_columns}
@@ -364,10 +385,16 @@ class _StreamWriter:
 
     def __init__(self, path: Path, meta: dict[str, Any]):
         self.path = Signals.check_path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
         self.meta_json = json.dumps(meta, default=_json_default, sort_keys=True)
-        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
-                                   suffix=".tmp")
+        try:
+            fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                       suffix=".tmp")
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
         os.close(fd)
         self.tmp = Path(tmp)
         self.parquet = self.path.suffix.lower() == ".parquet"
@@ -375,6 +402,12 @@ class _StreamWriter:
         self.rows = 0
 
     def write(self, df: pd.DataFrame) -> None:
+        try:
+            self._write(df)
+        except OSError as exc:       # name the file asked for, not the temporary one
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+
+    def _write(self, df: pd.DataFrame) -> None:
         if self.parquet:
             import pyarrow as pa
             import pyarrow.parquet as pq
@@ -389,6 +422,12 @@ class _StreamWriter:
         self.rows += len(df)
 
     def close(self) -> Path:
+        try:
+            return self._close()
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
+
+    def _close(self) -> Path:
         if self.writer is not None:
             self.writer.close()
         with open(self.tmp, "rb+") as fh:
@@ -504,6 +543,13 @@ def _emit(writer, dst, out, stream, summary, detrend):
                     lead_rows=stream.lead, lag_rows=stream.lag)
         meta["inverse_info"] = info
         writer = _StreamWriter(dst, meta)
+        try:
+            writer.write(out)
+        except BaseException:
+            writer.abort()
+            raise
+        summary.add(out)
+        return writer
     writer.write(out)
     summary.add(out)
     return writer
