@@ -47,7 +47,7 @@ def main() -> None:
     ap.add_argument("--files", type=int, default=8)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--method", default="rigidbody")
-    ap.add_argument("--repeats", type=int, default=4,
+    ap.add_argument("--repeats", type=int, default=12,
                     help="copies of the Case 2 run per file (about 4.6 s each)")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="batch_throughput_"))
