@@ -33,20 +33,15 @@ MANIFEST_VERSION = 1
 
 
 def is_batch(run: str | Path) -> bool:
-    """Whether an ``invert`` input names many files: a glob pattern or a folder."""
-    s = str(run)
-    return any(c in s for c in "*?[") or Path(s).is_dir()
+    """Whether an ``invert`` input names many files: a glob pattern."""
+    return any(c in str(run) for c in "*?[")
 
 
 def expand_inputs(pattern: str | Path) -> list[Path]:
-    """Input files of a batch: the files a glob pattern matches, or the .parquet and .csv files
-    of a folder, sorted; an error naming the pattern if there are none."""
+    """Input files of a batch: the files a glob pattern matches, sorted; an error naming the
+    pattern if there are none."""
     s = str(pattern)
-    if Path(s).is_dir():
-        files = [p for p in Path(s).iterdir() if p.suffix.lower() in (".parquet", ".csv")]
-    else:
-        files = [Path(p) for p in glob.glob(s, recursive=True)]
-    files = sorted(p for p in files if p.is_file())
+    files = sorted(Path(p) for p in glob.glob(s, recursive=True) if Path(p).is_file())
     if not files:
         raise ScenarioError(f"{s}: no input files match")
     return files

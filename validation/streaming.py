@@ -488,7 +488,8 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     t0 = time.perf_counter()
     src, dst = Path(src), Signals.check_path(dst)
     if not src.is_file():
-        raise SignalError(f"{src}: no such file")
+        raise SignalError(f"{src}: " + ("is a folder, not a run file" if src.is_dir()
+                                        else "no such file"))
     Signals.check_path(src)
     if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
         raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")

@@ -28,8 +28,8 @@ def register(sub) -> None:
                     "the 28-DoF model; equilibrium = rigid car body + sideframe/wheelset "
                     "Newton-Euler from sideframe and axlebox accelerations (no track needed).")
     p.add_argument("run", type=Path,
-                   help="input run file (.parquet or .csv); a quoted glob pattern or a folder "
-                        "inverts every file it names into the folder --out (batch)")
+                   help="input run file (.parquet or .csv); a quoted glob pattern ('DIR/*.parquet') "
+                        "inverts every file it matches into the folder --out (batch)")
     p.add_argument("--method", default="full2d", choices=METHODS,
                    help="inverse method (default full2d)")
     p.add_argument("--load", choices=("loaded", "empty"),
