@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from scenarios.errors import ScenarioError
+from scenarios.params import ParameterSet
 
 SECONDARY_MODELS = ("wedges", "kelvin_voigt")
 TRACK_MODELS = ("rigid", "flexible")
@@ -22,8 +23,10 @@ _CHOICES = {"secondary": SECONDARY_MODELS, "track": TRACK_MODELS}
 
 
 @dataclass(frozen=True)
-class ModelDetail:
+class ModelDetail(ParameterSet):
     """Geometry, small damping and solver details of the Exudyn wagon model. SI units."""
+
+    PREFIX = "detail"             # names the set in errors (not a field)
 
     # --- car body / bolster interface ------------------------------------------------------
     centre_bowl_height: float = 0.70
@@ -75,6 +78,12 @@ class ModelDetail:
     rival it. Loaded, 1 % let the locked car body ring at 10 Hz for seconds after the dip;
     4 % made the damping force, which vanishes when the wedge breaks away, kick a sideframe by
     90 m/s² for one sample in Case 2. Wheel-load peaks moved by under 0.6 kN over that range."""
+
+    wedge_regularisation_velocity: float = 0.0
+    """Model form of the friction wedges. 0 (default): the bristle stick/slip model above.
+    > 0: regularised Coulomb friction, proportional to the relative velocity below this value
+    [m/s] (no stick state: the wedge acts as a stiff viscous damper at small velocities, the
+    paper's own assumption); the robustness suite uses it as a model-form mismatch."""
 
     def wedge_sticking_damping(self, wagon) -> float:
         """Bristle damping [N s/m] for this wagon's load state."""
@@ -201,12 +210,3 @@ class ModelDetail:
             raise ScenarioError(f"detail.spectral_radius = {self.spectral_radius!r}: must be "
                                 "in [0, 1]")
 
-    def replace(self, **changes: Any) -> "ModelDetail":
-        names = {f.name for f in dataclasses.fields(self)}
-        for k in changes:
-            if k not in names:
-                raise ScenarioError(f"detail.{k}: unknown parameter; known: {sorted(names)}")
-        return dataclasses.replace(self, **changes)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)

@@ -5,30 +5,17 @@ import numpy as np
 import pytest
 
 import inverse
-from inverse_helpers import quiet_run
 from scenarios.signals import Signals
 from validation import batch
 from validation.cli import main
 
 
-def _bumpy(seed, duration_s=3.0):
-    """A standing wagon whose car body and sideframes shake a little (a different file per
-    seed)."""
-    sig = quiet_run(duration_s=duration_s)
-    rng = np.random.default_rng(seed)
-    t = sig.time
-    for c in sig.columns:
-        if c.startswith("acc_"):
-            sig.data[c] = 0.3 * np.sin(2 * np.pi * (1.5 + rng.random()) * t)
-    return sig
-
-
 @pytest.fixture
-def folder(tmp_path):
+def folder(tmp_path, fra_run):
     src = tmp_path / "in"
     for i in range(3):
-        _bumpy(i).write(src / f"run{i}.parquet")
-    bad = _bumpy(9)
+        fra_run(duration_s=3.0, seed=i).write(src / f"run{i}.parquet")
+    bad = fra_run(duration_s=3.0, seed=9)
     bad.data = bad.data.drop(columns=["acc_carbody_z_b2r"])
     bad.write(src / "run_bad.parquet")
     return src
@@ -63,7 +50,7 @@ def test_one_bad_file_never_stops_the_others(folder, tmp_path, capsys):
         assert e["peak_wr_kN"] == pytest.approx(q.to_numpy().max() / 1e3)
 
 
-def test_rerun_skips_finished_files_and_recomputes_damaged_ones(folder, tmp_path):
+def test_rerun_skips_finished_files_and_recomputes_damaged_ones(folder, tmp_path, fra_run):
     out = tmp_path / "out"
     first = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
     assert (first["ok"], first["failed"], first["skipped"]) == (3, 1, 0)
@@ -72,7 +59,7 @@ def test_rerun_skips_finished_files_and_recomputes_damaged_ones(folder, tmp_path
     # a damaged output and a changed input are computed again, the third file is not
     damaged = out / "run0.parquet"
     damaged.write_bytes(damaged.read_bytes()[:100])
-    _bumpy(5).write(folder / "run1.parquet")
+    fra_run(duration_s=3.0, seed=5).write(folder / "run1.parquet")
     third = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
     assert (third["ok"], third["skipped"]) == (3, 1)
     Signals.read(damaged)                     # readable again

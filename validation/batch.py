@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from scenarios.errors import ScenarioError, WagonInverseError
-from scenarios.tomlio import atomic_write_bytes
+from scenarios.atomic import atomic_write_bytes
 
 log = logging.getLogger(__name__)
 

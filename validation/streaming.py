@@ -50,8 +50,9 @@ import pandas as pd
 
 from scenarios import channels as ch
 from scenarios.errors import SignalError
-from scenarios.signals import META_KEY, Signals, _json_default
-from scenarios.tomlio import atomic_write_bytes
+from scenarios.atomic import atomic_write_bytes
+from scenarios.jsonable import jsonable
+from scenarios.signals import META_KEY, Signals
 from scenarios.wagon import WagonParameters
 
 log = logging.getLogger(__name__)
@@ -72,12 +73,6 @@ READ_ROWS = 65536
 """Rows per block read from the file."""
 
 _INPUT_PREFIXES = ("acc_", "track_")
-
-
-DOUBLE_INTEGRATING = ("full2d", "equilibrium")
-"""Methods whose forces depend on a double integration with the drift high-pass (full2d: the
-nest deflections; equilibrium: the axlebox heights for the warp); the others use the
-accelerations and rail heights as they are."""
 
 
 def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
@@ -125,28 +120,41 @@ class Overlaps:
 
 def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict) -> Overlaps:
     """The overlaps the inverse ``method`` needs so that a chunk's forces equal the whole-file
-    ones (every memory decayed to :data:`SETTLING`), see the module's docstring."""
-    from inverse.api import OPTIONS
+    ones (every memory decayed to :data:`SETTLING`), see the module's docstring. What the
+    method has is read from its option set (a drift high-pass, a low-pass) and its inputs
+    (rail heights: a model stepped in time from level rails)."""
+    import inverse
     from inverse.integration import HIGHPASS_PAD_PERIODS, drift_cutoff_hz
 
-    opt = {k: v for k, (v, _) in OPTIONS.items()}
-    opt.update(options)
+    opt = _options(method, options)
     ln = math.log(1.0 / SETTLING)
     zeta = 1.0 / math.sqrt(2.0)
     both: dict[str, float] = {"interpolation": 0.01}   # cubic interpolation, np.gradient
     causal: dict[str, float] = {}
-    if opt["drift"] == "highpass" and method in DOUBLE_INTEGRATING:
+    if opt.get("drift") == "highpass":
         fc = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opt["longest_wavelength_m"])
         # settling of the filter, and the stretch at a record's end whose line it reflects
         # about (a window at the file's end must hold all of it)
         both["drift_highpass"] = max(ln / (zeta * 2 * math.pi * fc), HIGHPASS_PAD_PERIODS / fc)
-    if opt["lowpass_hz"] is not None:
+    if opt.get("lowpass_hz") is not None:
         both["lowpass"] = ln / (zeta * 2 * math.pi * float(opt["lowpass_hz"]))
-    if method != "equilibrium":
+    stepped = any(c in ch.TRACK_Z for c in inverse.get(method).required)
+    if stepped:
         causal["bogie_model"] = ln / bogie_decay_rate(wagon, speed_ms)
     sources = {**both, **causal}
-    ramp = RAMP_S if method != "equilibrium" else 0.0
-    return Overlaps(max(sources.values()), max(both.values()), ramp, sources)
+    return Overlaps(max(sources.values()), max(both.values()), RAMP_S if stepped else 0.0,
+                    sources)
+
+
+def _options(method: str, options: dict) -> dict:
+    """The method's options with their defaults (unknown names are left for the inverse to
+    refuse)."""
+    import dataclasses
+
+    import inverse
+
+    defaults = {f.name: f.default for f in dataclasses.fields(inverse.options_of(method))}
+    return {**defaults, **options}
 
 
 class BlockInverse(Protocol):
@@ -389,7 +397,7 @@ class _StreamWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise OSError(exc.errno, exc.strerror or str(exc), str(self.path)) from None
-        self.meta_json = json.dumps(meta, default=_json_default, sort_keys=True)
+        self.meta_json = json.dumps(jsonable(meta, max_array=16), sort_keys=True)
         try:
             fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
                                        suffix=".tmp")
@@ -502,7 +510,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
             raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
         wagon = WagonParameters(load=load)
     cols = input_columns(src)
-    detrend = bool(options.get("detrend", True)) and method != "full2d"
+    detrend = bool(_options(method, options).get("detrend", False))
     trend_cols = [c for c in (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y) if c in cols] if detrend \
         else []
     first = first_pass(src, trend_cols)
