@@ -122,3 +122,14 @@ def test_a_bad_block_leaves_no_file(tmp_path, fra_run):
     with pytest.raises(SignalError, match="acc_carbody_z_b1l"):
         streaming.invert_file(src, dst, method="rigidbody", chunk_s=1.0, read_rows=500)
     assert list(tmp_path.iterdir()) == [src]
+
+
+def test_a_method_without_derived_overlaps_is_inverted_whole(tmp_path, fra_run):
+    sig = fra_run(duration_s=4.0)
+    src = tmp_path / "k.parquet"
+    sig.write(src)
+    res = streaming.invert_file(src, tmp_path / "out.parquet", method="kalman", chunk_s=1.0)
+    assert res.windows == 1 and any("inverted whole" in w for w in res.warnings)
+    whole = inverse.invert(sig, method="kalman").forces.data
+    np.testing.assert_allclose(Signals.read(res.path).data.to_numpy(), whole.to_numpy(),
+                               rtol=0, atol=1e-6 * WagonParameters().static_wheel_load)

@@ -39,6 +39,7 @@ import json
 import logging
 import math
 import os
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -73,6 +74,12 @@ READ_ROWS = 65536
 """Rows per block read from the file."""
 
 _INPUT_PREFIXES = ("acc_", "track_")
+
+
+CHUNKED_METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium")
+"""Methods whose memory :func:`overlaps` bounds. Any other (a joint input-state estimator with
+an RTS smoother, whose memory follows its own noise model) is inverted in one window, the whole
+file, until its overlap is derived."""
 
 
 def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
@@ -192,7 +199,7 @@ class OverlapInverse:
         if trend is not None:
             self.options["detrend"] = False
         self.trend = trend or {}
-        self.chunk = max(1, int(round(chunk_s / dt)))
+        self.chunk = max(1, int(round(chunk_s / dt))) if math.isfinite(chunk_s) else sys.maxsize
         self.lead = int(math.ceil(overlap.lead_s / dt))
         self.lag = int(math.ceil(overlap.lag_s / dt))
         self.ramp = int(math.ceil(overlap.ramp_s / dt))
@@ -510,7 +517,8 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
             raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
         wagon = WagonParameters(load=load)
     cols = input_columns(src)
-    detrend = bool(_options(method, options).get("detrend", False))
+    whole = method not in CHUNKED_METHODS
+    detrend = not whole and bool(_options(method, options).get("detrend", False))
     trend_cols = [c for c in (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y) if c in cols] if detrend \
         else []
     first = first_pass(src, trend_cols)
@@ -519,8 +527,12 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
     overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
-    stream = OverlapInverse(method, wagon, options, meta, first.dt, chunk_s, overlap,
+    stream = OverlapInverse(method, wagon, options, meta, first.dt,
+                            math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
+    if whole:
+        stream.warnings.append(f"method {method}: no chunk overlap derived for it; the file is "
+                               "inverted whole (memory grows with its length)")
     writer = None
     summary = _Summary(wagon.static_wheel_load)
     try:
