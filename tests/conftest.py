@@ -95,3 +95,57 @@ def case2(case2_model):
 @pytest.fixture(scope="session")
 def case2_empty(case2_empty_model):
     return case2_empty_model[1]
+
+
+def _fra_run(duration_s=24.0, speed_kmh=60.0, seed=1):
+    """Measured-like signals of a wagon running over an FRA class 4 track (no truth model):
+    the rail heights under each wheel, the axleboxes and sideframes following them (the
+    sideframe at the mean of its two axles), the rigid car body bouncing, pitching and rolling on
+    a 2 Hz, 20 % damped suspension, lateral accelerations from band-limited noise (the
+    same for both sideframes of a bogie)."""
+    from scipy import signal as sps
+
+    from scenarios.track import fra_track
+
+    w = WagonParameters()
+    rate = 1000.0
+    t = np.arange(int(duration_s * rate) + 1) / rate
+    v = speed_kmh / 3.6
+    track = fra_track(4, length=v * duration_s + 20.0, seed=seed, start=20.0)
+    data = {"time": t}
+    rails = {}
+    for j, x in enumerate(w.axle_x):
+        left, right = track.heights(v * t + x)
+        rails[f"w{j + 1}l"], rails[f"w{j + 1}r"] = left, right
+
+    def acc(z):
+        return np.gradient(np.gradient(z, t), t)
+
+    for name in ch.WHEELS:
+        data[f"track_z_{name}"] = rails[name]
+        data[f"acc_axlebox_z_{name}"] = acc(rails[name])
+    wn = 2 * np.pi * 2.0
+    body = sps.bilinear([wn * wn], [1.0, 2 * 0.2 * wn, wn * wn], fs=rate)
+    z_sf = {f"b{b}{s}": 0.5 * (rails[f"w{2 * b - 1}{s}"] + rails[f"w{2 * b}{s}"])
+            for b in (1, 2) for s in "lr"}
+    roll = sps.lfilter(*body, 0.25 * (z_sf["b1l"] - z_sf["b1r"] + z_sf["b2l"] - z_sf["b2r"]))
+    for b in (1, 2):
+        bounce = sps.lfilter(*body, 0.5 * (z_sf[f"b{b}l"] + z_sf[f"b{b}r"]))
+        for s, sign in (("l", 1.0), ("r", -1.0)):
+            data[f"acc_sideframe_z_b{b}{s}"] = acc(z_sf[f"b{b}{s}"])
+            data[f"acc_carbody_z_b{b}{s}"] = acc(bounce + sign * roll)
+    rng = np.random.default_rng(seed)
+    sos = sps.butter(2, 5.0 / (rate / 2), output="sos")
+    for b in ch.BOGIES:
+        # the two sideframes of a bogie move sideways together (their wheelsets join them)
+        data[f"acc_carbody_y_{b}"] = 0.5 * sps.sosfilt(sos, rng.standard_normal(t.size))
+        data[f"acc_sideframe_y_{b}l"] = data[f"acc_sideframe_y_{b}r"] = 0.5 * sps.sosfilt(
+            sos, rng.standard_normal(t.size))
+    return Signals(pd.DataFrame(data), {"speed_kmh": speed_kmh, "load": "loaded"})
+
+
+@pytest.fixture(scope="session")
+def fra_run():
+    """A maker of measured-like tables on an FRA class 4 track (no truth model needed):
+    ``fra_run(duration_s=24.0, speed_kmh=60.0, seed=1)``."""
+    return _fra_run
