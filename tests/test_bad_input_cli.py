@@ -403,11 +403,18 @@ def test_help_shows_no_doubled_percent(capsys, command):
 
 
 # --- interrupts, kills, stale folders -----------------------------------------------------
+def _default_sigint():
+    """Children get the default Ctrl-C handling whatever the runner's: a shell that starts the
+    suite in the background (no job control) makes its children ignore SIGINT, and Python then
+    installs no KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(args, **kw):
     env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}")
     return subprocess.Popen([sys.executable, "-m", "validation.cli", *map(str, args)], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, **kw)
+                            start_new_session=True, preexec_fn=_default_sigint, **kw)
 
 
 def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
@@ -431,7 +438,7 @@ def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_
     p = subprocess.Popen([sys.executable, "-m", "validation.cli", "dataset", str(sweep),
                           "--out", str(out), "--workers", "2", "--simulate", FAKE], cwd=ROOT,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=_default_sigint)
     t0 = time.time()
     while not list((out / "runs").glob("*.parquet")) and time.time() - t0 < 60:
         time.sleep(0.05)
@@ -491,7 +498,7 @@ def test_stopping_a_sweep_is_prompt_and_leaves_no_worker(tmp_path, how):
     n = 20000 if how.startswith("SIGINT") else 4
     code = _STOP_SCRIPT.format(root=str(ROOT), here=str(HERE), tmp=str(tmp_path), n=n)
     p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+                         start_new_session=True, preexec_fn=_default_sigint)
     pids = _worker_pids(tmp_path)
     if how == "SIGKILL":
         p.kill()                      # the coordinator alone: its workers must follow it
