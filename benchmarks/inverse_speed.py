@@ -24,6 +24,7 @@ CONFIGS = [
     ("rigidbody", {}, "rigid car body + 28-DoF, Zhai 3.5e-5 s"),
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),
+    ("kalman", {}, "steady-state Kalman + RTS, no track geometry"),
 ]
 
 
