@@ -28,13 +28,17 @@ def register(sub) -> None:
                     "(and lateral ones where the method gives them) on the same time base. "
                     f"Methods: {methods}. The method options below are those of "
                     "inverse.invert; each names the methods it applies to.")
-    p.add_argument("run", type=Path, help="input run file (.parquet or .csv)")
+    p.add_argument("run", type=Path,
+                   help="input run file (.parquet or .csv); a quoted glob pattern ('DIR/*.parquet') "
+                        "inverts every file it matches into the folder --out (batch)")
     p.add_argument("--method", default="full2d", choices=inverse.METHODS,
                    help="inverse method (default full2d)")
     p.add_argument("--load", choices=("loaded", "empty"),
                    help="load state (default: the file's 'load' metadata; one of the two is "
                         "required)")
-    p.add_argument("--out", required=True, type=Path, help="output file (.parquet or .csv)")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output file (.parquet or .csv); for a batch, the output folder "
+                        "(one .parquet per input and manifest.json)")
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
                         "file's carbody_sensor_height_m metadata, else 0.70)")
@@ -44,6 +48,9 @@ def register(sub) -> None:
                         "m/s²) and noise, transferred to the standard channels by rigid-body "
                         "kinematics")
     p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
+    from validation.batch import add_arguments
+
+    add_arguments(p)
     group = p.add_argument_group("method options (from each method's option set)")
     for name, spec in method_flags().items():
         group.add_argument(spec["flag"], dest=f"opt_{name}", default=None, **spec["kwargs"])
@@ -96,11 +103,8 @@ def run(args) -> int:
     from inverse import invert
     from scenarios.errors import ScenarioError
     from scenarios.wagon import WagonParameters
-    from validation import outputs
+    from validation import batch, outputs, streaming
 
-    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
-                   outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
-                   if args.info else None], inputs=[args.run])
     options, given = {}, []
     for name, spec in method_flags().items():
         v = getattr(args, f"opt_{name}")
@@ -111,17 +115,29 @@ def run(args) -> int:
                                 f"(only {', '.join(spec['methods'])})")
         options[name] = v
         given.append(f"{spec['flag']} {v}")
-    if args.layout:
-        from scenarios.layout import SensorLayout, read_with_layout
-
-        signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
-    else:
-        signals = Signals.read(args.run)
+    if args.carbody_sensor_height_m is not None:
+        options["carbody_sensor_height_m"] = args.carbody_sensor_height_m
+    if batch.is_batch(args.run):
+        if args.layout:
+            raise ScenarioError("--layout: not for a batch (give files with channels.md names)")
+        return batch.run_command(args, options)
+    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
+                   outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
+                   if args.info else None], inputs=[args.run])
     wagon = WagonParameters(load=args.load) if args.load else None
     flags = method_flags()
     try:
-        result = invert(signals, method=args.method, wagon=wagon,
-                        carbody_sensor_height_m=args.carbody_sensor_height_m, **options)
+        if args.layout:       # a user's own layout: read whole, mapped to the channel names
+            from scenarios.layout import SensorLayout, read_with_layout
+
+            signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
+            result = invert(signals, method=args.method, wagon=wagon, **options)
+            result.forces.write(args.out)
+            rows, wall = len(result.forces.data), result.info["wall_s"]
+        else:                 # chunk by chunk (memory bounded whatever the length)
+            result = streaming.invert_file(args.run, args.out, method=args.method, wagon=wagon,
+                                           chunk_s=args.chunk_s, **options)
+            rows, wall = result.rows, result.wall_s
     except ScenarioError as exc:
         # the library names options as Python does; here they are flags, and the file is named
         msg = str(exc)
@@ -134,13 +150,11 @@ def run(args) -> int:
                           f"({type(exc).__name__}: {exc}) with "
                           f"{', '.join(given) or 'the defaults'}: an option is outside its "
                           "useful range") from None
-    result.forces.write(args.out)
     if args.info:
         from scenarios.atomic import atomic_write_bytes
 
         atomic_write_bytes(args.info, json.dumps(result.info, indent=2, default=str).encode())
     for w in result.warnings:
         print(f"warning: {w}")
-    print(f"wrote {args.out} ({len(result.forces.data)} rows, method {args.method}, "
-          f"{result.info['wall_s']:.2f} s)")
+    print(f"wrote {args.out} ({rows} rows, method {args.method}, {wall:.2f} s)")
     return 0
