@@ -48,6 +48,12 @@ class Track:
         """The stretch of track [m] where the irregularity is not zero."""
         raise NotImplementedError  # pragma: no cover
 
+    @property
+    def finest_m(self) -> float:
+        """Length of the shortest feature of the irregularity [m]: a grid of :meth:`to_frame`
+        samples it with at least 4 points."""
+        raise NotImplementedError  # pragma: no cover
+
     MAX_FRAME_ROWS = 20_000_000
     """Largest grid :meth:`to_frame` makes (about 1 GB as CSV)."""
 
@@ -56,6 +62,10 @@ class Track:
         import pandas as pd
 
         a, b = self.extent
+        if not dx <= self.finest_m / 4:
+            raise ScenarioError(f"dx_m = {dx:g}: coarser than a quarter of the track's shortest "
+                                f"feature ({self.finest_m:g} m): the grid would miss its shape; "
+                                f"use at most {self.finest_m / 4:g} m")
         rows = (b - a + 2 * margin) / dx
         if not rows <= self.MAX_FRAME_ROWS:
             raise ScenarioError(f"dx_m = {dx:g}: {rows:.3g} rows over {b - a + 2 * margin:g} m, "
@@ -84,6 +94,10 @@ class _IsolatedDefect(Track):
     @property
     def extent(self):
         return (self.start, self.start + self.length)
+
+    @property
+    def finest_m(self):
+        return self.length
 
 
 @dataclass(frozen=True)
@@ -187,6 +201,11 @@ class TabulatedTrack(Track):
     @property
     def extent(self):
         return (float(self.distance[0]), float(self.distance[-1]))
+
+    @property
+    def finest_m(self):
+        """Four table rows: the shortest wavelength the table holds at 4 points per wave."""
+        return 4.0 * float(np.max(np.diff(self.distance)))
 
 
 def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:

@@ -13,11 +13,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import math
 import os
 import sys
 import traceback
+from pathlib import Path
 
-from scenarios.errors import WagonInverseError
+from scenarios.errors import ScenarioError, WagonInverseError
 from validation import interrupts
 from validation.outputs import describe_os_error
 
@@ -64,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     prefix = f"wagon-inverse {args.command}"
     with interrupts.watch():
         try:
+            check_arguments(args)
             return int(args.func(args) or 0)
         except KeyboardInterrupt:
             return _interrupted(prefix)
@@ -88,6 +91,23 @@ def main(argv: list[str] | None = None) -> int:
                   "with the command line; rerun with --debug for the traceback)",
                   file=sys.stderr)
             return EXIT_INTERNAL
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """What holds for every subcommand's options, checked before any work: a number is finite
+    (no ``inf`` or ``nan`` means anything here), a count of workers is at least 1, and a path
+    given as ``~/...`` (quoted, so the shell left it) means the home folder, as in the shell."""
+    for key, value in vars(args).items():
+        flag = "--" + key.replace("_", "-")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ScenarioError(f"{flag} = {value}: must be a finite number")
+        if key == "workers" and isinstance(value, int) and value < 1:
+            raise ScenarioError(f"{flag} = {value}: must be >= 1")
+        if isinstance(value, Path) and str(value).startswith("~"):
+            try:
+                setattr(args, key, value.expanduser())
+            except RuntimeError:
+                raise ScenarioError(f"{flag} {value}: no such user's home folder") from None
 
 
 def _interrupted(prefix: str) -> int:
