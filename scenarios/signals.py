@@ -173,7 +173,8 @@ class Signals:
             what = "is a folder, not a run file" if path.is_dir() else "no such file"
             raise SignalError(f"{path}: {what}")
         suffix = cls.check_path(path).suffix.lower()
-        meta: dict[str, Any] = {}
+        meta: Any = {}
+        meta_from = path
         try:
             if suffix == ".parquet":
                 import pyarrow.parquet as pq
@@ -182,26 +183,63 @@ class Signals:
                 raw = (table.schema.metadata or {}).get(META_KEY)
                 if raw:
                     meta = json.loads(raw)
+                names = table.column_names
                 df = table.to_pandas()
             elif suffix == ".csv":
+                names = _csv_header(path)
                 df = pd.read_csv(path)
                 side = path.with_suffix(".json")
                 if side.is_file():
+                    meta_from = side
                     meta = json.loads(side.read_text())
+        except SignalError:
+            raise
         except Exception as exc:
-            raise SignalError(f"{path}: cannot read: {exc}") from None
+            raise SignalError(f"{meta_from}: cannot read: {_first_line(exc)}") from None
+        if not isinstance(meta, dict):
+            raise SignalError(f"{meta_from}: the metadata must be a JSON object "
+                              f"({{\"speed_kmh\": ...}}), not {json.dumps(meta)[:40]}")
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise SignalError(f"{path}: column {dup[0]!r} appears more than once")
         for c in df.columns:
             if not pd.api.types.is_numeric_dtype(df[c]):   # text (object or str dtype)
                 num = pd.to_numeric(df[c], errors="coerce")
                 bad = np.flatnonzero(num.isna().to_numpy() & df[c].notna().to_numpy())
                 if bad.size:
-                    raise SignalError(f"{path}: column {c!r}, row {bad[0]}: "
-                                      f"{df[c].iloc[bad[0]]!r} is not a number")
+                    raise SignalError(f"{path}: column {_short(c)!r}, row {bad[0]}: "
+                                      f"{_short(df[c].iloc[bad[0]])!r} is not a number")
                 df[c] = num
         try:
             return cls(df, meta)
         except SignalError as exc:
             raise SignalError(f"{path}: {exc}") from None
+
+
+def _csv_header(path: Path) -> list[str]:
+    """The column names of a CSV's first line, as written (pandas renames a repeated name
+    ``x.1``); a file separated by ``;`` or tabs is refused, naming the separator."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
+        first = fh.readline()
+    names = next(csv.reader([first]), [])
+    if len(names) <= 1:
+        for sep, word in ((";", "semicolons"), ("\t", "tabs"), ("|", "bars")):
+            if sep in first:
+                raise SignalError(f"{path}: columns separated by {word}: write the CSV with "
+                                  "commas (a dot as the decimal mark)")
+    return [n.strip() for n in names]
+
+
+def _short(value, width: int = 40) -> str:
+    text = str(value)
+    return text if len(text) <= width else text[:width] + "..."
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    return _short(text.splitlines()[0], 200) if text else type(exc).__name__
 
 
 def _json_default(o):
