@@ -127,6 +127,24 @@ class SweepEstimate:
                 "(upper estimates)")
 
 
+MAX_STEPS_PER_SAMPLE = 10_000
+"""An inverse method's internal step is at least this fraction of the sample period: the
+default steps take 1..150 per sample (3.5e-5 s at 200 Hz..20 kHz) and converge; 10 000 per
+sample is a step typed with a wrong exponent (``--step-s 1e-9``), hours of work for nothing."""
+
+
+def check_inverse_step(option: str, step_s: float, duration_s: float, dt_s: float) -> None:
+    """Refuse an inverse method's internal step that makes more than :data:`MAX_STEPS` steps
+    over the record, or more than :data:`MAX_STEPS_PER_SAMPLE` per sample."""
+    steps = duration_s / step_s
+    per_sample = dt_s / step_s
+    if steps > MAX_STEPS or per_sample > MAX_STEPS_PER_SAMPLE:
+        raise ResourceError(
+            f"{option} = {step_s:g} s: {steps:.3g} steps over the {duration_s:g} s record, "
+            f"{per_sample:.3g} per sample: above the limit of {MAX_STEPS:.3g} steps or "
+            f"{MAX_STEPS_PER_SAMPLE} per sample; use a larger step")
+
+
 MAX_SWEEP_RUNS = 2000
 """A sweep with more runs than this starts only when asked to (``--yes``)."""
 MAX_SWEEP_WALL_S = 24 * 3600.0

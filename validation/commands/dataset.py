@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from scenarios.errors import ScenarioError
 from validation import interrupts
 
 
@@ -48,6 +49,7 @@ def run(args) -> int:
     from validation import datasets
 
     name = f"dataset {Path(str(args.sweep)).stem}"
+    _check_simulate(args.simulate)
     try:
         with interrupts.sigterm_stops():   # workers ended, manifest current
             summary = datasets.build(args.sweep, args.out, workers=args.workers,
@@ -61,3 +63,25 @@ def run(args) -> int:
         raise
     print(summary.line(name))
     return 1 if summary.failed or summary.failed_earlier else 0
+
+
+def _check_simulate(spec: str) -> None:
+    """The truth model of ``--simulate`` must be importable here, before the folder exists:
+    else every run would be recorded as failed for a typing error."""
+    from validation.datasets.worker import DEFAULT_SIMULATE, resolve_simulate
+
+    if spec == DEFAULT_SIMULATE:
+        return
+    module = spec.partition(":")[0]
+    try:
+        func = resolve_simulate(spec)
+    except ValueError:
+        raise ScenarioError(f"--simulate {spec!r}: give MODULE:FUNCTION") from None
+    except ModuleNotFoundError as exc:
+        raise ScenarioError(f"--simulate {spec}: no module named {exc.name!r} "
+                            "(give MODULE:FUNCTION of an importable module)") from None
+    except AttributeError:
+        raise ScenarioError(f"--simulate {spec}: module {module!r} has no such "
+                            "function") from None
+    if not callable(func):
+        raise ScenarioError(f"--simulate {spec}: not a function")

@@ -55,6 +55,11 @@ def run(args) -> int:
                    outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
                    if args.info else None], inputs=[args.run])
     signals = Signals.read(args.run)
+    if args.step_s is not None and args.step_s > 0 and len(signals.time) >= 2:
+        from validation.resources import check_inverse_step
+
+        check_inverse_step("--step-s", args.step_s, signals.time[-1] - signals.time[0],
+                           signals.dt)
     options = {}
     for opt, key in (("integrator", "integrator"), ("step_s", "step"), ("drift", "drift"),
                      ("longest_wavelength_m", "longest_wavelength_m")):
