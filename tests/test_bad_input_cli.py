@@ -51,7 +51,7 @@ def assert_refused(rc, err, names, code=2):
     assert rc == code, err
     assert "Traceback" not in err, err
     lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
+    assert len(lines) == 1 and len(lines[0]) < 400, err
     for n in names:
         assert str(n) in lines[0], (n, err)
 
@@ -180,6 +180,45 @@ CASES = [
                    "tcp://localhost:1"], ["--scheduler", "pip install"]),
     ("check on the output of compare --json", "errors",
      lambda t, r: ["check", _compare_json(t)], ["c.json", "compare --json"]),
+    ("invert with a step of 1 ns", "resources",
+     lambda t, r: ["invert", r["truth"], "--integrator", "newmark", "--step-s", "1e-9",
+                   "--out", t / "p.parquet"], ["--step-s", "1e-09", "limit", "per sample"]),
+    # 4. one-line errors: numbers, counts and paths of any command
+    ("invert with an infinite step", "errors",
+     lambda t, r: ["invert", r["truth"], "--step-s", "inf", "--out", t / "p.parquet"],
+     ["--step-s", "inf", "finite"]),
+    ("compare --skip-s nan", "errors",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--skip-s", "nan"], ["--skip-s", "nan"]),
+    ("study with 0 workers", "errors",
+     lambda t, r: ["study", "--quick", "--only", "twist", "--workers", "0", "--out", t / "st"],
+     ["--workers", "0", ">= 1"]),
+    ("an output in the home folder of a user who does not exist", "errors",
+     lambda t, r: ["track", "case1", "--out", "~nosuchuser4711/t.csv"],
+     ["--out", "~nosuchuser4711", "home folder"]),
+    ("a CSV separated by semicolons", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "semi", sep=";"), "--out", t / "p.parquet"],
+     ["semi.csv", "semicolons"]),
+    ("a CSV with a column named twice", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "dup", dup=True), "--out", t / "p.parquet"],
+     ["dup.csv", "'acc_carbody_z_b1l'", "more than once"]),
+    ("a CSV whose metadata file is null", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "nul", meta="null"), "--out", t / "p.parquet"],
+     ["nul.json", "JSON object"]),
+    ("a CSV whose metadata file is a list (compare)", "errors",
+     lambda t, r: ["compare", _csv_like(t, r, "lst", meta="[1, 2]"), r["pred"]],
+     ["lst.json", "JSON object"]),
+    ("a CSV whose metadata file is broken JSON", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "brk", meta="{speed"), "--out", t / "p.parquet"],
+     ["brk.json", "cannot read"]),
+    ("dataset with a truth model that does not import", "errors",
+     lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--simulate",
+                   "nosuchmodule4711:simulate"], ["--simulate", "nosuchmodule4711"]),
+    ("check on a folder", "errors",
+     lambda t, r: ["check", t], ["is a folder"]),
+    # 5. silently wrong output
+    ("track on a grid coarser than its defect", "silently-wrong",
+     lambda t, r: ["track", "case1", "--dx-m", "1e308", "--out", t / "t.csv"],
+     ["dx_m", "shortest feature"]),
     # 6. commands doing what they say
     ("track case1 with --length-m", "does-what-it-says",
      lambda t, r: ["track", "case1", "--length-m", "100", "--out", t / "t.csv"],
@@ -194,6 +233,20 @@ CASES = [
 def _text_csv(tmp):
     p = tmp / "text.csv"
     p.write_text("time,acc_carbody_z_b1l\n0,1\n0.001,abc\n0.002,1\n")
+    return p
+
+
+def _csv_like(tmp, runs, name, sep=",", dup=False, meta=None):
+    """The shared CSV run rewritten: another separator, a column twice, other metadata."""
+    lines = runs["csv"].read_text().splitlines()
+    if dup:
+        head = lines[0].split(",")
+        head[2] = head[1]
+        lines[0] = ",".join(head)
+    p = tmp / f"{name}.csv"
+    p.write_text("\n".join(line.replace(",", sep) for line in lines) + "\n")
+    side = runs["csv"].with_suffix(".json").read_text()
+    p.with_suffix(".json").write_text(side if meta is None else meta)
     return p
 
 
@@ -215,6 +268,16 @@ def test_bad_input_is_one_line_and_changes_nothing(tmp_path, monkeypatch, capsys
     assert_refused(rc, err, names)
     assert snapshot(tmp_path) == before
     assert snapshot(runs["dir"]) == before_runs
+
+
+def test_a_quoted_tilde_is_the_home_folder(tmp_path, monkeypatch, capsys):
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run_cli(["track", "case1", "--out", "~/t.csv"], capsys)
+    assert rc == 0, err
+    assert (home / "t.csv").is_file() and not (tmp_path / "~").exists()
 
 
 # --- every subcommand against a read-only folder, a full disk, a folder in place of the file -

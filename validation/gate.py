@@ -116,7 +116,8 @@ def check(metrics: dict, limits: list[Limit]) -> list[str]:
 def read_metrics(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
-        raise GateError(f"{path}: no such file")
+        what = "is a folder, not a metrics file" if path.is_dir() else "no such file"
+        raise GateError(f"{path}: {what}")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
