@@ -11,6 +11,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -298,6 +299,12 @@ class SweepHeader(_Strict):
     seed: int = Field(default=0, ge=0)
 
 
+MAX_SWEEP_POINTS = 100_000
+"""The most runs one sweep file may expand to, since all are built and checked before the
+first starts; a hard limit, above the one that ``dataset --yes`` lifts
+(``validation.resources.MAX_SWEEP_RUNS``)."""
+
+
 class SweepConfig:
     """A base run and axes. ``runs()`` expands them; per-run seeds (track seed if the base does
     not fix one, sensor seed) come from ``numpy.random.SeedSequence(seed)``."""
@@ -315,7 +322,7 @@ class SweepConfig:
         return self.header.seed
 
     def __len__(self) -> int:
-        return int(np.prod([len(v) for v in self.axes.values()])) if self.axes else 1
+        return math.prod(len(v) for v in self.axes.values())   # Python ints: no overflow
 
     def points(self) -> list[dict[str, Any]]:
         keys = list(self.axes)
@@ -374,6 +381,12 @@ def parse_sweep(data: dict[str, Any], where: str = "sweep", base_dir: str | None
     flat: dict[str, list[Any]] = {}
     _flatten_axes(axes, "", flat, where)
     sweep = SweepConfig(header, base, flat, where)
+    if len(sweep) > MAX_SWEEP_POINTS:
+        sizes = " x ".join(str(len(v)) for v in flat.values())
+        raise ScenarioError(f"{where}: axes: {sizes} = {len(sweep):.4g} runs, above the "
+                            f"limit of {MAX_SWEEP_POINTS} runs in one sweep file (every run "
+                            "is checked in memory before any starts): split it into several "
+                            "files")
     sweep.runs()  # validate every run before any is started
     return sweep
 

@@ -109,6 +109,15 @@ def _hardlink_to_input(tmp, runs):
     return tmp / "hard.parquet"
 
 
+def _product_sweep(tmp):
+    """Three axes of 1000 values: 1e9 runs, which must be refused before any is built."""
+    text = tiny_sweep(tmp / "p.toml").read_text().split("[axes]")[0]
+    axis = ", ".join(str(i) for i in range(1000))
+    (tmp / "p.toml").write_text(text + f'[axes]\nspeed_kmh = [{axis}]\n"sensors.noise_rms" = '
+                                f'[{axis}]\n"sensors.bias" = [{axis}]\n')
+    return tmp / "p.toml"
+
+
 def _big_sweep(tmp):
     return tiny_sweep(tmp / "big.toml", n_speeds=2001)
 
@@ -159,6 +168,9 @@ CASES = [
     ("a sweep of 2001 runs without --yes", "resources",
      lambda t, r: ["dataset", _big_sweep(t), "--out", t / "ds", "--simulate", FAKE],
      ["2001 runs", "--yes"]),
+    ("a sweep of 1e9 runs, even with --yes", "resources",
+     lambda t, r: ["dataset", _product_sweep(t), "--out", t / "ds", "--yes"],
+     ["p.toml", "1000 x 1000 x 1000", "limit"]),
     # 4. one-line errors
     ("track class3 of length 0", "errors",
      lambda t, r: ["track", "class3", "--length-m", "0", "--out", t / "t.csv"], ["--length-m"]),
