@@ -171,6 +171,21 @@ def check_replaceable(option: str, folder: str | Path) -> None:
                       "stamp): it would be replaced; choose a new folder or remove it yourself")
 
 
+def check_resumable(option: str, folder: str | Path, marks: Iterable[str]) -> None:
+    """A folder that a command writes into and resumes (``dataset --out``) must be missing,
+    empty or hold one of ``marks`` (files only that command writes): it would otherwise write
+    its own README.md or sweep.toml over a user's files."""
+    p = Path(folder)
+    if not p.is_dir() or not any(p.iterdir()):
+        return
+    marks = list(marks)
+    if any((p / m).exists() for m in marks):
+        return
+    raise OutputError(f"{option} {p}: exists, is not empty and holds none of "
+                      f"{', '.join(marks)}: not a folder this command wrote; choose a new "
+                      "folder")
+
+
 def stamp(folder: str | Path, what: str) -> None:
     """Mark ``folder`` as written by ``what`` (a command), so that a later run may replace it."""
     from scenarios.tomlio import atomic_write_bytes

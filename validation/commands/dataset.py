@@ -20,7 +20,8 @@ def register(sub) -> None:
                     "done, 1 when some failed (they are listed in the manifest), 2 on a bad "
                     "sweep file or folder (nothing is computed), 130 when interrupted.")
     p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or a shipped name (ml_small)")
-    p.add_argument("--out", required=True, type=Path, help="dataset folder")
+    p.add_argument("--out", required=True, type=Path,
+                   help="dataset folder: new, empty, or one this command wrote (resumed)")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,

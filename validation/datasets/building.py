@@ -154,6 +154,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     folder = Path(folder)
     outputs.check([outputs.Output("--out", folder, folder=True)],
                   inputs=[path] if source_text is not None else [])
+    outputs.check_resumable("--out", folder, (mf.MANIFEST, mf.LOG, _lock.NAME, outputs.STAMP))
     if scheduler:
         try:
             import dask.distributed  # noqa: F401
@@ -359,8 +360,10 @@ def read_log(folder: str | Path) -> list[dict[str, Any]]:
 
 
 class _lock:
+    NAME = ".lock"
+
     def __init__(self, folder: Path):
-        self.path = folder / ".lock"
+        self.path = folder / self.NAME
 
     def __enter__(self):
         self.fh = open(self.path, "a+")
