@@ -1,7 +1,7 @@
 """The secondary suspension as the paper's inverse sees it: a linear spring and a viscous damper
 per spring nest, their values computed from the nominal wagon parameters.
 
-One source for both sides: the inverse (``inverse.secondary``) integrates accelerations and
+One source for both sides: the inverse (``inverse.nest``) integrates accelerations and
 multiplies by these k and c; the truth model's paper-assumption variant
 (``ModelDetail(secondary="kelvin_voigt")``) puts exactly these elements in the wagon, so that the
 inverse can be checked where its assumptions hold.

@@ -58,7 +58,7 @@ def assert_refused(rc, err, names, code=2):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """A short truth-model run and a prediction from it (shared, read-only for the tests)."""
+    """A short truth-model run (1.2 s: the inverse needs at least 1 s) and a prediction from it (shared, read-only for the tests)."""
     d = tmp_path_factory.mktemp("runs")
     truth, pred = d / "truth.parquet", d / "pred.parquet"
     assert main(["simulate", "case1", "--duration-s", "1.2", "--output-rate-hz", "500",

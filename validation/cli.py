@@ -24,7 +24,7 @@ from validation import interrupts
 from validation.outputs import describe_os_error
 
 COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
-            "study")
+            "study", "robustness")
 
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3
@@ -98,7 +98,7 @@ def check_arguments(args: argparse.Namespace) -> None:
     (no ``inf`` or ``nan`` means anything here), a count of workers is at least 1, and a path
     given as ``~/...`` (quoted, so the shell left it) means the home folder, as in the shell."""
     for key, value in vars(args).items():
-        flag = "--" + key.replace("_", "-")
+        flag = "--" + key.removeprefix("opt_").replace("_", "-")   # invert's method options
         if isinstance(value, float) and not math.isfinite(value):
             raise ScenarioError(f"{flag} = {value}: must be a finite number")
         if key == "workers" and isinstance(value, int) and value < 1:

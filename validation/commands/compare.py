@@ -71,6 +71,10 @@ def run(args) -> int:
         wp = max(r["wu_pred"] for _, r in wheels)
         summary.update(wu_true_max=wt, wu_pred_max=wp)
         print(f"  max WU: true {100 * wt:.1f} %, pred {100 * wp:.1f} %")
+    covered = {c: r["coverage95"] for c, r in rows.items() if "coverage95" in r}
+    if covered:
+        print("95 % band coverage (fraction of true samples inside pred ± 1.96 std_*): "
+              + ", ".join(f"{c} {100 * v:.1f} %" for c, v in covered.items()))
     if args.json:
         out = {"kind": "compare", "channels": rows, "summary": summary, "q0_N": q0,
                "truth": str(args.truth), "pred": str(args.pred)}
