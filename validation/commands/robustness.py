@@ -36,8 +36,13 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from validation import robustness
+    from validation import outputs, robustness
 
+    # every output path checked before the suite's minutes of work
+    outputs.check([outputs.Output("--out", args.out, folder=True)]
+                  + [outputs.Output("--out", args.out / name, (Path(name).suffix,))
+                     for name in ("robustness.json", "robustness.md", "robustness.png")],
+                  inputs=[args.wagon])
     methods = (tuple(m.strip() for m in args.methods.split(",") if m.strip())
                if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
