@@ -289,6 +289,9 @@ def resolve_path(name: str | Path) -> Path:
     for cand in (DATA_DIR / p.name, DATA_DIR / f"{p.name}.toml"):
         if cand.is_file():
             return cand
+    if p.exists():
+        raise ScenarioError(f"{name}: {'is a folder' if p.is_dir() else 'not a regular file'}"
+                            ", not a run or sweep TOML file")
     shipped = sorted(x.stem for x in DATA_DIR.glob("*.toml"))
     raise ScenarioError(f"{name}: no such file (shipped runs: {', '.join(shipped)})")
 

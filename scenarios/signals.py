@@ -171,7 +171,8 @@ class Signals:
         """Read a run written by :meth:`write` or a user's own CSV/Parquet."""
         path = Path(path)
         if not path.is_file():
-            what = "is a folder, not a run file" if path.is_dir() else "no such file"
+            what = ("is a folder, not a run file" if path.is_dir() else
+                    "not a regular file" if path.exists() else "no such file")
             raise SignalError(f"{path}: {what}")
         suffix = cls.check_path(path).suffix.lower()
         meta: Any = {}

@@ -231,6 +231,10 @@ CASES = [
     ("dataset with a truth model that does not import", "errors",
      lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--simulate",
                    "nosuchmodule4711:simulate"], ["--simulate", "nosuchmodule4711"]),
+    ("simulate reading a folder", "errors",
+     lambda t, r: ["simulate", t, "--out", t / "s.parquet"], ["is a folder", "TOML"]),
+    ("invert reading a named pipe", "errors",
+     lambda t, r: ["invert", _fifo(t), "--out", t / "p.parquet"], ["f.csv", "not a regular"]),
     ("check on a folder", "errors",
      lambda t, r: ["check", t], ["is a folder"]),
     # 5. silently wrong output
@@ -266,6 +270,11 @@ def _csv_like(tmp, runs, name, sep=",", dup=False, meta=None):
     side = runs["csv"].with_suffix(".json").read_text()
     p.with_suffix(".json").write_text(side if meta is None else meta)
     return p
+
+
+def _fifo(tmp):
+    os.mkfifo(tmp / "f.csv")
+    return tmp / "f.csv"
 
 
 def _compare_json(tmp):
