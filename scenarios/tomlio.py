@@ -7,7 +7,7 @@ from typing import Any
 
 from .atomic import (atomic_write_bytes, atomic_write_files,  # noqa: F401  (old import path)
                      make_dir_like_mkdir)
-from .errors import ScenarioError
+from .errors import ScenarioError, not_a_file
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -18,8 +18,7 @@ else:  # pragma: no cover
 def read_toml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
-        what = "is a folder, not a file" if path.is_dir() else "no such file"
-        raise ScenarioError(f"{path}: {what}")
+        raise ScenarioError(f"{path}: {not_a_file(path)}")
     try:
         with path.open("rb") as fh:
             return tomllib.load(fh)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import fra
-from .errors import ScenarioError
+from .errors import ScenarioError, not_a_file
 
 SHAPES = ("cosine", "half_sine", "triangle")
 
@@ -217,7 +217,7 @@ def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:
 
     path = Path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such file")
+        raise ScenarioError(f"{path}: {not_a_file(path)}")
     try:
         df = pd.read_csv(path)
     except Exception as exc:  # pandas raises many types for bad CSV
