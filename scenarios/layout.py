@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from . import channels as ch
-from .errors import ScenarioError, SignalError
+from .errors import ScenarioError, SignalError, not_a_file
 from .signals import Signals
 from .tomlio import read_toml
 from .wagon import WagonParameters
@@ -264,7 +264,7 @@ def read_with_layout(path: str | Path, layout: SensorLayout,
     """Read a user's Parquet/CSV file whose columns the layout names."""
     path = Path(path)
     if not path.is_file():
-        raise SignalError(f"{path}: no such file")
+        raise SignalError(f"{path}: {not_a_file(path)}")
     meta: dict[str, Any] = {}
     try:
         if path.suffix.lower() == ".parquet":

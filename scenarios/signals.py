@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from . import channels
-from .errors import SignalError
+from .errors import SignalError, not_a_file
 from .atomic import atomic_write_bytes, atomic_write_files
 from .jsonable import jsonable
 
@@ -171,35 +171,126 @@ class Signals:
         """Read a run written by :meth:`write` or a user's own CSV/Parquet."""
         path = Path(path)
         if not path.is_file():
-            what = "is a folder, not a run file" if path.is_dir() else "no such file"
-            raise SignalError(f"{path}: {what}")
+            raise SignalError(f"{path}: {not_a_file(path)}")
         suffix = cls.check_path(path).suffix.lower()
-        meta: dict[str, Any] = {}
+        column_names(path)        # a repeated name, another separator: said before reading
+        meta = read_meta(path)
         try:
             if suffix == ".parquet":
                 import pyarrow.parquet as pq
 
-                table = pq.read_table(path)
-                raw = (table.schema.metadata or {}).get(META_KEY)
-                if raw:
-                    meta = json.loads(raw)
-                df = table.to_pandas()
-            elif suffix == ".csv":
+                df = pq.read_table(path).to_pandas()
+            else:
                 df = pd.read_csv(path)
-                side = path.with_suffix(".json")
-                if side.is_file():
-                    meta = json.loads(side.read_text())
         except Exception as exc:
-            raise SignalError(f"{path}: cannot read: {exc}") from None
+            raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
         for c in df.columns:
             if not pd.api.types.is_numeric_dtype(df[c]):   # text (object or str dtype)
                 num = pd.to_numeric(df[c], errors="coerce")
                 bad = np.flatnonzero(num.isna().to_numpy() & df[c].notna().to_numpy())
                 if bad.size:
-                    raise SignalError(f"{path}: column {c!r}, row {bad[0]}: "
-                                      f"{df[c].iloc[bad[0]]!r} is not a number")
+                    raise SignalError(f"{path}: column {_short(c)!r}, row {bad[0]}: "
+                                      f"{_short(df[c].iloc[bad[0]])!r} is not a number")
                 df[c] = num
         try:
             return cls(df, meta)
         except SignalError as exc:
             raise SignalError(f"{path}: {exc}") from None
+
+
+    @staticmethod
+    def time_extent(path: str | Path) -> tuple[int, float]:
+        """Rows of a run file and its first time step [s], without reading its channels (the
+        rows of a CSV counted line by line)."""
+        path = Path(path)
+        column_names(path)
+        try:
+            if path.suffix.lower() == ".parquet":
+                import pyarrow.parquet as pq
+
+                with pq.ParquetFile(path) as pf:
+                    rows = pf.metadata.num_rows
+                    first = next(pf.iter_batches(batch_size=2, columns=["time"]), None)
+                    head = first.column(0).to_numpy() if first is not None else []
+            else:
+                head = pd.read_csv(path, usecols=["time"], nrows=2)["time"].to_numpy(float)
+                with open(path, "rb") as fh:
+                    rows = sum(1 for _ in fh) - 1
+        except Exception as exc:
+            raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
+        if len(head) < 2 or not head[1] > head[0]:
+            raise SignalError(f"{path}: column 'time' must increase from its first row")
+        return rows, float(head[1] - head[0])
+
+
+def read_meta(path: str | Path) -> dict[str, Any]:
+    """A run file's metadata (Parquet key-value metadata, or ``NAME.json`` beside a CSV),
+    without reading its rows: a JSON object, else an error naming the file that holds it."""
+    path = Path(path)
+    where = path
+    try:
+        if path.suffix.lower() == ".parquet":
+            import pyarrow.parquet as pq
+
+            raw = (pq.read_schema(path).metadata or {}).get(META_KEY)
+            meta = json.loads(raw) if raw else {}
+        else:
+            side = path.with_suffix(".json")
+            meta = {}
+            if side.is_file():
+                where = side
+                meta = json.loads(side.read_text())
+    except Exception as exc:
+        raise SignalError(f"{where}: cannot read: {_first_line(exc)}") from None
+    if not isinstance(meta, dict):
+        raise SignalError(f"{where}: the metadata must be a JSON object "
+                          f"({{\"speed_kmh\": ...}}), not {json.dumps(meta)[:40]}")
+    return meta
+
+
+def column_names(path: str | Path) -> list[str]:
+    """A run file's column names as written, without reading its rows; a name given twice or a
+    CSV separated by anything but commas is an error naming the file."""
+    path = Path(path)
+    try:
+        if path.suffix.lower() == ".parquet":
+            import pyarrow.parquet as pq
+
+            names = pq.read_schema(path).names
+        else:
+            names = _csv_header(path)
+    except SignalError:
+        raise
+    except Exception as exc:
+        raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise SignalError(f"{path}: column {dup[0]!r} appears more than once")
+    return names
+
+
+def _csv_header(path: Path) -> list[str]:
+    """The column names of a CSV's first line, as written (pandas renames a repeated name
+    ``x.1``); a file separated by ``;`` or tabs is refused, naming the separator."""
+    import csv
+
+    with open(path, newline="", encoding="utf-8-sig", errors="replace") as fh:
+        first = fh.readline()
+    names = next(csv.reader([first]), [])
+    if len(names) <= 1:
+        for sep, word in ((";", "semicolons"), ("\t", "tabs"), ("|", "bars")):
+            if sep in first:
+                raise SignalError(f"{path}: columns separated by {word}: write the CSV with "
+                                  "commas (a dot as the decimal mark)")
+    return [n.strip() for n in names]
+
+
+def _short(value, width: int = 40) -> str:
+    text = str(value)
+    return text if len(text) <= width else text[:width] + "..."
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip()
+    return _short(text.splitlines()[0], 200) if text else type(exc).__name__
+

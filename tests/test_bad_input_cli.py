@@ -51,7 +51,7 @@ def assert_refused(rc, err, names, code=2):
     assert rc == code, err
     assert "Traceback" not in err, err
     lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
+    assert len(lines) == 1 and len(lines[0]) < 400, err
     for n in names:
         assert str(n) in lines[0], (n, err)
 
@@ -109,6 +109,15 @@ def _hardlink_to_input(tmp, runs):
     return tmp / "hard.parquet"
 
 
+def _product_sweep(tmp):
+    """Three axes of 1000 values: 1e9 runs, which must be refused before any is built."""
+    text = tiny_sweep(tmp / "p.toml").read_text().split("[axes]")[0]
+    axis = ", ".join(str(i) for i in range(1000))
+    (tmp / "p.toml").write_text(text + f'[axes]\nspeed_kmh = [{axis}]\n"sensors.noise_rms" = '
+                                f'[{axis}]\n"sensors.bias" = [{axis}]\n')
+    return tmp / "p.toml"
+
+
 def _big_sweep(tmp):
     return tiny_sweep(tmp / "big.toml", n_speeds=2001)
 
@@ -122,6 +131,9 @@ CASES = [
      ["mine", "not written"]),
     ("reproduce onto a file", "loss",
      lambda t, r: ["reproduce", "--quick", "--out", _user_file(t)], ["notes.txt", "not a folder"]),
+    ("robustness onto a file (it ran for minutes, then failed)", "loss",
+     lambda t, r: ["robustness", "--quick", "--out", _user_file(t)],
+     ["notes.txt", "not a folder"]),
     ("reproduce into the current folder", "loss",
      lambda t, r: ["reproduce", "--quick", "--out", "."], ["--out .", "current folder"]),
     ("invert onto its own input", "loss",
@@ -146,6 +158,9 @@ CASES = [
     ("track --plot with a suffix it does not write", "loss",
      lambda t, r: ["track", "case1", "--out", t / "t.csv", "--plot", t / "t.gif"],
      ["--plot", ".gif"]),
+    ("dataset into a folder of the user's (its README.md, sweep.toml would be replaced)",
+     "loss", lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", _user_folder(t),
+                           "--simulate", FAKE], ["--out", "mine", "not a folder this command"]),
     ("dataset into its own sweep file", "loss",
      lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "s.toml"],
      ["s.toml", "not a folder"]),
@@ -159,6 +174,9 @@ CASES = [
     ("a sweep of 2001 runs without --yes", "resources",
      lambda t, r: ["dataset", _big_sweep(t), "--out", t / "ds", "--simulate", FAKE],
      ["2001 runs", "--yes"]),
+    ("a sweep of 1e9 runs, even with --yes", "resources",
+     lambda t, r: ["dataset", _product_sweep(t), "--out", t / "ds", "--yes"],
+     ["p.toml", "1000 x 1000 x 1000", "limit"]),
     # 4. one-line errors
     ("track class3 of length 0", "errors",
      lambda t, r: ["track", "class3", "--length-m", "0", "--out", t / "t.csv"], ["--length-m"]),
@@ -180,6 +198,52 @@ CASES = [
                    "tcp://localhost:1"], ["--scheduler", "pip install"]),
     ("check on the output of compare --json", "errors",
      lambda t, r: ["check", _compare_json(t)], ["c.json", "compare --json"]),
+    ("invert with a step of 1 ns", "resources",
+     lambda t, r: ["invert", r["truth"], "--integrator", "newmark", "--step-s", "1e-9",
+                   "--out", t / "p.parquet"], ["--step-s", "1e-09", "limit", "per sample"]),
+    # 4. one-line errors: numbers, counts and paths of any command
+    ("invert with an infinite step", "errors",
+     lambda t, r: ["invert", r["truth"], "--step-s", "inf", "--out", t / "p.parquet"],
+     ["--step-s", "inf", "finite"]),
+    ("compare --skip-s nan", "errors",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--skip-s", "nan"], ["--skip-s", "nan"]),
+    ("study with 0 workers", "errors",
+     lambda t, r: ["study", "--quick", "--only", "twist", "--workers", "0", "--out", t / "st"],
+     ["--workers", "0", ">= 1"]),
+    ("an output in the home folder of a user who does not exist", "errors",
+     lambda t, r: ["track", "case1", "--out", "~nosuchuser4711/t.csv"],
+     ["--out", "~nosuchuser4711", "home folder"]),
+    ("a CSV separated by semicolons", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "semi", sep=";"), "--out", t / "p.parquet"],
+     ["semi.csv", "semicolons"]),
+    ("a CSV with a column named twice", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "dup", dup=True), "--out", t / "p.parquet"],
+     ["dup.csv", "'acc_carbody_z_b1l'", "more than once"]),
+    ("a CSV whose metadata file is null", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "nul", meta="null"), "--out", t / "p.parquet"],
+     ["nul.json", "JSON object"]),
+    ("a CSV whose metadata file is a list (compare)", "errors",
+     lambda t, r: ["compare", _csv_like(t, r, "lst", meta="[1, 2]"), r["pred"]],
+     ["lst.json", "JSON object"]),
+    ("a CSV whose metadata file is broken JSON", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "brk", meta="{speed"), "--out", t / "p.parquet"],
+     ["brk.json", "cannot read"]),
+    ("dataset with a truth model that does not import", "errors",
+     lambda t, r: ["dataset", tiny_sweep(t / "s.toml"), "--out", t / "ds", "--simulate",
+                   "nosuchmodule4711:simulate"], ["--simulate", "nosuchmodule4711"]),
+    ("simulate reading a folder", "errors",
+     lambda t, r: ["simulate", t, "--out", t / "s.parquet"], ["is a folder", "TOML"]),
+    ("invert reading a broken link", "errors",
+     lambda t, r: ["invert", _broken_link(t), "--out", t / "p.parquet"],
+     ["gone.parquet", "broken link"]),
+    ("invert reading a named pipe", "errors",
+     lambda t, r: ["invert", _fifo(t), "--out", t / "p.parquet"], ["f.csv", "not a regular"]),
+    ("check on a folder", "errors",
+     lambda t, r: ["check", t], ["is a folder"]),
+    # 5. silently wrong output
+    ("track on a grid coarser than its defect", "silently-wrong",
+     lambda t, r: ["track", "case1", "--dx-m", "1e308", "--out", t / "t.csv"],
+     ["dx_m", "shortest feature"]),
     # 6. commands doing what they say
     ("track case1 with --length-m", "does-what-it-says",
      lambda t, r: ["track", "case1", "--length-m", "100", "--out", t / "t.csv"],
@@ -195,6 +259,30 @@ def _text_csv(tmp):
     p = tmp / "text.csv"
     p.write_text("time,acc_carbody_z_b1l\n0,1\n0.001,abc\n0.002,1\n")
     return p
+
+
+def _csv_like(tmp, runs, name, sep=",", dup=False, meta=None):
+    """The shared CSV run rewritten: another separator, a column twice, other metadata."""
+    lines = runs["csv"].read_text().splitlines()
+    if dup:
+        head = lines[0].split(",")
+        head[2] = head[1]
+        lines[0] = ",".join(head)
+    p = tmp / f"{name}.csv"
+    p.write_text("\n".join(line.replace(",", sep) for line in lines) + "\n")
+    side = runs["csv"].with_suffix(".json").read_text()
+    p.with_suffix(".json").write_text(side if meta is None else meta)
+    return p
+
+
+def _broken_link(tmp):
+    (tmp / "gone.parquet").symlink_to(tmp / "deleted.parquet")
+    return tmp / "gone.parquet"
+
+
+def _fifo(tmp):
+    os.mkfifo(tmp / "f.csv")
+    return tmp / "f.csv"
 
 
 def _compare_json(tmp):
@@ -215,6 +303,16 @@ def test_bad_input_is_one_line_and_changes_nothing(tmp_path, monkeypatch, capsys
     assert_refused(rc, err, names)
     assert snapshot(tmp_path) == before
     assert snapshot(runs["dir"]) == before_runs
+
+
+def test_a_quoted_tilde_is_the_home_folder(tmp_path, monkeypatch, capsys):
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.chdir(tmp_path)
+    rc, _, err = run_cli(["track", "case1", "--out", "~/t.csv"], capsys)
+    assert rc == 0, err
+    assert (home / "t.csv").is_file() and not (tmp_path / "~").exists()
 
 
 # --- every subcommand against a read-only folder, a full disk, a folder in place of the file -

@@ -50,10 +50,10 @@ import numpy as np
 import pandas as pd
 
 from scenarios import channels as ch
-from scenarios.errors import SignalError
+from scenarios.errors import SignalError, not_a_file
 from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
-from scenarios.signals import META_KEY, Signals
+from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
 
 log = logging.getLogger(__name__)
@@ -277,25 +277,14 @@ def _invert(signals: Signals, method: str, wagon: WagonParameters, options: dict
 # --- reading -----------------------------------------------------------------------------------
 
 def read_meta(path: Path) -> dict[str, Any]:
-    """Metadata of a run file without reading its rows."""
-    if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-
-        raw = (pq.read_schema(path).metadata or {}).get(META_KEY)
-        return json.loads(raw) if raw else {}
-    side = path.with_suffix(".json")
-    return json.loads(side.read_text()) if side.is_file() else {}
+    """Metadata of a run file without reading its rows (checked as by :meth:`Signals.read`)."""
+    return _read_meta(path)
 
 
 def input_columns(path: Path) -> list[str]:
     """The columns of a run file the inverse may use (time, accelerations, rail heights,
     speed)."""
-    if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-
-        names = pq.read_schema(path).names
-    else:
-        names = list(pd.read_csv(path, nrows=0).columns)
+    names = column_names(path)
     if "time" not in names:
         raise SignalError(f"{path}: column 'time' is missing")
     return ["time"] + [c for c in names if c.startswith(_INPUT_PREFIXES) or c == "speed_kmh"]
@@ -503,8 +492,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     t0 = time.perf_counter()
     src, dst = Path(src), Signals.check_path(dst)
     if not src.is_file():
-        raise SignalError(f"{src}: " + ("is a folder, not a run file" if src.is_dir()
-                                        else "no such file"))
+        raise SignalError(f"{src}: {not_a_file(src)}")
     Signals.check_path(src)
     if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
         raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")
