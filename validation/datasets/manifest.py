@@ -28,8 +28,6 @@ RUNS_DIR = "runs"
 LOG = "log.jsonl"
 META_KEY = b"wagon_inverse_dataset"
 
-STATUSES = ("ok", "failed", "pending")
-
 # column -> (dtype, meaning); the README is generated from this table
 COLUMNS: dict[str, tuple[str, str]] = {
     "run_index": ("int64", "position of the run in the sweep (Cartesian order of the axes)"),
