@@ -25,3 +25,15 @@ class SimulationError(WagonInverseError, RuntimeError):
 
 class InversionError(WagonInverseError, RuntimeError):
     """An inverse method's solution is unusable (diverged)."""
+
+
+def not_a_file(path) -> str:
+    """Why ``path``, which is not a regular file, cannot be read as one: a few words."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        return "is a folder, not a file"
+    if p.is_symlink() and not p.exists():
+        return "is a broken link"
+    return "not a regular file" if p.exists() else "no such file"

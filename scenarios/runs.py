@@ -11,6 +11,7 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
@@ -288,6 +289,9 @@ def resolve_path(name: str | Path) -> Path:
     for cand in (DATA_DIR / p.name, DATA_DIR / f"{p.name}.toml"):
         if cand.is_file():
             return cand
+    if p.exists():
+        raise ScenarioError(f"{name}: {'is a folder' if p.is_dir() else 'not a regular file'}"
+                            ", not a run or sweep TOML file")
     shipped = sorted(x.stem for x in DATA_DIR.glob("*.toml"))
     raise ScenarioError(f"{name}: no such file (shipped runs: {', '.join(shipped)})")
 
@@ -296,6 +300,12 @@ def resolve_path(name: str | Path) -> Path:
 class SweepHeader(_Strict):
     name: str = "sweep"
     seed: int = Field(default=0, ge=0)
+
+
+MAX_SWEEP_POINTS = 100_000
+"""The most runs one sweep file may expand to, since all are built and checked before the
+first starts; a hard limit, above the one that ``dataset --yes`` lifts
+(``validation.resources.MAX_SWEEP_RUNS``)."""
 
 
 class SweepConfig:
@@ -315,7 +325,7 @@ class SweepConfig:
         return self.header.seed
 
     def __len__(self) -> int:
-        return int(np.prod([len(v) for v in self.axes.values()])) if self.axes else 1
+        return math.prod(len(v) for v in self.axes.values())   # Python ints: no overflow
 
     def points(self) -> list[dict[str, Any]]:
         keys = list(self.axes)
@@ -374,6 +384,12 @@ def parse_sweep(data: dict[str, Any], where: str = "sweep", base_dir: str | None
     flat: dict[str, list[Any]] = {}
     _flatten_axes(axes, "", flat, where)
     sweep = SweepConfig(header, base, flat, where)
+    if len(sweep) > MAX_SWEEP_POINTS:
+        sizes = " x ".join(str(len(v)) for v in flat.values())
+        raise ScenarioError(f"{where}: axes: {sizes} = {len(sweep):.4g} runs, above the "
+                            f"limit of {MAX_SWEEP_POINTS} runs in one sweep file (every run "
+                            "is checked in memory before any starts): split it into several "
+                            "files")
     sweep.runs()  # validate every run before any is started
     return sweep
 

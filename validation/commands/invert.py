@@ -124,6 +124,11 @@ def run(args) -> int:
     outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
                    outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
                    if args.info else None], inputs=[args.run])
+    if options.get("step_s") is not None and options["step_s"] > 0:
+        from validation.resources import check_inverse_step
+
+        rows, dt = Signals.time_extent(args.run)
+        check_inverse_step("--step-s", options["step_s"], (rows - 1) * dt, dt)
     wagon = WagonParameters(load=args.load) if args.load else None
     flags = method_flags()
     try:
