@@ -37,6 +37,17 @@ class OutputError(WagonInverseError, ValueError):
     """An output path cannot be written safely (it is an input, a folder, not writable...)."""
 
 
+class FolderPath(type(Path())):
+    """A path typed with a trailing separator (``out/``): the user named a folder. ``Path``
+    drops the separator, so the command line keeps it in the type."""
+
+
+def path_arg(text: str) -> Path:
+    """argparse type for every path option: ``Path``, or :class:`FolderPath` when the text ends
+    with a separator, so that ``--out run.parquet/`` is refused rather than written as a file."""
+    return FolderPath(text) if text.endswith(("/", os.sep)) and len(text) > 1 else Path(text)
+
+
 @dataclass(frozen=True)
 class Output:
     """One path a command writes.
@@ -95,6 +106,9 @@ def _check_one(out: Output) -> None:
     where = f"{out.option} {p}"
     if str(out.path) == "":
         raise OutputError(f"{out.option}: empty path")
+    if not out.folder and isinstance(out.path, FolderPath):
+        raise OutputError(f"{where}/: ends with '/', so it names a folder; {out.option} takes a "
+                          "file name")
     if out.folder:
         if p.exists() and not p.is_dir():
             raise OutputError(f"{where}: exists and is not a folder")

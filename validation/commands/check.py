@@ -1,9 +1,7 @@
 """``wagon-inverse check``: the CI gate on a metrics file."""
 from __future__ import annotations
 
-from pathlib import Path
-
-from validation import gate
+from validation import gate, outputs
 
 
 def register(sub) -> None:
@@ -14,8 +12,8 @@ def register(sub) -> None:
                     "1.8 percent). Lists every violated limit with its value. (The JSON of "
                     "'compare --json' describes one pair of files, not the reproduction: it is "
                     "refused.)")
-    p.add_argument("metrics", type=Path, help="metrics.json written by 'reproduce'")
-    p.add_argument("--thresholds", type=Path, default=gate.DEFAULT_THRESHOLDS,
+    p.add_argument("metrics", type=outputs.path_arg, help="metrics.json written by 'reproduce'")
+    p.add_argument("--thresholds", type=outputs.path_arg, default=gate.DEFAULT_THRESHOLDS,
                    help="limits file (default: validation/thresholds.toml)")
     p.set_defaults(func=run)
 

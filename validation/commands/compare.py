@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 from scenarios.errors import ScenarioError
 from scenarios.signals import Signals
@@ -25,9 +24,9 @@ def register(sub) -> None:
                     "the time-history error RMS(pred - true)/RMS(true - mean), correlation, lag "
                     "[s], and wheel unloading WU = (Q0 - Qmin)/Q0 of every wheel load, true and "
                     "predicted.")
-    p.add_argument("truth", type=Path, help="run file with the true forces (.parquet/.csv)")
-    p.add_argument("pred", type=Path, help="file with the predicted forces (.parquet/.csv)")
-    p.add_argument("--json", type=Path, help="also write the numbers here (.json)")
+    p.add_argument("truth", type=outputs.path_arg, help="run file with the true forces (.parquet/.csv)")
+    p.add_argument("pred", type=outputs.path_arg, help="file with the predicted forces (.parquet/.csv)")
+    p.add_argument("--json", type=outputs.path_arg, help="also write the numbers here (.json)")
     p.add_argument("--skip-s", type=float, default=0.0,
                    help="leave out the first seconds (filter warm-up) [s], >= 0")
     p.add_argument("--load", choices=["loaded", "empty"],

@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scenarios.errors import ScenarioError
-from validation import interrupts
+from validation import interrupts, outputs
 
 
 def register(sub) -> None:
@@ -20,7 +20,7 @@ def register(sub) -> None:
                     "done, 1 when some failed (they are listed in the manifest), 2 on a bad "
                     "sweep file or folder (nothing is computed), 130 when interrupted.")
     p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or a shipped name (ml_small)")
-    p.add_argument("--out", required=True, type=Path,
+    p.add_argument("--out", required=True, type=outputs.path_arg,
                    help="dataset folder: new, empty, or one this command wrote (resumed)")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: one per core)")

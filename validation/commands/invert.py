@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
 from scenarios.errors import SignalError
 from scenarios.signals import Signals
+from validation import outputs
 
 
 def register(sub) -> None:
@@ -28,7 +28,7 @@ def register(sub) -> None:
                     "(and lateral ones where the method gives them) on the same time base. "
                     f"Methods: {methods}. The method options below are those of "
                     "inverse.invert; each names the methods it applies to.")
-    p.add_argument("run", type=Path,
+    p.add_argument("run", type=outputs.path_arg,
                    help="input run file (.parquet or .csv); a quoted glob pattern ('DIR/*.parquet') "
                         "inverts every file it matches into the folder --out (batch)")
     p.add_argument("--method", default="full2d", choices=inverse.METHODS,
@@ -36,18 +36,18 @@ def register(sub) -> None:
     p.add_argument("--load", choices=("loaded", "empty"),
                    help="load state (default: the file's 'load' metadata; one of the two is "
                         "required)")
-    p.add_argument("--out", required=True, type=Path,
+    p.add_argument("--out", required=True, type=outputs.path_arg,
                    help="output file (.parquet or .csv); for a batch, the output folder "
                         "(one .parquet per input and manifest.json)")
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
                         "file's carbody_sensor_height_m metadata, else 0.70)")
-    p.add_argument("--layout", type=Path,
+    p.add_argument("--layout", type=outputs.path_arg,
                    help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal): "
                         "the file's own column names, sensor positions, polarity, units (g or "
                         "m/s²) and noise, transferred to the standard channels by rigid-body "
                         "kinematics")
-    p.add_argument("--info", type=Path, help="also write what the method did as JSON here")
+    p.add_argument("--info", type=outputs.path_arg, help="also write what the method did as JSON here")
     from validation.batch import add_arguments
 
     add_arguments(p)

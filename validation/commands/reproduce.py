@@ -5,7 +5,7 @@ import time
 from pathlib import Path
 
 from scenarios.errors import ScenarioError
-from validation import interrupts
+from validation import interrupts, outputs
 from validation.pipeline import METHODS
 
 
@@ -18,7 +18,7 @@ def register(sub) -> None:
                     "and metrics.json into OUT. Forces in kN in the report, N in files. OUT "
                     "must be new, empty or an earlier reproduction's folder (stamped): nothing "
                     "else is replaced. Without a terminal, one line per finished run on stderr.")
-    p.add_argument("--out", type=Path, default=Path("results"),
+    p.add_argument("--out", type=outputs.path_arg, default=Path("results"),
                    help="output folder (default results), replaced as a whole when complete")
     p.add_argument("--quick", action="store_true",
                    help="Table 1 at 40-80 km/h only, the speeds the gate holds (for CI); "

@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from scenarios.wagon import WagonParameters
+from validation import outputs
 
 
 def register(sub) -> None:
@@ -19,7 +20,7 @@ def register(sub) -> None:
                     "inverse always gets the nominal wagon. Writes robustness.json (check it "
                     "with: wagon-inverse check DIR/robustness.json --thresholds "
                     "validation/thresholds_robustness.toml), robustness.md and robustness.png.")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--out", type=outputs.path_arg, required=True, help="output directory")
     p.add_argument("--quick", action="store_true",
                    help=f"{len(robustness.QUICK)} perturbations on Case 1, Case 2 and a "
                         f"{robustness.QUICK_CLASS3_LENGTH_M:g} m Class 3 track at "
@@ -28,7 +29,7 @@ def register(sub) -> None:
     p.add_argument("--methods",
                    help="comma-separated, from: " + ", ".join(robustness.METHODS) + " (default "
                         "all; --quick: " + ", ".join(robustness.QUICK_METHODS) + ")")
-    p.add_argument("--wagon", type=Path,
+    p.add_argument("--wagon", type=outputs.path_arg,
                    help="wagon parameter TOML the inverse gets instead of the nominal one (a "
                         "self-calibrated wagon, `wagon-inverse calibrate`)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")

@@ -22,7 +22,7 @@ def register(sub) -> None:
                     ".json beside it). A run that would not fit in memory is refused before it "
                     "starts.")
     p.add_argument("run", metavar="RUN", help="case1 | case2 | FILE.toml")
-    p.add_argument("--out", required=True, type=Path, help="output file (.parquet or .csv)")
+    p.add_argument("--out", required=True, type=outputs.path_arg, help="output file (.parquet or .csv)")
     p.add_argument("--speed-kmh", type=float, help="wagon speed [km/h] (overrides the run file)")
     p.add_argument("--load", choices=("loaded", "empty"), help="load state of the car body")
     p.add_argument("--step-s", type=float, help="fixed time step [s] (default 5e-4)")

@@ -1,8 +1,6 @@
 """``wagon-inverse study``: the studies that explain the reproduction (``validation.studies``)."""
 from __future__ import annotations
 
-from pathlib import Path
-
 from validation import outputs, studies
 
 
@@ -14,7 +12,7 @@ def register(sub) -> None:
                     "studies.json and figures into OUT (built aside, moved into place when "
                     "whole; OUT must be new, empty or written by an earlier study). The full "
                     "set takes long (the Table 1 study alone is 320 runs).")
-    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--out", type=outputs.path_arg, required=True, help="output folder")
     p.add_argument("--only", nargs="+", choices=studies.STUDIES, default=list(studies.STUDIES),
                    help="which studies (default: all)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")

@@ -23,8 +23,8 @@ def register(sub) -> None:
                     "or SVG by the suffix of --plot). TRACK is case1, case2, classN (FRA class "
                     "N = 1..6, random, seeded) or a run TOML file.")
     p.add_argument("track", metavar="TRACK", help="case1 | case2 | class1..class6 | FILE.toml")
-    p.add_argument("--out", required=True, type=Path, help="output table (.csv or .parquet)")
-    p.add_argument("--plot", type=Path, help="also write a plot here (.png/.jpg/.pdf/.svg)")
+    p.add_argument("--out", required=True, type=outputs.path_arg, help="output table (.csv or .parquet)")
+    p.add_argument("--plot", type=outputs.path_arg, help="also write a plot here (.png/.jpg/.pdf/.svg)")
     p.add_argument("--dx-m", type=float, default=0.05, help="grid spacing [m] (default 0.05)")
     p.add_argument("--length-m", type=float, default=None,
                    help="length of a random classN track [m] (default 500; classN only)")
