@@ -127,6 +127,56 @@ def _recursion(F, U, reverse):
     return X
 
 
+@njit(cache=True)
+def _innovation_sse(A, K, C, Y, skip):
+    """Sum over k ≥ skip of the squared innovations y[k] − C A x_f[k−1] of each model (A[r],
+    K[r], C[r]: stacked steady-state filters of dimension d, scalar measurement) on each column
+    of Y (n, m). Returns (models, m)."""
+    nr, d = K.shape
+    n, m = Y.shape
+    out = np.zeros((nr, m))
+    x = np.empty(d)
+    xp = np.empty(d)
+    for r in range(nr):
+        for j in range(m):
+            x[:] = 0.0
+            acc = 0.0
+            for k in range(n):
+                for i in range(d):
+                    v = 0.0
+                    for l in range(d):
+                        v += A[r, i, l] * x[l]
+                    xp[i] = v
+                e = Y[k, j]
+                for i in range(d):
+                    e -= C[r, i] * xp[i]
+                for i in range(d):
+                    x[i] = xp[i] + K[r, i] * e
+                if k >= skip:
+                    acc += e * e
+            out[r, j] = acc
+    return out
+
+
+def innovation_log_likelihood(models, y: np.ndarray, noise: np.ndarray,
+                              skip: int) -> np.ndarray:
+    """Gaussian log-likelihood of the innovations of each steady-state filter in ``models``
+    (scalar measurement, unit noise variance: covariances scale with σ²) on each column of
+    ``y`` (n, m) with noise RMS ``noise`` (m,), the first ``skip`` samples (warm-up) left out.
+    Returns (models, m)."""
+    y = np.ascontiguousarray(np.asarray(y, dtype=float))
+    if any(ss.C.shape[0] != 1 for ss in models):
+        raise ScenarioError("estimator model: the likelihood search needs a scalar measurement")
+    A = np.ascontiguousarray(np.stack([ss.A for ss in models]))
+    K = np.ascontiguousarray(np.stack([ss.K[:, 0] for ss in models]))
+    C = np.ascontiguousarray(np.stack([ss.C[0] for ss in models]))
+    sse = _innovation_sse(A, K, C, y, int(skip))
+    s = np.array([float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0]) for ss in models])
+    s = s[:, None] * np.asarray(noise, dtype=float)[None, :] ** 2
+    used = max(y.shape[0] - int(skip), 0)
+    return -0.5 * (used * np.log(s) + sse / s)
+
+
 def _batch(y: np.ndarray) -> tuple[np.ndarray, bool]:
     y = np.asarray(y, dtype=float)
     if y.ndim == 2:
@@ -146,7 +196,7 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
     F = (np.eye(ss.A.shape[0]) - ss.K @ ss.C) @ ss.A
-    U = np.einsum("ij,njb->nib", ss.K, yb)
+    U = np.matmul(ss.K, yb)
     X = _recursion(np.ascontiguousarray(F), np.ascontiguousarray(U), False)
     return X[:, :, 0] if single else X
 
@@ -157,7 +207,7 @@ def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
     xb = xf[:, :, None] if single else xf
     n = xb.shape[0]
     I_GA = np.eye(ss.A.shape[0]) - ss.G @ ss.A
-    U = np.einsum("ij,njb->nib", I_GA, xb)
+    U = np.matmul(I_GA, xb)
     U[n - 1] = xb[n - 1]            # the last smoothed state is the last filtered one
     X = _recursion(np.ascontiguousarray(ss.G), np.ascontiguousarray(U), True)
     return X[:, :, 0] if single else X

@@ -104,16 +104,6 @@ def _irw_unit(dt: float, ratio: float) -> estimator.SteadyState:
     return estimator.steady_state(A, [[1.0, 0.0]], Q, [[1.0]])
 
 
-def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray, noise: float) -> float:
-    """Log-likelihood of the innovations of the steady-state filter (unit model, noise σ)."""
-    xf = estimator.run_filter(ss, y[:, None])
-    pred = np.vstack([np.zeros((1, 2)), xf[:-1] @ ss.A.T])
-    e = y - pred[:, 0]
-    s = float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0]) * noise ** 2
-    m = max(1, len(y) // 50)       # skip the warm-up
-    return -0.5 * float(np.sum(np.log(s) + e[m:] ** 2 / s))
-
-
 ONLINE_CALIBRATION_S = 2.0
 """Online mode: the noise levels, the jerk intensities, the bias and the rail process's level
 come from the first seconds of the record (the wagon at its start), then stay fixed, so that
@@ -123,32 +113,31 @@ no output depends on later samples."""
 def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False,
                          calibration: int | None = None) -> dict[str, Any]:
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
-    error std and the models (per column). The jerk intensity is chosen on the first
-    ``calibration`` samples (default all)."""
-    out = np.empty_like(a)
-    std = np.empty(a.shape[1])
-    models = []
-    for j in range(a.shape[1]):
-        y = a[:, j]
-        best = max(((_log_likelihood(m, y[:calibration], noise[j]), i, m) for i, m in
-                    enumerate(_irw_unit(float(dt), r) for r in _RATIO_GRID)),
-                   key=lambda t: t[0])[2]
-        xf = estimator.run_filter(best, y[:, None])
-        x = xf if online else estimator.run_smoother(best, xf)
-        out[:, j] = x[:, 0]
-        P = best.P_filt if online else best.P_smooth
-        std[j] = math.sqrt(P[0, 0]) * noise[j]
-        models.append(best)
+    error std and the models (per column). The jerk intensity is the maximum-likelihood one on
+    the first ``calibration`` samples (default all), every grid value and column in one pass."""
+    grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
+    y = a[:calibration]
+    ll = estimator.innovation_log_likelihood(grid, y, noise, skip=max(1, len(y) // 50))
+    models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
+    out = _pass_noise(models, a, online)
+    std = np.array([math.sqrt((m.P_filt if online else m.P_smooth)[0, 0]) * s
+                    for m, s in zip(models, noise)])
     return {"a": out, "std": std, "models": models}
 
 
 def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
-    """What the step-1 estimators make of a pure noise input (their noise error)."""
-    out = np.empty_like(eps)
-    for j, m in enumerate(models):
-        xf = estimator.run_filter(m, eps[:, j:j + 1])
-        out[:, j] = (xf if online else estimator.run_smoother(m, xf))[:, 0]
-    return out
+    """The step-1 estimators (one per column of ``eps``, (n, m) or (n, m, batch)) run over
+    ``eps``: on the data, the estimate; on a pure noise input, their noise error. Columns that
+    share a model run as one batch."""
+    e = eps[:, :, None] if eps.ndim == 2 else eps
+    out = np.empty_like(e)
+    for m in {id(m): m for m in models}.values():
+        cols = [j for j, mj in enumerate(models) if mj is m]
+        y = e[:, cols, :].reshape(e.shape[0], 1, -1)
+        xf = estimator.run_filter(m, y)
+        x = xf if online else estimator.run_smoother(m, xf)
+        out[:, cols, :] = x[:, 0, :].reshape(e.shape[0], len(cols), e.shape[2])
+    return out[:, :, 0] if eps.ndim == 2 else out
 
 
 class RailEstimator:
@@ -200,10 +189,14 @@ class RailEstimator:
         self.ss = estimator.steady_state(A, np.array(rows), Q, np.diag(r))
         self.H_acc = np.array([front, rear])     # leading, trailing wheelset acceleration
 
+    @functools.cached_property
+    def _anti_alias(self) -> np.ndarray:
+        nyq = 0.5 / (self.h / self.decimation)
+        return sps.butter(4, 0.4 / self.h / nyq, output="sos")
+
     def _down(self, x: np.ndarray, online: bool) -> np.ndarray:
         if self.decimation > 1:
-            nyq = 0.5 / (self.h / self.decimation)
-            sos = sps.butter(4, 0.4 / self.h / nyq, output="sos")
+            sos = self._anti_alias
             x = (sps.sosfilt(sos, x, axis=0) if online      # causal (a few ms of lag)
                  else sps.sosfiltfilt(sos, x, axis=0, padtype="even"))
         return x[::self.decimation]
@@ -220,7 +213,7 @@ class RailEstimator:
         y = np.stack(ys, axis=1)                    # (n_e, m, 2 rails)
         xf = estimator.run_filter(self.ss, y)
         x = xf if online else estimator.run_smoother(self.ss, xf)
-        accs = np.einsum("ij,njb->nib", self.H_acc, x)           # (n_e, 2, rails)
+        accs = np.matmul(self.H_acc, x)                          # (n_e, 2, rails)
         t_e = np.arange(x.shape[0]) * self.h
         t = np.arange(n) * self.h / self.decimation
         cols = [accs[:, 0, 0], accs[:, 0, 1], accs[:, 1, 0], accs[:, 1, 1]]
@@ -243,12 +236,19 @@ def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) ->
     return sps.sosfilt(sos, np.cumsum(v, axis=0) * dt, axis=0)
 
 
-def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -> dict:
-    """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics."""
-    rb = rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
-                    sensor_height_m=opts["sensor_height_m"],
-                    bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
-                    warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts) -> dict:
+    """The car body's nest forces (:func:`inverse.carbody.rigid_body`)."""
+    return rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
+                      sensor_height_m=opts["sensor_height_m"],
+                      bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
+                      warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+
+
+def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
+            rb=None) -> dict:
+    """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
+    car body's nest forces, if already known for these kinematics)."""
+    rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
@@ -348,7 +348,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     if has_ab:
         acc_w = a["axlebox_z"]
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
-    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts)
+    rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts)
+    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
@@ -357,12 +358,16 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     window = max(1, int(round(0.1 / dt)))
     if draws > 0:
         acc_var = {g: np.zeros_like(v) for g, v in forces.items()}
-        for _ in range(draws):
-            e = {k: _pass_noise(sm[k]["models"], rng.standard_normal(v.shape) * noise[k],
-                                online) for k, v in acc.items()}
-            e_sz_raw = rng.standard_normal(acc["sideframe_z"].shape) * sf_total
-            e_ab_raw = (rng.standard_normal(acc["axlebox_z"].shape) * ab_noise
-                        if has_ab else None)
+        # the draws in the order of one draw after the other; each step-1 estimator runs
+        # over all draws at once
+        raw = [({k: rng.standard_normal(v.shape) * noise[k] for k, v in acc.items()},
+                rng.standard_normal(acc["sideframe_z"].shape) * sf_total,
+                rng.standard_normal(acc["axlebox_z"].shape) * ab_noise if has_ab else None)
+               for _ in range(draws)]
+        passed = {k: _pass_noise(sm[k]["models"], np.stack([r[0][k] for r in raw], axis=2),
+                                 online) for k in acc}
+        for i, (_, e_sz_raw, e_ab_raw) in enumerate(raw):
+            e = {k: v[:, :, i] for k, v in passed.items()}
             acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
                                              acc["axlebox_z"] + e_ab_raw if has_ab else None,
                                              a["sideframe_z"] + e["sideframe_z"])
@@ -379,7 +384,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     carried = []
     if opts["band_parameters"]:
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
-                                    kinematics, rail_estimator, carried):
+                                    kinematics, rail_estimator, carried, rb):
             for g in forces:
                 var[g] += (f2[g] - forces[g]) ** 2
     if wheelsets == "estimated":
@@ -394,16 +399,19 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
 
 def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
-                      rail_estimator, carried):
+                      rail_estimator, carried, rb):
     """The forces with each stated uncertainty at one standard deviation (one at a time);
-    ``carried`` gets the names of those carried."""
+    ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces."""
     for option, (name, kind) in PARAMETER_FIELDS.items():
         sigma = float(opts[option])
         if sigma == (1.0 if kind == "factor" else 0.0) or (
                 name == "primary_roll_stiffness" and not opts["primary_roll"]):
             continue
         carried.append(option)
-        yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts)
+        # the car body and its nests do not see the primary roll stiffness: their forces
+        # are reused
+        yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
+                      rb=rb if name == "primary_roll_stiffness" else None)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
