@@ -82,7 +82,7 @@ springs (≈ 94 MN/m in series) deflect by ≈ 0.2 mm under ±20 kN against rail
 NOISE_FLOOR = 1e-4
 """Smallest sensor noise RMS [m/s²] assumed (keeps the Riccati equations regular)."""
 
-_RATIO_GRID = tuple(np.logspace(0.0, 16.0, 17))
+_RATIO_GRID = tuple(np.logspace(-4.0, 16.0, 21))
 """Jerk intensity over noise variance, q / σ_n² [1/s⁵], tried for each channel (a decade apart)."""
 
 
@@ -110,19 +110,51 @@ come from the first seconds of the record (the wagon at its start), then stay fi
 no output depends on later samples."""
 
 
+def _hadamard(m: int) -> np.ndarray:
+    """Orthonormal sum/difference basis of m = 2 or 4 channels (rows: the modes)."""
+    h = np.array([[1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)
+    return h if m == 2 else np.kron(h, h)
+
+
+MODAL_GROUPS = ("carbody_z", "carbody_y", "sideframe_z", "sideframe_y")
+"""Channel groups smoothed in their sum/difference modes instead of sensor by sensor. Car
+body vertical (b1l, b1r, b2l, b2r): bounce, pitch, roll and the combination a rigid body does
+not have (a_1l − a_1r − a_2l + a_2r = 0); lateral (b1, b2): sway and yaw; the sideframes
+likewise (the bogies' mean, their difference, left − right, twist). The modes have their own
+spectra (in a symmetric dip the roll and twist modes carry no motion at all, only noise; the
+roll acceleration enters the wheel loads through the car body's roll inertia about its roll
+centre, ≈ 3.4e5 kg m²), so each gets its own maximum-likelihood smoother; sensor by sensor the
+bounce's jerk intensity would be used for the roll as well."""
+
+
 def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False,
-                         calibration: int | None = None) -> dict[str, Any]:
+                         calibration: int | None = None,
+                         basis: np.ndarray | None = None) -> dict[str, Any]:
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
-    error std and the models (per column). The jerk intensity is the maximum-likelihood one on
-    the first ``calibration`` samples (default all), every grid value and column in one pass."""
+    error std and the models (one per mode: the rows of the orthonormal ``basis``, default the
+    columns themselves). The jerk intensity is the maximum-likelihood one on the first
+    ``calibration`` samples (default all), every grid value and mode in one pass."""
+    basis = np.eye(a.shape[1]) if basis is None else np.asarray(basis, dtype=float)
+    noise_modes = np.sqrt((basis ** 2) @ (np.asarray(noise, dtype=float) ** 2))
     grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
-    y = a[:calibration]
-    ll = estimator.innovation_log_likelihood(grid, y, noise, skip=max(1, len(y) // 50))
+    y = a[:calibration] @ basis.T
+    ll = estimator.innovation_log_likelihood(grid, y, noise_modes, skip=max(1, len(y) // 50))
     models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
-    out = _pass_noise(models, a, online)
-    std = np.array([math.sqrt((m.P_filt if online else m.P_smooth)[0, 0]) * s
-                    for m, s in zip(models, noise)])
-    return {"a": out, "std": std, "models": models}
+    sm = {"models": models, "basis": basis}
+    var_modes = np.array([(m.P_filt if online else m.P_smooth)[0, 0] * s * s
+                          for m, s in zip(models, noise_modes)])
+    sm.update(a=apply_smoothers(sm, a, online), std=np.sqrt((basis ** 2).T @ var_modes))
+    return sm
+
+
+def apply_smoothers(sm: dict, x: np.ndarray, online: bool) -> np.ndarray:
+    """The step-1 estimators of ``sm`` (:func:`smooth_accelerations`) run over the sensor
+    columns ``x`` ((n, m) or (n, m, batch)): on the data, the estimate; on a pure noise input,
+    their noise error."""
+    basis = sm["basis"]
+    modes = np.einsum("ij,njb->nib", basis, x[:, :, None] if x.ndim == 2 else x)
+    out = np.einsum("ji,njb->nib", basis, _pass_noise(sm["models"], modes, online))
+    return out[:, :, 0] if x.ndim == 2 else out
 
 
 def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
@@ -300,7 +332,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     online = bool(opts["online"])
     n = acc["carbody_z"].shape[0]
     calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
-    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib) for k, v in acc.items()}
+    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib,
+                                  _hadamard(v.shape[1]) if k in MODAL_GROUPS else None)
+          for k, v in acc.items()}
     a = {k: v["a"] for k, v in sm.items()}
     info["noise_rms_m_s2"] = {k: [float(x) for x in v] for k, v in noise.items()}
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
@@ -364,8 +398,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                 rng.standard_normal(acc["sideframe_z"].shape) * sf_total,
                 rng.standard_normal(acc["axlebox_z"].shape) * ab_noise if has_ab else None)
                for _ in range(draws)]
-        passed = {k: _pass_noise(sm[k]["models"], np.stack([r[0][k] for r in raw], axis=2),
-                                 online) for k in acc}
+        passed = {k: apply_smoothers(sm[k], np.stack([r[0][k] for r in raw], axis=2), online)
+                  for k in acc}
         for i, (_, e_sz_raw, e_ab_raw) in enumerate(raw):
             e = {k: v[:, :, i] for k, v in passed.items()}
             acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,

@@ -83,14 +83,31 @@ def test_bands_cover_and_grow_with_noise(case1):
 
     # the sensor-noise part of the band alone (the parameter part: the tests below)
     clean = inverse.invert(_no_track(case1), method="kalman", band_parameters=False)
-    noisy_in = _no_track(SensorModel(noise_rms=0.1, seed=3).apply(case1))
+    noisy_in = _no_track(SensorModel(noise_rms=0.2, seed=3).apply(case1))
     noisy = inverse.invert(noisy_in, method="kalman", band_parameters=False)
     for c in ch.FORCE_WR_Z:
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
+        # the band's noise part (its growth over the noise-free band) against the error the
+        # noise made: the difference of the two estimates
+        band = np.sqrt(np.mean(noisy.forces[f"std_{c}"] ** 2 - clean.forces[f"std_{c}"] ** 2))
+        made = np.std(noisy.forces[c] - clean.forces[c])
+        assert 0.75 <= made / band <= 1.33
     # where the sensor noise dominates the error, the 95 % band holds 90-98 % of the truth
     s = _wr_error(case1, noisy)
     assert 0.90 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 0.98
+
+
+def test_noise_and_bias_cost_at_most_half_the_noise_free_error(case1):
+    from scenarios.sensors import SensorModel
+
+    # issue 11's goal: 0.05 m/s² white noise + 0.05 m/s² bias, default options, WR peak error
+    # <= 1.5x the noise-free one (the roll and twist modes carry no motion in a symmetric dip:
+    # smoothed sensor by sensor, with the bounce's bandwidth, the noise gave 2.8x)
+    clean = _wr_error(case1, inverse.invert(_no_track(case1), method="kalman", band_draws=0))
+    noisy_in = _no_track(SensorModel(noise_rms=0.05, bias=0.05, seed=1).apply(case1))
+    noisy = _wr_error(case1, inverse.invert(noisy_in, method="kalman", band_draws=0))
+    assert noisy["wr_peak_error_max"] <= 1.5 * clean["wr_peak_error_max"]
 
 
 NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
