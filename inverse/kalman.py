@@ -47,6 +47,7 @@ from scipy import linalg
 from scipy import signal as sps
 
 from scenarios import channels as ch
+from scenarios import fra
 from scenarios.wagon import WagonParameters
 
 from . import equilibrium, estimator
@@ -256,6 +257,124 @@ class RailEstimator:
         return estimator.output_std(self.ss.P_filt if online else self.ss.P_smooth, self.H_acc)
 
 
+TRACK_CLASS = 3
+"""FRA class of the track prior of the heights (:class:`HeightEstimator`, option
+``track_class``): the spectrum the rails are assumed to come from where the accelerations carry
+no information. A rougher class (lower number) pulls less."""
+
+
+@functools.lru_cache(maxsize=64)
+def _height_model(dt: float, speed_ms: float, component: str, track_class: int,
+                  longest_wavelength_m: float, shortest_wavelength_m: float):
+    """The discrete model (A, Q, C, scale) of a rail height with an FRA ``component``
+    spectrum seen at ``speed_ms``: white noise through 1 / D(s), D of 4th order, states
+    [y, ẏ, ÿ, y⃛] scaled to unit stationary variance; the height is ``scale[0]`` x[0], its
+    acceleration ``scale[2]`` x[2].
+
+    FRA (scenarios.fra): vertical K A_v Ω_c² / (Ω² (Ω² + Ω_c²)), cross level
+    4 K A_v Ω_c² / ((Ω² + Ω_c²)(Ω² + Ω_s²)); in time ω = V Ω. The vertical's Ω² becomes
+    Ω² + Ω_0², Ω_0 = 2π / longest wavelength (a stationary process); both roll off as
+    (ω_u / (s + ω_u))², ω_u = 2π V / shortest wavelength (the band over which track geometry is
+    classed). The white noise's two-sided intensity q = π × the spectrum's numerator × V³ makes
+    the height's variance the spectrum's integral over Ω (one-sided, m²/(rad/m))."""
+    a_v, _a_a, omega_s = fra.FRA_CLASSES[track_class]
+    numerator = fra.K * a_v * fra.OMEGA_C ** 2 * fra.CM2_TO_M2
+    if component == "vertical":
+        poles = (2 * math.pi / longest_wavelength_m, fra.OMEGA_C)
+    else:
+        numerator *= 4.0
+        poles = (fra.OMEGA_C, omega_s)
+    wu = 2 * math.pi * speed_ms / shortest_wavelength_m
+    roots = [speed_ms * p for p in poles] + [wu, wu]
+    d = np.poly(-np.array(roots))                     # D(s) = s⁴ + d1 s³ + … + d4
+    gain = wu * wu                                    # the roll-off's unit DC gain
+    Ac = np.zeros((4, 4))
+    Ac[np.arange(3), np.arange(1, 4)] = 1.0
+    Ac[3] = -d[:0:-1]
+    q = math.pi * numerator * speed_ms ** 3 * gain ** 2
+    Bq = np.zeros((4, 4))
+    Bq[3, 3] = q
+    P = linalg.solve_continuous_lyapunov(Ac, -Bq)
+    scale = np.sqrt(np.diag(P))
+    Ti = np.diag(1.0 / scale)
+    Ac, Bq = Ti @ Ac @ np.diag(scale), Ti @ Bq @ Ti
+    # Van Loan: A = exp(Ac h), Q = ∫ exp(Ac t) Bq exp(Ac t)ᵀ dt over one step
+    M = np.zeros((8, 8))
+    M[:4, :4], M[:4, 4:], M[4:, 4:] = -Ac, Bq, Ac.T
+    E = linalg.expm(M * dt)
+    A = E[4:, 4:].T
+    Q = A @ E[:4, 4:]
+    Q = 0.5 * (Q + Q.T)
+    C = np.array([[0.0, 0.0, scale[2], 0.0]])
+    return A, Q, C, scale
+
+
+def _out_of_band_variance(y: np.ndarray, dt: float, f_band: float) -> np.ndarray:
+    """Variance per column of ``y`` above ``f_band`` [Hz] (2nd-order Butterworth high-pass
+    at twice it), scaled to the whole band 0 … 1 / (2 dt) as for white noise."""
+    nyq = 0.5 / dt
+    fc = min(2.0 * f_band, 0.5 * nyq)
+    sos = sps.butter(2, fc / nyq, btype="highpass", output="sos")
+    hp = sps.sosfiltfilt(sos, y, axis=0)
+    return np.mean(hp ** 2, axis=0) * nyq / (nyq - fc)
+
+
+class HeightEstimator:
+    """Heights from accelerations with a track prior (replaces the double integration with a
+    drift high-pass where ``track_prior`` is on).
+
+    Columns come in left/right pairs (a sideframe pair or a wheelset): their mean is a rail
+    profile (FRA "vertical"), their difference a cross level (FRA "crosslevel"), each the
+    output of :func:`_height_model`, measured through its acceleration with white noise of
+    the given RMS; the RTS smoother (online: the filter) gives the height and its error
+    variance. Where the accelerations carry the height (a few times (2πf)² above their noise)
+    it is their double integral; below, it reverts to the prior's mean, zero, and its variance
+    to the prior's: a twist the data do not show is not invented.
+    """
+
+    def __init__(self, dt, speed_ms, acc: np.ndarray, noise_rms: float, track_class: int,
+                 longest_wavelength_m: float, online: bool, calibration: int | None = None,
+                 shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M):
+        self.online = online
+        self.models = {}
+        f_band = speed_ms / shortest_wavelength_m
+        for component, y in self._components(acc[:calibration]).items():
+            # what the rail model does not explain: the content above the rail band (the
+            # sideframe ringing on its primary, wedge kicks), taken as white over the band
+            out_of_band = _out_of_band_variance(y, dt, f_band)
+            share = 0.5 if component == "vertical" else 2.0     # (l + r) / 2, l − r
+            r = share * noise_rms ** 2 + float(np.max(out_of_band))
+            A, Q, C, scale = _height_model(float(dt), float(speed_ms), component,
+                                           int(track_class), float(longest_wavelength_m),
+                                           float(shortest_wavelength_m))
+            ss = estimator.steady_state(A, C, Q, [[max(r, NOISE_FLOOR ** 2)]])
+            P = ss.P_filt if online else ss.P_smooth
+            self.models[component] = (ss, scale[0], math.sqrt(max(P[0, 0], 0.0)) * scale[0])
+
+    @staticmethod
+    def _components(acc: np.ndarray) -> dict[str, np.ndarray]:
+        left, right = acc[:, 0::2], acc[:, 1::2]
+        return {"vertical": 0.5 * (left + right), "crosslevel": left - right}
+
+    def heights(self, acc: np.ndarray) -> np.ndarray:
+        """Heights [m] of the columns of ``acc`` (n, 2 k), left/right pairs."""
+        out = np.empty_like(acc)
+        parts = {}
+        for component, y in self._components(acc).items():
+            ss, scale, _ = self.models[component]
+            xf = estimator.run_filter(ss, y[:, None, :])
+            x = xf if self.online else estimator.run_smoother(ss, xf)
+            parts[component] = scale * x[:, 0, :]
+        out[:, 0::2] = parts["vertical"] + 0.5 * parts["crosslevel"]
+        out[:, 1::2] = parts["vertical"] - 0.5 * parts["crosslevel"]
+        return out
+
+    @property
+    def crosslevel_std(self) -> float:
+        """Error std of each pair's estimated cross level [m]."""
+        return self.models["crosslevel"][2]
+
+
 def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) -> np.ndarray:
     """Heights from accelerations (columns) with drift control: zero-phase (offline, as the
     other methods) or causal (online: trapezoidal integration, each integral high-passed by a
@@ -360,11 +479,30 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     wheelsets = opts["wheelsets"]
 
+    prior = {"off": (), "wheelsets": ("wheelsets",),
+             "both": ("wheelsets", "sideframes")}[opts["track_prior"]]
+    sf_height_noise = math.hypot(float(np.max(sm["sideframe_z"]["std"])),
+                                 MODEL_ERROR_FRACTION * rms_sf)
+
+    height_estimators: dict = {}    # per (heights, speed): built on the data, reused by the
+    cross_std: dict[str, float] = {}  # noise draws (same gains: their error is the noise's)
+
+    def heights(acc_, v, noise_rms, key):
+        if key in prior:
+            est = height_estimators.get((key, v))
+            if est is None:
+                est = height_estimators[key, v] = HeightEstimator(
+                    dt, v, acc_, noise_rms, int(opts["track_class"]),
+                    float(opts["longest_wavelength_m"]), online, calib)
+                cross_std.setdefault(key, est.crosslevel_std)
+            return est.heights(acc_)
+        return _integrate_twice(acc_, dt, drift_cutoff(v), online)
+
     def kinematics(raw_sz, raw_ab, smooth_sz, v=speed_ms, rails=rails):
-        cutoff = drift_cutoff(v)
-        # the sideframes' own heights: their accelerations integrated twice (drift
-        # high-pass as the other methods); each wheelset's from its estimated acceleration
-        z_sf = _integrate_twice(smooth_sz, dt, cutoff, online)
+        # the sideframes' own heights from their accelerations (with the track prior, or
+        # integrated twice with the drift high-pass as the other methods); each wheelset's
+        # from its estimated acceleration
+        z_sf = heights(smooth_sz, v, sf_height_noise, "sideframes")
         if wheelsets == "sideframe":
             # the wheelsets follow their sideframe's motion within the rail band: above
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
@@ -376,7 +514,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
                                           raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None
                                           else None, online) for b in range(2)])
-        return acc_w, _integrate_twice(acc_w, dt, cutoff, online), z_sf
+        w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
+                             * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))
+        return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
     if has_ab:
@@ -421,6 +561,12 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                                     kinematics, rail_estimator, carried, rb):
             for g in forces:
                 var[g] += (f2[g] - forces[g]) ** 2
+        if cross_std:
+            # the track prior's error: each bogie's sideframe cross level (the warp) and each
+            # wheelset's (the primary roll moment) moved by its error std, one at a time
+            for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+                for g in forces:
+                    var[g] += (f2[g] - forces[g]) ** 2
     if wheelsets == "estimated":
         # the rail estimator's own error covariance: each wheel load carries half its
         # wheelset's mass times the wheelset's acceleration error
@@ -428,7 +574,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
         var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
     std = {g: _moving_rms(v, window) for g, v in var.items()}
-    info["band"] = {"sensor_noise_draws": draws, "parameters": carried}
+    info["band"] = {"sensor_noise_draws": draws, "parameters": carried,
+                    "track_prior": bool(cross_std) and bool(opts["band_parameters"])}
     return forces, std
 
 
@@ -461,6 +608,23 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         carried.append("band_sensor_position_m")
         for moved in _moved_sensors(args[0], wagon, sigma):
             yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts)
+
+
+def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+    """The forces with one pair's estimated cross level moved by its error std (one at a
+    time): each bogie's sideframes, then each wheelset."""
+    s_sf = cross_std.get("sideframes", 0.0)
+    for b in range(2 if s_sf > 0 else 0):
+        z2 = z_sf.copy()
+        z2[:, 2 * b] += 0.5 * s_sf
+        z2[:, 2 * b + 1] -= 0.5 * s_sf
+        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts)
+    s_w = cross_std.get("wheelsets", 0.0)
+    for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
+        z2 = z_w.copy()
+        z2[:, 2 * k] += 0.5 * s_w
+        z2[:, 2 * k + 1] -= 0.5 * s_w
+        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

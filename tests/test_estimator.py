@@ -76,3 +76,67 @@ def test_doubling_agrees_with_the_schur_solver():
 
     ref = linalg.solve_discrete_are(A.T, C.T, Q, R)
     assert np.allclose(estimator.riccati_doubling(A, C, Q, R), ref, rtol=1e-8, atol=1e-10)
+
+
+def _prior_spectrum(omega, component, track_class, speed, lmin, lmax):
+    """The FRA spectrum the track prior stands for (independent of its state-space form): the
+    vertical's Ω² made Ω² + Ω_0², both times the rail band's roll-off (ω_u / (jω + ω_u))²."""
+    from scenarios import fra
+
+    s = fra.fra_psd(omega, track_class, component)
+    if component == "vertical":
+        w0 = 2 * math.pi / lmax
+        s = s * omega ** 2 / (omega ** 2 + w0 ** 2)
+    wu = 2 * math.pi * speed / lmin
+    return s * (wu ** 2 / ((speed * omega) ** 2 + wu ** 2)) ** 2
+
+
+def _prior_variance(component, speed, lmin, lmax):
+    from scipy import integrate
+
+    return sum(integrate.quad(_prior_spectrum, lo, hi, args=(component, 3, speed, lmin, lmax),
+                              limit=400)[0]
+               for lo, hi in ((0.0, 0.1), (0.1, 10.0), (10.0, np.inf)))
+
+
+@pytest.mark.parametrize("component", ["crosslevel", "vertical"])
+@pytest.mark.parametrize("speed", [2.8, 22.0])
+def test_track_prior_variance_is_the_spectrum_integral(component, speed):
+    from scipy import linalg
+
+    from inverse import kalman
+
+    lmin, lmax = 1.5, 40.0
+    A, Q, C, scale = kalman._height_model(1e-3, speed, component, 3, lmax, lmin)
+    # stationary variance of the sampled model's height state
+    var = linalg.solve_discrete_lyapunov(A, Q)[0, 0] * scale[0] ** 2
+    assert var == pytest.approx(_prior_variance(component, speed, lmin, lmax), rel=1e-4)
+
+
+def test_track_prior_reverts_where_the_data_carry_nothing():
+    from inverse import kalman
+
+    dt, v, n = 1e-3, 5.0, 60_000
+    t = np.arange(n) * dt
+    rng = np.random.default_rng(2)
+    sigma = 0.05
+    lmax = 40.0
+    # a 5 mm cross level at 2 Hz, well above the noise in acceleration (0.79 m/s^2)
+    cross = 0.005 * np.sin(2 * math.pi * 2.0 * t)
+    acc_cross = -(2 * math.pi * 2.0) ** 2 * cross
+    acc = np.column_stack([0.5 * acc_cross, -0.5 * acc_cross]) + sigma * rng.standard_normal((n, 2))
+    est = kalman.HeightEstimator(dt, v, acc, sigma, 3, lmax, online=False)
+    z = est.heights(acc)
+    mid = slice(5000, n - 5000)
+    got = (z[:, 0] - z[:, 1])[mid]
+    basis = np.sin(2 * math.pi * 2.0 * t[mid])
+    assert (got @ basis) / (basis @ basis) == pytest.approx(0.005, rel=0.02)
+    # what remains is the low-frequency cross level the noise hides: within its error std
+    assert np.std(got - cross[mid]) <= 1.5 * est.crosslevel_std
+    # noise alone: the estimate stays near level track and its error std is the prior's
+    noise = sigma * rng.standard_normal((n, 2))
+    est0 = kalman.HeightEstimator(dt, v, noise, 1e3 * sigma, 3, lmax, online=False)
+    prior = math.sqrt(_prior_variance("crosslevel", v, 1.5, lmax))
+    assert est0.crosslevel_std == pytest.approx(prior, rel=0.02)
+    z0 = est0.heights(noise)
+    assert np.std(z0[:, 0] - z0[:, 1]) < 0.05 * prior

@@ -89,10 +89,11 @@ def test_bands_cover_and_grow_with_noise(case1):
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
         # the band's noise part (its growth over the noise-free band) against the error the
-        # noise made: the difference of the two estimates
+        # noise made: the difference of the two estimates (within a factor sqrt(2): the band
+        # comes from 4 draws, the error from one realisation, of slowly varying modes)
         band = np.sqrt(np.mean(noisy.forces[f"std_{c}"] ** 2 - clean.forces[f"std_{c}"] ** 2))
         made = np.std(noisy.forces[c] - clean.forces[c])
-        assert 0.75 <= made / band <= 1.33
+        assert 0.70 <= made / band <= 1.42
     # where the sensor noise dominates the error, the 95 % band holds 90-98 % of the truth
     s = _wr_error(case1, noisy)
     assert 0.90 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 0.98

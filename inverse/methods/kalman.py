@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from scenarios import channels as ch
+from scenarios import fra
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from .. import kalman
@@ -64,12 +66,23 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
+    track_prior: str = option("str", "wheelsets", "heights from the accelerations with an FRA "
+                              "track-class prior (they revert to level track where the data "
+                              "carry no information) instead of the double integration with "
+                              "the drift high-pass: for the wheelset rolls (wheelsets), also "
+                              "the sideframe twist (both), or none (off)",
+                              choices=("wheelsets", "both", "off"))
+    track_class: int = option("int", kalman.TRACK_CLASS, "FRA class of the track prior "
+                              "(1 roughest … 6)", ge=1)
     longest_wavelength_m: float = option("float", LONGEST_WAVELENGTH_M, "longest track "
                                          "wavelength kept by the drift high-pass", unit="m",
                                          gt=0.0)
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> Estimate:
+    if options.track_class not in fra.FRA_CLASSES:
+        raise ScenarioError(f"option track_class = {options.track_class!r}: must be one of "
+                            f"{min(fra.FRA_CLASSES)}..{max(fra.FRA_CLASSES)} (FRA classes)")
     est = Estimate()
     _steps.note_filters(est, options, detrend=options.detrend)
     opts = dataclasses.asdict(options)
