@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 
@@ -39,6 +40,24 @@ def _exudyn():
     return exu, ii, CreateSymbolicUserFunction, RigidBodyInertia
 
 
+@dataclass(frozen=True)
+class Connector:
+    """Where a ``RigidBodySpringDamper`` acts and the law it evaluates: enough to evaluate the
+    element again with numpy from the bodies' stored states (``forward.simulation``).
+
+    ``body0``/``body1``: the body names of ``WagonModel.bodies`` or ``track_bodies`` ("ground"
+    for the ground); ``local0``/``local1``: the marker points in body coordinates [m];
+    ``law(u, rot, v, w, *inputs, M=...)`` returns the 6 generalised forces; ``inputs``: the
+    named symbolic variables the law reads (rail inputs set by the pre-step callback)."""
+
+    body0: str
+    local0: tuple
+    body1: str
+    local1: tuple
+    law: Callable[..., Any]
+    inputs: tuple = ()
+
+
 @dataclass
 class WagonModel:
     """An assembled Exudyn system with the indices of its bodies, elements and sensors."""
@@ -51,12 +70,14 @@ class WagonModel:
     bodies: dict = field(default_factory=dict)          # name -> ObjectIndex
     nodes: dict = field(default_factory=dict)           # name -> NodeIndex
     elements: dict = field(default_factory=dict)        # name -> ObjectIndex
+    connectors: dict = field(default_factory=dict)      # RBSD name -> Connector
     wedge_data_nodes: dict = field(default_factory=dict)
     wedge_coordinate_markers: dict = field(default_factory=dict)
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
     rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
     sensors: dict = field(default_factory=dict)         # name -> SensorIndex
     track_bodies: dict = field(default_factory=dict)    # "rail_w1l" ... -> ObjectIndex
+    pre_step: object = None                             # the run's per-step inputs (simulation)
     _keep: list = field(default_factory=list)           # symbolic functions must stay alive
 
     # ------------------------------------------------------------------------------------------
@@ -82,17 +103,22 @@ class WagonModel:
         if self.SC is not None:
             self.SC.Reset()
         self._keep.clear()
+        self.pre_step = None
         self.rail_height_vars.clear()
         self.rail_lateral_vars.clear()
         self.SC = self.mbs = None
 
 
-def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None
-                ) -> WagonModel:
+def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None,
+                *, element_sensors: bool = True) -> WagonModel:
     """Create and assemble the Exudyn model (excitation at zero, wedges inactive).
 
     speed [m/s] enters the creepages. Sensors store at the solver's
-    ``solution.sensors.writePeriod``."""
+    ``solution.sensors.writePeriod``: the accelerometers, every body's state (coordinates and
+    their rates, from which ``forward.simulation`` evaluates the element forces after the run)
+    and, with ``element_sensors``, the outputs of single elements (wedge force and velocity,
+    nest, primary and wheel-rail forces) for checks. Those cost a force-law evaluation each per
+    sample, so a plain simulation leaves them out."""
     exu, ii, CreateSymbolicUserFunction, RigidBodyInertia = _exudyn()
     es = exu.symbolic
     detail = detail or ModelDetail()
@@ -144,18 +170,25 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, name))
         return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=m.bodies[name], localPosition=local))
 
-    def rbsd(name, body0, body1, point0, point1, law, marker0=None):
-        """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, M)``; ``marker0``
-        replaces the marker on ``body0`` (the rail of a flexible track)."""
-        mk0 = rigid_marker(body0, point0) if marker0 is None else marker0
-        mk1 = rigid_marker(body1, point1)
+    def local_point(name, global_point):
+        if name == "ground":
+            return tuple(float(x) for x in global_point)
+        return tuple(float(x) for x in np.asarray(global_point, float) - _ref_pos(mbs, m, name))
+
+    def rbsd(name, body0, body1, point0, point1, law, inputs=()):
+        """RigidBodySpringDamper whose 6 forces come from ``law(u, rot, v, w, *inputs, M=M)``
+        (``inputs``: symbolic variables; ``body0`` may be a rail of the flexible track)."""
+        con = Connector(body0, local_point(body0, point0), body1, local_point(body1, point1),
+                        law, tuple(inputs))
+        mk0, mk1 = (mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=_body(m, b), localPosition=list(p)))
+                    for b, p in ((con.body0, con.local0), (con.body1, con.local1)))
         o = mbs.AddObject(ii.ObjectConnectorRigidBodySpringDamper(
             name=name, markerNumbers=[mk0, mk1], stiffness=np.zeros((6, 6)),
             damping=np.zeros((6, 6))))
 
         def UF(mbs_, t, itemNumber, displacement, rotation, velocity, angularVelocity,
                stiffness, damping, rotJ0, rotJ1, offset):
-            r = law(displacement, rotation, velocity, angularVelocity)
+            r = law(displacement, rotation, velocity, angularVelocity, *inputs, M=M)
             if isinstance(r, es.Vector):      # a vector expression (laws.MathNamespace.axpy)
                 return r
             return [x if not isinstance(x, (int, float)) else es.Real(float(x)) for x in r]
@@ -164,6 +197,7 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         mbs.SetObjectParameter(o, "springForceTorqueUserFunction", sf)
         m._keep.append(sf)
         m.elements[name] = o
+        m.connectors[name] = con
         return o
 
     # --- the train holds the car body longitudinally (draft gear) -----------------------------
@@ -181,10 +215,11 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         bowl = laws.centre_bowl_clamped if detail.secondary == "kelvin_voigt" else \
             laws.centre_bowl
         rbsd(f"centre_bowl_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
-             lambda u, r, v, w: bowl(u, r, v, w, static_compression=bowl_compression,
-                                     wagon=wagon, detail=detail, M=M))
+             lambda u, r, v, w, M: bowl(u, r, v, w, static_compression=bowl_compression,
+                                        wagon=wagon, detail=detail, M=M))
         rbsd(f"side_bearers_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
-             lambda u, r, v, w: laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail, M=M))
+             lambda u, r, v, w, M: laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail,
+                                                     M=M))
 
     # --- spring nests and friction wedges -------------------------------------------------------
     nest_compression = wagon.static_nest_load / wagon.nest_vertical_stiffness
@@ -198,13 +233,14 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         sf_name, bo_name = f"sideframe{i + 1}{pos[-1]}", f"bolster{i + 1}"
         if kv:
             rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
-                 lambda u, r, v, w: laws.kelvin_voigt_nest(
+                 lambda u, r, v, w, M: laws.kelvin_voigt_nest(
                      u, r, v, w, static_load=wagon.static_nest_load, stiffness=k_kv,
                      damping=c_kv, wagon=wagon, detail=detail, M=M))
             continue            # the paper-assumption truth: no friction wedges
         rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
-             lambda u, r, v, w: laws.spring_nest(u, r, v, w, static_compression=nest_compression,
-                                                 wagon=wagon, detail=detail, M=M))
+             lambda u, r, v, w, M: laws.spring_nest(
+                 u, r, v, w, static_compression=nest_compression, wagon=wagon, detail=detail,
+                 M=M))
         mk_rel = mbs.AddMarker(ii.MarkerBodiesRelativeTranslationCoordinate(
             bodyNumbers=[m.bodies[sf_name], m.bodies[bo_name]],
             localPosition0=list(np.asarray(p) - _ref_pos(mbs, m, sf_name)),
@@ -232,8 +268,8 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         bogie = 0 if j < 2 else 1
         p = (xa, sg * ysf, wagon.wheel_radius)
         rbsd(f"primary_{pos}", f"sideframe{bogie + 1}{pos[-1]}", f"wheelset{j + 1}", p, p,
-             lambda u, r, v, w: laws.primary(u, r, v, w, static_load=primary_load, wagon=wagon,
-                                             detail=detail, M=M))
+             lambda u, r, v, w, M: laws.primary(u, r, v, w, static_load=primary_load,
+                                                wagon=wagon, detail=detail, M=M))
 
     # --- wheel-rail contacts -----------------------------------------------------------------
     q_ref = wagon.with_load("loaded").static_wheel_load
@@ -246,17 +282,17 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         zr = es.Real(f"rail_{pos}_{id(m)}", 0.0)
         m.rail_height_vars[pos] = zr
         yr, vyr = m.rail_lateral_vars[j]
-        marker0 = None
+        rail = "ground"
         if detail.track == "flexible":
-            marker0 = _add_track_column(m, pos, (xa, sg * B, 0.0))
-        rbsd(f"wheel_rail_{pos}", "ground", f"wheelset{j + 1}", (xa, sg * B, 0.0),
+            rail = _add_track_column(m, pos, (xa, sg * B, 0.0))
+        rbsd(f"wheel_rail_{pos}", rail, f"wheelset{j + 1}", (xa, sg * B, 0.0),
              (xa, sg * B, 0.0),
-             (lambda zr_, sg_, yr_, vyr_: lambda u, r, v, w: laws.wheel_rail(
+             (lambda sg_: lambda u, r, v, w, zr_, yr_, vyr_, M: laws.wheel_rail(
                  u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
-                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(zr, sg, yr, vyr),
-             marker0=marker0)
+                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(sg),
+             inputs=(zr, yr, vyr))
 
-    _add_sensors(m)
+    _add_sensors(m, element_sensors)
     mbs.Assemble()
     return m
 
@@ -285,8 +321,8 @@ def _add_track_column(m: WagonModel, pos: str, point) -> int:
     """Rail, sleeper and ballast masses under wheel ``pos`` (vertical motion only, no gravity:
     the track's own weight is carried before the wagon arrives), chained by spring-dampers to
     the ground. The rail is a rigid body held in every direction but z (the contact needs a
-    rigid marker that moves with it), sleeper and ballast are single coordinates. Returns a
-    rigid marker on the rail for the wheel-rail contact."""
+    rigid marker that moves with it), sleeper and ballast are single coordinates. Returns the
+    rail's name in ``m.track_bodies`` (the wheel-rail contact acts on its centre)."""
     exu, ii, _, RigidBodyInertia = _exudyn()
     mbs = m.mbs
     col = track_column(m.detail)
@@ -317,7 +353,8 @@ def _add_track_column(m: WagonModel, pos: str, point) -> int:
         m.elements[f"track_{layer}_{pos}"] = mbs.AddObject(
             ii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[mk_below, mk],
                                                      stiffness=k, damping=c))
-    return mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=rail, localPosition=[0.0, 0.0, 0.0]))
+    m.nodes[f"rail_{pos}"] = rail_node
+    return f"rail_{pos}"
 
 
 def wedge_friction_levels(wagon: WagonParameters, detail: ModelDetail) -> tuple[float, float]:
@@ -341,12 +378,17 @@ def wedge_friction_levels(wagon: WagonParameters, detail: ModelDetail) -> tuple[
     return n * mu * fc / (ta - mu), n * mu * fc / (ta + mu)
 
 
+def _body(m: WagonModel, name: str):
+    """The ObjectIndex of a body of the wagon, of the ground or of a track rail."""
+    return m.bodies[name] if name in m.bodies else m.track_bodies[name]
+
+
 def _ref_pos(mbs, m: WagonModel, name: str) -> np.ndarray:
     node = m.nodes[name]
     return np.asarray(mbs.GetNode(node)["referenceCoordinates"][:3], float)
 
 
-def _add_sensors(m: WagonModel) -> None:
+def _add_sensors(m: WagonModel, element_sensors: bool = True) -> None:
     exu, ii, _, _ = _exudyn()
     mbs, wagon, detail = m.mbs, m.wagon, m.detail
     OV = exu.OutputVariableType
@@ -358,8 +400,19 @@ def _add_sensors(m: WagonModel) -> None:
             writeToFile=False, outputVariableType=OV.Acceleration))
 
     def obj(name, o, ov):
-        m.sensors[name] = mbs.AddSensor(ii.SensorObject(
-            objectNumber=o, storeInternal=True, writeToFile=False, outputVariableType=ov))
+        if element_sensors:
+            m.sensors[name] = mbs.AddSensor(ii.SensorObject(
+                objectNumber=o, storeInternal=True, writeToFile=False, outputVariableType=ov))
+
+    # the states (node coordinates and their rates) of the bodies that the output channels'
+    # elements connect (nests, primaries, wheel-rail contacts): their forces are evaluated from
+    # them after the run, a cheap node output instead of a force law per element and sample
+    for name in sorted({b for c in m.connectors.values() for b in (c.body0, c.body1)}
+                       - {"ground", "carbody"}):
+        for kind, ov in (("q", OV.Coordinates), ("v", OV.Coordinates_t)):
+            m.sensors[f"state_{kind}_{name}"] = mbs.AddSensor(ii.SensorNode(
+                nodeNumber=m.nodes[name], storeInternal=True, writeToFile=False,
+                outputVariableType=ov))
 
     zb = detail.centre_bowl_height
     for pos, i, sg in m.nests:

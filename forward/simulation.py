@@ -24,6 +24,7 @@ from scenarios.errors import SimulationError
 from scenarios.signals import Signals
 from scenarios.version import code_version
 
+from . import laws
 from .detail import ModelDetail
 from .model import WagonModel, build_model, wedge_friction_levels
 
@@ -278,17 +279,12 @@ def simulate(run, *, progress: bool = False, detail: ModelDetail | None = None) 
     return signals
 
 
-ELEMENT_SENSORS = ("wedge_",)
-"""Name prefixes of the model's sensors that no output channel needs (the wedges' force and
-velocity, for checks of single elements). :func:`simulate` does not record them: every
-recorded sensor is evaluated at each output sample."""
-
-
 def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = None,
                    element_sensors: bool = True) -> tuple[WagonModel, Signals]:
     """As :func:`simulate`, and also return the solved :class:`WagonModel` (its sensors hold
     element outputs such as the wedge friction force, for checks of single elements;
-    ``element_sensors=False`` leaves those of :data:`ELEMENT_SENSORS` empty). The caller owns
+    ``element_sensors=False`` leaves them out: each costs a force-law evaluation per sample,
+    and no output channel needs them). The caller owns
     the model: ``model.close()`` frees it (see :meth:`WagonModel.close`); on an error it is
     freed here."""
     if detail is None:
@@ -302,11 +298,7 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
-    model = build_model(wagon, run.speed, detail)
-    if not element_sensors:
-        for name, sensor in model.sensors.items():
-            if name.startswith(ELEMENT_SENSORS):
-                model.mbs.SetSensorParameter(sensor, "storeInternal", False)
+    model = build_model(wagon, run.speed, detail, element_sensors=element_sensors)
     try:
         return model, _solve(model, run, track, step, duration, write_period, exact, t0,
                              progress)
@@ -331,6 +323,7 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
         bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
                             unit="step", dynamic_ncols=True, file=sys.stderr), True
     pre = _PreStep(model, rails, step, duration, bar)
+    model.pre_step = pre
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
@@ -358,7 +351,7 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
         raise SimulationError(f"{run.name}: time integration failed at t = {t_end:.4f} s "
                               f"of {duration:.4f} s ({error or 'stopped early'})")
     wall = _time.perf_counter() - t0
-    data = _collect(model, rails, run.output_rate_hz, duration, exact)
+    data = _collect(model, rails, run.output_rate_hz, duration, exact, pre)
     bad = [c for c in data.columns if not np.all(np.isfinite(data[c].to_numpy()))]
     if bad:
         i = int(np.flatnonzero(~np.isfinite(data[bad[0]].to_numpy()))[0])
@@ -378,12 +371,15 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
     return Signals(data, meta)
 
 
-def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
-             ) -> pd.DataFrame:
+def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool,
+             pre: _PreStep) -> pd.DataFrame:
     mbs, wagon = model.mbs, model.wagon
-    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()
-         if mbs.GetSensorParameter(v, "storeInternal")}
+    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
     t = S["acc_carbody_b1"][:, 0]
+    S.update(connector_forces(model, [f"{e}_{pos}" for e in ("primary", "wheel_rail")
+                                      for pos, _, _ in model.wheels]
+                              + [f"spring_nest_{pos}" for pos, _, _ in model.nests],
+                              S, pre))
     cols: dict[str, np.ndarray] = {}
     for pos, i, sg in model.nests:
         cols[f"acc_carbody_z_{pos}"] = S[f"acc_carbody_{pos}"][:, 3]
@@ -404,7 +400,7 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         cols[f"force_ss_z_{pos}"] = (S[f"primary_{front}"][:, 3] + S[f"primary_{rear}"][:, 3]
                                      - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 3]))
     for pos, i, sg in model.nests:
-        cols[f"force_ss_y_{pos}"] = -S[f"nest_{pos}"][:, 2]
+        cols[f"force_ss_y_{pos}"] = -S[f"spring_nest_{pos}"][:, 2]
     for pos, j, sg in model.wheels:
         cols[f"force_ps_z_{pos}"] = S[f"primary_{pos}"][:, 3]
     for pos, j, sg in model.wheels:
@@ -425,6 +421,85 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     df = pd.DataFrame({"time": grid, **out})
     order = [c for c in channels.ALL if c in df.columns]
     return df[order]
+
+
+def _rot_xyz(a):
+    """Rotation matrices A = Ax Ay Az of Tait-Bryan angles a (n, 3) -> (n, 3, 3), and the
+    matrices G with omega = G da/dt in global coordinates (Exudyn's Rxyz node)."""
+    c0, s0 = np.cos(a[:, 0]), np.sin(a[:, 0])
+    c1, s1 = np.cos(a[:, 1]), np.sin(a[:, 1])
+    c2, s2 = np.cos(a[:, 2]), np.sin(a[:, 2])
+    A = np.array([[c1 * c2, -c1 * s2, s1],
+                  [s0 * s1 * c2 + c0 * s2, -s0 * s1 * s2 + c0 * c2, -s0 * c1],
+                  [-c0 * s1 * c2 + s0 * s2, c0 * s1 * s2 + s0 * c2, c0 * c1]])
+    one, zero = np.ones_like(c0), np.zeros_like(c0)
+    G = np.array([[one, zero, s1], [zero, c0, -c1 * s0], [zero, s0, c0 * c1]])
+    return np.moveaxis(A, (0, 1), (1, 2)), np.moveaxis(G, (0, 1), (1, 2))
+
+
+def _marker_kinematics(model: WagonModel, body: str, local, S: dict, n: int, cache: dict):
+    """Position, velocity, orientation and angular velocity (global) of a rigid marker at
+    ``local`` on ``body`` at the n stored samples, from the node's stored coordinates
+    (``cache``: each body's orientation and angular velocity, computed once)."""
+    local = np.asarray(local, float)
+    if body == "ground":
+        eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+        return np.broadcast_to(local, (n, 3)), np.zeros((n, 3)), eye, np.zeros((n, 3))
+    q, v = S[f"state_q_{body}"][:, 1:], S[f"state_v_{body}"][:, 1:]
+    if body not in cache:
+        A, G = _rot_xyz(q[:, 3:])
+        cache[body] = A, np.einsum("nij,nj->ni", G, v[:, 3:])
+    A, omega = cache[body]
+    ref = np.asarray(model.mbs.GetNode(model.nodes[body])["referenceCoordinates"][:3], float)
+    r = A @ local
+    return ref + q[:, :3] + r, v[:, :3] + np.cross(omega, r), A, omega
+
+
+def _law_inputs(con, pre: _PreStep, t: np.ndarray) -> list:
+    """The values the pre-step callback gave a law's symbolic inputs at the sample times t:
+    its table at on-grid times, interpolated in it after a cut step; at t = 0 (the static
+    state, before the first step) the rails are level."""
+    x = t / pre.step
+    k = np.minimum((x + 0.5).astype(int), pre.heights.shape[1] - 1)
+    on = np.abs(t - k * pre.step) < 1e-9 * pre.step + 1e-12
+    kk = np.clip(x.astype(int), 0, pre.heights.shape[1] - 2)
+    a = x - kk
+    rows = {id(var): i for i, var in enumerate(pre.vars)}
+    out = []
+    for var in con.inputs:
+        row = pre.heights[rows[id(var)]]
+        val = np.where(on, row[k], (1.0 - a) * row[kk] + a * row[np.minimum(kk + 1, len(row) - 1)])
+        out.append(np.where(t < 0.5 * pre.step, 0.0, val))
+    return out
+
+
+def connector_forces(model: WagonModel, names, S: dict, pre: _PreStep) -> dict:
+    """The 6 generalised forces (Exudyn's ForceLocal, TorqueLocal) of the RigidBodySpringDamper
+    elements ``names`` at the stored samples, evaluated after the run with the numpy form of
+    the element's law (``forward.laws.NUMPY``) from the bodies' stored states: the kinematics
+    of Exudyn's element (relative displacement and velocity in marker 0's frame, relative
+    Tait-Bryan angles, relative angular velocity) and the rail inputs of the pre-step
+    callback. Equal to the element's own output to round-off (``tests/test_forward_runs.py``).
+    Returns name -> array (n, 7): time, then the 6 forces."""
+    t = S["acc_carbody_b1"][:, 0]
+    n = len(t)
+    out, cache = {}, {}
+    for name in names:
+        con = model.connectors[name]
+        p0, v0, A0, w0 = _marker_kinematics(model, con.body0, con.local0, S, n, cache)
+        p1, v1, A1, w1 = _marker_kinematics(model, con.body1, con.local1, S, n, cache)
+        A0T = np.swapaxes(A0, 1, 2)
+        u = np.einsum("nij,nj->ni", A0T, p1 - p0)
+        v = np.einsum("nij,nj->ni", A0T, v1 - v0)
+        R = A0T @ A1
+        rot = np.stack([np.arctan2(-R[:, 1, 2], R[:, 2, 2]),
+                        np.arctan2(R[:, 0, 2], np.hypot(R[:, 1, 2], R[:, 2, 2])),
+                        np.arctan2(-R[:, 0, 1], R[:, 0, 0])], axis=1)
+        w = np.einsum("nij,nj->ni", A0T, w1 - w0)
+        r = con.law(u.T, rot.T, v.T, w.T, *_law_inputs(con, pre, t), M=laws.NUMPY)
+        out[name] = np.column_stack([t] + [np.broadcast_to(np.asarray(x, float), (n,))
+                                           for x in r])
+    return out
 
 
 WEDGE_SIGN = -1.0
