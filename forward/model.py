@@ -214,12 +214,14 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
         p = (xb, 0.0, zb)
         bowl = laws.centre_bowl_clamped if detail.secondary == "kelvin_voigt" else \
             laws.centre_bowl
-        rbsd(f"centre_bowl_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
-             lambda u, r, v, w, M: bowl(u, r, v, w, static_compression=bowl_compression,
-                                        wagon=wagon, detail=detail, M=M))
-        rbsd(f"side_bearers_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
-             lambda u, r, v, w, M: laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail,
-                                                     M=M))
+        # centre bowl and side bearers act between the same two bodies at the same point: one
+        # element with the sum of the two laws (each element costs a fixed ~0.6 us per force
+        # evaluation besides its law)
+        rbsd(f"centre_bowl_side_bearers_b{i + 1}", f"bolster{i + 1}", "carbody", p, p,
+             lambda u, r, v, w, M: M.axpy(
+                 1.0, bowl(u, r, v, w, static_compression=bowl_compression, wagon=wagon,
+                           detail=detail, M=M),
+                 laws.side_bearers(u, r, v, w, wagon=wagon, detail=detail, M=M)))
 
     # --- spring nests and friction wedges -------------------------------------------------------
     nest_compression = wagon.static_nest_load / wagon.nest_vertical_stiffness

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import logging
 import math
-import operator
 import sys
 import time as _time
 
@@ -132,11 +131,13 @@ class _PreStep:
         self.levels = wedge_friction_levels(wagon, model.detail)
         self.last_level = [math.nan] * len(self.wedge_elements)
         self.nest_map = _nest_displacement_map(model)
-        # the map's few non-zeros per nest as (coordinate, factor) pairs: plain Python floats
-        # over them cost less per step than numpy on 4-element arrays
-        self.nest_terms = [(operator.itemgetter(*np.flatnonzero(row).tolist(), 0),
-                            [float(row[j]) for j in np.flatnonzero(row)] + [0.0])
-                           for row in self.nest_map]   # (+ a zero term: always a tuple)
+        # the map's few non-zeros per nest as one generated expression over plain Python
+        # floats: cheaper per step than numpy on 4-element arrays or a loop over pairs
+        # (summed from 0 in the map's column order)
+        rows = ["0" + "".join(f" + {float(row[j])!r} * x[{j}]" for j in np.flatnonzero(row))
+                for row in self.nest_map]
+        self.nest_values = eval(f"lambda x: [{', '.join(rows)}]")  # noqa: S307 (own numbers)
+        self.changes_list = self.changes.tolist()
         self.k_rails = -1
         self.coordinate_names = _coordinate_names(model)
         self.limit = model.detail.divergence_displacement
@@ -163,8 +164,7 @@ class _PreStep:
 
     def _nest_values(self, x) -> list[float]:
         """nest_map @ x for a coordinate vector x (positions or velocities), in floats."""
-        x = x.tolist()
-        return [sum(map(operator.mul, pick(x), a)) for pick, a in self.nest_terms]
+        return self.nest_values(x.tolist())
 
     def __call__(self, mbs, t):
         k = int(t / self.step + 0.5)
@@ -179,7 +179,7 @@ class _PreStep:
             for var, z in zip(self.vars, self.heights[:, k].tolist()):
                 var.SetValue(z)
             self.k_rails = k
-        elif self.changes[k]:           # the next step: set those that change
+        elif self.changes_list[k]:      # the next step: set those that change
             for var, z, new in zip(self.vars, self.heights[:, k].tolist(),
                                    self.row_changes[:, k].tolist()):
                 if new:
