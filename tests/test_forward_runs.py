@@ -355,3 +355,39 @@ def test_quarter_step_reference_agrees_with_the_default_step(case1):
     assert np.max(np.abs(q.min(axis=0) - qr.min(axis=0))) < 0.01 * qr.min()
     for c in channels.FORCE_SS_Z + channels.FORCE_PS_Z:
         assert np.max(np.abs(sig[c] - ref[c])) < 0.01 * np.max(ref[c])
+
+
+def _element_outputs_agree(model):
+    """The forces of the output channels' elements as :func:`connector_forces` evaluates them
+    after the run (numpy laws on the stored body states) against Exudyn's own outputs of the
+    same elements (ForceLocal sensors), sample by sample."""
+    from forward.simulation import connector_forces
+
+    S = {k: np.asarray(model.mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
+    pairs = [(f"{e}_{pos}", f"{e}_{pos}") for e in ("primary", "wheel_rail")
+             for pos, _, _ in model.wheels] + [(f"spring_nest_{pos}", f"nest_{pos}")
+                                                for pos, _, _ in model.nests]
+    derived = connector_forces(model, [a for a, _ in pairs], S, model.pre_step)
+    for name, sensor in pairs:
+        ref, got = S[sensor], derived[name][:, :4]
+        assert got.shape == ref.shape
+        np.testing.assert_array_equal(got[:, 0], ref[:, 0])
+        np.testing.assert_allclose(got[:, 1:], ref[:, 1:], rtol=0,
+                                   atol=1e-9 * np.abs(ref[:, 1:]).max() + 1e-9)
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
+def test_forces_evaluated_after_the_run_equal_the_elements_outputs(case, request):
+    model, _ = request.getfixturevalue(case)
+    _element_outputs_agree(model)
+
+
+def test_forces_after_the_run_on_the_flexible_track_equal_the_elements_outputs():
+    """The contact acts on a moving rail body there (marker 0 not on the ground); 2.5 s takes
+    the wheels over Case 2's irregularity (from 30 m), so the rail inputs matter."""
+    run = load_run("case2").with_changes(duration_s=2.5, detail={"track": "flexible"})
+    model, sig = simulate_model(run)
+    try:
+        _element_outputs_agree(model)
+    finally:
+        model.close()
