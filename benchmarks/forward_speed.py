@@ -39,8 +39,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE = "5d11e80"
-"""main when the speed work started (0.22 s CPU per simulated second on the 2-core machine)."""
+BASELINE = "b52e8e8"
+"""main before the element forces moved out of the solver loop (0.19 s CPU per simulated
+second on the 2-core machine; 5d11e80, before any speed work, took 0.22)."""
 
 
 # --- child: one run of one configuration ---------------------------------------------------------
