@@ -164,3 +164,31 @@ def test_band_coverage_counts_by_hand():
     assert metrics.band_coverage(true, pred, std) == pytest.approx(3 / 5)
     # z = 2.6: sample 1 comes in (0.5 <= 0.52), sample 3 stays out (3 > 2.6)
     assert metrics.band_coverage(true, pred, std, z=2.6) == pytest.approx(4 / 5)
+
+
+def test_calibration_table_sets_the_parameter_bands(tmp_path, case1):
+    from inverse.methods import kalman as method
+    from scenarios.errors import ScenarioError
+
+    path = tmp_path / "wagon.toml"
+    path.write_text("load = \"loaded\"\n[calibration]\nrecord = \"case1\"\n"
+                    "carbody_mass_std = 0.004\nprimary_roll_stiffness_std = 0.2\n")
+    opts = method.band_options_from_file(path)
+    assert opts == {"band_carbody_mass": 0.004, "band_primary_roll_factor": pytest.approx(1.2)}
+    with pytest.raises(ScenarioError, match=r"calibration\.payload_std: unknown"):
+        method.band_options({"payload_std": 0.01})
+    with pytest.raises(ScenarioError, match=r"carbody_mass_std = -0.1: must be a number >= 0"):
+        method.band_options({"carbody_mass_std": -0.1})
+    # a weighed payload narrows the band at rest to its own share (hand calculation as above)
+    from scenarios.wagon import GRAVITY
+
+    res = inverse.invert(_no_track(case1), method="kalman", band_draws=0,
+                         **{**NO_PARAMETERS, "band_carbody_mass": 0.0})
+    cal = inverse.invert(_no_track(case1), method="kalman", band_draws=0,
+                         **{**NO_PARAMETERS, "band_carbody_mass": opts["band_carbody_mass"]})
+    t = res.forces.time
+    rest = (t > 0.15) & (t < 0.35)
+    c = ch.FORCE_WR_Z[0]
+    extra = np.sqrt(cal.forces[f"std_{c}"][rest] ** 2 - res.forces[f"std_{c}"][rest] ** 2)
+    mc = WagonParameters().carbody.mass
+    assert np.allclose(extra, 0.004 * mc * GRAVITY / 8, rtol=5e-3)

@@ -49,6 +49,48 @@ class BandOptions:
         "y (mounted within ±0.2 m of its nominal spot)", unit="m", ge=0.0)
 
 
+CALIBRATION_STD = {
+    # [calibration] key of a wagon parameter file: band option, kind of option
+    "carbody_mass_std": ("band_carbody_mass", "relative"),
+    "primary_roll_stiffness_std": ("band_primary_roll_factor", "factor"),
+    "wedge_friction_ratio_std": ("band_wedge_friction", "relative"),
+    "nest_vertical_stiffness_std": ("band_nest_stiffness", "relative"),
+}
+"""Standard errors a self-calibrated wagon file may state in its ``[calibration]`` table, each
+relative to the calibrated value (0.02: ±2 % one sigma), and the band option each sets
+(:func:`band_options`). A factor option gets 1 + the relative error."""
+
+
+def band_options(calibration: dict | None, where: str = "calibration") -> dict[str, float]:
+    """The ``band_*`` options (:class:`BandOptions`) a ``[calibration]`` table of standard
+    errors sets (:data:`CALIBRATION_STD`); other keys of the table (the calibration's own
+    record: fitted values, the record it came from …) are left alone, a ``*_std`` key it does
+    not know is refused. ``None`` or an empty table: no options (the defaults stand)."""
+    if calibration is not None and not isinstance(calibration, dict):
+        raise ScenarioError(f"{where} = {calibration!r}: must be a table")
+    out: dict[str, float] = {}
+    for key, value in (calibration or {}).items():
+        if not key.endswith("_std"):
+            continue
+        if key not in CALIBRATION_STD:
+            raise ScenarioError(f"{where}.{key}: unknown standard error (known: "
+                                f"{', '.join(sorted(CALIBRATION_STD))})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"{where}.{key} = {value!r}: must be a number >= 0 (relative "
+                                "standard error)")
+        option_name, kind = CALIBRATION_STD[key]
+        out[option_name] = 1.0 + float(value) if kind == "factor" else float(value)
+    return out
+
+
+def band_options_from_file(path) -> dict[str, float]:
+    """:func:`band_options` of the ``[calibration]`` table of a wagon parameter TOML file."""
+    from scenarios.tomlio import read_toml
+
+    return band_options(read_toml(path).get("calibration"), where=f"{path}: calibration")
+
+
 @dataclass(frozen=True)
 class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                     PrimaryRollOptions, BandOptions):
