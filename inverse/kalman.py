@@ -4,14 +4,15 @@ Sensors: the four car-body vertical accelerometers and the four sideframe ones (
 are required; the car-body and sideframe lateral ones and the eight axlebox ones are used when
 present. Everything else is estimated:
 
-1. **Measured accelerations** (each channel its own model): the acceleration is a state with an
+1. **Measured accelerations** (each mode its own model: the sums and differences of a group,
+   :data:`MODAL_GROUPS`; the axleboxes each channel): the acceleration is a state with an
    integrated-random-walk model (x = [a, ȧ], white jerk of intensity q), measured with white
    noise of the sensor's RMS σ_n. σ_n comes from the sensor layout or the ``noise_rms``
    option, else from the data (the robust spread of the second difference, where white noise
    dominates a smooth kinematic signal); q is the maximum-likelihood value (innovations of the
    steady-state filter) on a grid. The RTS smoother (offline) or the filter alone (online,
    causal) gives the acceleration and its error variance. With noise-free data it passes the
-   signal through; with noise it is the Wiener-optimal low-pass for that channel.
+   signal through; with noise it is the Wiener-optimal low-pass for that mode.
 2. **Track input as states** (one model per rail and bogie): the rail height r under the
    leading wheelset is a stationary second-order process (corner at the longest wavelength
    kept, ``longest_wavelength_m``: drift control); the trailing wheelset runs over the same rail
@@ -22,6 +23,9 @@ present. Everything else is estimated:
    and twist, which a rigid body cannot sense and the paper takes from the track geometry.
    A rail wave of wavelength 2 × 2 L_w (3.56 m) moves the wheelsets but not the sideframe: with
    sideframe sensors only it is seen through the prior, and its error is in the covariance.
+   The wheelsets' rolls (and with ``track_prior="both"`` the sideframes' twist) come from
+   their accelerations through an FRA track-class prior (:class:`HeightEstimator`), which
+   reverts to level track where the accelerations carry nothing.
 3. **Forces**: nest forces by Newton–Euler of the rigid car body and bolsters
    (:func:`inverse.carbody.rigid_body`) with the warp from the estimated sideframe twist
    through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the

@@ -192,3 +192,10 @@ def test_calibration_table_sets_the_parameter_bands(tmp_path, case1):
     extra = np.sqrt(cal.forces[f"std_{c}"][rest] ** 2 - res.forces[f"std_{c}"][rest] ** 2)
     mc = WagonParameters().carbody.mass
     assert np.allclose(extra, 0.004 * mc * GRAVITY / 8, rtol=5e-3)
+
+
+def test_track_class_outside_the_fra_classes_is_refused(case1):
+    from scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"option track_class = 7: must be one of 1\.\.6"):
+        inverse.invert(_no_track(case1), method="kalman", track_class=7)
