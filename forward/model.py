@@ -1,8 +1,11 @@
 """The 11-body three-piece-bogie wagon as an Exudyn model.
 
 Moving-irregularity formulation: the bodies do not travel in x; wheel j, at axle position x_j,
-sees the rail heights at s = V t + x_j, set at every step by the pre-step callback of
-``forward.simulation``.
+sees the rail heights at s(t) + x_j, s(t) the distance run (V t at constant speed, the run's
+speed profile when it brakes), set at every step by the pre-step callback of
+``forward.simulation``. A braking run also sets the speed in the creepages at every step; the
+braking's longitudinal inertia (car-body pitch, load transfer between the bogies) is not
+modelled: see ``forward/README.md``.
 Every body starts at its Appendix-1 position (``wagon-data.md``), which is the static position
 up to the small corrections that ``SolveStatic`` finds: each connection element carries its
 static preload in its own force law (``forward.laws``), so there is no initial displacement.
@@ -55,6 +58,7 @@ class WagonModel:
     wedge_coordinate_markers: dict = field(default_factory=dict)
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
     rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
+    speed_var: object = None                            # esym.Real of a braking run's speed
     sensors: dict = field(default_factory=dict)         # name -> SensorIndex
     track_bodies: dict = field(default_factory=dict)    # "rail_w1l" ... -> ObjectIndex
     _keep: list = field(default_factory=list)           # symbolic functions must stay alive
@@ -84,14 +88,16 @@ class WagonModel:
         self._keep.clear()
         self.rail_height_vars.clear()
         self.rail_lateral_vars.clear()
+        self.speed_var = None
         self.SC = self.mbs = None
 
 
-def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None
-                ) -> WagonModel:
+def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None,
+                varying_speed: bool = False) -> WagonModel:
     """Create and assemble the Exudyn model (excitation at zero, wedges inactive).
 
-    speed [m/s] enters the creepages. Sensors store at the solver's
+    speed [m/s] enters the creepages; ``varying_speed``: as a variable (``speed_var``, set at
+    every step by the run's speed profile), else as a constant. Sensors store at the solver's
     ``solution.sensors.writePeriod``."""
     exu, ii, CreateSymbolicUserFunction, RigidBodyInertia = _exudyn()
     es = exu.symbolic
@@ -238,6 +244,9 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     # --- wheel-rail contacts -----------------------------------------------------------------
     q_ref = wagon.with_load("loaded").static_wheel_load
     B = wagon.contact_half_distance
+    if varying_speed:
+        m.speed_var = es.Real(f"speed_{id(m)}", speed)
+        speed = m.speed_var
     for j in range(4):
         m.rail_lateral_vars[j] = (es.Real(f"align_{j}_{id(m)}", 0.0),
                                   es.Real(f"align_rate_{j}_{id(m)}", 0.0))

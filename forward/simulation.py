@@ -22,6 +22,7 @@ import pandas as pd
 from scenarios import channels
 from scenarios.errors import SimulationError
 from scenarios.signals import Signals
+from scenarios.speedprofile import SpeedProfile
 from scenarios.version import code_version
 
 from .detail import ModelDetail
@@ -100,23 +101,28 @@ class _PreStep:
     """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; divergence
     watch; progress. Kept lean: it runs in Python at every step."""
 
-    def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None):
+    def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None,
+                 profile: SpeedProfile | None = None):
         self.model, self.step, self.bar, self.track = model, step, bar, track
         wagon, mbs = model.wagon, model.mbs
         n = int(round(duration / step)) + 3
         t = np.arange(n) * step
+        s = (profile or SpeedProfile(model.speed)).distance(t)     # distance run
         self.vars = []
         rows = []
         # rail heights under each wheel on the step grid
         for pos, j, sg in model.wheels:
-            left, right = track.heights(model.speed * t + wagon.axle_x[j])
+            left, right = track.heights(s + wagon.axle_x[j])
             rows.append(left if sg > 0 else right)
             self.vars.append(model.rail_height_vars[pos])
         # alignment (lateral rail position, same for both rails) and its rate under each axle
         for j in range(4):
-            y = np.asarray(track.alignment(model.speed * t + wagon.axle_x[j]), float)
+            y = np.asarray(track.alignment(s + wagon.axle_x[j]), float)
             rows += [y, np.gradient(y, step) if n > 1 else 0.0 * y]
             self.vars += list(model.rail_lateral_vars[j])
+        if model.speed_var is not None:     # a braking run: the speed in the creepages
+            rows.append(profile.speed(t))
+            self.vars.append(model.speed_var)
         self.heights = np.asarray(rows, float)
         # the rail inputs that differ from the step before (an isolated dip: a few wheels for
         # a few hundred steps; level track: none), and the steps with any such input
@@ -302,21 +308,22 @@ def simulate_model(run, *, progress: bool = False, detail: ModelDetail | None = 
     exact = abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1
     write_period = round(ratio) * step if exact else step
     t0 = _time.perf_counter()
-    model = build_model(wagon, run.speed, detail)
+    profile = run.speed_profile()
+    model = build_model(wagon, run.speed, detail, varying_speed=not profile.constant)
     if not element_sensors:
         for name, sensor in model.sensors.items():
             if name.startswith(ELEMENT_SENSORS):
                 model.mbs.SetSensorParameter(sensor, "storeInternal", False)
     try:
         return model, _solve(model, run, track, step, duration, write_period, exact, t0,
-                             progress)
+                             progress, profile)
     except BaseException:
         model.close()
         raise
 
 
 def _solve(model: WagonModel, run, track, step: float, duration: float, write_period: float,
-           exact: bool, t0: float, progress) -> Signals:
+           exact: bool, t0: float, progress, profile: SpeedProfile) -> Signals:
     """Static equilibrium, time integration and output of a built model."""
     import exudyn as exu
 
@@ -330,7 +337,7 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
 
         bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
                             unit="step", dynamic_ncols=True, file=sys.stderr), True
-    pre = _PreStep(model, rails, step, duration, bar)
+    pre = _PreStep(model, rails, step, duration, bar, profile)
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
     error = None
@@ -358,14 +365,15 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
         raise SimulationError(f"{run.name}: time integration failed at t = {t_end:.4f} s "
                               f"of {duration:.4f} s ({error or 'stopped early'})")
     wall = _time.perf_counter() - t0
-    data = _collect(model, rails, run.output_rate_hz, duration, exact)
+    data = _collect(model, rails, run.output_rate_hz, duration, exact, profile)
     bad = [c for c in data.columns if not np.all(np.isfinite(data[c].to_numpy()))]
     if bad:
         i = int(np.flatnonzero(~np.isfinite(data[bad[0]].to_numpy()))[0])
         raise SimulationError(f"{run.name}: non-finite {bad[0]} at t = {data.time.iloc[i]:.4f} s")
     seed = getattr(track, "seed", None)
     meta = {
-        "scenario": run.name, "speed_kmh": float(run.speed_kmh), "load": wagon.load,
+        "scenario": run.name, "speed_kmh": float(
+            run.speed_kmh if profile.constant else data["speed_kmh"].mean()), "load": wagon.load,
         "seed": seed, "sample_rate_hz": float(run.output_rate_hz), "step_s": step,
         "duration_s": duration, "wagon": wagon.to_dict(), "config": run.resolved(),
         "config_hash": run.config_hash(), "code_version": code_version(),
@@ -374,12 +382,14 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
         "forward_model": "exudyn 11-body three-piece-bogie wagon, generalized-alpha",
         "exudyn_version": exu.__version__,
     }
+    if not profile.constant:
+        meta["speed_profile"] = profile.to_dict()
     log.info("%s: %.2f s simulated in %.2f s", run.name, duration, wall)
     return Signals(data, meta)
 
 
-def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
-             ) -> pd.DataFrame:
+def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool,
+             profile: SpeedProfile) -> pd.DataFrame:
     mbs, wagon = model.mbs, model.wagon
     S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()
          if mbs.GetSensorParameter(v, "storeInternal")}
@@ -419,11 +429,16 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         out = {k: v[:n_out] for k, v in cols.items()}
     else:
         out = {k: np.interp(grid, t, v) for k, v in cols.items()}
+    s = profile.distance(grid)
     for pos, j, sg in model.wheels:
-        left, right = track.heights(model.speed * grid + wagon.axle_x[j])
+        left, right = track.heights(s + wagon.axle_x[j])
         out[f"track_z_{pos}"] = left if sg > 0 else right
     df = pd.DataFrame({"time": grid, **out})
     order = [c for c in channels.ALL if c in df.columns]
+    if not profile.constant:        # a braking run: its speed and distance per sample
+        df["speed_kmh"] = profile.speed(grid) * 3.6
+        df["distance"] = s
+        order += ["speed_kmh", "distance"]
     return df[order]
 
 

@@ -22,6 +22,7 @@ from . import fra as fra_mod
 from . import track as track_mod
 from .errors import ScenarioError
 from .sensors import SensorModel
+from .speedprofile import SpeedProfile
 from .tomlio import read_toml
 from .wagon import WagonParameters
 
@@ -33,6 +34,8 @@ _UNITLESS_HINTS = {
     "depth": "depth_mm (mm)", "depth_m": "depth_mm (mm)", "length": "length_m (m)",
     "start": "start_m (m)", "duration": "duration_s (s)", "rate": "output_rate_hz (Hz)",
     "output_rate": "output_rate_hz (Hz)", "noise": "noise_rms (m/s²)", "step": "step_s (s)",
+    "final_speed": "final_speed_kmh (km/h)", "deceleration": "deceleration_ms2 (m/s²)",
+    "braking_start": "braking_start_m (m)",
 }
 
 
@@ -149,7 +152,14 @@ class RunConfig(_Strict):
     """One simulated run."""
 
     name: str = "run"
-    speed_kmh: float = Field(default=60.0, gt=0, le=200)
+    speed_kmh: float = Field(default=60.0, gt=0, le=200, description="speed at the start")
+    final_speed_kmh: Optional[float] = Field(
+        default=None, gt=0, le=200, description="speed after braking (with deceleration_ms2)")
+    deceleration_ms2: Optional[float] = Field(
+        default=None, gt=0, le=5, description="braking deceleration (about 1 m/s²: a freight "
+        "wagon's emergency brake)")
+    braking_start_m: Optional[float] = Field(
+        default=None, ge=0, description="distance run at speed_kmh before braking (default 0)")
     duration_s: Optional[float] = Field(default=None, gt=0, le=3600)
     output_rate_hz: float = Field(default=1000.0, ge=50, le=20_000)
     wagon: WagonSpec = Field(default_factory=WagonSpec)
@@ -171,8 +181,30 @@ class RunConfig(_Strict):
     # --- building the objects --------------------------------------------------------------
     @property
     def speed(self) -> float:
-        """Speed [m/s]."""
+        """Speed at the start [m/s]."""
         return self.speed_kmh / 3.6
+
+    def speed_profile(self) -> SpeedProfile:
+        """The speed along the run (constant unless it brakes)."""
+        if self.final_speed_kmh is None or self.final_speed_kmh == self.speed_kmh:
+            return SpeedProfile(self.speed)
+        return SpeedProfile(self.speed, self.final_speed_kmh / 3.6, float(self.deceleration_ms2),
+                            float(self.braking_start_m or 0.0))
+
+    def check_speed_profile(self) -> None:
+        """The braking keys go together and brake (one-line errors naming the key)."""
+        braking = self.final_speed_kmh is not None and self.final_speed_kmh != self.speed_kmh
+        if braking and self.final_speed_kmh > self.speed_kmh:
+            raise ScenarioError(f"final_speed_kmh = {self.final_speed_kmh!r}: above speed_kmh = "
+                                f"{self.speed_kmh!r} (a run keeps its speed or brakes)")
+        if braking and self.deceleration_ms2 is None:
+            raise ScenarioError(f"deceleration_ms2: missing key (final_speed_kmh = "
+                                f"{self.final_speed_kmh!r} differs from speed_kmh = "
+                                f"{self.speed_kmh!r})")
+        for key in ("deceleration_ms2", "braking_start_m"):
+            if self.final_speed_kmh is None and getattr(self, key) is not None:
+                raise ScenarioError(f"{key} = {getattr(self, key)!r}: only with "
+                                    "final_speed_kmh (a braking run)")
 
     def build_wagon(self) -> WagonParameters:
         return self.wagon.build(self._base())
@@ -196,7 +228,7 @@ class RunConfig(_Strict):
         wagon = wagon or self.build_wagon()
         track = track or self.build_track()
         end = track.extent[1] - min(wagon.axle_x)
-        d = end / self.speed + self.solver.settle_s
+        d = self.speed_profile().time_at(end) + self.solver.settle_s
         if d > self.solver.max_duration_s:
             raise ScenarioError(f"duration_s = {d:.1f} (from track length and speed): more than "
                                 f"solver.max_duration_s = {self.solver.max_duration_s}")
@@ -205,10 +237,14 @@ class RunConfig(_Strict):
     # --- identity --------------------------------------------------------------------------
     def resolved(self) -> dict[str, Any]:
         """The full configuration with every default filled in (JSON-serialisable). An empty
-        ``detail`` table is left out, so that runs without one keep their hash."""
+        ``detail`` table and unset braking keys are left out, so that runs without them keep
+        their hash."""
         d = self.model_dump(mode="json")
         if not d.get("detail"):
             d.pop("detail", None)
+        for key in ("final_speed_kmh", "deceleration_ms2", "braking_start_m"):
+            if d.get(key) is None:      # constant-speed runs keep their hash
+                d.pop(key, None)
         if d.get("track", {}).get("crosslevel_scale") == 1.0:
             d["track"].pop("crosslevel_scale")
         return d
@@ -264,6 +300,7 @@ def parse_run(data: dict[str, Any], where: str = "run") -> RunConfig:
     except ValidationError as exc:
         raise format_validation(exc, where) from None
     try:
+        run.check_speed_profile()
         run.build_wagon()  # parameter names, overrides and scales are checked here
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
