@@ -28,11 +28,13 @@ class Inputs:
     ----------
     time : array (n,)  [s], uniform
     dt : float  Sample step [s]
-    speed_ms : float  Wagon speed [m/s]
+    speed_ms : float  Wagon speed [m/s]: the mean over the record when it varies
     columns : mapping  channel name -> array (n,) of every column the method may use (finite)
     lateral : bool  The lateral accelerations are present and used
     carbody_sensor_height_m : float  Height of the car-body accelerometers above rail [m]
     meta : mapping  The table's metadata (read only)
+    speed_series_ms : array (n,) or None  Speed at each sample [m/s], where the table has a
+        ``speed_kmh`` column (a record whose speed varies); None: ``speed_ms`` throughout
     """
 
     time: np.ndarray
@@ -42,10 +44,32 @@ class Inputs:
     lateral: bool = False
     carbody_sensor_height_m: float = ch.CARBODY_SENSOR_HEIGHT_M
     meta: Mapping[str, Any] = field(default_factory=dict)
+    speed_series_ms: np.ndarray | None = None
 
     @property
     def n(self) -> int:
         return self.time.shape[0]
+
+    def speed_at_samples(self) -> np.ndarray:
+        """Speed at each sample [m/s] (n,): the column, else ``speed_ms`` throughout."""
+        if self.speed_series_ms is None:
+            return np.full(self.n, self.speed_ms)
+        return self.speed_series_ms
+
+    def distance_m(self) -> np.ndarray | None:
+        """Distance run at each sample [m] (n,), from 0, where the speed varies (the speed
+        column integrated, trapezoidal rule); None at constant speed."""
+        if self.speed_series_ms is None:
+            return None
+        v = self.speed_series_ms
+        return np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * self.dt)])
+
+    @property
+    def slowest_speed_ms(self) -> float:
+        """The lowest speed of the record [m/s] (``speed_ms`` at constant speed)."""
+        if self.speed_series_ms is None:
+            return self.speed_ms
+        return float(np.min(self.speed_series_ms))
 
     def block(self, names) -> np.ndarray:
         """Columns ``names`` as an (n, k) array, in that order."""
@@ -81,7 +105,24 @@ class Inputs:
             raise ScenarioError(f"{where} = {height!r}: must be a height above rail in "
                                 "[0, 5] m")
         return cls(signals.time, float(dt), float(speed_ms), MappingProxyType(cols),
-                   bool(lateral), height, MappingProxyType(dict(signals.meta)))
+                   bool(lateral), height, MappingProxyType(dict(signals.meta)),
+                   _speed_column(signals))
+
+
+def _speed_column(signals: Signals) -> np.ndarray | None:
+    """The ``speed_kmh`` column in m/s (None if the table has none or it is constant); every
+    sample finite and > 0, or an error naming the first that is not."""
+    if "speed_kmh" not in signals:
+        return None
+    v = signals.data["speed_kmh"].to_numpy(dtype=float)
+    bad = np.flatnonzero(~(np.isfinite(v) & (v > 0)))
+    if bad.size:
+        i = int(bad[0])
+        raise SignalError(f"column 'speed_kmh' = {v[i]!r} at t = {signals.time[i]:.4g} s: "
+                          "must be a finite speed > 0 [km/h]")
+    if np.all(v == v[0]):
+        return None             # constant: as a speed given once
+    return np.ascontiguousarray(v / 3.6)
 
 
 def accelerations(inputs: Inputs, names, lowpass_hz: float | None = None,

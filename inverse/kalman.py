@@ -173,6 +173,7 @@ class RailEstimator:
 
     def __init__(self, dt, speed_ms, wagon, acc_rms, noise_sideframe, noise_axlebox=None,
                  shortest_wavelength_m=SHORTEST_WAVELENGTH_M):
+        self.speed_ms = speed_ms
         tau = 2 * wagon.half_wheelbase / speed_ms
         fs = 1.0 / dt
         self.decimation = max(1, int(fs // max(100.0, 24.0 / tau)))
@@ -209,9 +210,24 @@ class RailEstimator:
         return x[::self.decimation]
 
     def estimate(self, acc_sideframe: np.ndarray, acc_axlebox: np.ndarray | None,
-                 online: bool) -> np.ndarray:
+                 online: bool, distance_m: np.ndarray | None = None) -> np.ndarray:
         """Wheelset accelerations of one bogie (n, 4): leading l, r, trailing l, r, at the input
-        rate. ``acc_sideframe`` (n, 2) left, right; ``acc_axlebox`` (n, 4) or None."""
+        rate. ``acc_sideframe`` (n, 2) left, right; ``acc_axlebox`` (n, 4) or None.
+
+        ``distance_m`` (n,): the distance run at each sample, for a record whose speed varies.
+        The delay line then runs on the time the wagon would take at ``speed_ms`` (distance /
+        speed_ms, resampled uniformly), where the trailing wheelset meets the leading one's
+        rail 2 L_w later at every sample; the estimate is mapped back to the samples."""
+        if distance_m is not None:
+            t_model = np.asarray(distance_m, float) / self.speed_ms
+            dt = self.h / self.decimation
+            t_u = np.arange(int(t_model[-1] / dt) + 1) * dt
+
+            def warp(x):
+                return None if x is None else np.column_stack(
+                    [np.interp(t_u, t_model, c) for c in x.T])
+            out = self.estimate(warp(acc_sideframe), warp(acc_axlebox), online)
+            return np.column_stack([np.interp(t_model, t_u, c) for c in out.T])
         n = acc_sideframe.shape[0]
         ys = [self._down(acc_sideframe, online)]
         if acc_axlebox is not None:
@@ -293,10 +309,12 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
 
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                     wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
-                    info: dict) -> tuple[dict, dict]:
+                    info: dict, distance_m: np.ndarray | None = None) -> tuple[dict, dict]:
     """Steps 1–4. ``acc``: "carbody_z" (n,4), "sideframe_z" (n,4) and optionally "carbody_y"
     (n,2), "sideframe_y" (n,4), "axlebox_z" (n,8) [m/s², detrended]; ``noise``: the same keys,
-    noise RMS per column [m/s²]. Returns (forces per channel group, std per channel group)."""
+    noise RMS per column [m/s²]; ``distance_m`` (n,): the distance run per sample where the
+    speed varies (the rail model's delay follows it; ``speed_ms`` is then the mean speed).
+    Returns (forces per channel group, std per channel group)."""
     online = bool(opts["online"])
     n = acc["carbody_z"].shape[0]
     calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
@@ -341,7 +359,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
         acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
                                           raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None
-                                          else None, online) for b in range(2)])
+                                          else None, online, distance_m) for b in range(2)])
         return acc_w, _integrate_twice(acc_w, dt, cutoff, online), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])

@@ -38,7 +38,8 @@ _INPUT_META = ("speed_kmh", "load", "sample_rate_hz", "scenario")
 
 def measured_inputs(measured: Signals) -> Signals:
     """What the inverse may see: accelerations, rail heights, speed, load state."""
-    cols = [c for c in measured.columns if c.startswith(_INPUT_PREFIXES)]
+    cols = [c for c in measured.columns if c.startswith(_INPUT_PREFIXES)
+            or c == "speed_kmh"]      # a braking run's speed per sample
     meta = {k: measured.meta[k] for k in _INPUT_META if k in measured.meta}
     return Signals(measured.data[["time", *cols]].copy(), meta)
 

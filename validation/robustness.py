@@ -3,7 +3,8 @@ inverse is given the **nominal** wagon.
 
 A *perturbation* changes the truth (wagon parameters, the forward model's details, its wedge
 model form) or the measurement (noise, bias, drift, sampling rate, an accelerometer off its
-spot, the speed the inverse is told). Runs that share a truth share one simulation: a job is
+spot, the speed the inverse is told) or the run (a speed varying during the record: braking).
+Runs that share a truth share one simulation: a job is
 one case (Case 1, Case 2, a Class 3 track at one speed, loaded or empty) with one truth
 perturbation, and it inverts every measurement perturbation of that truth with every method.
 
@@ -64,6 +65,10 @@ class Perturbation:
     speed_factor : float  the inverse is told the speed times this
     offset_m : tuple (dx, dy)  the car-body accelerometer b1l sits this far from its nominal
         spot [m] (its signal is the rigid car body's acceleration there)
+    braking : dict  the truth brakes: ``speed_kmh`` at the start, ``final_speed_kmh``,
+        ``deceleration_ms2`` and ``irregularity_speed_kmh``, the speed at which the wagon's
+        front axle reaches a Case 1/2 irregularity (the irregularity is moved there); the
+        Class 3 track is run only at the starting speed (see :meth:`applies`)
     """
 
     name: str
@@ -76,12 +81,31 @@ class Perturbation:
     sensors: dict = field(default_factory=dict)
     speed_factor: float = 1.0
     offset_m: tuple[float, float] = (0.0, 0.0)
+    braking: dict = field(default_factory=dict)
 
     @property
     def truth_key(self) -> str:
         """Perturbations with the same key share one truth simulation."""
-        return json.dumps([self.scales, self.wagon, self.carbody_mass, self.detail],
-                          sort_keys=True)
+        return json.dumps([self.scales, self.wagon, self.carbody_mass, self.detail,
+                           self.braking], sort_keys=True)
+
+    def applies(self, case: "Case") -> bool:
+        """Whether the row is run on ``case``: all of them, but a braking row only on a Class
+        3 track at its starting speed (its column in the tables)."""
+        return (not self.braking or case.kind != "class3"
+                or case.speed_kmh == self.braking["speed_kmh"])
+
+    def truth_run(self, run, case: "Case"):
+        """The case's run as this row's truth runs it (a braking row: the speed profile, and a
+        Case 1/2 irregularity where the wagon has slowed to ``irregularity_speed_kmh``)."""
+        if not self.braking:
+            return run
+        b = self.braking
+        changes = {k: b[k] for k in ("speed_kmh", "final_speed_kmh", "deceleration_ms2")}
+        if case.kind in ("case1", "case2"):
+            v0, v = b["speed_kmh"] / 3.6, b["irregularity_speed_kmh"] / 3.6
+            changes["track.start_m"] = (v0 * v0 - v * v) / (2.0 * b["deceleration_ms2"])
+        return run.with_changes(**changes)
 
 
 def _p(name, family, size, **kw) -> Perturbation:
@@ -89,6 +113,14 @@ def _p(name, family, size, **kw) -> Perturbation:
 
 
 NOMINAL = _p("nominal", "nominal", 0.0)
+
+BRAKING = {"speed_kmh": 80.0, "final_speed_kmh": 40.0, "deceleration_ms2": 1.0,
+           "irregularity_speed_kmh": 60.0}
+"""The braking row: 80 → 40 km/h at 1 m/s² (a freight wagon's emergency braking) from the
+start of the record; Case 1 and 2 meet their irregularity at 60 km/h, 108 m into the braking
+(the nominal rows run them at 60 km/h throughout); the Class 3 track is run from 80 km/h (its
+80 km/h column): 185 m of braking, then 40 km/h."""
+BRAKING_ROW = "braking 80 → 40 km/h"
 
 PERTURBATIONS = (
     NOMINAL,
@@ -124,13 +156,13 @@ PERTURBATIONS = (
     _p("accelerometer 0.2 m off (y)", "sensor position", 0.2, offset_m=(0.0, -0.2)),
     _p("speed -2 %", "speed", -0.02, speed_factor=0.98),
     _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
+    _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
 )
-"""The full suite. Not in it: speed varying during the record (braking 80 → 40 km/h): the
-truth model runs at one constant speed (its track moves under the wagon at V)."""
+"""The full suite."""
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
-         "accelerometer 0.2 m off (x)", "speed +2 %")
+         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW)
 """The quick suite's rows (CI-sized)."""
 
 QUICK_METHODS = ("kalman", "rigidbody")
@@ -247,8 +279,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
     from validation import metrics, pipeline
 
     logging.getLogger("inverse").setLevel(logging.ERROR)
-    run = job.case.run()
     p0 = job.truth[0]
+    run = p0.truth_run(job.case.run(), job.case)
     wagon = truth_wagon(run, p0)
     nominal = (WagonParameters.from_dict(job.nominal) if job.nominal
                else WagonParameters().with_load(run.wagon.load))
@@ -298,6 +330,8 @@ def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = 
         groups.setdefault(p.truth_key, []).append(p)
     for case in cases(quick):
         for ps in groups.values():
+            if not ps[0].applies(case):
+                continue
             nom = nominal.with_load(case.load).to_dict() if nominal is not None else None
             out.append(SuiteJob(case, ps, tuple(methods), nom))
     # longest first (Class 3 at low speed), so that the pool ends together
@@ -395,8 +429,11 @@ def render(m: dict) -> str:
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
             for k, v in w.items()), ""]
-    lines += ["Not run: speed varying during the record (braking 80 → 40 km/h); the truth model "
-              "runs at one constant speed.", ""]
+    lines += [f"Row {BRAKING_ROW!r}: the truth brakes at {BRAKING['deceleration_ms2']:g} m/s² "
+              "from the start of the record (Case 1 and 2 meet their irregularity at "
+              f"{BRAKING['irregularity_speed_kmh']:g} km/h; Class 3 in the "
+              f"{BRAKING['speed_kmh']:g} km/h column); the inverse reads the speed per sample.",
+              ""]
     return "\n".join(lines)
 
 

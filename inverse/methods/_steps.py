@@ -33,11 +33,12 @@ def drift_cutoff(inputs: Inputs, wagon: WagonParameters, options: DriftOptions,
     """The drift-control high-pass cut-off [Hz] (None: integrate from rest), noted in ``est``."""
     cutoff = None
     if options.drift == "highpass":
-        cutoff = drift_cutoff_hz(inputs.speed_ms, wagon.bounce_frequency,
+        # the slowest speed: every wavelength up to the longest kept all through a braking run
+        cutoff = drift_cutoff_hz(inputs.slowest_speed_ms, wagon.bounce_frequency,
                                  options.longest_wavelength_m)
         duration = float(inputs.time[-1] - inputs.time[0])
         if cutoff * duration < MIN_CUTOFF_CYCLES:
-            covered = inputs.speed_ms * duration
+            covered = inputs.slowest_speed_ms * duration
             raise ScenarioError(
                 f"option longest_wavelength_m = {options.longest_wavelength_m:g}: the drift "
                 f"high-pass at {cutoff:.3g} Hz cannot act on a {duration:.3g} s record "

@@ -107,7 +107,8 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
         est.warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
                             "load-proportional wedges")
     est.info["smoother"] = "causal filter (online)" if options.online else "RTS"
-    forces, std = kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, est.info)
+    forces, std = kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, est.info,
+                                         inputs.distance_m())
     for names, arr in forces.items():
         est.put(names, arr)
     for names, arr in std.items():
