@@ -5,7 +5,7 @@ sees the rail heights at s(t) + x_j, s(t) the distance run (V t at constant spee
 speed profile when it brakes), set at every step by the pre-step callback of
 ``forward.simulation``. A braking run also sets the speed in the creepages at every step; the
 braking's longitudinal inertia (car-body pitch, load transfer between the bogies) is not
-modelled: see ``forward/README.md``.
+modelled: see the README's run-file section.
 Every body starts at its Appendix-1 position (``wagon-data.md``), which is the static position
 up to the small corrections that ``SolveStatic`` finds: each connection element carries its
 static preload in its own force law (``forward.laws``), so there is no initial displacement.

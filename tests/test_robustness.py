@@ -52,8 +52,10 @@ def test_jobs_share_a_truth_per_case():
     jobs = rb.jobs(quick=True)
     keys = {(j.case.key, j.truth[0].truth_key) for j in jobs}
     assert len(keys) == len(jobs)
-    n_truth = len({p.truth_key for p in rb.perturbations(True)})
-    assert len(jobs) == n_truth * len(rb.cases(True))
+    # one job per case and truth, the braking row on Class 3 at its starting speed only
+    assert len(jobs) == sum(len({p.truth_key for p in rb.perturbations(True) if p.applies(c)})
+                            for c in rb.cases(True))
+    assert len(jobs) < len({p.truth_key for p in rb.perturbations(True)}) * len(rb.cases(True))
 
 
 def _fake(case, name, wr, ps, wu, cov):

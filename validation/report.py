@@ -232,6 +232,23 @@ def _warnings(m: dict) -> list[str]:
     return out
 
 
+def _robustness(r: dict | None) -> list[str]:
+    """The robustness section: the suite's tables (``validation.robustness.render``), one
+    heading level down, and its figure."""
+    if not r:
+        return []
+    from validation import robustness
+
+    body = robustness.render(r).splitlines()[1:]         # its own title replaced
+    body = [("#" + x if x.startswith("#") else x) for x in body]
+    wall = f", {r['wall_s']:.0f} s" if isinstance(r.get("wall_s"), (int, float)) else ""
+    return (["", "## Robustness: the truth with what the inverse cannot know", "",
+             f"Source: {r.get('source', 'robustness suite')}{wall}; the whole suite: "
+             "`wagon-inverse robustness --out DIR` (or `reproduce --robustness full`); the "
+             "files are in `robustness/`."]
+            + body + ["", "![error against perturbation size](robustness/robustness.png)"])
+
+
 def _studies_pointer() -> list[str]:
     """Where the studies that explain the differences live (too heavy for this report)."""
     from validation import studies
@@ -336,6 +353,7 @@ def render(m: dict, figs: dict[str, str]) -> str:
         lines.append(f"| ours: {name} error % | " + " | ".join(f"{100 * r['error']:.1f}" for r in rows)
                      + f" | {100 * tab['error_avg']:.1f} |")
     lines += ["", f"![Table 1]({figs['table1']})", "", f"![spectra and 60 km/h]({figs['fig9']})"]
+    lines += _robustness(m.get("robustness"))
     lines += _warnings(m)
     lines += [
               "", "Every number above is in `metrics.json`; the run files (truth, measured "

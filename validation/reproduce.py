@@ -18,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from scenarios.errors import ScenarioError
 from scenarios.runs import load_run, load_sweep
 from scenarios.tomlio import atomic_write_bytes, make_dir_like_mkdir
 from scenarios.version import code_version
@@ -62,9 +63,21 @@ def _runs(quick: bool, keep_runs: bool, workers: int | None):
     return selected
 
 
+ROBUSTNESS_CHOICES = ("subset", "full")
+ROBUSTNESS_DIR = "robustness"
+"""The robustness suite's files inside a reproduction's folder."""
+
+
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
-              methods=METHODS, progress: bool | None = None, keep_runs: bool = False) -> dict:
+              methods=METHODS, progress: bool | None = None, keep_runs: bool = False,
+              robustness: str = "subset", robustness_from: str | Path | None = None) -> dict:
     """Run the reproduction into ``out``; return the metrics.
+
+    Its robustness section (:mod:`validation.robustness`, under ``robustness`` in the
+    metrics, files in ``OUT/robustness``): ``robustness="subset"`` runs the rows of
+    :data:`validation.robustness.REPORT_ROWS` on the quick suite's cases, ``"full"`` the whole
+    suite; ``robustness_from``: the ``--out`` folder of an earlier ``robustness`` run, read
+    instead of running one.
 
     ``out`` must be missing, empty, or a folder an earlier reproduction wrote (it carries the
     stamp :data:`validation.outputs.STAMP`): anything else is refused before any work, so that
@@ -72,7 +85,13 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     and swapped in when complete; partial folders left by a killed reproduction (owner process
     gone) are removed at the next start.
     """
+    from validation import robustness as suite
+
     out = Path(out)
+    if robustness not in ROBUSTNESS_CHOICES:
+        raise ScenarioError(f"--robustness = {robustness!r}: choose from "
+                            f"{', '.join(ROBUSTNESS_CHOICES)}")
+    earlier = suite.read_suite(Path(robustness_from)) if robustness_from is not None else None
     outputs.check([outputs.Output("--out", out, folder=True)])
     outputs.check_replaceable("--out", out)
     out = Path(os.path.abspath(out))
@@ -99,6 +118,9 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
                       f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
+        m["robustness"] = _robustness(stage / ROBUSTNESS_DIR, robustness, robustness_from,
+                                      earlier, workers, progress)
+        m["meta"]["wall_time_s"] = time.perf_counter() - t0
         atomic_write_bytes(stage / "metrics.json", json.dumps(m, indent=2).encode())
         from validation import report
 
@@ -117,6 +139,28 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+
+
+def _robustness(folder: Path, which: str, source, earlier: dict | None, workers,
+                progress) -> dict:
+    """The robustness section's metrics, its files in ``folder``: copied from ``source`` (an
+    earlier suite's folder), or the suite run here (``which``: subset or full)."""
+    from validation import robustness as suite
+
+    folder.mkdir(parents=True, exist_ok=True)
+    if earlier is not None:
+        for name in suite.SUITE_FILES:
+            if (Path(source) / name).is_file():
+                shutil.copyfile(Path(source) / name, folder / name)
+        return {**earlier, "source": "read from an earlier robustness run"}
+    t0 = time.perf_counter()
+    rows = suite.REPORT_ROWS if which == "subset" else None
+    m = suite.run_suite(folder, quick=which == "subset", workers=workers, progress=progress,
+                        rows=rows)
+    m["source"] = (f"run here: {which}" + (" (rows of validation.robustness.REPORT_ROWS on the "
+                                           "quick suite's cases)" if rows else ""))
+    m["wall_s"] = time.perf_counter() - t0
+    return m
 
 
 REPORT_BYTES = 20e6

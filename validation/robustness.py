@@ -69,6 +69,8 @@ class Perturbation:
         ``deceleration_ms2`` and ``irregularity_speed_kmh``, the speed at which the wagon's
         front axle reaches a Case 1/2 irregularity (the irregularity is moved there); the
         Class 3 track is run only at the starting speed (see :meth:`applies`)
+    speed_column : bool  False: the inverse is told only the record's mean speed (a braking
+        record without its ``speed_kmh`` column)
     """
 
     name: str
@@ -82,6 +84,7 @@ class Perturbation:
     speed_factor: float = 1.0
     offset_m: tuple[float, float] = (0.0, 0.0)
     braking: dict = field(default_factory=dict)
+    speed_column: bool = True
 
     @property
     def truth_key(self) -> str:
@@ -121,6 +124,9 @@ start of the record; Case 1 and 2 meet their irregularity at 60 km/h, 108 m into
 (the nominal rows run them at 60 km/h throughout); the Class 3 track is run from 80 km/h (its
 80 km/h column): 185 m of braking, then 40 km/h."""
 BRAKING_ROW = "braking 80 → 40 km/h"
+BRAKING_MEAN_ROW = "braking 80 → 40 km/h, mean speed only"
+"""The same truth, the inverse told only the record's mean speed: the error of ignoring the
+speed per sample."""
 
 PERTURBATIONS = (
     NOMINAL,
@@ -157,12 +163,13 @@ PERTURBATIONS = (
     _p("speed -2 %", "speed", -0.02, speed_factor=0.98),
     _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
     _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
+    _p(BRAKING_MEAN_ROW, "braking, mean speed", 40.0, braking=BRAKING, speed_column=False),
 )
 """The full suite."""
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
-         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW)
+         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW, BRAKING_MEAN_ROW)
 """The quick suite's rows (CI-sized)."""
 
 QUICK_METHODS = ("kalman", "rigidbody")
@@ -207,8 +214,21 @@ def cases(quick: bool) -> list[Case]:
             + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
 
 
-def perturbations(quick: bool) -> list[Perturbation]:
-    return [p for p in PERTURBATIONS if not quick or p.name in QUICK]
+REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
+               "car-body mass +5 %", "primary roll x3", BRAKING_ROW)
+"""The rows of ``reproduce``'s robustness section by default (on the quick suite's cases):
+nominal, noise + bias, a sensor off its spot, payload, primary roll, braking."""
+
+
+def perturbations(quick: bool, rows=None) -> list[Perturbation]:
+    """The suite's rows (``rows``: only those named, in the suite's order)."""
+    if rows is not None:
+        unknown = sorted(set(rows) - {p.name for p in PERTURBATIONS})
+        if unknown:
+            raise ScenarioError(f"robustness row {unknown[0]!r}: unknown; rows: "
+                                + ", ".join(p.name for p in PERTURBATIONS))
+    return [p for p in PERTURBATIONS if (not quick or p.name in QUICK)
+            and (rows is None or p.name in rows)]
 
 
 # --- one job: one truth, all its measurement perturbations, all methods ---------------------
@@ -298,6 +318,9 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             measured = offset_sensor(measured, wagon, *p.offset_m)
         if p.speed_factor != 1.0:
             measured.meta["speed_kmh"] = measured.meta["speed_kmh"] * p.speed_factor
+        if not p.speed_column and "speed_kmh" in measured.columns:
+            measured = Signals(measured.data.drop(columns=["speed_kmh"]),
+                               {**measured.meta, "speed_kmh": measured.speed_kmh})
         row: dict[str, Any] = {}
         for name in job.methods:
             method, options = METHODS[name]
@@ -322,11 +345,11 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
 
 
 # --- the suite -------------------------------------------------------------------------------
-def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None
-         ) -> list[SuiteJob]:
+def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None,
+         rows=None) -> list[SuiteJob]:
     out = []
     groups: dict[str, list[Perturbation]] = {}
-    for p in perturbations(quick):
+    for p in perturbations(quick, rows):
         groups.setdefault(p.truth_key, []).append(p)
     for case in cases(quick):
         for ps in groups.values():
@@ -339,7 +362,7 @@ def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = 
     return out
 
 
-def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
+def collect(results: list[dict], quick: bool, methods, rows=None) -> dict[str, Any]:
     """metrics: methods → perturbation → {case1_wr, case2_ps, case2_wr, class3_wu{speed},
     coverage95, …}, plus the worst of each over the perturbations."""
     by_case: dict[str, dict] = {r["case"]: {} for r in results}
@@ -348,7 +371,7 @@ def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
     m: dict[str, Any] = {"quick": quick, "methods": {}}
     for name in methods:
         rows: dict[str, dict] = {}
-        for p in perturbations(quick):
+        for p in perturbations(quick, rows):
             row: dict[str, Any] = {"family": p.family, "size": p.size}
             wu: dict[str, float] = {}
             cover = []
@@ -466,9 +489,10 @@ def figure(m: dict, path: Path) -> Path:
 
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
-              progress: bool | None = None) -> dict[str, Any]:
+              progress: bool | None = None, rows=None) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
-    :data:`METHODS` (quick: :data:`QUICK_METHODS`)."""
+    :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``rows``: the perturbations named only
+    (default all; e.g. :data:`REPORT_ROWS`)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -476,16 +500,44 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
         if name not in METHODS:
             raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "
                                 f"{', '.join(METHODS)}")
-    todo = jobs(quick, methods, nominal)
+    todo = jobs(quick, methods, nominal, rows)
+    t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",
                                 progress=progress, preload=("inverse", "forward")):
         results[i] = res
-    m = collect(results, quick, methods)
+    m = collect(results, quick, methods, rows)
     m["forward_runs"] = len(todo)
     m["calibrated"] = nominal is not None
+    m["wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
     atomic_write_bytes(out / "robustness.md", render(m).encode())
     figure(m, out / "robustness.png")
+    return m
+
+
+SUITE_FILES = ("robustness.json", "robustness.md", "robustness.png")
+
+
+def read_suite(folder: Path, where: str = "--robustness-from") -> dict[str, Any]:
+    """The metrics of an earlier ``robustness --out FOLDER`` (its ``robustness.json``), checked:
+    a one-line error naming the path if it is not one."""
+    path = Path(folder) / "robustness.json"
+    if not Path(folder).is_dir():
+        raise ScenarioError(f"{where} {folder}: not a folder (give the --out folder of a "
+                            "robustness run)")
+    try:
+        m = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{where} {folder}: no robustness.json in it (give the --out "
+                            "folder of a robustness run)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ScenarioError(f"{where} {path}: unreadable ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    if not (isinstance(m, dict) and isinstance(m.get("methods"), dict) and m["methods"]
+            and all(isinstance(v, dict) and isinstance(v.get("rows"), dict)
+                    for v in m["methods"].values())):
+        raise ScenarioError(f"{where} {path}: not the metrics of a robustness run (no "
+                            "methods with rows)")
     return m

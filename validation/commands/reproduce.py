@@ -15,7 +15,9 @@ def register(sub) -> None:
         description="Simulate Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (FRA "
                     "Class 3, 10...80 km/h) with the truth model, invert the noise-free "
                     "accelerations with every method, and write report.md, the figures (PNG) "
-                    "and metrics.json into OUT. Forces in kN in the report, N in files. OUT "
+                    "and metrics.json into OUT, with a robustness section (the inverse on truths "
+                    "and sensors it does not know: validation/robustness.py). Forces in kN in "
+                    "the report, N in files. OUT "
                     "must be new, empty or an earlier reproduction's folder (stamped): nothing "
                     "else is replaced. Without a terminal, one line per finished run on stderr.")
     p.add_argument("--out", type=outputs.path_arg, default=Path("results"),
@@ -26,6 +28,13 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep every run's files in OUT/runs (default: those the figures need)")
+    p.add_argument("--robustness", choices=("subset", "full"), default="subset",
+                   help="the report's robustness section: subset (default: nominal, noise + "
+                        "bias, a sensor 0.2 m off, payload, primary roll, braking on Case 1, "
+                        "Case 2 and a 150 m Class 3 track) or the full suite (hours)")
+    p.add_argument("--robustness-from", type=outputs.path_arg, metavar="DIR",
+                   help="read the robustness section from an earlier `wagon-inverse "
+                        "robustness --out DIR` instead of running it")
     p.add_argument("--methods", default=",".join(METHODS),
                    help=f"comma-separated inverse methods (default {','.join(METHODS)})")
     p.set_defaults(func=run)
@@ -48,7 +57,8 @@ def run(args) -> int:
     t0 = time.perf_counter()
     with interrupts.sigterm_stops():
         m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
-                      keep_runs=args.keep_runs)
+                      keep_runs=args.keep_runs, robustness=args.robustness,
+                      robustness_from=args.robustness_from)
     print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
     for name in ("case1", "case2"):
         for meth, v in m["cases"][name]["methods"].items():
@@ -57,4 +67,11 @@ def run(args) -> int:
                   + (f", PS {100 * s['ps_peak_error_max']:.2f} %" if "ps_peak_error_max" in s else ""))
     for meth, tab in m["table1"]["methods"].items():
         print(f"  table1 {meth:<12} WU error average {100 * tab['error_avg']:.1f} %")
+    r = m["robustness"]
+    for meth, mm in r["methods"].items():
+        w = mm["worst"]
+        print(f"  robustness {meth:<8} worst Case 1 WR {100 * w.get('case1_wr', float('nan')):.2f} %"
+              f", Case 2 WR {100 * w.get('case2_wr', float('nan')):.2f} %, Class 3 |WU| "
+              f"{100 * w.get('class3_wu_abs', float('nan')):.1f} % ({len(mm['rows'])} rows"
+              + (f", {r['wall_s']:.0f} s)" if "wall_s" in r else ")"))
     return 0
