@@ -118,7 +118,7 @@ def _speed_column(signals: Signals) -> np.ndarray | None:
     bad = np.flatnonzero(~(np.isfinite(v) & (v > 0)))
     if bad.size:
         i = int(bad[0])
-        raise SignalError(f"column 'speed_kmh' = {v[i]!r} at t = {signals.time[i]:.4g} s: "
+        raise SignalError(f"column 'speed_kmh' = {float(v[i])!r} at t = {signals.time[i]:.4g} s: "
                           "must be a finite speed > 0 [km/h]")
     if np.all(v == v[0]):
         return None             # constant: as a speed given once

@@ -98,7 +98,7 @@ def braking_truth():
                                           output_rate_hz=500.0)
     run = base.with_changes(final_speed_kmh=40.0, deceleration_ms2=2.0, braking_start_m=5.0)
     model, signals = forward.simulation.simulate_model(run, element_sensors=False)
-    speed_at_end = float(model.speed_var.value)
+    speed_at_end = float(model.speed_var.Evaluate())
     model.close()
     return base, run, signals, speed_at_end
 
@@ -130,8 +130,9 @@ def test_braking_truth_follows_its_profile(braking_truth):
     for pos, j in (("w1l", 0), ("w4r", 3)):
         left, right = track.heights(s["distance"] + wagon.axle_x[j])
         assert np.array_equal(s[f"track_z_{pos}"], left if pos[-1] == "l" else right)
-    # the creepages' speed was set step by step: at the end, the final speed
-    assert speed_at_end == pytest.approx(V1, rel=1e-9)
+    # the creepages' speed was set step by step: at the end, the speed at the last step
+    assert speed_at_end == pytest.approx(float(prof.speed(2.5)), rel=1e-9)
+    assert speed_at_end < 0.9 * V0
     assert s.meta["speed_profile"]["final_speed_kmh"] == pytest.approx(40.0)
     assert s.speed_kmh == pytest.approx(float(np.mean(s["speed_kmh"])))
 
@@ -243,6 +244,19 @@ def test_kalman_rail_delay_follows_the_distance():
     const = SpeedProfile(mean_v)
     same = est.estimate(sideframe, None, False, const.distance(t))
     assert np.allclose(same, without, rtol=0, atol=1e-9 * np.max(np.abs(without)))
+
+
+def test_collect_keeps_the_named_rows_only():
+    from validation import robustness as rb
+
+    res = [{"case": "case1", "rows": {name: {"kalman": {
+        "wr_peak_error_max": 0.01, "ps_peak_error_max": 0.01, "ss_peak_error_max": 0.01,
+        "wu_true": 0.2, "wu_pred": 0.2, "wu_error": 0.0, "coverage95": 0.95}}
+        for name in ("nominal", rb.BRAKING_ROW)}}]
+    m = rb.collect(res, True, ("kalman",), names=(rb.BRAKING_ROW,))
+    assert list(m["methods"]["kalman"]["rows"]) == [rb.BRAKING_ROW]
+    with pytest.raises(ScenarioError, match="robustness row 'braking': unknown"):
+        rb.perturbations(True, ("braking",))
 
 
 # --- the suite's braking row ----------------------------------------------------------------------

@@ -362,7 +362,7 @@ def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = 
     return out
 
 
-def collect(results: list[dict], quick: bool, methods, rows=None) -> dict[str, Any]:
+def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, Any]:
     """metrics: methods → perturbation → {case1_wr, case2_ps, case2_wr, class3_wu{speed},
     coverage95, …}, plus the worst of each over the perturbations."""
     by_case: dict[str, dict] = {r["case"]: {} for r in results}
@@ -371,7 +371,7 @@ def collect(results: list[dict], quick: bool, methods, rows=None) -> dict[str, A
     m: dict[str, Any] = {"quick": quick, "methods": {}}
     for name in methods:
         rows: dict[str, dict] = {}
-        for p in perturbations(quick, rows):
+        for p in perturbations(quick, names):
             row: dict[str, Any] = {"family": p.family, "size": p.size}
             wu: dict[str, float] = {}
             cover = []

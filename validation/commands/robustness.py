@@ -16,8 +16,8 @@ def register(sub) -> None:
         description="Parameter perturbations (wedge friction, type and model form, nest and "
                     "primary roll stiffness, centre bowl, side bearers, car-body mass) and "
                     "sensor perturbations (noise, bias, drift, 200 Hz, an accelerometer 0.2 m "
-                    "off, speed ±2 %) on Case 1, Case 2 and a Class 3 track at 10-80 km/h; the "
-                    "inverse always gets the nominal wagon. Writes robustness.json (check it "
+                    "off, speed ±2 %, braking 80 → 40 km/h) on Case 1, Case 2 and a Class 3 "
+                    "track at 10-80 km/h; the inverse always gets the nominal wagon. Writes robustness.json (check it "
                     "with: wagon-inverse check DIR/robustness.json --thresholds "
                     "validation/thresholds_robustness.toml), robustness.md and robustness.png.")
     p.add_argument("--out", type=outputs.path_arg, required=True, help="output directory")
