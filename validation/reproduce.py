@@ -1,8 +1,9 @@
 """``reproduce``: the paper's comparisons end to end, made with our truth model.
 
 Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (Class 3, one track, 10...80 km/h), each
-run through the forward model, the sensor model and every inverse method; then metrics.json,
-the figures and report.md. Everything is built in a staging folder beside ``out`` and moved into
+run through the forward model, the sensor model and every inverse method; then a robustness
+section (a subset of ``validation.robustness``'s suite, or all of it, or an earlier suite's
+results); then metrics.json, the figures and report.md. Everything is built in a staging folder beside ``out`` and moved into
 place only when complete, so an interrupted reproduction leaves the previous results untouched.
 """
 from __future__ import annotations
@@ -118,8 +119,14 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
                       f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
+        if lines and earlier is None:
+            print(f"reproduce: robustness section ({robustness}) started", file=sys.stderr,
+                  flush=True)
         m["robustness"] = _robustness(stage / ROBUSTNESS_DIR, robustness, robustness_from,
                                       earlier, workers, progress)
+        if lines and earlier is None:
+            print(f"reproduce: robustness section done ({m['robustness']['wall_s']:.0f} s)",
+                  file=sys.stderr, flush=True)
         m["meta"]["wall_time_s"] = time.perf_counter() - t0
         atomic_write_bytes(stage / "metrics.json", json.dumps(m, indent=2).encode())
         from validation import report
