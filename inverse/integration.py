@@ -176,12 +176,19 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.nd
 
 
 def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
-                     scheme: str = "newmark") -> tuple[np.ndarray, np.ndarray]:
+                     scheme: str = "newmark",
+                     anchor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Displacement and velocity of a measured acceleration with drift control.
 
     The mean is taken off the acceleration; each integral is high-passed (zero phase) at
     ``cutoff_hz`` before it is integrated again. ``cutoff_hz=None`` integrates from rest with no
     filtering (exact for noise-free signals that start in static equilibrium).
+
+    ``anchor`` (a displacement known at low frequency, such as the quasi-static deflection the
+    track geometry imposes) makes the drift control a complementary filter: the high-pass acts
+    on the difference between the integral and the anchor (and between their velocities), so
+    the result is the integral above the cut-off and the anchor below it, where the integral
+    drifts: u = u_a + HP(u_int − u_a). Without it the part below the cut-off is lost.
 
     Parameters
     ----------
@@ -189,6 +196,8 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     dt : float  [s]
     cutoff_hz : float or None  High-pass cut-off [Hz]
     scheme : str  "newmark" or "zhai"
+    anchor : array or None  Low-frequency displacement [m], same samples (ignored when
+        ``cutoff_hz`` is None)
 
     Returns
     -------
@@ -197,12 +206,19 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     acc = np.asarray(acc, dtype=float)
     if cutoff_hz is None:
         return integrate_acceleration(acc, dt, scheme)
+    u_a = v_a = 0.0
+    if anchor is not None:
+        u_a = np.asarray(anchor, dtype=float)
+        if u_a.shape != acc.shape:
+            raise ScenarioError(f"drift anchor: {u_a.shape} samples for an acceleration of "
+                                f"{acc.shape}")
+        v_a = np.gradient(u_a, dt)
     a = acc - acc.mean()
     _, v = integrate_acceleration(a, dt, scheme)
-    v = highpass(v, dt, cutoff_hz)
+    v = v_a + highpass(v - v_a, dt, cutoff_hz)
     # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
     u = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)))
-    u = highpass(u, dt, cutoff_hz)
+    u = u_a + highpass(u - u_a, dt, cutoff_hz)
     return u, v
 
 

@@ -28,17 +28,20 @@ DAMPING_MODELS = ("viscous", "coulomb")
 
 
 def relative_motion(acc_top: np.ndarray, acc_bottom: np.ndarray, dt: float,
-                    cutoff_hz: float | None, scheme: str = "newmark"):
+                    cutoff_hz: float | None, scheme: str = "newmark", anchor=None):
     """Relative displacement and velocity top − bottom [m, m/s] of a suspension element from the
-    accelerations of its two ends [m/s²]."""
-    return double_integrate(np.asarray(acc_top) - np.asarray(acc_bottom), dt, cutoff_hz, scheme)
+    accelerations of its two ends [m/s²]; ``anchor``: its low-frequency part, if known [m]
+    (:func:`inverse.integration.double_integrate`)."""
+    return double_integrate(np.asarray(acc_top) - np.asarray(acc_bottom), dt, cutoff_hz, scheme,
+                            anchor)
 
 
 def kelvin_voigt(acc_carbody_z: np.ndarray, acc_sideframe_z: np.ndarray, dt: float,
                  wagon: WagonParameters, cutoff_hz: float | None, damping: str = "viscous",
                  c_eq: float | None = None, scheme: str = "newmark",
                  acc_carbody_y: np.ndarray | None = None,
-                 acc_sideframe_y: np.ndarray | None = None) -> dict:
+                 acc_sideframe_y: np.ndarray | None = None,
+                 anchor_z: np.ndarray | None = None) -> dict:
     """Nest forces from the double integration of the nest-end accelerations (paper step 1).
 
     Parameters
@@ -53,6 +56,8 @@ def kelvin_voigt(acc_carbody_z: np.ndarray, acc_sideframe_z: np.ndarray, dt: flo
     scheme : str  "newmark" or "zhai" (the paper's)
     acc_carbody_y : array (n, 2) or None  Lateral car-body accelerations over bogies 1, 2 [m/s²]
     acc_sideframe_y : array (n, 4) or None  Lateral sideframe accelerations [m/s²]
+    anchor_z : array (n, 4) or None  Low-frequency vertical relative displacement of each nest
+        [m] that the drift control keeps (None: the part below the cut-off is removed)
 
     Returns
     -------
@@ -69,7 +74,7 @@ def kelvin_voigt(acc_carbody_z: np.ndarray, acc_sideframe_z: np.ndarray, dt: flo
     dz_all = np.empty((n, 4))
     for m in range(4):
         dz, dv = relative_motion(acc_carbody_z[:, m], acc_sideframe_z[:, m], dt, cutoff_hz,
-                                 scheme)
+                                 scheme, None if anchor_z is None else anchor_z[:, m])
         spring = f0 - k * dz
         if damping == "viscous":
             fz[:, m] = spring - c * dv

@@ -118,6 +118,28 @@ def test_highpass_keeps_the_chirp_band_and_removes_a_bias():
     assert np.max(np.abs(ud[mid] - u[mid])) < 0.01 * np.max(np.abs(u))
 
 
+def test_anchor_keeps_the_part_below_the_cutoff_that_the_highpass_removes():
+    # u = slow + fast: the slow part (0.1 Hz, a quasi-static deflection) lies below the
+    # cut-off; given it as the anchor the drift control returns the whole u, with a bias on
+    # the acceleration still removed; without it the slow part is lost
+    dt = 1e-3
+    t = np.arange(40001) * dt
+    slow = 0.004 * np.sin(2 * math.pi * 0.1 * t)
+    fast, _, a_fast = chirp(t, f0=2.0, f1=20.0)
+    a = a_fast - 0.004 * (2 * math.pi * 0.1) ** 2 * np.sin(2 * math.pi * 0.1 * t) + 0.05
+    cut = 0.3
+    mid = slice(4000, -4000)
+    plain, _ = double_integrate(a, dt, cut)
+    anchored, v = double_integrate(a, dt, cut, anchor=slow)
+    u = slow + fast
+    assert np.max(np.abs(plain[mid] - u[mid])) > 0.8 * 0.004
+    assert np.max(np.abs(anchored[mid] - u[mid])) < 0.01 * np.max(np.abs(u))
+    v_true = 0.004 * 2 * math.pi * 0.1 * np.cos(2 * math.pi * 0.1 * t) + chirp(t, 2.0, 20.0)[1]
+    assert np.max(np.abs(v[mid] - v_true[mid])) < 0.01 * np.max(np.abs(v_true))
+    with pytest.raises(ScenarioError, match="anchor"):
+        double_integrate(a, dt, cut, anchor=slow[:-1])
+
+
 def test_drift_cutoff_follows_speed_and_is_capped_below_bounce():
     assert drift_cutoff_hz(10 / 3.6, 2.0) == pytest.approx(10 / 3.6 / 40)
     assert drift_cutoff_hz(80 / 3.6, 2.0) == pytest.approx(0.4)

@@ -54,11 +54,14 @@ def test_simplified_eq13_on_paper_assumption_truth_case1_within_paper_accuracy()
 def test_full2d_on_paper_assumption_truth_case2_within_two_percent():
     s = _full2d_errors("case2")
     assert s["wr_peak_error_max"] <= 0.02
-    # the drift high-pass takes part of the nests' quasi-static warp: 2.1 % at the default
-    assert s["ps_peak_error_max"] <= 0.025
+    assert s["ps_peak_error_max"] <= 0.02
+    assert s["ss_peak_error_max"] <= 0.02
     exact = _full2d_errors("case2", drift="none")      # noise-free: integrate from rest
     assert exact["ps_peak_error_max"] <= 0.01
     assert exact["wr_peak_error_max"] <= 0.02
+    # the high-pass alone removes the part of the nests' warp below its cut-off
+    plain = _full2d_errors("case2", drift_anchor=False)
+    assert plain["ps_peak_error_max"] > 2 * s["ps_peak_error_max"]
 
 
 def test_kelvin_voigt_nest_is_the_inverse_spring_and_damper(wagon):

@@ -6,7 +6,7 @@ import numpy as np
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError
-from scenarios.wagon import WagonParameters
+from scenarios.wagon import GRAVITY, WagonParameters
 
 from .. import bogie
 from ..carbody import rigid_body
@@ -45,6 +45,48 @@ def drift_cutoff(inputs: Inputs, wagon: WagonParameters, options: DriftOptions,
                 f"{covered / MIN_CUTOFF_CYCLES:.0f} m or use drift='none'")
     est.info.update(drift=options.drift, highpass_cutoff_hz=cutoff, scheme=options.scheme)
     return cutoff
+
+
+WARP_SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
+"""The track's warp in the four nests b1l, b1r, b2l, b2r: the sideframe heights less the plane
+through them that a rigid car body takes, (z_1l − z_1r − z_2l + z_2r) / 4 times these signs."""
+ROLL_SIGNS = np.array([1.0, -1.0, 1.0, -1.0])
+"""Left (+) and right (−) nests of both bogies: the car body's roll relative to that plane."""
+
+
+def drift_anchor(inputs: Inputs, wagon: WagonParameters) -> np.ndarray:
+    """Quasi-static nest deflections z_carbody − z_sideframe [m] (n, 4) the given track imposes
+    on the paper's model, the anchor of the drift control below its cut-off
+    (:func:`inverse.integration.double_integrate`).
+
+    The sideframes follow the rails (:func:`inverse.warp.sideframe_from_track`). A rigid car body
+    on four equal nests settles on the plane that fits the four sideframe heights best, so that
+    the track's bounce and pitch leave the nests as they are, and deflects them by
+
+    - the track's warp w = (z_1l − z_1r − z_2l + z_2r) / 4: −w, +w, +w, −w;
+    - its gravitational roll: the plane's roll φ_p = (z_1l − z_1r + z_2l − z_2r) / (4 y_n) moves
+      the mass centre, (z_c − z_n) above the nests, sideways; its moment K_g φ (K_g = M_c g
+      (z_c − z_n), as in :func:`inverse.carbody.rigid_body`) rolls the car body further on the
+      nests' roll stiffness K_r = 4 k y_n², by δφ = K_g φ_p / (K_r − K_g): ±y_n δφ.
+
+    Each sideframe's own support (two primary springs in series with their Hertz contacts,
+    k_s) takes the share k / (k + k_s) of the deflection. Inertia and damping, which matter only
+    above the cut-off, are left to the measured accelerations."""
+    z = rails_sideframes(inputs)
+    k = nest_stiffness(wagon)
+    k_wheel = 1.0 / (1.0 / wagon.primary_vertical_stiffness + 1.0 / wagon.hertz_static_stiffness)
+    share = 2.0 * k_wheel / (k + 2.0 * k_wheel)
+    yn = wagon.sideframe_y
+    k_roll = 4.0 * share * k * yn ** 2
+    k_grav = wagon.carbody.mass * GRAVITY * (wagon.carbody.z - wagon.bolster.z)
+    if not k_grav < k_roll:
+        raise ScenarioError(f"wagon: the car body's gravitational roll stiffness {k_grav:.3g} "
+                            f"N m/rad reaches the nests' roll stiffness {k_roll:.3g} N m/rad "
+                            "(carbody.z, carbody.mass, sideframe_y): it would capsize")
+    warp = 0.25 * ((z[:, 0] - z[:, 1]) - (z[:, 2] - z[:, 3]))
+    phi_p = ((z[:, 0] - z[:, 1]) + (z[:, 2] - z[:, 3])) / (4.0 * yn)
+    roll = yn * k_grav / (k_roll - k_grav) * phi_p
+    return share * (np.outer(roll, ROLL_SIGNS) - np.outer(warp, WARP_SIGNS))
 
 
 def note_filters(est: Estimate, options: FilterOptions, detrend: bool) -> None:

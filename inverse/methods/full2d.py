@@ -23,6 +23,9 @@ class Full2dOptions(FilterOptions, DriftOptions, LateralOptions, BogieOptions):
     c_eq: float | None = option("float", None, "equivalent viscous damping of a nest (default: "
                                                "energy balance at 10 mm)",
                                 unit="N s/m", ge=0.0, optional=True)
+    drift_anchor: bool = option("bool", True, "below the drift cut-off take the nests' "
+                                              "deflection from the track's warp (complementary "
+                                              "filter) instead of removing it")
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: Full2dOptions) -> Estimate:
@@ -30,11 +33,15 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: Full2dOptions) -> 
     cutoff = _steps.drift_cutoff(inputs, wagon, options, est)
     _steps.note_filters(est, options, detrend=False)
     lp = options.lowpass_hz
+    anchor = (_steps.drift_anchor(inputs, wagon)
+              if cutoff is not None and options.drift_anchor else None)
+    est.info["drift_anchor"] = "track warp" if anchor is not None else None
     acc_cy = accelerations(inputs, ch.ACC_CARBODY_Y, lp) if inputs.lateral else None
     acc_sy = accelerations(inputs, ch.ACC_SIDEFRAME_Y, lp) if inputs.lateral else None
     kv = kelvin_voigt(accelerations(inputs, ch.ACC_CARBODY_Z, lp),
                       accelerations(inputs, ch.ACC_SIDEFRAME_Z, lp), inputs.dt, wagon, cutoff,
-                      options.ss_damping, options.c_eq, options.scheme, acc_cy, acc_sy)
+                      options.ss_damping, options.c_eq, options.scheme, acc_cy, acc_sy,
+                      anchor_z=anchor)
     est.info.update(ss_model="kelvin_voigt", ss_damping=options.ss_damping,
                     ss_stiffness_n_m=kv["k"])
     if options.ss_damping == "viscous":
