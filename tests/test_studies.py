@@ -32,3 +32,50 @@ def test_unknown_study_is_refused(tmp_path):
     with pytest.raises(ScenarioError, match="nonsense"):
         studies.run_studies(tmp_path / "out", ["nonsense"])
     assert not (tmp_path / "out").exists()
+
+
+def test_reproduce_takes_the_table1_study_only_from_a_study_folder(tmp_path):
+    from scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="no studies.json"):
+        studies.load_table1(tmp_path)
+    (tmp_path / "studies.json").write_text('{"twist": {"rows": []}}')
+    with pytest.raises(ScenarioError, match="no Table 1 study"):
+        studies.load_table1(tmp_path)
+    (tmp_path / "studies.json").write_text("{")
+    with pytest.raises(ScenarioError, match="unreadable"):
+        studies.load_table1(tmp_path)
+
+
+def test_a_bad_studies_folder_stops_reproduce_before_any_work(tmp_path):
+    from validation import reproduce as rep
+    from scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="--studies"):
+        rep.reproduce(tmp_path / "out", quick=True, workers=1, progress=False,
+                      studies_from=tmp_path / "nowhere")
+    assert not (tmp_path / "out").exists()
+
+
+def test_studies_sections_of_the_report(tmp_path):
+    """The report's study sections from the studies' dict: every row of the paper-assumption
+    table, the sweep's and the Table 1 study's figures written, the Table 1 study's source."""
+    err = {k: 0.01 for k in studies.PEAK_KEYS}
+    rows = [{"label": f"{c} {t}", "methods": {"full2d": err}}
+            for t in ("wedges", "kelvin_voigt") for c in ("case1", "case2")]
+    sweep = [{"mu_w": mu, "k_stick": 5e7, "stick_mean": s, "stick_fraction": {"b1l": s},
+              "methods": {"full2d": err}} for mu, s in ((0.0, 0.0), (0.1, 0.9))]
+    sweep.append({"mu_w": None, "k_stick": None, "stick_mean": 0.0,
+                  "stick_fraction": {"b1l": 0.0}, "methods": {"full2d": err}})
+    t1 = {"speeds_kmh": [10.0, 80.0], "seeds": [1, 2], "track_length_m": 100.0,
+          "wu": {"loaded": {"1": {"10": [0.3, 0.35], "80": [0.4, 0.5]}}}}
+    d = {"paper_assumption": {"rows": rows}, "wedge_sweep": {"kind": "case1", "rows": sweep},
+         "twist": {"rows": []}, "table1": t1, "table1_source": "quick",
+         "wall_s": {"twist": 3.0}}
+    text = "\n".join(studies.reproduce_md(d, tmp_path))
+    assert text.count("| full2d | 1.00 % | 1.00 % | 1.00 % |") == 4
+    assert "quick form" in text and "32.5 [30.0–35.0]" in text and "twist 3 s" in text
+    assert (tmp_path / "fig_wedge_stick.png").is_file()
+    assert (tmp_path / "fig_table1_study.png").is_file()
+    del d["table1"]
+    assert "Not run in a quick reproduction" in "\n".join(studies.reproduce_md(d, tmp_path))

@@ -186,6 +186,10 @@ def write_report(out: Path, m: dict, results) -> Path:
         "table1": fig_table1(out / "fig_table1_wheel_unloading.png", m).name,
     }
     text = render(m, figs)
+    if "studies" in m:
+        from validation import studies
+
+        text = text + "\n".join(studies.reproduce_md(m["studies"], out))
     atomic_write_bytes(out / "report.md", text.encode())
     return out / "report.md"
 
@@ -340,5 +344,6 @@ def render(m: dict, figs: dict[str, str]) -> str:
     lines += [
               "", "Every number above is in `metrics.json`; the run files (truth, measured "
               "inputs, predictions) are in `runs/`.", ""]
-    lines += _studies_pointer()
-    return "\n".join(lines)
+    if "studies" not in m:
+        lines += _studies_pointer()
+    return "\n".join(lines) + "\n"

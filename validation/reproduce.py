@@ -63,8 +63,14 @@ def _runs(quick: bool, keep_runs: bool, workers: int | None):
 
 
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
-              methods=METHODS, progress: bool | None = None, keep_runs: bool = False) -> dict:
+              methods=METHODS, progress: bool | None = None, keep_runs: bool = False,
+              studies_from: str | Path | None = None) -> dict:
     """Run the reproduction into ``out``; return the metrics.
+
+    The cheap studies of :mod:`validation.studies` (paper-assumption truth, a quick wedge
+    sweep, the twist response) run too, under ``studies`` in the metrics; the Table 1 study is
+    read from ``studies_from`` (a folder ``wagon-inverse study`` wrote) or, in a full
+    reproduction, run in its quick form (a quick reproduction leaves it out).
 
     ``out`` must be missing, empty, or a folder an earlier reproduction wrote (it carries the
     stamp :data:`validation.outputs.STAMP`): anything else is refused before any work, so that
@@ -72,9 +78,13 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     and swapped in when complete; partial folders left by a killed reproduction (owner process
     gone) are removed at the next start.
     """
+    from validation import studies
+
     out = Path(out)
     outputs.check([outputs.Output("--out", out, folder=True)])
     outputs.check_replaceable("--out", out)
+    if studies_from is not None:
+        studies.load_table1(studies_from)      # refused before any work
     out = Path(os.path.abspath(out))
     _recover(out)
     jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs, workers=workers)
@@ -97,8 +107,14 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
             if lines:   # no bar without a terminal: one line per finished job
                 print(f"reproduce: {len(results)}/{len(jobs)} {jobs[i].label} done "
                       f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+        t_studies = time.perf_counter()
+        study = studies.for_reproduce(workers, studies_from, table1_quick=not quick)
+        if lines:
+            print(f"reproduce: studies done ({time.perf_counter() - t_studies:.0f} s)",
+                  file=sys.stderr, flush=True)
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
+        m["studies"] = study
         atomic_write_bytes(stage / "metrics.json", json.dumps(m, indent=2).encode())
         from validation import report
 

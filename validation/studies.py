@@ -23,8 +23,10 @@ from validation import engine, metrics, paper
 from validation.pipeline import SKIP_S, measured_inputs, nominal_wagon
 
 KV = {"secondary": "kelvin_voigt"}
-STUDY_VARIANTS = {"full2d_nodrift": ("full2d", {"drift": "none"})}
-"""Report names of the studies beyond the pipeline's: full2d integrating from rest."""
+STUDY_VARIANTS = {"full2d_nodrift": ("full2d", {"drift": "none"}),
+                  "full2d_highpass": ("full2d", {"drift_anchor": False})}
+"""Report names of the studies beyond the pipeline's: full2d integrating from rest, and with
+the drift high-pass alone (no quasi-static anchor below its cut-off)."""
 PEAK_KEYS = ("ss_peak_error_max", "ps_peak_error_max", "wr_peak_error_max")
 
 
@@ -115,6 +117,11 @@ def paper_assumption(workers: int | None = None) -> dict:
     """Peak errors of the paper's methods (and ours) on both truths, Case 1 and Case 2,
     loaded, 60 km/h; full2d also without drift control (integration from rest: exact for
     noise-free signals, isolates the model from the filter)."""
+    items = _paper_assumption_items()
+    return _paper_assumption_result(_run_all(items, workers, "paper-assumption truth"))
+
+
+def _paper_assumption_items() -> list[dict]:
     items = []
     for truth, detail in (("wedges", {}), ("kelvin_voigt", KV)):
         for kind in ("case1", "case2"):
@@ -122,9 +129,17 @@ def paper_assumption(workers: int | None = None) -> dict:
             if detail:
                 d["detail"] = dict(detail)
             items.append({"run": d, "label": f"{kind} {truth}",
-                          "methods": PA_METHODS + ("full2d_nodrift",)})
-    res = _run_all(items, workers, "paper-assumption truth")
-    return {"rows": res}
+                          "methods": PA_METHODS + ("full2d_nodrift", "full2d_highpass")})
+    return items
+
+
+def _paper_assumption_result(rows: list[dict]) -> dict:
+    """The rows, and their errors as ``errors[case][truth][method][key]`` (the gate's paths)."""
+    errors: dict = {}
+    for r in rows:
+        case, truth = r["label"].split()
+        errors.setdefault(case, {})[truth] = r["methods"]
+    return {"rows": rows, "errors": errors}
 
 
 def paper_assumption_md(d: dict) -> list[str]:
@@ -142,8 +157,12 @@ def paper_assumption_md(d: dict) -> list[str]:
             lines.append(f"| {truth} | {case} | {m} | " + " | ".join(
                 f"{100 * e[k]:.2f} %" for k in PEAK_KEYS) + " |")
     lines += ["", "`full2d_nodrift`: `full2d` with `drift=\"none\"` (double integration from "
-              "rest, no high-pass): on Case 2 the default high-pass at min(V/40 m, f_bounce/5) "
-              "also removes part of the quasi-static warp of the nests under the cross level.", ""]
+              "rest, no high-pass: exact for these noise-free signals). The default drift "
+              "control high-passes the nest deflections at min(V/40 m, f_bounce/5) and takes "
+              "their part below the cut-off from the quasi-static deflection the track imposes "
+              "(car-body roll and warp on the nests, option `drift_anchor`); "
+              "`full2d_highpass`: the high-pass alone (`drift_anchor=False`), which takes the "
+              "part of Case 2's quasi-static roll and warp below the cut-off away.", ""]
     return lines
 
 
@@ -156,6 +175,11 @@ def wedge_sweep(workers: int | None = None, mu_w=MU_W, stiffness=STICK_STIFFNESS
                 kind: str = "case1") -> dict:
     """Case ``kind`` (loaded, 60 km/h) for every μ_w × wedge stick stiffness; the inverse is
     told the μ_w (its c_eq scales with it). Plus the paper-assumption truth as the end point."""
+    items = _wedge_sweep_items(mu_w, stiffness, kind)
+    return _wedge_sweep_result(items, _run_all(items, workers, "wedge sweep"), kind)
+
+
+def _wedge_sweep_items(mu_w, stiffness, kind: str) -> list[dict]:
     items = []
     for k in stiffness:
         for mu in mu_w:
@@ -168,7 +192,10 @@ def wedge_sweep(workers: int | None = None, mu_w=MU_W, stiffness=STICK_STIFFNESS
     d["detail"] = dict(KV)
     items.append({"run": d, "label": "paper-assumption", "methods": ("full2d",),
                   "mu_w": None, "k_stick": None})
-    res = _run_all(items, workers, "wedge sweep")
+    return items
+
+
+def _wedge_sweep_result(items: list[dict], res: list[dict], kind: str) -> dict:
     for it, r in zip(items, res):
         r["mu_w"], r["k_stick"] = it["mu_w"], it["k_stick"]
         r["stick_mean"] = float(np.mean(list(r["stick_fraction"].values())))
@@ -300,13 +327,13 @@ def table1(workers: int | None = None, speeds=T1_SPEEDS, scales=T1_SCALES, seeds
             "forward_wall_s": sum(r["forward_wall_s"] for r in res)}
 
 
-def table1_md(d: dict, fig: str) -> list[str]:
+def table1_md(d: dict, fig: str, source: str = "") -> list[str]:
     p = paper.TABLE1
     sp = d["speeds_kmh"]
     lines = ["## Table 1 study: wheel unloading against speed, cross level scaled", "",
              f"FRA class 3, {d['track_length_m']:g} m, {len(d['seeds'])} realisations (seeds "
              f"{', '.join(map(str, d['seeds']))}): median [min–max] of the max WU over the "
-             "wheels, %.", "",
+             "wheels, %." + (f" {source}" if source else ""), "",
              "| load | cross level | " + " | ".join(f"{v:g}" for v in sp) + " |",
              "|---|---|" + "---|" * len(sp)]
     idx = {v: p["speeds_kmh"].index(v) for v in sp if v in p["speeds_kmh"]}
@@ -389,6 +416,90 @@ def track_flexibility_md(d: dict) -> list[str]:
 
 # --- all of it ------------------------------------------------------------------------------
 STUDIES = ("paper_assumption", "wedge_sweep", "twist", "track_flexibility", "table1")
+QUICK_SWEEP = {"mu_w": (0.0, 0.05, 0.10, 0.15), "stiffness": (5e7,)}
+"""The wedge sweep's quick form: four μ_w at the default stick stiffness."""
+QUICK_TABLE1 = {"speeds": (10.0, 40.0, 80.0), "length_m": 100.0}
+"""The Table 1 study's quick form: three speeds on 100 m of track."""
+
+
+# --- inside ``reproduce`` ----------------------------------------------------------------------
+def for_reproduce(workers: int | None = None, table1_from=None,
+                  table1_quick: bool = True) -> dict:
+    """The studies ``wagon-inverse reproduce`` includes: the paper-assumption truth and the
+    quick wedge sweep (one pool of runs), the twist response, and the Table 1 study, read from
+    ``table1_from`` (a folder ``wagon-inverse study`` wrote) or run in its quick form when
+    ``table1_quick`` (else left out). Returns the studies' dict with the wall time of each."""
+    res: dict[str, Any] = {"wall_s": {}}
+    table1_saved = load_table1(table1_from) if table1_from is not None else None
+    t0 = time.perf_counter()
+    pa_items = _paper_assumption_items()
+    sweep_items = _wedge_sweep_items(QUICK_SWEEP["mu_w"], QUICK_SWEEP["stiffness"], "case1")
+    rows = _run_all(pa_items + sweep_items, workers, "studies")
+    res["paper_assumption"] = _paper_assumption_result(rows[:len(pa_items)])
+    res["wedge_sweep"] = _wedge_sweep_result(sweep_items, rows[len(pa_items):], "case1")
+    res["wall_s"]["paper_assumption_and_wedge_sweep"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res["twist"] = twist()
+    res["wall_s"]["twist"] = time.perf_counter() - t0
+    if table1_saved is not None:
+        res["table1"] = table1_saved
+        res["table1_source"] = str(table1_from)
+    elif table1_quick:
+        t0 = time.perf_counter()
+        res["table1"] = table1(workers, **QUICK_TABLE1)
+        res["table1_source"] = "quick"
+        res["wall_s"]["table1"] = time.perf_counter() - t0
+    return res
+
+
+def load_table1(folder) -> dict:
+    """The Table 1 study of a folder ``wagon-inverse study`` wrote (its ``studies.json``)."""
+    import json
+    from pathlib import Path
+
+    from scenarios.errors import ScenarioError
+    path = Path(folder) / "studies.json"
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"--studies {folder}: no studies.json in it (write one with "
+                            "wagon-inverse study --out DIR)") from None
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"--studies {folder}: studies.json unreadable: {exc}") from None
+    t1 = data.get("table1") if isinstance(data, dict) else None
+    if not isinstance(t1, dict) or not {"wu", "speeds_kmh", "seeds"} <= set(t1):
+        raise ScenarioError(f"--studies {folder}: studies.json has no Table 1 study (run "
+                            "wagon-inverse study --only table1)")
+    return t1
+
+
+def reproduce_md(d: dict, out) -> list[str]:
+    """The studies' sections of the reproduction's report; their figures into ``out``."""
+    from pathlib import Path
+
+    out = Path(out)
+    lines = ["## Why our figures differ from the paper's: the studies", "",
+             "Run inside this reproduction (`validation/studies.py`): the paper's methods on a "
+             "truth built to the paper's assumptions, a quick wedge sweep (four μ_w), the "
+             "wagon's twist response" + (", the Table 1 study" if "table1" in d else "")
+             + ". `wagon-inverse study --out DIR` runs them in full, with the track "
+             "flexibility study; `reproduce --studies DIR` then takes DIR's Table 1 study. Wall "
+             "time: " + ", ".join(f"{k.replace('_', ' ')} {v:.0f} s"
+                                  for k, v in d.get("wall_s", {}).items()) + ".", ""]
+    lines += paper_assumption_md(d["paper_assumption"])
+    fig = wedge_sweep_figure(d["wedge_sweep"], out / "fig_wedge_stick.png")
+    lines += wedge_sweep_md(d["wedge_sweep"], Path(fig).name)
+    lines += twist_md(d["twist"])
+    if "table1" in d:
+        fig = table1_figure(d["table1"], out / "fig_table1_study.png")
+        src = ("Its quick form, run here." if d.get("table1_source") == "quick" else
+               "From the study folder given with `--studies` (its `studies.json`).")
+        lines += table1_md(d["table1"], Path(fig).name, src)
+    else:
+        lines += ["## Table 1 study", "", "Not run in a quick reproduction: "
+                  "`wagon-inverse study --only table1 --out DIR`, then `reproduce --studies "
+                  "DIR`.", ""]
+    return lines
 
 
 def run_studies(out, which=STUDIES, workers: int | None = None, quick: bool = False) -> dict:
@@ -417,7 +528,7 @@ def run_studies(out, which=STUDIES, workers: int | None = None, quick: bool = Fa
             res["paper_assumption"] = paper_assumption(workers)
             lines += paper_assumption_md(res["paper_assumption"])
         if "wedge_sweep" in which:
-            kw = {"mu_w": (0.0, 0.05, 0.10, 0.15), "stiffness": (5e7,)} if quick else {}
+            kw = QUICK_SWEEP if quick else {}
             res["wedge_sweep"] = wedge_sweep(workers, **kw)
             fig = wedge_sweep_figure(res["wedge_sweep"], stage / "fig_wedge_stick.png")
             lines += wedge_sweep_md(res["wedge_sweep"], Path(fig).name)
@@ -428,8 +539,7 @@ def run_studies(out, which=STUDIES, workers: int | None = None, quick: bool = Fa
             res["track_flexibility"] = track_flexibility(workers)
             lines += track_flexibility_md(res["track_flexibility"])
         if "table1" in which:
-            kw = {"speeds": (10.0, 40.0, 80.0), "length_m": 100.0} \
-                if quick else {}
+            kw = QUICK_TABLE1 if quick else {}
             res["table1"] = table1(workers, **kw)
             fig = table1_figure(res["table1"], stage / "fig_table1_study.png")
             lines += table1_md(res["table1"], Path(fig).name)

@@ -26,6 +26,10 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
     p.add_argument("--keep-runs", action="store_true",
                    help="keep every run's files in OUT/runs (default: those the figures need)")
+    p.add_argument("--studies", type=Path, default=None, metavar="DIR",
+                   help="take the Table 1 study from DIR, a folder `wagon-inverse study` "
+                        "wrote (default: its quick form in a full reproduction, none with "
+                        "--quick)")
     p.add_argument("--methods", default=",".join(METHODS),
                    help=f"comma-separated inverse methods (default {','.join(METHODS)})")
     p.set_defaults(func=run)
@@ -48,7 +52,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     with interrupts.sigterm_stops():
         m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
-                      keep_runs=args.keep_runs)
+                      keep_runs=args.keep_runs, studies_from=args.studies)
     print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
     for name in ("case1", "case2"):
         for meth, v in m["cases"][name]["methods"].items():
@@ -57,4 +61,10 @@ def run(args) -> int:
                   + (f", PS {100 * s['ps_peak_error_max']:.2f} %" if "ps_peak_error_max" in s else ""))
     for meth, tab in m["table1"]["methods"].items():
         print(f"  table1 {meth:<12} WU error average {100 * tab['error_avg']:.1f} %")
+    for case, by_truth in m["studies"]["paper_assumption"]["errors"].items():
+        e = by_truth["kelvin_voigt"]["full2d"]
+        print(f"  paper-assumption truth {case} full2d WR peak error "
+              f"{100 * e['wr_peak_error_max']:.2f} %, PS {100 * e['ps_peak_error_max']:.2f} %")
+    print("  studies wall " + ", ".join(f"{k} {v:.0f} s"
+                                        for k, v in m["studies"]["wall_s"].items()))
     return 0
