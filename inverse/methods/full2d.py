@@ -24,8 +24,8 @@ class Full2dOptions(FilterOptions, DriftOptions, LateralOptions, BogieOptions):
                                                "energy balance at 10 mm)",
                                 unit="N s/m", ge=0.0, optional=True)
     drift_anchor: bool = option("bool", True, "below the drift cut-off take the nests' "
-                                              "deflection from the track's warp (complementary "
-                                              "filter) instead of removing it")
+                                              "deflection from the track's roll and warp "
+                                              "(complementary filter) instead of removing it")
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: Full2dOptions) -> Estimate:
@@ -35,7 +35,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: Full2dOptions) -> 
     lp = options.lowpass_hz
     anchor = (_steps.drift_anchor(inputs, wagon)
               if cutoff is not None and options.drift_anchor else None)
-    est.info["drift_anchor"] = "track warp" if anchor is not None else None
+    est.info["drift_anchor"] = "track roll and warp" if anchor is not None else None
     acc_cy = accelerations(inputs, ch.ACC_CARBODY_Y, lp) if inputs.lateral else None
     acc_sy = accelerations(inputs, ch.ACC_SIDEFRAME_Y, lp) if inputs.lateral else None
     kv = kelvin_voigt(accelerations(inputs, ch.ACC_CARBODY_Z, lp),
