@@ -71,8 +71,14 @@ ROBUSTNESS_DIR = "robustness"
 
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
               methods=METHODS, progress: bool | None = None, keep_runs: bool = False,
-              robustness: str = "subset", robustness_from: str | Path | None = None) -> dict:
+              robustness: str = "subset", robustness_from: str | Path | None = None,
+              studies_from: str | Path | None = None) -> dict:
     """Run the reproduction into ``out``; return the metrics.
+
+    The cheap studies of :mod:`validation.studies` (paper-assumption truth, a quick wedge
+    sweep, the twist response) run too, under ``studies`` in the metrics; the Table 1 study is
+    read from ``studies_from`` (a folder ``wagon-inverse study`` wrote) or, in a full
+    reproduction, run in its quick form (a quick reproduction leaves it out).
 
     Its robustness section (:mod:`validation.robustness`, under ``robustness`` in the
     metrics, files in ``OUT/robustness``): ``robustness="subset"`` runs the rows of
@@ -86,6 +92,7 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     and swapped in when complete; partial folders left by a killed reproduction (owner process
     gone) are removed at the next start.
     """
+    from validation import studies
     from validation import robustness as suite
 
     out = Path(out)
@@ -95,6 +102,8 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     earlier = suite.read_suite(Path(robustness_from)) if robustness_from is not None else None
     outputs.check([outputs.Output("--out", out, folder=True)])
     outputs.check_replaceable("--out", out)
+    if studies_from is not None:
+        studies.load_table1(studies_from)      # refused before any work
     out = Path(os.path.abspath(out))
     _recover(out)
     jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs, workers=workers)
@@ -117,8 +126,14 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
             if lines:   # no bar without a terminal: one line per finished job
                 print(f"reproduce: {len(results)}/{len(jobs)} {jobs[i].label} done "
                       f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
+        t_studies = time.perf_counter()
+        study = studies.for_reproduce(workers, studies_from, table1_quick=not quick)
+        if lines:
+            print(f"reproduce: studies done ({time.perf_counter() - t_studies:.0f} s)",
+                  file=sys.stderr, flush=True)
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
+        m["studies"] = study
         if lines and earlier is None:
             print(f"reproduce: robustness section ({robustness}) started", file=sys.stderr,
                   flush=True)

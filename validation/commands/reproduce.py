@@ -35,6 +35,10 @@ def register(sub) -> None:
     p.add_argument("--robustness-from", type=outputs.path_arg, metavar="DIR",
                    help="read the robustness section from an earlier `wagon-inverse "
                         "robustness --out DIR` instead of running it")
+    p.add_argument("--studies", type=Path, default=None, metavar="DIR",
+                   help="take the Table 1 study from DIR, a folder `wagon-inverse study` "
+                        "wrote (default: its quick form in a full reproduction, none with "
+                        "--quick)")
     p.add_argument("--methods", default=",".join(METHODS),
                    help=f"comma-separated inverse methods (default {','.join(METHODS)})")
     p.set_defaults(func=run)
@@ -58,7 +62,7 @@ def run(args) -> int:
     with interrupts.sigterm_stops():
         m = reproduce(args.out, quick=args.quick, workers=args.workers, methods=methods,
                       keep_runs=args.keep_runs, robustness=args.robustness,
-                      robustness_from=args.robustness_from)
+                      robustness_from=args.robustness_from, studies_from=args.studies)
     print(f"wrote {args.out}/report.md, metrics.json and figures in {time.perf_counter() - t0:.0f} s")
     for name in ("case1", "case2"):
         for meth, v in m["cases"][name]["methods"].items():
@@ -67,6 +71,12 @@ def run(args) -> int:
                   + (f", PS {100 * s['ps_peak_error_max']:.2f} %" if "ps_peak_error_max" in s else ""))
     for meth, tab in m["table1"]["methods"].items():
         print(f"  table1 {meth:<12} WU error average {100 * tab['error_avg']:.1f} %")
+    for case, by_truth in m["studies"]["paper_assumption"]["errors"].items():
+        e = by_truth["kelvin_voigt"]["full2d"]
+        print(f"  paper-assumption truth {case} full2d WR peak error "
+              f"{100 * e['wr_peak_error_max']:.2f} %, PS {100 * e['ps_peak_error_max']:.2f} %")
+    print("  studies wall " + ", ".join(f"{k} {v:.0f} s"
+                                        for k, v in m["studies"]["wall_s"].items()))
     r = m["robustness"]
     for meth, mm in r["methods"].items():
         w = mm["worst"]
