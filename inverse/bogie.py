@@ -49,7 +49,8 @@ from numba import njit
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
-from .integration import newmark_step, substeps, zhai_step
+from .integration import (ZHAI_PHI, ZHAI_PSI, interp_rows, newmark_step, substeps,
+                          zhai_substeps)
 
 NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
@@ -237,53 +238,6 @@ def accelerations(q, qd, u, p, acc, rec):
 
 
 @njit(cache=True)
-def _interp(x, pos, out):
-    """Catmull–Rom cubic interpolation of the rows of ``x`` at fractional row ``pos``."""
-    n = x.shape[0]
-    i = int(math.floor(pos))
-    if i >= n - 1:
-        i = n - 2
-    if i < 0:
-        i = 0
-    f = pos - i
-    i0 = i - 1 if i > 0 else 0
-    i3 = i + 2 if i + 2 < n else n - 1
-    for c in range(x.shape[1]):
-        p0 = x[i0, c]; p1 = x[i, c]; p2 = x[i + 1, c]; p3 = x[i3, c]
-        out[c] = p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
-                                                + f * (3.0 * (p1 - p2) + p3 - p0)))
-
-
-@njit(cache=True)
-def solve_zhai(x_in, nsub, dt_in, p, psi, phi):
-    """Zhai's explicit method with ``nsub`` steps per input sample; returns records (n, 32) and
-    the final state (q, qd)."""
-    n = x_in.shape[0]
-    h = dt_in / nsub
-    q = np.zeros(NDOF); qd = np.zeros(NDOF)
-    a = np.zeros(NDOF); a_prev = np.zeros(NDOF)
-    u = np.zeros(N_IN)
-    rec = np.zeros(N_REC)
-    out = np.empty((n, N_REC))
-    _interp(x_in, 0.0, u)
-    accelerations(q, qd, u, p, a, rec)
-    out[0, :] = rec
-    first = True
-    for k in range(n - 1):
-        for m in range(nsub):
-            ps = 0.0 if first else psi
-            ph = 0.0 if first else phi
-            for d in range(NDOF):
-                q[d], qd[d] = zhai_step(q[d], qd[d], a[d], a_prev[d], h, ps, ph)
-                a_prev[d] = a[d]
-            first = False
-            _interp(x_in, k + (m + 1.0) / nsub, u)
-            accelerations(q, qd, u, p, a, rec)
-        out[k + 1, :] = rec
-    return out, q, qd
-
-
-@njit(cache=True)
 def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     """Implicit Newmark-β (γ = ½, β = ¼) with Newton iterations on the end accelerations (the
     Jacobian by finite differences, once per step). Returns records, final state and the largest
@@ -298,7 +252,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     u = np.zeros(N_IN)
     rec = np.zeros(N_REC)
     out = np.empty((n, N_REC))
-    _interp(x_in, 0.0, u)
+    interp_rows(x_in, 0.0, u)
     accelerations(q, qd, u, p, a, rec)
     out[0, :] = rec
     eps = JACOBIAN_PERTURBATION_M / (beta * h * h)
@@ -309,7 +263,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     da = np.zeros(NDOF)
     for k in range(n - 1):
         for m in range(nsub):
-            _interp(x_in, k + (m + 1.0) / nsub, u)
+            interp_rows(x_in, k + (m + 1.0) / nsub, u)
             for d in range(NDOF):
                 an[d] = a[d]
             converged = False
@@ -408,7 +362,8 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
             raise ScenarioError(f"step = {h:.3g} s: Zhai's explicit method needs h ω_max < 2 "
                                 f"(ω_max ≈ {wmax:.0f} rad/s, so h < {2 / wmax:.3g} s); use a "
                                 "smaller step or integrator='newmark'")
-        out, _, _ = solve_zhai(x_in, nsub, dt_in, p, 0.5, 0.5)
+        out, _, _ = zhai_substeps(accelerations, x_in, nsub, dt_in, p, np.zeros(NDOF), ZHAI_PSI,
+                                  ZHAI_PHI, N_REC, False)
     else:
         out, _, _, worst = solve_newmark(x_in, nsub, dt_in, p, newton_tol, newton_max_iter)
         info["newton_iterations_max"] = int(worst)

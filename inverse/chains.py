@@ -26,8 +26,7 @@ from numba import njit
 from scenarios import channels as ch_names
 from scenarios.wagon import WagonParameters
 
-from .bogie import _interp
-from .integration import substeps, zhai_step
+from .integration import ZHAI_PHI, ZHAI_PSI, substeps, zhai_substeps
 
 SIMPLIFIED_STEP = 2.5e-4
 """Internal step [s]: h ω_max ≈ 0.4 for the half wheelset on the Hertz and primary springs."""
@@ -35,14 +34,15 @@ SIMPLIFIED_STEP = 2.5e-4
 # parameter vector slots of the chains
 (C_MSF2, C_MW2, C_KP, C_CP, C_FP0, C_CH, C_D0, C_G) = range(8)
 N_CHAIN_PAR = 8
+N_CHAIN_REC = 16   # records: PS force (8 wheels), WR force (8 wheels)
 
 _NEST_OF_WHEEL = ch_names.WHEEL_NEST_INDEX   # wheel -> the nest over its sideframe half
 
 
 @njit(cache=True)
-def _chain_acc(q, v, u, p, acc):
-    """Accelerations (16) and forces of the 8 chains: q, v = sideframe halves (0-7) and half
-    wheelsets (8-15); u = F_ss (4 nests), rail heights (8); acc[16:24] PS, acc[24:32] WR."""
+def _chain_acc(q, v, u, p, acc, rec):
+    """Accelerations (16) and forces (16) of the 8 chains: q, v = sideframe halves (0-7) and
+    half wheelsets (8-15); u = F_ss (4 nests), rail heights (8); rec[0:8] PS, rec[8:16] WR."""
     msf2 = p[C_MSF2]; mw2 = p[C_MW2]; kp = p[C_KP]; cp = p[C_CP]; fp0 = p[C_FP0]
     ch = p[C_CH]; d0 = p[C_D0]; g = p[C_G]
     for w in range(8):
@@ -51,38 +51,8 @@ def _chain_acc(q, v, u, p, acc):
         qn = ch * delta * math.sqrt(delta) if delta > 0.0 else 0.0
         acc[w] = (-0.5 * u[_NEST_OF_WHEEL[w]] + fp) / msf2 - g
         acc[8 + w] = (qn - fp) / mw2 - g
-        acc[16 + w] = fp
-        acc[24 + w] = qn
-
-
-@njit(cache=True)
-def solve_chains(x_in, nsub, dt_in, p, q0):
-    """Zhai's method on the 8 chains from the state ``q0`` (16, at rest); ``x_in`` (n, 12):
-    F_ss (4 nests), rail (8 wheels). Returns (n, 16): PS force, WR force per wheel [N]."""
-    n = x_in.shape[0]
-    h = dt_in / nsub
-    q = q0.copy(); v = np.zeros(16); a = np.zeros(32); a_prev = np.zeros(16)
-    u = np.zeros(12)
-    out = np.empty((n, 16))
-    _interp(x_in, 0.0, u)
-    _chain_acc(q, v, u, p, a)
-    out[0, :] = a[16:]
-    first = True
-    for k in range(n - 1):
-        for m in range(nsub):
-            ps = 0.0 if first else 0.5
-            for d in range(16):
-                q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ps)
-                a_prev[d] = a[d]
-            first = False
-            if m == nsub - 1:
-                for c in range(12):
-                    u[c] = x_in[k + 1, c]
-            else:
-                _interp(x_in, k + (m + 1.0) / nsub, u)
-            _chain_acc(q, v, u, p, a)
-        out[k + 1, :] = a[16:]
-    return out
+        rec[w] = fp
+        rec[8 + w] = qn
 
 
 def simulate_chains(fss_z: np.ndarray, rail: np.ndarray, dt_in: float, wagon: WagonParameters,
@@ -113,6 +83,7 @@ def simulate_chains(fss_z: np.ndarray, rail: np.ndarray, dt_in: float, wagon: Wa
     qn = np.maximum(fp + p[C_MW2] * g, 0.0)
     zw = p[C_D0] + x[0, 4:] - (qn / p[C_CH]) ** (2.0 / 3.0)
     zs = zw + (p[C_FP0] - fp) / p[C_KP]
-    out = solve_chains(x, nsub, dt_in, p, np.concatenate([zs, zw]))
+    out, _, _ = zhai_substeps(_chain_acc, x, nsub, dt_in, p, np.concatenate([zs, zw]), ZHAI_PSI,
+                              ZHAI_PHI, N_CHAIN_REC, True)
     return out[:, :8], out[:, 8:], {"step_s": dt_in / nsub, "substeps": nsub,
                                     "integrator": "zhai"}

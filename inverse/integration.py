@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 from scipy import signal as sps
 
 from scenarios.errors import ScenarioError
@@ -56,6 +56,71 @@ def newmark_step(u, v, a, a_new, h, gamma=0.5, beta=0.25):
     u_new = u + h * v + h * h * ((0.5 - beta) * a + beta * a_new)
     v_new = v + h * ((1.0 - gamma) * a + gamma * a_new)
     return u_new, v_new
+
+
+@njit(cache=True)
+def interp_rows(x, pos, out):
+    """Catmull–Rom cubic interpolation of the rows of ``x`` at fractional row ``pos``: the
+    inputs of a model between their samples."""
+    n = x.shape[0]
+    i = int(math.floor(pos))
+    if i >= n - 1:
+        i = n - 2
+    if i < 0:
+        i = 0
+    f = pos - i
+    i0 = i - 1 if i > 0 else 0
+    i3 = i + 2 if i + 2 < n else n - 1
+    for c in range(x.shape[1]):
+        p0 = x[i0, c]; p1 = x[i, c]; p2 = x[i + 1, c]; p3 = x[i3, c]
+        out[c] = p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+                                                + f * (3.0 * (p1 - p2) + p3 - p0)))
+
+
+_VEC = types.float64[::1]
+FORCE_LAW = types.FunctionType(types.void(_VEC, _VEC, _VEC, _VEC, _VEC, _VEC))
+"""Type of a model's equations of motion for :func:`zhai_substeps`, ``forces(q, v, u, p, acc,
+rec)``: fill the accelerations ``acc`` and the recorded forces ``rec`` at the state (q, v) and
+the inputs ``u`` (every array 1-D, contiguous; p the model's parameter vector)."""
+
+
+@njit(types.Tuple((types.float64[:, ::1], _VEC, _VEC))(
+    FORCE_LAW, types.float64[:, ::1], types.int64, types.float64, _VEC, _VEC, types.float64,
+    types.float64, types.int64, types.boolean), cache=True)
+def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_samples):
+    """Zhai's explicit method on a model, ``nsub`` steps per input sample, from rest at ``q0``.
+
+    The inputs between samples are interpolated (:func:`interp_rows`); at the samples
+    themselves they are taken as given with ``exact_at_samples``, else interpolated there too
+    (equal but for round-off at the last sample). ψ = φ = 0 on the first step. Returns the
+    records at the samples (n, n_rec) and the final state (q, v)."""
+    n = x_in.shape[0]
+    ndof = q0.shape[0]
+    h = dt_in / nsub
+    q = q0.copy(); v = np.zeros(ndof)
+    a = np.zeros(ndof); a_prev = np.zeros(ndof)
+    u = np.zeros(x_in.shape[1])
+    rec = np.zeros(n_rec)
+    out = np.empty((n, n_rec))
+    interp_rows(x_in, 0.0, u)
+    forces(q, v, u, p, a, rec)
+    out[0, :] = rec
+    first = True
+    for k in range(n - 1):
+        for m in range(nsub):
+            ps = 0.0 if first else psi
+            ph = 0.0 if first else phi
+            for d in range(ndof):
+                q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ph)
+                a_prev[d] = a[d]
+            first = False
+            if exact_at_samples and m == nsub - 1:
+                u[:] = x_in[k + 1, :]
+            else:
+                interp_rows(x_in, k + (m + 1.0) / nsub, u)
+            forces(q, v, u, p, a, rec)
+        out[k + 1, :] = rec
+    return out, q, v
 
 
 @njit(cache=True)

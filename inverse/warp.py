@@ -69,23 +69,50 @@ _RING_G, _RING_RHO = _ring_tables()
 
 
 @njit(cache=True)
-def _interp_sorted(x, xs, ys):
-    """Linear interpolation in a table with increasing xs (clamped)."""
+def _interp_monotonic(x, xs, ys, direction):
+    """Linear interpolation in a monotonic table (clamped): xs increasing with direction = 1.0,
+    decreasing with −1.0 (the search runs on direction × xs, which increases)."""
     n = xs.shape[0]
-    if x <= xs[0]:
+    sx = direction * x
+    if sx <= direction * xs[0]:
         return ys[0]
-    if x >= xs[n - 1]:
+    if sx >= direction * xs[n - 1]:
         return ys[n - 1]
     lo = 0
     hi = n - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if xs[mid] <= x:
+        if direction * xs[mid] <= sx:
             lo = mid
         else:
             hi = mid
-    f = (x - xs[lo]) / (xs[hi] - xs[lo])
+    f = (sx - direction * xs[lo]) / (direction * xs[hi] - direction * xs[lo])
     return ys[lo] + f * (ys[hi] - ys[lo])
+
+
+# The root searches on an increasing function g (T_1 of the compatibility, β of the bearing
+# side bearers), written once in reverse communication: the caller evaluates g where the state
+# asks and hands back g − target; the state is a tuple (lo, hi, x, steps left, done)
+_RS_LO, _RS_HI, _RS_X, _RS_LEFT, _RS_DONE = range(5)
+
+
+@njit(cache=True, inline="always")
+def _root_start(lo, hi, steps):
+    """A search for the root of an increasing g in [lo, hi] by ``steps`` halvings."""
+    return (lo, hi, 0.5 * (lo + hi), float(steps), 0.0)
+
+
+@njit(cache=True, inline="always")
+def _root_step(state, value):
+    """The state after g(state[_RS_X]) − target = ``value``: the bracket halved; when done,
+    state[_RS_X] is the root."""
+    lo, hi, x, left, _done = state
+    if value > 0.0:
+        hi = x
+    else:
+        lo = x
+    left -= 1.0
+    return (lo, hi, 0.5 * (lo + hi), left, 1.0 if left <= 0.0 else 0.0)
 
 
 @njit(cache=True)
@@ -100,7 +127,7 @@ def _bowl_moment(beta, load, kb, r, ring_g, ring_rho):
         return 0.5 * kb * r * r * beta
     x = math.pi * load / (kb * r * beta)            # = g(θ0) in (0, π)
     # ring_g increases with θ0 and ring_rho decreases: T/(P r) at g = x
-    return load * r * _interp_sorted(x, ring_g, ring_rho)
+    return load * r * _interp_monotonic(x, ring_g, ring_rho, 1.0)
 
 
 @njit(cache=True)
@@ -120,22 +147,8 @@ def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
         if a <= 0.5 * cap:
             b = 2.0 * a / (kb * r * r)
         else:
-            # ring_rho decreases along the table: search it backwards for T/(P r)
-            rho = a / cap
-            n = ring_rho.shape[0]
-            lo = 0
-            hi = n - 1
-            if rho >= ring_rho[0]:
-                g = ring_g[0]
-            else:
-                while hi - lo > 1:
-                    mid = (lo + hi) // 2
-                    if ring_rho[mid] >= rho:
-                        lo = mid
-                    else:
-                        hi = mid
-                f = (ring_rho[lo] - rho) / (ring_rho[lo] - ring_rho[hi])
-                g = ring_g[lo] + f * (ring_g[hi] - ring_g[lo])
+            # ring_rho decreases along the table: g at T/(P r)
+            g = _interp_monotonic(a / cap, ring_rho, ring_g, -1.0)
             b = math.pi * load / (kb * r * g)
         if b <= beta0:
             return b if t > 0.0 else -b
@@ -143,16 +156,12 @@ def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
         b = beta0 + (a - cap) / k_sb
         return b if t > 0.0 else -b
     # the side bearers bear: bisection on β for plate + side bearers
-    lo_b = beta0
-    hi_b = beta0 + a / k_sb
-    for _ in range(BOLSTER_BISECTION_STEPS):
-        mid = 0.5 * (lo_b + hi_b)
-        m = _bowl_moment(mid, load, kb, r, ring_g, ring_rho) + k_sb * (mid - beta0)
-        if m > a:
-            hi_b = mid
-        else:
-            lo_b = mid
-    b = 0.5 * (lo_b + hi_b)
+    state = _root_start(beta0, beta0 + a / k_sb, BOLSTER_BISECTION_STEPS)
+    while state[_RS_DONE] == 0.0:
+        beta = state[_RS_X]
+        state = _root_step(state, _bowl_moment(beta, load, kb, r, ring_g, ring_rho)
+                           + k_sb * (beta - beta0) - a)
+    b = state[_RS_X]
     return b if t > 0.0 else -b
 
 
@@ -177,6 +186,26 @@ def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
 
 
 @njit(cache=True)
+def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks, mu, kb, r,
+                   beta0, k_sb, ring_g, ring_rho):
+    """ρ_1 + β_1 − (ρ_2 + β_2) [rad] at T_1 = t1, T_2 = d − t1 (``friction_warp``), each nest's
+    compression from its force and its state; increasing in t1."""
+    res = 0.0
+    for b in range(2):
+        tb = t1 if b == 0 else d - t1
+        sb = s1 if b == 0 else s2
+        load = load1 if b == 0 else load2
+        cl, _f = _nest_compression(0.5 * (sb + tb / yn), state_c[2 * b], state_f[2 * b], f0, k,
+                                   ks, mu)
+        cr, _f = _nest_compression(0.5 * (sb - tb / yn), state_c[2 * b + 1],
+                                   state_f[2 * b + 1], f0, k, ks, mu)
+        h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb, load, kb, r, beta0, k_sb, ring_g,
+                                                   ring_rho)
+        res += h if b == 0 else -h
+    return res
+
+
+@njit(cache=True)
 def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, r, beta0,
                k_sb, ring_g, ring_rho, theta1, k_grav):
     """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
@@ -193,27 +222,12 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
         d = roll_moment[i] - k_grav * phi
         d_out[i] = d
         span = abs(d) + 2.0 * k * yn * yn * (abs(twist[i]) + WARP_BRACKET_TWIST_RAD) + 1.0
-        lo = -span
-        hi = span
-        for _ in range(WARP_BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            res = 0.0
-            for b in range(2):
-                tb = mid if b == 0 else d - mid
-                sb = s1[i] if b == 0 else s2[i]
-                load = load1[i] if b == 0 else load2[i]
-                cl, _f = _nest_compression(0.5 * (sb + tb / yn), state_c[2 * b],
-                                           state_f[2 * b], f0, k, ks, mu)
-                cr, _f = _nest_compression(0.5 * (sb - tb / yn), state_c[2 * b + 1],
-                                           state_f[2 * b + 1], f0, k, ks, mu)
-                h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb, load, kb, r, beta0, k_sb,
-                                                           ring_g, ring_rho)
-                res += h if b == 0 else -h
-            if res > twist[i]:
-                hi = mid
-            else:
-                lo = mid
-        t1 = 0.5 * (lo + hi)
+        state = _root_start(-span, span, WARP_BISECTION_STEPS)
+        while state[_RS_DONE] == 0.0:
+            state = _root_step(state, _compatibility(
+                state[_RS_X], d, s1[i], s2[i], load1[i], load2[i], state_c, state_f, yn, f0, k,
+                ks, mu, kb, r, beta0, k_sb, ring_g, ring_rho) - twist[i])
+        t1 = state[_RS_X]
         t1_out[i] = t1
         for b in range(2):
             tb = t1 if b == 0 else d - t1
