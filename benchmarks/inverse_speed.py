@@ -1,14 +1,28 @@
-"""Wall seconds per simulated second of the inverse methods.
+"""Wall seconds per simulated second of the inverse methods, against a baseline revision.
 
 Runs on a forward (truth-model) Case 1 run when forward/ is importable, else on synthetic
 signals of the same shape (1 kHz, every channel). numba compile time is excluded: every
 configuration is run once on a short record first (the compiled loops are also cached on disk).
-Usage: ``python benchmarks/inverse_speed.py [--repeat N]``.
+
+The same configurations are also timed with the code of ``--baseline`` (a git revision of this
+repository, whose ``inverse`` and ``scenarios`` packages are unpacked into a temporary folder,
+or the path of a folder holding them), in a subprocess on the same signals; each row prints
+the baseline's and today's multiple of real time, the speed-up, and the largest difference
+between the two estimates as a fraction of the static wheel load. ``--baseline none`` skips it.
+
+Usage: ``python benchmarks/inverse_speed.py [--repeat N] [--baseline REV|DIR|none]
+[--methods M ...]``.
 """
 from __future__ import annotations
 
 import argparse
+import pickle
+import subprocess
+import sys
+import tarfile
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -16,6 +30,11 @@ import pandas as pd
 import inverse
 from scenarios import channels as ch
 from scenarios.signals import Signals
+from scenarios.wagon import WagonParameters
+
+BASELINE_REV = "b52e8e8"
+"""The code before the inverse speed work of issue 13 (one warp root search by bisection, the
+filters designed on every call)."""
 
 CONFIGS = [
     ("full2d", {"integrator": "zhai"}, "Zhai explicit, paper step ≤ 3.5e-5 s"),
@@ -26,6 +45,23 @@ CONFIGS = [
     ("equilibrium", {}, "no time stepping"),
     ("kalman", {}, "steady-state Kalman + RTS, no track geometry"),
 ]
+
+_RUNNER = """
+import pickle, sys, time
+sys.path.insert(0, sys.argv[1])
+import inverse
+sig, short, configs, repeat = pickle.load(open(sys.argv[2], "rb"))
+out = []
+for method, opts in configs:
+    inverse.invert(short, method, **opts)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = inverse.invert(sig, method, **opts)
+        best = min(best, time.perf_counter() - t0)
+    out.append((best, res.forces.data))
+pickle.dump(out, open(sys.argv[3], "wb"))
+"""
 
 
 def signals() -> tuple[Signals, str]:
@@ -47,17 +83,49 @@ def signals() -> tuple[Signals, str]:
             f"synthetic signals ({type(exc).__name__})"
 
 
+def baseline(rev: str, sig: Signals, short: Signals, configs, repeat: int):
+    """Best wall times and estimates of ``configs`` with the code of ``rev`` (a git revision or
+    a folder holding ``inverse`` and ``scenarios``), run in a subprocess."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        src = Path(rev)
+        if not (src / "inverse").is_dir():
+            archive = subprocess.run(["git", "-C", str(root), "archive", rev, "inverse",
+                                      "scenarios"], capture_output=True, check=True).stdout
+            (tmp / "src.tar").write_bytes(archive)
+            with tarfile.open(tmp / "src.tar") as tar:
+                tar.extractall(tmp / "src", filter="data")
+            src = tmp / "src"
+        with open(tmp / "in.pkl", "wb") as f:
+            pickle.dump((sig, short, [(m, o) for m, o, _ in configs], repeat), f)
+        subprocess.run([sys.executable, "-c", _RUNNER, str(src.resolve()), str(tmp / "in.pkl"),
+                        str(tmp / "out.pkl")], check=True, cwd=tmp)
+        with open(tmp / "out.pkl", "rb") as f:
+            return pickle.load(f)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per method (best is kept)")
+    ap.add_argument("--baseline", default=BASELINE_REV,
+                    help="git revision or folder to time against in the same run ('none': skip)")
+    ap.add_argument("--methods", nargs="+", default=None, help="time only these methods")
     args = ap.parse_args()
     sig, what = signals()
     duration = sig.time[-1] - sig.time[0]
     short = Signals(sig.data.iloc[:1100].reset_index(drop=True), dict(sig.meta))  # >= 1 s
+    configs = [c for c in CONFIGS if not args.methods or c[0] in args.methods]
+    base = (baseline(args.baseline, sig, short, configs, args.repeat)
+            if args.baseline.lower() != "none" else None)
+    q0 = WagonParameters().with_load(sig.meta.get("load", "loaded")).static_wheel_load
     print(f"input: {what}, {duration:.2f} s at {sig.sample_rate:.0f} Hz; numba compile excluded")
+    if base is not None:
+        print(f"baseline: {args.baseline} (same signals, same run)")
     print(f"{'method':<12} {'configuration':<42} {'step [s]':>10} {'wall s/sim s':>13} "
-          f"{'x real time':>12}")
-    for method, opts, label in CONFIGS:
+          f"{'x real time':>12}" + (f" {'baseline':>9} {'speed-up':>9} {'max|diff|/Q0':>13}"
+                                    if base is not None else ""))
+    for j, (method, opts, label) in enumerate(configs):
         inverse.invert(short, method, **opts)                   # compile / load the cache
         best = np.inf
         for _ in range(args.repeat):
@@ -66,7 +134,14 @@ def main() -> None:
             best = min(best, time.perf_counter() - t0)
         step = res.info.get("bogie_step_s", float("nan"))
         rate = best / duration
-        print(f"{method:<12} {label:<42} {step:>10.3g} {rate:>13.2e} {1 / rate:>12.0f}")
+        line = f"{method:<12} {label:<42} {step:>10.3g} {rate:>13.2e} {1 / rate:>12.0f}"
+        if base is not None:
+            t_base, f_base = base[j]
+            cols = [c for c in f_base.columns if c != "time"]
+            diff = float(np.max(np.abs(res.forces.data[cols].to_numpy()
+                                       - f_base[cols].to_numpy())))
+            line += f" {duration / t_base:>9.0f} {t_base / best:>9.2f} {diff / q0:>13.1e}"
+        print(line)
 
 
 if __name__ == "__main__":

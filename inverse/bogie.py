@@ -214,7 +214,7 @@ def accelerations(q, qd, u, p, acc, rec):
                 if creep > 0.0 and qn > 0.0:
                     ex = -sgn * (lam * vw / r0 + bc * dpsw / vel)
                     ey = dvw / vel - psw
-                    scale = (qn / q0) ** (2.0 / 3.0)
+                    scale = np.cbrt(qn / q0) ** 2         # (Q/Q0)^(2/3)
                     fcx, fcy = _saturate(-f11 * scale * ex, -f22 * scale * ey, ex, ey, mu * qn)
                 # the normal force is tilted by the tread's cone angle (tan = λ), inwards
                 fly = fcy - sgn * lam * qn

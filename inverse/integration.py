@@ -23,6 +23,7 @@ each integration, with a cut-off tied to the speed and the longest track wavelen
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -99,7 +100,9 @@ def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_sa
     h = dt_in / nsub
     q = q0.copy(); v = np.zeros(ndof)
     a = np.zeros(ndof); a_prev = np.zeros(ndof)
-    u = np.zeros(x_in.shape[1])
+    nu = x_in.shape[1]
+    u = np.zeros(nu)
+    c1 = np.empty(nu); c2 = np.empty(nu); c3 = np.empty(nu)
     rec = np.zeros(n_rec)
     out = np.empty((n, n_rec))
     interp_rows(x_in, 0.0, u)
@@ -107,6 +110,14 @@ def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_sa
     out[0, :] = rec
     first = True
     for k in range(n - 1):
+        # interp_rows on the interval (k, k + 1), its coefficients once per sample
+        i0 = k - 1 if k > 0 else 0
+        i3 = k + 2 if k + 2 < n else n - 1
+        for c in range(nu):
+            p0 = x_in[i0, c]; p1 = x_in[k, c]; p2 = x_in[k + 1, c]; p3 = x_in[i3, c]
+            c1[c] = p2 - p0
+            c2[c] = 2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+            c3[c] = 3.0 * (p1 - p2) + p3 - p0
         for m in range(nsub):
             ps = 0.0 if first else psi
             ph = 0.0 if first else phi
@@ -114,10 +125,12 @@ def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_sa
                 q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ph)
                 a_prev[d] = a[d]
             first = False
-            if exact_at_samples and m == nsub - 1:
-                u[:] = x_in[k + 1, :]
+            if m == nsub - 1 and (exact_at_samples or k + 2 < n):
+                u[:] = x_in[k + 1, :]          # interp_rows at a sample (but the last)
             else:
-                interp_rows(x_in, k + (m + 1.0) / nsub, u)
+                f = (k + (m + 1.0) / nsub) - k
+                for c in range(nu):
+                    u[c] = x_in[k, c] + 0.5 * f * (c1[c] + f * (c2[c] + f * c3[c]))
             forces(q, v, u, p, a, rec)
         out[k + 1, :] = rec
     return out, q, v
@@ -214,15 +227,32 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
-    sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
+    sos, zi = _butterworth(order, cutoff_hz / nyq, "highpass")
     x = np.asarray(x, dtype=float)
     n = x.size
     pad = min(n - 1, int(HIGHPASS_PAD_PERIODS / (cutoff_hz * dt)))
     j = np.arange(1, pad + 1, dtype=float)
     head = x[pad:0:-1] - 2.0 * _slope(x[:pad + 1]) * j[::-1]
     tail = x[-2:-pad - 2:-1] + 2.0 * _slope(x[-pad - 1:]) * j
-    y = sps.sosfiltfilt(sos, np.concatenate([head, x, tail]), padtype=None)
+    y = _filtfilt(sos, zi, np.concatenate([head, x, tail]))
     return y[pad:pad + n]
+
+
+@functools.lru_cache(maxsize=64)
+def _butterworth(order: int, wn: float, btype: str) -> tuple[np.ndarray, np.ndarray]:
+    """Butterworth sections and their step-response initial state (``sosfilt_zi``), designed
+    once per (order, normalised cut-off, type): the design costs more than filtering a record.
+    Shared: not to be modified."""
+    sos = sps.butter(order, wn, btype=btype, output="sos")
+    return sos, sps.sosfilt_zi(sos)
+
+
+def _filtfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x, padtype=None)`` of a 1-D record with the initial state
+    ``zi`` given: forwards from x[0], backwards from the forward pass's end."""
+    y, _ = sps.sosfilt(sos, x, zi=zi * x[0])
+    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    return y[::-1]
 
 
 def _slope(x: np.ndarray) -> float:
@@ -236,7 +266,7 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.nd
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"low-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
-    sos = sps.butter(order, cutoff_hz / nyq, btype="lowpass", output="sos")
+    sos, _ = _butterworth(order, cutoff_hz / nyq, "lowpass")
     return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0, padtype="even")
 
 

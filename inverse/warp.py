@@ -22,15 +22,9 @@ from .nest import nest_stiffness
 RING_TABLE_SIZE = 4000
 """Points of the centre plate's lifted-rim tables (θ0 from 1e-3 to π)."""
 
-WARP_BISECTION_STEPS = 64
-"""Bisection steps on T_1 per sample (the bracket shrinks by 2^64: to the last bit)."""
-
 WARP_BRACKET_TWIST_RAD = 0.05
 """Extra twist [rad] added to the sample's own when bracketing T_1 (a safe over-estimate of
 the nest and bolster roll deflections)."""
-
-BOLSTER_BISECTION_STEPS = 60
-"""Bisection steps on the bolster roll once the side bearers bear."""
 
 
 def sideframe_from_track(track_z: np.ndarray) -> np.ndarray:
@@ -92,27 +86,47 @@ def _interp_monotonic(x, xs, ys, direction):
 
 # The root searches on an increasing function g (T_1 of the compatibility, β of the bearing
 # side bearers), written once in reverse communication: the caller evaluates g where the state
-# asks and hands back g − target; the state is a tuple (lo, hi, x, steps left, done)
-_RS_LO, _RS_HI, _RS_X, _RS_LEFT, _RS_DONE = range(5)
+# asks (state[_RS_X]) and hands back g − target, until state[_RS_DONE]. Secant steps from a
+# guess (the previous sample's root) inside a bracket, a bisection of the bracket wherever a
+# step would leave it; g is piecewise linear (a nest sticks or slides) or smooth, so the secant
+# lands on the root within a few evaluations.
+(_RS_LO, _RS_HI, _RS_X, _RS_XP, _RS_FP, _RS_SLOPE, _RS_TOL, _RS_LEFT, _RS_DONE) = range(9)
+ROOT_MAX_EVALUATIONS = 200
+"""Evaluations of g per root at most (a bisection of the bracket needs about 64 to the last bit;
+the secant far fewer)."""
+ROOT_TOLERANCE = 4.0 * 2.0 ** -52
+"""A secant step below this fraction of the root ends the search: the root to round-off (near
+0, below 2^-60 of the starting bracket: what a 60-step bisection would leave)."""
 
 
 @njit(cache=True, inline="always")
-def _root_start(lo, hi, steps):
-    """A search for the root of an increasing g in [lo, hi] by ``steps`` halvings."""
-    return (lo, hi, 0.5 * (lo + hi), float(steps), 0.0)
+def _root_start(lo, hi, guess, slope):
+    """A search for the root of an increasing g in [lo, hi], starting at ``guess`` (clamped);
+    ``slope`` (> 0) an estimate of dg/dx for the first step."""
+    x = guess if lo < guess < hi else 0.5 * (lo + hi)
+    return (lo, hi, x, x, 0.0, slope, (hi - lo) * 2.0 ** -60, float(ROOT_MAX_EVALUATIONS),
+            0.0 if hi > lo else 1.0)
 
 
 @njit(cache=True, inline="always")
 def _root_step(state, value):
-    """The state after g(state[_RS_X]) − target = ``value``: the bracket halved; when done,
-    state[_RS_X] is the root."""
-    lo, hi, x, left, _done = state
+    """The state after g(state[_RS_X]) − target = ``value``."""
+    lo, hi, x, xp, fp, slope, tol, left, _done = state
+    if value == 0.0:
+        return (lo, hi, x, x, value, slope, tol, left, 1.0)
     if value > 0.0:
         hi = x
     else:
         lo = x
+    if xp != x and value != fp:
+        slope = (value - fp) / (x - xp)        # secant; the first step takes the estimate
+    xn = x - value / slope
+    if not lo < xn < hi:
+        xn = 0.5 * (lo + hi)
     left -= 1.0
-    return (lo, hi, 0.5 * (lo + hi), left, 1.0 if left <= 0.0 else 0.0)
+    tol_x = max(ROOT_TOLERANCE * max(abs(x), abs(xn)), tol)
+    done = abs(xn - x) <= tol_x or hi - lo <= tol_x or left <= 0.0
+    return (lo, hi, xn, x, value, slope, tol, left, 1.0 if done else 0.0)
 
 
 @njit(cache=True)
@@ -156,7 +170,7 @@ def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
         b = beta0 + (a - cap) / k_sb
         return b if t > 0.0 else -b
     # the side bearers bear: bisection on β for plate + side bearers
-    state = _root_start(beta0, beta0 + a / k_sb, BOLSTER_BISECTION_STEPS)
+    state = _root_start(beta0, beta0 + a / k_sb, beta0 + (a - cap) / k_sb, k_sb)
     while state[_RS_DONE] == 0.0:
         beta = state[_RS_X]
         state = _root_step(state, _bowl_moment(beta, load, kb, r, ring_g, ring_rho)
@@ -218,17 +232,24 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
     state_c = np.zeros(4)
     state_f = np.zeros(4)
     phi = 0.0
+    t1_prev = 0.0
+    # the compatibility's slope with elastic nests (each bogie's nests 2 k y_n² in roll), the
+    # first secant step's
+    slope = 1.0 / (k * yn * yn)
     for i in range(n):
         d = roll_moment[i] - k_grav * phi
         d_out[i] = d
         span = abs(d) + 2.0 * k * yn * yn * (abs(twist[i]) + WARP_BRACKET_TWIST_RAD) + 1.0
-        state = _root_start(-span, span, WARP_BISECTION_STEPS)
+        state = _root_start(-span, span, t1_prev, slope)
         while state[_RS_DONE] == 0.0:
             state = _root_step(state, _compatibility(
                 state[_RS_X], d, s1[i], s2[i], load1[i], load2[i], state_c, state_f, yn, f0, k,
                 ks, mu, kb, r, beta0, k_sb, ring_g, ring_rho) - twist[i])
         t1 = state[_RS_X]
         t1_out[i] = t1
+        t1_prev = t1
+        if state[_RS_SLOPE] > 0.0:
+            slope = state[_RS_SLOPE]
         for b in range(2):
             tb = t1 if b == 0 else d - t1
             sb = s1[i] if b == 0 else s2[i]

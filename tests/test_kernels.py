@@ -1,0 +1,155 @@
+"""The inverse's compiled kernels against independent implementations: the Zhai sub-stepping
+loop, the warp's root search and table interpolation, the cached zero-phase filter."""
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+from scipy import signal as sps
+
+from inverse import integration, warp
+
+OMEGA = 2 * math.pi * 7.0          # the test oscillator's natural frequency [rad/s]
+
+
+@njit
+def _oscillator(q, v, u, p, acc, rec):
+    """A unit mass on a spring ω² driven by the input force u[0]; records the spring force."""
+    acc[0] = u[0] - p[0] * q[0]
+    rec[0] = -p[0] * q[0]
+
+
+def _zhai_by_hand(force, n, nsub, dt, k):
+    """Zhai's formulas written out for one degree of freedom under a constant force."""
+    h = dt / nsub
+    q = v = a_prev = 0.0
+    a = force - k * q
+    out = [-k * q]
+    for i in range(n - 1):
+        for m in range(nsub):
+            psi = 0.0 if (i == 0 and m == 0) else 0.5
+            q, v = (q + h * v + (0.5 + psi) * h * h * a - psi * h * h * a_prev,
+                    v + (1 + psi) * h * a - psi * h * a_prev)
+            a_prev = a
+            a = force - k * q
+        out.append(-k * q)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_zhai_substeps_equals_the_formulas_and_converges_to_the_exact_response(exact):
+    dt, nsub, n, force = 1e-3, 7, 400, 3.0
+    k = OMEGA ** 2
+    t = np.arange(n) * dt
+    x_in = np.full((n, 1), force)
+    out, _, _ = integration.zhai_substeps(_oscillator, x_in, nsub, dt, np.array([k]),
+                                          np.zeros(1), 0.5, 0.5, 1, exact)
+    np.testing.assert_allclose(out[:, 0], _zhai_by_hand(force, n, nsub, dt, k), rtol=1e-12,
+                               atol=1e-12)
+    # a step force on a spring at rest: q = F (1 − cos ωt) / ω²
+    spring = -force * (1 - np.cos(OMEGA * t))
+    assert np.max(np.abs(out[:, 0] - spring)) < 1e-4 * force
+
+
+def test_input_interpolation_is_exact_for_a_ramp_between_samples():
+    x = np.column_stack([np.arange(10.0), 2.0 - 0.5 * np.arange(10.0)])
+    u = np.empty(2)
+    for pos in (1.0, 1.25, 4.5, 7.999):
+        integration.interp_rows(x, pos, u)
+        np.testing.assert_allclose(u, [pos, 2.0 - 0.5 * pos], rtol=1e-14)
+
+
+def _root(g, lo, hi, guess, slope):
+    state = warp._root_start(lo, hi, guess, slope)
+    evaluations = 0
+    while state[warp._RS_DONE] == 0.0:
+        state = warp._root_step(state, g(state[warp._RS_X]))
+        evaluations += 1
+    return state[warp._RS_X], evaluations
+
+
+@pytest.mark.parametrize("root", [-3.7, 0.0, 1e-9, 2.5, 41.0])
+def test_root_search_finds_kinked_and_smooth_roots_to_round_off(root):
+    """A piecewise-linear function with a kink (stiff stick, soft slide), and a cubic."""
+    def kinked(x):
+        return np.where(x < root + 1.0, 1000.0 * (x - root), 1000.0 + (x - root - 1.0))
+
+    x, evals = _root(lambda x: float(kinked(x)), -100.0, 100.0, root + 30.0, 1.0)
+    assert x == pytest.approx(root, abs=4e-15 * max(1.0, abs(root)))
+    assert evals < 20
+    x, _ = _root(lambda x: (x - root) ** 3 + (x - root), -100.0, 100.0, 0.3, 1.0)
+    assert x == pytest.approx(root, abs=1e-14 * max(1.0, abs(root)))
+
+
+def test_root_search_bisects_where_the_secant_would_leave_the_bracket():
+    """A step function seen through its bracket: the secant overshoots, bisection holds."""
+    x, _ = _root(lambda x: -1.0 if x < 0.3 else 1.0, 0.0, 1.0, 0.9, 1e-6)
+    assert x == pytest.approx(0.3, abs=1e-15)
+
+
+def test_warp_roots_equal_a_plain_bisection_of_the_same_compatibility(wagon):
+    """The warp's per-sample T_1 against the code this search replaced: 64 halvings of the
+    bracket, on a twist that comes and goes (the wedges stick, slide and lock) under a rolling
+    car body, bowls light enough for the bolsters to reach the side bearers."""
+    n = 150
+    shape = np.sin(np.linspace(0, math.pi, n)) ** 2
+    twist = 0.02 * shape
+    z = np.zeros((n, 4))
+    z[:, 0], z[:, 1] = 0.5 * twist, -0.5 * twist
+    roll = 4e4 * np.sin(np.linspace(0, 6 * math.pi, n))
+    s = np.full(n, 2 * wagon.static_nest_load)
+    bowl = np.full(n, 0.4 * wagon.static_nest_load)
+    w, d = warp.nest_warp(z, roll, nest_sum_1=s, nest_sum_2=s, bowl_load_1=bowl,
+                          bowl_load_2=bowl, wagon=wagon,
+                          friction_ratio=wagon.wedge_friction_ratio)
+    yn, k = wagon.sideframe_y, warp.nest_stiffness(wagon)
+    par = (yn, wagon.static_nest_load, k, warp.WEDGE_STICK_RATIO * k,
+           wagon.wedge_friction_ratio, wagon.centre_bowl_stiffness, wagon.centre_bowl_radius,
+           wagon.side_bearer_clearance / wagon.side_bearer_y,
+           wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, warp._RING_G, warp._RING_RHO)
+    c, f = np.zeros(4), np.zeros(4)
+    reached_bearers = False
+    for i in range(n):
+        span = abs(d[i]) + 2 * k * yn * yn * (twist[i] / (2 * yn)
+                                              + warp.WARP_BRACKET_TWIST_RAD) + 1.0
+        lo, hi = -span, span
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            if warp._compatibility(mid, d[i], s[i], s[i], bowl[i], bowl[i], c, f,
+                                   *par) > twist[i] / (2 * yn):
+                hi = mid
+            else:
+                lo = mid
+        t1 = 0.5 * (lo + hi)
+        assert (2 * t1 - d[i]) / yn == pytest.approx(w[i], rel=1e-12, abs=1e-6)
+        for m, fm in enumerate((0.5 * (s[i] + t1 / yn), 0.5 * (s[i] - t1 / yn),
+                                0.5 * (s[i] + (d[i] - t1) / yn),
+                                0.5 * (s[i] - (d[i] - t1) / yn))):
+            c[m], f[m] = warp._nest_compression(fm, c[m], f[m], *par[1:5])
+        beta = abs(warp._bolster_roll(t1, bowl[i], *par[5:]))
+        reached_bearers |= beta > par[7]
+    assert reached_bearers
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_monotonic_table_interpolation_equals_numpy(direction):
+    xs = np.cumsum(np.random.default_rng(1).uniform(0.1, 1.0, 50))
+    ys = np.sin(xs)
+    if direction < 0:
+        xs = xs[::-1].copy()
+        ys = ys[::-1].copy()
+    order = np.argsort(xs)
+    for x in np.linspace(xs.min() - 1, xs.max() + 1, 97):
+        expect = np.interp(x, xs[order], ys[order])
+        assert warp._interp_monotonic(x, xs, ys, direction) == pytest.approx(expect, rel=1e-12,
+                                                                            abs=1e-12)
+
+
+def test_cached_highpass_equals_scipy_filtfilt():
+    rng = np.random.default_rng(2)
+    x = np.cumsum(rng.standard_normal(3000))
+    sos, zi = integration._butterworth(2, 0.01, "highpass")
+    np.testing.assert_array_equal(integration._filtfilt(sos, zi, x),
+                                  sps.sosfiltfilt(sps.butter(2, 0.01, btype="highpass",
+                                                             output="sos"), x, padtype=None))
+
