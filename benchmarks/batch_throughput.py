@@ -56,9 +56,21 @@ def main() -> None:
         src.mkdir()
         seconds = recordings(src, args.files, args.repeats)
         print(f"{args.files} files of {seconds:.1f} s at 1 kHz, method {args.method}")
-        # compile (numba caches on disk) outside the timing
+        # compile (numba caches on disk) outside the timing; so is the start of the pool's
+        # fork server, which imports the toolkit once per process (printed)
         batch.invert_batch(src / "run000.parquet", work / "warm", args.method, workers=1,
                            progress=False)
+        first = sorted(src.glob("*.parquet"))[:args.workers]
+        warm = work / "warm_pool"
+        warm.mkdir()
+        for f in first:
+            (warm / f.name).symlink_to(f)
+        t0 = time.perf_counter()
+        batch.invert_batch(warm / "*.parquet", work / "warm_out", args.method,
+                           workers=args.workers, progress=False)
+        print(f"warm-up pass, {args.workers} workers on {len(first)} files (starts the pool's "
+              f"fork server, which imports the toolkit once per process; not timed below): "
+              f"{time.perf_counter() - t0:.1f} s")
         walls = {}
         for workers in (1, args.workers):
             t0 = time.perf_counter()

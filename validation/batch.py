@@ -30,6 +30,10 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "manifest.json"
 MANIFEST_VERSION = 1
+WORKER_PRELOAD = ("inverse", "validation.streaming")
+"""Imported once by the local pool's fork server, before it forks the workers: a worker then
+starts with the inverse (and its compiled kernels that load at import) in place instead of
+importing it for its first file, which dominated a batch of small files."""
 
 
 def is_batch(run: str | Path) -> bool:
@@ -157,7 +161,7 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
     for key, e in old.items():          # inputs of earlier batches into the same folder
         entries.setdefault(key, e)
     for i, rec in engine.map_unordered(invert_one, jobs, workers=workers, scheduler=scheduler,
-                                       desc="files", progress=progress,
+                                       desc="files", progress=progress, preload=WORKER_PRELOAD,
                                        worker_died="yield"):
         if isinstance(rec, engine.WorkerDied):
             rec = {**{k: jobs[i][k] for k in ("input", "input_sha256", "input_size_bytes",
