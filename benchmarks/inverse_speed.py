@@ -10,8 +10,11 @@ or the path of a folder holding them), in a subprocess on the same signals; each
 the baseline's and today's multiple of real time, the speed-up, and the largest difference
 between the two estimates as a fraction of the static wheel load. ``--baseline none`` skips it.
 
+``--profile`` prints, per method, where one run's time goes (cProfile: the compiled kernels
+are single entries).
+
 Usage: ``python benchmarks/inverse_speed.py [--repeat N] [--baseline REV|DIR|none]
-[--methods M ...]``.
+[--methods M ...] [--profile]``.
 """
 from __future__ import annotations
 
@@ -111,6 +114,7 @@ def main() -> None:
     ap.add_argument("--baseline", default=BASELINE_REV,
                     help="git revision or folder to time against in the same run ('none': skip)")
     ap.add_argument("--methods", nargs="+", default=None, help="time only these methods")
+    ap.add_argument("--profile", action="store_true", help="print where each method's time goes")
     args = ap.parse_args()
     sig, what = signals()
     duration = sig.time[-1] - sig.time[0]
@@ -142,6 +146,21 @@ def main() -> None:
                                        - f_base[cols].to_numpy())))
             line += f" {duration / t_base:>9.0f} {t_base / best:>9.2f} {diff / q0:>13.1e}"
         print(line)
+        if args.profile:
+            profile(sig, method, opts)
+
+
+def profile(sig: Signals, method: str, opts: dict, top: int = 5) -> None:
+    """The functions that take most of one run's own time, as shares of the run."""
+    import cProfile
+    import pstats
+
+    prof = cProfile.Profile()
+    prof.runcall(inverse.invert, sig, method, **opts)
+    stats = pstats.Stats(prof).stats
+    total = sum(v[2] for v in stats.values())
+    for (path, line, name), v in sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]:
+        print(f"    {100 * v[2] / total:5.1f} %  {name} ({Path(path).name}:{line})")
 
 
 if __name__ == "__main__":
