@@ -1,8 +1,11 @@
 """The 11-body three-piece-bogie wagon as an Exudyn model.
 
 Moving-irregularity formulation: the bodies do not travel in x; wheel j, at axle position x_j,
-sees the rail heights at s = V t + x_j, set at every step by the pre-step callback of
-``forward.simulation``.
+sees the rail heights at s(t) + x_j, s(t) the distance run (V t at constant speed, the run's
+speed profile when it brakes), set at every step by the pre-step callback of
+``forward.simulation``. A braking run also sets the speed in the creepages at every step; the
+braking's longitudinal inertia (car-body pitch, load transfer between the bogies) is not
+modelled: see the README's run-file section.
 Every body starts at its Appendix-1 position (``wagon-data.md``), which is the static position
 up to the small corrections that ``SolveStatic`` finds: each connection element carries its
 static preload in its own force law (``forward.laws``), so there is no initial displacement.
@@ -75,6 +78,7 @@ class WagonModel:
     wedge_coordinate_markers: dict = field(default_factory=dict)
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
     rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
+    speed_var: object = None                            # esym.Real of a braking run's speed
     sensors: dict = field(default_factory=dict)         # name -> SensorIndex
     track_bodies: dict = field(default_factory=dict)    # "rail_w1l" ... -> ObjectIndex
     pre_step: object = None                             # the run's per-step inputs (simulation)
@@ -106,14 +110,17 @@ class WagonModel:
         self.pre_step = None
         self.rail_height_vars.clear()
         self.rail_lateral_vars.clear()
+        self.speed_var = None
         self.SC = self.mbs = None
 
 
 def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None = None,
-                *, element_sensors: bool = True) -> WagonModel:
+                *, element_sensors: bool = True, varying_speed: bool = False) -> WagonModel:
     """Create and assemble the Exudyn model (excitation at zero, wedges inactive).
 
-    speed [m/s] enters the creepages. Sensors store at the solver's
+    speed [m/s] enters the creepages; ``varying_speed``: as a variable (``speed_var``, an input
+    of the wheel-rail laws set at every step by the run's speed profile), else as a constant.
+    Sensors store at the solver's
     ``solution.sensors.writePeriod``: the accelerometers, every body's state (coordinates and
     their rates, from which ``forward.simulation`` evaluates the element forces after the run)
     and, with ``element_sensors``, the outputs of single elements (wedge force and velocity,
@@ -276,6 +283,10 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     # --- wheel-rail contacts -----------------------------------------------------------------
     q_ref = wagon.with_load("loaded").static_wheel_load
     B = wagon.contact_half_distance
+    speed_input = ()
+    if varying_speed:
+        m.speed_var = es.Real(f"speed_{id(m)}", speed)
+        speed_input = (m.speed_var,)
     for j in range(4):
         m.rail_lateral_vars[j] = (es.Real(f"align_{j}_{id(m)}", 0.0),
                                   es.Real(f"align_rate_{j}_{id(m)}", 0.0))
@@ -289,10 +300,11 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
             rail = _add_track_column(m, pos, (xa, sg * B, 0.0))
         rbsd(f"wheel_rail_{pos}", rail, f"wheelset{j + 1}", (xa, sg * B, 0.0),
              (xa, sg * B, 0.0),
-             (lambda sg_: lambda u, r, v, w, zr_, yr_, vyr_, M: laws.wheel_rail(
-                 u, r, v, zr_, sg_, speed=speed, wagon=wagon, detail=detail, q_ref=q_ref,
-                 rail_lateral=yr_, rail_lateral_velocity=vyr_, M=M))(sg),
-             inputs=(zr, yr, vyr))
+             (lambda sg_: lambda u, r, v, w, zr_, yr_, vyr_, *speed_, M: laws.wheel_rail(
+                 u, r, v, zr_, sg_, speed=speed_[0] if speed_ else speed, wagon=wagon,
+                 detail=detail, q_ref=q_ref, rail_lateral=yr_, rail_lateral_velocity=vyr_,
+                 M=M))(sg),
+             inputs=(zr, yr, vyr) + speed_input)
 
     _add_sensors(m, element_sensors)
     mbs.Assemble()

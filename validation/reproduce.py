@@ -1,8 +1,9 @@
 """``reproduce``: the paper's comparisons end to end, made with our truth model.
 
 Case 1 and Case 2 (loaded, 60 km/h) and the Table 1 sweep (Class 3, one track, 10...80 km/h), each
-run through the forward model, the sensor model and every inverse method; then metrics.json,
-the figures and report.md. Everything is built in a staging folder beside ``out`` and moved into
+run through the forward model, the sensor model and every inverse method; then a robustness
+section (a subset of ``validation.robustness``'s suite, or all of it, or an earlier suite's
+results); then metrics.json, the figures and report.md. Everything is built in a staging folder beside ``out`` and moved into
 place only when complete, so an interrupted reproduction leaves the previous results untouched.
 """
 from __future__ import annotations
@@ -18,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from scenarios.errors import ScenarioError
 from scenarios.runs import load_run, load_sweep
 from scenarios.tomlio import atomic_write_bytes, make_dir_like_mkdir
 from scenarios.version import code_version
@@ -62,8 +64,14 @@ def _runs(quick: bool, keep_runs: bool, workers: int | None):
     return selected
 
 
+ROBUSTNESS_CHOICES = ("subset", "full")
+ROBUSTNESS_DIR = "robustness"
+"""The robustness suite's files inside a reproduction's folder."""
+
+
 def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
               methods=METHODS, progress: bool | None = None, keep_runs: bool = False,
+              robustness: str = "subset", robustness_from: str | Path | None = None,
               studies_from: str | Path | None = None) -> dict:
     """Run the reproduction into ``out``; return the metrics.
 
@@ -72,6 +80,12 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     read from ``studies_from`` (a folder ``wagon-inverse study`` wrote) or, in a full
     reproduction, run in its quick form (a quick reproduction leaves it out).
 
+    Its robustness section (:mod:`validation.robustness`, under ``robustness`` in the
+    metrics, files in ``OUT/robustness``): ``robustness="subset"`` runs the rows of
+    :data:`validation.robustness.REPORT_ROWS` on the quick suite's cases, ``"full"`` the whole
+    suite; ``robustness_from``: the ``--out`` folder of an earlier ``robustness`` run, read
+    instead of running one.
+
     ``out`` must be missing, empty, or a folder an earlier reproduction wrote (it carries the
     stamp :data:`validation.outputs.STAMP`): anything else is refused before any work, so that
     no user file is ever replaced. The results are built in ``.NAME.partial-*`` beside ``out``
@@ -79,8 +93,13 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     gone) are removed at the next start.
     """
     from validation import studies
+    from validation import robustness as suite
 
     out = Path(out)
+    if robustness not in ROBUSTNESS_CHOICES:
+        raise ScenarioError(f"--robustness = {robustness!r}: choose from "
+                            f"{', '.join(ROBUSTNESS_CHOICES)}")
+    earlier = suite.read_suite(Path(robustness_from)) if robustness_from is not None else None
     outputs.check([outputs.Output("--out", out, folder=True)])
     outputs.check_replaceable("--out", out)
     if studies_from is not None:
@@ -115,6 +134,15 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
         wall = time.perf_counter() - t0
         m = assemble_metrics(results, methods, quick, wall, workers)
         m["studies"] = study
+        if lines and earlier is None:
+            print(f"reproduce: robustness section ({robustness}) started", file=sys.stderr,
+                  flush=True)
+        m["robustness"] = _robustness(stage / ROBUSTNESS_DIR, robustness, robustness_from,
+                                      earlier, workers, progress)
+        if lines and earlier is None:
+            print(f"reproduce: robustness section done ({m['robustness']['wall_s']:.0f} s)",
+                  file=sys.stderr, flush=True)
+        m["meta"]["wall_time_s"] = time.perf_counter() - t0
         atomic_write_bytes(stage / "metrics.json", json.dumps(m, indent=2).encode())
         from validation import report
 
@@ -133,6 +161,28 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
     except BaseException:
         shutil.rmtree(stage, ignore_errors=True)
         raise
+
+
+def _robustness(folder: Path, which: str, source, earlier: dict | None, workers,
+                progress) -> dict:
+    """The robustness section's metrics, its files in ``folder``: copied from ``source`` (an
+    earlier suite's folder), or the suite run here (``which``: subset or full)."""
+    from validation import robustness as suite
+
+    folder.mkdir(parents=True, exist_ok=True)
+    if earlier is not None:
+        for name in suite.SUITE_FILES:
+            if (Path(source) / name).is_file():
+                shutil.copyfile(Path(source) / name, folder / name)
+        return {**earlier, "source": "read from an earlier robustness run"}
+    t0 = time.perf_counter()
+    rows = suite.REPORT_ROWS if which == "subset" else None
+    m = suite.run_suite(folder, quick=which == "subset", workers=workers, progress=progress,
+                        rows=rows)
+    m["source"] = (f"run here: {which}" + (" (rows of validation.robustness.REPORT_ROWS on the "
+                                           "quick suite's cases)" if rows else ""))
+    m["wall_s"] = time.perf_counter() - t0
+    return m
 
 
 REPORT_BYTES = 20e6
