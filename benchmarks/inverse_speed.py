@@ -1,14 +1,20 @@
-"""Wall seconds per simulated second of the inverse methods.
+"""Wall seconds per simulated second of the inverse methods, against a baseline revision.
 
 Runs on a forward (truth-model) Case 1 run when forward/ is importable, else on synthetic
 signals of the same shape (1 kHz, every channel). numba compile time is excluded: every
 configuration is run once on a short record first (the compiled loops are also cached on disk).
-Usage: ``python benchmarks/inverse_speed.py [--repeat N] [--kalman-baseline REV]``.
 
-``kalman`` is also timed as the git revision ``--kalman-baseline`` had it (default: the commit
-before its speed-up), in a subprocess on the same signals, and the ratio printed; the
-estimate's largest difference to the baseline's is printed as a fraction of the static wheel
-load. ``--kalman-baseline none`` skips it.
+The same configurations are also timed with the code of ``--baseline`` (a git revision of this
+repository, whose ``inverse`` and ``scenarios`` packages are unpacked into a temporary folder,
+or the path of a folder holding them), in a subprocess on the same signals; each row prints
+the baseline's and today's multiple of real time, the speed-up, and the largest difference
+between the two estimates as a fraction of the static wheel load. ``--baseline none`` skips it.
+
+``--profile`` prints, per method, where one run's time goes (cProfile: the compiled kernels
+are single entries).
+
+Usage: ``python benchmarks/inverse_speed.py [--repeat N] [--baseline REV|DIR|none]
+[--methods M ...] [--profile]``.
 """
 from __future__ import annotations
 
@@ -29,51 +35,9 @@ from scenarios import channels as ch
 from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 
-KALMAN_BASELINE_REV = "b52e8e8"
-"""The code before the ``kalman`` speed-up (cached likelihood search, batched channels and
-noise draws, the car body's forces reused where a parameter does not touch them)."""
-
-KALMAN_CONFIGS = [
-    ({}, "default (bands: 4 noise draws + parameters)"),
-    ({"band_draws": 0, "band_parameters": False}, "no bands"),
-]
-
-_BASELINE_RUNNER = """
-import pickle, sys, time
-sys.path.insert(0, sys.argv[1])
-import inverse
-sig, short, configs, repeat = pickle.load(open(sys.argv[2], "rb"))
-out = []
-for opts in configs:
-    inverse.invert(short, "kalman", **opts)
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        res = inverse.invert(sig, "kalman", **opts)
-        best = min(best, time.perf_counter() - t0)
-    out.append((best, res.forces.data))
-pickle.dump(out, open(sys.argv[3], "wb"))
-"""
-
-
-def kalman_baseline(rev: str, sig: Signals, short: Signals, repeat: int):
-    """Best wall times and estimates of ``kalman`` at git revision ``rev`` (its ``inverse`` and
-    ``scenarios`` packages, run in a subprocess), one per :data:`KALMAN_CONFIGS` entry."""
-    root = Path(__file__).resolve().parents[1]
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        archive = subprocess.run(["git", "-C", str(root), "archive", rev, "inverse", "scenarios"],
-                                 capture_output=True, check=True).stdout
-        (tmp / "src.tar").write_bytes(archive)
-        with tarfile.open(tmp / "src.tar") as tar:
-            tar.extractall(tmp / "src", filter="data")
-        with open(tmp / "in.pkl", "wb") as f:
-            pickle.dump((sig, short, [o for o, _ in KALMAN_CONFIGS], repeat), f)
-        subprocess.run([sys.executable, "-c", _BASELINE_RUNNER, str(tmp / "src"),
-                        str(tmp / "in.pkl"), str(tmp / "out.pkl")], check=True, cwd=tmp)
-        with open(tmp / "out.pkl", "rb") as f:
-            return pickle.load(f)
-
+BASELINE_REV = "b52e8e8"
+"""The code before the inverse speed work of issue 13 (one warp root search by bisection, the
+filters designed on every call)."""
 
 CONFIGS = [
     ("full2d", {"integrator": "zhai"}, "Zhai explicit, paper step ≤ 3.5e-5 s"),
@@ -83,7 +47,25 @@ CONFIGS = [
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),
     ("kalman", {}, "steady-state Kalman + RTS, no track geometry"),
+    ("kalman", {"band_draws": 0, "band_parameters": False}, "the same without its bands"),
 ]
+
+_RUNNER = """
+import pickle, sys, time
+sys.path.insert(0, sys.argv[1])
+import inverse
+sig, short, configs, repeat = pickle.load(open(sys.argv[2], "rb"))
+out = []
+for method, opts in configs:
+    inverse.invert(short, method, **opts)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = inverse.invert(sig, method, **opts)
+        best = min(best, time.perf_counter() - t0)
+    out.append((best, res.forces.data))
+pickle.dump(out, open(sys.argv[3], "wb"))
+"""
 
 
 def signals() -> tuple[Signals, str]:
@@ -105,50 +87,81 @@ def signals() -> tuple[Signals, str]:
             f"synthetic signals ({type(exc).__name__})"
 
 
+def baseline(rev: str, sig: Signals, short: Signals, configs, repeat: int):
+    """Best wall times and estimates of ``configs`` with the code of ``rev`` (a git revision or
+    a folder holding ``inverse`` and ``scenarios``), run in a subprocess."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        src = Path(rev)
+        if not (src / "inverse").is_dir():
+            archive = subprocess.run(["git", "-C", str(root), "archive", rev, "inverse",
+                                      "scenarios"], capture_output=True, check=True).stdout
+            (tmp / "src.tar").write_bytes(archive)
+            with tarfile.open(tmp / "src.tar") as tar:
+                tar.extractall(tmp / "src", filter="data")
+            src = tmp / "src"
+        with open(tmp / "in.pkl", "wb") as f:
+            pickle.dump((sig, short, [(m, o) for m, o, _ in configs], repeat), f)
+        subprocess.run([sys.executable, "-c", _RUNNER, str(src.resolve()), str(tmp / "in.pkl"),
+                        str(tmp / "out.pkl")], check=True, cwd=tmp)
+        with open(tmp / "out.pkl", "rb") as f:
+            return pickle.load(f)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeat", type=int, default=3, help="timed runs per method (best is kept)")
-    ap.add_argument("--kalman-baseline", default=KALMAN_BASELINE_REV,
-                    help="git revision to time kalman against in the same run ('none': skip)")
+    ap.add_argument("--baseline", default=BASELINE_REV,
+                    help="git revision or folder to time against in the same run ('none': skip)")
     ap.add_argument("--methods", nargs="+", default=None, help="time only these methods")
+    ap.add_argument("--profile", action="store_true", help="print where each method's time goes")
     args = ap.parse_args()
     sig, what = signals()
     duration = sig.time[-1] - sig.time[0]
     short = Signals(sig.data.iloc[:1100].reset_index(drop=True), dict(sig.meta))  # >= 1 s
+    configs = [c for c in CONFIGS if not args.methods or c[0] in args.methods]
+    base = (baseline(args.baseline, sig, short, configs, args.repeat)
+            if args.baseline.lower() != "none" else None)
+    q0 = WagonParameters().with_load(sig.meta.get("load", "loaded")).static_wheel_load
     print(f"input: {what}, {duration:.2f} s at {sig.sample_rate:.0f} Hz; numba compile excluded")
+    if base is not None:
+        print(f"baseline: {args.baseline} (same signals, same run)")
     print(f"{'method':<12} {'configuration':<42} {'step [s]':>10} {'wall s/sim s':>13} "
-          f"{'x real time':>12}")
-
-    def timed(method, opts):
+          f"{'x real time':>12}" + (f" {'baseline':>9} {'speed-up':>9} {'max|diff|/Q0':>13}"
+                                    if base is not None else ""))
+    for j, (method, opts, label) in enumerate(configs):
         inverse.invert(short, method, **opts)                   # compile / load the cache
         best = np.inf
         for _ in range(args.repeat):
             t0 = time.perf_counter()
             res = inverse.invert(sig, method, **opts)
             best = min(best, time.perf_counter() - t0)
-        return best, res
-
-    for method, opts, label in CONFIGS:
-        if args.methods and method not in args.methods:
-            continue
-        best, res = timed(method, opts)
         step = res.info.get("bogie_step_s", float("nan"))
         rate = best / duration
-        print(f"{method:<12} {label:<42} {step:>10.3g} {rate:>13.2e} {1 / rate:>12.0f}")
-    if args.kalman_baseline.lower() == "none" or (args.methods and "kalman" not in args.methods):
-        return
-    base = kalman_baseline(args.kalman_baseline, sig, short, args.repeat)
-    q0 = WagonParameters().with_load(sig.meta.get("load", "loaded")).static_wheel_load
-    print(f"\nkalman against {args.kalman_baseline} (same signals, same run; x real time)")
-    print(f"{'configuration':<46} {'baseline':>9} {'now':>9} {'speed-up':>9} "
-          f"{'max |diff| / Q0':>16}")
-    for (opts, label), (t_base, f_base) in zip(KALMAN_CONFIGS, base):
-        t_now, res = timed("kalman", opts)
-        cols = [c for c in f_base.columns if c != "time"]
-        diff = float(np.max(np.abs(res.forces.data[cols].to_numpy()
-                                   - f_base[cols].to_numpy())))
-        print(f"{label:<46} {duration / t_base:>9.1f} {duration / t_now:>9.1f} "
-              f"{t_base / t_now:>9.2f} {diff / q0:>16.1e}")
+        line = f"{method:<12} {label:<42} {step:>10.3g} {rate:>13.2e} {1 / rate:>12.0f}"
+        if base is not None:
+            t_base, f_base = base[j]
+            cols = [c for c in f_base.columns if c != "time"]
+            diff = float(np.max(np.abs(res.forces.data[cols].to_numpy()
+                                       - f_base[cols].to_numpy())))
+            line += f" {duration / t_base:>9.0f} {t_base / best:>9.2f} {diff / q0:>13.1e}"
+        print(line)
+        if args.profile:
+            profile(sig, method, opts)
+
+
+def profile(sig: Signals, method: str, opts: dict, top: int = 5) -> None:
+    """The functions that take most of one run's own time, as shares of the run."""
+    import cProfile
+    import pstats
+
+    prof = cProfile.Profile()
+    prof.runcall(inverse.invert, sig, method, **opts)
+    stats = pstats.Stats(prof).stats
+    total = sum(v[2] for v in stats.values())
+    for (path, line, name), v in sorted(stats.items(), key=lambda kv: -kv[1][2])[:top]:
+        print(f"    {100 * v[2] / total:5.1f} %  {name} ({Path(path).name}:{line})")
 
 
 if __name__ == "__main__":

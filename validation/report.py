@@ -186,6 +186,10 @@ def write_report(out: Path, m: dict, results) -> Path:
         "table1": fig_table1(out / "fig_table1_wheel_unloading.png", m).name,
     }
     text = render(m, figs)
+    if "studies" in m:
+        from validation import studies
+
+        text = text + "\n".join(studies.reproduce_md(m["studies"], out))
     atomic_write_bytes(out / "report.md", text.encode())
     return out / "report.md"
 
@@ -230,6 +234,23 @@ def _warnings(m: dict) -> list[str]:
         for w in msgs:
             out.append(f"- `{method}`: {w}")
     return out
+
+
+def _robustness(r: dict | None) -> list[str]:
+    """The robustness section: the suite's tables (``validation.robustness.render``), one
+    heading level down, and its figure."""
+    if not r:
+        return []
+    from validation import robustness
+
+    body = robustness.render(r).splitlines()[1:]         # its own title replaced
+    body = [("#" + x if x.startswith("#") else x) for x in body]
+    wall = f", {r['wall_s']:.0f} s" if isinstance(r.get("wall_s"), (int, float)) else ""
+    return (["", "## Robustness: the truth with what the inverse cannot know", "",
+             f"Source: {r.get('source', 'robustness suite')}{wall}; the whole suite: "
+             "`wagon-inverse robustness --out DIR` (or `reproduce --robustness full`); the "
+             "files are in `robustness/`."]
+            + body + ["", "![error against perturbation size](robustness/robustness.png)"])
 
 
 def _studies_pointer() -> list[str]:
@@ -336,9 +357,11 @@ def render(m: dict, figs: dict[str, str]) -> str:
         lines.append(f"| ours: {name} error % | " + " | ".join(f"{100 * r['error']:.1f}" for r in rows)
                      + f" | {100 * tab['error_avg']:.1f} |")
     lines += ["", f"![Table 1]({figs['table1']})", "", f"![spectra and 60 km/h]({figs['fig9']})"]
+    lines += _robustness(m.get("robustness"))
     lines += _warnings(m)
     lines += [
               "", "Every number above is in `metrics.json`; the run files (truth, measured "
               "inputs, predictions) are in `runs/`.", ""]
-    lines += _studies_pointer()
-    return "\n".join(lines)
+    if "studies" not in m:
+        lines += _studies_pointer()
+    return "\n".join(lines) + "\n"

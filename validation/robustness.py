@@ -3,7 +3,8 @@ inverse is given the **nominal** wagon.
 
 A *perturbation* changes the truth (wagon parameters, the forward model's details, its wedge
 model form) or the measurement (noise, bias, drift, sampling rate, an accelerometer off its
-spot, the speed the inverse is told). Runs that share a truth share one simulation: a job is
+spot, the speed the inverse is told) or the run (a speed varying during the record: braking).
+Runs that share a truth share one simulation: a job is
 one case (Case 1, Case 2, a Class 3 track at one speed, loaded or empty) with one truth
 perturbation, and it inverts every measurement perturbation of that truth with every method.
 
@@ -64,6 +65,12 @@ class Perturbation:
     speed_factor : float  the inverse is told the speed times this
     offset_m : tuple (dx, dy)  the car-body accelerometer b1l sits this far from its nominal
         spot [m] (its signal is the rigid car body's acceleration there)
+    braking : dict  the truth brakes: ``speed_kmh`` at the start, ``final_speed_kmh``,
+        ``deceleration_ms2`` and ``irregularity_speed_kmh``, the speed at which the wagon's
+        front axle reaches a Case 1/2 irregularity (the irregularity is moved there); the
+        Class 3 track is run only at the starting speed (see :meth:`applies`)
+    speed_column : bool  False: the inverse is told only the record's mean speed (a braking
+        record without its ``speed_kmh`` column)
     """
 
     name: str
@@ -76,12 +83,32 @@ class Perturbation:
     sensors: dict = field(default_factory=dict)
     speed_factor: float = 1.0
     offset_m: tuple[float, float] = (0.0, 0.0)
+    braking: dict = field(default_factory=dict)
+    speed_column: bool = True
 
     @property
     def truth_key(self) -> str:
         """Perturbations with the same key share one truth simulation."""
-        return json.dumps([self.scales, self.wagon, self.carbody_mass, self.detail],
-                          sort_keys=True)
+        return json.dumps([self.scales, self.wagon, self.carbody_mass, self.detail,
+                           self.braking], sort_keys=True)
+
+    def applies(self, case: "Case") -> bool:
+        """Whether the row is run on ``case``: all of them, but a braking row only on a Class
+        3 track at its starting speed (its column in the tables)."""
+        return (not self.braking or case.kind != "class3"
+                or case.speed_kmh == self.braking["speed_kmh"])
+
+    def truth_run(self, run, case: "Case"):
+        """The case's run as this row's truth runs it (a braking row: the speed profile, and a
+        Case 1/2 irregularity where the wagon has slowed to ``irregularity_speed_kmh``)."""
+        if not self.braking:
+            return run
+        b = self.braking
+        changes = {k: b[k] for k in ("speed_kmh", "final_speed_kmh", "deceleration_ms2")}
+        if case.kind in ("case1", "case2"):
+            v0, v = b["speed_kmh"] / 3.6, b["irregularity_speed_kmh"] / 3.6
+            changes["track.start_m"] = (v0 * v0 - v * v) / (2.0 * b["deceleration_ms2"])
+        return run.with_changes(**changes)
 
 
 def _p(name, family, size, **kw) -> Perturbation:
@@ -89,6 +116,17 @@ def _p(name, family, size, **kw) -> Perturbation:
 
 
 NOMINAL = _p("nominal", "nominal", 0.0)
+
+BRAKING = {"speed_kmh": 80.0, "final_speed_kmh": 40.0, "deceleration_ms2": 1.0,
+           "irregularity_speed_kmh": 60.0}
+"""The braking row: 80 → 40 km/h at 1 m/s² (a freight wagon's emergency braking) from the
+start of the record; Case 1 and 2 meet their irregularity at 60 km/h, 108 m into the braking
+(the nominal rows run them at 60 km/h throughout); the Class 3 track is run from 80 km/h (its
+80 km/h column): 185 m of braking, then 40 km/h."""
+BRAKING_ROW = "braking 80 → 40 km/h"
+BRAKING_MEAN_ROW = "braking 80 → 40 km/h, mean speed only"
+"""The same truth, the inverse told only the record's mean speed: the error of ignoring the
+speed per sample."""
 
 PERTURBATIONS = (
     NOMINAL,
@@ -124,13 +162,14 @@ PERTURBATIONS = (
     _p("accelerometer 0.2 m off (y)", "sensor position", 0.2, offset_m=(0.0, -0.2)),
     _p("speed -2 %", "speed", -0.02, speed_factor=0.98),
     _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
+    _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
+    _p(BRAKING_MEAN_ROW, "braking, mean speed", 40.0, braking=BRAKING, speed_column=False),
 )
-"""The full suite. Not in it: speed varying during the record (braking 80 → 40 km/h): the
-truth model runs at one constant speed (its track moves under the wagon at V)."""
+"""The full suite."""
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
-         "accelerometer 0.2 m off (x)", "speed +2 %")
+         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW, BRAKING_MEAN_ROW)
 """The quick suite's rows (CI-sized)."""
 
 QUICK_METHODS = ("kalman", "rigidbody")
@@ -175,8 +214,21 @@ def cases(quick: bool) -> list[Case]:
             + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
 
 
-def perturbations(quick: bool) -> list[Perturbation]:
-    return [p for p in PERTURBATIONS if not quick or p.name in QUICK]
+REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
+               "car-body mass +5 %", "primary roll x3", BRAKING_ROW)
+"""The rows of ``reproduce``'s robustness section by default (on the quick suite's cases):
+nominal, noise + bias, a sensor off its spot, payload, primary roll, braking."""
+
+
+def perturbations(quick: bool, rows=None) -> list[Perturbation]:
+    """The suite's rows (``rows``: only those named, in the suite's order)."""
+    if rows is not None:
+        unknown = sorted(set(rows) - {p.name for p in PERTURBATIONS})
+        if unknown:
+            raise ScenarioError(f"robustness row {unknown[0]!r}: unknown; rows: "
+                                + ", ".join(p.name for p in PERTURBATIONS))
+    return [p for p in PERTURBATIONS if (not quick or p.name in QUICK)
+            and (rows is None or p.name in rows)]
 
 
 # --- one job: one truth, all its measurement perturbations, all methods ---------------------
@@ -247,8 +299,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
     from validation import metrics, pipeline
 
     logging.getLogger("inverse").setLevel(logging.ERROR)
-    run = job.case.run()
     p0 = job.truth[0]
+    run = p0.truth_run(job.case.run(), job.case)
     wagon = truth_wagon(run, p0)
     nominal = (WagonParameters.from_dict(job.nominal) if job.nominal
                else WagonParameters().with_load(run.wagon.load))
@@ -266,6 +318,9 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             measured = offset_sensor(measured, wagon, *p.offset_m)
         if p.speed_factor != 1.0:
             measured.meta["speed_kmh"] = measured.meta["speed_kmh"] * p.speed_factor
+        if not p.speed_column and "speed_kmh" in measured.columns:
+            measured = Signals(measured.data.drop(columns=["speed_kmh"]),
+                               {**measured.meta, "speed_kmh": measured.speed_kmh})
         row: dict[str, Any] = {}
         for name in job.methods:
             method, options = METHODS[name]
@@ -290,14 +345,16 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
 
 
 # --- the suite -------------------------------------------------------------------------------
-def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None
-         ) -> list[SuiteJob]:
+def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None,
+         rows=None) -> list[SuiteJob]:
     out = []
     groups: dict[str, list[Perturbation]] = {}
-    for p in perturbations(quick):
+    for p in perturbations(quick, rows):
         groups.setdefault(p.truth_key, []).append(p)
     for case in cases(quick):
         for ps in groups.values():
+            if not ps[0].applies(case):
+                continue
             nom = nominal.with_load(case.load).to_dict() if nominal is not None else None
             out.append(SuiteJob(case, ps, tuple(methods), nom))
     # longest first (Class 3 at low speed), so that the pool ends together
@@ -305,7 +362,7 @@ def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = 
     return out
 
 
-def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
+def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, Any]:
     """metrics: methods → perturbation → {case1_wr, case2_ps, case2_wr, class3_wu{speed},
     coverage95, …}, plus the worst of each over the perturbations."""
     by_case: dict[str, dict] = {r["case"]: {} for r in results}
@@ -314,7 +371,7 @@ def collect(results: list[dict], quick: bool, methods) -> dict[str, Any]:
     m: dict[str, Any] = {"quick": quick, "methods": {}}
     for name in methods:
         rows: dict[str, dict] = {}
-        for p in perturbations(quick):
+        for p in perturbations(quick, names):
             row: dict[str, Any] = {"family": p.family, "size": p.size}
             wu: dict[str, float] = {}
             cover = []
@@ -395,8 +452,11 @@ def render(m: dict) -> str:
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
             for k, v in w.items()), ""]
-    lines += ["Not run: speed varying during the record (braking 80 → 40 km/h); the truth model "
-              "runs at one constant speed.", ""]
+    lines += [f"Row {BRAKING_ROW!r}: the truth brakes at {BRAKING['deceleration_ms2']:g} m/s² "
+              "from the start of the record (Case 1 and 2 meet their irregularity at "
+              f"{BRAKING['irregularity_speed_kmh']:g} km/h; Class 3 in the "
+              f"{BRAKING['speed_kmh']:g} km/h column); the inverse reads the speed per sample.",
+              ""]
     return "\n".join(lines)
 
 
@@ -429,9 +489,10 @@ def figure(m: dict, path: Path) -> Path:
 
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
-              progress: bool | None = None) -> dict[str, Any]:
+              progress: bool | None = None, rows=None) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
-    :data:`METHODS` (quick: :data:`QUICK_METHODS`)."""
+    :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``rows``: the perturbations named only
+    (default all; e.g. :data:`REPORT_ROWS`)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -439,16 +500,44 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
         if name not in METHODS:
             raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "
                                 f"{', '.join(METHODS)}")
-    todo = jobs(quick, methods, nominal)
+    todo = jobs(quick, methods, nominal, rows)
+    t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",
                                 progress=progress, preload=("inverse", "forward")):
         results[i] = res
-    m = collect(results, quick, methods)
+    m = collect(results, quick, methods, rows)
     m["forward_runs"] = len(todo)
     m["calibrated"] = nominal is not None
+    m["wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
     atomic_write_bytes(out / "robustness.md", render(m).encode())
     figure(m, out / "robustness.png")
+    return m
+
+
+SUITE_FILES = ("robustness.json", "robustness.md", "robustness.png")
+
+
+def read_suite(folder: Path, where: str = "--robustness-from") -> dict[str, Any]:
+    """The metrics of an earlier ``robustness --out FOLDER`` (its ``robustness.json``), checked:
+    a one-line error naming the path if it is not one."""
+    path = Path(folder) / "robustness.json"
+    if not Path(folder).is_dir():
+        raise ScenarioError(f"{where} {folder}: not a folder (give the --out folder of a "
+                            "robustness run)")
+    try:
+        m = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{where} {folder}: no robustness.json in it (give the --out "
+                            "folder of a robustness run)") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ScenarioError(f"{where} {path}: unreadable ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    if not (isinstance(m, dict) and isinstance(m.get("methods"), dict) and m["methods"]
+            and all(isinstance(v, dict) and isinstance(v.get("rows"), dict)
+                    for v in m["methods"].values())):
+        raise ScenarioError(f"{where} {path}: not the metrics of a robustness run (no "
+                            "methods with rows)")
     return m
