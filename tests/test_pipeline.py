@@ -79,3 +79,20 @@ def test_reproduce_rejects_bad_options_before_running(tmp_path, capsys, args, me
     assert main(["reproduce", "--out", str(out), *args]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_machine_short_of_memory_runs_fewer_workers_instead_of_refusing(monkeypatch, caplog):
+    from validation import resources
+
+    runs = [(r, label, None) for r, _, label in rep._runs(quick=False, keep_runs=False)]
+    need = max(resources.estimate(r).memory_bytes for r, _, _ in runs)
+    # room for two of the largest run at once: 4 workers asked, 2 granted
+    monkeypatch.setattr(resources, "available_memory",
+                        lambda: 2.5 * need / resources.MEMORY_FRACTION)
+    with caplog.at_level("WARNING"):
+        assert resources.fitting_workers(runs, "reproduce", 4) == 2
+    assert "2 workers instead of 4" in caplog.text
+    monkeypatch.setattr(resources, "available_memory",
+                        lambda: 0.5 * need / resources.MEMORY_FRACTION)
+    with pytest.raises(resources.ResourceError, match="table1@10: needs about"):
+        resources.fitting_workers(runs, "reproduce", 2)

@@ -39,29 +39,36 @@ FIGURE_SPEED_KMH = 60.0
 
 
 def plan(quick: bool = False, methods=METHODS, runs_dir: str | None = None,
-         keep_runs: bool = False, workers: int | None = None) -> list[Job]:
+         keep_runs: bool = False) -> list[Job]:
     """The jobs of a reproduction: case1, case2, then the Table 1 speeds.
 
     Run files (truth, measured inputs, predictions) are kept for the runs the figures need;
-    ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep). Every run is checked
-    against the memory it may use (``workers`` at once) before any starts.
+    ``keep_runs`` keeps every run's (about 1 GB for the full Table 1 sweep). :func:`reproduce`
+    checks every run against its memory share (``workers`` at once, fewer where memory is
+    short) before any starts.
     """
     return [job_for(run, methods, runs_dir if keep else None, label=label)
-            for run, keep, label in _runs(quick, keep_runs, workers)]
+            for run, keep, label in _runs(quick, keep_runs)]
 
 
-def _runs(quick: bool, keep_runs: bool, workers: int | None):
-    """(run, keep its files, label) of every job, each checked against its memory share."""
+def _runs(quick: bool, keep_runs: bool):
+    """(run, keep its files, label) of every job."""
     selected = [(load_run(name), True, name) for name in ("case1", "case2")]
     for point, run in load_sweep("table1").runs():
         if quick and run.speed_kmh not in QUICK_SPEEDS_KMH:
             continue
         keep = keep_runs or run.speed_kmh == FIGURE_SPEED_KMH
         selected.append((run, keep, f"table1@{run.speed_kmh:g}"))
-    w = min(workers or engine.default_workers(), len(selected))
-    for run, _, label in selected:
-        resources.check_run(run, f"reproduce {label}", workers=w)
     return selected
+
+
+def _workers(quick: bool, workers: int | None) -> int:
+    """Workers for the reproduction's runs: as asked (default: cores), fewer where memory is
+    short, so that every run fits in its share."""
+    selected = _runs(quick, False)
+    w = min(workers or engine.default_workers(), len(selected))
+    return resources.fitting_workers([(run, label, None) for run, _, label in selected],
+                                     "reproduce", w)
 
 
 ROBUSTNESS_CHOICES = ("subset", "full")
@@ -106,10 +113,11 @@ def reproduce(out: str | Path, quick: bool = False, workers: int | None = None,
         studies.load_table1(studies_from)      # refused before any work
     out = Path(os.path.abspath(out))
     _recover(out)
-    jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs, workers=workers)
+    workers = _workers(quick, workers)       # every run checked against its memory share
+    jobs_plan = dict(quick=quick, methods=methods, keep_runs=keep_runs)
     # every run checked before the folder is made; the figures, report and kept runs must fit
     need = REPORT_BYTES + sum(2 * resources.estimate(run).file_bytes * (2 + len(methods))
-                              for run, keep, _ in _runs(quick, keep_runs, workers) if keep)
+                              for run, keep, _ in _runs(quick, keep_runs) if keep)
     outputs.check_free_space("--out", out, need)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))

@@ -10,6 +10,7 @@ values); they are meant to tell a run that fits from one that would take the mac
 from __future__ import annotations
 
 import dataclasses
+import logging
 import os
 import shutil
 from pathlib import Path
@@ -27,6 +28,8 @@ WALL_S_PER_STEP = 3e-4
 announcements; the benchmark prints the measured value)."""
 FILE_BYTES_PER_VALUE = 4.2
 """A dataset file: float32 columns, Parquet, little compression of noisy signals [B]."""
+log = logging.getLogger(__name__)
+
 CHANNELS = 72
 """Columns of a truth-model run file (time and every channel)."""
 MAX_STEPS = 500_000_000
@@ -112,6 +115,25 @@ def check_run(run, where: str, duration_s: float | None = None, workers: int = 1
             f"{share} ({MEMORY_FRACTION:.0%} of {_size(avail)} available); use a larger "
             "solver.step_s, a shorter duration_s or a lower output_rate_hz")
     return est
+
+
+def fitting_workers(runs, where: str, workers: int) -> int:
+    """The most workers, up to ``workers``, whose runs fit in memory together.
+
+    ``runs``: ``(run, label, duration_s)`` triples (``duration_s`` None: the run's own). Each run
+    is checked against its share; a machine short of memory runs fewer at once (with a warning)
+    instead of refusing; a run that does not fit even alone is refused by :func:`check_run`."""
+    avail = available_memory()
+    need = max((estimate(run, d).memory_bytes for run, _, d in runs), default=0.0)
+    w = max(1, int(workers))
+    while w > 1 and need > MEMORY_FRACTION * avail / w:
+        w -= 1
+    if w < workers:
+        log.warning("%s: %d workers instead of %d: the largest run needs about %s and %s "
+                    "is available", where, w, workers, _size(need), _size(avail))
+    for run, label, d in runs:
+        check_run(run, f"{where} {label}".strip(), d, workers=w, memory_bytes=avail)
+    return w
 
 
 @dataclasses.dataclass(frozen=True)

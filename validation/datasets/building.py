@@ -85,10 +85,12 @@ def sweep_hash(pairs) -> str:
 def preflight(sweep: SweepConfig, workers: int = 1) -> list:
     """Expand the sweep and check every run far enough that a bad value fails now, naming the
     field, and not hours later in a worker (also its memory, ``workers`` runs at once)."""
-    return _preflight(sweep, workers)[0]
+    pairs, durations = _preflight(sweep)
+    fitting_workers(sweep, pairs, durations, workers)
+    return pairs
 
 
-def _preflight(sweep: SweepConfig, workers: int = 1) -> tuple[list, dict[str, float]]:
+def _preflight(sweep: SweepConfig) -> tuple[list, dict[str, float]]:
     pairs = sweep.runs()
     durations: dict[str, float] = {}
     for i, (pt, run) in enumerate(pairs):
@@ -104,11 +106,17 @@ def _preflight(sweep: SweepConfig, workers: int = 1) -> tuple[list, dict[str, fl
             if duration * run.output_rate_hz < 3:
                 raise ScenarioError(f"duration_s = {duration:g} at output_rate_hz = "
                                     f"{run.output_rate_hz:g}: fewer than 3 samples")
-            resources.check_run(run, "run", duration, workers=min(workers, len(pairs)))
+            resources.check_run(run, "run", duration)
             durations[run.name] = duration
         except ScenarioError as exc:
             raise ScenarioError(f"{sweep.where}: run {i} ({pt}): {exc}") from None
     return pairs, durations
+
+
+def fitting_workers(sweep: SweepConfig, pairs, durations, workers: int) -> int:
+    """``workers``, or fewer where memory is short (every run checked against its share)."""
+    runs = [(run, f"run {i} ({pt})", durations[run.name]) for i, (pt, run) in enumerate(pairs)]
+    return resources.fitting_workers(runs, sweep.where, min(workers, max(1, len(pairs))))
 
 
 def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int | None = None,
@@ -162,7 +170,9 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
             raise DatasetError(f"--scheduler {scheduler}: needs Dask, which is not installed: "
                                "pip install 'wagon-inverse[dask]'") from None
     n_workers = 1 if scheduler else (workers or engine.default_workers())
-    pairs, durations = _preflight(sweep, n_workers)   # every error before anything is written
+    pairs, durations = _preflight(sweep)   # every error before anything is written
+    if not scheduler:                      # fewer workers where memory is short
+        n_workers = workers = fitting_workers(sweep, pairs, durations, n_workers)
     size = resources.check_sweep(
         [resources.estimate(run, durations[run.name]) for _, run in pairs], n_workers, folder,
         f"sweep {sweep.name}", yes=yes, keep_clean=keep_clean)
