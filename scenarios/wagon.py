@@ -214,6 +214,12 @@ class WagonParameters(ParameterSet):
         names = {f.name: f for f in dataclasses.fields(cls)}
         kwargs: dict[str, Any] = {}
         for key, value in data.items():
+            if key == "calibration":
+                # provenance of a self-calibrated wagon (``wagon-inverse calibrate``): estimates,
+                # standard errors, records; not a parameter
+                if not isinstance(value, dict):
+                    raise ScenarioError(f"{where}.calibration = {value!r}: must be a table")
+                continue
             if key not in names:
                 raise ScenarioError(f"{where}.{key}: unknown parameter")
             if isinstance(getattr(cls(), key), Body):

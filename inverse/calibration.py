@@ -1,0 +1,535 @@
+"""Self-calibration: the wagon parameters the inverse's error hangs on, estimated from records.
+
+What a nominal model gets wrong and the inverse cannot check (``inverse/README.md``,
+Calibration): the car-body mass (payload), the primary roll stiffness (an *assumed* value) and
+the wedge friction level. The warp (twist) stiffness is not a parameter of its own in the
+inverse models: it is the nest stiffness and the wedges' friction in series with the bolsters'
+rocking on the centre plates (:func:`inverse.warp.nest_warp`), so it is calibrated through the
+wedge friction.
+
+Each parameter p is estimated as a factor f = p / p_nominal, on x = ln f, by least squares
+(:func:`scipy.optimize.least_squares`) on one of two output errors, whichever the records
+allow (both when they carry what both need):
+
+``dynamics`` (accelerations only: ordinary running)
+    The car body with its bolsters, a rigid body (bounce, pitch, roll) on four Coulomb-wedge
+    nests (coil stiffness k, wedge friction μ_w times the coil force, a stiff stick phase as in
+    :mod:`inverse.warp`), is driven by the sideframe heights, from the rails (``rails="given"``:
+    the record is on a measured track) or from the sideframe accelerations integrated twice
+    with the drift high-pass (``rails="none"``); its car-body accelerations are compared with
+    the measured ones. Identifies μ_w. The car-body mass enters only as k / m (every term of the
+    car body's equation is divided by m; the static coil force is m g / 4): the data give k / m,
+    and the nest stiffness's stated uncertainty (:data:`NEST_STIFFNESS_REL_SIGMA`) stays in the
+    mass's standard error. The primary roll stiffness does not enter at all: the sideframes
+    follow the rails, and the moment k_pr (φ_sf − φ_w) only shares the load between the two
+    wheels of a wheelset (a few µm of Hertz deflection): no acceleration sees it.
+``forces`` (a record with measured wheel–rail forces ``force_wr_z_*``: an instrumented
+    wheelset, or a weighing-in-motion site's wheel loads)
+    The inverse method's own wheel–rail forces (``kalman`` without rails, ``rigidbody`` with
+    them) with the candidate wagon against the measured ones. The mean wheel load identifies
+    the payload (a static offset no acceleration carries), the wheel-load differences over the
+    track's twist the primary roll stiffness, the dynamic part the wedge friction.
+
+Standard errors come from the Gauss–Newton information JᵀJ / s² at the optimum, corrected for
+the residuals' autocorrelation (the record's n samples are worth n / τ independent ones, τ the
+integrated autocorrelation time of the residuals). A parameter is *identified* when its
+standard error is below half its stated prior uncertainty (:data:`PARAMETERS`): the data at
+least halve what was known before. One that is not is reported as such and left nominal.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from numba import njit
+from scipy import optimize
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.signals import Signals
+from scenarios.wagon import WagonParameters
+
+from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
+from .warp import WEDGE_STICK_RATIO, sideframe_from_track
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A calibrated wagon parameter: ``field`` of :class:`WagonParameters` (``carbody``: the car
+    body's mass with its inertias, the payload), its prior 1-sigma uncertainty on ln f (the
+    ``band_*`` defaults of the ``kalman`` method), the bounds of f and the band option it
+    narrows."""
+
+    field: str
+    prior_sigma: float
+    bounds: tuple[float, float]
+    band_option: str
+    band_kind: str          # "relative" (1-sigma fraction) or "factor" (1-sigma factor)
+
+
+PARAMETERS = {
+    "carbody_mass": Parameter("carbody", 0.025, (0.5, 2.0), "band_carbody_mass", "relative"),
+    "primary_roll_stiffness": Parameter("primary_roll_stiffness", math.log(math.sqrt(3.0)),
+                                        (0.01, 100.0), "band_primary_roll_factor", "factor"),
+    "wedge_friction_ratio": Parameter("wedge_friction_ratio", 0.15, (0.2, 5.0),
+                                      "band_wedge_friction", "relative"),
+}
+"""Calibrated parameters. Priors: payload known to ±5 % (2σ), primary roll x0.3 … x3
+plausible (an assumed value), wedge friction 0.08–0.13 about 0.10 (±30 %, 2σ)."""
+
+NEST_STIFFNESS_REL_SIGMA = 0.05
+"""Stated 1-sigma uncertainty of the nest stiffness (coil tolerance ±10 %, 2σ): the car-body
+dynamics see k / m, so this much of the mass stays unknown whatever the record."""
+
+CRITERIA = ("dynamics", "forces")
+CRITERION_PARAMETERS = {
+    "dynamics": ("wedge_friction_ratio",),
+    "forces": ("carbody_mass", "primary_roll_stiffness", "wedge_friction_ratio"),
+}
+SKIP_S = 1.0
+"""Warm-up left out of the output errors [s] (the car-body model starts at rest)."""
+
+CARBODY_BAND_HZ = 5.0
+"""Upper end of the band where the ``dynamics`` criterion compares car-body accelerations [Hz]:
+the rigid car body's bounce, pitch and roll on sliding nests (≈ 1.5–3 Hz) and their first
+harmonics. Above it the response is set by what a rigid car body on ideal wedges lacks (the
+wedges' own stick compliance, the bolsters' motion on the centre plates, the car body's
+flexibility)."""
+
+IDENTIFIED_FRACTION = 0.5
+"""Identified: standard error below this fraction of the prior uncertainty."""
+
+
+def calibrated_wagon(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
+    """``wagon`` with each named parameter multiplied by its factor (the car body's mass with
+    its inertias for ``carbody_mass``)."""
+    changes: dict[str, Any] = {}
+    for name, f in factors.items():
+        if name not in PARAMETERS:
+            raise ScenarioError(f"calibration parameter {name!r}: unknown; choose from "
+                                f"{', '.join(PARAMETERS)}")
+        if name == "carbody_mass":
+            b = wagon.carbody
+            key = "carbody_loaded" if wagon.load == "loaded" else "carbody_empty"
+            changes[key] = dataclasses.replace(b, mass=b.mass * f, ixx=b.ixx * f,
+                                               iyy=b.iyy * f, izz=b.izz * f)
+        else:
+            field_name = PARAMETERS[name].field
+            changes[field_name] = getattr(wagon, field_name) * f
+    return wagon.replace(**changes) if changes else wagon
+
+
+# --- the car body on its nests, driven by the sideframes (criterion "dynamics") -------------
+@njit(cache=True)
+def _carbody_response(zsf, dt, sub, M, jy, jx, kgrav, xs, ys, f0, k, ks, mu, variable):
+    """Car-body vertical accelerations above the four nests (n, 4) for sideframe heights zsf
+    (n, 4) at the nests: rigid car body + bolsters (bounce, pitch, roll) on coil springs k with
+    wedges (stick stiffness ks, friction limit μ (f0 + k c) for load-proportional wedges,
+    μ f0 for constant ones). Semi-implicit Euler, ``sub`` steps per sample."""
+    n = zsf.shape[0]
+    out = np.empty((n, 4))
+    # start at rest on the first sample's sideframes (best rigid fit; wedges unloaded)
+    zc = 0.25 * (zsf[0, 0] + zsf[0, 1] + zsf[0, 2] + zsf[0, 3])
+    th = 0.0
+    ph = 0.0
+    sx = 0.0
+    sy = 0.0
+    for i in range(4):
+        sx += xs[i] * xs[i]
+        sy += ys[i] * ys[i]
+    for i in range(4):
+        th += xs[i] * zsf[0, i] / sx
+        ph += ys[i] * zsf[0, i] / sy
+    q = np.array([zc, th, ph])
+    v = np.zeros(3)
+    slip = np.empty(4)
+    for i in range(4):
+        slip[i] = zsf[0, i] - (q[0] + xs[i] * q[1] + ys[i] * q[2])
+    h = dt / sub
+    acc = np.zeros(3)
+    for j in range(n):
+        for s in range(sub):
+            frac = (s + 1.0) / sub
+            fz = 0.0
+            mp = 0.0
+            mr = kgrav * q[2]
+            for i in range(4):
+                zin = zsf[j, i] if j == 0 else zsf[j - 1, i] + frac * (zsf[j, i] - zsf[j - 1, i])
+                c = zin - (q[0] + xs[i] * q[1] + ys[i] * q[2])
+                fw = ks * (c - slip[i])
+                lim = mu * (max(f0 + k * c, 0.0) if variable else f0)
+                if fw > lim:
+                    fw = lim
+                    slip[i] = c - lim / ks
+                elif fw < -lim:
+                    fw = -lim
+                    slip[i] = c + lim / ks
+                f = k * c + fw
+                fz += f
+                mp += xs[i] * f
+                mr += ys[i] * f
+            acc[0] = fz / M
+            acc[1] = mp / jy
+            acc[2] = mr / jx
+            for d in range(3):
+                v[d] += h * acc[d]
+                q[d] += h * v[d]
+        for i in range(4):
+            out[j, i] = acc[0] + xs[i] * acc[1] + ys[i] * acc[2]
+    return out
+
+
+def carbody_response(sideframe_z: np.ndarray, dt: float, wagon: WagonParameters) -> np.ndarray:
+    """Car-body vertical accelerations above the nests b1l … b2r [m/s²] of the rigid car body
+    with its bolsters on the wagon's Coulomb-wedge nests, driven by the sideframe heights at
+    the nests (n, 4) [m]. The criterion ``dynamics``'s model (see the module's doc)."""
+    from .nest import nest_stiffness
+
+    cb, bol, g = wagon.carbody, wagon.bolster, wagon.gravity
+    k = nest_stiffness(wagon)
+    ks = WEDGE_STICK_RATIO * k
+    mass = cb.mass + 2 * bol.mass
+    lc = wagon.bogie_semi_distance
+    jy = cb.iyy + 2 * bol.mass * lc * lc
+    jx = cb.ixx + 2 * bol.ixx
+    bx = wagon.bogie_x
+    xs = np.array([bx[0], bx[0], bx[1], bx[1]]) - wagon.carbody_x
+    ys = np.array([1.0, -1.0, 1.0, -1.0]) * wagon.sideframe_y
+    # stable and accurate for the stuck nests: ω_stick h ≤ 0.1
+    omega = math.sqrt(4 * (k + ks) / mass)
+    sub = max(1, int(math.ceil(omega * dt / 0.1)))
+    return _carbody_response(np.ascontiguousarray(sideframe_z, dtype=float), float(dt), sub,
+                             mass, jy, jx, cb.mass * g * (cb.z - bol.z), xs, ys,
+                             wagon.static_nest_load, k, ks, wagon.wedge_friction_ratio,
+                             wagon.wedge_type == "variable")
+
+
+# --- records ---------------------------------------------------------------------------------
+@dataclass
+class Record:
+    """One calibration record, prepared: step, speed, what it carries."""
+
+    name: str
+    signals: Signals
+    dt: float
+    speed_ms: float
+    rails: bool
+    forces: bool
+
+
+def prepare_record(signals: Signals, name: str, rails: str) -> Record:
+    """Check a record: the car-body and sideframe accelerations, a uniform time base, the speed;
+    the rail heights when ``rails="given"``. Measured wheel–rail forces are used if all eight
+    are there."""
+    if rails not in ("given", "none"):
+        raise ScenarioError(f"rails = {rails!r}: must be 'given' or 'none'")
+    need = ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z + (ch.TRACK_Z if rails == "given" else ())
+    for c in ("time",) + need:
+        if c not in signals.data.columns:
+            raise SignalError(f"{name}: column {c!r} is missing"
+                              + (" (rails given: the record must carry the rail heights; "
+                                 "use rails none without them)" if c in ch.TRACK_Z else ""))
+    t = signals.data["time"].to_numpy(float)
+    if len(t) < 3 or not np.all(np.isfinite(t)):
+        raise SignalError(f"{name}: time: needs at least 3 finite samples")
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-6 * max(dt, 1.0):
+        raise SignalError(f"{name}: time: not uniform and increasing")
+    if t[-1] - t[0] < 2 * SKIP_S + 1.0:
+        raise SignalError(f"{name}: time: {t[-1] - t[0]:g} s long, calibration needs at least "
+                          f"{2 * SKIP_S + 1.0:g} s")
+    speed = signals.meta.get("speed_kmh")
+    if speed is None and "speed_kmh" in signals.data.columns:
+        speed = float(signals.data["speed_kmh"].median())
+    if speed is None or not (isinstance(speed, (int, float)) and 0 < float(speed) <= 200):
+        raise SignalError(f"{name}: speed_kmh = {speed!r}: must be a number in (0, 200] km/h "
+                          "(metadata or column)")
+    cols = list(need)
+    forces = all(c in signals.data.columns for c in ch.FORCE_WR_Z)
+    if forces:
+        cols += list(ch.FORCE_WR_Z)
+    values = signals.data[cols].to_numpy(float)
+    if not np.all(np.isfinite(values)):
+        bad = cols[int(np.argmax(~np.all(np.isfinite(values), axis=0)))]
+        raise SignalError(f"{name}: column {bad!r} has non-finite values")
+    return Record(name, signals, dt, float(speed) / 3.6, rails == "given", forces)
+
+
+def _sideframe_heights(rec: Record, wagon: WagonParameters) -> tuple[np.ndarray, float | None]:
+    d = rec.signals.data
+    if rec.rails:
+        return sideframe_from_track(d[list(ch.TRACK_Z)].to_numpy(float)), None
+    cutoff = drift_cutoff_hz(rec.speed_ms, wagon.bounce_frequency, LONGEST_WAVELENGTH_M)
+    a = d[list(ch.ACC_SIDEFRAME_Z)].to_numpy(float)
+    return np.column_stack([double_integrate(a[:, m], rec.dt, cutoff)[0]
+                            for m in range(4)]), cutoff
+
+
+def _measured_carbody(rec: Record, cutoff: float | None) -> np.ndarray:
+    a = rec.signals.data[list(ch.ACC_CARBODY_Z)].to_numpy(float)
+    a = a - a.mean(axis=0)
+    if cutoff is not None:
+        # the same drift band as the sideframe heights that drive the model
+        a = a - lowpass(a, rec.dt, cutoff)
+    return a
+
+
+# --- the criterion and its minimum -------------------------------------------------------------
+def _residuals_dynamics(records, wagon, names):
+    prepared = []
+    for rec in records:
+        zsf, cutoff = _sideframe_heights(rec, wagon)
+        prepared.append((rec, zsf, cutoff, _measured_carbody(rec, cutoff)))
+
+    def fun(x):
+        w = calibrated_wagon(wagon, dict(zip(names, np.exp(x))))
+        out = []
+        for rec, zsf, cutoff, meas in prepared:
+            pred = carbody_response(zsf, rec.dt, w)
+            if cutoff is not None:
+                pred = pred - lowpass(pred, rec.dt, cutoff)
+            skip = int(SKIP_S / rec.dt)
+            out.append(lowpass(pred - meas, rec.dt, CARBODY_BAND_HZ)[skip:-skip or None])
+        return out
+    return fun
+
+
+def _residuals_forces(records, wagon, names, method, options):
+    from .api import invert
+
+    q0 = wagon.static_wheel_load
+
+    def fun(x):
+        w = calibrated_wagon(wagon, dict(zip(names, np.exp(x))))
+        out = []
+        for rec in records:
+            sig = Signals(rec.signals.data.drop(columns=list(ch.FORCES), errors="ignore"),
+                          dict(rec.signals.meta, speed_kmh=rec.speed_ms * 3.6))
+            res = invert(sig, method=method, wagon=w, **options)
+            pred = res.forces.data[list(ch.FORCE_WR_Z)].to_numpy(float)
+            meas = rec.signals.data[list(ch.FORCE_WR_Z)].to_numpy(float)
+            skip = int(SKIP_S / rec.dt)
+            out.append(((pred - meas) / q0)[skip:-skip or None])
+        return out
+    return fun
+
+
+def integrated_autocorrelation_time(e: np.ndarray, max_lag: int | None = None) -> float:
+    """τ = 1 + 2 Σ ρ_k of a residual series (columns averaged), the sum stopped at the first
+    non-positive ρ (the initial positive sequence): n samples are worth n / τ independent
+    ones."""
+    e = np.atleast_2d(np.asarray(e, dtype=float).T).T
+    e = e - e.mean(axis=0)
+    n = e.shape[0]
+    f = np.fft.rfft(e, n=2 * n, axis=0)
+    acf = np.fft.irfft(f * np.conj(f), axis=0)[:n].sum(axis=1)
+    if acf[0] <= 0:
+        return 1.0
+    rho = acf / acf[0]
+    max_lag = max_lag or n // 4
+    tau = 1.0
+    for k in range(1, max_lag):
+        if rho[k] <= 0:
+            break
+        tau += 2 * rho[k]
+    return float(tau)
+
+
+@dataclass
+class Estimate:
+    """One parameter's calibration."""
+
+    name: str
+    nominal: float
+    factor: float            # estimated p / p_nominal
+    se_log: float            # standard error of ln(factor) (≈ relative standard error)
+    prior_sigma: float
+    identified: bool
+    criterion: str
+    note: str = ""
+
+    @property
+    def value(self) -> float:
+        return self.nominal * self.factor
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"nominal": self.nominal, "estimate": self.value, "factor": self.factor,
+                "se_relative": self.se_log, "prior_sigma_relative": self.prior_sigma,
+                "identified": self.identified, "criterion": self.criterion, "note": self.note}
+
+
+@dataclass
+class Calibration:
+    """The result of :func:`calibrate`: the calibrated wagon (identified parameters only) and
+    every parameter's estimate, standard error and verdict."""
+
+    wagon: WagonParameters
+    estimates: dict[str, Estimate]
+    records: list[str]
+    criteria: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def band_options(self) -> dict[str, float]:
+        """``kalman`` band options narrowed to the calibrated standard errors (identified
+        parameters only): the stated uncertainty after calibration."""
+        out = {}
+        for e in self.estimates.values():
+            if not e.identified:
+                continue
+            p = PARAMETERS[e.name]
+            out[p.band_option] = (math.exp(e.se_log) if p.band_kind == "factor"
+                                  else e.se_log)
+        return out
+
+    def provenance(self) -> dict[str, Any]:
+        """The ``[calibration]`` table of the wagon TOML."""
+        return {"records": list(self.records),
+                "parameters": {k: e.to_dict() for k, e in self.estimates.items()},
+                "criteria": self.criteria, "band_options": self.band_options()}
+
+    def save_toml(self, path) -> None:
+        """The calibrated wagon with its provenance (atomic)."""
+        from scenarios.tomlio import write_toml_atomic
+
+        data = self.wagon.to_dict()
+        data["calibration"] = self.provenance()
+        write_toml_atomic(path, data)
+
+
+def _fit(fun, names, x0, diff_step):
+    def flat(x):
+        return np.concatenate([r.ravel() for r in fun(x)])
+
+    lo = np.log([PARAMETERS[n].bounds[0] for n in names])
+    hi = np.log([PARAMETERS[n].bounds[1] for n in names])
+    sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
+                                 x_scale=1.0, max_nfev=60)
+    res = fun(sol.x)
+    r = np.concatenate([e.ravel() for e in res])
+    dof = max(1, r.size - len(names))
+    s2 = float(r @ r) / dof
+    tau = max(integrated_autocorrelation_time(e) for e in res)
+    J = sol.jac
+    info = J.T @ J / (s2 * tau)
+    # a parameter the criterion does not see has a zero column: infinite standard error
+    se = np.full(len(names), math.inf)
+    seen = np.linalg.norm(J, axis=0) > 1e-12 * max(1.0, float(np.linalg.norm(J)))
+    if seen.any():
+        sub = info[np.ix_(seen, seen)]
+        cov = np.linalg.pinv(sub)
+        se[seen] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return sol.x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
+                       "samples": int(r.size), "autocorrelation_time": tau,
+                       "evaluations": int(sol.nfev)}
+
+
+def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
+              names: Sequence[str] | None = None, criteria: Sequence[str] | None = None,
+              method_options: dict | None = None) -> Calibration:
+    """Estimate the wagon parameters of :data:`PARAMETERS` from calibration records.
+
+    Parameters
+    ----------
+    records : Signals  accelerations (car body and sideframes at least), ``speed_kmh``; with
+        ``rails="given"`` the rail heights ``track_z_w*``; optionally the measured wheel–rail
+        forces ``force_wr_z_*`` (criterion ``forces``)
+    wagon : WagonParameters  the nominal wagon (its load state is the records')
+    rails : "given" | "none"
+    names : the parameters to estimate (default all)
+    criteria : default: ``dynamics``, and ``forces`` when every record has measured forces
+    method_options : options of the inverse method of the ``forces`` criterion
+
+    Returns
+    -------
+    Calibration  (a parameter is taken from ``forces`` where that ran, else ``dynamics``; one
+    that is not identified stays nominal)
+    """
+    if not records:
+        raise ScenarioError("calibration: needs at least one record")
+    names = tuple(names or PARAMETERS)
+    for n in names:
+        if n not in PARAMETERS:
+            raise ScenarioError(f"calibration parameter {n!r}: unknown; choose from "
+                                f"{', '.join(PARAMETERS)}")
+    recs = [r if isinstance(r, Record) else prepare_record(r, f"record {i + 1}", rails)
+            for i, r in enumerate(records)]
+    with_forces = all(r.forces for r in recs)
+    if criteria is None:
+        criteria = ("dynamics", "forces") if with_forces else ("dynamics",)
+    for c in criteria:
+        if c not in CRITERIA:
+            raise ScenarioError(f"calibration criterion {c!r}: must be one of {CRITERIA}")
+        if c == "forces" and not with_forces:
+            raise ScenarioError("calibration criterion 'forces': every record needs the "
+                                "measured wheel-rail forces " + ", ".join(ch.FORCE_WR_Z[:2])
+                                + " …")
+    found: dict[str, list[tuple[float, float, str]]] = {n: [] for n in names}
+    crit_info: dict[str, dict] = {}
+    for c in criteria:
+        sub = [n for n in CRITERION_PARAMETERS[c] if n in names]
+        if not sub:
+            continue
+        if c == "dynamics":
+            fun = _residuals_dynamics(recs, wagon, sub)
+            diff = 1e-3
+        else:
+            method = "rigidbody" if rails == "given" else "kalman"
+            opts = dict(method_options or {})
+            if method == "kalman":
+                opts = {"band_draws": 0, "band_parameters": False, **opts}
+            fun = _residuals_forces(recs, wagon, sub, method, opts)
+            diff = 1e-2
+        x, se, info = _fit(fun, sub, np.zeros(len(sub)), diff)
+        if c == "dynamics" and "carbody_mass" in sub:
+            # the car body sees k / m: the nest stiffness's uncertainty stays in the mass
+            j = sub.index("carbody_mass")
+            se[j] = math.hypot(se[j], NEST_STIFFNESS_REL_SIGMA)
+        info["parameters"] = {n: {"factor": float(math.exp(x[i])), "se_relative": float(se[i])}
+                              for i, n in enumerate(sub)}
+        crit_info[c] = info
+        for i, n in enumerate(sub):
+            found[n].append((float(x[i]), float(se[i]), c))
+    estimates: dict[str, Estimate] = {}
+    factors: dict[str, float] = {}
+    nominal_values = {"carbody_mass": wagon.carbody.mass}
+    for n in names:
+        p = PARAMETERS[n]
+        nominal = nominal_values.get(n, getattr(wagon, p.field))
+        if not found[n]:
+            estimates[n] = Estimate(n, nominal, 1.0, math.inf, p.prior_sigma, False, "",
+                                    _NOT_SEEN[n])
+            continue
+        # the forces criterion, where there is one, measures what the inverse is for; the
+        # car-body model's misfit makes the dynamics criterion's errors optimistic
+        x, se, c = next((t for t in found[n] if t[2] == "forces"), found[n][0])
+        ok = se < IDENTIFIED_FRACTION * p.prior_sigma
+        note = "" if ok else (_NOT_SEEN.get(n, "") if c == "dynamics" else
+                              "the record does not pin it down")
+        estimates[n] = Estimate(n, nominal, math.exp(x) if ok else 1.0, se, p.prior_sigma, ok,
+                                c, note)
+        if ok:
+            factors[n] = math.exp(x)
+    return Calibration(calibrated_wagon(wagon, factors), estimates,
+                       [r.name for r in recs], crit_info)
+
+
+_NOT_SEEN = {
+    "carbody_mass": "accelerations carry k/m only (with the nest stiffness's 5 % it stays at "
+                    "the prior); a record with measured wheel loads (weighing) identifies it",
+    "primary_roll_stiffness": "no acceleration sees it (it shares the load between a "
+                              "wheelset's wheels); a record with measured wheel loads over a "
+                              "twisted track identifies it",
+    "wedge_friction_ratio": "the wedges hardly slide in this record",
+}
+
+
+def read_provenance(data: dict[str, Any], where: str = "wagon") -> dict[str, Any] | None:
+    """The ``[calibration]`` table of a wagon TOML's data (None if absent)."""
+    cal = data.get("calibration")
+    if cal is None:
+        return None
+    if not isinstance(cal, dict):
+        raise ScenarioError(f"{where}.calibration: must be a table")
+    return cal
