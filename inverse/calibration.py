@@ -525,11 +525,31 @@ _NOT_SEEN = {
 }
 
 
-def read_provenance(data: dict[str, Any], where: str = "wagon") -> dict[str, Any] | None:
-    """The ``[calibration]`` table of a wagon TOML's data (None if absent)."""
-    cal = data.get("calibration")
-    if cal is None:
-        return None
-    if not isinstance(cal, dict):
-        raise ScenarioError(f"{where}.calibration: must be a table")
+def read_provenance(path) -> dict[str, Any] | None:
+    """The ``[calibration]`` table of a wagon TOML (None if it has none)."""
+    from scenarios.tomlio import read_toml
+
+    cal = read_toml(path).get("calibration")
+    if cal is not None and not isinstance(cal, dict):
+        raise ScenarioError(f"{path}: calibration = {cal!r}: must be a table")
     return cal
+
+
+def band_options_of(path) -> dict[str, float]:
+    """The ``kalman`` band options a calibrated wagon TOML narrows (``[calibration]
+    band_options``; empty for a wagon without calibration)."""
+    cal = read_provenance(path) or {}
+    opts = cal.get("band_options", {})
+    where = f"{path}: calibration.band_options"
+    if not isinstance(opts, dict):
+        raise ScenarioError(f"{where}: must be a table")
+    known = {p.band_option for p in PARAMETERS.values()}
+    out = {}
+    for k, v in opts.items():
+        if k not in known:
+            raise ScenarioError(f"{where}.{k}: unknown; one of {', '.join(sorted(known))}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v < 0:
+            raise ScenarioError(f"{where}.{k} = {v!r}: must be a finite number >= 0")
+        out[k] = float(v)
+    return out

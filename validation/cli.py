@@ -24,7 +24,7 @@ from validation import interrupts
 from validation.outputs import describe_os_error
 
 COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
-            "study", "robustness")
+            "study", "robustness", "calibrate")
 
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3

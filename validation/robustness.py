@@ -395,6 +395,10 @@ def render(m: dict) -> str:
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
             for k, v in w.items()), ""]
+    if "calibration" in m:
+        from validation import calibration_suite
+
+        lines += [calibration_suite.render(m["calibration"])]
     lines += ["Not run: speed varying during the record (braking 80 → 40 km/h); the truth model "
               "runs at one constant speed.", ""]
     return "\n".join(lines)
@@ -429,9 +433,10 @@ def figure(m: dict, path: Path) -> Path:
 
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
-              progress: bool | None = None) -> dict[str, Any]:
+              progress: bool | None = None, calibrate: bool = False) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
-    :data:`METHODS` (quick: :data:`QUICK_METHODS`)."""
+    :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``calibrate``: also the self-calibration
+    before/after (:mod:`validation.calibration_suite`, metrics ``calibration``)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -447,6 +452,10 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
     m = collect(results, quick, methods)
     m["forward_runs"] = len(todo)
     m["calibrated"] = nominal is not None
+    if calibrate:
+        from validation import calibration_suite
+
+        m["calibration"] = calibration_suite.run(workers=workers, progress=progress)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
     atomic_write_bytes(out / "robustness.md", render(m).encode())

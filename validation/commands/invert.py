@@ -47,6 +47,10 @@ def register(sub) -> None:
                         "the file's own column names, sensor positions, polarity, units (g or "
                         "m/s²) and noise, transferred to the standard channels by rigid-body "
                         "kinematics")
+    p.add_argument("--wagon", type=outputs.path_arg,
+                   help="wagon parameter TOML instead of the nominal wagon (a self-calibrated "
+                        "one, `wagon-inverse calibrate`: with --method kalman its narrowed "
+                        "band options apply unless given here)")
     p.add_argument("--info", type=outputs.path_arg, help="also write what the method did as JSON here")
     from validation.batch import add_arguments
 
@@ -117,19 +121,31 @@ def run(args) -> int:
         given.append(f"{spec['flag']} {v}")
     if args.carbody_sensor_height_m is not None:
         options["carbody_sensor_height_m"] = args.carbody_sensor_height_m
+    wagon = None
+    if args.wagon:
+        wagon = WagonParameters.load_toml(args.wagon)
+        wagon = wagon.with_load(args.load) if args.load else wagon
+        if args.method == "kalman":
+            from inverse.calibration import band_options_of
+
+            for name, v in band_options_of(args.wagon).items():
+                options.setdefault(name, v)
+    elif args.load:
+        wagon = WagonParameters(load=args.load)
     if batch.is_batch(args.run):
+        if args.wagon:
+            raise ScenarioError("--wagon: not for a batch (invert the files one by one)")
         if args.layout:
             raise ScenarioError("--layout: not for a batch (give files with channels.md names)")
         return batch.run_command(args, options)
     outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
                    outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
-                   if args.info else None], inputs=[args.run])
+                   if args.info else None], inputs=[args.run] + ([args.wagon] if args.wagon else []))
     if options.get("step_s") is not None and options["step_s"] > 0:
         from validation.resources import check_inverse_step
 
         rows, dt = Signals.time_extent(args.run)
         check_inverse_step("--step-s", options["step_s"], (rows - 1) * dt, dt)
-    wagon = WagonParameters(load=args.load) if args.load else None
     flags = method_flags()
     try:
         if args.layout:       # a user's own layout: read whole, mapped to the channel names

@@ -32,6 +32,10 @@ def register(sub) -> None:
     p.add_argument("--wagon", type=outputs.path_arg,
                    help="wagon parameter TOML the inverse gets instead of the nominal one (a "
                         "self-calibrated wagon, `wagon-inverse calibrate`)")
+    p.add_argument("--calibrate", action="store_true",
+                   help="also self-calibration before/after: payload ±5 %%, primary roll x0.3 / "
+                        "x3 / none, wedge friction ±30 %%, each calibrated on its own Class 3 "
+                        "record, then Case 1 and Case 2 with the calibrated wagon")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.set_defaults(func=run)
 
@@ -48,7 +52,7 @@ def run(args) -> int:
                if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
     m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
-                             methods=methods, nominal=nominal)
+                             methods=methods, nominal=nominal, calibrate=args.calibrate)
     print(robustness.render(m))
     print(f"wrote {args.out / 'robustness.json'}, robustness.md, robustness.png")
     return 0

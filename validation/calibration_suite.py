@@ -1,0 +1,164 @@
+"""Self-calibration before/after on the robustness suite (``wagon-inverse robustness
+--calibrate``).
+
+For each perturbation of a parameter the error hangs on (payload ±5 %, primary roll ×0.3 / ×3 /
+none, wedge friction ±30 %), the perturbed truth runs a *calibration record*: a Class 3 stretch
+(:data:`CALIBRATION_TRACK_LENGTH_M` m, track seed :data:`CALIBRATION_TRACK_SEED`, a realisation
+the evaluation cases never use) at :data:`CALIBRATION_SPEED_KMH` km/h. The wagon is calibrated
+from it (:func:`inverse.calibration.calibrate`) in two ways:
+
+- ``accelerations``: the record's accelerations and speed only (ordinary running, no rails);
+- ``wheel loads``: the same with its wheel–rail forces as an instrumented wheelset would
+  measure them (the truth's, with :data:`FORCE_NOISE_FRACTION` of the static wheel load as
+  white noise).
+
+Then Case 1 and Case 2 with the same perturbed truth are inverted (``kalman``, the suite's
+options) with the nominal wagon (before) and each calibrated wagon (after).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError
+
+PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
+                 "primary roll x3", "primary roll none", "wedge friction -30 %",
+                 "wedge friction +30 %")
+CALIBRATION_SPEED_KMH = 60.0
+CALIBRATION_TRACK_SEED = 11
+CALIBRATION_TRACK_LENGTH_M = 150.0
+FORCE_NOISE_FRACTION = 0.01
+MODES = ("accelerations", "wheel loads")
+METHOD = "kalman"
+
+
+def calibration_run():
+    from scenarios.runs import load_sweep
+
+    return load_sweep("table1").base.with_changes(**{
+        "track.seed": CALIBRATION_TRACK_SEED, "track.length_m": CALIBRATION_TRACK_LENGTH_M,
+        "speed_kmh": CALIBRATION_SPEED_KMH, "name": "calibration"})
+
+
+def record(truth, with_forces: bool, q0: float, seed: int = 7):
+    """What a calibration record carries: the accelerations (and speed, load), with the
+    wheel–rail forces (noisy) if ``with_forces``."""
+    from validation import pipeline
+
+    rec = pipeline.measured_inputs(truth)
+    rec.data = rec.data.drop(columns=[c for c in ch.TRACK_Z if c in rec.data.columns])
+    if with_forces:
+        rng = np.random.default_rng(seed)
+        for c in ch.FORCE_WR_Z:
+            f = truth[c]
+            rec.data[c] = f + FORCE_NOISE_FRACTION * q0 * rng.standard_normal(len(f))
+    return rec
+
+
+def run_job(name: str) -> dict[str, Any]:
+    """One perturbation: its calibration record, both calibrations, Case 1 and 2 before and
+    after."""
+    import logging
+
+    import inverse
+    from inverse import calibration
+    from scenarios.runs import load_run
+    from scenarios.wagon import WagonParameters
+    from validation import metrics, pipeline, robustness
+
+    logging.getLogger("inverse").setLevel(logging.ERROR)
+    p = next((q for q in robustness.PERTURBATIONS if q.name == name), None)
+    if p is None:
+        raise ScenarioError(f"calibration suite: perturbation {name!r} unknown")
+    method, options = robustness.METHODS[METHOD]
+    crun = calibration_run()
+    truth_w = robustness.truth_wagon(crun, p)
+    ctruth = robustness._simulate(crun, truth_w, p.detail)
+    nominal = WagonParameters().with_load(crun.wagon.load)
+    out: dict[str, Any] = {"estimates": {}}
+    wagons = {"before": nominal}
+    for mode in MODES:
+        rec = record(ctruth, mode == "wheel loads", truth_w.static_wheel_load)
+        cal = calibration.calibrate([rec], nominal, rails="none", method_options=options)
+        wagons[mode] = cal.wagon
+        out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
+    for case in ("case1", "case2"):
+        run = load_run(case)
+        w = robustness.truth_wagon(run, p)
+        truth = robustness._simulate(run, w, p.detail)
+        measured = pipeline.measured_inputs(truth)
+        q0 = w.static_wheel_load
+        for key, wagon in wagons.items():
+            res = inverse.invert(measured, method=method, wagon=wagon.with_load(run.wagon.load),
+                                 **options)
+            s = metrics.summarise(metrics.compare(truth, res.forces, skip_s=robustness.SKIP_S,
+                                                  q0=q0))
+            out.setdefault(key, {})[f"{case}_wr"] = s["wr_peak_error_max"]
+            out[key][f"{case}_coverage95"] = s.get("wr_coverage95_min")
+    return {"name": name, **out}
+
+
+def run(workers: int | None = None, progress: bool | None = None) -> dict[str, Any]:
+    """Every perturbation of :data:`PERTURBATIONS`: metrics ``rows`` (name → before, after per
+    mode, estimates) and ``worst`` (each column's worst over the rows)."""
+    from validation.engine import map_unordered
+
+    rows: dict[str, Any] = {}
+    for _i, res in map_unordered(run_job, list(PERTURBATIONS), workers=workers,
+                                 desc="calibration", progress=progress,
+                                 preload=("inverse", "forward")):
+        rows[res.pop("name")] = res
+    rows = {n: rows[n] for n in PERTURBATIONS}
+    worst: dict[str, float] = {}
+    for key in ("before",) + MODES:
+        for col in ("case1_wr", "case2_wr"):
+            vals = [r[key][col] for r in rows.values() if col in r.get(key, {})]
+            if vals:
+                worst[f"{col}_{key.replace(' ', '_')}"] = max(vals)
+    return {"method": METHOD, "record": {
+        "track": f"FRA class 3, seed {CALIBRATION_TRACK_SEED}, {CALIBRATION_TRACK_LENGTH_M:g} m",
+        "speed_kmh": CALIBRATION_SPEED_KMH, "force_noise_fraction": FORCE_NOISE_FRACTION},
+        "rows": rows, "worst": worst}
+
+
+def _pct(x) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.2f} %"
+
+
+def _est(est: dict) -> str:
+    cells = []
+    for name, e in est.items():
+        short = {"carbody_mass": "mass", "primary_roll_stiffness": "roll",
+                 "wedge_friction_ratio": "wedge"}[name]
+        if e["identified"]:
+            cells.append(f"{short} ×{e['factor']:.3g} ± {100 * e['se_relative']:.1f} %")
+        else:
+            cells.append(f"{short} –")
+    return ", ".join(cells)
+
+
+def render(c: dict) -> str:
+    r = c["record"]
+    lines = ["## Self-calibration before/after", "",
+             f"Method {c['method']}. Calibration record: the perturbed truth on {r['track']} at "
+             f"{r['speed_kmh']:g} km/h (not an evaluation case); 'accelerations': its "
+             "accelerations and speed only; 'wheel loads': with its wheel-rail forces "
+             f"(noise {100 * r['force_noise_fraction']:g} % of Q0). Estimates: factor ± "
+             "standard error; – not identified (left nominal). Columns: worst WR peak error.",
+             "", "| perturbation | Case 1 before | Case 2 before | Case 1 after (acc.) | "
+             "Case 2 after (acc.) | estimates (acc.) | Case 1 after (wheel loads) | "
+             "Case 2 after (wheel loads) | estimates (wheel loads) |", "|" + "---|" * 9]
+    for name, row in c["rows"].items():
+        b, a, f = row["before"], row["accelerations"], row["wheel loads"]
+        lines.append(f"| {name} | {_pct(b['case1_wr'])} | {_pct(b['case2_wr'])} | "
+                     f"{_pct(a['case1_wr'])} | {_pct(a['case2_wr'])} | "
+                     f"{_est(row['estimates']['accelerations'])} | {_pct(f['case1_wr'])} | "
+                     f"{_pct(f['case2_wr'])} | {_est(row['estimates']['wheel loads'])} |")
+    lines += ["", "Worst over the rows: " + ", ".join(f"{k} {_pct(v)}"
+                                                      for k, v in c["worst"].items()), ""]
+    return "\n".join(lines)
+

@@ -1,0 +1,79 @@
+"""``wagon-inverse calibrate``: a self-calibrated wagon parameter file from calibration records
+(:mod:`inverse.calibration`)."""
+from __future__ import annotations
+
+from validation import outputs
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "calibrate", help="estimate payload, primary roll stiffness and wedge friction from "
+                          "calibration records; write a wagon TOML",
+        description="Estimate the wagon parameters the inverse's error hangs on (car-body mass, "
+                    "primary roll stiffness, wedge friction level) from one or more records "
+                    "(Parquet or CSV, channel names as for invert: car-body and sideframe "
+                    "accelerations, speed_kmh; with --rails given the rail heights track_z_w*; "
+                    "with measured wheel-rail forces force_wr_z_* the payload and the primary "
+                    "roll stiffness too). Writes the nominal wagon with the identified "
+                    "parameters replaced, and a [calibration] table (estimates, standard "
+                    "errors, verdicts, records, the narrowed kalman band options) that "
+                    "invert --wagon and robustness --wagon read. A parameter the records do not "
+                    "pin down is reported and left nominal.")
+    p.add_argument("records", nargs="+", type=outputs.path_arg, metavar="RECORD",
+                   help="calibration record (.parquet or .csv)")
+    p.add_argument("--out", type=outputs.path_arg, required=True,
+                   help="calibrated wagon parameter file (.toml)")
+    p.add_argument("--wagon", type=outputs.path_arg,
+                   help="nominal wagon parameter TOML to start from (default: the built-in "
+                        "nominal wagon)")
+    p.add_argument("--load", choices=("loaded", "empty"),
+                   help="load state (default: the records' 'load' metadata, else the wagon's)")
+    p.add_argument("--layout", type=outputs.path_arg,
+                   help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal) "
+                        "for records with their own column names")
+    p.add_argument("--rails", choices=("given", "none"), default="none",
+                   help="the records carry the rail heights of a measured track (given) or not "
+                        "(none, default: the sideframes' own accelerations)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from inverse import calibration
+    from scenarios.errors import ScenarioError
+    from scenarios.signals import Signals
+    from scenarios.wagon import WagonParameters
+
+    outputs.check([outputs.Output("--out", args.out, (".toml",))],
+                  inputs=list(args.records) + ([args.wagon] if args.wagon else [])
+                  + ([args.layout] if args.layout else []))
+    wagon = WagonParameters.load_toml(args.wagon) if args.wagon else WagonParameters()
+    layout = None
+    if args.layout:
+        from scenarios.layout import SensorLayout, read_with_layout, resolve_layout
+
+        layout = SensorLayout.load_toml(resolve_layout(args.layout))
+    records, loads = [], set()
+    for path in args.records:
+        sig = read_with_layout(path, layout) if layout else Signals.read(path)
+        if sig.meta.get("load") is not None:
+            loads.add(sig.meta["load"])
+        records.append(sig)
+    if args.load:
+        wagon = wagon.with_load(args.load)
+    elif len(loads) > 1:
+        raise ScenarioError(f"records: load states differ ({', '.join(sorted(loads))}): "
+                            "calibrate each load state on its own")
+    elif loads:
+        wagon = wagon.with_load(loads.pop())
+    recs = [calibration.prepare_record(s, str(p), args.rails)
+            for s, p in zip(records, args.records)]
+    cal = calibration.calibrate(recs, wagon, rails=args.rails)
+    cal.save_toml(args.out)
+    for e in cal.estimates.values():
+        se = "–" if e.se_log == float("inf") else f"{100 * e.se_log:.1f} %"
+        verdict = (f"identified ({e.criterion})" if e.identified
+                   else f"not identified, left nominal: {e.note}")
+        print(f"{e.name}: nominal {e.nominal:.6g}, estimate {e.value:.6g} "
+              f"(x{e.factor:.4g}, standard error {se}): {verdict}")
+    print(f"wrote {args.out} ({len(recs)} record(s), load {cal.wagon.load})")
+    return 0
