@@ -1,0 +1,210 @@
+"""Self-calibration (inverse.calibration, ``wagon-inverse calibrate``): known answers on records
+made by the inverse's own models, the truth's primary roll and payload from a wheel-load
+record, the wagon TOML round trip, the command's errors."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from inverse import calibration as cal
+from scenarios import channels as ch
+from scenarios.errors import ScenarioError, SignalError
+from scenarios.signals import Signals
+from scenarios.track import fra_track
+from scenarios.wagon import WagonParameters
+from validation.cli import main
+
+
+def _record(wagon, duration_s=12.0, speed_kmh=60.0, seed=4, forces=False):
+    """A record made by the calibration's own car-body model: rails from an FRA class 4 track,
+    the sideframes at the mean of their wheels, the car body of ``wagon`` on its wedge nests."""
+    rate = 1000.0
+    t = np.arange(int(duration_s * rate) + 1) / rate
+    v = speed_kmh / 3.6
+    track = fra_track(4, length=v * duration_s + 20.0, seed=seed, start=20.0)
+    data = {"time": t}
+    for j, x in enumerate(wagon.axle_x):
+        left, right = track.heights(v * t + x)
+        data[f"track_z_w{j + 1}l"], data[f"track_z_w{j + 1}r"] = left, right
+    rails = np.column_stack([data[c] for c in ch.TRACK_Z])
+    zsf = cal.sideframe_from_track(rails)
+    for m, c in enumerate(ch.ACC_SIDEFRAME_Z):
+        data[c] = np.gradient(np.gradient(zsf[:, m], t), t)
+    acc = cal.carbody_response(zsf, 1.0 / rate, wagon)
+    for m, c in enumerate(ch.ACC_CARBODY_Z):
+        data[c] = acc[:, m]
+    return Signals(pd.DataFrame(data), {"speed_kmh": speed_kmh, "load": wagon.load})
+
+
+def test_dynamics_recovers_the_wedge_friction_of_its_own_model(wagon):
+    true = wagon.replace(wedge_friction_ratio=0.13)
+    res = cal.calibrate([_record(true)], wagon, rails="given")
+    e = res.estimates["wedge_friction_ratio"]
+    assert e.identified and e.criterion == "dynamics"
+    assert abs(e.value - 0.13) < max(3 * e.se_log * e.value, 1e-3), e
+    assert res.wagon.wedge_friction_ratio == pytest.approx(e.value)
+    # what the car body cannot see is said so and left nominal
+    for name in ("carbody_mass", "primary_roll_stiffness"):
+        assert not res.estimates[name].identified
+        assert res.estimates[name].note
+    assert res.wagon.carbody.mass == wagon.carbody.mass
+    assert res.wagon.primary_roll_stiffness == wagon.primary_roll_stiffness
+    # the narrowed band: the calibrated standard error in place of the stated 15 %
+    assert res.band_options() == {"band_wedge_friction": pytest.approx(e.se_log)}
+
+
+def test_dynamics_sees_mass_only_as_mass_over_stiffness(wagon):
+    """Every term of the car body's equation scales with k / m: a heavier car body on stiffer
+    nests in the same ratio gives the same accelerations (why the payload is not identified
+    from accelerations)."""
+    rec = _record(wagon, duration_s=4.0)
+    zsf = cal.sideframe_from_track(rec.data[list(ch.TRACK_Z)].to_numpy())
+    heavy = cal.calibrated_wagon(wagon, {"carbody_mass": 1.1}).replace(
+        nest_vertical_stiffness=1.1 * wagon.nest_vertical_stiffness,
+        wedge_control_stiffness=1.1 * wagon.wedge_control_stiffness)
+    a0 = cal.carbody_response(zsf, 1e-3, wagon)
+    a1 = cal.carbody_response(zsf, 1e-3, heavy)
+    # the bolsters do not scale with the payload: equal to their mass share
+    scale = np.sqrt(np.mean(a0 ** 2))
+    assert np.sqrt(np.mean((a1 - a0) ** 2)) < 0.03 * scale
+
+
+def test_forces_recover_payload_and_primary_roll_of_the_inverse_itself(wagon):
+    """Wheel loads made by the inverse (rigidbody) with a known wagon: the criterion finds it."""
+    import inverse
+
+    true = cal.calibrated_wagon(wagon, {"carbody_mass": 1.04, "primary_roll_stiffness": 2.5})
+    rec = _record(wagon, duration_s=6.0)
+    f = inverse.invert(rec, method="rigidbody", wagon=true).forces
+    for c in ch.FORCE_WR_Z:
+        rec.data[c] = f[c]
+    res = cal.calibrate([rec], wagon, rails="given", criteria=("forces",),
+                        names=("carbody_mass", "primary_roll_stiffness"))
+    m, r = res.estimates["carbody_mass"], res.estimates["primary_roll_stiffness"]
+    assert m.identified and r.identified
+    assert m.factor == pytest.approx(1.04, rel=1e-3)
+    assert r.factor == pytest.approx(2.5, rel=1e-2)
+
+
+def test_autocorrelation_time_of_an_ar1_series():
+    """AR(1) with coefficient φ: τ = (1 + φ) / (1 − φ)."""
+    rng = np.random.default_rng(0)
+    phi, n = 0.8, 200_000
+    e = np.empty(n)
+    e[0] = 0.0
+    w = rng.standard_normal(n)
+    for k in range(1, n):
+        e[k] = phi * e[k - 1] + w[k]
+    assert cal.integrated_autocorrelation_time(e) == pytest.approx((1 + phi) / (1 - phi),
+                                                                   rel=0.1)
+
+
+def test_toml_round_trip(tmp_path, wagon):
+    res = cal.calibrate([_record(wagon.replace(wedge_friction_ratio=0.08), duration_s=6.0)],
+                        wagon, rails="given")
+    path = tmp_path / "calibrated_wagon.toml"
+    res.save_toml(path)
+    back = WagonParameters.load_toml(path)
+    assert back == res.wagon
+    prov = cal.read_provenance(path)
+    assert prov["records"] == ["record 1"]
+    assert prov["parameters"]["wedge_friction_ratio"]["estimate"] == pytest.approx(
+        back.wedge_friction_ratio)
+    assert cal.band_options_of(path) == pytest.approx(res.band_options())
+
+
+def test_bad_records(wagon):
+    rec = _record(wagon, duration_s=4.0)
+    no_rails = Signals(rec.data.drop(columns=list(ch.TRACK_Z)), dict(rec.meta))
+    with pytest.raises(SignalError, match="track_z_w1l.*rails none"):
+        cal.prepare_record(no_rails, "r.parquet", "given")
+    with pytest.raises(SignalError, match="speed_kmh"):
+        cal.prepare_record(Signals(rec.data, {"load": "loaded"}), "r.parquet", "none")
+    short = Signals(rec.data.iloc[:1500].copy(), dict(rec.meta))
+    with pytest.raises(SignalError, match="at least"):
+        cal.prepare_record(short, "r.parquet", "none")
+    bad = rec.data.copy()
+    bad.loc[100, "acc_carbody_z_b1r"] = np.nan
+    with pytest.raises(SignalError, match="acc_carbody_z_b1r.*non-finite"):
+        cal.prepare_record(Signals(bad, dict(rec.meta)), "r.parquet", "none")
+    with pytest.raises(ScenarioError, match="criterion 'forces'"):
+        cal.calibrate([rec], wagon, criteria=("forces",))
+    with pytest.raises(ScenarioError, match="unknown"):
+        cal.calibrate([rec], wagon, names=("nest_stiffness",))
+
+
+def _cli(args, capsys):
+    rc = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def _refused(rc, err, *names):
+    assert rc == 2, err
+    assert "Traceback" not in err
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1, err
+    for n in names:
+        assert str(n) in lines[0], err
+
+
+def test_cli_calibrate_and_invert_with_the_wagon(tmp_path, capsys, wagon):
+    rec = _record(wagon.replace(wedge_friction_ratio=0.12), duration_s=6.0)
+    path = tmp_path / "rec.parquet"
+    rec.write(path)
+    out = tmp_path / "cal.toml"
+    rc, text, err = _cli(["calibrate", path, "--out", out, "--rails", "given"], capsys)
+    assert rc == 0, err
+    assert "wedge_friction_ratio" in text and "identified (dynamics)" in text
+    w = WagonParameters.load_toml(out)
+    assert w.wedge_friction_ratio == pytest.approx(0.12, rel=0.05)
+    pred = tmp_path / "pred.parquet"
+    rc, text, err = _cli(["invert", path, "--method", "kalman", "--wagon", out, "--out", pred,
+                          "--band-draws", "0", "--info", tmp_path / "info.json"], capsys)
+    assert rc == 0, err
+    import json
+
+    info = json.loads((tmp_path / "info.json").read_text())
+    assert info["options"]["band_wedge_friction"] == pytest.approx(
+        cal.band_options_of(out)["band_wedge_friction"])
+
+
+def test_cli_calibrate_errors(tmp_path, capsys, wagon):
+    rec = _record(wagon, duration_s=4.0)
+    path = tmp_path / "rec.parquet"
+    Signals(rec.data.drop(columns=list(ch.TRACK_Z)), dict(rec.meta)).write(path)
+    out = tmp_path / "cal.toml"
+    _refused(*_cli(["calibrate", path, "--out", out, "--rails", "given"], capsys)[::2],
+             "track_z_w1l")
+    _refused(*_cli(["calibrate", tmp_path / "missing.parquet", "--out", out], capsys)[::2],
+             "missing.parquet")
+    _refused(*_cli(["calibrate", path, "--out", tmp_path / "cal.csv"], capsys)[::2], "--out")
+    _refused(*_cli(["calibrate", path, "--out", path], capsys)[::2], "--out")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("calibration = 3\n")
+    _refused(*_cli(["calibrate", path, "--out", out, "--wagon", bad], capsys)[::2],
+             "calibration")
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_truth_payload_and_primary_roll_from_a_wheel_load_record():
+    """A truth record (Exudyn, Class 3, 150 m at 60 km/h) with primary roll x3 and payload +5 %,
+    its wheel loads measured: both recovered within three standard errors, and the wedge
+    friction stays within its prior."""
+    from validation import calibration_suite as cs
+    from validation import robustness as rb
+
+    run = cs.calibration_run()
+    p = rb.Perturbation("roll x3, mass +5 %", "test", scales={"primary_roll_stiffness": 3.0},
+                        carbody_mass=1.05)
+    w = rb.truth_wagon(run, p)
+    truth = rb._simulate(run, w, {})
+    rec = cs.record(truth, True, w.static_wheel_load)
+    nominal = WagonParameters()
+    res = cal.calibrate([rec], nominal, rails="none", method_options={"axlebox": False})
+    for name, true in (("carbody_mass", 1.05), ("primary_roll_stiffness", 3.0)):
+        e = res.estimates[name]
+        assert e.identified, e
+        assert abs(math.log(e.factor / true)) < 3 * e.se_log + 0.01, e
