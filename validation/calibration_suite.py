@@ -13,7 +13,8 @@ from it (:func:`inverse.calibration.calibrate`) in two ways:
   white noise).
 
 Then Case 1 and Case 2 with the same perturbed truth are inverted (``kalman``, the suite's
-options) with the nominal wagon (before) and each calibrated wagon (after).
+options) with the nominal wagon (before) and each calibrated wagon with its narrowed band
+options (after).
 """
 from __future__ import annotations
 
@@ -80,11 +81,12 @@ def run_job(name: str) -> dict[str, Any]:
     ctruth = robustness._simulate(crun, truth_w, p.detail)
     nominal = WagonParameters().with_load(crun.wagon.load)
     out: dict[str, Any] = {"estimates": {}}
-    wagons = {"before": nominal}
+    wagons = {"before": (nominal, options)}
     for mode in MODES:
         rec = record(ctruth, mode == "wheel loads", truth_w.static_wheel_load)
         cal = calibration.calibrate([rec], nominal, rails="none", method_options=options)
-        wagons[mode] = cal.wagon
+        # the calibrated wagon with its narrowed bands (as invert --wagon uses it)
+        wagons[mode] = (cal.wagon, {**options, **cal.band_options()})
         out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
     for case in ("case1", "case2"):
         run = load_run(case)
@@ -92,9 +94,9 @@ def run_job(name: str) -> dict[str, Any]:
         truth = robustness._simulate(run, w, p.detail)
         measured = pipeline.measured_inputs(truth)
         q0 = w.static_wheel_load
-        for key, wagon in wagons.items():
+        for key, (wagon, opts) in wagons.items():
             res = inverse.invert(measured, method=method, wagon=wagon.with_load(run.wagon.load),
-                                 **options)
+                                 **opts)
             s = metrics.summarise(metrics.compare(truth, res.forces, skip_s=robustness.SKIP_S,
                                                   q0=q0))
             out.setdefault(key, {})[f"{case}_wr"] = s["wr_peak_error_max"]

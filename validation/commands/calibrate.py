@@ -44,14 +44,13 @@ def run(args) -> int:
     from scenarios.wagon import WagonParameters
 
     outputs.check([outputs.Output("--out", args.out, (".toml",))],
-                  inputs=list(args.records) + ([args.wagon] if args.wagon else [])
-                  + ([args.layout] if args.layout else []))
+                  inputs=list(args.records) + ([args.wagon] if args.wagon else []))
     wagon = WagonParameters.load_toml(args.wagon) if args.wagon else WagonParameters()
     layout = None
     if args.layout:
-        from scenarios.layout import SensorLayout, read_with_layout, resolve_layout
+        from scenarios.layout import SensorLayout, read_with_layout
 
-        layout = SensorLayout.load_toml(resolve_layout(args.layout))
+        layout = SensorLayout.load_toml(args.layout)
     records, loads = [], set()
     for path in args.records:
         sig = read_with_layout(path, layout) if layout else Signals.read(path)
