@@ -398,20 +398,62 @@ class Calibration:
         write_toml_atomic(path, data)
 
 
-def _fit(fun, names, x0, diff_step):
+def _gauss_newton(flat, x0, lo, hi, h, max_iter=6, tol=2e-3):
+    """Gauss–Newton with forward-difference Jacobians and step halving, for criteria that cost
+    an inversion per evaluation and are nearly linear in ln f (the wheel loads are affine in
+    the primary roll stiffness and in the car-body mass's inertial terms): 1 + (p + 1) per
+    iteration, two or three iterations. Returns x, residuals at x, the last Jacobian and the
+    number of evaluations."""
+    x = np.array(x0, dtype=float)
+    r = flat(x)
+    nfev = 1
+    J = np.zeros((r.size, x.size))
+    for _ in range(max_iter):
+        for i in range(x.size):
+            xi = x.copy()
+            xi[i] += h if xi[i] + h <= hi[i] else -h
+            J[:, i] = (flat(xi) - r) / (xi[i] - x[i])
+            nfev += 1
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        cost = float(r @ r)
+        for _halving in range(4):
+            x_new = np.clip(x + step, lo, hi)
+            r_new = flat(x_new)
+            nfev += 1
+            if float(r_new @ r_new) < cost:
+                break
+            step = 0.5 * step
+        else:
+            break
+        done = float(np.max(np.abs(x_new - x))) < tol
+        x, r = x_new, r_new
+        if done:
+            break
+    return x, r, J, nfev
+
+
+def _fit(fun, names, x0, diff_step, solver="trf"):
+    last: dict[bytes, list] = {}
+
     def flat(x):
-        return np.concatenate([r.ravel() for r in fun(x)])
+        out = fun(x)
+        last.clear()
+        last[np.asarray(x, dtype=float).tobytes()] = out
+        return np.concatenate([r.ravel() for r in out])
 
     lo = np.log([PARAMETERS[n].bounds[0] for n in names])
     hi = np.log([PARAMETERS[n].bounds[1] for n in names])
-    sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
-                                 x_scale=1.0, max_nfev=60)
-    res = fun(sol.x)
+    if solver == "gauss-newton":
+        x, _r, J, nfev = _gauss_newton(flat, x0, lo, hi, diff_step)
+    else:
+        sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
+                                     x_scale=1.0, max_nfev=60)
+        x, J, nfev = sol.x, sol.jac, int(sol.nfev)
+    res = last.get(np.asarray(x, dtype=float).tobytes()) or fun(x)
     r = np.concatenate([e.ravel() for e in res])
     dof = max(1, r.size - len(names))
     s2 = float(r @ r) / dof
     tau = max(integrated_autocorrelation_time(e) for e in res)
-    J = sol.jac
     info = J.T @ J / (s2 * tau)
     # a parameter the criterion does not see has a zero column: infinite standard error
     se = np.full(len(names), math.inf)
@@ -420,9 +462,8 @@ def _fit(fun, names, x0, diff_step):
         sub = info[np.ix_(seen, seen)]
         cov = np.linalg.pinv(sub)
         se[seen] = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    return sol.x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
-                       "samples": int(r.size), "autocorrelation_time": tau,
-                       "evaluations": int(sol.nfev)}
+    return x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
+                   "samples": int(r.size), "autocorrelation_time": tau, "evaluations": nfev}
 
 
 def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
@@ -481,7 +522,8 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                 opts = {"band_draws": 0, "band_parameters": False, **opts}
             fun = _residuals_forces(recs, wagon, sub, method, opts)
             diff = 1e-2
-        x, se, info = _fit(fun, sub, np.zeros(len(sub)), diff)
+        x, se, info = _fit(fun, sub, np.zeros(len(sub)), diff,
+                           "trf" if c == "dynamics" else "gauss-newton")
         if c == "dynamics" and "carbody_mass" in sub:
             # the car body sees k / m: the nest stiffness's uncertainty stays in the mass
             j = sub.index("carbody_mass")
