@@ -32,9 +32,12 @@ allow (both when they carry what both need):
 
 Standard errors come from the Gauss–Newton information JᵀJ / s² at the optimum, corrected for
 the residuals' autocorrelation (the record's n samples are worth n / τ independent ones, τ the
-integrated autocorrelation time of the residuals). A parameter is *identified* when its
-standard error is below half its stated prior uncertainty (:data:`PARAMETERS`): the data at
-least halve what was known before. One that is not is reported as such and left nominal.
+integrated autocorrelation time of the residuals); for ``dynamics`` the estimate's sensitivity
+to k / m over its stated uncertainty is added in quadrature (the rule: an estimate that hangs
+on a parameter nobody knows carries that parameter's uncertainty). A parameter is *identified*
+when the standard error of its factor is below half its stated prior uncertainty
+(:data:`PARAMETERS`): the data at least halve what was known before. One that is not is
+reported as such and left nominal.
 """
 from __future__ import annotations
 
@@ -73,7 +76,7 @@ class Parameter:
 PARAMETERS = {
     "carbody_mass": Parameter("carbody", 0.025, (0.5, 2.0), "band_carbody_mass", "relative"),
     "primary_roll_stiffness": Parameter("primary_roll_stiffness", math.log(math.sqrt(3.0)),
-                                        (0.01, 100.0), "band_primary_roll_factor", "factor"),
+                                        (0.0, 100.0), "band_primary_roll_factor", "factor"),
     "wedge_friction_ratio": Parameter("wedge_friction_ratio", 0.15, (0.2, 5.0),
                                       "band_wedge_friction", "relative"),
 }
@@ -100,6 +103,9 @@ wedges' own stick compliance, the bolsters' motion on the centre plates, the car
 flexibility)."""
 
 IDENTIFIED_FRACTION = 0.5
+
+BAND_FACTOR_CAP = 100.0
+"""Largest narrowed factor band (a primary roll stiffness calibrated to about zero)."""
 """Identified: standard error below this fraction of the prior uncertainty."""
 
 
@@ -303,7 +309,7 @@ def _residuals_forces(records, wagon, names, method, options):
     q0 = wagon.static_wheel_load
 
     def fun(x):
-        w = calibrated_wagon(wagon, dict(zip(names, np.exp(x))))
+        w = calibrated_wagon(wagon, dict(zip(names, x)))        # factors themselves
         out = []
         for rec in records:
             sig = Signals(rec.signals.data.drop(columns=list(ch.FORCES), errors="ignore"),
@@ -345,7 +351,7 @@ class Estimate:
     name: str
     nominal: float
     factor: float            # estimated p / p_nominal
-    se_log: float            # standard error of ln(factor) (≈ relative standard error)
+    se_factor: float         # standard error of the factor
     prior_sigma: float
     identified: bool
     criterion: str
@@ -355,9 +361,15 @@ class Estimate:
     def value(self) -> float:
         return self.nominal * self.factor
 
+    @property
+    def se_relative(self) -> float:
+        """Standard error relative to the estimate."""
+        return self.se_factor / self.factor if self.factor > 0 else math.inf
+
     def to_dict(self) -> dict[str, Any]:
         return {"nominal": self.nominal, "estimate": self.value, "factor": self.factor,
-                "se_relative": self.se_log, "prior_sigma_relative": self.prior_sigma,
+                "se_factor": self.se_factor, "se_relative": self.se_relative,
+                "prior_sigma_relative": self.prior_sigma,
                 "identified": self.identified, "criterion": self.criterion, "note": self.note}
 
 
@@ -379,8 +391,9 @@ class Calibration:
             if not e.identified:
                 continue
             p = PARAMETERS[e.name]
-            out[p.band_option] = (math.exp(e.se_log) if p.band_kind == "factor"
-                                  else e.se_log)
+            # a factor band: one standard error up (capped where the estimate is near zero)
+            out[p.band_option] = (min(1.0 + e.se_relative, BAND_FACTOR_CAP)
+                                  if p.band_kind == "factor" else e.se_relative)
         return out
 
     def provenance(self) -> dict[str, Any]:
@@ -432,7 +445,8 @@ def _gauss_newton(flat, x0, lo, hi, h, max_iter=6, tol=2e-3):
     return x, r, J, nfev
 
 
-def _fit(fun, names, x0, diff_step, solver="trf"):
+def _fit(fun, names, x0, diff_step, solver="trf", log=True):
+    """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info."""
     last: dict[bytes, list] = {}
 
     def flat(x):
@@ -441,8 +455,10 @@ def _fit(fun, names, x0, diff_step, solver="trf"):
         last[np.asarray(x, dtype=float).tobytes()] = out
         return np.concatenate([r.ravel() for r in out])
 
-    lo = np.log([PARAMETERS[n].bounds[0] for n in names])
-    hi = np.log([PARAMETERS[n].bounds[1] for n in names])
+    lo = np.array([PARAMETERS[n].bounds[0] for n in names], dtype=float)
+    hi = np.array([PARAMETERS[n].bounds[1] for n in names], dtype=float)
+    if log:
+        lo, hi = np.log(lo), np.log(hi)
     if solver == "gauss-newton":
         x, _r, J, nfev = _gauss_newton(flat, x0, lo, hi, diff_step)
     else:
@@ -464,6 +480,22 @@ def _fit(fun, names, x0, diff_step, solver="trf"):
         se[seen] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
                    "samples": int(r.size), "autocorrelation_time": tau, "evaluations": nfev}
+
+
+def _fit_dynamics(recs, wagon, sub):
+    """The car-body criterion on ln μ_w, and how much its estimate moves when k / m moves by
+    its stated uncertainty (payload and nest stiffness; the car body sees nothing else of
+    them): that sensitivity is added to the standard error in quadrature. Returns factors,
+    their standard errors and info."""
+    x, se, info = _fit(_residuals_dynamics(recs, wagon, sub), sub, np.zeros(len(sub)), 1e-3)
+    sigma = math.hypot(PARAMETERS["carbody_mass"].prior_sigma, NEST_STIFFNESS_REL_SIGMA)
+    moved = [_fit(_residuals_dynamics(recs, calibrated_wagon(wagon, {"carbody_mass": f}), sub),
+                  sub, x, 1e-3)[0] for f in (math.exp(sigma), math.exp(-sigma))]
+    sens = 0.5 * np.abs(moved[0] - moved[1])
+    f = np.exp(x)
+    info["k_over_m_sigma"] = sigma
+    info["sensitivity_to_k_over_m"] = {n: float(sens[i] * f[i]) for i, n in enumerate(sub)}
+    return f, f * np.hypot(se, sens), info
 
 
 def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
@@ -513,26 +545,21 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
         if not sub:
             continue
         if c == "dynamics":
-            fun = _residuals_dynamics(recs, wagon, sub)
-            diff = 1e-3
+            f, se, info = _fit_dynamics(recs, wagon, sub)
         else:
             method = "rigidbody" if rails == "given" else "kalman"
             opts = dict(method_options or {})
             if method == "kalman":
                 opts = {"band_draws": 0, "band_parameters": False, **opts}
-            fun = _residuals_forces(recs, wagon, sub, method, opts)
-            diff = 1e-2
-        x, se, info = _fit(fun, sub, np.zeros(len(sub)), diff,
-                           "trf" if c == "dynamics" else "gauss-newton")
-        if c == "dynamics" and "carbody_mass" in sub:
-            # the car body sees k / m: the nest stiffness's uncertainty stays in the mass
-            j = sub.index("carbody_mass")
-            se[j] = math.hypot(se[j], NEST_STIFFNESS_REL_SIGMA)
-        info["parameters"] = {n: {"factor": float(math.exp(x[i])), "se_relative": float(se[i])}
+            # on f itself: the wheel loads are affine in the primary roll stiffness (a
+            # calibrated "none" is f = 0) and in the car body's inertial terms
+            f, se, info = _fit(_residuals_forces(recs, wagon, sub, method, opts), sub,
+                               np.ones(len(sub)), 1e-2, "gauss-newton", log=False)
+        info["parameters"] = {n: {"factor": float(f[i]), "se_factor": float(se[i])}
                               for i, n in enumerate(sub)}
         crit_info[c] = info
         for i, n in enumerate(sub):
-            found[n].append((float(x[i]), float(se[i]), c))
+            found[n].append((float(f[i]), float(se[i]), c))
     estimates: dict[str, Estimate] = {}
     factors: dict[str, float] = {}
     nominal_values = {"carbody_mass": wagon.carbody.mass}
@@ -543,16 +570,15 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             estimates[n] = Estimate(n, nominal, 1.0, math.inf, p.prior_sigma, False, "",
                                     _NOT_SEEN[n])
             continue
-        # the forces criterion, where there is one, measures what the inverse is for; the
-        # car-body model's misfit makes the dynamics criterion's errors optimistic
-        x, se, c = next((t for t in found[n] if t[2] == "forces"), found[n][0])
+        # the forces criterion, where there is one, measures what the inverse is for
+        f, se, c = next((t for t in found[n] if t[2] == "forces"), found[n][0])
+        # identified: the factor's standard error below half the prior spread at nominal
         ok = se < IDENTIFIED_FRACTION * p.prior_sigma
         note = "" if ok else (_NOT_SEEN.get(n, "") if c == "dynamics" else
                               "the record does not pin it down")
-        estimates[n] = Estimate(n, nominal, math.exp(x) if ok else 1.0, se, p.prior_sigma, ok,
-                                c, note)
+        estimates[n] = Estimate(n, nominal, f if ok else 1.0, se, p.prior_sigma, ok, c, note)
         if ok:
-            factors[n] = math.exp(x)
+            factors[n] = f
     return Calibration(calibrated_wagon(wagon, factors), estimates,
                        [r.name for r in recs], crit_info)
 
@@ -563,7 +589,9 @@ _NOT_SEEN = {
     "primary_roll_stiffness": "no acceleration sees it (it shares the load between a "
                               "wheelset's wheels); a record with measured wheel loads over a "
                               "twisted track identifies it",
-    "wedge_friction_ratio": "the wedges hardly slide in this record",
+    "wedge_friction_ratio": "from accelerations it hangs on k/m (the payload and the nest "
+                            "stiffness, not identifiable): its sensitivity to their stated "
+                            "uncertainty is in its standard error",
 }
 
 

@@ -42,7 +42,7 @@ def test_dynamics_recovers_the_wedge_friction_of_its_own_model(wagon):
     res = cal.calibrate([_record(true)], wagon, rails="given")
     e = res.estimates["wedge_friction_ratio"]
     assert e.identified and e.criterion == "dynamics"
-    assert abs(e.value - 0.13) < max(3 * e.se_log * e.value, 1e-3), e
+    assert abs(e.factor - 1.3) < max(3 * e.se_factor, 1e-2), e
     assert res.wagon.wedge_friction_ratio == pytest.approx(e.value)
     # what the car body cannot see is said so and left nominal
     for name in ("carbody_mass", "primary_roll_stiffness"):
@@ -51,7 +51,7 @@ def test_dynamics_recovers_the_wedge_friction_of_its_own_model(wagon):
     assert res.wagon.carbody.mass == wagon.carbody.mass
     assert res.wagon.primary_roll_stiffness == wagon.primary_roll_stiffness
     # the narrowed band: the calibrated standard error in place of the stated 15 %
-    assert res.band_options() == {"band_wedge_friction": pytest.approx(e.se_log)}
+    assert res.band_options() == {"band_wedge_friction": pytest.approx(e.se_relative)}
 
 
 def test_dynamics_sees_mass_only_as_mass_over_stiffness(wagon):
@@ -207,4 +207,4 @@ def test_truth_payload_and_primary_roll_from_a_wheel_load_record():
     for name, true in (("carbody_mass", 1.05), ("primary_roll_stiffness", 3.0)):
         e = res.estimates[name]
         assert e.identified, e
-        assert abs(math.log(e.factor / true)) < 3 * e.se_log + 0.01, e
+        assert abs(e.factor - true) < 3 * e.se_factor + 0.01 * true, e

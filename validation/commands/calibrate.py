@@ -69,7 +69,7 @@ def run(args) -> int:
     cal = calibration.calibrate(recs, wagon, rails=args.rails)
     cal.save_toml(args.out)
     for e in cal.estimates.values():
-        se = "–" if e.se_log == float("inf") else f"{100 * e.se_log:.1f} %"
+        se = "–" if e.se_factor == float("inf") else f"{100 * e.se_relative:.1f} %"
         verdict = (f"identified ({e.criterion})" if e.identified
                    else f"not identified, left nominal: {e.note}")
         print(f"{e.name}: nominal {e.nominal:.6g}, estimate {e.value:.6g} "
