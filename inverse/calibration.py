@@ -33,7 +33,9 @@ allow (both when they carry what both need):
 Standard errors come from the Gauss–Newton information JᵀJ / s² at the optimum, corrected for
 the residuals' autocorrelation (the record's n samples are worth n / τ independent ones, τ the
 integrated autocorrelation time of the residuals); for ``dynamics`` the estimate's sensitivity
-to k / m over its stated uncertainty is added in quadrature (the rule: an estimate that hangs
+to k / m over its stated uncertainty and the spread of the estimates over segments of the
+records (:data:`SEGMENTS`: a model whose misfit drives the estimate gives a different value
+on each) are added in quadrature (the rule: an estimate that hangs
 on a parameter nobody knows carries that parameter's uncertainty). A parameter is *identified*
 when the standard error of its factor is below half its stated prior uncertainty
 (:data:`PARAMETERS`): the data at least halve what was known before. One that is not is
@@ -492,10 +494,40 @@ def _fit_dynamics(recs, wagon, sub):
     moved = [_fit(_residuals_dynamics(recs, calibrated_wagon(wagon, {"carbody_mass": f}), sub),
                   sub, x, 1e-3)[0] for f in (math.exp(sigma), math.exp(-sigma))]
     sens = 0.5 * np.abs(moved[0] - moved[1])
+    # consistency: the same estimate on each segment of the records; a model that describes
+    # the car body gives the same value everywhere, one whose misfit drives the estimate does
+    # not (the segments' spread over sqrt(K) is the error of their mean)
+    segs = [s for rec in recs for s in _segments(rec)]
+    if len(segs) >= 2:
+        xs = np.array([_fit(_residuals_dynamics([s], wagon, sub), sub, x, 1e-3)[0]
+                       for s in segs])
+        spread = xs.std(axis=0, ddof=1) / math.sqrt(len(segs))
+    else:
+        spread = np.full(len(sub), math.inf)
     f = np.exp(x)
     info["k_over_m_sigma"] = sigma
     info["sensitivity_to_k_over_m"] = {n: float(sens[i] * f[i]) for i, n in enumerate(sub)}
-    return f, f * np.hypot(se, sens), info
+    info["segments"] = len(segs)
+    info["segment_spread"] = {n: float(spread[i] * f[i]) for i, n in enumerate(sub)}
+    return f, f * np.sqrt(se ** 2 + sens ** 2 + spread ** 2), info
+
+
+SEGMENTS = 4
+SEGMENT_MIN_S = 3.0
+"""The car-body criterion's consistency check: each record cut into up to this many segments
+of at least this length [s]."""
+
+
+def _segments(rec: Record) -> list[Record]:
+    d = rec.signals.data
+    n = len(d)
+    k = min(SEGMENTS, int(n * rec.dt // SEGMENT_MIN_S))
+    out = []
+    for i in range(k if k >= 2 else 0):
+        part = d.iloc[i * n // k:(i + 1) * n // k].reset_index(drop=True)
+        out.append(dataclasses.replace(rec, name=f"{rec.name} [{i + 1}/{k}]",
+                                       signals=Signals(part, dict(rec.signals.meta))))
+    return out
 
 
 def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
@@ -554,7 +586,7 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             # on f itself: the wheel loads are affine in the primary roll stiffness (a
             # calibrated "none" is f = 0) and in the car body's inertial terms
             f, se, info = _fit(_residuals_forces(recs, wagon, sub, method, opts), sub,
-                               np.ones(len(sub)), 1e-2, "gauss-newton", log=False)
+                               np.ones(len(sub)), 1e-2, log=False)
         info["parameters"] = {n: {"factor": float(f[i]), "se_factor": float(se[i])}
                               for i, n in enumerate(sub)}
         crit_info[c] = info
@@ -589,9 +621,10 @@ _NOT_SEEN = {
     "primary_roll_stiffness": "no acceleration sees it (it shares the load between a "
                               "wheelset's wheels); a record with measured wheel loads over a "
                               "twisted track identifies it",
-    "wedge_friction_ratio": "from accelerations it hangs on k/m (the payload and the nest "
-                            "stiffness, not identifiable): its sensitivity to their stated "
-                            "uncertainty is in its standard error",
+    "wedge_friction_ratio": "from accelerations the car-body model's estimate differs between "
+                            "segments of the record (its misfit drives it) or moves with k/m "
+                            "(payload, nest stiffness); a record with measured wheel loads "
+                            "identifies it",
 }
 
 

@@ -203,7 +203,7 @@ def test_truth_payload_and_primary_roll_from_a_wheel_load_record():
     truth = rb._simulate(run, w, {})
     rec = cs.record(truth, True, w.static_wheel_load)
     nominal = WagonParameters()
-    res = cal.calibrate([rec], nominal, rails="none", method_options={"axlebox": False})
+    res = cal.calibrate([rec], nominal, rails="none")
     for name, true in (("carbody_mass", 1.05), ("primary_roll_stiffness", 3.0)):
         e = res.estimates[name]
         assert e.identified, e

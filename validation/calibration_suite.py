@@ -8,6 +8,7 @@ the evaluation cases never use) at :data:`CALIBRATION_SPEED_KMH` km/h. The wagon
 from it (:func:`inverse.calibration.calibrate`) in two ways:
 
 - ``accelerations``: the record's accelerations and speed only (ordinary running, no rails);
+  car body, sideframes and axleboxes;
 - ``wheel loads``: the same with its wheel–rail forces as an instrumented wheelset would
   measure them (the truth's, with :data:`FORCE_NOISE_FRACTION` of the static wheel load as
   white noise).
@@ -84,7 +85,9 @@ def run_job(name: str) -> dict[str, Any]:
     wagons = {"before": (nominal, options)}
     for mode in MODES:
         rec = record(ctruth, mode == "wheel loads", truth_w.static_wheel_load)
-        cal = calibration.calibrate([rec], nominal, rails="none", method_options=options)
+        # the calibration run uses every sensor it has (kalman's default: the axleboxes too,
+        # which measure the wheelset rolls the primary roll moment acts on)
+        cal = calibration.calibrate([rec], nominal, rails="none")
         # the calibrated wagon with its narrowed bands (as invert --wagon uses it)
         wagons[mode] = (cal.wagon, {**options, **cal.band_options()})
         out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
