@@ -35,7 +35,9 @@ def register(sub) -> None:
     p.add_argument("--calibrate", action="store_true",
                    help="also self-calibration before/after: payload ±5 %%, primary roll x0.3 / "
                         "x3 / none, wedge friction ±30 %%, each calibrated on its own Class 3 "
-                        "record, then Case 1 and Case 2 with the calibrated wagon")
+                        "record, then Case 1 and Case 2 with the calibrated wagon (metrics "
+                        "calibration.*: check them with --thresholds "
+                        "validation/thresholds_calibration.toml)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.set_defaults(func=run)
 
