@@ -23,10 +23,11 @@ each integration, with a cut-off tied to the speed and the longest track wavelen
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 from scipy import signal as sps
 
 from scenarios.errors import ScenarioError
@@ -56,6 +57,83 @@ def newmark_step(u, v, a, a_new, h, gamma=0.5, beta=0.25):
     u_new = u + h * v + h * h * ((0.5 - beta) * a + beta * a_new)
     v_new = v + h * ((1.0 - gamma) * a + gamma * a_new)
     return u_new, v_new
+
+
+@njit(cache=True)
+def interp_rows(x, pos, out):
+    """Catmull–Rom cubic interpolation of the rows of ``x`` at fractional row ``pos``: the
+    inputs of a model between their samples."""
+    n = x.shape[0]
+    i = int(math.floor(pos))
+    if i >= n - 1:
+        i = n - 2
+    if i < 0:
+        i = 0
+    f = pos - i
+    i0 = i - 1 if i > 0 else 0
+    i3 = i + 2 if i + 2 < n else n - 1
+    for c in range(x.shape[1]):
+        p0 = x[i0, c]; p1 = x[i, c]; p2 = x[i + 1, c]; p3 = x[i3, c]
+        out[c] = p1 + 0.5 * f * (p2 - p0 + f * (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+                                                + f * (3.0 * (p1 - p2) + p3 - p0)))
+
+
+_VEC = types.float64[::1]
+FORCE_LAW = types.FunctionType(types.void(_VEC, _VEC, _VEC, _VEC, _VEC, _VEC))
+"""Type of a model's equations of motion for :func:`zhai_substeps`, ``forces(q, v, u, p, acc,
+rec)``: fill the accelerations ``acc`` and the recorded forces ``rec`` at the state (q, v) and
+the inputs ``u`` (every array 1-D, contiguous; p the model's parameter vector)."""
+
+
+@njit(types.Tuple((types.float64[:, ::1], _VEC, _VEC))(
+    FORCE_LAW, types.float64[:, ::1], types.int64, types.float64, _VEC, _VEC, types.float64,
+    types.float64, types.int64, types.boolean), cache=True)
+def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_samples):
+    """Zhai's explicit method on a model, ``nsub`` steps per input sample, from rest at ``q0``.
+
+    The inputs between samples are interpolated (:func:`interp_rows`); at the samples
+    themselves they are taken as given with ``exact_at_samples``, else interpolated there too
+    (equal but for round-off at the last sample). ψ = φ = 0 on the first step. Returns the
+    records at the samples (n, n_rec) and the final state (q, v)."""
+    n = x_in.shape[0]
+    ndof = q0.shape[0]
+    h = dt_in / nsub
+    q = q0.copy(); v = np.zeros(ndof)
+    a = np.zeros(ndof); a_prev = np.zeros(ndof)
+    nu = x_in.shape[1]
+    u = np.zeros(nu)
+    c1 = np.empty(nu); c2 = np.empty(nu); c3 = np.empty(nu)
+    rec = np.zeros(n_rec)
+    out = np.empty((n, n_rec))
+    interp_rows(x_in, 0.0, u)
+    forces(q, v, u, p, a, rec)
+    out[0, :] = rec
+    first = True
+    for k in range(n - 1):
+        # interp_rows on the interval (k, k + 1), its coefficients once per sample
+        i0 = k - 1 if k > 0 else 0
+        i3 = k + 2 if k + 2 < n else n - 1
+        for c in range(nu):
+            p0 = x_in[i0, c]; p1 = x_in[k, c]; p2 = x_in[k + 1, c]; p3 = x_in[i3, c]
+            c1[c] = p2 - p0
+            c2[c] = 2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+            c3[c] = 3.0 * (p1 - p2) + p3 - p0
+        for m in range(nsub):
+            ps = 0.0 if first else psi
+            ph = 0.0 if first else phi
+            for d in range(ndof):
+                q[d], v[d] = zhai_step(q[d], v[d], a[d], a_prev[d], h, ps, ph)
+                a_prev[d] = a[d]
+            first = False
+            if m == nsub - 1 and (exact_at_samples or k + 2 < n):
+                u[:] = x_in[k + 1, :]          # interp_rows at a sample (but the last)
+            else:
+                f = (k + (m + 1.0) / nsub) - k
+                for c in range(nu):
+                    u[c] = x_in[k, c] + 0.5 * f * (c1[c] + f * (c2[c] + f * c3[c]))
+            forces(q, v, u, p, a, rec)
+        out[k + 1, :] = rec
+    return out, q, v
 
 
 @njit(cache=True)
@@ -149,15 +227,32 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
-    sos = sps.butter(order, cutoff_hz / nyq, btype="highpass", output="sos")
+    sos, zi = _butterworth(order, cutoff_hz / nyq, "highpass")
     x = np.asarray(x, dtype=float)
     n = x.size
     pad = min(n - 1, int(HIGHPASS_PAD_PERIODS / (cutoff_hz * dt)))
     j = np.arange(1, pad + 1, dtype=float)
     head = x[pad:0:-1] - 2.0 * _slope(x[:pad + 1]) * j[::-1]
     tail = x[-2:-pad - 2:-1] + 2.0 * _slope(x[-pad - 1:]) * j
-    y = sps.sosfiltfilt(sos, np.concatenate([head, x, tail]), padtype=None)
+    y = _filtfilt(sos, zi, np.concatenate([head, x, tail]))
     return y[pad:pad + n]
+
+
+@functools.lru_cache(maxsize=64)
+def _butterworth(order: int, wn: float, btype: str) -> tuple[np.ndarray, np.ndarray]:
+    """Butterworth sections and their step-response initial state (``sosfilt_zi``), designed
+    once per (order, normalised cut-off, type): the design costs more than filtering a record.
+    Shared: not to be modified."""
+    sos = sps.butter(order, wn, btype=btype, output="sos")
+    return sos, sps.sosfilt_zi(sos)
+
+
+def _filtfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x, padtype=None)`` of a 1-D record with the initial state
+    ``zi`` given: forwards from x[0], backwards from the forward pass's end."""
+    y, _ = sps.sosfilt(sos, x, zi=zi * x[0])
+    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
+    return y[::-1]
 
 
 def _slope(x: np.ndarray) -> float:
@@ -171,17 +266,24 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.nd
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"low-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
-    sos = sps.butter(order, cutoff_hz / nyq, btype="lowpass", output="sos")
+    sos, _ = _butterworth(order, cutoff_hz / nyq, "lowpass")
     return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0, padtype="even")
 
 
 def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
-                     scheme: str = "newmark") -> tuple[np.ndarray, np.ndarray]:
+                     scheme: str = "newmark",
+                     anchor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Displacement and velocity of a measured acceleration with drift control.
 
     The mean is taken off the acceleration; each integral is high-passed (zero phase) at
     ``cutoff_hz`` before it is integrated again. ``cutoff_hz=None`` integrates from rest with no
     filtering (exact for noise-free signals that start in static equilibrium).
+
+    ``anchor`` (a displacement known at low frequency, such as the quasi-static deflection the
+    track geometry imposes) makes the drift control a complementary filter: the high-pass acts
+    on the difference between the integral and the anchor (and between their velocities), so
+    the result is the integral above the cut-off and the anchor below it, where the integral
+    drifts: u = u_a + HP(u_int − u_a). Without it the part below the cut-off is lost.
 
     Parameters
     ----------
@@ -189,6 +291,8 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     dt : float  [s]
     cutoff_hz : float or None  High-pass cut-off [Hz]
     scheme : str  "newmark" or "zhai"
+    anchor : array or None  Low-frequency displacement [m], same samples (ignored when
+        ``cutoff_hz`` is None)
 
     Returns
     -------
@@ -197,12 +301,19 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     acc = np.asarray(acc, dtype=float)
     if cutoff_hz is None:
         return integrate_acceleration(acc, dt, scheme)
+    u_a = v_a = 0.0
+    if anchor is not None:
+        u_a = np.asarray(anchor, dtype=float)
+        if u_a.shape != acc.shape:
+            raise ScenarioError(f"drift anchor: {u_a.shape} samples for an acceleration of "
+                                f"{acc.shape}")
+        v_a = np.gradient(u_a, dt)
     a = acc - acc.mean()
     _, v = integrate_acceleration(a, dt, scheme)
-    v = highpass(v, dt, cutoff_hz)
+    v = v_a + highpass(v - v_a, dt, cutoff_hz)
     # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
     u = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)))
-    u = highpass(u, dt, cutoff_hz)
+    u = u_a + highpass(u - u_a, dt, cutoff_hz)
     return u, v
 
 
