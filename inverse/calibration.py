@@ -413,41 +413,7 @@ class Calibration:
         write_toml_atomic(path, data)
 
 
-def _gauss_newton(flat, x0, lo, hi, h, max_iter=6, tol=2e-3):
-    """Gauss–Newton with forward-difference Jacobians and step halving, for criteria that cost
-    an inversion per evaluation and are nearly linear in ln f (the wheel loads are affine in
-    the primary roll stiffness and in the car-body mass's inertial terms): 1 + (p + 1) per
-    iteration, two or three iterations. Returns x, residuals at x, the last Jacobian and the
-    number of evaluations."""
-    x = np.array(x0, dtype=float)
-    r = flat(x)
-    nfev = 1
-    J = np.zeros((r.size, x.size))
-    for _ in range(max_iter):
-        for i in range(x.size):
-            xi = x.copy()
-            xi[i] += h if xi[i] + h <= hi[i] else -h
-            J[:, i] = (flat(xi) - r) / (xi[i] - x[i])
-            nfev += 1
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        cost = float(r @ r)
-        for _halving in range(4):
-            x_new = np.clip(x + step, lo, hi)
-            r_new = flat(x_new)
-            nfev += 1
-            if float(r_new @ r_new) < cost:
-                break
-            step = 0.5 * step
-        else:
-            break
-        done = float(np.max(np.abs(x_new - x))) < tol
-        x, r = x_new, r_new
-        if done:
-            break
-    return x, r, J, nfev
-
-
-def _fit(fun, names, x0, diff_step, solver="trf", log=True):
+def _fit(fun, names, x0, diff_step, log=True):
     """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info."""
     last: dict[bytes, list] = {}
 
@@ -461,12 +427,9 @@ def _fit(fun, names, x0, diff_step, solver="trf", log=True):
     hi = np.array([PARAMETERS[n].bounds[1] for n in names], dtype=float)
     if log:
         lo, hi = np.log(lo), np.log(hi)
-    if solver == "gauss-newton":
-        x, _r, J, nfev = _gauss_newton(flat, x0, lo, hi, diff_step)
-    else:
-        sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
-                                     x_scale=1.0, max_nfev=60)
-        x, J, nfev = sol.x, sol.jac, int(sol.nfev)
+    sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
+                                 x_scale=1.0, max_nfev=60)
+    x, J, nfev = sol.x, sol.jac, int(sol.nfev)
     res = last.get(np.asarray(x, dtype=float).tobytes()) or fun(x)
     r = np.concatenate([e.ravel() for e in res])
     dof = max(1, r.size - len(names))
