@@ -1,7 +1,6 @@
 """Self-calibration (inverse.calibration, ``wagon-inverse calibrate``): known answers on records
 made by the inverse's own models, the truth's primary roll and payload from a wheel-load
 record, the wagon TOML round trip, the command's errors."""
-import math
 
 import numpy as np
 import pandas as pd
