@@ -457,6 +457,10 @@ def render(m: dict) -> str:
               f"{BRAKING['irregularity_speed_kmh']:g} km/h; Class 3 in the "
               f"{BRAKING['speed_kmh']:g} km/h column); the inverse reads the speed per sample.",
               ""]
+    if "calibration" in m:
+        from validation import calibration_suite
+
+        lines += [calibration_suite.render(m["calibration"])]
     return "\n".join(lines)
 
 
@@ -489,10 +493,12 @@ def figure(m: dict, path: Path) -> Path:
 
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
-              progress: bool | None = None, rows=None) -> dict[str, Any]:
+              progress: bool | None = None, rows=None,
+              calibrate: bool = False) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
     :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``rows``: the perturbations named only
-    (default all; e.g. :data:`REPORT_ROWS`)."""
+    (default all; e.g. :data:`REPORT_ROWS`); ``calibrate``: also the self-calibration
+    before/after (:mod:`validation.calibration_suite`, metrics ``calibration``)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -509,6 +515,10 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
     m = collect(results, quick, methods, rows)
     m["forward_runs"] = len(todo)
     m["calibrated"] = nominal is not None
+    if calibrate:
+        from validation import calibration_suite
+
+        m["calibration"] = calibration_suite.run(workers=workers, progress=progress)
     m["wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
