@@ -63,12 +63,19 @@ relative to the calibrated value (0.02: ±2 % one sigma), and the band option ea
 
 def band_options(calibration: dict | None, where: str = "calibration") -> dict[str, float]:
     """The ``band_*`` options (:class:`BandOptions`) a ``[calibration]`` table of standard
-    errors sets (:data:`CALIBRATION_STD`); other keys of the table (the calibration's own
+    errors sets (:data:`CALIBRATION_STD`; a ``band_options`` sub-table, as ``wagon-inverse
+    calibrate`` writes, is taken as it is, the ``*_std`` keys after it); other keys of the table (the calibration's own
     record: fitted values, the record it came from …) are left alone, a ``*_std`` key it does
     not know is refused. ``None`` or an empty table: no options (the defaults stand)."""
     if calibration is not None and not isinstance(calibration, dict):
         raise ScenarioError(f"{where} = {calibration!r}: must be a table")
     out: dict[str, float] = {}
+    narrowed = (calibration or {}).get("band_options")
+    if isinstance(narrowed, dict):
+        # the table `wagon-inverse calibrate` writes: its narrowed band options as they are
+        fields = {f.name for f in dataclasses.fields(BandOptions)}
+        out.update({k: float(v) for k, v in narrowed.items() if k in fields
+                    and isinstance(v, (int, float)) and not isinstance(v, bool)})
     for key, value in (calibration or {}).items():
         if not key.endswith("_std"):
             continue
