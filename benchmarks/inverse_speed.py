@@ -47,6 +47,7 @@ CONFIGS = [
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),
     ("kalman", {}, "steady-state Kalman + RTS, no track geometry"),
+    ("kalman", {"band_draws": 0, "band_parameters": False}, "the same without its bands"),
 ]
 
 _RUNNER = """

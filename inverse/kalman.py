@@ -4,14 +4,15 @@ Sensors: the four car-body vertical accelerometers and the four sideframe ones (
 are required; the car-body and sideframe lateral ones and the eight axlebox ones are used when
 present. Everything else is estimated:
 
-1. **Measured accelerations** (each channel its own model): the acceleration is a state with an
+1. **Measured accelerations** (each mode its own model: the sums and differences of a group,
+   :data:`MODAL_GROUPS`; the axleboxes each channel): the acceleration is a state with an
    integrated-random-walk model (x = [a, ȧ], white jerk of intensity q), measured with white
    noise of the sensor's RMS σ_n. σ_n comes from the sensor layout or the ``noise_rms``
    option, else from the data (the robust spread of the second difference, where white noise
    dominates a smooth kinematic signal); q is the maximum-likelihood value (innovations of the
    steady-state filter) on a grid. The RTS smoother (offline) or the filter alone (online,
    causal) gives the acceleration and its error variance. With noise-free data it passes the
-   signal through; with noise it is the Wiener-optimal low-pass for that channel.
+   signal through; with noise it is the Wiener-optimal low-pass for that mode.
 2. **Track input as states** (one model per rail and bogie): the rail height r under the
    leading wheelset is a stationary second-order process (corner at the longest wavelength
    kept, ``longest_wavelength_m``: drift control); the trailing wheelset runs over the same rail
@@ -22,6 +23,9 @@ present. Everything else is estimated:
    and twist, which a rigid body cannot sense and the paper takes from the track geometry.
    A rail wave of wavelength 2 × 2 L_w (3.56 m) moves the wheelsets but not the sideframe: with
    sideframe sensors only it is seen through the prior, and its error is in the covariance.
+   The wheelsets' rolls (and with ``track_prior="both"`` the sideframes' twist) come from
+   their accelerations through an FRA track-class prior (:class:`HeightEstimator`), which
+   reverts to level track where the accelerations carry nothing.
 3. **Forces**: nest forces by Newton–Euler of the rigid car body and bolsters
    (:func:`inverse.carbody.rigid_body`) with the warp from the estimated sideframe twist
    through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the
@@ -47,6 +51,7 @@ from scipy import linalg
 from scipy import signal as sps
 
 from scenarios import channels as ch
+from scenarios import fra
 from scenarios.wagon import WagonParameters
 
 from . import equilibrium, estimator
@@ -82,7 +87,7 @@ springs (≈ 94 MN/m in series) deflect by ≈ 0.2 mm under ±20 kN against rail
 NOISE_FLOOR = 1e-4
 """Smallest sensor noise RMS [m/s²] assumed (keeps the Riccati equations regular)."""
 
-_RATIO_GRID = tuple(np.logspace(0.0, 16.0, 17))
+_RATIO_GRID = tuple(np.logspace(-4.0, 16.0, 21))
 """Jerk intensity over noise variance, q / σ_n² [1/s⁵], tried for each channel (a decade apart)."""
 
 
@@ -104,51 +109,72 @@ def _irw_unit(dt: float, ratio: float) -> estimator.SteadyState:
     return estimator.steady_state(A, [[1.0, 0.0]], Q, [[1.0]])
 
 
-def _log_likelihood(ss: estimator.SteadyState, y: np.ndarray, noise: float) -> float:
-    """Log-likelihood of the innovations of the steady-state filter (unit model, noise σ)."""
-    xf = estimator.run_filter(ss, y[:, None])
-    pred = np.vstack([np.zeros((1, 2)), xf[:-1] @ ss.A.T])
-    e = y - pred[:, 0]
-    s = float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0]) * noise ** 2
-    m = max(1, len(y) // 50)       # skip the warm-up
-    return -0.5 * float(np.sum(np.log(s) + e[m:] ** 2 / s))
-
-
 ONLINE_CALIBRATION_S = 2.0
 """Online mode: the noise levels, the jerk intensities, the bias and the rail process's level
 come from the first seconds of the record (the wagon at its start), then stay fixed, so that
 no output depends on later samples."""
 
 
+def _hadamard(m: int) -> np.ndarray:
+    """Orthonormal sum/difference basis of m = 2 or 4 channels (rows: the modes)."""
+    h = np.array([[1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)
+    return h if m == 2 else np.kron(h, h)
+
+
+MODAL_GROUPS = ("carbody_z", "carbody_y", "sideframe_z", "sideframe_y")
+"""Channel groups smoothed in their sum/difference modes instead of sensor by sensor. Car
+body vertical (b1l, b1r, b2l, b2r): bounce, pitch, roll and the combination a rigid body does
+not have (a_1l − a_1r − a_2l + a_2r = 0); lateral (b1, b2): sway and yaw; the sideframes
+likewise (the bogies' mean, their difference, left − right, twist). The modes have their own
+spectra (in a symmetric dip the roll and twist modes carry no motion at all, only noise; the
+roll acceleration enters the wheel loads through the car body's roll inertia about its roll
+centre, ≈ 3.4e5 kg m²), so each gets its own maximum-likelihood smoother; sensor by sensor the
+bounce's jerk intensity would be used for the roll as well."""
+
+
 def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False,
-                         calibration: int | None = None) -> dict[str, Any]:
+                         calibration: int | None = None,
+                         basis: np.ndarray | None = None) -> dict[str, Any]:
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
-    error std and the models (per column). The jerk intensity is chosen on the first
-    ``calibration`` samples (default all)."""
-    out = np.empty_like(a)
-    std = np.empty(a.shape[1])
-    models = []
-    for j in range(a.shape[1]):
-        y = a[:, j]
-        best = max(((_log_likelihood(m, y[:calibration], noise[j]), i, m) for i, m in
-                    enumerate(_irw_unit(float(dt), r) for r in _RATIO_GRID)),
-                   key=lambda t: t[0])[2]
-        xf = estimator.run_filter(best, y[:, None])
-        x = xf if online else estimator.run_smoother(best, xf)
-        out[:, j] = x[:, 0]
-        P = best.P_filt if online else best.P_smooth
-        std[j] = math.sqrt(P[0, 0]) * noise[j]
-        models.append(best)
-    return {"a": out, "std": std, "models": models}
+    error std and the models (one per mode: the rows of the orthonormal ``basis``, default the
+    columns themselves). The jerk intensity is the maximum-likelihood one on the first
+    ``calibration`` samples (default all), every grid value and mode in one pass."""
+    basis = np.eye(a.shape[1]) if basis is None else np.asarray(basis, dtype=float)
+    noise_modes = np.sqrt((basis ** 2) @ (np.asarray(noise, dtype=float) ** 2))
+    grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
+    y = a[:calibration] @ basis.T
+    ll = estimator.innovation_log_likelihood(grid, y, noise_modes, skip=max(1, len(y) // 50))
+    models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
+    sm = {"models": models, "basis": basis}
+    var_modes = np.array([(m.P_filt if online else m.P_smooth)[0, 0] * s * s
+                          for m, s in zip(models, noise_modes)])
+    sm.update(a=apply_smoothers(sm, a, online), std=np.sqrt((basis ** 2).T @ var_modes))
+    return sm
+
+
+def apply_smoothers(sm: dict, x: np.ndarray, online: bool) -> np.ndarray:
+    """The step-1 estimators of ``sm`` (:func:`smooth_accelerations`) run over the sensor
+    columns ``x`` ((n, m) or (n, m, batch)): on the data, the estimate; on a pure noise input,
+    their noise error."""
+    basis = sm["basis"]
+    modes = np.einsum("ij,njb->nib", basis, x[:, :, None] if x.ndim == 2 else x)
+    out = np.einsum("ji,njb->nib", basis, _pass_noise(sm["models"], modes, online))
+    return out[:, :, 0] if x.ndim == 2 else out
 
 
 def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
-    """What the step-1 estimators make of a pure noise input (their noise error)."""
-    out = np.empty_like(eps)
-    for j, m in enumerate(models):
-        xf = estimator.run_filter(m, eps[:, j:j + 1])
-        out[:, j] = (xf if online else estimator.run_smoother(m, xf))[:, 0]
-    return out
+    """The step-1 estimators (one per column of ``eps``, (n, m) or (n, m, batch)) run over
+    ``eps``: on the data, the estimate; on a pure noise input, their noise error. Columns that
+    share a model run as one batch."""
+    e = eps[:, :, None] if eps.ndim == 2 else eps
+    out = np.empty_like(e)
+    for m in {id(m): m for m in models}.values():
+        cols = [j for j, mj in enumerate(models) if mj is m]
+        y = e[:, cols, :].reshape(e.shape[0], 1, -1)
+        xf = estimator.run_filter(m, y)
+        x = xf if online else estimator.run_smoother(m, xf)
+        out[:, cols, :] = x[:, 0, :].reshape(e.shape[0], len(cols), e.shape[2])
+    return out[:, :, 0] if eps.ndim == 2 else out
 
 
 class RailEstimator:
@@ -201,10 +227,14 @@ class RailEstimator:
         self.ss = estimator.steady_state(A, np.array(rows), Q, np.diag(r))
         self.H_acc = np.array([front, rear])     # leading, trailing wheelset acceleration
 
+    @functools.cached_property
+    def _anti_alias(self) -> np.ndarray:
+        nyq = 0.5 / (self.h / self.decimation)
+        return sps.butter(4, 0.4 / self.h / nyq, output="sos")
+
     def _down(self, x: np.ndarray, online: bool) -> np.ndarray:
         if self.decimation > 1:
-            nyq = 0.5 / (self.h / self.decimation)
-            sos = sps.butter(4, 0.4 / self.h / nyq, output="sos")
+            sos = self._anti_alias
             x = (sps.sosfilt(sos, x, axis=0) if online      # causal (a few ms of lag)
                  else sps.sosfiltfilt(sos, x, axis=0, padtype="even"))
         return x[::self.decimation]
@@ -236,7 +266,7 @@ class RailEstimator:
         y = np.stack(ys, axis=1)                    # (n_e, m, 2 rails)
         xf = estimator.run_filter(self.ss, y)
         x = xf if online else estimator.run_smoother(self.ss, xf)
-        accs = np.einsum("ij,njb->nib", self.H_acc, x)           # (n_e, 2, rails)
+        accs = np.matmul(self.H_acc, x)                          # (n_e, 2, rails)
         t_e = np.arange(x.shape[0]) * self.h
         t = np.arange(n) * self.h / self.decimation
         cols = [accs[:, 0, 0], accs[:, 0, 1], accs[:, 1, 0], accs[:, 1, 1]]
@@ -245,6 +275,124 @@ class RailEstimator:
     def acc_std(self, online: bool) -> np.ndarray:
         """Error std of the leading and trailing wheelset accelerations [m/s²]."""
         return estimator.output_std(self.ss.P_filt if online else self.ss.P_smooth, self.H_acc)
+
+
+TRACK_CLASS = 3
+"""FRA class of the track prior of the heights (:class:`HeightEstimator`, option
+``track_class``): the spectrum the rails are assumed to come from where the accelerations carry
+no information. A rougher class (lower number) pulls less."""
+
+
+@functools.lru_cache(maxsize=64)
+def _height_model(dt: float, speed_ms: float, component: str, track_class: int,
+                  longest_wavelength_m: float, shortest_wavelength_m: float):
+    """The discrete model (A, Q, C, scale) of a rail height with an FRA ``component``
+    spectrum seen at ``speed_ms``: white noise through 1 / D(s), D of 4th order, states
+    [y, ẏ, ÿ, y⃛] scaled to unit stationary variance; the height is ``scale[0]`` x[0], its
+    acceleration ``scale[2]`` x[2].
+
+    FRA (scenarios.fra): vertical K A_v Ω_c² / (Ω² (Ω² + Ω_c²)), cross level
+    4 K A_v Ω_c² / ((Ω² + Ω_c²)(Ω² + Ω_s²)); in time ω = V Ω. The vertical's Ω² becomes
+    Ω² + Ω_0², Ω_0 = 2π / longest wavelength (a stationary process); both roll off as
+    (ω_u / (s + ω_u))², ω_u = 2π V / shortest wavelength (the band over which track geometry is
+    classed). The white noise's two-sided intensity q = π × the spectrum's numerator × V³ makes
+    the height's variance the spectrum's integral over Ω (one-sided, m²/(rad/m))."""
+    a_v, _a_a, omega_s = fra.FRA_CLASSES[track_class]
+    numerator = fra.K * a_v * fra.OMEGA_C ** 2 * fra.CM2_TO_M2
+    if component == "vertical":
+        poles = (2 * math.pi / longest_wavelength_m, fra.OMEGA_C)
+    else:
+        numerator *= 4.0
+        poles = (fra.OMEGA_C, omega_s)
+    wu = 2 * math.pi * speed_ms / shortest_wavelength_m
+    roots = [speed_ms * p for p in poles] + [wu, wu]
+    d = np.poly(-np.array(roots))                     # D(s) = s⁴ + d1 s³ + … + d4
+    gain = wu * wu                                    # the roll-off's unit DC gain
+    Ac = np.zeros((4, 4))
+    Ac[np.arange(3), np.arange(1, 4)] = 1.0
+    Ac[3] = -d[:0:-1]
+    q = math.pi * numerator * speed_ms ** 3 * gain ** 2
+    Bq = np.zeros((4, 4))
+    Bq[3, 3] = q
+    P = linalg.solve_continuous_lyapunov(Ac, -Bq)
+    scale = np.sqrt(np.diag(P))
+    Ti = np.diag(1.0 / scale)
+    Ac, Bq = Ti @ Ac @ np.diag(scale), Ti @ Bq @ Ti
+    # Van Loan: A = exp(Ac h), Q = ∫ exp(Ac t) Bq exp(Ac t)ᵀ dt over one step
+    M = np.zeros((8, 8))
+    M[:4, :4], M[:4, 4:], M[4:, 4:] = -Ac, Bq, Ac.T
+    E = linalg.expm(M * dt)
+    A = E[4:, 4:].T
+    Q = A @ E[:4, 4:]
+    Q = 0.5 * (Q + Q.T)
+    C = np.array([[0.0, 0.0, scale[2], 0.0]])
+    return A, Q, C, scale
+
+
+def _out_of_band_variance(y: np.ndarray, dt: float, f_band: float) -> np.ndarray:
+    """Variance per column of ``y`` above ``f_band`` [Hz] (2nd-order Butterworth high-pass
+    at twice it), scaled to the whole band 0 … 1 / (2 dt) as for white noise."""
+    nyq = 0.5 / dt
+    fc = min(2.0 * f_band, 0.5 * nyq)
+    sos = sps.butter(2, fc / nyq, btype="highpass", output="sos")
+    hp = sps.sosfiltfilt(sos, y, axis=0)
+    return np.mean(hp ** 2, axis=0) * nyq / (nyq - fc)
+
+
+class HeightEstimator:
+    """Heights from accelerations with a track prior (replaces the double integration with a
+    drift high-pass where ``track_prior`` is on).
+
+    Columns come in left/right pairs (a sideframe pair or a wheelset): their mean is a rail
+    profile (FRA "vertical"), their difference a cross level (FRA "crosslevel"), each the
+    output of :func:`_height_model`, measured through its acceleration with white noise of
+    the given RMS; the RTS smoother (online: the filter) gives the height and its error
+    variance. Where the accelerations carry the height (a few times (2πf)² above their noise)
+    it is their double integral; below, it reverts to the prior's mean, zero, and its variance
+    to the prior's: a twist the data do not show is not invented.
+    """
+
+    def __init__(self, dt, speed_ms, acc: np.ndarray, noise_rms: float, track_class: int,
+                 longest_wavelength_m: float, online: bool, calibration: int | None = None,
+                 shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M):
+        self.online = online
+        self.models = {}
+        f_band = speed_ms / shortest_wavelength_m
+        for component, y in self._components(acc[:calibration]).items():
+            # what the rail model does not explain: the content above the rail band (the
+            # sideframe ringing on its primary, wedge kicks), taken as white over the band
+            out_of_band = _out_of_band_variance(y, dt, f_band)
+            share = 0.5 if component == "vertical" else 2.0     # (l + r) / 2, l − r
+            r = share * noise_rms ** 2 + float(np.max(out_of_band))
+            A, Q, C, scale = _height_model(float(dt), float(speed_ms), component,
+                                           int(track_class), float(longest_wavelength_m),
+                                           float(shortest_wavelength_m))
+            ss = estimator.steady_state(A, C, Q, [[max(r, NOISE_FLOOR ** 2)]])
+            P = ss.P_filt if online else ss.P_smooth
+            self.models[component] = (ss, scale[0], math.sqrt(max(P[0, 0], 0.0)) * scale[0])
+
+    @staticmethod
+    def _components(acc: np.ndarray) -> dict[str, np.ndarray]:
+        left, right = acc[:, 0::2], acc[:, 1::2]
+        return {"vertical": 0.5 * (left + right), "crosslevel": left - right}
+
+    def heights(self, acc: np.ndarray) -> np.ndarray:
+        """Heights [m] of the columns of ``acc`` (n, 2 k), left/right pairs."""
+        out = np.empty_like(acc)
+        parts = {}
+        for component, y in self._components(acc).items():
+            ss, scale, _ = self.models[component]
+            xf = estimator.run_filter(ss, y[:, None, :])
+            x = xf if self.online else estimator.run_smoother(ss, xf)
+            parts[component] = scale * x[:, 0, :]
+        out[:, 0::2] = parts["vertical"] + 0.5 * parts["crosslevel"]
+        out[:, 1::2] = parts["vertical"] - 0.5 * parts["crosslevel"]
+        return out
+
+    @property
+    def crosslevel_std(self) -> float:
+        """Error std of each pair's estimated cross level [m]."""
+        return self.models["crosslevel"][2]
 
 
 def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) -> np.ndarray:
@@ -259,12 +407,19 @@ def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) ->
     return sps.sosfilt(sos, np.cumsum(v, axis=0) * dt, axis=0)
 
 
-def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts) -> dict:
-    """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics."""
-    rb = rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
-                    sensor_height_m=opts["sensor_height_m"],
-                    bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
-                    warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts) -> dict:
+    """The car body's nest forces (:func:`inverse.carbody.rigid_body`)."""
+    return rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
+                      sensor_height_m=opts["sensor_height_m"],
+                      bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
+                      warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+
+
+def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
+            rb=None) -> dict:
+    """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
+    car body's nest forces, if already known for these kinematics)."""
+    rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
@@ -318,7 +473,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     online = bool(opts["online"])
     n = acc["carbody_z"].shape[0]
     calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
-    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib) for k, v in acc.items()}
+    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib,
+                                  _hadamard(v.shape[1]) if k in MODAL_GROUPS else None)
+          for k, v in acc.items()}
     a = {k: v["a"] for k, v in sm.items()}
     info["noise_rms_m_s2"] = {k: [float(x) for x in v] for k, v in noise.items()}
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
@@ -344,11 +501,30 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     wheelsets = opts["wheelsets"]
 
+    prior = {"off": (), "wheelsets": ("wheelsets",),
+             "both": ("wheelsets", "sideframes")}[opts["track_prior"]]
+    sf_height_noise = math.hypot(float(np.max(sm["sideframe_z"]["std"])),
+                                 MODEL_ERROR_FRACTION * rms_sf)
+
+    height_estimators: dict = {}    # per (heights, speed): built on the data, reused by the
+    cross_std: dict[str, float] = {}  # noise draws (same gains: their error is the noise's)
+
+    def heights(acc_, v, noise_rms, key):
+        if key in prior:
+            est = height_estimators.get((key, v))
+            if est is None:
+                est = height_estimators[key, v] = HeightEstimator(
+                    dt, v, acc_, noise_rms, int(opts["track_class"]),
+                    float(opts["longest_wavelength_m"]), online, calib)
+                cross_std.setdefault(key, est.crosslevel_std)
+            return est.heights(acc_)
+        return _integrate_twice(acc_, dt, drift_cutoff(v), online)
+
     def kinematics(raw_sz, raw_ab, smooth_sz, v=speed_ms, rails=rails):
-        cutoff = drift_cutoff(v)
-        # the sideframes' own heights: their accelerations integrated twice (drift
-        # high-pass as the other methods); each wheelset's from its estimated acceleration
-        z_sf = _integrate_twice(smooth_sz, dt, cutoff, online)
+        # the sideframes' own heights from their accelerations (with the track prior, or
+        # integrated twice with the drift high-pass as the other methods); each wheelset's
+        # from its estimated acceleration
+        z_sf = heights(smooth_sz, v, sf_height_noise, "sideframes")
         if wheelsets == "sideframe":
             # the wheelsets follow their sideframe's motion within the rail band: above
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
@@ -360,13 +536,16 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
                                           raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None
                                           else None, online, distance_m) for b in range(2)])
-        return acc_w, _integrate_twice(acc_w, dt, cutoff, online), z_sf
+        w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
+                             * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))
+        return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
     if has_ab:
         acc_w = a["axlebox_z"]
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
-    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts)
+    rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts)
+    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
@@ -375,12 +554,16 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     window = max(1, int(round(0.1 / dt)))
     if draws > 0:
         acc_var = {g: np.zeros_like(v) for g, v in forces.items()}
-        for _ in range(draws):
-            e = {k: _pass_noise(sm[k]["models"], rng.standard_normal(v.shape) * noise[k],
-                                online) for k, v in acc.items()}
-            e_sz_raw = rng.standard_normal(acc["sideframe_z"].shape) * sf_total
-            e_ab_raw = (rng.standard_normal(acc["axlebox_z"].shape) * ab_noise
-                        if has_ab else None)
+        # the draws in the order of one draw after the other; each step-1 estimator runs
+        # over all draws at once
+        raw = [({k: rng.standard_normal(v.shape) * noise[k] for k, v in acc.items()},
+                rng.standard_normal(acc["sideframe_z"].shape) * sf_total,
+                rng.standard_normal(acc["axlebox_z"].shape) * ab_noise if has_ab else None)
+               for _ in range(draws)]
+        passed = {k: apply_smoothers(sm[k], np.stack([r[0][k] for r in raw], axis=2), online)
+                  for k in acc}
+        for i, (_, e_sz_raw, e_ab_raw) in enumerate(raw):
+            e = {k: v[:, :, i] for k, v in passed.items()}
             acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
                                              acc["axlebox_z"] + e_ab_raw if has_ab else None,
                                              a["sideframe_z"] + e["sideframe_z"])
@@ -397,9 +580,15 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     carried = []
     if opts["band_parameters"]:
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
-                                    kinematics, rail_estimator, carried):
+                                    kinematics, rail_estimator, carried, rb):
             for g in forces:
                 var[g] += (f2[g] - forces[g]) ** 2
+        if cross_std:
+            # the track prior's error: each bogie's sideframe cross level (the warp) and each
+            # wheelset's (the primary roll moment) moved by its error std, one at a time
+            for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+                for g in forces:
+                    var[g] += (f2[g] - forces[g]) ** 2
     if wheelsets == "estimated":
         # the rail estimator's own error covariance: each wheel load carries half its
         # wheelset's mass times the wheelset's acceleration error
@@ -407,21 +596,25 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
         var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
     std = {g: _moving_rms(v, window) for g, v in var.items()}
-    info["band"] = {"sensor_noise_draws": draws, "parameters": carried}
+    info["band"] = {"sensor_noise_draws": draws, "parameters": carried,
+                    "track_prior": bool(cross_std) and bool(opts["band_parameters"])}
     return forces, std
 
 
 def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
-                      rail_estimator, carried):
+                      rail_estimator, carried, rb):
     """The forces with each stated uncertainty at one standard deviation (one at a time);
-    ``carried`` gets the names of those carried."""
+    ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces."""
     for option, (name, kind) in PARAMETER_FIELDS.items():
         sigma = float(opts[option])
         if sigma == (1.0 if kind == "factor" else 0.0) or (
                 name == "primary_roll_stiffness" and not opts["primary_roll"]):
             continue
         carried.append(option)
-        yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts)
+        # the car body and its nests do not see the primary roll stiffness: their forces
+        # are reused
+        yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
+                      rb=rb if name == "primary_roll_stiffness" else None)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -437,6 +630,23 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         carried.append("band_sensor_position_m")
         for moved in _moved_sensors(args[0], wagon, sigma):
             yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts)
+
+
+def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+    """The forces with one pair's estimated cross level moved by its error std (one at a
+    time): each bogie's sideframes, then each wheelset."""
+    s_sf = cross_std.get("sideframes", 0.0)
+    for b in range(2 if s_sf > 0 else 0):
+        z2 = z_sf.copy()
+        z2[:, 2 * b] += 0.5 * s_sf
+        z2[:, 2 * b + 1] -= 0.5 * s_sf
+        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts)
+    s_w = cross_std.get("wheelsets", 0.0)
+    for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
+        z2 = z_w.copy()
+        z2[:, 2 * k] += 0.5 * s_w
+        z2[:, 2 * k + 1] -= 0.5 * s_w
+        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

@@ -83,14 +83,32 @@ def test_bands_cover_and_grow_with_noise(case1):
 
     # the sensor-noise part of the band alone (the parameter part: the tests below)
     clean = inverse.invert(_no_track(case1), method="kalman", band_parameters=False)
-    noisy_in = _no_track(SensorModel(noise_rms=0.1, seed=3).apply(case1))
+    noisy_in = _no_track(SensorModel(noise_rms=0.2, seed=3).apply(case1))
     noisy = inverse.invert(noisy_in, method="kalman", band_parameters=False)
     for c in ch.FORCE_WR_Z:
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])
+        # the band's noise part (its growth over the noise-free band) against the error the
+        # noise made: the difference of the two estimates (within a factor sqrt(2): the band
+        # comes from 4 draws, the error from one realisation, of slowly varying modes)
+        band = np.sqrt(np.mean(noisy.forces[f"std_{c}"] ** 2 - clean.forces[f"std_{c}"] ** 2))
+        made = np.std(noisy.forces[c] - clean.forces[c])
+        assert 0.70 <= made / band <= 1.42
     # where the sensor noise dominates the error, the 95 % band holds 90-98 % of the truth
     s = _wr_error(case1, noisy)
     assert 0.90 <= s["wr_coverage95_min"] <= s["wr_coverage95_max"] <= 0.98
+
+
+def test_noise_and_bias_cost_at_most_half_the_noise_free_error(case1):
+    from scenarios.sensors import SensorModel
+
+    # issue 11's goal: 0.05 m/s² white noise + 0.05 m/s² bias, default options, WR peak error
+    # <= 1.5x the noise-free one (the roll and twist modes carry no motion in a symmetric dip:
+    # smoothed sensor by sensor, with the bounce's bandwidth, the noise gave 2.8x)
+    clean = _wr_error(case1, inverse.invert(_no_track(case1), method="kalman", band_draws=0))
+    noisy_in = _no_track(SensorModel(noise_rms=0.05, bias=0.05, seed=1).apply(case1))
+    noisy = _wr_error(case1, inverse.invert(noisy_in, method="kalman", band_draws=0))
+    assert noisy["wr_peak_error_max"] <= 1.5 * clean["wr_peak_error_max"]
 
 
 NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
@@ -146,3 +164,38 @@ def test_band_coverage_counts_by_hand():
     assert metrics.band_coverage(true, pred, std) == pytest.approx(3 / 5)
     # z = 2.6: sample 1 comes in (0.5 <= 0.52), sample 3 stays out (3 > 2.6)
     assert metrics.band_coverage(true, pred, std, z=2.6) == pytest.approx(4 / 5)
+
+
+def test_calibration_table_sets_the_parameter_bands(tmp_path, case1):
+    from inverse.methods import kalman as method
+    from scenarios.errors import ScenarioError
+
+    path = tmp_path / "wagon.toml"
+    path.write_text("load = \"loaded\"\n[calibration]\nrecord = \"case1\"\n"
+                    "carbody_mass_std = 0.004\nprimary_roll_stiffness_std = 0.2\n")
+    opts = method.band_options_from_file(path)
+    assert opts == {"band_carbody_mass": 0.004, "band_primary_roll_factor": pytest.approx(1.2)}
+    with pytest.raises(ScenarioError, match=r"calibration\.payload_std: unknown"):
+        method.band_options({"payload_std": 0.01})
+    with pytest.raises(ScenarioError, match=r"carbody_mass_std = -0.1: must be a number >= 0"):
+        method.band_options({"carbody_mass_std": -0.1})
+    # a weighed payload narrows the band at rest to its own share (hand calculation as above)
+    from scenarios.wagon import GRAVITY
+
+    res = inverse.invert(_no_track(case1), method="kalman", band_draws=0,
+                         **{**NO_PARAMETERS, "band_carbody_mass": 0.0})
+    cal = inverse.invert(_no_track(case1), method="kalman", band_draws=0,
+                         **{**NO_PARAMETERS, "band_carbody_mass": opts["band_carbody_mass"]})
+    t = res.forces.time
+    rest = (t > 0.15) & (t < 0.35)
+    c = ch.FORCE_WR_Z[0]
+    extra = np.sqrt(cal.forces[f"std_{c}"][rest] ** 2 - res.forces[f"std_{c}"][rest] ** 2)
+    mc = WagonParameters().carbody.mass
+    assert np.allclose(extra, 0.004 * mc * GRAVITY / 8, rtol=5e-3)
+
+
+def test_track_class_outside_the_fra_classes_is_refused(case1):
+    from scenarios.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"option track_class = 7: must be one of 1\.\.6"):
+        inverse.invert(_no_track(case1), method="kalman", track_class=7)

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from scenarios import channels as ch
+from scenarios import fra
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from .. import kalman
@@ -47,6 +49,55 @@ class BandOptions:
         "y (mounted within ±0.2 m of its nominal spot)", unit="m", ge=0.0)
 
 
+CALIBRATION_STD = {
+    # [calibration] key of a wagon parameter file: band option, kind of option
+    "carbody_mass_std": ("band_carbody_mass", "relative"),
+    "primary_roll_stiffness_std": ("band_primary_roll_factor", "factor"),
+    "wedge_friction_ratio_std": ("band_wedge_friction", "relative"),
+    "nest_vertical_stiffness_std": ("band_nest_stiffness", "relative"),
+}
+"""Standard errors a self-calibrated wagon file may state in its ``[calibration]`` table, each
+relative to the calibrated value (0.02: ±2 % one sigma), and the band option each sets
+(:func:`band_options`). A factor option gets 1 + the relative error."""
+
+
+def band_options(calibration: dict | None, where: str = "calibration") -> dict[str, float]:
+    """The ``band_*`` options (:class:`BandOptions`) a ``[calibration]`` table of standard
+    errors sets (:data:`CALIBRATION_STD`; a ``band_options`` sub-table, as ``wagon-inverse
+    calibrate`` writes, is taken as it is, the ``*_std`` keys after it); other keys of the table (the calibration's own
+    record: fitted values, the record it came from …) are left alone, a ``*_std`` key it does
+    not know is refused. ``None`` or an empty table: no options (the defaults stand)."""
+    if calibration is not None and not isinstance(calibration, dict):
+        raise ScenarioError(f"{where} = {calibration!r}: must be a table")
+    out: dict[str, float] = {}
+    narrowed = (calibration or {}).get("band_options")
+    if isinstance(narrowed, dict):
+        # the table `wagon-inverse calibrate` writes: its narrowed band options as they are
+        fields = {f.name for f in dataclasses.fields(BandOptions)}
+        out.update({k: float(v) for k, v in narrowed.items() if k in fields
+                    and isinstance(v, (int, float)) and not isinstance(v, bool)})
+    for key, value in (calibration or {}).items():
+        if not key.endswith("_std"):
+            continue
+        if key not in CALIBRATION_STD:
+            raise ScenarioError(f"{where}.{key}: unknown standard error (known: "
+                                f"{', '.join(sorted(CALIBRATION_STD))})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"{where}.{key} = {value!r}: must be a number >= 0 (relative "
+                                "standard error)")
+        option_name, kind = CALIBRATION_STD[key]
+        out[option_name] = 1.0 + float(value) if kind == "factor" else float(value)
+    return out
+
+
+def band_options_from_file(path) -> dict[str, float]:
+    """:func:`band_options` of the ``[calibration]`` table of a wagon parameter TOML file."""
+    from scenarios.tomlio import read_toml
+
+    return band_options(read_toml(path).get("calibration"), where=f"{path}: calibration")
+
+
 @dataclass(frozen=True)
 class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                     PrimaryRollOptions, BandOptions):
@@ -64,12 +115,23 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
+    track_prior: str = option("str", "wheelsets", "heights from the accelerations with an FRA "
+                              "track-class prior (they revert to level track where the data "
+                              "carry no information) instead of the double integration with "
+                              "the drift high-pass: for the wheelset rolls (wheelsets), also "
+                              "the sideframe twist (both), or none (off)",
+                              choices=("wheelsets", "both", "off"))
+    track_class: int = option("int", kalman.TRACK_CLASS, "FRA class of the track prior "
+                              "(1 roughest … 6)", ge=1)
     longest_wavelength_m: float = option("float", LONGEST_WAVELENGTH_M, "longest track "
                                          "wavelength kept by the drift high-pass", unit="m",
                                          gt=0.0)
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> Estimate:
+    if options.track_class not in fra.FRA_CLASSES:
+        raise ScenarioError(f"option track_class = {options.track_class!r}: must be one of "
+                            f"{min(fra.FRA_CLASSES)}..{max(fra.FRA_CLASSES)} (FRA classes)")
     est = Estimate()
     _steps.note_filters(est, options, detrend=options.detrend)
     opts = dataclasses.asdict(options)
