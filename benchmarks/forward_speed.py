@@ -61,12 +61,14 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
     model, sig = simulate_model(run, **_simulate_options(simulate_model))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     it = model.mbs.sys["dynamicSolver"].it
+    steps, newton = int(it.currentStepIndex), int(it.newtonStepsCount)
+    model.close()   # repeats in one process: an unclosed model is never freed
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
     import exudyn
 
     return dict(wall=wall, cpu=cpu, duration=float(sig.meta["duration_s"]),
-                step=float(run.solver.step_s), steps=int(it.currentStepIndex),
-                newton=int(it.newtonStepsCount), q_max=q.max(axis=0).tolist(),
+                step=float(run.solver.step_s), steps=steps,
+                newton=newton, q_max=q.max(axis=0).tolist(),
                 q_min=q.min(axis=0).tolist(),
                 fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
 
@@ -96,7 +98,7 @@ def _profile(run, simulate_model) -> dict:
 
     fs._settings = timed
     logging.getLogger("forward.simulation").setLevel(logging.DEBUG)  # let Exudyn print
-    simulate_model(run, **_simulate_options(simulate_model))
+    simulate_model(run, **_simulate_options(simulate_model))[0].close()
     fs._settings = settings
     logging.getLogger("forward.simulation").setLevel(logging.WARNING)
     _force_evaluation_split(run)

@@ -42,12 +42,19 @@ def wheel_loads(wagon: WagonParameters, rail_heights: dict[str, float],
     """
     if wedges not in WEDGE_STATES:
         raise ValueError(f"wedges = {wedges!r}: must be one of {WEDGE_STATES}")
+    detail = detail or ModelDetail()
+    model = build_model(wagon, 1.0, detail)
+    try:
+        return _static_wheel_loads(model, wagon, rail_heights, wedges, detail)
+    finally:
+        model.close()   # an unclosed Exudyn model is never freed
+
+
+def _static_wheel_loads(model, wagon, rail_heights, wedges, detail) -> dict[str, float]:
     import exudyn as exu
 
     from .simulation import _settings
 
-    detail = detail or ModelDetail()
-    model = build_model(wagon, 1.0, detail)
     mbs = model.mbs
     ss = _settings(detail, 1e-3, 1.0, 1e-3)
     ss.staticSolver.newton.absoluteTolerance = 1e-6

@@ -79,3 +79,31 @@ def test_studies_sections_of_the_report(tmp_path):
     assert (tmp_path / "fig_table1_study.png").is_file()
     del d["table1"]
     assert "Not run in a quick reproduction" in "\n".join(studies.reproduce_md(d, tmp_path))
+
+
+def test_every_study_run_frees_its_model(monkeypatch):
+    """A worker runs hundreds of study runs: each Exudyn model must be closed (an unclosed one
+    is never freed; the full Table 1 study grew one worker to 12 GB before this)."""
+    from forward.model import WagonModel
+    from forward import twist
+
+    closed, built = [], []
+    close, init = WagonModel.close, WagonModel.__init__
+
+    def counting_close(self):
+        closed.append(id(self))
+        close(self)
+
+    def counting_init(self, *a, **k):
+        built.append(id(self))
+        init(self, *a, **k)
+
+    monkeypatch.setattr(WagonModel, "close", counting_close)
+    monkeypatch.setattr(WagonModel, "__init__", counting_init)
+    d = load_run("case1").with_changes(**{"track.depth_mm": 0.2}).resolved()
+    with_sticks = studies.case_job({"run": d, "methods": ()})
+    without = studies.case_job({"run": d, "methods": (), "stick_fraction": False})
+    assert with_sticks["stick_fraction"] and without["stick_fraction"] == {}
+    assert with_sticks["truth"] == without["truth"]      # the element sensors change nothing
+    twist.wheel_loads(load_run("case1").build_wagon(), {"w1l": 0.001})
+    assert built and sorted(closed) == sorted(built)

@@ -41,8 +41,15 @@ def case_job(item: dict) -> dict:
     from validation.pipeline import quiet
     run = parse_run(item["run"], where=item.get("label", "study"))
     t0 = time.perf_counter()
-    model, truth = simulate_model(run)
-    wall = time.perf_counter() - t0
+    # the stick fractions need the wedges' element sensors; a study that does not report them
+    # (Table 1) leaves them out
+    sticks = item.get("stick_fraction", True)
+    model, truth = simulate_model(run, element_sensors=sticks)
+    try:
+        wall = time.perf_counter() - t0
+        stick = stick_fractions(model, truth, run) if sticks else {}
+    finally:
+        model.close()   # an unclosed Exudyn model is never freed: a worker would grow by runs
     inputs = measured_inputs(run.build_sensors().apply(truth))
     wagon = run.build_wagon()
     nominal = nominal_wagon(run)
@@ -50,8 +57,7 @@ def case_job(item: dict) -> dict:
         nominal = nominal.replace(**item["nominal"])
     q0 = wagon.static_wheel_load
     out: dict[str, Any] = {"label": item.get("label", run.name), "forward_wall_s": wall,
-                           "simulated_s": float(truth.time[-1]),
-                           "stick_fraction": stick_fractions(model, truth, run),
+                           "simulated_s": float(truth.time[-1]), "stick_fraction": stick,
                            "truth": _peaks(truth, q0), "methods": {}}
     for name in item.get("methods", ()):
         base, opts = STUDY_VARIANTS.get(name) or (name, {})   # registry names as they are
@@ -314,6 +320,7 @@ def table1(workers: int | None = None, speeds=T1_SPEEDS, scales=T1_SCALES, seeds
                     if length_m:
                         ch["track.length_m"] = length_m
                     items.append({"run": base.with_changes(**ch).resolved(), "methods": (),
+                                  "stick_fraction": False,
                                   "label": f"{load} x{scale:g} seed {seed} {v:g} km/h",
                                   "key": (load, scale, seed, v)})
     res = _run_all(items, workers, "Table 1 study")
