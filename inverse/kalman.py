@@ -418,8 +418,18 @@ def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts) -> dict:
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
             rb=None) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
-    car body's nest forces, if already known for these kinematics)."""
+    car body's nest forces, if already known for these kinematics).
+
+    The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is that
+    of the motion its primary imposes, the mean of its two wheelsets' accelerations
+    (``sideframe_inertia="wheelsets"``), not its measured acceleration: where a wedge breaks
+    away, the friction force steps inside the nest and kicks the 482 kg sideframe (single
+    samples of tens of m/s²); that impulse is internal to nest and sideframe, the car body's
+    nest force F_S does not contain it, and m_sf a_sf alone would put it on the primary
+    (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 %)."""
     rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts)
+    if opts["sideframe_inertia"] == "wheelsets":
+        acc_sz = _sideframe_of(acc_w)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
@@ -521,10 +531,14 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         return _integrate_twice(acc_, dt, drift_cutoff(v), online)
 
     def kinematics(raw_sz, raw_ab, smooth_sz, v=speed_ms, rails=rails):
-        # the sideframes' own heights from their accelerations (with the track prior, or
-        # integrated twice with the drift high-pass as the other methods); each wheelset's
-        # from its estimated acceleration
-        z_sf = heights(smooth_sz, v, sf_height_noise, "sideframes")
+        # each wheelset's heights from its estimated acceleration; the sideframes' from
+        # their axleboxes' where those are measured (the primary deflects by ~0.2 mm; the
+        # sideframe's own acceleration carries the wedge kicks, whose sampled area integrates
+        # to a random walk: at 10 km/h its twist came out 42 mm RMS off, the axleboxes' 1 mm),
+        # else from their own accelerations (with the track prior, or integrated twice with
+        # the drift high-pass as the other methods)
+        z_sf = (None if raw_ab is not None and wheelsets == "estimated"
+                else heights(smooth_sz, v, sf_height_noise, "sideframes"))
         if wheelsets == "sideframe":
             # the wheelsets follow their sideframe's motion within the rail band: above
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
@@ -538,7 +552,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                                           else None, online, distance_m) for b in range(2)])
         w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
                              * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))
-        return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
+        z_w = heights(acc_w, v, w_noise, "wheelsets")
+        return acc_w, z_w, _sideframe_of(z_w) if z_sf is None else z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
     if has_ab:
@@ -654,5 +669,6 @@ WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])
 
 
 def _sideframe_of(acc_w: np.ndarray) -> np.ndarray:
-    """Mean of each sideframe's two wheels: (n, 8) w1l … w4r -> (n, 4) b1l … b2r."""
+    """Mean of each sideframe's two wheels (accelerations or heights, any unit): (n, 8)
+    w1l … w4r -> (n, 4) b1l … b2r."""
     return 0.5 * (acc_w[:, [0, 1, 4, 5]] + acc_w[:, [2, 3, 6, 7]])

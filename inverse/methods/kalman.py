@@ -111,6 +111,11 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                                                 "rail delay-line estimator (estimated) or that "
                                                 "of their sideframe (sideframe)",
                             choices=("estimated", "sideframe"))
+    sideframe_inertia: str = option("str", "wheelsets", "acceleration of the sideframe's "
+                                    "inertia in its balance: the mean of its wheelsets' "
+                                    "(wheelsets: a wedge break-away's kick is internal to "
+                                    "nest and sideframe) or its own (measured)",
+                                    choices=("wheelsets", "measured"))
     band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none)",
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
