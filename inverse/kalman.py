@@ -530,15 +530,26 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             return est.heights(acc_)
         return _integrate_twice(acc_, dt, drift_cutoff(v), online)
 
-    def kinematics(raw_sz, raw_ab, smooth_sz, v=speed_ms, rails=rails):
-        # each wheelset's heights from its estimated acceleration; the sideframes' from
-        # their axleboxes' where those are measured (the primary deflects by ~0.2 mm; the
-        # sideframe's own acceleration carries the wedge kicks, whose sampled area integrates
-        # to a random walk: at 10 km/h its twist came out 42 mm RMS off, the axleboxes' 1 mm),
-        # else from their own accelerations (with the track prior, or integrated twice with
-        # the drift high-pass as the other methods)
-        z_sf = (None if raw_ab is not None and wheelsets == "estimated"
-                else heights(smooth_sz, v, sf_height_noise, "sideframes"))
+    ab_height_noise = (math.hypot(float(np.max(sm["axlebox_z"]["std"])), MODEL_ERROR_FRACTION
+                                  * float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))))
+                       if has_ab else None)
+
+    def kinematics(raw_sz, smooth_sz, smooth_ab, v=speed_ms, rails=rails):
+        if smooth_ab is not None:
+            # the axleboxes measure each wheelset: its acceleration and heights from those,
+            # and the sideframe's heights are the mean of its axleboxes' (the primary deflects
+            # by ~0.2 mm); the sideframe's own acceleration carries the wedge kicks, whose
+            # sampled area integrates to a random walk (Class 3 at 10 km/h: its twist 42 mm
+            # RMS off, the axleboxes' 1 mm), and they reach the rail estimate. The heights
+            # come from the rail band (the wheelsets ring on their Hertz contacts above it:
+            # not rail motion, and not white noise within it)
+            in_band = lowpass(smooth_ab, dt, min(v / SHORTEST_WAVELENGTH_M, 0.4 / dt))
+            z_w = heights(in_band, v, ab_height_noise, "wheelsets")
+            return smooth_ab, z_w, _sideframe_of(z_w)
+        # the sideframes' own heights from their accelerations (with the track prior, or
+        # integrated twice with the drift high-pass as the other methods); each wheelset's
+        # from its estimated acceleration
+        z_sf = heights(smooth_sz, v, sf_height_noise, "sideframes")
         if wheelsets == "sideframe":
             # the wheelsets follow their sideframe's motion within the rail band: above
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
@@ -547,17 +558,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             acc_w = lowpass(smooth_sz, dt, min(v / SHORTEST_WAVELENGTH_M,
                                                0.4 / dt))[:, WHEEL_SIDEFRAME]
             return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
-        acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2],
-                                          raw_ab[:, 4 * b:4 * b + 4] if raw_ab is not None
-                                          else None, online, distance_m) for b in range(2)])
+        acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2], None, online,
+                                          distance_m) for b in range(2)])
         w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
                              * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))
-        z_w = heights(acc_w, v, w_noise, "wheelsets")
-        return acc_w, z_w, _sideframe_of(z_w) if z_sf is None else z_sf
+        return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
 
-    acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], acc.get("axlebox_z"), a["sideframe_z"])
-    if has_ab:
-        acc_w = a["axlebox_z"]
+    acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
     rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts)
     forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
@@ -572,18 +579,16 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         # the draws in the order of one draw after the other; each step-1 estimator runs
         # over all draws at once
         raw = [({k: rng.standard_normal(v.shape) * noise[k] for k, v in acc.items()},
-                rng.standard_normal(acc["sideframe_z"].shape) * sf_total,
-                rng.standard_normal(acc["axlebox_z"].shape) * ab_noise if has_ab else None)
+                rng.standard_normal(acc["sideframe_z"].shape) * sf_total)
                for _ in range(draws)]
         passed = {k: apply_smoothers(sm[k], np.stack([r[0][k] for r in raw], axis=2), online)
                   for k in acc}
-        for i, (_, e_sz_raw, e_ab_raw) in enumerate(raw):
+        for i, (_, e_sz_raw) in enumerate(raw):
             e = {k: v[:, :, i] for k, v in passed.items()}
             acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
-                                             acc["axlebox_z"] + e_ab_raw if has_ab else None,
-                                             a["sideframe_z"] + e["sideframe_z"])
-            if has_ab:
-                acc_w2 = a["axlebox_z"] + e["axlebox_z"]
+                                             a["sideframe_z"] + e["sideframe_z"],
+                                             a["axlebox_z"] + e["axlebox_z"] if has_ab
+                                             else None)
             args2 = tuple(None if v is None else v + e[k] for k, v in
                           zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
             f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts)
@@ -635,10 +640,8 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
         carried.append("band_speed")
         v = speed_ms * (1.0 + sigma)
-        acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"], acc.get("axlebox_z"),
-                                         a["sideframe_z"], v, rail_estimator(v))
-        if "axlebox_z" in acc:
-            acc_w2 = a["axlebox_z"]
+        acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"], a["sideframe_z"],
+                                         a.get("axlebox_z"), v, rail_estimator(v))
         yield _forces(*args, acc_w2, z_w2, z_sf2, wagon, dt, opts)
     sigma = float(opts["band_sensor_position_m"])
     if sigma > 0:

@@ -199,3 +199,26 @@ def test_track_class_outside_the_fra_classes_is_refused(case1):
 
     with pytest.raises(ScenarioError, match=r"option track_class = 7: must be one of 1\.\.6"):
         inverse.invert(_no_track(case1), method="kalman", track_class=7)
+
+
+def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
+    # a wedge breaking away kicks the sideframe (one sample of tens of m/s²) by a friction
+    # step inside the nest, which the car body's nest force does not contain: taken as the
+    # sideframe's inertia it would put m_sf a / 2 on each of its axleboxes; the sideframe
+    # moves with its wheelsets (the axleboxes here), and its heights are theirs, so the
+    # kick's sampled area (a 0.04 m/s velocity step) does not integrate into a twist
+    s = pipeline.measured_inputs(case1)
+    kicked = Signals(s.data.copy(), s.meta)
+    i = int(np.searchsorted(kicked.time, 0.8))
+    kicked.data.loc[i, "acc_sideframe_z_b1l"] += 40.0
+    wagon = WagonParameters()
+    kw = dict(band_draws=0, band_parameters=False)
+    base = inverse.invert(s, method="kalman", **kw).forces
+    moved = inverse.invert(kicked, method="kalman", **kw).forces
+    change = max(np.max(np.abs(moved[c] - base[c])) for c in ch.FORCE_WR_Z)
+    assert change < 0.005 * wagon.static_wheel_load
+    old = inverse.invert(kicked, method="kalman", sideframe_inertia="measured", **kw).forces
+    step = old["force_wr_z_w1l"][i] - base["force_wr_z_w1l"][i]
+    # the front wheel of that sideframe gets about half the kick's m_sf a (the rest of the
+    # pitch and roll split among the other wheels)
+    assert abs(step) > 0.25 * wagon.sideframe.mass * 40.0
