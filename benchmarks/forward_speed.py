@@ -3,7 +3,7 @@ default step), for this checkout and for a baseline commit in the same sitting, 
 wheel-rail force peaks against a run at a quarter of the step.
 
     python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
-                                       [--step-s H]
+                                       [--step-s H] [--detail NAME=VALUE ...]
 
 Each configuration runs in a fresh process, the configurations taking turns, ``--repeat`` times;
 the best time of each is printed (other processes sharing the cores only ever add time). CPU
@@ -20,7 +20,10 @@ time is this process's own; wall time is what a user waits for. Both cover the w
 
 ``--profile`` adds, for the baseline and this checkout, Exudyn's CPU-time split of one run
 ("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors)
-and the cost of one force evaluation by family of elements. Goal (issue 13): <= 0.1 s per simulated second with the peaks
+and the cost of one force evaluation by family of elements. ``--detail NAME=VALUE`` (repeatable)
+sets a ``forward.ModelDetail`` field (solver settings such as ``spectral_radius``,
+``newton_relative_tolerance``, ``discontinuous_tolerance``) in every run, the h/4 reference
+included: the levers of the solver, measured against the same reference. Goal (issue 13): <= 0.1 s per simulated second with the peaks
 within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
@@ -45,7 +48,8 @@ second on the 2-core machine; 5d11e80, before any speed work, took 0.22)."""
 
 
 # --- child: one run of one configuration ---------------------------------------------------------
-def child(root: str, case: str, step: float | None, step_factor: float, profile: bool) -> dict:
+def child(root: str, case: str, step: float | None, step_factor: float, profile: bool,
+          detail: dict | None = None) -> dict:
     sys.path.insert(0, root)
     from forward.simulation import simulate_model
     from scenarios import channels
@@ -55,6 +59,8 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
     h = (step or run.solver.step_s) * step_factor
     if h != run.solver.step_s:
         run = run.with_changes(**{"solver.step_s": h})
+    if detail:
+        run = run.with_changes(**{f"detail.{k}": v for k, v in detail.items()})
     if profile:
         return _profile(run, simulate_model)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -62,14 +68,16 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     it = model.mbs.sys["dynamicSolver"].it
     steps, newton = int(it.currentStepIndex), int(it.newtonStepsCount)
+    jacobians, discontinuous = int(it.newtonJacobiCount), int(it.discontinuousIterationsCount)
     model.close()   # repeats in one process: an unclosed model is never freed
     q = sig.data[list(channels.FORCE_WR_Z)].to_numpy()
     import exudyn
 
     return dict(wall=wall, cpu=cpu, duration=float(sig.meta["duration_s"]),
                 step=float(run.solver.step_s), steps=steps,
-                newton=newton, q_max=q.max(axis=0).tolist(),
-                q_min=q.min(axis=0).tolist(),
+                newton=newton, jacobians=jacobians, discontinuous=discontinuous,
+                q_max=q.max(axis=0).tolist(),
+                q_min=q.min(axis=0).tolist(), model_detail=sig.meta.get("model_detail"),
                 fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
 
 
@@ -160,10 +168,12 @@ def _force_evaluation_split(run) -> None:
 
 
 def _run_child(root: str, case: str, env: dict, step: float | None = None,
-               step_factor: float = 1.0, profile: bool = False) -> dict:
+               step_factor: float = 1.0, profile: bool = False,
+               detail: list[str] | None = None) -> dict:
     cmd = [sys.executable, __file__, "--child", root, "--case", case,
            "--step-factor", repr(step_factor)] + (["--profile"] if profile else []) + (
-               ["--step-s", repr(step)] if step else [])
+               ["--step-s", repr(step)] if step else []) + [
+               a for d in detail or [] for a in ("--detail", d)]
     out = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True)
     if out.returncode != 0:
         raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
@@ -185,6 +195,20 @@ def export(ref: str, into: str) -> str:
     return str(dest)
 
 
+def _parse_detail(p: argparse.ArgumentParser, items: list[str]) -> dict:
+    """``NAME=VALUE`` strings as a dict of ModelDetail fields (VALUE a number or a word)."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            p.error(f"--detail {item!r}: expected NAME=VALUE")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
 def _peak_error(a: dict, ref: dict) -> tuple[float, float]:
     import numpy as np
 
@@ -202,12 +226,15 @@ def main(argv=None) -> int:
     p.add_argument("--profile", action="store_true", help="print where the time goes")
     p.add_argument("--step-s", type=float, help="solver step for every configuration and "
                    "4x finer for the reference (default: the run file's)")
+    p.add_argument("--detail", action="append", default=[], metavar="NAME=VALUE",
+                   help="a forward.ModelDetail field for every run (repeatable)")
     p.add_argument("--child", help=argparse.SUPPRESS)
     p.add_argument("--step-factor", type=float, default=1.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    detail = _parse_detail(p, args.detail)
     if args.child:
         print(json.dumps(child(args.child, args.case, args.step_s, args.step_factor,
-                               args.profile)))
+                               args.profile, detail)))
         return 0
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -219,14 +246,18 @@ def main(argv=None) -> int:
         runs: dict[str, list[dict]] = {k: [] for k in configs}
         for _ in range(max(1, args.repeat)):
             for name, (root, env) in configs.items():
-                runs[name].append(_run_child(root, args.case, env, args.step_s))
+                runs[name].append(_run_child(root, args.case, env, args.step_s,
+                                             detail=args.detail))
         ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, args.step_s,
-                         step_factor=0.25)
+                         step_factor=0.25, detail=args.detail)
 
         r0 = runs["this"][0]
         print(f"exudyn {r0['exudyn']}; {args.case}, h = {r0['step']:g} s, {r0['duration']:.3f} s "
               f"simulated, {r0['steps']} steps, {r0['newton'] / r0['steps']:.2f} Newton "
-              f"iterations per step; best of {args.repeat} runs per configuration")
+              f"iterations and {r0['discontinuous'] / r0['steps']:.2f} discontinuous "
+              f"(stick/slip) iterations per step, {r0['jacobians']} Jacobian(s) per run"
+              + (f"; detail {', '.join(args.detail)}" if args.detail else "")
+              + f"; best of {args.repeat} runs per configuration")
         best = {}
         for name, rs in runs.items():
             cpu = min(r["cpu"] for r in rs) / rs[0]["duration"]
@@ -255,7 +286,7 @@ def main(argv=None) -> int:
                 if name in configs:
                     print(f"where the time goes, {name} (Exudyn's CPU-time split of one run):")
                     _run_child(configs[name][0], args.case, {"EXUDYN_MODULE": "regular"},
-                               args.step_s, profile=True)
+                               args.step_s, profile=True, detail=args.detail)
     return 0
 
 
