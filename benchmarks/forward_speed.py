@@ -19,12 +19,13 @@ time is this process's own; wall time is what a user waits for. Both cover the w
   would depend on which module a worker happened to load.
 
 ``--profile`` adds, for the baseline and this checkout, Exudyn's CPU-time split of one run
-("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors)
-and the cost of one force evaluation by family of elements. ``--detail NAME=VALUE`` (repeatable)
-sets a ``forward.ModelDetail`` field (solver settings such as ``spectral_radius``,
-``newton_relative_tolerance``, ``discontinuous_tolerance``) in every run, the h/4 reference
-included: the levers of the solver, measured against the same reference. Goal (issue 13): <= 0.1 s per simulated second with the peaks
-within 0.1 % of the h/4 run.
+("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors),
+the force evaluations per time step (counted) and the cost of one force evaluation by family
+of elements. ``--detail NAME=VALUE`` (repeatable) sets a ``forward.ModelDetail`` field
+(solver settings such as ``spectral_radius``, ``newton_relative_tolerance``,
+``discontinuous_tolerance``) in every run, the h/4 reference included: the levers of the
+solver, measured against the same reference. Goal (issue 13): <= 0.1 s per simulated second
+with the peaks within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
 
@@ -109,8 +110,52 @@ def _profile(run, simulate_model) -> dict:
     simulate_model(run, **_simulate_options(simulate_model))[0].close()
     fs._settings = settings
     logging.getLogger("forward.simulation").setLevel(logging.WARNING)
+    _force_evaluations_per_step(run, simulate_model)
     _force_evaluation_split(run)
     return {}
+
+
+def _force_evaluations_per_step(run, simulate_model) -> None:
+    """Force evaluations (Exudyn's ODE2RHS) per time step of one run, counted by an extra
+    element of zero force whose Python user function Exudyn calls at every evaluation
+    (counted from the end of the static solve; the run's one Jacobian adds a few calls)."""
+    import forward.simulation as fs
+    from exudyn import itemInterface as ii
+
+    calls = [0]
+    build, static = fs.build_model, fs.static_state
+
+    def counting(*a, **k):
+        model = build(*a, **k)
+        mbs = model.mbs
+        ground = mbs.AddMarker(ii.MarkerNodeCoordinate(
+            nodeNumber=mbs.AddNode(ii.NodePointGround()), coordinate=0))
+        body = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=model.nodes["carbody"],
+                                                     coordinate=0))
+
+        def zero_force(mbs_, t, item, u, v, k_, d, offset):
+            calls[0] += 1
+            return 0.0
+
+        model._keep.append(zero_force)
+        mbs.AddObject(ii.ObjectConnectorCoordinateSpringDamper(
+            markerNumbers=[ground, body], stiffness=0.0, damping=0.0,
+            springForceUserFunction=zero_force))
+        mbs.Assemble()
+        return model
+
+    def static_then_reset(model):
+        static(model)
+        calls[0] = 0
+
+    fs.build_model, fs.static_state = counting, static_then_reset
+    try:
+        model, _ = simulate_model(run, **_simulate_options(simulate_model))
+    finally:
+        fs.build_model, fs.static_state = build, static
+    steps = int(model.mbs.sys["dynamicSolver"].it.currentStepIndex)
+    model.close()
+    print(f"  force evaluations: {calls[0] / steps:.2f} per step ({calls[0]} in {steps} steps)")
 
 
 def _force_evaluation_split(run) -> None:
@@ -179,7 +224,7 @@ def _run_child(root: str, case: str, env: dict, step: float | None = None,
         raise SystemExit(f"{root}: the benchmark run failed:\n{out.stderr[-2000:]}")
     if profile:
         sys.stdout.write("".join(f"  {line}\n" for line in out.stdout.splitlines()
-                                 if "%" in line or "µs" in line
+                                 if "%" in line or "µs" in line or "per step" in line
                                  or line.startswith("  total time")))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
