@@ -329,7 +329,7 @@ def write_sweep(path, data):
 def cli(*args, env=None, simulate=FAKE, **kw):
     """The dataset command in its own process group (so a test can kill all of it)."""
     e = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", **(env or {}))
-    return subprocess.Popen([sys.executable, "-m", "validation.cli", "dataset", *map(str, args),
+    return subprocess.Popen([sys.executable, "-m", "validation", "dataset", *map(str, args),
                              "--simulate", simulate], cwd=ROOT, env=e, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
 
@@ -478,6 +478,22 @@ def test_windows_stack_runs_without_crossing_them(tmp_path):
     whole = datasets.windows(tmp_path, "train", length=20, target_at="window")
     assert whole.targets.shape[1:] == (20, 8)
     assert set(whole.run_ids) <= set(datasets.load(tmp_path, "train"))
+
+
+def test_windows_of_a_braking_run_carry_the_speed_at_their_target_sample(tmp_path):
+    build(tmp_path)
+    frames = datasets.load(tmp_path)
+    rid, f = next(iter(frames.items()))
+    f = f.copy()
+    f.attrs = frames[rid].attrs
+    v = np.linspace(80.0, 40.0, len(f))          # a braking run's per-sample speed column
+    f["speed_kmh"] = v
+    centre = datasets.windows({rid: f}, length=20, step=10)
+    np.testing.assert_allclose(centre.speed_kmh, v[centre.start + 10])
+    end = datasets.windows({rid: f}, length=20, step=10, target_at="end")
+    np.testing.assert_allclose(end.speed_kmh, v[end.start + 19])
+    whole = datasets.windows({rid: f}, length=20, step=10, target_at="window")
+    np.testing.assert_allclose(whole.speed_kmh, [v[s:s + 20].mean() for s in whole.start])
 
 
 # --- engines ---------------------------------------------------------------------------------

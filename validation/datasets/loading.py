@@ -131,7 +131,8 @@ class Windows:
     run_ids : ndarray (n,)  Run each window comes from (for grouping, never split windows of one
         run between train and test)
     start : ndarray (n,)  Index of the window's first sample in its run
-    speed_kmh : ndarray (n,)  Speed of the window's run [km/h] (a feature many estimators want)
+    speed_kmh : ndarray (n,)  Speed at the window's target sample [km/h] (a feature many
+        estimators want; the window's mean speed for ``target_at="window"``)
     input_names, target_names : tuple of str  Channel order of the last axis
     sample_rate_hz : float
     """
@@ -147,6 +148,21 @@ class Windows:
 
     def __len__(self) -> int:
         return len(self.inputs)
+
+
+def _window_speeds(frame: pd.DataFrame, sig: Signals, starts: np.ndarray, length: int,
+                   target_at: str) -> np.ndarray:
+    """Speed of each window [km/h]: where the run carries a per-sample ``speed_kmh`` column (a
+    run whose speed varies, e.g. braking), its value at the target sample (``centre``/``end``)
+    or its mean over the window (``window``); else the run's constant speed (metadata), NaN if
+    neither is given."""
+    if "speed_kmh" in frame.columns:
+        v = frame["speed_kmh"].to_numpy(float)
+        if target_at == "window":
+            c = np.concatenate(([0.0], np.cumsum(v)))
+            return (c[starts + length] - c[starts]) / length
+        return v[starts + (length // 2 if target_at == "centre" else length - 1)]
+    return np.full(len(starts), sig.speed_kmh if "speed_kmh" in sig.meta else np.nan)
 
 
 def windows(source: str | Path | Mapping[str, pd.DataFrame], split: str | None = None, *,
@@ -202,7 +218,7 @@ def windows(source: str | Path | Mapping[str, pd.DataFrame], split: str | None =
             ys.append(y[s + (length // 2 if target_at == "centre" else length - 1)])
         ids.append(np.full(len(s), rid, dtype=object))
         starts.append(s)
-        speeds.append(np.full(len(s), sig.speed_kmh if "speed_kmh" in sig.meta else np.nan))
+        speeds.append(_window_speeds(frame, sig, s, length, target_at))
     if not xs:
         shape_y = (0, length, len(targets)) if target_at == "window" else (0, len(targets))
         return Windows(np.zeros((0, length, len(inputs)), np.float32),
