@@ -6,6 +6,10 @@ registry entries (:mod:`inverse.registry`), one module each in :mod:`inverse.met
 This package never imports ``forward`` (no inverse crime) nor ``validation``: it sees only what
 a measurement would give. A test reads the imports of every module here to keep it so.
 """
+from ._jitcache import refresh as _refresh_jit_caches
+
+_refresh_jit_caches()       # before any kernel is defined: see inverse._jitcache
+
 from .api import InverseResult, invert, options_of, prepare
 from .inputs import Inputs
 from .options import Options
