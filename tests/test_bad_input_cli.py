@@ -513,16 +513,43 @@ def _default_sigint():
 
 def _popen(args, **kw):
     env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}")
-    return subprocess.Popen([sys.executable, "-m", "validation.cli", *map(str, args)], cwd=ROOT,
+    return subprocess.Popen([sys.executable, "-m", "validation", *map(str, args)], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, preexec_fn=_default_sigint, **kw)
+
+
+def _wait_cpu_seconds(p, seconds, timeout=180.0):
+    """Wait until process ``p`` has used ``seconds`` of CPU (Linux /proc; elsewhere wall time):
+    on a loaded machine the imports alone can take longer than any fixed wall-clock wait."""
+    stat = Path(f"/proc/{p.pid}/stat")
+    if not stat.exists():
+        time.sleep(seconds)
+        return
+    tick = os.sysconf("SC_CLK_TCK")
+    t0 = time.time()
+    while time.time() - t0 < timeout and p.poll() is None:
+        fields = stat.read_text().rsplit(")", 1)[1].split()
+        if (int(fields[11]) + int(fields[12])) / tick >= seconds:     # utime + stime
+            return
+        time.sleep(0.1)
+
+
+def test_ctrl_c_while_the_command_line_starts_is_an_interrupt_too(tmp_path):
+    out = tmp_path / "s.parquet"
+    p = _popen(["simulate", "case1", "--out", out])
+    time.sleep(0.3)                    # still importing numpy, scipy, pandas
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
     out = tmp_path / "s.parquet"
     out.write_bytes(b"previous")
     p = _popen(["simulate", "case1", "--step-s", "5e-5", "--out", out])
-    time.sleep(6.0)                    # past the imports: inside the time integration
+    _wait_cpu_seconds(p, 8.0)          # past the imports and the build: inside the integration
     assert p.poll() is None
     os.killpg(p.pid, signal.SIGINT)    # Ctrl-C reaches the whole process group
     _, err = p.communicate(timeout=30)
@@ -536,7 +563,7 @@ def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_
     sweep = tiny_sweep(tmp_path / "s.toml", n_speeds=6)
     out = tmp_path / "ds"
     env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", FAKE_SIM_SLEEP_S="1.0")
-    p = subprocess.Popen([sys.executable, "-m", "validation.cli", "dataset", str(sweep),
+    p = subprocess.Popen([sys.executable, "-m", "validation", "dataset", str(sweep),
                           "--out", str(out), "--workers", "2", "--simulate", FAKE], cwd=ROOT,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True, preexec_fn=_default_sigint)

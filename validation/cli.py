@@ -21,6 +21,7 @@ from pathlib import Path
 
 from scenarios.errors import ScenarioError, WagonInverseError
 from validation import interrupts
+from validation.launcher import EXIT_INTERRUPTED
 from validation.outputs import describe_os_error
 
 COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dataset",
@@ -28,7 +29,6 @@ COMMANDS = ("track", "simulate", "invert", "compare", "reproduce", "check", "dat
 
 EXIT_ERROR = 2
 EXIT_INTERNAL = 3
-EXIT_INTERRUPTED = 130
 
 
 def build_parser() -> argparse.ArgumentParser:
