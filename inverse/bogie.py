@@ -1,5 +1,6 @@
 """The paper's 28-DoF sideframe and wheelset model (equations (1)–(11)), driven by the spring-nest
-(SS) forces and the rail heights, solved with Zhai's explicit method or implicit Newmark-β.
+(SS) forces and the rail heights, solved with Zhai's explicit method, implicit Newmark-β or the
+classical Runge–Kutta method.
 
 Degrees of freedom, from static equilibrium, SI, axes x forward, y left, z up (``wagon-data.md``):
 
@@ -49,8 +50,8 @@ from numba import njit
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
-from .integration import (ZHAI_PHI, ZHAI_PSI, interp_rows, newmark_step, substeps,
-                          zhai_substeps)
+from .integration import (RK4_REACH, ZHAI_PHI, ZHAI_PSI, interp_rows, newmark_step,
+                          rk4_substeps, substeps, zhai_substeps)
 
 NDOF = 28
 N_IN = 16      # inputs: F_ss,z (4 nests), F_ss,y (4 nests), rail heights (8 wheels)
@@ -129,16 +130,44 @@ def highest_frequency(wagon: WagonParameters) -> float:
     return max(w_roll, w_bounce, w_pitch)
 
 
-@njit(cache=True)
+def creep_rate(wagon: WagonParameters, speed_ms: float) -> float:
+    """Decay rate σ [1/s] of the fastest creep-damped motion at the nominal wheel load: the
+    wheelset yaw on its longitudinal creep, 2 f11 B² / (V J_Wz), or its lateral motion on the
+    lateral creep, 2 f22 / (V m_W). Real and inversely proportional to the speed: the largest
+    eigenvalue of the model below ≈ 70 km/h (2611 1/s at 60 km/h, against ω_max ≈ 2190 rad/s)."""
+    b = wagon.contact_half_distance
+    yaw = 2.0 * wagon.creep_longitudinal * b * b / (speed_ms * wagon.wheelset.izz)
+    lateral = 2.0 * wagon.creep_lateral / (speed_ms * wagon.wheelset.mass)
+    return max(yaw, lateral)
+
+
+RK4_LOAD_MARGIN = 2.0
+"""Wheel load, in static loads Q0, up to which :func:`rk4_stable_step` keeps the Runge–Kutta
+method stable: the creep coefficients grow as (Q/Q0)^(2/3), the Hertz stiffness as
+(Q/Q0)^(1/3) (FRA Class 3 at 60 km/h reaches ≈ 1.7 Q0)."""
+
+
+def rk4_stable_step(wagon: WagonParameters, speed_ms: float) -> float:
+    """Largest step [s] of the classical Runge–Kutta method on this model: h ρ ≤ 2.6
+    (``integration.RK4_REACH``) for the fastest eigenvalue ρ = max(ω_max (2)^(1/6),
+    σ_creep (2)^(2/3)) at wheel loads up to :data:`RK4_LOAD_MARGIN` Q0: 6.3e-4 s at 60 km/h,
+    1.0e-4 s at 10 km/h."""
+    rho = max(highest_frequency(wagon) * RK4_LOAD_MARGIN ** (1.0 / 6.0),
+              creep_rate(wagon, speed_ms) * RK4_LOAD_MARGIN ** (2.0 / 3.0))
+    return RK4_REACH / rho
+
+
+@njit(cache=True, inline="always")
 def _saturate(fx, fy, ex, ey, mun):
-    """Johnson–Vermeulen saturation of the linear creep forces, eqs. (7)–(10)."""
-    fr = math.sqrt(fx * fx + fy * fy)
-    if fr <= 0.0 or mun <= 0.0:
+    """Johnson–Vermeulen saturation of the linear creep forces, eqs. (7)–(10): the resultant
+    |f| = μN r scaled to μN (r − r²/3 + r³/27) for r = |f|/(μN) ≤ 3, each component by the same
+    factor (1 − r/3 + r²/27); beyond, complete slip against the creepage."""
+    if mun <= 0.0:
         return 0.0, 0.0
-    if fr <= 3.0 * mun:
-        r = fr / mun
-        fbar = mun * (r - r * r / 3.0 + r * r * r / 27.0)
-        return fx / fr * fbar, fy / fr * fbar
+    r = math.sqrt(fx * fx + fy * fy) / mun
+    if r <= 3.0:
+        gain = 1.0 - r * (1.0 / 3.0 - r * (1.0 / 27.0))
+        return fx * gain, fy * gain
     e = math.sqrt(ex * ex + ey * ey)
     if e <= 0.0:
         return 0.0, 0.0
@@ -157,9 +186,10 @@ def accelerations(q, qd, u, p, acc, rec):
     kpz = p[P_KPZ]; cpz = p[P_CPZ]; kpy = p[P_KPY]; kpx = p[P_KPX]; fp0 = p[P_FP0]
     # Kalker's f11 (longitudinal) and f22 (lateral), named as in forward/laws.py (the paper's
     # eq. (6) writes f33 for the longitudinal and f11 for the lateral coefficient)
-    ch = p[P_CH]; d0 = p[P_DELTA0]; q0 = p[P_Q0]; f11 = p[P_FX]; f22 = p[P_FY]; mu = p[P_MU]
+    ch = p[P_CH]; d0 = p[P_DELTA0]; f11 = p[P_FX]; f22 = p[P_FY]; mu = p[P_MU]
     lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]; kpr = p[P_KPR]
     omega = vel / r0
+    inv_d0 = 1.0 / d0
     for i in range(2):
         base = 14 * i
         # sideframe roll, quasi-static: each sideframe sits on the bearings of both wheelsets
@@ -214,7 +244,8 @@ def accelerations(q, qd, u, p, acc, rec):
                 if creep > 0.0 and qn > 0.0:
                     ex = -sgn * (lam * vw / r0 + bc * dpsw / vel)
                     ey = dvw / vel - psw
-                    scale = np.cbrt(qn / q0) ** 2         # (Q/Q0)^(2/3)
+                    # (Q/Q0)^(2/3) = δ/δ0 exactly, since Q0 = C_H δ0^(3/2) (no cube root)
+                    scale = delta * inv_d0
                     fcx, fcy = _saturate(-f11 * scale * ex, -f22 * scale * ey, ex, ey, mu * qn)
                 # the normal force is tilted by the tread's cone angle (tan = λ), inwards
                 fly = fcy - sgn * lam * qn
@@ -314,11 +345,16 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     return out, q, qd, worst
 
 
-INTEGRATORS = ("zhai", "newmark")
+INTEGRATORS = ("zhai", "newmark", "rk4")
 PAPER_STEP = 3.5e-5
 """The paper's largest step for its explicit integration [s]."""
 NEWMARK_STEP = 1.0e-3
 """Default step of the implicit Newmark integrator [s] (at most the input step)."""
+RK4_STEP = 5.0e-4
+"""Default largest step of the Runge–Kutta integrator [s]: h ω_max ≈ 1.1 for the wheelset
+roll and bounce on the Hertz contacts (≈ 350 Hz), where the method's phase error is ≈ 1 % of a
+period per step; the step is smaller where :func:`rk4_stable_step` requires (below ≈ 70 km/h).
+Within 0.15 % of Q0 of Zhai's method at 3.5e-5 s on Cases 1, 2 and FRA Class 3 at 60 km/h."""
 
 
 def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
@@ -334,9 +370,11 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     dt_in : float  Input step [s]
     wagon : WagonParameters  Nominal wagon
     speed_ms : float  V [m/s]
-    integrator : str  "zhai" (explicit, ψ = φ = ½) or "newmark" (implicit, γ = ½, β = ¼)
-    step : float or None  Largest internal step [s]; default 3.5e-5 (zhai) or 1e-3 (newmark).
-        The internal step is dt_in / ceil(dt_in / step), so the outputs land on the input samples.
+    integrator : str  "zhai" (explicit, ψ = φ = ½), "newmark" (implicit, γ = ½, β = ¼) or
+        "rk4" (explicit classical Runge–Kutta)
+    step : float or None  Largest internal step [s]; default 3.5e-5 (zhai), 1e-3 (newmark) or
+        5e-4 but at most :func:`rk4_stable_step` (rk4). The internal step is
+        dt_in / ceil(dt_in / step), so the outputs land on the input samples.
     creep : bool  Include creep forces
 
     Returns
@@ -346,10 +384,17 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     """
     if integrator not in INTEGRATORS:
         raise ScenarioError(f"integrator = {integrator!r}: must be one of {INTEGRATORS}")
-    if step is None:
-        step = PAPER_STEP if integrator == "zhai" else NEWMARK_STEP
-    if not (step > 0):
+    if not (step is None or step > 0):
         raise ScenarioError(f"step = {step!r}: must be > 0 s")
+    if integrator == "rk4":
+        stable = rk4_stable_step(wagon, speed_ms)
+        if step is not None and dt_in / substeps(dt_in, step) > stable:
+            raise ScenarioError(f"step = {step:.3g} s: the Runge–Kutta integrator is stable "
+                                f"up to {stable:.3g} s at {speed_ms * 3.6:.0f} km/h (creep "
+                                "damping ∝ 1/V); use a smaller step or integrator='newmark'")
+        step = min(RK4_STEP, stable) if step is None else step
+    elif step is None:
+        step = PAPER_STEP if integrator == "zhai" else NEWMARK_STEP
     nsub = substeps(dt_in, step)
     h = dt_in / nsub
     p = parameters(wagon, speed_ms, creep, primary_roll)
@@ -364,6 +409,8 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
                                 "smaller step or integrator='newmark'")
         out, _, _ = zhai_substeps(accelerations, x_in, nsub, dt_in, p, np.zeros(NDOF), ZHAI_PSI,
                                   ZHAI_PHI, N_REC, False)
+    elif integrator == "rk4":
+        out, _, _ = rk4_substeps(accelerations, x_in, nsub, dt_in, p, np.zeros(NDOF), N_REC)
     else:
         out, _, _, worst = solve_newmark(x_in, nsub, dt_in, p, newton_tol, newton_max_iter)
         info["newton_iterations_max"] = int(worst)

@@ -15,6 +15,12 @@ Newmark-β with γ = ½, β = ¼ (average acceleration) is implicit and uncondit
     u₊ = u + h v + h² (a + a₊) / 4
     v₊ = v + h (a + a₊) / 2
 
+The classical fourth-order Runge–Kutta method on the first-order form (u, v)' = (v, a(u, v, t))
+(:func:`rk4_substeps`) is explicit with four evaluations of a per step; it is stable for h λ in
+a region that holds the left half-disc |h λ| ≤ 2.6 (h ω < 2.83 on the imaginary axis, h σ < 2.78
+on the real one), so unlike Zhai's method it also takes the fast real decay of a damped mode,
+and its error falls as h⁴.
+
 For a *measured* acceleration both a and a₊ are known, so Newmark is explicit and exact for an
 acceleration that is linear between samples; it is the default for the double integration of
 step 1. Drift control: a zero-phase high-pass (Butterworth, applied forwards and backwards) after
@@ -78,6 +84,27 @@ def interp_rows(x, pos, out):
                                                 + f * (3.0 * (p1 - p2) + p3 - p0)))
 
 
+@njit(cache=True, inline="always")
+def _catmull_rom_coefficients(x_in, k, c1, c2, c3):
+    """The cubic coefficients of :func:`interp_rows` on the interval (k, k + 1):
+    x(k + f) = x_k + f (c1 + f (c2 + f c3)) / 2."""
+    n = x_in.shape[0]
+    i0 = k - 1 if k > 0 else 0
+    i3 = k + 2 if k + 2 < n else n - 1
+    for c in range(x_in.shape[1]):
+        p0 = x_in[i0, c]; p1 = x_in[k, c]; p2 = x_in[k + 1, c]; p3 = x_in[i3, c]
+        c1[c] = p2 - p0
+        c2[c] = 2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
+        c3[c] = 3.0 * (p1 - p2) + p3 - p0
+
+
+@njit(cache=True, inline="always")
+def _catmull_rom_at(x_in, k, f, c1, c2, c3, u):
+    """The inputs at the fraction f of the interval (k, k + 1) into ``u``."""
+    for c in range(x_in.shape[1]):
+        u[c] = x_in[k, c] + 0.5 * f * (c1[c] + f * (c2[c] + f * c3[c]))
+
+
 _VEC = types.float64[::1]
 FORCE_LAW = types.FunctionType(types.void(_VEC, _VEC, _VEC, _VEC, _VEC, _VEC))
 """Type of a model's equations of motion for :func:`zhai_substeps`, ``forces(q, v, u, p, acc,
@@ -111,13 +138,7 @@ def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_sa
     first = True
     for k in range(n - 1):
         # interp_rows on the interval (k, k + 1), its coefficients once per sample
-        i0 = k - 1 if k > 0 else 0
-        i3 = k + 2 if k + 2 < n else n - 1
-        for c in range(nu):
-            p0 = x_in[i0, c]; p1 = x_in[k, c]; p2 = x_in[k + 1, c]; p3 = x_in[i3, c]
-            c1[c] = p2 - p0
-            c2[c] = 2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3
-            c3[c] = 3.0 * (p1 - p2) + p3 - p0
+        _catmull_rom_coefficients(x_in, k, c1, c2, c3)
         for m in range(nsub):
             ps = 0.0 if first else psi
             ph = 0.0 if first else phi
@@ -128,10 +149,63 @@ def zhai_substeps(forces, x_in, nsub, dt_in, p, q0, psi, phi, n_rec, exact_at_sa
             if m == nsub - 1 and (exact_at_samples or k + 2 < n):
                 u[:] = x_in[k + 1, :]          # interp_rows at a sample (but the last)
             else:
-                f = (k + (m + 1.0) / nsub) - k
-                for c in range(nu):
-                    u[c] = x_in[k, c] + 0.5 * f * (c1[c] + f * (c2[c] + f * c3[c]))
+                _catmull_rom_at(x_in, k, (k + (m + 1.0) / nsub) - k, c1, c2, c3, u)
             forces(q, v, u, p, a, rec)
+        out[k + 1, :] = rec
+    return out, q, v
+
+
+RK4_REACH = 2.6
+"""Radius of the left half-disc of h λ inside the stability region of the classical
+Runge–Kutta method (|R(z)| ≤ 0.98 on its rim)."""
+
+
+@njit(types.Tuple((types.float64[:, ::1], _VEC, _VEC))(
+    FORCE_LAW, types.float64[:, ::1], types.int64, types.float64, _VEC, _VEC, types.int64),
+    cache=True)
+def rk4_substeps(forces, x_in, nsub, dt_in, p, q0, n_rec):
+    """The classical Runge–Kutta method on a model, ``nsub`` steps per input sample, from rest
+    at ``q0``: four evaluations of the accelerations per step (the last one, at the step's end,
+    is also the first of the next). The inputs are interpolated (:func:`interp_rows`) at the
+    half and whole steps, and taken as given at the samples. Returns the records at the samples
+    (n, n_rec) and the final state (q, v)."""
+    n = x_in.shape[0]
+    ndof = q0.shape[0]
+    h = dt_in / nsub
+    q = q0.copy(); v = np.zeros(ndof)
+    a1 = np.zeros(ndof); a2 = np.zeros(ndof); a3 = np.zeros(ndof); a4 = np.zeros(ndof)
+    qs = np.zeros(ndof); v2 = np.zeros(ndof); v3 = np.zeros(ndof); v4 = np.zeros(ndof)
+    nu = x_in.shape[1]
+    u = x_in[0, :].copy()
+    c1 = np.empty(nu); c2 = np.empty(nu); c3 = np.empty(nu)
+    rec = np.zeros(n_rec)
+    out = np.empty((n, n_rec))
+    forces(q, v, u, p, a1, rec)
+    out[0, :] = rec
+    for k in range(n - 1):
+        _catmull_rom_coefficients(x_in, k, c1, c2, c3)
+        for m in range(nsub):
+            _catmull_rom_at(x_in, k, (m + 0.5) / nsub, c1, c2, c3, u)
+            for d in range(ndof):
+                qs[d] = q[d] + 0.5 * h * v[d]
+                v2[d] = v[d] + 0.5 * h * a1[d]
+            forces(qs, v2, u, p, a2, rec)
+            for d in range(ndof):
+                qs[d] = q[d] + 0.5 * h * v2[d]
+                v3[d] = v[d] + 0.5 * h * a2[d]
+            forces(qs, v3, u, p, a3, rec)
+            if m == nsub - 1:
+                u[:] = x_in[k + 1, :]
+            else:
+                _catmull_rom_at(x_in, k, (m + 1.0) / nsub, c1, c2, c3, u)
+            for d in range(ndof):
+                qs[d] = q[d] + h * v3[d]
+                v4[d] = v[d] + h * a3[d]
+            forces(qs, v4, u, p, a4, rec)
+            for d in range(ndof):
+                q[d] += h / 6.0 * (v[d] + 2.0 * (v2[d] + v3[d]) + v4[d])
+                v[d] += h / 6.0 * (a1[d] + 2.0 * (a2[d] + a3[d]) + a4[d])
+            forces(q, v, u, p, a1, rec)
         out[k + 1, :] = rec
     return out, q, v
 

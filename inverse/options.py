@@ -156,11 +156,13 @@ class BogieOptions(PrimaryRollOptions):
     """Methods that time-step the 28-DoF sideframe + wheelset model (:mod:`inverse.bogie`)."""
 
     integrator: str = option("str", "zhai", "bogie model integrator: zhai (explicit, the "
-                                            "paper's) or newmark (implicit)",
-                             choices=("zhai", "newmark"))
+                                            "paper's), newmark (implicit) or rk4 (explicit "
+                                            "Runge-Kutta)",
+                             choices=("zhai", "newmark", "rk4"))
     step_s: float | None = option(
         "float", None, "largest internal step of the bogie model (default 3.5e-5 zhai, "
-        "1e-3 newmark)", unit="s", gt=0.0, optional=True)
+        "1e-3 newmark, 5e-4 rk4 or less where its stability needs)", unit="s", gt=0.0,
+        optional=True)
     creep: bool = option("bool", True, "include creep forces in the 28-DoF model")
 
 

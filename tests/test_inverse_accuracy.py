@@ -46,8 +46,9 @@ def predictions(case1, case2):
             measured = inputs_only(sig)
             for method in ("full2d", "rigidbody", "equilibrium", "simplified"):
                 out[name, method] = inverse.invert(measured, method).forces
-            out[name, "rigidbody-newmark"] = inverse.invert(measured, "rigidbody",
-                                                            integrator="newmark").forces
+            for integrator in ("newmark", "zhai"):
+                out[name, f"rigidbody-{integrator}"] = inverse.invert(
+                    measured, "rigidbody", integrator=integrator).forces
         return out
     finally:
         logging.disable(logging.NOTSET)
@@ -108,8 +109,18 @@ def test_case1_left_and_right_wheels_agree(predictions):
                                    rtol=1e-3)
 
 
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_rigidbody_runge_kutta_default_equals_zhai_at_the_paper_step(case, predictions):
+    """rigidbody's default bogie integrator (Runge–Kutta, 5e-4 s at 60 km/h) gives the PS and
+    WR forces of Zhai's method at 3.5e-5 s within 0.2 % of Q0 at every sample."""
+    q0 = WagonParameters().static_wheel_load
+    a, b = predictions[case, "rigidbody"], predictions[case, "rigidbody-zhai"]
+    for n in ch.FORCE_WR_Z + ch.FORCE_WR_Y + ch.FORCE_PS_Z + ch.FORCE_PS_Y:
+        assert np.max(np.abs(a[n] - b[n])) < 2e-3 * q0, n
+
+
 def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
-    a, b = predictions["case1", "rigidbody"], predictions["case1", "rigidbody-newmark"]
+    a, b = predictions["case1", "rigidbody-zhai"], predictions["case1", "rigidbody-newmark"]
     for n in ch.FORCE_WR_Z:
         assert abs(a[n].max() / b[n].max() - 1) < 0.005
         assert abs(a[n].min() / b[n].min() - 1) < 0.005

@@ -7,6 +7,7 @@ import pytest
 import inverse
 from inverse import bogie, carbody, chains, nest, warp
 from scenarios import channels as ch
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 
@@ -116,12 +117,12 @@ def test_rigid_body_pitch_and_roll_follow_newton_euler(wagon):
     np.testing.assert_allclose(s1 + s2, (cb.mass + 2 * bol.mass) * wagon.gravity, rtol=1e-9)
 
 
-def dip_inputs(wagon, n=3001, dt=1e-3, depth=0.02, length=7.0, start=20.0):
+def dip_inputs(wagon, n=3001, dt=1e-3, depth=0.02, length=7.0, start=20.0, speed=V):
     t = np.arange(n) * dt
     x = np.zeros((n, bogie.N_IN))
     x[:, :4] = wagon.static_nest_load
     for k, ax in enumerate(wagon.axle_x):
-        u = (V * t - ax - start) / length
+        u = (speed * t - ax - start) / length
         z = np.where((u >= 0) & (u <= 1), -0.5 * depth * (1 - np.cos(2 * np.pi * u)), 0.0)
         x[:, 8 + 2 * k] = z
         x[:, 9 + 2 * k] = z
@@ -146,6 +147,62 @@ def test_zhai_and_newmark_converge_to_the_same_answer(wagon):
     nm1, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "newmark")
     sos = butter(4, 50 / 500, output="sos")
     assert np.max(np.abs(sosfiltfilt(sos, nm1 - ref, axis=0)[:, 16:24])) < 50.0
+
+
+def test_runge_kutta_is_fourth_order_and_equals_zhai_on_the_dip(wagon):
+    """The Runge–Kutta integrator against Zhai's method at a tiny step on the 20 mm dip: within
+    0.2 % of Q0 (PS and WR, vertical and lateral) at its default step, the error falling
+    ≈ 2⁴ when the step halves."""
+    x = dip_inputs(wagon)
+    ref, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "zhai", step=1e-5)
+    rk, info = bogie.simulate_bogies(x, 1e-3, wagon, V, "rk4")
+    assert info["step_s"] == bogie.RK4_STEP and info["substeps"] == 2
+    q0 = wagon.static_wheel_load
+    assert np.max(np.abs(rk - ref)) < 2e-3 * q0
+    errors = [np.max(np.abs(bogie.simulate_bogies(x, 1e-3, wagon, V, "rk4", step=h)[0] - ref))
+              for h in (2.5e-4, 1.25e-4)]
+    assert np.max(np.abs(rk - ref)) / errors[0] > 10 and errors[0] / errors[1] > 10
+
+
+def test_runge_kutta_keeps_the_frequency_of_the_undamped_wheelset_bounce(wagon):
+    """No primary damping, no creep, every rail stepped up by 0.1 mm: the wheelsets ring on
+    their Hertz contacts at ≈ 246 Hz. At 2.5e-4 s (h ω = 0.39) the Runge–Kutta method keeps
+    the frequency of Zhai's method at 1e-5 s within 1 %; at its default 5e-4 s (h ω = 0.77) it
+    damps that mode numerically, |R(i h ω)| = 1 − (h ω)⁶/144 per step, ≈ 3 1/s."""
+    wagon = wagon.replace(primary_vertical_damping=0.0)
+    x = np.zeros((2001, bogie.N_IN))
+    x[:, :4] = wagon.static_nest_load
+    x[5:, 8:16] = 1e-4
+
+    def ringing(integrator, step):
+        rec, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, integrator, step=step, creep=False)
+        y = rec[100:, 16] - rec[100:, 16].mean()
+        spec = np.abs(np.fft.rfft(y * np.hanning(y.size), 16 * y.size))
+        return np.fft.rfftfreq(16 * y.size, 1e-3)[np.argmax(spec)]
+
+    f_ref = ringing("zhai", 1e-5)
+    assert 200.0 < f_ref < 300.0
+    assert ringing("rk4", 2.5e-4) == pytest.approx(f_ref, rel=0.01)
+
+
+def test_runge_kutta_step_follows_the_creep_damping_at_low_speed(wagon):
+    """Below ≈ 70 km/h the fastest eigenvalue is the wheelset yaw's creep damping
+    2 f11 B² / (V J_z) ∝ 1/V: at 10 km/h the default step shrinks to keep h ρ ≤ 2.6 and the
+    answer stays Zhai's; a step beyond that bound is refused, naming it."""
+    v_slow = 10 / 3.6
+    sigma = bogie.creep_rate(wagon, v_slow)
+    b = wagon.contact_half_distance
+    assert sigma == pytest.approx(2 * wagon.creep_longitudinal * b * b
+                                  / (v_slow * wagon.wheelset.izz))
+    stable = bogie.rk4_stable_step(wagon, v_slow)
+    assert stable * sigma * 2 ** (2 / 3) == pytest.approx(2.6)
+    x = dip_inputs(wagon, n=11500, depth=0.01, length=3.5, start=14.0, speed=v_slow)
+    rk, info = bogie.simulate_bogies(x, 1e-3, wagon, v_slow, "rk4")
+    assert info["step_s"] <= stable < bogie.RK4_STEP
+    ref, _ = bogie.simulate_bogies(x, 1e-3, wagon, v_slow, "zhai", step=1e-5)
+    assert np.max(np.abs(rk - ref)) < 2e-3 * wagon.static_wheel_load
+    with pytest.raises(ScenarioError, match="step = 0.0005 s: the Runge–Kutta integrator"):
+        bogie.simulate_bogies(x, 1e-3, wagon, v_slow, "rk4", step=5e-4)
 
 
 def test_quasi_static_nest_load_reaches_the_rails_with_the_roll_lever(wagon):

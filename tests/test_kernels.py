@@ -51,6 +51,56 @@ def test_zhai_substeps_equals_the_formulas_and_converges_to_the_exact_response(e
     assert np.max(np.abs(out[:, 0] - spring)) < 1e-4 * force
 
 
+@njit
+def _damped(q, v, u, p, acc, rec):
+    """A unit mass on a spring ω² and a damper 2σ driven by the input force u[0]."""
+    acc[0] = u[0] - p[0] * q[0] - p[1] * v[0]
+    rec[0] = q[0]
+    rec[1] = v[0]
+
+
+def _damped_step_response(t, force, k, c):
+    """q(t) of a unit mass on k and c from rest under a constant force switched on at t = 0."""
+    omega = math.sqrt(k)
+    zeta = c / (2 * omega)
+    wd = omega * math.sqrt(1 - zeta ** 2)
+    return force / k * (1 - np.exp(-zeta * omega * t)
+                        * (np.cos(wd * t) + zeta * omega / wd * np.sin(wd * t)))
+
+
+def test_rk4_substeps_is_fourth_order_on_a_damped_oscillator():
+    """A damped unit oscillator under a constant force (exact between samples): the error
+    against the analytic response falls by 2⁴ when the step halves."""
+    k, c, force = OMEGA ** 2, 0.1 * OMEGA, 3.0
+    errors = []
+    for dt in (0.02, 0.01, 0.005):                  # h ω = 0.88, 0.44, 0.22
+        n = int(round(0.6 / dt)) + 1
+        out, _, _ = integration.rk4_substeps(_damped, np.full((n, 1), force), 1, dt,
+                                             np.array([k, c]), np.zeros(1), 2)
+        t = np.arange(n) * dt
+        errors.append(np.max(np.abs(out[:, 0] - _damped_step_response(t, force, k, c))))
+    assert errors[0] / errors[1] > 12 and errors[1] / errors[2] > 12
+    # sub-steps land on the samples: 4 steps of 5e-3 s per 0.02 s sample give the 5e-3 s answer
+    sub, _, _ = integration.rk4_substeps(_damped, np.full((31, 1), force), 4, 0.02,
+                                         np.array([k, c]), np.zeros(1), 2)
+    np.testing.assert_allclose(sub, out[::4], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("h_sigma, stable", [(integration.RK4_REACH, True), (2.9, False)])
+def test_rk4_substeps_is_stable_on_a_stiff_decay_within_its_reach(h_sigma, stable):
+    """A fast real decay σ (the creep damping of a wheelset at low speed) under a constant
+    force: the velocity settles at F/σ for h σ up to integration.RK4_REACH, and grows beyond
+    the method's real-axis limit 2.785."""
+    dt, force = 1e-3, 2.0
+    sigma = h_sigma / dt
+    out, _, v = integration.rk4_substeps(_damped, np.full((300, 1), force), 1, dt,
+                                         np.array([0.0, sigma]), np.zeros(1), 2)
+    settled = abs(v[0] - force / sigma) < 1e-9 * force / sigma
+    assert settled == stable
+    if not stable:
+        assert abs(out[-1, 1]) > 1e3 * force / sigma
+
+
 def test_input_interpolation_is_exact_for_a_ramp_between_samples():
     x = np.column_stack([np.arange(10.0), 2.0 - 0.5 * np.arange(10.0)])
     u = np.empty(2)

@@ -1,7 +1,8 @@
 """``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
 integration; the warp from the rails' twist through Coulomb-wedge nests and bolsters rocking on
 their centre plates, :mod:`inverse.carbody`, :mod:`inverse.warp`); PS and WR forces from the
-28-DoF model with the primary roll stiffness (:mod:`inverse.bogie`)."""
+28-DoF model with the primary roll stiffness (:mod:`inverse.bogie`), by default integrated with
+the classical Runge–Kutta method."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,7 +12,7 @@ from scenarios.wagon import WagonParameters
 
 from ..inputs import Inputs, accelerations
 from ..options import (BogieOptions, DetrendOptions, FilterOptions, LateralOptions,
-                       RigidBodyOptions)
+                       RigidBodyOptions, option)
 from ..registry import Estimate, Method
 from . import _steps
 
@@ -19,7 +20,12 @@ from . import _steps
 @dataclass(frozen=True)
 class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                        BogieOptions):
-    pass
+    # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0, with 8 instead of 29 force
+    # evaluations per 1 ms sample at 60 km/h (benchmarks/bogie_integrators.py)
+    integrator: str = option("str", "rk4", "bogie model integrator: rk4 (explicit Runge-Kutta, "
+                                           "the default), zhai (explicit, the paper's) or "
+                                           "newmark (implicit)",
+                             choices=("zhai", "newmark", "rk4"))
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) -> Estimate:
