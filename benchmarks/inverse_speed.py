@@ -8,7 +8,9 @@ The same configurations are also timed with the code of ``--baseline`` (a git re
 repository, whose ``inverse`` and ``scenarios`` packages are unpacked into a temporary folder,
 or the path of a folder holding them), in a subprocess on the same signals; each row prints
 the baseline's and today's multiple of real time, the speed-up, and the largest difference
-between the two estimates as a fraction of the static wheel load. ``--baseline none`` skips it.
+between the two estimates as a fraction of the static wheel load. A configuration whose options
+the baseline does not have is timed there with the method's default options (marked so).
+``--baseline none`` skips it.
 
 ``--profile`` prints, per method, where one run's time goes (cProfile: the compiled kernels
 are single entries).
@@ -43,7 +45,9 @@ CONFIGS = [
     ("full2d", {"integrator": "zhai"}, "Zhai explicit, paper step ≤ 3.5e-5 s"),
     ("full2d", {"integrator": "newmark"}, "implicit Newmark, 1e-3 s"),
     ("full2d", {"integrator": "newmark", "step_s": 2.5e-4}, "implicit Newmark, 2.5e-4 s"),
-    ("rigidbody", {}, "rigid car body + 28-DoF, Zhai 3.5e-5 s"),
+    ("full2d", {"integrator": "rk4"}, "Runge-Kutta, 5e-4 s at 60 km/h"),
+    ("rigidbody", {}, "rigid car body + 28-DoF, Runge-Kutta 5e-4 s"),
+    ("rigidbody", {"integrator": "zhai"}, "rigid car body + 28-DoF, Zhai 3.5e-5 s"),
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),
     ("kalman", {}, "steady-state Kalman + RTS, no track geometry"),
@@ -57,13 +61,18 @@ import inverse
 sig, short, configs, repeat = pickle.load(open(sys.argv[2], "rb"))
 out = []
 for method, opts in configs:
-    inverse.invert(short, method, **opts)
+    try:                      # an option the baseline does not know: its default instead
+        inverse.invert(short, method, **opts)
+        own = True
+    except Exception:
+        opts, own = {}, False
+        inverse.invert(short, method)
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
         res = inverse.invert(sig, method, **opts)
         best = min(best, time.perf_counter() - t0)
-    out.append((best, res.forces.data))
+    out.append((best, res.forces.data, own))
 pickle.dump(out, open(sys.argv[3], "wb"))
 """
 
@@ -141,11 +150,12 @@ def main() -> None:
         rate = best / duration
         line = f"{method:<12} {label:<42} {step:>10.3g} {rate:>13.2e} {1 / rate:>12.0f}"
         if base is not None:
-            t_base, f_base = base[j]
+            t_base, f_base, own = base[j]
             cols = [c for c in f_base.columns if c != "time"]
             diff = float(np.max(np.abs(res.forces.data[cols].to_numpy()
                                        - f_base[cols].to_numpy())))
-            line += f" {duration / t_base:>9.0f} {t_base / best:>9.2f} {diff / q0:>13.1e}"
+            line += (f" {duration / t_base:>9.0f} {t_base / best:>9.2f} {diff / q0:>13.1e}"
+                     + ("" if own else "  (baseline: its default options)"))
         print(line)
         if args.profile:
             profile(sig, method, opts)
