@@ -24,7 +24,7 @@ import inverse
 from inverse import bogie
 from inverse.methods import _steps
 
-DEFAULT_CONFIGS = ("rk4:default", "rk4:2.5e-4", "zhai:1e-4", "newmark:default",
+DEFAULT_CONFIGS = ("rk4:default", "rk4:5e-4", "zhai:1e-4", "newmark:default",
                    "newmark:2.5e-4")
 
 

@@ -71,9 +71,9 @@ REC_PS_Z, REC_PS_Y, REC_WR_Z, REC_WR_Y = slice(0, 8), slice(8, 16), slice(16, 24
 
 # parameter vector layout
 (P_MSF, P_JSF, P_MW, P_JWX, P_JWSPIN, P_JWZ, P_LW, P_YP, P_B, P_R0, P_H, P_KPZ, P_CPZ, P_KPY,
- P_KPX, P_FP0, P_CH, P_DELTA0, P_Q0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP,
- P_KPR) = range(27)
-N_PAR = 27
+ P_KPX, P_FP0, P_CH, P_DELTA0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP,
+ P_KPR) = range(26)
+N_PAR = 26
 
 
 def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
@@ -107,7 +107,6 @@ def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
     p[P_FP0] = wagon.static_primary_load
     p[P_CH] = wagon.hertz_coefficient
     p[P_DELTA0] = wagon.hertz_static_compression
-    p[P_Q0] = wagon.static_wheel_load
     p[P_FX] = wagon.creep_longitudinal
     p[P_FY] = wagon.creep_lateral
     p[P_MU] = wagon.friction_coefficient
@@ -350,11 +349,12 @@ PAPER_STEP = 3.5e-5
 """The paper's largest step for its explicit integration [s]."""
 NEWMARK_STEP = 1.0e-3
 """Default step of the implicit Newmark integrator [s] (at most the input step)."""
-RK4_STEP = 5.0e-4
-"""Default largest step of the Runge–Kutta integrator [s]: h ω_max ≈ 1.1 for the wheelset
-roll and bounce on the Hertz contacts (≈ 350 Hz), where the method's phase error is ≈ 1 % of a
-period per step; the step is smaller where :func:`rk4_stable_step` requires (below ≈ 70 km/h).
-Within 0.15 % of Q0 of Zhai's method at 3.5e-5 s on Cases 1, 2 and FRA Class 3 at 60 km/h."""
+RK4_STEP = 3.4e-4
+"""Default largest step of the Runge–Kutta integrator [s] (3 steps per 1 ms sample): h ω_max
+≤ 0.75 for the wheelset roll on its Hertz contacts (ω_max ≈ 2190 rad/s), a phase error of
+(h ω)⁵/120 ≈ 2e-3 rad per step; smaller where :func:`rk4_stable_step` requires (below
+≈ 70 km/h). Its distance from Zhai's method at 3.5e-5 s: ``benchmarks/bogie_integrators.py``
+and ``inverse/README.md``."""
 
 
 def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
@@ -373,7 +373,7 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     integrator : str  "zhai" (explicit, ψ = φ = ½), "newmark" (implicit, γ = ½, β = ¼) or
         "rk4" (explicit classical Runge–Kutta)
     step : float or None  Largest internal step [s]; default 3.5e-5 (zhai), 1e-3 (newmark) or
-        5e-4 but at most :func:`rk4_stable_step` (rk4). The internal step is
+        3.4e-4 but at most :func:`rk4_stable_step` (rk4). The internal step is
         dt_in / ceil(dt_in / step), so the outputs land on the input samples.
     creep : bool  Include creep forces
 

@@ -161,7 +161,7 @@ class BogieOptions(PrimaryRollOptions):
                              choices=("zhai", "newmark", "rk4"))
     step_s: float | None = option(
         "float", None, "largest internal step of the bogie model (default 3.5e-5 zhai, "
-        "1e-3 newmark, 5e-4 rk4 or less where its stability needs)", unit="s", gt=0.0,
+        "1e-3 newmark, 3.4e-4 rk4 or less where its stability needs)", unit="s", gt=0.0,
         optional=True)
     creep: bool = option("bool", True, "include creep forces in the 28-DoF model")
 

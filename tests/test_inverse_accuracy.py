@@ -111,7 +111,7 @@ def test_case1_left_and_right_wheels_agree(predictions):
 
 @pytest.mark.parametrize("case", ["case1", "case2"])
 def test_rigidbody_runge_kutta_default_equals_zhai_at_the_paper_step(case, predictions):
-    """rigidbody's default bogie integrator (Runge–Kutta, 5e-4 s at 60 km/h) gives the PS and
+    """rigidbody's default bogie integrator (Runge–Kutta, 3.3e-4 s at 60 km/h) gives the PS and
     WR forces of Zhai's method at 3.5e-5 s within 0.2 % of Q0 at every sample."""
     q0 = WagonParameters().static_wheel_load
     a, b = predictions[case, "rigidbody"], predictions[case, "rigidbody-zhai"]

@@ -152,23 +152,24 @@ def test_zhai_and_newmark_converge_to_the_same_answer(wagon):
 def test_runge_kutta_is_fourth_order_and_equals_zhai_on_the_dip(wagon):
     """The Runge–Kutta integrator against Zhai's method at a tiny step on the 20 mm dip: within
     0.2 % of Q0 (PS and WR, vertical and lateral) at its default step, the error falling
-    ≈ 2⁴ when the step halves."""
+    ≈ 2⁴ (here 14 times) when the step halves."""
     x = dip_inputs(wagon)
     ref, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "zhai", step=1e-5)
     rk, info = bogie.simulate_bogies(x, 1e-3, wagon, V, "rk4")
-    assert info["step_s"] == bogie.RK4_STEP and info["substeps"] == 2
+    assert info["substeps"] == 3
     q0 = wagon.static_wheel_load
     assert np.max(np.abs(rk - ref)) < 2e-3 * q0
-    errors = [np.max(np.abs(bogie.simulate_bogies(x, 1e-3, wagon, V, "rk4", step=h)[0] - ref))
-              for h in (2.5e-4, 1.25e-4)]
-    assert np.max(np.abs(rk - ref)) / errors[0] > 10 and errors[0] / errors[1] > 10
+    # 6 steps per sample; halving again reaches the reference's own error (≈ 0.3 N)
+    half, _ = bogie.simulate_bogies(x, 1e-3, wagon, V, "rk4", step=bogie.RK4_STEP / 2)
+    assert np.max(np.abs(rk - ref)) / np.max(np.abs(half - ref)) > 10
 
 
 def test_runge_kutta_keeps_the_frequency_of_the_undamped_wheelset_bounce(wagon):
     """No primary damping, no creep, every rail stepped up by 0.1 mm: the wheelsets ring on
-    their Hertz contacts at ≈ 246 Hz. At 2.5e-4 s (h ω = 0.39) the Runge–Kutta method keeps
-    the frequency of Zhai's method at 1e-5 s within 1 %; at its default 5e-4 s (h ω = 0.77) it
-    damps that mode numerically, |R(i h ω)| = 1 − (h ω)⁶/144 per step, ≈ 3 1/s."""
+    their Hertz contacts at ≈ 246 Hz. The Runge–Kutta method's spectral peak converges to that of
+    Zhai's method at 1e-5 s as its step falls: 1.8 % high at its default 3.3e-4 s (h ω = 0.52;
+    with no damping the ringing never dies out, so this is the worst case for it), 0.65 % at
+    2.5e-4 s, 0.03 % at 1.25e-4 s."""
     wagon = wagon.replace(primary_vertical_damping=0.0)
     x = np.zeros((2001, bogie.N_IN))
     x[:, :4] = wagon.static_nest_load
@@ -182,7 +183,9 @@ def test_runge_kutta_keeps_the_frequency_of_the_undamped_wheelset_bounce(wagon):
 
     f_ref = ringing("zhai", 1e-5)
     assert 200.0 < f_ref < 300.0
+    assert ringing("rk4", None) == pytest.approx(f_ref, rel=0.025)
     assert ringing("rk4", 2.5e-4) == pytest.approx(f_ref, rel=0.01)
+    assert ringing("rk4", 1.25e-4) == pytest.approx(f_ref, rel=0.001)
 
 
 def test_runge_kutta_step_follows_the_creep_damping_at_low_speed(wagon):

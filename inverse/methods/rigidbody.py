@@ -20,7 +20,7 @@ from . import _steps
 @dataclass(frozen=True)
 class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                        BogieOptions):
-    # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0, with 8 instead of 29 force
+    # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0, with 12 instead of 29 force
     # evaluations per 1 ms sample at 60 km/h (benchmarks/bogie_integrators.py)
     integrator: str = option("str", "rk4", "bogie model integrator: rk4 (explicit Runge-Kutta, "
                                            "the default), zhai (explicit, the paper's) or "
