@@ -90,3 +90,27 @@ def test_a_dask_cluster_gives_the_process_pool_result(folder, tmp_path):
         assert a["status"] == b["status"]
         if a["status"] == "ok":
             assert a["output_sha256"] == b["output_sha256"]
+
+
+def thread_settings(_):
+    """A job that reports its worker's numerical-library thread settings."""
+    import os
+
+    from validation.engine import THREAD_VARIABLES
+
+    return {name: os.environ.get(name) for name in THREAD_VARIABLES}
+
+
+def test_local_workers_start_with_one_library_thread_each():
+    """Two workers with a BLAS pool of two threads each oversubscribe two cores."""
+    import os
+
+    from validation import engine
+
+    before = {name: os.environ.get(name) for name in engine.THREAD_VARIABLES}
+    got = [r for _, r in engine.map_unordered(thread_settings, [0, 1], workers=2,
+                                              progress=False)]
+    for settings in got:
+        for name, value in settings.items():
+            assert value == (before[name] or "1"), (name, value)
+    assert {name: os.environ.get(name) for name in engine.THREAD_VARIABLES} == before

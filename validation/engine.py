@@ -7,6 +7,7 @@ worker processes are ended, so that no job keeps running behind the caller's bac
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -158,6 +159,25 @@ def _traced(func, i, item):
     return func(item)
 
 
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread counts of the numerical libraries that local workers start with (one each, unless the
+user set them): N workers on N cores, each with a BLAS pool of N threads, oversubscribe the
+cores (the inverse's small Riccati solves ran several times slower so on a loaded machine)."""
+
+
+@contextlib.contextmanager
+def _one_thread_per_worker():
+    """Set :data:`THREAD_VARIABLES` that the user left unset to 1 while workers (or the fork
+    server they come from) start; the coordinator's environment is restored afterwards."""
+    added = [name for name in THREAD_VARIABLES if name not in os.environ]
+    os.environ.update({name: "1" for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
 def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
     """Process pool. When a worker dies: raise :class:`WorkerDied`, or (``isolate``) run the
     jobs it may have been running again one at a time; a job that kills its worker even alone
@@ -177,8 +197,9 @@ def _pool(func, items, workers, start_method, preload, bar, isolate: bool):
         futures: dict = {}
         done, broken, finished = set(), False, False
         try:   # submitting is inside the guard: a stop while queueing ends the pool too
-            for i in todo:
-                futures[pool.submit(_traced, func, i, items[i])] = i
+            with _one_thread_per_worker():      # the workers start at their first job
+                for i in todo:
+                    futures[pool.submit(_traced, func, i, items[i])] = i
             for fut in as_completed(futures):
                 try:
                     result = fut.result()
@@ -212,7 +233,8 @@ def _alone(func, item, ctx):
                                initargs=(None, os.getpid()))
     procs, finished = [], False
     try:
-        fut = pool.submit(func, item)
+        with _one_thread_per_worker():
+            fut = pool.submit(func, item)
         procs = list((getattr(pool, "_processes", None) or {}).values())
         result = fut.result()
         finished = True
