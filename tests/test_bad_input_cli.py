@@ -537,7 +537,9 @@ def _wait_cpu_seconds(p, seconds, timeout=180.0):
 def test_ctrl_c_while_the_command_line_starts_is_an_interrupt_too(tmp_path):
     out = tmp_path / "s.parquet"
     p = _popen(["simulate", "case1", "--out", out])
-    time.sleep(0.3)                    # still importing numpy, scipy, pandas
+    # past the interpreter's start (a SIGINT before it installs its handler kills it, as any
+    # program) and still importing numpy, scipy, pandas (about 2.5 s of CPU)
+    _wait_cpu_seconds(p, 0.4)
     os.killpg(p.pid, signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
