@@ -20,6 +20,7 @@ compliance between sideframe and axlebox.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
@@ -48,60 +49,85 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     -------
     dict with ``ps_z``, ``wr_z`` (n, 8) and, with lateral signals, ``ps_y``, ``wr_y`` (n, 8) [N]
     """
-    g = wagon.gravity
-    msf, jsf = wagon.sideframe.mass, wagon.sideframe.iyy
-    mw, jwx = wagon.wheelset.mass, wagon.wheelset.ixx
-    lw, yp, bc, r0 = (wagon.half_wheelbase, wagon.sideframe_y, wagon.contact_half_distance,
-                      wagon.wheel_radius)
     n = fss_z.shape[0]
-    ps = np.empty((n, 8))
-    wr = np.empty((n, 8))
     lateral = fss_y is not None
-    ps_y = np.zeros((n, 8)) if lateral else None
-    wr_y = np.zeros((n, 8)) if lateral else None
-    roll_moment = np.zeros((n, 4))
-    if axlebox_z is not None:
-        z = np.asarray(axlebox_z, dtype=float)
-        phi = np.column_stack([(z[:, left] - z[:, right]) / (2 * yp)
-                               for left, right in ch.WHEELSET_WHEELS])
-        for i in range(2):
-            phi_sf = 0.5 * (phi[:, 2 * i] + phi[:, 2 * i + 1])
-            for j in range(2):
-                roll_moment[:, 2 * i + j] = (2.0 * wagon.primary_roll_stiffness
-                                             * (phi_sf - phi[:, 2 * i + j]))
-    for i in range(2):
-        for s in range(2):
-            nest = 2 * i + s
-            wf, wrr = ch.NEST_WHEEL_INDEX[nest]
-            total = fss_z[:, nest] + msf * (acc_sideframe_z[:, nest] + g)
-            pitch = jsf * (acc_axlebox_z[:, wf] - acc_axlebox_z[:, wrr]) / (4 * lw * lw)
-            ps[:, wf] = 0.5 * total + pitch
-            ps[:, wrr] = 0.5 * total - pitch
-            if lateral:
-                ay = acc_sideframe_y[:, nest] if acc_sideframe_y is not None else 0.0
-                ps_y[:, wf] = ps_y[:, wrr] = 0.5 * (fss_y[:, nest] + msf * ay)
-        for j in range(2):
-            k = 2 * i + j
-            wl, wr_ = ch.WHEELSET_WHEELS[k]
-            al, ar = acc_axlebox_z[:, wl], acc_axlebox_z[:, wr_]
-            total = ps[:, wl] + ps[:, wr_] + mw * (0.5 * (al + ar) + g)
-            creep_y = np.zeros(n)
-            if lateral:
-                ay = (0.5 * (acc_sideframe_y[:, 2 * i] + acc_sideframe_y[:, 2 * i + 1])
-                      if acc_sideframe_y is not None else 0.0)
-                creep_y = ps_y[:, wl] + ps_y[:, wr_] + mw * ay
-                wr_y[:, wl] = 0.5 * creep_y
-                wr_y[:, wr_] = 0.5 * creep_y
-            diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[:, wl] - ps[:, wr_])
-                    - r0 * creep_y - roll_moment[:, k]) / bc
-            wr[:, wl] = 0.5 * (total + diff)
-            wr[:, wr_] = 0.5 * (total - diff)
-            if lateral:
-                # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
-                wr_y[:, wl] -= wagon.conicity * wr[:, wl]
-                wr_y[:, wr_] += wagon.conicity * wr[:, wr_]
+    params = np.array([wagon.gravity, wagon.sideframe.mass, wagon.sideframe.iyy,
+                       wagon.wheelset.mass, wagon.wheelset.ixx, wagon.half_wheelbase,
+                       wagon.sideframe_y, wagon.contact_half_distance, wagon.wheel_radius,
+                       wagon.primary_roll_stiffness, wagon.conicity])
+    none = np.zeros((n, 0))
+
+    def arr(x):
+        return none if x is None else np.ascontiguousarray(x, dtype=float)
+
+    ps, wr, ps_y, wr_y = _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z),
+                                      arr(fss_y), arr(acc_sideframe_y), arr(axlebox_z),
+                                      lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params)
     out = {"ps_z": ps, "wr_z": wr}
     if lateral:
         out["ps_y"] = ps_y
         out["wr_y"] = wr_y
     return out
+
+
+_NEST_WHEELS = np.array(ch.NEST_WHEEL_INDEX, dtype=np.int64)
+_WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
+
+
+@njit(cache=True)
+def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheels,
+                 wheelset_wheels, params):
+    """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given); params
+    g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Returns ps_z, wr_z, ps_y,
+    wr_y (n, 8) (the lateral ones zero without ``lateral``)."""
+    g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params
+    n = fss_z.shape[0]
+    ps = np.empty((n, 8))
+    wr = np.empty((n, 8))
+    ps_y = np.zeros((n, 8))
+    wr_y = np.zeros((n, 8))
+    roll_moment = np.zeros(4)
+    phi = np.empty(4)
+    has_sy = acc_sy.shape[1] > 0
+    for t in range(n):
+        if z_ab.shape[1] > 0:
+            # each sideframe rolls with the mean of its two wheelsets; each axlebox passes
+            # k_pr (φ_sf − φ_w) to its wheelset
+            for k in range(4):
+                phi[k] = (z_ab[t, wheelset_wheels[k, 0]] - z_ab[t, wheelset_wheels[k, 1]]) / (
+                    2 * yp)
+            for i in range(2):
+                phi_sf = 0.5 * (phi[2 * i] + phi[2 * i + 1])
+                for j in range(2):
+                    roll_moment[2 * i + j] = 2.0 * k_pr * (phi_sf - phi[2 * i + j])
+        for i in range(2):
+            for s in range(2):
+                nest = 2 * i + s
+                wf, wrr = nest_wheels[nest, 0], nest_wheels[nest, 1]
+                total = fss_z[t, nest] + msf * (acc_sz[t, nest] + g)
+                pitch = jsf * (acc_ab[t, wf] - acc_ab[t, wrr]) / (4 * lw * lw)
+                ps[t, wf] = 0.5 * total + pitch
+                ps[t, wrr] = 0.5 * total - pitch
+                if lateral:
+                    ay = acc_sy[t, nest] if has_sy else 0.0
+                    ps_y[t, wf] = ps_y[t, wrr] = 0.5 * (fss_y[t, nest] + msf * ay)
+            for j in range(2):
+                k = 2 * i + j
+                wl, wrt = wheelset_wheels[k, 0], wheelset_wheels[k, 1]
+                al, ar = acc_ab[t, wl], acc_ab[t, wrt]
+                total = ps[t, wl] + ps[t, wrt] + mw * (0.5 * (al + ar) + g)
+                creep_y = 0.0
+                if lateral:
+                    ay = (0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1]) if has_sy else 0.0)
+                    creep_y = ps_y[t, wl] + ps_y[t, wrt] + mw * ay
+                    wr_y[t, wl] = 0.5 * creep_y
+                    wr_y[t, wrt] = 0.5 * creep_y
+                diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[t, wl] - ps[t, wrt])
+                        - r0 * creep_y - roll_moment[k]) / bc
+                wr[t, wl] = 0.5 * (total + diff)
+                wr[t, wrt] = 0.5 * (total - diff)
+                if lateral:
+                    # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
+                    wr_y[t, wl] -= conicity * wr[t, wl]
+                    wr_y[t, wrt] += conicity * wr[t, wrt]
+    return ps, wr, ps_y, wr_y

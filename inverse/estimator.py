@@ -115,14 +115,30 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
 
 
 @njit(cache=True)
-def _recursion(F, U, reverse):
-    """x[k] = F x[k∓1] + U[k] for U of shape (n, dim, batch); x before the first sample is 0."""
-    n, dim, nb = U.shape
-    X = np.empty_like(U)
+def _recursion(F, B, Z, reverse, start_at_z):
+    """x[k] = F x[k∓1] + B Z[k] for Z of shape (n, m, batch), forwards or backwards (reverse);
+    x before the first sample is 0, or with ``start_at_z`` (B square) the first x is Z there.
+    Fixed-gain loops over small matrices, nothing allocated per sample."""
+    n, m, nb = Z.shape
+    dim = F.shape[0]
+    X = np.empty((n, dim, nb))
     x = np.zeros((dim, nb))
+    xn = np.empty((dim, nb))
     for step in range(n):
         k = n - 1 - step if reverse else step
-        x = F @ x + U[k]
+        z = Z[k]
+        if step == 0 and start_at_z:
+            x[:, :] = z
+        else:
+            for i in range(dim):
+                for b in range(nb):
+                    v = 0.0
+                    for j in range(dim):
+                        v += F[i, j] * x[j, b]
+                    for j in range(m):
+                        v += B[i, j] * z[j, b]
+                    xn[i, b] = v
+            x, xn = xn, x
         X[k] = x
     return X
 
@@ -196,8 +212,8 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
     F = (np.eye(ss.A.shape[0]) - ss.K @ ss.C) @ ss.A
-    U = np.matmul(ss.K, yb)
-    X = _recursion(np.ascontiguousarray(F), np.ascontiguousarray(U), False)
+    X = _recursion(np.ascontiguousarray(F), np.ascontiguousarray(ss.K),
+                   np.ascontiguousarray(yb), False, False)
     return X[:, :, 0] if single else X
 
 
@@ -205,11 +221,10 @@ def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
     """RTS-smoothed states from the filtered ones (uses the whole record)."""
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
-    n = xb.shape[0]
     I_GA = np.eye(ss.A.shape[0]) - ss.G @ ss.A
-    U = np.matmul(I_GA, xb)
-    U[n - 1] = xb[n - 1]            # the last smoothed state is the last filtered one
-    X = _recursion(np.ascontiguousarray(ss.G), np.ascontiguousarray(U), True)
+    # the last smoothed state is the last filtered one
+    X = _recursion(np.ascontiguousarray(ss.G), np.ascontiguousarray(I_GA),
+                   np.ascontiguousarray(xb), True, True)
     return X[:, :, 0] if single else X
 
 

@@ -11,7 +11,6 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
-from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
@@ -138,5 +137,15 @@ def accelerations(inputs: Inputs, names, lowpass_hz: float | None = None,
     if lowpass_hz is not None:
         a = lowpass(a, inputs.dt, lowpass_hz)
     if detrend:
-        a = sps.detrend(a, axis=0, type="linear")
+        a = detrend_linear(a)
     return a
+
+
+def detrend_linear(a: np.ndarray) -> np.ndarray:
+    """``a`` (n, k) less the straight line fitted to each column by least squares (as
+    ``scipy.signal.detrend(a, axis=0)``, in closed form: the mean and the slope about the
+    record's middle) [same units as a]."""
+    a = np.asarray(a, dtype=float)
+    k = np.arange(a.shape[0], dtype=float) - 0.5 * (a.shape[0] - 1)
+    slope = k @ a / (k @ k) if a.shape[0] > 1 else np.zeros(a.shape[1:])
+    return a - a.mean(axis=0) - np.multiply.outer(k, slope)

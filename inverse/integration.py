@@ -213,7 +213,8 @@ also the length of record over which the line it reflects about is fitted."""
 
 
 def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
-    """Zero-phase Butterworth high-pass (forwards and backwards) [same units as x].
+    """Zero-phase Butterworth high-pass (forwards and backwards) along the first axis [same
+    units as x]: a record (n,) or several at once (n, k), each column on its own.
 
     Each end is padded by reflection about the straight line fitted to the record next to it
     (over the padding length, :data:`HIGHPASS_PAD_PERIODS` / f_c): the local trend continues, the oscillation about it is
@@ -229,9 +230,9 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
         raise ScenarioError(f"high-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
     sos, zi = _butterworth(order, cutoff_hz / nyq, "highpass")
     x = np.asarray(x, dtype=float)
-    n = x.size
+    n = x.shape[0]
     pad = min(n - 1, int(HIGHPASS_PAD_PERIODS / (cutoff_hz * dt)))
-    j = np.arange(1, pad + 1, dtype=float)
+    j = np.arange(1, pad + 1, dtype=float).reshape((pad,) + (1,) * (x.ndim - 1))
     head = x[pad:0:-1] - 2.0 * _slope(x[:pad + 1]) * j[::-1]
     tail = x[-2:-pad - 2:-1] + 2.0 * _slope(x[-pad - 1:]) * j
     y = _filtfilt(sos, zi, np.concatenate([head, x, tail]))
@@ -248,17 +249,78 @@ def _butterworth(order: int, wn: float, btype: str) -> tuple[np.ndarray, np.ndar
 
 
 def _filtfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``scipy.signal.sosfiltfilt(sos, x, padtype=None)`` of a 1-D record with the initial state
-    ``zi`` given: forwards from x[0], backwards from the forward pass's end."""
-    y, _ = sps.sosfilt(sos, x, zi=zi * x[0])
-    y, _ = sps.sosfilt(sos, y[::-1], zi=zi * y[-1])
-    return y[::-1]
+    """``scipy.signal.sosfiltfilt(sos, x, padtype=None)`` along the first axis of x ((n,) or
+    (n, k, …), every column in one pass) with the initial state ``zi`` given: forwards from
+    x[0], backwards from the forward pass's end."""
+    x = np.asarray(x, dtype=float)
+    flat = np.ascontiguousarray(x.reshape(x.shape[0], -1))
+    return _sos_filtfilt(np.ascontiguousarray(sos), np.ascontiguousarray(zi), flat).reshape(
+        x.shape)
 
 
-def _slope(x: np.ndarray) -> float:
-    """Slope per sample of the straight line fitted to x by least squares."""
-    k = np.arange(x.size, dtype=float) - 0.5 * (x.size - 1)
-    return float(k @ x / (k @ k)) if x.size > 1 else 0.0
+@njit(cache=True)
+def _sos_pass(sos, zi, y, reverse):
+    """One pass of the sections over the columns of y (n, k), in place: transposed direct
+    form II, each column's state started at ``zi`` × its first sample (the arithmetic of
+    ``scipy.signal.sosfilt``)."""
+    n, k = y.shape
+    ns = sos.shape[0]
+    z = np.empty((k, ns, 2))
+    first = n - 1 if reverse else 0
+    for c in range(k):
+        for s in range(ns):
+            z[c, s, 0] = zi[s, 0] * y[first, c]
+            z[c, s, 1] = zi[s, 1] * y[first, c]
+    for step in range(n):
+        i = n - 1 - step if reverse else step
+        for c in range(k):
+            x_n = y[i, c]
+            for s in range(ns):
+                out = sos[s, 0] * x_n + z[c, s, 0]
+                z[c, s, 0] = sos[s, 1] * x_n - sos[s, 4] * out + z[c, s, 1]
+                z[c, s, 1] = sos[s, 2] * x_n - sos[s, 5] * out
+                x_n = out
+            y[i, c] = x_n
+
+
+@njit(cache=True)
+def _sos_filtfilt(sos, zi, x):
+    """Forwards then backwards over the columns of x (n, k): a new array."""
+    y = x.copy()
+    _sos_pass(sos, zi, y, False)
+    _sos_pass(sos, zi, y, True)
+    return y
+
+
+def _slope(x: np.ndarray) -> float | np.ndarray:
+    """Slope per sample of the straight line fitted to x by least squares (along the first
+    axis: one per column of a 2-D x)."""
+    if x.shape[0] < 2:
+        return np.zeros(x.shape[1:]) if x.ndim > 1 else 0.0
+    k = np.arange(x.shape[0], dtype=float) - 0.5 * (x.shape[0] - 1)
+    s = k @ x / (k @ k)
+    return s if x.ndim > 1 else float(s)
+
+
+def zero_phase(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2,
+               btype: str = "lowpass", padtype: str = "even") -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(butter(order, cutoff, btype), x, axis=0, padtype=padtype)``
+    with the filter and its initial state designed once (:func:`_butterworth`): every column
+    of x in one pass, padded at each end by its even (or odd: about the end value) reflection
+    over 3 × the sections' length of samples (scipy's default) [same units as x]."""
+    nyq = 0.5 / dt
+    sos, zi = _butterworth(order, cutoff_hz / nyq, btype)
+    x = np.asarray(x, dtype=float)
+    edge = 3 * (2 * sos.shape[0] + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+    if x.shape[0] <= edge:
+        raise ScenarioError(f"zero-phase filter: a record of {x.shape[0]} samples, needs more "
+                            f"than {edge}")
+    head, tail = x[edge:0:-1], x[-2:-edge - 2:-1]
+    if padtype == "odd":
+        head, tail = 2.0 * x[0] - head, 2.0 * x[-1] - tail
+    elif padtype != "even":
+        raise ScenarioError(f"zero-phase filter padtype = {padtype!r}: must be 'even' or 'odd'")
+    return _filtfilt(sos, zi, np.concatenate([head, x, tail]))[edge:edge + x.shape[0]]
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
@@ -266,8 +328,7 @@ def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.nd
     nyq = 0.5 / dt
     if not (0 < cutoff_hz < nyq):
         raise ScenarioError(f"low-pass cut-off {cutoff_hz!r} Hz: must be in (0, {nyq:g}) Hz")
-    sos, _ = _butterworth(order, cutoff_hz / nyq, "lowpass")
-    return sps.sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0, padtype="even")
+    return zero_phase(x, dt, cutoff_hz, order)
 
 
 def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
@@ -287,7 +348,7 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
 
     Parameters
     ----------
-    acc : array  [m/s²]
+    acc : array (n,) or (n, k)  [m/s²]: one record, or k at once (each column on its own)
     dt : float  [s]
     cutoff_hz : float or None  High-pass cut-off [Hz]
     scheme : str  "newmark" or "zhai"
@@ -299,7 +360,13 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     (u, v) : arrays  [m], [m/s]
     """
     acc = np.asarray(acc, dtype=float)
-    if cutoff_hz is None:
+    if acc.ndim == 2:
+        # the columns' integrations (compiled, one call each), then their filters in one pass
+        if cutoff_hz is None:
+            pairs = [integrate_acceleration(acc[:, m], dt, scheme) for m in range(acc.shape[1])]
+            return (np.column_stack([p[0] for p in pairs]),
+                    np.column_stack([p[1] for p in pairs]))
+    elif cutoff_hz is None:
         return integrate_acceleration(acc, dt, scheme)
     u_a = v_a = 0.0
     if anchor is not None:
@@ -307,12 +374,15 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
         if u_a.shape != acc.shape:
             raise ScenarioError(f"drift anchor: {u_a.shape} samples for an acceleration of "
                                 f"{acc.shape}")
-        v_a = np.gradient(u_a, dt)
-    a = acc - acc.mean()
-    _, v = integrate_acceleration(a, dt, scheme)
+        v_a = np.gradient(u_a, dt, axis=0)
+    a = acc - acc.mean(axis=0)
+    v = (integrate_acceleration(a, dt, scheme)[1] if a.ndim == 1 else
+         np.column_stack([integrate_acceleration(a[:, m], dt, scheme)[1]
+                          for m in range(a.shape[1])]))
     v = v_a + highpass(v - v_a, dt, cutoff_hz)
     # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
-    u = np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)))
+    u = np.concatenate((np.zeros((1,) + v.shape[1:]),
+                        np.cumsum(0.5 * (v[1:] + v[:-1]) * dt, axis=0)))
     u = u_a + highpass(u - u_a, dt, cutoff_hz)
     return u, v
 

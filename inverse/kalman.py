@@ -57,7 +57,8 @@ from scenarios.wagon import WagonParameters
 from . import equilibrium, estimator
 from .carbody import rigid_body
 from .warp import sideframe_from_track
-from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
+from .integration import (LONGEST_WAVELENGTH_M, _butterworth, double_integrate, drift_cutoff_hz,
+                          lowpass, zero_phase)
 
 PARAMETER_FIELDS = {
     # option (one standard deviation): wagon parameter, kind
@@ -157,8 +158,8 @@ def apply_smoothers(sm: dict, x: np.ndarray, online: bool) -> np.ndarray:
     columns ``x`` ((n, m) or (n, m, batch)): on the data, the estimate; on a pure noise input,
     their noise error."""
     basis = sm["basis"]
-    modes = np.einsum("ij,njb->nib", basis, x[:, :, None] if x.ndim == 2 else x)
-    out = np.einsum("ji,njb->nib", basis, _pass_noise(sm["models"], modes, online))
+    modes = np.matmul(basis, x[:, :, None] if x.ndim == 2 else x)
+    out = np.matmul(basis.T, _pass_noise(sm["models"], modes, online))
     return out[:, :, 0] if x.ndim == 2 else out
 
 
@@ -227,16 +228,15 @@ class RailEstimator:
         self.ss = estimator.steady_state(A, np.array(rows), Q, np.diag(r))
         self.H_acc = np.array([front, rear])     # leading, trailing wheelset acceleration
 
-    @functools.cached_property
-    def _anti_alias(self) -> np.ndarray:
-        nyq = 0.5 / (self.h / self.decimation)
-        return sps.butter(4, 0.4 / self.h / nyq, output="sos")
-
     def _down(self, x: np.ndarray, online: bool) -> np.ndarray:
+        """x at the model's reduced rate, low-passed at 0.4 of it (4th-order Butterworth)."""
         if self.decimation > 1:
-            sos = self._anti_alias
-            x = (sps.sosfilt(sos, x, axis=0) if online      # causal (a few ms of lag)
-                 else sps.sosfiltfilt(sos, x, axis=0, padtype="even"))
+            dt = self.h / self.decimation
+            if online:                                      # causal (a few ms of lag)
+                sos, _ = _butterworth(4, 0.4 / self.h / (0.5 / dt), "lowpass")
+                x = sps.sosfilt(sos, x, axis=0)
+            else:
+                x = zero_phase(x, dt, 0.4 / self.h, 4)
         return x[::self.decimation]
 
     def estimate(self, acc_sideframe: np.ndarray, acc_axlebox: np.ndarray | None,
@@ -334,8 +334,7 @@ def _out_of_band_variance(y: np.ndarray, dt: float, f_band: float) -> np.ndarray
     at twice it), scaled to the whole band 0 … 1 / (2 dt) as for white noise."""
     nyq = 0.5 / dt
     fc = min(2.0 * f_band, 0.5 * nyq)
-    sos = sps.butter(2, fc / nyq, btype="highpass", output="sos")
-    hp = sps.sosfiltfilt(sos, y, axis=0)
+    hp = zero_phase(y, dt, fc, 2, "highpass", "odd")
     return np.mean(hp ** 2, axis=0) * nyq / (nyq - fc)
 
 
@@ -400,8 +399,7 @@ def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) ->
     other methods) or causal (online: trapezoidal integration, each integral high-passed by a
     causal 2nd-order Butterworth)."""
     if not online:
-        return np.column_stack([double_integrate(acc[:, m], dt, cutoff)[0]
-                                for m in range(acc.shape[1])])
+        return double_integrate(acc, dt, cutoff)[0]
     sos = sps.butter(2, cutoff * 2 * dt, btype="highpass", output="sos")
     v = sps.sosfilt(sos, np.cumsum(acc - acc[:1], axis=0) * dt, axis=0)
     return sps.sosfilt(sos, np.cumsum(v, axis=0) * dt, axis=0)

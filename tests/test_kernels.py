@@ -1,5 +1,7 @@
 """The inverse's compiled kernels against independent implementations: the Zhai sub-stepping
-loop, the warp's root search and table interpolation, the cached zero-phase filter."""
+loop, the warp's root search and table interpolation, the cached zero-phase filters (all
+columns in one pass against scipy channel by channel), the fixed-gain Kalman recursions and
+the sideframe/wheelset Newton–Euler."""
 import math
 
 import numpy as np
@@ -7,7 +9,10 @@ import pytest
 from numba import njit
 from scipy import signal as sps
 
-from inverse import integration, warp
+from inverse import equilibrium, estimator, integration, warp
+from inverse.inputs import detrend_linear
+from scenarios import channels as ch
+from scenarios.wagon import WagonParameters
 
 OMEGA = 2 * math.pi * 7.0          # the test oscillator's natural frequency [rad/s]
 
@@ -153,3 +158,103 @@ def test_cached_highpass_equals_scipy_filtfilt():
                                   sps.sosfiltfilt(sps.butter(2, 0.01, btype="highpass",
                                                              output="sos"), x, padtype=None))
 
+
+
+def _records(n=3000, k=5, seed=3):
+    """k random-walk records with a trend and an offset each (n, k)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)[:, None]
+    return np.cumsum(rng.standard_normal((n, k)), axis=0) + 0.01 * t * rng.standard_normal(k)
+
+
+@pytest.mark.parametrize("btype,padtype", [("lowpass", "even"), ("highpass", "odd")])
+def test_zero_phase_of_all_columns_equals_scipy_channel_by_channel(btype, padtype):
+    x = _records()
+    y = integration.zero_phase(x, 1e-3, 25.0, 2, btype, padtype)
+    sos = sps.butter(2, 25.0 / 500.0, btype=btype, output="sos")
+    for m in range(x.shape[1]):
+        np.testing.assert_allclose(y[:, m], sps.sosfiltfilt(sos, x[:, m], padtype=padtype),
+                                   rtol=0, atol=1e-12 * np.max(np.abs(x[:, m])))
+    np.testing.assert_array_equal(integration.lowpass(x, 1e-3, 25.0),
+                                  integration.zero_phase(x, 1e-3, 25.0))
+
+
+def test_drift_filters_of_all_columns_equal_the_per_channel_ones():
+    # equal to round-off (a line fit of all columns at once sums in another order; the
+    # double integral's high-passes amplify it to ~1e-11 of the record)
+    x = _records()
+    hp = integration.highpass(x, 1e-3, 0.4)
+    u, v = integration.double_integrate(x, 1e-3, 0.4)
+    for m in range(x.shape[1]):
+        np.testing.assert_allclose(hp[:, m], integration.highpass(x[:, m], 1e-3, 0.4),
+                                   rtol=0, atol=1e-10 * np.max(np.abs(x[:, m])))
+        um, vm = integration.double_integrate(x[:, m], 1e-3, 0.4)
+        np.testing.assert_allclose(u[:, m], um, rtol=0, atol=1e-10 * np.max(np.abs(um)))
+        np.testing.assert_allclose(v[:, m], vm, rtol=0, atol=1e-10 * np.max(np.abs(vm)))
+    u0, _ = integration.double_integrate(x, 1e-3, None)
+    np.testing.assert_array_equal(u0[:, 2], integration.double_integrate(x[:, 2], 1e-3,
+                                                                         None)[0])
+
+
+def test_closed_form_detrend_equals_scipy():
+    x = _records(n=1001)
+    np.testing.assert_allclose(detrend_linear(x), sps.detrend(x, axis=0, type="linear"),
+                               rtol=0, atol=1e-9 * np.max(np.abs(x)))
+
+
+def test_fixed_gain_recursions_equal_the_textbook_filter_and_smoother():
+    # a damped oscillator seen through its position and velocity, three records at once
+    h, w = 0.01, 2 * math.pi
+    A = np.array([[1.0, h], [-w * w * h, 0.98]])
+    C = np.array([[1.0, 0.0], [0.0, 1.0]])
+    ss = estimator.steady_state(A, C, np.diag([1e-6, 1e-2]), np.diag([1e-3, 1e-2]))
+    y = np.random.default_rng(4).standard_normal((300, 2, 3))
+    xf = estimator.run_filter(ss, y)
+    xs = estimator.run_smoother(ss, xf)
+    for b in range(3):
+        x = np.zeros(2)
+        f = np.empty((300, 2))
+        for k in range(300):
+            xp = A @ x
+            x = xp + ss.K @ (y[k, :, b] - C @ xp)
+            f[k] = x
+        s = f.copy()
+        for k in range(298, -1, -1):
+            s[k] = f[k] + ss.G @ (s[k + 1] - A @ f[k])
+        np.testing.assert_allclose(xf[:, :, b], f, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(xs[:, :, b], s, rtol=1e-12, atol=1e-12)
+
+
+def test_compiled_equilibrium_equals_the_equations_by_hand():
+    wagon = WagonParameters()
+    rng = np.random.default_rng(5)
+    n = 7
+    fz, asz, aab = (rng.normal(1e5, 1e4, (n, 4)), rng.normal(0, 3, (n, 4)),
+                    rng.normal(0, 5, (n, 8)))
+    fy, asy, zab = (rng.normal(0, 1e4, (n, 4)), rng.normal(0, 1, (n, 4)),
+                    rng.normal(0, 1e-3, (n, 8)))
+    out = equilibrium.bogie_equilibrium(fz, asz, aab, wagon, fy, asy, zab)
+    sf, ws, g = wagon.sideframe, wagon.wheelset, wagon.gravity
+    lw, yp, bc = wagon.half_wheelbase, wagon.sideframe_y, wagon.contact_half_distance
+    # wheelset 1 (w1l, w1r) under nests b1l (front wheel w1l) and b1r (front wheel w1r)
+    assert ch.NEST_WHEEL_INDEX[0] == (0, 2) and ch.NEST_WHEEL_INDEX[1] == (1, 3)
+    ps_l = 0.5 * (fz[:, 0] + sf.mass * (asz[:, 0] + g)) + sf.iyy * (aab[:, 0] - aab[:, 2]) / (
+        4 * lw ** 2)
+    ps_r = 0.5 * (fz[:, 1] + sf.mass * (asz[:, 1] + g)) + sf.iyy * (aab[:, 1] - aab[:, 3]) / (
+        4 * lw ** 2)
+    phi = [(zab[:, 2 * k] - zab[:, 2 * k + 1]) / (2 * yp) for k in range(2)]
+    roll = 2 * wagon.primary_roll_stiffness * (0.5 * (phi[0] + phi[1]) - phi[0])
+    psy = 0.5 * (fy[:, 0] + sf.mass * asy[:, 0]) + 0.5 * (fy[:, 1] + sf.mass * asy[:, 1])
+    creep = psy + ws.mass * 0.5 * (asy[:, 0] + asy[:, 1])
+    total = ps_l + ps_r + ws.mass * (0.5 * (aab[:, 0] + aab[:, 1]) + g)
+    diff = (ws.ixx * (aab[:, 0] - aab[:, 1]) / (2 * yp) + yp * (ps_l - ps_r)
+            - wagon.wheel_radius * creep - roll) / bc
+    q_l = 0.5 * (total + diff)
+    np.testing.assert_allclose(out["ps_z"][:, 0], ps_l, rtol=1e-12)
+    np.testing.assert_allclose(out["ps_z"][:, 1], ps_r, rtol=1e-12)
+    np.testing.assert_allclose(out["wr_z"][:, 0], q_l, rtol=1e-12)
+    np.testing.assert_allclose(out["wr_y"][:, 0], 0.5 * creep - wagon.conicity * q_l,
+                               rtol=1e-9, atol=1e-6)
+    plain = equilibrium.bogie_equilibrium(fz, asz, aab, wagon)
+    assert set(plain) == {"ps_z", "wr_z"}
+    np.testing.assert_allclose(plain["ps_z"], out["ps_z"], rtol=1e-12)

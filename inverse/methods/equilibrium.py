@@ -6,8 +6,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
@@ -35,8 +33,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: EquilibriumOptions
     acc_cz = accelerations(inputs, ch.ACC_CARBODY_Z, lp, options.detrend)
     # the sideframes follow their axleboxes (near-rigid primary): integrate those
     acc_ab = accelerations(inputs, ch.ACC_AXLEBOX_Z, lp)
-    z_ab = np.column_stack([double_integrate(acc_ab[:, m], inputs.dt, cutoff, options.scheme)[0]
-                            for m in range(acc_ab.shape[1])])
+    z_ab = double_integrate(acc_ab, inputs.dt, cutoff, options.scheme)[0]
     fss_z, fss_y = _steps.rigid_body_nests(est, inputs, wagon, options, acc_cz,
                                            sideframe_from_track(z_ab),
                                            "the integrated axlebox accelerations")

@@ -15,7 +15,7 @@ from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from .. import kalman
-from ..inputs import Inputs
+from ..inputs import Inputs, detrend_linear
 from ..integration import LONGEST_WAVELENGTH_M, lowpass
 from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
                        RigidBodyOptions, option)
@@ -155,7 +155,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
             # rest: bias and slow drift are taken off with the fitted straight line (online:
             # the bias, the mean over the first seconds)
             a = (a - a[calib].mean(axis=0) if options.online
-                 else _detrend(a))
+                 else detrend_linear(a))
         acc[key] = a
         if options.noise_rms is not None:
             noise[key] = np.full(a.shape[1], max(float(options.noise_rms), kalman.NOISE_FLOOR))
@@ -176,12 +176,6 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     for names, arr in std.items():
         est.put(tuple(ch.STD_PREFIX + n for n in names), arr)
     return est
-
-
-def _detrend(a: np.ndarray) -> np.ndarray:
-    from scipy import signal as sps
-
-    return sps.detrend(a, axis=0, type="linear")
 
 
 METHODS = (Method(
