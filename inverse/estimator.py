@@ -114,43 +114,107 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
                         "did not converge: the model is not detectable from its measurements)")
 
 
+def _sparse(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A's non-zero entries by rows (indptr, indices, values): a delay line's transition is a
+    shift, a few entries where a dense product would take dim² per sample."""
+    rows, cols = np.nonzero(A)
+    indptr = np.searchsorted(rows, np.arange(A.shape[0] + 1)).astype(np.int64)
+    return indptr, cols.astype(np.int64), np.ascontiguousarray(A[rows, cols], dtype=float)
+
+
 @njit(cache=True)
-def _recursion(F, B, Z, reverse, start_at_z):
-    """x[k] = F x[k∓1] + B Z[k] for Z of shape (n, m, batch), forwards or backwards (reverse);
-    x before the first sample is 0, or with ``start_at_z`` (B square) the first x is Z there.
-    Fixed-gain loops over small matrices, nothing allocated per sample."""
-    n, m, nb = Z.shape
-    dim = F.shape[0]
+def _sparse_product(indptr, indices, values, x, out):
+    """out = A x for A by rows (:func:`_sparse`) and x, out (dim, batch)."""
+    nb = x.shape[1]
+    for i in range(indptr.shape[0] - 1):
+        for b in range(nb):
+            out[i, b] = 0.0
+        for p in range(indptr[i], indptr[i + 1]):
+            a = values[p]
+            j = indices[p]
+            for b in range(nb):
+                out[i, b] += a * x[j, b]
+
+
+@njit(cache=True)
+def _filter_pass(indptr, indices, values, C, K, Y):
+    """x_f[k] = x_p + K (y[k] − C x_p), x_p = A x_f[k−1], from x_f[−1] = 0, for Y (n, m,
+    batch): fixed-gain loops (the batch innermost), nothing allocated per sample."""
+    n, m, nb = Y.shape
+    dim = K.shape[0]
     X = np.empty((n, dim, nb))
     x = np.zeros((dim, nb))
-    xn = np.empty((dim, nb))
-    for step in range(n):
-        k = n - 1 - step if reverse else step
-        z = Z[k]
-        if step == 0 and start_at_z:
-            x[:, :] = z
-        else:
-            for i in range(dim):
+    xp = np.empty((dim, nb))
+    e = np.empty((m, nb))
+    for k in range(n):
+        _sparse_product(indptr, indices, values, x, xp)
+        for r in range(m):
+            for b in range(nb):
+                e[r, b] = Y[k, r, b]
+            for j in range(dim):
+                c = C[r, j]
                 for b in range(nb):
-                    v = 0.0
-                    for j in range(dim):
-                        v += F[i, j] * x[j, b]
-                    for j in range(m):
-                        v += B[i, j] * z[j, b]
-                    xn[i, b] = v
-            x, xn = xn, x
+                    e[r, b] -= c * xp[j, b]
+        for i in range(dim):
+            for b in range(nb):
+                x[i, b] = xp[i, b]
+            for r in range(m):
+                g = K[i, r]
+                for b in range(nb):
+                    x[i, b] += g * e[r, b]
         X[k] = x
+    return X
+
+
+@njit(cache=True)
+def _smoother_pass(indptr, indices, values, G, Xf):
+    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]."""
+    n, dim, nb = Xf.shape
+    X = np.empty_like(Xf)
+    X[n - 1] = Xf[n - 1]
+    ax = np.empty((dim, nb))
+    d = np.empty((nb, dim))          # by batch: G's rows meet it contiguously
+    for k in range(n - 2, -1, -1):
+        _sparse_product(indptr, indices, values, Xf[k], ax)
+        for i in range(dim):
+            for b in range(nb):
+                d[b, i] = X[k + 1, i, b] - ax[i, b]
+        for i in range(dim):
+            for b in range(nb):
+                v = Xf[k, i, b]
+                for j in range(dim):
+                    v += G[i, j] * d[b, j]
+                X[k, i, b] = v
     return X
 
 
 @njit(cache=True)
 def _innovation_sse(A, K, C, Y, skip):
     """Sum over k ≥ skip of the squared innovations y[k] − C A x_f[k−1] of each model (A[r],
-    K[r], C[r]: stacked steady-state filters of dimension d, scalar measurement) on each column
-    of Y (n, m). Returns (models, m)."""
+    K[r], C[r]: stacked steady-state filters of dimension d, scalar measurement) on each row
+    of Y (m, n). Returns (models, m)."""
     nr, d = K.shape
-    n, m = Y.shape
+    m, n = Y.shape
     out = np.zeros((nr, m))
+    if d == 2:
+        # the integrated random walk's filters: the state in registers
+        for r in range(nr):
+            a00, a01, a10, a11 = A[r, 0, 0], A[r, 0, 1], A[r, 1, 0], A[r, 1, 1]
+            k0, k1, c0, c1 = K[r, 0], K[r, 1], C[r, 0], C[r, 1]
+            for j in range(m):
+                x0 = 0.0
+                x1 = 0.0
+                acc = 0.0
+                for k in range(n):
+                    p0 = a00 * x0 + a01 * x1
+                    p1 = a10 * x0 + a11 * x1
+                    e = Y[j, k] - c0 * p0 - c1 * p1
+                    x0 = p0 + k0 * e
+                    x1 = p1 + k1 * e
+                    if k >= skip:
+                        acc += e * e
+                out[r, j] = acc
+        return out
     x = np.empty(d)
     xp = np.empty(d)
     for r in range(nr):
@@ -163,7 +227,7 @@ def _innovation_sse(A, K, C, Y, skip):
                     for l in range(d):
                         v += A[r, i, l] * x[l]
                     xp[i] = v
-                e = Y[k, j]
+                e = Y[j, k]
                 for i in range(d):
                     e -= C[r, i] * xp[i]
                 for i in range(d):
@@ -186,7 +250,7 @@ def innovation_log_likelihood(models, y: np.ndarray, noise: np.ndarray,
     A = np.ascontiguousarray(np.stack([ss.A for ss in models]))
     K = np.ascontiguousarray(np.stack([ss.K[:, 0] for ss in models]))
     C = np.ascontiguousarray(np.stack([ss.C[0] for ss in models]))
-    sse = _innovation_sse(A, K, C, y, int(skip))
+    sse = _innovation_sse(A, K, C, np.ascontiguousarray(y.T), int(skip))
     s = np.array([float((ss.C @ ss.P_pred @ ss.C.T + ss.R)[0, 0]) for ss in models])
     s = s[:, None] * np.asarray(noise, dtype=float)[None, :] ** 2
     used = max(y.shape[0] - int(skip), 0)
@@ -211,9 +275,8 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     if yb.shape[1] != ss.C.shape[0]:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
-    F = (np.eye(ss.A.shape[0]) - ss.K @ ss.C) @ ss.A
-    X = _recursion(np.ascontiguousarray(F), np.ascontiguousarray(ss.K),
-                   np.ascontiguousarray(yb), False, False)
+    X = _filter_pass(*_sparse(ss.A), np.ascontiguousarray(ss.C), np.ascontiguousarray(ss.K),
+                     np.ascontiguousarray(yb))
     return X[:, :, 0] if single else X
 
 
@@ -221,10 +284,8 @@ def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
     """RTS-smoothed states from the filtered ones (uses the whole record)."""
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
-    I_GA = np.eye(ss.A.shape[0]) - ss.G @ ss.A
-    # the last smoothed state is the last filtered one
-    X = _recursion(np.ascontiguousarray(ss.G), np.ascontiguousarray(I_GA),
-                   np.ascontiguousarray(xb), True, True)
+    X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
+                       np.ascontiguousarray(xb, dtype=float))
     return X[:, :, 0] if single else X
 
 

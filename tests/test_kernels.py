@@ -258,3 +258,26 @@ def test_compiled_equilibrium_equals_the_equations_by_hand():
     plain = equilibrium.bogie_equilibrium(fz, asz, aab, wagon)
     assert set(plain) == {"ps_z", "wr_z"}
     np.testing.assert_allclose(plain["ps_z"], out["ps_z"], rtol=1e-12)
+
+
+def test_likelihood_of_two_state_filters_equals_the_general_loop():
+    # an integrated random walk's filter, and the same with a third state it never sees:
+    # the register loop of d = 2 and the general loop of d = 3 give the same innovations
+    dt = 1e-3
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    ss = estimator.steady_state(A, [[1.0, 0.0]], 1e4 * np.array([[dt ** 3 / 3, dt ** 2 / 2],
+                                                                 [dt ** 2 / 2, dt]]), [[1.0]])
+    A3 = np.zeros((3, 3))
+    A3[:2, :2], A3[2, 2] = A, 0.5
+    big = estimator.SteadyState(A3, np.array([[1.0, 0.0, 0.0]]), None, ss.R,
+                                np.vstack([ss.K, [[0.0]]]), np.pad(ss.P_pred, (0, 1)), None,
+                                None, None)
+    y = np.cumsum(np.random.default_rng(6).standard_normal((2000, 3)), axis=0)
+    two = estimator.innovation_log_likelihood([ss], y, np.ones(3), skip=10)
+    three = estimator.innovation_log_likelihood([big], y, np.ones(3), skip=10)
+    np.testing.assert_allclose(two, three, rtol=1e-12)
+    x = estimator.run_filter(ss, y[:, None, :])          # the innovations by hand
+    e = y[10:] - (x[9:-1, 0, :] + dt * x[9:-1, 1, :])
+    s = float((ss.C @ ss.P_pred @ ss.C.T)[0, 0]) + 1.0
+    np.testing.assert_allclose(two[0], -0.5 * (1990 * np.log(s) + np.sum(e ** 2, axis=0) / s),
+                               rtol=1e-9)
