@@ -1,4 +1,5 @@
-"""Wall seconds per simulated second of the inverse methods, against a baseline revision.
+"""Wall seconds per simulated second of the inverse methods on one core (BLAS threads: 1),
+against a baseline revision.
 
 Runs on a forward (truth-model) Case 1 run when forward/ is importable, else on synthetic
 signals of the same shape (1 kHz, every channel). numba compile time is excluded: every
@@ -11,12 +12,23 @@ the baseline's and today's multiple of real time, the speed-up, and the largest 
 between the two estimates as a fraction of the static wheel load. ``--baseline none`` skips it.
 
 ``--profile`` prints, per method, where one run's time goes (cProfile: the compiled kernels
-are single entries).
+are single entries). ``--tile N`` runs on the record tiled N times, forwards and time-reversed
+in turn (every signal continuous at the joins): a long record, where the cost per sample
+dominates the cost per call (``--tile 132``: 600 s of Case 1).
 
 Usage: ``python benchmarks/inverse_speed.py [--repeat N] [--baseline REV|DIR|none]
-[--methods M ...] [--profile]``.
+[--methods M ...] [--profile] [--tile N]``.
 """
 from __future__ import annotations
+
+import os
+
+# one core, as the figures are quoted: BLAS/LAPACK threads (set before numpy loads) would
+# only contend with the compiled loops and the other processes of a shared machine (the
+# Riccati solves of kalman's models ran 7x slower with OpenBLAS's default threads on a
+# loaded 2-core machine); the baseline's subprocess inherits the same setting
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import argparse
 import pickle
@@ -87,6 +99,16 @@ def signals() -> tuple[Signals, str]:
             f"synthetic signals ({type(exc).__name__})"
 
 
+def tiled(sig: Signals, times: int) -> Signals:
+    """``sig`` tiled ``times`` times, forwards and time-reversed in turn, on one time base."""
+    d = sig.data
+    blocks = [d if i % 2 == 0 else d.iloc[::-1] for i in range(times)]
+    data = pd.concat(blocks, ignore_index=True)
+    dt = float(sig.time[1] - sig.time[0])
+    data["time"] = sig.time[0] + dt * np.arange(len(data))
+    return Signals(data, dict(sig.meta))
+
+
 def baseline(rev: str, sig: Signals, short: Signals, configs, repeat: int):
     """Best wall times and estimates of ``configs`` with the code of ``rev`` (a git revision or
     a folder holding ``inverse`` and ``scenarios``), run in a subprocess."""
@@ -116,8 +138,12 @@ def main() -> None:
                     help="git revision or folder to time against in the same run ('none': skip)")
     ap.add_argument("--methods", nargs="+", default=None, help="time only these methods")
     ap.add_argument("--profile", action="store_true", help="print where each method's time goes")
+    ap.add_argument("--tile", type=int, default=1,
+                    help="run on the record tiled this many times (forwards, reversed, ...)")
     args = ap.parse_args()
     sig, what = signals()
+    if args.tile > 1:
+        sig, what = tiled(sig, args.tile), f"{what} tiled {args.tile} times"
     duration = sig.time[-1] - sig.time[0]
     short = Signals(sig.data.iloc[:1100].reset_index(drop=True), dict(sig.meta))  # >= 1 s
     configs = [c for c in CONFIGS if not args.methods or c[0] in args.methods]
