@@ -16,7 +16,7 @@ from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import Signals
 
-from .integration import lowpass
+from .integration import line_slope, lowpass
 
 
 @dataclass(frozen=True)
@@ -147,5 +147,4 @@ def detrend_linear(a: np.ndarray) -> np.ndarray:
     record's middle) [same units as a]."""
     a = np.asarray(a, dtype=float)
     k = np.arange(a.shape[0], dtype=float) - 0.5 * (a.shape[0] - 1)
-    slope = k @ a / (k @ k) if a.shape[0] > 1 else np.zeros(a.shape[1:])
-    return a - a.mean(axis=0) - np.multiply.outer(k, slope)
+    return a - a.mean(axis=0) - np.multiply.outer(k, line_slope(a))

@@ -187,6 +187,15 @@ def integrate_acceleration(acc: np.ndarray, dt: float, scheme: str = "newmark",
     raise ScenarioError(f"integration scheme = {scheme!r}: must be 'newmark' or 'zhai'")
 
 
+def _integrate_columns(acc: np.ndarray, dt: float, scheme: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`integrate_acceleration` of a record (n,) or of each column of (n, k) (compiled,
+    one call per column; the drift filters then take all columns in one pass)."""
+    if acc.ndim == 1:
+        return integrate_acceleration(acc, dt, scheme)
+    pairs = [integrate_acceleration(acc[:, m], dt, scheme) for m in range(acc.shape[1])]
+    return np.column_stack([p[0] for p in pairs]), np.column_stack([p[1] for p in pairs])
+
+
 def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
                     longest_wavelength_m: float = LONGEST_WAVELENGTH_M) -> float:
     """High-pass cut-off [Hz] of the drift control: f_c = min(V / λ_max, f_bounce / 5).
@@ -233,8 +242,8 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     n = x.shape[0]
     pad = min(n - 1, int(HIGHPASS_PAD_PERIODS / (cutoff_hz * dt)))
     j = np.arange(1, pad + 1, dtype=float).reshape((pad,) + (1,) * (x.ndim - 1))
-    head = x[pad:0:-1] - 2.0 * _slope(x[:pad + 1]) * j[::-1]
-    tail = x[-2:-pad - 2:-1] + 2.0 * _slope(x[-pad - 1:]) * j
+    head = x[pad:0:-1] - 2.0 * line_slope(x[:pad + 1]) * j[::-1]
+    tail = x[-2:-pad - 2:-1] + 2.0 * line_slope(x[-pad - 1:]) * j
     y = _filtfilt(sos, zi, np.concatenate([head, x, tail]))
     return y[pad:pad + n]
 
@@ -292,7 +301,7 @@ def _sos_filtfilt(sos, zi, x):
     return y
 
 
-def _slope(x: np.ndarray) -> float | np.ndarray:
+def line_slope(x: np.ndarray) -> float | np.ndarray:
     """Slope per sample of the straight line fitted to x by least squares (along the first
     axis: one per column of a 2-D x)."""
     if x.shape[0] < 2:
@@ -360,14 +369,8 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     (u, v) : arrays  [m], [m/s]
     """
     acc = np.asarray(acc, dtype=float)
-    if acc.ndim == 2:
-        # the columns' integrations (compiled, one call each), then their filters in one pass
-        if cutoff_hz is None:
-            pairs = [integrate_acceleration(acc[:, m], dt, scheme) for m in range(acc.shape[1])]
-            return (np.column_stack([p[0] for p in pairs]),
-                    np.column_stack([p[1] for p in pairs]))
-    elif cutoff_hz is None:
-        return integrate_acceleration(acc, dt, scheme)
+    if cutoff_hz is None:
+        return _integrate_columns(acc, dt, scheme)
     u_a = v_a = 0.0
     if anchor is not None:
         u_a = np.asarray(anchor, dtype=float)
@@ -375,10 +378,7 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
             raise ScenarioError(f"drift anchor: {u_a.shape} samples for an acceleration of "
                                 f"{acc.shape}")
         v_a = np.gradient(u_a, dt, axis=0)
-    a = acc - acc.mean(axis=0)
-    v = (integrate_acceleration(a, dt, scheme)[1] if a.ndim == 1 else
-         np.column_stack([integrate_acceleration(a[:, m], dt, scheme)[1]
-                          for m in range(a.shape[1])]))
+    _, v = _integrate_columns(acc - acc.mean(axis=0), dt, scheme)
     v = v_a + highpass(v - v_a, dt, cutoff_hz)
     # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
     u = np.concatenate((np.zeros((1,) + v.shape[1:]),
