@@ -43,7 +43,9 @@ reported as such and left nominal.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import logging
 import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -105,10 +107,15 @@ wedges' own stick compliance, the bolsters' motion on the centre plates, the car
 flexibility)."""
 
 IDENTIFIED_FRACTION = 0.5
+"""Identified: standard error below this fraction of the prior uncertainty."""
+
+PRIOR_RANGE_SIGMAS = 2.0
+"""The prior's plausible range of a factor: exp(± this many prior sigmas on ln f) (primary
+roll ×0.33 … ×3). An estimate at a bound of f is identified when its one-sided limit at this
+many standard errors lies outside that range (the data exclude what the prior allowed)."""
 
 BAND_FACTOR_CAP = 100.0
 """Largest narrowed factor band (a primary roll stiffness calibrated to about zero)."""
-"""Identified: standard error below this fraction of the prior uncertainty."""
 
 
 def calibrated_wagon(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
@@ -305,6 +312,30 @@ def _residuals_dynamics(records, wagon, names):
     return fun
 
 
+@contextlib.contextmanager
+def _warnings_once(logger_name: str = "inverse.api"):
+    """The inverse's warnings (a lateral channel constant, ...) logged once per calibration,
+    in their order, instead of once per evaluation of the objective: the records are the same
+    at every candidate wagon."""
+    logger = logging.getLogger(logger_name)
+    seen: list[str] = []
+
+    def hold(record: logging.LogRecord) -> bool:
+        if record.levelno < logging.WARNING:
+            return True
+        if record.getMessage() not in seen:
+            seen.append(record.getMessage())
+        return False
+
+    logger.addFilter(hold)
+    try:
+        yield
+    finally:
+        logger.removeFilter(hold)
+        for message in seen:
+            logger.warning(message)
+
+
 def _residuals_forces(records, wagon, names, method, options):
     from .api import invert
 
@@ -358,6 +389,7 @@ class Estimate:
     identified: bool
     criterion: str
     note: str = ""
+    limit: float | None = None   # one-sided 2σ limit of the factor when it sits at a bound
 
     @property
     def value(self) -> float:
@@ -369,10 +401,13 @@ class Estimate:
         return self.se_factor / self.factor if self.factor > 0 else math.inf
 
     def to_dict(self) -> dict[str, Any]:
-        return {"nominal": self.nominal, "estimate": self.value, "factor": self.factor,
-                "se_factor": self.se_factor, "se_relative": self.se_relative,
-                "prior_sigma_relative": self.prior_sigma,
-                "identified": self.identified, "criterion": self.criterion, "note": self.note}
+        out = {"nominal": self.nominal, "estimate": self.value, "factor": self.factor,
+               "se_factor": self.se_factor, "se_relative": self.se_relative,
+               "prior_sigma_relative": self.prior_sigma,
+               "identified": self.identified, "criterion": self.criterion, "note": self.note}
+        if self.limit is not None:
+            out["limit_factor"] = self.limit
+        return out
 
 
 @dataclass
@@ -413,38 +448,64 @@ class Calibration:
         write_toml_atomic(path, data)
 
 
-def _fit(fun, names, x0, diff_step, log=True):
-    """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info."""
-    last: dict[bytes, list] = {}
+def _jacobian(flat, x, step, hi):
+    """Forward differences of the flattened residuals with an absolute step ``step`` ×
+    max(1, |x|) per parameter, taken downwards at the upper bound ``hi``. (A step relative to
+    x, least_squares' ``diff_step``, vanishes at a factor of 0: a primary roll stiffness of
+    zero would look unseen.)"""
+    r0 = flat(x)
+    J = np.empty((r0.size, len(x)))
+    for i in range(len(x)):
+        h = step * max(1.0, abs(float(x[i])))
+        if x[i] + h > hi[i]:
+            h = -h
+        xp = np.array(x, dtype=float)
+        xp[i] += h
+        J[:, i] = (flat(xp) - r0) / h
+    return J
 
-    def flat(x):
-        out = fun(x)
-        last.clear()
-        last[np.asarray(x, dtype=float).tobytes()] = out
-        return np.concatenate([r.ravel() for r in out])
+
+def _fit(fun, names, x0, diff_step, log=True):
+    """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info (with
+    ``at_bound``: -1 / +1 where x ended on its lower / upper bound, else 0)."""
+    cache: dict[bytes, tuple[list, np.ndarray]] = {}
+
+    def evaluate(x):
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in cache:
+            if len(cache) > 2 * len(names) + 2:
+                cache.pop(next(iter(cache)))
+            out = fun(x)
+            cache[key] = (out, np.concatenate([r.ravel() for r in out]))
+        return cache[key]
 
     lo = np.array([PARAMETERS[n].bounds[0] for n in names], dtype=float)
     hi = np.array([PARAMETERS[n].bounds[1] for n in names], dtype=float)
     if log:
         lo, hi = np.log(lo), np.log(hi)
-    sol = optimize.least_squares(flat, x0, bounds=(lo, hi), diff_step=diff_step,
-                                 x_scale=1.0, max_nfev=60)
-    x, J, nfev = sol.x, sol.jac, int(sol.nfev)
-    res = last.get(np.asarray(x, dtype=float).tobytes()) or fun(x)
-    r = np.concatenate([e.ravel() for e in res])
+
+    def flat(x):
+        return evaluate(x)[1]
+
+    sol = optimize.least_squares(flat, x0, jac=lambda x: _jacobian(flat, x, diff_step, hi),
+                                 bounds=(lo, hi), x_scale=1.0, max_nfev=60)
+    x, nfev = sol.x, int(sol.nfev)
+    J = _jacobian(flat, x, diff_step, hi)
+    res, r = evaluate(x)
     dof = max(1, r.size - len(names))
     s2 = float(r @ r) / dof
     tau = max(integrated_autocorrelation_time(e) for e in res)
-    info = J.T @ J / (s2 * tau)
-    # a parameter the criterion does not see has a zero column: infinite standard error
+    # covariance (JᵀJ / (s² τ))⁻¹; a parameter the criterion does not see has a zero column:
+    # infinite standard error
     se = np.full(len(names), math.inf)
     seen = np.linalg.norm(J, axis=0) > 1e-12 * max(1.0, float(np.linalg.norm(J)))
     if seen.any():
-        sub = info[np.ix_(seen, seen)]
-        cov = np.linalg.pinv(sub)
+        Js = J[:, seen]
+        cov = np.linalg.pinv(Js.T @ Js) * (s2 * tau)
         se[seen] = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
-                   "samples": int(r.size), "autocorrelation_time": tau, "evaluations": nfev}
+                   "samples": int(r.size), "autocorrelation_time": tau, "evaluations": nfev,
+                   "at_bound": [int(a) for a in sol.active_mask]}
 
 
 def _fit_dynamics(recs, wagon, sub):
@@ -533,7 +594,7 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             raise ScenarioError("calibration criterion 'forces': every record needs the "
                                 "measured wheel-rail forces " + ", ".join(ch.FORCE_WR_Z[:2])
                                 + " …")
-    found: dict[str, list[tuple[float, float, str]]] = {n: [] for n in names}
+    found: dict[str, list[tuple[float, float, str, int]]] = {n: [] for n in names}
     crit_info: dict[str, dict] = {}
     for c in criteria:
         sub = [n for n in CRITERION_PARAMETERS[c] if n in names]
@@ -548,13 +609,14 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                 opts = {"band_draws": 0, "band_parameters": False, **opts}
             # on f itself: the wheel loads are affine in the primary roll stiffness (a
             # calibrated "none" is f = 0) and in the car body's inertial terms
-            f, se, info = _fit(_residuals_forces(recs, wagon, sub, method, opts), sub,
-                               np.ones(len(sub)), 1e-2, log=False)
+            with _warnings_once():
+                f, se, info = _fit(_residuals_forces(recs, wagon, sub, method, opts), sub,
+                                   np.ones(len(sub)), 1e-2, log=False)
         info["parameters"] = {n: {"factor": float(f[i]), "se_factor": float(se[i])}
                               for i, n in enumerate(sub)}
         crit_info[c] = info
         for i, n in enumerate(sub):
-            found[n].append((float(f[i]), float(se[i]), c))
+            found[n].append((float(f[i]), float(se[i]), c, info["at_bound"][i]))
     estimates: dict[str, Estimate] = {}
     factors: dict[str, float] = {}
     nominal_values = {"carbody_mass": wagon.carbody.mass}
@@ -566,16 +628,39 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                                     _NOT_SEEN[n])
             continue
         # the forces criterion, where there is one, measures what the inverse is for
-        f, se, c = next((t for t in found[n] if t[2] == "forces"), found[n][0])
-        # identified: the factor's standard error below half the prior spread at nominal
-        ok = se < IDENTIFIED_FRACTION * p.prior_sigma
-        note = "" if ok else (_NOT_SEEN.get(n, "") if c == "dynamics" else
-                              "the record does not pin it down")
-        estimates[n] = Estimate(n, nominal, f if ok else 1.0, se, p.prior_sigma, ok, c, note)
+        f, se, c, bound = next((t for t in found[n] if t[2] == "forces"), found[n][0])
+        ok, f, limit, note = _verdict(p, f, se, bound)
+        if not ok and not note:
+            note = _NOT_SEEN.get(n, "") if c == "dynamics" else "the record does not pin it down"
+        estimates[n] = Estimate(n, nominal, f if ok else 1.0, se, p.prior_sigma, ok, c, note,
+                                limit)
         if ok:
             factors[n] = f
     return Calibration(calibrated_wagon(wagon, factors), estimates,
                        [r.name for r in recs], crit_info)
+
+
+def _verdict(p: Parameter, f: float, se: float, bound: int
+             ) -> tuple[bool, float, float | None, str]:
+    """Whether the factor estimate f ± se of parameter ``p`` is identified; returns (verdict,
+    factor to use, one-sided 2σ limit or None, note).
+
+    Inside the bounds: identified when the standard error is below
+    :data:`IDENTIFIED_FRACTION` of the prior's. At a bound (``bound`` -1 / +1: the least
+    squares ended there, the unconstrained optimum lies beyond, e.g. a primary roll stiffness
+    of 0) the standard error is one-sided: the limit f + 2 se (f − 2 se at the upper bound) is
+    what the data allow; identified, at the bound's value, when that limit lies outside the
+    prior's plausible range exp(± :data:`PRIOR_RANGE_SIGMAS` σ) (the data exclude every value
+    the prior found plausible); otherwise not identified with the limit reported."""
+    if not bound:
+        return se < IDENTIFIED_FRACTION * p.prior_sigma, f, None, ""
+    plausible = math.exp(bound * PRIOR_RANGE_SIGMAS * p.prior_sigma)
+    limit = f - bound * PRIOR_RANGE_SIGMAS * se
+    ok = bool(limit < plausible if bound < 0 else limit > plausible)
+    side, word = ("upper", "below") if bound < 0 else ("lower", "above")
+    note = (f"at the bound ×{f:.3g}: one-sided 2σ {side} limit ×{limit:.3g}, "
+            f"{word if ok else 'not ' + word} the prior's plausible ×{plausible:.3g}")
+    return ok, f, limit, note
 
 
 _NOT_SEEN = {

@@ -86,6 +86,83 @@ def test_forces_recover_payload_and_primary_roll_of_the_inverse_itself(wagon):
     assert r.factor == pytest.approx(2.5, rel=1e-2)
 
 
+def _own_wheel_loads(wagon, true, duration_s=6.0):
+    """A record whose wheel loads are the inverse's own (rigidbody, rails given) with the
+    ``true`` wagon."""
+    import inverse
+
+    rec = _record(wagon, duration_s=duration_s)
+    f = inverse.invert(rec, method="rigidbody", wagon=true).forces
+    for c in ch.FORCE_WR_Z:
+        rec.data[c] = f[c]
+    return rec
+
+
+@pytest.mark.parametrize("true_factor", [-0.2, 0.0, 1.0])
+def test_primary_roll_of_zero_is_identified_at_its_bound(wagon, true_factor):
+    """Wheel-load records of the inverse's own model. k_pr = 0 (a wagon without primary roll
+    stiffness): found ≈ 0 and identified. "−0.2": the wheel loads, which are affine in k_pr,
+    extrapolated past k_pr = 0 (as a truth whose other differences push the fit below zero):
+    the estimate sits at the bound f = 0, its one-sided 2σ upper limit is far below the
+    prior's plausible ×1/3, so it is identified at 0 (before: 'not identified', nominal
+    kept). The nominal k_pr: the two-sided verdict finds ≈ 1."""
+    rec = _own_wheel_loads(wagon, cal.calibrated_wagon(
+        wagon, {"primary_roll_stiffness": max(true_factor, 0.0)}))
+    if true_factor < 0:
+        one = _own_wheel_loads(wagon, wagon)
+        for c in ch.FORCE_WR_Z:
+            rec.data[c] += true_factor * (one.data[c] - rec.data[c])
+    res = cal.calibrate([rec], wagon, rails="given", criteria=("forces",),
+                        names=("primary_roll_stiffness",))
+    e = res.estimates["primary_roll_stiffness"]
+    assert e.identified, e
+    assert e.factor == pytest.approx(max(true_factor, 0.0), abs=1e-2)
+    assert res.wagon.primary_roll_stiffness == pytest.approx(
+        e.factor * wagon.primary_roll_stiffness)
+    if true_factor < 0:
+        assert e.limit is not None and 0.0 <= e.limit < 0.1, e
+        assert "upper limit" in e.note
+        assert np.isfinite(e.se_factor) and e.se_factor > 0
+    else:
+        assert e.limit is None and e.se_factor < 0.01, e
+
+
+def test_verdict_at_a_bound_is_one_sided():
+    """At the lower bound: identified when f + 2 se is below the prior's plausible
+    exp(-2 σ) (×1/3 for the primary roll), else not, the limit reported either way; inside
+    the bounds the two-sided rule (se below half the prior)."""
+    p = cal.PARAMETERS["primary_roll_stiffness"]
+    low = np.exp(-cal.PRIOR_RANGE_SIGMAS * p.prior_sigma)
+    assert low == pytest.approx(1 / 3)
+    ok, f, limit, _ = cal._verdict(p, 0.0, 0.1, -1)
+    assert ok and f == 0.0 and limit == pytest.approx(0.2)
+    ok, f, limit, note = cal._verdict(p, 0.0, 0.2, -1)
+    assert not ok and limit == pytest.approx(0.4) and "not below" in note
+    # the same standard error inside the bounds: the two-sided rule
+    assert cal._verdict(p, 0.5, 0.2, 0)[:3] == (True, 0.5, None)
+    assert not cal._verdict(p, 0.5, 0.3, 0)[0]
+    # at the upper bound the lower limit must exceed the plausible ×3
+    assert cal._verdict(p, 100.0, 10.0, 1)[0]
+    assert not cal._verdict(p, 100.0, 60.0, 1)[0]
+
+
+def test_inverse_warnings_logged_once_per_calibration(wagon, caplog):
+    """The record has no lateral accelerations: the inverse warns that every lateral
+    acceleration is constant; the calibration evaluates it many times, the log says it
+    once."""
+    import logging
+
+    rec = _own_wheel_loads(wagon, wagon, duration_s=4.0)
+    for c in ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y:
+        rec.data[c] = 0.0
+    with caplog.at_level(logging.WARNING, logger="inverse"):
+        res = cal.calibrate([rec], wagon, rails="given", criteria=("forces",),
+                            names=("carbody_mass",))
+    assert res.criteria["forces"]["evaluations"] >= 2
+    lateral = [r for r in caplog.records if "lateral acceleration is constant" in r.getMessage()]
+    assert len(lateral) == 1, [r.getMessage() for r in caplog.records]
+
+
 def test_autocorrelation_time_of_an_ar1_series():
     """AR(1) with coefficient φ: τ = (1 + φ) / (1 − φ)."""
     rng = np.random.default_rng(0)

@@ -139,7 +139,10 @@ def _est(est: dict) -> str:
     for name, e in est.items():
         short = {"carbody_mass": "mass", "primary_roll_stiffness": "roll",
                  "wedge_friction_ratio": "wedge"}[name]
-        if e["identified"]:
+        if e["identified"] and e.get("limit_factor") is not None:
+            cells.append(f"{short} ×{e['factor']:.3g} (at its bound; 2σ limit "
+                         f"×{e['limit_factor']:.2g})")
+        elif e["identified"]:
             cells.append(f"{short} ×{e['factor']:.3g} ± {100 * e['se_relative']:.1f} %")
         else:
             cells.append(f"{short} –")

@@ -69,9 +69,10 @@ def run(args) -> int:
     cal = calibration.calibrate(recs, wagon, rails=args.rails)
     cal.save_toml(args.out)
     for e in cal.estimates.values():
-        se = "–" if e.se_factor == float("inf") else f"{100 * e.se_relative:.1f} %"
-        verdict = (f"identified ({e.criterion})" if e.identified
-                   else f"not identified, left nominal: {e.note}")
+        se = ("–" if e.se_factor == float("inf") else f"{100 * e.se_relative:.1f} %"
+              if e.factor > 0 else f"{e.se_factor:.3g} of nominal")
+        verdict = (f"identified ({e.criterion}{'; ' + e.note if e.note else ''})"
+                   if e.identified else f"not identified, left nominal: {e.note}")
         print(f"{e.name}: nominal {e.nominal:.6g}, estimate {e.value:.6g} "
               f"(x{e.factor:.4g}, standard error {se}): {verdict}")
     print(f"wrote {args.out} ({len(recs)} record(s), load {cal.wagon.load})")
