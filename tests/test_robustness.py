@@ -58,6 +58,28 @@ def test_jobs_share_a_truth_per_case():
     assert len(jobs) < len({p.truth_key for p in rb.perturbations(True)}) * len(rb.cases(True))
 
 
+def test_jobs_select_rows_and_cases(tmp_path, capsys):
+    """``robustness --row R --case K``: only those perturbations on those cases (Case 1 / 2
+    loaded or empty, the Class 3 track at every speed); an unknown case or row is refused
+    naming it, before any simulation."""
+    from scenarios.errors import ScenarioError
+    from validation.cli import main
+
+    jobs = rb.jobs(quick=False, rows=("nominal", "primary roll none"),
+                   kinds=("case2", "class3"))
+    assert {j.case.key for j in jobs} == {"case2"} | {f"class3_{v:g}"
+                                                      for v in rb.CLASS3_SPEEDS_KMH}
+    assert {p.name for j in jobs for p in j.truth} == {"nominal", "primary roll none"}
+    assert [c.key for c in rb.cases(False, ("case1_empty",))] == ["case1_empty"]
+    with pytest.raises(ScenarioError, match="'class4'"):
+        rb.cases(False, ("class4",))
+    out = tmp_path / "out"
+    assert main(["robustness", "--out", str(out), "--row", "primary roll zero"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'primary roll zero'" in err[0], err
+    assert not out.exists()
+
+
 def _fake(case, name, wr, ps, wu, cov):
     return {"case": case, "rows": {name: {"kalman": {
         "wr_peak_error_max": wr, "ps_peak_error_max": ps, "ss_peak_error_max": ps,

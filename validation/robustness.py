@@ -205,13 +205,28 @@ class Case:
                                    "name": self.key})
 
 
-def cases(quick: bool) -> list[Case]:
+CASE_KINDS = ("case1", "case2", "case1_empty", "case2_empty", "class3")
+"""What ``cases`` (and ``robustness --case``) selects from: Case 1 / Case 2 loaded or empty,
+the Class 3 track (every speed of the suite)."""
+
+
+def cases(quick: bool, kinds=None) -> list[Case]:
+    """The suite's truth scenarios (``kinds``: only those of :data:`CASE_KINDS` named)."""
+    if kinds is not None:
+        unknown = sorted(set(kinds) - set(CASE_KINDS))
+        if unknown:
+            raise ScenarioError(f"robustness case {unknown[0]!r}: unknown; cases: "
+                                + ", ".join(CASE_KINDS))
     if quick:
-        return ([Case("case1"), Case("case2")]
-                + [Case("class3", speed_kmh=v, track_length_m=QUICK_CLASS3_LENGTH_M)
-                   for v in QUICK_CLASS3_SPEEDS_KMH])
-    return ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
-            + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
+        out = ([Case("case1"), Case("case2")]
+               + [Case("class3", speed_kmh=v, track_length_m=QUICK_CLASS3_LENGTH_M)
+                  for v in QUICK_CLASS3_SPEEDS_KMH])
+    else:
+        out = ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
+               + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
+    return [c for c in out if kinds is None
+            or (c.kind if c.kind == "class3" or c.load == "loaded" else f"{c.kind}_empty")
+            in kinds]
 
 
 REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
@@ -346,12 +361,12 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
 
 # --- the suite -------------------------------------------------------------------------------
 def jobs(quick: bool, methods=tuple(METHODS), nominal: WagonParameters | None = None,
-         rows=None) -> list[SuiteJob]:
+         rows=None, kinds=None) -> list[SuiteJob]:
     out = []
     groups: dict[str, list[Perturbation]] = {}
     for p in perturbations(quick, rows):
         groups.setdefault(p.truth_key, []).append(p)
-    for case in cases(quick):
+    for case in cases(quick, kinds):
         for ps in groups.values():
             if not ps[0].applies(case):
                 continue
@@ -494,11 +509,12 @@ def figure(m: dict, path: Path) -> Path:
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
               progress: bool | None = None, rows=None,
-              calibrate: bool = False) -> dict[str, Any]:
+              calibrate: bool = False, kinds=None) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
     :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``rows``: the perturbations named only
-    (default all; e.g. :data:`REPORT_ROWS`); ``calibrate``: also the self-calibration
-    before/after (:mod:`validation.calibration_suite`, metrics ``calibration``)."""
+    (default all; e.g. :data:`REPORT_ROWS`); ``kinds``: the cases of :data:`CASE_KINDS` named
+    only (default all); ``calibrate``: also the self-calibration before/after
+    (:mod:`validation.calibration_suite`, metrics ``calibration``)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -506,7 +522,7 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
         if name not in METHODS:
             raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "
                                 f"{', '.join(METHODS)}")
-    todo = jobs(quick, methods, nominal, rows)
+    todo = jobs(quick, methods, nominal, rows, kinds)
     t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",

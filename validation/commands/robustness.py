@@ -38,6 +38,11 @@ def register(sub) -> None:
                         "record, then Case 1 and Case 2 with the calibrated wagon (metrics "
                         "calibration.*: check them with --thresholds "
                         "validation/thresholds_calibration.toml)")
+    p.add_argument("--row", action="append", metavar="NAME",
+                   help="run only this perturbation (repeatable; its name as in the tables, "
+                        "e.g. 'primary roll none')")
+    p.add_argument("--case", action="append", choices=robustness.CASE_KINDS,
+                   help="run only this case (repeatable; default all)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.set_defaults(func=run)
 
@@ -54,7 +59,8 @@ def run(args) -> int:
                if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
     m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
-                             methods=methods, nominal=nominal, calibrate=args.calibrate)
+                             methods=methods, nominal=nominal, calibrate=args.calibrate,
+                             rows=args.row, kinds=args.case)
     print(robustness.render(m))
     print(f"wrote {args.out / 'robustness.json'}, robustness.md, robustness.png")
     return 0
