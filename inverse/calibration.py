@@ -7,9 +7,11 @@ inverse models: it is the nest stiffness and the wedges' friction in series with
 rocking on the centre plates (:func:`inverse.warp.nest_warp`), so it is calibrated through the
 wedge friction.
 
-Each parameter p is estimated as a factor f = p / p_nominal, on x = ln f, by least squares
-(:func:`scipy.optimize.least_squares`) on one of two output errors, whichever the records
-allow (both when they carry what both need):
+Each parameter p is estimated as a factor f = p / p_nominal by least squares
+(:func:`scipy.optimize.least_squares`; on x = ln f for ``dynamics``, on f itself, bounded below
+by 0, for ``forces``, whose wheel loads are affine in the primary roll stiffness: a wagon
+without one is f = 0) on one of two output errors, whichever the records allow (both when they
+carry what both need):
 
 ``dynamics`` (accelerations only: ordinary running)
     The car body with its bolsters, a rigid body (bounce, pitch, roll) on four Coulomb-wedge
@@ -38,8 +40,9 @@ records (:data:`SEGMENTS`: a model whose misfit drives the estimate gives a diff
 on each) are added in quadrature (the rule: an estimate that hangs
 on a parameter nobody knows carries that parameter's uncertainty). A parameter is *identified*
 when the standard error of its factor is below half its stated prior uncertainty
-(:data:`PARAMETERS`): the data at least halve what was known before. One that is not is
-reported as such and left nominal.
+(:data:`PARAMETERS`): the data at least halve what was known before; an estimate on a bound of
+f is judged one-sided (:func:`_verdict`): identified, at the bound, when its 2σ limit lies
+outside the prior's plausible range. One that is not is reported as such and left nominal.
 """
 from __future__ import annotations
 
