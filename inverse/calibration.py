@@ -654,16 +654,18 @@ def _verdict(p: Parameter, f: float, se: float, bound: int
     of 0) the standard error is one-sided: the limit f + 2 se (f − 2 se at the upper bound) is
     what the data allow; identified, at the bound's value, when that limit lies outside the
     prior's plausible range exp(± :data:`PRIOR_RANGE_SIGMAS` σ) (the data exclude every value
-    the prior found plausible); otherwise not identified with the limit reported."""
+    the prior found plausible); otherwise not identified with the limit reported. ``f`` at a
+    bound is the solver's (strictly feasible, a hair inside); the bound itself is used."""
     if not bound:
         return se < IDENTIFIED_FRACTION * p.prior_sigma, f, None, ""
+    at = p.bounds[0] if bound < 0 else p.bounds[1]
     plausible = math.exp(bound * PRIOR_RANGE_SIGMAS * p.prior_sigma)
-    limit = f - bound * PRIOR_RANGE_SIGMAS * se
+    limit = at - bound * PRIOR_RANGE_SIGMAS * se
     ok = bool(limit < plausible if bound < 0 else limit > plausible)
     side, word = ("upper", "below") if bound < 0 else ("lower", "above")
-    note = (f"at the bound ×{f:.3g}: one-sided 2σ {side} limit ×{limit:.3g}, "
+    note = (f"at the bound ×{at:.3g}: one-sided 2σ {side} limit ×{limit:.3g}, "
             f"{word if ok else 'not ' + word} the prior's plausible ×{plausible:.3g}")
-    return ok, f, limit, note
+    return ok, at, limit, note
 
 
 _NOT_SEEN = {

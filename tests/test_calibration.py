@@ -120,6 +120,7 @@ def test_primary_roll_of_zero_is_identified_at_its_bound(wagon, true_factor):
     assert res.wagon.primary_roll_stiffness == pytest.approx(
         e.factor * wagon.primary_roll_stiffness)
     if true_factor < 0:
+        assert e.factor == 0.0 and res.wagon.primary_roll_stiffness == 0.0
         assert e.limit is not None and 0.0 <= e.limit < 0.1, e
         assert "upper limit" in e.note
         assert np.isfinite(e.se_factor) and e.se_factor > 0
@@ -142,7 +143,7 @@ def test_verdict_at_a_bound_is_one_sided():
     assert cal._verdict(p, 0.5, 0.2, 0)[:3] == (True, 0.5, None)
     assert not cal._verdict(p, 0.5, 0.3, 0)[0]
     # at the upper bound the lower limit must exceed the plausible ×3
-    assert cal._verdict(p, 100.0, 10.0, 1)[0]
+    assert cal._verdict(p, 99.9, 10.0, 1)[:2] == (True, 100.0)
     assert not cal._verdict(p, 100.0, 60.0, 1)[0]
 
 
