@@ -58,7 +58,7 @@ CONFIGS = [
     ("full2d", {"integrator": "newmark"}, "implicit Newmark, 1e-3 s"),
     ("full2d", {"integrator": "newmark", "step_s": 2.5e-4}, "implicit Newmark, 2.5e-4 s"),
     ("full2d", {"integrator": "rk4"}, "Runge-Kutta, 3.3e-4 s at 60 km/h"),
-    ("rigidbody", {}, "rigid car body + 28-DoF, Runge-Kutta 3.3e-4 s"),
+    ("rigidbody", {}, "rigid car body + 28-DoF, auto: Runge-Kutta 3.3e-4 s at 60 km/h"),
     ("rigidbody", {"integrator": "zhai"}, "rigid car body + 28-DoF, Zhai 3.5e-5 s"),
     ("simplified", {}, "eq. (13) + 3-DoF chains, Zhai 2.5e-4 s"),
     ("equilibrium", {}, "no time stepping"),

@@ -344,7 +344,7 @@ def solve_newmark(x_in, nsub, dt_in, p, tol, max_iter):
     return out, q, qd, worst
 
 
-INTEGRATORS = ("zhai", "newmark", "rk4")
+INTEGRATORS = ("zhai", "newmark", "rk4", "auto")
 PAPER_STEP = 3.5e-5
 """The paper's largest step for its explicit integration [s]."""
 NEWMARK_STEP = 1.0e-3
@@ -355,6 +355,18 @@ RK4_STEP = 3.4e-4
 (h ω)⁵/120 ≈ 2e-3 rad per step; smaller where :func:`rk4_stable_step` requires (below
 ≈ 70 km/h). Its distance from Zhai's method at 3.5e-5 s: ``benchmarks/bogie_integrators.py``
 and ``inverse/README.md``."""
+
+
+def cheaper_explicit(dt_in: float, wagon: WagonParameters, speed_ms: float) -> tuple[str, dict]:
+    """The explicit integrator ("rk4" or "zhai") that takes fewer force evaluations per input
+    sample at its default step, with the two counts: Runge–Kutta (4 per step, its step capped by
+    :func:`rk4_stable_step`, which shrinks as 1/V with the creep damping) against Zhai's method
+    at the paper's step (1 per step). Both give Zhai's answer at 3.5e-5 s to 0.04 % of Q0
+    (``benchmarks/bogie_integrators.py``): at 1 kHz 12 against 29 at 60 km/h, 40 against 29 at
+    10 km/h."""
+    rk4 = 4 * substeps(dt_in, min(RK4_STEP, rk4_stable_step(wagon, speed_ms)))
+    zhai = substeps(dt_in, PAPER_STEP)
+    return ("rk4" if rk4 <= zhai else "zhai"), {"rk4": rk4, "zhai": zhai}
 
 
 def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
@@ -370,8 +382,9 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     dt_in : float  Input step [s]
     wagon : WagonParameters  Nominal wagon
     speed_ms : float  V [m/s]
-    integrator : str  "zhai" (explicit, ψ = φ = ½), "newmark" (implicit, γ = ½, β = ¼) or
-        "rk4" (explicit classical Runge–Kutta)
+    integrator : str  "zhai" (explicit, ψ = φ = ½), "newmark" (implicit, γ = ½, β = ¼),
+        "rk4" (explicit classical Runge–Kutta) or "auto" (rk4 or zhai, whichever takes fewer
+        force evaluations per sample at this speed: :func:`cheaper_explicit`)
     step : float or None  Largest internal step [s]; default 3.5e-5 (zhai), 1e-3 (newmark) or
         3.4e-4 but at most :func:`rk4_stable_step` (rk4). The internal step is
         dt_in / ceil(dt_in / step), so the outputs land on the input samples.
@@ -386,6 +399,9 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
         raise ScenarioError(f"integrator = {integrator!r}: must be one of {INTEGRATORS}")
     if not (step is None or step > 0):
         raise ScenarioError(f"step = {step!r}: must be > 0 s")
+    choice = None
+    if integrator == "auto":
+        integrator, choice = cheaper_explicit(dt_in, wagon, speed_ms)
     if integrator == "rk4":
         stable = rk4_stable_step(wagon, speed_ms)
         if step is not None and dt_in / substeps(dt_in, step) > stable:
@@ -402,6 +418,9 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     wmax = highest_frequency(wagon)
     info = {"integrator": integrator, "step_s": h, "substeps": nsub,
             "h_omega_max": h * wmax}
+    if choice is not None:
+        info["integrator_choice"] = (f"auto: {integrator} (force evaluations per sample: rk4 "
+                                     f"{choice['rk4']}, zhai {choice['zhai']})")
     if integrator == "zhai":
         if h * wmax >= 2.0:
             raise ScenarioError(f"step = {h:.3g} s: Zhai's explicit method needs h ω_max < 2 "

@@ -156,12 +156,13 @@ class BogieOptions(PrimaryRollOptions):
     """Methods that time-step the 28-DoF sideframe + wheelset model (:mod:`inverse.bogie`)."""
 
     integrator: str = option("str", "zhai", "bogie model integrator: zhai (explicit, the "
-                                            "paper's), newmark (implicit) or rk4 (explicit "
-                                            "Runge-Kutta)",
-                             choices=("zhai", "newmark", "rk4"))
+                                            "paper's), newmark (implicit), rk4 (explicit "
+                                            "Runge-Kutta) or auto (rk4 or zhai, whichever "
+                                            "takes fewer force evaluations at this speed)",
+                             choices=("zhai", "newmark", "rk4", "auto"))
     step_s: float | None = option(
         "float", None, "largest internal step of the bogie model (default 3.5e-5 zhai, "
-        "1e-3 newmark, 3.4e-4 rk4 or less where its stability needs)", unit="s", gt=0.0,
+        "1e-3 newmark, 3.4e-4 rk4 or less where its stability needs; auto: that of the one chosen)", unit="s", gt=0.0,
         optional=True)
     creep: bool = option("bool", True, "include creep forces in the 28-DoF model")
 

@@ -208,6 +208,22 @@ def test_runge_kutta_step_follows_the_creep_damping_at_low_speed(wagon):
         bogie.simulate_bogies(x, 1e-3, wagon, v_slow, "rk4", step=5e-4)
 
 
+def test_auto_integrator_takes_the_one_with_fewer_force_evaluations(wagon):
+    """``auto`` runs rk4 where its 4 evaluations per step cost less than Zhai's one per paper
+    step (60 km/h at 1 kHz: 12 against 29) and Zhai's method where the creep damping has shrunk
+    rk4's step (10 km/h: 40 against 29), with the same answer as the integrator it chose."""
+    for speed_kmh, chosen in ((60.0, "rk4"), (10.0, "zhai")):
+        v = speed_kmh / 3.6
+        name, counts = bogie.cheaper_explicit(1e-3, wagon, v)
+        assert name == chosen
+        assert counts["zhai"] == math.ceil(1e-3 / bogie.PAPER_STEP - 1e-9)
+        x = dip_inputs(wagon, n=1500, depth=0.01, length=3.5, start=2.0, speed=v)
+        auto, info = bogie.simulate_bogies(x, 1e-3, wagon, v, "auto")
+        explicit, _ = bogie.simulate_bogies(x, 1e-3, wagon, v, chosen)
+        assert info["integrator"] == chosen and "auto" in info["integrator_choice"]
+        np.testing.assert_array_equal(auto, explicit)
+
+
 def test_quasi_static_nest_load_reaches_the_rails_with_the_roll_lever(wagon):
     """A slow extra load ΔF on nest b1l: each of its axleboxes takes ΔF/2, and the wheelset's
     roll balance sends ΔQ_l = ΔF/4 (1 + y_p/B) to the left wheel, the rest to the right (flat

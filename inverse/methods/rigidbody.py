@@ -20,12 +20,14 @@ from . import _steps
 @dataclass(frozen=True)
 class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                        BogieOptions):
-    # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0, with 12 instead of 29 force
-    # evaluations per 1 ms sample at 60 km/h (benchmarks/bogie_integrators.py)
-    integrator: str = option("str", "rk4", "bogie model integrator: rk4 (explicit Runge-Kutta, "
-                                           "the default), zhai (explicit, the paper's) or "
-                                           "newmark (implicit)",
-                             choices=("zhai", "newmark", "rk4"))
+    # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0 with fewer force evaluations:
+    # rk4 12 instead of 29 per 1 ms sample at 60 km/h; below about 30 km/h the creep damping
+    # shrinks rk4's step and Zhai's method is the cheaper (benchmarks/bogie_integrators.py)
+    integrator: str = option("str", "auto", "bogie model integrator: auto (the default: rk4 "
+                                            "or zhai, whichever takes fewer force evaluations "
+                                            "at this speed), rk4 (explicit Runge-Kutta), zhai "
+                                            "(explicit, the paper's) or newmark (implicit)",
+                             choices=("zhai", "newmark", "rk4", "auto"))
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) -> Estimate:
