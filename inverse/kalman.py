@@ -492,17 +492,15 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     sf_noise = float(np.max(noise["sideframe_z"]))
     rms_sf = float(np.sqrt(np.mean(a["sideframe_z"][:calib] ** 2)))
     sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
-    ab_noise = (math.hypot(float(np.max(noise["axlebox_z"])), MODEL_ERROR_FRACTION
-                           * float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))))
-                if has_ab else None)
-    acc_rms = (float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))) if has_ab
-               else rms_sf)
+
     def rail_estimator(v):
-        return RailEstimator(dt, v, wagon, acc_rms, sf_total, ab_noise)
+        # only without axleboxes: with them each wheelset's motion is measured (kinematics)
+        return None if has_ab else RailEstimator(dt, v, wagon, rms_sf, sf_total)
 
     rails = rail_estimator(speed_ms)
-    info.update(rail_model_rate_hz=1.0 / rails.h, rail_model_delay_samples=rails.delay,
-                sensors="car body + sideframes" + (" + axleboxes" if has_ab else ""))
+    info["sensors"] = "car body + sideframes" + (" + axleboxes" if has_ab else "")
+    if rails is not None:
+        info.update(rail_model_rate_hz=1.0 / rails.h, rail_model_delay_samples=rails.delay)
 
     def drift_cutoff(v):
         return drift_cutoff_hz(v, wagon.bounce_frequency, opts["longest_wavelength_m"])
@@ -607,7 +605,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
                 for g in forces:
                     var[g] += (f2[g] - forces[g]) ** 2
-    if wheelsets == "estimated":
+    if wheelsets == "estimated" and rails is not None:
         # the rail estimator's own error covariance: each wheel load carries half its
         # wheelset's mass times the wheelset's acceleration error
         sa = rails.acc_std(online)

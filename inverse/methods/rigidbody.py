@@ -1,8 +1,8 @@
 """``rigidbody`` (ours): SS forces by Newton–Euler of the rigid car body and bolsters (no
 integration; the warp from the rails' twist through Coulomb-wedge nests and bolsters rocking on
 their centre plates, :mod:`inverse.carbody`, :mod:`inverse.warp`); PS and WR forces from the
-28-DoF model with the primary roll stiffness (:mod:`inverse.bogie`), by default integrated with
-the classical Runge–Kutta method."""
+28-DoF model with the primary roll stiffness (:mod:`inverse.bogie`), integrated by default with
+the classical Runge–Kutta method or Zhai's, whichever is the cheaper at the record's speed."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,8 +21,9 @@ from . import _steps
 class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                        BogieOptions):
     # Zhai's answer at its 3.5e-5 s to a fraction of 0.2 % of Q0 with fewer force evaluations:
-    # rk4 12 instead of 29 per 1 ms sample at 60 km/h; below about 30 km/h the creep damping
-    # shrinks rk4's step and Zhai's method is the cheaper (benchmarks/bogie_integrators.py)
+    # rk4 12 instead of 29 per 1 ms sample at 60 km/h; below about 13 km/h the creep damping
+    # has shrunk rk4's step so far that Zhai's method is the cheaper
+    # (benchmarks/bogie_integrators.py)
     integrator: str = option("str", "auto", "bogie model integrator: auto (the default: rk4 "
                                             "or zhai, whichever takes fewer force evaluations "
                                             "at this speed), rk4 (explicit Runge-Kutta), zhai "
