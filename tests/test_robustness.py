@@ -73,6 +73,8 @@ def test_jobs_select_rows_and_cases(tmp_path, capsys):
     assert [c.key for c in rb.cases(False, ("case1_empty",))] == ["case1_empty"]
     with pytest.raises(ScenarioError, match="'class4'"):
         rb.cases(False, ("class4",))
+    with pytest.raises(ScenarioError, match="case1_empty: not in the quick suite"):
+        rb.cases(True, ("case1_empty",))             # selecting nothing is not a result
     out = tmp_path / "out"
     assert main(["robustness", "--out", str(out), "--row", "primary roll zero"]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -224,9 +224,14 @@ def cases(quick: bool, kinds=None) -> list[Case]:
     else:
         out = ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
                + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
-    return [c for c in out if kinds is None
-            or (c.kind if c.kind == "class3" or c.load == "loaded" else f"{c.kind}_empty")
-            in kinds]
+    chosen = [c for c in out if kinds is None
+              or (c.kind if c.kind == "class3" or c.load == "loaded" else f"{c.kind}_empty")
+              in kinds]
+    if not chosen:
+        raise ScenarioError(f"robustness case {', '.join(kinds)}: not in the "
+                            f"{'quick' if quick else 'full'} suite (the quick one has case1, "
+                            "case2 and class3)")
+    return chosen
 
 
 REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
