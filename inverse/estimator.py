@@ -97,19 +97,25 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
     Gk = C.T @ linalg.solve(R, C)
     Hk = Q.copy()
     eye = np.eye(n)
-    for _ in range(max_iter):
-        W = eye + Gk @ Hk
-        WA = linalg.solve(W, Ak)
-        WG = linalg.solve(W, Gk)
-        H_new = Hk + Ak.T @ Hk @ WA
-        Gk = Gk + Ak @ WG @ Ak.T
-        Ak = Ak @ WA
-        done = np.linalg.norm(H_new - Hk) <= tol * max(1.0, np.linalg.norm(H_new))
-        Hk = 0.5 * (H_new + H_new.T)
-        if done:
-            return Hk
-        if not np.all(np.isfinite(Hk)):
-            break
+    # an undetectable model makes the iterates grow without bound: that is detected below and
+    # reported as such, so numpy's overflow warnings on the way there say nothing more
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(max_iter):
+            try:
+                W = eye + Gk @ Hk
+                WA = linalg.solve(W, Ak)
+                WG = linalg.solve(W, Gk)
+            except (np.linalg.LinAlgError, ValueError):     # singular, or no longer finite
+                break
+            H_new = Hk + Ak.T @ Hk @ WA
+            Gk = Gk + Ak @ WG @ Ak.T
+            Ak = Ak @ WA
+            done = np.linalg.norm(H_new - Hk) <= tol * max(1.0, np.linalg.norm(H_new))
+            Hk = 0.5 * (H_new + H_new.T)
+            if done:
+                return Hk
+            if not np.all(np.isfinite(Hk)):
+                break
     raise ScenarioError("estimator model: no steady-state Kalman gain (the Riccati equation "
                         "did not converge: the model is not detectable from its measurements)")
 

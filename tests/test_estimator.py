@@ -1,5 +1,6 @@
 """The steady-state Kalman filter and RTS smoother on linear systems with known answers."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -62,9 +63,12 @@ def test_filter_is_causal_and_batched():
 
 
 def test_undetectable_model_is_refused():
-    # an unstable mode that is not measured has no steady state
-    with pytest.raises(ScenarioError, match="estimator model"):
-        estimator.steady_state(np.diag([1.1, 0.5]), [[0.0, 1.0]], np.eye(2), [[1.0]])
+    # an unstable mode that is not measured has no steady state: one clear error, and no
+    # numpy overflow warnings from the diverging Riccati iterates before it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ScenarioError, match="estimator model"):
+            estimator.steady_state(np.diag([1.1, 0.5]), [[0.0, 1.0]], np.eye(2), [[1.0]])
 
 
 def test_doubling_agrees_with_the_schur_solver():
