@@ -23,6 +23,10 @@ still be right. The thresholds are physical bounds, not fitted to any run:
   runs (a continuous signal reaches its maximum once);
 - inconsistent channels: a channel whose RMS is below 1/:data:`MAX_SIBLING_RATIO` of the median
   of its group's (the other positions of the same quantity and direction) when that moves;
+- inverted channels (polarity): the four car-body vertical channels must fit a rigid car body,
+  each sideframe's with its two axleboxes' a rigid sideframe (:mod:`scenarios.polarity`), and
+  a rail-following channel must correlate positively with the rails' acceleration (below
+  :data:`MIN_RAIL_CORRELATION` it reads them upside down);
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
 - the result: a wheel load beyond :data:`DIVERGED_LOAD_FACTOR` × the static wheel load is a
   diverged solution, an error naming the time and the wheel.
@@ -33,6 +37,7 @@ import numpy as np
 from scipy import signal as sps
 
 from scenarios import channels as ch
+from scenarios import polarity
 from scenarios.errors import InversionError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
@@ -77,6 +82,11 @@ MAX_RAIL_RATIO = 3.0
 
 MIN_RAIL_ACC_MS2 = 0.02
 """Below this RMS of the rails' acceleration [m/s²] the units check has nothing to compare."""
+
+MIN_RAIL_CORRELATION = -0.5
+"""A rail-following channel whose correlation with the rails' acceleration below
+:data:`UNIT_CHECK_BAND_HZ` is below this reads them inverted (a correct one correlates at
+about +0.9; wedge kicks and noise lower that towards 0, never to a negative value)."""
 
 DIVERGED_LOAD_FACTOR = 10.0
 """A predicted wheel load beyond this many static wheel loads is a diverged solution (impacts of
@@ -158,8 +168,24 @@ def check_inputs(inputs: Inputs) -> list[str]:
                                   f"{med / std[n]:.0f} times below the other "
                                   f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
                                   "a dead, disconnected or mis-scaled sensor")
+    _check_polarity(inputs, alive)
     _check_rail_following(inputs)
     return warnings
+
+
+def _check_polarity(inputs: Inputs, alive: list[str]) -> None:
+    """Refuse an inverted vertical channel where the rigid-body redundancy shows it."""
+    groups = [("the car body", list(ch.ACC_CARBODY_Z), polarity.rectangle_design())]
+    for nest, (front, rear) in zip(ch.BOGIE_SIDES, ch.NEST_WHEEL_INDEX):
+        groups.append((f"sideframe {nest} and its two axleboxes",
+                       [ch.ACC_SIDEFRAME_Z[ch.BOGIE_SIDES.index(nest)], ch.ACC_AXLEBOX_Z[front],
+                        ch.ACC_AXLEBOX_Z[rear]], polarity.sideframe_axlebox_design()))
+    for body, names, design in groups:
+        if not all(n in inputs.columns and n in alive for n in names):
+            continue
+        found = polarity.find_inversion(inputs.block(names), design, names, inputs.dt)
+        if found is not None:
+            raise SignalError(found.describe(body))
 
 
 def _extreme_plateaus(x: np.ndarray) -> int:
@@ -185,8 +211,15 @@ def _band(x: np.ndarray, dt: float) -> np.ndarray:
     return y - y.mean(axis=0)
 
 
+def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Correlation coefficient of two zero-mean series (0 if either is constant)."""
+    d = float(np.sqrt(np.sum(a * a) * np.sum(b * b)))
+    return float(np.sum(a * b)) / d if d > 0 else 0.0
+
+
 def _check_rail_following(inputs: Inputs) -> None:
-    """Units check of the sideframe and axlebox vertical channels against the rail heights."""
+    """Units and sign check of the sideframe and axlebox vertical channels against the rail
+    heights."""
     if not all(n in inputs.columns for n in ch.TRACK_Z):
         return
     rails = inputs.block(ch.TRACK_Z)
@@ -203,6 +236,14 @@ def _check_rail_following(inputs: Inputs) -> None:
         r_ref = float(np.sqrt(np.mean(ref ** 2)))
         if r_ref < MIN_RAIL_ACC_MS2:
             continue
+        for j, name in enumerate(names):
+            cc = _correlation(meas[:, j], ref[:, j])
+            if cc < MIN_RAIL_CORRELATION:
+                raise SignalError(
+                    f"column {name!r} reads inverted: below {UNIT_CHECK_BAND_HZ:g} Hz it "
+                    f"correlates at {cc:.2f} with the acceleration of the rails it follows "
+                    "(a sensor mounted upside down or wired with reversed polarity: correct the "
+                    "column, or give its direction as '-z' in a sensor layout)")
         r_meas = float(np.sqrt(np.mean(meas ** 2)))
         ratio = r_meas / r_ref
         if ratio < 1.0 / MAX_RAIL_RATIO:

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from . import channels as ch
+from . import polarity
 from .errors import ScenarioError, SignalError, not_a_file
 from .signals import Signals
 from .tomlio import read_toml
@@ -169,6 +170,8 @@ class SensorLayout:
                     sig.append(a.noise_rms * a.scale)
             S = np.array(rows)
             Y = np.column_stack(cols)
+            _refuse_inverted(Y, S, [ax.column for a in sensors for ax in a.axes], out["time"],
+                             f"{where}: layout body {body!r}")
             S_pinv = np.linalg.pinv(S, rcond=1e-9)
             for name, direction, pos in _targets(body, wagon):
                 t = _row(np.array(direction), np.array(pos))
@@ -194,6 +197,19 @@ class SensorLayout:
         df = pd.DataFrame({"time": [0.0, 1.0], **{ax.column: [0.0, 0.0] for a in
                                                    self.accelerometers for ax in a.axes}})
         return [c for c in self.apply(df, wagon=wagon).columns if c.startswith("acc_")]
+
+
+def _refuse_inverted(Y: np.ndarray, S: np.ndarray, columns: list[str], time: np.ndarray,
+                     where: str) -> None:
+    """Refuse a body's sensors if one of them reads inverted (wrong ``direction`` or polarity),
+    where the body carries more axes than its rigid motion needs (:mod:`scenarios.polarity`);
+    records whose time or readings are not finite are left to the later checks."""
+    dt = np.diff(time)
+    if Y.shape[0] < 16 or not (np.all(np.isfinite(Y)) and np.all(dt > 0)):
+        return
+    found = polarity.find_inversion(Y, S, columns, float(np.median(dt)))
+    if found is not None:
+        raise SignalError(f"{where}: " + found.describe("its accelerometers"))
 
 
 def _direction(value, where: str) -> tuple[float, float, float]:

@@ -16,9 +16,9 @@ def measured(truth: Signals) -> Signals:
                                             "load": truth.meta["load"]})
 
 
-@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium", "simplified"])
-def test_the_undoctored_truth_passes_every_check(case1, case2, method):
-    for truth in (case1, case2):
+@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium", "simplified", "kalman"])
+def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, method):
+    for truth in (case1, case2, case2_empty):
         *_, warnings = inverse.prepare(measured(truth), method)
         assert not any("clipped" in w for w in warnings)
 
@@ -89,6 +89,56 @@ def test_a_clipped_channel_is_warned_about(case1):
     sig.data["acc_carbody_z_b1l"] = np.minimum(a, top)
     *_, warnings = inverse.prepare(sig, "rigidbody")
     assert any("'acc_carbody_z_b1l' looks clipped" in w for w in warnings)
+
+
+@pytest.mark.parametrize("method", ["kalman", "equilibrium", "full2d"])
+def test_an_inverted_carbody_sensor_is_refused(case2, method):
+    """A car-body accelerometer mounted upside down: the four no longer fit a rigid car body."""
+    sig = measured(case2)
+    sig.data["acc_carbody_z_b2r"] = -sig.data["acc_carbody_z_b2r"]
+    with pytest.raises(SignalError, match=r"^'acc_carbody_z_b2r' reads inverted: .* the car "
+                                          r"body fit one rigid motion within [0-9.]+ % with its "
+                                          r"sign reversed, against [0-9.]+ % as given"):
+        inverse.prepare(sig, method)
+
+
+def test_an_inverted_sensor_of_a_symmetric_excitation_names_both_candidates(case1):
+    """Case 1 moves the left and right corners alike: b1l and b1r reversed explain it equally."""
+    sig = measured(case1)
+    sig.data["acc_carbody_z_b1l"] = -sig.data["acc_carbody_z_b1l"]
+    with pytest.raises(SignalError, match="one of 'acc_carbody_z_b1l', 'acc_carbody_z_b1r' "
+                                          "reads inverted"):
+        inverse.prepare(sig, "kalman")
+
+
+@pytest.mark.parametrize("column", ["acc_sideframe_z_b1r", "acc_axlebox_z_w4l"])
+def test_an_inverted_sideframe_or_axlebox_is_refused_by_the_other_two(case2, column):
+    sig = measured(case2)
+    sig.data[column] = -sig.data[column]
+    with pytest.raises(SignalError, match=f"'{column}' reads inverted: .* sideframe b[12][lr] "
+                                          "and its two axleboxes"):
+        inverse.prepare(sig, "equilibrium")
+
+
+def test_an_inverted_sideframe_is_refused_by_the_rails(case2):
+    """rigidbody reads no axleboxes: the rails it is given show the sign."""
+    sig = measured(case2)
+    sig.data["acc_sideframe_z_b2l"] = -sig.data["acc_sideframe_z_b2l"]
+    with pytest.raises(SignalError, match=r"'acc_sideframe_z_b2l' reads inverted: .* correlates "
+                                          r"at -0\.9"):
+        inverse.prepare(sig, "rigidbody")
+
+
+def test_a_noisy_fra_record_is_not_taken_for_an_inverted_one(fra_run):
+    """0.1 m/s² of white noise on every channel of a class 4 record at 20 km/h, where the
+    motion below 22 Hz is small: no reversal is called."""
+    sig = fra_run(duration_s=12.0, speed_kmh=20.0)
+    rng = np.random.default_rng(0)
+    for c in sig.columns:
+        if c.startswith("acc_"):
+            sig.data[c] = sig.data[c] + 0.1 * rng.standard_normal(len(sig.data))
+    for method in ("kalman", "rigidbody", "equilibrium"):
+        inverse.prepare(sig, method)
 
 
 def test_a_measurement_without_load_is_not_inverted_as_loaded(quiet_run):

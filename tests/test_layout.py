@@ -97,6 +97,24 @@ def test_rotated_offset_sensor_in_g_round_trips_to_the_same_forces(case1):
         assert np.max(np.abs(res.forces[c] - ref.forces[c])) < 1.0    # N, on 110-145 kN
 
 
+def test_an_axis_whose_direction_is_given_wrong_is_refused(case1):
+    """The layout says +z, the accelerometer is mounted upside down: the car body's four
+    vertical readings no longer fit one rigid motion, and the layout names the axis (Case 1 is
+    symmetric: b2l or b2r); given as -z, the same reading passes."""
+    user = case1.data.copy()
+    user["acc_carbody_z_b2r"] = -user["acc_carbody_z_b2r"]
+    layout = _layout_dict("minimal")
+    with pytest.raises(SignalError, match=r"layout body 'carbody': one of 'acc_carbody_z_b2l', "
+                                          r"'acc_carbody_z_b2r' reads inverted"):
+        SensorLayout.from_dict(layout).apply(user, case1.meta)
+    for a in layout["accelerometer"]:
+        if a["axes"][0]["column"] == "acc_carbody_z_b2r":
+            a["axes"][0]["direction"] = "-z"
+    got = SensorLayout.from_dict(layout).apply(user, case1.meta)
+    np.testing.assert_allclose(got["acc_carbody_z_b2r"], case1.data["acc_carbody_z_b2r"],
+                               atol=1e-9)
+
+
 def test_layout_noise_reaches_the_estimator(case1):
     layout = _layout_dict("minimal")
     for a in layout["accelerometer"]:
