@@ -129,9 +129,7 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
             nest_sum_1=s1 if friction else 2 * f0, nest_sum_2=s2 if friction else 2 * f0,
             bowl_load_1=s1 - bol.mass * g, bowl_load_2=s2 - bol.mass * g, wagon=wagon,
             friction_ratio=wagon.wedge_friction_ratio if friction else 0.0,
-            gravity_roll_stiffness=cb.mass * g * (cb.z - zn) if gravity_roll else 0.0,
-            lateral_1=0.0 if fy is None else fy[:, 0] + fy[:, 1],
-            lateral_2=0.0 if fy is None else fy[:, 2] + fy[:, 3])
+            gravity_roll_stiffness=cb.mass * g * (cb.z - zn) if gravity_roll else 0.0)
     else:
         w = np.zeros_like(a1)
     sum_diff = roll_moment / yn

@@ -201,29 +201,27 @@ def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
 
 @njit(cache=True)
 def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks, mu, kb, r,
-                   beta0, k_sb, ring_g, ring_rho, couple1, couple2):
+                   beta0, k_sb, ring_g, ring_rho):
     """ρ_1 + β_1 − (ρ_2 + β_2) [rad] at T_1 = t1, T_2 = d − t1 (``friction_warp``), each nest's
-    compression from its force and its state, each bolster rolled on its centre plate by
-    T_b + its lateral couple (``nest_warp``); increasing in t1."""
+    compression from its force and its state; increasing in t1."""
     res = 0.0
     for b in range(2):
         tb = t1 if b == 0 else d - t1
         sb = s1 if b == 0 else s2
         load = load1 if b == 0 else load2
-        couple = couple1 if b == 0 else couple2
         cl, _f = _nest_compression(0.5 * (sb + tb / yn), state_c[2 * b], state_f[2 * b], f0, k,
                                    ks, mu)
         cr, _f = _nest_compression(0.5 * (sb - tb / yn), state_c[2 * b + 1],
                                    state_f[2 * b + 1], f0, k, ks, mu)
-        h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb + couple, load, kb, r, beta0, k_sb,
-                                                   ring_g, ring_rho)
+        h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb, load, kb, r, beta0, k_sb, ring_g,
+                                                   ring_rho)
         res += h if b == 0 else -h
     return res
 
 
 @njit(cache=True)
 def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, r, beta0,
-               k_sb, ring_g, ring_rho, theta1, k_grav, couple1, couple2):
+               k_sb, ring_g, ring_rho, theta1, k_grav):
     """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
     nests' friction states are advanced. With k_grav > 0 the car body's gravitational roll
     moment −k_grav φ is added to T_1 + T_2, φ = θ_1 − ρ_1 − β_1 the car body's roll from the
@@ -246,7 +244,7 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
         while state[_RS_DONE] == 0.0:
             state = _root_step(state, _compatibility(
                 state[_RS_X], d, s1[i], s2[i], load1[i], load2[i], state_c, state_f, yn, f0, k,
-                ks, mu, kb, r, beta0, k_sb, ring_g, ring_rho, couple1[i], couple2[i]) - twist[i])
+                ks, mu, kb, r, beta0, k_sb, ring_g, ring_rho) - twist[i])
         t1 = state[_RS_X]
         t1_out[i] = t1
         t1_prev = t1
@@ -261,15 +259,14 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
                 state_c[m], state_f[m] = _nest_compression(fm, state_c[m], state_f[m], f0, k,
                                                            ks, mu)
         phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - _bolster_roll(
-            t1 + couple1[i], load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
+            t1, load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
     return t1_out, d_out
 
 
 def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, nest_sum_2,
               bowl_load_1, bowl_load_2, wagon: WagonParameters, friction_ratio: float,
               stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
-              gravity_roll_stiffness: float = 0.0, lateral_1=0.0,
-              lateral_2=0.0) -> tuple[np.ndarray, np.ndarray]:
+              gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Warp of the nest forces [N] and the roll moment T_1 + T_2 [N m] it used.
 
     The compatibility of :func:`friction_warp` (``friction_ratio`` μ_w > 0: Coulomb wedges) or
@@ -288,11 +285,6 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
         [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2
-    lateral_1, lateral_2 : arrays (n,) or floats  Lateral force of each bogie's two nests on its
-        bolster [N, +y]. The nests push the bolster sideways at its own height z_n, the car body
-        holds it at the centre plate's, ``centre_bowl_height``: the couple
-        F_y (z_bowl − z_n) adds to T_b in what the plate and side bearers carry (in Case 2,
-        empty, ±1.9 kN m against the plate's tipping moment P r ≈ 10 kN m)
     """
     if not stick_ratio > 0:
         raise ScenarioError(f"wedge stick ratio = {stick_ratio!r}: must be > 0")
@@ -308,16 +300,13 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
 
     kb = wagon.centre_bowl_stiffness if bowl_compliance else math.inf
     theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
-    arm = wagon.centre_bowl_height - wagon.bolster.z
     t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
                        col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
                        wagon.static_nest_load, k, stick_ratio * k, float(friction_ratio), kb,
                        wagon.centre_bowl_radius,
                        wagon.side_bearer_clearance / wagon.side_bearer_y,
                        wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
-                       theta1, float(gravity_roll_stiffness),
-                       col(arm * np.asarray(lateral_1, dtype=float)),
-                       col(arm * np.asarray(lateral_2, dtype=float)))
+                       theta1, float(gravity_roll_stiffness))
     return (2.0 * t1 - d) / yn, d
 
 

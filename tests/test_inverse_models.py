@@ -290,27 +290,6 @@ def test_rocking_warp_is_elastic_while_the_bowls_hold(wagon):
     np.testing.assert_allclose(w, expect * k_bowl / (k_roll + k_bowl), rtol=1e-6)
 
 
-def test_lateral_couple_on_the_bolsters_rolls_them_on_their_plates(wagon):
-    """The nests push each bolster sideways at its own height, the car body holds it at the
-    centre plate: the couple F_y (z_bowl − z_n) rolls the bolster on its plate. Opposite
-    couples on level track (no twist, no roll moment): each bogie's nests carry
-    T = −c k_r / (k_r + k_cb r²/2) against them (in series with the plate), so the warp is
-    2 T / y_n; without the lateral forces it is zero."""
-    n = 4
-    z, d = np.zeros((n, 4)), np.zeros(n)
-    big = np.full(n, 1e6)                      # the plate's whole rim bears: linear
-    f = 2.0e3
-    kw = dict(nest_sum_1=big, nest_sum_2=big, bowl_load_1=big, bowl_load_2=big, wagon=wagon,
-              friction_ratio=0.0)
-    w, _ = warp.nest_warp(z, d, lateral_1=f, lateral_2=-f, **kw)
-    c = f * (wagon.centre_bowl_height - wagon.bolster.z)
-    k_roll = 2 * nest.nest_stiffness(wagon) * wagon.sideframe_y ** 2
-    k_bowl = warp.bowl_roll_stiffness(wagon)
-    np.testing.assert_allclose(w, 2 * (-c * k_roll / (k_roll + k_bowl)) / wagon.sideframe_y,
-                               rtol=1e-6)
-    np.testing.assert_allclose(warp.nest_warp(z, d, **kw)[0], 0.0, atol=1e-9)
-
-
 def test_centre_plate_softens_once_its_rim_lifts_and_tips_at_load_times_radius(wagon):
     """Ring of compression-only springs: linear up to T = P r / 2, softer beyond, and it never
     carries more than P r (there it tips on its edge)."""

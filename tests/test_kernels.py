@@ -171,7 +171,7 @@ def test_warp_roots_equal_a_plain_bisection_of_the_same_compatibility(wagon):
         for _ in range(64):
             mid = 0.5 * (lo + hi)
             if warp._compatibility(mid, d[i], s[i], s[i], bowl[i], bowl[i], c, f,
-                                   *par, 0.0, 0.0) > twist[i] / (2 * yn):
+                                   *par) > twist[i] / (2 * yn):
                 hi = mid
             else:
                 lo = mid
