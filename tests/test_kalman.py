@@ -247,3 +247,14 @@ def test_one_sided_contact_lifted_wheel_carries_nothing():
     loaded = wr[1:]
     q2, y2 = one_sided_contact(loaded, None, lam)
     assert q2 is loaded and y2 is None
+
+
+def test_empty_wagon_case2_without_track(case2_empty):
+    """The empty wagon's Case 2 from car body and sideframes alone: 18.70 % on the WR peaks
+    (regression guard). Most of it is the truth's own step error (its lightly loaded wedges slip
+    or not with the time step; inverse/README.md, "The empty wagon")."""
+    res = inverse.invert(_no_track(case2_empty), method="kalman", band_draws=0,
+                         band_parameters=False)
+    rows = metrics.compare(case2_empty, res.forces, skip_s=0.5,
+                           q0=WagonParameters().with_load("empty").static_wheel_load)
+    assert metrics.summarise(rows)["wr_peak_error_max"] < 0.19
