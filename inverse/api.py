@@ -23,7 +23,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
-from .inputs import Inputs
+from .inputs import Inputs, column_view
 
 log = logging.getLogger(__name__)
 
@@ -115,13 +115,16 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
 
 
 def _require(signals: Signals, names) -> None:
-    """``Signals.require`` (names the first missing or non-finite column) on the columns."""
+    """``Signals.require`` (names the first missing or non-finite column) on the columns.
+
+    Read in place (no copy of the table): a column's sum is finite exactly when every value is,
+    unless finite values overflow it, where the column-by-column check decides."""
     missing = [n for n in names if n not in signals]
     if missing:
         raise SignalError(f"column {missing[0]!r} is missing")
-    values = signals.data[list(names)].to_numpy(dtype=float)
-    if not np.isfinite(values).all():
-        signals.require(names)
+    for n in names:
+        if not np.isfinite(np.sum(column_view(signals, n))):
+            signals.require([n])
 
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
@@ -172,15 +175,28 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     info["wall_s"] = _time.perf_counter() - t0
     for w in warnings:
         log.warning(w)
-    names = [n for n in ch.FORCES if n in est.forces]
-    names += [b for b in (ch.STD_PREFIX + n for n in ch.FORCES) if b in est.forces]  # bands
-    data = pd.DataFrame(np.column_stack([inputs.time] + [est.forces[n] for n in names]),
-                        columns=["time"] + names)
+    data = _force_table(inputs.time, est.forces)
     meta = dict(signals.meta)
     meta.update({"inverse_method": spec.name, "load": wagon.load,
                  "speed_kmh": inputs.speed_ms * 3.6,
                  "inverse_info": {k: v for k, v in info.items() if k != "warnings"}})
     return InverseResult(Signals(data, meta), info)
+
+
+def _force_table(time: np.ndarray, forces: dict[str, np.ndarray]) -> pd.DataFrame:
+    """``time`` [s] and the forces [N] (then their bands ``std_force_*``) as a table, in the
+    channel order of :data:`scenarios.channels.FORCES`.
+
+    The columns are written once into the rows of one (k, n) array, which the table holds
+    as its single float block without a further copy (a table built from an (n, k) array
+    transposes it again)."""
+    names = [n for n in ch.FORCES if n in forces]
+    names += [b for b in (ch.STD_PREFIX + n for n in ch.FORCES) if b in forces]  # bands
+    rows = np.empty((len(names) + 1, time.shape[0]))
+    rows[0] = time
+    for i, name in enumerate(names):
+        rows[i + 1] = forces[name]
+    return pd.DataFrame(rows.T, columns=["time"] + names, copy=False)
 
 
 def options_of(method: str) -> type:

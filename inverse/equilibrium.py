@@ -63,10 +63,10 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     ps, wr, ps_y, wr_y = _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z),
                                       arr(fss_y), arr(acc_sideframe_y), arr(axlebox_z),
                                       lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params)
-    out = {"ps_z": ps, "wr_z": wr}
+    out = {"ps_z": ps.T, "wr_z": wr.T}
     if lateral:
-        out["ps_y"] = ps_y
-        out["wr_y"] = wr_y
+        out["ps_y"] = ps_y.T
+        out["wr_y"] = wr_y.T
     return out
 
 
@@ -79,13 +79,15 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
                  wheelset_wheels, params):
     """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given); params
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Returns ps_z, wr_z, ps_y,
-    wr_y (n, 8) (the lateral ones zero without ``lateral``)."""
+    wr_y by wheel (8, n): each wheel's force contiguous, as the output table holds it
+    (the lateral ones (8, 0) without ``lateral``)."""
     g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params
     n = fss_z.shape[0]
-    ps = np.empty((n, 8))
-    wr = np.empty((n, 8))
-    ps_y = np.zeros((n, 8))
-    wr_y = np.zeros((n, 8))
+    ps = np.empty((8, n))
+    wr = np.empty((8, n))
+    n_y = n if lateral else 0
+    ps_y = np.zeros((8, n_y))
+    wr_y = np.zeros((8, n_y))
     roll_moment = np.zeros(4)
     phi = np.empty(4)
     has_sy = acc_sy.shape[1] > 0
@@ -106,28 +108,28 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
                 wf, wrr = nest_wheels[nest, 0], nest_wheels[nest, 1]
                 total = fss_z[t, nest] + msf * (acc_sz[t, nest] + g)
                 pitch = jsf * (acc_ab[t, wf] - acc_ab[t, wrr]) / (4 * lw * lw)
-                ps[t, wf] = 0.5 * total + pitch
-                ps[t, wrr] = 0.5 * total - pitch
+                ps[wf, t] = 0.5 * total + pitch
+                ps[wrr, t] = 0.5 * total - pitch
                 if lateral:
                     ay = acc_sy[t, nest] if has_sy else 0.0
-                    ps_y[t, wf] = ps_y[t, wrr] = 0.5 * (fss_y[t, nest] + msf * ay)
+                    ps_y[wf, t] = ps_y[wrr, t] = 0.5 * (fss_y[t, nest] + msf * ay)
             for j in range(2):
                 k = 2 * i + j
                 wl, wrt = wheelset_wheels[k, 0], wheelset_wheels[k, 1]
                 al, ar = acc_ab[t, wl], acc_ab[t, wrt]
-                total = ps[t, wl] + ps[t, wrt] + mw * (0.5 * (al + ar) + g)
+                total = ps[wl, t] + ps[wrt, t] + mw * (0.5 * (al + ar) + g)
                 creep_y = 0.0
                 if lateral:
                     ay = (0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1]) if has_sy else 0.0)
-                    creep_y = ps_y[t, wl] + ps_y[t, wrt] + mw * ay
-                    wr_y[t, wl] = 0.5 * creep_y
-                    wr_y[t, wrt] = 0.5 * creep_y
-                diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[t, wl] - ps[t, wrt])
+                    creep_y = ps_y[wl, t] + ps_y[wrt, t] + mw * ay
+                    wr_y[wl, t] = 0.5 * creep_y
+                    wr_y[wrt, t] = 0.5 * creep_y
+                diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[wl, t] - ps[wrt, t])
                         - r0 * creep_y - roll_moment[k]) / bc
-                wr[t, wl] = 0.5 * (total + diff)
-                wr[t, wrt] = 0.5 * (total - diff)
+                wr[wl, t] = 0.5 * (total + diff)
+                wr[wrt, t] = 0.5 * (total - diff)
                 if lateral:
                     # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
-                    wr_y[t, wl] -= conicity * wr[t, wl]
-                    wr_y[t, wrt] += conicity * wr[t, wrt]
+                    wr_y[wl, t] -= conicity * wr[wl, t]
+                    wr_y[wrt, t] += conicity * wr[wrt, t]
     return ps, wr, ps_y, wr_y

@@ -197,23 +197,33 @@ def _innovation_sse(A, K, C, Y, skip):
     m, n = Y.shape
     out = np.zeros((nr, m))
     if d == 2:
-        # the integrated random walk's filters: the state in registers
-        for r in range(nr):
-            a00, a01, a10, a11 = A[r, 0, 0], A[r, 0, 1], A[r, 1, 0], A[r, 1, 1]
-            k0, k1, c0, c1 = K[r, 0], K[r, 1], C[r, 0], C[r, 1]
-            for j in range(m):
-                x0 = 0.0
-                x1 = 0.0
-                acc = 0.0
-                for k in range(n):
-                    p0 = a00 * x0 + a01 * x1
-                    p1 = a10 * x0 + a11 * x1
-                    e = Y[j, k] - c0 * p0 - c1 * p1
-                    x0 = p0 + k0 * e
-                    x1 = p1 + k1 * e
-                    if k >= skip:
-                        acc += e * e
-                out[r, j] = acc
+        # the integrated random walk's filters, all models of a row side by side: each
+        # model's recursion is a chain of dependent multiply-adds, the models' chains are
+        # independent, so the innermost loop over them runs in parallel lanes
+        a00, a01, a10, a11 = (np.ascontiguousarray(A[:, 0, 0]), np.ascontiguousarray(A[:, 0, 1]),
+                              np.ascontiguousarray(A[:, 1, 0]), np.ascontiguousarray(A[:, 1, 1]))
+        k0, k1 = np.ascontiguousarray(K[:, 0]), np.ascontiguousarray(K[:, 1])
+        c0, c1 = np.ascontiguousarray(C[:, 0]), np.ascontiguousarray(C[:, 1])
+        x0 = np.empty(nr)
+        x1 = np.empty(nr)
+        acc = np.empty(nr)
+        for j in range(m):
+            x0[:] = 0.0
+            x1[:] = 0.0
+            acc[:] = 0.0
+            for k in range(n):
+                y = Y[j, k]
+                counted = k >= skip
+                for r in range(nr):
+                    p0 = a00[r] * x0[r] + a01[r] * x1[r]
+                    p1 = a10[r] * x0[r] + a11[r] * x1[r]
+                    e = y - c0[r] * p0 - c1[r] * p1
+                    x0[r] = p0 + k0[r] * e
+                    x1[r] = p1 + k1[r] * e
+                    if counted:
+                        acc[r] += e * e
+            for r in range(nr):
+                out[r, j] = acc[r]
         return out
     x = np.empty(d)
     xp = np.empty(d)

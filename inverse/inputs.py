@@ -84,13 +84,12 @@ class Inputs:
     def from_signals(cls, signals: Signals, names, dt: float, speed_ms: float,
                      lateral: bool = False,
                      carbody_sensor_height_m: float | None = None) -> "Inputs":
-        """Extract ``names`` (those present) from ``signals`` once, as float arrays.
+        """Take ``names`` (those present) from ``signals`` once, as read-only float64 views of
+        the table's columns (no copy where a column is float64 already).
 
         ``carbody_sensor_height_m``: the argument, else the metadata key of the same name, else
         :data:`scenarios.channels.CARBODY_SENSOR_HEIGHT_M`."""
-        present = [n for n in dict.fromkeys(names) if n in signals]
-        values = signals.data[present].to_numpy(dtype=float) if present else np.empty((0, 0))
-        cols = {n: np.ascontiguousarray(values[:, i]) for i, n in enumerate(present)}
+        cols = {n: column_view(signals, n) for n in dict.fromkeys(names) if n in signals}
         height = carbody_sensor_height_m
         where = "carbody_sensor_height_m"
         if height is None:
@@ -103,9 +102,18 @@ class Inputs:
         if not (np.isfinite(height) and 0.0 <= height <= 5.0):
             raise ScenarioError(f"{where} = {height!r}: must be a height above rail in "
                                 "[0, 5] m")
-        return cls(signals.time, float(dt), float(speed_ms), MappingProxyType(cols),
+        return cls(column_view(signals, "time"), float(dt), float(speed_ms), MappingProxyType(cols),
                    bool(lateral), height, MappingProxyType(dict(signals.meta)),
                    _speed_column(signals))
+
+
+def column_view(signals: Signals, name: str) -> np.ndarray:
+    """Column ``name`` of ``signals`` as a read-only float64 array (n,): a view of the table's
+    own memory where it is float64 already (contiguous or not), a converted copy otherwise.
+    Read only, so that no step of a method can write into the user's table."""
+    values = signals.data[name].to_numpy(dtype=np.float64, copy=False).view()
+    values.flags.writeable = False
+    return values
 
 
 def _speed_column(signals: Signals) -> np.ndarray | None:

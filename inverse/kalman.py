@@ -47,6 +47,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import linalg
 from scipy import signal as sps
 
@@ -90,6 +91,29 @@ NOISE_FLOOR = 1e-4
 
 _RATIO_GRID = tuple(np.logspace(-4.0, 16.0, 21))
 """Jerk intensity over noise variance, q / σ_n² [1/s⁵], tried for each channel (a decade apart)."""
+
+
+SEARCH_SAMPLES = 2 ** 16
+"""Samples over which the jerk intensities' likelihood is evaluated at most (65.5 s at 1 kHz):
+a longer record is searched on :data:`SEARCH_BLOCKS` blocks spread evenly over it, each
+after its own warm-up. The innovations of a steady-state filter are stationary, so the
+likelihood per sample of 65 536 of them picks the same grid value a decade apart as that of
+the whole record, at a fraction of the cost (21 filters per mode and sample)."""
+
+SEARCH_BLOCKS = 8
+"""Blocks of the likelihood search on a record longer than :data:`SEARCH_SAMPLES`."""
+
+
+def search_segments(n: int) -> list[tuple[slice, int]]:
+    """The parts of a record of ``n`` samples the likelihood search runs over, each with the
+    samples at its start left out as the filters' warm-up: the whole record (warm-up n / 50)
+    up to :data:`SEARCH_SAMPLES`, else :data:`SEARCH_BLOCKS` blocks spread evenly over it
+    (warm-up an eighth of each, 1 s at 1 kHz)."""
+    if n <= SEARCH_SAMPLES:
+        return [(slice(0, n), max(1, n // 50))]
+    length = SEARCH_SAMPLES // SEARCH_BLOCKS
+    starts = np.linspace(0, n - length, SEARCH_BLOCKS).astype(np.int64)
+    return [(slice(int(s), int(s) + length), length // 8) for s in starts]
 
 
 def estimate_noise(a: np.ndarray) -> np.ndarray:
@@ -139,12 +163,13 @@ def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bo
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
     error std and the models (one per mode: the rows of the orthonormal ``basis``, default the
     columns themselves). The jerk intensity is the maximum-likelihood one on the first
-    ``calibration`` samples (default all), every grid value and mode in one pass."""
+    ``calibration`` samples (default all; on a long record the blocks of
+    :func:`search_segments`), every grid value and mode in one pass."""
     basis = np.eye(a.shape[1]) if basis is None else np.asarray(basis, dtype=float)
     noise_modes = np.sqrt((basis ** 2) @ (np.asarray(noise, dtype=float) ** 2))
     grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
-    y = a[:calibration] @ basis.T
-    ll = estimator.innovation_log_likelihood(grid, y, noise_modes, skip=max(1, len(y) // 50))
+    ll = sum(estimator.innovation_log_likelihood(grid, a[part] @ basis.T, noise_modes, skip)
+             for part, skip in search_segments(len(a[:calibration])))
     models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
     sm = {"models": models, "basis": basis}
     var_modes = np.array([(m.P_filt if online else m.P_smooth)[0, 0] * s * s
@@ -464,10 +489,36 @@ def _moved_sensors(acc_cz: np.ndarray, wagon: WagonParameters, sigma_m: float):
 
 
 def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
+    """Square root of the moving mean of the variances ``x`` (samples, columns) [N²] over
+    ``n`` samples, centred as ``np.convolve(column, ones(n) / n, "same")`` (zeros beyond the
+    record) [N]."""
     if n <= 1:
         return np.sqrt(x)
-    k = np.ones(n) / n
-    return np.sqrt(np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, x))
+    return np.sqrt(np.maximum(_moving_mean(np.asarray(x, dtype=float), n), 0.0))
+
+
+@njit(cache=True)
+def _moving_mean(x, w):
+    """Mean of x[t − w // 2 … t + (w − 1) // 2] (zeros outside the record) for each column of
+    x (n, k): a running sum, summed afresh every w samples so that no rounding of a large
+    value that has left the window lingers. O(n) per column where a convolution is O(n w)."""
+    n, k = x.shape
+    lo, hi = w // 2, (w - 1) // 2
+    out = np.empty((n, k))
+    for c in range(k):
+        s = 0.0
+        for t in range(n):
+            if t % w == 0:
+                s = 0.0
+                for i in range(max(t - lo, 0), min(t + hi, n - 1) + 1):
+                    s += x[i, c]
+            else:
+                if t + hi < n:
+                    s += x[t + hi, c]
+                if t - lo - 1 >= 0:
+                    s -= x[t - lo - 1, c]
+            out[t, c] = s / w
+    return out
 
 
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
