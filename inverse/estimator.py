@@ -167,25 +167,38 @@ def _filter_pass(indptr, indices, values, C, K, Y):
 
 
 @njit(cache=True)
-def _smoother_pass(indptr, indices, values, G, Xf):
-    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]."""
+def _smoother_pass(indptr, indices, values, G, Xf, keep):
+    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]; returns
+    the states ``keep`` of x_s (n, len(keep), batch). The full smoothed state of the next
+    sample is all the recursion needs, so only the kept states are stored."""
     n, dim, nb = Xf.shape
-    X = np.empty_like(Xf)
-    X[n - 1] = Xf[n - 1]
+    out = np.empty((n, keep.shape[0], nb))
+    nxt = np.empty((dim, nb))        # x_s[k + 1]
+    cur = np.empty((dim, nb))        # x_s[k]
+    for i in range(dim):
+        for b in range(nb):
+            nxt[i, b] = Xf[n - 1, i, b]
+    for q in range(keep.shape[0]):
+        for b in range(nb):
+            out[n - 1, q, b] = nxt[keep[q], b]
     ax = np.empty((dim, nb))
     d = np.empty((nb, dim))          # by batch: G's rows meet it contiguously
     for k in range(n - 2, -1, -1):
         _sparse_product(indptr, indices, values, Xf[k], ax)
         for i in range(dim):
             for b in range(nb):
-                d[b, i] = X[k + 1, i, b] - ax[i, b]
+                d[b, i] = nxt[i, b] - ax[i, b]
         for i in range(dim):
             for b in range(nb):
                 v = Xf[k, i, b]
                 for j in range(dim):
                     v += G[i, j] * d[b, j]
-                X[k, i, b] = v
-    return X
+                cur[i, b] = v
+        for q in range(keep.shape[0]):
+            for b in range(nb):
+                out[k, q, b] = cur[keep[q], b]
+        nxt, cur = cur, nxt
+    return out
 
 
 @njit(cache=True)
@@ -290,12 +303,14 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     return X[:, :, 0] if single else X
 
 
-def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
-    """RTS-smoothed states from the filtered ones (uses the whole record)."""
+def run_smoother(ss: SteadyState, xf: np.ndarray, states=None) -> np.ndarray:
+    """RTS-smoothed states from the filtered ones (uses the whole record): all of them, or
+    only the indices ``states`` (in that order; the others are not stored)."""
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
+    keep = np.arange(xb.shape[1]) if states is None else np.asarray(states, dtype=np.int64)
     X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
-                       np.ascontiguousarray(xb, dtype=float))
+                       np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
     return X[:, :, 0] if single else X
 
 

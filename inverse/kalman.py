@@ -198,7 +198,7 @@ def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
         cols = [j for j, mj in enumerate(models) if mj is m]
         y = e[:, cols, :].reshape(e.shape[0], 1, -1)
         xf = estimator.run_filter(m, y)
-        x = xf if online else estimator.run_smoother(m, xf)
+        x = xf if online else estimator.run_smoother(m, xf, states=[0])
         out[:, cols, :] = x[:, 0, :].reshape(e.shape[0], len(cols), e.shape[2])
     return out[:, :, 0] if eps.ndim == 2 else out
 
@@ -407,7 +407,7 @@ class HeightEstimator:
         for component, y in self._components(acc).items():
             ss, scale, _ = self.models[component]
             xf = estimator.run_filter(ss, y[:, None, :])
-            x = xf if self.online else estimator.run_smoother(ss, xf)
+            x = xf if self.online else estimator.run_smoother(ss, xf, states=[0])
             parts[component] = scale * x[:, 0, :]
         out[:, 0::2] = parts["vertical"] + 0.5 * parts["crosslevel"]
         out[:, 1::2] = parts["vertical"] - 0.5 * parts["crosslevel"]

@@ -273,6 +273,10 @@ def test_fixed_gain_recursions_equal_the_textbook_filter_and_smoother():
             s[k] = f[k] + ss.G @ (s[k + 1] - A @ f[k])
         np.testing.assert_allclose(xf[:, :, b], f, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(xs[:, :, b], s, rtol=1e-12, atol=1e-12)
+    # only some states stored: the same numbers, in the order asked for
+    np.testing.assert_array_equal(estimator.run_smoother(ss, xf, states=[1, 0]), xs[:, ::-1])
+    np.testing.assert_array_equal(estimator.run_smoother(ss, xf[:, :, 0], states=[0]),
+                                  xs[:, :1, 0])
 
 
 def test_compiled_equilibrium_equals_the_equations_by_hand():
