@@ -488,6 +488,28 @@ def _moved_sensors(acc_cz: np.ndarray, wagon: WagonParameters, sigma_m: float):
             yield moved
 
 
+def _add_squared_change(total: np.ndarray, changed: np.ndarray, nominal: np.ndarray,
+                        divisor: float = 1.0) -> None:
+    """total += (changed − nominal)² / divisor in place [N²]: one band term's variance.
+    Arrays of one memory layout run as one compiled pass over their memory (no temporary
+    of the record's size); others through numpy (the same numbers)."""
+    arrays = (total, changed, nominal)
+    if (all(a.flags.c_contiguous for a in arrays) or all(a.flags.f_contiguous
+                                                        for a in arrays)):
+        _add_squared_change_flat(total.ravel(order="K"), changed.ravel(order="K"),
+                                 nominal.ravel(order="K"), float(divisor))
+    else:
+        total += (changed - nominal) ** 2 / divisor
+
+
+@njit(cache=True)
+def _add_squared_change_flat(total, changed, nominal, divisor):
+    """:func:`_add_squared_change` on flat arrays of one layout."""
+    for i in range(total.shape[0]):
+        d = changed[i] - nominal[i]
+        total[i] += d * d / divisor
+
+
 def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
     """Square root of the moving mean of the variances ``x`` (samples, columns) [N²] over
     ``n`` samples, centred as ``np.convolve(column, ones(n) / n, "same")`` (zeros beyond the
@@ -640,7 +662,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                           zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
             f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts)
             for g in forces:
-                acc_var[g] += (f2[g] - forces[g]) ** 2 / draws
+                _add_squared_change(acc_var[g], f2[g], forces[g], draws)
         for g in forces:
             var[g] += acc_var[g]
     # the stated parameter uncertainty: one-sided sensitivities, one standard deviation each
@@ -649,13 +671,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
                                     kinematics, rail_estimator, carried, rb):
             for g in forces:
-                var[g] += (f2[g] - forces[g]) ** 2
+                _add_squared_change(var[g], f2[g], forces[g])
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
             for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
                 for g in forces:
-                    var[g] += (f2[g] - forces[g]) ** 2
+                    _add_squared_change(var[g], f2[g], forces[g])
     if wheelsets == "estimated" and rails is not None:
         # the rail estimator's own error covariance: each wheel load carries half its
         # wheelset's mass times the wheelset's acceleration error

@@ -105,3 +105,13 @@ def test_moving_rms_equals_the_centred_convolution(window):
         lambda c: np.convolve(c, np.ones(window) / window, mode="same"), 0, var))
     got = kalman._moving_rms(var, window)
     np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.parametrize("layouts", ["CCC", "FFF", "CFC"])
+def test_band_term_accumulation_in_place_equals_numpy(layouts):
+    rng = np.random.default_rng(3)
+    arrays = [np.asarray(rng.standard_normal((500, 8)) * 1e4, order=o) for o in layouts]
+    total, changed, nominal = arrays
+    expected = total + (changed - nominal) ** 2 / 3.0
+    kalman._add_squared_change(total, changed, nominal, 3)
+    np.testing.assert_array_equal(total, expected)           # in place, the same numbers
