@@ -23,10 +23,10 @@ still be right. The thresholds are physical bounds, not fitted to any run:
   runs (a continuous signal reaches its maximum once);
 - inconsistent channels: a channel whose RMS is below 1/:data:`MAX_SIBLING_RATIO` of the median
   of its group's (the other positions of the same quantity and direction) when that moves;
-- inverted channels (polarity): the four car-body vertical channels must fit a rigid car body,
-  each sideframe's with its two axleboxes' a rigid sideframe (:mod:`scenarios.polarity`), and
-  a rail-following channel must correlate positively with the rails' acceleration (below
-  :data:`MIN_RAIL_CORRELATION` it reads them upside down);
+- wiring faults (an inverted channel, two swapped ones): the four car-body vertical channels
+  must fit a rigid car body, each sideframe's with its two axleboxes' a rigid sideframe
+  (:mod:`scenarios.wiring`), and a rail-following channel must correlate positively with the
+  rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down);
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
 - the result: a wheel load beyond :data:`DIVERGED_LOAD_FACTOR` × the static wheel load is a
   diverged solution, an error naming the time and the wheel.
@@ -37,7 +37,7 @@ import numpy as np
 from scipy import signal as sps
 
 from scenarios import channels as ch
-from scenarios import polarity
+from scenarios import wiring
 from scenarios.errors import InversionError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
@@ -168,24 +168,24 @@ def check_inputs(inputs: Inputs) -> list[str]:
                                   f"{med / std[n]:.0f} times below the other "
                                   f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
                                   "a dead, disconnected or mis-scaled sensor")
-    _check_polarity(inputs, alive)
+    _check_wiring(inputs, alive)
     _check_rail_following(inputs)
     return warnings
 
 
-def _check_polarity(inputs: Inputs, alive: list[str]) -> None:
-    """Refuse an inverted vertical channel where the rigid-body redundancy shows it."""
-    groups = [("the car body", list(ch.ACC_CARBODY_Z), polarity.rectangle_design())]
-    for nest, (front, rear) in zip(ch.BOGIE_SIDES, ch.NEST_WHEEL_INDEX):
-        groups.append((f"sideframe {nest} and its two axleboxes",
-                       [ch.ACC_SIDEFRAME_Z[ch.BOGIE_SIDES.index(nest)], ch.ACC_AXLEBOX_Z[front],
-                        ch.ACC_AXLEBOX_Z[rear]], polarity.sideframe_axlebox_design()))
-    for body, names, design in groups:
-        if not all(n in inputs.columns and n in alive for n in names):
-            continue
-        found = polarity.find_inversion(inputs.block(names), design, names, inputs.dt)
-        if found is not None:
-            raise SignalError(found.describe(body))
+def _check_wiring(inputs: Inputs, alive: list[str]) -> None:
+    """Refuse an inverted or two swapped vertical channels where the rigid-body redundancy of
+    the car body and of each sideframe with its axleboxes shows it."""
+    relations = [wiring.Relation("the car body", ch.ACC_CARBODY_Z, wiring.rectangle_design())]
+    for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
+        relations.append(wiring.Relation(
+            f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
+            (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear]),
+            wiring.sideframe_axlebox_design()))
+    given = {n: inputs.columns[n] for n in alive if n in inputs.columns}
+    found = wiring.find_fault(given, relations, inputs.dt)
+    if found is not None:
+        raise SignalError(found.describe())
 
 
 def _extreme_plateaus(x: np.ndarray) -> int:

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from . import channels as ch
-from . import polarity
+from . import wiring
 from .errors import ScenarioError, SignalError, not_a_file
 from .signals import Signals
 from .tomlio import read_toml
@@ -170,7 +170,7 @@ class SensorLayout:
                     sig.append(a.noise_rms * a.scale)
             S = np.array(rows)
             Y = np.column_stack(cols)
-            _refuse_inverted(Y, S, [ax.column for a in sensors for ax in a.axes], out["time"],
+            _refuse_miswired(Y, S, [ax.column for a in sensors for ax in a.axes], out["time"],
                              f"{where}: layout body {body!r}")
             S_pinv = np.linalg.pinv(S, rcond=1e-9)
             for name, direction, pos in _targets(body, wagon):
@@ -199,17 +199,20 @@ class SensorLayout:
         return [c for c in self.apply(df, wagon=wagon).columns if c.startswith("acc_")]
 
 
-def _refuse_inverted(Y: np.ndarray, S: np.ndarray, columns: list[str], time: np.ndarray,
+def _refuse_miswired(Y: np.ndarray, S: np.ndarray, columns: list[str], time: np.ndarray,
                      where: str) -> None:
-    """Refuse a body's sensors if one of them reads inverted (wrong ``direction`` or polarity),
-    where the body carries more axes than its rigid motion needs (:mod:`scenarios.polarity`);
-    records whose time or readings are not finite are left to the later checks."""
+    """Refuse a body's sensors if one reads inverted (a wrong ``direction`` or polarity) or two
+    swapped, where the body carries more axes than its rigid motion needs
+    (:mod:`scenarios.wiring`); records whose time or readings are not finite are left to the
+    later checks."""
     dt = np.diff(time)
     if Y.shape[0] < 16 or not (np.all(np.isfinite(Y)) and np.all(dt > 0)):
         return
-    found = polarity.find_inversion(Y, S, columns, float(np.median(dt)))
+    found = wiring.find_fault(dict(zip(columns, Y.T)),
+                              [wiring.Relation("its accelerometers", tuple(columns), S)],
+                              float(np.median(dt)))
     if found is not None:
-        raise SignalError(f"{where}: " + found.describe("its accelerometers"))
+        raise SignalError(f"{where}: " + found.describe())
 
 
 def _direction(value, where: str) -> tuple[float, float, float]:

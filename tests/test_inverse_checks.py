@@ -97,8 +97,8 @@ def test_an_inverted_carbody_sensor_is_refused(case2, method):
     sig = measured(case2)
     sig.data["acc_carbody_z_b2r"] = -sig.data["acc_carbody_z_b2r"]
     with pytest.raises(SignalError, match=r"^'acc_carbody_z_b2r' reads inverted: .* the car "
-                                          r"body fit one rigid motion within [0-9.]+ % with its "
-                                          r"sign reversed, against [0-9.]+ % as given"):
+                                          r"body fit rigid motions within [0-9.]+ % so "
+                                          r"corrected, against [0-9.]+ % as given"):
         inverse.prepare(sig, method)
 
 
@@ -106,8 +106,8 @@ def test_an_inverted_sensor_of_a_symmetric_excitation_names_both_candidates(case
     """Case 1 moves the left and right corners alike: b1l and b1r reversed explain it equally."""
     sig = measured(case1)
     sig.data["acc_carbody_z_b1l"] = -sig.data["acc_carbody_z_b1l"]
-    with pytest.raises(SignalError, match="one of 'acc_carbody_z_b1l', 'acc_carbody_z_b1r' "
-                                          "reads inverted"):
+    with pytest.raises(SignalError, match="one of: 'acc_carbody_z_b1l' reads inverted; "
+                                          "'acc_carbody_z_b1r' reads inverted"):
         inverse.prepare(sig, "kalman")
 
 
@@ -116,8 +116,17 @@ def test_an_inverted_sideframe_or_axlebox_is_refused_by_the_other_two(case2, col
     sig = measured(case2)
     sig.data[column] = -sig.data[column]
     with pytest.raises(SignalError, match=f"'{column}' reads inverted: .* sideframe b[12][lr] "
-                                          "and its two axleboxes"):
+                                          "and its axleboxes"):
         inverse.prepare(sig, "equilibrium")
+
+
+def test_a_sideframe_swapped_with_an_axlebox_of_another_bogie_is_refused(case2):
+    sig = measured(case2)
+    a, b = "acc_sideframe_z_b1l", "acc_axlebox_z_w3r"
+    sig.data[a], sig.data[b] = sig.data[b].to_numpy().copy(), sig.data[a].to_numpy().copy()
+    with pytest.raises(SignalError, match=f"'{a}' and '{b}' look swapped: .* sideframe b1l and "
+                                          "its axleboxes and sideframe b2r and its axleboxes"):
+        inverse.prepare(sig, "kalman")
 
 
 def test_an_inverted_sideframe_is_refused_by_the_rails(case2):

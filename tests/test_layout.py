@@ -104,8 +104,8 @@ def test_an_axis_whose_direction_is_given_wrong_is_refused(case1):
     user = case1.data.copy()
     user["acc_carbody_z_b2r"] = -user["acc_carbody_z_b2r"]
     layout = _layout_dict("minimal")
-    with pytest.raises(SignalError, match=r"layout body 'carbody': one of 'acc_carbody_z_b2l', "
-                                          r"'acc_carbody_z_b2r' reads inverted"):
+    with pytest.raises(SignalError, match=r"layout body 'carbody': one of: 'acc_carbody_z_b2l' "
+                                          r"reads inverted; 'acc_carbody_z_b2r' reads inverted"):
         SensorLayout.from_dict(layout).apply(user, case1.meta)
     for a in layout["accelerometer"]:
         if a["axes"][0]["column"] == "acc_carbody_z_b2r":
