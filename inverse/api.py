@@ -163,7 +163,7 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         if diverged == "raise":
             raise
         warnings.append(str(exc).replace("; nothing written", ""))
-        warnings += checks.unloading_warnings(est.forces)
+        warnings += checks.unloading_warnings(est.forces, inputs.time)
     info: dict[str, Any] = {"method": spec.name, "options": opts.to_dict(), "load": wagon.load,
                             "speed_kmh": inputs.speed_ms * 3.6, "input_step_s": inputs.dt,
                             "lateral": inputs.lateral}

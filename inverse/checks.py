@@ -259,23 +259,43 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
     return the warnings on the result (:func:`unloading_warnings`)."""
     q0 = wagon.static_wheel_load
     limit = DIVERGED_LOAD_FACTOR * q0
+    for name, f in forces.items():
+        bad = ~np.isfinite(np.asarray(f, dtype=float))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InversionError(f"method {method!r} diverged: {name} is not finite from time "
+                                 f"{time[i]:.4g} s ({int(bad.sum())} samples); nothing written")
     worst_name, worst_i, worst = None, 0, 0.0
     for name in ch.FORCE_WR_Z:
         f = np.abs(forces[name])
         i = int(np.argmax(f))
         if f[i] > worst:
             worst_name, worst_i, worst = name, i, float(f[i])
-    if worst > limit or not np.isfinite(worst):
+    if worst > limit:
         raise InversionError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
                           f"{worst_name.rsplit('_', 1)[-1]}, time {time[worst_i]:.4g} s, "
                           f"beyond {DIVERGED_LOAD_FACTOR:g} x the static "
                           f"{q0 / 1e3:.1f} kN; nothing written")
-    return unloading_warnings(forces)
+    return unloading_warnings(forces, time)
 
 
-def unloading_warnings(forces: dict) -> list[str]:
-    """A warning if a predicted wheel load reaches zero."""
-    wr_min = min(float(forces[n].min()) for n in ch.FORCE_WR_Z)
-    if wr_min <= 0:
-        return [f"a wheel unloads completely (minimum predicted wheel load {wr_min:.0f} N)"]
-    return []
+def unloading_warnings(forces: dict, time: np.ndarray | None = None) -> list[str]:
+    """A warning if a predicted wheel load reaches zero: which wheels, from when, for how
+    long (a wheel in the air carries no load; Newton–Euler methods report 0 there)."""
+    lifted = []
+    for n in ch.FORCE_WR_Z:
+        q = np.asarray(forces[n])
+        off = q <= 0
+        if off.any():
+            lifted.append((n, int(np.argmax(off)), int(np.count_nonzero(off)), float(q.min())))
+    if not lifted:
+        return []
+    dt = float(time[1] - time[0]) if time is not None and len(time) > 1 else None
+    parts = []
+    for n, first, count, q_min in lifted:
+        wheel = n.rsplit("_", 1)[1]
+        when = (f" from {time[first]:.3f} s, {count * dt:.3g} s in all" if dt else
+                f" at {count} samples")
+        parts.append(f"{wheel}{when}" + (f" (minimum {q_min:.0f} N)" if q_min < 0 else ""))
+    return ["a wheel unloads completely (predicted wheel load 0: the wheel lifts): "
+            + "; ".join(parts)]

@@ -47,7 +47,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
 
     Returns
     -------
-    dict with ``ps_z``, ``wr_z`` (n, 8) and, with lateral signals, ``ps_y``, ``wr_y`` (n, 8) [N]
+    dict with ``ps_z``, ``wr_z`` (n, 8) and, with lateral signals, ``ps_y``, ``wr_y`` (n, 8) [N];
+    ``wr_z`` ≥ 0 (a lifted wheel carries no load)
     """
     n = fss_z.shape[0]
     lateral = fss_y is not None
@@ -63,7 +64,9 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     ps, wr, ps_y, wr_y = _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z),
                                       arr(fss_y), arr(acc_sideframe_y), arr(axlebox_z),
                                       lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params)
-    out = {"ps_z": ps, "wr_z": wr}
+    # the wheel-rail contact cannot pull: where the balance asks for a negative wheel load the
+    # wheel has lifted and carries none (the balance's error, not a force)
+    out = {"ps_z": ps, "wr_z": np.maximum(wr, 0.0)}
     if lateral:
         out["ps_y"] = ps_y
         out["wr_y"] = wr_y

@@ -181,6 +181,41 @@ def test_a_diverged_result_is_an_error_naming_wheel_and_time(quiet_run, wagon):
         inverse.checks.check_result(forces, res.forces.time, wagon, "x")
 
 
+def test_a_non_finite_force_is_refused_naming_channel_and_time(quiet_run, wagon):
+    """A NaN is no larger than any number: it must not slip past the divergence check."""
+    res = inverse.invert(quiet_run(), "simplified_nominal")
+    forces = {n: res.forces[n].copy() for n in ch.FORCE_WR_Z + ch.FORCE_SS_Z}
+    i = int(np.searchsorted(res.forces.time, 1.25))
+    forces["force_ss_z_b2l"][i:] = np.nan
+    with pytest.raises(InversionError, match=r"'x' diverged: force_ss_z_b2l is not finite from "
+                                          r"time 1.25 s"):
+        inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+
+
+def test_unloading_warning_names_the_wheel_the_time_and_the_duration():
+    t = np.arange(1000) * 1e-3
+    forces = {n: np.full(1000, 5e4) for n in ch.FORCE_WR_Z}
+    forces["force_wr_z_w2r"][400:450] = 0.0
+    (w,) = inverse.checks.unloading_warnings(forces, t)
+    assert w == ("a wheel unloads completely (predicted wheel load 0: the wheel lifts): w2r from "
+                 "0.400 s, 0.05 s in all")
+
+
+@pytest.mark.parametrize("method", ["equilibrium", "kalman"])
+def test_newton_euler_wheel_loads_never_pull(fra_run, method):
+    """Axlebox accelerations 8 times the rails', on the empty wagon, ask the wheelset balance
+    for negative wheel loads: a wheel-rail contact cannot pull, so the loads are 0 there, and
+    a warning says where the wheels lift."""
+    sig = fra_run(duration_s=6.0, speed_kmh=80.0)
+    sig.meta["load"] = "empty"
+    for c in ch.ACC_AXLEBOX_Z:
+        sig.data[c] = 8.0 * sig.data[c]
+    res = inverse.invert(sig, method, **({"band_draws": 0} if method == "kalman" else {}))
+    lows = [float(np.min(res.forces[c])) for c in ch.FORCE_WR_Z]
+    assert min(lows) == 0.0
+    assert any(w.startswith("a wheel unloads completely") for w in res.info["warnings"])
+
+
 def test_an_unreachable_drift_wavelength_is_a_clear_error(quiet_run):
     sig = quiet_run(duration_s=3.0)
     rng = np.random.default_rng(0)
