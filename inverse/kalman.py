@@ -48,6 +48,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import linalg
 from scipy import signal as sps
 
@@ -91,6 +92,29 @@ NOISE_FLOOR = 1e-4
 
 _RATIO_GRID = tuple(np.logspace(-4.0, 16.0, 21))
 """Jerk intensity over noise variance, q / σ_n² [1/s⁵], tried for each channel (a decade apart)."""
+
+
+SEARCH_SAMPLES = 2 ** 16
+"""Samples over which the jerk intensities' likelihood is evaluated at most (65.5 s at 1 kHz):
+a longer record is searched on :data:`SEARCH_BLOCKS` blocks spread evenly over it, each
+after its own warm-up. The innovations of a steady-state filter are stationary, so the
+likelihood per sample of 65 536 of them picks the same grid value a decade apart as that of
+the whole record, at a fraction of the cost (21 filters per mode and sample)."""
+
+SEARCH_BLOCKS = 8
+"""Blocks of the likelihood search on a record longer than :data:`SEARCH_SAMPLES`."""
+
+
+def search_segments(n: int) -> list[tuple[slice, int]]:
+    """The parts of a record of ``n`` samples the likelihood search runs over, each with the
+    samples at its start left out as the filters' warm-up: the whole record (warm-up n / 50)
+    up to :data:`SEARCH_SAMPLES`, else :data:`SEARCH_BLOCKS` blocks spread evenly over it
+    (warm-up an eighth of each, 1 s at 1 kHz)."""
+    if n <= SEARCH_SAMPLES:
+        return [(slice(0, n), max(1, n // 50))]
+    length = SEARCH_SAMPLES // SEARCH_BLOCKS
+    starts = np.linspace(0, n - length, SEARCH_BLOCKS).astype(np.int64)
+    return [(slice(int(s), int(s) + length), length // 8) for s in starts]
 
 
 def estimate_noise(a: np.ndarray) -> np.ndarray:
@@ -140,12 +164,13 @@ def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bo
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
     error std and the models (one per mode: the rows of the orthonormal ``basis``, default the
     columns themselves). The jerk intensity is the maximum-likelihood one on the first
-    ``calibration`` samples (default all), every grid value and mode in one pass."""
+    ``calibration`` samples (default all; on a long record the blocks of
+    :func:`search_segments`), every grid value and mode in one pass."""
     basis = np.eye(a.shape[1]) if basis is None else np.asarray(basis, dtype=float)
     noise_modes = np.sqrt((basis ** 2) @ (np.asarray(noise, dtype=float) ** 2))
     grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
-    y = a[:calibration] @ basis.T
-    ll = estimator.innovation_log_likelihood(grid, y, noise_modes, skip=max(1, len(y) // 50))
+    ll = sum(estimator.innovation_log_likelihood(grid, a[part] @ basis.T, noise_modes, skip)
+             for part, skip in search_segments(len(a[:calibration])))
     models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
     sm = {"models": models, "basis": basis}
     var_modes = np.array([(m.P_filt if online else m.P_smooth)[0, 0] * s * s
@@ -174,7 +199,7 @@ def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
         cols = [j for j, mj in enumerate(models) if mj is m]
         y = e[:, cols, :].reshape(e.shape[0], 1, -1)
         xf = estimator.run_filter(m, y)
-        x = xf if online else estimator.run_smoother(m, xf)
+        x = xf if online else estimator.run_smoother(m, xf, states=[0])
         out[:, cols, :] = x[:, 0, :].reshape(e.shape[0], len(cols), e.shape[2])
     return out[:, :, 0] if eps.ndim == 2 else out
 
@@ -383,7 +408,7 @@ class HeightEstimator:
         for component, y in self._components(acc).items():
             ss, scale, _ = self.models[component]
             xf = estimator.run_filter(ss, y[:, None, :])
-            x = xf if self.online else estimator.run_smoother(ss, xf)
+            x = xf if self.online else estimator.run_smoother(ss, xf, states=[0])
             parts[component] = scale * x[:, 0, :]
         out[:, 0::2] = parts["vertical"] + 0.5 * parts["crosslevel"]
         out[:, 1::2] = parts["vertical"] - 0.5 * parts["crosslevel"]
@@ -490,11 +515,59 @@ def _moved_sensors(acc_cz: np.ndarray, wagon: WagonParameters, sigma_m: float):
             yield moved
 
 
+def _add_squared_change(total: np.ndarray, changed: np.ndarray, nominal: np.ndarray,
+                        divisor: float = 1.0) -> None:
+    """total += (changed − nominal)² / divisor in place [N²]: one band term's variance.
+    Arrays of one memory layout run as one compiled pass over their memory (no temporary
+    of the record's size); others through numpy (the same numbers)."""
+    arrays = (total, changed, nominal)
+    if (all(a.flags.c_contiguous for a in arrays) or all(a.flags.f_contiguous
+                                                        for a in arrays)):
+        _add_squared_change_flat(total.ravel(order="K"), changed.ravel(order="K"),
+                                 nominal.ravel(order="K"), float(divisor))
+    else:
+        total += (changed - nominal) ** 2 / divisor
+
+
+@njit(cache=True)
+def _add_squared_change_flat(total, changed, nominal, divisor):
+    """:func:`_add_squared_change` on flat arrays of one layout."""
+    for i in range(total.shape[0]):
+        d = changed[i] - nominal[i]
+        total[i] += d * d / divisor
+
+
 def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
+    """Square root of the moving mean of the variances ``x`` (samples, columns) [N²] over
+    ``n`` samples, centred as ``np.convolve(column, ones(n) / n, "same")`` (zeros beyond the
+    record) [N]."""
     if n <= 1:
         return np.sqrt(x)
-    k = np.ones(n) / n
-    return np.sqrt(np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, x))
+    return np.sqrt(np.maximum(_moving_mean(np.asarray(x, dtype=float), n), 0.0))
+
+
+@njit(cache=True)
+def _moving_mean(x, w):
+    """Mean of x[t − w // 2 … t + (w − 1) // 2] (zeros outside the record) for each column of
+    x (n, k): a running sum, summed afresh every w samples so that no rounding of a large
+    value that has left the window lingers. O(n) per column where a convolution is O(n w)."""
+    n, k = x.shape
+    lo, hi = w // 2, (w - 1) // 2
+    out = np.empty((n, k))
+    for c in range(k):
+        s = 0.0
+        for t in range(n):
+            if t % w == 0:
+                s = 0.0
+                for i in range(max(t - lo, 0), min(t + hi, n - 1) + 1):
+                    s += x[i, c]
+            else:
+                if t + hi < n:
+                    s += x[t + hi, c]
+                if t - lo - 1 >= 0:
+                    s -= x[t - lo - 1, c]
+            out[t, c] = s / w
+    return out
 
 
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
@@ -616,7 +689,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                           zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
             f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts)
             for g in forces:
-                acc_var[g] += (f2[g] - forces[g]) ** 2 / draws
+                _add_squared_change(acc_var[g], f2[g], forces[g], draws)
         for g in forces:
             var[g] += acc_var[g]
     # the stated parameter uncertainty: one-sided sensitivities, one standard deviation each
@@ -625,13 +698,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
                                     kinematics, rail_estimator, carried, rb):
             for g in forces:
-                var[g] += (f2[g] - forces[g]) ** 2
+                _add_squared_change(var[g], f2[g], forces[g])
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
             for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
                 for g in forces:
-                    var[g] += (f2[g] - forces[g]) ** 2
+                    _add_squared_change(var[g], f2[g], forces[g])
     if wheelsets == "estimated" and rails is not None:
         # the rail estimator's own error covariance: each wheel load carries half its
         # wheelset's mass times the wheelset's acceleration error
