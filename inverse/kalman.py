@@ -30,8 +30,7 @@ present. Everything else is estimated:
    (:func:`inverse.carbody.rigid_body`) with the warp from the estimated sideframe twist
    through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the
    sideframes and wheelsets (:func:`inverse.equilibrium.bogie_equilibrium`) with the
-   estimated wheelset accelerations and rolls (the primary roll moment); a wheel the roll
-   balance would give a negative load has lifted (:func:`one_sided_contact`).
+   estimated wheelset accelerations and rolls (the primary roll moment).
 4. **Bands**: for every force channel a standard deviation ``std_<channel>`` [N]: the sensor
    noise propagated through the same chain (a set of noise draws passed through the
    estimators, whose error they are, and through steps 3), and the stated uncertainty of
@@ -456,37 +455,11 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
         acc_sz = _sideframe_of(acc_w)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
-    eq["wr_z"], eq["wr_y"] = one_sided_contact(eq["wr_z"], eq.get("wr_y"), wagon.conicity)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
                     ch.FORCE_WR_Y: eq["wr_y"]})
     return out
-
-
-def one_sided_contact(wr_z: np.ndarray, wr_y: np.ndarray | None,
-                      conicity: float) -> tuple[np.ndarray, np.ndarray | None]:
-    """Wheel loads of the Newton–Euler balance made compression-only [N] (n, 8), w1l … w4r.
-
-    A wheel cannot pull on its rail: where a wheelset's roll balance gives one wheel a
-    negative load, that wheel has lifted; its load is zero and the other wheel carries the
-    wheelset's whole vertical balance Q_l + Q_r (which holds whether or not a wheel lifts);
-    where the sum itself is negative, the wheelset is off both rails and both loads are zero.
-    The lateral forces ``wr_y`` (or None) lose the normal force's tilt by the cone angle,
-    λ Q, with the load they lose. Loads that are all positive are returned as they are."""
-    if not (wr_z < 0.0).any():
-        return wr_z, wr_y
-    q = np.array(wr_z, dtype=float)
-    for left, right in ch.WHEELSET_WHEELS:
-        total = q[:, left] + q[:, right]
-        ql = np.clip(np.where(q[:, right] < 0.0, total, q[:, left]), 0.0, None)
-        qr = np.clip(np.where(q[:, left] < 0.0, total, q[:, right]), 0.0, None)
-        q[:, left], q[:, right] = ql, qr
-    if wr_y is None:
-        return q, None
-    # the balance put −λ Q on the left wheel's lateral force and +λ Q on the right one's
-    tilt = np.tile([-1.0, 1.0], 4) * conicity
-    return q, wr_y + tilt * (q - wr_z)
 
 
 def _perturbed(wagon: WagonParameters, option: str, sigma: float) -> WagonParameters:

@@ -224,31 +224,6 @@ def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
     assert abs(step) > 0.25 * wagon.sideframe.mass * 40.0
 
 
-def test_one_sided_contact_lifted_wheel_carries_nothing():
-    """A wheel the roll balance gives a negative load has lifted: zero, its wheelset's sum on
-    the other wheel; a wheelset with a negative sum is off both rails; positive loads and
-    their lateral forces stay as they are, a lifted wheel's lateral force loses λ Q."""
-    from inverse.kalman import one_sided_contact
-
-    lam = 0.05
-    wr = np.array([[-2e3, 10e3, 20e3, 30e3, 5e3, -7e3, -4e3, 1e3],
-                   [10e3, 20e3, 30e3, 40e3, 50e3, 60e3, 70e3, 80e3]])
-    wr_y = np.arange(16.0).reshape(2, 8) * 100.0
-    q, y = one_sided_contact(wr, wr_y, lam)
-    np.testing.assert_allclose(q[0], [0.0, 8e3, 20e3, 30e3, 0.0, 0.0, 0.0, 0.0])
-    np.testing.assert_array_equal(q[1], wr[1])
-    # every wheelset keeps its vertical balance where it stays on a rail
-    np.testing.assert_allclose(q[0, :4].reshape(2, 2).sum(axis=1), [8e3, 50e3])
-    np.testing.assert_array_equal(y[1], wr_y[1])
-    np.testing.assert_allclose(y[0, 0], wr_y[0, 0] - lam * (0.0 - (-2e3)))
-    np.testing.assert_allclose(y[0, 1], wr_y[0, 1] + lam * (8e3 - 10e3))
-    np.testing.assert_allclose(y[0, 2:4], wr_y[0, 2:4])
-    # nothing negative: returned as given
-    loaded = wr[1:]
-    q2, y2 = one_sided_contact(loaded, None, lam)
-    assert q2 is loaded and y2 is None
-
-
 def test_empty_wagon_case2_without_track(case2_empty):
     """The empty wagon's Case 2 from car body and sideframes alone: 18.70 % on the WR peaks
     (regression guard). Most of it is the truth's own step error (its lightly loaded wedges slip
