@@ -63,7 +63,12 @@ from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
-from .warp import WEDGE_STICK_RATIO, sideframe_from_track
+from .warp import sideframe_from_track
+
+WEDGE_STICK_RATIO = 1000.0
+"""Stiffness of a stuck wedge / the nest's in the criterion ``dynamics``'s car-body model: the
+rigid-stick limit, a regularisation of the ideal Coulomb stick (the warp model of
+:mod:`inverse.warp` takes the wagon's ``wedge_sticking_stiffness`` instead)."""
 
 
 @dataclass(frozen=True)

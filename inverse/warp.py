@@ -37,12 +37,6 @@ def sideframe_from_track(track_z: np.ndarray) -> np.ndarray:
                             for front, rear in ch.NEST_WHEEL_INDEX])
 
 
-WEDGE_STICK_RATIO = 1000.0
-"""Stiffness of a sticking friction wedge as a multiple of the nest stiffness (4.8 GN/m). It
-regularises the ideal Coulomb stick (a stuck wedge locks its nest) so that the nest law stays
-invertible; the figures converge as it grows, and 1000 is the rigid-stick limit (the
-convergence figures are in ``inverse/README.md``). Not fitted to a truth run."""
-
 WARP_MODELS = ("friction", "elastic")
 
 
@@ -184,7 +178,10 @@ def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
     """Coulomb nest (load coils + wedges, compression c from the static position [m]), given its
     total force [N] and its previous state: the friction f = F − F0 − k c of its wedges stays
     within ±μ_w (F0 + k c) (friction proportional to the coil force, ``wagon-data.md``); while it
-    does, the wedges stick (stiffness ks in parallel with k), else they slide. μ_w = 0 gives the
+    does, the wedges stick, else they slide. A stuck wedge is not rigid: its contact with the
+    column face yields elastically before it breaks away (``wagon.wedge_sticking_stiffness`` ks
+    [N/m], in parallel with k: about 0.5 mm to break-out), which sets how much of a slow twist
+    the stuck nests take against the bolster's roll on its centre plate. μ_w = 0 gives the
     elastic nest c = (F − F0) / k. Returns (c, f)."""
     if mu <= 0.0:
         return (force - f0) / k, 0.0
@@ -265,8 +262,7 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
 
 def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, nest_sum_2,
               bowl_load_1, bowl_load_2, wagon: WagonParameters, friction_ratio: float,
-              stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
-              gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+              bowl_compliance: bool = True, gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Warp of the nest forces [N] and the roll moment T_1 + T_2 [N m] it used.
 
     The compatibility of :func:`friction_warp` (``friction_ratio`` μ_w > 0: Coulomb wedges) or
@@ -278,16 +274,16 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     roll_moment : array (n,)  T_1 + T_2 from Newton–Euler [N m]
     nest_sum_1, nest_sum_2 : arrays (n,) or floats  Vertical force of each bogie's two nests [N]
     bowl_load_1, bowl_load_2 : arrays (n,) or floats  Vertical centre-bowl loads [N]
-    wagon : WagonParameters  (nest stiffness and static load, centre bowl stiffness and radius,
-        side bearers)
+    wagon : WagonParameters  (nest stiffness and static load, stuck wedges' stiffness, centre
+        bowl stiffness and radius, side bearers)
     friction_ratio : float  μ_w of the wedges (0: elastic nests)
-    stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
         [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2
     """
-    if not stick_ratio > 0:
-        raise ScenarioError(f"wedge stick ratio = {stick_ratio!r}: must be > 0")
+    if friction_ratio > 0 and not wagon.wedge_sticking_stiffness > 0:
+        raise ScenarioError(f"wagon.wedge_sticking_stiffness = {wagon.wedge_sticking_stiffness!r}"
+                            ": must be > 0 for friction wedges")
     yn = wagon.sideframe_y
     k = nest_stiffness(wagon)
     z = np.asarray(sideframe_z, dtype=float)
@@ -302,7 +298,8 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
     t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
                        col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
-                       wagon.static_nest_load, k, stick_ratio * k, float(friction_ratio), kb,
+                       wagon.static_nest_load, k, wagon.wedge_sticking_stiffness,
+                       float(friction_ratio), kb,
                        wagon.centre_bowl_radius,
                        wagon.side_bearer_clearance / wagon.side_bearer_y,
                        wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
@@ -363,9 +360,7 @@ def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: 
 
 def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: np.ndarray,
                   nest_sum_2: np.ndarray, bowl_load_1: np.ndarray, bowl_load_2: np.ndarray,
-                  wagon: WagonParameters,
-                  stick_ratio: float = WEDGE_STICK_RATIO,
-                  bowl_compliance: bool = True) -> np.ndarray:
+                  wagon: WagonParameters, bowl_compliance: bool = True) -> np.ndarray:
     """Warp of the nest forces [N] from the track's twist, with Coulomb friction wedges in each
     nest and the bolsters rocking on their centre plates (:func:`rocking_warp` with friction).
 
@@ -387,11 +382,10 @@ def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: 
     roll_moment : array (n,)  T_1 + T_2 [N m]
     nest_sum_1, nest_sum_2 : arrays (n,)  Vertical force of the two nests of each bogie [N]
     bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
-    wagon : WagonParameters  (nest stiffness, static nest load, μ_w, centre bowl, side bearers)
-    stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
+    wagon : WagonParameters  (nest stiffness, static nest load, μ_w, stuck wedges' stiffness,
+        centre bowl, side bearers)
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     """
     return nest_warp(sideframe_z, roll_moment, nest_sum_1=nest_sum_1, nest_sum_2=nest_sum_2,
                      bowl_load_1=bowl_load_1, bowl_load_2=bowl_load_2, wagon=wagon,
-                     friction_ratio=wagon.wedge_friction_ratio, stick_ratio=stick_ratio,
-                     bowl_compliance=bowl_compliance)[0]
+                     friction_ratio=wagon.wedge_friction_ratio, bowl_compliance=bowl_compliance)[0]

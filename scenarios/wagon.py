@@ -77,6 +77,8 @@ class WagonParameters(ParameterSet):
     wedge_friction_ratio: float = 0.10          # lit: mu_w, friction = mu_w x nest force
     wedge_angle: float = math.radians(36.3)     # lit: Barber constant damping [rad]
     wedge_column_friction: float = 0.25         # lit: Barber constant damping
+    wedge_sticking_stiffness: float = 50e6      # assumed: a stuck nest's wedges, vertical [N/m]:
+    #   the column-face contact compliance, break-out (mu_w x static nest load) after ~0.5 mm
     coil_bind_clearance: float = 0.040          # assumed: below loaded static position [m]
     coil_bind_stiffness: float = 50e6           # assumed [N/m]
     gib_clearance: float = 0.015                # assumed: bolster-sideframe lateral [m]

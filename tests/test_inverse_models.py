@@ -326,6 +326,37 @@ def test_friction_warp_is_elastic_without_friction_and_locks_a_twist_with_it(wag
     assert abs(locked[-1]) > 5e3 and abs(elastic[-1]) < 1.0
 
 
+def test_stuck_wedges_take_a_small_twist_with_the_wagons_sticking_stiffness(wagon):
+    """A twist too small to break the wedges away: each stuck nest is its coils and its wedges'
+    contact stiffness (k + k_s) in parallel, in series with the centre plate's roll k_cb r²/2,
+    so W = θ / (y_n (1 / (2 (k + k_s) y_n²) + 2 / (k_cb r²))) with θ = twist / (2 y_n); a
+    stiffer contact gives a stiffer warp: it follows k_s, not a multiple of the nest's k."""
+    n = 200
+    twist_m = 2e-4                               # sideframe twist [m]: wedge force ≪ μ_w F0
+    z = twisted_sideframes(n, twist_m) * np.linspace(0.0, 1.0, n)[:, None]
+    s = np.full(n, 2 * wagon.static_nest_load)
+    bowl = np.full(n, 2 * wagon.static_nest_load)
+    yn, k = wagon.sideframe_y, nest.nest_stiffness(wagon)
+    k_bowl = warp.bowl_roll_stiffness(wagon)
+    for ks in (wagon.wedge_sticking_stiffness, 4 * wagon.wedge_sticking_stiffness):
+        w = warp.friction_warp(z, np.zeros(n), s, s, bowl, bowl,
+                               wagon.replace(wedge_sticking_stiffness=ks))
+        theta = twist_m / (2 * yn)
+        expect = theta / (yn * (1 / (2 * (k + ks) * yn ** 2) + 1 / k_bowl))
+        assert w[-1] == pytest.approx(expect, rel=1e-6)
+        assert abs(w[-1]) / (2 * yn) < 0.5 * wagon.wedge_friction_ratio * wagon.static_nest_load
+    soft = warp.friction_warp(z, np.zeros(n), s, s, bowl, bowl, wagon)[-1]
+    assert w[-1] > 1.1 * soft
+
+
+def test_friction_warp_refuses_wedges_without_a_sticking_stiffness(wagon):
+    n = 3
+    z, zero = twisted_sideframes(n, 1e-3), np.zeros(n)
+    s = np.full(n, 2 * wagon.static_nest_load)
+    with pytest.raises(ScenarioError, match="wagon.wedge_sticking_stiffness"):
+        warp.friction_warp(z, zero, s, s, s, s, wagon.replace(wedge_sticking_stiffness=0.0))
+
+
 def test_rocking_warp_vanishes_inside_the_side_bearer_clearance(wagon):
     """Unloaded bowls: the bolsters rock freely through the side-bearer gaps, so a twist the
     gaps can absorb (both bogies together: 2 β0 of relative roll) loads no nest."""

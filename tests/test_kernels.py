@@ -158,7 +158,7 @@ def test_warp_roots_equal_a_plain_bisection_of_the_same_compatibility(wagon):
                           bowl_load_2=bowl, wagon=wagon,
                           friction_ratio=wagon.wedge_friction_ratio)
     yn, k = wagon.sideframe_y, warp.nest_stiffness(wagon)
-    par = (yn, wagon.static_nest_load, k, warp.WEDGE_STICK_RATIO * k,
+    par = (yn, wagon.static_nest_load, k, wagon.wedge_sticking_stiffness,
            wagon.wedge_friction_ratio, wagon.centre_bowl_stiffness, wagon.centre_bowl_radius,
            wagon.side_bearer_clearance / wagon.side_bearer_y,
            wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, warp._RING_G, warp._RING_RHO)
