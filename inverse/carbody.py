@@ -54,11 +54,12 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
       motion relative to the car body is δ = P_b / k_cb, so a_bolster = a_b + P̈_b / k_cb
       (``bolster_compliance``; it matters only above ≈ 50 Hz, where the bolster rings on the bowl
       at sqrt(k_cb / m_b) / 2π ≈ 195 Hz and a friction-wedge reversal shows up);
-    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_x φ̈ − (z_c − z_n) M ÿ_c, with
-      φ̈ = Σ_b (a_bl − a_br) / (4 y_n), ÿ_c the lateral acceleration of the mass centre (from the
-      lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈) and z_n the
-      height where the nests and gibs push the bolster sideways (the bolster's centre); without
-      lateral signals the lateral term is dropped. Given the sideframe heights, the gravitational
+    - roll, summed over the bogies: y_n Σ_b (F_bl − F_br) = J_x φ̈ − (z_c − z_n) M_c ÿ_c, with
+      φ̈ = Σ_b (a_bl − a_br) / (4 y_n), ÿ_c the lateral acceleration of the car body's mass
+      centre (from the lateral accelerometers at ``sensor_height_m``: ÿ_c = ÿ_s − (z_c − z_s) φ̈)
+      and z_n the height where the nests and gibs push the bolster sideways (the bolster's
+      centre, so the bolsters' own lateral inertia has no arm about it); without lateral
+      signals the lateral term is dropped. Given the sideframe heights, the gravitational
       moment −M_c g (z_c − z_n) φ of the rolled car body is added (``gravity_roll``): its mass
       centre, 1.5 m above the nests, moves sideways over them by (z_c − z_n) φ; at 10 mrad that
       is 14 kN m, 18 kN on F_l − F_r. φ comes from the rails and the warp model's nest and
@@ -115,7 +116,7 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
     if acc_carbody_y is not None:
         ay = np.asarray(acc_carbody_y, dtype=float) - (cb.z - sensor_height_m) * phi_dd[:, None]
         ay_c = 0.5 * (ay[:, 0] + ay[:, 1])
-        roll_moment = roll_moment - (cb.z - zn) * (cb.mass + 2 * bol.mass) * ay_c
+        roll_moment = roll_moment - (cb.z - zn) * cb.mass * ay_c
         # lateral and yaw inertia of the car body shared by the bogies like bounce and pitch
         jz4 = cb.izz / (4.0 * lc * lc)
         y1 = m4 * (ay[:, 0] + ay[:, 1]) + jz4 * (ay[:, 0] - ay[:, 1]) + bol.mass * ay[:, 0]
