@@ -97,19 +97,25 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
     Gk = C.T @ linalg.solve(R, C)
     Hk = Q.copy()
     eye = np.eye(n)
-    for _ in range(max_iter):
-        W = eye + Gk @ Hk
-        WA = linalg.solve(W, Ak)
-        WG = linalg.solve(W, Gk)
-        H_new = Hk + Ak.T @ Hk @ WA
-        Gk = Gk + Ak @ WG @ Ak.T
-        Ak = Ak @ WA
-        done = np.linalg.norm(H_new - Hk) <= tol * max(1.0, np.linalg.norm(H_new))
-        Hk = 0.5 * (H_new + H_new.T)
-        if done:
-            return Hk
-        if not np.all(np.isfinite(Hk)):
-            break
+    # an undetectable model makes the iterates grow without bound: that is detected below and
+    # reported as such, so numpy's overflow warnings on the way there say nothing more
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(max_iter):
+            try:
+                W = eye + Gk @ Hk
+                WA = linalg.solve(W, Ak)
+                WG = linalg.solve(W, Gk)
+            except (np.linalg.LinAlgError, ValueError):     # singular, or no longer finite
+                break
+            H_new = Hk + Ak.T @ Hk @ WA
+            Gk = Gk + Ak @ WG @ Ak.T
+            Ak = Ak @ WA
+            done = np.linalg.norm(H_new - Hk) <= tol * max(1.0, np.linalg.norm(H_new))
+            Hk = 0.5 * (H_new + H_new.T)
+            if done:
+                return Hk
+            if not np.all(np.isfinite(Hk)):
+                break
     raise ScenarioError("estimator model: no steady-state Kalman gain (the Riccati equation "
                         "did not converge: the model is not detectable from its measurements)")
 
@@ -167,25 +173,38 @@ def _filter_pass(indptr, indices, values, C, K, Y):
 
 
 @njit(cache=True)
-def _smoother_pass(indptr, indices, values, G, Xf):
-    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]."""
+def _smoother_pass(indptr, indices, values, G, Xf, keep):
+    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]; returns
+    the states ``keep`` of x_s (n, len(keep), batch). The full smoothed state of the next
+    sample is all the recursion needs, so only the kept states are stored."""
     n, dim, nb = Xf.shape
-    X = np.empty_like(Xf)
-    X[n - 1] = Xf[n - 1]
+    out = np.empty((n, keep.shape[0], nb))
+    nxt = np.empty((dim, nb))        # x_s[k + 1]
+    cur = np.empty((dim, nb))        # x_s[k]
+    for i in range(dim):
+        for b in range(nb):
+            nxt[i, b] = Xf[n - 1, i, b]
+    for q in range(keep.shape[0]):
+        for b in range(nb):
+            out[n - 1, q, b] = nxt[keep[q], b]
     ax = np.empty((dim, nb))
     d = np.empty((nb, dim))          # by batch: G's rows meet it contiguously
     for k in range(n - 2, -1, -1):
         _sparse_product(indptr, indices, values, Xf[k], ax)
         for i in range(dim):
             for b in range(nb):
-                d[b, i] = X[k + 1, i, b] - ax[i, b]
+                d[b, i] = nxt[i, b] - ax[i, b]
         for i in range(dim):
             for b in range(nb):
                 v = Xf[k, i, b]
                 for j in range(dim):
                     v += G[i, j] * d[b, j]
-                X[k, i, b] = v
-    return X
+                cur[i, b] = v
+        for q in range(keep.shape[0]):
+            for b in range(nb):
+                out[k, q, b] = cur[keep[q], b]
+        nxt, cur = cur, nxt
+    return out
 
 
 @njit(cache=True)
@@ -197,23 +216,33 @@ def _innovation_sse(A, K, C, Y, skip):
     m, n = Y.shape
     out = np.zeros((nr, m))
     if d == 2:
-        # the integrated random walk's filters: the state in registers
-        for r in range(nr):
-            a00, a01, a10, a11 = A[r, 0, 0], A[r, 0, 1], A[r, 1, 0], A[r, 1, 1]
-            k0, k1, c0, c1 = K[r, 0], K[r, 1], C[r, 0], C[r, 1]
-            for j in range(m):
-                x0 = 0.0
-                x1 = 0.0
-                acc = 0.0
-                for k in range(n):
-                    p0 = a00 * x0 + a01 * x1
-                    p1 = a10 * x0 + a11 * x1
-                    e = Y[j, k] - c0 * p0 - c1 * p1
-                    x0 = p0 + k0 * e
-                    x1 = p1 + k1 * e
-                    if k >= skip:
-                        acc += e * e
-                out[r, j] = acc
+        # the integrated random walk's filters, all models of a row side by side: each
+        # model's recursion is a chain of dependent multiply-adds, the models' chains are
+        # independent, so the innermost loop over them runs in parallel lanes
+        a00, a01, a10, a11 = (np.ascontiguousarray(A[:, 0, 0]), np.ascontiguousarray(A[:, 0, 1]),
+                              np.ascontiguousarray(A[:, 1, 0]), np.ascontiguousarray(A[:, 1, 1]))
+        k0, k1 = np.ascontiguousarray(K[:, 0]), np.ascontiguousarray(K[:, 1])
+        c0, c1 = np.ascontiguousarray(C[:, 0]), np.ascontiguousarray(C[:, 1])
+        x0 = np.empty(nr)
+        x1 = np.empty(nr)
+        acc = np.empty(nr)
+        for j in range(m):
+            x0[:] = 0.0
+            x1[:] = 0.0
+            acc[:] = 0.0
+            for k in range(n):
+                y = Y[j, k]
+                counted = k >= skip
+                for r in range(nr):
+                    p0 = a00[r] * x0[r] + a01[r] * x1[r]
+                    p1 = a10[r] * x0[r] + a11[r] * x1[r]
+                    e = y - c0[r] * p0 - c1[r] * p1
+                    x0[r] = p0 + k0[r] * e
+                    x1[r] = p1 + k1[r] * e
+                    if counted:
+                        acc[r] += e * e
+            for r in range(nr):
+                out[r, j] = acc[r]
         return out
     x = np.empty(d)
     xp = np.empty(d)
@@ -280,12 +309,14 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     return X[:, :, 0] if single else X
 
 
-def run_smoother(ss: SteadyState, xf: np.ndarray) -> np.ndarray:
-    """RTS-smoothed states from the filtered ones (uses the whole record)."""
+def run_smoother(ss: SteadyState, xf: np.ndarray, states=None) -> np.ndarray:
+    """RTS-smoothed states from the filtered ones (uses the whole record): all of them, or
+    only the indices ``states`` (in that order; the others are not stored)."""
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
+    keep = np.arange(xb.shape[1]) if states is None else np.asarray(states, dtype=np.int64)
     X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
-                       np.ascontiguousarray(xb, dtype=float))
+                       np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
     return X[:, :, 0] if single else X
 
 
