@@ -1,0 +1,119 @@
+"""Table 1 wheel unloading at chosen speeds and track seeds: WU error and the warp's error.
+
+Simulates the Table 1 runs (loaded wagon, FRA Class 3, the sweep's track with ``--seeds``
+replacing its seed; 10 km/h is ~144 s simulated) once into ``--cache`` (later calls reuse the
+files), inverts each with ``--methods`` as the reproduction does, and prints per run and method:
+the maximum-WU error (sim − pred) / sim, both WUs, the warp W = (F_1l − F_1r) − (F_2l − F_2r)
+of the nest forces, its error RMS (estimated − true, after the comparison's 0.5 s warm-up)
+against the true warp's RMS, and its error at the sample of the true maximum WU. With
+``--sticking-stiffness`` the inverse is also run with the nominal wagon's
+``wedge_sticking_stiffness`` replaced by each value given (N/m; 4.84e9 = the former 1000 × the
+nest's stiffness), on the same truth. ``--step-s`` simulates the truth at another solver step.
+
+Usage: ``python benchmarks/table1_wu.py --cache DIR [--speeds 10 20 30 40] [--seeds 3 4]
+[--methods rigidbody kalman] [--sticking-stiffness 4.84e9] [--step-s 2.5e-4]``
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from inverse import invert
+from scenarios import channels as ch
+from scenarios.runs import load_sweep
+from scenarios.signals import Signals
+from validation import metrics
+from validation.pipeline import SKIP_S, measured_inputs, nominal_wagon
+
+
+def table1_run(speed_kmh: float, seed: int, step_s: float | None):
+    """The Table 1 sweep's run at this speed on the track of this seed."""
+    for _, run in load_sweep("table1").runs():
+        if abs(run.speed_kmh - speed_kmh) < 1e-9:
+            changes = {"track.seed": seed}
+            if step_s is not None:
+                changes["solver.step_s"] = step_s
+            return run.with_changes(**changes)
+    raise SystemExit(f"--speeds {speed_kmh:g}: not a Table 1 speed")
+
+
+def simulated(run, cache: Path, tag: str) -> tuple[Signals, Signals]:
+    """(truth, the inverse's inputs) of a run, from the cache or simulated into it."""
+    truth_p, inputs_p = cache / f"{tag}_truth.parquet", cache / f"{tag}_inputs.parquet"
+    if not truth_p.exists():
+        import forward
+
+        truth = forward.simulate(run)
+        measured_inputs(run.build_sensors().apply(truth)).write(inputs_p)
+        truth.write(truth_p)
+    return Signals.read(truth_p), Signals.read(inputs_p)
+
+
+def warp(f: np.ndarray) -> np.ndarray:
+    """W = (F_1l − F_1r) − (F_2l − F_2r) of the four nest forces (n, 4) [N]."""
+    return (f[:, 0] - f[:, 1]) - (f[:, 2] - f[:, 3])
+
+
+def nest_forces(sig: Signals, t: np.ndarray) -> np.ndarray:
+    """The four vertical nest forces of ``sig`` at the times t (n, 4) [N]."""
+    return np.column_stack([np.interp(t, np.asarray(sig.time), np.asarray(sig[c]))
+                            for c in ch.FORCE_SS_Z])
+
+
+def compare(truth: Signals, inputs: Signals, wagon, method: str, q0: float) -> dict:
+    """WU error and warp error of one method on one run."""
+    pred = invert(inputs, method=method, wagon=wagon, diverged="warn").forces
+    rows = metrics.compare(truth, pred, skip_s=SKIP_S, q0=q0)
+    wu_pred = max(r["wu_pred"] for r in rows.values() if "wu_pred" in r)
+    wheels = [c for c in truth.columns if c.startswith("force_wr_z_")]
+    wu_true = max(metrics.wheel_unloading(truth[c], q0) for c in wheels)
+    worst = max(wheels, key=lambda c: metrics.wheel_unloading(truth[c], q0))
+    t = np.asarray(truth.time)
+    i_min = int(np.argmin(np.asarray(truth[worst])))
+    w_true = warp(nest_forces(truth, t))
+    dw = warp(nest_forces(pred, t)) - w_true
+    sel = t > t[0] + SKIP_S
+    return {"error": (wu_true - wu_pred) / wu_true, "wu_true": wu_true, "wu_pred": wu_pred,
+            "warp_rms": float(np.sqrt(np.mean(dw[sel] ** 2))),
+            "warp_true_rms": float(np.sqrt(np.mean(w_true[sel] ** 2))),
+            "warp_at_min": float(dw[i_min]), "t_min": float(t[i_min]), "wheel": worst[-3:]}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cache", required=True, help="folder for the simulated runs")
+    ap.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[3, 4])
+    ap.add_argument("--methods", nargs="+", default=["rigidbody", "kalman"])
+    ap.add_argument("--sticking-stiffness", type=float, nargs="*", default=[])
+    ap.add_argument("--step-s", type=float, default=None)
+    args = ap.parse_args(argv)
+    logging.getLogger("inverse").setLevel(logging.ERROR)
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    for seed in args.seeds:
+        for v in args.speeds:
+            run = table1_run(v, seed, args.step_s)
+            step = "" if args.step_s is None else f"_h{args.step_s:g}"
+            truth, inputs = simulated(run, cache, f"table1_s{seed}_v{v:g}{step}")
+            nominal = nominal_wagon(run)
+            q0 = run.build_wagon().static_wheel_load
+            variants = [("nominal", nominal)] + [
+                (f"k_s={ks:.3g}", nominal.replace(wedge_sticking_stiffness=ks))
+                for ks in args.sticking_stiffness]
+            for label, wagon in variants:
+                for m in args.methods:
+                    r = compare(truth, inputs, wagon, m, q0)
+                    print(f"seed {seed} {v:4.0f} km/h {m:9s} {label:12s} WU error "
+                          f"{100 * r['error']:+6.1f} % (sim {100 * r['wu_true']:.1f}, pred "
+                          f"{100 * r['wu_pred']:.1f}); warp error RMS "
+                          f"{r['warp_rms'] / 1e3:5.1f} kN of {r['warp_true_rms'] / 1e3:5.1f}, "
+                          f"at the WU minimum {r['warp_at_min'] / 1e3:+6.1f} kN "
+                          f"({r['wheel']}, t = {r['t_min']:.3f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
