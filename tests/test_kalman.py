@@ -225,7 +225,7 @@ def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
 
 
 def test_empty_wagon_case2_without_track(case2_empty):
-    """The empty wagon's Case 2 from car body and sideframes alone: 18.70 % on the WR peaks
+    """The empty wagon's Case 2 from car body and sideframes alone: 18.69 % on the WR peaks
     (regression guard). Most of it is the truth's own step error (its lightly loaded wedges slip
     or not with the time step; inverse/README.md, "The empty wagon")."""
     res = inverse.invert(_no_track(case2_empty), method="kalman", band_draws=0,
