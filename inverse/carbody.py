@@ -14,7 +14,7 @@ from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
-from .warp import WARP_MODELS, nest_warp
+from .warp import ELASTIC_NEST, WARP_MODELS, nest_warp, wedge_law
 
 EQ13_STATIC = ("paper", "nominal")
 """Static part of eq. (13): as printed, or the nominal static nest load."""
@@ -128,7 +128,7 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
             sideframe_z, roll_moment,
             nest_sum_1=s1 if friction else 2 * f0, nest_sum_2=s2 if friction else 2 * f0,
             bowl_load_1=s1 - bol.mass * g, bowl_load_2=s2 - bol.mass * g, wagon=wagon,
-            friction_ratio=wagon.wedge_friction_ratio if friction else 0.0,
+            wedges=wedge_law(wagon) if friction else ELASTIC_NEST,
             gravity_roll_stiffness=cb.mass * g * (cb.z - zn) if gravity_roll else 0.0)
     else:
         w = np.zeros_like(a1)

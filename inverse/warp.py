@@ -17,6 +17,8 @@ from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
+from scenarios.suspension import WEDGES_PER_NEST
+
 from .nest import nest_stiffness
 
 RING_TABLE_SIZE = 4000
@@ -179,28 +181,71 @@ def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
     return b if t > 0.0 else -b
 
 
+ELASTIC_NEST = (0.0, 0.0, 0.0)
+"""The wedge law of a nest without friction (:func:`wedge_law`'s form): elastic."""
+
+
+def wedge_law(wagon: WagonParameters) -> tuple[float, float, float]:
+    """The Coulomb limit of one nest's wedges from the wagon's wedge type, as (μ, F_down, F_up):
+    the wedges' friction f (the nest force beyond its coils, + while the nest compresses, i.e.
+    the bolster moves down) stays within −(F_up + μ F_s) ≤ f ≤ F_down + μ F_s, F_s the coil
+    force [N].
+
+    ``variable`` (load-proportional): (μ_w, 0, 0), μ_w the wagon's ``wedge_friction_ratio``.
+    ``constant`` (control springs): (0, F_down, F_up), each
+    wedge pressed on the column by its control spring, compressed by the loaded nest's static
+    deflection (F_c = k_control F0_loaded / k_coils, whatever the load), with column friction
+    μ_c and wedge angle α: the column's normal force F_c / (tan α ∓ μ_c), so
+    F_down = n μ_c F_c / (tan α − μ_c) and F_up = n μ_c F_c / (tan α + μ_c), n wedges per nest
+    (:data:`scenarios.suspension.WEDGES_PER_NEST`); independent of the car-body load."""
+    if wagon.wedge_type == "variable":
+        return float(wagon.wedge_friction_ratio), 0.0, 0.0
+    loaded = wagon.with_load("loaded")
+    fc = wagon.wedge_control_stiffness * loaded.static_nest_load / loaded.nest_vertical_stiffness
+    ta, mu_c = math.tan(wagon.wedge_angle), wagon.wedge_column_friction
+    if not mu_c < ta:
+        raise ScenarioError(f"wagon.wedge_column_friction = {mu_c!r}: must be below "
+                            f"tan(wedge_angle) = {ta:.4g} (the wedge would lock)")
+    n = WEDGES_PER_NEST
+    return 0.0, n * mu_c * fc / (ta - mu_c), n * mu_c * fc / (ta + mu_c)
+
+
+@njit(cache=True, inline="always")
+def _friction_limits(wedge, coil):
+    """The friction limits (F_up side, F_down side) [N], both ≥ 0, of a nest with the wedge law
+    ``wedge`` (:func:`wedge_law`) at coil force ``coil`` [N]: the friction f may range over
+    [−first, second]."""
+    mu, f_down, f_up = wedge
+    s = mu * max(coil, 0.0)
+    return f_up + s, f_down + s
+
+
 @njit(cache=True)
-def _nest_compression(force, c_prev, f_prev, f0, k, ks, mu):
+def _nest_compression(force, c_prev, f_prev, f0, k, ks, wedge):
     """Coulomb nest (load coils + wedges, compression c from the static position [m]), given its
     total force [N] and its previous state: the friction f = F − F0 − k c of its wedges stays
-    within ±μ_w (F0 + k c) (friction proportional to the coil force, ``wagon-data.md``); while it
-    does, the wedges stick (stiffness ks in parallel with k), else they slide. μ_w = 0 gives the
-    elastic nest c = (F − F0) / k. Returns (c, f)."""
-    if mu <= 0.0:
+    within the limits of the wedge law ``wedge`` (:func:`wedge_law`: ±μ_w (F0 + k c) for
+    load-proportional wedges, friction proportional to the coil force, ``wagon-data.md``;
+    +F_down / −F_up for constant ones); while it does, the wedges stick (stiffness ks in
+    parallel with k), else they slide. :data:`ELASTIC_NEST` gives the elastic nest
+    c = (F − F0) / k. Returns (c, f)."""
+    mu, f_down, f_up = wedge
+    if mu <= 0.0 and f_down <= 0.0 and f_up <= 0.0:
         return (force - f0) / k, 0.0
     fs_prev = f0 + k * c_prev
     c = c_prev + (force - fs_prev - f_prev) / (k + ks)
     f = force - f0 - k * c
-    lim = mu * max(f0 + k * c, 0.0)
-    if abs(f) <= lim:
+    lim_up, lim_down = _friction_limits(wedge, f0 + k * c)
+    if -lim_up <= f <= lim_down:
         return c, f
-    s = 1.0 if f > 0.0 else -1.0
-    c = (force / (1.0 + mu * s) - f0) / k
+    # sliding: F − F0 − k c = s (F_s-independent level + μ (F0 + k c))
+    s, level = (1.0, f_down) if f > 0.0 else (-1.0, f_up)
+    c = ((force - s * level) / (1.0 + mu * s) - f0) / k
     return c, force - f0 - k * c
 
 
 @njit(cache=True)
-def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks, mu, kb, r,
+def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks, wedge, kb, r,
                    beta0, k_sb, ring_g, ring_rho):
     """ρ_1 + β_1 − (ρ_2 + β_2) [rad] at T_1 = t1, T_2 = d − t1 (``friction_warp``), each nest's
     compression from its force and its state; increasing in t1."""
@@ -210,9 +255,9 @@ def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks,
         sb = s1 if b == 0 else s2
         load = load1 if b == 0 else load2
         cl, _f = _nest_compression(0.5 * (sb + tb / yn), state_c[2 * b], state_f[2 * b], f0, k,
-                                   ks, mu)
+                                   ks, wedge)
         cr, _f = _nest_compression(0.5 * (sb - tb / yn), state_c[2 * b + 1],
-                                   state_f[2 * b + 1], f0, k, ks, mu)
+                                   state_f[2 * b + 1], f0, k, ks, wedge)
         h = (cl - cr) / (2.0 * yn) + _bolster_roll(tb, load, kb, r, beta0, k_sb, ring_g,
                                                    ring_rho)
         res += h if b == 0 else -h
@@ -220,7 +265,7 @@ def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks,
 
 
 @njit(cache=True)
-def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, r, beta0,
+def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge, kb, r, beta0,
                k_sb, ring_g, ring_rho, theta1, k_grav):
     """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
     nests' friction states are advanced. With k_grav > 0 the car body's gravitational roll
@@ -244,7 +289,7 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
         while state[_RS_DONE] == 0.0:
             state = _root_step(state, _compatibility(
                 state[_RS_X], d, s1[i], s2[i], load1[i], load2[i], state_c, state_f, yn, f0, k,
-                ks, mu, kb, r, beta0, k_sb, ring_g, ring_rho) - twist[i])
+                ks, wedge, kb, r, beta0, k_sb, ring_g, ring_rho) - twist[i])
         t1 = state[_RS_X]
         t1_out[i] = t1
         t1_prev = t1
@@ -257,20 +302,21 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, mu, kb, 
                 m = 2 * b + s
                 fm = 0.5 * (sb + tb / yn) if s == 0 else 0.5 * (sb - tb / yn)
                 state_c[m], state_f[m] = _nest_compression(fm, state_c[m], state_f[m], f0, k,
-                                                           ks, mu)
+                                                           ks, wedge)
         phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - _bolster_roll(
             t1, load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
     return t1_out, d_out
 
 
 def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, nest_sum_2,
-              bowl_load_1, bowl_load_2, wagon: WagonParameters, friction_ratio: float,
-              stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
+              bowl_load_1, bowl_load_2, wagon: WagonParameters,
+              wedges: tuple[float, float, float], stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
               gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Warp of the nest forces [N] and the roll moment T_1 + T_2 [N m] it used.
 
-    The compatibility of :func:`friction_warp` (``friction_ratio`` μ_w > 0: Coulomb wedges) or
-    :func:`rocking_warp` (μ_w = 0: elastic nests), solved per sample.
+    The compatibility of :func:`friction_warp` (``wedges`` the nests' wedge law,
+    :func:`wedge_law`: Coulomb wedges) or :func:`rocking_warp` (:data:`ELASTIC_NEST`: elastic
+    nests), solved per sample.
 
     Parameters
     ----------
@@ -280,7 +326,8 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     bowl_load_1, bowl_load_2 : arrays (n,) or floats  Vertical centre-bowl loads [N]
     wagon : WagonParameters  (nest stiffness and static load, centre bowl stiffness and radius,
         side bearers)
-    friction_ratio : float  μ_w of the wedges (0: elastic nests)
+    wedges : (μ, F_down, F_up)  the wedges' Coulomb limit (:func:`wedge_law`; ELASTIC_NEST:
+        none)
     stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
@@ -302,7 +349,8 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
     t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
                        col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
-                       wagon.static_nest_load, k, stick_ratio * k, float(friction_ratio), kb,
+                       wagon.static_nest_load, k, stick_ratio * k,
+                       tuple(float(x) for x in wedges), kb,
                        wagon.centre_bowl_radius,
                        wagon.side_bearer_clearance / wagon.side_bearer_y,
                        wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
@@ -358,7 +406,7 @@ def rocking_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, bowl_load_1: 
     f0 = wagon.static_nest_load
     return nest_warp(sideframe_z, roll_moment, nest_sum_1=2 * f0, nest_sum_2=2 * f0,
                      bowl_load_1=bowl_load_1, bowl_load_2=bowl_load_2, wagon=wagon,
-                     friction_ratio=0.0, bowl_compliance=bowl_compliance)[0]
+                     wedges=ELASTIC_NEST, bowl_compliance=bowl_compliance)[0]
 
 
 def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: np.ndarray,
@@ -372,8 +420,9 @@ def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: 
     The same compatibility as :func:`rocking_warp`, ρ_1 + β_1 − (ρ_2 + β_2) = θ_1 − θ_2 (nest roll
     deflection ρ_b = (c_bl − c_br) / (2 y_n), bolster roll β_b(T_b), sideframe roll θ_b), but
     each nest's compression c follows from its force through its own friction history
-    (:func:`_nest_compression`): the wedges stick until their friction reaches μ_w × the coil
-    force, then slide. Each nest's force is known once the bogie's roll moment T_b is chosen
+    (:func:`_nest_compression`): the wedges stick until their friction reaches the wagon's
+    wedge law (:func:`wedge_law`: μ_w × the coil force, or the constant wedges' level each
+    way), then slide. Each nest's force is known once the bogie's roll moment T_b is chosen
     (F_bl,r = (S_b ± T_b / y_n) / 2, with the nest sums S_b and T_1 + T_2 from Newton–Euler), so
     no car-body displacement is integrated: the compressions come from the forces, and the
     bounce and roll of the car body, which set each wedge's sliding direction, enter through
@@ -387,11 +436,12 @@ def friction_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, nest_sum_1: 
     roll_moment : array (n,)  T_1 + T_2 [N m]
     nest_sum_1, nest_sum_2 : arrays (n,)  Vertical force of the two nests of each bogie [N]
     bowl_load_1, bowl_load_2 : arrays (n,)  Vertical centre-bowl loads [N]
-    wagon : WagonParameters  (nest stiffness, static nest load, μ_w, centre bowl, side bearers)
+    wagon : WagonParameters  (nest stiffness, static nest load, wedge type and friction, centre
+        bowl, side bearers)
     stick_ratio : float  Stiffness of a sticking wedge / nest stiffness (regularisation)
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     """
     return nest_warp(sideframe_z, roll_moment, nest_sum_1=nest_sum_1, nest_sum_2=nest_sum_2,
                      bowl_load_1=bowl_load_1, bowl_load_2=bowl_load_2, wagon=wagon,
-                     friction_ratio=wagon.wedge_friction_ratio, stick_ratio=stick_ratio,
+                     wedges=wedge_law(wagon), stick_ratio=stick_ratio,
                      bowl_compliance=bowl_compliance)[0]

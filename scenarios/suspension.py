@@ -18,11 +18,14 @@ WEDGE_REFERENCE_AMPLITUDE_M = 0.010
 dissipates as much energy per cycle as the wedge (a 20 mm dip or a 10 mm cross level at 60 km/h
 moves the loaded nests by about this much)."""
 
+WEDGES_PER_NEST = 2
+"""Friction wedges, each on its own control spring, per spring nest (Barber S-2)."""
+
 
 def nest_stiffness(wagon: WagonParameters) -> float:
     """Vertical stiffness of one spring nest with its two wedge control springs in parallel
     [N/m]."""
-    return wagon.nest_vertical_stiffness + 2.0 * wagon.wedge_control_stiffness
+    return wagon.nest_vertical_stiffness + WEDGES_PER_NEST * wagon.wedge_control_stiffness
 
 
 def equivalent_wedge_damping(wagon: WagonParameters,

@@ -156,10 +156,10 @@ def test_warp_roots_equal_a_plain_bisection_of_the_same_compatibility(wagon):
     bowl = np.full(n, 0.4 * wagon.static_nest_load)
     w, d = warp.nest_warp(z, roll, nest_sum_1=s, nest_sum_2=s, bowl_load_1=bowl,
                           bowl_load_2=bowl, wagon=wagon,
-                          friction_ratio=wagon.wedge_friction_ratio)
+                          wedges=warp.wedge_law(wagon))
     yn, k = wagon.sideframe_y, warp.nest_stiffness(wagon)
     par = (yn, wagon.static_nest_load, k, warp.WEDGE_STICK_RATIO * k,
-           wagon.wedge_friction_ratio, wagon.centre_bowl_stiffness, wagon.centre_bowl_radius,
+           warp.wedge_law(wagon), wagon.centre_bowl_stiffness, wagon.centre_bowl_radius,
            wagon.side_bearer_clearance / wagon.side_bearer_y,
            wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, warp._RING_G, warp._RING_RHO)
     c, f = np.zeros(4), np.zeros(4)

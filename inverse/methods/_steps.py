@@ -125,11 +125,6 @@ def rigid_body_nests(est: Estimate, inputs: Inputs, wagon: WagonParameters, opti
     ``sideframe_z``; returns (fss_z, fss_y or None) and notes the model in ``est``."""
     acc_cy = (accelerations(inputs, ch.ACC_CARBODY_Y, options.lowpass_hz, options.detrend)
               if inputs.lateral else None)
-    if options.warp == "friction" and wagon.wedge_type != "variable":
-        est.warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
-                            "load-proportional wedges (friction = wedge_friction_ratio x coil "
-                            "force); use warp='elastic' or set wedge_friction_ratio to the "
-                            "equivalent ratio")
     rb = rigid_body(acc_carbody_z, wagon, inputs.dt, acc_carbody_y=acc_cy,
                     sensor_height_m=inputs.carbody_sensor_height_m,
                     bolster_compliance=bool(options.bolster_compliance),

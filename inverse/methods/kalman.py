@@ -170,9 +170,6 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
             noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
                                    if stated.get(n, 0) > 0 else est_noise[j]
                                    for j, n in enumerate(names)])
-    if options.warp == "friction" and wagon.wedge_type != "variable":
-        est.warnings.append(f"wedge_type {wagon.wedge_type!r}: the friction warp models "
-                            "load-proportional wedges")
     est.info["smoother"] = "causal filter (online)" if options.online else "RTS"
     forces, std = kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, est.info,
                                          inputs.distance_m())
