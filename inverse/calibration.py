@@ -63,7 +63,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
-from .warp import WEDGE_STICK_RATIO, sideframe_from_track
+from .warp import WEDGE_STICK_RATIO, _friction_limits, sideframe_from_track, wedge_law
 
 
 @dataclass(frozen=True)
@@ -142,11 +142,12 @@ def calibrated_wagon(wagon: WagonParameters, factors: dict[str, float]) -> Wagon
 
 # --- the car body on its nests, driven by the sideframes (criterion "dynamics") -------------
 @njit(cache=True)
-def _carbody_response(zsf, dt, sub, M, jy, jx, kgrav, xs, ys, f0, k, ks, mu, variable):
+def _carbody_response(zsf, dt, sub, M, jy, jx, kgrav, xs, ys, f0, k, ks, wedge):
     """Car-body vertical accelerations above the four nests (n, 4) for sideframe heights zsf
     (n, 4) at the nests: rigid car body + bolsters (bounce, pitch, roll) on coil springs k with
-    wedges (stick stiffness ks, friction limit μ (f0 + k c) for load-proportional wedges,
-    μ f0 for constant ones). Semi-implicit Euler, ``sub`` steps per sample."""
+    wedges (stick stiffness ks, the friction limits of the wedge law ``wedge``,
+    :func:`inverse.warp.wedge_law`: μ (f0 + k c) for load-proportional wedges, the constant
+    ones' level each way). Semi-implicit Euler, ``sub`` steps per sample."""
     n = zsf.shape[0]
     out = np.empty((n, 4))
     # start at rest on the first sample's sideframes (best rigid fit; wedges unloaded)
@@ -178,13 +179,13 @@ def _carbody_response(zsf, dt, sub, M, jy, jx, kgrav, xs, ys, f0, k, ks, mu, var
                 zin = zsf[j, i] if j == 0 else zsf[j - 1, i] + frac * (zsf[j, i] - zsf[j - 1, i])
                 c = zin - (q[0] + xs[i] * q[1] + ys[i] * q[2])
                 fw = ks * (c - slip[i])
-                lim = mu * (max(f0 + k * c, 0.0) if variable else f0)
-                if fw > lim:
-                    fw = lim
-                    slip[i] = c - lim / ks
-                elif fw < -lim:
-                    fw = -lim
-                    slip[i] = c + lim / ks
+                lim_up, lim_down = _friction_limits(wedge, f0 + k * c)
+                if fw > lim_down:
+                    fw = lim_down
+                    slip[i] = c - lim_down / ks
+                elif fw < -lim_up:
+                    fw = -lim_up
+                    slip[i] = c + lim_up / ks
                 f = k * c + fw
                 fz += f
                 mp += xs[i] * f
@@ -221,8 +222,7 @@ def carbody_response(sideframe_z: np.ndarray, dt: float, wagon: WagonParameters)
     sub = max(1, int(math.ceil(omega * dt / 0.1)))
     return _carbody_response(np.ascontiguousarray(sideframe_z, dtype=float), float(dt), sub,
                              mass, jy, jx, cb.mass * g * (cb.z - bol.z), xs, ys,
-                             wagon.static_nest_load, k, ks, wagon.wedge_friction_ratio,
-                             wagon.wedge_type == "variable")
+                             wagon.static_nest_load, k, ks, wedge_law(wagon))
 
 
 # --- records ---------------------------------------------------------------------------------
@@ -296,14 +296,17 @@ def _measured_carbody(rec: Record, cutoff: float | None) -> np.ndarray:
 
 
 # --- the criterion and its minimum -------------------------------------------------------------
-def _residuals_dynamics(records, wagon, names):
+def _residuals_dynamics(records, wagon, names, build=None):
+    """The car-body criterion's residuals as a function of x = ln f; ``build(wagon, factors)``
+    makes the candidate wagon (default :func:`calibrated_wagon`)."""
+    build = build or calibrated_wagon
     prepared = []
     for rec in records:
         zsf, cutoff = _sideframe_heights(rec, wagon)
         prepared.append((rec, zsf, cutoff, _measured_carbody(rec, cutoff)))
 
     def fun(x):
-        w = calibrated_wagon(wagon, dict(zip(names, np.exp(x))))
+        w = build(wagon, dict(zip(names, np.exp(x))))
         out = []
         for rec, zsf, cutoff, meas in prepared:
             pred = carbody_response(zsf, rec.dt, w)
@@ -339,13 +342,16 @@ def _warnings_once(logger_name: str = "inverse.api"):
             logger.warning(message)
 
 
-def _residuals_forces(records, wagon, names, method, options):
+def _residuals_forces(records, wagon, names, method, options, build=None):
+    """The wheel-load criterion's residuals as a function of the factors themselves;
+    ``build(wagon, factors)`` makes the candidate wagon (default :func:`calibrated_wagon`)."""
     from .api import invert
 
+    build = build or calibrated_wagon
     q0 = wagon.static_wheel_load
 
     def fun(x):
-        w = calibrated_wagon(wagon, dict(zip(names, x)))        # factors themselves
+        w = build(wagon, dict(zip(names, x)))        # factors themselves
         out = []
         for rec in records:
             sig = Signals(rec.signals.data.drop(columns=list(ch.FORCES), errors="ignore"),
@@ -468,9 +474,10 @@ def _jacobian(flat, x, step, hi):
     return J
 
 
-def _fit(fun, names, x0, diff_step, log=True):
+def _fit(fun, names, x0, diff_step, log=True, bounds=None):
     """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info (with
-    ``at_bound``: -1 / +1 where x ended on its lower / upper bound, else 0)."""
+    ``at_bound``: -1 / +1 where x ended on its lower / upper bound, else 0). ``bounds``: the
+    (lo, hi) of each f, default those of :data:`PARAMETERS`."""
     cache: dict[bytes, tuple[list, np.ndarray]] = {}
 
     def evaluate(x):
@@ -482,8 +489,9 @@ def _fit(fun, names, x0, diff_step, log=True):
             cache[key] = (out, np.concatenate([r.ravel() for r in out]))
         return cache[key]
 
-    lo = np.array([PARAMETERS[n].bounds[0] for n in names], dtype=float)
-    hi = np.array([PARAMETERS[n].bounds[1] for n in names], dtype=float)
+    bounds = bounds or [PARAMETERS[n].bounds for n in names]
+    lo = np.array([b[0] for b in bounds], dtype=float)
+    hi = np.array([b[1] for b in bounds], dtype=float)
     if log:
         lo, hi = np.log(lo), np.log(hi)
 
@@ -557,10 +565,146 @@ def _segments(rec: Record) -> list[Record]:
     return out
 
 
+# --- the wedge type: a discrete model choice on the car-body criterion ------------------------
+WEDGE_TYPES = ("variable", "constant")
+WEDGE_LEVEL_FIELD = {"variable": "wedge_friction_ratio", "constant": "wedge_column_friction"}
+"""The friction level each wedge type's candidate fits, one factor each (the two candidates are
+compared at equal freedom): μ_w of load-proportional wedges, the column friction μ_c of
+constant ones (:func:`inverse.warp.wedge_law`)."""
+
+WEDGE_TYPE_EVIDENCE = math.log(100.0)
+"""Log-likelihood ratio by which the other wedge type must fit the records' car-body
+accelerations better than the nominal's to be chosen: a Bayes factor of 100 at equal freedom
+(Jeffreys' "decisive"); it must also fit better on every segment of the records
+(:func:`_segments`), else the nominal is kept."""
+
+WEDGE_LOCK_MARGIN = 0.9
+"""A constant wedge's column friction is fitted up to this fraction of tan α (at tan α the
+wedge locks: its normal force F_c / (tan α − μ_c) is unbounded)."""
+
+
+def _with_level(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
+    """``wagon`` with its wedge type's friction level (:data:`WEDGE_LEVEL_FIELD`) times
+    ``factors["level"]``."""
+    name = WEDGE_LEVEL_FIELD[wagon.wedge_type]
+    return wagon.replace(**{name: getattr(wagon, name) * factors["level"]})
+
+
+def _level_bounds(wagon: WagonParameters) -> tuple[float, float]:
+    """Bounds of the level factor: those of μ_w (:data:`PARAMETERS`); for constant wedges up
+    to :data:`WEDGE_LOCK_MARGIN` of the lock μ_c = tan α."""
+    lo, hi = PARAMETERS["wedge_friction_ratio"].bounds
+    if wagon.wedge_type == "constant":
+        hi = min(hi, WEDGE_LOCK_MARGIN * math.tan(wagon.wedge_angle)
+                 / wagon.wedge_column_friction)
+    return lo, hi
+
+
+def _wedge_fit(recs, wagon: WagonParameters, x0=0.0) -> tuple[float, dict]:
+    """The car-body criterion with ``wagon``'s wedge type, its level fitted: (ln factor, fit
+    info with the residual sum ``cost`` and ``n_eff`` = samples / autocorrelation time)."""
+    x, _se, info = _fit(_residuals_dynamics(recs, wagon, ("level",), _with_level), ("level",),
+                        np.array([x0]), 1e-3, bounds=[_level_bounds(wagon)])
+    info["n_eff"] = info["samples"] / info["autocorrelation_time"]
+    return float(x[0]), info
+
+
+def _log_likelihood_ratio(fit_a: dict, fit_b: dict) -> tuple[float, float]:
+    """ln L_b − ln L_a of two fits on the same samples, Gaussian residuals of unknown
+    variance: (n_eff / 2) ln(J_a / J_b), J the residual sums, n_eff the smaller of the two;
+    returns (ratio, n_eff)."""
+    n_eff = min(fit_a["n_eff"], fit_b["n_eff"])
+    tiny = np.finfo(float).tiny            # an exact fit: as good as a float can tell
+    return 0.5 * n_eff * math.log(max(fit_a["cost"], tiny) / max(fit_b["cost"], tiny)), n_eff
+
+
+def _level_of_type(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
+    """:func:`calibrated_wagon` with the ``wedge_friction_ratio`` factor applied to the wedge
+    type's own friction level (:data:`WEDGE_LEVEL_FIELD`)."""
+    rest = {k: v for k, v in factors.items() if k != "wedge_friction_ratio"}
+    w = calibrated_wagon(wagon, rest)
+    if "wedge_friction_ratio" in factors:
+        w = _with_level(w, {"level": factors["wedge_friction_ratio"]})
+    return w
+
+
+def _switch(ratio: float, better: int | None, segments: int | None) -> bool:
+    """Whether the other wedge type is chosen: Δ ln L ≥ :data:`WEDGE_TYPE_EVIDENCE` (and, with
+    segments, better on every one)."""
+    return ratio >= WEDGE_TYPE_EVIDENCE and (segments is None or better == segments)
+
+
+def _verdict_text(nominal: str, other: str, ratio: float, n_eff: float, switch: bool,
+                  segments: str = "") -> str:
+    text = (f"{other} preferred by Δln L = {ratio:.1f} (n_eff {n_eff:.0f}{segments})"
+            if ratio > 0 else f"{nominal} preferred by Δln L = {-ratio:.1f} (n_eff {n_eff:.0f})")
+    return text + (": chosen" if switch else f": kept {nominal}" + (
+        f" (switching needs Δln L ≥ {WEDGE_TYPE_EVIDENCE:.1f}"
+        + (" and every segment)" if segments else ")") if ratio > 0 else ""))
+
+
+def _forces_wedge_type(recs, wagon, sub, method, opts, fit, earlier):
+    """The wedge type on the wheel-load criterion: the fit ``fit`` (factors, s.e., info) of
+    ``wagon``'s type against the other type's, its own friction level in place of μ_w
+    (:func:`_level_of_type`); the other is chosen at Δ ln L ≥ :data:`WEDGE_TYPE_EVIDENCE`.
+    Returns (wagon, fit, verdict) of the type chosen (``earlier``: the car-body criterion's
+    verdict, kept in it)."""
+    nominal = wagon.wedge_type
+    other = next(t for t in WEDGE_TYPES if t != nominal)
+    wo = wagon.replace(wedge_type=other)
+    bounds = [_level_bounds(wo) if n == "wedge_friction_ratio" else PARAMETERS[n].bounds
+              for n in sub]
+    fit_o = _fit(_residuals_forces(recs, wo, sub, method, opts, _level_of_type), sub,
+                 np.ones(len(sub)), 1e-2, log=False, bounds=bounds)
+    for i in (fit[2], fit_o[2]):
+        i["n_eff"] = i["samples"] / i["autocorrelation_time"]
+    ratio, n_eff = _log_likelihood_ratio(fit[2], fit_o[2])
+    switch = _switch(ratio, None, None)
+    k = sub.index("wedge_friction_ratio")
+    verdict = {"criterion": "forces", "nominal": nominal, "chosen": other if switch else nominal,
+               "log_likelihood_ratio": ratio, "n_eff": n_eff,
+               "level_factor": {nominal: float(fit[0][k]), other: float(fit_o[0][k])},
+               "rms": {nominal: fit[2]["rms"], other: fit_o[2]["rms"]},
+               "verdict": _verdict_text(nominal, other, ratio, n_eff, switch)}
+    if earlier is not None:
+        verdict["dynamics"] = earlier
+    return (wo, fit_o, verdict) if switch else (wagon, fit, verdict)
+
+
+def choose_wedge_type(recs: Sequence[Record], wagon: WagonParameters) -> dict[str, Any]:
+    """Which wedge type (:data:`WEDGE_TYPES`) the records' car-body accelerations support: the
+    car-body criterion fitted with each (its friction level free), the log-likelihood ratio
+    Δ ln L of the other type over the nominal's (:func:`_log_likelihood_ratio`), on the whole
+    records and on each segment. The other type is chosen when Δ ln L ≥
+    :data:`WEDGE_TYPE_EVIDENCE` and it fits better on every segment; else the nominal is kept
+    (the data cannot tell). Returns the verdict (``chosen``, ``log_likelihood_ratio``,
+    ``n_eff``, per type the level factor and RMS residual, ``segments_preferring``,
+    ``verdict``)."""
+    nominal = wagon.wedge_type
+    other = next(t for t in WEDGE_TYPES if t != nominal)
+    fits = {t: _wedge_fit(recs, wagon.replace(wedge_type=t)) for t in (nominal, other)}
+    ratio, n_eff = _log_likelihood_ratio(fits[nominal][1], fits[other][1])
+    segs = [s for rec in recs for s in _segments(rec)]
+    better = 0
+    for seg in segs:
+        part = {t: _wedge_fit([seg], wagon.replace(wedge_type=t), fits[t][0])[1] for t in fits}
+        better += _log_likelihood_ratio(part[nominal], part[other])[0] > 0
+    switch = _switch(ratio, better, len(segs))
+    chosen = other if switch else nominal
+    verdict = _verdict_text(nominal, other, ratio, n_eff, switch,
+                            f"; better on {better}/{len(segs)} segments")
+    return {"criterion": "dynamics", "nominal": nominal, "chosen": chosen,
+            "log_likelihood_ratio": ratio,
+            "n_eff": n_eff, "segments": len(segs), "segments_preferring": better,
+            "level_factor": {t: math.exp(f[0]) for t, f in fits.items()},
+            "rms": {t: f[1]["rms"] for t, f in fits.items()}, "verdict": verdict}
+
+
 def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
               names: Sequence[str] | None = None, criteria: Sequence[str] | None = None,
-              method_options: dict | None = None) -> Calibration:
-    """Estimate the wagon parameters of :data:`PARAMETERS` from calibration records.
+              method_options: dict | None = None, choose_wedge: bool = True) -> Calibration:
+    """Estimate the wagon parameters of :data:`PARAMETERS` from calibration records, and the
+    wedge type (:func:`choose_wedge_type`).
 
     Parameters
     ----------
@@ -572,11 +716,14 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
     names : the parameters to estimate (default all)
     criteria : default: ``dynamics``, and ``forces`` when every record has measured forces
     method_options : options of the inverse method of the ``forces`` criterion
+    choose_wedge : with the ``dynamics`` criterion, choose the wedge type from the records
+        (criteria ``wedge_type``: the verdict); the other parameters are then estimated with
+        the type chosen. False: the nominal's
 
     Returns
     -------
     Calibration  (a parameter is taken from ``forces`` where that ran, else ``dynamics``; one
-    that is not identified stays nominal)
+    that is not identified stays nominal; the wagon has the wedge type chosen)
     """
     if not records:
         raise ScenarioError("calibration: needs at least one record")
@@ -599,6 +746,9 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                                 + " …")
     found: dict[str, list[tuple[float, float, str, int]]] = {n: [] for n in names}
     crit_info: dict[str, dict] = {}
+    if choose_wedge and "dynamics" in criteria:
+        crit_info["wedge_type"] = choose_wedge_type(recs, wagon)
+        wagon = wagon.replace(wedge_type=crit_info["wedge_type"]["chosen"])
     for c in criteria:
         sub = [n for n in CRITERION_PARAMETERS[c] if n in names]
         if not sub:
@@ -615,6 +765,10 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             with _warnings_once():
                 f, se, info = _fit(_residuals_forces(recs, wagon, sub, method, opts), sub,
                                    np.ones(len(sub)), 1e-2, log=False)
+                if choose_wedge and "wedge_friction_ratio" in sub:
+                    wagon, (f, se, info), crit_info["wedge_type"] = _forces_wedge_type(
+                        recs, wagon, sub, method, opts, (f, se, info),
+                        crit_info.get("wedge_type"))
         info["parameters"] = {n: {"factor": float(f[i]), "se_factor": float(se[i])}
                               for i, n in enumerate(sub)}
         crit_info[c] = info
@@ -633,6 +787,8 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
         # the forces criterion, where there is one, measures what the inverse is for
         f, se, c, bound = next((t for t in found[n] if t[2] == "forces"), found[n][0])
         ok, f, limit, note = _verdict(p, f, se, bound)
+        if n == "wedge_friction_ratio" and wagon.wedge_type == "constant":
+            ok, note = False, CONSTANT_WEDGE_NOTE
         if not ok and not note:
             note = _NOT_SEEN.get(n, "") if c == "dynamics" else "the record does not pin it down"
         estimates[n] = Estimate(n, nominal, f if ok else 1.0, se, p.prior_sigma, ok, c, note,
@@ -641,6 +797,10 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             factors[n] = f
     return Calibration(calibrated_wagon(wagon, factors), estimates,
                        [r.name for r in recs], crit_info)
+
+
+CONSTANT_WEDGE_NOTE = ("the wedges are constant (control springs): μ_w does not enter their "
+                       "friction (inverse.warp.wedge_law)")
 
 
 def _verdict(p: Parameter, f: float, se: float, bound: int

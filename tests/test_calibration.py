@@ -285,3 +285,73 @@ def test_truth_payload_and_primary_roll_from_a_wheel_load_record():
         e = res.estimates[name]
         assert e.identified, e
         assert abs(e.factor - true) < 3 * e.se_factor + 0.01 * true, e
+
+
+def test_wedge_type_chosen_from_a_constant_wedge_record(tmp_path, capsys, wagon):
+    """A record of the car body on constant (control-spring) wedges, the nominal wagon's
+    variable: the model choice prefers constant by far more than its evidence threshold and
+    on every segment; the calibrated wagon file has it, μ_w is reported as not entering, and
+    invert --wagon runs with it."""
+    rec = _record(wagon.replace(wedge_type="constant"), duration_s=9.0)
+    res = cal.calibrate([rec], wagon, rails="given")
+    v = res.criteria["wedge_type"]
+    assert v["nominal"] == "variable" and v["chosen"] == "constant", v
+    assert v["log_likelihood_ratio"] > 10 * cal.WEDGE_TYPE_EVIDENCE
+    assert v["segments_preferring"] == v["segments"] >= 2
+    # its own level: the truth's column friction (factor 1), the variable's far from nominal
+    assert v["level_factor"]["constant"] == pytest.approx(1.0, abs=0.02)
+    assert res.wagon.wedge_type == "constant"
+    e = res.estimates["wedge_friction_ratio"]
+    assert not e.identified and e.note == cal.CONSTANT_WEDGE_NOTE
+    path = tmp_path / "rec.parquet"
+    rec.write(path)
+    out = tmp_path / "cal.toml"
+    rc, text, err = _cli(["calibrate", path, "--out", out, "--rails", "given"], capsys)
+    assert rc == 0, err
+    assert "wedge_type: nominal variable, constant preferred by" in text and ": chosen" in text
+    assert WagonParameters.load_toml(out).wedge_type == "constant"
+    assert cal.read_provenance(out)["criteria"]["wedge_type"]["chosen"] == "constant"
+    rc, text, err = _cli(["invert", path, "--method", "rigidbody", "--wagon", out, "--out",
+                          tmp_path / "pred.parquet", "--info", tmp_path / "info.json"], capsys)
+    assert rc == 0, err
+    assert "wedge_type" not in err
+
+
+@pytest.mark.parametrize("truth", [{"wedge_friction_ratio": 0.13}, {"load": "empty"}])
+def test_wedge_type_kept_for_variable_wedges(wagon, truth):
+    """No false positive: records of load-proportional wedges (friction +30 %; the empty
+    wagon, whose variable friction, 3.2 kN per nest, is a quarter of the constant wedges'
+    13.5 kN going down) keep the nominal variable type, the constant one's fit worse."""
+    load = truth.pop("load", "loaded")
+    true = wagon.with_load(load).replace(**truth)
+    res = cal.calibrate([_record(true, duration_s=6.0)], wagon.with_load(load), rails="given",
+                        names=("wedge_friction_ratio",))
+    v = res.criteria["wedge_type"]
+    assert v["chosen"] == "variable" and v["log_likelihood_ratio"] < 0, v
+    assert res.wagon.wedge_type == "variable"
+    assert "kept variable" in v["verdict"]
+
+
+def test_wedge_type_choice_can_be_left_out(wagon):
+    rec = _record(wagon.replace(wedge_type="constant"), duration_s=4.0)
+    res = cal.calibrate([rec], wagon, rails="given", choose_wedge=False)
+    assert "wedge_type" not in res.criteria and res.wagon.wedge_type == "variable"
+
+
+@pytest.mark.parametrize("true_type", ["constant", "variable"])
+def test_wedge_type_from_wheel_loads(wagon, true_type):
+    """Wheel loads of the inverse's own model (rigidbody) with constant or variable wedges,
+    plus 1 % of Q0 white noise: the wheel-load criterion fits each type with its own friction
+    level and chooses the true one (constant: its level factor ≈ 1; variable: kept, no false
+    positive)."""
+    rec = _own_wheel_loads(wagon, wagon.replace(wedge_type=true_type), duration_s=4.0)
+    rng = np.random.default_rng(2)
+    for c in ch.FORCE_WR_Z:
+        rec.data[c] += 0.01 * wagon.static_wheel_load * rng.standard_normal(len(rec.data))
+    res = cal.calibrate([rec], wagon, rails="given", criteria=("forces",),
+                        names=("wedge_friction_ratio",))
+    v = res.criteria["wedge_type"]
+    assert v["criterion"] == "forces" and v["chosen"] == true_type, v
+    assert abs(v["log_likelihood_ratio"]) > 10 * cal.WEDGE_TYPE_EVIDENCE
+    assert v["level_factor"][true_type] == pytest.approx(1.0, abs=0.02)
+    assert res.wagon.wedge_type == true_type

@@ -7,10 +7,11 @@ from validation import outputs
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "calibrate", help="estimate payload, primary roll stiffness and wedge friction from "
-                          "calibration records; write a wagon TOML",
+        "calibrate", help="estimate payload, primary roll stiffness, wedge friction and "
+                          "wedge type from calibration records; write a wagon TOML",
         description="Estimate the wagon parameters the inverse's error hangs on (car-body mass, "
-                    "primary roll stiffness, wedge friction level) from one or more records "
+                    "primary roll stiffness, wedge friction level; the wedge type, variable or "
+                    "constant, chosen by the fit of the car body) from one or more records "
                     "(Parquet or CSV, channel names as for invert: car-body and sideframe "
                     "accelerations, speed_kmh; with --rails given the rail heights track_z_w*; "
                     "with measured wheel-rail forces force_wr_z_* the payload and the primary "
@@ -68,6 +69,9 @@ def run(args) -> int:
             for s, p in zip(records, args.records)]
     cal = calibration.calibrate(recs, wagon, rails=args.rails)
     cal.save_toml(args.out)
+    if "wedge_type" in cal.criteria:
+        print(f"wedge_type: nominal {cal.criteria['wedge_type']['nominal']}, "
+              f"{cal.criteria['wedge_type']['verdict']}")
     for e in cal.estimates.values():
         se = ("–" if e.se_factor == float("inf") else f"{100 * e.se_relative:.1f} %"
               if e.factor > 0 else f"{e.se_factor:.3g} of nominal")
