@@ -573,10 +573,10 @@ compared at equal freedom): μ_w of load-proportional wedges, the column frictio
 constant ones (:func:`inverse.warp.wedge_law`)."""
 
 WEDGE_TYPE_EVIDENCE = math.log(100.0)
-"""Log-likelihood ratio by which the other wedge type must fit the records' car-body
-accelerations better than the nominal's to be chosen: a Bayes factor of 100 at equal freedom
-(Jeffreys' "decisive"); it must also fit better on every segment of the records
-(:func:`_segments`), else the nominal is kept."""
+"""Log-evidence ratio (:func:`_log_evidence_ratio`) by which the other wedge type must explain
+a criterion better than the nominal's to be chosen: a Bayes factor of 100 at equal freedom
+(Jeffreys' "decisive"); on the car-body criterion it must also be better on every segment of
+the records (:func:`_segments`); else the nominal is kept."""
 
 WEDGE_LOCK_MARGIN = 0.9
 """A constant wedge's column friction is fitted up to this fraction of tan α (at tan α the
@@ -609,13 +609,21 @@ def _wedge_fit(recs, wagon: WagonParameters, x0=0.0) -> tuple[float, dict]:
     return float(x[0]), info
 
 
-def _log_likelihood_ratio(fit_a: dict, fit_b: dict) -> tuple[float, float]:
-    """ln L_b − ln L_a of two fits on the same samples, Gaussian residuals of unknown
-    variance: (n_eff / 2) ln(J_a / J_b), J the residual sums, n_eff the smaller of the two;
-    returns (ratio, n_eff)."""
+def _log_evidence_ratio(fit_a: dict, level_a: float, fit_b: dict, level_b: float
+                        ) -> tuple[float, float]:
+    """ln p_b − ln p_a of two candidates fitted to the same samples: the log likelihood of
+    Gaussian residuals of unknown variance, (n_eff / 2) ln(J_a / J_b) (J the residual sums,
+    n_eff the smaller of the two), plus the log prior of each candidate's friction level
+    factor f, −½ (ln f / σ)² with the wedge friction's stated σ (:data:`PARAMETERS`: both
+    types' levels known to ±30 %, 2σ): a type that fits only with its friction far from its
+    nominal is the less plausible. The candidates' other parameters are common and left out.
+    Returns (ratio, n_eff)."""
     n_eff = min(fit_a["n_eff"], fit_b["n_eff"])
     tiny = np.finfo(float).tiny            # an exact fit: as good as a float can tell
-    return 0.5 * n_eff * math.log(max(fit_a["cost"], tiny) / max(fit_b["cost"], tiny)), n_eff
+    sigma = PARAMETERS["wedge_friction_ratio"].prior_sigma
+    prior = -0.5 * ((math.log(level_b) / sigma) ** 2 - (math.log(level_a) / sigma) ** 2)
+    return (0.5 * n_eff * math.log(max(fit_a["cost"], tiny) / max(fit_b["cost"], tiny))
+            + prior, n_eff)
 
 
 def _level_of_type(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
@@ -629,24 +637,25 @@ def _level_of_type(wagon: WagonParameters, factors: dict[str, float]) -> WagonPa
 
 
 def _switch(ratio: float, better: int | None, segments: int | None) -> bool:
-    """Whether the other wedge type is chosen: Δ ln L ≥ :data:`WEDGE_TYPE_EVIDENCE` (and, with
+    """Whether the other wedge type is chosen: Δ ln p ≥ :data:`WEDGE_TYPE_EVIDENCE` (and, with
     segments, better on every one)."""
     return ratio >= WEDGE_TYPE_EVIDENCE and (segments is None or better == segments)
 
 
 def _verdict_text(nominal: str, other: str, ratio: float, n_eff: float, switch: bool,
                   segments: str = "") -> str:
-    text = (f"{other} preferred by Δln L = {ratio:.1f} (n_eff {n_eff:.0f}{segments})"
-            if ratio > 0 else f"{nominal} preferred by Δln L = {-ratio:.1f} (n_eff {n_eff:.0f})")
+    text = (f"{other} preferred by Δln p = {ratio:.1f} (n_eff {n_eff:.0f}{segments})"
+            if ratio > 0 else f"{nominal} preferred by Δln p = {-ratio:.1f} (n_eff {n_eff:.0f})")
     return text + (": chosen" if switch else f": kept {nominal}" + (
-        f" (switching needs Δln L ≥ {WEDGE_TYPE_EVIDENCE:.1f}"
+        f" (switching needs Δln p ≥ {WEDGE_TYPE_EVIDENCE:.1f}"
         + (" and every segment)" if segments else ")") if ratio > 0 else ""))
 
 
 def _forces_wedge_type(recs, wagon, sub, method, opts, fit, earlier):
     """The wedge type on the wheel-load criterion: the fit ``fit`` (factors, s.e., info) of
     ``wagon``'s type against the other type's, its own friction level in place of μ_w
-    (:func:`_level_of_type`); the other is chosen at Δ ln L ≥ :data:`WEDGE_TYPE_EVIDENCE`.
+    (:func:`_level_of_type`), compared by :func:`_log_evidence_ratio`; the other is chosen at
+    Δ ln p ≥ :data:`WEDGE_TYPE_EVIDENCE`.
     Returns (wagon, fit, verdict) of the type chosen (``earlier``: the car-body criterion's
     verdict, kept in it)."""
     nominal = wagon.wedge_type
@@ -658,11 +667,11 @@ def _forces_wedge_type(recs, wagon, sub, method, opts, fit, earlier):
                  np.ones(len(sub)), 1e-2, log=False, bounds=bounds)
     for i in (fit[2], fit_o[2]):
         i["n_eff"] = i["samples"] / i["autocorrelation_time"]
-    ratio, n_eff = _log_likelihood_ratio(fit[2], fit_o[2])
-    switch = _switch(ratio, None, None)
     k = sub.index("wedge_friction_ratio")
+    ratio, n_eff = _log_evidence_ratio(fit[2], float(fit[0][k]), fit_o[2], float(fit_o[0][k]))
+    switch = _switch(ratio, None, None)
     verdict = {"criterion": "forces", "nominal": nominal, "chosen": other if switch else nominal,
-               "log_likelihood_ratio": ratio, "n_eff": n_eff,
+               "log_evidence_ratio": ratio, "n_eff": n_eff,
                "level_factor": {nominal: float(fit[0][k]), other: float(fit_o[0][k])},
                "rms": {nominal: fit[2]["rms"], other: fit_o[2]["rms"]},
                "verdict": _verdict_text(nominal, other, ratio, n_eff, switch)}
@@ -673,28 +682,30 @@ def _forces_wedge_type(recs, wagon, sub, method, opts, fit, earlier):
 
 def choose_wedge_type(recs: Sequence[Record], wagon: WagonParameters) -> dict[str, Any]:
     """Which wedge type (:data:`WEDGE_TYPES`) the records' car-body accelerations support: the
-    car-body criterion fitted with each (its friction level free), the log-likelihood ratio
-    Δ ln L of the other type over the nominal's (:func:`_log_likelihood_ratio`), on the whole
-    records and on each segment. The other type is chosen when Δ ln L ≥
-    :data:`WEDGE_TYPE_EVIDENCE` and it fits better on every segment; else the nominal is kept
-    (the data cannot tell). Returns the verdict (``chosen``, ``log_likelihood_ratio``,
+    car-body criterion fitted with each (its friction level free), the log-evidence ratio
+    Δ ln p of the other type over the nominal's (:func:`_log_evidence_ratio`: likelihood and
+    the level's prior), on the whole records and on each segment. The other type is chosen
+    when Δ ln p ≥ :data:`WEDGE_TYPE_EVIDENCE` and it is better on every segment; else the
+    nominal is kept (the data cannot tell). Returns the verdict (``chosen``, ``log_evidence_ratio``,
     ``n_eff``, per type the level factor and RMS residual, ``segments_preferring``,
     ``verdict``)."""
     nominal = wagon.wedge_type
     other = next(t for t in WEDGE_TYPES if t != nominal)
     fits = {t: _wedge_fit(recs, wagon.replace(wedge_type=t)) for t in (nominal, other)}
-    ratio, n_eff = _log_likelihood_ratio(fits[nominal][1], fits[other][1])
+    ratio, n_eff = _log_evidence_ratio(fits[nominal][1], math.exp(fits[nominal][0]),
+                                       fits[other][1], math.exp(fits[other][0]))
     segs = [s for rec in recs for s in _segments(rec)]
     better = 0
     for seg in segs:
-        part = {t: _wedge_fit([seg], wagon.replace(wedge_type=t), fits[t][0])[1] for t in fits}
-        better += _log_likelihood_ratio(part[nominal], part[other])[0] > 0
+        part = {t: _wedge_fit([seg], wagon.replace(wedge_type=t), fits[t][0]) for t in fits}
+        better += _log_evidence_ratio(part[nominal][1], math.exp(part[nominal][0]),
+                                      part[other][1], math.exp(part[other][0]))[0] > 0
     switch = _switch(ratio, better, len(segs))
     chosen = other if switch else nominal
     verdict = _verdict_text(nominal, other, ratio, n_eff, switch,
                             f"; better on {better}/{len(segs)} segments")
     return {"criterion": "dynamics", "nominal": nominal, "chosen": chosen,
-            "log_likelihood_ratio": ratio,
+            "log_evidence_ratio": ratio,
             "n_eff": n_eff, "segments": len(segs), "segments_preferring": better,
             "level_factor": {t: math.exp(f[0]) for t, f in fits.items()},
             "rms": {t: f[1]["rms"] for t, f in fits.items()}, "verdict": verdict}

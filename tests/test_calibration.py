@@ -296,7 +296,7 @@ def test_wedge_type_chosen_from_a_constant_wedge_record(tmp_path, capsys, wagon)
     res = cal.calibrate([rec], wagon, rails="given")
     v = res.criteria["wedge_type"]
     assert v["nominal"] == "variable" and v["chosen"] == "constant", v
-    assert v["log_likelihood_ratio"] > 10 * cal.WEDGE_TYPE_EVIDENCE
+    assert v["log_evidence_ratio"] > 10 * cal.WEDGE_TYPE_EVIDENCE
     assert v["segments_preferring"] == v["segments"] >= 2
     # its own level: the truth's column friction (factor 1), the variable's far from nominal
     assert v["level_factor"]["constant"] == pytest.approx(1.0, abs=0.02)
@@ -327,7 +327,7 @@ def test_wedge_type_kept_for_variable_wedges(wagon, truth):
     res = cal.calibrate([_record(true, duration_s=6.0)], wagon.with_load(load), rails="given",
                         names=("wedge_friction_ratio",))
     v = res.criteria["wedge_type"]
-    assert v["chosen"] == "variable" and v["log_likelihood_ratio"] < 0, v
+    assert v["chosen"] == "variable" and v["log_evidence_ratio"] < 0, v
     assert res.wagon.wedge_type == "variable"
     assert "kept variable" in v["verdict"]
 
@@ -352,6 +352,6 @@ def test_wedge_type_from_wheel_loads(wagon, true_type):
                         names=("wedge_friction_ratio",))
     v = res.criteria["wedge_type"]
     assert v["criterion"] == "forces" and v["chosen"] == true_type, v
-    assert abs(v["log_likelihood_ratio"]) > 10 * cal.WEDGE_TYPE_EVIDENCE
+    assert abs(v["log_evidence_ratio"]) > 10 * cal.WEDGE_TYPE_EVIDENCE
     assert v["level_factor"][true_type] == pytest.approx(1.0, abs=0.02)
     assert res.wagon.wedge_type == true_type

@@ -125,3 +125,29 @@ def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
         assert parts[2] in ("rows", "worst")
         if parts[2] == "rows":
             assert parts[3] in {p.name for p in rb.PERTURBATIONS}
+
+
+
+def test_told_rows_share_their_truth_and_tell_the_inverse():
+    """The constant-wedge truth with the inverse told so shares the constant row's simulation;
+    the reverse swap shares the nominal's; each inverts with the wagon it is told (the others
+    with the nominal); a calibration of rows it does not calibrate is refused in one line."""
+    from scenarios.wagon import WagonParameters
+    from validation import calibration_suite
+
+    rows = ("nominal", "wedge type constant", rb.CONSTANT_KNOWN_ROW, rb.CONSTANT_SWAP_ROW)
+    jobs = rb.jobs(quick=False, rows=rows, kinds=("case1",))
+    assert sorted(sorted(p.name for p in j.truth) for j in jobs) == sorted(
+        [sorted(["nominal", rb.CONSTANT_SWAP_ROW]),
+         sorted(["wedge type constant", rb.CONSTANT_KNOWN_ROW])])
+    nominal = WagonParameters()
+    by_name = {p.name: p for p in rb.PERTURBATIONS}
+    assert rb.told_wagon(nominal, by_name["wedge type constant"]) is nominal
+    assert rb.told_wagon(nominal, by_name[rb.CONSTANT_KNOWN_ROW]).wedge_type == "constant"
+    assert rb.told_wagon(nominal, by_name[rb.CONSTANT_SWAP_ROW]) == nominal.replace(
+        wedge_type="constant")
+    assert by_name[rb.CONSTANT_SWAP_ROW].truth_key == by_name["nominal"].truth_key
+    assert calibration_suite.selected(("wedge type constant", "nominal")) == [
+        "wedge type constant"]
+    with pytest.raises(rb.ScenarioError, match="none of the rows named is calibrated"):
+        calibration_suite.selected(("nominal",))

@@ -2,7 +2,7 @@
 --calibrate``).
 
 For each perturbation of a parameter the error hangs on (payload ±5 %, primary roll ×0.3 / ×3 /
-none, wedge friction ±30 %), the perturbed truth runs a *calibration record*: a Class 3 stretch
+none, wedge friction ±30 %, constant wedges), the perturbed truth runs a *calibration record*: a Class 3 stretch
 (:data:`CALIBRATION_TRACK_LENGTH_M` m, track seed :data:`CALIBRATION_TRACK_SEED`, a realisation
 the evaluation cases never use) at :data:`CALIBRATION_SPEED_KMH` km/h. The wagon is calibrated
 from it (:func:`inverse.calibration.calibrate`) in two ways:
@@ -29,7 +29,7 @@ from scenarios.errors import ScenarioError
 
 PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
                  "primary roll x3", "primary roll none", "wedge friction -30 %",
-                 "wedge friction +30 %")
+                 "wedge friction +30 %", "wedge type constant")
 CALIBRATION_SPEED_KMH = 60.0
 CALIBRATION_TRACK_SEED = 11
 CALIBRATION_TRACK_LENGTH_M = 150.0
@@ -91,6 +91,7 @@ def run_job(name: str) -> dict[str, Any]:
         # the calibrated wagon with its narrowed bands (as invert --wagon uses it)
         wagons[mode] = (cal.wagon, {**options, **cal.band_options()})
         out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
+        out.setdefault("wedge_type", {})[mode] = cal.criteria["wedge_type"]
     for case in ("case1", "case2"):
         run = load_run(case)
         w = robustness.truth_wagon(run, p)
@@ -107,17 +108,30 @@ def run_job(name: str) -> dict[str, Any]:
     return {"name": name, **out}
 
 
-def run(workers: int | None = None, progress: bool | None = None) -> dict[str, Any]:
-    """Every perturbation of :data:`PERTURBATIONS`: metrics ``rows`` (name → before, after per
-    mode, estimates) and ``worst`` (each column's worst over the rows)."""
+def selected(names=None) -> list[str]:
+    """The rows of :data:`PERTURBATIONS` among ``names`` (None: all); none: a one-line
+    error."""
+    todo = [n for n in PERTURBATIONS if names is None or n in names]
+    if not todo:
+        raise ScenarioError("calibration suite: none of the rows named is calibrated (rows: "
+                            + ", ".join(PERTURBATIONS) + ")")
+    return todo
+
+
+def run(workers: int | None = None, progress: bool | None = None,
+        names=None) -> dict[str, Any]:
+    """Every perturbation of :data:`PERTURBATIONS` (``names``: those of them named only):
+    metrics ``rows`` (name → before, after per mode, estimates, the wedge type's verdict) and
+    ``worst`` (each column's worst over the rows)."""
     from validation.engine import map_unordered
 
+    todo = selected(names)
     rows: dict[str, Any] = {}
-    for _i, res in map_unordered(run_job, list(PERTURBATIONS), workers=workers,
+    for _i, res in map_unordered(run_job, todo, workers=workers,
                                  desc="calibration", progress=progress,
                                  preload=("inverse", "forward")):
         rows[res.pop("name")] = res
-    rows = {n: rows[n] for n in PERTURBATIONS}
+    rows = {n: rows[n] for n in todo}
     worst: dict[str, float] = {}
     for key in ("before",) + MODES:
         for col in ("case1_wr", "case2_wr"):
@@ -134,8 +148,10 @@ def _pct(x) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.2f} %"
 
 
-def _est(est: dict) -> str:
-    cells = []
+def _est(est: dict, wedge: dict | None = None) -> str:
+    cells = [] if wedge is None else [f"wedge type {wedge['chosen']} "
+                                      f"(Δln p {wedge['log_evidence_ratio']:+.0f} for "
+                                      f"{'constant' if wedge['nominal'] == 'variable' else 'variable'})"]
     for name, e in est.items():
         short = {"carbody_mass": "mass", "primary_roll_stiffness": "roll",
                  "wedge_friction_ratio": "wedge"}[name]
@@ -156,16 +172,21 @@ def render(c: dict) -> str:
              f"{r['speed_kmh']:g} km/h (not an evaluation case); 'accelerations': its "
              "accelerations and speed only; 'wheel loads': with its wheel-rail forces "
              f"(noise {100 * r['force_noise_fraction']:g} % of Q0). Estimates: factor ± "
-             "standard error; – not identified (left nominal). Columns: worst WR peak error.",
+             "standard error; – not identified (left nominal); the wedge type chosen from the "
+             "record (Δln p: log-evidence ratio, likelihood and friction-level prior, of the other "
+             "type over the nominal "
+             "variable). Columns: worst WR peak error.",
              "", "| perturbation | Case 1 before | Case 2 before | Case 1 after (acc.) | "
              "Case 2 after (acc.) | estimates (acc.) | Case 1 after (wheel loads) | "
              "Case 2 after (wheel loads) | estimates (wheel loads) |", "|" + "---|" * 9]
     for name, row in c["rows"].items():
         b, a, f = row["before"], row["accelerations"], row["wheel loads"]
+        wedge = row.get("wedge_type", {})
         lines.append(f"| {name} | {_pct(b['case1_wr'])} | {_pct(b['case2_wr'])} | "
                      f"{_pct(a['case1_wr'])} | {_pct(a['case2_wr'])} | "
-                     f"{_est(row['estimates']['accelerations'])} | {_pct(f['case1_wr'])} | "
-                     f"{_pct(f['case2_wr'])} | {_est(row['estimates']['wheel loads'])} |")
+                     f"{_est(row['estimates']['accelerations'], wedge.get('accelerations'))} | "
+                     f"{_pct(f['case1_wr'])} | {_pct(f['case2_wr'])} | "
+                     f"{_est(row['estimates']['wheel loads'], wedge.get('wheel loads'))} |")
     lines += ["", "Worst over the rows: " + ", ".join(f"{k} {_pct(v)}"
                                                       for k, v in c["worst"].items()), ""]
     return "\n".join(lines)

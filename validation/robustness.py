@@ -71,6 +71,8 @@ class Perturbation:
         Class 3 track is run only at the starting speed (see :meth:`applies`)
     speed_column : bool  False: the inverse is told only the record's mean speed (a braking
         record without its ``speed_kmh`` column)
+    told : dict  the inverse's wagon parameters replaced by these values (what it is told,
+        right or wrong: e.g. the wedge type)
     """
 
     name: str
@@ -85,6 +87,7 @@ class Perturbation:
     offset_m: tuple[float, float] = (0.0, 0.0)
     braking: dict = field(default_factory=dict)
     speed_column: bool = True
+    told: dict = field(default_factory=dict)
 
     @property
     def truth_key(self) -> str:
@@ -128,11 +131,19 @@ BRAKING_MEAN_ROW = "braking 80 → 40 km/h, mean speed only"
 """The same truth, the inverse told only the record's mean speed: the error of ignoring the
 speed per sample."""
 
+CONSTANT_KNOWN_ROW = "wedge type constant, inverse told"
+CONSTANT_SWAP_ROW = "wedge type swapped (truth variable, inverse constant)"
+"""The constant-wedge truth with the inverse told its wedge type, and the reverse: the nominal
+(variable) truth with the inverse told constant wedges."""
+
 PERTURBATIONS = (
     NOMINAL,
     _p("wedge friction -30 %", "wedge friction", -0.3, scales={"wedge_friction_ratio": 0.7}),
     _p("wedge friction +30 %", "wedge friction", 0.3, scales={"wedge_friction_ratio": 1.3}),
     _p("wedge type constant", "wedge form", 1.0, wagon={"wedge_type": "constant"}),
+    _p(CONSTANT_KNOWN_ROW, "wedge form, known", 1.0, wagon={"wedge_type": "constant"},
+       told={"wedge_type": "constant"}),
+    _p(CONSTANT_SWAP_ROW, "wedge form, swapped", -1.0, told={"wedge_type": "constant"}),
     _p("wedge regularised (viscous at small velocity)", "wedge form", 2.0,
        detail={"wedge_regularisation_velocity": 0.01}),
     _p("nest stiffness -10 %", "nest stiffness", -0.1, scales={"nest_vertical_stiffness": 0.9}),
@@ -300,6 +311,12 @@ def _simulate(run, wagon: WagonParameters, detail_changes: dict) -> Signals:
                                 detail=ModelDetail().replace(**detail_changes))
 
 
+def told_wagon(nominal: WagonParameters, p: Perturbation) -> WagonParameters:
+    """The wagon the inverse is given for row ``p``: the nominal (or calibrated) one with the
+    row's ``told`` values."""
+    return nominal.replace(**p.told) if p.told else nominal
+
+
 def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float) -> Signals:
     """The car-body accelerometer b1l moved by (dx, dy) [m]: the rigid car body's vertical
     acceleration at that point, interpolated linearly along x (b1 → b2) and y (l → r)."""
@@ -342,11 +359,12 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             measured = Signals(measured.data.drop(columns=["speed_kmh"]),
                                {**measured.meta, "speed_kmh": measured.speed_kmh})
         row: dict[str, Any] = {}
+        told = told_wagon(nominal, p)
         for name in job.methods:
             method, options = METHODS[name]
             t1 = time.perf_counter()
             try:
-                res = inverse.invert(measured, method=method, wagon=nominal, **options)
+                res = inverse.invert(measured, method=method, wagon=told, **options)
             except ScenarioError as exc:
                 row[name] = {"error": str(exc)}
                 continue
@@ -528,6 +546,10 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
             raise ScenarioError(f"method {name!r}: unknown in the suite; choose from "
                                 f"{', '.join(METHODS)}")
     todo = jobs(quick, methods, nominal, rows, kinds)
+    if calibrate:
+        from validation import calibration_suite
+
+        calibration_suite.selected(rows)        # refused before the minutes of work
     t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",
@@ -539,7 +561,8 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
     if calibrate:
         from validation import calibration_suite
 
-        m["calibration"] = calibration_suite.run(workers=workers, progress=progress)
+        m["calibration"] = calibration_suite.run(workers=workers, progress=progress,
+                                                 names=rows)
     m["wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())
