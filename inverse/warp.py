@@ -310,8 +310,9 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge, k
 
 def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, nest_sum_2,
               bowl_load_1, bowl_load_2, wagon: WagonParameters,
-              wedges: tuple[float, float, float], stick_ratio: float = WEDGE_STICK_RATIO, bowl_compliance: bool = True,
-              gravity_roll_stiffness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+              wedges: tuple[float, float, float], stick_ratio: float = WEDGE_STICK_RATIO,
+              bowl_compliance: bool = True, gravity_roll_stiffness: float = 0.0
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Warp of the nest forces [N] and the roll moment T_1 + T_2 [N m] it used.
 
     The compatibility of :func:`friction_warp` (``wedges`` the nests' wedge law,

@@ -149,9 +149,11 @@ def _pct(x) -> str:
 
 
 def _est(est: dict, wedge: dict | None = None) -> str:
-    cells = [] if wedge is None else [f"wedge type {wedge['chosen']} "
-                                      f"(Δln p {wedge['log_evidence_ratio']:+.0f} for "
-                                      f"{'constant' if wedge['nominal'] == 'variable' else 'variable'})"]
+    cells = []
+    if wedge is not None:
+        other = "constant" if wedge["nominal"] == "variable" else "variable"
+        cells.append(f"wedge type {wedge['chosen']} (Δln p {wedge['log_evidence_ratio']:+.0f} "
+                     f"for {other})")
     for name, e in est.items():
         short = {"carbody_mass": "mass", "primary_roll_stiffness": "roll",
                  "wedge_friction_ratio": "wedge"}[name]
@@ -173,9 +175,8 @@ def render(c: dict) -> str:
              "accelerations and speed only; 'wheel loads': with its wheel-rail forces "
              f"(noise {100 * r['force_noise_fraction']:g} % of Q0). Estimates: factor ± "
              "standard error; – not identified (left nominal); the wedge type chosen from the "
-             "record (Δln p: log-evidence ratio, likelihood and friction-level prior, of the other "
-             "type over the nominal "
-             "variable). Columns: worst WR peak error.",
+             "record (Δln p: log-evidence ratio, likelihood and friction-level prior, of the "
+             "other type over the nominal variable). Columns: worst WR peak error.",
              "", "| perturbation | Case 1 before | Case 2 before | Case 1 after (acc.) | "
              "Case 2 after (acc.) | estimates (acc.) | Case 1 after (wheel loads) | "
              "Case 2 after (wheel loads) | estimates (wheel loads) |", "|" + "---|" * 9]
