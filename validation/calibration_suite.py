@@ -2,8 +2,8 @@
 --calibrate``).
 
 For each perturbation of a parameter the error hangs on (payload ±5 %, primary roll ×0.3 / ×3 /
-none, wedge friction ±30 %, constant wedges), the perturbed truth runs a *calibration record*: a Class 3 stretch
-(:data:`CALIBRATION_TRACK_LENGTH_M` m, track seed :data:`CALIBRATION_TRACK_SEED`, a realisation
+none, wedge friction ±30 %, constant wedges: the wedge type), the perturbed truth runs a
+*calibration record*: a Class 3 stretch (:data:`CALIBRATION_TRACK_LENGTH_M` m, track seed :data:`CALIBRATION_TRACK_SEED`, a realisation
 the evaluation cases never use) at :data:`CALIBRATION_SPEED_KMH` km/h. The wagon is calibrated
 from it (:func:`inverse.calibration.calibrate`) in two ways:
 
