@@ -60,7 +60,7 @@ from scipy import optimize
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import Signals
-from scenarios.wagon import WagonParameters
+from scenarios.wagon import WEDGE_TYPES, WagonParameters
 
 from .integration import LONGEST_WAVELENGTH_M, double_integrate, drift_cutoff_hz, lowpass
 from .warp import WEDGE_STICK_RATIO, _friction_limits, sideframe_from_track, wedge_law
@@ -566,7 +566,6 @@ def _segments(rec: Record) -> list[Record]:
 
 
 # --- the wedge type: a discrete model choice on the car-body criterion ------------------------
-WEDGE_TYPES = ("variable", "constant")
 WEDGE_LEVEL_FIELD = {"variable": "wedge_friction_ratio", "constant": "wedge_column_friction"}
 """The friction level each wedge type's candidate fits, one factor each (the two candidates are
 compared at equal freedom): μ_w of load-proportional wedges, the column friction μ_c of

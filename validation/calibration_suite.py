@@ -30,6 +30,9 @@ from scenarios.errors import ScenarioError
 PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
                  "primary roll x3", "primary roll none", "wedge friction -30 %",
                  "wedge friction +30 %", "wedge type constant")
+MODEL_FORM_ROWS = ("wedge type constant",)
+"""Rows whose truth differs in a model form (the wedge type) rather than a parameter value: left
+out of ``worst``, the parameter rows' worst, and gated on their own."""
 CALIBRATION_SPEED_KMH = 60.0
 CALIBRATION_TRACK_SEED = 11
 CALIBRATION_TRACK_LENGTH_M = 150.0
@@ -122,7 +125,8 @@ def run(workers: int | None = None, progress: bool | None = None,
         names=None) -> dict[str, Any]:
     """Every perturbation of :data:`PERTURBATIONS` (``names``: those of them named only):
     metrics ``rows`` (name → before, after per mode, estimates, the wedge type's verdict) and
-    ``worst`` (each column's worst over the rows)."""
+    ``worst`` (each column's worst over the parameter rows: all but
+    :data:`MODEL_FORM_ROWS`)."""
     from validation.engine import map_unordered
 
     todo = selected(names)
@@ -135,7 +139,8 @@ def run(workers: int | None = None, progress: bool | None = None,
     worst: dict[str, float] = {}
     for key in ("before",) + MODES:
         for col in ("case1_wr", "case2_wr"):
-            vals = [r[key][col] for r in rows.values() if col in r.get(key, {})]
+            vals = [r[key][col] for n, r in rows.items()
+                    if col in r.get(key, {}) and n not in MODEL_FORM_ROWS]
             if vals:
                 worst[f"{col}_{key.replace(' ', '_')}"] = max(vals)
     return {"method": METHOD, "record": {
@@ -188,7 +193,7 @@ def render(c: dict) -> str:
                      f"{_est(row['estimates']['accelerations'], wedge.get('accelerations'))} | "
                      f"{_pct(f['case1_wr'])} | {_pct(f['case2_wr'])} | "
                      f"{_est(row['estimates']['wheel loads'], wedge.get('wheel loads'))} |")
-    lines += ["", "Worst over the rows: " + ", ".join(f"{k} {_pct(v)}"
+    lines += ["", "Worst over the parameter rows: " + ", ".join(f"{k} {_pct(v)}"
                                                       for k, v in c["worst"].items()), ""]
     return "\n".join(lines)
 
