@@ -23,6 +23,10 @@ still be right. The thresholds are physical bounds, not fitted to any run:
   runs (a continuous signal reaches its maximum once);
 - inconsistent channels: a channel whose RMS is below 1/:data:`MAX_SIBLING_RATIO` of the median
   of its group's (the other positions of the same quantity and direction) when that moves;
+- wiring faults (an inverted channel, two swapped ones): the four car-body vertical channels
+  must fit a rigid car body, each sideframe's with its two axleboxes' a rigid sideframe
+  (:mod:`scenarios.wiring`), and a rail-following channel must correlate positively with the
+  rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down);
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
 - the result: a wheel load beyond :data:`DIVERGED_LOAD_FACTOR` × the static wheel load is a
   diverged solution, an error naming the time and the wheel.
@@ -33,6 +37,7 @@ import numpy as np
 from scipy import signal as sps
 
 from scenarios import channels as ch
+from scenarios import wiring
 from scenarios.errors import InversionError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
@@ -77,6 +82,11 @@ MAX_RAIL_RATIO = 3.0
 
 MIN_RAIL_ACC_MS2 = 0.02
 """Below this RMS of the rails' acceleration [m/s²] the units check has nothing to compare."""
+
+MIN_RAIL_CORRELATION = -0.5
+"""A rail-following channel whose correlation with the rails' acceleration below
+:data:`UNIT_CHECK_BAND_HZ` is below this reads them inverted (a correct one correlates at
+about +0.9; wedge kicks and noise lower that towards 0, never to a negative value)."""
 
 DIVERGED_LOAD_FACTOR = 10.0
 """A predicted wheel load beyond this many static wheel loads is a diverged solution (impacts of
@@ -158,8 +168,24 @@ def check_inputs(inputs: Inputs) -> list[str]:
                                   f"{med / std[n]:.0f} times below the other "
                                   f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
                                   "a dead, disconnected or mis-scaled sensor")
+    _check_wiring(inputs, alive)
     _check_rail_following(inputs)
     return warnings
+
+
+def _check_wiring(inputs: Inputs, alive: list[str]) -> None:
+    """Refuse an inverted or two swapped vertical channels where the rigid-body redundancy of
+    the car body and of each sideframe with its axleboxes shows it."""
+    relations = [wiring.Relation("the car body", ch.ACC_CARBODY_Z, wiring.rectangle_design())]
+    for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
+        relations.append(wiring.Relation(
+            f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
+            (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear]),
+            wiring.sideframe_axlebox_design()))
+    given = {n: inputs.columns[n] for n in alive if n in inputs.columns}
+    found = wiring.find_fault(given, relations, inputs.dt)
+    if found is not None:
+        raise SignalError(found.describe())
 
 
 def _extreme_plateaus(x: np.ndarray) -> int:
@@ -185,8 +211,15 @@ def _band(x: np.ndarray, dt: float) -> np.ndarray:
     return y - y.mean(axis=0)
 
 
+def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Correlation coefficient of two zero-mean series (0 if either is constant)."""
+    d = float(np.sqrt(np.sum(a * a) * np.sum(b * b)))
+    return float(np.sum(a * b)) / d if d > 0 else 0.0
+
+
 def _check_rail_following(inputs: Inputs) -> None:
-    """Units check of the sideframe and axlebox vertical channels against the rail heights."""
+    """Units and sign check of the sideframe and axlebox vertical channels against the rail
+    heights."""
     if not all(n in inputs.columns for n in ch.TRACK_Z):
         return
     rails = inputs.block(ch.TRACK_Z)
@@ -203,6 +236,14 @@ def _check_rail_following(inputs: Inputs) -> None:
         r_ref = float(np.sqrt(np.mean(ref ** 2)))
         if r_ref < MIN_RAIL_ACC_MS2:
             continue
+        for j, name in enumerate(names):
+            cc = _correlation(meas[:, j], ref[:, j])
+            if cc < MIN_RAIL_CORRELATION:
+                raise SignalError(
+                    f"column {name!r} reads inverted: below {UNIT_CHECK_BAND_HZ:g} Hz it "
+                    f"correlates at {cc:.2f} with the acceleration of the rails it follows "
+                    "(a sensor mounted upside down or wired with reversed polarity: correct the "
+                    "column, or give its direction as '-z' in a sensor layout)")
         r_meas = float(np.sqrt(np.mean(meas ** 2)))
         ratio = r_meas / r_ref
         if ratio < 1.0 / MAX_RAIL_RATIO:
@@ -218,23 +259,43 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
     return the warnings on the result (:func:`unloading_warnings`)."""
     q0 = wagon.static_wheel_load
     limit = DIVERGED_LOAD_FACTOR * q0
+    for name, f in forces.items():
+        bad = ~np.isfinite(np.asarray(f, dtype=float))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InversionError(f"method {method!r} diverged: {name} is not finite from time "
+                                 f"{time[i]:.4g} s ({int(bad.sum())} samples); nothing written")
     worst_name, worst_i, worst = None, 0, 0.0
     for name in ch.FORCE_WR_Z:
         f = np.abs(forces[name])
         i = int(np.argmax(f))
         if f[i] > worst:
             worst_name, worst_i, worst = name, i, float(f[i])
-    if worst > limit or not np.isfinite(worst):
+    if worst > limit:
         raise InversionError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
                           f"{worst_name.rsplit('_', 1)[-1]}, time {time[worst_i]:.4g} s, "
                           f"beyond {DIVERGED_LOAD_FACTOR:g} x the static "
                           f"{q0 / 1e3:.1f} kN; nothing written")
-    return unloading_warnings(forces)
+    return unloading_warnings(forces, time)
 
 
-def unloading_warnings(forces: dict) -> list[str]:
-    """A warning if a predicted wheel load reaches zero."""
-    wr_min = min(float(forces[n].min()) for n in ch.FORCE_WR_Z)
-    if wr_min <= 0:
-        return [f"a wheel unloads completely (minimum predicted wheel load {wr_min:.0f} N)"]
-    return []
+def unloading_warnings(forces: dict, time: np.ndarray | None = None) -> list[str]:
+    """A warning if a predicted wheel load reaches zero: which wheels, from when, for how
+    long (a wheel in the air carries no load; Newton–Euler methods report 0 there)."""
+    lifted = []
+    for n in ch.FORCE_WR_Z:
+        q = np.asarray(forces[n])
+        off = q <= 0
+        if off.any():
+            lifted.append((n, int(np.argmax(off)), int(np.count_nonzero(off)), float(q.min())))
+    if not lifted:
+        return []
+    dt = float(time[1] - time[0]) if time is not None and len(time) > 1 else None
+    parts = []
+    for n, first, count, q_min in lifted:
+        wheel = n.rsplit("_", 1)[1]
+        when = (f" from {time[first]:.3f} s, {count * dt:.3g} s in all" if dt else
+                f" at {count} samples")
+        parts.append(f"{wheel}{when}" + (f" (minimum {q_min:.0f} N)" if q_min < 0 else ""))
+    return ["a wheel unloads completely (predicted wheel load 0: the wheel lifts): "
+            + "; ".join(parts)]
