@@ -30,13 +30,13 @@ still be right. The thresholds are physical bounds, not fitted to any run:
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.errors import InversionError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
 from .inputs import Inputs
+from .integration import zero_phase
 from .warp import sideframe_from_track
 
 MAX_SPEED_KMH = 200.0
@@ -180,8 +180,8 @@ def _rail_acceleration(z: np.ndarray, dt: float) -> np.ndarray:
 def _band(x: np.ndarray, dt: float) -> np.ndarray:
     nyq = 0.5 / dt
     cut = min(UNIT_CHECK_BAND_HZ, 0.4 * nyq)
-    sos = sps.butter(4, cut / nyq, output="sos")
-    y = sps.sosfiltfilt(sos, x, axis=0, padtype="even")
+    # scipy's sosfiltfilt(butter(4, cut), padtype="even"), the sections designed once
+    y = zero_phase(x, dt, cut, order=4)
     return y - y.mean(axis=0)
 
 

@@ -69,25 +69,18 @@ def kelvin_voigt(acc_carbody_z: np.ndarray, acc_sideframe_z: np.ndarray, dt: flo
     k = nest_stiffness(wagon)
     f0 = wagon.static_nest_load
     c = equivalent_wedge_damping(wagon) if c_eq is None else float(c_eq)
-    n = acc_carbody_z.shape[0]
-    fz = np.empty((n, 4))
-    dz_all = np.empty((n, 4))
-    for m in range(4):
-        dz, dv = relative_motion(acc_carbody_z[:, m], acc_sideframe_z[:, m], dt, cutoff_hz,
-                                 scheme, None if anchor_z is None else anchor_z[:, m])
-        spring = f0 - k * dz
-        if damping == "viscous":
-            fz[:, m] = spring - c * dv
-        else:
-            fz[:, m] = spring - wagon.wedge_friction_ratio * np.abs(spring) * np.tanh(
-                dv / COULOMB_VELOCITY_MS)
-        dz_all[:, m] = dz
+    # the four nests' drift filters in one pass over their columns (each column on its own)
+    dz, dv = relative_motion(acc_carbody_z, acc_sideframe_z, dt, cutoff_hz, scheme, anchor_z)
+    spring = f0 - k * dz
+    if damping == "viscous":
+        fz = spring - c * dv
+    else:
+        fz = spring - wagon.wedge_friction_ratio * np.abs(spring) * np.tanh(
+            dv / COULOMB_VELOCITY_MS)
     fy = None
     if acc_carbody_y is not None and acc_sideframe_y is not None:
-        ky = wagon.nest_lateral_stiffness
-        fy = np.empty((n, 4))
-        for m in range(4):
-            dy, _ = relative_motion(acc_sideframe_y[:, m], acc_carbody_y[:, m // 2], dt,
-                                    cutoff_hz, scheme)
-            fy[:, m] = ky * dy        # force of the nest on the bolster, +y
-    return {"z": fz, "y": fy, "dz": dz_all, "c_eq": c, "k": k}
+        # nests b1l, b1r under the car body's bogie-1 sensor, b2l, b2r under bogie 2's
+        dy, _ = relative_motion(acc_sideframe_y, np.asarray(acc_carbody_y)[:, [0, 0, 1, 1]],
+                                dt, cutoff_hz, scheme)
+        fy = wagon.nest_lateral_stiffness * dy     # force of the nest on the bolster, +y
+    return {"z": fz, "y": fy, "dz": dz, "c_eq": c, "k": k}

@@ -140,6 +140,22 @@ def test_anchor_keeps_the_part_below_the_cutoff_that_the_highpass_removes():
         double_integrate(a, dt, cut, anchor=slow[:-1])
 
 
+def test_columns_at_once_equal_one_column_at_a_time():
+    # the nests' drift filters run over all columns in one pass (kelvin_voigt): each column
+    # must come out as if it were filtered alone, anchor and all (to round-off)
+    dt = 1e-3
+    t = np.arange(6001) * dt
+    rng = np.random.default_rng(3)
+    acc = np.column_stack([chirp(t, 1.0 + m, 15.0)[2] + 0.02 * rng.standard_normal(t.size)
+                           for m in range(4)])
+    anchor = 0.003 * np.sin(2 * math.pi * 0.2 * t)[:, None] * np.arange(1, 5)
+    u, v = double_integrate(acc, dt, 0.4, anchor=anchor)
+    for m in range(4):
+        um, vm = double_integrate(acc[:, m], dt, 0.4, anchor=anchor[:, m])
+        assert np.max(np.abs(u[:, m] - um)) <= 1e-9 * np.max(np.abs(um))
+        assert np.max(np.abs(v[:, m] - vm)) <= 1e-9 * np.max(np.abs(vm))
+
+
 def test_drift_cutoff_follows_speed_and_is_capped_below_bounce():
     assert drift_cutoff_hz(10 / 3.6, 2.0) == pytest.approx(10 / 3.6 / 40)
     assert drift_cutoff_hz(80 / 3.6, 2.0) == pytest.approx(0.4)
