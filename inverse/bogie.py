@@ -156,7 +156,7 @@ def rk4_stable_step(wagon: WagonParameters, speed_ms: float) -> float:
     return RK4_REACH / rho
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _saturate(fx, fy, ex, ey, mun):
     """Johnson–Vermeulen saturation of the linear creep forces, eqs. (7)–(10): the resultant
     |f| = μN r scaled to μN (r − r²/3 + r³/27) for r = |f|/(μN) ≤ 3, each component by the same
@@ -174,11 +174,14 @@ def _saturate(fx, fy, ex, ey, mun):
     return -ex / e * mun, -ey / e * mun
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations(q, qd, u, p, acc, rec):
     """Equations of motion (1)–(4): fill ``acc`` (28) and the recorded forces ``rec`` (32).
 
-    ``u`` holds the inputs at this time: F_ss,z (4), F_ss,y (4), rail heights (8).
+    ``u`` holds the inputs at this time: F_ss,z (4), F_ss,y (4), rail heights (8). The hot
+    loop of every integrator: divisions by constants are multiplications by their inverses
+    and ``error_model="numpy"`` drops the zero-division checks (V > 0 and the masses are
+    checked where the parameters are made; a non-finite result is caught after the run).
     """
     msf = p[P_MSF]; jsf = p[P_JSF]; mw = p[P_MW]; jwx = p[P_JWX]; jspin = p[P_JWSPIN]
     jwz = p[P_JWZ]; lw = p[P_LW]; yp = p[P_YP]; bc = p[P_B]; r0 = p[P_R0]; hh = p[P_H]
@@ -189,6 +192,11 @@ def accelerations(q, qd, u, p, acc, rec):
     lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]; kpr = p[P_KPR]
     omega = vel / r0
     inv_d0 = 1.0 / d0
+    inv_v = 1.0 / vel
+    lam_r0 = lam / r0
+    bc_v = bc * inv_v
+    inv_mw = 1.0 / mw; inv_jwx = 1.0 / jwx; inv_jwz = 1.0 / jwz
+    inv_msf = 1.0 / msf; inv_jsf = 1.0 / jsf
     for i in range(2):
         base = 14 * i
         # sideframe roll, quasi-static: each sideframe sits on the bearings of both wheelsets
@@ -241,8 +249,8 @@ def accelerations(q, qd, u, p, acc, rec):
                 fcx = 0.0
                 fcy = 0.0
                 if creep > 0.0 and qn > 0.0:
-                    ex = -sgn * (lam * vw / r0 + bc * dpsw / vel)
-                    ey = dvw / vel - psw
+                    ex = -sgn * (lam_r0 * vw + bc_v * dpsw)
+                    ey = dvw * inv_v - psw
                     # (Q/Q0)^(2/3) = δ/δ0 exactly, since Q0 = C_H δ0^(3/2) (no cube root)
                     scale = delta * inv_d0
                     fcx, fcy = _saturate(-f11 * scale * ex, -f22 * scale * ey, ex, ey, mu * qn)
@@ -256,15 +264,15 @@ def accelerations(q, qd, u, p, acc, rec):
                 rec[8 + wheel] = fpy
                 rec[16 + wheel] = qn
                 rec[24 + wheel] = fly
-            acc[wb] = fwy / mw
-            acc[wb + 1] = fwz / mw
-            acc[wb + 2] = mwx / jwx
-            acc[wb + 3] = mwz / jwz
+            acc[wb] = fwy * inv_mw
+            acc[wb + 1] = fwz * inv_mw
+            acc[wb + 2] = mwx * inv_jwx
+            acc[wb + 3] = mwz * inv_jwz
         for s in range(2):
             sb = base + 3 * s
-            acc[sb] = acc[sb] / msf
-            acc[sb + 1] = acc[sb + 1] / msf
-            acc[sb + 2] = acc[sb + 2] / jsf
+            acc[sb] = acc[sb] * inv_msf
+            acc[sb + 1] = acc[sb + 1] * inv_msf
+            acc[sb + 2] = acc[sb + 2] * inv_jsf
 
 
 @njit(cache=True)
@@ -399,6 +407,8 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
         raise ScenarioError(f"integrator = {integrator!r}: must be one of {INTEGRATORS}")
     if not (step is None or step > 0):
         raise ScenarioError(f"step = {step!r}: must be > 0 s")
+    if not speed_ms > 0:
+        raise ScenarioError(f"speed_ms = {speed_ms!r}: the creepages need a speed > 0 m/s")
     choice = None
     if integrator == "auto":
         integrator, choice = cheaper_explicit(dt_in, wagon, speed_ms)

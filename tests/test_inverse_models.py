@@ -206,6 +206,11 @@ def test_runge_kutta_step_follows_the_creep_damping_at_low_speed(wagon):
     assert np.max(np.abs(rk - ref)) < 2e-3 * wagon.static_wheel_load
     with pytest.raises(ScenarioError, match="step = 0.0005 s: the Runge–Kutta integrator"):
         bogie.simulate_bogies(x, 1e-3, wagon, v_slow, "rk4", step=5e-4)
+    # the force law divides by V (creepages) without zero-division checks: a speed <= 0 is
+    # refused up front, naming the field, for every integrator
+    for integrator in bogie.INTEGRATORS:
+        with pytest.raises(ScenarioError, match="speed_ms = 0.0: the creepages"):
+            bogie.simulate_bogies(x[:10], 1e-3, wagon, 0.0, integrator)
 
 
 def test_auto_integrator_takes_the_one_with_fewer_force_evaluations(wagon):
