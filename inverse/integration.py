@@ -212,29 +212,44 @@ def rk4_substeps(forces, x_in, nsub, dt_in, p, q0, n_rec):
 
 @njit(cache=True)
 def _integrate_newmark(acc, h, u0, v0):
-    n = acc.shape[0]
-    u = np.empty(n)
-    v = np.empty(n)
-    u[0] = u0
-    v[0] = v0
-    for k in range(n - 1):
-        u[k + 1], v[k + 1] = newmark_step(u[k], v[k], acc[k], acc[k + 1], h, 0.5, 0.25)
+    """Newmark (γ = ½, β = ¼) over each column of acc (n, k), all columns in one pass."""
+    n, k = acc.shape
+    u = np.empty((n, k))
+    v = np.empty((n, k))
+    u[0, :] = u0
+    v[0, :] = v0
+    for i in range(n - 1):
+        for c in range(k):
+            u[i + 1, c], v[i + 1, c] = newmark_step(u[i, c], v[i, c], acc[i, c], acc[i + 1, c],
+                                                    h, 0.5, 0.25)
     return u, v
 
 
 @njit(cache=True)
 def _integrate_zhai(acc, h, u0, v0, psi, phi):
-    n = acc.shape[0]
-    u = np.empty(n)
-    v = np.empty(n)
-    u[0] = u0
-    v[0] = v0
-    for k in range(n - 1):
-        if k == 0:
-            u[1], v[1] = zhai_step(u[0], v[0], acc[0], acc[0], h, 0.0, 0.0)
-        else:
-            u[k + 1], v[k + 1] = zhai_step(u[k], v[k], acc[k], acc[k - 1], h, psi, phi)
+    """Zhai's method over each column of acc (n, k), ψ = φ = 0 on the first step."""
+    n, k = acc.shape
+    u = np.empty((n, k))
+    v = np.empty((n, k))
+    u[0, :] = u0
+    v[0, :] = v0
+    for i in range(n - 1):
+        for c in range(k):
+            if i == 0:
+                u[1, c], v[1, c] = zhai_step(u[0, c], v[0, c], acc[0, c], acc[0, c], h, 0.0, 0.0)
+            else:
+                u[i + 1, c], v[i + 1, c] = zhai_step(u[i, c], v[i, c], acc[i, c], acc[i - 1, c],
+                                                     h, psi, phi)
     return u, v
+
+
+def _integrate(acc2d: np.ndarray, dt: float, scheme: str, u0: float, v0: float):
+    """The compiled integration of the columns of ``acc2d`` (n, k) by ``scheme``."""
+    if scheme == "newmark":
+        return _integrate_newmark(acc2d, float(dt), float(u0), float(v0))
+    if scheme == "zhai":
+        return _integrate_zhai(acc2d, float(dt), float(u0), float(v0), ZHAI_PSI, ZHAI_PHI)
+    raise ScenarioError(f"integration scheme = {scheme!r}: must be 'newmark' or 'zhai'")
 
 
 def integrate_acceleration(acc: np.ndarray, dt: float, scheme: str = "newmark",
@@ -254,20 +269,16 @@ def integrate_acceleration(acc: np.ndarray, dt: float, scheme: str = "newmark",
     (u, v) : arrays  Displacement [m] and velocity [m/s] at the samples
     """
     acc = np.ascontiguousarray(acc, dtype=float)
-    if scheme == "newmark":
-        return _integrate_newmark(acc, float(dt), float(u0), float(v0))
-    if scheme == "zhai":
-        return _integrate_zhai(acc, float(dt), float(u0), float(v0), ZHAI_PSI, ZHAI_PHI)
-    raise ScenarioError(f"integration scheme = {scheme!r}: must be 'newmark' or 'zhai'")
+    u, v = _integrate(acc.reshape(acc.shape[0], 1), dt, scheme, u0, v0)
+    return u[:, 0], v[:, 0]
 
 
 def _integrate_columns(acc: np.ndarray, dt: float, scheme: str) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`integrate_acceleration` of a record (n,) or of each column of (n, k) (compiled,
-    one call per column; the drift filters then take all columns in one pass)."""
-    if acc.ndim == 1:
-        return integrate_acceleration(acc, dt, scheme)
-    pairs = [integrate_acceleration(acc[:, m], dt, scheme) for m in range(acc.shape[1])]
-    return np.column_stack([p[0] for p in pairs]), np.column_stack([p[1] for p in pairs])
+    """:func:`integrate_acceleration` of a record (n,) or of each column of (n, k, …), from
+    rest, all columns in one compiled pass."""
+    acc = np.ascontiguousarray(acc, dtype=float)
+    u, v = _integrate(acc.reshape(acc.shape[0], -1), dt, scheme, 0.0, 0.0)
+    return u.reshape(acc.shape), v.reshape(acc.shape)
 
 
 def drift_cutoff_hz(speed_ms: float, bounce_hz: float,
