@@ -16,9 +16,9 @@ def measured(truth: Signals) -> Signals:
                                             "load": truth.meta["load"]})
 
 
-@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium", "simplified"])
-def test_the_undoctored_truth_passes_every_check(case1, case2, method):
-    for truth in (case1, case2):
+@pytest.mark.parametrize("method", ["full2d", "rigidbody", "equilibrium", "simplified", "kalman"])
+def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, method):
+    for truth in (case1, case2, case2_empty):
         *_, warnings = inverse.prepare(measured(truth), method)
         assert not any("clipped" in w for w in warnings)
 
@@ -91,6 +91,65 @@ def test_a_clipped_channel_is_warned_about(case1):
     assert any("'acc_carbody_z_b1l' looks clipped" in w for w in warnings)
 
 
+@pytest.mark.parametrize("method", ["kalman", "equilibrium", "full2d"])
+def test_an_inverted_carbody_sensor_is_refused(case2, method):
+    """A car-body accelerometer mounted upside down: the four no longer fit a rigid car body."""
+    sig = measured(case2)
+    sig.data["acc_carbody_z_b2r"] = -sig.data["acc_carbody_z_b2r"]
+    with pytest.raises(SignalError, match=r"^'acc_carbody_z_b2r' reads inverted: .* the car "
+                                          r"body fit rigid motions within [0-9.]+ % so "
+                                          r"corrected, against [0-9.]+ % as given"):
+        inverse.prepare(sig, method)
+
+
+def test_an_inverted_sensor_of_a_symmetric_excitation_names_both_candidates(case1):
+    """Case 1 moves the left and right corners alike: b1l and b1r reversed explain it equally."""
+    sig = measured(case1)
+    sig.data["acc_carbody_z_b1l"] = -sig.data["acc_carbody_z_b1l"]
+    with pytest.raises(SignalError, match="one of: 'acc_carbody_z_b1l' reads inverted; "
+                                          "'acc_carbody_z_b1r' reads inverted"):
+        inverse.prepare(sig, "kalman")
+
+
+@pytest.mark.parametrize("column", ["acc_sideframe_z_b1r", "acc_axlebox_z_w4l"])
+def test_an_inverted_sideframe_or_axlebox_is_refused_by_the_other_two(case2, column):
+    sig = measured(case2)
+    sig.data[column] = -sig.data[column]
+    with pytest.raises(SignalError, match=f"'{column}' reads inverted: .* sideframe b[12][lr] "
+                                          "and its axleboxes"):
+        inverse.prepare(sig, "equilibrium")
+
+
+def test_a_sideframe_swapped_with_an_axlebox_of_another_bogie_is_refused(case2):
+    sig = measured(case2)
+    a, b = "acc_sideframe_z_b1l", "acc_axlebox_z_w3r"
+    sig.data[a], sig.data[b] = sig.data[b].to_numpy().copy(), sig.data[a].to_numpy().copy()
+    with pytest.raises(SignalError, match=f"'{a}' and '{b}' look swapped: .* sideframe b1l and "
+                                          "its axleboxes and sideframe b2r and its axleboxes"):
+        inverse.prepare(sig, "kalman")
+
+
+def test_an_inverted_sideframe_is_refused_by_the_rails(case2):
+    """rigidbody reads no axleboxes: the rails it is given show the sign."""
+    sig = measured(case2)
+    sig.data["acc_sideframe_z_b2l"] = -sig.data["acc_sideframe_z_b2l"]
+    with pytest.raises(SignalError, match=r"'acc_sideframe_z_b2l' reads inverted: .* correlates "
+                                          r"at -0\.9"):
+        inverse.prepare(sig, "rigidbody")
+
+
+def test_a_noisy_fra_record_is_not_taken_for_an_inverted_one(fra_run):
+    """0.1 m/s² of white noise on every channel of a class 4 record at 20 km/h, where the
+    motion below 22 Hz is small: no reversal is called."""
+    sig = fra_run(duration_s=12.0, speed_kmh=20.0)
+    rng = np.random.default_rng(0)
+    for c in sig.columns:
+        if c.startswith("acc_"):
+            sig.data[c] = sig.data[c] + 0.1 * rng.standard_normal(len(sig.data))
+    for method in ("kalman", "rigidbody", "equilibrium"):
+        inverse.prepare(sig, method)
+
+
 def test_a_measurement_without_load_is_not_inverted_as_loaded(quiet_run):
     with pytest.raises(ScenarioError, match="load state unknown.*--load"):
         inverse.invert(quiet_run(load=None), "simplified")
@@ -120,6 +179,41 @@ def test_a_diverged_result_is_an_error_naming_wheel_and_time(quiet_run, wagon):
     with pytest.raises(InversionError, match=r"'x' diverged: wheel load 1.6e\+05 kN at w3l, "
                                           r"time 1.5 s"):
         inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+
+
+def test_a_non_finite_force_is_refused_naming_channel_and_time(quiet_run, wagon):
+    """A NaN is no larger than any number: it must not slip past the divergence check."""
+    res = inverse.invert(quiet_run(), "simplified_nominal")
+    forces = {n: res.forces[n].copy() for n in ch.FORCE_WR_Z + ch.FORCE_SS_Z}
+    i = int(np.searchsorted(res.forces.time, 1.25))
+    forces["force_ss_z_b2l"][i:] = np.nan
+    with pytest.raises(InversionError, match=r"'x' diverged: force_ss_z_b2l is not finite from "
+                                          r"time 1.25 s"):
+        inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+
+
+def test_unloading_warning_names_the_wheel_the_time_and_the_duration():
+    t = np.arange(1000) * 1e-3
+    forces = {n: np.full(1000, 5e4) for n in ch.FORCE_WR_Z}
+    forces["force_wr_z_w2r"][400:450] = 0.0
+    (w,) = inverse.checks.unloading_warnings(forces, t)
+    assert w == ("a wheel unloads completely (predicted wheel load 0: the wheel lifts): w2r from "
+                 "0.400 s, 0.05 s in all")
+
+
+@pytest.mark.parametrize("method", ["equilibrium", "kalman"])
+def test_newton_euler_wheel_loads_never_pull(fra_run, method):
+    """Axlebox accelerations 8 times the rails', on the empty wagon, ask the wheelset balance
+    for negative wheel loads: a wheel-rail contact cannot pull, so the loads are 0 there, and
+    a warning says where the wheels lift."""
+    sig = fra_run(duration_s=6.0, speed_kmh=80.0)
+    sig.meta["load"] = "empty"
+    for c in ch.ACC_AXLEBOX_Z:
+        sig.data[c] = 8.0 * sig.data[c]
+    res = inverse.invert(sig, method, **({"band_draws": 0} if method == "kalman" else {}))
+    lows = [float(np.min(res.forces[c])) for c in ch.FORCE_WR_Z]
+    assert min(lows) == 0.0
+    assert any(w.startswith("a wheel unloads completely") for w in res.info["warnings"])
 
 
 def test_an_unreachable_drift_wavelength_is_a_clear_error(quiet_run):
