@@ -19,7 +19,8 @@ from scenarios.params import ParameterSet
 
 SECONDARY_MODELS = ("wedges", "kelvin_voigt")
 TRACK_MODELS = ("rigid", "flexible")
-_CHOICES = {"secondary": SECONDARY_MODELS, "track": TRACK_MODELS}
+WEDGE_LAWS = ("bristle", "elastoplastic")
+_CHOICES = {"secondary": SECONDARY_MODELS, "track": TRACK_MODELS, "wedge_law": WEDGE_LAWS}
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,18 @@ class ModelDetail(ParameterSet):
     > 0: regularised Coulomb friction, proportional to the relative velocity below this value
     [m/s] (no stick state: the wedge acts as a stiff viscous damper at small velocities, the
     paper's own assumption); the robustness suite uses it as a model-form mismatch."""
+
+    wedge_law: str = "bristle"
+    """How the stick/slip of the wedges is computed. ``"bristle"`` (default): Exudyn's
+    bristle element (``CoordinateSpringDamperExt``, a stick/slip switch in its post-Newton
+    step; the friction level set per step from the nest force, one step late). At h = 1e-3 s
+    it applies the friction reversed for one step where a slipping wedge comes to rest.
+    ``"elastoplastic"``: the same stick stiffness, damping and friction levels as an
+    elasto-plastic (Dahl-like, rate-independent) law in the spring nest's own element: force
+    clamp(k (u - z) + d u', friction levels) with the anchor z updated by return mapping at
+    every step (``forward.laws.wedge_friction``, ``wedge_anchor``); the level is implicit in
+    the step (load-proportional wedges: mu_w times the coil force of the same step). Cannot
+    reverse at a stop: the force leaves the friction level along the stick stiffness."""
 
     def wedge_sticking_damping(self, wagon) -> float:
         """Bristle damping [N s/m] for this wagon's load state."""
@@ -206,6 +219,10 @@ class ModelDetail(ParameterSet):
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ScenarioError(f"detail.{f.name} = {v!r}: must be a finite number >= 0")
+        if self.wedge_law == "elastoplastic" and self.wedge_regularisation_velocity > 0:
+            raise ScenarioError("detail.wedge_regularisation_velocity: the regularised wedge is "
+                                "a form of the bristle element; it needs detail.wedge_law = "
+                                "'bristle'")
         if not 0.0 <= self.spectral_radius <= 1.0:
             raise ScenarioError(f"detail.spectral_radius = {self.spectral_radius!r}: must be "
                                 "in [0, 1]")

@@ -18,6 +18,7 @@ through :attr:`MathNamespace.axpy` instead of appearing in each component.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -42,6 +43,11 @@ def _axpy_numpy(s, a, b):
 
 NUMPY = MathNamespace(where=np.where, pos=lambda x: np.maximum(x, 0.0), sqrt=np.sqrt,
                       min=np.minimum, hypot=np.hypot, axpy=_axpy_numpy)
+
+
+FLOAT = MathNamespace(where=lambda c, a, b: a if c else b, pos=lambda x: x if x > 0.0 else 0.0,
+                      sqrt=math.sqrt, min=min, hypot=math.hypot, axpy=_axpy_numpy)
+"""The laws on plain Python floats: cheaper than numpy for the few scalars of a pre-step."""
 
 
 def symbolic() -> MathNamespace:
@@ -172,6 +178,64 @@ def spring_nest(u, rot, v, w, *, static_compression: float, wagon, detail,
     k_tilt = 2.0 / 3.0 * kz * a2
     k_yaw = 4.0 / 3.0 * ky * a2
     return [fx, fy, -fz, k_tilt * rot[0], k_tilt * rot[1], k_yaw * rot[2]]
+
+
+def wedge_friction(u, v, anchor, on, *, levels, stiffness: float, damping: float,
+                   M: MathNamespace = NUMPY):
+    """Elasto-plastic friction of the wedges of one nest on the vertical relative motion u of
+    the bolster over the sideframe [m] (rate v [m/s]): the column contact deforms elastically
+    by u − z (``anchor`` z [m], the position where it last slipped), so the friction is
+    k (u − z) + d v, clamped to the friction levels: at most levels[0] [N] pushing the bolster
+    up (while it moves down, the nest compressing) and levels[1] pushing it down. ``on``
+    (0 or 1) switches the wedges off for the static solve.
+
+    Returns the element's r_z contribution (the bolster receives its negative): positive
+    while the bolster moves up. With z updated by :func:`wedge_anchor` after every step the
+    law is a backward-Euler return mapping: at a stop the force leaves its level along the
+    stick stiffness, it never reverses (Exudyn's bristle switch can, for one step)."""
+    down, up = levels
+    trial = stiffness * (u - anchor) + damping * v
+    return on * M.min(M.pos(trial + down) - down, up)
+
+
+def wedge_anchor(u: float, anchor: float, levels, stiffness: float) -> float:
+    """The anchor z [m] of :func:`wedge_friction` after a step that ended at u [m]: kept while
+    the elastic force k (u − z) lies within the levels (stick), else moved so that it equals
+    the level it exceeds (slip). Plain floats: it runs once per nest and step."""
+    down, up = levels
+    elastic = stiffness * (u - anchor)
+    if elastic > up:
+        return u - up / stiffness
+    if elastic < -down:
+        return u + down / stiffness
+    return anchor
+
+
+def variable_wedge_level(u, *, static_compression: float, wagon, M: MathNamespace = NUMPY):
+    """Friction level of load-proportional wedges [N], the same both ways: μ_w times the load
+    coils' force (static preload included, without their small damping), 0 when the coils are
+    unloaded."""
+    return wagon.wedge_friction_ratio * wagon.nest_vertical_stiffness * M.pos(
+        static_compression - u)
+
+
+def spring_nest_with_wedges(u, rot, v, w, anchor, on, *, static_compression: float,
+                            constant_levels, wagon, detail, M: MathNamespace = NUMPY):
+    """:func:`spring_nest` plus the nest's friction wedges as :func:`wedge_friction` on the
+    vertical (``detail.wedge_law = "elastoplastic"``); ``constant_levels``: the two levels of
+    constant-friction wedges [N], or None for load-proportional ones
+    (:func:`variable_wedge_level`). Markers and r as for :func:`spring_nest`."""
+    r = spring_nest(u, rot, v, w, static_compression=static_compression, wagon=wagon,
+                    detail=detail, M=M)
+    levels = constant_levels
+    if levels is None:
+        level = variable_wedge_level(u[2], static_compression=static_compression, wagon=wagon,
+                                     M=M)
+        levels = (level, level)
+    r[2] = r[2] + wedge_friction(u[2], v[2], anchor, on, levels=levels,
+                                 stiffness=detail.wedge_sticking_stiffness,
+                                 damping=detail.wedge_sticking_damping(wagon), M=M)
+    return r
 
 
 def centre_bowl(u, rot, v, w, *, static_compression: float, wagon, detail,

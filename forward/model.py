@@ -76,6 +76,8 @@ class WagonModel:
     connectors: dict = field(default_factory=dict)      # RBSD name -> Connector
     wedge_data_nodes: dict = field(default_factory=dict)
     wedge_coordinate_markers: dict = field(default_factory=dict)
+    wedge_anchor_vars: dict = field(default_factory=dict)   # nest -> esym.Real (elastoplastic)
+    wedge_on_var: object = None                             # esym.Real, 0 in the static solve
     rail_height_vars: dict = field(default_factory=dict)  # wheel -> esym.Real
     rail_lateral_vars: dict = field(default_factory=dict)  # axle index -> (y, dy/dt) esym.Real
     speed_var: object = None                            # esym.Real of a braking run's speed
@@ -110,7 +112,8 @@ class WagonModel:
         self.pre_step = None
         self.rail_height_vars.clear()
         self.rail_lateral_vars.clear()
-        self.speed_var = None
+        self.wedge_anchor_vars.clear()
+        self.speed_var = self.wedge_on_var = None
         self.SC = self.mbs = None
 
 
@@ -246,6 +249,9 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
                      u, r, v, w, static_load=wagon.static_nest_load, stiffness=k_kv,
                      damping=c_kv, wagon=wagon, detail=detail, M=M))
             continue            # the paper-assumption truth: no friction wedges
+        if detail.wedge_law == "elastoplastic":
+            _add_elastoplastic_nest(m, pos, sf_name, bo_name, p, rbsd, nest_compression)
+            continue
         rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
              lambda u, r, v, w, M: laws.spring_nest(
                  u, r, v, w, static_compression=nest_compression, wagon=wagon, detail=detail,
@@ -309,6 +315,26 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
     _add_sensors(m, element_sensors)
     mbs.Assemble()
     return m
+
+
+def _add_elastoplastic_nest(m: WagonModel, pos: str, sf_name: str, bo_name: str, p, rbsd,
+                            static_compression: float) -> None:
+    """Spring nest ``pos`` with its friction wedges in the one element
+    (``laws.spring_nest_with_wedges``): the wedges' anchor and the static-solve switch are
+    named symbolic variables, set by ``forward.simulation`` (static state, then every step)."""
+    import exudyn as exu
+
+    es = exu.symbolic
+    wagon, detail = m.wagon, m.detail
+    if m.wedge_on_var is None:
+        m.wedge_on_var = es.Real(f"wedges_on_{id(m)}", 0.0)
+    anchor = m.wedge_anchor_vars[pos] = es.Real(f"wedge_anchor_{pos}_{id(m)}", 0.0)
+    constant = None if wagon.wedge_type == "variable" else wedge_friction_levels(wagon, detail)
+    rbsd(f"spring_nest_{pos}", sf_name, bo_name, p, p,
+         lambda u, r, v, w, z, on, M: laws.spring_nest_with_wedges(
+             u, r, v, w, z, on, static_compression=static_compression,
+             constant_levels=constant, wagon=wagon, detail=detail, M=M),
+         inputs=(anchor, m.wedge_on_var))
 
 
 TRACK_LAYERS = ("rail", "sleeper", "ballast")

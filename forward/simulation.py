@@ -73,6 +73,8 @@ def static_state(model: WagonModel) -> None:
             var.SetValue(0.0)
     for pos in model.wedge_data_nodes:
         mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", False)
+    if model.wedge_on_var is not None:
+        model.wedge_on_var.SetValue(0.0)
     ss = _settings(model.detail, 1e-3, 1.0, 1e-3)
     ss.staticSolver.newton.absoluteTolerance = 1e-6
     ss.staticSolver.newton.relativeTolerance = 1e-10
@@ -95,6 +97,19 @@ def static_state(model: WagonModel) -> None:
         mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"], "activeConnector", True)
     mbs.systemData.SetDataCoordinates(data, configuration=exu.ConfigurationType.Initial)
     mbs.systemData.SetDataCoordinates(data, configuration=exu.ConfigurationType.Current)
+    for pos, anchor in model.wedge_anchor_vars.items():     # elastoplastic wedges: unloaded
+        anchor.SetValue(_nest_displacement(model, pos))
+    if model.wedge_on_var is not None:
+        model.wedge_on_var.SetValue(1.0)
+
+
+def _nest_displacement(model: WagonModel, pos: str) -> float:
+    """Vertical displacement of the bolster over the sideframe at nest ``pos`` [m], as the
+    nest's element sees it (u_z in the sideframe's frame), in the current state."""
+    import exudyn as exu
+
+    return float(model.mbs.GetObjectOutput(model.elements[f"spring_nest_{pos}"],
+                                           exu.OutputVariableType.DisplacementLocal)[2])
 
 
 class _PreStep:
@@ -137,6 +152,7 @@ class _PreStep:
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
         self.last_level = [math.nan] * len(self.wedge_elements)
+        self.anchors = WedgeAnchors.of_model(model, n) if model.wedge_anchor_vars else None
         self.nest_map = _nest_displacement_map(model)
         # the map's few non-zeros per nest as one generated expression over plain Python
         # floats: cheaper per step than numpy on 4-element arrays or a loop over pairs
@@ -152,6 +168,14 @@ class _PreStep:
         self.last_t = 0.0
         self.k_last_bar = 0
         self.k_checked = -1
+
+    def input_rows(self) -> dict:
+        """id of each symbolic input the pre-step sets -> its values per step (rows of the
+        step grid): rail inputs, speed, wedge anchors and switch."""
+        rows = {id(var): row for var, row in zip(self.vars, self.heights)}
+        if self.anchors is not None:
+            rows.update(self.anchors.input_rows())
+        return rows
 
     def _heights_at(self, t: float) -> np.ndarray:
         """Rail inputs at an off-grid time (a cut step): interpolated in the step table."""
@@ -196,7 +220,9 @@ class _PreStep:
             self.k_rails = k
         sd = mbs.systemData
         q = sd.GetODE2Coordinates()
-        if not self.wedge_elements:          # paper-assumption truth: no wedges
+        if self.anchors is not None:
+            self.anchors.update(mbs, k)
+        if not self.wedge_elements:          # elastoplastic or no wedges (paper assumption)
             pass
         elif self.variable:
             c0, mu_k = self.c0, self.mu_k
@@ -223,6 +249,66 @@ class _PreStep:
                 self.k_last_bar = k
         self.last_t = t
         return True
+
+
+class WedgeAnchors:
+    """The anchors z of elastoplastic wedges (``forward.laws.wedge_friction``): after every
+    step, the return mapping ``laws.wedge_anchor`` on the displacement u_z that each nest's
+    element sees, and the new z set as its named symbolic variable for the next step; the
+    anchors of each step kept in a table (for the forces evaluated after the run).
+
+    ``elements``: the elements whose DisplacementLocal z is u [m]; ``anchor_vars``: their
+    anchors' variables; ``levels(u)``: the friction levels (down, up) [N] at u;
+    ``stiffness``: the stick stiffness [N/m]; ``n``: steps in the table; ``on_var``: the
+    variable that switches the wedges on (1 in every step, 0 in the static state)."""
+
+    def __init__(self, elements, anchor_vars, levels, stiffness: float, n: int, on_var=None):
+        self.elements, self.vars, self.levels = list(elements), list(anchor_vars), levels
+        self.stiffness, self.on_var = stiffness, on_var
+        self.values = [float(var.Evaluate()) for var in self.vars]
+        self.table = np.tile(np.asarray(self.values, float)[:, None], (1, n))
+
+    @classmethod
+    def of_model(cls, model: WagonModel, n: int) -> "WedgeAnchors":
+        """The wagon's four nests (``ModelDetail.wedge_law = "elastoplastic"``)."""
+        wagon, detail = model.wagon, model.detail
+        c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
+        if wagon.wedge_type == "variable":
+            def levels(u):
+                f = laws.variable_wedge_level(u, static_compression=c0, wagon=wagon,
+                                              M=laws.FLOAT)
+                return f, f
+        else:
+            constant = wedge_friction_levels(wagon, detail)
+
+            def levels(u):
+                return constant
+        names = [p for p, _, _ in model.nests if p in model.wedge_anchor_vars]
+        return cls([model.elements[f"spring_nest_{p}"] for p in names],
+                   [model.wedge_anchor_vars[p] for p in names], levels,
+                   detail.wedge_sticking_stiffness, n, model.wedge_on_var)
+
+    def update(self, mbs, k: int) -> None:
+        """After the step that ended in the current state: move each anchor where its wedge
+        slipped; record the anchors as those of step k (the step about to be solved)."""
+        import exudyn as exu
+
+        disp = exu.OutputVariableType.DisplacementLocal
+        k = min(k, self.table.shape[1] - 1)
+        for i, (o, var) in enumerate(zip(self.elements, self.vars)):
+            u = mbs.GetObjectOutput(o, disp)[2]
+            z = laws.wedge_anchor(u, self.values[i], self.levels(u), self.stiffness)
+            if z != self.values[i]:
+                var.SetValue(z)
+                self.values[i] = z
+            self.table[i, k] = z
+
+    def input_rows(self) -> dict:
+        """id of each variable -> its value in each step of the table."""
+        rows = {id(var): row for var, row in zip(self.vars, self.table)}
+        if self.on_var is not None:
+            rows[id(self.on_var)] = np.ones(self.table.shape[1])
+        return rows
 
 
 def _coordinate_names(model: WagonModel) -> list[tuple[str, str]]:
@@ -481,10 +567,10 @@ def _law_inputs(con, pre: _PreStep, t: np.ndarray) -> list:
     on = np.abs(t - k * pre.step) < 1e-9 * pre.step + 1e-12
     kk = np.clip(x.astype(int), 0, pre.heights.shape[1] - 2)
     a = x - kk
-    rows = {id(var): i for i, var in enumerate(pre.vars)}
+    rows = pre.input_rows()
     out = []
     for var in con.inputs:
-        row = pre.heights[rows[id(var)]]
+        row = rows[id(var)]
         val = np.where(on, row[k], (1.0 - a) * row[kk] + a * row[np.minimum(kk + 1, len(row) - 1)])
         # (a braking run's speed is the table's at t = 0 too)
         out.append(val if var is pre.model.speed_var else np.where(t < 0.5 * pre.step, 0.0, val))
@@ -532,8 +618,10 @@ def nest_force_from_elements(model: WagonModel) -> dict[str, np.ndarray]:
     out = {}
     for pos, _, _ in model.nests:
         nest = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"nest_{pos}"]))
-        wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
-        out[pos] = -nest[:, 3] + WEDGE_SIGN * wedge[:, 1]
+        out[pos] = -nest[:, 3]          # elastoplastic wedges: in the nest's element
+        if f"wedge_{pos}" in model.sensors:
+            wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
+            out[pos] = out[pos] + WEDGE_SIGN * wedge[:, 1]
     return out
 
 WEDGE_LEVEL_TOLERANCE = 5e-3

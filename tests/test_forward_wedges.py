@@ -1,0 +1,137 @@
+"""The elasto-plastic friction wedges (``ModelDetail.wedge_law = "elastoplastic"``): the law's
+known hysteresis loop, one nest in Exudyn sliding at each friction level and never reversing
+at a stop, and the wagon converged at h = 1e-3 s."""
+import math
+
+import numpy as np
+import pytest
+
+from forward import ModelDetail, laws
+from forward.simulation import WedgeAnchors
+from scenarios.errors import ScenarioError
+from scenarios.wagon import WagonParameters
+
+
+def _loop(u, levels, k):
+    """The law driven through the displacements u [m] step by step as in a run: the force of
+    each step with the anchor of the step before, then the return mapping."""
+    z, out = 0.0, []
+    for x in u:
+        out.append(laws.wedge_friction(x, 0.0, z, 1.0, levels=levels, stiffness=k,
+                                       damping=0.0, M=laws.FLOAT))
+        z = laws.wedge_anchor(x, z, levels, k)
+    return np.array(out)
+
+
+def test_elastoplastic_wedge_loop_is_the_parallelogram_of_coulomb_friction():
+    """u = A sin(2 pi t) in coarse steps: the force sits at +up while u rises, at -down while
+    it falls, and between them changes along the stick stiffness only; the loop's area, the
+    energy taken per cycle, is (down + up) (2 A - (down + up) / k)."""
+    k, levels, amp = 5e7, (24e3, 16e3), 2e-3
+    t = np.arange(0.0, 2.0, 1e-3)
+    u = amp * np.sin(2 * np.pi * t)
+    f = _loop(u, levels, k)
+    rising, falling = np.diff(u, prepend=0.0) > 0, np.diff(u, prepend=0.0) < 0
+    assert f.max() == pytest.approx(levels[1], rel=1e-12)
+    assert f.min() == pytest.approx(-levels[0], rel=1e-12)
+    assert np.all(f[falling] < levels[1] + 1e-6) and np.all(f[rising] > -levels[0] - 1e-6)
+    # never faster than the stick stiffness: no jump at a reversal
+    assert np.all(np.abs(np.diff(f)) <= k * np.abs(np.diff(u)) * (1 + 1e-9) + 1e-6)
+    second = t >= 1.0                      # one full cycle after the first loading
+    work = np.sum(0.5 * (f[second][1:] + f[second][:-1]) * np.diff(u[second]))
+    total = sum(levels)
+    assert work == pytest.approx(total * (2 * amp - total / k), rel=2e-3)
+
+
+def _single_nest(levels, step, duration, force_amplitude, frequency):
+    """A bolster of one nest's static load on its nest (coils and elastoplastic wedges,
+    ``laws.spring_nest_with_wedges``) over a fixed sideframe, pushed by F sin(2 pi f t),
+    at the wagon's solver settings. Returns time, u, v and the wedges' r_z contribution
+    (the element's force less the coils' law)."""
+    import exudyn as exu
+    from exudyn import itemInterface as ii
+    from exudyn.advancedUtilities import CreateSymbolicUserFunction
+    from exudyn.rigidBodyUtilities import RigidBodyInertia
+
+    from forward.simulation import _settings
+
+    es = exu.symbolic
+    wagon, detail = WagonParameters(), ModelDetail(wedge_law="elastoplastic")
+    c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
+    mass = wagon.static_nest_load / wagon.gravity
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    body = mbs.CreateRigidBody(inertia=RigidBodyInertia(mass=mass, inertiaTensor=np.eye(3) * 50.0),
+                               referencePosition=[0.0, 0.0, 0.0],
+                               gravity=[0.0, 0.0, -wagon.gravity],
+                               nodeType=exu.NodeType.RotationRxyz)
+    m0 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=mbs.CreateGround(), localPosition=[0, 0, 0]))
+    m1 = mbs.AddMarker(ii.MarkerBodyRigid(bodyNumber=body, localPosition=[0, 0, 0]))
+    anchor, on = es.Real("anchor_test", 0.0), es.Real("on_test", 1.0)
+    o = mbs.AddObject(ii.ObjectConnectorRigidBodySpringDamper(
+        markerNumbers=[m0, m1], stiffness=np.zeros((6, 6)), damping=np.zeros((6, 6))))
+
+    def UF(mbs_, t, item, u, rot, v, w, k, d, rotJ0, rotJ1, offset):
+        return laws.spring_nest_with_wedges(u, rot, v, w, anchor, on, static_compression=c0,
+                                            constant_levels=levels, wagon=wagon,
+                                            detail=detail, M=laws.symbolic())
+
+    sf = CreateSymbolicUserFunction(mbs, UF, "springForceTorqueUserFunction", o)
+    mbs.SetObjectParameter(o, "springForceTorqueUserFunction", sf)
+    mbs.CreateForce(itemNumber=body, loadVector=[0, 0, 0], loadVectorUserFunction=(
+        lambda mbs_, t, load: [0.0, 0.0, force_amplitude * math.sin(2 * math.pi * frequency * t)]))
+    OV = exu.OutputVariableType
+    sensors = [mbs.AddSensor(ii.SensorObject(objectNumber=o, storeInternal=True,
+                                             writeToFile=False, outputVariableType=ov))
+               for ov in (OV.DisplacementLocal, OV.VelocityLocal, OV.ForceLocal)]
+    mbs.Assemble()
+    n = int(round(duration / step)) + 3
+    anchors = WedgeAnchors([o], [anchor], lambda u: levels, detail.wedge_sticking_stiffness, n,
+                           on)
+
+    def pre_step(mbs_, t):
+        anchors.update(mbs_, int(t / step + 0.5))
+        return True
+
+    mbs.SetPreStepUserFunction(pre_step)
+    ss = _settings(detail, step, duration, step)
+    mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    u, v, f = (np.asarray(mbs.GetSensorStoredData(s)) for s in sensors)
+    coils = laws.spring_nest(u[:, 1:].T, np.zeros((3, len(u))), v[:, 1:].T,
+                             np.zeros((3, len(u))), static_compression=c0, wagon=wagon,
+                             detail=detail)[2]
+    SC.Reset()
+    return u[:, 0], u[:, 3], v[:, 3], f[:, 3] - coils
+
+
+def test_single_nest_slides_at_each_friction_level_and_does_not_reverse_at_a_stop():
+    """Constant-friction levels, down 24 kN and up 16 kN, at h = 1e-3 s under a 60 kN push:
+    sliding down the wedges carry exactly 24 kN, sliding up 16 kN; at each stop the force
+    leaves its level along the stick stiffness and damping (Exudyn's bristle switch applied
+    it reversed for a step there)."""
+    detail = ModelDetail(wedge_law="elastoplastic")
+    levels, step = (24e3, 16e3), 1e-3
+    t, u, v, s = _single_nest(levels, step, 3.0, 60e3, 0.5)
+    # sliding: moved one way over the last 40 steps by more than a sticking wedge can (the
+    # elastic range (down + up) / k), still moving
+    k, d = detail.wedge_sticking_stiffness, detail.wedge_sticking_damping(WagonParameters())
+    n = 40
+    win = np.lib.stride_tricks.sliding_window_view(np.diff(u), n)
+    travel = u[n:] - u[:-n]
+    reach = sum(levels) / k
+    down = np.r_[np.zeros(n, bool), np.all(win < 0, axis=1) & (travel < -reach)] & (v < -1e-3)
+    up = np.r_[np.zeros(n, bool), np.all(win > 0, axis=1) & (travel > reach)] & (v > 1e-3)
+    assert down.sum() > 30 and up.sum() > 30
+    np.testing.assert_allclose(s[down], -levels[0], rtol=1e-6)
+    np.testing.assert_allclose(s[up], levels[1], rtol=1e-6)
+    bound = k * np.abs(np.diff(u)) + d * (np.abs(v[1:]) + np.abs(v[:-1])) + 1.0
+    assert np.all(np.abs(np.diff(s)) <= bound)
+    stops = np.flatnonzero(np.diff(np.sign(v)) != 0)
+    assert len(stops) >= 4                # it comes to rest and turns at least 4 times
+
+
+def test_elastoplastic_detail_rejects_a_regularised_wedge_and_unknown_laws():
+    with pytest.raises(ScenarioError, match="detail.wedge_regularisation_velocity"):
+        ModelDetail(wedge_law="elastoplastic", wedge_regularisation_velocity=0.01)
+    with pytest.raises(ScenarioError, match="detail.wedge_law"):
+        ModelDetail(wedge_law="dahl")
