@@ -4,6 +4,7 @@ wheel-rail force peaks against a run at a quarter of the step.
 
     python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
                                        [--step-s H] [--detail NAME=VALUE ...]
+                                       [--baseline-defaults]
 
 Each configuration runs in a fresh process, the configurations taking turns, ``--repeat`` times;
 the best time of each is printed (other processes sharing the cores only ever add time). CPU
@@ -24,7 +25,8 @@ the force evaluations per time step (counted) and the cost of one force evaluati
 of elements. ``--detail NAME=VALUE`` (repeatable) sets a ``forward.ModelDetail`` field
 (solver settings such as ``spectral_radius``, ``newton_relative_tolerance``,
 ``discontinuous_tolerance``) in every run, the h/4 reference included: the levers of the
-solver, measured against the same reference. Goal (issue 13): <= 0.1 s per simulated second
+solver, measured against the same reference; with ``--baseline-defaults`` the baseline runs
+without them, as its commit's user gets it (a new setting against the old default). Goal (issue 13): <= 0.1 s per simulated second
 with the peaks within 0.1 % of the h/4 run.
 """
 from __future__ import annotations
@@ -167,7 +169,10 @@ def _force_evaluation_split(run) -> None:
     import forward.simulation as fs
     from forward.model import build_model
 
-    model = build_model(run.build_wagon(), run.speed)
+    from forward import ModelDetail
+
+    detail = ModelDetail().replace(**dict(getattr(run, "detail", None) or {}))
+    model = build_model(run.build_wagon(), run.speed, detail)
     fs.static_state(model)
     mbs = model.mbs
     solver = exu.MainSolverImplicitSecondOrder()
@@ -263,6 +268,14 @@ def _peak_error(a: dict, ref: dict) -> tuple[float, float]:
             float(np.max(np.abs(lo - rlo)) / rlo.min()))
 
 
+def _settings_of(name: str, args) -> tuple[float | None, list[str]]:
+    """The step (None: the run file's) and ``--detail`` items of configuration ``name``: those
+    given, but none for the baseline with ``--baseline-defaults``."""
+    if name == "baseline" and args.baseline_defaults:
+        return None, []
+    return args.step_s, list(args.detail)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=3, help="runs per configuration (best kept)")
@@ -273,6 +286,9 @@ def main(argv=None) -> int:
                    "4x finer for the reference (default: the run file's)")
     p.add_argument("--detail", action="append", default=[], metavar="NAME=VALUE",
                    help="a forward.ModelDetail field for every run (repeatable)")
+    p.add_argument("--baseline-defaults", action="store_true",
+                   help="run the baseline as its commit's user gets it (its own step and "
+                   "details, without --step-s and --detail): a setting against the old default")
     p.add_argument("--child", help=argparse.SUPPRESS)
     p.add_argument("--step-factor", type=float, default=1.0, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -291,8 +307,8 @@ def main(argv=None) -> int:
         runs: dict[str, list[dict]] = {k: [] for k in configs}
         for _ in range(max(1, args.repeat)):
             for name, (root, env) in configs.items():
-                runs[name].append(_run_child(root, args.case, env, args.step_s,
-                                             detail=args.detail))
+                step, details = _settings_of(name, args)
+                runs[name].append(_run_child(root, args.case, env, step, detail=details))
         ref = _run_child(str(ROOT), args.case, {"EXUDYN_MODULE": "regular"}, args.step_s,
                          step_factor=0.25, detail=args.detail)
 
@@ -319,6 +335,10 @@ def main(argv=None) -> int:
               f" kN")
         if "baseline" in runs:
             e_hi, e_lo = _peak_error(runs["this"][0], runs["baseline"][0])
+            b0 = runs["baseline"][0]
+            if args.baseline_defaults:
+                print(f"baseline as its user gets it: h = {b0['step']:g} s, "
+                      f"{b0['newton'] / b0['steps']:.2f} Newton iterations per step")
             print(f"speed-up against the baseline (CPU): {best['baseline'] / best['this']:.2f}x "
                   f"({best['baseline'] / best['fast']:.2f}x with the fast module); WR peaks "
                   f"moved by max {100 * e_hi:.4f} %, min {100 * e_lo:.4f} % against it")

@@ -219,7 +219,6 @@ class _PreStep:
         else:
             self.k_rails = k
         sd = mbs.systemData
-        q = sd.GetODE2Coordinates()
         if self.anchors is not None:
             self.anchors.update(mbs, k)
         if not self.wedge_elements:          # elastoplastic or no wedges (paper assumption)
@@ -227,7 +226,7 @@ class _PreStep:
         elif self.variable:
             c0, mu_k = self.c0, self.mu_k
             self._set_wedges(mbs, [mu_k * (c0 - d) if d < c0 else 0.0
-                                   for d in self._nest_values(q)])
+                                   for d in self._nest_values(sd.GetODE2Coordinates())])
         else:
             eps = WEDGE_REVERSAL_SPEED_MS
             lv = [self.levels[0] if v < -eps else self.levels[1] if v > eps else last
@@ -236,6 +235,7 @@ class _PreStep:
             self._set_wedges(mbs, [self.levels[0] if math.isnan(x) else x for x in lv])
         if k % 20 == 0 and k != self.k_checked:
             self.k_checked = k
+            q = sd.GetODE2Coordinates()
             big = np.max(np.abs(q)) if len(q) else 0.0
             if not np.isfinite(big) or big > self.limit:
                 i = int(np.argmax(np.where(np.isfinite(q), np.abs(q), np.inf)))
@@ -295,13 +295,15 @@ class WedgeAnchors:
 
         disp = exu.OutputVariableType.DisplacementLocal
         k = min(k, self.table.shape[1] - 1)
+        get, values, levels, stiffness = mbs.GetObjectOutput, self.values, self.levels, \
+            self.stiffness
         for i, (o, var) in enumerate(zip(self.elements, self.vars)):
-            u = mbs.GetObjectOutput(o, disp)[2]
-            z = laws.wedge_anchor(u, self.values[i], self.levels(u), self.stiffness)
-            if z != self.values[i]:
+            u = float(get(o, disp)[2])
+            z = laws.wedge_anchor(u, values[i], levels(u), stiffness)
+            if z != values[i]:
                 var.SetValue(z)
-                self.values[i] = z
-            self.table[i, k] = z
+                values[i] = z
+        self.table[:, k] = values
 
     def input_rows(self) -> dict:
         """id of each variable -> its value in each step of the table."""

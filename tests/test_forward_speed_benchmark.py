@@ -46,3 +46,13 @@ def test_child_run_applies_the_detail_and_reports_solver_statistics(tmp_path):
     assert r["jacobians"] >= 1
     assert r["discontinuous"] >= 200      # at least one post-Newton (stick/slip) pass a step
     assert r["newton"] >= 200
+
+
+def test_baseline_defaults_runs_the_baseline_without_the_new_settings():
+    b = _benchmark()
+    args = argparse.Namespace(step_s=1e-3, detail=["wedge_law=elastoplastic"],
+                              baseline_defaults=True)
+    assert b._settings_of("baseline", args) == (None, [])
+    assert b._settings_of("this", args) == (1e-3, ["wedge_law=elastoplastic"])
+    args.baseline_defaults = False
+    assert b._settings_of("baseline", args) == (1e-3, ["wedge_law=elastoplastic"])
