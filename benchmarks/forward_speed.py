@@ -2,7 +2,8 @@
 default step), for this checkout and for a baseline commit in the same sitting, and the
 wheel-rail force peaks against a run at a quarter of the step.
 
-    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1] [--profile]
+    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1|table1@60]
+                                       [--profile]
                                        [--step-s H] [--detail NAME=VALUE ...]
                                        [--baseline-defaults]
 
@@ -58,7 +59,7 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
     from scenarios import channels
     from scenarios.runs import load_run
 
-    run = load_run(case)
+    run = _load_case(case, load_run)
     h = (step or run.solver.step_s) * step_factor
     if h != run.solver.step_s:
         run = run.with_changes(**{"solver.step_s": h})
@@ -82,6 +83,20 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
                 q_max=q.max(axis=0).tolist(),
                 q_min=q.min(axis=0).tolist(), model_detail=sig.meta.get("model_detail"),
                 fast="exudyn.exudynCPPfast" in sys.modules, exudyn=exudyn.__version__)
+
+
+def _load_case(case: str, load_run):
+    """A run file, or ``SWEEP@SPEED``: the run of a sweep file at that speed [km/h]
+    (``table1@60``: Table 1's Class 3 track at 60 km/h)."""
+    if "@" not in case:
+        return load_run(case)
+    from scenarios.runs import load_sweep
+
+    name, speed = case.split("@")
+    runs = [r for pt, r in load_sweep(name).runs() if pt.get("speed_kmh") == float(speed)]
+    if not runs:
+        raise SystemExit(f"--case {case}: the sweep {name} has no run at {speed} km/h")
+    return runs[0]
 
 
 def _simulate_options(simulate_model) -> dict:
@@ -280,7 +295,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=3, help="runs per configuration (best kept)")
     p.add_argument("--baseline", default=BASELINE, help="git commit to compare with ('' = none)")
-    p.add_argument("--case", default="case1", help="run file (default case1)")
+    p.add_argument("--case", default="case1", help="run file (default case1), or SWEEP@SPEED "
+                   "(table1@60: Table 1's run at 60 km/h)")
     p.add_argument("--profile", action="store_true", help="print where the time goes")
     p.add_argument("--step-s", type=float, help="solver step for every configuration and "
                    "4x finer for the reference (default: the run file's)")

@@ -42,7 +42,9 @@ def wheel_loads(wagon: WagonParameters, rail_heights: dict[str, float],
     """
     if wedges not in WEDGE_STATES:
         raise ValueError(f"wedges = {wedges!r}: must be one of {WEDGE_STATES}")
-    detail = detail or ModelDetail()
+    # free or locked, a wedge is the same in both wedge laws (inactive, or a spring of the
+    # sticking stiffness): the bristle element is the one that is locked here
+    detail = (detail or ModelDetail()).replace(wedge_law="bristle")
     model = build_model(wagon, 1.0, detail)
     try:
         return _static_wheel_loads(model, wagon, rail_heights, wedges, detail)

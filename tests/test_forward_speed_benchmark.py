@@ -56,3 +56,13 @@ def test_baseline_defaults_runs_the_baseline_without_the_new_settings():
     assert b._settings_of("this", args) == (1e-3, ["wedge_law=elastoplastic"])
     args.baseline_defaults = False
     assert b._settings_of("baseline", args) == (1e-3, ["wedge_law=elastoplastic"])
+
+
+def test_case_names_a_run_of_a_sweep_by_its_speed():
+    from scenarios.runs import load_run
+
+    b = _benchmark()
+    run = b._load_case("table1@60", load_run)
+    assert run.speed_kmh == 60.0 and run.track.fra_class == 3
+    with pytest.raises(SystemExit, match="no run at 55"):
+        b._load_case("table1@55", load_run)

@@ -173,3 +173,16 @@ def test_elastoplastic_wedges_at_1e3_converge_and_keep_the_bristle_truth(case1):
     assert _peak_error(q, q_fine) < 2.5e-3
     assert _peak_error(q, bristle) < 3e-3
     assert np.max(np.sqrt(np.mean((q - bristle) ** 2, axis=0))) < 5e-3 * q0
+
+
+def test_twist_locks_the_wedges_whatever_the_wedge_law():
+    """A locked wedge is a spring of the sticking stiffness in both laws: the twist test
+    gives the same wheel loads with the elasto-plastic detail as with the default, and
+    locking them changes the loads (they are locked, not left free)."""
+    from forward.twist import twist_rails, wheel_loads
+
+    wagon, rails = WagonParameters(), twist_rails("bogie_centres", 0.005)
+    plastic = wheel_loads(wagon, rails, ModelDetail(wedge_law="elastoplastic"), "locked")
+    assert plastic == pytest.approx(wheel_loads(wagon, rails, None, "locked"), rel=1e-9)
+    free = wheel_loads(wagon, rails, ModelDetail(wedge_law="elastoplastic"), "free")
+    assert abs(free["w3l"] - plastic["w3l"]) > 1e3
