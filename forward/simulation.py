@@ -152,7 +152,7 @@ class _PreStep:
         self.c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
         self.levels = wedge_friction_levels(wagon, model.detail)
         self.last_level = [math.nan] * len(self.wedge_elements)
-        self.anchors = WedgeAnchors.of_model(model, n) if model.wedge_anchor_vars else None
+        self.anchors = WedgeAnchors.of_model(model) if model.wedge_anchor_vars else None
         self.nest_map = _nest_displacement_map(model)
         # the map's few non-zeros per nest as one generated expression over plain Python
         # floats: cheaper per step than numpy on 4-element arrays or a loop over pairs
@@ -168,14 +168,6 @@ class _PreStep:
         self.last_t = 0.0
         self.k_last_bar = 0
         self.k_checked = -1
-
-    def input_rows(self) -> dict:
-        """id of each symbolic input the pre-step sets -> its values per step (rows of the
-        step grid): rail inputs, speed, wedge anchors and switch."""
-        rows = {id(var): row for var, row in zip(self.vars, self.heights)}
-        if self.anchors is not None:
-            rows.update(self.anchors.input_rows())
-        return rows
 
     def _heights_at(self, t: float) -> np.ndarray:
         """Rail inputs at an off-grid time (a cut step): interpolated in the step table."""
@@ -220,7 +212,7 @@ class _PreStep:
             self.k_rails = k
         sd = mbs.systemData
         if self.anchors is not None:
-            self.anchors.update(mbs, k)
+            self.anchors.update(mbs, t)
         if not self.wedge_elements:          # elastoplastic or no wedges (paper assumption)
             pass
         elif self.variable:
@@ -254,22 +246,24 @@ class _PreStep:
 class WedgeAnchors:
     """The anchors z of elastoplastic wedges (``forward.laws.wedge_friction``): after every
     step, the return mapping ``laws.wedge_anchor`` on the displacement u_z that each nest's
-    element sees, and the new z set as its named symbolic variable for the next step; the
-    anchors of each step kept in a table (for the forces evaluated after the run).
+    element sees, and the new z set as its named symbolic variable for the next step; each
+    call's end time and anchors logged (for the forces evaluated after the run).
 
     ``elements``: the elements whose DisplacementLocal z is u [m]; ``anchor_vars``: their
     anchors' variables; ``levels(u)``: the friction levels (down, up) [N] at u;
-    ``stiffness``: the stick stiffness [N/m]; ``n``: steps in the table; ``on_var``: the
-    variable that switches the wedges on (1 in every step, 0 in the static state)."""
+    ``stiffness``: the stick stiffness [N/m]; ``on_var``: the variable that switches the
+    wedges on (1 in every step, 0 in the static state)."""
 
-    def __init__(self, elements, anchor_vars, levels, stiffness: float, n: int, on_var=None):
+    def __init__(self, elements, anchor_vars, levels, stiffness: float, on_var=None):
         self.elements, self.vars, self.levels = list(elements), list(anchor_vars), levels
         self.stiffness, self.on_var = stiffness, on_var
         self.values = [float(var.Evaluate()) for var in self.vars]
-        self.table = np.tile(np.asarray(self.values, float)[:, None], (1, n))
+        self.initial = list(self.values)
+        self.log_t: list[float] = []
+        self.log_z: list[list[float]] = []
 
     @classmethod
-    def of_model(cls, model: WagonModel, n: int) -> "WedgeAnchors":
+    def of_model(cls, model: WagonModel) -> "WedgeAnchors":
         """The wagon's four nests (``ModelDetail.wedge_law = "elastoplastic"``)."""
         wagon, detail = model.wagon, model.detail
         c0 = wagon.static_nest_load / wagon.nest_vertical_stiffness
@@ -286,15 +280,14 @@ class WedgeAnchors:
         names = [p for p, _, _ in model.nests if p in model.wedge_anchor_vars]
         return cls([model.elements[f"spring_nest_{p}"] for p in names],
                    [model.wedge_anchor_vars[p] for p in names], levels,
-                   detail.wedge_sticking_stiffness, n, model.wedge_on_var)
+                   detail.wedge_sticking_stiffness, model.wedge_on_var)
 
-    def update(self, mbs, k: int) -> None:
-        """After the step that ended in the current state: move each anchor where its wedge
-        slipped; record the anchors as those of step k (the step about to be solved)."""
+    def update(self, mbs, t: float) -> None:
+        """Before the step that ends at t [s], from the state that ended the one before: move
+        each anchor where its wedge slipped, and log them with t."""
         import exudyn as exu
 
         disp = exu.OutputVariableType.DisplacementLocal
-        k = min(k, self.table.shape[1] - 1)
         get, values, levels, stiffness = mbs.GetObjectOutput, self.values, self.levels, \
             self.stiffness
         for i, (o, var) in enumerate(zip(self.elements, self.vars)):
@@ -303,14 +296,33 @@ class WedgeAnchors:
             if z != values[i]:
                 var.SetValue(z)
                 values[i] = z
-        self.table[:, k] = values
+        self.log_t.append(t)
+        self.log_z.append(values[:])
 
-    def input_rows(self) -> dict:
-        """id of each variable -> its value in each step of the table."""
-        rows = {id(var): row for var, row in zip(self.vars, self.table)}
+    def history(self) -> tuple[np.ndarray, np.ndarray]:
+        """The steps' end times [s] and anchors (steps, anchors) [m], increasing in time: a
+        call superseded by a later one at an earlier or equal time (a step that failed and was
+        cut, then retried) is dropped."""
+        keep: list[int] = []
+        for i, t in enumerate(self.log_t):
+            while keep and self.log_t[keep[-1]] >= t:
+                keep.pop()
+            keep.append(i)
+        t = np.array([self.log_t[i] for i in keep], float)
+        z = np.array([self.log_z[i] for i in keep], float).reshape(len(keep), len(self.vars))
+        return t, z
+
+    def values_at(self, t: np.ndarray, step: float) -> dict:
+        """id of each variable -> its value in the steps that ended at the times t [s] (the
+        initial anchors before the first step; the switch 1 after it, 0 in the static state at
+        t = 0)."""
+        times, z = self.history()
+        i = np.searchsorted(times, np.asarray(t, float) + 1e-9 * step, side="right") - 1
+        z = np.vstack([np.asarray(self.initial, float)[None, :], z])
+        out = {id(var): z[i + 1, j] for j, var in enumerate(self.vars)}
         if self.on_var is not None:
-            rows[id(self.on_var)] = np.ones(self.table.shape[1])
-        return rows
+            out[id(self.on_var)] = np.where(i >= 0, 1.0, 0.0)
+        return out
 
 
 def _coordinate_names(model: WagonModel) -> list[tuple[str, str]]:
@@ -569,9 +581,13 @@ def _law_inputs(con, pre: _PreStep, t: np.ndarray) -> list:
     on = np.abs(t - k * pre.step) < 1e-9 * pre.step + 1e-12
     kk = np.clip(x.astype(int), 0, pre.heights.shape[1] - 2)
     a = x - kk
-    rows = pre.input_rows()
+    rows = {id(var): row for var, row in zip(pre.vars, pre.heights)}
+    anchors = pre.anchors.values_at(t, pre.step) if pre.anchors is not None else {}
     out = []
     for var in con.inputs:
+        if id(var) in anchors:              # elastoplastic wedges: logged per step
+            out.append(anchors[id(var)])
+            continue
         row = rows[id(var)]
         val = np.where(on, row[k], (1.0 - a) * row[kk] + a * row[np.minimum(kk + 1, len(row) - 1)])
         # (a braking run's speed is the table's at t = 0 too)

@@ -85,12 +85,11 @@ def _single_nest(levels, step, duration, force_amplitude, frequency):
                                              writeToFile=False, outputVariableType=ov))
                for ov in (OV.DisplacementLocal, OV.VelocityLocal, OV.ForceLocal)]
     mbs.Assemble()
-    n = int(round(duration / step)) + 3
-    anchors = WedgeAnchors([o], [anchor], lambda u: levels, detail.wedge_sticking_stiffness, n,
+    anchors = WedgeAnchors([o], [anchor], lambda u: levels, detail.wedge_sticking_stiffness,
                            on)
 
     def pre_step(mbs_, t):
-        anchors.update(mbs_, int(t / step + 0.5))
+        anchors.update(mbs_, t)
         return True
 
     mbs.SetPreStepUserFunction(pre_step)
@@ -128,6 +127,28 @@ def test_single_nest_slides_at_each_friction_level_and_does_not_reverse_at_a_sto
     assert np.all(np.abs(np.diff(s)) <= bound)
     stops = np.flatnonzero(np.diff(np.sign(v)) != 0)
     assert len(stops) >= 4                # it comes to rest and turns at least 4 times
+
+
+def test_anchor_history_drops_the_calls_of_a_failed_step():
+    """A step to 0.3 s fails and is cut: its call is superseded by the retried calls to 0.25
+    and 0.3 s; a sample at 0.3 s sees the anchors of the retry."""
+    class _Var:
+        def __init__(self):
+            self.v = 0.0
+
+        def Evaluate(self):
+            return self.v
+
+    a = WedgeAnchors([], [_Var()], None, 1.0)
+    for t, z in ((0.1, 1.0), (0.2, 2.0), (0.3, 9.0), (0.25, 2.5), (0.3, 3.0), (0.4, 4.0)):
+        a.log_t.append(t)
+        a.log_z.append([z])
+    times, z = a.history()
+    np.testing.assert_allclose(times, [0.1, 0.2, 0.25, 0.3, 0.4])
+    np.testing.assert_allclose(z[:, 0], [1.0, 2.0, 2.5, 3.0, 4.0])
+    var_id = id(a.vars[0])
+    np.testing.assert_allclose(a.values_at(np.array([0.0, 0.1, 0.25, 0.3, 0.35]), 0.05)[var_id],
+                               [0.0, 1.0, 2.5, 3.0, 3.0])
 
 
 def test_elastoplastic_detail_rejects_a_regularised_wedge_and_unknown_laws():
@@ -186,3 +207,35 @@ def test_twist_locks_the_wedges_whatever_the_wedge_law():
     assert plastic == pytest.approx(wheel_loads(wagon, rails, None, "locked"), rel=1e-9)
     free = wheel_loads(wagon, rails, ModelDetail(wedge_law="elastoplastic"), "free")
     assert abs(free["w3l"] - plastic["w3l"]) > 1e3
+
+
+def test_elastoplastic_nest_forces_after_the_run_and_element_sum_match_the_balance():
+    """The empty wagon over Case 2's cross level at 1e-3 s, where the bristle element's force
+    output glitches at slip reversals (``test_nest_force_is_the_sum_of_coils_and_wedges``):
+    with the wedges in the nest's element, the forces evaluated after the run (the anchors of
+    each step from the pre-step's table) equal the elements' outputs sample by sample, and the
+    element sum equals the sideframe balance at every sample."""
+    from forward.simulation import nest_force_from_elements, simulate_model
+    from scenarios.runs import load_run
+    from test_forward_runs import _element_outputs_agree
+
+    run = load_run("case2").with_changes(**{
+        "wagon.load": "empty", "duration_s": 3.5, "solver.step_s": 1e-3,
+        "detail.wedge_law": "elastoplastic"})
+    model, sig = simulate_model(run)
+    try:
+        _element_outputs_agree(model)
+        elements = nest_force_from_elements(model)
+        # the sensors' own times: after a step cut at a wheel landing they leave the output
+        # grid, to which the signals are resampled
+        t = np.asarray(model.mbs.GetSensorStoredData(model.sensors["nest_b1l"]))[:, 0]
+        for pos, _, _ in model.nests:
+            balance = sig[f"force_ss_z_{pos}"]
+            swing = np.max(np.abs(balance - balance[0]))
+            np.testing.assert_allclose(np.interp(sig.time, t, elements[pos]), balance, rtol=0,
+                                       atol=0.02 * swing + 50.0)
+        # every wedge slipped (its anchor moved) in some steps
+        moved = np.diff(model.pre_step.anchors.history()[1], axis=0) != 0
+        assert np.all(moved.sum(axis=0) > 10)
+    finally:
+        model.close()
