@@ -12,7 +12,8 @@ static preload in its own force law (``forward.laws``), so there is no initial d
 
 Bodies use Tait-Bryan (Rxyz) nodes; connection elements are ``RigidBodySpringDamper`` items
 with symbolic force-torque user functions (compiled expression trees, no Python in the
-solver loop) and, for the friction wedges, bristle-model ``CoordinateSpringDamperExt`` items.
+solver loop) and, for the friction wedges, bristle-model ``CoordinateSpringDamperExt`` items
+(with ``ModelDetail.wedge_law = "elastoplastic"``: a term of the nests' own elements instead).
 """
 from __future__ import annotations
 
@@ -322,9 +323,7 @@ def _add_elastoplastic_nest(m: WagonModel, pos: str, sf_name: str, bo_name: str,
     """Spring nest ``pos`` with its friction wedges in the one element
     (``laws.spring_nest_with_wedges``): the wedges' anchor and the static-solve switch are
     named symbolic variables, set by ``forward.simulation`` (static state, then every step)."""
-    import exudyn as exu
-
-    es = exu.symbolic
+    es = _exudyn()[0].symbolic
     wagon, detail = m.wagon, m.detail
     if m.wedge_on_var is None:
         m.wedge_on_var = es.Real(f"wedges_on_{id(m)}", 0.0)
