@@ -2,7 +2,8 @@
 default step), for this checkout and for a baseline commit in the same sitting, and the
 wheel-rail force peaks against a run at a quarter of the step.
 
-    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF] [--case case1|table1@60]
+    python benchmarks/forward_speed.py [--repeat 3] [--baseline REF]
+                                       [--case case1|table1@60[,KEY=VALUE...]]
                                        [--profile]
                                        [--step-s H] [--detail NAME=VALUE ...]
                                        [--baseline-defaults]
@@ -87,16 +88,22 @@ def child(root: str, case: str, step: float | None, step_factor: float, profile:
 
 def _load_case(case: str, load_run):
     """A run file, or ``SWEEP@SPEED``: the run of a sweep file at that speed [km/h]
-    (``table1@60``: Table 1's Class 3 track at 60 km/h)."""
-    if "@" not in case:
-        return load_run(case)
-    from scenarios.runs import load_sweep
+    (``table1@60``: Table 1's Class 3 track at 60 km/h); either followed by ``,KEY=VALUE``
+    changes of the run (``case2,wagon.load=empty``)."""
+    name, *changes = case.split(",")
+    if "@" in name:
+        from scenarios.runs import load_sweep
 
-    name, speed = case.split("@")
-    runs = [r for pt, r in load_sweep(name).runs() if pt.get("speed_kmh") == float(speed)]
-    if not runs:
-        raise SystemExit(f"--case {case}: the sweep {name} has no run at {speed} km/h")
-    return runs[0]
+        sweep, speed = name.split("@")
+        runs = [r for pt, r in load_sweep(sweep).runs() if pt.get("speed_kmh") == float(speed)]
+        if not runs:
+            raise SystemExit(f"--case {case}: the sweep {sweep} has no run at {speed} km/h")
+        run = runs[0]
+    else:
+        run = load_run(name)
+    if changes:
+        run = run.with_changes(**_parse_detail(argparse.ArgumentParser(prog="--case"), changes))
+    return run
 
 
 def _simulate_options(simulate_model) -> dict:
@@ -296,7 +303,8 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="runs per configuration (best kept)")
     p.add_argument("--baseline", default=BASELINE, help="git commit to compare with ('' = none)")
     p.add_argument("--case", default="case1", help="run file (default case1), or SWEEP@SPEED "
-                   "(table1@60: Table 1's run at 60 km/h)")
+                   "(table1@60: Table 1's run at 60 km/h), then ,KEY=VALUE changes of the run "
+                   "(case2,wagon.load=empty)")
     p.add_argument("--profile", action="store_true", help="print where the time goes")
     p.add_argument("--step-s", type=float, help="solver step for every configuration and "
                    "4x finer for the reference (default: the run file's)")

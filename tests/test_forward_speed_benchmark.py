@@ -66,3 +66,5 @@ def test_case_names_a_run_of_a_sweep_by_its_speed():
     assert run.speed_kmh == 60.0 and run.track.fra_class == 3
     with pytest.raises(SystemExit, match="no run at 55"):
         b._load_case("table1@55", load_run)
+    empty = b._load_case("case2,wagon.load=empty,speed_kmh=40", load_run)
+    assert empty.wagon.load == "empty" and empty.speed_kmh == 40.0
