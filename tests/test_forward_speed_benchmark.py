@@ -46,3 +46,25 @@ def test_child_run_applies_the_detail_and_reports_solver_statistics(tmp_path):
     assert r["jacobians"] >= 1
     assert r["discontinuous"] >= 200      # at least one post-Newton (stick/slip) pass a step
     assert r["newton"] >= 200
+
+
+def test_baseline_defaults_runs_the_baseline_without_the_new_settings():
+    b = _benchmark()
+    args = argparse.Namespace(step_s=1e-3, detail=["wedge_law=elastoplastic"],
+                              baseline_defaults=True)
+    assert b._settings_of("baseline", args) == (None, [])
+    assert b._settings_of("this", args) == (1e-3, ["wedge_law=elastoplastic"])
+    args.baseline_defaults = False
+    assert b._settings_of("baseline", args) == (1e-3, ["wedge_law=elastoplastic"])
+
+
+def test_case_names_a_run_of_a_sweep_by_its_speed():
+    from scenarios.runs import load_run
+
+    b = _benchmark()
+    run = b._load_case("table1@60", load_run)
+    assert run.speed_kmh == 60.0 and run.track.fra_class == 3
+    with pytest.raises(SystemExit, match="no run at 55"):
+        b._load_case("table1@55", load_run)
+    empty = b._load_case("case2,wagon.load=empty,speed_kmh=40", load_run)
+    assert empty.wagon.load == "empty" and empty.speed_kmh == 40.0
