@@ -562,9 +562,11 @@ def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
 
 
 def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_path):
-    sweep = tiny_sweep(tmp_path / "s.toml", n_speeds=6)
+    # 10 runs of 1.5 s on 2 workers: at least 7.5 s of work, so that the interrupt (sent once
+    # the first run is written) always arrives before the end, however loaded the machine
+    sweep = tiny_sweep(tmp_path / "s.toml", n_speeds=10)
     out = tmp_path / "ds"
-    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", FAKE_SIM_SLEEP_S="1.0")
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{HERE}", FAKE_SIM_SLEEP_S="1.5")
     p = subprocess.Popen([sys.executable, "-m", "validation", "dataset", str(sweep),
                           "--out", str(out), "--workers", "2", "--simulate", FAKE], cwd=ROOT,
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -582,7 +584,7 @@ def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_
     rc = main(["dataset", str(sweep), "--out", str(out), "--simulate", FAKE, "--workers", "1"])
     assert rc == 0
     m = pd.read_parquet(out / "manifest.parquet")
-    assert len(m) == 6 and (m["status"] == "ok").all()
+    assert len(m) == 10 and (m["status"] == "ok").all()
 
 
 _STOP_SCRIPT = """
