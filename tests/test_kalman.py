@@ -222,3 +222,14 @@ def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
     # the front wheel of that sideframe gets about half the kick's m_sf a (the rest of the
     # pitch and roll split among the other wheels)
     assert abs(step) > 0.25 * wagon.sideframe.mass * 40.0
+
+
+def test_empty_wagon_case2_without_track(case2_empty):
+    """The empty wagon's Case 2 from car body and sideframes alone: 18.69 % on the WR peaks
+    (regression guard). Most of it is the truth's own step error (its lightly loaded wedges slip
+    or not with the time step; inverse/README.md, "The empty wagon")."""
+    res = inverse.invert(_no_track(case2_empty), method="kalman", band_draws=0,
+                         band_parameters=False)
+    rows = metrics.compare(case2_empty, res.forces, skip_s=0.5,
+                           q0=WagonParameters().with_load("empty").static_wheel_load)
+    assert metrics.summarise(rows)["wr_peak_error_max"] < 0.19
