@@ -214,7 +214,7 @@ def _friction_limits(wedge, coil):
     return f_up + s, f_down + s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _nest_compression(force, c_prev, f_prev, f0, k, ks, wedge):
     """Coulomb nest (load coils + wedges, compression c from the static position [m]), given its
     total force [N] and its previous state: the friction f = F − F0 − k c of its wedges stays
