@@ -242,8 +242,7 @@ def _check_rail_following(inputs: Inputs) -> None:
                 raise SignalError(
                     f"column {name!r} reads inverted: below {UNIT_CHECK_BAND_HZ:g} Hz it "
                     f"correlates at {cc:.2f} with the acceleration of the rails it follows "
-                    "(a sensor mounted upside down or wired with reversed polarity: correct the "
-                    "column, or give its direction as '-z' in a sensor layout)")
+                    f"({wiring.INVERTED_HINT})")
         r_meas = float(np.sqrt(np.mean(meas ** 2)))
         ratio = r_meas / r_ref
         if ratio < 1.0 / MAX_RAIL_RATIO:

@@ -47,6 +47,10 @@ MIN_REDUNDANCY = 0.05
 """A reading whose residual-space weight (I − S S⁺)_jj is below this is not checked by the
 others (the body's other readings do not determine what it should read)."""
 
+INVERTED_HINT = ("a sensor mounted upside down or wired with reversed polarity: correct the "
+                 "column, or give its direction as '-z' in a sensor layout")
+"""What to do about an inverted channel (here and in the rail-following sign check)."""
+
 AMBIGUITY = 1.5
 """Candidates whose residuals are within this factor of the best are named together."""
 
@@ -82,9 +86,7 @@ class Fault:
 
         which = (what(self.candidates[0]) if len(self.candidates) == 1 else
                  "one of: " + "; ".join(what(c) for c in self.candidates))
-        hint = ("a sensor mounted upside down or wired with reversed polarity: correct the "
-                "column, or give its direction as '-z' in a sensor layout"
-                if any(len(c) == 1 for c in self.candidates) else
+        hint = (INVERTED_HINT if any(len(c) == 1 for c in self.candidates) else
                 "two channels exchanged at the logger: correct the column names")
         return (f"{which}: below {BAND_HZ:.0f} Hz the readings of {' and '.join(self.bodies)} "
                 f"fit rigid motions within {100 * self.residual_fixed:.1f} % so corrected, "
