@@ -8,6 +8,7 @@ import inverse
 from scenarios.signals import Signals
 from validation import batch
 from validation.cli import main
+from validation.outputs import OutputError
 
 
 @pytest.fixture
@@ -66,6 +67,35 @@ def test_rerun_skips_finished_files_and_recomputes_damaged_ones(folder, tmp_path
     # other settings are other results: nothing is skipped
     other = batch.invert_batch(folder / "*.parquet", out, method="rigidbody", workers=1)
     assert other["skipped"] == 0
+
+
+def test_a_batch_never_writes_over_an_input_or_a_users_file(folder, tmp_path, capsys):
+    before = {f.name: batch.sha256_file(f) for f in folder.iterdir()}
+    # --out the input folder: every output would replace its input
+    code = main(["invert", str(folder / "*.parquet"), "--out", str(folder), "--method",
+                 "simplified"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "is the input" in err and "Traceback" not in err
+    assert {f.name: batch.sha256_file(f) for f in folder.iterdir()} == before
+    # a folder holding a user's file of an output's name, or a manifest.json of their own
+    for name, text in (("run1.parquet", "user data"), (batch.MANIFEST, '{"mine": 1}')):
+        out = tmp_path / f"out_{name}"
+        out.mkdir()
+        (out / name).write_text(text)
+        with pytest.raises(OutputError, match=f"{name} exists and is not"):
+            batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+        assert [p.name for p in out.iterdir()] == [name] and (out / name).read_text() == text
+
+
+def test_a_prediction_the_manifest_missed_is_replaced(folder, tmp_path):
+    """A batch interrupted after a file's output but before its manifest entry: the rerun
+    takes the output for its own."""
+    out = tmp_path / "out"
+    batch.invert_batch(folder / "run0.parquet", out, method="simplified", workers=1)
+    (out / batch.MANIFEST).unlink()
+    again = batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+    assert (again["ok"], again["failed"], again["skipped"]) == (3, 1, 0)
 
 
 def test_no_matching_file_is_a_one_line_error(tmp_path, capsys):

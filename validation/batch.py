@@ -83,6 +83,52 @@ def write_manifest(out_dir: Path, entries: Iterable[dict], settings: dict) -> Pa
     return path
 
 
+def check_outputs(files: list[Path], out_dir: Path) -> dict[str, dict]:
+    """Refuse, before any work, a batch that would lose a file: an output (``STEM.parquet`` or
+    the manifest) that is one of the inputs or a file read with one (``--out`` the input
+    folder), or a file already in ``out_dir`` that is neither in the folder's manifest nor a
+    prediction (a user's own).
+    Returns the earlier manifest's entries by input."""
+    from . import outputs
+
+    planned = [outputs.Output("--out", out_dir / MANIFEST, (".json",))] + [
+        outputs.Output("--out", out_dir / f"{f.stem}.parquet", (".parquet",)) for f in files]
+    outputs.check([outputs.Output("--out", out_dir, folder=True)] + planned, inputs=files)
+    if _foreign_json(out_dir / MANIFEST):
+        raise outputs.OutputError(f"--out {out_dir}: {MANIFEST} exists and is not a batch "
+                                  "manifest of wagon-inverse: it would be replaced; choose "
+                                  "another folder or remove it yourself")
+    old = read_manifest(out_dir) if out_dir.is_dir() else {}
+    ours = {MANIFEST} | {e.get("output") for e in old.values()}
+    for out in planned:
+        p = Path(out.path)
+        if p.exists() and p.name not in ours and not _is_prediction(p):
+            raise outputs.OutputError(f"--out {out_dir}: {p.name} exists and is not a "
+                                      "prediction of wagon-inverse: it would be replaced; "
+                                      "choose another folder or remove it yourself")
+    return old
+
+
+def _is_prediction(path: Path) -> bool:
+    """A forces file that ``invert`` wrote (its metadata names the inverse method): a batch
+    interrupted before its manifest recorded it leaves such a file, which a rerun replaces."""
+    from scenarios.signals import read_meta
+
+    try:
+        return "inverse_method" in read_meta(path)
+    except WagonInverseError:
+        return False
+
+
+def _foreign_json(path: Path) -> bool:
+    """A readable JSON file that is not a batch manifest (a user's own ``manifest.json``)."""
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False               # missing, or a damaged manifest of ours: rewritten
+    return not (isinstance(doc, dict) and "files" in doc and "version" in doc)
+
+
 def _finished(entry: dict | None, input_sha: str, settings: dict, out_dir: Path) -> bool:
     if not entry or entry.get("status") != "ok" or entry.get("input_sha256") != input_sha:
         return False
@@ -132,18 +178,16 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
 
     files = expand_inputs(pattern)
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ScenarioError(f"--out {out_dir}: exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
     stems: dict[str, Path] = {}
     for f in files:
         if f.stem in stems:
             raise ScenarioError(f"{f} and {stems[f.stem]}: the same file name; the outputs "
                                 "would overwrite each other")
         stems[f.stem] = f
+    old = check_outputs(files, out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     settings = {"method": method, "options": dict(options or {}), "load": load,
                 "chunk_s": float(chunk_s or streaming.CHUNK_S)}
-    old = read_manifest(out_dir)
     entries: dict[str, dict] = {}
     jobs = []
     skipped = 0
