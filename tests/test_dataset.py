@@ -9,6 +9,7 @@ different track seed gives different signals. Tests with the real forward model 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -567,3 +568,20 @@ def test_engine_worker_death_raises_by_default_and_is_isolated_on_request():
                                     worker_died="yield"))
     assert isinstance(out.pop(2), engine.WorkerDied)
     assert out == {0: 0, 1: 1, 3: 9, 4: 16, 5: 25}
+
+
+def _pid(_):
+    time.sleep(0.05)
+    return os.getpid()
+
+
+def test_engine_starts_no_more_local_workers_than_cores(caplog, monkeypatch):
+    """--workers 500 on a small machine would start 500 processes of a few hundred MB each."""
+    from validation import engine
+
+    monkeypatch.setattr(engine, "default_workers", lambda: 2)
+    with caplog.at_level(logging.WARNING, logger="validation.engine"):
+        pids = {p for _, p in engine.map_unordered(_pid, range(12), workers=500,
+                                                   progress=False)}
+    assert len(pids) <= 2 and os.getpid() not in pids
+    assert "--workers 500: this machine has 2 cores; using 2" in caplog.text

@@ -33,6 +33,18 @@ def default_workers() -> int:
                else (os.cpu_count() or 1))
 
 
+def local_workers(workers: int) -> int:
+    """Worker processes on this machine: at most one per core. Each holds the toolkit and its
+    compiled kernels (a few hundred MB) for CPU-bound work, so more than the cores only costs
+    memory (``--workers 500`` would start 500 of them): capped, with a warning."""
+    cores = default_workers()
+    if workers > cores:
+        log.warning("--workers %d: this machine has %d cores; using %d worker processes",
+                    workers, cores, cores)
+        return cores
+    return workers
+
+
 def progress_bar(total: int, desc: str, enabled: bool | None = None, initial: int = 0):
     """A tqdm bar (with ETA) on a terminal, a silent stand-in otherwise."""
     if enabled is None:
@@ -80,7 +92,7 @@ def map_unordered(func: Callable[[Any], Any], items: Iterable[Any], workers: int
                 yield i, func(it)
                 bar.update()
         else:
-            yield from _pool(func, items, min(workers, len(items)),
+            yield from _pool(func, items, min(local_workers(workers), len(items)),
                              start_method or DEFAULT_START_METHOD, tuple(preload), bar,
                              worker_died == "yield")
     finally:
