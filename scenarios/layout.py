@@ -15,7 +15,11 @@ angular acceleration α, small rotations) is fitted to its sensors by least squa
 measuring n · (a₀ + α × (p − p₀)); the channels are then that acceleration at their nominal
 spots and directions (car body: vertical above each nest, lateral over each bogie centre at the
 centre-bowl height 0.70 m; sideframes: at the nest; axleboxes: at the axle). A channel that the
-body's sensors do not determine is left out (a method that needs it names it). The noise of each
+body's sensors do not determine is left out (a method that needs it names it); a body whose
+sensors measure a channel's direction but cannot give it at its nominal spot (one vertical
+sensor on a sideframe, away from the nest) is an error that says what to add. The rail heights
+``track_z_w1l`` … ``track_z_w4r`` that the paper's methods and ``rigidbody`` need are read from
+the file's columns of those names, unchanged. The noise of each
 channel follows from the sensors' noise through the same fit (``meta["channel_noise_rms"]``).
 """
 from __future__ import annotations
@@ -176,10 +180,15 @@ class SensorLayout:
             for name, direction, pos in _targets(body, wagon):
                 t = _row(np.array(direction), np.array(pos))
                 if np.linalg.norm(t @ S_pinv @ S - t) > 1e-6 * max(1.0, np.linalg.norm(t)):
-                    continue   # not determined by this body's sensors: left out
+                    _refuse_undetermined(name, direction, pos, sensors, f"{where}: layout "
+                                         f"body {body!r}")
+                    continue   # a direction this body's sensors do not measure: left out
                 w = t @ S_pinv
                 out[name] = Y @ w
                 noise[name] = float(math.sqrt(np.sum((w * np.array(sig)) ** 2)))
+        for c in ch.TRACK_Z:        # rail heights (a track recording car's) pass unchanged
+            if c in df.columns:
+                out[c] = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         if self.speed_value_kmh is not None:
             meta["speed_kmh"] = self.speed_value_kmh
         elif self.speed_column is not None:
@@ -197,6 +206,25 @@ class SensorLayout:
         df = pd.DataFrame({"time": [0.0, 1.0], **{ax.column: [0.0, 0.0] for a in
                                                    self.accelerometers for ax in a.axes}})
         return [c for c in self.apply(df, wagon=wagon).columns if c.startswith("acc_")]
+
+
+def _refuse_undetermined(name: str, direction, pos, sensors, where: str) -> None:
+    """A body's accelerometers measure a direction (an axis within 25° of it) but cannot give it
+    at the nominal spot ``pos``: they leave the body's rotation unknown (one vertical sensor on
+    a sideframe, away from the nest). An error that says so, rather than a channel that is
+    silently missing."""
+    d = np.array(direction)
+    near = [(ax.column, a.position_m) for a in sensors for ax in a.axes
+            if abs(float(np.dot(ax.direction, d))) > 0.9]
+    if not near:
+        return
+    at = ", ".join(f"{c} at {list(p)}" for c, p in near)
+    raise SignalError(
+        f"{where}: {at} cannot give {name} at its nominal spot {[round(v, 4) for v in pos]} "
+        "by rigid-body kinematics: the body's rotation is not measured. Mount the sensor "
+        "there, add accelerometers on that body that fix its rotation (three non-collinear "
+        "vertical axes), or give the nominal spot as position_m if the offset is small "
+        "(the error is the body's angular acceleration times the offset)")
 
 
 def _refuse_miswired(Y: np.ndarray, S: np.ndarray, columns: list[str], time: np.ndarray,

@@ -55,6 +55,27 @@ def test_missing_column_is_named(case1):
         layout.apply(df, case1.meta)
 
 
+def test_a_lone_sensor_off_its_spot_is_refused_saying_what_to_add(case1):
+    """One vertical sensor on a sideframe, 0.1 m from the nest: its reading is not the nest's
+    (the sideframe pitches), and the layout cannot transfer it without the rotation."""
+    d = _layout_dict("minimal")
+    sf = next(a for a in d["accelerometer"] if a["body"] == "sideframe_b1l")
+    sf["position_m"][0] += 0.1
+    with pytest.raises(SignalError, match=r"sideframe_b1l.*cannot give acc_sideframe_z_b1l "
+                                          r"at its nominal spot.*rotation is not measured"):
+        SensorLayout.from_dict(d).apply(case1.data, case1.meta)
+
+
+def test_rail_heights_pass_through_a_layout_for_the_methods_that_need_them(case1):
+    sig = SensorLayout.load_toml("layout_paper").apply(case1.data, case1.meta)
+    for c in ch.TRACK_Z:
+        np.testing.assert_array_equal(sig.data[c].to_numpy(), case1.data[c].to_numpy())
+    got = inverse.invert(sig, method="rigidbody").forces.data
+    want = inverse.invert(case1, method="rigidbody").forces.data
+    wr = [c for c in want.columns if c.startswith("force_wr_z_")]
+    assert np.abs(got[wr].to_numpy() - want[wr].to_numpy()).max() < 1e-6 * 1e5
+
+
 def test_rotated_offset_sensor_in_g_round_trips_to_the_same_forces(case1):
     wagon = WagonParameters()
     d = case1.data
