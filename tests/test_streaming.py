@@ -133,3 +133,25 @@ def test_a_method_without_derived_overlaps_is_inverted_whole(tmp_path, fra_run):
     whole = inverse.invert(sig, method="kalman").forces.data
     np.testing.assert_allclose(Signals.read(res.path).data.to_numpy(), whole.to_numpy(),
                                rtol=0, atol=1e-6 * WagonParameters().static_wheel_load)
+
+
+def test_a_record_held_whole_that_would_exhaust_memory_is_refused_first(tmp_path, fra_run,
+                                                                        monkeypatch, capsys):
+    """A method inverted whole (no derived overlap), or a file read with --layout: the record's
+    working memory is checked against the machine's before anything is read or written."""
+    from validation import resources
+    from validation.cli import main
+
+    sig = fra_run(duration_s=4.0)
+    src = tmp_path / "k.parquet"
+    sig.write(src)
+    monkeypatch.setattr(resources, "available_memory", lambda: 3e8)
+    monkeypatch.setattr(streaming, "CHUNKED_METHODS", ("equilibrium",))
+    with pytest.raises(resources.ResourceError, match=r"rows inverted whole .* method "
+                                                       r"rigidbody: above the limit"):
+        streaming.invert_file(src, tmp_path / "out.parquet", method="rigidbody")
+    code = main(["invert", str(src), "--layout", "layout_paper", "--method", "rigidbody",
+                 "--out", str(tmp_path / "lay.parquet")])
+    err = capsys.readouterr().err
+    assert code == 2 and "a file read with --layout" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == [src]

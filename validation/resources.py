@@ -167,6 +167,27 @@ def check_inverse_step(option: str, step_s: float, duration_s: float, dt_s: floa
             f"{MAX_STEPS_PER_SAMPLE} per sample; use a larger step")
 
 
+INVERSE_BYTES_PER_ROW = {"kalman": 6.0e3}
+"""Working memory of an inverse method holding a whole record [bytes per input row], measured
+(``/usr/bin/time -v wagon-inverse invert`` on a 0.1 h, 1 kHz recording read whole: kalman
+2.23 GB, rigidbody 0.96 GB, equilibrium 0.95 GB, of which :data:`BASE_BYTES` is the process);
+:data:`INVERSE_BYTES_PER_ROW_DEFAULT` for the others."""
+INVERSE_BYTES_PER_ROW_DEFAULT = 2.0e3
+
+
+def check_inverse_memory(where: str, method: str, rows: int, how: str) -> None:
+    """Refuse, before reading it, a record that ``method`` must hold whole (``how`` says why)
+    when it would need more than :data:`MEMORY_FRACTION` of the available memory."""
+    need = BASE_BYTES + rows * INVERSE_BYTES_PER_ROW.get(method, INVERSE_BYTES_PER_ROW_DEFAULT)
+    avail = available_memory()
+    if need > MEMORY_FRACTION * avail:
+        raise ResourceError(
+            f"{where}: {rows:.3g} rows inverted whole ({how}) need about {_size(need)} of "
+            f"memory with method {method}: above the limit of {_size(MEMORY_FRACTION * avail)} "
+            f"({MEMORY_FRACTION:.0%} of {_size(avail)} available); split the recording into "
+            "shorter files")
+
+
 MAX_SWEEP_RUNS = 2000
 """A sweep with more runs than this starts only when asked to (``--yes``)."""
 MAX_SWEEP_WALL_S = 24 * 3600.0

@@ -519,6 +519,10 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
     if whole:
+        from validation.resources import check_inverse_memory
+
+        check_inverse_memory(str(src), method, first.rows,
+                             "no chunk overlap is derived for this method yet")
         stream.warnings.append(f"method {method}: no chunk overlap derived for it; the file is "
                                "inverted whole (memory grows with its length)")
     writer = None

@@ -150,6 +150,10 @@ def run(args) -> int:
     try:
         if args.layout:       # a user's own layout: read whole, mapped to the channel names
             from scenarios.layout import SensorLayout, read_with_layout
+            from validation.resources import check_inverse_memory
+
+            check_inverse_memory(str(args.run), args.method, Signals.time_extent(args.run)[0],
+                                 "a file read with --layout")
 
             signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
             result = invert(signals, method=args.method, wagon=wagon, **options)
