@@ -67,6 +67,21 @@ def test_compare_needs_shared_force_columns():
         metrics.compare(truth, pred, channels=["force_ps_z_w1l"])
 
 
+def test_compare_refuses_two_different_runs_of_the_same_length():
+    values = np.full(200, 1.0e5)
+    case1 = dict(scenario="case1", track_kind="case1", config={"track": {"kind": "case1"}})
+    case2 = dict(scenario="case2", track_kind="case2", config={"track": {"kind": "case2"}})
+    with pytest.raises(SignalError, match="different runs.*scenario 'case2' against 'case1'"):
+        metrics.compare(_signals(values, **case2), _signals(values, **case1))
+    seeded = [dict(scenario="fra", config={"track": {"kind": "fra", "seed": s}}) for s in (3, 4)]
+    with pytest.raises(SignalError, match="a different track"):
+        metrics.compare(_signals(values, **seeded[0]), _signals(values, **seeded[1]))
+    # the same run, its prediction from a noisy copy, or files that carry no run metadata
+    noisy = dict(case1, config={**case1["config"], "sensors": {"noise_rms": 0.05}})
+    for truth_meta, pred_meta in ((case1, noisy), ({}, case2), (case1, {})):
+        metrics.compare(_signals(values, **truth_meta), _signals(values, **pred_meta))
+
+
 def _metrics_within(limits, fraction=0.5):
     """A metrics dict that holds every limit (each value at ``fraction`` of its bound)."""
     m: dict = {}

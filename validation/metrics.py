@@ -108,6 +108,28 @@ def compare_channel(true: np.ndarray, pred: np.ndarray, dt: float) -> dict[str, 
     return out
 
 
+RUN_IDENTITY = ("scenario", "track_kind", "seed", "load")
+"""Metadata that names the run a file comes from (a prediction carries its input's): truth and
+prediction must agree on each that both carry."""
+
+
+def check_same_run(truth_meta: dict, pred_meta: dict) -> None:
+    """Refuse to compare forces of two different runs (the prediction of Case 1 against the
+    truth of Case 2 has the same length and rate, and would give plausible, wrong errors).
+    Only what both files carry is compared: a user's own measurement has none of it; the
+    sensors may differ (a prediction from a noisy copy of the run)."""
+    diff = [f"{k} {truth_meta[k]!r} against {pred_meta[k]!r}" for k in RUN_IDENTITY
+            if k in truth_meta and k in pred_meta and truth_meta[k] != pred_meta[k]]
+    tt = (truth_meta.get("config") or {}).get("track")
+    tp = (pred_meta.get("config") or {}).get("track")
+    if tt is not None and tp is not None and tt != tp:
+        diff.append("a different track (config.track)")
+    if diff:
+        raise SignalError("truth and prediction are of different runs (metadata: "
+                          + "; ".join(diff) + "): compare a prediction with the truth of the "
+                          "record it was inverted from")
+
+
 def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None,
             skip_s: float = 0.0, q0: float | None = None) -> dict:
     """Compare every force channel the two tables share (or ``channels``).
@@ -118,6 +140,7 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
     one standard deviation), ``coverage95`` is the fraction of true samples inside its 95 %
     band.
     """
+    check_same_run(truth.meta, pred.meta)
     t = truth.time
     shared = [c for c in pred.columns if c.startswith("force_") and c in truth]
     names = list(channels) if channels is not None else shared
