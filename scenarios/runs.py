@@ -212,7 +212,10 @@ class RunConfig(_Strict):
     def build_track(self) -> track_mod.Track:
         if isinstance(self.track, FileTrackSpec):
             return self.track.build(self._base())
-        return self.track.build()
+        track = self.track.build()
+        if isinstance(track, track_mod._IsolatedDefect):
+            track.check_followable(self.build_wagon().wheel_radius)
+        return track
 
     def build_sensors(self) -> SensorModel:
         return self.sensors.build()

@@ -16,6 +16,9 @@ from . import fra
 from .errors import ScenarioError, not_a_file
 
 SHAPES = ("cosine", "half_sine", "triangle")
+BRIDGED_FRACTION = 0.01
+"""Largest depth a wheel may span (concave) or rise over (convex) at a kink of a defect, as a
+fraction of the defect's depth (:meth:`_IsolatedDefect.check_followable`)."""
 
 
 def _bump(s: np.ndarray, start: float, length: float, shape: str) -> np.ndarray:
@@ -98,6 +101,33 @@ class _IsolatedDefect(Track):
     @property
     def finest_m(self):
         return self.length
+
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse a defect that the truth's contact, at the rail height under the wheel centre,
+        cannot represent for a wheel of ``wheel_radius`` [m]: a curvature above 1/R, or a
+        kink whose R θ²/8 (the depth a wheel spans at a concave kink, or rises over at a convex
+        one) exceeds :data:`BRIDGED_FRACTION` of the depth. A short dipped weld is such a
+        defect: the real wheel spans it and touches its two edges."""
+        d, L, R = self.depth, self.length, wheel_radius
+        # (largest curvature [1/m], largest kink angle [rad], shortest length that passes [m])
+        curvature, kink, shortest = {
+            "cosine": (d / 2 * (2 * math.pi / L) ** 2, 0.0,
+                       2 * math.pi * math.sqrt(d * R / 2)),
+            "half_sine": (d * (math.pi / L) ** 2, math.pi * d / L,
+                          max(math.pi * math.sqrt(d * R),
+                              math.pi * math.sqrt(R * d / (8 * BRIDGED_FRACTION)))),
+            "triangle": (0.0, 4 * d / L, 4 * math.sqrt(R * d / (8 * BRIDGED_FRACTION))),
+        }[self.shape]
+        if curvature > 1.0 / R or R * kink ** 2 / 8 > BRIDGED_FRACTION * d:
+            why = (f"bends the rail with curvature {curvature:.3g} 1/m, above the wheel's "
+                   f"1/R = {1 / R:.3g} 1/m" if curvature > 1.0 / R else
+                   f"has a kink of {kink * 1e3:.3g} mrad, which the wheel spans by "
+                   f"{R * kink ** 2 / 8 * 1e3:.3g} mm")
+            raise ScenarioError(
+                f"track.length_m = {L:g}: a {d * 1e3:g} mm {self.shape} defect this short "
+                f"{why} (wheel radius {R:g} m): the truth model's contact, at the rail height "
+                "under the wheel centre, does not hold there (a real wheel spans or pivots "
+                f"over it); use length_m >= {shortest * 1.001:.3g} for this depth and shape")
 
 
 @dataclass(frozen=True)

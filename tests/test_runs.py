@@ -117,3 +117,12 @@ def test_file_track_is_relative_to_the_run_file(tmp_path):
     (tmp_path / "run.toml").write_text('[track]\nkind = "file"\npath = "t.csv"\n')
     track = load_run(tmp_path / "run.toml").build_track()
     assert track.extent == (0.0, 2.0)
+
+
+def test_a_run_on_a_defect_too_short_for_its_wheels_is_refused_before_it_starts():
+    from scenarios.errors import ScenarioError
+    from scenarios.runs import load_run
+
+    run = load_run("case1").with_changes(**{"track.length_m": 0.3})
+    with pytest.raises(ScenarioError, match="track.length_m = 0.3: a 20 mm cosine defect"):
+        run.build_track()

@@ -71,3 +71,39 @@ def test_bad_measured_track_is_an_error(tmp_path, body, message):
 def test_missing_track_file_is_an_error(tmp_path):
     with pytest.raises(ScenarioError, match="no such file"):
         read_track_csv(tmp_path / "nope.csv")
+
+
+def _gap_at_bottom(track, radius):
+    """How far a wheel of ``radius`` resting in the defect stays above the deepest rail point
+    (0 when it reaches it), from the circle itself: the lowest centre height whose circle does
+    not cut the rail, minus radius, minus the rail's lowest height."""
+    x0 = track.start + track.length / 2
+    s = np.linspace(-radius, radius, 200_001)
+    z = track.heights(x0 + s)[0]
+    return float(np.max(z + np.sqrt(radius ** 2 - s ** 2)) - radius - z[s.size // 2])
+
+
+@pytest.mark.parametrize("shape", ["cosine", "triangle"])
+def test_a_defect_too_short_for_the_wheel_is_refused_where_the_wheel_spans_it(shape):
+    """The point contact puts the wheel at the rail height under its centre; a real wheel spans
+    a short dip. The refused lengths are those where the wheel, checked as a circle, cannot
+    reach the dip's bottom (cosine: by any amount; triangle: by more than 1 % of the depth)."""
+    import re
+
+    from scenarios.track import BRIDGED_FRACTION
+
+    radius, depth = 0.4575, 0.020
+    with pytest.raises(ScenarioError, match="track.length_m = 0.2: .*use length_m >= ") as e:
+        TopSurfaceDip(length=0.2, depth=depth, shape=shape).check_followable(radius)
+    shortest = float(re.search(r"length_m >= ([0-9.e+-]+)", str(e.value)).group(1))
+    tolerated = 1e-7 if shape == "cosine" else BRIDGED_FRACTION * depth
+    ok = TopSurfaceDip(length=1.02 * shortest, depth=depth, shape=shape)
+    ok.check_followable(radius)
+    assert _gap_at_bottom(ok, radius) <= tolerated
+    short = TopSurfaceDip(length=0.95 * shortest, depth=depth, shape=shape)
+    with pytest.raises(ScenarioError, match="does not hold there"):
+        short.check_followable(radius)
+    assert _gap_at_bottom(short, radius) > tolerated
+    # the paper's defects pass
+    TopSurfaceDip(length=7.0, depth=0.020).check_followable(radius)
+    CrossLevel(length=6.0, depth=0.010).check_followable(radius)
