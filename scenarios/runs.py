@@ -210,11 +210,9 @@ class RunConfig(_Strict):
         return self.wagon.build(self._base())
 
     def build_track(self) -> track_mod.Track:
-        if isinstance(self.track, FileTrackSpec):
-            return self.track.build(self._base())
-        track = self.track.build()
-        if isinstance(track, track_mod._IsolatedDefect):
-            track.check_followable(self.build_wagon().wheel_radius)
+        track = (self.track.build(self._base()) if isinstance(self.track, FileTrackSpec)
+                 else self.track.build())
+        track.check_followable(self.build_wagon().wheel_radius)
         return track
 
     def build_sensors(self) -> SensorModel:

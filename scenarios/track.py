@@ -57,6 +57,10 @@ class Track:
         samples it with at least 4 points."""
         raise NotImplementedError  # pragma: no cover
 
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse rails that a wheel of ``wheel_radius`` [m] cannot follow with the truth's
+        contact (at the rail height under the wheel centre); see the subclasses."""
+
     MAX_FRAME_ROWS = 20_000_000
     """Largest grid :meth:`to_frame` makes (about 1 GB as CSV)."""
 
@@ -231,6 +235,25 @@ class TabulatedTrack(Track):
     @property
     def extent(self):
         return (float(self.distance[0]), float(self.distance[-1]))
+
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse a table whose rails bend more sharply than 1/R (curvature of the C2 spline
+        through the rows, whatever the interpolation): FRA Class 1 track reaches 0.05 1/m, a
+        wheel 1/R ≈ 2 1/m; heights written in millimetres give hundreds."""
+        d = np.asarray(self.distance, float)
+        if d.size < 4:
+            return
+        from scipy.interpolate import CubicSpline
+
+        for rail, z in (("left", self.left), ("right", self.right)):
+            k = np.abs(CubicSpline(d, np.asarray(z, float))(d, 2))
+            i = int(np.argmax(k))
+            if k[i] > 1.0 / wheel_radius:
+                raise ScenarioError(
+                    f"{self.name}: the {rail} rail bends with curvature {k[i]:.3g} 1/m at "
+                    f"{d[i]:g} m, above the wheel's 1/R = {1 / wheel_radius:.3g} 1/m (radius "
+                    f"{wheel_radius:g} m): no wheel follows it; are the heights in metres "
+                    "(a table in millimetres is 1000 times too sharp)?")
 
     @property
     def finest_m(self):

@@ -107,3 +107,24 @@ def test_a_defect_too_short_for_the_wheel_is_refused_where_the_wheel_spans_it(sh
     # the paper's defects pass
     TopSurfaceDip(length=7.0, depth=0.020).check_followable(radius)
     CrossLevel(length=6.0, depth=0.010).check_followable(radius)
+
+
+def test_a_measured_track_in_millimetres_is_refused_as_too_sharp(tmp_path):
+    """The same cosine dip, 7 m and 20 mm, written in metres passes; written in millimetres
+    (the rails bend 1000 times more sharply than any wheel follows) it is refused."""
+    from scenarios.track import fra_track
+
+    x = np.arange(0.0, 20.0, 0.25)
+    dip = TopSurfaceDip(length=7.0, depth=0.020, start=5.0).heights(x)[0]
+    for scale, ok in ((1.0, True), (1e3, False)):
+        p = tmp_path / f"t{scale:g}.csv"
+        rows = "\n".join(f"{xi},{zi * scale},{zi * scale}" for xi, zi in zip(x, dip))
+        p.write_text("distance_m,left_m,right_m\n" + rows + "\n")
+        t = read_track_csv(p)
+        if ok:
+            t.check_followable(0.4575)
+        else:
+            with pytest.raises(ScenarioError, match="left rail bends with curvature .* "
+                                                    "heights in metres"):
+                t.check_followable(0.4575)
+    fra_track(1, 500.0, seed=2).check_followable(0.4575)   # the roughest FRA class passes
