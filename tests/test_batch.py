@@ -88,6 +88,17 @@ def test_a_batch_never_writes_over_an_input_or_a_users_file(folder, tmp_path, ca
         assert [p.name for p in out.iterdir()] == [name] and (out / name).read_text() == text
 
 
+def test_a_second_batch_into_a_busy_folder_is_refused(folder, tmp_path):
+    from validation.outputs import FolderLock
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with FolderLock(out, "batch inversion"):
+        with pytest.raises(OutputError, match="another batch inversion is working on this"):
+            batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
+    assert sorted(p.name for p in out.iterdir()) == [".lock"]
+
+
 def test_a_prediction_the_manifest_missed_is_replaced(folder, tmp_path):
     """A batch interrupted after a file's output but before its manifest entry: the rerun
     takes the output for its own."""

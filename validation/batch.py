@@ -12,6 +12,8 @@ process that dies is recorded as such). The manifest is replaced atomically afte
 an interrupted batch loses nothing that finished. A rerun skips a file whose manifest entry is
 ``ok`` for the same input checksum, method and options and whose output still has the recorded
 checksum; it computes again a file that failed, changed, or whose output is missing or damaged.
+Before any work, a batch that would write over one of its inputs or a user's file is refused
+(:func:`check_outputs`), and so is a second batch into a folder that one is working on (a lock).
 """
 from __future__ import annotations
 
@@ -25,6 +27,8 @@ from typing import Any, Iterable
 
 from scenarios.errors import ScenarioError, WagonInverseError
 from scenarios.atomic import atomic_write_bytes
+
+from . import outputs
 
 log = logging.getLogger(__name__)
 
@@ -89,8 +93,6 @@ def check_outputs(files: list[Path], out_dir: Path) -> dict[str, dict]:
     folder), or a file already in ``out_dir`` that is neither in the folder's manifest nor a
     prediction (a user's own).
     Returns the earlier manifest's entries by input."""
-    from . import outputs
-
     planned = [outputs.Output("--out", out_dir / MANIFEST, (".json",))] + [
         outputs.Output("--out", out_dir / f"{f.stem}.parquet", (".parquet",)) for f in files]
     outputs.check([outputs.Output("--out", out_dir, folder=True)] + planned, inputs=files)
@@ -174,8 +176,6 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
     -------
     dict with ``manifest`` (path), ``ok``, ``failed``, ``skipped`` (counts), ``entries``
     """
-    from . import engine, streaming
-
     files = expand_inputs(pattern)
     out_dir = Path(out_dir)
     stems: dict[str, Path] = {}
@@ -184,8 +184,17 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
             raise ScenarioError(f"{f} and {stems[f.stem]}: the same file name; the outputs "
                                 "would overwrite each other")
         stems[f.stem] = f
-    old = check_outputs(files, out_dir)
+    check_outputs(files, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    with outputs.FolderLock(out_dir, "batch inversion"):     # checked again, now alone in it
+        return _invert_files(files, out_dir, method, options, load, chunk_s, workers, scheduler,
+                             progress, check_outputs(files, out_dir))
+
+
+def _invert_files(files, out_dir, method, options, load, chunk_s, workers, scheduler, progress,
+                  old) -> dict[str, Any]:
+    from . import engine, streaming
+
     settings = {"method": method, "options": dict(options or {}), "load": load,
                 "chunk_s": float(chunk_s or streaming.CHUNK_S)}
     entries: dict[str, dict] = {}

@@ -17,6 +17,7 @@ one unless it is empty.
 from __future__ import annotations
 
 import errno
+import fcntl
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -231,3 +232,36 @@ def describe_os_error(exc: OSError) -> str:
     words = _ERRNO_WORDS.get(exc.errno) or (exc.strerror or str(exc)).lower()
     paths = [p for p in (exc.filename, getattr(exc, "filename2", None)) if p]
     return f"{' -> '.join(str(p) for p in paths)}: {words}" if paths else words
+
+
+class FolderLock:
+    """An exclusive lock on a folder that a command writes into and resumes (``dataset --out``,
+    a batch ``invert --out``): a second command on the same folder is refused at once instead
+    of writing over the first one's manifest. Held through a lock file, :data:`LOCK_NAME`."""
+
+    def __init__(self, folder: str | Path, what: str, error: type[Exception] | None = None):
+        self.path = Path(folder) / LOCK_NAME
+        self.what = what
+        self.error = error or OutputError
+
+    def __enter__(self):
+        self.fh = open(self.path, "a+")
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise self.error(f"{self.path.parent}: another {self.what} is working on this "
+                             f"folder (lock file {LOCK_NAME} is held)") from None
+        self.fh.seek(0)
+        self.fh.truncate()
+        self.fh.write(f"{os.getpid()}\n")
+        self.fh.flush()
+        return self
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+        self.fh.close()
+        return False
+
+
+LOCK_NAME = ".lock"

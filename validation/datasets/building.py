@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import fcntl
 import hashlib
 import json
 import logging
@@ -162,7 +161,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     folder = Path(folder)
     outputs.check([outputs.Output("--out", folder, folder=True)],
                   inputs=[path] if source_text is not None else [])
-    outputs.check_resumable("--out", folder, (mf.MANIFEST, mf.LOG, _lock.NAME, outputs.STAMP))
+    outputs.check_resumable("--out", folder,
+                            (mf.MANIFEST, mf.LOG, outputs.LOCK_NAME, outputs.STAMP))
     if scheduler:
         try:
             import dask.distributed  # noqa: F401
@@ -182,7 +182,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     session = uuid.uuid4().hex[:12]
 
     folder.mkdir(parents=True, exist_ok=True)
-    with _lock(folder):
+    with outputs.FolderLock(folder, "dataset build", DatasetError):
         old_rows, old_meta = _existing(folder)
         keep_clean = keep_clean or bool(old_meta.get("keep_clean"))   # once kept, always kept
         meta = dict(_dataset_meta(sweep, s_hash, len(pairs)), keep_clean=keep_clean)
@@ -367,29 +367,3 @@ def read_log(folder: str | Path) -> list[dict[str, Any]]:
             except json.JSONDecodeError:
                 continue
     return out
-
-
-class _lock:
-    NAME = ".lock"
-
-    def __init__(self, folder: Path):
-        self.path = folder / self.NAME
-
-    def __enter__(self):
-        self.fh = open(self.path, "a+")
-        try:
-            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self.fh.close()
-            raise DatasetError(f"{self.path.parent}: another dataset build is working on this "
-                               "folder (lock file .lock is held)") from None
-        self.fh.seek(0)
-        self.fh.truncate()
-        self.fh.write(f"{os.getpid()}\n")
-        self.fh.flush()
-        return self
-
-    def __exit__(self, *exc):
-        fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
-        self.fh.close()
-        return False
