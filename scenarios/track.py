@@ -16,6 +16,9 @@ from . import fra
 from .errors import ScenarioError, not_a_file
 
 SHAPES = ("cosine", "half_sine", "triangle")
+BRIDGED_FRACTION = 0.01
+"""Largest depth a wheel may span (concave) or rise over (convex) at a kink of a defect, as a
+fraction of the defect's depth (:meth:`_IsolatedDefect.check_followable`)."""
 
 
 def _bump(s: np.ndarray, start: float, length: float, shape: str) -> np.ndarray:
@@ -53,6 +56,10 @@ class Track:
         """Length of the shortest feature of the irregularity [m]: a grid of :meth:`to_frame`
         samples it with at least 4 points."""
         raise NotImplementedError  # pragma: no cover
+
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse rails that a wheel of ``wheel_radius`` [m] cannot follow with the truth's
+        contact (at the rail height under the wheel centre); see the subclasses."""
 
     MAX_FRAME_ROWS = 20_000_000
     """Largest grid :meth:`to_frame` makes (about 1 GB as CSV)."""
@@ -98,6 +105,33 @@ class _IsolatedDefect(Track):
     @property
     def finest_m(self):
         return self.length
+
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse a defect that the truth's contact, at the rail height under the wheel centre,
+        cannot represent for a wheel of ``wheel_radius`` [m]: a curvature above 1/R, or a
+        kink whose R θ²/8 (the depth a wheel spans at a concave kink, or rises over at a convex
+        one) exceeds :data:`BRIDGED_FRACTION` of the depth. A short dipped weld is such a
+        defect: the real wheel spans it and touches its two edges."""
+        d, L, R = self.depth, self.length, wheel_radius
+        # (largest curvature [1/m], largest kink angle [rad], shortest length that passes [m])
+        curvature, kink, shortest = {
+            "cosine": (d / 2 * (2 * math.pi / L) ** 2, 0.0,
+                       2 * math.pi * math.sqrt(d * R / 2)),
+            "half_sine": (d * (math.pi / L) ** 2, math.pi * d / L,
+                          max(math.pi * math.sqrt(d * R),
+                              math.pi * math.sqrt(R * d / (8 * BRIDGED_FRACTION)))),
+            "triangle": (0.0, 4 * d / L, 4 * math.sqrt(R * d / (8 * BRIDGED_FRACTION))),
+        }[self.shape]
+        if curvature > 1.0 / R or R * kink ** 2 / 8 > BRIDGED_FRACTION * d:
+            why = (f"bends the rail with curvature {curvature:.3g} 1/m, above the wheel's "
+                   f"1/R = {1 / R:.3g} 1/m" if curvature > 1.0 / R else
+                   f"has a kink of {kink * 1e3:.3g} mrad, which the wheel spans by "
+                   f"{R * kink ** 2 / 8 * 1e3:.3g} mm")
+            raise ScenarioError(
+                f"track.length_m = {L:g}: a {d * 1e3:g} mm {self.shape} defect this short "
+                f"{why} (wheel radius {R:g} m): the truth model's contact, at the rail height "
+                "under the wheel centre, does not hold there (a real wheel spans or pivots "
+                f"over it); use length_m >= {shortest * 1.001:.3g} for this depth and shape")
 
 
 @dataclass(frozen=True)
@@ -201,6 +235,25 @@ class TabulatedTrack(Track):
     @property
     def extent(self):
         return (float(self.distance[0]), float(self.distance[-1]))
+
+    def check_followable(self, wheel_radius: float) -> None:
+        """Refuse a table whose rails bend more sharply than 1/R (curvature of the C2 spline
+        through the rows, whatever the interpolation): FRA Class 1 track reaches 0.05 1/m, a
+        wheel 1/R ≈ 2 1/m; heights written in millimetres give hundreds."""
+        d = np.asarray(self.distance, float)
+        if d.size < 4:
+            return
+        from scipy.interpolate import CubicSpline
+
+        for rail, z in (("left", self.left), ("right", self.right)):
+            k = np.abs(CubicSpline(d, np.asarray(z, float))(d, 2))
+            i = int(np.argmax(k))
+            if k[i] > 1.0 / wheel_radius:
+                raise ScenarioError(
+                    f"{self.name}: the {rail} rail bends with curvature {k[i]:.3g} 1/m at "
+                    f"{d[i]:g} m, above the wheel's 1/R = {1 / wheel_radius:.3g} 1/m (radius "
+                    f"{wheel_radius:g} m): no wheel follows it; are the heights in metres "
+                    "(a table in millimetres is 1000 times too sharp)?")
 
     @property
     def finest_m(self):
