@@ -239,7 +239,9 @@ class WagonParameters(ParameterSet):
                 kwargs[key] = str(value)
             else:
                 kwargs[key] = _number(value, f"{where}.{key}")
-        return cls(**kwargs)
+        wagon = cls(**kwargs)
+        _check_plausible(wagon, data, where)
+        return wagon
 
     @classmethod
     def load_toml(cls, path: str | Path) -> "WagonParameters":
@@ -247,6 +249,46 @@ class WagonParameters(ParameterSet):
 
     def save_toml(self, path: str | Path) -> None:
         write_toml_atomic(path, self.to_dict())
+
+
+PLAUSIBLE_FACTOR = 10.0
+"""A parameter given in a wagon file within this factor of the nominal wagon's, either way, for
+the quantities whose units are easily slipped (:data:`_UNIT_SLIPS`): a wagon other than the
+nominal one stays well inside it, a value in tonnes, millimetres or kN/m falls far outside."""
+
+_UNIT_SLIPS = {"mass": "kg (a value in tonnes is 1000 times too small)",
+               "ixx": "kg m²", "iyy": "kg m²", "izz": "kg m²",
+               "z": "m (a value in mm is 1000 times too large)",
+               "wheel_radius": "m", "sideframe_y": "m", "contact_half_distance": "m",
+               "side_bearer_y": "m", "centre_bowl_radius": "m",
+               "nest_vertical_stiffness": "N/m (a value in kN/m is 1000 times too small)",
+               "hertz_coefficient": "N/m^1.5"}
+
+
+def _check_plausible(wagon: "WagonParameters", data: dict[str, Any], where: str) -> None:
+    """Refuse a value a wagon file gives far from the nominal wagon's (:data:`PLAUSIBLE_FACTOR`):
+    almost always a unit slip, which would scale every force silently."""
+    nominal = WagonParameters()
+
+    def check(name: str, field: str, got: float, ref: float) -> None:
+        if ref > 0 and not ref / PLAUSIBLE_FACTOR <= got <= ref * PLAUSIBLE_FACTOR:
+            raise ScenarioError(
+                f"{where}.{name} = {got:g}: outside {ref / PLAUSIBLE_FACTOR:.4g} … "
+                f"{ref * PLAUSIBLE_FACTOR:.4g}, {PLAUSIBLE_FACTOR:g} times the nominal wagon's "
+                f"{ref:g} either way; the units are {_UNIT_SLIPS[field]}")
+
+    for key, value in data.items():
+        if isinstance(value, dict) and isinstance(getattr(nominal, key, None), Body):
+            for g in value:
+                check(f"{key}.{g}", g, getattr(getattr(wagon, key), g),
+                      getattr(getattr(nominal, key), g))
+        elif key in _UNIT_SLIPS:
+            check(key, key, getattr(wagon, key), getattr(nominal, key))
+    span = abs(wagon.axle_x[0] - wagon.axle_x[-1])
+    ref = abs(nominal.axle_x[0] - nominal.axle_x[-1])
+    if "axle_x" in data and not ref / PLAUSIBLE_FACTOR <= span <= ref * PLAUSIBLE_FACTOR:
+        raise ScenarioError(f"{where}.axle_x = {list(wagon.axle_x)}: the axles span {span:g}, "
+                            f"against the nominal wagon's {ref:g}; the units are m")
 
 
 def _number(value: Any, where: str) -> float:

@@ -93,3 +93,18 @@ def test_primary_roll_stiffness_is_a_nominal_parameter(wagon):
     wide adapter seat); the inverse's bogie model reads it from here."""
     assert wagon.primary_roll_stiffness == pytest.approx(1.0e6)
     assert wagon.replace(primary_roll_stiffness=2e6).primary_roll_stiffness == 2e6
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"carbody_loaded": {"mass": 95.6}}, r"carbody_loaded.mass = 95.6: .*tonnes"),
+    ({"wheel_radius": 457.5}, r"wheel_radius = 457.5: .*units are m"),
+    ({"nest_vertical_stiffness": 4360.0}, r"nest_vertical_stiffness = 4360: .*kN/m"),
+    ({"axle_x": [0.0, -1780.0, -11970.0, -13750.0]}, r"axle_x = .*span 13750"),
+])
+def test_a_wagon_file_with_a_unit_slip_is_refused_naming_the_units(data, message):
+    with pytest.raises(ScenarioError, match=message):
+        WagonParameters.from_dict(data, "w.toml")
+    # another wagon, well inside the factor of 10, is taken as given
+    other = WagonParameters.from_dict({"carbody_loaded": {"mass": 60000.0},
+                                       "nest_vertical_stiffness": 1.2e7})
+    assert other.carbody_loaded.mass == 60000.0
