@@ -124,12 +124,11 @@ def build_model(wagon: WagonParameters, speed: float, detail: ModelDetail | None
 
     speed [m/s] enters the creepages; ``varying_speed``: as a variable (``speed_var``, an input
     of the wheel-rail laws set at every step by the run's speed profile), else as a constant.
-    Sensors store at the solver's
-    ``solution.sensors.writePeriod``: the accelerometers, every body's state (coordinates and
-    their rates, from which ``forward.simulation`` evaluates the element forces after the run)
-    and, with ``element_sensors``, the outputs of single elements (wedge force and velocity,
-    nest, primary and wheel-rail forces) for checks. Those cost a force-law evaluation each per
-    sample, so a plain simulation leaves them out."""
+    With ``element_sensors``, Exudyn sensors (storing at the solver's
+    ``solution.sensors.writePeriod``) of single elements (wedge force and velocity, nest,
+    primary and wheel-rail forces) and of the accelerometer points, for checks; each costs an
+    evaluation per sample, so a plain simulation leaves them out: its channels come from the
+    system's states, recorded by ``forward.simulation`` at every sample."""
     exu, ii, CreateSymbolicUserFunction, RigidBodyInertia = _exudyn()
     es = exu.symbolic
     detail = detail or ModelDetail()
@@ -427,46 +426,54 @@ def _ref_pos(mbs, m: WagonModel, name: str) -> np.ndarray:
     return np.asarray(mbs.GetNode(node)["referenceCoordinates"][:3], float)
 
 
-def _add_sensors(m: WagonModel, element_sensors: bool = True) -> None:
-    exu, ii, _, _ = _exudyn()
-    mbs, wagon, detail = m.mbs, m.wagon, m.detail
-    OV = exu.OutputVariableType
+def accelerometers(m: WagonModel) -> dict[str, tuple[str, tuple]]:
+    """The accelerometer points of the output channels: name -> (body, point in body
+    coordinates [m]). Car body vertical above each nest at centre-bowl height, sideframe at the
+    nest seat, car body lateral over each bogie centre, axle box on the wheelset."""
+    wagon, zb = m.wagon, m.detail.centre_bowl_height
+    points = {}
 
-    def body_acc(name, body, global_point):
-        local = list(np.asarray(global_point, float) - _ref_pos(mbs, m, body))
-        m.sensors[name] = mbs.AddSensor(ii.SensorBody(
-            bodyNumber=m.bodies[body], localPosition=local, storeInternal=True,
-            writeToFile=False, outputVariableType=OV.Acceleration))
+    def at(name, body, global_point):
+        points[name] = (body, tuple(float(x) for x in np.asarray(global_point, float)
+                                    - _ref_pos(m.mbs, m, body)))
 
-    def obj(name, o, ov):
-        if element_sensors:
-            m.sensors[name] = mbs.AddSensor(ii.SensorObject(
-                objectNumber=o, storeInternal=True, writeToFile=False, outputVariableType=ov))
-
-    # the states (node coordinates and their rates) of the bodies that the output channels'
-    # elements connect (nests, primaries, wheel-rail contacts): their forces are evaluated from
-    # them after the run, a cheap node output instead of a force law per element and sample
-    for name in sorted({b for c in m.connectors.values() for b in (c.body0, c.body1)}
-                       - {"ground", "carbody"}):
-        for kind, ov in (("q", OV.Coordinates), ("v", OV.Coordinates_t)):
-            m.sensors[f"state_{kind}_{name}"] = mbs.AddSensor(ii.SensorNode(
-                nodeNumber=m.nodes[name], storeInternal=True, writeToFile=False,
-                outputVariableType=ov))
-
-    zb = detail.centre_bowl_height
     for pos, i, sg in m.nests:
         xb = wagon.bogie_x[i]
-        body_acc(f"acc_carbody_{pos}", "carbody", (xb, sg * wagon.sideframe_y, zb))
-        body_acc(f"acc_sideframe_{pos}", f"sideframe{i + 1}{pos[-1]}",
-                 (xb, sg * wagon.sideframe_y, wagon.sideframe.z))
+        at(f"acc_carbody_{pos}", "carbody", (xb, sg * wagon.sideframe_y, zb))
+        at(f"acc_sideframe_{pos}", f"sideframe{i + 1}{pos[-1]}",
+           (xb, sg * wagon.sideframe_y, wagon.sideframe.z))
+    for i, xb in enumerate(wagon.bogie_x):
+        at(f"acc_carbody_b{i + 1}", "carbody", (xb, 0.0, zb))
+    for pos, j, sg in m.wheels:
+        at(f"acc_axlebox_{pos}", f"wheelset{j + 1}",
+           (wagon.axle_x[j], sg * wagon.sideframe_y, wagon.wheel_radius))
+    return points
+
+
+def _add_sensors(m: WagonModel, element_sensors: bool = True) -> None:
+    """With ``element_sensors``, Exudyn sensors of single elements (wedge force and velocity,
+    nest, primary and wheel-rail forces) and of the accelerometer points, for checks: each
+    costs its evaluation at every sample. The output channels need none of them: they come
+    from the system's states, which ``forward.simulation`` records at every sample."""
+    if not element_sensors:
+        return
+    exu, ii, _, _ = _exudyn()
+    mbs = m.mbs
+    OV = exu.OutputVariableType
+
+    def obj(name, o, ov):
+        m.sensors[name] = mbs.AddSensor(ii.SensorObject(
+            objectNumber=o, storeInternal=True, writeToFile=False, outputVariableType=ov))
+
+    for name, (body, local) in accelerometers(m).items():
+        m.sensors[name] = mbs.AddSensor(ii.SensorBody(
+            bodyNumber=m.bodies[body], localPosition=list(local), storeInternal=True,
+            writeToFile=False, outputVariableType=OV.Acceleration))
+    for pos, i, sg in m.nests:
         obj(f"nest_{pos}", m.elements[f"spring_nest_{pos}"], OV.ForceLocal)
         if f"friction_wedges_{pos}" in m.elements:
             obj(f"wedge_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Force)
             obj(f"wedge_velocity_{pos}", m.elements[f"friction_wedges_{pos}"], OV.Velocity)
-    for i, xb in enumerate(wagon.bogie_x):
-        body_acc(f"acc_carbody_b{i + 1}", "carbody", (xb, 0.0, zb))
     for pos, j, sg in m.wheels:
-        body_acc(f"acc_axlebox_{pos}", f"wheelset{j + 1}",
-                 (wagon.axle_x[j], sg * wagon.sideframe_y, wagon.wheel_radius))
         obj(f"primary_{pos}", m.elements[f"primary_{pos}"], OV.ForceLocal)
         obj(f"wheel_rail_{pos}", m.elements[f"wheel_rail_{pos}"], OV.ForceLocal)

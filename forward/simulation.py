@@ -26,7 +26,7 @@ from scenarios.version import code_version
 
 from . import laws
 from .detail import ModelDetail
-from .model import WagonModel, build_model, wedge_friction_levels
+from .model import WagonModel, _body, accelerometers, build_model, wedge_friction_levels
 
 log = logging.getLogger(__name__)
 
@@ -112,13 +112,58 @@ def _nest_displacement(model: WagonModel, pos: str) -> float:
                                            exu.OutputVariableType.DisplacementLocal)[2])
 
 
+class StateRecorder:
+    """The system's state (ODE2 coordinates, their rates and accelerations) at every sample of
+    the run: the first step end at or after each multiple of ``write_period`` [s], as Exudyn's
+    sensors sample. Called by the pre-step callback, whose current state is the end of the
+    step before (three vector reads per sample instead of a sensor per body and
+    accelerometer); the last state after the solve."""
+
+    def __init__(self, write_period: float):
+        self.period = write_period
+        self.last = -1
+        self.t: list[float] = []
+        self.q: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.a: list[np.ndarray] = []
+
+    def record(self, sd, t: float) -> None:
+        """Store the current state of system data ``sd`` if its time t [s] is a sample's (a
+        step retried after a cut starts from a state already stored)."""
+        i = math.floor(t / self.period + 1e-6)
+        if i > self.last:
+            self.last = i
+            self.t.append(t)
+            self.q.append(sd.GetODE2Coordinates())
+            self.v.append(sd.GetODE2Coordinates_t())
+            self.a.append(sd.GetODE2Coordinates_tt())
+
+    def stored(self, model: WagonModel) -> dict:
+        """``time`` (n,) [s], and per body (wagon and track rails) ``state_q_``, ``state_v_``,
+        ``state_a_`` + name: its node's coordinates (displacement [m], Tait-Bryan angles
+        [rad]), their rates and accelerations, (n, 6)."""
+        Q, V, A = (np.array(x, float) for x in (self.q, self.v, self.a))
+        out = {"time": np.array(self.t, float)}
+        ltg = model.mbs.systemData.GetObjectLTGODE2
+        for name in [b for b in model.bodies if b != "ground"] + list(model.track_bodies):
+            if name not in model.nodes:         # sleeper, ballast: no rigid-body node
+                continue
+            idx = list(ltg(_body(model, name)))
+            for kind, X in (("q", Q), ("v", V), ("a", A)):
+                out[f"state_{kind}_{name}"] = X[:, idx]
+        return out
+
+
 class _PreStep:
-    """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; divergence
-    watch; progress. Kept lean: it runs in Python at every step."""
+    """Per-step inputs: rail heights under the 8 wheels, wedge friction levels; the state at
+    each sample (``states``); divergence watch; progress. Kept lean: it runs in Python at
+    every step."""
 
     def __init__(self, model: WagonModel, track, step: float, duration: float, bar=None,
-                 profile: SpeedProfile | None = None):
+                 profile: SpeedProfile | None = None, write_period: float | None = None):
         self.model, self.step, self.bar, self.track = model, step, bar, track
+        self.states = StateRecorder(write_period or step)
+        self.start_of_step = None
         self.profile = profile = profile or SpeedProfile(model.speed)
         wagon, mbs = model.wagon, model.mbs
         n = int(round(duration / step)) + 3
@@ -190,6 +235,12 @@ class _PreStep:
         return self.nest_values(x.tolist())
 
     def __call__(self, mbs, t):
+        sd = mbs.systemData
+        if self.start_of_step is None:
+            import exudyn as exu
+
+            self.start_of_step = exu.ConfigurationType.StartOfStep
+        self.states.record(sd, sd.GetTime(self.start_of_step))
         k = int(t / self.step + 0.5)
         if k >= self.heights.shape[1]:
             k = self.heights.shape[1] - 1
@@ -210,7 +261,6 @@ class _PreStep:
             self.k_rails = k
         else:
             self.k_rails = k
-        sd = mbs.systemData
         if self.anchors is not None:
             self.anchors.update(mbs, t)
         if not self.wedge_elements:          # elastoplastic or no wedges (paper assumption)
@@ -431,7 +481,7 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
 
         bar, own_bar = tqdm(total=int(round(duration / step)), desc=f"simulate {run.name}",
                             unit="step", dynamic_ncols=True, file=sys.stderr), True
-    pre = _PreStep(model, rails, step, duration, bar, profile)
+    pre = _PreStep(model, rails, step, duration, bar, profile, write_period)
     model.pre_step = pre
     model.mbs.SetPreStepUserFunction(pre)
     ss = _settings(detail, step, duration, write_period)
@@ -454,6 +504,7 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
         if own_bar:
             bar.close()
     t_end = model.mbs.systemData.GetTime()
+    pre.states.record(model.mbs.systemData, t_end)
     if pre.failed:
         raise SimulationError(f"{run.name}: {pre.failed}")
     if error is not None or t_end < duration - 0.5 * step:
@@ -485,22 +536,23 @@ def _solve(model: WagonModel, run, track, step: float, duration: float, write_pe
 
 def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool,
              pre: _PreStep) -> pd.DataFrame:
-    mbs, wagon = model.mbs, model.wagon
-    S = {k: np.asarray(mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
-    t = S["acc_carbody_b1"][:, 0]
+    wagon = model.wagon
+    S = pre.states.stored(model)
+    t = S["time"]
+    S.update(point_accelerations(model, S))
     S.update(connector_forces(model, [f"{e}_{pos}" for e in ("primary", "wheel_rail")
                                       for pos, _, _ in model.wheels]
                               + [f"spring_nest_{pos}" for pos, _, _ in model.nests],
                               S, pre))
     cols: dict[str, np.ndarray] = {}
     for pos, i, sg in model.nests:
-        cols[f"acc_carbody_z_{pos}"] = S[f"acc_carbody_{pos}"][:, 3]
-        cols[f"acc_sideframe_z_{pos}"] = S[f"acc_sideframe_{pos}"][:, 3]
-        cols[f"acc_sideframe_y_{pos}"] = S[f"acc_sideframe_{pos}"][:, 2]
+        cols[f"acc_carbody_z_{pos}"] = S[f"acc_carbody_{pos}"][:, 2]
+        cols[f"acc_sideframe_z_{pos}"] = S[f"acc_sideframe_{pos}"][:, 2]
+        cols[f"acc_sideframe_y_{pos}"] = S[f"acc_sideframe_{pos}"][:, 1]
     for i in range(2):
-        cols[f"acc_carbody_y_b{i + 1}"] = S[f"acc_carbody_b{i + 1}"][:, 2]
+        cols[f"acc_carbody_y_b{i + 1}"] = S[f"acc_carbody_b{i + 1}"][:, 1]
     for pos, j, sg in model.wheels:
-        cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 3]
+        cols[f"acc_axlebox_z_{pos}"] = S[f"acc_axlebox_{pos}"][:, 2]
     m_sf = wagon.sideframe.mass
     for pos, i, sg in model.nests:
         # The nest's total vertical force (coils + wedges) is the sideframe's vertical balance:
@@ -510,7 +562,7 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
         # twice the friction force; the balance has no such glitch.
         front, rear = channels.NEST_WHEELS[pos]
         cols[f"force_ss_z_{pos}"] = (S[f"primary_{front}"][:, 3] + S[f"primary_{rear}"][:, 3]
-                                     - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 3]))
+                                     - m_sf * (wagon.gravity + S[f"acc_sideframe_{pos}"][:, 2]))
     for pos, i, sg in model.nests:
         cols[f"force_ss_y_{pos}"] = -S[f"spring_nest_{pos}"][:, 2]
     for pos, j, sg in model.wheels:
@@ -562,7 +614,7 @@ def _marker_kinematics(model: WagonModel, body: str, local, S: dict, n: int, cac
     if body == "ground":
         eye = np.broadcast_to(np.eye(3), (n, 3, 3))
         return np.broadcast_to(local, (n, 3)), np.zeros((n, 3)), eye, np.zeros((n, 3))
-    q, v = S[f"state_q_{body}"][:, 1:], S[f"state_v_{body}"][:, 1:]
+    q, v = S[f"state_q_{body}"], S[f"state_v_{body}"]
     if body not in cache:
         A, G = _rot_xyz(q[:, 3:])
         cache[body] = A, np.einsum("nij,nj->ni", G, v[:, 3:])
@@ -572,26 +624,50 @@ def _marker_kinematics(model: WagonModel, body: str, local, S: dict, n: int, cac
     return ref + q[:, :3] + r, v[:, :3] + np.cross(omega, r), A, omega
 
 
-def _law_inputs(con, pre: _PreStep, t: np.ndarray) -> list:
-    """The values the pre-step callback gave a law's symbolic inputs at the sample times t:
-    its table at on-grid times, interpolated in it after a cut step; at t = 0 (the static
-    state, before the first step) the rails are level."""
+def point_accelerations(model: WagonModel, S: dict) -> dict:
+    """The accelerometers' kinematic accelerations [m/s²] (global x, y, z; gravity not
+    included) at the stored samples, from their bodies' stored states: a_P = a + α × r
+    + ω × (ω × r), r = A ρ the point's offset, ω = G θ̇ and α = G θ̈ + Ġ θ̇ of the Tait-Bryan
+    angles θ; what Exudyn's ``SensorBody`` ``Acceleration`` gives, to round-off
+    (``tests/test_forward_runs.py``). Returns name -> (n, 3)."""
+    out, cache = {}, {}
+    for name, (body, local) in accelerometers(model).items():
+        if body not in cache:
+            th, dth, ddth = (S[f"state_{k}_{body}"][:, 3:] for k in "qva")
+            A, G = _rot_xyz(th)
+            c0, s0 = np.cos(th[:, 0]), np.sin(th[:, 0])
+            c1, s1 = np.cos(th[:, 1]), np.sin(th[:, 1])
+            d0, d1, d2 = dth[:, 0], dth[:, 1], dth[:, 2]
+            gdot = np.stack([c1 * d1 * d2,
+                             -s0 * d0 * d1 + (s1 * s0 * d1 - c1 * c0 * d0) * d2,
+                             c0 * d0 * d1 - (s0 * c1 * d0 + c0 * s1 * d1) * d2], axis=1)
+            cache[body] = (A, np.einsum("nij,nj->ni", G, dth),
+                           np.einsum("nij,nj->ni", G, ddth) + gdot)
+        A, omega, alpha = cache[body]
+        r = A @ np.asarray(local, float)
+        out[name] = (S[f"state_a_{body}"][:, :3] + np.cross(alpha, r)
+                     + np.cross(omega, np.cross(omega, r)))
+    return out
+
+
+def _law_inputs(pre: _PreStep, t: np.ndarray) -> dict:
+    """id of each symbolic input -> the values the pre-step callback gave it at the sample
+    times t: its table at on-grid times, interpolated in it after a cut step; at t = 0 (the
+    static state, before the first step) the rails are level; the elastoplastic wedges'
+    anchors as logged per step. Computed once for all elements."""
     x = t / pre.step
     k = np.minimum((x + 0.5).astype(int), pre.heights.shape[1] - 1)
     on = np.abs(t - k * pre.step) < 1e-9 * pre.step + 1e-12
     kk = np.clip(x.astype(int), 0, pre.heights.shape[1] - 2)
     a = x - kk
-    rows = {id(var): row for var, row in zip(pre.vars, pre.heights)}
-    anchors = pre.anchors.values_at(t, pre.step) if pre.anchors is not None else {}
-    out = []
-    for var in con.inputs:
-        if id(var) in anchors:              # elastoplastic wedges: logged per step
-            out.append(anchors[id(var)])
-            continue
-        row = rows[id(var)]
+    out = {}
+    for var, row in zip(pre.vars, pre.heights):
         val = np.where(on, row[k], (1.0 - a) * row[kk] + a * row[np.minimum(kk + 1, len(row) - 1)])
         # (a braking run's speed is the table's at t = 0 too)
-        out.append(val if var is pre.model.speed_var else np.where(t < 0.5 * pre.step, 0.0, val))
+        out[id(var)] = val if var is pre.model.speed_var else np.where(t < 0.5 * pre.step, 0.0,
+                                                                         val)
+    if pre.anchors is not None:             # elastoplastic wedges: logged per step
+        out.update(pre.anchors.values_at(t, pre.step))
     return out
 
 
@@ -603,9 +679,10 @@ def connector_forces(model: WagonModel, names, S: dict, pre: _PreStep) -> dict:
     Tait-Bryan angles, relative angular velocity) and the rail inputs of the pre-step
     callback. Equal to the element's own output to round-off (``tests/test_forward_runs.py``).
     Returns name -> array (n, 7): time, then the 6 forces."""
-    t = S["acc_carbody_b1"][:, 0]
+    t = S["time"]
     n = len(t)
     out, cache = {}, {}
+    inputs = _law_inputs(pre, t)
     for name in names:
         con = model.connectors[name]
         p0, v0, A0, w0 = _marker_kinematics(model, con.body0, con.local0, S, n, cache)
@@ -618,7 +695,8 @@ def connector_forces(model: WagonModel, names, S: dict, pre: _PreStep) -> dict:
                         np.arctan2(R[:, 0, 2], np.hypot(R[:, 1, 2], R[:, 2, 2])),
                         np.arctan2(-R[:, 0, 1], R[:, 0, 0])], axis=1)
         w = np.einsum("nij,nj->ni", A0T, w1 - w0)
-        r = con.law(u.T, rot.T, v.T, w.T, *_law_inputs(con, pre, t), M=laws.NUMPY)
+        r = con.law(u.T, rot.T, v.T, w.T, *[inputs[id(var)] for var in con.inputs],
+                    M=laws.NUMPY)
         out[name] = np.column_stack([t] + [np.broadcast_to(np.asarray(x, float), (n,))
                                            for x in r])
     return out

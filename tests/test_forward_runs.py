@@ -364,6 +364,7 @@ def _element_outputs_agree(model):
     from forward.simulation import connector_forces
 
     S = {k: np.asarray(model.mbs.GetSensorStoredData(v)) for k, v in model.sensors.items()}
+    S.update(model.pre_step.states.stored(model))
     pairs = [(f"{e}_{pos}", f"{e}_{pos}") for e in ("primary", "wheel_rail")
              for pos, _, _ in model.wheels] + [(f"spring_nest_{pos}", f"nest_{pos}")
                                                 for pos, _, _ in model.nests]
@@ -376,10 +377,31 @@ def _element_outputs_agree(model):
                                    atol=1e-9 * np.abs(ref[:, 1:]).max() + 1e-9)
 
 
+def _accelerations_agree(model):
+    """The accelerometers' accelerations as :func:`point_accelerations` derives them from the
+    states the pre-step recorded against Exudyn's own ``SensorBody`` outputs, sample by
+    sample: the same times, and within 1e-9 of the largest."""
+    from forward.simulation import point_accelerations
+
+    derived = point_accelerations(model, model.pre_step.states.stored(model))
+    assert len(derived) == 18
+    for name, got in derived.items():
+        ref = np.asarray(model.mbs.GetSensorStoredData(model.sensors[name]))
+        np.testing.assert_array_equal(model.pre_step.states.stored(model)["time"], ref[:, 0])
+        np.testing.assert_allclose(got, ref[:, 1:], rtol=0,
+                                   atol=1e-9 * np.abs(ref[:, 1:]).max() + 1e-12)
+
+
 @pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
 def test_forces_evaluated_after_the_run_equal_the_elements_outputs(case, request):
     model, _ = request.getfixturevalue(case)
     _element_outputs_agree(model)
+
+
+@pytest.mark.parametrize("case", ["case1", "case2_empty"])
+def test_accelerations_from_the_recorded_states_equal_exudyns_sensors(case, request):
+    model, _ = request.getfixturevalue(case)
+    _accelerations_agree(model)
 
 
 def test_forces_after_the_run_on_the_flexible_track_equal_the_elements_outputs():

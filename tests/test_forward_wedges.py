@@ -217,7 +217,7 @@ def test_elastoplastic_nest_forces_after_the_run_and_element_sum_match_the_balan
     element sum equals the sideframe balance at every sample."""
     from forward.simulation import nest_force_from_elements, simulate_model
     from scenarios.runs import load_run
-    from test_forward_runs import _element_outputs_agree
+    from test_forward_runs import _accelerations_agree, _element_outputs_agree
 
     run = load_run("case2").with_changes(**{
         "wagon.load": "empty", "duration_s": 3.5, "solver.step_s": 1e-3,
@@ -225,6 +225,7 @@ def test_elastoplastic_nest_forces_after_the_run_and_element_sum_match_the_balan
     model, sig = simulate_model(run)
     try:
         _element_outputs_agree(model)
+        _accelerations_agree(model)       # the samples off the step grid after a cut too
         elements = nest_force_from_elements(model)
         # the sensors' own times: after a step cut at a wheel landing they leave the output
         # grid, to which the signals are resampled
