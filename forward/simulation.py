@@ -539,11 +539,12 @@ def _collect(model: WagonModel, track, rate: float, duration: float, exact: bool
     wagon = model.wagon
     S = pre.states.stored(model)
     t = S["time"]
-    S.update(point_accelerations(model, S))
+    rotations: dict = {}
+    S.update(point_accelerations(model, S, rotations))
     S.update(connector_forces(model, [f"{e}_{pos}" for e in ("primary", "wheel_rail")
                                       for pos, _, _ in model.wheels]
                               + [f"spring_nest_{pos}" for pos, _, _ in model.nests],
-                              S, pre))
+                              S, pre, rotations))
     cols: dict[str, np.ndarray] = {}
     for pos, i, sg in model.nests:
         cols[f"acc_carbody_z_{pos}"] = S[f"acc_carbody_{pos}"][:, 2]
@@ -606,6 +607,15 @@ def _rot_xyz(a):
     return np.moveaxis(A, (0, 1), (1, 2)), np.moveaxis(G, (0, 1), (1, 2))
 
 
+def _body_rotation(body: str, S: dict, cache: dict):
+    """Orientation A, the matrix G of ω = G θ̇ and the angular velocity ω (global) of
+    ``body`` at the stored samples, computed once per body (``cache``)."""
+    if body not in cache:
+        A, G = _rot_xyz(S[f"state_q_{body}"][:, 3:])
+        cache[body] = A, G, np.einsum("nij,nj->ni", G, S[f"state_v_{body}"][:, 3:])
+    return cache[body]
+
+
 def _marker_kinematics(model: WagonModel, body: str, local, S: dict, n: int, cache: dict):
     """Position, velocity, orientation and angular velocity (global) of a rigid marker at
     ``local`` on ``body`` at the n stored samples, from the node's stored coordinates
@@ -615,35 +625,33 @@ def _marker_kinematics(model: WagonModel, body: str, local, S: dict, n: int, cac
         eye = np.broadcast_to(np.eye(3), (n, 3, 3))
         return np.broadcast_to(local, (n, 3)), np.zeros((n, 3)), eye, np.zeros((n, 3))
     q, v = S[f"state_q_{body}"], S[f"state_v_{body}"]
-    if body not in cache:
-        A, G = _rot_xyz(q[:, 3:])
-        cache[body] = A, np.einsum("nij,nj->ni", G, v[:, 3:])
-    A, omega = cache[body]
+    A, _, omega = _body_rotation(body, S, cache)
     ref = np.asarray(model.mbs.GetNode(model.nodes[body])["referenceCoordinates"][:3], float)
     r = A @ local
     return ref + q[:, :3] + r, v[:, :3] + np.cross(omega, r), A, omega
 
 
-def point_accelerations(model: WagonModel, S: dict) -> dict:
+def point_accelerations(model: WagonModel, S: dict, cache: dict | None = None) -> dict:
     """The accelerometers' kinematic accelerations [m/s²] (global x, y, z; gravity not
     included) at the stored samples, from their bodies' stored states: a_P = a + α × r
     + ω × (ω × r), r = A ρ the point's offset, ω = G θ̇ and α = G θ̈ + Ġ θ̇ of the Tait-Bryan
     angles θ; what Exudyn's ``SensorBody`` ``Acceleration`` gives, to round-off
-    (``tests/test_forward_runs.py``). Returns name -> (n, 3)."""
-    out, cache = {}, {}
+    (``tests/test_forward_runs.py``). ``cache``: the bodies' rotations, shared with
+    :func:`connector_forces`. Returns name -> (n, 3)."""
+    cache = {} if cache is None else cache
+    out, alphas = {}, {}
     for name, (body, local) in accelerometers(model).items():
-        if body not in cache:
+        A, G, omega = _body_rotation(body, S, cache)
+        if body not in alphas:
             th, dth, ddth = (S[f"state_{k}_{body}"][:, 3:] for k in "qva")
-            A, G = _rot_xyz(th)
             c0, s0 = np.cos(th[:, 0]), np.sin(th[:, 0])
             c1, s1 = np.cos(th[:, 1]), np.sin(th[:, 1])
             d0, d1, d2 = dth[:, 0], dth[:, 1], dth[:, 2]
             gdot = np.stack([c1 * d1 * d2,
                              -s0 * d0 * d1 + (s1 * s0 * d1 - c1 * c0 * d0) * d2,
                              c0 * d0 * d1 - (s0 * c1 * d0 + c0 * s1 * d1) * d2], axis=1)
-            cache[body] = (A, np.einsum("nij,nj->ni", G, dth),
-                           np.einsum("nij,nj->ni", G, ddth) + gdot)
-        A, omega, alpha = cache[body]
+            alphas[body] = np.einsum("nij,nj->ni", G, ddth) + gdot
+        alpha = alphas[body]
         r = A @ np.asarray(local, float)
         out[name] = (S[f"state_a_{body}"][:, :3] + np.cross(alpha, r)
                      + np.cross(omega, np.cross(omega, r)))
@@ -671,17 +679,20 @@ def _law_inputs(pre: _PreStep, t: np.ndarray) -> dict:
     return out
 
 
-def connector_forces(model: WagonModel, names, S: dict, pre: _PreStep) -> dict:
+def connector_forces(model: WagonModel, names, S: dict, pre: _PreStep,
+                     cache: dict | None = None) -> dict:
     """The 6 generalised forces (Exudyn's ForceLocal, TorqueLocal) of the RigidBodySpringDamper
     elements ``names`` at the stored samples, evaluated after the run with the numpy form of
     the element's law (``forward.laws.NUMPY``) from the bodies' stored states: the kinematics
     of Exudyn's element (relative displacement and velocity in marker 0's frame, relative
     Tait-Bryan angles, relative angular velocity) and the rail inputs of the pre-step
     callback. Equal to the element's own output to round-off (``tests/test_forward_runs.py``).
-    Returns name -> array (n, 7): time, then the 6 forces."""
+    ``cache``: the bodies' rotations, shared with :func:`point_accelerations`. Returns name ->
+    array (n, 7): time, then the 6 forces."""
     t = S["time"]
     n = len(t)
-    out, cache = {}, {}
+    out = {}
+    cache = {} if cache is None else cache
     inputs = _law_inputs(pre, t)
     for name in names:
         con = model.connectors[name]
