@@ -22,7 +22,8 @@ time is this process's own; wall time is what a user waits for. Both cover the w
   would depend on which module a worker happened to load.
 
 ``--profile`` adds, for the baseline and this checkout, Exudyn's CPU-time split of one run
-("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": the sensors),
+("ODE2RHS": force evaluation, "Python": the pre-step callback, "writeSolution": Exudyn's
+sensors, none in this checkout's ``simulate()``, whose pre-step records the states),
 the force evaluations per time step (counted) and the cost of one force evaluation by family
 of elements. ``--detail NAME=VALUE`` (repeatable) sets a ``forward.ModelDetail`` field
 (solver settings such as ``spectral_radius``, ``newton_relative_tolerance``,
@@ -47,9 +48,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE = "b52e8e8"
-"""main before the element forces moved out of the solver loop (0.19 s CPU per simulated
-second on the 2-core machine; 5d11e80, before any speed work, took 0.22)."""
+BASELINE = "cedf068"
+"""main before the channels came from the states recorded by the pre-step (no Exudyn sensors
+in ``simulate()``). Earlier: b52e8e8, before the element forces moved out of the solver loop
+(0.19 s CPU per simulated second on the 2-core machine; 5d11e80, before any speed work, took
+0.22)."""
 
 
 # --- child: one run of one configuration ---------------------------------------------------------
