@@ -15,6 +15,7 @@ from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from .warp import ELASTIC_NEST, WARP_MODELS, nest_warp, wedge_law
+from .warp_tangent import WarpPath, linearised_warp, warp_path
 
 EQ13_STATIC = ("paper", "nominal")
 """Static part of eq. (13): as printed, or the nominal static nest load."""
@@ -42,7 +43,8 @@ def eq13(acc_carbody_z: np.ndarray, wagon: WagonParameters, static: str = "paper
 def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
                sensor_height_m: float = ch.CARBODY_SENSOR_HEIGHT_M, acc_carbody_y: np.ndarray | None = None,
                bolster_compliance: bool = True, sideframe_z: np.ndarray | None = None,
-               warp_model: str = "friction", gravity_roll: bool = True) -> dict:
+               warp_model: str = "friction", gravity_roll: bool = True,
+               warp_about: WarpPath | None = None, record_warp: bool = False) -> dict:
     """Nest forces from the Newton–Euler equations of the rigid car body with its bolsters.
 
     With a_bs the car-body vertical acceleration above nest (b, s) and a_b = (a_bl + a_br)/2 the
@@ -84,11 +86,17 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
     gravity_roll : bool  With the sideframe heights: add the car body's gravitational roll
         moment −M_c g (z_c − z_n) φ to the roll balance, φ the car body's roll from the rails
         and the nest and bolster roll deflections of the warp model (no integration)
+    warp_about : WarpPath or None  The warp by the tangent of this nominal solution
+        (:func:`inverse.warp_tangent.linearised_warp`: inputs near the nominal's) instead of
+        solving the friction history afresh
+    record_warp : bool  Record the warp's solution (``warp_path`` of the result) for
+        ``warp_about``
 
     Returns
     -------
     dict with ``z`` (n, 4) and ``y`` (n, 4) or None: lateral force of each nest on the bolster,
-    from the car body's lateral and yaw inertia shared equally by the two nests of a bogie
+    from the car body's lateral and yaw inertia shared equally by the two nests of a bogie;
+    ``warp_path`` with ``record_warp`` and the sideframe heights
     """
     if warp_model not in WARP_MODELS:
         raise ScenarioError(f"warp model = {warp_model!r}: must be one of {WARP_MODELS}")
@@ -125,16 +133,25 @@ def rigid_body(acc_carbody_z: np.ndarray, wagon: WagonParameters, dt: float, *,
     if sideframe_z is not None:
         friction = warp_model == "friction"
         f0 = wagon.static_nest_load
-        w, roll_moment = nest_warp(
-            sideframe_z, roll_moment,
+        warp = dict(
             nest_sum_1=s1 if friction else 2 * f0, nest_sum_2=s2 if friction else 2 * f0,
             bowl_load_1=s1 - bol.mass * g, bowl_load_2=s2 - bol.mass * g, wagon=wagon,
             wedges=wedge_law(wagon) if friction else ELASTIC_NEST,
             gravity_roll_stiffness=cb.mass * g * (cb.z - zn) if gravity_roll else 0.0)
+        if warp_about is not None:
+            w, roll_moment = linearised_warp(warp_about, sideframe_z, roll_moment, **warp)
+        elif record_warp:
+            path = warp_path(sideframe_z, roll_moment, **warp)
+            w, roll_moment = path.warp, path.d
+        else:
+            w, roll_moment = nest_warp(sideframe_z, roll_moment, **warp)
     else:
         w = np.zeros_like(a1)
     sum_diff = roll_moment / yn
     d1 = 0.5 * (sum_diff + w)
     d2 = 0.5 * (sum_diff - w)
     fz = np.column_stack([0.5 * (s1 + d1), 0.5 * (s1 - d1), 0.5 * (s2 + d2), 0.5 * (s2 - d2)])
-    return {"z": fz, "y": fy}
+    out = {"z": fz, "y": fy}
+    if record_warp and sideframe_z is not None and warp_about is None:
+        out["warp_path"] = path
+    return out

@@ -430,18 +430,21 @@ def _integrate_twice(acc: np.ndarray, dt: float, cutoff: float, online: bool) ->
     return sps.sosfilt(sos, np.cumsum(v, axis=0) * dt, axis=0)
 
 
-def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts) -> dict:
-    """The car body's nest forces (:func:`inverse.carbody.rigid_body`)."""
+def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about=None, record=False) -> dict:
+    """The car body's nest forces (:func:`inverse.carbody.rigid_body`; ``about``: the warp by
+    the tangent of that nominal, ``record``: the nominal's warp recorded as ``warp_path``)."""
     return rigid_body(acc_cz, wagon, dt, acc_carbody_y=acc_cy,
                       sensor_height_m=opts["sensor_height_m"],
                       bolster_compliance=bool(opts["bolster_compliance"]), sideframe_z=z_sf,
-                      warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]))
+                      warp_model=opts["warp"], gravity_roll=bool(opts["gravity_roll"]),
+                      warp_about=about, record_warp=record)
 
 
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
-            rb=None) -> dict:
+            rb=None, about=None) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
-    car body's nest forces, if already known for these kinematics).
+    car body's nest forces, if already known for these kinematics; ``about``: a band term's
+    warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`).
 
     The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is that
     of the motion its primary imposes, the mean of its two wheelsets' accelerations
@@ -450,7 +453,7 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     samples of tens of m/s²); that impulse is internal to nest and sideframe, the car body's
     nest force F_S does not contain it, and m_sf a_sf alone would put it on the primary
     (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 %)."""
-    rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts)
+    rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about)
     if opts["sideframe_inertia"] == "wheelsets":
         acc_sz = _sideframe_of(acc_w)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
@@ -635,7 +638,11 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
-    rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts)
+    # the band terms' warp: by the tangent of the estimate's friction history ("linear"), or
+    # each term's history solved afresh ("nonlinear")
+    rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts,
+                   record=opts["band_warp"] == "linear")
+    about = rb.get("warp_path")
     forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
@@ -660,7 +667,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                                              else None)
             args2 = tuple(None if v is None else v + e[k] for k, v in
                           zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
-            f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts)
+            f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts, about=about)
             for g in forces:
                 _add_squared_change(acc_var[g], f2[g], forces[g], draws)
         for g in forces:
@@ -669,13 +676,14 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     carried = []
     if opts["band_parameters"]:
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
-                                    kinematics, rail_estimator, carried, rb):
+                                    kinematics, rail_estimator, carried, rb, about):
             for g in forces:
                 _add_squared_change(var[g], f2[g], forces[g])
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
-            for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+            for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb,
+                                     about):
                 for g in forces:
                     _add_squared_change(var[g], f2[g], forces[g])
     if wheelsets == "estimated" and rails is not None:
@@ -691,9 +699,10 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
 
 def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
-                      rail_estimator, carried, rb):
+                      rail_estimator, carried, rb, about):
     """The forces with each stated uncertainty at one standard deviation (one at a time);
-    ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces."""
+    ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces,
+    ``about`` its warp's recorded solution (None: each term's warp solved afresh)."""
     for option, (name, kind) in PARAMETER_FIELDS.items():
         sigma = float(opts[option])
         if sigma == (1.0 if kind == "factor" else 0.0) or (
@@ -703,7 +712,7 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         # the car body and its nests do not see the primary roll stiffness: their forces
         # are reused
         yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
-                      rb=rb if name == "primary_roll_stiffness" else None)
+                      rb=rb if name == "primary_roll_stiffness" else None, about=about)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -711,23 +720,24 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         v = speed_ms * (1.0 + sigma)
         acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"], a["sideframe_z"],
                                          a.get("axlebox_z"), v, rail_estimator(v))
-        yield _forces(*args, acc_w2, z_w2, z_sf2, wagon, dt, opts)
+        yield _forces(*args, acc_w2, z_w2, z_sf2, wagon, dt, opts, about=about)
     sigma = float(opts["band_sensor_position_m"])
     if sigma > 0:
         carried.append("band_sensor_position_m")
         for moved in _moved_sensors(args[0], wagon, sigma):
-            yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts)
+            yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about)
 
 
-def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb):
+def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about):
     """The forces with one pair's estimated cross level moved by its error std (one at a
-    time): each bogie's sideframes, then each wheelset."""
+    time): each bogie's sideframes (``about``: their warp by the estimate's tangent), then
+    each wheelset."""
     s_sf = cross_std.get("sideframes", 0.0)
     for b in range(2 if s_sf > 0 else 0):
         z2 = z_sf.copy()
         z2[:, 2 * b] += 0.5 * s_sf
         z2[:, 2 * b + 1] -= 0.5 * s_sf
-        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts)
+        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about)
     s_w = cross_std.get("wheelsets", 0.0)
     for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
         z2 = z_w.copy()

@@ -329,6 +329,22 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
     gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
         [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2
     """
+    args = warp_arguments(sideframe_z, roll_moment, nest_sum_1=nest_sum_1,
+                          nest_sum_2=nest_sum_2, bowl_load_1=bowl_load_1,
+                          bowl_load_2=bowl_load_2, wagon=wagon, wedges=wedges,
+                          bowl_compliance=bowl_compliance,
+                          gravity_roll_stiffness=gravity_roll_stiffness)
+    t1, d = _warp_loop(*args)
+    return (2.0 * t1 - d) / args[6], d
+
+
+def warp_arguments(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1,
+                   nest_sum_2, bowl_load_1, bowl_load_2, wagon: WagonParameters,
+                   wedges: tuple[float, float, float], bowl_compliance: bool = True,
+                   gravity_roll_stiffness: float = 0.0) -> tuple:
+    """The arguments of the warp loop for :func:`nest_warp`'s (same parameters): twist, T_1 + T_2,
+    nest sums, bowl loads (n,) each, then y_n, F0, k, k_s, the wedge law, k_cb, r_cb, β0,
+    k_sb y_sb², the rim tables, θ_1 (n,) and the gravitational roll stiffness (SI)."""
     if tuple(wedges) != ELASTIC_NEST and not wagon.wedge_sticking_stiffness > 0:
         raise ScenarioError(f"wagon.wedge_sticking_stiffness = {wagon.wedge_sticking_stiffness!r}"
                             ": must be > 0 for friction wedges")
@@ -344,15 +360,12 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
 
     kb = wagon.centre_bowl_stiffness if bowl_compliance else math.inf
     theta1 = np.ascontiguousarray((z[:, 0] - z[:, 1]) / (2.0 * yn))
-    t1, d = _warp_loop(np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1),
-                       col(nest_sum_2), col(bowl_load_1), col(bowl_load_2), yn,
-                       wagon.static_nest_load, k, wagon.wedge_sticking_stiffness,
-                       tuple(float(x) for x in wedges), kb,
-                       wagon.centre_bowl_radius,
-                       wagon.side_bearer_clearance / wagon.side_bearer_y,
-                       wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
-                       theta1, float(gravity_roll_stiffness))
-    return (2.0 * t1 - d) / yn, d
+    return (np.ascontiguousarray(twist), col(roll_moment), col(nest_sum_1), col(nest_sum_2),
+            col(bowl_load_1), col(bowl_load_2), yn, wagon.static_nest_load, k,
+            wagon.wedge_sticking_stiffness, tuple(float(x) for x in wedges), kb,
+            wagon.centre_bowl_radius, wagon.side_bearer_clearance / wagon.side_bearer_y,
+            wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
+            theta1, float(gravity_roll_stiffness))
 
 
 def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:

@@ -120,6 +120,10 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
+    band_warp: str = option("str", "linear", "the band terms' warp of the nest forces: by the "
+                            "tangent of the estimate's wedge friction history (linear) or each "
+                            "term's history solved afresh (nonlinear)",
+                            choices=("linear", "nonlinear"))
     track_prior: str = option("str", "wheelsets", "heights from the accelerations with an FRA "
                               "track-class prior (they revert to level track where the data "
                               "carry no information) instead of the double integration with "
