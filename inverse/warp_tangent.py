@@ -32,10 +32,13 @@ ELASTIC, STICK, SLIDE_DOWN, SLIDE_UP = 0, 1, 2, 3
 """A nest's branch at a sample: no wedges, wedges stuck, sliding with the nest compressing
 (friction +F_down side), sliding with it extending (−F_up side)."""
 
-_FIXED = (6, 9, 11, 12, 13, 14)
+_FIXED = (6, 9, 10, 11, 12, 13, 14)
 """Entries of :func:`inverse.warp.warp_arguments`' tuple the tangent does not differentiate:
-y_n, k_s, k_cb, r_cb, β0, k_sb y_sb² (no band term moves them: a change there takes the
-nonlinear warp)."""
+y_n, k_s, the wedge law, k_cb, r_cb, β0, k_sb y_sb². A change of these takes the warp solved
+afresh: the wedge law's friction limit moves every break-away and every stuck level with it,
+and along a history that breaks away every few cycles the first-order change is not the
+change (a 1 % higher μ_w: the tangent's warp change off the true one by 40 % RMS on the
+test's history, ``tests/test_warp_tangent.py``); the others no band term moves."""
 
 
 @dataclass(frozen=True)
@@ -77,20 +80,16 @@ def warp_path(sideframe_z, roll_moment, **kwargs) -> WarpPath:
 
 def linearised_warp(path: WarpPath, sideframe_z, roll_moment, **kwargs):
     """The warp [N] and T_1 + T_2 [N m] for :func:`inverse.warp.nest_warp`'s inputs (same
-    parameters), by ``path``'s tangent: the nominal plus the first-order change. Inputs that
-    change what the tangent holds fixed (:data:`_FIXED`, the record's length, the wedge law's
-    kind) take the nonlinear warp instead."""
+    parameters), by ``path``'s tangent: the nominal plus the first-order change in the
+    inputs, F0, k and the gravitational roll stiffness. Inputs that change what the tangent
+    holds fixed (:data:`_FIXED`, the record's length) take the warp solved afresh."""
     args = warp_arguments(sideframe_z, roll_moment, **kwargs)
     nominal = path.args
-    elastic = all(w == 0.0 for w in nominal[10])
-    if (args[0].shape != nominal[0].shape or any(args[j] != nominal[j] for j in _FIXED)
-            or elastic != all(w == 0.0 for w in args[10])):
+    if args[0].shape != nominal[0].shape or any(args[j] != nominal[j] for j in _FIXED):
         t1, d = _warp_loop(*args)
         return (2.0 * t1 - d) / args[6], d
     inputs = [args[j] - nominal[j] for j in range(6)] + [args[17] - nominal[17]]
-    params = np.array([args[7] - nominal[7], args[8] - nominal[8]]
-                      + [a - b for a, b in zip(args[10], nominal[10])]
-                      + [args[18] - nominal[18]])
+    params = np.array([args[7] - nominal[7], args[8] - nominal[8], args[18] - nominal[18]])
     dt1, dd = _tangent(path.t1, path.d, path.c, path.f, path.branch, path.bolster_slope,
                        path.phi, *inputs, params, *nominal)
     d = path.d + dd
@@ -102,8 +101,8 @@ def _record(t1, d, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedg
             beta0, k_sb, ring_g, ring_rho, theta1, k_grav):
     """The nominal friction history replayed from its roots (the warp loop's state update, the
     same operations): each nest's (c, f) and branch after each sample, each bogie's bolster
-    slopes dβ/dT and dβ/dP (central differences: β is smooth between its rim and side-bearer
-    kinks), the car body's roll φ after each sample."""
+    slopes dβ/dT and dβ/dP (β is smooth between its rim and side-bearer kinks), the car body's
+    roll φ after each sample."""
     n = t1.shape[0]
     c_out = np.empty((n, 4))
     f_out = np.empty((n, 4))
@@ -113,6 +112,7 @@ def _record(t1, d, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedg
     elastic = wedge[0] <= 0.0 and wedge[1] <= 0.0 and wedge[2] <= 0.0
     c_prev = np.zeros(4)
     f_prev = np.zeros(4)
+    beta_1 = 0.0
     for i in range(n):
         for b in range(2):
             tb = t1[i] if b == 0 else d[i] - t1[i]
@@ -137,25 +137,24 @@ def _record(t1, d, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedg
                 f_out[i, m] = f
                 c_prev[m] = c
                 f_prev[m] = f
+            # forward differences from the nominal β (its kinks: the slope beyond them)
+            beta = _bolster_roll(tb, load, kb, r, beta0, k_sb, ring_g, ring_rho)
             h_t = 1e-6 * (abs(tb) + abs(load) * r) + 1e-6
             h_p = 1e-6 * abs(load) + 1e-3
-            slope[i, b, 0] = (_bolster_roll(tb + h_t, load, kb, r, beta0, k_sb, ring_g, ring_rho)
-                              - _bolster_roll(tb - h_t, load, kb, r, beta0, k_sb, ring_g,
-                                              ring_rho)) / (2.0 * h_t)
-            slope[i, b, 1] = (_bolster_roll(tb, load + h_p, kb, r, beta0, k_sb, ring_g, ring_rho)
-                              - _bolster_roll(tb, load - h_p, kb, r, beta0, k_sb, ring_g,
-                                              ring_rho)) / (2.0 * h_p)
-        phi[i] = theta1[i] - (c_prev[0] - c_prev[1]) / (2.0 * yn) - _bolster_roll(
-            t1[i], load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
+            slope[i, b, 0] = (_bolster_roll(tb + h_t, load, kb, r, beta0, k_sb, ring_g,
+                                            ring_rho) - beta) / h_t
+            slope[i, b, 1] = (_bolster_roll(tb, load + h_p, kb, r, beta0, k_sb, ring_g,
+                                            ring_rho) - beta) / h_p
+            if b == 0:
+                beta_1 = beta
+        phi[i] = theta1[i] - (c_prev[0] - c_prev[1]) / (2.0 * yn) - beta_1
     return c_out, f_out, branch, slope, phi
 
 
 @njit(cache=True, inline="always")
-def _nest_tangent(branch, force, c, c_prev, f_prev, dc_prev, df_prev, f0, k, ks, wedge, df0,
-                  dk, dwedge):
+def _nest_tangent(branch, force, c_prev, f_prev, dc_prev, df_prev, f0, k, ks, wedge, df0, dk):
     """A nest's compression change dc = a dF + e on its branch: returns (a, e) [m/N, m], given
-    its nominal force, compression and previous state and the changes of the previous state
-    and of F0, k and the wedge law (μ, F_down, F_up)."""
+    its nominal force and previous state and the changes of the previous state, F0 and k."""
     if branch == ELASTIC:                         # c = (F − F0) / k
         return 1.0 / k, -df0 / k - (force - f0) * dk / (k * k)
     if branch == STICK:                           # c = c' + (F − F0 − k c' − f') / (k + k_s)
@@ -164,11 +163,9 @@ def _nest_tangent(branch, force, c, c_prev, f_prev, dc_prev, df_prev, f0, k, ks,
                           - (force - f0 - k * c_prev - f_prev) * dk / (ke * ke))
     # sliding: c = (u − F0) / k, u = (F − s L) / (1 + μ s)
     s = 1.0 if branch == SLIDE_DOWN else -1.0
-    level, dlevel = (wedge[1], dwedge[1]) if branch == SLIDE_DOWN else (wedge[2], dwedge[2])
     q = 1.0 + wedge[0] * s
-    u = (force - s * level) / q
-    return (1.0 / (k * q),
-            (-s * dlevel / q - u * s * dwedge[0] / q - df0) / k - (u - f0) * dk / (k * k))
+    u = (force - s * (wedge[1] if branch == SLIDE_DOWN else wedge[2])) / q
+    return 1.0 / (k * q), -df0 / k - (u - f0) * dk / (k * k)
 
 
 @njit(cache=True)
@@ -176,12 +173,11 @@ def _tangent(t1, d, c, f, branch, slope, phi, d_twist, d_roll, d_s1, d_s2, d_loa
              d_theta1, params, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge,
              kb, r, beta0, k_sb, ring_g, ring_rho, theta1, k_grav):
     """Changes of T_1 and T_1 + T_2 (n,) along the recorded nominal for the input changes
-    ``d_*`` (n,) and parameter changes ``params`` (F0, k, μ, F_down, F_up, k_grav): per sample
+    ``d_*`` (n,) and parameter changes ``params`` (F0, k, k_grav): per sample
     the linearised compatibility A_1 dT_1 + E_1 − (A_2 dT_2 + E_2) = d twist, then each
     nest's state change."""
     n = t1.shape[0]
-    df0, dk, dkg = params[0], params[1], params[5]
-    dwedge = (params[2], params[3], params[4])
+    df0, dk, dkg = params[0], params[1], params[2]
     dt1_out = np.empty(n)
     dd_out = np.empty(n)
     dc = np.zeros(4)
@@ -202,8 +198,8 @@ def _tangent(t1, d, c, f, branch, slope, phi, d_twist, d_roll, d_s1, d_s2, d_loa
                 fm = 0.5 * (sb + tb / yn) if s == 0 else 0.5 * (sb - tb / yn)
                 cp = c[i - 1, m] if i > 0 else 0.0
                 fp = f[i - 1, m] if i > 0 else 0.0
-                a[m], e[m] = _nest_tangent(branch[i, m], fm, c[i, m], cp, fp, dc[m], df[m],
-                                           f0, k, ks, wedge, df0, dk, dwedge)
+                a[m], e[m] = _nest_tangent(branch[i, m], fm, cp, fp, dc[m], df[m], f0, k, ks,
+                                           wedge, df0, dk)
             dsb = d_s1[i] if b == 0 else d_s2[i]
             dload = d_load1[i] if b == 0 else d_load2[i]
             al, ar = a[2 * b], a[2 * b + 1]
