@@ -638,16 +638,17 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
+    draws = int(opts["band_draws"])
     # the band terms' warp: by the tangent of the estimate's friction history ("linear"), or
     # each term's history solved afresh ("nonlinear")
     rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts,
-                   record=opts["band_warp"] == "linear")
+                   record=opts["band_warp"] == "linear" and (draws > 0
+                                                             or opts["band_parameters"]))
     about = rb.get("warp_path")
     forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
-    draws = int(opts["band_draws"])
     rng = np.random.default_rng(12345)
     window = max(1, int(round(0.1 / dt)))
     if draws > 0:
