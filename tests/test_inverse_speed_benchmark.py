@@ -36,3 +36,22 @@ def test_tiled_record_runs_forwards_then_reversed_on_one_time_base(monkeypatch):
     np.testing.assert_array_equal(x[:n], np.sin(t))
     np.testing.assert_array_equal(x[n:2 * n], np.sin(t)[::-1])      # continuous at the join
     np.testing.assert_array_equal(x[2 * n:], np.sin(t))
+
+
+def test_baseline_worker_times_each_run_and_returns_its_estimates(monkeypatch, quiet_run):
+    """The baseline's worker (here: this repository's own code) times one run per request by
+    its process's CPU time, returns the estimates of the runs it made, and runs a
+    configuration whose options its code does not know with the method's defaults."""
+    import inverse
+
+    bench = _benchmark(monkeypatch)
+    sig = quiet_run(duration_s=1.5)
+    configs = [("equilibrium", {}, "a"), ("equilibrium", {"no_such_option": 1}, "b")]
+    base = bench.Baseline(str(ROOT), sig, sig, configs)
+    times = [base.run(0), base.run(1), base.run(0)]
+    out = base.close()
+    assert all(t > 0 for t in times)
+    assert out[0][1] is True and out[1][1] is False
+    own = inverse.invert(sig, "equilibrium").forces.data
+    for j in (0, 1):
+        pd.testing.assert_frame_equal(out[j][0], own)
