@@ -8,10 +8,13 @@ of the nest forces, its error RMS (estimated − true, after the comparison's 0.
 against the true warp's RMS, and its error at the sample of the true maximum WU. With
 ``--sticking-stiffness`` the inverse is also run with the nominal wagon's
 ``wedge_sticking_stiffness`` replaced by each value given (N/m; 4.84e9 = the former 1000 × the
-nest's stiffness), on the same truth. ``--step-s`` simulates the truth at another solver step.
+nest's stiffness), on the same truth. ``--step-s`` simulates the truth at another solver step;
+``--detail NAME=VALUE`` changes a field of the truth's model detail (``forward.detail``), e.g.
+``--detail wedge_law=elastoplastic`` (each change is part of the cached files' names).
 
 Usage: ``python benchmarks/table1_wu.py --cache DIR [--speeds 10 20 30 40] [--seeds 3 4]
-[--methods rigidbody kalman] [--sticking-stiffness 4.84e9] [--step-s 2.5e-4]``
+[--methods rigidbody kalman] [--sticking-stiffness 4.84e9] [--step-s 2.5e-4]
+[--detail wedge_law=elastoplastic]``
 """
 from __future__ import annotations
 
@@ -29,15 +32,27 @@ from validation import metrics
 from validation.pipeline import SKIP_S, measured_inputs, nominal_wagon
 
 
-def table1_run(speed_kmh: float, seed: int, step_s: float | None):
-    """The Table 1 sweep's run at this speed on the track of this seed."""
+def table1_run(speed_kmh: float, seed: int, step_s: float | None, detail: dict):
+    """The Table 1 sweep's run at this speed on the track of this seed, with the truth's
+    model detail changed by ``detail`` (field name -> value)."""
     for _, run in load_sweep("table1").runs():
         if abs(run.speed_kmh - speed_kmh) < 1e-9:
-            changes = {"track.seed": seed}
+            changes = {"track.seed": seed, **{f"detail.{k}": v for k, v in detail.items()}}
             if step_s is not None:
                 changes["solver.step_s"] = step_s
             return run.with_changes(**changes)
     raise SystemExit(f"--speeds {speed_kmh:g}: not a Table 1 speed")
+
+
+def detail_change(text: str) -> tuple[str, object]:
+    """``NAME=VALUE`` of ``--detail`` as (name, value): a number where VALUE reads as one."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"--detail {text!r}: expected NAME=VALUE")
+    try:
+        return name, float(value)
+    except ValueError:
+        return name, value
 
 
 def simulated(run, cache: Path, tag: str) -> tuple[Signals, Signals]:
@@ -90,14 +105,17 @@ def main(argv=None) -> None:
     ap.add_argument("--methods", nargs="+", default=["rigidbody", "kalman"])
     ap.add_argument("--sticking-stiffness", type=float, nargs="*", default=[])
     ap.add_argument("--step-s", type=float, default=None)
+    ap.add_argument("--detail", type=detail_change, nargs="*", default=[],
+                    help="NAME=VALUE changes of the truth's model detail")
     args = ap.parse_args(argv)
     logging.getLogger("inverse").setLevel(logging.ERROR)
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     for seed in args.seeds:
         for v in args.speeds:
-            run = table1_run(v, seed, args.step_s)
+            run = table1_run(v, seed, args.step_s, dict(args.detail))
             step = "" if args.step_s is None else f"_h{args.step_s:g}"
+            step += "".join(f"_{k}-{val}" for k, val in args.detail)
             truth, inputs = simulated(run, cache, f"table1_s{seed}_v{v:g}{step}")
             nominal = nominal_wagon(run)
             q0 = run.build_wagon().static_wheel_load
