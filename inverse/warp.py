@@ -263,11 +263,13 @@ def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks,
 
 @njit(cache=True)
 def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge, kb, r, beta0,
-               k_sb, ring_g, ring_rho, theta1, k_grav):
+               k_sb, ring_g, ring_rho, theta1, k_grav, bowl_lever):
     """Per sample: bisection on T_1 for the compatibility of ``friction_warp``, then the four
     nests' friction states are advanced. With k_grav > 0 the car body's gravitational roll
-    moment −k_grav φ is added to T_1 + T_2, φ = θ_1 − ρ_1 − β_1 the car body's roll from the
-    previous sample (it changes little in a millisecond). Returns T_1 and T_1 + T_2 (n,)."""
+    moment −k_grav φ is added to T_1 + T_2, from the previous sample (it changes little in a
+    millisecond): φ = θ_1 − ρ_1 − λ β_1 the sideways shift of the car body's mass centre over
+    the nests over its height above them [rad], λ = ``bowl_lever`` (:func:`nest_warp`). Returns
+    T_1 and T_1 + T_2 (n,)."""
     n = twist.shape[0]
     t1_out = np.empty(n)
     d_out = np.empty(n)
@@ -300,7 +302,7 @@ def _warp_loop(twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge, k
                 fm = 0.5 * (sb + tb / yn) if s == 0 else 0.5 * (sb - tb / yn)
                 state_c[m], state_f[m] = _nest_compression(fm, state_c[m], state_f[m], f0, k,
                                                            ks, wedge)
-        phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - _bolster_roll(
+        phi = theta1[i] - (state_c[0] - state_c[1]) / (2.0 * yn) - bowl_lever * _bolster_roll(
             t1, load1[i], kb, r, beta0, k_sb, ring_g, ring_rho)
     return t1_out, d_out
 
@@ -327,7 +329,12 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
         none)
     bowl_compliance : bool  The centre plate's own roll compliance (else rigid until it tips)
     gravity_roll_stiffness : float  The car body's gravitational roll stiffness M_c g (z_c − z_n)
-        [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2
+        [N m/rad] (see :func:`inverse.carbody.rigid_body`); its moment −k φ is added to T_1 + T_2.
+        φ is the mass centre's sideways shift over the nests divided by z_c − z_n: the bolster
+        and the car body roll together by θ_1 − ρ_1 about the nests (z_n the bolster's centre),
+        but the car body rocks on the bolster by β_1 about the centre plate, z_cb
+        (``wagon.centre_bowl_height``) above them, which moves the mass centre only by
+        (z_c − z_cb) β_1: φ = θ_1 − ρ_1 − λ β_1, λ = (z_c − z_cb) / (z_c − z_n) (:func:`bowl_lever`)
     """
     if tuple(wedges) != ELASTIC_NEST and not wagon.wedge_sticking_stiffness > 0:
         raise ScenarioError(f"wagon.wedge_sticking_stiffness = {wagon.wedge_sticking_stiffness!r}"
@@ -351,8 +358,21 @@ def nest_warp(sideframe_z: np.ndarray, roll_moment: np.ndarray, *, nest_sum_1, n
                        wagon.centre_bowl_radius,
                        wagon.side_bearer_clearance / wagon.side_bearer_y,
                        wagon.side_bearer_stiffness * wagon.side_bearer_y ** 2, _RING_G, _RING_RHO,
-                       theta1, float(gravity_roll_stiffness))
+                       theta1, float(gravity_roll_stiffness), bowl_lever(wagon))
     return (2.0 * t1 - d) / yn, d
+
+
+def bowl_lever(wagon: WagonParameters) -> float:
+    """λ = (z_c − z_cb) / (z_c − z_n): the share of the car body's rocking on its centre plate
+    (at z_cb, ``wagon.centre_bowl_height``) that moves its mass centre (z_c) sideways, against a
+    roll of car body and bolster together about the nests at z_n (the bolster's centre). 0.83
+    loaded (1.98, 0.70, 0.44 m), 0.54 empty (1.00 m)."""
+    zc, zcb, zn = wagon.carbody.z, wagon.centre_bowl_height, wagon.bolster.z
+    if not zn <= zcb < zc:
+        raise ScenarioError(f"wagon.centre_bowl_height = {zcb!r}: must lie between the "
+                            f"bolster's centre ({zn:g} m) and the car body's mass centre "
+                            f"({zc:g} m)")
+    return (zc - zcb) / (zc - zn)
 
 
 def track_warp_force(track_z: np.ndarray, wagon: WagonParameters) -> np.ndarray:

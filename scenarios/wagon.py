@@ -88,6 +88,8 @@ class WagonParameters(ParameterSet):
     centre_bowl_stiffness: float = 1e9          # assumed: one-sided vertical [N/m]
     centre_bowl_radius: float = 0.178           # assumed: a 14-inch (356 mm) centre plate,
     #   a usual freight-bogie size, not in the paper; the bolster tips beyond load x radius [m]
+    centre_bowl_height: float = 0.70            # assumed: the centre plate above rail, where
+    #   the car body rocks on the bolster (a typical centre-plate height) [m]
 
     # --- primary suspension (adapter-pedestal), per axlebox --------------------------------
     primary_vertical_stiffness: float = 100e6   # assumed: near rigid [N/m]

@@ -429,3 +429,32 @@ def test_gravitational_roll_moment_loads_the_low_side_of_a_canted_wagon(wagon):
     none = carbody.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
                                 gravity_roll=False)["z"]
     np.testing.assert_allclose(none[-1, 0], none[-1, 1], atol=1.0)
+
+
+@pytest.mark.parametrize("bowl_height", [None, 0.44])
+def test_gravity_roll_counts_the_centre_plate_rocking_at_its_lever(wagon, bowl_height):
+    """Elastic nests, no twist, a constant roll moment d0 and the car body's gravitational roll
+    stiffness K_g: each bogie takes T = D / 2, the nests roll by ρ = T / (2 k y_n²), the plate
+    (whole rim bearing) by β = T / k_b, and the mass centre shifts by (ρ + λ β)(z_c − z_n), so
+    D = d0 / (1 − K_g (1 / (2 k y_n²) + λ / k_b) / 2), λ = (z_c − z_cb) / (z_c − z_n); a plate
+    at the nests' height (λ = 1) rolls the mass centre with the whole bolster roll."""
+    if bowl_height is not None:
+        wagon = wagon.replace(centre_bowl_height=bowl_height)
+    n = 200
+    d0, load = 2.0e4, np.full(n, 4.0e5)
+    cb, zn = wagon.carbody, wagon.bolster.z
+    k_grav = cb.mass * wagon.gravity * (cb.z - zn)
+    lam = (cb.z - wagon.centre_bowl_height) / (cb.z - zn)
+    assert warp.bowl_lever(wagon) == pytest.approx(lam, rel=1e-15)
+    assert lam == pytest.approx(1.0 if bowl_height is not None else 1.28 / 1.54, rel=1e-12)
+    _w, d = warp.nest_warp(np.zeros((n, 4)), np.full(n, d0), nest_sum_1=2 * load,
+                           nest_sum_2=2 * load, bowl_load_1=load, bowl_load_2=load, wagon=wagon,
+                           wedges=warp.ELASTIC_NEST, gravity_roll_stiffness=k_grav)
+    compliance = 1.0 / (2 * nest.nest_stiffness(wagon) * wagon.sideframe_y ** 2) \
+        + lam / warp.bowl_roll_stiffness(wagon)
+    assert d[-1] == pytest.approx(d0 / (1.0 - 0.5 * k_grav * compliance), rel=1e-9)
+
+
+def test_centre_plate_above_the_mass_centre_is_refused(wagon):
+    with pytest.raises(ScenarioError, match="wagon.centre_bowl_height"):
+        warp.bowl_lever(wagon.replace(centre_bowl_height=2.5))
