@@ -8,13 +8,14 @@ of the nest forces, its error RMS (estimated − true, after the comparison's 0.
 against the true warp's RMS, and its error at the sample of the true maximum WU. With
 ``--sticking-stiffness`` the inverse is also run with the nominal wagon's
 ``wedge_sticking_stiffness`` replaced by each value given (N/m; 4.84e9 = the former 1000 × the
-nest's stiffness), on the same truth. ``--step-s`` simulates the truth at another solver step;
+nest's stiffness), on the same truth; ``--wagon NAME=VALUE`` likewise runs it with one nominal
+parameter changed per value given (e.g. ``--wagon centre_bowl_height=0.6``). ``--step-s`` simulates the truth at another solver step;
 ``--detail NAME=VALUE`` changes a field of the truth's model detail (``forward.detail``), e.g.
 ``--detail wedge_law=elastoplastic`` (each change is part of the cached files' names).
 
 Usage: ``python benchmarks/table1_wu.py --cache DIR [--speeds 10 20 30 40] [--seeds 3 4]
 [--methods rigidbody kalman] [--sticking-stiffness 4.84e9] [--step-s 2.5e-4]
-[--detail wedge_law=elastoplastic]``
+[--detail wedge_law=elastoplastic] [--wagon centre_bowl_height=0.6]``
 """
 from __future__ import annotations
 
@@ -45,10 +46,11 @@ def table1_run(speed_kmh: float, seed: int, step_s: float | None, detail: dict):
 
 
 def detail_change(text: str) -> tuple[str, object]:
-    """``NAME=VALUE`` of ``--detail`` as (name, value): a number where VALUE reads as one."""
+    """``NAME=VALUE`` of ``--detail`` or ``--wagon`` as (name, value): a number where VALUE
+    reads as one."""
     name, sep, value = text.partition("=")
     if not sep or not name:
-        raise argparse.ArgumentTypeError(f"--detail {text!r}: expected NAME=VALUE")
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE")
     try:
         return name, float(value)
     except ValueError:
@@ -107,6 +109,8 @@ def main(argv=None) -> None:
     ap.add_argument("--step-s", type=float, default=None)
     ap.add_argument("--detail", type=detail_change, nargs="*", default=[],
                     help="NAME=VALUE changes of the truth's model detail")
+    ap.add_argument("--wagon", type=detail_change, nargs="*", default=[],
+                    help="NAME=VALUE: also invert with this nominal parameter changed")
     args = ap.parse_args(argv)
     logging.getLogger("inverse").setLevel(logging.ERROR)
     cache = Path(args.cache)
@@ -121,7 +125,9 @@ def main(argv=None) -> None:
             q0 = run.build_wagon().static_wheel_load
             variants = [("nominal", nominal)] + [
                 (f"k_s={ks:.3g}", nominal.replace(wedge_sticking_stiffness=ks))
-                for ks in args.sticking_stiffness]
+                for ks in args.sticking_stiffness] + [
+                (f"{k}={val:g}" if isinstance(val, float) else f"{k}={val}",
+                 nominal.replace(**{k: val})) for k, val in args.wagon]
             for label, wagon in variants:
                 for m in args.methods:
                     r = compare(truth, inputs, wagon, m, q0)
