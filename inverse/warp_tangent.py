@@ -32,9 +32,9 @@ ELASTIC, STICK, SLIDE_DOWN, SLIDE_UP = 0, 1, 2, 3
 """A nest's branch at a sample: no wedges, wedges stuck, sliding with the nest compressing
 (friction +F_down side), sliding with it extending (−F_up side)."""
 
-_FIXED = (6, 9, 10, 11, 12, 13, 14)
+_FIXED = (6, 9, 10, 11, 12, 13, 14, 19)
 """Entries of :func:`inverse.warp.warp_arguments`' tuple the tangent does not differentiate:
-y_n, k_s, the wedge law, k_cb, r_cb, β0, k_sb y_sb². A change of these takes the warp solved
+y_n, k_s, the wedge law, k_cb, r_cb, β0, k_sb y_sb², the centre plate's lever λ. A change of these takes the warp solved
 afresh: the wedge law's friction limit moves every break-away and every stuck level with it,
 and along a history that breaks away every few cycles the first-order change is not the
 change (a 1 % higher μ_w: the tangent's warp change off the true one by 40 % RMS on the
@@ -98,7 +98,7 @@ def linearised_warp(path: WarpPath, sideframe_z, roll_moment, **kwargs):
 
 @njit(cache=True)
 def _record(t1, d, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge, kb, r,
-            beta0, k_sb, ring_g, ring_rho, theta1, k_grav):
+            beta0, k_sb, ring_g, ring_rho, theta1, k_grav, bowl_lever):
     """The nominal friction history replayed from its roots (the warp loop's state update, the
     same operations): each nest's (c, f) and branch after each sample, each bogie's bolster
     slopes dβ/dT and dβ/dP (β is smooth between its rim and side-bearer kinks), the car body's
@@ -147,7 +147,7 @@ def _record(t1, d, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedg
                                             ring_rho) - beta) / h_p
             if b == 0:
                 beta_1 = beta
-        phi[i] = theta1[i] - (c_prev[0] - c_prev[1]) / (2.0 * yn) - beta_1
+        phi[i] = theta1[i] - (c_prev[0] - c_prev[1]) / (2.0 * yn) - bowl_lever * beta_1
     return c_out, f_out, branch, slope, phi
 
 
@@ -171,7 +171,7 @@ def _nest_tangent(branch, force, c_prev, f_prev, dc_prev, df_prev, f0, k, ks, we
 @njit(cache=True)
 def _tangent(t1, d, c, f, branch, slope, phi, d_twist, d_roll, d_s1, d_s2, d_load1, d_load2,
              d_theta1, params, twist, roll_moment, s1, s2, load1, load2, yn, f0, k, ks, wedge,
-             kb, r, beta0, k_sb, ring_g, ring_rho, theta1, k_grav):
+             kb, r, beta0, k_sb, ring_g, ring_rho, theta1, k_grav, bowl_lever):
     """Changes of T_1 and T_1 + T_2 (n,) along the recorded nominal for the input changes
     ``d_*`` (n,) and parameter changes ``params`` (F0, k, k_grav): per sample
     the linearised compatibility A_1 dT_1 + E_1 − (A_2 dT_2 + E_2) = d twist, then each
@@ -216,8 +216,8 @@ def _tangent(t1, d, c, f, branch, slope, phi, d_twist, d_roll, d_s1, d_s2, d_loa
                 dfm = 0.5 * (dsb + sign * dtb / yn)
                 dc[m] = a[m] * dfm + e[m]
                 df[m] = 0.0 if branch[i, m] == ELASTIC else dfm - df0 - dk * c[i, m] - k * dc[m]
-        dphi = (d_theta1[i] - (dc[0] - dc[1]) / (2.0 * yn) - slope[i, 0, 0] * dt1
-                - slope[i, 0, 1] * d_load1[i])
+        dphi = (d_theta1[i] - (dc[0] - dc[1]) / (2.0 * yn)
+                - bowl_lever * (slope[i, 0, 0] * dt1 + slope[i, 0, 1] * d_load1[i]))
         dt1_out[i] = dt1
         dd_out[i] = dd
     return dt1_out, dd_out
