@@ -12,8 +12,10 @@ Degrees of freedom, from static equilibrium, SI, axes x forward, y left, z up (`
 Elements:
 
 - primary suspension per axlebox (at x = ±L_w, y = ±y_sf): Kelvin–Voigt vertically
-  (k_pz, c_pz), springs laterally (k_py) and longitudinally (k_px, at the height H = r0 − z_sf
-  of the axle above the sideframe centre, which gives the H_wSf term of eq. (1));
+  (k_pz, c_pz; linear both ways as in the paper, or, ``unilateral=True``, compression-only as
+  the adapter pad is, so that a lifted axlebox hangs free), springs laterally (k_py) and
+  longitudinally (k_px, at the height H = r0 − z_sf of the axle above the sideframe centre,
+  which gives the H_wSf term of eq. (1));
 - primary roll stiffness k_pr per axlebox (``WagonParameters.primary_roll_stiffness``; not in
   eqs. (1)–(4), ``primary_roll=False`` drops it): each sideframe rolls against its two axle
   bearings; its roll inertia (79 kg m²) is small against 2 k_pr, so its roll is quasi-static, the
@@ -26,7 +28,7 @@ Elements:
 - wheelset gyroscopic moments ± J_spin (V/r0) (φ̇, ψ̇) of eq. (4) (the paper writes J_Wx; the spin
   inertia of a wheelset is about its axle, the y axis: J_Wy = 98.5 kg m², Appendix 1);
 - the SS forces act on each sideframe centre: vertical (compression +, so they push the sideframe
-  down), lateral (the force of the nest on the bolster, so −F on the sideframe); gravity on every
+  down; ``unilateral=True``: a negative one, a slack nest, is taken as 0), lateral (the force of the nest on the bolster, so −F on the sideframe); gravity on every
   body.
 
 Recorded per wheel (w1l, w1r, …, w4r): the primary vertical force (compression +), the primary
@@ -50,6 +52,7 @@ from numba import njit
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
+from .checks import DIVERGED_ADVICE
 from .integration import (RK4_REACH, ZHAI_PHI, ZHAI_PSI, interp_rows, newmark_step,
                           rk4_substeps, substeps, zhai_substeps)
 
@@ -72,12 +75,12 @@ REC_PS_Z, REC_PS_Y, REC_WR_Z, REC_WR_Y = slice(0, 8), slice(8, 16), slice(16, 24
 # parameter vector layout
 (P_MSF, P_JSF, P_MW, P_JWX, P_JWSPIN, P_JWZ, P_LW, P_YP, P_B, P_R0, P_H, P_KPZ, P_CPZ, P_KPY,
  P_KPX, P_FP0, P_CH, P_DELTA0, P_FX, P_FY, P_MU, P_LAMBDA, P_V, P_G, P_CREEP,
- P_KPR) = range(26)
-N_PAR = 26
+ P_KPR, P_UNILATERAL) = range(27)
+N_PAR = 27
 
 
 def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
-               primary_roll: bool = True) -> np.ndarray:
+               primary_roll: bool = True, unilateral: bool = False) -> np.ndarray:
     """The model's parameter vector from the nominal wagon (``scenarios.wagon``).
 
     Parameters
@@ -87,6 +90,8 @@ def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
     creep : bool  Include creep forces (False: vertical-only checks)
     primary_roll : bool  Include the primary roll stiffness (sideframe roll against the axle
         bearings); False gives the paper's eqs. (1)–(4) exactly
+    unilateral : bool  Compression-only primary pads and nest inputs (:func:`accelerations`);
+        False: the paper's linear primary, which pulls an axlebox that lifts
     """
     p = np.zeros(N_PAR)
     p[P_MSF] = wagon.sideframe.mass
@@ -115,6 +120,7 @@ def parameters(wagon: WagonParameters, speed_ms: float, creep: bool = True,
     p[P_G] = wagon.gravity
     p[P_CREEP] = 1.0 if creep else 0.0
     p[P_KPR] = wagon.primary_roll_stiffness if primary_roll else 0.0
+    p[P_UNILATERAL] = 1.0 if unilateral else 0.0
     return p
 
 
@@ -174,11 +180,27 @@ def _saturate(fx, fy, ex, ey, mun):
     return -ex / e * mun, -ey / e * mun
 
 
+@njit(cache=True, inline="always")
+def _primary_vertical(spring, damper, unilateral):
+    """Vertical force of a primary pad [N], compression +: the spring's F_p0 − k_pz Δz minus
+    the damper's c_pz Δż. Linear both ways (the paper's) unless ``unilateral``; then, as the
+    truth's adapter (``forward/laws.py``, one-sided contact), zero while the pad's compression
+    F_p0 / k_pz − Δz is negative (the axlebox has lifted off the pad) and never pulling while
+    it is closed: max(0, spring − damper). The preload F_p0 is the static wheelset load, so
+    this acts only where an axlebox lifts."""
+    force = spring - damper
+    if unilateral and (spring <= 0.0 or force < 0.0):
+        return 0.0
+    return force
+
+
 @njit(cache=True, error_model="numpy")
 def accelerations(q, qd, u, p, acc, rec):
     """Equations of motion (1)–(4): fill ``acc`` (28) and the recorded forces ``rec`` (32).
 
-    ``u`` holds the inputs at this time: F_ss,z (4), F_ss,y (4), rail heights (8). The hot
+    ``u`` holds the inputs at this time: F_ss,z (4), F_ss,y (4), rail heights (8); with
+    ``P_UNILATERAL`` set the primary pads (:func:`_primary_vertical`) and the vertical nest
+    inputs (a nest force below zero is taken as 0: a slack nest) never pull. The hot
     loop of every integrator: divisions by constants are multiplications by their inverses
     and ``error_model="numpy"`` drops the zero-division checks (V > 0 and the masses are
     checked where the parameters are made; a non-finite result is caught after the run).
@@ -190,6 +212,7 @@ def accelerations(q, qd, u, p, acc, rec):
     # eq. (6) writes f33 for the longitudinal and f11 for the lateral coefficient)
     ch = p[P_CH]; d0 = p[P_DELTA0]; f11 = p[P_FX]; f22 = p[P_FY]; mu = p[P_MU]
     lam = p[P_LAMBDA]; vel = p[P_V]; g = p[P_G]; creep = p[P_CREEP]; kpr = p[P_KPR]
+    unilateral = p[P_UNILATERAL] > 0.0
     omega = vel / r0
     inv_d0 = 1.0 / d0
     inv_v = 1.0 / vel
@@ -209,7 +232,10 @@ def accelerations(q, qd, u, p, acc, rec):
             nest = 2 * i + s
             sb = base + 3 * s
             acc[sb] = -u[4 + nest]                 # reaction of the nest's lateral force
-            acc[sb + 1] = -u[nest] - msf * g       # nest compression pushes the sideframe down
+            fss = u[nest]
+            if unilateral and fss < 0.0:
+                fss = 0.0                          # the coils sit in their seats: no pull
+            acc[sb + 1] = -fss - msf * g           # nest compression pushes the sideframe down
             acc[sb + 2] = 0.0
         for j in range(2):
             wb = base + 6 + 4 * j
@@ -225,11 +251,11 @@ def accelerations(q, qd, u, p, acc, rec):
                 sgn = 1.0 if s == 0 else -1.0
                 sb = base + 3 * s
                 vs = q[sb]; ws = q[sb + 1]; th = q[sb + 2]
-                dvs = qd[sb]; dws = qd[sb + 1]; dth = qd[sb + 2]
+                dws = qd[sb + 1]; dth = qd[sb + 2]
                 # primary vertical (compression +): sideframe point minus axlebox point
                 dz = (ws - xa * th) - (ww + sgn * yp * phw)
                 ddz = (dws - xa * dth) - (dww + sgn * yp * dphw)
-                fpz = fp0 - kpz * dz - cpz * ddz
+                fpz = _primary_vertical(fp0 - kpz * dz, cpz * ddz, unilateral)
                 # primary lateral, on the sideframe (+y)
                 fpy = -kpy * (vs - vw)
                 # primary longitudinal deflection: wheelset yaw minus sideframe pitch at axle height
@@ -379,7 +405,7 @@ def cheaper_explicit(dt_in: float, wagon: WagonParameters, speed_ms: float) -> t
 
 def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, speed_ms: float,
                     integrator: str = "zhai", step: float | None = None, creep: bool = True,
-                    primary_roll: bool = True,
+                    primary_roll: bool = True, unilateral: bool = False,
                     newton_tol: float = 1e-13, newton_max_iter: int = 20) -> tuple[np.ndarray, dict]:
     """Solve eq. (11) for the four sideframes and wheelsets.
 
@@ -397,6 +423,9 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
         3.4e-4 but at most :func:`rk4_stable_step` (rk4). The internal step is
         dt_in / ceil(dt_in / step), so the outputs land on the input samples.
     creep : bool  Include creep forces
+    primary_roll : bool  Include the primary roll stiffness
+    unilateral : bool  Compression-only primary pads and nest inputs (a lifted axlebox hangs
+        free); False: the paper's linear primary
 
     Returns
     -------
@@ -423,11 +452,12 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
         step = PAPER_STEP if integrator == "zhai" else NEWMARK_STEP
     nsub = substeps(dt_in, step)
     h = dt_in / nsub
-    p = parameters(wagon, speed_ms, creep, primary_roll)
+    p = parameters(wagon, speed_ms, creep, primary_roll, unilateral)
     x_in = np.ascontiguousarray(x_in, dtype=float)
     wmax = highest_frequency(wagon)
     info = {"integrator": integrator, "step_s": h, "substeps": nsub,
-            "h_omega_max": h * wmax}
+            "h_omega_max": h * wmax,
+            "primary": "compression-only" if unilateral else "linear"}
     if choice is not None:
         info["integrator_choice"] = (f"auto: {integrator} (force evaluations per sample: rk4 "
                                      f"{choice['rk4']}, zhai {choice['zhai']})")
@@ -443,6 +473,19 @@ def simulate_bogies(x_in: np.ndarray, dt_in: float, wagon: WagonParameters, spee
     else:
         out, _, _, worst = solve_newmark(x_in, nsub, dt_in, p, newton_tol, newton_max_iter)
         info["newton_iterations_max"] = int(worst)
-    if not np.all(np.isfinite(out)):
-        raise ScenarioError(f"the bogie model diverged ({integrator}, step {h:.3g} s)")
+    _check_finite(out, dt_in, integrator, h)
     return out, info
+
+
+def _check_finite(out: np.ndarray, dt_in: float, integrator: str, h: float) -> None:
+    """Refuse non-finite records, naming the wheels that are first and the time into the
+    record."""
+    bad = ~np.isfinite(out)
+    if not bad.any():
+        return
+    row = int(np.argmax(bad.any(axis=1)))
+    wheels = sorted({c % 8 for c in np.flatnonzero(bad[row])})
+    names = ", ".join(f"w{w // 2 + 1}{'lr'[w % 2]}" for w in wheels)
+    raise ScenarioError(f"the bogie model diverged ({integrator}, step {h:.3g} s): its forces "
+                        f"at {names} are not finite from {row * dt_in:.4g} s into the record; "
+                        f"{DIVERGED_ADVICE}")

@@ -88,6 +88,13 @@ MIN_RAIL_CORRELATION = -0.5
 :data:`UNIT_CHECK_BAND_HZ` is below this reads them inverted (a correct one correlates at
 about +0.9; wedge kicks and noise lower that towards 0, never to a negative value)."""
 
+DIVERGED_ADVICE = ("check the record there (units, the load state, the rail heights), or "
+                   "invert it with a method that does not time-step a bogie model (kalman, "
+                   "equilibrium)")
+"""What a user can do about a diverged result (the end of its error message)."""
+DIVERGED_HINT = (DIVERGED_ADVICE + "; the Python API's invert(..., diverged='warn') returns the "
+                 "forces with a warning")
+
 DIVERGED_LOAD_FACTOR = 10.0
 """A predicted wheel load beyond this many static wheel loads is a diverged solution (impacts of
 wheel flats reach 3-5 times)."""
@@ -263,18 +270,26 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
         if bad.any():
             i = int(np.argmax(bad))
             raise InversionError(f"method {method!r} diverged: {name} is not finite from time "
-                                 f"{time[i]:.4g} s ({int(bad.sum())} samples); nothing written")
+                                 f"{time[i]:.4g} s ({int(bad.sum())} samples); "
+                                 f"{DIVERGED_HINT}; nothing written")
     worst_name, worst_i, worst = None, 0, 0.0
+    first_name, first_i = None, len(time)
     for name in ch.FORCE_WR_Z:
         f = np.abs(forces[name])
         i = int(np.argmax(f))
         if f[i] > worst:
             worst_name, worst_i, worst = name, i, float(f[i])
+        over = f > limit
+        if over.any() and int(np.argmax(over)) < first_i:
+            first_name, first_i = name, int(np.argmax(over))
     if worst > limit:
+        wheel = worst_name.rsplit('_', 1)[-1]
+        onset = (f" (first beyond it: {first_name.rsplit('_', 1)[-1]} at {time[first_i]:.4g} s)"
+                 if first_i < worst_i else "")
         raise InversionError(f"method {method!r} diverged: wheel load {worst / 1e3:.4g} kN at "
-                          f"{worst_name.rsplit('_', 1)[-1]}, time {time[worst_i]:.4g} s, "
-                          f"beyond {DIVERGED_LOAD_FACTOR:g} x the static "
-                          f"{q0 / 1e3:.1f} kN; nothing written")
+                             f"{wheel}, time {time[worst_i]:.4g} s, beyond "
+                             f"{DIVERGED_LOAD_FACTOR:g} x the static {q0 / 1e3:.1f} kN{onset}; "
+                             f"{DIVERGED_HINT}; nothing written")
     return unloading_warnings(forces, time)
 
 

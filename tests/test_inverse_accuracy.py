@@ -119,6 +119,27 @@ def test_rigidbody_runge_kutta_default_equals_zhai_at_the_paper_step(case, predi
         assert np.max(np.abs(a[n] - b[n])) < 2e-3 * q0, n
 
 
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_rigidbody_compression_only_primary_changes_nothing_where_nothing_lifts(case, case1,
+                                                                               case2,
+                                                                               predictions):
+    """Loaded, no pad opens, no nest goes slack and no seat rocks on its edge: rigidbody's
+    compression-only primary (the default) gives the paper's linear primary's forces to 1e-9 Q0
+    at every sample; full2d, the paper's method, keeps the linear primary."""
+    q0 = WagonParameters().static_wheel_load
+    sig = {"case1": case1, "case2": case2}[case]
+    logging.disable(logging.WARNING)
+    try:
+        linear = inverse.invert(inputs_only(sig), "rigidbody", unilateral=False)
+    finally:
+        logging.disable(logging.NOTSET)
+    assert linear.info["bogie_primary"] == "linear"
+    pred = predictions[case, "rigidbody"]
+    for n in ch.FORCE_SS_Z + ch.FORCE_PS_Z + ch.FORCE_PS_Y + ch.FORCE_WR_Z + ch.FORCE_WR_Y:
+        assert np.max(np.abs(linear.forces[n] - pred[n])) <= 1e-9 * q0, n
+    assert inverse.invert(inputs_only(sig), "full2d").info["bogie_primary"] == "linear"
+
+
 def test_case1_zhai_and_newmark_agree_on_the_peaks(predictions):
     a, b = predictions["case1", "rigidbody-zhai"], predictions["case1", "rigidbody-newmark"]
     for n in ch.FORCE_WR_Z:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import inverse
+from inverse import bogie
 from scenarios import channels as ch
 from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.signals import Signals
@@ -177,8 +178,26 @@ def test_a_diverged_result_is_an_error_naming_wheel_and_time(quiet_run, wagon):
     i = int(np.searchsorted(res.forces.time, 1.5))
     forces["force_wr_z_w3l"][i] = 1.6e8
     with pytest.raises(InversionError, match=r"'x' diverged: wheel load 1.6e\+05 kN at w3l, "
-                                          r"time 1.5 s"):
+                                          r"time 1.5 s, beyond 10 x the static 127.4 kN; check "
+                                          r"the record there .* \(kalman, equilibrium\)"):
         inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+    # a solution that runs away names where it left the physical range, too
+    forces["force_wr_z_w1r"][i - 300] = 2e6
+    with pytest.raises(InversionError, match=r"at w3l, time 1.5 s, .* \(first beyond it: w1r "
+                                          r"at 1.2 s\)"):
+        inverse.checks.check_result(forces, res.forces.time, wagon, "x")
+
+
+def test_a_non_finite_bogie_model_names_the_wheel_and_the_time(wagon):
+    """The 28-DoF model fed a NaN force of nest b2r from 0.5 s: refused, naming the wheels of
+    that bogie (only), the time into the record and what to do."""
+    x_in = np.zeros((1000, bogie.N_IN))
+    x_in[:, :4] = wagon.static_nest_load
+    x_in[500:, 3] = np.nan
+    with pytest.raises(ScenarioError, match=r"diverged \(rk4, .*: its forces at w3l, w3r, w4l, w4r are not finite "
+                                         r"from 0.(49|50)\d* s into the record; check the record "
+                                         r"there .* \(kalman, equilibrium\)"):
+        bogie.simulate_bogies(x_in, 1e-3, wagon, 60 / 3.6, "rk4")
 
 
 def test_a_non_finite_force_is_refused_naming_channel_and_time(quiet_run, wagon):

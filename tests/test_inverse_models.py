@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import inverse
-from inverse import bogie, carbody, chains, nest, warp
+from inverse import bogie, carbody, chains, integration, nest, warp
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
@@ -429,3 +429,68 @@ def test_gravitational_roll_moment_loads_the_low_side_of_a_canted_wagon(wagon):
     none = carbody.rigid_body(acc, wagon, dt, sideframe_z=z, warp_model="elastic",
                                 gravity_roll=False)["z"]
     np.testing.assert_allclose(none[-1, 0], none[-1, 1], atol=1.0)
+
+
+def _lifted_front_wheelset(wagon, unilateral):
+    """Accelerations of the 28-DoF model in a state where bogie 1's front wheelset hangs 5 mm
+    below its sideframes (its pads open: the empty pad is compressed 0.18 mm, the loaded
+    1.2 mm) over rails 10 mm down (its wheels lifted); everything else static, at rest."""
+    p = bogie.parameters(wagon, V, unilateral=unilateral)
+    q, qd = np.zeros(bogie.NDOF), np.zeros(bogie.NDOF)
+    q[7] = -5e-3                        # front wheelset (DoFs 6-9: v, w, φ, ψ) down
+    u = np.zeros(bogie.N_IN)
+    u[:4] = wagon.static_nest_load
+    u[8:10] = -10e-3                    # the rails under the front wheelset
+    acc, rec = np.zeros(bogie.NDOF), np.zeros(bogie.N_REC)
+    bogie.accelerations(q, qd, u, p, acc, rec)
+    return acc, rec
+
+
+@pytest.mark.parametrize("load", ["loaded", "empty"])
+def test_a_lifted_axlebox_hangs_free_with_compression_only_pads(load):
+    """A wheelset off its rails and with its pads open is a free body: wheel loads and pad
+    forces 0, its acceleration gravity's alone (0, −g, 0, 0). The paper's linear primary
+    instead pulls it up (negative pad forces)."""
+    wagon = WagonParameters(load=load)
+    acc, rec = _lifted_front_wheelset(wagon, True)
+    np.testing.assert_array_equal(rec[bogie.REC_PS_Z][:2], 0.0)
+    np.testing.assert_array_equal(rec[bogie.REC_WR_Z][:2], 0.0)
+    np.testing.assert_allclose(acc[6:10], [0.0, -wagon.gravity, 0.0, 0.0], rtol=1e-12,
+                               atol=1e-12)
+    linear, rec_lin = _lifted_front_wheelset(wagon, False)
+    assert np.all(rec_lin[bogie.REC_PS_Z][:2] < -0.1 * wagon.static_primary_load)
+    assert linear[7] > 10 * wagon.gravity
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "zhai", "newmark"])
+def test_dropped_bogies_fly_ballistically_with_compression_only_pads(integrator):
+    """Every rail 0.1 m down and the nests asked to pull (−10 kN) from the static state at
+    rest: the preloaded pads push sideframes and wheelsets apart until they open, then every
+    body flies on gravity alone (no wheel touches the rails in the 60 ms), so between 30 and
+    60 ms each vertical velocity falls by exactly g Δt, pad forces and wheel loads are 0. The
+    linear primary keeps the bodies bouncing on the pads, which pull."""
+    wagon = WagonParameters(load="empty")
+    dt = 1e-3
+    x_in = np.zeros((61, bogie.N_IN))
+    x_in[:, :4] = -10e3
+    x_in[:, 8:] = -0.1
+    p = bogie.parameters(wagon, V, unilateral=True)
+    vertical = [1, 4, 15, 18, 7, 11, 21, 25]           # sideframes' and wheelsets' w
+    states = []
+    for n in (31, 61):
+        if integrator == "rk4":
+            rec, q, v = integration.rk4_substeps(bogie.accelerations, x_in[:n], 3, dt, p,
+                                                 np.zeros(bogie.NDOF), bogie.N_REC)
+        elif integrator == "zhai":
+            rec, q, v = integration.zhai_substeps(bogie.accelerations, x_in[:n], 29, dt, p,
+                                                  np.zeros(bogie.NDOF), bogie.ZHAI_PSI,
+                                                  bogie.ZHAI_PHI, bogie.N_REC, False)
+        else:
+            rec, q, v, _ = bogie.solve_newmark(x_in[:n], 4, dt, p, 1e-13, 20)
+        states.append(v)
+    np.testing.assert_array_equal(rec[30:, bogie.REC_PS_Z], 0.0)
+    np.testing.assert_array_equal(rec[:, bogie.REC_WR_Z], 0.0)
+    np.testing.assert_allclose(states[1][vertical] - states[0][vertical], -wagon.gravity * 0.03,
+                               rtol=1e-9)
+    linear, _ = bogie.simulate_bogies(x_in, dt, wagon, V, integrator)
+    assert linear[30:, bogie.REC_PS_Z].min() < -1e3

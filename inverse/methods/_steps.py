@@ -101,8 +101,9 @@ def nest_forces(est: Estimate, fss_z: np.ndarray, fss_y: np.ndarray | None) -> N
 
 
 def bogie_28dof(est: Estimate, inputs: Inputs, wagon: WagonParameters, options: BogieOptions,
-                fss_z: np.ndarray, fss_y: np.ndarray | None) -> None:
-    """PS and WR forces (vertical and lateral) of the 28-DoF model into ``est``."""
+                fss_z: np.ndarray, fss_y: np.ndarray | None, unilateral: bool = False) -> None:
+    """PS and WR forces (vertical and lateral) of the 28-DoF model into ``est``; ``unilateral``:
+    compression-only primary pads and nests (:func:`inverse.bogie.simulate_bogies`)."""
     x_in = np.zeros((inputs.n, bogie.N_IN))
     x_in[:, bogie.IN_SS_Z] = fss_z
     if fss_y is not None:
@@ -110,7 +111,7 @@ def bogie_28dof(est: Estimate, inputs: Inputs, wagon: WagonParameters, options: 
     x_in[:, bogie.IN_TRACK_Z] = inputs.block(ch.TRACK_Z)
     rec, binfo = bogie.simulate_bogies(x_in, inputs.dt, wagon, inputs.speed_ms,
                                        options.integrator, options.step_s, bool(options.creep),
-                                       bool(options.primary_roll))
+                                       bool(options.primary_roll), unilateral)
     est.info.update({f"bogie_{k}": v for k, v in binfo.items()})
     est.info["bogie_model"] = "28-DoF sideframes + wheelsets, eqs. (1)-(11)"
     est.put(ch.FORCE_PS_Z, rec[:, bogie.REC_PS_Z])

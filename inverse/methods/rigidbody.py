@@ -29,6 +29,10 @@ class RigidbodyOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyO
                                             "at this speed), rk4 (explicit Runge-Kutta), zhai "
                                             "(explicit, the paper's) or newmark (implicit)",
                              choices=("zhai", "newmark", "rk4", "auto"))
+    unilateral: bool = option("bool", True, "compression-only primary pads and nests in the "
+                                            "28-DoF model (a lifted axlebox hangs free, as on "
+                                            "the wagon); off: the paper's linear primary, "
+                                            "which pulls")
 
 
 def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) -> Estimate:
@@ -38,7 +42,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) 
     fss_z, fss_y = _steps.rigid_body_nests(est, inputs, wagon, options, acc_cz,
                                            _steps.rails_sideframes(inputs), "the rail heights")
     _steps.nest_forces(est, fss_z, fss_y)
-    _steps.bogie_28dof(est, inputs, wagon, options, fss_z, fss_y)
+    _steps.bogie_28dof(est, inputs, wagon, options, fss_z, fss_y, bool(options.unilateral))
     return est
 
 
