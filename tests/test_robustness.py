@@ -71,6 +71,12 @@ def test_jobs_select_rows_and_cases(tmp_path, capsys):
                                                       for v in rb.CLASS3_SPEEDS_KMH}
     assert {p.name for j in jobs for p in j.truth} == {"nominal", "primary roll none"}
     assert [c.key for c in rb.cases(False, ("case1_empty",))] == ["case1_empty"]
+    # the empty wagon on the Class 3 track's first 150 m, in the full suite only
+    empty = rb.cases(False, ("class3_empty",))
+    assert [c.key for c in empty] == ["class3_40_empty", "class3_80_empty"]
+    assert all(c.run().track.length_m == 150.0 and c.run().wagon.load == "empty" for c in empty)
+    with pytest.raises(ScenarioError, match="class3_empty: not in the quick suite"):
+        rb.cases(True, ("class3_empty",))
     with pytest.raises(ScenarioError, match="'class4'"):
         rb.cases(False, ("class4",))
     with pytest.raises(ScenarioError, match="case1_empty: not in the quick suite"):
@@ -94,9 +100,13 @@ def test_collect_render_and_figure(tmp_path):
            _fake("class3_40", "nominal", 0.03, 0.02, -0.03, 0.97),
            _fake("case1", "noise 0.05 + bias 0.05 m/s²", 0.006, 0.004, 0.01, 0.99),
            _fake("case2", "noise 0.05 + bias 0.05 m/s²", 0.025, 0.01, 0.02, 0.93),
-           _fake("class3_40", "noise 0.05 + bias 0.05 m/s²", 0.03, 0.02, 0.06, 0.96)]
+           _fake("class3_40", "noise 0.05 + bias 0.05 m/s²", 0.03, 0.02, 0.06, 0.96),
+           _fake("class3_80_empty", "nominal", 0.31, 0.2, -0.07, 0.92)]
     m = rb.collect(res, quick=True, methods=("kalman",))
     w = m["methods"]["kalman"]["worst"]
+    assert w["class3_empty_wu_abs"] == 0.07            # the empty wagon: its own columns
+    assert "empty WU 80 km/h | empty WR 80 km/h" in rb.render(m)
+    assert "| -7.00 % | 31.00 % |" in rb.render(m)
     assert w["case1_wr"] == 0.006 and w["case2_wr"] == 0.025
     assert w["class3_wu_abs"] == 0.06
     assert w["coverage95_min"] == 0.91 and w["coverage95_max"] == 0.99

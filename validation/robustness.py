@@ -189,6 +189,8 @@ CLASS3_SPEEDS_KMH = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0)
 QUICK_CLASS3_SPEEDS_KMH = (40.0, 80.0)
 QUICK_CLASS3_LENGTH_M = 150.0
 """The quick suite's Class 3 track: the first 150 m of Table 1's realisation."""
+EMPTY_CLASS3_SPEEDS_KMH = (40.0, 80.0)
+"""The empty wagon on that 150 m (full suite only): at 80 km/h the truth lifts a wheel."""
 
 
 @dataclass(frozen=True)
@@ -216,9 +218,9 @@ class Case:
                                    "name": self.key})
 
 
-CASE_KINDS = ("case1", "case2", "case1_empty", "case2_empty", "class3")
+CASE_KINDS = ("case1", "case2", "case1_empty", "case2_empty", "class3", "class3_empty")
 """What ``cases`` (and ``robustness --case``) selects from: Case 1 / Case 2 loaded or empty,
-the Class 3 track (every speed of the suite)."""
+the Class 3 track (every speed of the suite), the empty wagon on its first 150 m."""
 
 
 def cases(quick: bool, kinds=None) -> list[Case]:
@@ -234,10 +236,11 @@ def cases(quick: bool, kinds=None) -> list[Case]:
                   for v in QUICK_CLASS3_SPEEDS_KMH])
     else:
         out = ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
-               + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH])
+               + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH]
+               + [Case("class3", "empty", v, QUICK_CLASS3_LENGTH_M)
+                  for v in EMPTY_CLASS3_SPEEDS_KMH])
     chosen = [c for c in out if kinds is None
-              or (c.kind if c.kind == "class3" or c.load == "loaded" else f"{c.kind}_empty")
-              in kinds]
+              or (c.kind if c.load == "loaded" else f"{c.kind}_empty") in kinds]
     if not chosen:
         raise ScenarioError(f"robustness case {', '.join(kinds)}: not in the "
                             f"{'quick' if quick else 'full'} suite (the quick one has case1, "
@@ -412,6 +415,7 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
         for p in perturbations(quick, names):
             row: dict[str, Any] = {"family": p.family, "size": p.size}
             wu: dict[str, float] = {}
+            empty_wu: dict[str, float] = {}
             cover = []
             for case, per in by_case.items():
                 res = per.get(p.name, {}).get(name)
@@ -423,12 +427,17 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                         row[f"{case}_coverage95"] = res["coverage95"]
                 if case.startswith("class3_"):
                     speed = case.split("_")[1]
-                    if not case.endswith("_empty"):
+                    if case.endswith("_empty"):
+                        empty_wu[speed] = res["wu_error"]
+                        row[f"class3_{speed}_empty_wr"] = res["wr_peak_error_max"]
+                    else:
                         wu[speed] = res["wu_error"]
                     continue
                 row[f"{case}_wr"] = res["wr_peak_error_max"]
                 row[f"{case}_ps"] = res["ps_peak_error_max"]
             row["class3_wu"] = wu
+            if empty_wu:
+                row["class3_empty_wu"] = empty_wu
             if cover:
                 row["coverage95_min"] = min(cover)
                 row["coverage95_max"] = max(cover)
@@ -438,9 +447,10 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
             vals = [r[key] for r in rows.values() if key in r]
             if vals:
                 worst[key] = max(vals)
-        wus = [v for r in rows.values() for v in r["class3_wu"].values()]
-        if wus:
-            worst["class3_wu_abs"] = max(abs(v) for v in wus)
+        for key in ("class3_wu", "class3_empty_wu"):
+            wus = [v for r in rows.values() for v in r.get(key, {}).values()]
+            if wus:
+                worst[f"{key}_abs"] = max(abs(v) for v in wus)
         covs = [r["coverage95_min"] for r in rows.values() if "coverage95_min" in r]
         if covs:
             worst["coverage95_min"] = min(covs)
@@ -464,18 +474,23 @@ def render(m: dict) -> str:
     lines = ["# Robustness suite" + (" (quick)" if m["quick"] else ""), "",
              "Truth with the perturbation, inverse with the nominal wagon and default options. "
              "Case columns: worst peak error over all wheels (min and max); Class 3: wheel "
-             "unloading error (true − predicted)/true per speed; coverage: fraction of true "
+             "unloading error (true − predicted)/true per speed (the empty wagon on its first "
+             "150 m: also the worst WR peak error); coverage: fraction of true "
              "wheel loads inside the 95 % band (worst wheel; min–max over the cases; then Case 1 "
              "and Case 2 alone).", ""]
     for name, mm in m["methods"].items():
         rows = mm["rows"]
         speeds = sorted({s for r in rows.values() for s in r["class3_wu"]}, key=float)
+        empty = sorted({s for r in rows.values() for s in r.get("class3_empty_wu", {})},
+                       key=float)
         cols = [c for c in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr",
                             "case2_empty_wr") if any(c in r for r in rows.values())]
         covs = [c for c in ("case1_coverage95", "case2_coverage95")
                 if any(c in r for r in rows.values())]
         head = ["perturbation"] + [c.replace("_", " ") for c in cols] + \
-            [f"WU {s} km/h" for s in speeds] + ["coverage 95 %"] + \
+            [f"WU {s} km/h" for s in speeds] + \
+            [h for s in empty for h in (f"empty WU {s} km/h", f"empty WR {s} km/h")] + \
+            ["coverage 95 %"] + \
             [f"{c[:5]} coverage" for c in covs]
         lines += [f"## {name}", "", "| " + " | ".join(head) + " |",
                   "|" + "---|" * len(head)]
@@ -483,7 +498,9 @@ def render(m: dict) -> str:
             cov = (f"{100 * r['coverage95_min']:.0f}–{100 * r['coverage95_max']:.0f} %"
                    if "coverage95_min" in r else "–")
             cells = [pname] + [_pct(r.get(c)) for c in cols] + \
-                [_pct(r["class3_wu"].get(s)) for s in speeds] + [cov] + \
+                [_pct(r["class3_wu"].get(s)) for s in speeds] + \
+                [c for s in empty for c in (_pct(r.get("class3_empty_wu", {}).get(s)),
+                                            _pct(r.get(f"class3_{s}_empty_wr")))] + [cov] + \
                 [f"{100 * r[c]:.1f} %" if c in r else "–" for c in covs]
             lines.append("| " + " | ".join(cells) + " |")
         w = mm["worst"]
