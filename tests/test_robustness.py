@@ -161,3 +161,31 @@ def test_told_rows_share_their_truth_and_tell_the_inverse():
         "wedge type constant"]
     with pytest.raises(rb.ScenarioError, match="none of the rows named is calibrated"):
         calibration_suite.selected(("nominal",))
+
+
+def test_a_diverged_method_is_its_cell_not_the_end_of_the_suite(monkeypatch, quiet_run):
+    """A method whose result diverges (rigidbody on the empty wagon at 80 km/h on Class 3)
+    leaves an error in its own cell; the job's other methods are still compared."""
+    import inverse
+    from scenarios.errors import InversionError
+
+    sig = quiet_run(duration_s=3.0, load="empty", speed_kmh=80.0)
+    w = WagonParameters(load="empty")
+    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
+                     (ch.FORCE_SS_Z, w.static_nest_load)):
+        for c in names:
+            sig.data[c] = f
+    monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
+    real = inverse.invert
+
+    def invert(signals, method, **kw):
+        if method == "rigidbody":
+            raise InversionError("method 'rigidbody' diverged: wheel load 370 kN at w3l")
+        return real(signals, method, **kw)
+
+    monkeypatch.setattr(inverse, "invert", invert)
+    job = [j for j in rb.jobs(quick=False, methods=("rigidbody", "kalman"), rows=("nominal",),
+                              kinds=("class3_empty",)) if j.case.speed_kmh == 80.0][0]
+    row = rb.run_suite_job(job)["rows"]["nominal"]
+    assert row["rigidbody"] == {"error": "method 'rigidbody' diverged: wheel load 370 kN at w3l"}
+    assert "wr_peak_error_max" in row["kalman"]

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import channels as ch
-from scenarios.errors import ScenarioError
+from scenarios.errors import InversionError, ScenarioError
 from scenarios.runs import load_run, load_sweep, parse_run
 from scenarios.signals import Signals
 from scenarios.atomic import atomic_write_bytes
@@ -368,7 +368,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             t1 = time.perf_counter()
             try:
                 res = inverse.invert(measured, method=method, wagon=told, **options)
-            except ScenarioError as exc:
+            except (ScenarioError, InversionError) as exc:
+                # a refused input or a diverged result: that method's cell, not the suite
                 row[name] = {"error": str(exc)}
                 continue
             rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
