@@ -107,6 +107,9 @@ def test_collect_render_and_figure(tmp_path):
     assert w["class3_empty_wu_abs"] == 0.07            # the empty wagon: its own columns
     assert "empty WU 80 km/h | empty WR 80 km/h" in rb.render(m)
     assert "| -7.00 % | 31.00 % |" in rb.render(m)
+    failed = {"case": "case1", "rows": {"nominal": {"kalman": {"error": "diverged: at w3l"}}}}
+    assert ("- failed: nominal, case1: diverged: at w3l"
+            in rb.render(rb.collect(res + [failed], quick=True, methods=("kalman",))))
     assert w["case1_wr"] == 0.006 and w["case2_wr"] == 0.025
     assert w["class3_wu_abs"] == 0.06
     assert w["coverage95_min"] == 0.91 and w["coverage95_max"] == 0.99

@@ -420,6 +420,8 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
             cover = []
             for case, per in by_case.items():
                 res = per.get(p.name, {}).get(name)
+                if res and "error" in res:
+                    row.setdefault("errors", {})[case] = res["error"]
                 if not res or "error" in res:
                     continue
                 if res.get("coverage95") is not None:
@@ -504,6 +506,8 @@ def render(m: dict) -> str:
                                             _pct(r.get(f"class3_{s}_empty_wr")))] + [cov] + \
                 [f"{100 * r[c]:.1f} %" if c in r else "–" for c in covs]
             lines.append("| " + " | ".join(cells) + " |")
+        lines += [f"- failed: {pname}, {case}: {err}" for pname, r in rows.items()
+                  for case, err in r.get("errors", {}).items()]
         w = mm["worst"]
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
