@@ -506,8 +506,9 @@ def render(m: dict) -> str:
                                             _pct(r.get(f"class3_{s}_empty_wr")))] + [cov] + \
                 [f"{100 * r[c]:.1f} %" if c in r else "–" for c in covs]
             lines.append("| " + " | ".join(cells) + " |")
-        lines += [f"- failed: {pname}, {case}: {err}" for pname, r in rows.items()
+        failed = [f"- failed: {pname}, {case}: {err}" for pname, r in rows.items()
                   for case, err in r.get("errors", {}).items()]
+        lines += [""] + failed if failed else []
         w = mm["worst"]
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
