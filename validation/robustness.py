@@ -96,10 +96,10 @@ class Perturbation:
                            self.braking], sort_keys=True)
 
     def applies(self, case: "Case") -> bool:
-        """Whether the row is run on ``case``: all of them, but a braking row only on a Class
-        3 track at its starting speed (its column in the tables)."""
+        """Whether the row is run on ``case``: all of them, but a braking row only on the
+        loaded wagon's Class 3 track at its starting speed (its column in the tables)."""
         return (not self.braking or case.kind != "class3"
-                or case.speed_kmh == self.braking["speed_kmh"])
+                or (case.load == "loaded" and case.speed_kmh == self.braking["speed_kmh"]))
 
     def truth_run(self, run, case: "Case"):
         """The case's run as this row's truth runs it (a braking row: the speed profile, and a
