@@ -71,6 +71,12 @@ def test_jobs_select_rows_and_cases(tmp_path, capsys):
                                                       for v in rb.CLASS3_SPEEDS_KMH}
     assert {p.name for j in jobs for p in j.truth} == {"nominal", "primary roll none"}
     assert [c.key for c in rb.cases(False, ("case1_empty",))] == ["case1_empty"]
+    # the empty wagon on the Class 3 track's first 150 m, in the full suite only
+    empty = rb.cases(False, ("class3_empty",))
+    assert [c.key for c in empty] == ["class3_40_empty", "class3_80_empty"]
+    assert all(c.run().track.length_m == 150.0 and c.run().wagon.load == "empty" for c in empty)
+    with pytest.raises(ScenarioError, match="class3_empty: not in the quick suite"):
+        rb.cases(True, ("class3_empty",))
     with pytest.raises(ScenarioError, match="'class4'"):
         rb.cases(False, ("class4",))
     with pytest.raises(ScenarioError, match="case1_empty: not in the quick suite"):
@@ -94,9 +100,16 @@ def test_collect_render_and_figure(tmp_path):
            _fake("class3_40", "nominal", 0.03, 0.02, -0.03, 0.97),
            _fake("case1", "noise 0.05 + bias 0.05 m/s²", 0.006, 0.004, 0.01, 0.99),
            _fake("case2", "noise 0.05 + bias 0.05 m/s²", 0.025, 0.01, 0.02, 0.93),
-           _fake("class3_40", "noise 0.05 + bias 0.05 m/s²", 0.03, 0.02, 0.06, 0.96)]
+           _fake("class3_40", "noise 0.05 + bias 0.05 m/s²", 0.03, 0.02, 0.06, 0.96),
+           _fake("class3_80_empty", "nominal", 0.31, 0.2, -0.07, 0.92)]
     m = rb.collect(res, quick=True, methods=("kalman",))
     w = m["methods"]["kalman"]["worst"]
+    assert w["class3_empty_wu_abs"] == 0.07            # the empty wagon: its own columns
+    assert "empty WU 80 km/h | empty WR 80 km/h" in rb.render(m)
+    assert "| -7.00 % | 31.00 % |" in rb.render(m)
+    failed = {"case": "case1", "rows": {"nominal": {"kalman": {"error": "diverged: at w3l"}}}}
+    assert ("- failed: nominal, case1: diverged: at w3l"
+            in rb.render(rb.collect(res + [failed], quick=True, methods=("kalman",))))
     assert w["case1_wr"] == 0.006 and w["case2_wr"] == 0.025
     assert w["class3_wu_abs"] == 0.06
     assert w["coverage95_min"] == 0.91 and w["coverage95_max"] == 0.99
@@ -151,3 +164,31 @@ def test_told_rows_share_their_truth_and_tell_the_inverse():
         "wedge type constant"]
     with pytest.raises(rb.ScenarioError, match="none of the rows named is calibrated"):
         calibration_suite.selected(("nominal",))
+
+
+def test_a_diverged_method_is_its_cell_not_the_end_of_the_suite(monkeypatch, quiet_run):
+    """A method whose result diverges (rigidbody on the empty wagon at 80 km/h on Class 3)
+    leaves an error in its own cell; the job's other methods are still compared."""
+    import inverse
+    from scenarios.errors import InversionError
+
+    sig = quiet_run(duration_s=3.0, load="empty", speed_kmh=80.0)
+    w = WagonParameters(load="empty")
+    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
+                     (ch.FORCE_SS_Z, w.static_nest_load)):
+        for c in names:
+            sig.data[c] = f
+    monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
+    real = inverse.invert
+
+    def invert(signals, method, **kw):
+        if method == "rigidbody":
+            raise InversionError("method 'rigidbody' diverged: wheel load 370 kN at w3l")
+        return real(signals, method, **kw)
+
+    monkeypatch.setattr(inverse, "invert", invert)
+    job = [j for j in rb.jobs(quick=False, methods=("rigidbody", "kalman"), rows=("nominal",),
+                              kinds=("class3_empty",)) if j.case.speed_kmh == 80.0][0]
+    row = rb.run_suite_job(job)["rows"]["nominal"]
+    assert row["rigidbody"] == {"error": "method 'rigidbody' diverged: wheel load 370 kN at w3l"}
+    assert "wr_peak_error_max" in row["kalman"]
