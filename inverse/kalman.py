@@ -203,28 +203,6 @@ def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
     return out[:, :, 0] if eps.ndim == 2 else out
 
 
-RAIL_INPUT_BAND_FACTOR = 2.0
-"""The sideframe accelerations the rail estimator reads without axleboxes are low-passed at
-this multiple of the rail band's upper end V / :data:`SHORTEST_WAVELENGTH_M` (the boundary the
-height estimator takes its out-of-band content from, :func:`_out_of_band_variance`)."""
-
-
-def rail_input_band(acc_sideframe: np.ndarray, dt: float, speed_ms: float) -> np.ndarray:
-    """The sideframe vertical accelerations (columns) [m/s²] within the band the rail model
-    explains: zero-phase 2nd-order Butterworth low-pass at :data:`RAIL_INPUT_BAND_FACTOR`
-    V / 1.5 m (capped at 0.4 / dt). Offline only: online, a causal low-pass's lag (≈ 10 ms at
-    60 km/h) cost more than the kicks (Case 2 WR 9.1 → 9.8 %), and the input is read as it is.
-
-    The rail model rolls off above V / 1.5 m, but the delay line reads its input down to 0.4
-    of its reduced rate (≥ 100 Hz): between the two lies the sideframe's own motion, which no
-    rail moves (a wedge breaking away kicks the 482 kg sideframe, which rings on its stiff
-    primary) and which the model, trusting the sideframe to within its sensor noise and 5 %,
-    would put on the wheelsets (the constant-wedge Case 1: WR 3.18 % from kicked wheelsets
-    that carry 0.35 % with the true ones)."""
-    cutoff = min(RAIL_INPUT_BAND_FACTOR * speed_ms / SHORTEST_WAVELENGTH_M, 0.4 / dt)
-    return lowpass(acc_sideframe, dt, cutoff)
-
-
 class RailEstimator:
     """Step 2 for one bogie: the delay-line model of its two rails (left, right share it).
 
@@ -649,11 +627,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             acc_w = lowpass(smooth_sz, dt, min(v / SHORTEST_WAVELENGTH_M,
                                                0.4 / dt))[:, WHEEL_SIDEFRAME]
             return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
-        # the rail model explains the sideframe only within the rail band: above it the
-        # sideframe's own motion (wedge kicks, ringing on the primary) is no rail motion and
-        # is taken off before the delay line reads it as the wheelsets'
-        in_band_sz = raw_sz if online else rail_input_band(raw_sz, dt, v)
-        acc_w = np.hstack([rails.estimate(in_band_sz[:, 2 * b:2 * b + 2], None, online,
+        acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2], None, online,
                                           distance_m) for b in range(2)])
         w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
                              * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))

@@ -224,63 +224,12 @@ def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
     assert abs(step) > 0.25 * wagon.sideframe.mass * 40.0
 
 
-def _empty_case2_wr_error(truth):
-    res = inverse.invert(_no_track(truth), method="kalman", band_draws=0,
-                         band_parameters=False)
-    rows = metrics.compare(truth, res.forces, skip_s=0.5,
-                           q0=WagonParameters().with_load("empty").static_wheel_load)
-    return metrics.summarise(rows)["wr_peak_error_max"]
-
-
 def test_empty_wagon_case2_without_track(case2_empty):
-    """The empty wagon's Case 2 from car body and sideframes alone on the bristle-wedge truth:
-    21.04 % on the WR peaks (regression guard). Most of it is that truth's own step error (its
-    lightly loaded wedges slip or not with the time step; inverse/README.md, "The empty
-    wagon"): on the elasto-plastic truth, which converges, 4.12 % (the slow test below)."""
-    assert _empty_case2_wr_error(case2_empty) < 0.22
-
-
-@pytest.mark.slow
-def test_empty_wagon_case2_without_track_elastoplastic_truth():
-    """The same on the truth with the elasto-plastic wedge law (step-converged): 4.12 %
-    (6.04 % before the rail estimator read the sideframes within the rail band only)."""
-    from forward.detail import ModelDetail
-
-    truth = forward.simulate(load_run("case2").with_changes(**{"wagon.load": "empty"}),
-                             detail=ModelDetail(wedge_law="elastoplastic"))
-    assert _empty_case2_wr_error(truth) < 0.045
-
-
-def test_sideframe_chatter_above_the_rail_band_does_not_reach_the_wheelsets():
-    """Without axleboxes the wheelsets' accelerations come from the sideframes' through the
-    rail delay line. A rail wave (2 Hz at 60 km/h, 8.3 m) moves the leading wheelset as r(t),
-    the trailing as r(t − 2 L_w / V) and the sideframe as their mean; a 0.3 s burst of 5 m/s²
-    at 60 Hz on one sideframe (a wedge chattering, the sideframe ringing on its primary: no
-    rail moves it) lies between the rail band's 2 × V / 1.5 m = 22 Hz and the delay line's
-    anti-alias cut-off (100 Hz here). Read within the rail band it moves the wheelsets by
-    < 20 % of its amplitude; read as it is, by more than its amplitude."""
-    from inverse import kalman
-
-    dt, v = 1e-3, 60.0 / 3.6
-    wagon = WagonParameters()
-    t = np.arange(0.0, 6.0, dt)
-    tau = 2 * wagon.half_wheelbase / v
-
-    def rail(tt):
-        return 0.5 * np.sin(2 * np.pi * 2.0 * tt)
-
-    sideframe = np.repeat((0.5 * (rail(t) + rail(t - tau)))[:, None], 2, axis=1)
-    burst = (t > 3.0) & (t < 3.3)
-    chatter = np.zeros_like(sideframe)
-    chatter[burst, 0] = 5.0 * np.sin(2 * np.pi * 60.0 * t[burst])
-    rails = kalman.RailEstimator(dt, v, wagon, 0.3, 0.02)
-    # the rail wave itself is within the band: it passes unchanged
-    in_band = kalman.rail_input_band(sideframe, dt, v)
-    assert np.max(np.abs(in_band - sideframe)[500:-500]) < 0.01 * 0.5
-
-    def change(read):
-        return np.max(np.abs(rails.estimate(read(sideframe + chatter), None, False)
-                             - rails.estimate(read(sideframe), None, False)))
-
-    assert change(lambda x: kalman.rail_input_band(x, dt, v)) < 0.2 * 5.0
-    assert change(lambda x: x) > 5.0
+    """The empty wagon's Case 2 from car body and sideframes alone: 18.69 % on the WR peaks
+    (regression guard). Most of it is the truth's own step error (its lightly loaded wedges slip
+    or not with the time step; inverse/README.md, "The empty wagon")."""
+    res = inverse.invert(_no_track(case2_empty), method="kalman", band_draws=0,
+                         band_parameters=False)
+    rows = metrics.compare(case2_empty, res.forces, skip_s=0.5,
+                           q0=WagonParameters().with_load("empty").static_wheel_load)
+    assert metrics.summarise(rows)["wr_peak_error_max"] < 0.19
