@@ -27,7 +27,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from scenarios.signals import META_KEY
+from scenarios.signals import META_KEY, read_meta
 
 RATE_HZ = 1000.0
 
@@ -108,6 +108,11 @@ def main() -> None:
             cmd += ["--chunk-s", str(args.chunk_s)]
         rss_mb, wall, out = run_child(cmd)
         print(out.strip().splitlines()[-1])
+        info = read_meta(work / "forces.parquet").get("inverse_info", {})
+        step = info.get("input_step_s", 1.0 / RATE_HZ)
+        lead, lag = (info.get(k, 0) * step for k in ("lead_rows", "lag_rows"))
+        print(f"chunk {info.get('chunk_s', 0):g} s, overlaps: lead {lead:.1f} s, "
+              f"lag {lag:.1f} s")
         duration = rows / RATE_HZ
         print(f"invert --method {args.method}: peak RSS {rss_mb:.0f} MB, wall {wall:.0f} s, "
               f"{duration / wall:.0f}x real time")

@@ -53,6 +53,7 @@ from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios import fra
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 
 from . import equilibrium, estimator
@@ -116,6 +117,27 @@ def search_segments(n: int) -> list[tuple[slice, int]]:
     return [(slice(int(s), int(s) + length), length // 8) for s in starts]
 
 
+def calibration_rows(n: int) -> np.ndarray | None:
+    """Rows of a record of ``n`` samples whose data the levels of its estimate are fitted to
+    (:class:`Levels`) when they are not the whole record: the blocks of
+    :func:`search_segments` of a record longer than :data:`SEARCH_SAMPLES`, one after the
+    other (a bounded sample of a stationary record, read by row index: a chunked inversion
+    reads the same rows in its first pass); None for a shorter record (all of it)."""
+    if n <= SEARCH_SAMPLES:
+        return None
+    return np.concatenate([np.arange(part.start, part.stop) for part, _ in search_segments(n)])
+
+
+def calibration_segments(n: int, stitched: bool) -> list[tuple[slice, int]]:
+    """:func:`search_segments` of a record of ``n`` samples, or of the blocks of
+    :func:`calibration_rows` laid end to end (``stitched``: each its own warm-up, as in the
+    record they come from)."""
+    if not stitched:
+        return search_segments(n)
+    length = SEARCH_SAMPLES // SEARCH_BLOCKS
+    return [(slice(i * length, (i + 1) * length), length // 8) for i in range(n // length)]
+
+
 def estimate_noise(a: np.ndarray) -> np.ndarray:
     """White-noise RMS of each column from the spread of its second difference (MAD, robust
     against the sparse large values of a kinematic signal); for white noise the second
@@ -159,19 +181,25 @@ bounce's jerk intensity would be used for the roll as well."""
 
 def smooth_accelerations(a: np.ndarray, dt: float, noise: np.ndarray, online: bool = False,
                          calibration: int | None = None,
-                         basis: np.ndarray | None = None) -> dict[str, Any]:
+                         basis: np.ndarray | None = None,
+                         ratio_index: list[int] | None = None,
+                         stitched: bool = False) -> dict[str, Any]:
     """Step 1 for the columns of ``a`` (n, m): smoothed (or filtered) accelerations, their
     error std and the models (one per mode: the rows of the orthonormal ``basis``, default the
     columns themselves). The jerk intensity is the maximum-likelihood one on the first
     ``calibration`` samples (default all; on a long record the blocks of
-    :func:`search_segments`), every grid value and mode in one pass."""
+    :func:`search_segments`, ``stitched``: ``a`` is those blocks end to end), every grid value
+    and mode in one pass; ``ratio_index``: the grid values already chosen (a first pass), no
+    search. ``sm["ratio_index"]``: the chosen ones."""
     basis = np.eye(a.shape[1]) if basis is None else np.asarray(basis, dtype=float)
     noise_modes = np.sqrt((basis ** 2) @ (np.asarray(noise, dtype=float) ** 2))
     grid = tuple(_irw_unit(float(dt), r) for r in _RATIO_GRID)
-    ll = sum(estimator.innovation_log_likelihood(grid, a[part] @ basis.T, noise_modes, skip)
-             for part, skip in search_segments(len(a[:calibration])))
-    models = [grid[i] for i in np.argmax(ll, axis=0)]     # the first of equal maxima
-    sm = {"models": models, "basis": basis}
+    if ratio_index is None:
+        ll = sum(estimator.innovation_log_likelihood(grid, a[part] @ basis.T, noise_modes, skip)
+                 for part, skip in calibration_segments(len(a[:calibration]), stitched))
+        ratio_index = [int(i) for i in np.argmax(ll, axis=0)]    # the first of equal maxima
+    models = [grid[i] for i in ratio_index]
+    sm = {"models": models, "basis": basis, "ratio_index": list(ratio_index)}
     var_modes = np.array([(m.P_filt if online else m.P_smooth)[0, 0] * s * s
                           for m, s in zip(models, noise_modes)])
     sm.update(a=apply_smoothers(sm, a, online), std=np.sqrt((basis ** 2).T @ var_modes))
@@ -376,24 +404,35 @@ class HeightEstimator:
     to the prior's: a twist the data do not show is not invented.
     """
 
-    def __init__(self, dt, speed_ms, acc: np.ndarray, noise_rms: float, track_class: int,
+    def __init__(self, dt, speed_ms, acc: np.ndarray | None, noise_rms: float, track_class: int,
                  longest_wavelength_m: float, online: bool, calibration: int | None = None,
-                 shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M):
+                 shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M,
+                 variance: dict[str, float] | None = None):
         self.online = online
         self.models = {}
-        f_band = speed_ms / shortest_wavelength_m
-        for component, y in self._components(acc[:calibration]).items():
-            # what the rail model does not explain: the content above the rail band (the
-            # sideframe ringing on its primary, wedge kicks), taken as white over the band
-            out_of_band = _out_of_band_variance(y, dt, f_band)
-            share = 0.5 if component == "vertical" else 2.0     # (l + r) / 2, l − r
-            r = share * noise_rms ** 2 + float(np.max(out_of_band))
+        self.variance = variance or self.measurement_variance(
+            acc[:calibration], dt, speed_ms / shortest_wavelength_m, noise_rms)
+        for component, r in self.variance.items():
             A, Q, C, scale = _height_model(float(dt), float(speed_ms), component,
                                            int(track_class), float(longest_wavelength_m),
                                            float(shortest_wavelength_m))
             ss = estimator.steady_state(A, C, Q, [[max(r, NOISE_FLOOR ** 2)]])
             P = ss.P_filt if online else ss.P_smooth
             self.models[component] = (ss, scale[0], math.sqrt(max(P[0, 0], 0.0)) * scale[0])
+
+    @classmethod
+    def measurement_variance(cls, acc: np.ndarray, dt: float, f_band: float,
+                             noise_rms: float) -> dict[str, float]:
+        """Measurement noise variance of each component's acceleration [m²/s⁴]: the sensor
+        noise's share and what the rail model does not explain, the content of ``acc`` above
+        the rail band ``f_band`` [Hz] (the sideframe ringing on its primary, wedge kicks),
+        taken as white over the band."""
+        out = {}
+        for component, y in cls._components(acc).items():
+            out_of_band = _out_of_band_variance(y, dt, f_band)
+            share = 0.5 if component == "vertical" else 2.0     # (l + r) / 2, l − r
+            out[component] = share * noise_rms ** 2 + float(np.max(out_of_band))
+        return out
 
     @staticmethod
     def _components(acc: np.ndarray) -> dict[str, np.ndarray]:
@@ -543,32 +582,150 @@ def _moving_mean(x, w):
     return out
 
 
+FIT_KEY = "kalman_fit"
+"""Metadata key of a record's fitted levels (:class:`Levels`, from a first pass over the whole
+record), given to each window of a chunked inversion."""
+
+FIRST_ROW_KEY = "record_first_row"
+"""Metadata key of a window's first row in the record it comes from (the noise draws of the
+bands are drawn by row of the record, :func:`row_normals`)."""
+
+STITCHED_KEY = "kalman_calibration_record"
+"""Metadata key (true) of a record made of the blocks of :func:`calibration_rows` end to end,
+inverted to fit the levels of a long record."""
+
+
+class Levels:
+    """What an estimate fits to the record as a whole (noise RMS, the jerk intensities' grid
+    values, the sideframes' and wheelsets' RMS accelerations, the heights' measurement
+    variances): ``given`` by a first pass (a chunked inversion: every window uses the whole
+    record's), else computed on the first use from the record's calibration data and kept.
+    ``values`` is JSON-able (numbers, lists, dicts by name)."""
+
+    def __init__(self, given: dict | None = None):
+        self.given = given is not None
+        self.values: dict[str, Any] = dict(given or {})
+
+    def get(self, name: str, compute):
+        """The level ``name``: the given one, else ``compute()`` (once)."""
+        if name not in self.values:
+            if self.given:
+                raise ScenarioError(f"metadata {FIT_KEY}: level {name!r} is missing (the "
+                                    "first pass fitted another option set)")
+            self.values[name] = compute()
+        return self.values[name]
+
+
+BAND_WINDOW_S = 0.1
+"""Moving window of the bands' variances [s] (centred)."""
+
+SEED = 12345
+"""Seed of the bands' noise draws."""
+
+DRAW_BLOCK_ROWS = 4096
+"""Rows per block of the bands' noise draws, each block from its own generator."""
+
+
+def row_normals(seed: tuple[int, ...], first_row: int, n: int, m: int) -> np.ndarray:
+    """Standard normal draws (n, m) for the rows first_row … first_row + n − 1 of a record:
+    block b of :data:`DRAW_BLOCK_ROWS` rows from a generator seeded by (``seed``, b), so that
+    a window of a record draws on its rows what the whole record draws there."""
+    b0 = first_row // DRAW_BLOCK_ROWS
+    b1 = (first_row + n - 1) // DRAW_BLOCK_ROWS + 1
+    out = np.concatenate([np.random.default_rng((*seed, b)).standard_normal((DRAW_BLOCK_ROWS, m))
+                          for b in range(b0, b1)])
+    return out[first_row - b0 * DRAW_BLOCK_ROWS:][:n]
+
+
+_DRAW_GROUPS = ("carbody_z", "carbody_y", "sideframe_z", "sideframe_y", "axlebox_z")
+"""The channel groups in the order of their noise draws' seeds."""
+
+
+def decay_rates(ss: estimator.SteadyState, step: float) -> tuple[float, float]:
+    """Slowest decay rates [1/s] of a steady-state filter's memory of the past (its closed loop
+    (I − K C) A: a start from x = 0 is forgotten as its spectral radius ρ to the power of the
+    steps) and of the RTS smoother's of the future (its gain G: an end at x_s = x_f), −ln ρ per
+    ``step`` [s]."""
+    n = ss.A.shape[0]
+    rho_f = np.max(np.abs(np.linalg.eigvals((np.eye(n) - ss.K @ ss.C) @ ss.A)))
+    rho_g = np.max(np.abs(np.linalg.eigvals(ss.G)))
+    return tuple(-math.log(min(max(float(r), 1e-300), 1.0 - 1e-15)) / step
+                 for r in (rho_f, rho_g))
+
+
+def butterworth_rate(cutoff_hz: float, order: int) -> float:
+    """Decay rate [1/s] of a Butterworth filter's slowest poles: ω_c sin(π / (2 N))."""
+    return 2 * math.pi * cutoff_hz * math.sin(math.pi / (2 * order))
+
+
+def _rms(x: np.ndarray) -> float:
+    """RMS of all of ``x`` [its unit]."""
+    return float(np.sqrt(np.mean(x ** 2)))
+
+
+def _rms_columns(x: np.ndarray) -> np.ndarray:
+    """RMS of each column of ``x`` (n, m) [its unit]."""
+    return np.sqrt(np.mean(x ** 2, axis=0))
+
+
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                     wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
-                    info: dict, distance_m: np.ndarray | None = None) -> tuple[dict, dict]:
+                    info: dict, distance_m: np.ndarray | None = None,
+                    levels: Levels | None = None, first_row: int = 0,
+                    stitched: bool = False) -> tuple[dict, dict]:
     """Steps 1–4. ``acc``: "carbody_z" (n,4), "sideframe_z" (n,4) and optionally "carbody_y"
     (n,2), "sideframe_y" (n,4), "axlebox_z" (n,8) [m/s², detrended]; ``noise``: the same keys,
     noise RMS per column [m/s²]; ``distance_m`` (n,): the distance run per sample where the
     speed varies (the rail model's delay follows it; ``speed_ms`` is then the mean speed).
-    Returns (forces per channel group, std per channel group)."""
+    ``levels``: the record's fitted levels (default: fitted here, on the calibration data);
+    ``first_row``: the record's row of the first sample (the bands' noise draws);
+    ``stitched``: ``acc`` is the blocks of :func:`calibration_rows` end to end.
+    Returns (forces per channel group, std per channel group); ``info["fit"]``: the levels."""
     online = bool(opts["online"])
+    levels = levels or Levels()
+    memory = info.setdefault("memory_rates_per_s", {})
+
+    def note(name, causal, anticausal=None, amplitude=1.0):
+        # the decay rates [1/s] of what a sample's estimate remembers of the samples before
+        # it and (offline) after it, and the size of that memory (the state's RMS) relative
+        # to its group's largest: the overlaps of a chunked inversion
+        memory[name] = [float(causal), None if online else float(anticausal or causal),
+                        float(amplitude)]
+
     n = acc["carbody_z"].shape[0]
     calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
-    sm = {k: smooth_accelerations(v, dt, noise[k], online, calib,
-                                  _hadamard(v.shape[1]) if k in MODAL_GROUPS else None)
-          for k, v in acc.items()}
+    sm = {}
+    for k, v in acc.items():
+        basis = _hadamard(v.shape[1]) if k in MODAL_GROUPS else None
+        given = levels.values.get(f"ratio/{k}")
+        sm[k] = smooth_accelerations(v, dt, noise[k], online, calib, basis, given, stitched)
+        levels.get(f"ratio/{k}", lambda: sm[k]["ratio_index"])
+        # a mode's estimate starts from zero in a window where the whole record's has its
+        # state: what it forgets is as large as the mode (a mode a rigid body does not have
+        # is noise alone, its slow smoother forgets nothing that matters)
+        modes = _rms_columns(sm[k]["a"][:calib] @ sm[k]["basis"].T)
+        for i, m in enumerate(sm[k]["models"]):
+            note(f"acceleration/{k}/{i}", *decay_rates(m, dt),
+                 amplitude=modes[i] / max(float(modes.max()), 1e-300))
     a = {k: v["a"] for k, v in sm.items()}
     info["noise_rms_m_s2"] = {k: [float(x) for x in v] for k, v in noise.items()}
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
 
     has_ab = "axlebox_z" in acc
     sf_noise = float(np.max(noise["sideframe_z"]))
-    rms_sf = float(np.sqrt(np.mean(a["sideframe_z"][:calib] ** 2)))
+    rms_sf = levels.get("rms_sideframe_z", lambda: _rms(a["sideframe_z"][:calib]))
     sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
 
     def rail_estimator(v):
         # only without axleboxes: with them each wheelset's motion is measured (kinematics)
-        return None if has_ab else RailEstimator(dt, v, wagon, rms_sf, sf_total)
+        if has_ab:
+            return None
+        est = RailEstimator(dt, v, wagon, rms_sf, sf_total)
+        info.setdefault("rail_decimations", []).append(est.decimation)
+        note(f"rails/{v!r}", *decay_rates(est.ss, est.h))
+        if est.decimation > 1:
+            note(f"rails_antialias/{v!r}", butterworth_rate(0.4 / est.h, 4))
+        return est
 
     rails = rail_estimator(speed_ms)
     info["sensors"] = "car body + sideframes" + (" + axleboxes" if has_ab else "")
@@ -592,15 +749,33 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         if key in prior:
             est = height_estimators.get((key, v))
             if est is None:
+                var = levels.get(f"height_variance/{key}/{v!r}", lambda: HeightEstimator.
+                                 measurement_variance(acc_[:calib], dt,
+                                                      v / SHORTEST_WAVELENGTH_M, noise_rms))
                 est = height_estimators[key, v] = HeightEstimator(
-                    dt, v, acc_, noise_rms, int(opts["track_class"]),
-                    float(opts["longest_wavelength_m"]), online, calib)
+                    dt, v, None, noise_rms, int(opts["track_class"]),
+                    float(opts["longest_wavelength_m"]), online, variance=var)
                 cross_std.setdefault(key, est.crosslevel_std)
+                for component, (ss, _, _) in est.models.items():
+                    # the forces take the heights as left − right differences only (the
+                    # warp's twist and cross level, the wheelsets' roll): the mean rail's
+                    # memory, the track prior's longest wavelength, does not reach them
+                    note(f"heights/{key}/{component}/{v!r}", *decay_rates(ss, dt),
+                         amplitude=float(component == "crosslevel"))
             return est.heights(acc_)
+        info.setdefault("drift_cutoff_hz", {})[key] = min(
+            info.get("drift_cutoff_hz", {}).get(key, math.inf), drift_cutoff(v))
         return _integrate_twice(acc_, dt, drift_cutoff(v), online)
 
+    def rail_band_lowpass(x, v):
+        # zero-phase, online too (a few ms)
+        fc = min(v / SHORTEST_WAVELENGTH_M, 0.4 / dt)
+        memory[f"rail_band/{v!r}"] = [butterworth_rate(fc, 2)] * 2 + [1.0]
+        return lowpass(x, dt, fc)
+
     ab_height_noise = (math.hypot(float(np.max(sm["axlebox_z"]["std"])), MODEL_ERROR_FRACTION
-                                  * float(np.sqrt(np.mean(a["axlebox_z"][:calib] ** 2))))
+                                  * levels.get("rms_axlebox_z",
+                                               lambda: _rms(a["axlebox_z"][:calib])))
                        if has_ab else None)
 
     def kinematics(raw_sz, smooth_sz, smooth_ab, v=speed_ms, rails=rails):
@@ -612,7 +787,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # RMS off, the axleboxes' 1 mm), and they reach the rail estimate. The heights
             # come from the rail band (the wheelsets ring on their Hertz contacts above it:
             # not rail motion, and not white noise within it)
-            in_band = lowpass(smooth_ab, dt, min(v / SHORTEST_WAVELENGTH_M, 0.4 / dt))
+            in_band = rail_band_lowpass(smooth_ab, v)
             z_w = heights(in_band, v, ab_height_noise, "wheelsets")
             return smooth_ab, z_w, _sideframe_of(z_w)
         # the sideframes' own heights from their accelerations (with the track prior, or
@@ -624,13 +799,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # V / shortest wavelength the sideframe rattles on its stiff primary (single-sample
             # kicks of tens of m/s² where a wedge breaks away) while the 1.3 t wheelsets on
             # their Hertz contacts follow the rails
-            acc_w = lowpass(smooth_sz, dt, min(v / SHORTEST_WAVELENGTH_M,
-                                               0.4 / dt))[:, WHEEL_SIDEFRAME]
+            acc_w = rail_band_lowpass(smooth_sz, v)[:, WHEEL_SIDEFRAME]
             return acc_w, z_sf[:, WHEEL_SIDEFRAME], z_sf
         acc_w = np.hstack([rails.estimate(raw_sz[:, 2 * b:2 * b + 2], None, online,
                                           distance_m) for b in range(2)])
         w_noise = math.hypot(float(np.max(rails.acc_std(online))), MODEL_ERROR_FRACTION
-                             * float(np.sqrt(np.mean(acc_w[:calib] ** 2))))
+                             * levels.get(f"rms_wheelsets/{v!r}",
+                                          lambda: _rms(acc_w[:calib])))
         return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
@@ -641,15 +816,17 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
     draws = int(opts["band_draws"])
-    rng = np.random.default_rng(12345)
-    window = max(1, int(round(0.1 / dt)))
+    window = max(1, int(round(BAND_WINDOW_S / dt)))
+    info["band_window_s"] = window * dt
     if draws > 0:
         acc_var = {g: np.zeros_like(v) for g, v in forces.items()}
         # the draws in the order of one draw after the other; each step-1 estimator runs
         # over all draws at once
-        raw = [({k: rng.standard_normal(v.shape) * noise[k] for k, v in acc.items()},
-                rng.standard_normal(acc["sideframe_z"].shape) * sf_total)
-               for _ in range(draws)]
+        raw = [({k: row_normals((SEED, i, _DRAW_GROUPS.index(k)), first_row, *v.shape)
+                 * noise[k] for k, v in acc.items()},
+                row_normals((SEED, i, len(_DRAW_GROUPS)), first_row,
+                            *acc["sideframe_z"].shape) * sf_total)
+               for i in range(draws)]
         passed = {k: apply_smoothers(sm[k], np.stack([r[0][k] for r in raw], axis=2), online)
                   for k in acc}
         for i, (_, e_sz_raw) in enumerate(raw):
@@ -687,6 +864,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     std = {g: _moving_rms(v, window) for g, v in var.items()}
     info["band"] = {"sensor_noise_draws": draws, "parameters": carried,
                     "track_prior": bool(cross_std) and bool(opts["band_parameters"])}
+    info["fit"] = levels.values
     return forces, std
 
 

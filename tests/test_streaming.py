@@ -30,10 +30,10 @@ def recording(tmp_path_factory, fra_run):
     return path, measured
 
 
-def _worst_seam_error(recording, tmp_path, method):
+def _worst_seam_error(recording, tmp_path, method, **options):
     path, measured = recording
     q0 = WagonParameters().static_wheel_load
-    whole = inverse.invert(measured, method=method).forces.data
+    whole = inverse.invert(measured, method=method, **options).forces.data
     wr = whole[[c for c in whole.columns if c.startswith("force_wr_z_")]].to_numpy()
     # the largest WR peak away from the record's ends (8 s), and a seam on it: chunk k ends
     # within k rows of the peak
@@ -42,7 +42,7 @@ def _worst_seam_error(recording, tmp_path, method):
     k = peak_row // 4000
     chunk_rows = peak_row // k
     res = streaming.invert_file(path, tmp_path / f"{method}.parquet", method=method,
-                                chunk_s=chunk_rows / 1000.0, read_rows=3001)
+                                chunk_s=chunk_rows / 1000.0, read_rows=3001, **options)
     chunked = Signals.read(res.path).data
     assert list(chunked.columns) == list(whole.columns)
     assert res.windows >= 3
@@ -63,6 +63,100 @@ def test_chunked_inversion_equals_whole_file_with_a_seam_on_the_peak(recording, 
     worst, at_seam = _worst_seam_error(recording, tmp_path, method)
     assert worst < TOLERANCE
     assert at_seam < TOLERANCE
+
+
+def test_kalman_chunked_equals_whole_file_with_a_seam_on_the_peak(recording, tmp_path):
+    """Forces and bands (noise draws by row of the record, levels fitted once); the heights by
+    the drift high-pass (track_prior off) keep the overlaps within this 24 s record."""
+    worst, at_seam = _worst_seam_error(recording, tmp_path, "kalman", track_prior="off",
+                                       band_draws=2)
+    assert worst < TOLERANCE
+    assert at_seam < TOLERANCE
+
+
+@pytest.mark.slow
+def test_kalman_chunked_with_its_defaults_equals_whole_file(tmp_path, fra_run):
+    """The track prior's cross level smoother (13 s of memory each way at 60 km/h) sets the
+    overlaps: a 40 s record, forces and bands."""
+    sig = fra_run(duration_s=40.0)
+    path = tmp_path / "fra40.parquet"
+    sig.write(path)
+    worst, at_seam = _worst_seam_error((path, sig), tmp_path, "kalman")
+    assert worst < TOLERANCE
+    assert at_seam < TOLERANCE
+
+
+def test_kalman_online_runs_block_by_block_with_a_fixed_latency(recording, tmp_path):
+    """The causal filter: chunked = whole (seam on the peak); its look-ahead is only the
+    zero-phase rail band and the bands' window, and the latency (chunk + look-ahead) is in
+    the output's metadata."""
+    worst, at_seam = _worst_seam_error(recording, tmp_path, "kalman", online=True,
+                                       track_prior="off")
+    assert worst < TOLERANCE and at_seam < TOLERANCE
+    meta = Signals.read(tmp_path / "kalman.parquet").meta["inverse_info"]
+    lag_s = meta["lag_rows"] * meta["input_step_s"]
+    assert lag_s < 0.5
+    assert meta["latency_s"] == pytest.approx(meta["chunk_s"] + lag_s)
+
+
+def test_kalman_overlaps_come_from_its_models(recording, tmp_path):
+    """The lead and lag are the sum over the estimator's stages of each one's slowest memory
+    to SETTLING (the heights' cross level smoother dominates with the track prior, the drift
+    high-pass without), the levels fitted once are in the output's metadata."""
+    path, measured = recording
+    info = inverse.invert(measured, method="kalman", band_draws=0).info
+    ov = streaming.fitted_overlaps(info, {})
+    rates = info["memory_rates_per_s"]
+    cross = min(r[0] for k, r in rates.items() if k.startswith("heights/wheelsets/crosslevel"))
+    assert ov.sources["heights (past)"] == pytest.approx(np.log(1e4) / cross)
+    assert ov.lead_s >= ov.sources["heights (past)"] and ov.lag_s == pytest.approx(ov.lead_s)
+    # the noise-only modes (a rigid car body has no a_1l - a_1r - a_2l + a_2r) forget nothing
+    assert ov.sources["acceleration (past)"] < 0.1
+    off = streaming.fitted_overlaps(inverse.invert(measured, method="kalman", band_draws=0,
+                                                   track_prior="off").info, {})
+    fc = inverse.integration.drift_cutoff_hz(60 / 3.6, WagonParameters().bounce_frequency)
+    assert off.sources["drift_highpass/wheelsets"] == pytest.approx(3.0 / fc)
+    res = streaming.invert_file(path, tmp_path / "k.parquet", method="kalman", chunk_s=30.0,
+                                band_draws=0)
+    meta = Signals.read(res.path).meta
+    assert "record_first_row" not in meta and meta["kalman_fit"].keys() == info["fit"].keys()
+    for name, value in info["fit"].items():   # the same up to the detrend line's rounding
+        got = meta["kalman_fit"][name]
+        if isinstance(value, dict):
+            got, value = [got[c] for c in value], list(value.values())
+        np.testing.assert_allclose(got, value, rtol=1e-9)
+
+
+def test_kalman_noise_draws_are_drawn_by_row():
+    from inverse import kalman
+
+    whole = kalman.row_normals((1, 2), 0, 20_000, 3)
+    np.testing.assert_array_equal(kalman.row_normals((1, 2), 5_000, 9_000, 3),
+                                  whole[5_000:14_000])
+    assert abs(whole.std() - 1.0) < 0.02
+
+
+def test_a_long_record_fits_its_levels_on_the_search_blocks():
+    """Over 65.5 s at 1 kHz the levels come from the likelihood search's 8 blocks, laid end
+    to end in the calibration record with their own warm-ups."""
+    from inverse import kalman
+
+    n = 500_000
+    rows = kalman.calibration_rows(n)
+    segs = kalman.search_segments(n)
+    assert rows.size == kalman.SEARCH_SAMPLES and rows[0] == 0 and rows[-1] == n - 1
+    np.testing.assert_array_equal(rows[:8192], np.arange(segs[0][0].start, segs[0][0].stop))
+    stitched = kalman.calibration_segments(rows.size, stitched=True)
+    assert [s for _, s in stitched] == [s for _, s in segs]
+    assert kalman.calibration_rows(kalman.SEARCH_SAMPLES) is None
+
+
+@pytest.mark.parametrize("chunk_s", [0.0, -1.0, float("nan"), "60"])
+def test_bad_chunk_sizes_are_refused_for_kalman(recording, tmp_path, chunk_s):
+    path, _ = recording
+    with pytest.raises(SignalError, match="chunk_s"):
+        streaming.invert_file(path, tmp_path / "k.parquet", method="kalman", chunk_s=chunk_s)
+    assert not (tmp_path / "k.parquet").exists()
 
 
 def test_csv_in_blocks_equals_parquet(recording, tmp_path):
@@ -124,10 +218,11 @@ def test_a_bad_block_leaves_no_file(tmp_path, fra_run):
     assert list(tmp_path.iterdir()) == [src]
 
 
-def test_a_method_without_derived_overlaps_is_inverted_whole(tmp_path, fra_run):
+def test_a_method_without_derived_overlaps_is_inverted_whole(tmp_path, fra_run, monkeypatch):
     sig = fra_run(duration_s=4.0)
     src = tmp_path / "k.parquet"
     sig.write(src)
+    monkeypatch.setattr(streaming, "CHUNKED_METHODS", ("rigidbody",))
     res = streaming.invert_file(src, tmp_path / "out.parquet", method="kalman", chunk_s=1.0)
     assert res.windows == 1 and any("inverted whole" in w for w in res.warnings)
     whole = inverse.invert(sig, method="kalman").forces.data

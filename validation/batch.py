@@ -187,7 +187,8 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
     old = check_outputs(files, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     settings = {"method": method, "options": dict(options or {}), "load": load,
-                "chunk_s": float(chunk_s or streaming.CHUNK_S)}
+                "chunk_s": float(streaming.default_chunk_s(method) if chunk_s is None
+                                 else chunk_s)}
     entries: dict[str, dict] = {}
     jobs = []
     skipped = 0
@@ -229,11 +230,12 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
 
 def add_arguments(p) -> None:
     """The chunking and batch flags of ``invert``."""
-    from .streaming import CHUNK_S
+    from .streaming import CHUNK_S, METHOD_CHUNK_S
 
-    p.add_argument("--chunk-s", type=float, default=CHUNK_S,
-                   help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}); "
-                        "the overlaps follow from the method's filters")
+    own = ", ".join(f"{m} {s:g}" for m, s in METHOD_CHUNK_S.items())
+    p.add_argument("--chunk-s", type=float,
+                   help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}, "
+                        f"{own}); the overlaps follow from the method's filters")
     p.add_argument("--workers", type=int,
                    help="batch: parallel worker processes (default: one per core)")
     p.add_argument("--scheduler",

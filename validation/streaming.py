@@ -21,6 +21,18 @@ file renamed at the end). The overlaps are derived from what carries memory in t
   it on any track with irregularities (the chunking test checks the result on Case 2, a twist
   placed on a chunk seam).
 
+``kalman`` states its own memory (:func:`fitted_overlaps`): the decay rates of each steady-state
+filter's closed loop (I − K C) A and RTS smoother gain G (spectral radius), of its zero-phase
+filters and its drift high-pass, each weighted by the size of what a window start forgets (a
+mode of noise alone forgets nothing that matters; the mean rail height never reaches a force,
+which takes left − right differences only); stages in series add. What it fits to the whole
+record (noise RMS, the jerk intensities, the sideframes' and wheelsets' RMS, the heights'
+measurement variances: :class:`inverse.kalman.Levels`) is fitted once, in a first pass over the
+record's calibration rows read by row index (the whole record up to 65.5 s at 1 kHz, else the
+8 blocks of its likelihood search; online the first 2 s), and given to every window; the bands'
+noise draws are drawn by row of the record. Its online mode (the causal filter) looks ahead
+only by its zero-phase rail-band filter and the bands' window (≈ 0.25 s at 60 km/h).
+
 Whole-record operations are replaced by their streaming equivalents, with the same result:
 the straight line fitted to the whole record (``detrend``, car-body accelerations) is computed in
 a first pass over the file (sums of k, k², a, k a per channel) and taken off before the windows
@@ -28,7 +40,8 @@ are inverted (the inverse is then told ``detrend=False``); a ``speed_kmh`` colum
 the whole file. The time base is checked by the inverse window by window (windows overlap).
 
 The latency of this overlap-and-discard form, for an online installation, is ``chunk_s +
-lag_s``: a sample's forces are final once the look-ahead after its chunk has arrived. A causal
+lag_s``: a sample's forces are final once the look-ahead after its chunk has arrived (the
+output's ``inverse_info.latency_s``). A causal
 estimator that keeps its own state (a filter form of a joint input-state estimator) plugs in as
 another :class:`BlockInverse`: ``feed`` a block of rows, get back the rows whose forces are
 final, ``finish`` at the end; its latency is its own.
@@ -62,6 +75,19 @@ CHUNK_S = 120.0
 """Default chunk [s]: 120 000 rows at 1 kHz, a few hundred MB of working memory in the
 inverse; the overlaps add a few per cent of computing."""
 
+METHOD_CHUNK_S = {"kalman": 40.0}
+"""Default chunk [s] of a method whose working memory per row is large: ``kalman`` holds about
+5.8 kB per row of a window (its noise draws and band terms for every channel) over a process
+of about 0.6 GB, so that 40 s + its overlaps (10 s each way at 60 km/h with axleboxes) stay
+under 1 GB (``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks,
+1068 MB with 60 s)."""
+
+
+def default_chunk_s(method: str) -> float:
+    """The default chunk [s] of ``method``: :data:`METHOD_CHUNK_S`, else :data:`CHUNK_S`."""
+    return METHOD_CHUNK_S.get(method, CHUNK_S)
+
+
 SETTLING = 1e-4
 """Fraction to which every memory of the inverse (filter, bogie transient) has decayed at the
 edge of the kept chunk: exp(−σ t) = 1e-4 at t = ln(1e4) / σ."""
@@ -76,10 +102,10 @@ READ_ROWS = 65536
 _INPUT_PREFIXES = ("acc_", "track_")
 
 
-CHUNKED_METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium")
-"""Methods whose memory :func:`overlaps` bounds. Any other (a joint input-state estimator with
-an RTS smoother, whose memory follows its own noise model) is inverted in one window, the whole
-file, until its overlap is derived."""
+CHUNKED_METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium",
+                   "kalman")
+"""Methods whose memory :func:`overlaps` bounds (``kalman``: from the models it fits to the
+record, :func:`fitted_overlaps`). Any other is inverted in one window, the whole file."""
 
 
 def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
@@ -117,12 +143,51 @@ def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
 @dataclass(frozen=True)
 class Overlaps:
     """History before (``lead_s``) and look-ahead after (``lag_s``) each chunk [s], and what
-    set them."""
+    set them; ``align_rows``: a window starts on a multiple of it (a model run at a reduced
+    rate samples the rows the whole record's run samples)."""
 
     lead_s: float
     lag_s: float
     ramp_s: float = 0.0
     sources: dict[str, float] = field(default_factory=dict)
+    align_rows: int = 1
+
+
+def fitted_overlaps(info: dict, options: dict) -> Overlaps:
+    """The overlaps of an estimator that states its own memory (``kalman``: ``info`` of its
+    inversion of the record's calibration rows, with the record's levels): each model's decay
+    rates of its past (causal) and, offline, its future (the RTS smoother's), 1/s, taken to
+    :data:`SETTLING`; models in series (step 1's smoothers, the rails' delay line and its
+    anti-alias filter, the rail band, the heights' smoothers) add their memories, the slowest
+    of each stage; the drift high-pass of heights integrated twice as for the other methods
+    (:func:`overlaps`); the bands' moving window, half on each side. The friction wedges of
+    the warp: as for ``rigidbody``, they slide within the lead on a track with irregularities
+    (the chunking test checks Case 2, a twist on a seam)."""
+    from inverse.integration import HIGHPASS_PAD_PERIODS
+
+    ln = math.log(1.0 / SETTLING)
+    stages: dict[str, list[float]] = {}
+    for name, (causal, anticausal, amplitude) in info["memory_rates_per_s"].items():
+        # what is forgotten is as large as the state (relative to its group's largest)
+        forget = max(math.log(amplitude / SETTLING), 0.0) if amplitude > 0 else 0.0
+        stage = stages.setdefault(name.split("/")[0], [0.0, 0.0])
+        stage[0] = max(stage[0], forget / causal)
+        stage[1] = max(stage[1], 0.0 if anticausal is None else forget / anticausal)
+    both = {"interpolation": 0.01, "band_window": 0.5 * float(info.get("band_window_s", 0.0))}
+    zeta = 1.0 / math.sqrt(2.0)
+    causal = {}
+    for key, fc in info.get("drift_cutoff_hz", {}).items():
+        # online: causal, integrated from the window's start
+        (causal if options.get("online") else both)[f"drift_highpass/{key}"] = max(
+            ln / (zeta * 2 * math.pi * fc), HIGHPASS_PAD_PERIODS / fc)
+    if options.get("lowpass_hz") is not None:
+        both["lowpass"] = ln / (zeta * 2 * math.pi * float(options["lowpass_hz"]))
+    lead = sum(v[0] for v in stages.values()) + max([*both.values(), *causal.values()])
+    lag = sum(v[1] for v in stages.values()) + max(both.values())
+    sources = {**both, **causal, **{f"{k} (past)": v[0] for k, v in stages.items()},
+               **{f"{k} (future)": v[1] for k, v in stages.items() if v[1] > 0}}
+    return Overlaps(lead, lag, 0.0, sources,
+                    math.lcm(*[int(d) for d in info.get("rail_decimations", [])] or [1]))
 
 
 def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict) -> Overlaps:
@@ -203,6 +268,7 @@ class OverlapInverse:
         self.lead = int(math.ceil(overlap.lead_s / dt))
         self.lag = int(math.ceil(overlap.lag_s / dt))
         self.ramp = int(math.ceil(overlap.ramp_s / dt))
+        self.align = max(1, int(overlap.align_rows))
         self.dt = dt
         self.latency_s = (self.chunk + self.lag) * dt
         self.buffer: pd.DataFrame | None = None
@@ -226,8 +292,13 @@ class OverlapInverse:
             return []
         return [self._window(self.buffer_start + len(self.buffer))]
 
+    def _start(self) -> int:
+        """First file row of the next window: ``lead`` rows before the chunk, on a multiple
+        of the alignment."""
+        return max(0, (self.next_row - self.lead) // self.align * self.align)
+
     def _window(self, stop: int) -> pd.DataFrame:
-        lo = max(self.buffer_start, self.next_row - self.lead)
+        lo = max(self.buffer_start, self._start())
         hi = min(self.buffer_start + len(self.buffer), stop + self.lag)
         rows = self.buffer.iloc[lo - self.buffer_start:hi - self.buffer_start]
         data = rows.reset_index(drop=True).copy()
@@ -238,7 +309,10 @@ class OverlapInverse:
         if ramp:
             data = pd.concat([_static_ramp(data.iloc[0], ramp, self.dt), data],
                              ignore_index=True)
-        res = _invert(Signals(data, self.meta), self.method, self.wagon, self.options)
+        from inverse.kalman import FIRST_ROW_KEY
+
+        meta = {**self.meta, FIRST_ROW_KEY: lo - ramp}
+        res = _invert(Signals(data, meta), self.method, self.wagon, self.options)
         if self.info is None:
             self.info, self.result_meta = res.info, res.forces.meta
         for w in res.warnings:
@@ -248,7 +322,7 @@ class OverlapInverse:
         kept = res.forces.data.iloc[first:first + stop - self.next_row].reset_index(drop=True)
         self.windows += 1
         self.next_row = stop
-        drop = max(0, self.next_row - self.lead - self.buffer_start)
+        drop = max(0, self._start() - self.buffer_start)
         if drop:
             self.buffer = self.buffer.iloc[drop:].reset_index(drop=True)
             self.buffer_start += drop
@@ -382,6 +456,46 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend)
 
 
+def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, wagon: WagonParameters,
+             options: dict, detrend: bool) -> tuple[dict, dict[str, tuple[float, float]]]:
+    """``kalman``'s levels fitted to the whole record, as its whole-file inversion fits them
+    (:class:`inverse.kalman.Levels`): the record's calibration rows
+    (:func:`inverse.kalman.calibration_rows`: all of a record up to 65.5 s at 1 kHz, else its
+    likelihood search's blocks; online: the first
+    :data:`inverse.kalman.ONLINE_CALIBRATION_S`, and as long again after them for the
+    zero-phase rail-band filter to forget the end) read by row index, less the whole record's
+    detrend line (online: the bias, the mean of the calibration rows), and inverted without
+    noise draws. Returns that inversion's info (``fit``: the levels, the models' decay rates
+    for :func:`fitted_overlaps`) and the detrend lines."""
+    from inverse import kalman
+
+    online = bool(_options("kalman", options)["online"])
+    calib = max(2, int(kalman.ONLINE_CALIBRATION_S / first.dt))
+    rows = (np.arange(min(first.rows, 2 * calib)) if online
+            else kalman.calibration_rows(first.rows))
+    parts, start = [], 0
+    for block in iter_blocks(path, cols):
+        stop = start + len(block)
+        if rows is None:
+            parts.append(block)
+        else:
+            lo, hi = np.searchsorted(rows, [start, stop])
+            parts.append(block.iloc[rows[lo:hi] - start])
+        start = stop
+    data = pd.concat(parts, ignore_index=True)
+    k = np.arange(first.rows, dtype=float) if rows is None else rows.astype(float)
+    trend = ({c: (float(data[c].iloc[:calib].mean()), 0.0) for c in first.trend} if online
+             else first.trend)
+    for name, (a0, slope) in (trend if detrend else {}).items():
+        data[name] = data[name].to_numpy(float) - (a0 + slope * k)
+    data["time"] = data["time"].iloc[0] + np.arange(len(data)) * first.dt
+    fit_meta = {**meta, kalman.STITCHED_KEY: rows is not None and not online}
+    fit_options = {**options, "band_draws": 0}
+    if detrend:
+        fit_options["detrend"] = False
+    return _invert(Signals(data, fit_meta), "kalman", wagon, fit_options).info, trend
+
+
 # --- writing -----------------------------------------------------------------------------------
 
 class _StreamWriter:
@@ -468,7 +582,7 @@ class StreamResult:
 
 
 def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
-                wagon: WagonParameters | None = None, chunk_s: float = CHUNK_S,
+                wagon: WagonParameters | None = None, chunk_s: float | None = None,
                 read_rows: int = READ_ROWS, **options) -> StreamResult:
     """Invert the run file ``src`` chunk by chunk into ``dst`` (Parquet or CSV by extension).
 
@@ -481,7 +595,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     src, dst : path  Input run file, output file
     method : str  Inverse method
     wagon : WagonParameters or None  Nominal wagon; default from the file's ``load`` metadata
-    chunk_s : float  Rows kept per window [s]
+    chunk_s : float or None  Rows kept per window [s]; default :func:`default_chunk_s`
     read_rows : int  Rows per block read from the file
     **options : inverse options
 
@@ -494,6 +608,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     if not src.is_file():
         raise SignalError(f"{src}: {not_a_file(src)}")
     Signals.check_path(src)
+    chunk_s = default_chunk_s(method) if chunk_s is None else chunk_s
     if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
         raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")
     meta = read_meta(src)
@@ -505,16 +620,27 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
             raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
         wagon = WagonParameters(load=load)
     cols = input_columns(src)
+    opts = _options(method, options)
     whole = method not in CHUNKED_METHODS
-    detrend = not whole and bool(_options(method, options).get("detrend", False))
-    trend_cols = [c for c in (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y) if c in cols] if detrend \
-        else []
+    detrend = not whole and bool(opts.get("detrend", False))
+    detrended = ((*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y, *ch.ACC_SIDEFRAME_Z,
+                  *ch.ACC_SIDEFRAME_Y, *ch.ACC_AXLEBOX_Z) if method == "kalman"
+                 else (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y))
+    trend_cols = [c for c in detrended if c in cols] if detrend else []
     first = first_pass(src, trend_cols)
     if first.speed_kmh is not None:
         meta["speed_kmh"] = first.speed_kmh
         cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
-    overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
+    if method == "kalman" and not whole:
+        from inverse.kalman import FIT_KEY
+
+        info, trend = fit_pass(src, cols, meta, first, wagon, options, detrend)
+        first.trend = trend
+        meta[FIT_KEY] = info["fit"]
+        overlap = fitted_overlaps(info, opts)
+    else:
+        overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
@@ -552,8 +678,11 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta = dict(stream.result_meta)
         info = dict(meta.get("inverse_info", {}))
         info.pop("wall_s", None)
+        from inverse.kalman import FIRST_ROW_KEY
+
+        meta.pop(FIRST_ROW_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
-                    lead_rows=stream.lead, lag_rows=stream.lag)
+                    lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
         meta["inverse_info"] = info
         writer = _StreamWriter(dst, meta)
         try:

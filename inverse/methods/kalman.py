@@ -149,12 +149,9 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
         groups["axlebox_z"] = ch.ACC_AXLEBOX_Z
     calib = (slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if options.online
              else slice(None))
-    stated = dict(inputs.meta.get("channel_noise_rms") or {})
-    acc, noise = {}, {}
+    acc = {}
     for key, names in groups.items():
         a = inputs.block(names)
-        if options.lowpass_hz is not None:
-            a = lowpass(a, dt, options.lowpass_hz)
         if options.detrend:
             # a kinematic acceleration averages to zero over a record that starts and ends at
             # rest: bias and slow drift are taken off with the fitted straight line (online:
@@ -162,22 +159,54 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
             a = (a - a[calib].mean(axis=0) if options.online
                  else detrend_linear(a))
         acc[key] = a
-        if options.noise_rms is not None:
-            noise[key] = np.full(a.shape[1], max(float(options.noise_rms), kalman.NOISE_FLOOR))
-        else:
-            # a sensor layout's stated noise where it gives one (> 0), else from the data
-            est_noise = kalman.estimate_noise(a[calib])
-            noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
-                                   if stated.get(n, 0) > 0 else est_noise[j]
-                                   for j, n in enumerate(names)])
-    est.info["smoother"] = "causal filter (online)" if options.online else "RTS"
-    forces, std = kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, est.info,
-                                         inputs.distance_m())
+    meta = inputs.meta
+    given = meta.get(kalman.FIT_KEY)
+    rows = None if options.online else kalman.calibration_rows(len(inputs.time))
+    if given is None and rows is not None:
+        # a long record: its levels are those of its calibration blocks (as a chunked
+        # inversion's first pass fits them)
+        fit_info: dict = {}
+        _estimate_forces({k: v[rows] for k, v in acc.items()}, groups, inputs,
+                         wagon, {**opts, "band_draws": 0}, fit_info, kalman.Levels(),
+                         stitched=True)
+        given = fit_info["fit"]
+    forces, std = _estimate_forces(acc, groups, inputs, wagon, opts, est.info,
+                                   kalman.Levels(given), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
+                                   bool(meta.get(kalman.STITCHED_KEY, False)))
     for names, arr in forces.items():
         est.put(names, arr)
     for names, arr in std.items():
         est.put(tuple(ch.STD_PREFIX + n for n in names), arr)
     return est
+
+
+def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParameters,
+                     opts: dict, info: dict, levels: "kalman.Levels", first_row: int = 0,
+                     stitched: bool = False):
+    """:func:`inverse.kalman.estimate_forces` on the (detrended) accelerations ``acc`` with
+    the low-pass of the options and each channel's noise RMS: the sensor layout's where it
+    states one (> 0), the ``noise_rms`` option, else the record's level (``levels``)."""
+    dt = inputs.dt
+    calib = (slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if opts["online"]
+             else slice(None))
+    stated = dict(inputs.meta.get("channel_noise_rms") or {})
+    noise = {}
+    for key, names in groups.items():
+        if opts["lowpass_hz"] is not None:
+            acc[key] = lowpass(acc[key], dt, opts["lowpass_hz"])
+        a = acc[key]
+        if opts["noise_rms"] is not None:
+            noise[key] = np.full(a.shape[1], max(float(opts["noise_rms"]), kalman.NOISE_FLOOR))
+        else:
+            est_noise = levels.get(f"noise/{key}",
+                                   lambda: [float(x) for x in kalman.estimate_noise(a[calib])])
+            noise[key] = np.array([max(float(stated[n]), kalman.NOISE_FLOOR)
+                                   if stated.get(n, 0) > 0 else est_noise[j]
+                                   for j, n in enumerate(names)])
+    info["smoother"] = "causal filter (online)" if opts["online"] else "RTS"
+    distance = inputs.distance_m()
+    return kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, info,
+                                  None if stitched else distance, levels, first_row, stitched)
 
 
 METHODS = (Method(
