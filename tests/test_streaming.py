@@ -250,3 +250,22 @@ def test_a_record_held_whole_that_would_exhaust_memory_is_refused_first(tmp_path
     err = capsys.readouterr().err
     assert code == 2 and "a file read with --layout" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == [src]
+
+
+@pytest.mark.slow
+def test_kalman_chunked_equals_whole_file_on_a_class_3_truth_run(tmp_path):
+    """The truth model (elasto-plastic wedges) on 600 m of an FRA class 3 track at 60 km/h:
+    stick-slip wedges, every sensor; windows inside the record, a seam on the largest peak."""
+    import forward
+    from scenarios.runs import parse_run
+    from validation.pipeline import measured_inputs
+
+    run = parse_run({"name": "c3", "speed_kmh": 60.0, "output_rate_hz": 1000.0,
+                     "track": {"kind": "fra", "fra_class": 3, "length_m": 600.0, "seed": 7},
+                     "detail": {"wedge_law": "elastoplastic"}}, where="test")
+    sig = measured_inputs(run.build_sensors().apply(forward.simulate(run)))
+    path = tmp_path / "c3.parquet"
+    sig.write(path)
+    worst, at_seam = _worst_seam_error((path, sig), tmp_path, "kalman")
+    assert worst < TOLERANCE
+    assert at_seam < TOLERANCE

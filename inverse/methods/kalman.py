@@ -147,8 +147,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
         groups.update(carbody_y=ch.ACC_CARBODY_Y, sideframe_y=ch.ACC_SIDEFRAME_Y)
     if options.axlebox and all(n in inputs for n in ch.ACC_AXLEBOX_Z):
         groups["axlebox_z"] = ch.ACC_AXLEBOX_Z
-    calib = (slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if options.online
-             else slice(None))
+    calib = _calibration(dt, options.online)
     acc = {}
     for key, names in groups.items():
         a = inputs.block(names)
@@ -180,6 +179,12 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     return est
 
 
+def _calibration(dt: float, online: bool) -> slice:
+    """The rows a record's bias and noise come from: online its first
+    :data:`inverse.kalman.ONLINE_CALIBRATION_S`, else all."""
+    return slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if online else slice(None)
+
+
 def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParameters,
                      opts: dict, info: dict, levels: "kalman.Levels", first_row: int = 0,
                      stitched: bool = False):
@@ -187,8 +192,7 @@ def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParame
     the low-pass of the options and each channel's noise RMS: the sensor layout's where it
     states one (> 0), the ``noise_rms`` option, else the record's level (``levels``)."""
     dt = inputs.dt
-    calib = (slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if opts["online"]
-             else slice(None))
+    calib = _calibration(dt, opts["online"])
     stated = dict(inputs.meta.get("channel_noise_rms") or {})
     noise = {}
     for key, names in groups.items():
