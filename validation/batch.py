@@ -196,7 +196,8 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
     from . import engine, streaming
 
     settings = {"method": method, "options": dict(options or {}), "load": load,
-                "chunk_s": float(chunk_s or streaming.CHUNK_S)}
+                "chunk_s": float(streaming.default_chunk_s(method) if chunk_s is None
+                                 else chunk_s)}
     entries: dict[str, dict] = {}
     jobs = []
     skipped = 0
@@ -238,11 +239,12 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
 
 def add_arguments(p) -> None:
     """The chunking and batch flags of ``invert``."""
-    from .streaming import CHUNK_S
+    from .streaming import CHUNK_S, METHOD_CHUNK_S
 
-    p.add_argument("--chunk-s", type=float, default=CHUNK_S,
-                   help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}); "
-                        "the overlaps follow from the method's filters")
+    own = ", ".join(f"{m} {s:g}" for m, s in METHOD_CHUNK_S.items())
+    p.add_argument("--chunk-s", type=float,
+                   help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}, "
+                        f"{own}); the overlaps follow from the method's filters")
     p.add_argument("--workers", type=int,
                    help="batch: parallel worker processes (default: one per core)")
     p.add_argument("--scheduler",
