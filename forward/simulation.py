@@ -30,9 +30,6 @@ from .model import WagonModel, build_model, wedge_friction_levels
 
 log = logging.getLogger(__name__)
 
-WEDGE_REVERSAL_SPEED_MS = 1e-4
-"""Nest compression speed [m/s] beyond which a constant-friction wedge takes the level of the
-new sliding direction; within ±this it keeps its last level (no chatter at a reversal)."""
 
 
 def _settings(detail: ModelDetail, step: float, duration: float, write_period: float):
@@ -185,6 +182,25 @@ class _PreStep:
                 mbs.SetObjectParameter(self.wedge_elements[i], "dynamicFrictionForce", float(f))
                 last[i] = f
 
+    def _constant_levels(self, mbs) -> list[float]:
+        """Bristle elements of constant (control-spring) wedges: each one's friction level
+        [N] from the direction of the force it carries (the column's normal force
+        F_c / (tan a -/+ mu_c) follows the friction force, not the motion): F_down while it
+        pushes the bolster up, F_up while it pulls it down, the last level at 0 (the
+        first step: F_down). A level picked from the sign of the nest's velocity instead let
+        a stuck wedge holding more than F_up slide whenever the bolster moved up (Case 1:
+        sideframes kicked to 2.8-3.3 m/s² RMS, 40 m/s² peak, against 0.4 with variable
+        wedges)."""
+        import exudyn as exu
+
+        force = exu.OutputVariableType.Force
+        down, up = self.levels
+        out = []
+        for o, last in zip(self.wedge_elements, self.last_level):
+            f = WEDGE_SIGN * float(mbs.GetObjectOutput(o, force))
+            out.append(down if f > 0 else up if f < 0 else (down if math.isnan(last) else last))
+        return out
+
     def _nest_values(self, x) -> list[float]:
         """nest_map @ x for a coordinate vector x (positions or velocities), in floats."""
         return self.nest_values(x.tolist())
@@ -220,11 +236,7 @@ class _PreStep:
             self._set_wedges(mbs, [mu_k * (c0 - d) if d < c0 else 0.0
                                    for d in self._nest_values(sd.GetODE2Coordinates())])
         else:
-            eps = WEDGE_REVERSAL_SPEED_MS
-            lv = [self.levels[0] if v < -eps else self.levels[1] if v > eps else last
-                  for v, last in zip(self._nest_values(sd.GetODE2Coordinates_t()),
-                                     self.last_level)]
-            self._set_wedges(mbs, [self.levels[0] if math.isnan(x) else x for x in lv])
+            self._set_wedges(mbs, self._constant_levels(mbs))
         if k % 20 == 0 and k != self.k_checked:
             self.k_checked = k
             q = sd.GetODE2Coordinates()
