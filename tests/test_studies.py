@@ -12,10 +12,13 @@ def _job(detail=None, **changes):
     return studies.case_job({"run": d, "methods": ()})
 
 
-def test_wedges_stick_throughout_a_tiny_dip_and_slip_on_the_design_dip():
-    tiny = _job(**{"track.depth_mm": 0.2})
+@pytest.mark.parametrize("law", ["elastoplastic", "bristle"])
+def test_wedges_stick_throughout_a_tiny_dip_and_slip_on_the_design_dip(law):
+    """Read from each wedge law's own state (the anchors, the bristle element's force): a
+    law whose state is not read would give 0 here."""
+    tiny = _job(detail={"wedge_law": law}, **{"track.depth_mm": 0.2})
     assert min(tiny["stick_fraction"].values()) > 0.99     # 0.2 mm: far below break-out
-    design = _job()
+    design = _job(detail={"wedge_law": law})
     assert max(design["stick_fraction"].values()) < 0.99   # 20 mm: they slip some of the time
     assert min(design["stick_fraction"].values()) > 0.5
 

@@ -82,25 +82,47 @@ def _peaks(sig, q0: float) -> dict:
 
 def stick_fractions(model, truth, run) -> dict[str, float]:
     """Fraction of time each friction wedge sticks, from when the first axle reaches the
-    track's irregularity to the end of the run: a wedge slips when its force has reached its
-    friction level (μ_w × coil force, 2 % margin for the level's one-step lag and update
-    tolerance), and sticks otherwise. No wedges (paper-assumption truth) or μ_w = 0: 0."""
+    track's irregularity to the end of the run. Elasto-plastic wedges (``ModelDetail.wedge_law``,
+    the default): a wedge slips in a step when its anchor moved (its elastic force went beyond
+    a friction level), and sticks otherwise. Bristle elements: a wedge slips when its force has
+    reached its friction level (μ_w × coil force, 2 % margin for the level's one-step lag and
+    update tolerance). No wedges (paper-assumption truth) or μ_w = 0: 0."""
     wagon = model.wagon
-    track = run.build_track()
-    t_start = track.extent[0] / run.speed
+    t_start = run.build_track().extent[0] / run.speed
+    anchors = getattr(model.pre_step, "anchors", None)
     out = {}
     for pos, _, _ in model.nests:
-        if f"wedge_{pos}" not in model.sensors or wagon.wedge_friction_ratio == 0:
+        if wagon.wedge_friction_ratio == 0:
             out[pos] = 0.0
-            continue
-        wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
-        nest = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"nest_{pos}"]))
-        t = wedge[:, 0]
-        level = wagon.wedge_friction_ratio * np.maximum(-nest[:, 3], 0.0)
-        keep = t >= t_start
-        slipping = np.abs(wedge[keep, 1]) >= 0.98 * level[keep]
-        out[pos] = float(1.0 - np.mean(slipping)) if keep.any() else 0.0
+        elif pos in model.wedge_anchor_vars and anchors is not None:
+            out[pos] = _anchor_stick_fraction(anchors, model.wedge_anchor_vars[pos], t_start)
+        elif f"wedge_{pos}" in model.sensors:
+            out[pos] = _bristle_stick_fraction(model, pos, t_start)
+        else:
+            out[pos] = 0.0
     return out
+
+
+def _anchor_stick_fraction(anchors, var, t_start: float) -> float:
+    """Fraction of the steps ending at or after t_start [s] in which the elasto-plastic wedge
+    of anchor variable ``var`` kept its anchor (``forward.simulation.WedgeAnchors``)."""
+    j = next(i for i, v in enumerate(anchors.vars) if v is var)
+    t, z = anchors.history()
+    z = np.concatenate([[anchors.initial[j]], z[:, j]])
+    moved = np.diff(z) != 0
+    keep = t >= t_start
+    return float(1.0 - np.mean(moved[keep])) if keep.any() else 0.0
+
+
+def _bristle_stick_fraction(model, pos: str, t_start: float) -> float:
+    """Fraction of the samples from t_start [s] on in which the bristle element of nest
+    ``pos`` carries less than its friction level (its force and the nest's element sensors)."""
+    wedge = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"wedge_{pos}"]))
+    nest = np.asarray(model.mbs.GetSensorStoredData(model.sensors[f"nest_{pos}"]))
+    level = model.wagon.wedge_friction_ratio * np.maximum(-nest[:, 3], 0.0)
+    keep = wedge[:, 0] >= t_start
+    slipping = np.abs(wedge[keep, 1]) >= 0.98 * level[keep]
+    return float(1.0 - np.mean(slipping)) if keep.any() else 0.0
 
 
 def _run_all(items, workers, desc):
