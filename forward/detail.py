@@ -69,34 +69,40 @@ class ModelDetail(ParameterSet):
 
     # --- friction wedges -------------------------------------------------------------------
     wedge_sticking_stiffness: float = 5.0e7
-    """Tangential stiffness of a sticking wedge (bristle model) [N/m]; assumed: 24 kN break-out
-    after about 0.5 mm, the order of the column-face contact compliance."""
+    """Tangential stiffness of a sticking wedge (its column contact) [N/m]; assumed: 24 kN
+    break-out after about 0.5 mm, the order of the column-face contact compliance."""
     wedge_sticking_damping_ratio: float = 0.02
-    """Damping of the sticking bristle as a fraction of critical for the sprung mass of one
-    nest (a quarter car body and half a bolster) on the bristle stiffness; assumed. Gives
+    """Damping of the sticking wedge as a fraction of critical for the sprung mass of one
+    nest (a quarter car body and half a bolster) on the stick stiffness; assumed. Gives
     4.4e4 N s/m loaded, 1.6e4 N s/m empty. A fixed value cannot suit both loads: the empty
     wedges' friction is only 3.2 kN, and 5e4 N s/m at a few cm/s of bristle motion would
-    rival it. Loaded, 1 % let the locked car body ring at 10 Hz for seconds after the dip;
-    4 % made the damping force, which vanishes when the wedge breaks away, kick a sideframe by
-    90 m/s² for one sample in Case 2. Wheel-load peaks moved by under 0.6 kN over that range."""
+    rival it. Loaded (bristle law), 1 % let the locked car body ring at 10 Hz for seconds after
+    the dip; 4 % made the damping force, which vanishes when the wedge breaks away, kick a
+    sideframe by 90 m/s² for one sample in Case 2. Wheel-load peaks moved by under 0.6 kN over
+    that range."""
 
     wedge_regularisation_velocity: float = 0.0
-    """Model form of the friction wedges. 0 (default): the bristle stick/slip model above.
-    > 0: regularised Coulomb friction, proportional to the relative velocity below this value
-    [m/s] (no stick state: the wedge acts as a stiff viscous damper at small velocities, the
-    paper's own assumption); the robustness suite uses it as a model-form mismatch."""
+    """Model form of the bristle wedges (``wedge_law = "bristle"`` only). 0: the bristle
+    stick/slip model. > 0: regularised Coulomb friction, proportional to the relative velocity
+    below this value [m/s] (no stick state: the wedge acts as a stiff viscous damper at small
+    velocities, the paper's own assumption); the robustness suite uses it as a model-form
+    mismatch."""
 
-    wedge_law: str = "bristle"
-    """How the stick/slip of the wedges is computed. ``"bristle"`` (default): Exudyn's
-    bristle element (``CoordinateSpringDamperExt``, a stick/slip switch in its post-Newton
-    step; the friction level set per step from the nest force, one step late). At h = 1e-3 s
-    it applies the friction reversed for one step where a slipping wedge comes to rest.
-    ``"elastoplastic"``: the same stick stiffness, damping and friction levels as an
+    wedge_law: str = "elastoplastic"
+    """How the stick/slip of the wedges is computed. ``"elastoplastic"`` (default): an
     elasto-plastic (Dahl-like, rate-independent) law in the spring nest's own element: force
-    clamp(k (u - z) + d u', friction levels) with the anchor z updated by return mapping at
+    clamp(k (u - z) + d u', -F_down, F_up) with the anchor z updated by return mapping at
     every step (``forward.laws.wedge_friction``, ``wedge_anchor``); the level is implicit in
-    the step (load-proportional wedges: mu_w times the coil force of the same step). Cannot
-    reverse at a stop: the force leaves the friction level along the stick stiffness."""
+    the step (load-proportional wedges: mu_w times the coil force of the same step; constant
+    wedges: the stick range [-F_up, F_down] that the control spring's force and the direction
+    of the friction force set). It cannot reverse at a stop: the force leaves the friction
+    level along the stick stiffness. Its WR, PS and SS peaks at h = 5e-4 s are within 0.1 % of
+    a quarter-step run on Case 1, Case 2, Table 1 at 60 km/h and the empty Case 2
+    (``benchmarks/truth_convergence.py``). ``"bristle"``: Exudyn's bristle element
+    (``CoordinateSpringDamperExt``, a stick/slip switch in its post-Newton step; the friction
+    level set per step from the nest force, one step late), the truth before; it applies the
+    friction reversed for one step where a slipping wedge comes to rest, and its peaks move by
+    up to 16 % with the step (the empty Case 2)."""
 
     def wedge_sticking_damping(self, wagon) -> float:
         """Bristle damping [N s/m] for this wagon's load state."""
@@ -219,7 +225,7 @@ class ModelDetail(ParameterSet):
                 continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ScenarioError(f"detail.{f.name} = {v!r}: must be a finite number >= 0")
-        if self.wedge_law == "elastoplastic" and self.wedge_regularisation_velocity > 0:
+        if self.wedge_law != "bristle" and self.wedge_regularisation_velocity > 0:
             raise ScenarioError("detail.wedge_regularisation_velocity: the regularised wedge is "
                                 "a form of the bristle element; it needs detail.wedge_law = "
                                 "'bristle'")

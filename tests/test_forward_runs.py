@@ -189,6 +189,13 @@ def test_body_bounce_and_pitch_frequencies_lie_in_the_literature_range(record_pr
 
 
 # --- friction wedges --------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def case1_bristle():
+    """(model, signals) of Case 1 with the bristle wedge elements (``wedge_law = "bristle"``,
+    the truth before the elasto-plastic law), whose force and velocity are element sensors."""
+    return simulate_model(load_run("case1").with_changes(**{"detail.wedge_law": "bristle"}))
+
+
 def _wedge(model, pos):
     S = {k: np.asarray(model.mbs.GetSensorStoredData(model.sensors[k]))
          for k in (f"wedge_{pos}", f"wedge_velocity_{pos}", f"nest_{pos}")}
@@ -196,8 +203,8 @@ def _wedge(model, pos):
             S[f"wedge_velocity_{pos}"][:, 1], -S[f"nest_{pos}"][:, 3])
 
 
-def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1):
-    model, _ = case1
+def test_variable_wedges_slip_at_mu_times_the_nest_force_and_dissipate(case1_bristle):
+    model, _ = case1_bristle
     mu = model.wagon.wedge_friction_ratio
     for pos, _, _ in model.nests:
         t, f, v, nest = _wedge(model, pos)
@@ -218,7 +225,8 @@ def test_constant_wedges_slip_at_the_control_spring_friction(tmp_path):
     # the wedge type is chosen in a wagon parameter file, as a user would
     WagonParameters(wedge_type="constant").save_toml(tmp_path / "constant_wedges.toml")
     run = load_run("case1").with_changes(**{
-        "duration_s": 3.0, "wagon.parameters": str(tmp_path / "constant_wedges.toml")})
+        "duration_s": 3.0, "wagon.parameters": str(tmp_path / "constant_wedges.toml"),
+        "detail.wedge_law": "bristle"})
     model, sig = simulate_model(run)
     wagon = model.wagon
     assert wagon.wedge_type == "constant"
@@ -309,7 +317,7 @@ def case2_empty(case2_empty_model):
     return case2_empty_model
 
 
-@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty"])
+@pytest.mark.parametrize("case", ["case1", "case2", "case2_empty", "case1_bristle"])
 def test_nest_force_is_the_sum_of_coils_and_wedges(case, request):
     """force_ss_z comes from the sideframe's vertical balance (PS front + PS rear - m (g + a));
     the sum of the nest's elements (coils -r_z, wedges) must give the same. At some slip

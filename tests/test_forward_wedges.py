@@ -1,6 +1,7 @@
-"""The elasto-plastic friction wedges (``ModelDetail.wedge_law = "elastoplastic"``): the law's
-known hysteresis loop, one nest in Exudyn sliding at each friction level and never reversing
-at a stop, and the wagon converged at h = 1e-3 s."""
+"""The elasto-plastic friction wedges (``ModelDetail.wedge_law = "elastoplastic"``, the
+default): the law's known hysteresis loop, one nest in Exudyn sliding at each friction level,
+never reversing at a stop, holding a constant wedge's load whichever way it moves; the wagon
+converged in its step."""
 import math
 
 import numpy as np
@@ -43,9 +44,9 @@ def test_elastoplastic_wedge_loop_is_the_parallelogram_of_coulomb_friction():
     assert work == pytest.approx(total * (2 * amp - total / k), rel=2e-3)
 
 
-def _single_nest(levels, step, duration, force_amplitude, frequency):
+def _single_nest(levels, step, duration, load):
     """A bolster of one nest's static load on its nest (coils and elastoplastic wedges,
-    ``laws.spring_nest_with_wedges``) over a fixed sideframe, pushed by F sin(2 pi f t),
+    ``laws.spring_nest_with_wedges``) over a fixed sideframe, pushed up by load(t) [N],
     at the wagon's solver settings. Returns time, u, v and the wedges' r_z contribution
     (the element's force less the coils' law)."""
     import exudyn as exu
@@ -79,7 +80,7 @@ def _single_nest(levels, step, duration, force_amplitude, frequency):
     sf = CreateSymbolicUserFunction(mbs, UF, "springForceTorqueUserFunction", o)
     mbs.SetObjectParameter(o, "springForceTorqueUserFunction", sf)
     mbs.CreateForce(itemNumber=body, loadVector=[0, 0, 0], loadVectorUserFunction=(
-        lambda mbs_, t, load: [0.0, 0.0, force_amplitude * math.sin(2 * math.pi * frequency * t)]))
+        lambda mbs_, t, vector: [0.0, 0.0, load(t)]))
     OV = exu.OutputVariableType
     sensors = [mbs.AddSensor(ii.SensorObject(objectNumber=o, storeInternal=True,
                                              writeToFile=False, outputVariableType=ov))
@@ -110,7 +111,7 @@ def test_single_nest_slides_at_each_friction_level_and_does_not_reverse_at_a_sto
     it reversed for a step there)."""
     detail = ModelDetail(wedge_law="elastoplastic")
     levels, step = (24e3, 16e3), 1e-3
-    t, u, v, s = _single_nest(levels, step, 3.0, 60e3, 0.5)
+    t, u, v, s = _single_nest(levels, step, 3.0, lambda t: 60e3 * math.sin(math.pi * t))
     # sliding: moved one way over the last 40 steps by more than a sticking wedge can (the
     # elastic range (down + up) / k), still moving
     k, d = detail.wedge_sticking_stiffness, detail.wedge_sticking_damping(WagonParameters())
@@ -127,6 +128,57 @@ def test_single_nest_slides_at_each_friction_level_and_does_not_reverse_at_a_sto
     assert np.all(np.abs(np.diff(s)) <= bound)
     stops = np.flatnonzero(np.diff(np.sign(v)) != 0)
     assert len(stops) >= 4                # it comes to rest and turns at least 4 times
+
+
+def test_constant_wedge_holds_a_load_between_its_levels_whichever_way_the_nest_moves():
+    """Constant (control-spring) wedges, down 24 kN and up 16 kN: the column's normal force,
+    and so the friction limit, follows from the control spring's force and the direction of
+    the friction force, F_c / (tan a -/+ mu_c), not from the direction of motion. The bolster
+    is pushed down slowly by 21.7 kN, then rocked by +-3 kN at 1 Hz (its velocity changes sign
+    every half second): the wedges carry k_s / (k_s + k_coils) of the push, 20 kN, more than
+    the up level, and never slip (the anchor stays where it was; a level picked from the sign
+    of the velocity would let them slide at 16 kN while the bolster moves up)."""
+    wagon, detail = WagonParameters(), ModelDetail(wedge_law="elastoplastic")
+    levels, push, rock = (24e3, 16e3), 21.7e3, 3e3
+    ks, kc = detail.wedge_sticking_stiffness, wagon.nest_vertical_stiffness
+
+    def load(t):
+        ramp = 0.5 * (1.0 - math.cos(math.pi * min(t, 1.0)))      # 0 -> 1 over 1 s
+        return -push * ramp + (rock * math.sin(2 * math.pi * (t - 1.0)) if t > 1.0 else 0.0)
+
+    t, u, v, s = _single_nest(levels, 1e-3, 4.0, load)
+    rocking = t > 1.5
+    assert np.any(v[rocking] > 1e-4) and np.any(v[rocking] < -1e-4)   # it moves both ways
+    expected = ks / (ks + kc) * np.array([load(x) for x in t])
+    np.testing.assert_allclose(s[rocking], expected[rocking], rtol=0, atol=0.4e3)
+    assert s[rocking].min() < -levels[1] - 3e3        # beyond the up level, still stuck
+
+
+def _sideframe_kicks(wedge_type: str, law: str) -> tuple[float, float]:
+    """Case 1 with wedges of ``wedge_type`` and the wedge law ``law``: the largest RMS and the
+    largest magnitude of the sideframes' vertical accelerations after the first second
+    [m/s²]."""
+    from scenarios.runs import load_run
+    from validation.robustness import _simulate
+
+    run = load_run("case1")
+    sig = _simulate(run, run.build_wagon().replace(wedge_type=wedge_type), {"wedge_law": law})
+    a = sig.data[[c for c in sig.columns if c.startswith("acc_sideframe_z")]].to_numpy()
+    a = a[sig.time > 1.0]
+    return float(np.sqrt(np.mean(a ** 2, axis=0)).max()), float(np.abs(a).max())
+
+
+@pytest.mark.parametrize("law", ["elastoplastic",
+                                 pytest.param("bristle", marks=pytest.mark.slow)])
+def test_constant_wedges_do_not_kick_the_sideframes(law):
+    """The wagon with constant wedges shakes its sideframes about as much as with variable
+    ones (Case 1: 0.48-0.52 against 0.38-0.40 m/s² RMS, 4.0 against 3.9 m/s² peak, both
+    laws). The bristle elements' level was once picked from the sign of the nest's velocity,
+    which let stuck wedges slide whenever the bolster moved up: 2.8-3.3 m/s² RMS, 40 m/s²."""
+    rms_c, peak_c = _sideframe_kicks("constant", law)
+    rms_v, peak_v = _sideframe_kicks("variable", law)
+    assert rms_c < 1.5 * rms_v
+    assert peak_c < 1.5 * peak_v
 
 
 def test_anchor_history_drops_the_calls_of_a_failed_step():
@@ -158,42 +210,70 @@ def test_elastoplastic_detail_rejects_a_regularised_wedge_and_unknown_laws():
         ModelDetail(wedge_law="dahl")
 
 
-def _wheel_loads(run, step):
+VERTICAL = {"WR": "force_wr_z_", "PS": "force_ps_z_", "SS": "force_ss_z_"}
+
+
+def _vertical_peaks(sig) -> dict:
+    """Per force family (WR, PS, SS vertical) the channels' maxima and minima [N]."""
+    out = {}
+    for fam, prefix in VERTICAL.items():
+        f = sig.data[[c for c in sig.columns if c.startswith(prefix)]].to_numpy()
+        out[fam] = (f.max(axis=0), f.min(axis=0))
+    return out
+
+
+def _worst_peak_error(sig, ref) -> float:
+    """Largest change of a channel's maximum (minimum) over ref's largest maximum (smallest
+    minimum), over the three families [1/1] (``benchmarks/truth_convergence.py``)."""
+    a, b = _vertical_peaks(sig), _vertical_peaks(ref)
+    return max(max(np.max(np.abs(a[f][0] - b[f][0])) / np.max(b[f][0]),
+                   np.max(np.abs(a[f][1] - b[f][1])) / np.min(b[f][1])) for f in VERTICAL)
+
+
+def _quarter_step(run):
     from forward import simulate
-    from scenarios import channels
 
-    sig = simulate(run.with_changes(**{"solver.step_s": step,
-                                       "detail.wedge_law": "elastoplastic"}))
-    return sig, sig.data[list(channels.FORCE_WR_Z)].to_numpy()
+    return simulate(run.with_changes(**{"solver.step_s": run.solver.step_s / 4}))
 
 
-def _peak_error(q, ref):
-    """Largest difference of the per-wheel maxima and minima, over the largest maximum and
-    the smallest minimum of ``ref`` [1/1]."""
-    return max(np.max(np.abs(q.max(0) - ref.max(0))) / ref.max(),
-               np.max(np.abs(q.min(0) - ref.min(0))) / ref.min())
-
-
-def test_elastoplastic_wedges_at_1e3_converge_and_keep_the_bristle_truth(case1):
-    """Case 1 with elastoplastic wedges at h = 1e-3 s: static loads W/8, left = right, wheel
-    load peaks within 0.25 % of its own run at h/4 (measured 0.15 %: the generalized-alpha
-    error of the contact, not the wedges: it moves with the spectral radius) and within
-    0.3 % of the bristle truth at its 5e-4 s (measured 0.06 %), RMS difference 0.5 % of Q0
-    (0.08 %)."""
+def test_default_truth_converges_in_its_step_and_keeps_the_bristle_truth(case1):
+    """Case 1, the default truth (elastoplastic wedges, h = 5e-4 s): static loads W/8, left =
+    right, WR, PS and SS peaks within 0.1 % of the run at h/4 (measured 0.086 %, the WR
+    minimum), and within 0.3 % of the bristle truth (measured 0.06 %), RMS difference 0.5 %
+    of Q0."""
+    from forward import simulate
     from scenarios import channels
     from scenarios.runs import load_run
 
     run = load_run("case1")
-    sig, q = _wheel_loads(run, 1e-3)
-    _, q_fine = _wheel_loads(run, 2.5e-4)
-    bristle = case1.data[list(channels.FORCE_WR_Z)].to_numpy()
-    q0 = sig.meta["static_wheel_load_N"]
+    assert case1.meta["model_detail"]["wedge_law"] == "elastoplastic"
+    q = case1.data[list(channels.FORCE_WR_Z)].to_numpy()
     wagon = run.build_wagon()
     np.testing.assert_allclose(q[0], wagon.total_mass * wagon.gravity / 8, rtol=1e-3)
     np.testing.assert_allclose(q[:, 0::2], q[:, 1::2], rtol=0, atol=1.0)     # left = right
-    assert _peak_error(q, q_fine) < 2.5e-3
-    assert _peak_error(q, bristle) < 3e-3
-    assert np.max(np.sqrt(np.mean((q - bristle) ** 2, axis=0))) < 5e-3 * q0
+    assert _worst_peak_error(case1, _quarter_step(run)) < 1e-3
+    bristle = simulate(run.with_changes(**{"detail.wedge_law": "bristle"}))
+    assert _worst_peak_error(case1, bristle) < 3e-3
+    qb = bristle.data[list(channels.FORCE_WR_Z)].to_numpy()
+    assert np.max(np.sqrt(np.mean((q - qb) ** 2, axis=0))) < 5e-3 * case1.meta[
+        "static_wheel_load_N"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["case2", "case2_empty", "table1@60"])
+def test_default_truth_converges_in_its_step_on_the_other_cases(case):
+    """Case 2 loaded and empty, Table 1's Class 3 run at 60 km/h: the default truth's WR, PS
+    and SS peaks within 0.1 % of the run at h/4 (the bristle truth: 16.4 % on the empty Case
+    2, 4.6 % on Table 1)."""
+    from forward import simulate
+    from scenarios.runs import load_run, load_sweep
+
+    if case.startswith("table1"):
+        run = next(r for pt, r in load_sweep("table1").runs() if pt.get("speed_kmh") == 60.0)
+    else:
+        run = load_run("case2").with_changes(
+            **{"wagon.load": "empty" if case.endswith("empty") else "loaded"})
+    assert _worst_peak_error(simulate(run), _quarter_step(run)) < 1e-3
 
 
 def test_twist_locks_the_wedges_whatever_the_wedge_law():

@@ -145,7 +145,7 @@ PERTURBATIONS = (
        told={"wedge_type": "constant"}),
     _p(CONSTANT_SWAP_ROW, "wedge form, swapped", -1.0, told={"wedge_type": "constant"}),
     _p("wedge regularised (viscous at small velocity)", "wedge form", 2.0,
-       detail={"wedge_regularisation_velocity": 0.01}),
+       detail={"wedge_law": "bristle", "wedge_regularisation_velocity": 0.01}),
     _p("nest stiffness -10 %", "nest stiffness", -0.1, scales={"nest_vertical_stiffness": 0.9}),
     _p("nest stiffness +10 %", "nest stiffness", 0.1, scales={"nest_vertical_stiffness": 1.1}),
     _p("primary roll x0.3", "primary roll stiffness", -0.7,
