@@ -160,9 +160,13 @@ def test_halving_the_time_step_changes_wheel_rail_peaks_by_under_one_percent(cas
 
 # --- frequencies --------------------------------------------------------------------------
 def _body_frequencies(load):
-    model = build_model(WagonParameters(load=load), speed=60 / 3.6)
+    # linearised: wedges free (slipping), springs only; the bristle wedges are separate
+    # elements that can be switched off (the elasto-plastic ones are part of the nests')
+    model = build_model(WagonParameters(load=load), speed=60 / 3.6,
+                        detail=ModelDetail(wedge_law="bristle"))
     static_state(model)
-    for pos in model.wedge_data_nodes:       # linearised: wedges free (slipping), springs only
+    assert model.wedge_data_nodes
+    for pos in model.wedge_data_nodes:
         model.mbs.SetObjectParameter(model.elements[f"friction_wedges_{pos}"],
                                      "activeConnector", False)
     ev, vec = model.mbs.ComputeODE2Eigenvalues(computeComplexEigenvalues=False,
