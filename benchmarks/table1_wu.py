@@ -80,9 +80,30 @@ def nest_forces(sig: Signals, t: np.ndarray) -> np.ndarray:
                             for c in ch.FORCE_SS_Z])
 
 
-def compare(truth: Signals, inputs: Signals, wagon, method: str, q0: float) -> dict:
-    """WU error and warp error of one method on one run."""
-    pred = invert(inputs, method=method, wagon=wagon, diverged="warn").forces
+def method_spec(text: str) -> tuple[str, dict]:
+    """``NAME`` or ``NAME:OPTION=VALUE[,OPTION=VALUE]`` (e.g. ``kalman:axlebox=false``, the car
+    body and sideframes alone): the method and its options (true/false, numbers, else text)."""
+    name, _, rest = text.partition(":")
+    options = {}
+    for item in filter(None, rest.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise argparse.ArgumentTypeError(f"{text!r}: options must be OPTION=VALUE")
+        low = value.lower()
+        if low in ("true", "false"):
+            options[key] = low == "true"
+        else:
+            try:
+                options[key] = float(value)
+            except ValueError:
+                options[key] = value
+    return name, options
+
+
+def compare(truth: Signals, inputs: Signals, wagon, method: str, q0: float,
+            options: dict | None = None) -> dict:
+    """WU error and warp error of one method (with its ``options``) on one run."""
+    pred = invert(inputs, method=method, wagon=wagon, diverged="warn", **(options or {})).forces
     rows = metrics.compare(truth, pred, skip_s=SKIP_S, q0=q0)
     wu_pred = max(r["wu_pred"] for r in rows.values() if "wu_pred" in r)
     wheels = [c for c in truth.columns if c.startswith("force_wr_z_")]
@@ -104,7 +125,9 @@ def main(argv=None) -> None:
     ap.add_argument("--cache", required=True, help="folder for the simulated runs")
     ap.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[3, 4])
-    ap.add_argument("--methods", nargs="+", default=["rigidbody", "kalman"])
+    ap.add_argument("--methods", type=method_spec, nargs="+",
+                    default=[("rigidbody", {}), ("kalman", {})],
+                    help="NAME or NAME:OPTION=VALUE[,...], e.g. kalman:axlebox=false")
     ap.add_argument("--sticking-stiffness", type=float, nargs="*", default=[])
     ap.add_argument("--step-s", type=float, default=None)
     ap.add_argument("--detail", type=detail_change, nargs="*", default=[],
@@ -129,9 +152,10 @@ def main(argv=None) -> None:
                 (f"{k}={val:g}" if isinstance(val, float) else f"{k}={val}",
                  nominal.replace(**{k: val})) for k, val in args.wagon]
             for label, wagon in variants:
-                for m in args.methods:
-                    r = compare(truth, inputs, wagon, m, q0)
-                    print(f"seed {seed} {v:4.0f} km/h {m:9s} {label:12s} WU error "
+                for m, options in args.methods:
+                    r = compare(truth, inputs, wagon, m, q0, options)
+                    name = m + "".join(f":{k}={val}" for k, val in options.items())
+                    print(f"seed {seed} {v:4.0f} km/h {name:9s} {label:12s} WU error "
                           f"{100 * r['error']:+6.1f} % (sim {100 * r['wu_true']:.1f}, pred "
                           f"{100 * r['wu_pred']:.1f}); warp error RMS "
                           f"{r['warp_rms'] / 1e3:5.1f} kN of {r['warp_true_rms'] / 1e3:5.1f}, "

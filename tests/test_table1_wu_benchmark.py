@@ -29,3 +29,13 @@ def test_detail_changes_reach_the_truth_run_and_numbers_read_as_numbers():
 def test_a_change_without_name_or_value_is_refused(text):
     with pytest.raises(argparse.ArgumentTypeError, match="expected NAME=VALUE"):
         _benchmark().detail_change(text)
+
+
+def test_a_method_takes_its_options_typed_and_a_malformed_option_is_refused():
+    bench = _benchmark()
+    assert bench.method_spec("rigidbody") == ("rigidbody", {})
+    assert bench.method_spec("kalman:axlebox=false,track_class=4") == (
+        "kalman", {"axlebox": False, "track_class": 4.0})
+    assert bench.method_spec("kalman:wheelsets=sideframe") == ("kalman", {"wheelsets": "sideframe"})
+    with pytest.raises(argparse.ArgumentTypeError, match="OPTION=VALUE"):
+        bench.method_spec("kalman:axlebox")
