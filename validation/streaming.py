@@ -75,12 +75,12 @@ CHUNK_S = 120.0
 """Default chunk [s]: 120 000 rows at 1 kHz, a few hundred MB of working memory in the
 inverse; the overlaps add a few per cent of computing."""
 
-METHOD_CHUNK_S = {"kalman": 40.0}
+METHOD_CHUNK_S = {"kalman": 30.0}
 """Default chunk [s] of a method whose working memory per row is large: ``kalman`` holds about
 5.8 kB per row of a window (its noise draws and band terms for every channel) over a process
-of about 0.6 GB, so that 40 s + its overlaps (10 s each way at 60 km/h with axleboxes) stay
-under 1 GB (``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks,
-1068 MB with 60 s)."""
+of about 0.6 GB, so that 30 s + its overlaps (10–12 s each way at 60 km/h with axleboxes) stay
+under 1 GB (``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks
+and 1068 MB with 60 s on 0.1 h; on 2 h 1019 MB with 40 s, 960 MB with 30 s)."""
 
 
 def default_chunk_s(method: str) -> float:
