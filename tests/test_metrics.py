@@ -57,6 +57,23 @@ def test_compare_interpolates_and_skips_warmup():
     assert r["err_max"] == pytest.approx(0.01) and r["wu_true"] == pytest.approx(0.0)
 
 
+def test_a_coarser_prediction_is_compared_where_it_reaches_and_a_short_one_refused():
+    """A 200 Hz prediction of a 1 kHz truth whose record is 4.502 s long ends at 4.500 s, in the
+    truth's last partial 5 ms: compared on the truth's samples up to there (a peak at the
+    very end is not in it); one that stops more than one of its intervals short is refused."""
+    t = np.arange(4503) / 1000.0
+    f = 1.0e5 + 1.0e4 * np.sin(2 * np.pi * t)
+    f[-1] = 5e5                                   # after the prediction's end: not compared
+    truth = Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": f}))
+    tp = np.arange(901) / 200.0                   # 0 … 4.500 s
+    pred = Signals(pd.DataFrame({"time": tp, "force_wr_z_w1l": 1.0e5 + 1.0e4 * np.sin(2 * np.pi * tp)}))
+    r = metrics.compare(truth, pred, q0=1.0e5)["force_wr_z_w1l"]
+    assert abs(r["err_max"]) < 1e-3 and abs(r["err_min"]) < 1e-3
+    short = Signals(pred.data.iloc[:-2].reset_index(drop=True))     # ends at 4.490 s
+    with pytest.raises(SignalError, match="does not cover the truth's"):
+        metrics.compare(truth, short)
+
+
 def test_compare_needs_shared_force_columns():
     t = np.arange(10) / 100.0
     truth = Signals(pd.DataFrame({"time": t, "force_wr_z_w1l": t}))

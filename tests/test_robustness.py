@@ -192,3 +192,33 @@ def test_a_diverged_method_is_its_cell_not_the_end_of_the_suite(monkeypatch, qui
     row = rb.run_suite_job(job)["rows"]["nominal"]
     assert row["rigidbody"] == {"error": "method 'rigidbody' diverged: wheel load 370 kN at w3l"}
     assert "wr_peak_error_max" in row["kalman"]
+
+
+def test_a_prediction_that_cannot_be_compared_is_its_cell_not_the_end_of_the_suite(
+        monkeypatch, quiet_run):
+    """The full suite once ended after 70 minutes on one cell's SignalError from the
+    comparison (a 200 Hz record on the empty Class 3 case); now that cell carries the error and
+    the job's other methods are compared."""
+    from scenarios.errors import SignalError
+    from validation import metrics
+
+    sig = quiet_run(duration_s=3.0)
+    w = WagonParameters()
+    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
+                     (ch.FORCE_SS_Z, w.static_nest_load)):
+        for c in names:
+            sig.data[c] = f
+    monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
+    real = metrics.compare
+
+    def compare(truth, pred, **kw):
+        if "std_force_wr_z_w1l" not in pred.columns:          # rigidbody's: no bands
+            raise SignalError("the prediction's time base does not cover the truth's")
+        return real(truth, pred, **kw)
+
+    monkeypatch.setattr(metrics, "compare", compare)
+    job = [j for j in rb.jobs(quick=True, methods=("rigidbody", "kalman"), rows=("nominal",),
+                              kinds=("case1",))][0]
+    row = rb.run_suite_job(job)["rows"]["nominal"]
+    assert row["rigidbody"] == {"error": "the prediction's time base does not cover the truth's"}
+    assert "wr_peak_error_max" in row["kalman"]

@@ -157,8 +157,19 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
     if mask.sum() < 3:
         raise SignalError(f"skip_s = {skip_s}: leaves fewer than 3 samples")
     same_base = pred.time.size == t.size and np.allclose(pred.time, t, rtol=0, atol=1e-9)
-    if not same_base and (pred.time[0] > t[mask][0] + 1e-9 or pred.time[-1] < t[-1] - 1e-9):
-        raise SignalError("the prediction's time base does not cover the truth's")
+    if not same_base:
+        # a prediction sampled more coarsely (a 200 Hz recording of a 1 kHz truth) cannot
+        # reach into the truth's last (or first) partial sample interval: compared on the
+        # truth's samples inside its span, if it falls short by less than one of its intervals
+        p_dt = float(np.median(np.diff(pred.time))) if pred.time.size > 1 else 0.0
+        tol = max(p_dt - truth.dt, 0.0) + 1e-9
+        if pred.time[0] > t[mask][0] + tol or pred.time[-1] < t[-1] - tol:
+            raise SignalError(
+                f"the prediction's time base ({pred.time[0]:.4f}…{pred.time[-1]:.4f} s) does "
+                f"not cover the truth's ({t[mask][0]:.4f}…{t[-1]:.4f} s after skip_s)")
+        mask &= (t >= pred.time[0] - 1e-9) & (t <= pred.time[-1] + 1e-9)
+        if mask.sum() < 3:
+            raise SignalError("the prediction overlaps fewer than 3 of the truth's samples")
     dt = truth.dt
     result: dict[str, dict] = {}
     for c in names:

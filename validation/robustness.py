@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import channels as ch
-from scenarios.errors import InversionError, ScenarioError
+from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.runs import load_run, load_sweep, parse_run
 from scenarios.signals import Signals
 from scenarios.atomic import atomic_write_bytes
@@ -368,11 +368,12 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             t1 = time.perf_counter()
             try:
                 res = inverse.invert(measured, method=method, wagon=told, **options)
-            except (ScenarioError, InversionError) as exc:
-                # a refused input or a diverged result: that method's cell, not the suite
+                rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
+            except (ScenarioError, SignalError, InversionError) as exc:
+                # a refused input, a diverged result or a prediction that cannot be compared:
+                # that method's cell, not the suite
                 row[name] = {"error": str(exc)}
                 continue
-            rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
             s = metrics.summarise(rows)
             wu_pred = max(r["wu_pred"] for r in rows.values() if "wu_pred" in r)
             row[name] = {"wr_peak_error_max": s["wr_peak_error_max"],
