@@ -222,3 +222,47 @@ def test_a_prediction_that_cannot_be_compared_is_its_cell_not_the_end_of_the_sui
     row = rb.run_suite_job(job)["rows"]["nominal"]
     assert row["rigidbody"] == {"error": "the prediction's time base does not cover the truth's"}
     assert "wr_peak_error_max" in row["kalman"]
+
+
+def test_a_failed_calibration_or_inversion_is_its_cells_in_the_calibration_suite(
+        monkeypatch, quiet_run):
+    """In ``robustness --calibrate`` a calibration that is refused leaves its mode's cells
+    with the error and an inversion that diverges its case's; the report lists them and the
+    row's other cells are computed."""
+    import inverse
+    from inverse import calibration
+    from scenarios.errors import InversionError
+    from validation import calibration_suite as cs
+
+    sig = quiet_run(duration_s=3.0)
+    w = WagonParameters()
+    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
+                     (ch.FORCE_SS_Z, w.static_nest_load)):
+        for c in names:
+            sig.data[c] = f
+    monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
+
+    def calibrate(records, nominal, **kw):
+        raise rb.ScenarioError("calibration record: too short to calibrate")
+
+    real = inverse.invert
+    calls = []
+
+    def invert(signals, method, **kw):        # Case 1, then Case 2 (only "before" is left)
+        calls.append(method)
+        if len(calls) == 2:
+            raise InversionError("method 'kalman' diverged: wheel load 370 kN at w3l")
+        return real(signals, method, **kw)
+
+    monkeypatch.setattr(calibration, "calibrate", calibrate)
+    monkeypatch.setattr(inverse, "invert", invert)
+    row = cs.run_job("car-body mass +5 %")
+    assert row["accelerations"] == {"error": "calibration: calibration record: too short to "
+                                             "calibrate"}
+    assert row["wheel loads"]["error"].startswith("calibration:")
+    assert "case1_wr" in row["before"] and "case2_wr" not in row["before"]
+    assert row["before"]["error"] == "case2: method 'kalman' diverged: wheel load 370 kN at w3l"
+    text = cs.render({"method": "kalman", "rows": {row.pop("name"): row}, "worst": {},
+                      "record": {"track": "t", "speed_kmh": 60.0, "force_noise_fraction": 0.01}})
+    assert "- failed: car-body mass +5 %, accelerations: calibration:" in text
+    assert "- failed: car-body mass +5 %, before: case2: method 'kalman' diverged" in text

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import channels as ch
-from scenarios.errors import ScenarioError
+from scenarios.errors import InversionError, ScenarioError, SignalError
 
 PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
                  "primary roll x3", "primary roll none", "wedge friction -30 %",
@@ -86,11 +86,18 @@ def run_job(name: str) -> dict[str, Any]:
     nominal = WagonParameters().with_load(crun.wagon.load)
     out: dict[str, Any] = {"estimates": {}}
     wagons = {"before": (nominal, options)}
+    errors = (ScenarioError, SignalError, InversionError)
     for mode in MODES:
         rec = record(ctruth, mode == "wheel loads", truth_w.static_wheel_load)
         # the calibration run uses every sensor it has (kalman's default: the axleboxes too,
         # which measure the wheelset rolls the primary roll moment acts on)
-        cal = calibration.calibrate([rec], nominal, rails="none")
+        try:
+            cal = calibration.calibrate([rec], nominal, rails="none")
+        except errors as exc:
+            # a calibration that fails is that mode's cells, not the end of the suite
+            out["estimates"][mode] = {}
+            out[mode] = {"error": f"calibration: {exc}"}
+            continue
         # the calibrated wagon with its narrowed bands (as invert --wagon uses it)
         wagons[mode] = (cal.wagon, {**options, **cal.band_options()})
         out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
@@ -102,10 +109,14 @@ def run_job(name: str) -> dict[str, Any]:
         measured = pipeline.measured_inputs(truth)
         q0 = w.static_wheel_load
         for key, (wagon, opts) in wagons.items():
-            res = inverse.invert(measured, method=method, wagon=wagon.with_load(run.wagon.load),
-                                 **opts)
-            s = metrics.summarise(metrics.compare(truth, res.forces, skip_s=robustness.SKIP_S,
-                                                  q0=q0))
+            try:
+                res = inverse.invert(measured, method=method,
+                                     wagon=wagon.with_load(run.wagon.load), **opts)
+                s = metrics.summarise(metrics.compare(truth, res.forces,
+                                                      skip_s=robustness.SKIP_S, q0=q0))
+            except errors as exc:
+                out.setdefault(key, {})["error"] = f"{case}: {exc}"
+                continue
             out.setdefault(key, {})[f"{case}_wr"] = s["wr_peak_error_max"]
             out[key][f"{case}_coverage95"] = s.get("wr_coverage95_min")
     return {"name": name, **out}
@@ -140,7 +151,7 @@ def run(workers: int | None = None, progress: bool | None = None,
     for key in ("before",) + MODES:
         for col in ("case1_wr", "case2_wr"):
             vals = [r[key][col] for n, r in rows.items()
-                    if col in r.get(key, {}) and n not in MODEL_FORM_ROWS]
+                    if r.get(key, {}).get(col) is not None and n not in MODEL_FORM_ROWS]
             if vals:
                 worst[f"{col}_{key.replace(' ', '_')}"] = max(vals)
     return {"method": METHOD, "record": {
@@ -185,14 +196,19 @@ def render(c: dict) -> str:
              "", "| perturbation | Case 1 before | Case 2 before | Case 1 after (acc.) | "
              "Case 2 after (acc.) | estimates (acc.) | Case 1 after (wheel loads) | "
              "Case 2 after (wheel loads) | estimates (wheel loads) |", "|" + "---|" * 9]
+    failed = []
     for name, row in c["rows"].items():
-        b, a, f = row["before"], row["accelerations"], row["wheel loads"]
+        b, a, f = (row.get(k, {}) for k in ("before",) + MODES)
         wedge = row.get("wedge_type", {})
-        lines.append(f"| {name} | {_pct(b['case1_wr'])} | {_pct(b['case2_wr'])} | "
-                     f"{_pct(a['case1_wr'])} | {_pct(a['case2_wr'])} | "
-                     f"{_est(row['estimates']['accelerations'], wedge.get('accelerations'))} | "
-                     f"{_pct(f['case1_wr'])} | {_pct(f['case2_wr'])} | "
-                     f"{_est(row['estimates']['wheel loads'], wedge.get('wheel loads'))} |")
+        est = row.get("estimates", {})
+        lines.append(f"| {name} | {_pct(b.get('case1_wr'))} | {_pct(b.get('case2_wr'))} | "
+                     f"{_pct(a.get('case1_wr'))} | {_pct(a.get('case2_wr'))} | "
+                     f"{_est(est.get('accelerations', {}), wedge.get('accelerations'))} | "
+                     f"{_pct(f.get('case1_wr'))} | {_pct(f.get('case2_wr'))} | "
+                     f"{_est(est.get('wheel loads', {}), wedge.get('wheel loads'))} |")
+        failed += [f"- failed: {name}, {k}: {row[k]['error']}" for k in ("before",) + MODES
+                   if "error" in row.get(k, {})]
+    lines += [""] + failed if failed else []
     lines += ["", "Worst over the parameter rows: " + ", ".join(f"{k} {_pct(v)}"
                                                       for k, v in c["worst"].items()), ""]
     return "\n".join(lines)
