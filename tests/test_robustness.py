@@ -166,6 +166,15 @@ def test_told_rows_share_their_truth_and_tell_the_inverse():
         calibration_suite.selected(("nominal",))
 
 
+def _static_forces(sig, wagon):
+    """``sig`` given the truth's force columns at the wagon's static loads (a truth at rest)."""
+    for names, f in ((ch.FORCE_WR_Z, wagon.static_wheel_load),
+                     (ch.FORCE_PS_Z, wagon.static_primary_load),
+                     (ch.FORCE_SS_Z, wagon.static_nest_load)):
+        for c in names:
+            sig.data[c] = f
+
+
 def test_a_diverged_method_is_its_cell_not_the_end_of_the_suite(monkeypatch, quiet_run):
     """A method whose result diverges (rigidbody on the empty wagon at 80 km/h on Class 3)
     leaves an error in its own cell; the job's other methods are still compared."""
@@ -173,11 +182,7 @@ def test_a_diverged_method_is_its_cell_not_the_end_of_the_suite(monkeypatch, qui
     from scenarios.errors import InversionError
 
     sig = quiet_run(duration_s=3.0, load="empty", speed_kmh=80.0)
-    w = WagonParameters(load="empty")
-    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
-                     (ch.FORCE_SS_Z, w.static_nest_load)):
-        for c in names:
-            sig.data[c] = f
+    _static_forces(sig, WagonParameters(load="empty"))
     monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
     real = inverse.invert
 
@@ -203,11 +208,7 @@ def test_a_prediction_that_cannot_be_compared_is_its_cell_not_the_end_of_the_sui
     from validation import metrics
 
     sig = quiet_run(duration_s=3.0)
-    w = WagonParameters()
-    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
-                     (ch.FORCE_SS_Z, w.static_nest_load)):
-        for c in names:
-            sig.data[c] = f
+    _static_forces(sig, WagonParameters())
     monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
     real = metrics.compare
 
@@ -235,11 +236,7 @@ def test_a_failed_calibration_or_inversion_is_its_cells_in_the_calibration_suite
     from validation import calibration_suite as cs
 
     sig = quiet_run(duration_s=3.0)
-    w = WagonParameters()
-    for names, f in ((ch.FORCE_WR_Z, w.static_wheel_load), (ch.FORCE_PS_Z, w.static_primary_load),
-                     (ch.FORCE_SS_Z, w.static_nest_load)):
-        for c in names:
-            sig.data[c] = f
+    _static_forces(sig, WagonParameters())
     monkeypatch.setattr(rb, "_simulate", lambda run, wagon, detail: sig)
 
     def calibrate(records, nominal, **kw):
