@@ -86,17 +86,13 @@ def method_spec(text: str) -> tuple[str, dict]:
     name, _, rest = text.partition(":")
     options = {}
     for item in filter(None, rest.split(",")):
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise argparse.ArgumentTypeError(f"{text!r}: options must be OPTION=VALUE")
-        low = value.lower()
-        if low in ("true", "false"):
-            options[key] = low == "true"
-        else:
-            try:
-                options[key] = float(value)
-            except ValueError:
-                options[key] = value
+        try:
+            key, value = detail_change(item)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"{text!r}: options must be OPTION=VALUE") from None
+        if isinstance(value, str) and value.lower() in ("true", "false"):
+            value = value.lower() == "true"
+        options[key] = value
     return name, options
 
 

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import channels as ch
-from scenarios.errors import InversionError, ScenarioError, SignalError
+from scenarios.errors import ScenarioError
 
 PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
                  "primary roll x3", "primary roll none", "wedge friction -30 %",
@@ -86,14 +86,13 @@ def run_job(name: str) -> dict[str, Any]:
     nominal = WagonParameters().with_load(crun.wagon.load)
     out: dict[str, Any] = {"estimates": {}}
     wagons = {"before": (nominal, options)}
-    errors = (ScenarioError, SignalError, InversionError)
     for mode in MODES:
         rec = record(ctruth, mode == "wheel loads", truth_w.static_wheel_load)
         # the calibration run uses every sensor it has (kalman's default: the axleboxes too,
         # which measure the wheelset rolls the primary roll moment acts on)
         try:
             cal = calibration.calibrate([rec], nominal, rails="none")
-        except errors as exc:
+        except robustness.CELL_ERRORS as exc:
             # a calibration that fails is that mode's cells, not the end of the suite
             out["estimates"][mode] = {}
             out[mode] = {"error": f"calibration: {exc}"}
@@ -114,7 +113,7 @@ def run_job(name: str) -> dict[str, Any]:
                                      wagon=wagon.with_load(run.wagon.load), **opts)
                 s = metrics.summarise(metrics.compare(truth, res.forces,
                                                       skip_s=robustness.SKIP_S, q0=q0))
-            except errors as exc:
+            except robustness.CELL_ERRORS as exc:
                 out.setdefault(key, {})["error"] = f"{case}: {exc}"
                 continue
             out.setdefault(key, {})[f"{case}_wr"] = s["wr_peak_error_max"]

@@ -35,6 +35,11 @@ from scenarios.wagon import Body, WagonParameters
 
 log = logging.getLogger(__name__)
 
+CELL_ERRORS = (ScenarioError, SignalError, InversionError)
+"""What ends one cell of a suite (a refused input, a diverged result, a prediction that cannot
+be compared), not the suite; anything else is a bug and ends it."""
+
+
 METHODS = {
     # report name: (inverse method, options)
     "kalman": ("kalman", {"axlebox": False}),
@@ -369,7 +374,7 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             try:
                 res = inverse.invert(measured, method=method, wagon=told, **options)
                 rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
-            except (ScenarioError, SignalError, InversionError) as exc:
+            except CELL_ERRORS as exc:
                 # a refused input, a diverged result or a prediction that cannot be compared:
                 # that method's cell, not the suite
                 row[name] = {"error": str(exc)}
