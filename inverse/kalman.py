@@ -589,9 +589,7 @@ FIT_KEY = "kalman_fit"
 """Metadata key of a record's fitted levels (:class:`Levels`, from a first pass over the whole
 record), given to each window of a chunked inversion."""
 
-FIRST_ROW_KEY = "record_first_row"
-"""Metadata key of a window's first row in the record it comes from (the noise draws of the
-bands are drawn by row of the record, :func:`row_normals`)."""
+from .registry import FIRST_ROW_KEY  # noqa: E402  (a window's first row: the bands' draws)
 
 STITCHED_KEY = "kalman_calibration_record"
 """Metadata key (true) of a record made of the blocks of :func:`calibration_rows` end to end,

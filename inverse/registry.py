@@ -16,9 +16,65 @@ from typing import Any, Callable
 
 import numpy as np
 
+from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 
 from .options import Options
+
+FIRST_ROW_KEY = "record_first_row"
+"""Metadata key of a window's first row in the record it comes from (a chunked inversion gives
+it to every window; a method that draws noise by row of the record reads it)."""
+
+
+@dataclass(frozen=True)
+class RecordFit:
+    """What a method fits to a record as a whole (noise levels, model intensities), which a
+    chunked inversion fits once, in a first pass, and gives to every window.
+
+    Attributes
+    ----------
+    meta_key : str  Metadata key under which a window is given the fit (the ``fit`` entry of
+        the first pass's ``info``)
+    rows : callable  ``rows(n_rows, dt, options) -> (rows, stitched)``: the record's rows the
+        fit is made on (increasing indices; None: all of them) and whether they are blocks
+        put end to end (told to the method under ``stitched_key``); ``options`` the method's
+        options with their defaults (a dict)
+    bias_rows : callable  ``bias_rows(n_rows, dt, options) -> int or None``: where the method
+        takes each channel's bias as the mean of the record's first rows (a causal mode), how
+        many; None: the whole record's straight line (``detrend``)
+    stitched_key : str  Metadata key (bool) of a fit record stitched from blocks
+    fit_options : dict  Options of the first pass (e.g. no band draws)
+    """
+
+    meta_key: str
+    rows: Callable
+    bias_rows: Callable
+    stitched_key: str
+    fit_options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Streaming:
+    """How a method is inverted chunk by chunk (``validation.streaming``): a method that
+    declares one is chunked with overlaps long enough for its memory; one that does not is
+    inverted whole (its memory unknown to the chunker).
+
+    Attributes
+    ----------
+    chunk_s : float or None  Its default chunk [s] (a method whose working memory per row is
+        large); None: the chunker's default
+    detrended : tuple of channel names  The channels its ``detrend`` option fits a straight line
+        to over the whole record (the chunker fits it in a first pass over the file)
+    fit : RecordFit or None  What it fits to the whole record; with one, the method also
+        states its memory: ``info["memory_rates_per_s"]`` of the first pass (its models' decay
+        rates, ``validation.streaming.fitted_overlaps``). Without: its memory is what the
+        chunker derives from its options and inputs (a drift high-pass, a low-pass, the
+        bogie model stepped on rail heights: ``validation.streaming.overlaps``)
+    """
+
+    chunk_s: float | None = None
+    detrended: tuple[str, ...] = ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y
+    fit: RecordFit | None = None
 
 
 @dataclass
@@ -62,6 +118,7 @@ class Method:
     summary : str  One line for ``--help`` and the README
     origin : str  "paper" or "ours"
     order : int  Place in :data:`inverse.METHODS` (the paper's first)
+    streaming : Streaming or None  How it is inverted chunk by chunk (None: whole)
     """
 
     name: str
@@ -73,6 +130,7 @@ class Method:
     summary: str = ""
     origin: str = "ours"
     order: int = 100
+    streaming: Streaming | None = None
 
     def __post_init__(self):
         if not (isinstance(self.options, type) and issubclass(self.options, Options)):

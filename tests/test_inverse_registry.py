@@ -167,3 +167,33 @@ def test_cli_flag_of_another_method_is_refused(tmp_path, quiet_run, capsys):
     err = capsys.readouterr().err
     assert "--integrator: does not apply to method 'simplified'" in err
     assert "Traceback" not in err and not out.exists()
+
+
+def test_the_chunker_reads_each_method_s_streaming_from_its_entry():
+    """No method name in validation/streaming.py: the default chunk, the chunked methods and
+    the rows of a record fit come from the registry (a method without a declaration is
+    inverted whole: tests/test_streaming.py)."""
+    import inspect
+
+    from inverse.methods import kalman as kalman_method
+    from inverse.registry import Streaming
+    from validation import streaming
+
+    for m in inverse.METHODS:
+        spec = inverse.get(m).streaming
+        assert spec is None or isinstance(spec, Streaming)
+        assert streaming.chunked(m) == (spec is not None)
+        own = spec.chunk_s if spec is not None and spec.chunk_s is not None else None
+        assert streaming.default_chunk_s(m) == (own or streaming.CHUNK_S)
+    assert streaming.method_chunks_s() == {"kalman": 30.0}
+    # (invert_file's default method, as the command line's, is the one name it may hold)
+    code = inspect.getsource(streaming).replace('method: str = "full2d"', "")
+    assert not any(f'"{m}"' in code or f"'{m}'" in code for m in inverse.METHODS)
+    fit = inverse.get("kalman").streaming.fit
+    opts = {"online": True}
+    rows, stitched = fit.rows(10_000, 1e-3, opts)
+    calib = fit.bias_rows(10_000, 1e-3, opts)
+    assert calib == 2000 and not stitched and np.array_equal(rows, np.arange(4000))
+    assert fit.bias_rows(10_000, 1e-3, {"online": False}) is None
+    assert fit.rows(10_000, 1e-3, {"online": False}) == (None, False)
+    assert kalman_method.STREAMING.fit is fit

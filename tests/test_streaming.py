@@ -222,7 +222,7 @@ def test_a_method_without_derived_overlaps_is_inverted_whole(tmp_path, fra_run, 
     sig = fra_run(duration_s=4.0)
     src = tmp_path / "k.parquet"
     sig.write(src)
-    monkeypatch.setattr(streaming, "CHUNKED_METHODS", ("rigidbody",))
+    monkeypatch.setattr(streaming, "chunked", lambda method: method == "rigidbody")
     res = streaming.invert_file(src, tmp_path / "out.parquet", method="kalman", chunk_s=1.0)
     assert res.windows == 1 and any("inverted whole" in w for w in res.warnings)
     whole = inverse.invert(sig, method="kalman").forces.data
@@ -241,7 +241,7 @@ def test_a_record_held_whole_that_would_exhaust_memory_is_refused_first(tmp_path
     src = tmp_path / "k.parquet"
     sig.write(src)
     monkeypatch.setattr(resources, "available_memory", lambda: 3e8)
-    monkeypatch.setattr(streaming, "CHUNKED_METHODS", ("equilibrium",))
+    monkeypatch.setattr(streaming, "chunked", lambda method: method == "equilibrium")
     with pytest.raises(resources.ResourceError, match=r"rows inverted whole .* method "
                                                        r"rigidbody: above the limit"):
         streaming.invert_file(src, tmp_path / "out.parquet", method="rigidbody")

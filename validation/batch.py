@@ -239,9 +239,9 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
 
 def add_arguments(p) -> None:
     """The chunking and batch flags of ``invert``."""
-    from .streaming import CHUNK_S, METHOD_CHUNK_S
+    from .streaming import CHUNK_S, method_chunks_s
 
-    own = ", ".join(f"{m} {s:g}" for m, s in METHOD_CHUNK_S.items())
+    own = ", ".join(f"{m} {s:g}" for m, s in method_chunks_s().items())
     p.add_argument("--chunk-s", type=float,
                    help=f"seconds inverted per window (memory bound; default {CHUNK_S:g}, "
                         f"{own}); the overlaps follow from the method's filters")

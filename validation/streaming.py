@@ -75,17 +75,27 @@ CHUNK_S = 120.0
 """Default chunk [s]: 120 000 rows at 1 kHz, a few hundred MB of working memory in the
 inverse; the overlaps add a few per cent of computing."""
 
-METHOD_CHUNK_S = {"kalman": 30.0}
-"""Default chunk [s] of a method whose working memory per row is large: ``kalman`` holds about
-5.8 kB per row of a window (its noise draws and band terms for every channel) over a process
-of about 0.6 GB, so that 30 s + its overlaps (10–12 s each way at 60 km/h with axleboxes) stay
-under 1 GB (``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks
-and 1068 MB with 60 s on 0.1 h; on 2 h 1019 MB with 40 s, 960 MB with 30 s)."""
+def streaming_of(method: str):
+    """The method's :class:`inverse.registry.Streaming` declaration (None: inverted whole)."""
+    import inverse
+
+    return inverse.get(method).streaming
 
 
 def default_chunk_s(method: str) -> float:
-    """The default chunk [s] of ``method``: :data:`METHOD_CHUNK_S`, else :data:`CHUNK_S`."""
-    return METHOD_CHUNK_S.get(method, CHUNK_S)
+    """The default chunk [s] of ``method``: its own (a method whose working memory per row is
+    large states one, :class:`inverse.registry.Streaming`), else :data:`CHUNK_S`."""
+    spec = streaming_of(method)
+    return spec.chunk_s if spec is not None and spec.chunk_s is not None else CHUNK_S
+
+
+def method_chunks_s() -> dict[str, float]:
+    """The methods with a default chunk of their own, and it [s]."""
+    import inverse
+
+    return {m: inverse.get(m).streaming.chunk_s for m in inverse.METHODS
+            if inverse.get(m).streaming is not None
+            and inverse.get(m).streaming.chunk_s is not None}
 
 
 SETTLING = 1e-4
@@ -102,10 +112,12 @@ READ_ROWS = 65536
 _INPUT_PREFIXES = ("acc_", "track_")
 
 
-CHUNKED_METHODS = ("full2d", "simplified", "simplified_nominal", "rigidbody", "equilibrium",
-                   "kalman")
-"""Methods whose memory :func:`overlaps` bounds (``kalman``: from the models it fits to the
-record, :func:`fitted_overlaps`). Any other is inverted in one window, the whole file."""
+def chunked(method: str) -> bool:
+    """Whether ``method`` is inverted chunk by chunk: it declares how
+    (:class:`inverse.registry.Streaming`: its memory is what :func:`overlaps` derives, or it
+    states its own, :func:`fitted_overlaps`). Any other is inverted in one window, the whole
+    file."""
+    return streaming_of(method) is not None
 
 
 def bogie_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
@@ -309,7 +321,7 @@ class OverlapInverse:
         if ramp:
             data = pd.concat([_static_ramp(data.iloc[0], ramp, self.dt), data],
                              ignore_index=True)
-        from inverse.kalman import FIRST_ROW_KEY
+        from inverse.registry import FIRST_ROW_KEY
 
         meta = {**self.meta, FIRST_ROW_KEY: lo - ramp}
         res = _invert(Signals(data, meta), self.method, self.wagon, self.options)
@@ -456,23 +468,19 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend)
 
 
-def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, wagon: WagonParameters,
-             options: dict, detrend: bool) -> tuple[dict, dict[str, tuple[float, float]]]:
-    """``kalman``'s levels fitted to the whole record, as its whole-file inversion fits them
-    (:class:`inverse.kalman.Levels`): the record's calibration rows
-    (:func:`inverse.kalman.calibration_rows`: all of a record up to 65.5 s at 1 kHz, else its
-    likelihood search's blocks; online: the first
-    :data:`inverse.kalman.ONLINE_CALIBRATION_S`, and as long again after them for the
-    zero-phase rail-band filter to forget the end) read by row index, less the whole record's
-    detrend line (online: the bias, the mean of the calibration rows), and inverted without
-    noise draws. Returns that inversion's info (``fit``: the levels, the models' decay rates
-    for :func:`fitted_overlaps`) and the detrend lines."""
-    from inverse import kalman
-
-    online = bool(_options("kalman", options)["online"])
-    calib = max(2, int(kalman.ONLINE_CALIBRATION_S / first.dt))
-    rows = (np.arange(min(first.rows, 2 * calib)) if online
-            else kalman.calibration_rows(first.rows))
+def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: str,
+             wagon: WagonParameters, options: dict,
+             detrend: bool) -> tuple[dict, dict[str, tuple[float, float]]]:
+    """What ``method`` fits to the whole record, as its whole-file inversion fits it (its
+    :class:`inverse.registry.RecordFit`; ``kalman``: :class:`inverse.kalman.Levels`): the rows
+    it names read by row index, less the whole record's detrend line (or, where the method
+    takes the bias from the record's first rows, their mean), and inverted with the fit's
+    options. Returns that inversion's info (``fit``: what is given to every window; the
+    models' decay rates for :func:`fitted_overlaps`) and the detrend lines."""
+    fit = streaming_of(method).fit
+    opts = _options(method, options)
+    rows, stitched = fit.rows(first.rows, first.dt, opts)
+    bias_rows = fit.bias_rows(first.rows, first.dt, opts)
     parts, start = [], 0
     for block in iter_blocks(path, cols):
         stop = start + len(block)
@@ -484,16 +492,16 @@ def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, wagon: W
         start = stop
     data = pd.concat(parts, ignore_index=True)
     k = np.arange(first.rows, dtype=float) if rows is None else rows.astype(float)
-    trend = ({c: (float(data[c].iloc[:calib].mean()), 0.0) for c in first.trend} if online
-             else first.trend)
+    trend = ({c: (float(data[c].iloc[:bias_rows].mean()), 0.0) for c in first.trend}
+             if bias_rows is not None else first.trend)
     for name, (a0, slope) in (trend if detrend else {}).items():
         data[name] = data[name].to_numpy(float) - (a0 + slope * k)
     data["time"] = data["time"].iloc[0] + np.arange(len(data)) * first.dt
-    fit_meta = {**meta, kalman.STITCHED_KEY: rows is not None and not online}
-    fit_options = {**options, "band_draws": 0}
+    fit_meta = {**meta, fit.stitched_key: bool(stitched)}
+    fit_options = {**options, **fit.fit_options}
     if detrend:
         fit_options["detrend"] = False
-    return _invert(Signals(data, fit_meta), "kalman", wagon, fit_options).info, trend
+    return _invert(Signals(data, fit_meta), method, wagon, fit_options).info, trend
 
 
 # --- writing -----------------------------------------------------------------------------------
@@ -621,23 +629,19 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         wagon = WagonParameters(load=load)
     cols = input_columns(src)
     opts = _options(method, options)
-    whole = method not in CHUNKED_METHODS
+    spec = streaming_of(method)
+    whole = not chunked(method)
     detrend = not whole and bool(opts.get("detrend", False))
-    detrended = ((*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y, *ch.ACC_SIDEFRAME_Z,
-                  *ch.ACC_SIDEFRAME_Y, *ch.ACC_AXLEBOX_Z) if method == "kalman"
-                 else (*ch.ACC_CARBODY_Z, *ch.ACC_CARBODY_Y))
-    trend_cols = [c for c in detrended if c in cols] if detrend else []
+    trend_cols = [c for c in spec.detrended if c in cols] if detrend else []
     first = first_pass(src, trend_cols)
     if first.speed_kmh is not None:
         meta["speed_kmh"] = first.speed_kmh
         cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
-    if method == "kalman" and not whole:
-        from inverse.kalman import FIT_KEY
-
-        info, trend = fit_pass(src, cols, meta, first, wagon, options, detrend)
+    if not whole and spec.fit is not None:
+        info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
-        meta[FIT_KEY] = info["fit"]
+        meta[spec.fit.meta_key] = info["fit"]
         overlap = fitted_overlaps(info, opts)
     else:
         overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
@@ -678,7 +682,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta = dict(stream.result_meta)
         info = dict(meta.get("inverse_info", {}))
         info.pop("wall_s", None)
-        from inverse.kalman import FIRST_ROW_KEY
+        from inverse.registry import FIRST_ROW_KEY
 
         meta.pop(FIRST_ROW_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],

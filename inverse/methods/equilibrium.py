@@ -14,7 +14,7 @@ from ..inputs import Inputs, accelerations
 from ..integration import double_integrate
 from ..options import (DetrendOptions, DriftOptions, FilterOptions, LateralOptions,
                        PrimaryRollOptions, RigidBodyOptions)
-from ..registry import Estimate, Method
+from ..registry import Estimate, Method, Streaming
 from ..warp import sideframe_from_track
 from . import _steps
 
@@ -55,4 +55,4 @@ METHODS = (Method(
     required=ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z + ch.ACC_AXLEBOX_Z,
     optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y,
     summary="rigid car body + sideframe/wheelset Newton-Euler from sideframe and axlebox "
-            "accelerations (no track needed)", order=40),)
+            "accelerations (no track needed)", order=40, streaming=Streaming()),)

@@ -11,7 +11,7 @@ from scenarios.wagon import WagonParameters
 from ..inputs import Inputs, accelerations
 from ..nest import DAMPING_MODELS, kelvin_voigt
 from ..options import BogieOptions, DriftOptions, FilterOptions, LateralOptions, option
-from ..registry import Estimate, Method
+from ..registry import Estimate, Method, Streaming
 from . import _steps
 
 
@@ -57,4 +57,4 @@ METHODS = (Method(
     optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y,
     summary="the paper's 2-D model: Kelvin-Voigt SS forces from double integration + 28-DoF "
             "sideframe/wheelset model",
-    origin="paper", order=10),)
+    origin="paper", order=10, streaming=Streaming()),)

@@ -19,7 +19,7 @@ from ..inputs import Inputs, detrend_linear
 from ..integration import LONGEST_WAVELENGTH_M, lowpass
 from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
                        RigidBodyOptions, option)
-from ..registry import Estimate, Method
+from ..registry import Estimate, Method, RecordFit, Streaming
 from . import _steps
 
 
@@ -186,7 +186,7 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
 def _calibration(dt: float, online: bool) -> slice:
     """The rows a record's bias and noise come from: online its first
     :data:`inverse.kalman.ONLINE_CALIBRATION_S`, else all."""
-    return slice(0, max(2, int(kalman.ONLINE_CALIBRATION_S / dt))) if online else slice(None)
+    return slice(0, _calibration_rows(dt)) if online else slice(None)
 
 
 def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParameters,
@@ -217,9 +217,46 @@ def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParame
                                   None if stitched else distance, levels, first_row, stitched)
 
 
+def _fit_rows(n_rows: int, dt: float, options: dict):
+    """The rows a chunked inversion's first pass fits the levels on (:class:`RecordFit`):
+    online the first :data:`inverse.kalman.ONLINE_CALIBRATION_S` and as long again after them
+    (for the zero-phase rail-band filter to forget the end); offline the record's calibration
+    rows (:func:`inverse.kalman.calibration_rows`: all of a record up to 65.5 s at 1 kHz, else
+    the blocks of its likelihood search, stitched end to end)."""
+    if options["online"]:
+        return np.arange(min(n_rows, 2 * _calibration_rows(dt))), False
+    rows = kalman.calibration_rows(n_rows)
+    return rows, rows is not None
+
+
+def _bias_rows(n_rows: int, dt: float, options: dict):
+    """Online the bias is the mean of the first rows (:func:`_calibration`); offline the whole
+    record's straight line."""
+    return _calibration_rows(dt) if options["online"] else None
+
+
+def _calibration_rows(dt: float) -> int:
+    return max(2, int(kalman.ONLINE_CALIBRATION_S / dt))
+
+
+STREAMING = Streaming(
+    chunk_s=30.0,
+    detrended=(ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Z + ch.ACC_SIDEFRAME_Y
+               + ch.ACC_AXLEBOX_Z),
+    fit=RecordFit(meta_key=kalman.FIT_KEY, rows=_fit_rows, bias_rows=_bias_rows,
+                  stitched_key=kalman.STITCHED_KEY, fit_options={"band_draws": 0}))
+"""Chunked, ``kalman`` holds about 5.8 kB per row of a window (its noise draws and band terms
+for every channel) over a process of about 0.6 GB: its default chunk of 30 s with its overlaps
+(10–12 s each way at 60 km/h with axleboxes) stays under 1 GB
+(``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks and 1068 MB
+with 60 s on 0.1 h; on 2 h 1019 MB with 40 s, 960 MB with 30 s). Its levels are fitted once
+to the record; its memory it states itself (``info["memory_rates_per_s"]``)."""
+
+
 METHODS = (Method(
     "kalman", estimate, KalmanOptions,
     required=ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z,
     optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y, extra=ch.ACC_AXLEBOX_Z,
     summary="joint input-state Kalman/RTS estimator from car-body and sideframe accelerations "
-            "(no track needed; axleboxes optional), with bands std_force_*", order=50),)
+            "(no track needed; axleboxes optional), with bands std_force_*", order=50,
+    streaming=STREAMING),)

@@ -13,7 +13,7 @@ from scenarios.wagon import WagonParameters
 from ..inputs import Inputs, accelerations
 from ..options import (BogieOptions, DetrendOptions, FilterOptions, LateralOptions,
                        RigidBodyOptions, option)
-from ..registry import Estimate, Method
+from ..registry import Estimate, Method, Streaming
 from . import _steps
 
 
@@ -50,4 +50,4 @@ METHODS = (Method(
     "rigidbody", estimate, RigidbodyOptions,
     required=ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z + ch.TRACK_Z,
     optional=ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y,
-    summary="rigid car-body Newton-Euler SS forces + the 28-DoF model", order=30),)
+    summary="rigid car-body Newton-Euler SS forces + the 28-DoF model", order=30, streaming=Streaming()),)

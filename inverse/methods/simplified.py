@@ -13,7 +13,7 @@ from ..carbody import EQ13_STATIC, eq13
 from ..chains import simulate_chains
 from ..inputs import Inputs, accelerations
 from ..options import DetrendOptions, FilterOptions, option
-from ..registry import Estimate, Method
+from ..registry import Estimate, Method, Streaming
 from . import _steps
 
 
@@ -55,11 +55,11 @@ _REQUIRED = ch.ACC_CARBODY_Z + ch.TRACK_Z
 
 METHODS = (
     Method("simplified", estimate, SimplifiedOptions, required=_REQUIRED,
-           summary="eq. (13) as printed + 3-DoF vertical chains", origin="paper", order=20),
+           summary="eq. (13) as printed + 3-DoF vertical chains", origin="paper", order=20, streaming=Streaming()),
     # eq. (13) as printed puts the static nest force 33 % low (inverse/README.md); the paper's
     # own Table 1 (9.1 % WU at 10 km/h) cannot have come from that, so this variant runs
     # eq. (13)'s dynamic part on the nominal static nest load.
     Method("simplified_nominal", estimate, SimplifiedNominalOptions, required=_REQUIRED,
            summary="simplified with eq. (13)'s dynamic part on the nominal static nest load",
-           origin="paper", order=21),
+           origin="paper", order=21, streaming=Streaming()),
 )
