@@ -3,7 +3,8 @@
 The truth model (forward/, Exudyn) is simulated once per case for this module. Peak error =
 (pred − true)/true of the minimum and of the maximum of each force; time-history error =
 RMS(pred − true) / RMS(true − mean(true)). The bounds below are what the methods achieve today
-(regression guards, a little above the measured figures, truth at forward 79bfc18); where they
+(regression guards, a little above the figures measured on the bristle-wedge truth at forward
+79bfc18; they hold on today's elasto-plastic default, `benchmarks/accuracy_table.py`); where they
 are looser than the paper's targets (Case 1 WR 1.8 %, Case 2 PS and WR 3.9 %) the target is
 missed, see the inverse note.
 """
