@@ -528,6 +528,10 @@ def render(m: dict) -> str:
         from validation import calibration_suite
 
         lines += [calibration_suite.render(m["calibration"])]
+    if "ensemble" in m:
+        from validation import ensemble
+
+        lines += [ensemble.render(m["ensemble"])]
     return "\n".join(lines)
 
 
@@ -561,12 +565,15 @@ def figure(m: dict, path: Path) -> Path:
 def run_suite(out: Path, quick: bool = False, workers: int | None = None,
               methods=None, nominal: WagonParameters | None = None,
               progress: bool | None = None, rows=None,
-              calibrate: bool = False, kinds=None) -> dict[str, Any]:
+              calibrate: bool = False, kinds=None, ensemble: int | None = None,
+              ensemble_seed: int | None = None) -> dict[str, Any]:
     """Run the suite into ``out``; returns the metrics. ``methods``: default all of
     :data:`METHODS` (quick: :data:`QUICK_METHODS`); ``rows``: the perturbations named only
     (default all; e.g. :data:`REPORT_ROWS`); ``kinds``: the cases of :data:`CASE_KINDS` named
     only (default all); ``calibrate``: also the self-calibration before/after
-    (:mod:`validation.calibration_suite`, metrics ``calibration``)."""
+    (:mod:`validation.calibration_suite`, metrics ``calibration``); ``ensemble``: also the
+    band calibration over that many wagons drawn from the bands' stated uncertainties
+    (:mod:`validation.ensemble`, metrics ``ensemble``; on the loaded cases of ``kinds``)."""
     from validation.engine import map_unordered
 
     methods = tuple(methods or (QUICK_METHODS if quick else METHODS))
@@ -579,6 +586,11 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
         from validation import calibration_suite
 
         calibration_suite.selected(rows)        # refused before the minutes of work
+    if ensemble is not None:
+        from validation import ensemble as ensemble_mod
+
+        ens_cases = ensemble_mod.cases_of(kinds)
+        ensemble_mod.draw_members(ensemble, ensemble_mod.DEFAULT_SEED)   # refused first
     t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",
@@ -592,6 +604,10 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
 
         m["calibration"] = calibration_suite.run(workers=workers, progress=progress,
                                                  names=rows)
+    if ensemble is not None:
+        m["ensemble"] = ensemble_mod.run(
+            ensemble, ensemble_mod.DEFAULT_SEED if ensemble_seed is None else ensemble_seed,
+            workers=workers, progress=progress, nominal=nominal, cases=ens_cases)
     m["wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "robustness.json", json.dumps(m, indent=2).encode())

@@ -43,8 +43,29 @@ def register(sub) -> None:
                         "e.g. 'primary roll none')")
     p.add_argument("--case", action="append", choices=robustness.CASE_KINDS,
                    help="run only this case (repeatable; default all)")
+    p.add_argument("--ensemble", type=_members, metavar="N",
+                   help="also the band calibration: N wagons drawn from the bands' stated "
+                        "uncertainties (payload, primary roll, wedge friction, nest stiffness, "
+                        "speed, accelerometer positions), each on Case 1, Case 2 and the Class 3 "
+                        "track at 40 and 80 km/h, inverted with the nominal wagon; the pooled "
+                        "coverage of the 95 %% band (metrics ensemble.*: check them with "
+                        "--thresholds validation/thresholds_ensemble.toml)")
+    p.add_argument("--ensemble-seed", type=int, metavar="S",
+                   help="seed of the ensemble's draws (default 2026)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.set_defaults(func=run)
+
+
+def _members(text: str) -> int:
+    import argparse
+
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number of wagons >= 1")
+    return n
 
 
 def run(args) -> int:
@@ -60,7 +81,8 @@ def run(args) -> int:
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
     m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
                              methods=methods, nominal=nominal, calibrate=args.calibrate,
-                             rows=args.row, kinds=args.case)
+                             rows=args.row, kinds=args.case, ensemble=args.ensemble,
+                             ensemble_seed=args.ensemble_seed)
     print(robustness.render(m))
     print(f"wrote {args.out / 'robustness.json'}, robustness.md, robustness.png")
     return 0
