@@ -164,6 +164,13 @@ PERTURBATIONS = (
        detail={"centre_bowl_yaw_damping": 1.5e5, "centre_bowl_damping": 6e5}),
     _p("side-bearer clearance 3 mm", "side bearer", -0.5, wagon={"side_bearer_clearance": 0.003}),
     _p("side-bearer clearance 12 mm", "side bearer", 1.0, wagon={"side_bearer_clearance": 0.012}),
+    # the centre plate's radius (assumed: a 14-inch plate) sets where the bolster starts to
+    # rock on it (half its load times the radius) and how far it rocks before a side bearer
+    # closes; the truth's plate bears on four rim points, the inverse's on a ring
+    _p("centre-bowl radius 0.15 m", "centre-bowl radius", -0.16,
+       detail={"centre_bowl_radius": 0.15}),
+    _p("centre-bowl radius 0.21 m", "centre-bowl radius", 0.18,
+       detail={"centre_bowl_radius": 0.21}),
     _p("car-body mass -5 %", "car-body mass", -0.05, carbody_mass=0.95),
     _p("car-body mass +5 %", "car-body mass", 0.05, carbody_mass=1.05),
     _p("noise 0.02 m/s²", "noise", 0.02, sensors={"noise_rms": 0.02}),
