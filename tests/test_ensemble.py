@@ -109,3 +109,19 @@ def test_robustness_ensemble_end_to_end(tmp_path):
     assert 0.0 <= m["coverage95"] <= 1.0
     assert len(m["per_member"]) == 2 and "primary_roll_factor" in m["per_member"][0]
     assert "Band calibration over an ensemble" in (out / "robustness.md").read_text()
+
+
+def test_the_ensemble_gate_names_metrics_the_section_writes():
+    from pathlib import Path
+
+    from validation import gate
+
+    members = ensemble.draw_members(2, seed=1)
+    m = {"ensemble": ensemble.collect(members, [_result(0, "case1", 990),
+                                                _result(1, "case2", 960)], seed=1)}
+    limits = gate.load_thresholds(Path(ensemble.__file__).with_name("thresholds_ensemble.toml"))
+    assert limits and all(lim.metric.startswith("ensemble.") for lim in limits)
+    for lim in limits:
+        head, _, rest = lim.metric.partition(".")
+        key = rest.split(".")[0]
+        assert key in m["ensemble"], lim.metric

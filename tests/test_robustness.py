@@ -130,7 +130,8 @@ def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
 
     from validation import gate
 
-    limits = gate.load_thresholds(Path(rb.__file__).with_name("thresholds_robustness.toml"))
+    limits = [lim for name in ("thresholds_robustness.toml", "thresholds_robustness_full.toml")
+              for lim in gate.load_thresholds(Path(rb.__file__).with_name(name))]
     assert limits
     for lim in limits:
         parts = lim.metric.split(".")
