@@ -54,7 +54,9 @@ def test_a_moved_sensor_reads_the_rigid_car_body_s_acceleration_there():
     data = pd.DataFrame({"time": t, **{f"acc_carbody_z_{p}": acc(*pos[p])
                                       for p in ch.BOGIE_SIDES}})
     offsets = ((0.1, -0.05), (-0.2, 0.0), (0.0, 0.15), (0.07, 0.07))
-    moved = ensemble.moved_sensors(Signals(data, {}), w, offsets)
+    from validation import robustness
+
+    moved = robustness.moved_sensors(Signals(data, {}), w, dict(zip(ch.BOGIE_SIDES, offsets)))
     for p, (dx, dy) in zip(ch.BOGIE_SIDES, offsets):
         x, y = pos[p]
         np.testing.assert_allclose(moved[f"acc_carbody_z_{p}"], acc(x + dx, y + dy), atol=1e-12)

@@ -32,7 +32,6 @@ import numpy as np
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError
-from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 
 log = logging.getLogger(__name__)
@@ -112,22 +111,6 @@ def _case(key: str):
     return rb.Case("class3", speed_kmh=speed, track_length_m=rb.QUICK_CLASS3_LENGTH_M)
 
 
-def moved_sensors(signals: Signals, wagon: WagonParameters, offsets) -> Signals:
-    """Each car-body vertical accelerometer moved by its (dx, dy) [m]: the rigid car body's
-    vertical acceleration there, a + α_x dx + α_y dy with the slopes along x (bogie 1 → 2) and
-    y (left → right) from the four nominal sensors (a rigid body's vertical acceleration is
-    affine in x and y; the four sensors give both slopes twice, averaged)."""
-    d = signals.data.copy()
-    a = {p: d[f"acc_carbody_z_{p}"].to_numpy(float) for p in ch.BOGIE_SIDES}
-    span_x = wagon.bogie_x[1] - wagon.bogie_x[0]
-    span_y = -2 * wagon.sideframe_y
-    slope_x = 0.5 * ((a["b2l"] - a["b1l"]) + (a["b2r"] - a["b1r"])) / span_x
-    slope_y = 0.5 * ((a["b1r"] - a["b1l"]) + (a["b2r"] - a["b2l"])) / span_y
-    for p, (dx, dy) in zip(ch.BOGIE_SIDES, offsets):
-        d[f"acc_carbody_z_{p}"] = a[p] + slope_x * dx + slope_y * dy
-    return Signals(d, dict(signals.meta))
-
-
 def run_member_case(job: tuple[Member, str, dict | None]) -> dict[str, Any]:
     """One member's truth on one case, inverted with the nominal wagon (``kalman``, car body
     and sideframes only, default options): per WR wheel the samples inside the 95 % band."""
@@ -154,7 +137,8 @@ def run_member_case(job: tuple[Member, str, dict | None]) -> dict[str, Any]:
         truth = rb._simulate(run, wagon, {})
         measured = pipeline.measured_inputs(
             dataclasses.replace(run.build_sensors(), seed=1 + member.index).apply(truth))
-        measured = moved_sensors(measured, wagon, member.sensor_offsets_m)
+        measured = rb.moved_sensors(measured, wagon,
+                                    dict(zip(ch.BOGIE_SIDES, member.sensor_offsets_m)))
         measured.meta["speed_kmh"] = measured.meta["speed_kmh"] * member.speed_factor
         method, options = rb.METHODS["kalman"]
         res = inverse.invert(measured, method=method, wagon=nominal, **options)

@@ -332,17 +332,29 @@ def told_wagon(nominal: WagonParameters, p: Perturbation) -> WagonParameters:
     return nominal.replace(**p.told) if p.told else nominal
 
 
-def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float) -> Signals:
-    """The car-body accelerometer b1l moved by (dx, dy) [m]: the rigid car body's vertical
-    acceleration at that point, interpolated linearly along x (b1 → b2) and y (l → r)."""
+def moved_sensors(signals: Signals, wagon: WagonParameters,
+                  offsets: dict[str, tuple[float, float]]) -> Signals:
+    """Car-body vertical accelerometers moved off their spots: ``offsets`` maps a sensor
+    (b1l … b2r) to its (dx, dy) [m]; its signal becomes the rigid car body's vertical
+    acceleration there, interpolated linearly along x towards the other bogie's sensor on its
+    side and along y towards the other side's sensor on its bogie (exact for a rigid body,
+    whose vertical acceleration is affine in x and y)."""
     d = signals.data.copy()
     a = {p: d[f"acc_carbody_z_{p}"].to_numpy(float) for p in ch.BOGIE_SIDES}
-    span_x = wagon.bogie_x[1] - wagon.bogie_x[0]          # b1 → b2 (negative x)
-    span_y = -2 * wagon.sideframe_y                          # l → r
-    new = (a["b1l"] + dx / span_x * (a["b2l"] - a["b1l"])
-           + dy / span_y * (a["b1r"] - a["b1l"]))
-    d["acc_carbody_z_b1l"] = new
+    for p, (dx, dy) in offsets.items():
+        b, side = int(p[1]) - 1, p[2]
+        along_x = f"b{2 - b}{side}"                          # the other bogie, same side
+        along_y = f"b{b + 1}{'r' if side == 'l' else 'l'}"   # the same bogie, other side
+        span_x = wagon.bogie_x[1 - b] - wagon.bogie_x[b]
+        span_y = 2 * wagon.sideframe_y * (-1.0 if side == "l" else 1.0)
+        d[f"acc_carbody_z_{p}"] = (a[p] + dx / span_x * (a[along_x] - a[p])
+                                   + dy / span_y * (a[along_y] - a[p]))
     return Signals(d, dict(signals.meta))
+
+
+def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float) -> Signals:
+    """The car-body accelerometer b1l moved by (dx, dy) [m] (:func:`moved_sensors`)."""
+    return moved_sensors(signals, wagon, {"b1l": (dx, dy)})
 
 
 def run_suite_job(job: SuiteJob) -> dict[str, Any]:

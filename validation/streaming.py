@@ -93,9 +93,8 @@ def method_chunks_s() -> dict[str, float]:
     """The methods with a default chunk of their own, and it [s]."""
     import inverse
 
-    return {m: inverse.get(m).streaming.chunk_s for m in inverse.METHODS
-            if inverse.get(m).streaming is not None
-            and inverse.get(m).streaming.chunk_s is not None}
+    specs = {m: streaming_of(m) for m in inverse.METHODS}
+    return {m: s.chunk_s for m, s in specs.items() if s is not None and s.chunk_s is not None}
 
 
 SETTLING = 1e-4
