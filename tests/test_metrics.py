@@ -147,6 +147,17 @@ def test_gate_speed_filter_ignores_low_speeds():
     assert gate.check(m, gate.load_thresholds()) == []
 
 
+def test_gate_reads_a_quoted_key_that_holds_dots():
+    m = {"rows": {"noise 0.1 m/s²": {"class3_wu": {"10": 0.02, "20": -0.3}}, "noise 0": {}}}
+    limit = gate.Limit('rows."noise 0.1 m/s²".class3_wu.*', "abs_max", 0.05)
+    assert gate.split_path(limit.metric) == ["rows", "noise 0.1 m/s²", "class3_wu", "*"]
+    assert gate.check(m, [limit]) == [
+        "rows.noise 0.1 m/s².class3_wu.20 = -0.3: violates |x| <= 0.05"]
+    # unquoted, the dots split the name and nothing is found: a violation, not a pass
+    assert "missing" in gate.check(m, [gate.Limit("rows.noise 0.1 m/s².class3_wu.*",
+                                                  "abs_max", 0.05)])[0]
+
+
 def test_gate_fails_on_a_missing_metric():
     m = json.loads(json.dumps(METRICS))
     n_case2 = sum(lim.metric.startswith("cases.case2") for lim in gate.load_thresholds())
@@ -176,6 +187,9 @@ def test_check_command_exit_codes(tmp_path, capsys):
     ("[[limit]]\nmetric = 'a'\nmax = 1\nmin = 0\n", "exactly one of"),
     ("[[limit]]\nmetric = 'a'\nmax = 1\ncolour = 2\n", "colour: unknown key"),
     ("[thresholds]\n", "unknown key"),
+    ("[[limit]]\nmetric = 'a.\"b c'\nmax = 1\n", "quoted key is not closed"),
+    ("[[limit]]\nmetric = 'a.\"b\"c'\nmax = 1\n", "followed by a dot"),
+    ("[[limit]]\nmetric = 'a..b'\nmax = 1\n", "an empty key"),
 ])
 def test_bad_thresholds_file_is_an_error(tmp_path, text, message):
     p = tmp_path / "t.toml"

@@ -1,6 +1,7 @@
 """The CI gate: limits on numbers of ``metrics.json``, held in ``validation/thresholds.toml``.
 
-A limit names a dotted path into the metrics (``*`` matches every key at that level), and a
+A limit names a dotted path into the metrics (``*`` matches every key at that level; a key
+that holds a dot is written in double quotes: ``rows."noise 0.1 m/s²".case1_wr``), and a
 bound: ``abs_max`` (|value| <= bound), ``max`` or ``min``. ``speeds_kmh = [lo, hi]`` keeps only
 the keys of a ``*`` that are speeds within the range. A path that matches nothing is a
 violation too: a metric that disappears must not pass silently.
@@ -59,6 +60,7 @@ def load_thresholds(path: str | Path = DEFAULT_THRESHOLDS) -> list[Limit]:
             raise ScenarioError(f"{where}.{sorted(extra)[0]}: unknown key")
         if not isinstance(item.get("metric"), str):
             raise ScenarioError(f"{where}.metric: missing (a dotted path into metrics.json)")
+        split_path(item["metric"], f"{where}.metric")
         bounds = [b for b in _BOUNDS if b in item]
         if len(bounds) != 1:
             raise ScenarioError(f"{where}: give exactly one of {_BOUNDS}")
@@ -73,6 +75,36 @@ def load_thresholds(path: str | Path = DEFAULT_THRESHOLDS) -> list[Limit]:
     if not limits:
         raise ScenarioError(f"{path}: no [[limit]] defined")
     return limits
+
+
+def split_path(metric: str, where: str = "metric") -> list[str]:
+    """The keys of a dotted path, a double-quoted key taken whole (its dots are its own)."""
+    parts, i, n = [], 0, len(metric)
+    while True:
+        if metric.startswith('"', i):
+            end = metric.find('"', i + 1)
+            if end < 0:
+                raise ScenarioError(f"{where} = {metric!r}: a quoted key is not closed")
+            parts.append(metric[i + 1:end])
+            i = end + 1
+            if i < n and metric[i] != ".":
+                raise ScenarioError(f"{where} = {metric!r}: a quoted key must be followed by "
+                                    "a dot or end the path")
+        else:
+            end = metric.find(".", i)
+            end = n if end < 0 else end
+            part = metric[i:end]
+            if '"' in part:
+                raise ScenarioError(f"{where} = {metric!r}: a quote inside a key (quote the "
+                                    "whole key)")
+            parts.append(part)
+            i = end
+        if i >= n:
+            break
+        i += 1                                       # the dot
+    if any(p == "" for p in parts):
+        raise ScenarioError(f"{where} = {metric!r}: an empty key")
+    return parts
 
 
 def _resolve(node: Any, parts: list[str], prefix: str, speeds) -> list[tuple[str, Any]]:
@@ -101,7 +133,7 @@ def check(metrics: dict, limits: list[Limit]) -> list[str]:
     """Every violated limit, as a line naming the metric, its value and the bound."""
     bad = []
     for lim in limits:
-        hits = _resolve(metrics, lim.metric.split("."), "", lim.speeds_kmh)
+        hits = _resolve(metrics, split_path(lim.metric), "", lim.speeds_kmh)
         if not hits:
             bad.append(f"{lim.metric}: missing from the metrics ({lim.describe()} required)")
             continue
