@@ -11,15 +11,19 @@ against the true warp's RMS, and its error at the sample of the true maximum WU.
 nest's stiffness), on the same truth; ``--wagon NAME=VALUE`` likewise runs it with one nominal
 parameter changed per value given (e.g. ``--wagon centre_bowl_height=0.6``). ``--step-s`` simulates the truth at another solver step;
 ``--detail NAME=VALUE`` changes a field of the truth's model detail (``forward.detail``), e.g.
-``--detail wedge_law=elastoplastic`` (each change is part of the cached files' names).
+``--detail wedge_law=elastoplastic`` (each change is part of the cached files' names);
+``--sensors NAME=VALUE`` measures the cached truth through another sensor model (e.g.
+``--sensors drift_rms=0.02``, seed 1 as the robustness suite). With bands (``kalman``) the
+share of the true WR samples inside the 95 % band is printed too.
 
 Usage: ``python benchmarks/table1_wu.py --cache DIR [--speeds 10 20 30 40] [--seeds 3 4]
 [--methods rigidbody kalman] [--sticking-stiffness 4.84e9] [--step-s 2.5e-4]
-[--detail wedge_law=elastoplastic] [--wagon centre_bowl_height=0.6]``
+[--detail wedge_law=elastoplastic] [--wagon centre_bowl_height=0.6] [--sensors drift_rms=0.02]``
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -110,7 +114,10 @@ def compare(truth: Signals, inputs: Signals, wagon, method: str, q0: float,
     w_true = warp(nest_forces(truth, t))
     dw = warp(nest_forces(pred, t)) - w_true
     sel = t > t[0] + SKIP_S
+    covered = [r["coverage95"] for c, r in rows.items()
+               if c.startswith("force_wr_z_") and "coverage95" in r]
     return {"error": (wu_true - wu_pred) / wu_true, "wu_true": wu_true, "wu_pred": wu_pred,
+            "coverage": float(np.mean(covered)) if covered else None,
             "warp_rms": float(np.sqrt(np.mean(dw[sel] ** 2))),
             "warp_true_rms": float(np.sqrt(np.mean(w_true[sel] ** 2))),
             "warp_at_min": float(dw[i_min]), "t_min": float(t[i_min]), "wheel": worst[-3:]}
@@ -130,6 +137,9 @@ def main(argv=None) -> None:
                     help="NAME=VALUE changes of the truth's model detail")
     ap.add_argument("--wagon", type=detail_change, nargs="*", default=[],
                     help="NAME=VALUE: also invert with this nominal parameter changed")
+    ap.add_argument("--sensors", type=detail_change, nargs="*", default=[],
+                    help="NAME=VALUE changes of the measurement (scenarios.sensors.SensorModel, "
+                         "e.g. drift_rms=0.02 noise_rms=0.05), seed 1 as the robustness suite")
     args = ap.parse_args(argv)
     logging.getLogger("inverse").setLevel(logging.ERROR)
     cache = Path(args.cache)
@@ -140,6 +150,9 @@ def main(argv=None) -> None:
             step = "" if args.step_s is None else f"_h{args.step_s:g}"
             step += "".join(f"_{k}-{val}" for k, val in args.detail)
             truth, inputs = simulated(run, cache, f"table1_s{seed}_v{v:g}{step}")
+            if args.sensors:
+                sensors = dataclasses.replace(run.build_sensors(), seed=1, **dict(args.sensors))
+                inputs = measured_inputs(sensors.apply(truth))
             nominal = nominal_wagon(run)
             q0 = run.build_wagon().static_wheel_load
             variants = [("nominal", nominal)] + [
@@ -156,7 +169,9 @@ def main(argv=None) -> None:
                           f"{100 * r['wu_pred']:.1f}); warp error RMS "
                           f"{r['warp_rms'] / 1e3:5.1f} kN of {r['warp_true_rms'] / 1e3:5.1f}, "
                           f"at the WU minimum {r['warp_at_min'] / 1e3:+6.1f} kN "
-                          f"({r['wheel']}, t = {r['t_min']:.3f} s)", flush=True)
+                          f"({r['wheel']}, t = {r['t_min']:.3f} s)"
+                          + ("" if r["coverage"] is None else
+                             f"; WR 95 % band covers {100 * r['coverage']:.1f} %"), flush=True)
 
 
 if __name__ == "__main__":

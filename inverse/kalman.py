@@ -25,7 +25,9 @@ present. Everything else is estimated:
    sideframe sensors only it is seen through the prior, and its error is in the covariance.
    The wheelsets' rolls (and with ``track_prior="both"`` the sideframes' twist) come from
    their accelerations through an FRA track-class prior (:class:`HeightEstimator`), which
-   reverts to level track where the accelerations carry nothing.
+   reverts to level track where the accelerations carry nothing. The accelerometers' slow
+   drift is a state of those height models (stated, else fitted to the record:
+   :meth:`HeightEstimator.fit_drift`), so it is not integrated twice into heights.
 3. **Forces**: nest forces by Newton–Euler of the rigid car body and bolsters
    (:func:`inverse.carbody.rigid_body`) with the warp from the estimated sideframe twist
    through the Coulomb-wedge nests; primary and wheel–rail forces by Newton–Euler of the
@@ -382,6 +384,76 @@ def _height_model(dt: float, speed_ms: float, component: str, track_class: int,
     return A, Q, C, scale
 
 
+DRIFT_GRID_M_S2 = (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1)
+"""Drift RMS per accelerometer [m/s²] the heights' likelihood search tries
+(:meth:`HeightEstimator.fit_drift`): none, then from well below a MEMS sensor's warm-up and
+temperature drift (a few mg) to well above it."""
+
+DRIFT_CUTOFF_HZ = 0.05
+"""Bandwidth of the accelerometers' drift [Hz] (option ``drift_cutoff_hz``): a first-order
+low-pass of white noise (a temperature or warm-up drift of a few seconds' memory and longer)."""
+
+ONLINE_DRIFT_RMS = 0.01
+"""Drift RMS per accelerometer [m/s²] the online mode assumes where none is stated: its first
+seconds are too short to fit a drift of :data:`DRIFT_CUTOFF_HZ` (20 s per cycle)."""
+
+
+DRIFT_FIT_FACTOR = 4.0
+"""Upper end of the band of the drift's fit (:meth:`HeightEstimator.fit_drift`): this many
+times the higher of the drift's bandwidth and the speed over the longest wavelength kept."""
+
+DRIFT_FIT_BINS = 8
+"""Fewest periodogram bins in the band of the drift's fit for a fit to be made."""
+
+DRIFT_LEVEL_GRID = tuple(np.logspace(-2.0, 2.0, 17))
+"""Factors on the track prior's spectrum tried with each drift level (the track may be rougher
+or smoother than its class)."""
+
+
+def _acceleration_spectrum(f: np.ndarray, dt: float, speed_ms: float, component: str,
+                           track_class: int, longest_wavelength_m: float,
+                           shortest_wavelength_m: float) -> np.ndarray:
+    """One-sided spectrum [(m/s²)²/Hz] at the frequencies ``f`` [Hz] of the acceleration of
+    one height component's discrete model (:func:`_height_model`): 2 dt C (zI − A)⁻¹ Q
+    (zI − A)⁻ᴴ Cᵀ, z = exp(i 2π f dt)."""
+    A, Q, C, _ = _height_model(float(dt), float(speed_ms), component, int(track_class),
+                               float(longest_wavelength_m), float(shortest_wavelength_m))
+    z = np.exp(2j * math.pi * np.asarray(f) * dt)
+    eye = np.eye(A.shape[0])
+    g = np.stack([np.linalg.solve((zk * eye - A).T, C[0]) for zk in z])   # C (zI − A)⁻¹
+    return 2 * dt * np.real(np.einsum("fi,ij,fj->f", g, Q, g.conj()))
+
+
+def _with_drift(A, Q, C, dt: float, drift_var: float, cutoff_hz: float):
+    """A height model (:func:`_height_model`) measured with a sensor drift: one more state, the
+    drift d / σ_d (unit variance), first order, d_k+1 = a d_k + w, a = exp(−2π f_c dt), added to
+    the measured acceleration with weight σ_d. ``drift_var`` σ_d² [m²/s⁴]; 0: the model as
+    it is."""
+    if drift_var <= 0:
+        return A, Q, C
+    a = math.exp(-2 * math.pi * cutoff_hz * dt)
+    return (linalg.block_diag(A, [[a]]), linalg.block_diag(Q, [[1.0 - a * a]]),
+            np.hstack([C, [[math.sqrt(drift_var)]]]))
+
+
+@functools.lru_cache(maxsize=256)
+def _height_steady_state(dt: float, speed_ms: float, component: str, track_class: int,
+                         longest_wavelength_m: float, shortest_wavelength_m: float, r: float,
+                         drift_var: float, cutoff_hz: float) -> estimator.SteadyState:
+    """Steady state of one height component's model (:func:`_height_model`) measured through
+    its acceleration with white noise of variance ``r`` and a drift of variance ``drift_var``
+    (:func:`_with_drift`) [m²/s⁴]."""
+    A, Q, C, _ = _height_model(dt, speed_ms, component, track_class, longest_wavelength_m,
+                               shortest_wavelength_m)
+    A, Q, C = _with_drift(A, Q, C, dt, drift_var, cutoff_hz)
+    return estimator.steady_state(A, C, Q, [[max(r, NOISE_FLOOR ** 2)]])
+
+
+_COMPONENT_SHARE = {"vertical": 0.5, "crosslevel": 2.0}
+"""Variance of a component, (l + r) / 2 or l − r, of two independent sensors' errors of unit
+variance."""
+
+
 def _out_of_band_variance(y: np.ndarray, dt: float, f_band: float) -> np.ndarray:
     """Variance per column of ``y`` above ``f_band`` [Hz] (2nd-order Butterworth high-pass
     at twice it), scaled to the whole band 0 … 1 / (2 dt) as for white noise."""
@@ -407,18 +479,81 @@ class HeightEstimator:
     def __init__(self, dt, speed_ms, acc: np.ndarray | None, noise_rms: float, track_class: int,
                  longest_wavelength_m: float, online: bool, calibration: int | None = None,
                  shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M,
-                 variance: dict[str, float] | None = None):
+                 variance: dict[str, float] | None = None, drift_rms: float = 0.0,
+                 drift_cutoff_hz: float = DRIFT_CUTOFF_HZ):
         self.online = online
         self.models = {}
         self.variance = variance or self.measurement_variance(
             acc[:calibration], dt, speed_ms / shortest_wavelength_m, noise_rms)
+        self.drift_rms = float(drift_rms)
         for component, r in self.variance.items():
-            A, Q, C, scale = _height_model(float(dt), float(speed_ms), component,
-                                           int(track_class), float(longest_wavelength_m),
-                                           float(shortest_wavelength_m))
-            ss = estimator.steady_state(A, C, Q, [[max(r, NOISE_FLOOR ** 2)]])
+            ss = _height_steady_state(float(dt), float(speed_ms), component, int(track_class),
+                                      float(longest_wavelength_m), float(shortest_wavelength_m),
+                                      float(r), _COMPONENT_SHARE[component] * self.drift_rms ** 2,
+                                      float(drift_cutoff_hz))
+            scale = _height_model(float(dt), float(speed_ms), component, int(track_class),
+                                  float(longest_wavelength_m), float(shortest_wavelength_m))[3]
             P = ss.P_filt if online else ss.P_smooth
             self.models[component] = (ss, scale[0], math.sqrt(max(P[0, 0], 0.0)) * scale[0])
+
+    @classmethod
+    def fit_drift(cls, acc: np.ndarray, dt: float, speed_ms: float, noise_rms: float,
+                  track_class: int, longest_wavelength_m: float,
+                  drift_cutoff_hz: float = DRIFT_CUTOFF_HZ,
+                  shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M,
+                  blocks: list[slice] | None = None) -> float:
+        """The drift RMS [m/s²] on :data:`DRIFT_GRID_M_S2` of the accelerometers of ``acc``
+        (n, 2 k: left/right pairs, white noise ``noise_rms``) of greatest likelihood
+        (Whittle's, on the periodogram of the pairs' cross levels; ``blocks``: the rows of
+        each of several records, the sum of theirs), below :data:`DRIFT_FIT_FACTOR` times the
+        higher of the drift's bandwidth and the longest wavelength's frequency, with the
+        cross level's track spectrum (the acceleration of :func:`_height_model`'s) scaled by a
+        level fitted with it (:data:`DRIFT_LEVEL_GRID`).
+
+        A rail's cross level is stationary (the FRA spectrum is flat below Ω_s), so its
+        acceleration falls as ω⁴ at long wavelengths; a sensor's drift does not. The two are
+        told apart by the shape of the spectrum, whatever the track's roughness (its level is
+        fitted). A drift the model lacks is taken for track and integrated twice into heights
+        (0.02 m/s² at 0.05 Hz is 0.2 m). The fit is in the frequency domain because there the
+        band that holds the drift can be chosen (a filter's likelihood at 1 kHz is ruled by
+        the kHz band the model does not describe), and on the cross level, the component the
+        forces take (the warp's twist, the wheelsets' roll): the mean rail's long waves below
+        the longest wavelength kept are the prior's choice, not the track's. Fewer than
+        :data:`DRIFT_FIT_BINS` periodogram bins in the band (a short or fast record, whose
+        drift is what its straight line takes off): no drift."""
+        blocks = blocks or [slice(0, acc.shape[0])]
+        f_fit = DRIFT_FIT_FACTOR * max(drift_cutoff_hz, speed_ms / longest_wavelength_m)
+        f_fit = min(f_fit, speed_ms / shortest_wavelength_m)
+        s2 = np.square(DRIFT_GRID_M_S2)
+        levels = np.asarray(DRIFT_LEVEL_GRID)
+        white = 2 * dt * max(_COMPONENT_SHARE["crosslevel"] * noise_rms ** 2, NOISE_FLOOR ** 2)
+        total = np.zeros((len(levels), len(s2)))
+        bins = 0
+        for rows in blocks:
+            y = cls._components(acc[rows])["crosslevel"]
+            n = y.shape[0]
+            f = np.fft.rfftfreq(n, dt)
+            band = (f > 0) & (f <= f_fit)
+            if not band.any():
+                continue
+            bins += int(np.count_nonzero(band))
+            f = f[band]
+            t = np.arange(n) - 0.5 * (n - 1)
+            y = y - y.mean(axis=0) - np.outer(t, t @ y) / (t @ t)     # each block's line off
+            window = np.hanning(n)
+            spec = np.abs(np.fft.rfft(y * window[:, None], axis=0)[band]) ** 2
+            periodogram = (2 * dt / np.sum(window ** 2)) * spec.mean(axis=1)
+            track = _acceleration_spectrum(f, dt, speed_ms, "crosslevel", track_class,
+                                           longest_wavelength_m, shortest_wavelength_m)
+            drift = (2 / math.pi) * drift_cutoff_hz / (f ** 2 + drift_cutoff_hz ** 2)
+            S = (levels[:, None, None] * track + _COMPONENT_SHARE["crosslevel"]
+                 * s2[None, :, None] * drift + white)
+            total -= y.shape[1] * np.sum(np.log(S) + periodogram / S, axis=2)
+        if bins < DRIFT_FIT_BINS:
+            return 0.0
+        # the track's level is a nuisance: the drift of greatest likelihood over it (the
+        # first of equal maxima: no drift where none is seen)
+        return float(DRIFT_GRID_M_S2[int(np.argmax(total.max(axis=0)))])
 
     @classmethod
     def measurement_variance(cls, acc: np.ndarray, dt: float, f_band: float,
@@ -669,6 +804,23 @@ def _rms_columns(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(x ** 2, axis=0))
 
 
+def fit_sensor_drift(acc: dict[str, np.ndarray], noise: dict[str, np.ndarray], dt: float,
+                     speed_ms: float, opts: dict, stitched: bool = False) -> float:
+    """The accelerometers' drift RMS [m/s²] (:meth:`HeightEstimator.fit_drift`) of the
+    sensors the wheelsets' heights come from: the axleboxes where ``acc`` has them, else the
+    sideframes (their drift reaches the wheelsets through the rail estimator). ``stitched``:
+    ``acc`` is the blocks of :func:`calibration_rows` end to end, each fitted as a record of
+    its own (no seams in a periodogram)."""
+    key = "axlebox_z" if "axlebox_z" in acc else "sideframe_z"
+    x = acc[key]
+    blocks = ([part for part, _ in calibration_segments(len(x), True)] if stitched
+              else None)
+    return HeightEstimator.fit_drift(x, dt, speed_ms, float(np.max(noise[key])),
+                                     int(opts["track_class"]),
+                                     float(opts["longest_wavelength_m"]),
+                                     float(opts["drift_bandwidth_hz"]), blocks=blocks)
+
+
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                     wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
                     info: dict, distance_m: np.ndarray | None = None,
@@ -740,22 +892,38 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     prior = {"off": (), "wheelsets": ("wheelsets",),
              "both": ("wheelsets", "sideframes")}[opts["track_prior"]]
-    sf_height_noise = math.hypot(float(np.max(sm["sideframe_z"]["std"])),
-                                 MODEL_ERROR_FRACTION * rms_sf)
+    # the heights' measurement noise: the sensors' own (see the axleboxes' below)
+    sf_height_noise = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
 
     height_estimators: dict = {}    # per (heights, speed): built on the data, reused by the
     cross_std: dict[str, float] = {}  # noise draws (same gains: their error is the noise's)
 
+    def sensor_drift():
+        # the accelerometers' drift: stated, else (offline) of greatest likelihood on the
+        # record (the nominal speed's; a band term's speed keeps it)
+        if opts["drift_rms"] is not None:
+            return float(opts["drift_rms"])
+        if online:
+            return ONLINE_DRIFT_RMS
+        return levels.get("drift_rms", lambda: fit_sensor_drift(acc, noise, dt, speed_ms, opts,
+                                                                stitched))
+
     def heights(acc_, v, noise_rms, key):
-        if key in prior:
+        # where the sensors drift, the sideframes' heights too come through the track prior
+        # with the drift as a state: the drift high-pass of a double integration cannot tell
+        # a drift from a long rail wave
+        if key in prior or (key == "sideframes" and sensor_drift() > 0):
             est = height_estimators.get((key, v))
             if est is None:
                 var = levels.get(f"height_variance/{key}/{v!r}", lambda: HeightEstimator.
                                  measurement_variance(acc_[:calib], dt,
                                                       v / SHORTEST_WAVELENGTH_M, noise_rms))
+                drift = sensor_drift()
+                info["drift_rms_m_s2"] = drift
                 est = height_estimators[key, v] = HeightEstimator(
                     dt, v, None, noise_rms, int(opts["track_class"]),
-                    float(opts["longest_wavelength_m"]), online, variance=var)
+                    float(opts["longest_wavelength_m"]), online, variance=var,
+                    drift_rms=drift, drift_cutoff_hz=float(opts["drift_bandwidth_hz"]))
                 cross_std.setdefault(key, est.crosslevel_std)
                 for component, (ss, _, _) in est.models.items():
                     # the forces take the heights as left − right differences only (the
@@ -774,7 +942,10 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         memory[f"rail_band/{v!r}"] = [butterworth_rate(fc, 2)] * 2 + [1.0]
         return lowpass(x, dt, fc)
 
-    ab_height_noise = (math.hypot(float(np.max(sm["axlebox_z"]["std"])), MODEL_ERROR_FRACTION
+    # the heights' measurement noise is the sensors' own, not the smoothed acceleration's
+    # error std: the smoother takes the noise off above its corner only, and the heights are
+    # made of the long waves below it, where the noise is as white as the sensor's
+    ab_height_noise = (math.hypot(float(np.max(noise["axlebox_z"])), MODEL_ERROR_FRACTION
                                   * levels.get("rms_axlebox_z",
                                                lambda: _rms(a["axlebox_z"][:calib])))
                        if has_ab else None)

@@ -3,8 +3,8 @@
 A layout TOML lists the physical accelerometers. For each: the rigid ``body`` it is fixed to
 (``carbody``, ``sideframe_b1l`` … ``sideframe_b2r``, ``axlebox_w1l`` … ``axlebox_w4r``), its
 ``position_m = [x, y, z]`` in the wagon frame (x forward, y left, z up, origin at the first
-axle's centre at rail level), its ``units`` ("m/s2" or "g"), its ``noise_rms`` (in those
-units), and its measuring ``axes``: for each the ``column`` of the user's file and the
+axle's centre at rail level), its ``units`` ("m/s2" or "g"), its ``noise_rms`` and, if known,
+its slow ``drift_rms`` (both in those units), and its measuring ``axes``: for each the ``column`` of the user's file and the
 ``direction`` the positive reading points to in the wagon frame ("+z", "-y", … or a vector
 [x, y, z], normalised). The ``[speed]`` table names the speed source: a ``column`` (with
 ``units`` "km/h" or "m/s") or a constant ``value_kmh``; without it, the file's metadata.
@@ -19,8 +19,9 @@ body's sensors do not determine is left out (a method that needs it names it); a
 sensors measure a channel's direction but cannot give it at its nominal spot (one vertical
 sensor on a sideframe, away from the nest) is an error that says what to add. The rail heights
 ``track_z_w1l`` … ``track_z_w4r`` that the paper's methods and ``rigidbody`` need are read from
-the file's columns of those names, unchanged. The noise of each
-channel follows from the sensors' noise through the same fit (``meta["channel_noise_rms"]``).
+the file's columns of those names, unchanged. The noise and drift of
+each channel follow from the sensors' through the same fit (``meta["channel_noise_rms"]``,
+``meta["channel_drift_rms"]``).
 """
 from __future__ import annotations
 
@@ -67,6 +68,7 @@ class Accelerometer:
     axes: tuple[Axis, ...]
     units: str = "m/s2"
     noise_rms: float = 0.0
+    drift_rms: float = 0.0
 
     @property
     def scale(self) -> float:
@@ -94,7 +96,8 @@ class SensorLayout:
         out, columns = [], set()
         for i, a in enumerate(accs):
             w = f"{where}: accelerometer[{i}]"
-            extra = set(a) - {"body", "position_m", "axes", "units", "noise_rms", "name"}
+            extra = set(a) - {"body", "position_m", "axes", "units", "noise_rms", "drift_rms",
+                              "name"}
             if extra:
                 raise ScenarioError(f"{w}.{sorted(extra)[0]}: unknown key")
             body = a.get("body")
@@ -109,10 +112,14 @@ class SensorLayout:
             units = a.get("units", "m/s2")
             if units not in UNITS:
                 raise ScenarioError(f"{w}.units = {units!r}: must be 'm/s2' or 'g'")
-            noise = a.get("noise_rms", 0.0)
-            if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
-                raise ScenarioError(f"{w}.noise_rms = {noise!r}: must be a number >= 0 "
-                                    f"(in {units})")
+            levels = {}
+            for key in ("noise_rms", "drift_rms"):
+                value = a.get(key, 0.0)
+                if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                                   and math.isfinite(value) and value >= 0):
+                    raise ScenarioError(f"{w}.{key} = {value!r}: must be a number >= 0 "
+                                        f"(in {units})")
+                levels[key] = float(value)
             axes = a.get("axes")
             if not isinstance(axes, list) or not axes:
                 raise ScenarioError(f"{w}.axes: needs a list of {{column, direction}} tables")
@@ -129,7 +136,7 @@ class SensorLayout:
                 columns.add(col)
                 parsed.append(Axis(col, _direction(ax.get("direction"), f"{wa}.direction")))
             out.append(Accelerometer(body, tuple(float(v) for v in pos), tuple(parsed), units,
-                                     float(noise)))
+                                     levels["noise_rms"], levels["drift_rms"]))
         speed = data.get("speed", {})
         if not isinstance(speed, dict) or set(speed) - {"column", "units", "value_kmh"}:
             raise ScenarioError(f"{where}: speed: a table with column (+ units) or value_kmh")
@@ -163,15 +170,17 @@ class SensorLayout:
                                       f"accelerometer at {list(a.position_m)}) is missing")
         out = {"time": pd.to_numeric(df["time"], errors="coerce").to_numpy(float)}
         noise: dict[str, float] = {}
+        drift: dict[str, float] = {}
         for body in dict.fromkeys(a.body for a in self.accelerometers):
             sensors = [a for a in self.accelerometers if a.body == body]
-            rows, cols, sig = [], [], []
+            rows, cols, sig, sig_d = [], [], [], []
             for a in sensors:
                 for ax in a.axes:
                     rows.append(_row(np.array(ax.direction), np.array(a.position_m)))
                     cols.append(pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float)
                                 * a.scale)
                     sig.append(a.noise_rms * a.scale)
+                    sig_d.append(a.drift_rms * a.scale)
             S = np.array(rows)
             Y = np.column_stack(cols)
             _refuse_miswired(Y, S, [ax.column for a in sensors for ax in a.axes], out["time"],
@@ -186,6 +195,7 @@ class SensorLayout:
                 w = t @ S_pinv
                 out[name] = Y @ w
                 noise[name] = float(math.sqrt(np.sum((w * np.array(sig)) ** 2)))
+                drift[name] = float(math.sqrt(np.sum((w * np.array(sig_d)) ** 2)))
         for c in ch.TRACK_Z:        # rail heights (a track recording car's) pass unchanged
             if c in df.columns:
                 out[c] = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
@@ -198,6 +208,7 @@ class SensorLayout:
             v = pd.to_numeric(df[self.speed_column], errors="coerce").to_numpy(float)
             out["speed_kmh"] = v * (3.6 if self.speed_units == "m/s" else 1.0)
         meta["channel_noise_rms"] = noise
+        meta["channel_drift_rms"] = drift
         meta["layout"] = self.name
         return Signals(pd.DataFrame(out), meta)
 

@@ -144,3 +144,85 @@ def test_track_prior_reverts_where_the_data_carry_nothing():
     assert est0.crosslevel_std == pytest.approx(prior, rel=0.02)
     z0 = est0.heights(noise)
     assert np.std(z0[:, 0] - z0[:, 1]) < 0.05 * prior
+
+
+def _prior_cross_level_acc(dt, v, n, seed, level=1.0):
+    """A cross level drawn from the track prior's own model (:func:`_height_model`): its
+    height and its acceleration (n,), the spectrum scaled by ``level``."""
+    from inverse import kalman
+
+    A, Q, C, scale = kalman._height_model(dt, v, "crosslevel", 3, 40.0, 1.5)
+    w = np.random.default_rng(seed).multivariate_normal(np.zeros(4), Q, size=n)
+    x = np.zeros(4)
+    h, a = np.empty(n), np.empty(n)
+    for k in range(n):
+        x = A @ x + w[k]
+        h[k], a[k] = scale[0] * x[0], (C @ x)[0]
+    return math.sqrt(level) * h, math.sqrt(level) * a
+
+
+def _pair(acc_cross, drift, seed):
+    """Left/right accelerations of a cross level with each sensor's own drift of RMS
+    ``drift`` at 0.05 Hz (the sensor model's)."""
+    from scenarios.sensors import _coloured
+
+    rng = np.random.default_rng(seed)
+    n = len(acc_cross)
+    d = [drift * _coloured(rng, n, 1e3, 0.05) for _ in range(2)]
+    return np.column_stack([0.5 * acc_cross + d[0], -0.5 * acc_cross + d[1]])
+
+
+@pytest.mark.parametrize("level", [0.1, 1.0, 10.0])
+def test_drift_fit_finds_none_on_track_of_any_roughness(level):
+    """A track smoother or rougher than its class is no drift (at most the grid's least,
+    0.001 m/s², of no consequence: a 20th of the drift the suite's row adds): the track's
+    level is fitted with it."""
+    from inverse import kalman
+
+    dt, v, n = 1e-3, 10 / 3.6, 150_000
+    _, a = _prior_cross_level_acc(dt, v, n, seed=4, level=level)
+    acc = _pair(a, 0.0, seed=5)
+    assert kalman.HeightEstimator.fit_drift(acc, dt, v, 1e-4, 3, 40.0) <= 0.001
+
+
+@pytest.mark.parametrize("drift", [0.005, 0.02, 0.05])
+def test_drift_fit_finds_the_sensors_drift(drift):
+    from inverse import kalman
+
+    dt, v, n = 1e-3, 10 / 3.6, 150_000
+    _, a = _prior_cross_level_acc(dt, v, n, seed=4)
+    got = kalman.HeightEstimator.fit_drift(_pair(a, drift, seed=6), dt, v, 1e-4, 3, 40.0)
+    grid = kalman.DRIFT_GRID_M_S2
+    i = grid.index(drift)
+    assert got in grid[i - 1:i + 2]          # the drift's value or a neighbour on the grid
+
+
+def test_drift_fit_on_short_or_fast_records_is_none():
+    """Fewer than DRIFT_FIT_BINS bins below the fit's band: the record's straight line is all a
+    drift can be, and the fit makes none."""
+    from inverse import kalman
+
+    dt, v = 1e-3, 80 / 3.6
+    _, a = _prior_cross_level_acc(dt, v, 2_000, seed=4)     # 2 s: 4 bins below 2.2 Hz
+    assert kalman.HeightEstimator.fit_drift(_pair(a, 0.05, seed=6), dt, v, 1e-4, 3,
+                                            40.0) == 0.0
+
+
+def test_heights_with_the_drift_state_stay_within_their_error_std():
+    """A 0.02 m/s² drift at 10 km/h: integrated twice as track it puts the cross level
+    decimetres off; with the drift as a state the error stays within its (wider) std."""
+    from inverse import kalman
+
+    dt, v, n = 1e-3, 10 / 3.6, 150_000
+    h, a = _prior_cross_level_acc(dt, v, n, seed=4)
+    acc = _pair(a, 0.02, seed=6)
+    mid = slice(10_000, n - 10_000)
+    errors = {}
+    for drift in (0.0, 0.02):
+        est = kalman.HeightEstimator(dt, v, acc, 1e-4, 3, 40.0, online=False, drift_rms=drift)
+        z = est.heights(acc)
+        errors[drift] = (np.std((z[:, 0] - z[:, 1] - h)[mid]), est.crosslevel_std)
+    err, std = errors[0.02]
+    assert err <= 1.5 * std
+    assert errors[0.0][0] > 3 * err           # the drift taken for track
+    assert std > errors[0.0][1]               # and the band carries the drift

@@ -144,3 +144,25 @@ def test_layout_noise_reaches_the_estimator(case1):
     assert got.meta["channel_noise_rms"]["acc_sideframe_z_b1l"] == pytest.approx(0.05)
     res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
     assert res.info["noise_rms_m_s2"]["sideframe_z"] == pytest.approx([0.05] * 4)
+
+
+def test_layout_drift_reaches_the_estimator(case1):
+    """A drift the layout states is the heights' drift state (none stated: fitted, and on a
+    record as short as Case 1 none is fitted)."""
+    layout = _layout_dict("minimal")
+    res = inverse.invert(SensorLayout.from_dict(layout).apply(case1.data, case1.meta),
+                         method="kalman", band_draws=0, band_parameters=False)
+    assert res.info["drift_rms_m_s2"] == 0.0
+    for a in layout["accelerometer"]:
+        a["drift_rms"] = 0.02
+    got = SensorLayout.from_dict(layout).apply(case1.data, case1.meta)
+    assert got.meta["channel_drift_rms"]["acc_sideframe_z_b1l"] == pytest.approx(0.02)
+    res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
+    assert res.info["drift_rms_m_s2"] == pytest.approx(0.02)
+
+
+def test_layout_refuses_a_negative_drift():
+    layout = _layout_dict("minimal")
+    layout["accelerometer"][0]["drift_rms"] = -0.01
+    with pytest.raises(ScenarioError, match=r"accelerometer\[0\]\.drift_rms = -0\.01"):
+        SensorLayout.from_dict(layout)

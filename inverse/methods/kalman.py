@@ -104,6 +104,13 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
     noise_rms: float | None = option(
         "float", None, "accelerometer noise RMS (default: the sensor layout's, else from the "
                        "data)", unit="m/s²", ge=0.0, optional=True)
+    drift_rms: float | None = option(
+        "float", None, "accelerometer drift RMS, slow (a first-order process of "
+        "drift_bandwidth_hz) on top of the white noise; the heights' model carries it as a state "
+        "(default: the value of greatest likelihood on the record; online 0.01)", unit="m/s²",
+        ge=0.0, optional=True)
+    drift_bandwidth_hz: float = option("float", kalman.DRIFT_CUTOFF_HZ, "bandwidth of the "
+                                       "accelerometer drift", unit="Hz", gt=0.0)
     online: bool = option("bool", False, "causal filter only (online mode) instead of the RTS "
                                          "smoother")
     axlebox: bool = option("bool", True, "use the axlebox accelerations when all are present")
@@ -151,6 +158,8 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
         groups.update(carbody_y=ch.ACC_CARBODY_Y, sideframe_y=ch.ACC_SIDEFRAME_Y)
     if options.axlebox and all(n in inputs for n in ch.ACC_AXLEBOX_Z):
         groups["axlebox_z"] = ch.ACC_AXLEBOX_Z
+    if opts["drift_rms"] is None:
+        opts["drift_rms"] = _stated_drift(inputs, groups)
     calib = _calibration(dt, options.online)
     acc = {}
     for key, names in groups.items():
@@ -167,11 +176,16 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     rows = None if options.online else kalman.calibration_rows(len(inputs.time))
     if given is None and rows is not None:
         # a long record: its levels are those of its calibration blocks (as a chunked
-        # inversion's first pass fits them)
+        # inversion's first pass fits them), but for the sensors' drift, whose long periods
+        # the whole record shows
         fit_info: dict = {}
+        levels = kalman.Levels()
+        if opts["drift_rms"] is None:
+            levels.values["drift_rms"] = kalman.fit_sensor_drift(
+                acc, {k: kalman.estimate_noise(v[rows]) for k, v in acc.items()}, dt,
+                inputs.speed_ms, opts)
         _estimate_forces({k: v[rows] for k, v in acc.items()}, groups, inputs,
-                         wagon, {**opts, "band_draws": 0}, fit_info, kalman.Levels(),
-                         stitched=True)
+                         wagon, {**opts, "band_draws": 0}, fit_info, levels, stitched=True)
         given = fit_info["fit"]
     forces, std = _estimate_forces(acc, groups, inputs, wagon, opts, est.info,
                                    kalman.Levels(given), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
@@ -181,6 +195,16 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     for names, arr in std.items():
         est.put(tuple(ch.STD_PREFIX + n for n in names), arr)
     return est
+
+
+def _stated_drift(inputs: Inputs, groups: dict) -> float | None:
+    """The drift RMS [m/s²] the sensor layout states (``meta["channel_drift_rms"]``) for the
+    sensors the wheelsets' heights come from (the axleboxes where used, else the
+    sideframes), the largest of theirs; None where it states none (> 0): fitted."""
+    stated = inputs.meta.get("channel_drift_rms") or {}
+    names = groups["axlebox_z"] if "axlebox_z" in groups else groups["sideframe_z"]
+    values = [float(stated.get(n, 0.0) or 0.0) for n in names]
+    return max(values) if max(values) > 0 else None
 
 
 def _calibration(dt: float, online: bool) -> slice:
