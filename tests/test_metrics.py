@@ -1,5 +1,6 @@
 """Metrics in the paper's conventions, and the CI gate."""
 import json
+import math
 
 import numpy as np
 import pandas as pd
@@ -215,3 +216,16 @@ def test_compare_command_bad_input_exits_nonzero(tmp_path):
     assert main(["compare", str(tmp_path / "t.parquet"), str(tmp_path / "missing.parquet"),
                  "--json", str(tmp_path / "m.json")]) == 2
     assert not (tmp_path / "m.json").exists()
+
+
+def test_summary_error_of_a_lifted_wheel_is_relative_to_the_channel():
+    """A wheel that lifts in the truth (minimum 0) predicted at -3 kN: 5 % of the channel's
+    60 kN scale, not an infinite relative error; a minimum away from zero keeps its own."""
+    true = np.concatenate([np.full(50, 40e3), np.zeros(10), np.full(50, 60e3)])
+    lifted = metrics.compare_channel(true, np.where(true == 0, -3e3, true), 1e-3)
+    s = metrics.summarise({"force_wr_z_w1l": lifted})
+    assert metrics.peak_errors(true, np.where(true == 0, -3e3, true))["err_min"] == math.inf
+    assert s["wr_min_error_max"] == pytest.approx(0.05)
+    kept = metrics.compare_channel(true + 30e3, np.where(true == 0, 27e3, true + 30e3), 1e-3)
+    assert metrics.summarise({"force_wr_z_w1l": kept})["wr_min_error_max"] == pytest.approx(
+        0.1)

@@ -189,16 +189,23 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
 
 
 def summarise(channel_metrics: dict[str, dict]) -> dict[str, float]:
-    """Worst absolute peak error and time-history error per group (ss, ps, wr; vertical)."""
+    """Worst absolute peak error and time-history error per group (ss, ps, wr; vertical).
+
+    A peak near zero (a wheel that lifts in the truth, an empty wagon's unloaded nest) has its
+    error relative to its channel's scale (:func:`scaled_peak_errors`), not to itself: the
+    relative error of a true minimum of 0 is infinite whatever the prediction, and said
+    nothing (the empty wagon's Class 3 WR column read 100 % or inf wherever a wheel lifted).
+    Every other peak's is (pred − true) / true as before."""
     out: dict[str, float] = {}
     for group in ("ss", "ps", "wr"):
         rows = [v for k, v in channel_metrics.items() if k.startswith(f"force_{group}_z_")]
         if not rows:
             continue
-        out[f"{group}_peak_error_max"] = max(max(abs(r["err_min"]), abs(r["err_max"]))
-                                             for r in rows)
-        out[f"{group}_min_error_max"] = max(abs(r["err_min"]) for r in rows)
-        out[f"{group}_max_error_max"] = max(abs(r["err_max"]) for r in rows)
+        errors = [scaled_peak_errors(r) for r in rows]
+        out[f"{group}_peak_error_max"] = max(max(abs(e["err_min"]), abs(e["err_max"]))
+                                             for e in errors)
+        out[f"{group}_min_error_max"] = max(abs(e["err_min"]) for e in errors)
+        out[f"{group}_max_error_max"] = max(abs(e["err_max"]) for e in errors)
         out[f"{group}_th_error_max"] = max(r["th_error"] for r in rows)
         out[f"{group}_true_min"] = min(r["true_min"] for r in rows)
         out[f"{group}_true_max"] = max(r["true_max"] for r in rows)
