@@ -229,3 +229,23 @@ def test_summary_error_of_a_lifted_wheel_is_relative_to_the_channel():
     kept = metrics.compare_channel(true + 30e3, np.where(true == 0, 27e3, true + 30e3), 1e-3)
     assert metrics.summarise({"force_wr_z_w1l": kept})["wr_min_error_max"] == pytest.approx(
         0.1)
+
+
+def test_a_wheel_near_lifting_has_its_minimum_error_relative_to_q0():
+    """True minimum 2.9 kN, predicted 1.1 kN, Q0 25 kN: -7.2 % of Q0 (the WU error in points),
+    not -63 % of itself; through compare's q0, in the summary and the display alike."""
+    t = np.linspace(0.0, 1.0, 200)
+    true = 25e3 + 22e3 * np.sin(2 * math.pi * 3 * t)
+    true -= true.min() - 2.9e3
+    pred = true.copy()
+    pred[np.argmin(true)] = 1.1e3
+    truth, p = _signals(true, load="empty"), _signals(pred)
+    rows = metrics.compare(truth, p, q0=25e3)
+    row = rows["force_wr_z_w1l"]
+    assert row["err_min"] == pytest.approx(-1.8 / 2.9)
+    e = metrics.scaled_peak_errors(row)
+    assert e["basis_min"] == "q0" and e["err_min"] == pytest.approx(-1.8 / 25)
+    assert metrics.summarise(rows)["wr_min_error_max"] == pytest.approx(1.8 / 25)
+    # loaded, the minimum far from lifting: its own relative error, as the paper's
+    rows = metrics.compare(truth, p, q0=5e3)
+    assert metrics.summarise(rows)["wr_min_error_max"] == pytest.approx(1.8 / 2.9)

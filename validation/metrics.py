@@ -33,16 +33,29 @@ NEAR_ZERO_FRACTION = 0.05
 itself says nothing (0.01 kN against 0.02 kN is 100 %), so it is given relative to the scale."""
 
 
+NEAR_LIFT_FRACTION = 0.25
+"""A wheel load whose true minimum is below this share of the static wheel load Q0 (a wheel
+unloaded by more than 75 %, near lifting: the empty wagon on rough track) has its minimum's
+error relative to Q0, the wheel-unloading error in points: relative to itself a few kN of
+difference at a minimum of 2 kN read 60–100 %."""
+
+
 def scaled_peak_errors(row: dict, floor: float = 0.0) -> dict[str, float | str]:
-    """Peak errors for display: relative to the true peak, or, where that peak is near zero,
-    relative to the channel's scale max(|true min|, |true max|, true max - true min, ``floor``)
-    [N] (``basis`` says which, per peak: "true" or "scale")."""
+    """Peak errors for display and summary: relative to the true peak, or, where that peak is
+    near zero, relative to the channel's scale max(|true min|, |true max|, true max - true min,
+    ``floor``) [N]; a wheel load's minimum near lifting (the row's ``q0_N``, as
+    :func:`compare` gives a ``force_wr_z_*`` row with ``q0``: below
+    :data:`NEAR_LIFT_FRACTION` of it) relative to Q0. ``basis`` says which, per peak: "true",
+    "scale" or "q0"."""
     t_min, t_max = row["true_min"], row["true_max"]
     scale = max(abs(t_min), abs(t_max), t_max - t_min, floor)
+    q0 = row.get("q0_N")
     out: dict[str, float | str] = {"scale_N": scale}
     for k in ("min", "max"):
         t, p = row[f"true_{k}"], row[f"pred_{k}"]
-        if scale > 0 and abs(t) < NEAR_ZERO_FRACTION * scale:
+        if k == "min" and q0 and abs(t) < NEAR_LIFT_FRACTION * q0:
+            out[f"err_{k}"], out[f"basis_{k}"] = (p - t) / q0, "q0"
+        elif scale > 0 and abs(t) < NEAR_ZERO_FRACTION * scale:
             out[f"err_{k}"], out[f"basis_{k}"] = (p - t) / scale, "scale"
         else:
             out[f"err_{k}"], out[f"basis_{k}"] = row[f"err_{k}"], "true"
@@ -182,6 +195,7 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
             sd = pred[band] if same_base else np.interp(t, pred.time, pred[band])
             row["coverage95"] = band_coverage(x, y, sd[mask])
         if q0 is not None and c.startswith("force_wr_z_"):
+            row["q0_N"] = float(q0)
             row["wu_true"] = wheel_unloading(x, q0)
             row["wu_pred"] = wheel_unloading(y, q0)
         result[c] = row
@@ -191,11 +205,11 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
 def summarise(channel_metrics: dict[str, dict]) -> dict[str, float]:
     """Worst absolute peak error and time-history error per group (ss, ps, wr; vertical).
 
-    A peak near zero (a wheel that lifts in the truth, an empty wagon's unloaded nest) has its
-    error relative to its channel's scale (:func:`scaled_peak_errors`), not to itself: the
-    relative error of a true minimum of 0 is infinite whatever the prediction, and said
-    nothing (the empty wagon's Class 3 WR column read 100 % or inf wherever a wheel lifted).
-    Every other peak's is (pred − true) / true as before."""
+    A peak near zero (an empty wagon's unloaded nest) has its error relative to its channel's
+    scale, a wheel load's minimum near lifting relative to Q0 (:func:`scaled_peak_errors`),
+    not to itself: the relative error of a true minimum of 0 is infinite whatever the
+    prediction, and said nothing (the empty wagon's Class 3 WR column read 100 % or inf
+    wherever a wheel lifted). Every other peak's is (pred − true) / true as before."""
     out: dict[str, float] = {}
     for group in ("ss", "ps", "wr"):
         rows = [v for k, v in channel_metrics.items() if k.startswith(f"force_{group}_z_")]

@@ -53,13 +53,13 @@ def run(args) -> int:
     for c, r in rows.items():
         e = metrics.scaled_peak_errors(r, SCALE_FLOOR_OF_Q0 * q0)
         r["display_errors"] = e
-        mark = {k: "s" if e[f"basis_{k}"] == "scale" else "%" for k in ("min", "max")}
+        mark = {k: {"scale": "s", "q0": "q"}.get(e[f"basis_{k}"], "%") for k in ("min", "max")}
         print(f"{c:<18} {r['true_min'] / 1e3:9.2f} {r['pred_min'] / 1e3:9.2f} "
               f"{100 * e['err_min']:7.2f}{mark['min']} {r['true_max'] / 1e3:9.2f} "
               f"{r['pred_max'] / 1e3:9.2f} {100 * e['err_max']:7.2f}{mark['max']} "
               f"{100 * r['th_error']:6.1f}% {r['corr']:6.3f} {1e3 * r['lag_s']:7.1f}")
     print("(forces in kN; err in % of the true peak, or 's': in % of the channel's scale, the "
-          "peak being near zero)")
+          "peak being near zero, or 'q': in % of Q0, a wheel near lifting)")
     wheels = [(c, r) for c, r in rows.items() if "wu_true" in r]
     if wheels:
         print(f"wheel unloading WU = (Q0 - Qmin)/Q0, Q0 = {q0 / 1e3:.2f} kN ({load}):")
