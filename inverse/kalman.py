@@ -402,8 +402,10 @@ DRIFT_FIT_FACTOR = 4.0
 """Upper end of the band of the drift's fit (:meth:`HeightEstimator.fit_drift`): this many
 times the higher of the drift's bandwidth and the speed over the longest wavelength kept."""
 
-DRIFT_FIT_BINS = 8
-"""Fewest periodogram bins in the band of the drift's fit for a fit to be made."""
+DRIFT_FIT_BINS = 4
+"""Fewest periodogram bins in the band of the drift's fit for a fit to be made (Case 1, 4.5 s
+at 60 km/h, has 7 below 1.67 Hz: with a 0.02 m/s² drift, fitted, its WR error with axleboxes
+is 1.72 %, unfitted 6.88 %)."""
 
 DRIFT_LEVEL_GRID = tuple(np.logspace(-2.0, 2.0, 17))
 """Factors on the track prior's spectrum tried with each drift level (the track may be rougher

@@ -203,7 +203,7 @@ def test_drift_fit_on_short_or_fast_records_is_none():
     from inverse import kalman
 
     dt, v = 1e-3, 80 / 3.6
-    _, a = _prior_cross_level_acc(dt, v, 2_000, seed=4)     # 2 s: 4 bins below 2.2 Hz
+    _, a = _prior_cross_level_acc(dt, v, 1_500, seed=4)     # 1.5 s: 3 bins below 2.2 Hz
     assert kalman.HeightEstimator.fit_drift(_pair(a, 0.05, seed=6), dt, v, 1e-4, 3,
                                             40.0) == 0.0
 
