@@ -52,6 +52,7 @@ import numpy as np
 from numba import njit
 from scipy import linalg
 from scipy import signal as sps
+from scipy.signal import fftconvolve as signal_fftconvolve
 
 from scenarios import channels as ch
 from scenarios import fra
@@ -420,10 +421,47 @@ def _acceleration_spectrum(f: np.ndarray, dt: float, speed_ms: float, component:
     (zI − A)⁻ᴴ Cᵀ, z = exp(i 2π f dt)."""
     A, Q, C, _ = _height_model(float(dt), float(speed_ms), component, int(track_class),
                                float(longest_wavelength_m), float(shortest_wavelength_m))
-    z = np.exp(2j * math.pi * np.asarray(f) * dt)
-    eye = np.eye(A.shape[0])
-    g = np.stack([np.linalg.solve((zk * eye - A).T, C[0]) for zk in z])   # C (zI − A)⁻¹
+    z = np.exp(2j * math.pi * np.asarray(f, dtype=float) * dt)
+    M = z[:, None, None] * np.eye(A.shape[0]) - A
+    g = np.linalg.solve(np.swapaxes(M, 1, 2), np.broadcast_to(C[0], (len(z), A.shape[0]))
+                        .astype(complex)[:, :, None])[:, :, 0]          # C (zI − A)⁻¹
     return 2 * dt * np.real(np.einsum("fi,ij,fj->f", g, Q, g.conj()))
+
+
+TAPER_OVERSAMPLING = 4
+"""Points per periodogram bin of the grid on which a spectrum is smoothed by the Hann taper's
+kernel (:func:`_expected_periodogram`)."""
+
+TAPER_LEAK_BINS = 32
+"""Bins beyond the highest one of a fit over which the taper's kernel is summed (its power
+falls as the sixth power of the distance in bins)."""
+
+
+def _hann_kernel(x: np.ndarray) -> np.ndarray:
+    """Power of the Hann taper's spectrum at ``x`` bins from its centre, 1 at 0:
+    (sinc x / (1 − x²))², ¼ at x = ±1."""
+    x = np.asarray(x, dtype=float)
+    near = np.abs(np.abs(x) - 1.0) < 1e-9
+    den = np.where(near, 1.0, 1.0 - x * x)
+    return np.where(near, 0.25, (np.sinc(x) / den) ** 2)
+
+
+def _expected_periodogram(bins: np.ndarray, duration_s: float, spectrum) -> np.ndarray:
+    """The expected Hann-tapered periodogram at the bins ``bins`` (integers: frequency bins /
+    ``duration_s``) of a process of one-sided spectrum ``spectrum(f)`` [unit²/Hz] (f ≥ 0
+    [Hz]): the spectrum smoothed by the taper's kernel (:func:`_hann_kernel`). A spectrum that
+    rises as f⁴ leaks into its lowest bins (a quarter of the next bin's power), which a fit
+    against the spectrum itself takes for a drift there."""
+    o = TAPER_OVERSAMPLING
+    J = o * (int(np.max(bins)) + TAPER_LEAK_BINS)
+    g = np.arange(J + 1) / (o * duration_s)
+    S = np.asarray(spectrum(g), dtype=float)
+    s_full = np.concatenate([S[:0:-1], S])                    # −J … J (symmetric)
+    L = 2 * J
+    kern = _hann_kernel(np.arange(-L, L + 1) / o)
+    out = signal_fftconvolve(s_full, kern)
+    norm = float(np.sum(_hann_kernel(np.arange(-L, L + 1) / o)))
+    return out[o * np.asarray(bins, dtype=np.int64) + J + L] / norm
 
 
 def _with_drift(A, Q, C, dt: float, drift_var: float, cutoff_hz: float):
@@ -512,6 +550,12 @@ class HeightEstimator:
         cross level's track spectrum (the acceleration of :func:`_height_model`'s) scaled by a
         level fitted with it (:data:`DRIFT_LEVEL_GRID`).
 
+        The periodogram is of the Hann-tapered record and is compared with each part's
+        expected periodogram, its spectrum smoothed by the taper's kernel (the debiased
+        Whittle likelihood): the track's acceleration, rising as f⁴, leaks a quarter of a
+        bin's power into the bin below, and against the bare spectrum the lowest bin of a
+        clean Case 2 read as a 0.01 m/s² drift.
+
         A rail's cross level is stationary (the FRA spectrum is flat below Ω_s), so its
         acceleration falls as ω⁴ at long wavelengths; a sensor's drift does not. The two are
         told apart by the shape of the spectrum, whatever the track's roughness (its level is
@@ -539,15 +583,18 @@ class HeightEstimator:
             if not band.any():
                 continue
             bins += int(np.count_nonzero(band))
-            f = f[band]
             t = np.arange(n) - 0.5 * (n - 1)
             y = y - y.mean(axis=0) - np.outer(t, t @ y) / (t @ t)     # each block's line off
             window = np.hanning(n)
             spec = np.abs(np.fft.rfft(y * window[:, None], axis=0)[band]) ** 2
             periodogram = (2 * dt / np.sum(window ** 2)) * spec.mean(axis=1)
-            track = _acceleration_spectrum(f, dt, speed_ms, "crosslevel", track_class,
-                                           longest_wavelength_m, shortest_wavelength_m)
-            drift = (2 / math.pi) * drift_cutoff_hz / (f ** 2 + drift_cutoff_hz ** 2)
+            # each part's expected periodogram (the taper's leakage included: debiased)
+            k = np.flatnonzero(band)
+            track = _expected_periodogram(k, n * dt, lambda g: _acceleration_spectrum(
+                g, dt, speed_ms, "crosslevel", track_class, longest_wavelength_m,
+                shortest_wavelength_m))
+            drift = _expected_periodogram(k, n * dt, lambda g: (2 / math.pi) * drift_cutoff_hz
+                                          / (g ** 2 + drift_cutoff_hz ** 2))
             S = (levels[:, None, None] * track + _COMPONENT_SHARE["crosslevel"]
                  * s2[None, :, None] * drift + white)
             total -= y.shape[1] * np.sum(np.log(S) + periodogram / S, axis=2)

@@ -226,3 +226,38 @@ def test_heights_with_the_drift_state_stay_within_their_error_std():
     assert err <= 1.5 * std
     assert errors[0.0][0] > 3 * err           # the drift taken for track
     assert std > errors[0.0][1]               # and the band carries the drift
+
+
+def test_drift_fit_finds_none_on_a_single_defect():
+    """Case 2's shape: a 6 m, 10 mm cosine cross-level dip at 60 km/h in a 4.5 s record. Its
+    acceleration's spectrum rises steeply, and the Hann taper leaks a quarter of a bin's power
+    into the bin below: against the bare spectrum that read as a 0.01 m/s² drift; against the
+    expected (tapered) periodogram it is none."""
+    from inverse import kalman
+
+    dt, v, n = 1e-3, 60 / 3.6, 4_500
+    t = np.arange(n) * dt
+    x = v * (t - 1.5)
+    length = 6.0
+    inside = (x >= 0) & (x <= length)
+    cross = np.where(inside, 0.005 * (1 - np.cos(2 * math.pi * x / length)), 0.0)
+    acc_cross = np.gradient(np.gradient(cross, dt), dt)
+    acc = np.column_stack([0.5 * acc_cross, -0.5 * acc_cross])
+    assert kalman.HeightEstimator.fit_drift(acc, dt, v, 1e-4, 3, 40.0) == 0.0
+    # the same record with the sensors drifting 0.05 m/s²: seen
+    assert kalman.HeightEstimator.fit_drift(acc + _pair(0 * acc_cross, 0.05, seed=6), dt, v,
+                                            1e-4, 3, 40.0) > 0.0
+
+
+def test_expected_periodogram_of_white_noise_is_flat_and_of_a_line_the_kernel():
+    from inverse import kalman
+
+    bins = np.arange(1, 20)
+    flat = kalman._expected_periodogram(bins, 10.0, lambda g: np.full_like(g, 3.0))
+    np.testing.assert_allclose(flat, 3.0, rtol=2e-3)
+    # a spectrum at one bin only (a line between grid points is the kernel itself)
+    spike = kalman._expected_periodogram(bins, 10.0, lambda g: np.where(
+        np.abs(g - 0.5) < 1e-9, 1.0, 0.0))
+    assert spike[3] == pytest.approx(spike[5])
+    assert spike[3] / spike[4] == pytest.approx(0.25)       # the Hann kernel one bin off
+    assert spike[2] == pytest.approx(0.0, abs=1e-12)         # and zero two bins off
