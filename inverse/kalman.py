@@ -959,9 +959,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     def heights(acc_, v, noise_rms, key):
         # where the sensors drift, the sideframes' heights too come through the track prior
-        # with the drift as a state: the drift high-pass of a double integration cannot tell
-        # a drift from a long rail wave
-        if key in prior or (key == "sideframes" and sensor_drift() > 0):
+        # with the drift as a state (unless the prior is off): the drift high-pass of a
+        # double integration cannot tell a drift from a long rail wave
+        if key in prior or (key == "sideframes" and prior and sensor_drift() > 0):
             est = height_estimators.get((key, v))
             if est is None:
                 var = levels.get(f"height_variance/{key}/{v!r}", lambda: HeightEstimator.

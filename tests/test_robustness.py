@@ -130,15 +130,17 @@ def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
 
     from validation import gate
 
-    limits = [lim for name in ("thresholds_robustness.toml", "thresholds_robustness_full.toml")
+    names = ("thresholds_robustness.toml", "thresholds_robustness_full.toml",
+             "thresholds_robustness_sensors.toml")
+    limits = [lim for name in names
               for lim in gate.load_thresholds(Path(rb.__file__).with_name(name))]
     assert limits
     for lim in limits:
-        parts = lim.metric.split(".")
+        parts = gate.split_path(lim.metric)
         assert parts[0] == "methods" and parts[1] in rb.METHODS
         assert parts[2] in ("rows", "worst")
         if parts[2] == "rows":
-            assert parts[3] in {p.name for p in rb.PERTURBATIONS}
+            assert parts[3] == "*" or parts[3] in {p.name for p in rb.PERTURBATIONS}
 
 
 
