@@ -541,9 +541,10 @@ class HeightEstimator:
                   track_class: int, longest_wavelength_m: float,
                   drift_cutoff_hz: float = DRIFT_CUTOFF_HZ,
                   shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M,
-                  blocks: list[slice] | None = None) -> float:
+                  blocks: list[slice] | None = None, record_dt: float | None = None) -> float:
         """The drift RMS [m/s²] on :data:`DRIFT_GRID_M_S2` of the accelerometers of ``acc``
-        (n, 2 k: left/right pairs, white noise ``noise_rms``) of greatest likelihood
+        (n, 2 k: left/right pairs, white noise ``noise_rms`` per sample of ``record_dt``, the
+        step of the record ``acc`` was decimated from, default ``dt``) of greatest likelihood
         (Whittle's, on the periodogram of the pairs' cross levels; ``blocks``: the rows of
         each of several records, the sum of theirs), below :data:`DRIFT_FIT_FACTOR` times the
         higher of the drift's bandwidth and the longest wavelength's frequency, with the
@@ -572,14 +573,21 @@ class HeightEstimator:
         f_fit = min(f_fit, speed_ms / shortest_wavelength_m)
         s2 = np.square(DRIFT_GRID_M_S2)
         levels = np.asarray(DRIFT_LEVEL_GRID)
-        white = 2 * dt * max(_COMPONENT_SHARE["crosslevel"] * noise_rms ** 2, NOISE_FLOOR ** 2)
+        # the spectra are those of the record at its own step (``record_dt``; ``acc`` may be
+        # it decimated after an anti-alias low-pass, which keeps the spectrum below it: the
+        # model sampled at the coarser step would fold the track's content above its Nyquist
+        # frequency onto the lowest bins), the white noise's of ``noise_rms`` per sample of it
+        sdt = record_dt or dt
+        white = 2 * sdt * max(_COMPONENT_SHARE["crosslevel"] * noise_rms ** 2, NOISE_FLOOR ** 2)
         total = np.zeros((len(levels), len(s2)))
-        bins = 0
+        bins = values = 0
         for rows in blocks:
             y = cls._components(acc[rows])["crosslevel"]
             n = y.shape[0]
             f = np.fft.rfftfreq(n, dt)
-            band = (f > 0) & (f <= f_fit)
+            # from the second bin: the record's straight line, taken off, leaves its lowest
+            # bin not of any stationary spectrum (nor does a record's own start and end)
+            band = (np.arange(f.size) >= 2) & (f <= f_fit)
             if not band.any():
                 continue
             bins += int(np.count_nonzero(band))
@@ -591,18 +599,27 @@ class HeightEstimator:
             # each part's expected periodogram (the taper's leakage included: debiased)
             k = np.flatnonzero(band)
             track = _expected_periodogram(k, n * dt, lambda g: _acceleration_spectrum(
-                g, dt, speed_ms, "crosslevel", track_class, longest_wavelength_m,
+                g, sdt, speed_ms, "crosslevel", track_class, longest_wavelength_m,
                 shortest_wavelength_m))
             drift = _expected_periodogram(k, n * dt, lambda g: (2 / math.pi) * drift_cutoff_hz
                                           / (g ** 2 + drift_cutoff_hz ** 2))
             S = (levels[:, None, None] * track + _COMPONENT_SHARE["crosslevel"]
                  * s2[None, :, None] * drift + white)
             total -= y.shape[1] * np.sum(np.log(S) + periodogram / S, axis=2)
+            values += y.shape[1] * len(k)
         if bins < DRIFT_FIT_BINS:
             return 0.0
-        # the track's level is a nuisance: the drift of greatest likelihood over it (the
-        # first of equal maxima: no drift where none is seen)
-        return float(DRIFT_GRID_M_S2[int(np.argmax(total.max(axis=0)))])
+        # the track's level is a nuisance: the drift of greatest likelihood over it; a drift
+        # is taken only where it raises the likelihood by more than the Bayesian information
+        # criterion's price of one parameter, ½ ln N over the N periodogram values (a
+        # rougher or smoother track than the prior's shape, or a record's own end effects,
+        # otherwise buy the grid's least drift, whose slow state lengthens the heights'
+        # memory and a chunked inversion's overlaps)
+        best = total.max(axis=0)
+        i = int(np.argmax(best))
+        if best[i] - best[0] <= 0.5 * math.log(max(values, 2)):
+            return 0.0
+        return float(DRIFT_GRID_M_S2[i])
 
     @classmethod
     def measurement_variance(cls, acc: np.ndarray, dt: float, f_band: float,
@@ -854,7 +871,8 @@ def _rms_columns(x: np.ndarray) -> np.ndarray:
 
 
 def fit_sensor_drift(acc: dict[str, np.ndarray], noise: dict[str, np.ndarray], dt: float,
-                     speed_ms: float, opts: dict, stitched: bool = False) -> float:
+                     speed_ms: float, opts: dict, stitched: bool = False,
+                     record_dt: float | None = None) -> float:
     """The accelerometers' drift RMS [m/s²] (:meth:`HeightEstimator.fit_drift`) of the
     sensors the wheelsets' heights come from: the axleboxes where ``acc`` has them, else the
     sideframes (their drift reaches the wheelsets through the rail estimator). ``stitched``:
@@ -867,7 +885,8 @@ def fit_sensor_drift(acc: dict[str, np.ndarray], noise: dict[str, np.ndarray], d
     return HeightEstimator.fit_drift(x, dt, speed_ms, float(np.max(noise[key])),
                                      int(opts["track_class"]),
                                      float(opts["longest_wavelength_m"]),
-                                     float(opts["drift_bandwidth_hz"]), blocks=blocks)
+                                     float(opts["drift_bandwidth_hz"]), blocks=blocks,
+                                     record_dt=record_dt)
 
 
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
+from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError
@@ -44,6 +45,12 @@ class RecordFit:
         many; None: the whole record's straight line (``detrend``)
     stitched_key : str  Metadata key (bool) of a fit record stitched from blocks
     fit_options : dict  Options of the first pass (e.g. no band draws)
+    means : callable or None  ``means(dt, options) -> (columns, m)``: channels the fit needs
+        over the whole record at a low rate (a drift's long periods), less the detrend line,
+        decimated by m (:class:`Decimator`), which the first pass gathers while it reads and
+        gives to the fit's inversion under ``means_key`` (a dict: ``dt`` [s] and column ->
+        array); None: none
+    means_key : str  Metadata key of that low-rate record
     """
 
     meta_key: str
@@ -51,6 +58,49 @@ class RecordFit:
     bias_rows: Callable
     stitched_key: str
     fit_options: dict = field(default_factory=dict)
+    means: Callable | None = None
+    means_key: str = ""
+
+
+def _antialias(m: int) -> np.ndarray:
+    """8th-order Butterworth low-pass at 0.4 of the rate reduced by ``m`` (second-order
+    sections): −60 dB where what folds onto the lowest frequencies starts."""
+    return sps.butter(8, 0.8 / m, output="sos")
+
+
+class Decimator:
+    """A record at 1 / m of its rate, fed block by block: each column through a causal
+    anti-alias low-pass (:func:`_antialias`, its state carried from block to block), then
+    every m-th row from the record's first. A whole record decimated at once (:func:`decimate`)
+    gives the same rows."""
+
+    def __init__(self, m: int, width: int):
+        self.m = int(m)
+        self.width = int(width)
+        self.sos = _antialias(self.m) if self.m > 1 else None
+        self.zi = (np.zeros((self.sos.shape[0], 2, self.width)) if self.sos is not None
+                   else None)
+        self.pos = 0
+        self._out: list[np.ndarray] = []
+
+    def add(self, x: np.ndarray) -> None:
+        x = np.asarray(x, dtype=float).reshape(-1, self.width)
+        if self.sos is not None:
+            x, self.zi = sps.sosfilt(self.sos, x, axis=0, zi=self.zi)
+        first = (-self.pos) % self.m
+        self._out.append(x[first::self.m])
+        self.pos += x.shape[0]
+
+    def result(self) -> np.ndarray:
+        return (np.concatenate(self._out) if self._out else np.empty((0, self.width)))
+
+
+def decimate(x: np.ndarray, m: int) -> np.ndarray:
+    """:class:`Decimator` over the whole of ``x`` (n, k)."""
+    x = np.asarray(x, dtype=float)
+    d = Decimator(m, x.shape[1])
+    d.add(x)
+    return d.result()
 
 
 @dataclass(frozen=True)

@@ -242,11 +242,14 @@ def test_drift_fit_finds_none_on_a_single_defect():
     inside = (x >= 0) & (x <= length)
     cross = np.where(inside, 0.005 * (1 - np.cos(2 * math.pi * x / length)), 0.0)
     acc_cross = np.gradient(np.gradient(cross, dt), dt)
-    acc = np.column_stack([0.5 * acc_cross, -0.5 * acc_cross])
+    # four wheelsets over it (the axleboxes' four pairs), each 1.78 m or more behind the last
+    delays = [0, 1780, 10_000, 11_780]                    # mm of the wagon's axle spacing
+    acc = np.hstack([np.column_stack([0.5 * c, -0.5 * c]) for c in
+                     (np.roll(acc_cross, int(round(d / 1000 / v / dt))) for d in delays)])
     assert kalman.HeightEstimator.fit_drift(acc, dt, v, 1e-4, 3, 40.0) == 0.0
-    # the same record with the sensors drifting 0.05 m/s²: seen
-    assert kalman.HeightEstimator.fit_drift(acc + _pair(0 * acc_cross, 0.05, seed=6), dt, v,
-                                            1e-4, 3, 40.0) > 0.0
+    # the same record with every sensor drifting 0.05 m/s²: seen
+    drifting = acc + np.hstack([_pair(0 * acc_cross, 0.05, seed=6 + j) for j in range(4)])
+    assert kalman.HeightEstimator.fit_drift(drifting, dt, v, 1e-4, 3, 40.0) > 0.0
 
 
 def test_expected_periodogram_of_white_noise_is_flat_and_of_a_line_the_kernel():

@@ -269,3 +269,35 @@ def test_kalman_chunked_equals_whole_file_on_a_class_3_truth_run(tmp_path):
     worst, at_seam = _worst_seam_error((path, sig), tmp_path, "kalman")
     assert worst < TOLERANCE
     assert at_seam < TOLERANCE
+
+
+def test_decimator_fed_in_blocks_equals_the_whole_record():
+    from inverse.registry import Decimator, decimate
+
+    x = np.random.default_rng(3).standard_normal((10_007, 3))
+    d = Decimator(20, 3)
+    for lo in range(0, len(x), 3001):
+        d.add(x[lo:lo + 3001])
+    np.testing.assert_allclose(d.result(), decimate(x, 20), rtol=0, atol=1e-12)
+    assert decimate(x, 20).shape == (501, 3)              # rows 0, 20, … 10 000
+    np.testing.assert_array_equal(decimate(x, 1), x)
+
+
+def test_kalman_chunked_fits_the_drift_the_whole_file_fits(recording, tmp_path):
+    """A 0.02 m/s² drift on every accelerometer: the whole-file inversion fits it on the
+    record at 50 Hz, a chunked one on the same 50 Hz record gathered by its first pass while it
+    reads; both find it, and the same."""
+    from scenarios.sensors import SensorModel
+
+    path, measured = recording
+    drifting = SensorModel(drift_rms=0.02, seed=5).apply(measured)
+    drifting = Signals(drifting.data, {k: v for k, v in drifting.meta.items()
+                                       if k != "sensors"})
+    src = tmp_path / "drift.parquet"
+    drifting.write(src)
+    whole = inverse.invert(drifting, method="kalman", band_draws=0, band_parameters=False)
+    assert whole.info["drift_rms_m_s2"] == pytest.approx(0.02)
+    res = streaming.invert_file(src, tmp_path / "k.parquet", method="kalman", chunk_s=30.0,
+                                band_draws=0, band_parameters=False)
+    assert Signals.read(res.path).meta["kalman_fit"]["drift_rms"] == whole.info[
+        "drift_rms_m_s2"]

@@ -19,7 +19,7 @@ from ..inputs import Inputs, detrend_linear
 from ..integration import LONGEST_WAVELENGTH_M, lowpass
 from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
                        RigidBodyOptions, option)
-from ..registry import Estimate, Method, RecordFit, Streaming
+from ..registry import Estimate, Method, RecordFit, Streaming, decimate
 from . import _steps
 
 
@@ -174,27 +174,79 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     meta = inputs.meta
     given = meta.get(kalman.FIT_KEY)
     rows = None if options.online else kalman.calibration_rows(len(inputs.time))
+    preset = {}
+    if given is None and opts["drift_rms"] is None and not options.online:
+        # the sensors' drift, whose long periods only the whole record shows: from its
+        # channels at a low rate (a chunked inversion's first pass gathers the same means
+        # while it reads, STREAMING.fit.means)
+        means = meta.get(DRIFT_MEANS_KEY)
+        if means is None:
+            m = _drift_mean_rows(dt)
+            means = {"dt": dt * m}
+            for k in ("sideframe_z", "axlebox_z"):
+                if k in acc:
+                    low = decimate(acc[k], m)
+                    means.update({n: low[:, j] for j, n in enumerate(groups[k])})
+        key = "axlebox_z" if "axlebox_z" in groups else "sideframe_z"
+        noise = float(np.max(kalman.estimate_noise(acc[key] if rows is None
+                                                   else acc[key][rows])))
+        preset["drift_rms"] = _fit_drift_on_means(means, groups, inputs.speed_ms, opts, dt,
+                                                  noise)
     if given is None and rows is not None:
         # a long record: its levels are those of its calibration blocks (as a chunked
-        # inversion's first pass fits them), but for the sensors' drift, whose long periods
-        # the whole record shows
+        # inversion's first pass fits them)
         fit_info: dict = {}
-        levels = kalman.Levels()
-        if opts["drift_rms"] is None:
-            levels.values["drift_rms"] = kalman.fit_sensor_drift(
-                acc, {k: kalman.estimate_noise(v[rows]) for k, v in acc.items()}, dt,
-                inputs.speed_ms, opts)
         _estimate_forces({k: v[rows] for k, v in acc.items()}, groups, inputs,
-                         wagon, {**opts, "band_draws": 0}, fit_info, levels, stitched=True)
+                         wagon, {**opts, "band_draws": 0}, fit_info, _levels(None, preset),
+                         stitched=True)
         given = fit_info["fit"]
     forces, std = _estimate_forces(acc, groups, inputs, wagon, opts, est.info,
-                                   kalman.Levels(given), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
+                                   _levels(given, preset), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
                                    bool(meta.get(kalman.STITCHED_KEY, False)))
     for names, arr in forces.items():
         est.put(names, arr)
     for names, arr in std.items():
         est.put(tuple(ch.STD_PREFIX + n for n in names), arr)
     return est
+
+
+DRIFT_MEANS_KEY = "kalman_drift_means"
+"""Metadata key of the record's sideframe and axlebox accelerations at a low rate
+(:func:`inverse.registry.decimate` by :func:`_drift_mean_rows`, less the detrend line): the
+drift's fit is made on them."""
+
+DRIFT_FIT_RATE_HZ = 50.0
+"""Rate of the record the drift is fitted on [Hz]: its anti-alias low-pass at 20 Hz is nine
+times the top of the fit's band at 80 km/h (4 × V / 40 m = 2.2 Hz)."""
+
+
+def _drift_mean_rows(dt: float) -> int:
+    return max(1, int(round(1.0 / (DRIFT_FIT_RATE_HZ * dt))))
+
+
+def _levels(given: dict | None, preset: dict) -> "kalman.Levels":
+    """The record's levels: the given ones (a window of a chunked inversion), else fitted,
+    with ``preset`` (the drift) already in them."""
+    levels = kalman.Levels(given)
+    if given is None:
+        levels.values.update(preset)
+    return levels
+
+
+def _fit_drift_on_means(means: dict, groups: dict, speed_ms: float, opts: dict,
+                        dt: float, noise_rms: float) -> float:
+    """:func:`inverse.kalman.fit_sensor_drift` on the record's means (``means``: ``dt`` and a
+    column per channel) of the channels the wheelsets' heights come from, with the white
+    noise ``noise_rms`` per sample of the record's own step ``dt`` (its spectrum below the
+    anti-alias low-pass). The record's calibration rows give the noise (the same rows in a
+    whole-file and a chunked inversion)."""
+    key = "axlebox_z" if "axlebox_z" in groups else "sideframe_z"
+    names = groups[key]
+    if not all(n in means for n in names):
+        return 0.0
+    x = np.column_stack([np.asarray(means[n], dtype=float) for n in names])
+    return kalman.fit_sensor_drift({key: x}, {key: np.full(x.shape[1], noise_rms)},
+                                   float(means["dt"]), speed_ms, opts, record_dt=dt)
 
 
 def _stated_drift(inputs: Inputs, groups: dict) -> float | None:
@@ -263,12 +315,22 @@ def _calibration_rows(dt: float) -> int:
     return max(2, int(kalman.ONLINE_CALIBRATION_S / dt))
 
 
+def _drift_means(dt: float, options: dict):
+    """The channels (sideframes' and axleboxes' vertical) and rows per mean of the record the
+    first pass gathers for the drift's fit (:class:`RecordFit`): none where the drift is
+    stated or the mode is online."""
+    if options["online"] or options["drift_rms"] is not None:
+        return (), 1
+    return ch.ACC_SIDEFRAME_Z + ch.ACC_AXLEBOX_Z, _drift_mean_rows(dt)
+
+
 STREAMING = Streaming(
     chunk_s=30.0,
     detrended=(ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Z + ch.ACC_SIDEFRAME_Y
                + ch.ACC_AXLEBOX_Z),
     fit=RecordFit(meta_key=kalman.FIT_KEY, rows=_fit_rows, bias_rows=_bias_rows,
-                  stitched_key=kalman.STITCHED_KEY, fit_options={"band_draws": 0}))
+                  stitched_key=kalman.STITCHED_KEY, fit_options={"band_draws": 0},
+                  means=_drift_means, means_key=DRIFT_MEANS_KEY))
 """Chunked, ``kalman`` holds about 5.8 kB per row of a window (its noise draws and band terms
 for every channel) over a process of about 0.6 GB: its default chunk of 30 s with its overlaps
 (10–12 s each way at 60 km/h with axleboxes) stays under 1 GB
