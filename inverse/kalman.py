@@ -405,8 +405,8 @@ times the higher of the drift's bandwidth and the speed over the longest wavelen
 
 DRIFT_FIT_BINS = 4
 """Fewest periodogram bins in the band of the drift's fit for a fit to be made (Case 1, 4.5 s
-at 60 km/h, has 7 below 1.67 Hz: with a 0.02 m/s² drift, fitted, its WR error with axleboxes
-is 1.72 %, unfitted 6.88 %)."""
+at 60 km/h, has 6 from its second bin to 1.67 Hz: with a 0.02 m/s² drift, fitted, its WR error
+with axleboxes is 1.72 %, unfitted 6.88 %)."""
 
 DRIFT_LEVEL_GRID = tuple(np.logspace(-2.0, 2.0, 17))
 """Factors on the track prior's spectrum tried with each drift level (the track may be rougher
@@ -546,7 +546,8 @@ class HeightEstimator:
         (n, 2 k: left/right pairs, white noise ``noise_rms`` per sample of ``record_dt``, the
         step of the record ``acc`` was decimated from, default ``dt``) of greatest likelihood
         (Whittle's, on the periodogram of the pairs' cross levels; ``blocks``: the rows of
-        each of several records, the sum of theirs), below :data:`DRIFT_FIT_FACTOR` times the
+        each of several records, the sum of theirs), from its second bin (the lowest is the
+        record's straight line's, taken off) to :data:`DRIFT_FIT_FACTOR` times the
         higher of the drift's bandwidth and the longest wavelength's frequency, with the
         cross level's track spectrum (the acceleration of :func:`_height_model`'s) scaled by a
         level fitted with it (:data:`DRIFT_LEVEL_GRID`).
@@ -555,7 +556,8 @@ class HeightEstimator:
         expected periodogram, its spectrum smoothed by the taper's kernel (the debiased
         Whittle likelihood): the track's acceleration, rising as f⁴, leaks a quarter of a
         bin's power into the bin below, and against the bare spectrum the lowest bin of a
-        clean Case 2 read as a 0.01 m/s² drift.
+        clean Case 2 read as a 0.01 m/s² drift. A drift is taken only where it gains more than
+        the Bayesian information criterion's price of one parameter, ½ ln N.
 
         A rail's cross level is stationary (the FRA spectrum is flat below Ω_s), so its
         acceleration falls as ω⁴ at long wavelengths; a sensor's drift does not. The two are
