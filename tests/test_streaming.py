@@ -297,6 +297,7 @@ def test_kalman_chunked_fits_the_drift_the_whole_file_fits(recording, tmp_path):
     drifting.write(src)
     whole = inverse.invert(drifting, method="kalman", band_draws=0, band_parameters=False)
     assert whole.info["drift_rms_m_s2"] == pytest.approx(0.02)
+    assert sum("the accelerometers drift: 0.02 m/s²" in w for w in whole.info["warnings"]) == 1
     res = streaming.invert_file(src, tmp_path / "k.parquet", method="kalman", chunk_s=30.0,
                                 band_draws=0, band_parameters=False)
     assert Signals.read(res.path).meta["kalman_fit"]["drift_rms"] == whole.info[

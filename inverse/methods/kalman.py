@@ -192,6 +192,12 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
                                                    else acc[key][rows])))
         preset["drift_rms"] = _fit_drift_on_means(means, groups, inputs.speed_ms, opts, dt,
                                                   noise)
+        if preset["drift_rms"] > 0:
+            est.warnings.append(
+                f"the accelerometers drift: {preset['drift_rms']:g} m/s² RMS fitted to the "
+                f"record ({opts['drift_bandwidth_hz']:g} Hz band): the heights carry it as a "
+                "state and the bands widen; state drift_rms in the sensor layout where it is "
+                "known")
     if given is None and rows is not None:
         # a long record: its levels are those of its calibration blocks (as a chunked
         # inversion's first pass fits them)
