@@ -460,8 +460,7 @@ def _expected_periodogram(bins: np.ndarray, duration_s: float, spectrum) -> np.n
     L = 2 * J
     kern = _hann_kernel(np.arange(-L, L + 1) / o)
     out = signal_fftconvolve(s_full, kern)
-    norm = float(np.sum(_hann_kernel(np.arange(-L, L + 1) / o)))
-    return out[o * np.asarray(bins, dtype=np.int64) + J + L] / norm
+    return out[o * np.asarray(bins, dtype=np.int64) + J + L] / float(np.sum(kern))
 
 
 def _with_drift(A, Q, C, dt: float, drift_var: float, cutoff_hz: float):
@@ -525,11 +524,10 @@ class HeightEstimator:
         self.models = {}
         self.variance = variance or self.measurement_variance(
             acc[:calibration], dt, speed_ms / shortest_wavelength_m, noise_rms)
-        self.drift_rms = float(drift_rms)
         for component, r in self.variance.items():
             ss = _height_steady_state(float(dt), float(speed_ms), component, int(track_class),
                                       float(longest_wavelength_m), float(shortest_wavelength_m),
-                                      float(r), _COMPONENT_SHARE[component] * self.drift_rms ** 2,
+                                      float(r), _COMPONENT_SHARE[component] * drift_rms ** 2,
                                       float(drift_cutoff_hz))
             scale = _height_model(float(dt), float(speed_ms), component, int(track_class),
                                   float(longest_wavelength_m), float(shortest_wavelength_m))[3]
@@ -541,12 +539,11 @@ class HeightEstimator:
                   track_class: int, longest_wavelength_m: float,
                   drift_cutoff_hz: float = DRIFT_CUTOFF_HZ,
                   shortest_wavelength_m: float = SHORTEST_WAVELENGTH_M,
-                  blocks: list[slice] | None = None, record_dt: float | None = None) -> float:
+                  record_dt: float | None = None) -> float:
         """The drift RMS [m/s²] on :data:`DRIFT_GRID_M_S2` of the accelerometers of ``acc``
         (n, 2 k: left/right pairs, white noise ``noise_rms`` per sample of ``record_dt``, the
         step of the record ``acc`` was decimated from, default ``dt``) of greatest likelihood
-        (Whittle's, on the periodogram of the pairs' cross levels; ``blocks``: the rows of
-        each of several records, the sum of theirs), from its second bin (the lowest is the
+        (Whittle's, on the periodogram of the pairs' cross levels), from its second bin (the lowest is the
         record's straight line's, taken off) to :data:`DRIFT_FIT_FACTOR` times the
         higher of the drift's bandwidth and the longest wavelength's frequency, with the
         cross level's track spectrum (the acceleration of :func:`_height_model`'s) scaled by a
@@ -570,47 +567,38 @@ class HeightEstimator:
         the longest wavelength kept are the prior's choice, not the track's. Fewer than
         :data:`DRIFT_FIT_BINS` periodogram bins in the band (a short or fast record, whose
         drift is what its straight line takes off): no drift."""
-        blocks = blocks or [slice(0, acc.shape[0])]
         f_fit = DRIFT_FIT_FACTOR * max(drift_cutoff_hz, speed_ms / longest_wavelength_m)
         f_fit = min(f_fit, speed_ms / shortest_wavelength_m)
-        s2 = np.square(DRIFT_GRID_M_S2)
-        levels = np.asarray(DRIFT_LEVEL_GRID)
+        y = cls._components(acc)["crosslevel"]
+        n = y.shape[0]
+        f = np.fft.rfftfreq(n, dt)
+        # from the second bin: the record's straight line, taken off, leaves its lowest bin
+        # not of any stationary spectrum (nor does a record's own start and end)
+        k = np.flatnonzero((np.arange(f.size) >= 2) & (f <= f_fit))
+        if k.size < DRIFT_FIT_BINS:
+            return 0.0
+        t = np.arange(n) - 0.5 * (n - 1)
+        y = y - y.mean(axis=0) - np.outer(t, t @ y) / (t @ t)          # the line off
+        window = np.hanning(n)
+        spec = np.abs(np.fft.rfft(y * window[:, None], axis=0)[k]) ** 2
+        periodogram = (2 * dt / np.sum(window ** 2)) * spec.mean(axis=1)
         # the spectra are those of the record at its own step (``record_dt``; ``acc`` may be
         # it decimated after an anti-alias low-pass, which keeps the spectrum below it: the
         # model sampled at the coarser step would fold the track's content above its Nyquist
         # frequency onto the lowest bins), the white noise's of ``noise_rms`` per sample of it
         sdt = record_dt or dt
         white = 2 * sdt * max(_COMPONENT_SHARE["crosslevel"] * noise_rms ** 2, NOISE_FLOOR ** 2)
-        total = np.zeros((len(levels), len(s2)))
-        bins = values = 0
-        for rows in blocks:
-            y = cls._components(acc[rows])["crosslevel"]
-            n = y.shape[0]
-            f = np.fft.rfftfreq(n, dt)
-            # from the second bin: the record's straight line, taken off, leaves its lowest
-            # bin not of any stationary spectrum (nor does a record's own start and end)
-            band = (np.arange(f.size) >= 2) & (f <= f_fit)
-            if not band.any():
-                continue
-            bins += int(np.count_nonzero(band))
-            t = np.arange(n) - 0.5 * (n - 1)
-            y = y - y.mean(axis=0) - np.outer(t, t @ y) / (t @ t)     # each block's line off
-            window = np.hanning(n)
-            spec = np.abs(np.fft.rfft(y * window[:, None], axis=0)[band]) ** 2
-            periodogram = (2 * dt / np.sum(window ** 2)) * spec.mean(axis=1)
-            # each part's expected periodogram (the taper's leakage included: debiased)
-            k = np.flatnonzero(band)
-            track = _expected_periodogram(k, n * dt, lambda g: _acceleration_spectrum(
-                g, sdt, speed_ms, "crosslevel", track_class, longest_wavelength_m,
-                shortest_wavelength_m))
-            drift = _expected_periodogram(k, n * dt, lambda g: (2 / math.pi) * drift_cutoff_hz
-                                          / (g ** 2 + drift_cutoff_hz ** 2))
-            S = (levels[:, None, None] * track + _COMPONENT_SHARE["crosslevel"]
-                 * s2[None, :, None] * drift + white)
-            total -= y.shape[1] * np.sum(np.log(S) + periodogram / S, axis=2)
-            values += y.shape[1] * len(k)
-        if bins < DRIFT_FIT_BINS:
-            return 0.0
+        # each part's expected periodogram (the taper's leakage included: debiased)
+        track = _expected_periodogram(k, n * dt, lambda g: _acceleration_spectrum(
+            g, sdt, speed_ms, "crosslevel", track_class, longest_wavelength_m,
+            shortest_wavelength_m))
+        drift = _expected_periodogram(k, n * dt, lambda g: (2 / math.pi) * drift_cutoff_hz
+                                      / (g ** 2 + drift_cutoff_hz ** 2))
+        s2 = np.square(DRIFT_GRID_M_S2)
+        S = (np.asarray(DRIFT_LEVEL_GRID)[:, None, None] * track
+             + _COMPONENT_SHARE["crosslevel"] * s2[None, :, None] * drift + white)
+        total = -y.shape[1] * np.sum(np.log(S) + periodogram / S, axis=2)
+        values = y.shape[1] * k.size
         # the track's level is a nuisance: the drift of greatest likelihood over it; a drift
         # is taken only where it raises the likelihood by more than the Bayesian information
         # criterion's price of one parameter, ½ ln N over the N periodogram values (a
@@ -872,23 +860,23 @@ def _rms_columns(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(x ** 2, axis=0))
 
 
+def drift_source(groups) -> str:
+    """The channel group the wheelsets' heights, and so the drift's fit, come from: the
+    axleboxes where ``groups`` (a mapping by group) has them, else the sideframes (their drift
+    reaches the wheelsets through the rail estimator)."""
+    return "axlebox_z" if "axlebox_z" in groups else "sideframe_z"
+
+
 def fit_sensor_drift(acc: dict[str, np.ndarray], noise: dict[str, np.ndarray], dt: float,
-                     speed_ms: float, opts: dict, stitched: bool = False,
-                     record_dt: float | None = None) -> float:
+                     speed_ms: float, opts: dict, record_dt: float | None = None) -> float:
     """The accelerometers' drift RMS [m/s²] (:meth:`HeightEstimator.fit_drift`) of the
-    sensors the wheelsets' heights come from: the axleboxes where ``acc`` has them, else the
-    sideframes (their drift reaches the wheelsets through the rail estimator). ``stitched``:
-    ``acc`` is the blocks of :func:`calibration_rows` end to end, each fitted as a record of
-    its own (no seams in a periodogram)."""
-    key = "axlebox_z" if "axlebox_z" in acc else "sideframe_z"
-    x = acc[key]
-    blocks = ([part for part, _ in calibration_segments(len(x), True)] if stitched
-              else None)
-    return HeightEstimator.fit_drift(x, dt, speed_ms, float(np.max(noise[key])),
+    sensors of :func:`drift_source` in ``acc`` (``record_dt``: the step ``acc`` was decimated
+    from)."""
+    key = drift_source(acc)
+    return HeightEstimator.fit_drift(acc[key], dt, speed_ms, float(np.max(noise[key])),
                                      int(opts["track_class"]),
                                      float(opts["longest_wavelength_m"]),
-                                     float(opts["drift_bandwidth_hz"]), blocks=blocks,
-                                     record_dt=record_dt)
+                                     float(opts["drift_bandwidth_hz"]), record_dt=record_dt)
 
 
 def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
@@ -975,8 +963,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             return float(opts["drift_rms"])
         if online:
             return ONLINE_DRIFT_RMS
-        return levels.get("drift_rms", lambda: fit_sensor_drift(acc, noise, dt, speed_ms, opts,
-                                                                stitched))
+        return levels.get("drift_rms", lambda: fit_sensor_drift(acc, noise, dt, speed_ms, opts))
 
     def heights(acc_, v, noise_rms, key):
         # where the sensors drift, the sideframes' heights too come through the track prior

@@ -45,12 +45,12 @@ class RecordFit:
         many; None: the whole record's straight line (``detrend``)
     stitched_key : str  Metadata key (bool) of a fit record stitched from blocks
     fit_options : dict  Options of the first pass (e.g. no band draws)
-    means : callable or None  ``means(dt, options) -> (columns, m)``: channels the fit needs
-        over the whole record at a low rate (a drift's long periods), less the detrend line,
-        decimated by m (:class:`Decimator`), which the first pass gathers while it reads and
-        gives to the fit's inversion under ``means_key`` (a dict: ``dt`` [s] and column ->
-        array); None: none
-    means_key : str  Metadata key of that low-rate record
+    low_rate : callable or None  ``low_rate(dt, options) -> (columns, m)``: channels the fit
+        needs over the whole record at a low rate (a drift's long periods), less the detrend
+        line, decimated by m (:class:`Decimator`), which the first pass gathers while it reads
+        and gives to the fit's inversion under ``low_rate_key`` (a dict: ``dt`` [s] and
+        column -> array); None: none
+    low_rate_key : str  Metadata key of that low-rate record
     """
 
     meta_key: str
@@ -58,8 +58,8 @@ class RecordFit:
     bias_rows: Callable
     stitched_key: str
     fit_options: dict = field(default_factory=dict)
-    means: Callable | None = None
-    means_key: str = ""
+    low_rate: Callable | None = None
+    low_rate_key: str = ""
 
 
 def _antialias(m: int) -> np.ndarray:

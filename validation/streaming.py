@@ -481,9 +481,9 @@ def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: 
     opts = _options(method, options)
     rows, stitched = fit.rows(first.rows, first.dt, opts)
     bias_rows = fit.bias_rows(first.rows, first.dt, opts)
-    mean_cols, m = fit.means(first.dt, opts) if fit.means is not None else ((), 1)
-    mean_cols = [c for c in mean_cols if c in cols]
-    means = Decimator(m, len(mean_cols))
+    low_cols, m = fit.low_rate(first.dt, opts) if fit.low_rate is not None else ((), 1)
+    low_cols = [c for c in low_cols if c in cols]
+    low_rate = Decimator(m, len(low_cols))
     parts, start = [], 0
     for block in iter_blocks(path, cols):
         stop = start + len(block)
@@ -492,14 +492,14 @@ def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: 
         else:
             lo, hi = np.searchsorted(rows, [start, stop])
             parts.append(block.iloc[rows[lo:hi] - start])
-        if mean_cols:
+        if low_cols:
             k_block = np.arange(start, stop, dtype=float)
-            x = np.column_stack([block[c].to_numpy(float) for c in mean_cols])
+            x = np.column_stack([block[c].to_numpy(float) for c in low_cols])
             if detrend and bias_rows is None:
                 x = x - np.column_stack([first.trend[c][0] + first.trend[c][1] * k_block
                                          if c in first.trend else np.zeros(len(block))
-                                         for c in mean_cols])
-            means.add(x)
+                                         for c in low_cols])
+            low_rate.add(x)
         start = stop
     data = pd.concat(parts, ignore_index=True)
     k = np.arange(first.rows, dtype=float) if rows is None else rows.astype(float)
@@ -509,10 +509,10 @@ def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: 
         data[name] = data[name].to_numpy(float) - (a0 + slope * k)
     data["time"] = data["time"].iloc[0] + np.arange(len(data)) * first.dt
     fit_meta = {**meta, fit.stitched_key: bool(stitched)}
-    if mean_cols:
-        table = means.result()
-        fit_meta[fit.means_key] = {"dt": first.dt * m,
-                                   **{c: table[:, j] for j, c in enumerate(mean_cols)}}
+    if low_cols:
+        table = low_rate.result()
+        fit_meta[fit.low_rate_key] = {"dt": first.dt * m,
+                                      **{c: table[:, j] for j, c in enumerate(low_cols)}}
     fit_options = {**options, **fit.fit_options}
     if detrend:
         fit_options["detrend"] = False

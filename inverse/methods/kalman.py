@@ -177,21 +177,21 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     preset = {}
     if given is None and opts["drift_rms"] is None and not options.online:
         # the sensors' drift, whose long periods only the whole record shows: from its
-        # channels at a low rate (a chunked inversion's first pass gathers the same means
-        # while it reads, STREAMING.fit.means)
-        means = meta.get(DRIFT_MEANS_KEY)
-        if means is None:
-            m = _drift_mean_rows(dt)
-            means = {"dt": dt * m}
+        # channels at a low rate (a chunked inversion's first pass gathers the same record
+        # while it reads, STREAMING.fit.low_rate)
+        low_rate = meta.get(DRIFT_RECORD_KEY)
+        if low_rate is None:
+            m = _drift_decimation(dt)
+            low_rate = {"dt": dt * m}
             for k in ("sideframe_z", "axlebox_z"):
                 if k in acc:
                     low = decimate(acc[k], m)
-                    means.update({n: low[:, j] for j, n in enumerate(groups[k])})
-        key = "axlebox_z" if "axlebox_z" in groups else "sideframe_z"
+                    low_rate.update({n: low[:, j] for j, n in enumerate(groups[k])})
+        key = kalman.drift_source(groups)
         noise = float(np.max(kalman.estimate_noise(acc[key] if rows is None
                                                    else acc[key][rows])))
-        preset["drift_rms"] = _fit_drift_on_means(means, groups, inputs.speed_ms, opts, dt,
-                                                  noise)
+        preset["drift_rms"] = _fit_drift_on_low_rate(low_rate, groups, inputs.speed_ms, opts,
+                                                     dt, noise)
         if preset["drift_rms"] > 0:
             est.warnings.append(
                 f"the accelerometers drift: {preset['drift_rms']:g} m/s² RMS fitted to the "
@@ -216,9 +216,9 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
     return est
 
 
-DRIFT_MEANS_KEY = "kalman_drift_means"
+DRIFT_RECORD_KEY = "kalman_drift_record"
 """Metadata key of the record's sideframe and axlebox accelerations at a low rate
-(:func:`inverse.registry.decimate` by :func:`_drift_mean_rows`, less the detrend line): the
+(:func:`inverse.registry.decimate` by :func:`_drift_decimation`, less the detrend line): the
 drift's fit is made on them."""
 
 DRIFT_FIT_RATE_HZ = 50.0
@@ -226,7 +226,7 @@ DRIFT_FIT_RATE_HZ = 50.0
 times the top of the fit's band at 80 km/h (4 × V / 40 m = 2.2 Hz)."""
 
 
-def _drift_mean_rows(dt: float) -> int:
+def _drift_decimation(dt: float) -> int:
     return max(1, int(round(1.0 / (DRIFT_FIT_RATE_HZ * dt))))
 
 
@@ -239,20 +239,20 @@ def _levels(given: dict | None, preset: dict) -> "kalman.Levels":
     return levels
 
 
-def _fit_drift_on_means(means: dict, groups: dict, speed_ms: float, opts: dict,
-                        dt: float, noise_rms: float) -> float:
-    """:func:`inverse.kalman.fit_sensor_drift` on the record's means (``means``: ``dt`` and a
-    column per channel) of the channels the wheelsets' heights come from, with the white
+def _fit_drift_on_low_rate(low_rate: dict, groups: dict, speed_ms: float, opts: dict,
+                           dt: float, noise_rms: float) -> float:
+    """:func:`inverse.kalman.fit_sensor_drift` on the record at a low rate (``low_rate``: its
+    ``dt`` and a column per channel) of the channels the wheelsets' heights come from, with the white
     noise ``noise_rms`` per sample of the record's own step ``dt`` (its spectrum below the
     anti-alias low-pass). The record's calibration rows give the noise (the same rows in a
     whole-file and a chunked inversion)."""
-    key = "axlebox_z" if "axlebox_z" in groups else "sideframe_z"
+    key = kalman.drift_source(groups)
     names = groups[key]
-    if not all(n in means for n in names):
+    if not all(n in low_rate for n in names):
         return 0.0
-    x = np.column_stack([np.asarray(means[n], dtype=float) for n in names])
+    x = np.column_stack([np.asarray(low_rate[n], dtype=float) for n in names])
     return kalman.fit_sensor_drift({key: x}, {key: np.full(x.shape[1], noise_rms)},
-                                   float(means["dt"]), speed_ms, opts, record_dt=dt)
+                                   float(low_rate["dt"]), speed_ms, opts, record_dt=dt)
 
 
 def _stated_drift(inputs: Inputs, groups: dict) -> float | None:
@@ -260,7 +260,7 @@ def _stated_drift(inputs: Inputs, groups: dict) -> float | None:
     sensors the wheelsets' heights come from (the axleboxes where used, else the
     sideframes), the largest of theirs; None where it states none (> 0): fitted."""
     stated = inputs.meta.get("channel_drift_rms") or {}
-    names = groups["axlebox_z"] if "axlebox_z" in groups else groups["sideframe_z"]
+    names = groups[kalman.drift_source(groups)]
     values = [float(stated.get(n, 0.0) or 0.0) for n in names]
     return max(values) if max(values) > 0 else None
 
@@ -321,13 +321,13 @@ def _calibration_rows(dt: float) -> int:
     return max(2, int(kalman.ONLINE_CALIBRATION_S / dt))
 
 
-def _drift_means(dt: float, options: dict):
-    """The channels (sideframes' and axleboxes' vertical) and rows per mean of the record the
-    first pass gathers for the drift's fit (:class:`RecordFit`): none where the drift is
-    stated or the mode is online."""
+def _drift_record(dt: float, options: dict):
+    """The channels (sideframes' and axleboxes' vertical) and the decimation of the low-rate
+    record the first pass gathers for the drift's fit (:class:`RecordFit`): none where the
+    drift is stated or the mode is online."""
     if options["online"] or options["drift_rms"] is not None:
         return (), 1
-    return ch.ACC_SIDEFRAME_Z + ch.ACC_AXLEBOX_Z, _drift_mean_rows(dt)
+    return ch.ACC_SIDEFRAME_Z + ch.ACC_AXLEBOX_Z, _drift_decimation(dt)
 
 
 STREAMING = Streaming(
@@ -336,7 +336,7 @@ STREAMING = Streaming(
                + ch.ACC_AXLEBOX_Z),
     fit=RecordFit(meta_key=kalman.FIT_KEY, rows=_fit_rows, bias_rows=_bias_rows,
                   stitched_key=kalman.STITCHED_KEY, fit_options={"band_draws": 0},
-                  means=_drift_means, means_key=DRIFT_MEANS_KEY))
+                  low_rate=_drift_record, low_rate_key=DRIFT_RECORD_KEY))
 """Chunked, ``kalman`` holds about 5.8 kB per row of a window (its noise draws and band terms
 for every channel) over a process of about 0.6 GB: its default chunk of 30 s with its overlaps
 (10–12 s each way at 60 km/h with axleboxes) stays under 1 GB
