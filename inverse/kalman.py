@@ -61,6 +61,7 @@ from scenarios.wagon import WagonParameters
 
 from . import equilibrium, estimator
 from .carbody import rigid_body
+from .track_plane import to_track_plane
 from .warp import sideframe_from_track
 from .integration import (LONGEST_WAVELENGTH_M, _butterworth, double_integrate, drift_cutoff_hz,
                           lowpass, zero_phase)
@@ -692,6 +693,10 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
                     ch.FORCE_WR_Y: eq["wr_y"]})
+        # the balances' lateral forces are inertial; turned into the track plane by the
+        # wheelsets' estimated rolls (their heights are those of the axleboxes, or of the
+        # rail estimate under the sideframes: both at ±y_p)
+        out = to_track_plane(out, z_w, wagon.sideframe_y)
     return out
 
 
@@ -1083,6 +1088,20 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                                     kinematics, rail_estimator, carried, rb, about):
             for g in forces:
                 _add_squared_change(var[g], f2[g], forces[g])
+        if opts["band_sideframe_inertia"]:
+            # the sideframe's balance read the other way: with its own measured acceleration
+            # where the estimate takes its wheelsets' mean (or the reverse). Where it moves
+            # with its wheelsets the two agree; where the primary rings after a rail impact
+            # (a dipped joint, a kink: ±100 m/s² at the axleboxes, a third of it on the
+            # sideframe) or a nest impulse kicks the sideframe they part by m_sf times the
+            # relative acceleration, and which is right depends on where the force came from
+            # (the wheels or the nest), which no acceleration here tells
+            carried.append("band_sideframe_inertia")
+            other = "measured" if opts["sideframe_inertia"] == "wheelsets" else "wheelsets"
+            f2 = _forces(*args, acc_w, z_w, z_sf, wagon, dt,
+                         {**opts, "sideframe_inertia": other}, rb=rb)
+            for g in forces:
+                _add_squared_change(var[g], f2[g], forces[g])
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
@@ -1096,9 +1115,18 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         sa = rails.acc_std(online)
         wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
         var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
+    lateral_split = bool(opts["band_parameters"]) and ch.FORCE_WR_Y in var
+    if lateral_split:
+        # a wheelset's balance gives the sum of its two wheels' lateral forces, not their
+        # split: the axle's own tension (opposite creep forces, a flange contact on one wheel:
+        # up to 80 kN of opposite forces on Class 3 track) is seen by no acceleration. Each
+        # wheel's share is known only within its creep forces' saturation, ±μ Q, taken as ±2σ
+        var[ch.FORCE_WR_Y] = (var[ch.FORCE_WR_Y]
+                              + (0.5 * wagon.friction_coefficient * forces[ch.FORCE_WR_Z]) ** 2)
     std = {g: _moving_rms(v, window) for g, v in var.items()}
     info["band"] = {"sensor_noise_draws": draws, "parameters": carried,
-                    "track_prior": bool(cross_std) and bool(opts["band_parameters"])}
+                    "track_prior": bool(cross_std) and bool(opts["band_parameters"]),
+                    "lateral_wheel_split": lateral_split}
     info["fit"] = levels.values
     return forces, std
 

@@ -112,7 +112,8 @@ def test_noise_and_bias_cost_at_most_half_the_noise_free_error(case1):
 
 
 NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
-                     band_nest_stiffness=0.0, band_speed=0.0, band_sensor_position_m=0.0)
+                     band_nest_stiffness=0.0, band_speed=0.0, band_sensor_position_m=0.0,
+                     band_sideframe_inertia=False)
 
 
 def test_parameter_band_payload_share_and_quadrature_sum(case1):
@@ -153,6 +154,42 @@ def test_noise_free_band_covers_with_the_stated_parameter_uncertainty(case, requ
     # with the stated uncertainties (payload ±5 % dominating) the nominal truth is inside
     assert bare["wr_coverage95_max"] < 0.90
     assert full["wr_coverage95_min"] >= 0.95
+
+
+def test_sideframe_inertia_band_is_the_two_readings_difference_and_grows_at_an_impact(case1):
+    from inverse.kalman import BAND_WINDOW_S, _moving_rms
+
+    # a rail impact rings the primary: the axleboxes swing by ±100 m/s², the sideframe by a
+    # third of it. Here: the measured sideframe accelerations given a 190 Hz ring of 30 m/s²
+    # decaying over 20 ms at 2.0 s (the wheelsets' own left as they are)
+    inp = pipeline.measured_inputs(case1)
+    d = inp.data.copy()
+    t = d["time"].to_numpy()
+    ring = np.where(t >= 2.0, 30.0 * np.sin(2 * np.pi * 190.0 * (t - 2.0))
+                    * np.exp(-(t - 2.0) / 0.02), 0.0)
+    for c in ch.ACC_SIDEFRAME_Z:
+        d[c] = d[c] + ring
+    rung = Signals(d, inp.meta)
+    kw = dict(method="kalman", band_draws=0, **{**NO_PARAMETERS})
+    off = inverse.invert(rung, **kw)
+    on = inverse.invert(rung, **{**kw, "band_sideframe_inertia": True})
+    assert on.info["band"]["parameters"] == ["band_sideframe_inertia"]
+    wheelsets = inverse.invert(rung, **{**kw, "band_parameters": False})
+    measured = inverse.invert(rung, **{**kw, "band_parameters": False,
+                                       "sideframe_inertia": "measured"})
+    window = int(round(BAND_WINDOW_S / (t[1] - t[0])))
+    for c in ch.FORCE_WR_Z:
+        diff = np.asarray(measured.forces[c] - wheelsets.forces[c])
+        extra = on.forces[f"std_{c}"] ** 2 - off.forces[f"std_{c}"] ** 2
+        # the term is the two readings' difference, squared, in the band's moving RMS
+        assert np.allclose(extra, _moving_rms(diff[:, None] ** 2, window)[:, 0] ** 2,
+                           rtol=1e-6, atol=1.0)
+        # where the sideframe moves with its wheelsets (level track before the dip) it adds
+        # nothing; at the ring it carries a quarter of m_sf x 30 m/s² (each wheelset takes
+        # half of its sideframe's inertia, each wheel half of that, about)
+        rest = (t > 0.15) & (t < 0.35)
+        assert np.sqrt(extra[rest]).max() < 0.001 * WagonParameters().static_wheel_load
+        assert np.abs(diff).max() > 0.2 * WagonParameters().sideframe.mass * 30.0
 
 
 def test_band_coverage_counts_by_hand():
@@ -233,3 +270,55 @@ def test_empty_wagon_case2_without_track(case2_empty):
     rows = metrics.compare(case2_empty, res.forces, skip_s=0.5,
                            q0=WagonParameters().with_load("empty").static_wheel_load)
     assert metrics.summarise(rows)["wr_peak_error_max"] < 0.19
+
+
+def test_lateral_nest_and_primary_forces_are_those_of_the_sideframe_frame(case2):
+    from inverse.track_plane import to_track_plane, wheelset_rolls
+
+    # the turn itself: F_y' = F_y + F_z φ, φ the mean roll of the bogie's wheelsets; the
+    # wheel-rail forces (the rail's frame, inertial) and the inputs stay as they are
+    n = 3
+    z = np.zeros((n, 8))
+    z[:, 0::2] = 0.0075                       # every wheelset's left wheel 15 mm above its right
+    z[:, 1::2] = -0.0075
+    phi = 0.015 / 1.5
+    assert np.allclose(wheelset_rolls(z, 0.75), phi)
+    forces = {ch.FORCE_SS_Z: np.full((n, 4), 2.0e5), ch.FORCE_SS_Y: np.zeros((n, 4)),
+              ch.FORCE_PS_Z: np.full((n, 8), 1.0e5), ch.FORCE_PS_Y: np.ones((n, 8)),
+              ch.FORCE_WR_Z: np.full((n, 8), 1.0e5), ch.FORCE_WR_Y: np.ones((n, 8))}
+    turned = to_track_plane(forces, z, 0.75)
+    assert np.allclose(turned[ch.FORCE_SS_Y], 2.0e5 * phi)
+    assert np.allclose(turned[ch.FORCE_PS_Y], 1.0 + 1.0e5 * phi)
+    assert turned[ch.FORCE_WR_Y] is forces[ch.FORCE_WR_Y]
+    assert np.all(forces[ch.FORCE_SS_Y] == 0.0)
+    # on Case 2 (a 10 mm cross level): the lateral nest and primary forces of the methods that
+    # use the car body's Newton-Euler follow the truth's, whose connectors sit on the
+    # sideframes; before the turn their error was -F_z φ (correlation -0.98, 0.48 kN RMS)
+    d = case2.data
+    late = d["time"].to_numpy() > 0.5
+    rails = d[list(ch.TRACK_Z)].to_numpy()
+    phi_b = wheelset_rolls(rails, WagonParameters().contact_half_distance)
+    phi_b = 0.5 * (phi_b[:, 0::2] + phi_b[:, 1::2])
+    for method, inputs, kw in (("rigidbody", pipeline.measured_inputs(case2), {}),
+                               ("kalman", _no_track(case2), {"band_draws": 0})):
+        res = inverse.invert(inputs, method=method, **kw)
+        for group, vertical, bogie in ((ch.FORCE_SS_Y, ch.FORCE_SS_Z, [0, 0, 1, 1]),
+                                       (ch.FORCE_PS_Y, ch.FORCE_PS_Z, [0] * 4 + [1] * 4)):
+            for k, c in enumerate(group):
+                err = np.asarray(res.forces[c] - d[c])[late]
+                share = (d[vertical[k]].to_numpy() * phi_b[:, bogie[k]])[late]
+                # without the turn (err - share): 470-530 N (nests), 260-310 N (primaries) RMS
+                rms, unturned = np.sqrt(np.mean(err ** 2)), np.sqrt(np.mean((err - share) ** 2))
+                assert rms < 0.65 * unturned, (method, c, rms, unturned)
+                if method == "kalman" and group == ch.FORCE_SS_Y:
+                    inside = np.abs(err) <= 1.96 * np.asarray(res.forces[f"std_{c}"])[late]
+                    assert inside.mean() >= 0.90
+    # each wheel's lateral force: the split of its wheelset's sum is not observed; its band
+    # carries the creep forces' saturation, ±μ Q as ±2σ (at rest: 0.15 Q0 per wheel)
+    assert res.info["band"]["lateral_wheel_split"]
+    rest = (d["time"] > 0.15) & (d["time"] < 0.35)
+    wagon = WagonParameters()
+    for c in ch.FORCE_WR_Y:
+        std = np.asarray(res.forces[f"std_{c}"])[rest.to_numpy()]
+        assert np.allclose(std, 0.5 * wagon.friction_coefficient * wagon.static_wheel_load,
+                           rtol=0.02)

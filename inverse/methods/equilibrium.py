@@ -47,6 +47,8 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: EquilibriumOptions
     if inputs.lateral:
         est.put(ch.FORCE_PS_Y, eq["ps_y"])
         est.put(ch.FORCE_WR_Y, eq["wr_y"])
+        # the axleboxes' heights, at ±y_p: the wheelsets' rolls
+        _steps.lateral_to_track_plane(est, z_ab, wagon.sideframe_y)
     return est
 
 

@@ -127,6 +127,11 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
+    band_sideframe_inertia: bool = option(
+        "bool", True, "band: the sideframe's inertia read the other way too (its own measured "
+        "acceleration for its wheelsets' mean, or the reverse): the two differ where a rail "
+        "impact rings the primary or a nest impulse kicks the sideframe (with "
+        "band_parameters)")
     band_warp: str = option("str", "linear", "the band terms' warp of the nest forces: by the "
                             "tangent of the estimate's wedge friction history (linear) or each "
                             "term's history solved afresh (nonlinear)",

@@ -43,6 +43,9 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: RigidbodyOptions) 
                                            _steps.rails_sideframes(inputs), "the rail heights")
     _steps.nest_forces(est, fss_z, fss_y)
     _steps.bogie_28dof(est, inputs, wagon, options, fss_z, fss_y, bool(options.unilateral))
+    if inputs.lateral:
+        _steps.lateral_to_track_plane(est, inputs.block(ch.TRACK_Z),
+                                      wagon.contact_half_distance)
     return est
 
 

@@ -1,0 +1,55 @@
+"""Lateral nest and primary forces in the plane of the track under the bogie.
+
+The accelerations are kinematic (gravity is not in them, ``scenarios/channels.md``), so the
+Newton–Euler balances give each force in the inertial frame. The lateral nest and primary
+forces are those of the sideframe's frame (``scenarios/channels.md``: the spring nest and the
+primary pads sit on the sideframe, which rolls with its wheelsets on the cross level, by
+φ = (z_l − z_r) / (2 y)): there each force's vertical part has a lateral share,
+F_y' = F_y + F_z φ (small angles; F_z' = F_z − F_y φ differs from F_z by a second-order
+amount). A loaded wagon's nest carries 235 kN, so 1 mm of cross level (0.67 mrad over the
+1.5 m gauge) is 0.16 kN of lateral nest force, and the cross level of Class 3 track ~1 kN RMS:
+as much as the whole error of the lateral nest force before (`(pred − true)` fell on −F_z φ,
+correlation −0.98 … −1.00, on the car-body Newton–Euler of all three methods that use it).
+The wheel–rail forces are those of the rail, whose frame is the inertial one (the rails'
+heights move it up and down, they do not roll it): they stay as they are. A real lateral
+accelerometer on a sideframe reads the specific force a_y + g φ; with such channels turned
+kinematic by the user (``channels.md``) the same turn is made here, with the method's own
+heights (the rails given, or those its estimators make of the accelerations)."""
+from __future__ import annotations
+
+import numpy as np
+
+from scenarios import channels as ch
+
+BOGIE_OF_WHEEL = np.repeat(np.arange(2), 4)
+"""The bogie (0, 1) of each wheel w1l … w4r."""
+
+BOGIE_OF_NEST = np.array([0, 0, 1, 1])
+"""The bogie (0, 1) of each nest b1l, b1r, b2l, b2r."""
+
+
+def wheelset_rolls(wheel_z: np.ndarray, half_span: float) -> np.ndarray:
+    """Roll angle of each wheelset's track plane [rad] (n, 4), left side up positive, from the
+    heights (n, 8) of its two wheels w1l … w4r, ``half_span`` [m] apart from the centre line
+    (the rails: the contact half-distance; the axleboxes: their lateral position)."""
+    z = np.asarray(wheel_z, dtype=float)
+    return (z[:, 0::2] - z[:, 1::2]) / (2.0 * half_span)
+
+
+def to_track_plane(forces: dict, wheel_z: np.ndarray | None, half_span: float) -> dict:
+    """The lateral nest and primary forces of ``forces`` (keyed by channel-name tuples,
+    ``ch.FORCE_SS_Y`` …, as the methods build them; each (n, k)) turned into their sideframe's
+    frame: each by the sideframe's roll, the mean of its bogie's two wheelsets' (it rests on
+    one axlebox of each). A group without its lateral or vertical partner is left as it is;
+    the wheel–rail forces stay inertial; ``wheel_z`` None: nothing is turned. Returns a new
+    dict (the input arrays are not written)."""
+    out = dict(forces)
+    if wheel_z is None:
+        return out
+    phi_w = wheelset_rolls(wheel_z, half_span)
+    phi_b = 0.5 * (phi_w[:, 0::2] + phi_w[:, 1::2])
+    for lat, vert, phi in ((ch.FORCE_SS_Y, ch.FORCE_SS_Z, phi_b[:, BOGIE_OF_NEST]),
+                           (ch.FORCE_PS_Y, ch.FORCE_PS_Z, phi_b[:, BOGIE_OF_WHEEL])):
+        if out.get(lat) is not None and out.get(vert) is not None:
+            out[lat] = np.asarray(out[lat], dtype=float) + np.asarray(out[vert]) * phi
+    return out
