@@ -1115,6 +1115,14 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         sa = rails.acc_std(online)
         wheel_sd = np.tile(np.repeat(sa, 2), 2)          # w1l, w1r (leading), w2l, w2r …
         var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (0.5 * wagon.wheelset.mass * wheel_sd) ** 2
+        if opts["band_parameters"] and not has_ab:
+            # without axleboxes the wheelsets' ring above the rail band (a rail impact:
+            # ~190 Hz, ±150 m/s²) is not seen: each sideframe follows its wheelsets through
+            # the stiff primary, so its own acceleration above the rail band is what its
+            # wheelsets do there at least (a fifth of it in a 15 mm dip's kink)
+            ring = a["sideframe_z"] - rail_band_lowpass(a["sideframe_z"], speed_ms)
+            var[ch.FORCE_WR_Z] = var[ch.FORCE_WR_Z] + (
+                0.5 * wagon.wheelset.mass * ring[:, WHEEL_SIDEFRAME]) ** 2
     lateral_split = bool(opts["band_parameters"]) and ch.FORCE_WR_Y in var
     if lateral_split:
         # a wheelset's balance gives the sum of its two wheels' lateral forces, not their

@@ -192,6 +192,33 @@ def test_sideframe_inertia_band_is_the_two_readings_difference_and_grows_at_an_i
         assert np.abs(diff).max() > 0.2 * WagonParameters().sideframe.mass * 30.0
 
 
+def test_without_axleboxes_the_band_carries_the_sideframes_ring_for_their_wheelsets(case1):
+    from inverse.kalman import BAND_WINDOW_S, _moving_rms
+
+    # the wheelsets' ring after a rail impact is not seen without axleboxes; the sideframes,
+    # on the stiff primary, ring at least as much, and the band takes that for the wheelsets
+    inp = _no_track(case1)
+    d = inp.data.copy()
+    t = d["time"].to_numpy()
+    ring = np.where(t >= 2.0, 30.0 * np.sin(2 * np.pi * 190.0 * (t - 2.0))
+                    * np.exp(-(t - 2.0) / 0.02), 0.0)
+    for c in ch.ACC_SIDEFRAME_Z:
+        d[c] = d[c] + ring
+    kw = dict(method="kalman", band_draws=0, **NO_PARAMETERS)
+    plain = inverse.invert(inp, **kw)
+    rung = inverse.invert(Signals(d, inp.meta), **kw)
+    window = int(round(BAND_WINDOW_S / (t[1] - t[0])))
+    expected = _moving_rms((0.5 * WagonParameters().wheelset.mass * ring[:, None]) ** 2,
+                           window)[:, 0]
+    at = np.argmax(expected)
+    for c in ch.FORCE_WR_Z:
+        extra = np.sqrt(rung.forces[f"std_{c}"] ** 2 - plain.forces[f"std_{c}"] ** 2)
+        assert 0.8 <= extra[at] / expected[at] <= 1.25
+        # before the ring the bands differ only by what the ring moved in the record-wide
+        # fits (the noise level, the jerk intensities)
+        assert extra[t < 1.8].max() < 0.25 * extra[at]
+
+
 def test_band_coverage_counts_by_hand():
     true = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
     pred = np.array([0.0, 1.5, 2.0, 0.0, 4.0])
