@@ -719,3 +719,19 @@ def test_sweep_above_the_limits_needs_yes(tmp_path):
     huge = rs.RunEstimate(1, 1, 1.0, 1.0, file_bytes=1e18)     # more than any disk holds
     with pytest.raises(rs.ResourceError, match="free on the disk"):
         rs.check_sweep([huge], 1, tmp_path, "s")
+
+
+def test_invert_prints_each_warning_once(tmp_path, runs):
+    import subprocess
+    import sys
+
+    # a chunked kalman inversion inverts the fit record first: each warning (here: no lateral
+    # excitation in Case 1) was logged by both passes and printed by the command, three times.
+    # The command's own process: in pytest the logging handlers are pytest's
+    for method in ("kalman", "equilibrium"):
+        done = subprocess.run([sys.executable, "-m", "validation", "invert", str(runs["truth"]),
+                               "--method", method, "--out", str(tmp_path / f"{method}.parquet")],
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        text = done.stdout + done.stderr
+        assert text.count("every lateral acceleration is constant") == 1, text

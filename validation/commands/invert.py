@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import numpy as np
 
@@ -147,6 +148,11 @@ def run(args) -> int:
         rows, dt = Signals.time_extent(args.run)
         check_inverse_step("--step-s", options["step_s"], (rows - 1) * dt, dt)
     flags = method_flags()
+    # the command prints the result's warnings once, below: the library's log of each one (and
+    # of the chunker's first pass, which inverts the fit record) would repeat them
+    api_log = logging.getLogger("inverse.api")
+    level = api_log.level
+    api_log.setLevel(logging.ERROR)
     try:
         if args.layout:       # a user's own layout: read whole, mapped to the channel names
             from scenarios.layout import SensorLayout, read_with_layout
@@ -175,6 +181,8 @@ def run(args) -> int:
                           f"({type(exc).__name__}: {exc}) with "
                           f"{', '.join(given) or 'the defaults'}: an option is outside its "
                           "useful range") from None
+    finally:
+        api_log.setLevel(level)
     if args.info:
         from scenarios.atomic import atomic_write_bytes
 
