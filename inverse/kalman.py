@@ -677,16 +677,24 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     car body's nest forces, if already known for these kinematics; ``about``: a band term's
     warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`).
 
-    The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is that
-    of the motion its primary imposes, the mean of its two wheelsets' accelerations
-    (``sideframe_inertia="wheelsets"``), not its measured acceleration: where a wedge breaks
-    away, the friction force steps inside the nest and kicks the 482 kg sideframe (single
-    samples of tens of m/s²); that impulse is internal to nest and sideframe, the car body's
-    nest force F_S does not contain it, and m_sf a_sf alone would put it on the primary
-    (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 %)."""
+    The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is by
+    default (``sideframe_inertia="bounded"``, with axleboxes) its own measured acceleration
+    with its departure from its wheelsets' mean held within what the wheelsets drive
+    (:func:`bounded_sideframe`); ``"wheelsets"`` (the default without axleboxes): the mean of
+    its two wheelsets' accelerations, the motion its primary imposes; ``"measured"``: its own.
+    Where a wedge breaks away the friction force steps inside the nest and kicks the 482 kg
+    sideframe (single samples of tens of m/s²): that impulse is internal to nest and
+    sideframe, the car body's nest force F_S does not contain it, and m_sf a_sf alone puts it
+    on the primary (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 % on the
+    bristle-wedge truth)."""
     rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about)
-    if opts["sideframe_inertia"] == "wheelsets":
+    reading = opts["sideframe_inertia"]
+    if reading == "bounded" and not opts.get(MEASURED_WHEELSETS_KEY, False):
+        reading = "wheelsets"      # the bound needs the wheelsets' own measured motion
+    if reading == "wheelsets":
         acc_sz = _sideframe_of(acc_w)
+    elif reading == "bounded":
+        acc_sz = bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
@@ -698,6 +706,42 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
         # rail estimate under the sideframes: both at ±y_p)
         out = to_track_plane(out, z_w, wagon.sideframe_y)
     return out
+
+
+MEASURED_WHEELSETS_KEY = "_wheelsets_measured"
+"""Key of the options dict :func:`estimate_forces` hands its steps: whether the wheelsets'
+accelerations are the axleboxes' (measured) or the rail estimator's."""
+
+SIDEFRAME_BOUND_FACTOR = 2.0
+"""The ``bounded`` reading: the sideframe's departure from its wheelsets' mean is kept up to
+this multiple of the wheelsets' own largest acceleration nearby (:func:`bounded_sideframe`)."""
+
+SIDEFRAME_BOUND_S = 0.003
+"""... within ± this time [s] (at least one sample)."""
+
+
+def bounded_sideframe(acc_sf: np.ndarray, acc_wheelsets: np.ndarray, dt: float) -> np.ndarray:
+    """The sideframe's acceleration for its balance (``sideframe_inertia="bounded"``): its own
+    measured one, a_w + r with r = a_sf − a_w (a_w the mean of its two wheelsets'), but r
+    held within ±k max|a_w| over ±3 ms (k = :data:`SIDEFRAME_BOUND_FACTOR`).
+
+    The sideframe rides its wheelsets on the stiff primary: what the wheelsets do to it (a
+    rail impact rings them at ~190 Hz by ±150 m/s² on the axleboxes, the sideframe by ±30)
+    moves it relative to them by the order of their own motion, and its own acceleration is
+    then the right one in its balance (the wheelsets' mean took a 15 mm triangular dip's WR
+    peaks 48 % off, the measured reading 11 %). A departure far beyond the wheelsets' own came
+    from the nest side: a wedge's break-away impulse (the bristle wedge's nest force +48 kN for
+    one sample, the sideframe −95 m/s², the axleboxes −2), which the car body's nest force
+    does not carry, and which, taken as the sideframe's inertia, would put m_sf a on the
+    primary (Class 3 at 30 km/h: 21.9 % against 6.5 % by the wheelsets' mean; bounded 4.7 %).
+    Columns b1l … b2r (n, 4) [m/s²]."""
+    from scipy.ndimage import maximum_filter1d
+
+    half = max(1, int(round(SIDEFRAME_BOUND_S / dt)))
+    aw = np.asarray(acc_wheelsets, dtype=float)
+    bound = SIDEFRAME_BOUND_FACTOR * maximum_filter1d(np.abs(aw), 2 * half + 1, axis=0,
+                                                       mode="nearest")
+    return aw + np.clip(np.asarray(acc_sf, dtype=float) - aw, -bound, bound)
 
 
 def _perturbed(wagon: WagonParameters, option: str, sigma: float) -> WagonParameters:
@@ -928,6 +972,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
 
     has_ab = "axlebox_z" in acc
+    opts = {**opts, MEASURED_WHEELSETS_KEY: has_ab}
     sf_noise = float(np.max(noise["sideframe_z"]))
     rms_sf = levels.get("rms_sideframe_z", lambda: _rms(a["sideframe_z"][:calib]))
     sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
@@ -1097,11 +1142,18 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # relative acceleration, and which is right depends on where the force came from
             # (the wheels or the nest), which no acceleration here tells
             carried.append("band_sideframe_inertia")
-            other = "measured" if opts["sideframe_inertia"] == "wheelsets" else "wheelsets"
-            f2 = _forces(*args, acc_w, z_w, z_sf, wagon, dt,
-                         {**opts, "sideframe_inertia": other}, rb=rb)
+            # each reading the estimate is not (the larger change per sample)
+            change = {}
+            for other in ("wheelsets", "measured", "bounded"):
+                if other == opts["sideframe_inertia"] or (other == "bounded" and not has_ab):
+                    continue
+                f2 = _forces(*args, acc_w, z_w, z_sf, wagon, dt,
+                             {**opts, "sideframe_inertia": other}, rb=rb)
+                for g in forces:
+                    d = np.abs(f2[g] - forces[g])
+                    change[g] = d if g not in change else np.maximum(change[g], d)
             for g in forces:
-                _add_squared_change(var[g], f2[g], forces[g])
+                _add_squared_change(var[g], forces[g] + change[g], forces[g])
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time

@@ -156,12 +156,13 @@ def test_noise_free_band_covers_with_the_stated_parameter_uncertainty(case, requ
     assert full["wr_coverage95_min"] >= 0.95
 
 
-def test_sideframe_inertia_band_is_the_two_readings_difference_and_grows_at_an_impact(case1):
+def test_sideframe_inertia_band_is_the_other_readings_change_and_grows_at_an_impact(case1):
     from inverse.kalman import BAND_WINDOW_S, _moving_rms
 
     # a rail impact rings the primary: the axleboxes swing by ±100 m/s², the sideframe by a
     # third of it. Here: the measured sideframe accelerations given a 190 Hz ring of 30 m/s²
-    # decaying over 20 ms at 2.0 s (the wheelsets' own left as they are)
+    # decaying over 20 ms at 2.0 s, the wheelsets' own left as they are (so the bounded
+    # reading takes it for a nest-side kick and keeps little of it)
     inp = pipeline.measured_inputs(case1)
     d = inp.data.copy()
     t = d["time"].to_numpy()
@@ -174,22 +175,46 @@ def test_sideframe_inertia_band_is_the_two_readings_difference_and_grows_at_an_i
     off = inverse.invert(rung, **kw)
     on = inverse.invert(rung, **{**kw, "band_sideframe_inertia": True})
     assert on.info["band"]["parameters"] == ["band_sideframe_inertia"]
-    wheelsets = inverse.invert(rung, **{**kw, "band_parameters": False})
-    measured = inverse.invert(rung, **{**kw, "band_parameters": False,
-                                       "sideframe_inertia": "measured"})
+    bare = {**kw, "band_parameters": False}
+    readings = {r: inverse.invert(rung, **{**bare, "sideframe_inertia": r}).forces
+                for r in ("bounded", "wheelsets", "measured")}
+    assert np.array_equal(inverse.invert(rung, **bare).forces["force_wr_z_w1l"],
+                          readings["bounded"]["force_wr_z_w1l"])      # the default
     window = int(round(BAND_WINDOW_S / (t[1] - t[0])))
     for c in ch.FORCE_WR_Z:
-        diff = np.asarray(measured.forces[c] - wheelsets.forces[c])
+        est = np.asarray(readings["bounded"][c])
+        change = np.maximum(np.abs(np.asarray(readings["wheelsets"][c]) - est),
+                            np.abs(np.asarray(readings["measured"][c]) - est))
         extra = on.forces[f"std_{c}"] ** 2 - off.forces[f"std_{c}"] ** 2
-        # the term is the two readings' difference, squared, in the band's moving RMS
-        assert np.allclose(extra, _moving_rms(diff[:, None] ** 2, window)[:, 0] ** 2,
+        # the term is the other readings' larger change, squared, in the band's moving RMS
+        assert np.allclose(extra, _moving_rms(change[:, None] ** 2, window)[:, 0] ** 2,
                            rtol=1e-6, atol=1.0)
         # where the sideframe moves with its wheelsets (level track before the dip) it adds
-        # nothing; at the ring it carries a quarter of m_sf x 30 m/s² (each wheelset takes
-        # half of its sideframe's inertia, each wheel half of that, about)
+        # nothing; at the ring it carries about a quarter of m_sf x 30 m/s² (each wheelset
+        # takes half of its sideframe's inertia, each wheel half of that)
         rest = (t > 0.15) & (t < 0.35)
         assert np.sqrt(extra[rest]).max() < 0.001 * WagonParameters().static_wheel_load
-        assert np.abs(diff).max() > 0.2 * WagonParameters().sideframe.mass * 30.0
+        assert change.max() > 0.2 * WagonParameters().sideframe.mass * 30.0
+
+
+def test_bounded_sideframe_keeps_what_the_wheelsets_drive_and_cuts_a_nest_kick():
+    from inverse.kalman import bounded_sideframe
+
+    dt = 1e-3
+    t = np.arange(200) * dt
+    # a rail impact: the wheelsets ring by 150 m/s², the sideframe by 30 (its relative
+    # acceleration -120, within twice the wheelsets' own): kept as measured
+    aw = 150.0 * np.sin(2 * np.pi * 190.0 * t) * np.exp(-t / 0.02)
+    asf = 0.2 * aw
+    assert np.allclose(bounded_sideframe(asf[:, None], aw[:, None], dt)[:, 0], asf)
+    # a nest kick: one sample of -95 m/s² on the sideframe, the wheelsets at -2: cut to
+    # within twice their largest acceleration over ±3 ms
+    aw2 = np.full(200, -2.0)
+    asf2 = aw2.copy()
+    asf2[100] = -95.0
+    out = bounded_sideframe(asf2[:, None], aw2[:, None], dt)[:, 0]
+    assert out[100] == pytest.approx(-2.0 - 4.0)
+    assert np.array_equal(np.delete(out, 100), np.delete(asf2, 100))
 
 
 def test_without_axleboxes_the_band_carries_the_sideframes_ring_for_their_wheelsets(case1):

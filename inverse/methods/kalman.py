@@ -118,11 +118,14 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                                                 "rail delay-line estimator (estimated) or that "
                                                 "of their sideframe (sideframe)",
                             choices=("estimated", "sideframe"))
-    sideframe_inertia: str = option("str", "wheelsets", "acceleration of the sideframe's "
-                                    "inertia in its balance: the mean of its wheelsets' "
-                                    "(wheelsets: a wedge break-away's kick is internal to "
-                                    "nest and sideframe) or its own (measured)",
-                                    choices=("wheelsets", "measured"))
+    sideframe_inertia: str = option("str", "bounded", "acceleration of the sideframe's "
+                                    "inertia in its balance: its own, its departure from its "
+                                    "wheelsets' mean held within twice theirs nearby "
+                                    "(bounded: a rail impact's ring is kept, a wedge "
+                                    "break-away's kick, internal to nest and sideframe, is "
+                                    "not; without axleboxes: wheelsets), the mean of its "
+                                    "wheelsets' (wheelsets) or its own (measured)",
+                                    choices=("bounded", "wheelsets", "measured"))
     band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none)",
                              ge=0)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
