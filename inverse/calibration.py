@@ -479,6 +479,16 @@ def _jacobian(flat, x, step, hi):
     return J
 
 
+UNSEEN_RCOND = 1e-8
+"""A criterion's sensitivity to a parameter (a Jacobian column, or a direction of them) below
+this fraction of the largest is taken as none: the parameter is not identified (infinite
+standard error)."""
+
+WHEEL_LOAD_LEVEL = (0.5, 2.0)
+"""A calibration record's mean measured wheel load over the wagon's static wheel load must lie
+in this range (kN for N, the other load state, a wrong channel give 1e-3, 8 or 1/8)."""
+
+
 def _fit(fun, names, x0, diff_step, log=True, bounds=None):
     """Least squares on x = ln f (``log``) or f; returns x, its standard errors, info (with
     ``at_bound``: -1 / +1 where x ended on its lower / upper bound, else 0). ``bounds``: the
@@ -514,11 +524,20 @@ def _fit(fun, names, x0, diff_step, log=True, bounds=None):
     # covariance (JᵀJ / (s² τ))⁻¹; a parameter the criterion does not see has a zero column:
     # infinite standard error
     se = np.full(len(names), math.inf)
-    seen = np.linalg.norm(J, axis=0) > 1e-12 * max(1.0, float(np.linalg.norm(J)))
+    norms = np.linalg.norm(J, axis=0)
+    seen = norms > UNSEEN_RCOND * max(float(norms.max()), 1e-300)
     if seen.any():
-        Js = J[:, seen]
-        cov = np.linalg.pinv(Js.T @ Js) * (s2 * tau)
-        se[seen] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        # on columns scaled to one: a direction the criterion does not see (a singular value
+        # below UNSEEN_RCOND of the largest: a symmetric record and the primary roll, whose
+        # column is 1e-11 of the payload's) has an infinite variance, and so has every
+        # parameter that loads on it; a pseudo-inverse would give it none, i.e. "identified"
+        Jn = J[:, seen] / norms[seen]
+        _, sv, vt = np.linalg.svd(Jn, full_matrices=False)
+        inv2 = np.where(sv > UNSEEN_RCOND * sv[0], 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf)
+        loads = vt ** 2
+        with np.errstate(invalid="ignore"):
+            var_n = np.where(loads > 1e-6, loads * inv2[:, None], 0.0).sum(axis=0)
+        se[seen] = np.sqrt(var_n * s2 * tau) / norms[seen]
     return x, se, {"cost": float(r @ r), "rms": math.sqrt(float(r @ r) / r.size),
                    "samples": int(r.size), "autocorrelation_time": tau, "evaluations": nfev,
                    "at_bound": [int(a) for a in sol.active_mask]}
@@ -749,6 +768,15 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                                 f"{', '.join(PARAMETERS)}")
     recs = [r if isinstance(r, Record) else prepare_record(r, f"record {i + 1}", rails)
             for i, r in enumerate(records)]
+    for r in recs:
+        if r.forces:
+            level = float(np.mean(r.signals.data[list(ch.FORCE_WR_Z)].to_numpy(float)))
+            q0 = wagon.static_wheel_load
+            if not WHEEL_LOAD_LEVEL[0] <= level / q0 <= WHEEL_LOAD_LEVEL[1]:
+                raise SignalError(
+                    f"{r.name}: force_wr_z_*: mean wheel load {level:.4g} N against the "
+                    f"{wagon.load} wagon's static {q0:.4g} N (x{level / q0:.3g}): forces in kN "
+                    "rather than N, or the other load state (--load)?")
     with_forces = all(r.forces for r in recs)
     if criteria is None:
         criteria = ("dynamics", "forces") if with_forces else ("dynamics",)

@@ -211,6 +211,32 @@ def test_bad_records(wagon):
         cal.calibrate([rec], wagon, names=("nest_stiffness",))
 
 
+def test_wheel_loads_at_another_level_than_the_static_load_are_refused(wagon):
+    rec = _record(wagon, duration_s=4.0)
+    d = rec.data.copy()
+    for c in ch.FORCE_WR_Z:
+        d[c] = wagon.static_wheel_load / 1000.0        # written in kN
+    with pytest.raises(SignalError, match=r"force_wr_z_\*: mean wheel load .*x0\.001.*kN"):
+        cal.calibrate([Signals(d, dict(rec.meta))], wagon)
+
+
+def test_a_parameter_the_criterion_barely_sees_is_not_identified():
+    # two parameters; the residuals move with the second at 1e-11 of the first (the primary
+    # roll on a left-right symmetric record): the second's standard error is infinite, where
+    # a pseudo-inverse of J^T J gave it 0 ("identified")
+    rng = np.random.default_rng(1)
+    base = rng.standard_normal(400)
+
+    def fun(x):
+        return [base * 0.01 + (x[0] - 0.2) * np.linspace(1, 2, 400)
+                + 1e-11 * x[1] * np.linspace(-1, 1, 400)]
+
+    names = ("carbody_mass", "wedge_friction_ratio")
+    x, se, _ = cal._fit(fun, names, np.zeros(2), 1e-3)
+    assert np.isfinite(se[0]) and se[0] < 0.01
+    assert se[1] == np.inf
+
+
 def _cli(args, capsys):
     rc = main([str(a) for a in args])
     cap = capsys.readouterr()
