@@ -735,3 +735,36 @@ def test_invert_prints_each_warning_once(tmp_path, runs):
         assert done.returncode == 0, done.stderr
         text = done.stdout + done.stderr
         assert text.count("every lateral acceleration is constant") == 1, text
+
+
+@pytest.mark.parametrize("edit, names", [
+    ("speed_zero", ["speed_kmh", "0.0", "row 100"]),
+    ("speed_spike", ["speed_kmh", "6000", "row 500"]),
+    ("speed_nan", ["speed_kmh", "nan", "row 0"]),
+    ("time_backwards", ["time", "does not increase", "row 1"]),
+    ("text_cell", ["acc_carbody_z_b1l", "row 300", "'abc'"]),
+])
+def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, capsys, runs,
+                                                                       edit, names):
+    # a chunked inversion read the speed column's mean, a backwards time base and a Parquet
+    # text column before anything checked them: a plausible mean speed of a broken column,
+    # or an internal error
+    sig = Signals.read(runs["truth"])
+    d = sig.data.copy()
+    if edit.startswith("speed"):
+        v = np.full(len(d), 60.0)
+        v[{"speed_zero": 100, "speed_spike": 500, "speed_nan": 0}[edit]] = {
+            "speed_zero": 0.0, "speed_spike": 6000.0, "speed_nan": np.nan}[edit]
+        d["speed_kmh"] = v
+    elif edit == "time_backwards":
+        d["time"] = d["time"].to_numpy()[::-1]
+    else:
+        d["acc_carbody_z_b1l"] = d["acc_carbody_z_b1l"].astype(object)
+        d.loc[300, "acc_carbody_z_b1l"] = "abc"
+        d["acc_carbody_z_b1l"] = d["acc_carbody_z_b1l"].astype(str)
+    src = tmp_path / "in.parquet"
+    d.to_parquet(src)
+    out = tmp_path / "out.parquet"
+    rc, _, err = run_cli(["invert", src, "--method", "rigidbody", "--out", out], capsys)
+    assert_refused(rc, err, names)
+    assert not out.exists()

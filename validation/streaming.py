@@ -385,8 +385,12 @@ def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterat
             # no pre-buffering: with it, the reader keeps every column chunk it has read
             # (memory grows with the file, pyarrow 26)
             with pq.ParquetFile(path, pre_buffer=False, buffer_size=1 << 20) as pf:
+                start = 0
                 for batch in pf.iter_batches(batch_size=rows, columns=columns):
-                    yield batch.to_pandas()
+                    # a text column (a string the writer kept) is named as in a CSV
+                    block = _numeric(batch.to_pandas(), path, start)
+                    start += len(block)
+                    yield block
         else:
             with pd.read_csv(path, usecols=columns, chunksize=rows) as reader:
                 start = 0
@@ -443,6 +447,16 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
         t = block["time"].to_numpy(float)
         if t.size == 0:
             continue
+        step = np.diff(np.concatenate([[t_last], t]) if t_last is not None else t)
+        bad = np.flatnonzero(~(step > 0))
+        if bad.size:
+            # the windows check the time base, but a record that runs backwards gave them
+            # negative lengths first (an internal error)
+            i = int(bad[0]) + (0 if t_last is not None else 1)
+            prev = float(t[i - 1]) if i > 0 else float(t_last)
+            raise SignalError(f"{path}: column 'time' does not increase at row {n + i} "
+                              f"({prev:.6g} s, then {float(t[i]):.6g} s): time must increase "
+                              "sample by sample")
         k = np.arange(n, n + t.size, dtype=float)
         for c in trend_columns:
             a = block[c].to_numpy(float)
@@ -452,8 +466,18 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
         skk += float(k @ k)
         if "speed_kmh" in block:
             v = block["speed_kmh"].to_numpy(float)
-            speed_sum += float(np.nansum(v))
-            speed_n += int(np.isfinite(v).sum())
+            from inverse.checks import MAX_SPEED_KMH
+
+            bad = np.flatnonzero(~(np.isfinite(v) & (v > 0) & (v <= MAX_SPEED_KMH)))
+            if bad.size:
+                # as the inverse checks a whole table's column (channels.md: each sample
+                # finite and > 0); averaging past it gave a plausible mean of a broken column
+                i = int(bad[0])
+                raise SignalError(f"{path}: column 'speed_kmh' = {float(v[i])!r} at row "
+                                  f"{n + i} (t = {float(t[i]):.4g} s): must be a finite speed "
+                                  f"> 0 and <= {MAX_SPEED_KMH:g} [km/h]")
+            speed_sum += float(v.sum())
+            speed_n += int(v.size)
         t_first = t[0] if t_first is None else t_first
         t_last = t[-1]
         n += t.size
