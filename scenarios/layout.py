@@ -109,6 +109,15 @@ class SensorLayout:
                     isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
                     for v in pos)):
                 raise ScenarioError(f"{w}.position_m = {pos!r}: must be [x, y, z] in metres")
+            off = [f"{n} = {v:g}" for n, v, lim in zip("xyz", pos, POSITION_LIMITS_M)
+                   if not lim[0] <= v <= lim[1]]
+            if off:
+                raise ScenarioError(
+                    f"{w}.position_m = {pos!r}: {off[0]} m is outside any wagon (x "
+                    f"{POSITION_LIMITS_M[0][0]:g} … {POSITION_LIMITS_M[0][1]:g}, y ±"
+                    f"{POSITION_LIMITS_M[1][1]:g}, z {POSITION_LIMITS_M[2][0]:g} … "
+                    f"{POSITION_LIMITS_M[2][1]:g} m from the first axle at rail level): metres, "
+                    "not millimetres?")
             units = a.get("units", "m/s2")
             if units not in UNITS:
                 raise ScenarioError(f"{w}.units = {units!r}: must be 'm/s2' or 'g'")
@@ -134,7 +143,14 @@ class SensorLayout:
                 if col in columns:
                     raise ScenarioError(f"{wa}.column = {col!r}: used twice")
                 columns.add(col)
-                parsed.append(Axis(col, _direction(ax.get("direction"), f"{wa}.direction")))
+                d = _direction(ax.get("direction"), f"{wa}.direction")
+                for k, other in enumerate(parsed):
+                    if abs(float(np.dot(d, other.direction))) > 0.9:
+                        raise ScenarioError(
+                            f"{wa}.direction = {ax.get('direction')!r}: the same axis as "
+                            f"axes[{k}] ({other.column!r}): one accelerometer measures "
+                            "each direction once")
+                parsed.append(Axis(col, d))
             out.append(Accelerometer(body, tuple(float(v) for v in pos), tuple(parsed), units,
                                      levels["noise_rms"], levels["drift_rms"]))
         speed = data.get("speed", {})
@@ -252,6 +268,11 @@ def _refuse_miswired(Y: np.ndarray, S: np.ndarray, columns: list[str], time: np.
                               float(np.median(dt)))
     if found is not None:
         raise SignalError(f"{where}: " + found.describe())
+
+
+POSITION_LIMITS_M = ((-40.0, 20.0), (-3.0, 3.0), (-1.0, 6.0))
+"""The range of x, y, z [m] an accelerometer of any wagon can sit in (wagon frame: origin at the
+first axle's centre at rail level): a position beyond it is a unit or sign slip."""
 
 
 def _direction(value, where: str) -> tuple[float, float, float]:

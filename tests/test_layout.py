@@ -166,3 +166,24 @@ def test_layout_refuses_a_negative_drift():
     layout["accelerometer"][0]["drift_rms"] = -0.01
     with pytest.raises(ScenarioError, match=r"accelerometer\[0\]\.drift_rms = -0\.01"):
         SensorLayout.from_dict(layout)
+
+
+def test_a_position_outside_any_wagon_or_an_axis_given_twice_is_refused():
+    from scenarios.layout import SensorLayout
+
+    def layout(position, axes):
+        return {"accelerometer": [{"body": "carbody", "position_m": position, "axes": axes}]}
+
+    one = [{"column": "a", "direction": "+z"}]
+    with pytest.raises(ScenarioError, match=r"position_m = \[-890, 812, 700\]: x = -890 m is "
+                                            r"outside any wagon.*millimetres"):
+        SensorLayout.from_dict(layout([-890, 812, 700], one))
+    with pytest.raises(ScenarioError, match=r"z = 9 m is outside"):
+        SensorLayout.from_dict(layout([-0.89, 0.812, 9.0], one))
+    with pytest.raises(ScenarioError, match=r"axes\[1\]\.direction = '-z': the same axis as "
+                                            r"axes\[0\] \('a'\)"):
+        SensorLayout.from_dict(layout([-0.89, 0.812, 0.7],
+                                      one + [{"column": "b", "direction": "-z"}]))
+    ok = SensorLayout.from_dict(layout([-0.89, 0.812, 0.7],
+                                       one + [{"column": "b", "direction": "+y"}]))
+    assert len(ok.accelerometers[0].axes) == 2
