@@ -177,7 +177,61 @@ def check_inputs(inputs: Inputs) -> list[str]:
                                   "a dead, disconnected or mis-scaled sensor")
     _check_wiring(inputs, alive)
     _check_rail_following(inputs)
+    warnings += _carbody_follows_sideframes(inputs, alive)
     return warnings
+
+
+FOLLOW_BAND_HZ = (0.1, 1.0)
+"""The band below every load state's bounce frequency (loaded 2.2 Hz, empty 6.1 Hz) where a
+car body moves with its sideframes (:func:`_carbody_follows_sideframes`)."""
+
+FOLLOW_MIN_LEVEL_MS2 = 0.04
+"""The bogie's sideframe (or car-body) motion in that band, RMS [m/s²], above which the check
+judges (a track whose bounce input is this small leaves the two to noise and roll)."""
+
+FOLLOW_MIN_S = 2.0
+"""Shortest record the check judges [s] (a dip's passage, about one bounce period)."""
+
+FOLLOW_MAX_MISMATCH = 0.5
+"""Largest RMS of (car body − sideframes) in that band over the larger of the two."""
+
+
+def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
+    """Warn where the car body does not move with its sideframes below its bounce frequency.
+
+    There the suspension passes the sideframes' motion on whole: each bogie's mean car-body
+    vertical acceleration (over its two nests) equals its sideframes' mean within 7–19 % RMS
+    on Case 1 and the Table 1 track, loaded and empty (roll and noise taken out by the mean).
+    A sideframe wired inverted, or car-body channels in g beside sideframes in m/s², leave
+    90–126 % — faults no rail heights or axleboxes need to be present to see, which the
+    methods without track geometry would otherwise take as motion. A cross-level record
+    (Case 2) has almost no bounce input (below the level judged)."""
+    need = ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z
+    if not all(n in inputs.columns and n in alive for n in need):
+        return []
+    if inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
+        return []
+    x = np.column_stack([inputs.columns[n] for n in need])
+    try:
+        x = zero_phase(zero_phase(x, inputs.dt, FOLLOW_BAND_HZ[1]), inputs.dt,
+                       FOLLOW_BAND_HZ[0], btype="highpass")
+    except Exception:       # a record too short for the filters: nothing judged
+        return []
+    out = []
+    for b in range(2):
+        cb = 0.5 * (x[:, 2 * b] + x[:, 2 * b + 1])
+        sf = 0.5 * (x[:, 4 + 2 * b] + x[:, 5 + 2 * b])
+        level = max(float(np.std(cb)), float(np.std(sf)))
+        if level < FOLLOW_MIN_LEVEL_MS2:
+            continue
+        mismatch = float(np.std(cb - sf)) / level
+        if mismatch > FOLLOW_MAX_MISMATCH:
+            out.append(f"bogie {b + 1}: the car body does not move with its sideframes below "
+                       f"its bounce frequency ({FOLLOW_BAND_HZ[0]:g}–{FOLLOW_BAND_HZ[1]:g} Hz: "
+                       f"{100 * mismatch:.0f} % apart, RMS; within 20 % on a sound record): a "
+                       f"channel of {need[2 * b][:-1]}*, {need[4 + 2 * b][:-1]}* inverted, "
+                       "mis-scaled or in other units (g)?")
+    return out
 
 
 def _check_wiring(inputs: Inputs, alive: list[str]) -> None:

@@ -22,6 +22,26 @@ def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, meth
     for truth in (case1, case2, case2_empty):
         *_, warnings = inverse.prepare(measured(truth), method)
         assert not any("clipped" in w for w in warnings)
+        assert not any("does not move with its sideframes" in w for w in warnings)
+
+
+@pytest.mark.parametrize("fault", ["sideframe inverted", "car body in g"])
+def test_a_car_body_that_does_not_follow_its_sideframes_is_warned_about(case1, fault):
+    # without axleboxes or rails nothing else sees these: below the bounce frequency the car
+    # body moves with its sideframes (Case 1: within 7 % RMS), here 90-100 % apart
+    sig = measured(case1)
+    keep = [c for c in sig.columns if not c.startswith(("acc_axlebox", "track_"))]
+    sig = Signals(sig.data[keep].copy(), sig.meta)
+    if fault == "sideframe inverted":
+        sig.data["acc_sideframe_z_b1l"] *= -1.0
+        bogies = ["bogie 1"]
+    else:
+        for c in ch.ACC_CARBODY_Z:
+            sig.data[c] = sig.data[c] / GRAVITY
+        bogies = ["bogie 1", "bogie 2"]
+    *_, warnings = inverse.prepare(sig, "kalman")
+    found = [w for w in warnings if "does not move with its sideframes" in w]
+    assert [w.split(":")[0] for w in found] == bogies, warnings
 
 
 @pytest.mark.parametrize("method", ["full2d", "rigidbody"])
