@@ -440,6 +440,13 @@ def _flatten_axes(d: dict, prefix: str, out: dict, where: str) -> None:
         elif isinstance(v, list):
             if not v:
                 raise ScenarioError(f"{where}: axes.{key}: empty list")
+            kinds = {"number" if isinstance(x, (int, float)) and not isinstance(x, bool)
+                     else type(x).__name__ for x in v}
+            if len(kinds) > 1:
+                # a run would take "40" as 40 km/h, but the dataset's table of axis values
+                # cannot hold text beside numbers (it failed after the folder was started)
+                raise ScenarioError(f"{where}: axes.{key} = {v!r}: values of one axis must be "
+                                    f"of one type (here {', '.join(sorted(kinds))})")
             out[key] = v
         else:
             raise ScenarioError(f"{where}: axes.{key} = {v!r}: must be a list of values")

@@ -126,3 +126,15 @@ def test_a_run_on_a_defect_too_short_for_its_wheels_is_refused_before_it_starts(
     run = load_run("case1").with_changes(**{"track.length_m": 0.3})
     with pytest.raises(ScenarioError, match="track.length_m = 0.3: a 20 mm cosine defect"):
         run.build_track()
+
+
+def test_an_axis_of_mixed_types_is_refused_before_anything_runs():
+    from scenarios.runs import parse_sweep
+
+    data = {"sweep": {"name": "s"}, "base": {"track": {"kind": "case1"}},
+            "axes": {"speed_kmh": ["40", 60.0]}}
+    with pytest.raises(ScenarioError, match=r"axes\.speed_kmh = \['40', 60\.0\]: values of one "
+                                            r"axis must be of one type \(here number, str\)"):
+        parse_sweep(data)
+    data["axes"]["speed_kmh"] = [40, 60.0]            # int and float: both numbers
+    assert len(parse_sweep(data)) == 2
