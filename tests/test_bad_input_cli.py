@@ -743,6 +743,7 @@ def test_invert_prints_each_warning_once(tmp_path, runs):
     ("speed_nan", ["speed_kmh", "nan", "row 0"]),
     ("time_backwards", ["time", "does not increase", "row 1"]),
     ("text_cell", ["acc_carbody_z_b1l", "row 300", "'abc'"]),
+    ("nan_cell", ["acc_carbody_z_b1l", "non-finite", "row 300"]),
 ])
 def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, capsys, runs,
                                                                        edit, names):
@@ -758,6 +759,8 @@ def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, c
         d["speed_kmh"] = v
     elif edit == "time_backwards":
         d["time"] = d["time"].to_numpy()[::-1]
+    elif edit == "nan_cell":         # a detrended channel: its line was NaN at every row
+        d.loc[300, "acc_carbody_z_b1l"] = np.nan
     else:
         d["acc_carbody_z_b1l"] = d["acc_carbody_z_b1l"].astype(object)
         d.loc[300, "acc_carbody_z_b1l"] = "abc"

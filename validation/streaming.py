@@ -460,6 +460,12 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
         k = np.arange(n, n + t.size, dtype=float)
         for c in trend_columns:
             a = block[c].to_numpy(float)
+            bad = np.flatnonzero(~np.isfinite(a))
+            if bad.size:
+                # named here: the detrend line through it would make every row non-finite
+                i = int(bad[0])
+                raise SignalError(f"{path}: column {c!r} has a non-finite value at row {n + i} "
+                                  f"(time {float(t[i]):.6g} s)")
             sa[c] += float(a.sum())
             ska[c] += float(k @ a)
         sk += float(k.sum())
