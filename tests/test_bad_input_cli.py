@@ -771,3 +771,12 @@ def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, c
     rc, _, err = run_cli(["invert", src, "--method", "rigidbody", "--out", out], capsys)
     assert_refused(rc, err, names)
     assert not out.exists()
+
+
+def test_an_output_file_that_is_a_folder_is_named_so(tmp_path, capsys, runs):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    rc, _, err = run_cli(["invert", runs["truth"], "--method", "equilibrium", "--out", folder],
+                         capsys)
+    assert_refused(rc, err, ["--out", "is a folder", ".parquet"])
+    assert list(folder.iterdir()) == []

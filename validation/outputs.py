@@ -118,6 +118,9 @@ def _check_one(out: Output) -> None:
         _writable_parent(where, p)
         return
     suffix = p.suffix.lower()
+    if p.is_dir():
+        raise OutputError(f"{where}: is a folder; {out.option} takes a file name ("
+                          + " or ".join(out.suffixes or ("a file",)) + ")")
     if out.suffixes and suffix not in out.suffixes:
         raise OutputError(f"{where}: unknown file type {suffix or '(none)'!r}: use "
                           + " or ".join(out.suffixes))
