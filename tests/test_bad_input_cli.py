@@ -780,3 +780,26 @@ def test_an_output_file_that_is_a_folder_is_named_so(tmp_path, capsys, runs):
                          capsys)
     assert_refused(rc, err, ["--out", "is a folder", ".parquet"])
     assert list(folder.iterdir()) == []
+
+
+def test_kalman_warns_of_a_clipped_channel_it_reads_detrended(tmp_path, runs):
+    import subprocess
+    import sys
+
+    # the chunked inversion takes a straight line off the channels kalman detrends before
+    # the windows see them, on which a clipped value is no longer flat: the first pass
+    # counts the plateaus on the raw column
+    sig = Signals.read(runs["truth"])
+    d = sig.data.copy()
+    t = d["time"].to_numpy()
+    for c in [c for c in d.columns if c.startswith("acc_") and "_z_" in c]:
+        d[c] = d[c] + 0.5 * np.sin(2 * np.pi * 3.0 * t)      # a bounce every channel shares
+    d["acc_sideframe_z_b1l"] = np.clip(d["acc_sideframe_z_b1l"], -0.3, 0.3)
+    src = tmp_path / "clipped.parquet"
+    Signals(d, sig.meta).write(src)
+    done = subprocess.run([sys.executable, "-m", "validation", "invert", str(src), "--method",
+                           "kalman", "--out", str(tmp_path / "k.parquet")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (done.stdout + done.stderr).count("'acc_sideframe_z_b1l' looks clipped") == 1, \
+        done.stdout + done.stderr

@@ -425,6 +425,38 @@ class FirstPass:
     dt: float
     speed_kmh: float | None
     trend: dict[str, tuple[float, float]]
+    warnings: list[str] = field(default_factory=list)
+
+
+class _Plateaus:
+    """Runs (>= 2 samples) at a column's extreme values, counted block by block as the first
+    pass reads it raw (the windows see the detrended column, on which a clipped value is no
+    longer flat); a run across two blocks counts once per block."""
+
+    def __init__(self):
+        self.top = self.bottom = None
+        self.n_top = self.n_bottom = 0
+
+    @staticmethod
+    def _runs(x, level) -> int:
+        at = np.concatenate([[False], x == level, [False]])
+        starts = np.flatnonzero(at[1:-1] & ~at[:-2])
+        ends = np.flatnonzero(at[1:-1] & ~at[2:])
+        return int(np.count_nonzero(ends - starts >= 1))
+
+    def add(self, x: np.ndarray) -> None:
+        hi, lo = float(x.max()), float(x.min())
+        if self.top is None or hi > self.top:
+            self.top, self.n_top = hi, 0
+        if hi == self.top:
+            self.n_top += self._runs(x, hi)
+        if self.bottom is None or lo < self.bottom:
+            self.bottom, self.n_bottom = lo, 0
+        if lo == self.bottom:
+            self.n_bottom += self._runs(x, lo)
+
+    def count(self) -> int:
+        return max(self.n_top, self.n_bottom)
 
 
 def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
@@ -442,6 +474,7 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     sa = {c: 0.0 for c in trend_columns}
     ska = {c: 0.0 for c in trend_columns}
     speed_sum, speed_n = 0.0, 0
+    plateaus: dict[str, _Plateaus] = {}
     t_first = t_last = None
     for block in iter_blocks(path, names):
         t = block["time"].to_numpy(float)
@@ -466,6 +499,7 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
                 i = int(bad[0])
                 raise SignalError(f"{path}: column {c!r} has a non-finite value at row {n + i} "
                                   f"(time {float(t[i]):.6g} s)")
+            plateaus.setdefault(c, _Plateaus()).add(a)
             sa[c] += float(a.sum())
             ska[c] += float(k @ a)
         sk += float(k.sum())
@@ -495,7 +529,13 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
         slope = (n * ska[c] - sk * sa[c]) / det
         trend[c] = ((sa[c] - slope * sk) / n, slope)
     speed = speed_sum / speed_n if speed_n else None
-    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend)
+    from inverse.checks import CLIP_MIN_PLATEAUS, DEAD_STD_MS2
+
+    warnings = [f"column {c!r} looks clipped: its extreme value is held flat in {p.count()} "
+                "separate runs; forces near those peaks are too small"
+                for c, p in plateaus.items() if p.count() >= CLIP_MIN_PLATEAUS
+                and p.top - p.bottom > DEAD_STD_MS2]
+    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend, warnings)
 
 
 def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: str,
@@ -693,6 +733,9 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
+    for w in first.warnings:          # the windows' check sees those columns detrended
+        if w not in stream.warnings:
+            stream.warnings.append(w)
     if whole:
         from validation.resources import check_inverse_memory
 
