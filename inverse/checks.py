@@ -37,7 +37,7 @@ import numpy as np
 
 from scenarios import channels as ch
 from scenarios import wiring
-from scenarios.errors import InversionError, SignalError
+from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
 from .inputs import Inputs
@@ -215,7 +215,7 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
     try:
         x = zero_phase(zero_phase(x, inputs.dt, FOLLOW_BAND_HZ[1]), inputs.dt,
                        FOLLOW_BAND_HZ[0], btype="highpass")
-    except Exception:       # a record too short for the filters: nothing judged
+    except ScenarioError:   # a record too short for the filters: nothing judged
         return []
     out = []
     for b in range(2):
@@ -249,15 +249,17 @@ def _check_wiring(inputs: Inputs, alive: list[str]) -> None:
         raise SignalError(found.describe())
 
 
+def runs_at(x: np.ndarray, level: float) -> int:
+    """Number of separate runs (≥ 2 samples) of ``x`` at exactly ``level``."""
+    at = np.concatenate([[False], x == level, [False]])
+    starts = np.flatnonzero(at[1:-1] & ~at[:-2])
+    ends = np.flatnonzero(at[1:-1] & ~at[2:])
+    return int(np.count_nonzero(ends - starts >= 1))
+
+
 def _extreme_plateaus(x: np.ndarray) -> int:
     """Largest number of separate runs (≥ 2 samples) at the top or the bottom value."""
-    best = 0
-    for level in (x.max(), x.min()):
-        at = np.concatenate([[False], x == level, [False]])
-        starts = np.flatnonzero(at[1:-1] & ~at[:-2])
-        ends = np.flatnonzero(at[1:-1] & ~at[2:])
-        best = max(best, int(np.count_nonzero(ends - starts >= 1)))
-    return best
+    return max(runs_at(x, x.max()), runs_at(x, x.min()))
 
 
 def _rail_acceleration(z: np.ndarray, dt: float) -> np.ndarray:

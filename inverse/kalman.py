@@ -1142,18 +1142,22 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # relative acceleration, and which is right depends on where the force came from
             # (the wheels or the nest), which no acceleration here tells
             carried.append("band_sideframe_inertia")
-            # each reading the estimate is not (the larger change per sample)
+            # each reading the estimate is not (the larger change per sample); without
+            # axleboxes "bounded" is "wheelsets"
+            own = opts["sideframe_inertia"]
+            readings = ("wheelsets", "measured", "bounded") if has_ab else ("wheelsets",
+                                                                               "measured")
             change = {}
-            for other in ("wheelsets", "measured", "bounded"):
-                if other == opts["sideframe_inertia"] or (other == "bounded" and not has_ab):
+            for other in readings:
+                if other == own or (not has_ab and own == "bounded" and other == "wheelsets"):
                     continue
                 f2 = _forces(*args, acc_w, z_w, z_sf, wagon, dt,
                              {**opts, "sideframe_inertia": other}, rb=rb)
                 for g in forces:
                     d = np.abs(f2[g] - forces[g])
                     change[g] = d if g not in change else np.maximum(change[g], d)
-            for g in forces:
-                _add_squared_change(var[g], forces[g] + change[g], forces[g])
+            for g in change:
+                var[g] += change[g] ** 2
         if cross_std:
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time

@@ -437,23 +437,18 @@ class _Plateaus:
         self.top = self.bottom = None
         self.n_top = self.n_bottom = 0
 
-    @staticmethod
-    def _runs(x, level) -> int:
-        at = np.concatenate([[False], x == level, [False]])
-        starts = np.flatnonzero(at[1:-1] & ~at[:-2])
-        ends = np.flatnonzero(at[1:-1] & ~at[2:])
-        return int(np.count_nonzero(ends - starts >= 1))
-
     def add(self, x: np.ndarray) -> None:
+        from inverse.checks import runs_at
+
         hi, lo = float(x.max()), float(x.min())
         if self.top is None or hi > self.top:
             self.top, self.n_top = hi, 0
         if hi == self.top:
-            self.n_top += self._runs(x, hi)
+            self.n_top += runs_at(x, hi)
         if self.bottom is None or lo < self.bottom:
             self.bottom, self.n_bottom = lo, 0
         if lo == self.bottom:
-            self.n_bottom += self._runs(x, lo)
+            self.n_bottom += runs_at(x, lo)
 
     def count(self) -> int:
         return max(self.n_top, self.n_bottom)
