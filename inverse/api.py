@@ -23,7 +23,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
-from .inputs import Inputs, column_view
+from .inputs import Inputs, column_view, record_speed
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +90,8 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
         raise SignalError(f"signals = {type(signals).__name__}: must be a Signals table")
     spec = registry.get(method)
     opts = spec.make_options(**options)
-    speed_ms = signals.speed_kmh / 3.6
+    record = record_speed(signals.meta)     # a window of a record: the whole record's mean
+    speed_ms = (signals.speed_kmh if record is None else record["mean_kmh"]) / 3.6
     dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
     t = signals.time
     checks.check_record(float(t[-1] - t[0]), speed_ms * 3.6)

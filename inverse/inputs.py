@@ -34,6 +34,9 @@ class Inputs:
     meta : mapping  The table's metadata (read only)
     speed_series_ms : array (n,) or None  Speed at each sample [m/s], where the table has a
         ``speed_kmh`` column (a record whose speed varies); None: ``speed_ms`` throughout
+    record_slowest_ms : float or None  The whole record's slowest speed [m/s] where this table
+        is a window of it (:data:`inverse.registry.RECORD_SPEED_KEY`); None: this table's own
+    distance_start_m : float  Distance run from the record's first row to this table's [m]
     """
 
     time: np.ndarray
@@ -44,6 +47,8 @@ class Inputs:
     carbody_sensor_height_m: float = ch.CARBODY_SENSOR_HEIGHT_M
     meta: Mapping[str, Any] = field(default_factory=dict)
     speed_series_ms: np.ndarray | None = None
+    record_slowest_ms: float | None = None
+    distance_start_m: float = 0.0
 
     @property
     def n(self) -> int:
@@ -56,18 +61,23 @@ class Inputs:
         return self.speed_series_ms
 
     def distance_m(self) -> np.ndarray | None:
-        """Distance run at each sample [m] (n,), from 0, where the speed varies (the speed
-        column integrated, trapezoidal rule); None at constant speed."""
+        """Distance run at each sample [m] (n,) from the record's first row (``distance_start_m``
+        at this table's first row), where the speed varies (the speed column integrated,
+        trapezoidal rule); None at constant speed."""
         if self.speed_series_ms is None:
             return None
         v = self.speed_series_ms
-        return np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * self.dt)])
+        return self.distance_start_m + np.concatenate(
+            [[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * self.dt)])
 
     @property
     def slowest_speed_ms(self) -> float:
-        """The lowest speed of the record [m/s] (``speed_ms`` at constant speed)."""
+        """The lowest speed of the record [m/s] (``speed_ms`` at constant speed; the whole
+        record's where this table is a window of it)."""
         if self.speed_series_ms is None:
             return self.speed_ms
+        if self.record_slowest_ms is not None:
+            return self.record_slowest_ms
         return float(np.min(self.speed_series_ms))
 
     def block(self, names) -> np.ndarray:
@@ -102,9 +112,32 @@ class Inputs:
         if not (np.isfinite(height) and 0.0 <= height <= 5.0):
             raise ScenarioError(f"{where} = {height!r}: must be a height above rail in "
                                 "[0, 5] m")
+        record = record_speed(signals.meta)
         return cls(column_view(signals, "time"), float(dt), float(speed_ms), MappingProxyType(cols),
                    bool(lateral), height, MappingProxyType(dict(signals.meta)),
-                   _speed_column(signals))
+                   _speed_column(signals),
+                   None if record is None else record["slowest_kmh"] / 3.6,
+                   0.0 if record is None else record["distance_m"])
+
+
+def record_speed(meta: Mapping[str, Any]) -> dict[str, float] | None:
+    """The whole record's speed given to a window (:data:`inverse.registry.RECORD_SPEED_KEY`),
+    checked: ``mean_kmh`` and ``slowest_kmh`` in (0, 200], ``distance_m`` finite; None if the
+    metadata has none."""
+    from .registry import RECORD_SPEED_KEY
+
+    record = meta.get(RECORD_SPEED_KEY)
+    if record is None:
+        return None
+    try:
+        out = {k: float(record[k]) for k in ("mean_kmh", "slowest_kmh", "distance_m")}
+    except (TypeError, KeyError, ValueError):
+        raise SignalError(f"metadata {RECORD_SPEED_KEY} = {record!r}: must give mean_kmh, "
+                          "slowest_kmh [km/h] and distance_m [m] as numbers") from None
+    if not (0 < out["slowest_kmh"] <= out["mean_kmh"] <= 200 and np.isfinite(out["distance_m"])):
+        raise SignalError(f"metadata {RECORD_SPEED_KEY} = {record!r}: needs 0 < slowest_kmh <= "
+                          "mean_kmh <= 200 and a finite distance_m")
+    return out
 
 
 def column_view(signals: Signals, name: str) -> np.ndarray:

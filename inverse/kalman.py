@@ -308,7 +308,13 @@ class RailEstimator:
         if distance_m is not None:
             t_model = np.asarray(distance_m, float) / self.speed_ms
             dt = self.h / self.decimation
-            t_u = np.arange(int(t_model[-1] / dt) + 1) * dt
+            # the grid of the whole record (from its first row's distance 0): a window of it
+            # (a distance from the record's start) is resampled at the same instants and
+            # decimated at the same ones (a multiple of the decimation; rounded alike where a
+            # window's distance differs from the record's by rounding)
+            dec = self.decimation
+            first = dec * int(math.ceil(t_model[0] / (dt * dec) - 1e-6))
+            t_u = np.arange(first, int(math.floor(t_model[-1] / dt + 1e-6)) + 1) * dt
 
             def warp(x):
                 return None if x is None else np.column_stack(

@@ -26,6 +26,14 @@ FIRST_ROW_KEY = "record_first_row"
 """Metadata key of a window's first row in the record it comes from (a chunked inversion gives
 it to every window; a method that draws noise by row of the record reads it)."""
 
+RECORD_SPEED_KEY = "record_speed"
+"""Metadata key of the whole record's speed, for a window of a record whose ``speed_kmh``
+column varies (a chunked inversion gives it to every window): ``mean_kmh`` and ``slowest_kmh``
+of the whole record, ``distance_m`` run from the record's first row to the window's. A window
+then uses the record's figures where the whole-file inversion does (the creepages and the
+filters' corners at the mean speed, the drift high-pass at the slowest, the distance from the
+record's start), so its forces are the whole file's."""
+
 
 @dataclass(frozen=True)
 class RecordFit:

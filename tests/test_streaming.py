@@ -302,3 +302,65 @@ def test_kalman_chunked_fits_the_drift_the_whole_file_fits(recording, tmp_path):
                                 band_draws=0, band_parameters=False)
     assert Signals.read(res.path).meta["kalman_fit"]["drift_rms"] == whole.info[
         "drift_rms_m_s2"]
+
+
+@pytest.fixture(scope="module")
+def braking_recording(tmp_path_factory, fra_run):
+    """The 24 s record with a ``speed_kmh`` column falling from 66 to 54 km/h (the equality
+    of chunked and whole needs no consistent physics)."""
+    measured = fra_run(duration_s=24.0)
+    data = measured.data.copy()
+    data["speed_kmh"] = np.linspace(66.0, 54.0, len(data))
+    sig = Signals(data, dict(measured.meta))
+    path = tmp_path_factory.mktemp("braking") / "braking.parquet"
+    sig.write(path)
+    return path, sig
+
+
+@pytest.mark.parametrize("method, options", [("rigidbody", {}), ("equilibrium", {}),
+                                             ("kalman", {"track_prior": "off"})])
+def test_a_varying_speed_is_read_per_sample_window_by_window(braking_recording, tmp_path,
+                                                             method, options):
+    """A braking record chunked equals it whole: each window reads the speed per sample
+    and the record's mean and slowest speed (not its own). It was inverted at the mean speed,
+    which for equilibrium is another force (its drift high-pass is set by the slowest speed);
+    rigidbody (the creepages at the mean speed) and kalman with axleboxes (the rail band at
+    the mean speed) do not read the speed per sample; kalman's delay line without axleboxes:
+    ``test_kalman_delay_line_window_on_the_record_grid``."""
+    worst, at_seam = _worst_seam_error(braking_recording, tmp_path, method, **options)
+    assert worst < TOLERANCE
+    assert at_seam < TOLERANCE
+    assert "record_speed" not in Signals.read(tmp_path / f"{method}.parquet").meta
+    if method != "equilibrium":
+        return
+    path, sig = braking_recording
+    whole = inverse.invert(sig, method=method, **options)
+    mean_only = Signals(sig.data.drop(columns="speed_kmh"),
+                        {**sig.meta, "speed_kmh": float(sig["speed_kmh"].mean())})
+    other = inverse.invert(mean_only, method=method, **options).forces.data
+    q0 = WagonParameters().static_wheel_load
+    differs = np.abs(other.to_numpy()[:, 1:] - whole.forces.data.to_numpy()[:, 1:]).max() / q0
+    assert differs > 10 * TOLERANCE        # the speed per sample matters to this method
+
+
+@pytest.mark.slow
+def test_kalman_delay_line_window_on_the_record_grid(tmp_path, fra_run):
+    """Without axleboxes kalman carries the leading wheelset's rail to the trailing one on the
+    distance run: a window of a braking record is resampled at the whole record's instants
+    (from the distance at its first row), so chunked equals whole. The delay line's memory
+    (the rails at the frequencies the sideframe's mean of two wheelsets cannot see) sets
+    overlaps of ~80 s: a 200 s record."""
+    measured = fra_run(duration_s=200.0)
+    data = measured.data.drop(columns=[c for c in measured.data if c.startswith("acc_axlebox")])
+    data["speed_kmh"] = np.linspace(66.0, 54.0, len(data))
+    sig = Signals(data, dict(measured.meta))
+    path = tmp_path / "braking200.parquet"
+    sig.write(path)
+    q0 = WagonParameters().static_wheel_load
+    whole = inverse.invert(sig, method="kalman", track_prior="off").forces.data
+    res = streaming.invert_file(path, tmp_path / "out.parquet", method="kalman",
+                                chunk_s=13.0, track_prior="off")
+    assert res.windows >= 3 and res.overlap.lead_s > 30.0
+    chunked = Signals.read(res.path).data
+    diff = np.abs(chunked.to_numpy()[:, 1:] - whole.to_numpy()[:, 1:]) / q0
+    assert diff.max() < TOLERANCE

@@ -36,8 +36,11 @@ only by its zero-phase rail-band filter and the bands' window (≈ 0.25 s at 60 
 Whole-record operations are replaced by their streaming equivalents, with the same result:
 the straight line fitted to the whole record (``detrend``, car-body accelerations) is computed in
 a first pass over the file (sums of k, k², a, k a per channel) and taken off before the windows
-are inverted (the inverse is then told ``detrend=False``); a ``speed_kmh`` column is averaged over
-the whole file. The time base is checked by the inverse window by window (windows overlap).
+are inverted (the inverse is then told ``detrend=False``); a constant ``speed_kmh`` column is
+taken as one speed; a varying one stays a column (the speed per sample), and each window is told
+the whole record's mean and slowest speed and the distance run to its first row
+(:data:`inverse.registry.RECORD_SPEED_KEY`), so that it uses them where the whole-file
+inversion does. The time base is checked by the inverse window by window (windows overlap).
 
 The latency of this overlap-and-discard form, for an online installation, is ``chunk_s +
 lag_s``: a sample's forces are final once the look-ahead after its chunk has arrived (the
@@ -68,7 +71,7 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse.registry import Decimator
+from inverse.registry import RECORD_SPEED_KEY, Decimator
 
 log = logging.getLogger(__name__)
 
@@ -202,11 +205,14 @@ def fitted_overlaps(info: dict, options: dict) -> Overlaps:
                     math.lcm(*[int(d) for d in info.get("rail_decimations", [])] or [1]))
 
 
-def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict) -> Overlaps:
+def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict,
+             slowest_ms: float | None = None) -> Overlaps:
     """The overlaps the inverse ``method`` needs so that a chunk's forces equal the whole-file
     ones (every memory decayed to :data:`SETTLING`), see the module's docstring. What the
     method has is read from its option set (a drift high-pass, a low-pass) and its inputs
-    (rail heights: a model stepped in time from level rails)."""
+    (rail heights: a model stepped in time from level rails). ``speed_ms``: the record's mean
+    speed (the bogie model's creepages); ``slowest_ms``: its slowest (the drift high-pass's
+    corner), default ``speed_ms``."""
     import inverse
     from inverse.integration import HIGHPASS_PAD_PERIODS, drift_cutoff_hz
 
@@ -216,7 +222,8 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     both: dict[str, float] = {"interpolation": 0.01}   # cubic interpolation, np.gradient
     causal: dict[str, float] = {}
     if opt.get("drift") == "highpass":
-        fc = drift_cutoff_hz(speed_ms, wagon.bounce_frequency, opt["longest_wavelength_m"])
+        fc = drift_cutoff_hz(speed_ms if slowest_ms is None else slowest_ms,
+                             wagon.bounce_frequency, opt["longest_wavelength_m"])
         # settling of the filter, and the stretch at a record's end whose line it reflects
         # about (a window at the file's end must hold all of it)
         both["drift_highpass"] = max(ln / (zeta * 2 * math.pi * fc), HIGHPASS_PAD_PERIODS / fc)
@@ -285,6 +292,10 @@ class OverlapInverse:
         self.latency_s = (self.chunk + self.lag) * dt
         self.buffer: pd.DataFrame | None = None
         self.buffer_start = 0            # file row of buffer's first row
+        # a varying speed column: the distance run from the record's first row to each row of
+        # the buffer (the speed integrated as the inverse integrates a whole record's)
+        self.distance: np.ndarray | None = None
+        self.varying_speed = RECORD_SPEED_KEY in self.meta
         self.next_row = 0                # file row of the first row not yet given out
         self.windows = 0
         self.warnings: list[str] = []
@@ -292,6 +303,16 @@ class OverlapInverse:
         self.result_meta: dict[str, Any] | None = None
 
     def feed(self, block: pd.DataFrame) -> list[pd.DataFrame]:
+        if self.varying_speed and len(block):
+            v = block["speed_kmh"].to_numpy(float) / 3.6
+            if self.distance is None:       # the record's first row: distance 0
+                self.distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1])
+                                                                 * self.dt)])
+            else:
+                v_prev = float(self.buffer["speed_kmh"].iloc[-1]) / 3.6
+                steps = 0.5 * (v + np.concatenate([[v_prev], v[:-1]])) * self.dt
+                self.distance = np.concatenate([self.distance,
+                                                self.distance[-1] + np.cumsum(steps)])
         self.buffer = block if self.buffer is None else pd.concat([self.buffer, block],
                                                                   ignore_index=True)
         out = []
@@ -324,6 +345,10 @@ class OverlapInverse:
         from inverse.registry import FIRST_ROW_KEY
 
         meta = {**self.meta, FIRST_ROW_KEY: lo - ramp}
+        if self.varying_speed:      # the ramp runs at the window's first speed
+            v_lo = float(data["speed_kmh"].iloc[ramp]) / 3.6
+            meta[RECORD_SPEED_KEY] = {**self.meta[RECORD_SPEED_KEY], "distance_m": float(
+                self.distance[lo - self.buffer_start]) - ramp * self.dt * v_lo}
         res = _invert(Signals(data, meta), self.method, self.wagon, self.options)
         if self.info is None:
             self.info, self.result_meta = res.info, res.forces.meta
@@ -337,6 +362,8 @@ class OverlapInverse:
         drop = max(0, self._start() - self.buffer_start)
         if drop:
             self.buffer = self.buffer.iloc[drop:].reset_index(drop=True)
+            if self.distance is not None:
+                self.distance = self.distance[drop:]
             self.buffer_start += drop
         return kept
 
@@ -344,13 +371,16 @@ class OverlapInverse:
 def _static_ramp(first: pd.Series, rows: int, dt: float) -> pd.DataFrame:
     """Rows before a window that bring the inverse from its starting state (the wagon at rest
     in static equilibrium on level rails) to the window's first rail heights: accelerations
-    zero, rail heights rising smoothly (half cosine) from zero to the first row's."""
+    zero, rail heights rising smoothly (half cosine) from zero to the first row's, the speed
+    (a ``speed_kmh`` column) the first row's."""
     i = np.arange(rows, dtype=float)
     s = 0.5 * (1.0 - np.cos(np.pi * (i + 1) / (rows + 1)))
     cols = {"time": first["time"] - (rows - i) * dt}
     for name in first.index:
         if name != "time":
-            cols[name] = s * first[name] if name.startswith("track_") else np.zeros(rows)
+            cols[name] = (s * first[name] if name.startswith("track_") else
+                          np.full(rows, float(first[name])) if name == "speed_kmh" else
+                          np.zeros(rows))
     return pd.DataFrame(cols)[list(first.index)]
 
 
@@ -426,6 +456,8 @@ class FirstPass:
     speed_kmh: float | None
     trend: dict[str, tuple[float, float]]
     warnings: list[str] = field(default_factory=list)
+    slowest_kmh: float | None = None
+    speed_varies: bool = False
 
 
 class _Plateaus:
@@ -469,6 +501,7 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     sa = {c: 0.0 for c in trend_columns}
     ska = {c: 0.0 for c in trend_columns}
     speed_sum, speed_n = 0.0, 0
+    speed_lo, speed_hi = math.inf, -math.inf
     plateaus: dict[str, _Plateaus] = {}
     t_first = t_last = None
     for block in iter_blocks(path, names):
@@ -513,6 +546,7 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
                                   f"> 0 and <= {MAX_SPEED_KMH:g} [km/h]")
             speed_sum += float(v.sum())
             speed_n += int(v.size)
+            speed_lo, speed_hi = min(speed_lo, float(v.min())), max(speed_hi, float(v.max()))
         t_first = t[0] if t_first is None else t_first
         t_last = t[-1]
         n += t.size
@@ -530,7 +564,8 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
                 "separate runs; forces near those peaks are too small"
                 for c, p in plateaus.items() if p.count() >= CLIP_MIN_PLATEAUS
                 and p.top - p.bottom > DEAD_STD_MS2]
-    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend, warnings)
+    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend, warnings,
+                     speed_lo if speed_n else None, bool(speed_n and speed_hi > speed_lo))
 
 
 def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: str,
@@ -716,7 +751,13 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     first = first_pass(src, trend_cols)
     if first.speed_kmh is not None:
         meta["speed_kmh"] = first.speed_kmh
-        cols = [c for c in cols if c != "speed_kmh"]
+        if first.speed_varies:
+            # the column stays (the methods read the speed per sample); each window is told
+            # the whole record's mean, slowest speed and its distance from the record's start
+            meta[RECORD_SPEED_KEY] = {"mean_kmh": first.speed_kmh,
+                                      "slowest_kmh": first.slowest_kmh, "distance_m": 0.0}
+        else:
+            cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
@@ -724,7 +765,8 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         meta[spec.fit.meta_key] = info["fit"]
         overlap = fitted_overlaps(info, opts)
     else:
-        overlap = overlaps(method, wagon, speed_kmh / 3.6, options)
+        overlap = overlaps(method, wagon, speed_kmh / 3.6, options,
+                           slowest_ms=(first.slowest_kmh or speed_kmh) / 3.6)
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
@@ -768,6 +810,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
         from inverse.registry import FIRST_ROW_KEY
 
         meta.pop(FIRST_ROW_KEY, None)
+        meta.pop(RECORD_SPEED_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
                     lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
         meta["inverse_info"] = info
