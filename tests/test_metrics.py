@@ -249,3 +249,17 @@ def test_a_wheel_near_lifting_has_its_minimum_error_relative_to_q0():
     # loaded, the minimum far from lifting: its own relative error, as the paper's
     rows = metrics.compare(truth, p, q0=5e3)
     assert metrics.summarise(rows)["wr_min_error_max"] == pytest.approx(1.8 / 2.9)
+
+
+def test_compare_refuses_the_same_case_at_another_speed():
+    """Case 1 at 80 km/h against its truth at 60 km/h is another run; a speed told 2 % off
+    (the robustness suite's speed error) is the same run."""
+    values = np.full(200, 1.0e5)
+    case1 = dict(scenario="case1", track_kind="case1", config={"track": {"kind": "case1"}})
+    with pytest.raises(SignalError, match=r"different runs.*speed_kmh 60 against 80, more than "
+                                          r"5 % apart"):
+        metrics.compare(_signals(values, **case1, speed_kmh=60.0),
+                        _signals(values, **case1, speed_kmh=80.0))
+    metrics.compare(_signals(values, **case1, speed_kmh=60.0),
+                    _signals(values, **case1, speed_kmh=61.2))
+    metrics.compare(_signals(values, **case1, speed_kmh=60.0), _signals(values, **case1))

@@ -126,13 +126,24 @@ RUN_IDENTITY = ("scenario", "track_kind", "seed", "load")
 prediction must agree on each that both carry."""
 
 
+SAME_SPEED_REL = 0.05
+"""Largest relative difference of the ``speed_kmh`` of truth and prediction taken as one run:
+the robustness suite's speed error (±2 %) inverts a run told a speed a little off; a
+prediction of the same case at another speed of the sweep (10 km/h apart) is another run."""
+
+
 def check_same_run(truth_meta: dict, pred_meta: dict) -> None:
     """Refuse to compare forces of two different runs (the prediction of Case 1 against the
-    truth of Case 2 has the same length and rate, and would give plausible, wrong errors).
-    Only what both files carry is compared: a user's own measurement has none of it; the
-    sensors may differ (a prediction from a noisy copy of the run)."""
+    truth of Case 2 has the same length and rate, and would give plausible, wrong errors;
+    Case 1 at 60 km/h against Case 1 at 80 km/h likewise). Only what both files carry is
+    compared: a user's own measurement has none of it; the sensors may differ (a prediction
+    from a noisy copy of the run), and the speed by up to :data:`SAME_SPEED_REL`."""
     diff = [f"{k} {truth_meta[k]!r} against {pred_meta[k]!r}" for k in RUN_IDENTITY
             if k in truth_meta and k in pred_meta and truth_meta[k] != pred_meta[k]]
+    vt, vp = _speed_of(truth_meta), _speed_of(pred_meta)
+    if vt is not None and vp is not None and abs(vp - vt) > SAME_SPEED_REL * vt:
+        diff.append(f"speed_kmh {vt:g} against {vp:g}, more than "
+                    f"{100 * SAME_SPEED_REL:g} % apart")
     tt = (truth_meta.get("config") or {}).get("track")
     tp = (pred_meta.get("config") or {}).get("track")
     if tt is not None and tp is not None and tt != tp:
@@ -141,6 +152,16 @@ def check_same_run(truth_meta: dict, pred_meta: dict) -> None:
         raise SignalError("truth and prediction are of different runs (metadata: "
                           + "; ".join(diff) + "): compare a prediction with the truth of the "
                           "record it was inverted from")
+
+
+def _speed_of(meta: dict) -> float | None:
+    """A metadata ``speed_kmh`` as a positive number, else None (not compared)."""
+    v = meta.get("speed_kmh")
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return None
+    return v if np.isfinite(v) and v > 0 else None
 
 
 def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None,
