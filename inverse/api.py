@@ -108,7 +108,7 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
         _require(signals, extra)
     names = spec.required + (spec.optional if lateral else ()) + extra
     inputs = Inputs.from_signals(signals, names, dt, speed_ms, lateral, carbody_sensor_height_m)
-    warnings += checks.check_inputs(inputs)
+    warnings += checks.check_inputs(inputs, wagon)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
                         "taken as zero")

@@ -28,6 +28,8 @@ still be right. The thresholds are physical bounds, not fitted to any run:
   (:mod:`scenarios.wiring`), and a rail-following channel must correlate positively with the
   rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down);
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
+  the speed against the delay at which the rear bogie's sideframes meet the front bogie's rails
+  (:func:`speed_from_bogie_delay`): a warning where that delay says another speed;
 - the result: a wheel load beyond :data:`DIVERGED_LOAD_FACTOR` × the static wheel load is a
   diverged solution, an error naming the time and the wheel.
 """
@@ -114,9 +116,10 @@ def _acc_columns(inputs: Inputs) -> list[str]:
     return [n for n in inputs.columns if n.startswith("acc_")]
 
 
-def check_inputs(inputs: Inputs) -> list[str]:
-    """The acceleration checks above on every acceleration the method uses; returns warnings,
-    raises :class:`SignalError` for what cannot be right."""
+def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[str]:
+    """The acceleration checks above on every acceleration the method uses (and, with the
+    nominal ``wagon``, the speed against the bogies' delay: :func:`speed_from_bogie_delay`);
+    returns warnings, raises :class:`SignalError` for what cannot be right."""
     warnings: list[str] = []
     names = _acc_columns(inputs)
     if not names:
@@ -178,7 +181,92 @@ def check_inputs(inputs: Inputs) -> list[str]:
     _check_wiring(inputs, alive)
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
+    if wagon is not None:
+        warnings += _speed_warning(inputs, wagon, alive)
     return warnings
+
+
+SPEED_BAND_HZ = (2.0, 40.0)
+"""Band [Hz] of the sideframes' vertical accelerations the bogie-delay speed check correlates:
+the rails' short waves, which both bogies meet, above the car body's bounce and pitch."""
+
+SPEED_MIN_CORRELATION = 0.5
+"""Normalised correlation of the two bogies' sideframes at the delay found, below which the
+speed check gives no verdict (truth runs: 0.76–0.99 on dips, cross levels and FRA tracks at
+20–80 km/h, 0.34 on the Table 1 track at 10 km/h, where the wedges' stick-slip dominates)."""
+
+SPEED_MAX_ERROR = 0.1
+"""Relative difference of the speed found from the told one above which the check warns (the
+robustness suite's ±2 % speed error stays below)."""
+
+SPEED_TOLD_FRACTION = 0.8
+"""The correlation at the told speed's delay, as a fraction of the best one, above which the
+told speed fits as well (a periodic track, jointed rails, has several delays that fit)."""
+
+
+def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | None:
+    """The wagon's speed from its accelerations alone: the rear bogie's sideframes meet the
+    rails the front bogie's met a bogie spacing (11.97 m nominal) later, so the delay at which
+    their vertical accelerations (:data:`SPEED_BAND_HZ`, left with left, right with right)
+    correlate best gives the speed. Searched over the told distance run (the ``speed_kmh``
+    column integrated where the speed varies) for speeds from 1/4 to 4 times the told one.
+
+    Returns ``factor`` (true speed / told speed), ``correlation`` at that delay and at the told
+    one (``told_correlation``, NaN beyond the record), ``speed_kmh`` (the told mean times the
+    factor); None where the record has no sideframe channels or is too short for a delay."""
+    need = ch.ACC_SIDEFRAME_Z
+    if not all(n in inputs.columns for n in need):
+        return None
+    dt = inputs.dt
+    x = np.column_stack([inputs.columns[n] for n in need])
+    try:
+        x = zero_phase(zero_phase(x, dt, SPEED_BAND_HZ[1]), dt, SPEED_BAND_HZ[0],
+                       btype="highpass")
+    except ScenarioError:
+        return None
+    spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
+    distance = inputs.distance_m()
+    ds = inputs.slowest_speed_ms * dt
+    if distance is not None:       # the told distance on a uniform grid
+        grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
+        x = np.column_stack([np.interp(grid, distance, c) for c in x.T])
+    n = x.shape[0]
+    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), int(0.7 * n))
+    if k_hi <= k_lo + 1:
+        return None
+    front, rear = x[:, :2], x[:, 2:]
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    c = np.fft.irfft(np.conj(np.fft.rfft(front, size, axis=0)) * np.fft.rfft(rear, size, axis=0),
+                     size, axis=0)[:n].sum(axis=1)          # c[k] = Σ front[t] rear[t + k]
+    e_front = np.concatenate([[0.0], np.cumsum(np.sum(front ** 2, axis=1))])
+    e_rear = np.concatenate([[0.0], np.cumsum(np.sum(rear ** 2, axis=1))])
+    k = np.arange(n)
+    energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
+    r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
+    best = k_lo + int(np.argmax(r[k_lo:k_hi]))
+    told = int(round(spacing / ds))
+    return {"factor": spacing / (best * ds), "correlation": float(r[best]),
+            "told_correlation": float(r[told]) if told < k_hi else float("nan"),
+            "speed_kmh": inputs.speed_ms * 3.6 * spacing / (best * ds)}
+
+
+def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str]) -> list[str]:
+    """Warn where the bogies' delay says another speed than the one told
+    (:func:`speed_from_bogie_delay`): a speed in m/s given as km/h, a wrong odometer."""
+    if not all(n in alive for n in ch.ACC_SIDEFRAME_Z):
+        return []
+    found = speed_from_bogie_delay(inputs, wagon)
+    if found is None or found["correlation"] < SPEED_MIN_CORRELATION:
+        return []
+    told_fits = found["told_correlation"] >= SPEED_TOLD_FRACTION * found["correlation"]
+    if abs(found["factor"] - 1.0) <= SPEED_MAX_ERROR or told_fits:
+        return []
+    hint = (" (a speed in m/s given as km/h?)" if abs(found["factor"] - 3.6) < 0.36 else
+            " (a speed in km/h given as m/s?)" if abs(found["factor"] - 1 / 3.6) < 0.028 else "")
+    return [f"the speed looks wrong: the rear bogie's sideframes meet the front bogie's rails "
+            f"where the wagon would run at {found['factor']:.2g} times the told speed_kmh "
+            f"(~{found['speed_kmh']:.0f} km/h){hint}: every force that depends on the speed "
+            "(the delay between wheelsets, the filters' corners) is off"]
 
 
 FOLLOW_BAND_HZ = (0.1, 1.0)
