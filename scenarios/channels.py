@@ -58,6 +58,16 @@ STD_PREFIX = "std_"
 in the channel's unit."""
 
 
+def spelling_hint(name: str) -> str:
+    """What a column name not in the scheme was probably meant to be: `` (channel names are
+    lower case without spaces: 'acc_carbody_z_b1l')`` where case or spaces are all that is
+    wrong, else ``""``."""
+    fixed = name.strip().lower().replace(" ", "_")
+    if fixed != name and is_channel(fixed):
+        return f" (channel names are lower case without spaces: {fixed!r})"
+    return ""
+
+
 def is_channel(name: str) -> bool:
     """True if ``name`` follows the naming scheme (or is ``time``/``speed_kmh``/``distance``,
     or ``std_`` + a channel: the band of an estimate)."""

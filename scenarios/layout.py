@@ -96,10 +96,16 @@ class SensorLayout:
         out, columns = [], set()
         for i, a in enumerate(accs):
             w = f"{where}: accelerometer[{i}]"
-            extra = set(a) - {"body", "position_m", "axes", "units", "noise_rms", "drift_rms",
-                              "name"}
+            keys = ("body", "position_m", "axes", "units", "noise_rms", "drift_rms", "name")
+            extra = set(a) - set(keys)
             if extra:
-                raise ScenarioError(f"{w}.{sorted(extra)[0]}: unknown key")
+                import difflib
+
+                bad = sorted(extra)[0]
+                near = difflib.get_close_matches(bad, keys, n=1)
+                raise ScenarioError(f"{w}.{bad}: unknown key"
+                                    + (f" (did you mean {near[0]}?)" if near else "")
+                                    + f"; an accelerometer has {', '.join(keys)}")
             body = a.get("body")
             if body not in _BODIES:
                 raise ScenarioError(f"{w}.body = {body!r}: must be one of carbody, "
@@ -355,7 +361,7 @@ def read_with_layout(path: str | Path, layout: SensorLayout,
                 meta = json.loads(raw)
             df = table.to_pandas()
         elif path.suffix.lower() == ".csv":
-            df = pd.read_csv(path)
+            df = pd.read_csv(path, skipinitialspace=True)
             side = path.with_suffix(".json")
             if side.is_file():
                 meta = json.loads(side.read_text())

@@ -330,8 +330,24 @@ def resolve_path(name: str | Path) -> Path:
     if p.exists():
         raise ScenarioError(f"{name}: {'is a folder' if p.is_dir() else 'not a regular file'}"
                             ", not a run or sweep TOML file")
-    shipped = sorted(x.stem for x in DATA_DIR.glob("*.toml"))
-    raise ScenarioError(f"{name}: no such file (shipped runs: {', '.join(shipped)})")
+    raise ScenarioError(f"{name}: no such file ({shipped_files()})")
+
+
+def shipped_files() -> str:
+    """The files shipped in ``scenarios/data`` by kind: runs, sweeps (``dataset``) and sensor
+    layouts (``invert --layout``)."""
+    import tomllib
+
+    kinds: dict[str, list[str]] = {"runs": [], "sweeps": [], "sensor layouts": []}
+    for x in sorted(DATA_DIR.glob("*.toml")):
+        try:
+            data = tomllib.loads(x.read_text())
+        except (OSError, ValueError):
+            continue
+        kind = ("sensor layouts" if "accelerometer" in data else
+                "sweeps" if "sweep" in data or "axes" in data else "runs")
+        kinds[kind].append(x.stem)
+    return "; ".join(f"shipped {k}: {', '.join(v)}" for k, v in kinds.items() if v)
 
 
 # --- sweeps ----------------------------------------------------------------------------------

@@ -44,7 +44,8 @@ class Signals:
         unknown = [c for c in self.data.columns if not channels.is_channel(c)]
         if unknown:
             raise SignalError(f"unknown column name {unknown[0]!r}: names follow "
-                              "<quantity>_<where>_<direction>_<position> (scenarios/channels.md)")
+                              "<quantity>_<where>_<direction>_<position> (scenarios/channels.md)"
+                              + channels.spelling_hint(unknown[0]))
 
     # --- access ----------------------------------------------------------------------------
     @property
@@ -181,7 +182,7 @@ class Signals:
 
                 df = pq.read_table(path).to_pandas()
             else:
-                df = pd.read_csv(path)
+                df = pd.read_csv(path, skipinitialspace=True)
         except Exception as exc:
             raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
         for c in df.columns:
@@ -213,7 +214,7 @@ class Signals:
                     first = next(pf.iter_batches(batch_size=2, columns=["time"]), None)
                     head = first.column(0).to_numpy() if first is not None else []
             else:
-                head = pd.read_csv(path, usecols=["time"], nrows=2)["time"].to_numpy(float)
+                head = pd.read_csv(path, usecols=["time"], nrows=2, skipinitialspace=True)["time"].to_numpy(float)
                 with open(path, "rb") as fh:
                     rows = sum(1 for _ in fh) - 1
         except Exception as exc:

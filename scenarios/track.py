@@ -272,7 +272,7 @@ def read_track_csv(path: str | Path, max_gap: float = 1.0) -> TabulatedTrack:
     if not path.is_file():
         raise ScenarioError(f"{path}: {not_a_file(path)}")
     try:
-        df = pd.read_csv(path)
+        df = pd.read_csv(path, skipinitialspace=True)
     except Exception as exc:  # pandas raises many types for bad CSV
         raise ScenarioError(f"{path}: cannot read as CSV: {exc}") from None
     for col in ("distance_m", "left_m", "right_m"):

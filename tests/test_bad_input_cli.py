@@ -222,6 +222,15 @@ CASES = [
     ("a CSV with a column named twice", "errors",
      lambda t, r: ["invert", _csv_like(t, r, "dup", dup=True), "--out", t / "p.parquet"],
      ["dup.csv", "'acc_carbody_z_b1l'", "more than once"]),
+    ("a CSV with a channel name in upper case", "errors",
+     lambda t, r: ["invert", _csv_like(t, r, "upper", upper=True), "--out", t / "p.parquet"],
+     ["upper.csv", "'ACC_CARBODY_Z_B1L'", "lower case", "'acc_carbody_z_b1l'"]),
+    ("a batch --out given a file name", "errors",
+     lambda t, r: ["invert", str(r["truth"].parent / "*.parquet"), "--out", t / "out.parquet"],
+     ["--out", "out.parquet", "folder"]),
+    ("simulate an unknown run", "errors",
+     lambda t, r: ["simulate", "nosuchrun4711", "--out", t / "s.parquet"],
+     ["nosuchrun4711", "shipped runs: case1", "sensor layouts: layout_minimal"]),
     ("a CSV whose metadata file is null", "errors",
      lambda t, r: ["invert", _csv_like(t, r, "nul", meta="null"), "--out", t / "p.parquet"],
      ["nul.json", "JSON object"]),
@@ -264,13 +273,16 @@ def _text_csv(tmp):
     return p
 
 
-def _csv_like(tmp, runs, name, sep=",", dup=False, meta=None):
-    """The shared CSV run rewritten: another separator, a column twice, other metadata."""
+def _csv_like(tmp, runs, name, sep=",", dup=False, meta=None, upper=False):
+    """The shared CSV run rewritten: another separator, a column twice, other metadata, a
+    channel name in upper case."""
     lines = runs["csv"].read_text().splitlines()
     if dup:
         head = lines[0].split(",")
         head[2] = head[1]
         lines[0] = ",".join(head)
+    if upper:
+        lines[0] = lines[0].replace("acc_carbody_z_b1l", "ACC_CARBODY_Z_B1L")
     p = tmp / f"{name}.csv"
     p.write_text("\n".join(line.replace(",", sep) for line in lines) + "\n")
     side = runs["csv"].with_suffix(".json").read_text()
@@ -803,3 +815,21 @@ def test_kalman_warns_of_a_clipped_channel_it_reads_detrended(tmp_path, runs):
     assert done.returncode == 0, done.stderr
     assert (done.stdout + done.stderr).count("'acc_sideframe_z_b1l' looks clipped") == 1, \
         done.stdout + done.stderr
+
+
+def test_a_csv_separated_by_comma_and_space_reads_as_with_commas(tmp_path, capsys, runs):
+    """``numpy.savetxt(..., delimiter=", ")`` writes names and values after a space: read as
+    the plain CSV (it was a list of 'missing' columns)."""
+    p = _csv_like(tmp_path, runs, "spaced", sep=", ")
+    plain = Signals.read(runs["csv"])
+    spaced = Signals.read(p)
+    assert list(spaced.columns) == list(plain.columns)
+    np.testing.assert_array_equal(spaced.data.to_numpy(), plain.data.to_numpy())
+    rc, out, err = run_cli(["invert", str(p), "--method", "equilibrium", "--out",
+                            str(tmp_path / "a.parquet")], capsys)
+    assert rc == 0, err
+    rc, out, err = run_cli(["invert", str(runs["csv"]), "--method", "equilibrium", "--out",
+                            str(tmp_path / "b.parquet")], capsys)
+    assert rc == 0, err
+    a, b = Signals.read(tmp_path / "a.parquet").data, Signals.read(tmp_path / "b.parquet").data
+    np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())

@@ -178,6 +178,10 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
     """
     files = expand_inputs(pattern)
     out_dir = Path(out_dir)
+    if out_dir.suffix.lower() in outputs.SIGNAL_SUFFIXES + outputs.JSON_SUFFIXES \
+            and not out_dir.is_dir():
+        raise ScenarioError(f"--out {out_dir}: a batch writes one output per input into a "
+                            "folder (and its manifest): give a folder, not a file name")
     stems: dict[str, Path] = {}
     for f in files:
         if f.stem in stems:

@@ -401,6 +401,10 @@ def input_columns(path: Path) -> list[str]:
     """The columns of a run file the inverse may use (time, accelerations, rail heights,
     speed)."""
     names = column_names(path)
+    for c in names:
+        hint = ch.spelling_hint(c)
+        if hint:   # read whole, Signals refuses the name; the columns kept here would drop it
+            raise SignalError(f"{path}: unknown column name {c!r}{hint}")
     if "time" not in names:
         raise SignalError(f"{path}: column 'time' is missing")
     return ["time"] + [c for c in names if c.startswith(_INPUT_PREFIXES) or c == "speed_kmh"]
@@ -422,7 +426,7 @@ def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterat
                     start += len(block)
                     yield block
         else:
-            with pd.read_csv(path, usecols=columns, chunksize=rows) as reader:
+            with pd.read_csv(path, usecols=columns, chunksize=rows, skipinitialspace=True) as reader:
                 start = 0
                 for block in reader:
                     yield _numeric(block[columns], path, start)
