@@ -178,7 +178,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
                                   f"{med / std[n]:.0f} times below the other "
                                   f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
                                   "a dead, disconnected or mis-scaled sensor")
-    _check_wiring(inputs, alive)
+    warnings += _check_wiring(inputs, alive)
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
     if wagon is not None:
@@ -322,9 +322,11 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
     return out
 
 
-def _check_wiring(inputs: Inputs, alive: list[str]) -> None:
+def _check_wiring(inputs: Inputs, alive: list[str]) -> list[str]:
     """Refuse an inverted or two swapped vertical channels where the rigid-body redundancy of
-    the car body and of each sideframe with its axleboxes shows it."""
+    the car body and of each sideframe with its axleboxes shows it; warn of a channel whose
+    gain is off (:func:`scenarios.wiring.find_scaling`: the same redundancy, a warning since a
+    gain error, unlike a sign, has no exact undoing to check)."""
     relations = [wiring.Relation("the car body", ch.ACC_CARBODY_Z, wiring.rectangle_design())]
     for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
         relations.append(wiring.Relation(
@@ -335,6 +337,8 @@ def _check_wiring(inputs: Inputs, alive: list[str]) -> None:
     found = wiring.find_fault(given, relations, inputs.dt)
     if found is not None:
         raise SignalError(found.describe())
+    scaled = wiring.find_scaling(given, relations, inputs.dt)
+    return [] if scaled is None else [scaled.describe()]
 
 
 def runs_at(x: np.ndarray, level: float) -> int:

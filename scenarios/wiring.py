@@ -107,10 +107,10 @@ def block_means(columns: Sequence[np.ndarray], dt: float) -> np.ndarray:
     return b - b.mean(axis=0)
 
 
-def find_fault(readings: Mapping[str, np.ndarray], relations: Sequence[Relation],
-               dt: float) -> Fault | None:
-    """The inverted channel or swapped pair among ``readings`` (name -> (n,) [m/s²]) that breaks
-    the ``relations``; None if they hold, or if the test cannot tell."""
+def _prepared(readings: Mapping[str, np.ndarray], relations: Sequence[Relation], dt: float):
+    """The relations the readings cover, their channels, each relation's (columns, projector),
+    the channels the others check, and the Gram matrix of the block means; None if nothing
+    can be judged."""
     relations = [r for r in relations if all(c in readings for c in r.columns)]
     names = list(dict.fromkeys(c for r in relations for c in r.columns))
     if not relations:
@@ -124,10 +124,19 @@ def find_fault(readings: Mapping[str, np.ndarray], relations: Sequence[Relation]
                for c, w in zip(r.columns, np.diag(P)) if w > MIN_REDUNDANCY]
     if not checked:
         return None
-
-    # every energy below is a quadratic form in the block means: one Gram matrix serves all
+    # every energy is a quadratic form in the block means: one Gram matrix serves all
     # candidates (a candidate maps column k to sign[k] × column src[k])
-    G = B.T @ B
+    return relations, names, index, parts, checked, B.T @ B
+
+
+def find_fault(readings: Mapping[str, np.ndarray], relations: Sequence[Relation],
+               dt: float) -> Fault | None:
+    """The inverted channel or swapped pair among ``readings`` (name -> (n,) [m/s²]) that breaks
+    the ``relations``; None if they hold, or if the test cannot tell."""
+    prepared = _prepared(readings, relations, dt)
+    if prepared is None:
+        return None
+    relations, names, index, parts, checked, G = prepared
 
     def energy(k: int, src: np.ndarray, sign: np.ndarray) -> tuple[float, float]:
         """Relation k's (residual energy, readings energy) of the readings so mapped."""
@@ -188,3 +197,85 @@ def sideframe_axlebox_design() -> np.ndarray:
     apart: heave and pitch of the sideframe with its axleboxes (residual space (2, −1, −1),
     whatever the spacing)."""
     return np.array([[1.0, 0.0], [1.0, 1.0], [1.0, -1.0]])
+
+
+SCALE_MIN_RESIDUAL_FRACTION = 0.1
+"""The misfit as given above which :func:`find_scaling` judges a relation (one channel of the
+car body's four read twice its motion leaves 19 %: below the sign test's
+:data:`MIN_RESIDUAL_FRACTION`; a gain, unlike a sign or a swap, is fitted, and the fit must
+still bring the misfit :data:`FIX_GAIN` times down)."""
+
+MIN_SCALE_ERROR = 1.4
+"""A channel is called mis-scaled when the gain that makes it fit is this far from 1 (or its
+inverse): smaller gain errors leave the relations within what they hold anyway."""
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """A channel that reads ``factor`` times its motion (the readings fit rigid motions once it
+    is divided by it)."""
+
+    candidates: tuple[tuple[str, float], ...]   # (column, factor) that explain it equally well
+    bodies: tuple[str, ...]
+    residual_as_given: float
+    residual_fixed: float
+
+    def describe(self) -> str:
+        which = "; ".join(f"{c!r} reads {f:.2g} times its motion" for c, f in self.candidates)
+        if len(self.candidates) > 1:
+            which = "one of: " + which
+        return (f"{which}: below {BAND_HZ:.0f} Hz the readings of {' and '.join(self.bodies)} "
+                f"fit rigid motions within {100 * self.residual_fixed:.1f} % so corrected, "
+                f"against {100 * self.residual_as_given:.1f} % as given (a gain, a sensitivity "
+                "or a units error on that channel: its forces are off in proportion)")
+
+
+def find_scaling(readings: Mapping[str, np.ndarray], relations: Sequence[Relation],
+                 dt: float) -> Scaling | None:
+    """The channel among ``readings`` whose gain is off (it reads a factor times its motion),
+    found as :func:`find_fault` finds a sign: the one gain that, undone, brings the relations
+    it touches :data:`FIX_GAIN` times closer to rigid motions (the gain that does best is a
+    least-squares fit, closed form), off by at least :data:`MIN_SCALE_ERROR`; None if the
+    relations hold, or no single gain explains them."""
+    prepared = _prepared(readings, relations, dt)
+    if prepared is None:
+        return None
+    relations, names, index, parts, checked, G = prepared
+    judged: dict[str, tuple[float, float, float, tuple[int, ...]]] = {}
+    for c in dict.fromkeys(checked):
+        j = index[c]
+        touched = tuple(k for k, r in enumerate(relations) if c in r.columns)
+        # residual energy of the touched relations with column j times g: a g² + 2 b g + e0
+        a = b = e0 = tot_other = tot_j = 0.0
+        for k in touched:
+            cols, P = parts[k]
+            q = cols.index(j)
+            M = G[np.ix_(cols, cols)]
+            a += P[q, q] * M[q, q]
+            b += float(P[q] @ M[q]) - P[q, q] * M[q, q]
+            e0 += float(np.sum(P * M)) - 2 * (float(P[q] @ M[q]) - P[q, q] * M[q, q]) \
+                - P[q, q] * M[q, q]
+            tot_j += M[q, q]
+            tot_other += float(np.trace(M)) - M[q, q]
+        if a <= 0 or tot_j <= 0:
+            continue
+        g = -b / a
+        res_given = a + 2 * b + e0
+        res_fixed = max(a * g * g + 2 * b * g + e0, 0.0)
+        tot_given, tot_fixed = tot_other + tot_j, tot_other + g * g * tot_j
+        if not (g > 0 and tot_fixed > 0):
+            continue
+        judged[c] = (float(np.sqrt(max(res_given, 0.0) / tot_given)),
+                     float(np.sqrt(res_fixed / tot_fixed)), 1.0 / g, touched)
+    called = {c: v for c, v in judged.items()
+              if v[0] >= SCALE_MIN_RESIDUAL_FRACTION and v[1] * FIX_GAIN <= v[0]
+              and max(v[2], 1.0 / v[2]) >= MIN_SCALE_ERROR}
+    if not called:
+        return None
+    best = min(v[1] for v in called.values())
+    floor = max(best, 1e-3 * min(v[0] for v in called.values()))
+    found = {c: v for c, v in called.items() if v[1] <= AMBIGUITY * floor}
+    first = min(found, key=lambda c: found[c][1])
+    bodies = tuple(relations[k].body for k in sorted({k for v in found.values() for k in v[3]}))
+    return Scaling(tuple((c, v[2]) for c, v in found.items()), bodies, found[first][0],
+                   found[first][1])

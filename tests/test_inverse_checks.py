@@ -23,6 +23,8 @@ def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, meth
         *_, warnings = inverse.prepare(measured(truth), method)
         assert not any("clipped" in w for w in warnings)
         assert not any("does not move with its sideframes" in w for w in warnings)
+        assert not any("times its motion" in w for w in warnings)
+        assert not any("speed looks wrong" in w for w in warnings)
 
 
 @pytest.mark.parametrize("fault", ["sideframe inverted", "car body in g"])
@@ -42,6 +44,20 @@ def test_a_car_body_that_does_not_follow_its_sideframes_is_warned_about(case1, f
     *_, warnings = inverse.prepare(sig, "kalman")
     found = [w for w in warnings if "does not move with its sideframes" in w]
     assert [w.split(":")[0] for w in found] == bogies, warnings
+
+
+@pytest.mark.parametrize("channel, gain", [("acc_carbody_z_b2l", 2.0),
+                                           ("acc_carbody_z_b1r", 1 / GRAVITY),
+                                           ("acc_sideframe_z_b1l", 2.0)])
+def test_a_channel_off_by_a_factor_is_warned_about(case2, channel, gain):
+    """One channel x2 (or in g among channels in m/s²): the car body's four readings, or a
+    sideframe's with its axleboxes, then fit no rigid motion; the factor is named. (The car
+    body's follow check saw a car-body channel x2 as 33-47 % apart, below its 50 %.)"""
+    sig = measured(case2)
+    sig.data[channel] *= gain
+    *_, warnings = inverse.prepare(sig, "kalman")
+    found = [w for w in warnings if "times its motion" in w]
+    assert len(found) == 1 and f"{channel!r} reads {gain:.2g} times its motion" in found[0]
 
 
 @pytest.mark.parametrize("method", ["full2d", "rigidbody"])

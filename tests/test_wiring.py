@@ -123,3 +123,46 @@ def test_a_swap_across_two_relations_is_named():
     found = wiring.find_fault(readings, relations, DT)
     assert found is not None and found.candidates == (("b1l", "sf"),)
     assert found.bodies == ("the car body", "the sideframe")
+
+
+# --- a channel's gain ---------------------------------------------------------------------------
+def _scaling(y, names=NAMES, design=None):
+    design = wiring.rectangle_design() if design is None else design
+    return wiring.find_scaling(dict(zip(names, y.T)),
+                               [wiring.Relation("the body", names, design)], DT)
+
+
+@pytest.mark.parametrize("j, gain", [(0, 2.0), (1, 0.5), (2, 9.81), (3, 1 / 9.81), (0, 1.6)])
+def test_a_channel_read_a_factor_times_its_motion_is_named_with_the_factor(j, gain):
+    y = _corners(seed=j)
+    y[:, j] *= gain
+    found = _scaling(y)
+    assert found is not None and [c for c, _ in found.candidates] == [NAMES[j]]
+    assert found.candidates[0][1] == pytest.approx(gain, rel=1e-6)
+    assert found.residual_fixed < 1e-9
+    assert found.describe().startswith(f"{NAMES[j]!r} reads {gain:.2g} times its motion")
+    assert _find(y) is None             # not a sign or a swap
+
+
+def test_a_small_gain_error_flexure_and_noise_are_not_called():
+    """A gain 1.2 off leaves the relation within what it holds anyway; torsion and noise are
+    fixed by no single gain."""
+    y = _corners(seed=4)
+    y[:, 2] *= 1.2
+    assert _scaling(y) is None
+    for kw in ({"flex": 0.5}, {"noise": 3.0}, {"flex": 0.5, "noise": 3.0}):
+        for seed in range(5):
+            assert _scaling(_corners(seed=seed, **kw)) is None
+    assert _scaling(np.random.default_rng(1).standard_normal((20000, 4))) is None
+    assert _scaling(_corners()) is None
+
+
+def test_a_symmetric_motion_names_both_sides_with_their_factors():
+    y = _corners()
+    y[:, 1] = y[:, 0]
+    y[:, 3] = y[:, 2]
+    y[:, 0] *= 2.0
+    found = _scaling(y)
+    assert dict(found.candidates) == pytest.approx({"b1l": 2.0, "b1r": 0.5}, rel=1e-6)
+    assert found.describe().startswith("one of: 'b1l' reads 2 times its motion; 'b1r' reads "
+                                       "0.5 times")
