@@ -5,13 +5,14 @@ A *perturbation* changes the truth (wagon parameters, the forward model's detail
 model form) or the measurement (noise, bias, drift, sampling rate, an accelerometer off its
 spot, the speed the inverse is told) or the run (a speed varying during the record: braking).
 Runs that share a truth share one simulation: a job is
-one case (Case 1, Case 2, a Class 3 track at one speed, loaded or empty) with one truth
+one case (Case 1, Case 2, a Class 3 track at one speed, loaded or empty, a dipped joint) with
+one truth
 perturbation, and it inverts every measurement perturbation of that truth with every method.
 
 Outputs (``run_suite``): ``robustness.json`` (metrics the gate reads: ``--thresholds``
 ``validation/thresholds_robustness.toml``), ``robustness.md`` (one table per method: rows the
-perturbations, columns Case 1 WR, Case 2 PS and WR, Class 3 WU error per speed, 95 % band
-coverage) and ``robustness.png`` (error against perturbation size).
+perturbations, columns Case 1 WR, Case 2 PS and WR, the dipped joint's WR, Class 3 WU error
+per speed, 95 % band coverage) and ``robustness.png`` (error against perturbation size).
 """
 from __future__ import annotations
 
@@ -113,7 +114,7 @@ class Perturbation:
             return run
         b = self.braking
         changes = {k: b[k] for k in ("speed_kmh", "final_speed_kmh", "deceleration_ms2")}
-        if case.kind in ("case1", "case2"):
+        if case.kind in ("case1", "case2", "joint"):
             v0, v = b["speed_kmh"] / 3.6, b["irregularity_speed_kmh"] / 3.6
             changes["track.start_m"] = (v0 * v0 - v * v) / (2.0 * b["deceleration_ms2"])
         return run.with_changes(**changes)
@@ -205,9 +206,20 @@ EMPTY_CLASS3_SPEEDS_KMH = (40.0, 80.0)
 """The empty wagon on that 150 m (full suite only): at 80 km/h the truth lifts a wheel."""
 
 
+JOINT_TRACK = {"track.length_m": 5.0, "track.depth_mm": 15.0, "track.shape": "triangle"}
+"""The suite's dipped joint: Case 1's dip made a triangle, 5 m long and 15 mm deep. Its three
+kinks are rail impacts, which ring the wheelsets at ~190 Hz on their Hertz contacts (axleboxes
+±150 m/s², sideframes ±30 m/s²): what the smooth Case 1 dip never shows."""
+
+JOINT_SPEED_KMH = 30.0
+"""The joint's speed: the slowest of the held-out runs' impacts, where the ring is longest
+against the passage."""
+
+
 @dataclass(frozen=True)
 class Case:
-    """A truth scenario: ``kind`` "case1" | "case2" | "class3", load, speed."""
+    """A truth scenario: ``kind`` "case1" | "case2" | "class3" | "joint" (:data:`JOINT_TRACK`),
+    load, speed."""
 
     kind: str
     load: str = "loaded"
@@ -222,6 +234,8 @@ class Case:
     def run(self):
         if self.kind in ("case1", "case2"):
             run = load_run(self.kind)
+        elif self.kind == "joint":
+            run = load_run("case1").with_changes(**JOINT_TRACK)
         else:
             run = load_sweep("table1").base
             if self.track_length_m:
@@ -230,9 +244,11 @@ class Case:
                                    "name": self.key})
 
 
-CASE_KINDS = ("case1", "case2", "case1_empty", "case2_empty", "class3", "class3_empty")
+CASE_KINDS = ("case1", "case2", "case1_empty", "case2_empty", "class3", "class3_empty",
+              "joint")
 """What ``cases`` (and ``robustness --case``) selects from: Case 1 / Case 2 loaded or empty,
-the Class 3 track (every speed of the suite), the empty wagon on its first 150 m."""
+the Class 3 track (every speed of the suite), the empty wagon on its first 150 m, the dipped
+joint (:data:`JOINT_TRACK`)."""
 
 
 def cases(quick: bool, kinds=None) -> list[Case]:
@@ -245,12 +261,14 @@ def cases(quick: bool, kinds=None) -> list[Case]:
     if quick:
         out = ([Case("case1"), Case("case2")]
                + [Case("class3", speed_kmh=v, track_length_m=QUICK_CLASS3_LENGTH_M)
-                  for v in QUICK_CLASS3_SPEEDS_KMH])
+                  for v in QUICK_CLASS3_SPEEDS_KMH]
+               + [Case("joint", speed_kmh=JOINT_SPEED_KMH)])
     else:
         out = ([Case("case1"), Case("case2"), Case("case1", "empty"), Case("case2", "empty")]
                + [Case("class3", speed_kmh=v) for v in CLASS3_SPEEDS_KMH]
                + [Case("class3", "empty", v, QUICK_CLASS3_LENGTH_M)
-                  for v in EMPTY_CLASS3_SPEEDS_KMH])
+                  for v in EMPTY_CLASS3_SPEEDS_KMH]
+               + [Case("joint", speed_kmh=JOINT_SPEED_KMH)])
     chosen = [c for c in out if kinds is None
               or (c.kind if c.load == "loaded" else f"{c.kind}_empty") in kinds]
     if not chosen:
@@ -450,7 +468,10 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                 if not res or "error" in res:
                     continue
                 if res.get("coverage95") is not None:
-                    cover.append(res["coverage95"])
+                    if case == "joint":   # its own figure: the impacts' ring, unseen
+                        row["joint_coverage95"] = res["coverage95"]  # without axleboxes
+                    else:
+                        cover.append(res["coverage95"])
                     if case in ("case1", "case2"):
                         row[f"{case}_coverage95"] = res["coverage95"]
                 if case.startswith("class3_"):
@@ -471,10 +492,14 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                 row["coverage95_max"] = max(cover)
             rows[p.name] = row
         worst: dict[str, float] = {}
-        for key in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr", "case2_empty_wr"):
+        for key in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr", "case2_empty_wr",
+                    "joint_wr"):
             vals = [r[key] for r in rows.values() if key in r]
             if vals:
                 worst[key] = max(vals)
+        joint_cover = [r["joint_coverage95"] for r in rows.values() if "joint_coverage95" in r]
+        if joint_cover:
+            worst["joint_coverage95_min"] = min(joint_cover)
         for key in ("class3_wu", "class3_empty_wu"):
             wus = [v for r in rows.values() for v in r.get(key, {}).values()]
             if wus:
@@ -512,8 +537,8 @@ def render(m: dict) -> str:
         empty = sorted({s for r in rows.values() for s in r.get("class3_empty_wu", {})},
                        key=float)
         cols = [c for c in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr",
-                            "case2_empty_wr") if any(c in r for r in rows.values())]
-        covs = [c for c in ("case1_coverage95", "case2_coverage95")
+                            "case2_empty_wr", "joint_wr") if any(c in r for r in rows.values())]
+        covs = [c for c in ("case1_coverage95", "case2_coverage95", "joint_coverage95")
                 if any(c in r for r in rows.values())]
         head = ["perturbation"] + [c.replace("_", " ") for c in cols] + \
             [f"WU {s} km/h" for s in speeds] + \
