@@ -739,20 +739,23 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
         raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")
     meta = read_meta(src)
-    if wagon is None:
-        from scenarios.wagon import LOAD_STATES
-
-        load = meta.get("load", "loaded")
-        if load not in LOAD_STATES:
-            raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
-        wagon = WagonParameters(load=load)
     cols = input_columns(src)
     opts = _options(method, options)
     spec = streaming_of(method)
     whole = not chunked(method)
     detrend = not whole and bool(opts.get("detrend", False))
     trend_cols = [c for c in spec.detrended if c in cols] if detrend else []
-    first = first_pass(src, trend_cols)
+    first = first_pass(src, trend_cols)     # the file's contents are checked first
+    if wagon is None:
+        from scenarios.wagon import LOAD_STATES
+
+        load = meta.get("load")
+        if load is None:     # as inverse.invert: an empty wagon inverted as loaded is 4x off
+            raise SignalError(f"{src}: load state unknown: the file has no 'load' metadata; "
+                              f"give --load ({', '.join(LOAD_STATES)}) or --wagon")
+        if load not in LOAD_STATES:
+            raise SignalError(f"{src}: metadata load = {load!r}: must be one of {LOAD_STATES}")
+        wagon = WagonParameters(load=load)
     if first.speed_kmh is not None:
         meta["speed_kmh"] = first.speed_kmh
         if first.speed_varies:

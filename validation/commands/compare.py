@@ -30,7 +30,8 @@ def register(sub) -> None:
     p.add_argument("--skip-s", type=float, default=0.0,
                    help="leave out the first seconds (filter warm-up) [s], >= 0")
     p.add_argument("--load", choices=["loaded", "empty"],
-                   help="load state for Q0 (default: the truth file's metadata, else loaded)")
+                   help="load state for Q0 (default: the truth file's metadata, else the "
+                        "prediction's)")
     p.set_defaults(func=run)
 
 
@@ -44,8 +45,16 @@ def run(args) -> int:
     if args.skip_s >= duration:
         raise ScenarioError(f"--skip-s = {args.skip_s:g}: not shorter than the truth's "
                             f"{duration:g} s")
-    load = args.load or truth.meta.get("load", "loaded")
-    q0 = truth.meta.get("static_wheel_load_N") or WagonParameters(load=load).static_wheel_load
+    # the wheel unloading's Q0: the truth's, else its load state's (the prediction carries
+    # the one it was inverted with); never a guess (an empty wagon's Q0 is a fifth of loaded)
+    load = args.load or truth.meta.get("load") or pred.meta.get("load")
+    q0 = truth.meta.get("static_wheel_load_N")
+    if q0 is None:
+        if load is None:
+            raise ScenarioError(f"{args.truth}: load state unknown (no 'load' or "
+                                "'static_wheel_load_N' metadata in either file): give --load "
+                                "(loaded or empty)")
+        q0 = WagonParameters(load=load).static_wheel_load
     rows = metrics.compare(truth, pred, skip_s=args.skip_s, q0=q0)
     summary = metrics.summarise(rows)
     print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>8} {'true max':>9} "
