@@ -15,7 +15,7 @@ def _suite():
         "wr_peak_error_max": 0.01, "ps_peak_error_max": 0.008, "ss_peak_error_max": 0.005,
         "wu_true": 0.2, "wu_pred": 0.19, "wu_error": 0.05, "coverage95": 0.93}
         for m in rb.QUICK_METHODS} for name in rb.REPORT_ROWS}}
-        for case in ("case1", "case2", "class3_40", "class3_80")]
+        for case in ("case1", "case2", "class3_40", "class3_80", "joint")]
     return rb.collect(res, True, rb.QUICK_METHODS, rb.REPORT_ROWS)
 
 
@@ -91,7 +91,7 @@ def test_the_gate_reads_the_robustness_section():
     m = {"robustness": _suite()}
     for mm in m["robustness"]["methods"].values():
         for r in mm["rows"].values():
-            for k in ("case1_wr", "case2_wr", "case2_ps"):
+            for k in ("case1_wr", "case2_wr", "case2_ps", "joint_wr"):
                 r[k] = 1e-4
             r["class3_wu"] = {s: 1e-4 for s in r["class3_wu"]}
         mm["worst"] = {k: (1.0 if "ratio" in k else 1e-4) for k in mm["worst"]}
