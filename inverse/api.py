@@ -9,9 +9,12 @@ are named), the load state, and whether the accelerations can be what they claim
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
+import math
 import time as _time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -78,8 +81,52 @@ def resolve_wagon(signals: Signals, wagon: WagonParameters | None,
     return wagon
 
 
+SPEED_SOURCES = ("told", "bogies")
+"""Where the inverse takes the speed from: the one it is told (metadata or ``speed_kmh``
+column), or that scaled to the speed the bogies' delay gives
+(:func:`inverse.checks.speed_from_bogie_delay`: an odometer's scale error, worn wheels)."""
+
+
+def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms: float,
+                  speed_source: str) -> tuple[float, dict | None]:
+    """The factor the told speed is scaled by: the chunker's for the whole record
+    (:data:`inverse.registry.SPEED_FACTOR_KEY`), else the bogies' delay's (``speed_source``
+    "bogies"), else 1."""
+    if speed_source not in SPEED_SOURCES:
+        raise ScenarioError(f"speed_source = {speed_source!r}: must be one of "
+                            f"{', '.join(SPEED_SOURCES)}")
+    given = signals.meta.get(registry.SPEED_FACTOR_KEY)
+    if given is not None:
+        try:
+            factor = float(given)
+        except (TypeError, ValueError):
+            factor = math.nan
+        if not (math.isfinite(factor) and 0.25 <= factor <= 4.0):
+            raise SignalError(f"metadata {registry.SPEED_FACTOR_KEY} = {given!r}: must be a "
+                              "number in [0.25, 4]")
+        return factor, {"source": "bogies (the whole record's)", "factor": factor}
+    if speed_source == "told":
+        return 1.0, None
+    names = [n for n in ch.ACC_SIDEFRAME_Z if n in signals]
+    if len(names) < len(ch.ACC_SIDEFRAME_Z):
+        raise SignalError("speed_source = 'bogies': needs the four acc_sideframe_z_* "
+                          f"channels (missing {sorted(set(ch.ACC_SIDEFRAME_Z) - set(names))[0]!r})")
+    _require(signals, names)
+    found = checks.speed_from_bogie_delay(
+        Inputs.from_signals(signals, names, dt, speed_ms), wagon)
+    if found is None or found["correlation"] < checks.SPEED_MIN_CORRELATION:
+        level = "nothing to correlate" if found is None else \
+            f"best correlation {found['correlation']:.2f}"
+        raise SignalError(f"speed_source = 'bogies': the two bogies' sideframes meet no common "
+                          f"track in this record ({level}, below "
+                          f"{checks.SPEED_MIN_CORRELATION:g}): give the speed (speed_source "
+                          "'told')")
+    return found["factor"], {"source": "bogies", **found}
+
+
 def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
-            carbody_sensor_height_m: float | None = None, **options):
+            carbody_sensor_height_m: float | None = None, speed_source: str = "told",
+            **options):
     """Everything :func:`invert` checks before any work.
 
     Returns
@@ -107,7 +154,22 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     if extra:
         _require(signals, extra)
     names = spec.required + (spec.optional if lateral else ()) + extra
+    factor, speed_info = _speed_factor(signals, wagon, dt, speed_ms, speed_source)
     inputs = Inputs.from_signals(signals, names, dt, speed_ms, lateral, carbody_sensor_height_m)
+    if factor != 1.0:
+        # every speed of the record scaled alike: the told mean, the column, the whole
+        # record's slowest and distance (a window's)
+        inputs = dataclasses.replace(
+            inputs, speed_ms=speed_ms * factor,
+            speed_series_ms=(None if inputs.speed_series_ms is None
+                             else inputs.speed_series_ms * factor),
+            record_slowest_ms=(None if inputs.record_slowest_ms is None
+                               else inputs.record_slowest_ms * factor),
+            distance_start_m=inputs.distance_start_m * factor)
+        checks.check_record(float(t[-1] - t[0]), inputs.speed_ms * 3.6)
+    if speed_info is not None:
+        speed_info.update(told_kmh=speed_ms * 3.6, used_kmh=inputs.speed_ms * 3.6)
+        inputs = dataclasses.replace(inputs, speed_info=MappingProxyType(speed_info))
     warnings += checks.check_inputs(inputs, wagon)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
@@ -130,7 +192,7 @@ def _require(signals: Signals, names) -> None:
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
            carbody_sensor_height_m: float | None = None, diverged: str = "raise",
-           **options) -> InverseResult:
+           speed_source: str = "told", **options) -> InverseResult:
     """Predict the SS, PS and WR forces of a run from its accelerations.
 
     Parameters
@@ -147,6 +209,10 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     diverged : str  "raise": a diverged result (:func:`inverse.checks.check_result`) is an
         :class:`~scenarios.errors.InversionError`; "warn": it is returned with a warning (a
         study of where a method fails, as the reproduction's Table 1)
+    speed_source : str  "told": the speed as given; "bogies": the told speed (and column)
+        scaled to the one the delay between the two bogies' sideframes gives
+        (:func:`inverse.checks.speed_from_bogie_delay`, within 0.13 % on the truth runs): an
+        odometer's scale error (worn wheels) taken out; ``info["speed"]`` has both
     **options : the method's options (``inverse.options_of(method)``); one the method does not
         take is an error naming it
 
@@ -157,7 +223,8 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     if diverged not in ("raise", "warn"):
         raise ScenarioError(f"diverged = {diverged!r}: must be 'raise' or 'warn'")
     spec, opts, inputs, wagon, warnings = prepare(signals, method, wagon,
-                                                  carbody_sensor_height_m, **options)
+                                                  carbody_sensor_height_m, speed_source,
+                                                  **options)
     t0 = _time.perf_counter()
     est = spec.estimate(inputs, wagon, opts)
     warnings = warnings + est.warnings
@@ -171,6 +238,8 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
     info: dict[str, Any] = {"method": spec.name, "options": opts.to_dict(), "load": wagon.load,
                             "speed_kmh": inputs.speed_ms * 3.6, "input_step_s": inputs.dt,
                             "lateral": inputs.lateral}
+    if inputs.speed_info is not None:
+        info["speed"] = dict(inputs.speed_info)
     info.update(est.info)
     info["warnings"] = warnings
     info["wall_s"] = _time.perf_counter() - t0

@@ -244,10 +244,16 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
     r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
     best = k_lo + int(np.argmax(r[k_lo:k_hi]))
+    lag = float(best)
+    if k_lo < best < k_hi - 1:      # the peak between samples: a parabola through three
+        curve = r[best - 1] - 2.0 * r[best] + r[best + 1]
+        if curve < 0:
+            lag += 0.5 * (r[best - 1] - r[best + 1]) / curve
     told = int(round(spacing / ds))
-    return {"factor": spacing / (best * ds), "correlation": float(r[best]),
+    factor = spacing / (lag * ds)
+    return {"factor": factor, "correlation": float(r[best]),
             "told_correlation": float(r[told]) if told < k_hi else float("nan"),
-            "speed_kmh": inputs.speed_ms * 3.6 * spacing / (best * ds)}
+            "speed_kmh": inputs.speed_ms * 3.6 * factor}
 
 
 def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str]) -> list[str]:

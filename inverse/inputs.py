@@ -37,6 +37,8 @@ class Inputs:
     record_slowest_ms : float or None  The whole record's slowest speed [m/s] where this table
         is a window of it (:data:`inverse.registry.RECORD_SPEED_KEY`); None: this table's own
     distance_start_m : float  Distance run from the record's first row to this table's [m]
+    speed_info : mapping or None  Where the speed came from when not as told (``speed_source``
+        "bogies": the factor, the told and the used speed)
     """
 
     time: np.ndarray
@@ -49,6 +51,7 @@ class Inputs:
     speed_series_ms: np.ndarray | None = None
     record_slowest_ms: float | None = None
     distance_start_m: float = 0.0
+    speed_info: Mapping[str, Any] | None = None
 
     @property
     def n(self) -> int:

@@ -26,6 +26,11 @@ FIRST_ROW_KEY = "record_first_row"
 """Metadata key of a window's first row in the record it comes from (a chunked inversion gives
 it to every window; a method that draws noise by row of the record reads it)."""
 
+SPEED_FACTOR_KEY = "record_speed_factor"
+"""Metadata key of the factor a chunked inversion found for the whole record's speed (the
+bogies' delay, ``speed_source="bogies"``), given to every window so that all scale the told
+speed alike."""
+
 RECORD_SPEED_KEY = "record_speed"
 """Metadata key of the whole record's speed, for a window of a record whose ``speed_kmh``
 column varies (a chunked inversion gives it to every window): ``mean_kmh`` and ``slowest_kmh``

@@ -93,3 +93,57 @@ def test_invert_warns_on_a_speed_in_m_per_s(fra_run):
     res = inverse.invert(wrong, method="equilibrium")
     assert any("a speed in m/s given as km/h?" in w for w in res.warnings)
     assert not any("speed looks wrong" in w for w in inverse.invert(sig, "equilibrium").warnings)
+
+
+# --- the speed taken from the bogies ---------------------------------------------------------------
+def test_speed_source_bogies_takes_an_odometer_error_out(fra_run):
+    """Told 3 % fast: with speed_source='bogies' the forces are those of the right speed
+    (within what the delay's 0.1 % leaves), info['speed'] says both speeds."""
+    sig = fra_run(duration_s=12.0)
+    fast = Signals(sig.data, {**sig.meta, "speed_kmh": 60.0 * 1.03})
+    opts = {"track_prior": "off"}
+    right = inverse.invert(sig, "kalman", **opts).forces.data.to_numpy()[:, 1:]
+    told = inverse.invert(fast, "kalman", **opts).forces.data.to_numpy()[:, 1:]
+    res = inverse.invert(fast, "kalman", speed_source="bogies", **opts)
+    fixed = res.forces.data.to_numpy()[:, 1:]
+    assert res.info["speed"]["told_kmh"] == pytest.approx(61.8)
+    assert res.info["speed"]["used_kmh"] == pytest.approx(60.0, rel=2e-3)
+    assert res.forces.meta["speed_kmh"] == pytest.approx(60.0, rel=2e-3)
+    q0 = W.static_wheel_load
+    err_told = np.abs(told - right).max() / q0
+    err_fixed = np.abs(fixed - right).max() / q0
+    assert err_fixed < 0.2 * err_told, (err_fixed, err_told)
+    assert not any("speed looks wrong" in w for w in res.warnings)
+
+
+def test_speed_source_bogies_chunked_uses_one_factor(fra_run, tmp_path):
+    sig = fra_run(duration_s=24.0)
+    fast = Signals(sig.data, {**sig.meta, "speed_kmh": 60.0 * 1.03})
+    path = tmp_path / "fast.parquet"
+    fast.write(path)
+    from validation import streaming
+
+    whole = inverse.invert(fast, "rigidbody", speed_source="bogies")
+    res = streaming.invert_file(path, tmp_path / "out.parquet", method="rigidbody",
+                                chunk_s=5.0, speed_source="bogies")
+    assert res.windows >= 3
+    chunked = Signals.read(res.path)
+    assert chunked.meta["speed_kmh"] == pytest.approx(whole.forces.meta["speed_kmh"], rel=1e-6)
+    assert "record_speed_factor" not in chunked.meta
+    diff = np.abs(chunked.data.to_numpy()[:, 1:] - whole.forces.data.to_numpy()[:, 1:])
+    assert diff.max() / W.static_wheel_load < 1e-3
+
+
+def test_speed_source_bogies_without_a_common_track_is_refused():
+    rng = np.random.default_rng(5)
+    t = np.arange(8001) * 1e-3
+    df = pd.DataFrame({"time": t, **{n: rng.standard_normal(t.size) * 0.3
+                                      for n in ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z}})
+    sig = Signals(df, {"speed_kmh": 60.0, "load": "loaded"})
+    from scenarios.errors import SignalError
+
+    with pytest.raises(SignalError, match="speed_source = 'bogies': the two bogies' sideframes "
+                                          "meet no common track"):
+        inverse.invert(sig, "kalman", speed_source="bogies")
+    with pytest.raises(Exception, match="speed_source = 'odometer': must be one of told, bogies"):
+        inverse.invert(sig, "kalman", speed_source="odometer")

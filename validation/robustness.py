@@ -79,6 +79,8 @@ class Perturbation:
         record without its ``speed_kmh`` column)
     told : dict  the inverse's wagon parameters replaced by these values (what it is told,
         right or wrong: e.g. the wedge type)
+    speed_source : str  the inverse's ``speed_source`` ("bogies": the told speed scaled to the
+        bogies' delay)
     """
 
     name: str
@@ -94,6 +96,7 @@ class Perturbation:
     braking: dict = field(default_factory=dict)
     speed_column: bool = True
     told: dict = field(default_factory=dict)
+    speed_source: str = "told"
 
     @property
     def truth_key(self) -> str:
@@ -136,6 +139,10 @@ BRAKING_ROW = "braking 80 → 40 km/h"
 BRAKING_MEAN_ROW = "braking 80 → 40 km/h, mean speed only"
 """The same truth, the inverse told only the record's mean speed: the error of ignoring the
 speed per sample."""
+
+SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
+"""Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
+delay (``speed_source="bogies"``)."""
 
 CONSTANT_KNOWN_ROW = "wedge type constant, inverse told"
 CONSTANT_SWAP_ROW = "wedge type swapped (truth variable, inverse constant)"
@@ -186,6 +193,8 @@ PERTURBATIONS = (
     _p("accelerometer 0.2 m off (y)", "sensor position", 0.2, offset_m=(0.0, -0.2)),
     _p("speed -2 %", "speed", -0.02, speed_factor=0.98),
     _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
+    _p(SPEED_FROM_BOGIES_ROW, "speed, from the bogies", -0.02, speed_factor=0.98,
+       speed_source="bogies"),
     _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
     _p(BRAKING_MEAN_ROW, "braking, mean speed", 40.0, braking=BRAKING, speed_column=False),
 )
@@ -409,7 +418,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             method, options = METHODS[name]
             t1 = time.perf_counter()
             try:
-                res = inverse.invert(measured, method=method, wagon=told, **options)
+                res = inverse.invert(measured, method=method, wagon=told,
+                                     speed_source=p.speed_source, **options)
                 rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
             except CELL_ERRORS as exc:
                 # a refused input, a diverged result or a prediction that cannot be compared:

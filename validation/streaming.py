@@ -71,7 +71,7 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse.registry import RECORD_SPEED_KEY, Decimator
+from inverse.registry import RECORD_SPEED_KEY, SPEED_FACTOR_KEY, Decimator
 
 log = logging.getLogger(__name__)
 
@@ -766,6 +766,10 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         else:
             cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
+    options = dict(options)
+    if options.pop("speed_source", "told") == "bogies":
+        # one factor for the whole record, from its first rows (every window scales alike)
+        meta[SPEED_FACTOR_KEY] = speed_factor_of(src, cols, meta, wagon, first.dt)
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
@@ -807,6 +811,32 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
                         summary.figures())
 
 
+SPEED_FACTOR_S = 120.0
+"""Rows a chunked ``speed_source="bogies"`` inversion reads from the record's start to find
+its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.13 % on the truth
+runs of 4.5 s and more)."""
+
+
+def speed_factor_of(src: Path, cols: list[str], meta: dict, wagon: WagonParameters,
+                    dt: float) -> float:
+    """The speed factor (:func:`inverse.checks.speed_from_bogie_delay`) of the record's first
+    :data:`SPEED_FACTOR_S`, as :func:`inverse.invert` with ``speed_source="bogies"`` finds it on
+    a whole record."""
+    from inverse.api import _speed_factor
+
+    need = ["time"] + [c for c in cols if c.startswith("acc_sideframe_z_") or c == "speed_kmh"]
+    rows, parts = max(3, int(SPEED_FACTOR_S / dt)), []
+    for block in iter_blocks(src, need):
+        parts.append(block)
+        if sum(len(p) for p in parts) >= rows:
+            break
+    data = pd.concat(parts, ignore_index=True).iloc[:rows]
+    head = {k: v for k, v in meta.items() if k != RECORD_SPEED_KEY}
+    sig = Signals(data, head)
+    factor, _ = _speed_factor(sig, wagon, dt, sig.speed_kmh / 3.6, "bogies")
+    return factor
+
+
 def _emit(writer, dst, out, stream, summary, detrend):
     if writer is None:
         if detrend and stream.info.get("carbody_detrend"):
@@ -818,6 +848,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
 
         meta.pop(FIRST_ROW_KEY, None)
         meta.pop(RECORD_SPEED_KEY, None)
+        meta.pop(SPEED_FACTOR_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
                     lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
         meta["inverse_info"] = info

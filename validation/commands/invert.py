@@ -43,6 +43,11 @@ def register(sub) -> None:
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
                         "file's carbody_sensor_height_m metadata, else 0.70)")
+    p.add_argument("--speed-source", choices=("told", "bogies"), default="told",
+                   help="told: the speed as given (default); bogies: the told speed scaled to "
+                        "the one the delay between the two bogies' sideframes gives (an "
+                        "odometer's scale error, worn wheels, taken out; the record's first "
+                        "120 s when chunked)")
     p.add_argument("--layout", type=outputs.path_arg,
                    help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal): "
                         "the file's own column names, sensor positions, polarity, units (g or "
@@ -122,6 +127,8 @@ def run(args) -> int:
         given.append(f"{spec['flag']} {v}")
     if args.carbody_sensor_height_m is not None:
         options["carbody_sensor_height_m"] = args.carbody_sensor_height_m
+    if args.speed_source != "told":
+        options["speed_source"] = args.speed_source
     wagon = None
     if args.wagon:
         wagon = WagonParameters.load_toml(args.wagon)
