@@ -211,7 +211,8 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         study of where a method fails, as the reproduction's Table 1)
     speed_source : str  "told": the speed as given; "bogies": the told speed (and column)
         scaled to the one the delay between the two bogies' sideframes gives
-        (:func:`inverse.checks.speed_from_bogie_delay`, within 0.13 % on the truth runs): an
+        (:func:`inverse.checks.speed_from_bogie_delay`, within 0.5 % on the truth's Case 1 and
+        Case 2, loaded and empty: ``tests/test_speed_check.py``): an
         odometer's scale error (worn wheels) taken out; ``info["speed"]`` has both
     **options : the method's options (``inverse.options_of(method)``); one the method does not
         take is an error naming it

@@ -147,3 +147,15 @@ def test_speed_source_bogies_without_a_common_track_is_refused():
         inverse.invert(sig, "kalman", speed_source="bogies")
     with pytest.raises(Exception, match="speed_source = 'odometer': must be one of told, bogies"):
         inverse.invert(sig, "kalman", speed_source="odometer")
+
+
+def test_the_truth_runs_speed_is_found_within_half_a_per_cent(case1, case2, case2_empty):
+    """The figure the docs quote: the truth's Case 1 and Case 2 (loaded and empty) at
+    60 km/h, told right and told in m/s."""
+    for truth in (case1, case2, case2_empty):
+        dt = float(truth.time[1] - truth.time[0])
+        for told in (60.0, 60.0 / 3.6):
+            inp = Inputs.from_signals(truth, list(ch.ACC_SIDEFRAME_Z), dt, told / 3.6)
+            found = checks.speed_from_bogie_delay(inp, WagonParameters(load=truth.meta["load"]))
+            assert found["speed_kmh"] == pytest.approx(truth.meta["speed_kmh"], rel=5e-3)
+            assert found["correlation"] > checks.SPEED_MIN_CORRELATION

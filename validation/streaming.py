@@ -813,8 +813,8 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
 
 SPEED_FACTOR_S = 120.0
 """Rows a chunked ``speed_source="bogies"`` inversion reads from the record's start to find
-its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.13 % on the truth
-runs of 4.5 s and more)."""
+its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.5 % on the truth's
+4.5 s Case 1 and Case 2)."""
 
 
 def speed_factor_of(src: Path, cols: list[str], meta: dict, wagon: WagonParameters,
