@@ -199,6 +199,10 @@ SPEED_MAX_ERROR = 0.1
 """Relative difference of the speed found from the told one above which the check warns (the
 robustness suite's ±2 % speed error stays below)."""
 
+SPEED_CHECK_S = 300.0
+"""The speed check reads at most the record's first this many seconds (its FFTs' time and
+memory bounded whatever the record's length)."""
+
 SPEED_TOLD_FRACTION = 0.8
 """The correlation at the told speed's delay, as a fraction of the best one, above which the
 told speed fits as well (a periodic track, jointed rails, has several delays that fit)."""
@@ -218,7 +222,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     if not all(n in inputs.columns for n in need):
         return None
     dt = inputs.dt
-    x = np.column_stack([inputs.columns[n] for n in need])
+    rows = min(inputs.n, int(SPEED_CHECK_S / dt))      # bounded time and memory
+    x = np.column_stack([inputs.columns[n][:rows] for n in need])
     try:
         x = zero_phase(zero_phase(x, dt, SPEED_BAND_HZ[1]), dt, SPEED_BAND_HZ[0],
                        btype="highpass")
@@ -226,6 +231,7 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
         return None
     spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
     distance = inputs.distance_m()
+    distance = None if distance is None else distance[:rows]
     ds = inputs.slowest_speed_ms * dt
     if distance is not None:       # the told distance on a uniform grid
         grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
