@@ -65,6 +65,9 @@ def run(args) -> int:
                             "calibrate each load state on its own")
     elif loads:
         wagon = wagon.with_load(loads.pop())
+    elif not args.wagon:   # as invert: an empty wagon calibrated as loaded is 4x off
+        raise ScenarioError(f"{args.records[0]}: load state unknown: the records have no "
+                            "'load' metadata; give --load (loaded or empty) or --wagon")
     recs = [calibration.prepare_record(s, str(p), args.rails)
             for s, p in zip(records, args.records)]
     cal = calibration.calibrate(recs, wagon, rails=args.rails)
