@@ -140,6 +140,10 @@ BRAKING_MEAN_ROW = "braking 80 → 40 km/h, mean speed only"
 """The same truth, the inverse told only the record's mean speed: the error of ignoring the
 speed per sample."""
 
+FLEXIBLE_TRACK_ROW = "track flexible (truth)"
+"""The truth on a flexible track (``detail.track = "flexible"``: rail, sleeper and ballast under
+each wheel, 1.57 mm static deflection); the inverse is not told."""
+
 SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
 """Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
 delay (``speed_source="bogies"``)."""
@@ -179,6 +183,9 @@ PERTURBATIONS = (
        detail={"centre_bowl_radius": 0.15}),
     _p("centre-bowl radius 0.21 m", "centre-bowl radius", 0.18,
        detail={"centre_bowl_radius": 0.21}),
+    # the truth's rails on Zhai's ballasted track under each wheel (the inverse assumes rigid
+    # rails, or, kalman, estimates the rail under the wheel from the accelerations)
+    _p(FLEXIBLE_TRACK_ROW, "track", 1.0, detail={"track": "flexible"}),
     _p("car-body mass -5 %", "car-body mass", -0.05, carbody_mass=0.95),
     _p("car-body mass +5 %", "car-body mass", 0.05, carbody_mass=1.05),
     _p("noise 0.02 m/s²", "noise", 0.02, sensors={"noise_rms": 0.02}),
