@@ -176,13 +176,22 @@ def find_fault(readings: Mapping[str, np.ndarray], relations: Sequence[Relation]
               if v[0] >= MIN_RESIDUAL_FRACTION and v[1] * FIX_GAIN <= v[0]}
     if not called:
         return None
+    found, first, bodies = _best(called, relations, lambda v: v[2])
+    return Fault(tuple(found), bodies, found[first][0], found[first][1])
+
+
+def _best(called: dict, relations: Sequence[Relation], touched):
+    """The candidates that explain the readings as well as the best (within
+    :data:`AMBIGUITY`; a misfit below 1e-3 of the given one counts as that), the best one and
+    the bodies they touch. ``called``: candidate -> (misfit as given, corrected, ...);
+    ``touched(v)``: the relations' indices of a candidate's value."""
     best = min(v[1] for v in called.values())
     floor = max(best, 1e-3 * min(v[0] for v in called.values()))
     found = {f: v for f, v in called.items() if v[1] <= AMBIGUITY * floor}
     first = min(found, key=lambda f: found[f][1])
-    bodies = tuple(relations[k].body for k in
-                   sorted({k for v in found.values() for k in v[2]}))
-    return Fault(tuple(found), bodies, found[first][0], found[first][1])
+    bodies = tuple(relations[k].body for k in sorted({k for v in found.values()
+                                                      for k in touched(v)}))
+    return found, first, bodies
 
 
 def rectangle_design() -> np.ndarray:
@@ -272,10 +281,6 @@ def find_scaling(readings: Mapping[str, np.ndarray], relations: Sequence[Relatio
               and max(v[2], 1.0 / v[2]) >= MIN_SCALE_ERROR}
     if not called:
         return None
-    best = min(v[1] for v in called.values())
-    floor = max(best, 1e-3 * min(v[0] for v in called.values()))
-    found = {c: v for c, v in called.items() if v[1] <= AMBIGUITY * floor}
-    first = min(found, key=lambda c: found[c][1])
-    bodies = tuple(relations[k].body for k in sorted({k for v in found.values() for k in v[3]}))
+    found, first, bodies = _best(called, relations, lambda v: v[3])
     return Scaling(tuple((c, v[2]) for c, v in found.items()), bodies, found[first][0],
                    found[first][1])
