@@ -26,7 +26,8 @@ still be right. The thresholds are physical bounds, not fitted to any run:
 - wiring faults (an inverted channel, two swapped ones): the four car-body vertical channels
   must fit a rigid car body, each sideframe's with its two axleboxes' a rigid sideframe
   (:mod:`scenarios.wiring`), and a rail-following channel must correlate positively with the
-  rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down);
+  rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down), a
+  bogie's two sideframes' lateral channels with each other;
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
   the speed against the delay at which the rear bogie's sideframes meet the front bogie's rails
   (:func:`speed_from_bogie_delay`): a warning where that delay says another speed;
@@ -179,6 +180,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
                                   f"{group[0].rsplit('_', 1)[0]}_* channels' ({med:.3g} m/s²): "
                                   "a dead, disconnected or mis-scaled sensor")
     warnings += _check_wiring(inputs, alive)
+    _check_lateral_sideframes(inputs, alive)
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
     if wagon is not None:
@@ -382,6 +384,27 @@ def _correlation(a: np.ndarray, b: np.ndarray) -> float:
     """Correlation coefficient of two zero-mean series (0 if either is constant)."""
     d = float(np.sqrt(np.sum(a * a) * np.sum(b * b)))
     return float(np.sum(a * b)) / d if d > 0 else 0.0
+
+
+def _check_lateral_sideframes(inputs: Inputs, alive: list[str]) -> None:
+    """Refuse a bogie whose two sideframes' lateral accelerations correlate below
+    :data:`MIN_RAIL_CORRELATION` below :data:`UNIT_CHECK_BAND_HZ`: the bolster and the
+    wheelsets tie them, so they move sideways together (+1.00 on every truth run, +0.99 with
+    0.05 m/s² of noise on the empty wagon); one of them reads inverted. Which one, nothing
+    lateral tells: both are named."""
+    for b in range(2):
+        pair = ch.ACC_SIDEFRAME_Y[2 * b:2 * b + 2]
+        if not all(n in inputs.columns and n in alive for n in pair) or inputs.n < 16:
+            continue
+        y = _band(inputs.block(pair), inputs.dt)
+        if min(float(np.std(y[:, 0])), float(np.std(y[:, 1]))) < MOVING_STD_MS2:
+            continue
+        cc = _correlation(y[:, 0], y[:, 1])
+        if cc < MIN_RAIL_CORRELATION:
+            raise SignalError(
+                f"one of {pair[0]!r}, {pair[1]!r} reads inverted: below "
+                f"{UNIT_CHECK_BAND_HZ:g} Hz the two sideframes of bogie {b + 1} correlate at "
+                f"{cc:.2f} sideways, where they move together ({wiring.INVERTED_HINT})")
 
 
 def _check_rail_following(inputs: Inputs) -> None:

@@ -60,6 +60,16 @@ def test_a_channel_off_by_a_factor_is_warned_about(case2, channel, gain):
     assert len(found) == 1 and f"{channel!r} reads {gain:.2g} times its motion" in found[0]
 
 
+def test_an_inverted_lateral_sideframe_is_refused(case2):
+    """The two sideframes of a bogie move sideways together (+1.00 on the truth): one
+    inverted is named with its partner."""
+    sig = measured(case2)
+    sig.data["acc_sideframe_y_b2r"] *= -1.0
+    with pytest.raises(SignalError, match=r"one of 'acc_sideframe_y_b2l', 'acc_sideframe_y_b2r' "
+                                          r"reads inverted: .* bogie 2 correlate at -1.00"):
+        inverse.prepare(sig, "kalman")
+
+
 @pytest.mark.parametrize("method", ["full2d", "rigidbody"])
 def test_accelerations_in_g_are_refused(case1, method):
     sig = measured(case1)
