@@ -364,3 +364,16 @@ def test_kalman_delay_line_window_on_the_record_grid(tmp_path, fra_run):
     chunked = Signals.read(res.path).data
     diff = np.abs(chunked.to_numpy()[:, 1:] - whole.to_numpy()[:, 1:]) / q0
     assert diff.max() < TOLERANCE
+
+
+def test_a_warning_of_every_window_is_given_once_with_its_count(recording, tmp_path):
+    """The synthetic record's car body does not follow its sideframes (a check judged again in
+    every window, with its own percentage): one warning per bogie, saying how many more
+    windows had it; bogie 1 and bogie 2 stay apart."""
+    path, _ = recording
+    res = streaming.invert_file(path, tmp_path / "w.parquet", method="rigidbody", chunk_s=4.0)
+    assert res.windows >= 5
+    for b in (1, 2):
+        found = [w for w in res.warnings if w.startswith(f"bogie {b}: the car body does not")]
+        assert len(found) == 1, res.warnings
+        assert "more)" in found[0]

@@ -55,6 +55,7 @@ import json
 import logging
 import math
 import os
+import re
 import sys
 import tempfile
 import time
@@ -74,6 +75,11 @@ from scenarios.wagon import WagonParameters
 from inverse.registry import RECORD_SPEED_KEY, SPEED_FACTOR_KEY, Decimator
 
 log = logging.getLogger(__name__)
+
+_FIGURES = re.compile(r"[-+~]?\d+\.\d+(?:e[-+]?\d+)?"
+                      r"|[-+~]?\d+(?=\s?(?:%|s\b|km/h|m/s|kN|Hz\b| times| separate))")
+"""The figures in a warning's text (a decimal, or a whole number with its unit: not a bogie's,
+wheel's or channel's number), masked to tell two warnings of one kind apart."""
 
 CHUNK_S = 120.0
 """Default chunk [s]: 120 000 rows at 1 kHz, a few hundred MB of working memory in the
@@ -299,8 +305,34 @@ class OverlapInverse:
         self.next_row = 0                # file row of the first row not yet given out
         self.windows = 0
         self.warnings: list[str] = []
+        self._kinds: dict[str, int] = {}
+        self._repeats: dict[str, int] = {}
         self.info: dict[str, Any] | None = None
         self.result_meta: dict[str, Any] | None = None
+
+    def add_warnings(self, warnings: list[str]) -> None:
+        """Keep each kind of warning once: one that differs from a kept one only in its
+        figures (a check judged again on the next window: its percentages, times, factors)
+        is counted against it (:meth:`final_warnings`), so a day-long record does not print
+        a warning per window."""
+        for w in warnings:
+            key = _FIGURES.sub("#", w)
+            if key in self._kinds:
+                self._repeats[key] += 1
+            else:
+                self._kinds[key] = len(self.warnings)
+                self._repeats[key] = 0
+                self.warnings.append(w)
+
+    def final_warnings(self) -> list[str]:
+        """The warnings kept, each that recurred with other figures in more windows saying
+        so."""
+        out = list(self.warnings)
+        for key, i in self._kinds.items():
+            if self._repeats[key]:
+                out[i] += (f" (first window with it; the same with other figures in "
+                           f"{self._repeats[key]} more)")
+        return out
 
     def feed(self, block: pd.DataFrame) -> list[pd.DataFrame]:
         if self.varying_speed and len(block):
@@ -352,9 +384,7 @@ class OverlapInverse:
         res = _invert(Signals(data, meta), self.method, self.wagon, self.options)
         if self.info is None:
             self.info, self.result_meta = res.info, res.forces.meta
-        for w in res.warnings:
-            if w not in self.warnings:
-                self.warnings.append(w)
+        self.add_warnings(res.warnings)
         first = ramp + self.next_row - lo
         kept = res.forces.data.iloc[first:first + stop - self.next_row].reset_index(drop=True)
         self.windows += 1
@@ -781,9 +811,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
-    for w in first.warnings:          # the windows' check sees those columns detrended
-        if w not in stream.warnings:
-            stream.warnings.append(w)
+    stream.add_warnings(first.warnings)   # the windows' check sees those columns detrended
     if whole:
         from validation.resources import check_inverse_memory
 
@@ -807,7 +835,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
             writer.abort()
         raise
     return StreamResult(path, writer.rows, stream.windows, chunk_s, overlap, stream.latency_s,
-                        time.perf_counter() - t0, stream.warnings, stream.info or {},
+                        time.perf_counter() - t0, stream.final_warnings(), stream.info or {},
                         summary.figures())
 
 
