@@ -183,9 +183,50 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     _check_lateral_sideframes(inputs, alive)
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
+    warnings += _carbody_lateral_follows(inputs, alive)
     if wagon is not None:
         warnings += _speed_warning(inputs, wagon, alive)
     return warnings
+
+
+LATERAL_FOLLOW_MIN_MS2 = 0.02
+"""RMS [m/s²] in :data:`FOLLOW_BAND_HZ` above which both the car body's and its bogie's
+lateral accelerations must be for :func:`_carbody_lateral_follows` to judge."""
+
+LATERAL_FOLLOW_MIN_CORRELATION = -0.5
+"""Correlation below which a car body's lateral channel moves against its bogie's sideframes
+(a sound record: +0.80 … +1.00 on the truth runs with lateral motion)."""
+
+
+def _carbody_lateral_follows(inputs: Inputs, alive: list[str]) -> list[str]:
+    """Warn where a car body's lateral acceleration over a bogie moves against that bogie's
+    sideframes below 1 Hz: there the lateral suspension passes the bogie's sway on (and in a
+    curve both carry the same centripetal acceleration); an inverted car-body lateral
+    channel (or both sideframes') reads the opposite. Nothing else sees it without rails."""
+    out = []
+    if inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
+        return out
+    for b in range(2):
+        sf = ch.ACC_SIDEFRAME_Y[2 * b:2 * b + 2]
+        cb = ch.ACC_CARBODY_Y[b]
+        if not all(n in inputs.columns and n in alive for n in (*sf, cb)):
+            continue
+        x = np.column_stack([inputs.columns[cb],
+                             0.5 * (inputs.columns[sf[0]] + inputs.columns[sf[1]])])
+        try:
+            x = zero_phase(zero_phase(x, inputs.dt, FOLLOW_BAND_HZ[1]), inputs.dt,
+                           FOLLOW_BAND_HZ[0], btype="highpass")
+        except ScenarioError:
+            continue
+        if min(float(np.std(x[:, 0])), float(np.std(x[:, 1]))) < LATERAL_FOLLOW_MIN_MS2:
+            continue
+        cc = _correlation(x[:, 0] - x[:, 0].mean(), x[:, 1] - x[:, 1].mean())
+        if cc < LATERAL_FOLLOW_MIN_CORRELATION:
+            out.append(f"bogie {b + 1}: the car body's lateral acceleration moves against its "
+                       f"sideframes' below {FOLLOW_BAND_HZ[1]:g} Hz (correlation {cc:.2f}; "
+                       f"+0.8 or more on a sound record): {cb!r} or both "
+                       f"{sf[0][:-1]}* inverted?")
+    return out
 
 
 SPEED_BAND_HZ = (2.0, 40.0)

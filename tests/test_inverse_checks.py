@@ -25,6 +25,7 @@ def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, meth
         assert not any("does not move with its sideframes" in w for w in warnings)
         assert not any("times its motion" in w for w in warnings)
         assert not any("speed looks wrong" in w for w in warnings)
+        assert not any("lateral acceleration moves against" in w for w in warnings)
 
 
 @pytest.mark.parametrize("fault", ["sideframe inverted", "car body in g"])
@@ -58,6 +59,18 @@ def test_a_channel_off_by_a_factor_is_warned_about(case2, channel, gain):
     *_, warnings = inverse.prepare(sig, "kalman")
     found = [w for w in warnings if "times its motion" in w]
     assert len(found) == 1 and f"{channel!r} reads {gain:.2g} times its motion" in found[0]
+
+
+def test_an_inverted_lateral_car_body_channel_is_warned_about(case2):
+    """Below 1 Hz the car body sways with its bogie (+0.9 on Case 2): inverted, it moves
+    against it."""
+    sig = measured(case2)
+    sig.data["acc_carbody_y_b1"] *= -1.0
+    *_, warnings = inverse.prepare(sig, "kalman")
+    found = [w for w in warnings if "lateral acceleration moves against" in w]
+    assert len(found) == 1 and found[0].startswith("bogie 1:") and "'acc_carbody_y_b1'" in found[0]
+    *_, warnings = inverse.prepare(measured(case2), "kalman")
+    assert not any("lateral acceleration moves against" in w for w in warnings)
 
 
 def test_an_inverted_lateral_sideframe_is_refused(case2):
