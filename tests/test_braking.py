@@ -266,7 +266,7 @@ def test_braking_row_runs_where_it_means_something():
     p = next(x for x in rb.PERTURBATIONS if x.name == rb.BRAKING_ROW)
     assert p.name in rb.QUICK and p.name in rb.REPORT_ROWS
     on = {c.key for c in rb.cases(quick=False) if p.applies(c)}
-    assert on == {"case1", "case2", "case1_empty", "case2_empty", "class3_80"}
+    assert on == {"case1", "case2", "case1_empty", "case2_empty", "class3_80", "joint"}
     case = rb.Case("case1")
     run = p.truth_run(case.run(), case)
     # the dip where the wagon has slowed to 60 km/h: (v0² - v²) / 2a = 108 m
@@ -277,4 +277,4 @@ def test_braking_row_runs_where_it_means_something():
     run = p.truth_run(c3.run(), c3)
     assert run.track.start_m == 30.0 and run.final_speed_kmh == 40.0
     jobs = rb.jobs(quick=True, rows=(rb.BRAKING_ROW,))
-    assert sorted(j.case.key for j in jobs) == ["case1", "case2", "class3_80"]
+    assert sorted(j.case.key for j in jobs) == ["case1", "case2", "class3_80", "joint"]
