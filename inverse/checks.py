@@ -256,7 +256,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     rails the front bogie's met a bogie spacing (11.97 m nominal) later, so the delay at which
     their vertical accelerations (:data:`SPEED_BAND_HZ`, left with left, right with right)
     correlate best gives the speed. Searched over the told distance run (the ``speed_kmh``
-    column integrated where the speed varies) for speeds from 1/4 to 4 times the told one.
+    column integrated where the speed varies) for speeds from 1/4 to 4 times the told one, on
+    the record's first :data:`SPEED_CHECK_S` at most.
 
     Returns ``factor`` (true speed / told speed), ``correlation`` at that delay and at the told
     one (``told_correlation``, NaN beyond the record), ``speed_kmh`` (the told mean times the
