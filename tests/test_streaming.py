@@ -377,3 +377,23 @@ def test_a_warning_of_every_window_is_given_once_with_its_count(recording, tmp_p
         found = [w for w in res.warnings if w.startswith(f"bogie {b}: the car body does not")]
         assert len(found) == 1, res.warnings
         assert "more)" in found[0]
+
+
+@pytest.mark.parametrize("command", ["compare", "calibrate"])
+def test_commands_that_read_whole_refuse_what_would_exhaust_memory(tmp_path, fra_run,
+                                                                   monkeypatch, capsys,
+                                                                   command):
+    """compare and calibrate hold their files whole: checked before anything is read."""
+    from validation import resources
+    from validation.cli import main
+
+    sig = fra_run(duration_s=4.0)
+    src = tmp_path / "k.parquet"
+    sig.write(src)
+    monkeypatch.setattr(resources, "available_memory", lambda: 3.3e8)
+    args = ([command, str(src), str(src)] if command == "compare" else
+            [command, str(src), "--out", str(tmp_path / "w.toml")])
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2 and "above the limit" in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == [src]

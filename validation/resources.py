@@ -188,6 +188,23 @@ def check_inverse_memory(where: str, method: str, rows: int, how: str) -> None:
             "shorter files")
 
 
+COMPARE_COPIES = 4.0
+"""Working copies of each column ``compare`` holds of a truth and a prediction read whole (the
+table, its float arrays, the interpolated prediction, the metrics' differences)."""
+
+
+def check_read_memory(where: str, rows: int, bytes_per_row: float, how: str) -> None:
+    """Refuse, before reading them, records held whole (``how`` says by what) that would need
+    more than :data:`MEMORY_FRACTION` of the available memory at ``bytes_per_row``."""
+    need = BASE_BYTES + rows * bytes_per_row
+    avail = available_memory()
+    if need > MEMORY_FRACTION * avail:
+        raise ResourceError(
+            f"{where}: {rows:.3g} rows read whole ({how}) need about {_size(need)} of memory: "
+            f"above the limit of {_size(MEMORY_FRACTION * avail)} ({MEMORY_FRACTION:.0%} of "
+            f"{_size(avail)} available); give a shorter stretch of the recording")
+
+
 MAX_SWEEP_RUNS = 2000
 """A sweep with more runs than this starts only when asked to (``--yes``)."""
 MAX_SWEEP_WALL_S = 24 * 3600.0

@@ -52,6 +52,12 @@ def run(args) -> int:
         from scenarios.layout import SensorLayout, read_with_layout
 
         layout = SensorLayout.load_toml(args.layout)
+    from validation.resources import check_inverse_memory
+
+    # every record is held whole and inverted (kalman) again and again by the search
+    check_inverse_memory(str(args.records[0]), "kalman",
+                         sum(Signals.time_extent(p)[0] for p in args.records),
+                         "calibrate holds its records whole")
     records, loads = [], set()
     for path in args.records:
         sig = read_with_layout(path, layout) if layout else Signals.read(path)

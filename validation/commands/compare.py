@@ -40,6 +40,13 @@ def run(args) -> int:
         raise ScenarioError(f"--skip-s = {args.skip_s}: must be a finite number >= 0")
     outputs.check([outputs.Output("--json", args.json, outputs.JSON_SUFFIXES)
                    if args.json else None], inputs=[args.truth, args.pred])
+    from scenarios.signals import column_names
+    from validation.resources import COMPARE_COPIES, check_read_memory
+
+    rows = max(Signals.time_extent(args.truth)[0], Signals.time_extent(args.pred)[0])
+    width = len(column_names(args.truth)) + len(column_names(args.pred))
+    check_read_memory(str(args.truth), rows, 8.0 * COMPARE_COPIES * width,
+                      "compare holds the truth and the prediction")
     truth, pred = Signals.read(args.truth), Signals.read(args.pred)
     duration = float(truth.time[-1] - truth.time[0]) if len(truth.data) else 0.0
     if args.skip_s >= duration:
