@@ -518,23 +518,35 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
     return unloading_warnings(forces, time)
 
 
+LIFT_WARNING = "a wheel unloads completely (predicted wheel load 0: the wheel lifts): "
+"""The start of :func:`unloading_warnings`' text."""
+
+
 def unloading_warnings(forces: dict, time: np.ndarray | None = None) -> list[str]:
     """A warning if a predicted wheel load reaches zero: which wheels, from when, for how
     long (a wheel in the air carries no load; Newton–Euler methods report 0 there)."""
     lifted = []
+    dt = float(time[1] - time[0]) if time is not None and len(time) > 1 else None
     for n in ch.FORCE_WR_Z:
         q = np.asarray(forces[n])
         off = q <= 0
         if off.any():
-            lifted.append((n, int(np.argmax(off)), int(np.count_nonzero(off)), float(q.min())))
+            first = int(np.argmax(off))
+            lifted.append((n, float(time[first]) if dt else None, int(np.count_nonzero(off)),
+                           float(q.min())))
+    return lift_warning(lifted, dt)
+
+
+def lift_warning(lifted: list[tuple[str, float | None, int, float]],
+                 dt: float | None) -> list[str]:
+    """:func:`unloading_warnings`' text from (wheel-load channel, first time [s] or None,
+    samples at zero, minimum [N]) per lifted wheel (a chunked inversion's, over the record)."""
     if not lifted:
         return []
-    dt = float(time[1] - time[0]) if time is not None and len(time) > 1 else None
     parts = []
-    for n, first, count, q_min in lifted:
+    for n, first_s, count, q_min in lifted:
         wheel = n.rsplit("_", 1)[1]
-        when = (f" from {time[first]:.3f} s, {count * dt:.3g} s in all" if dt else
-                f" at {count} samples")
+        when = (f" from {first_s:.3f} s, {count * dt:.3g} s in all" if dt and first_s is not None
+                else f" at {count} samples")
         parts.append(f"{wheel}{when}" + (f" (minimum {q_min:.0f} N)" if q_min < 0 else ""))
-    return ["a wheel unloads completely (predicted wheel load 0: the wheel lifts): "
-            + "; ".join(parts)]
+    return [LIFT_WARNING + "; ".join(parts)]

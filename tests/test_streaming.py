@@ -397,3 +397,21 @@ def test_commands_that_read_whole_refuse_what_would_exhaust_memory(tmp_path, fra
     err = capsys.readouterr().err
     assert code == 2 and "above the limit" in err and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == [src]
+
+
+def test_wheel_lifts_are_summed_over_the_whole_record():
+    """A chunked record's lift warning is the record's (its first lift, its total time in the
+    air, over every window's kept rows), not the first window's alone."""
+    from scenarios import channels as ch
+
+    s = streaming._Summary(1e5)
+    t = np.arange(10) * 1e-3
+    for k, lifted in enumerate(([2, 3], [], [5])):
+        q = np.full(10, 5e4)
+        q[lifted] = 0.0
+        df = pd.DataFrame({"time": t + 0.01 * k, **{c: np.full(10, 5e4) for c in ch.FORCE_WR_Z}})
+        df["force_wr_z_w2r"] = q
+        s.add(df)
+    (w,) = s.lift_warnings()
+    assert w == ("a wheel unloads completely (predicted wheel load 0: the wheel lifts): w2r from "
+                 "0.002 s, 0.003 s in all")

@@ -834,8 +834,13 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         if writer is not None:
             writer.abort()
         raise
+    from inverse.checks import LIFT_WARNING
+
+    # the wheels that lift, over the record (the windows' own warnings see their own rows)
+    warnings = [w for w in stream.final_warnings() if not w.startswith(LIFT_WARNING)]
+    warnings += summary.lift_warnings()
     return StreamResult(path, writer.rows, stream.windows, chunk_s, overlap, stream.latency_s,
-                        time.perf_counter() - t0, stream.final_warnings(), stream.info or {},
+                        time.perf_counter() - t0, warnings, stream.info or {},
                         summary.figures())
 
 
@@ -900,12 +905,33 @@ class _Summary:
         self.q0 = q0
         self.wr_max = -math.inf
         self.wr_min = math.inf
+        self.lifted: dict[str, list] = {}     # wheel load -> [first time, samples, minimum]
+        self.dt: float | None = None
 
     def add(self, df: pd.DataFrame) -> None:
         wr = df[[c for c in ch.FORCE_WR_Z if c in df]].to_numpy(float)
         if wr.size:
             self.wr_max = max(self.wr_max, float(wr.max()))
             self.wr_min = min(self.wr_min, float(wr.min()))
+        t = df["time"].to_numpy(float)
+        if self.dt is None and t.size > 1:
+            self.dt = float(t[1] - t[0])
+        for c in ch.FORCE_WR_Z:
+            if c not in df:
+                continue
+            q = df[c].to_numpy(float)
+            off = q <= 0
+            if off.any():
+                got = self.lifted.setdefault(c, [float(t[int(np.argmax(off))]), 0, math.inf])
+                got[1] += int(np.count_nonzero(off))
+                got[2] = min(got[2], float(q.min()))
+
+    def lift_warnings(self) -> list[str]:
+        """The wheel-lift warning over the whole record (each window's saw its own rows)."""
+        from inverse.checks import lift_warning
+
+        return lift_warning([(c, *self.lifted[c]) for c in ch.FORCE_WR_Z if c in self.lifted],
+                            self.dt)
 
     def figures(self) -> dict[str, float]:
         return {"peak_wr_kN": self.wr_max / 1e3,
