@@ -159,3 +159,24 @@ def test_the_truth_runs_speed_is_found_within_half_a_per_cent(case1, case2, case
             found = checks.speed_from_bogie_delay(inp, WagonParameters(load=truth.meta["load"]))
             assert found["speed_kmh"] == pytest.approx(truth.meta["speed_kmh"], rel=5e-3)
             assert found["correlation"] > checks.SPEED_MIN_CORRELATION
+
+
+def test_speed_source_bogies_scales_a_speed_column():
+    """A braking record's column told 3 % high: the method's inputs get the column scaled
+    back (its mean, its slowest value and its distance alike)."""
+    t = np.arange(12_001) * 1e-3
+    v = np.maximum(80 / 3.6 - 1.5 * t, 50 / 3.6)
+    s = 30.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * 1e-3)])
+    df = _sideframes(s, t)
+    rng = np.random.default_rng(0)
+    for n in ch.ACC_CARBODY_Z:       # the car body: anything that moves (not judged here)
+        df[n] = 0.05 * rng.standard_normal(t.size)
+    df["speed_kmh"] = 1.03 * v * 3.6
+    sig = Signals(df, {"load": "loaded"})
+    *_, told, _, _ = inverse.prepare(sig, "kalman")
+    *_, inputs, _, _ = inverse.prepare(sig, "kalman", speed_source="bogies")
+    assert inputs.speed_info["factor"] == pytest.approx(1 / 1.03, rel=2e-3)
+    np.testing.assert_allclose(inputs.speed_series_ms, v, rtol=2e-3)
+    assert inputs.speed_ms == pytest.approx(float(np.mean(v)), rel=2e-3)
+    assert inputs.slowest_speed_ms == pytest.approx(50 / 3.6, rel=2e-3)
+    assert told.speed_series_ms == pytest.approx(1.03 * v)
