@@ -36,6 +36,7 @@ still be right. The thresholds are physical bounds, not fitted to any run:
 """
 from __future__ import annotations
 
+import math
 import numpy as np
 
 from scenarios import channels as ch
@@ -233,10 +234,16 @@ SPEED_BAND_HZ = (2.0, 40.0)
 """Band [Hz] of the sideframes' vertical accelerations the bogie-delay speed check correlates:
 the rails' short waves, which both bogies meet, above the car body's bounce and pitch."""
 
-SPEED_MIN_CORRELATION = 0.5
+SPEED_MIN_CORRELATION = 0.7
 """Normalised correlation of the two bogies' sideframes at the delay found, below which the
-speed check gives no verdict (truth runs: 0.76–0.99 on dips, cross levels and FRA tracks at
-20–80 km/h, 0.34 on the Table 1 track at 10 km/h, where the wedges' stick-slip dominates)."""
+speed check gives no verdict (whole truth runs: 0.72–0.99 on dips, cross levels and FRA
+tracks at 10–80 km/h, loaded and empty; 2 s stretches of them that cut a passage short reach
+0.62 at a wrong delay)."""
+
+SPEED_MAX_LEVEL_RATIO = 3.0
+"""Largest ratio of the two bogies' sideframe RMS (in the band) for a verdict: a record in
+which one bogie has met an irregularity the other has not yet (a short record's start) shares
+no track between them (truth runs: within 1.3 of each other)."""
 
 SPEED_MAX_ERROR = 0.1
 """Relative difference of the speed found from the told one above which the check warns (the
@@ -281,7 +288,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
         grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
         x = np.column_stack([np.interp(grid, distance, c) for c in x.T])
     n = x.shape[0]
-    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), int(0.7 * n))
+    # delays up to half the record: at least as long an overlap of the two bogies' signals
+    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), n // 2)
     if k_hi <= k_lo + 1:
         return None
     front, rear = x[:, :2], x[:, 2:]
@@ -301,8 +309,11 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
             lag += 0.5 * (r[best - 1] - r[best + 1]) / curve
     told = int(round(spacing / ds))
     factor = spacing / (lag * ds)
+    levels = np.sqrt(np.mean(front ** 2)), np.sqrt(np.mean(rear ** 2))
     return {"factor": factor, "correlation": float(r[best]),
-            "told_correlation": float(r[told]) if told < k_hi else float("nan"),
+            "level_ratio": float(max(levels) / max(min(levels), 1e-12)),
+            # the told delay weighed on a shorter overlap too (a fifth of the record)
+            "told_correlation": float(r[told]) if told < int(0.8 * n) else float("nan"),
             "speed_kmh": inputs.speed_ms * 3.6 * factor}
 
 
@@ -312,7 +323,12 @@ def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str]) -> 
     if not all(n in alive for n in ch.ACC_SIDEFRAME_Z):
         return []
     found = speed_from_bogie_delay(inputs, wagon)
-    if found is None or found["correlation"] < SPEED_MIN_CORRELATION:
+    if found is None or found["correlation"] < SPEED_MIN_CORRELATION \
+            or found["level_ratio"] > SPEED_MAX_LEVEL_RATIO:
+        return []
+    if math.isnan(found["told_correlation"]):
+        # the told speed's delay beyond what the record can show (a short record, a slow
+        # speed): nothing to weigh the best delay against, no verdict
         return []
     told_fits = found["told_correlation"] >= SPEED_TOLD_FRACTION * found["correlation"]
     if abs(found["factor"] - 1.0) <= SPEED_MAX_ERROR or told_fits:

@@ -180,3 +180,15 @@ def test_speed_source_bogies_scales_a_speed_column():
     assert inputs.speed_ms == pytest.approx(float(np.mean(v)), rel=2e-3)
     assert inputs.slowest_speed_ms == pytest.approx(50 / 3.6, rel=2e-3)
     assert told.speed_series_ms == pytest.approx(1.03 * v)
+
+
+def test_no_verdict_where_one_bogie_has_not_met_the_track_yet(constant_60):
+    """A stretch whose rear bogie is 20 times quieter than its front one (it has not reached
+    what the front met: a short record's start) gives no verdict, right or wrong."""
+    df = constant_60.copy()
+    for n in ch.ACC_SIDEFRAME_Z[2:]:
+        df[n] = 0.05 * df[n]
+    names = list(ch.ACC_SIDEFRAME_Z)
+    found = checks.speed_from_bogie_delay(_inputs(df, 75.0), W)
+    assert found["level_ratio"] > checks.SPEED_MAX_LEVEL_RATIO
+    assert checks._speed_warning(_inputs(df, 75.0), W, names) == []
