@@ -114,12 +114,15 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
     _require(signals, names)
     found = checks.speed_from_bogie_delay(
         Inputs.from_signals(signals, names, dt, speed_ms), wagon)
-    if found is None or found["correlation"] < checks.SPEED_MIN_CORRELATION:
-        level = "nothing to correlate" if found is None else \
-            f"best correlation {found['correlation']:.2f}"
+    if found is None or found["correlation"] < checks.SPEED_MIN_CORRELATION \
+            or found["level_ratio"] > checks.SPEED_MAX_LEVEL_RATIO:
+        level = ("nothing to correlate" if found is None else
+                 f"best correlation {found['correlation']:.2f}, at least "
+                 f"{checks.SPEED_MIN_CORRELATION:g} needed" if found["correlation"]
+                 < checks.SPEED_MIN_CORRELATION else
+                 f"one bogie {found['level_ratio']:.2g} times the other's level")
         raise SignalError(f"speed_source = 'bogies': the two bogies' sideframes meet no common "
-                          f"track in this record ({level}, below "
-                          f"{checks.SPEED_MIN_CORRELATION:g}): give the speed (speed_source "
+                          f"track in this record ({level}): give the speed (speed_source "
                           "'told')")
     return found["factor"], {"source": "bogies", **found}
 
