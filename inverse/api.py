@@ -114,13 +114,8 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
     _require(signals, names)
     found = checks.speed_from_bogie_delay(
         Inputs.from_signals(signals, names, dt, speed_ms), wagon)
-    if found is None or found["correlation"] < checks.SPEED_MIN_CORRELATION \
-            or found["level_ratio"] > checks.SPEED_MAX_LEVEL_RATIO:
-        level = ("nothing to correlate" if found is None else
-                 f"best correlation {found['correlation']:.2f}, at least "
-                 f"{checks.SPEED_MIN_CORRELATION:g} needed" if found["correlation"]
-                 < checks.SPEED_MIN_CORRELATION else
-                 f"one bogie {found['level_ratio']:.2g} times the other's level")
+    level = checks.no_speed_verdict(found)
+    if level is not None:
         raise SignalError(f"speed_source = 'bogies': the two bogies' sideframes meet no common "
                           f"track in this record ({level}): give the speed (speed_source "
                           "'told')")
@@ -159,20 +154,19 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     names = spec.required + (spec.optional if lateral else ()) + extra
     factor, speed_info = _speed_factor(signals, wagon, dt, speed_ms, speed_source)
     inputs = Inputs.from_signals(signals, names, dt, speed_ms, lateral, carbody_sensor_height_m)
-    if factor != 1.0:
+    if speed_info is not None:
         # every speed of the record scaled alike: the told mean, the column, the whole
         # record's slowest and distance (a window's)
+        speed_info.update(told_kmh=speed_ms * 3.6, used_kmh=speed_ms * factor * 3.6)
         inputs = dataclasses.replace(
             inputs, speed_ms=speed_ms * factor,
             speed_series_ms=(None if inputs.speed_series_ms is None
                              else inputs.speed_series_ms * factor),
             record_slowest_ms=(None if inputs.record_slowest_ms is None
                                else inputs.record_slowest_ms * factor),
-            distance_start_m=inputs.distance_start_m * factor)
+            distance_start_m=inputs.distance_start_m * factor,
+            speed_info=MappingProxyType(speed_info))
         checks.check_record(float(t[-1] - t[0]), inputs.speed_ms * 3.6)
-    if speed_info is not None:
-        speed_info.update(told_kmh=speed_ms * 3.6, used_kmh=inputs.speed_ms * 3.6)
-        inputs = dataclasses.replace(inputs, speed_info=MappingProxyType(speed_info))
     warnings += checks.check_inputs(inputs, wagon)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "

@@ -185,7 +185,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
     warnings += _carbody_lateral_follows(inputs, alive)
-    if wagon is not None:
+    if wagon is not None and inputs.speed_info is None:   # else it is the bogies' already
         warnings += _speed_warning(inputs, wagon, alive)
     return warnings
 
@@ -212,12 +212,10 @@ def _carbody_lateral_follows(inputs: Inputs, alive: list[str]) -> list[str]:
         cb = ch.ACC_CARBODY_Y[b]
         if not all(n in inputs.columns and n in alive for n in (*sf, cb)):
             continue
-        x = np.column_stack([inputs.columns[cb],
-                             0.5 * (inputs.columns[sf[0]] + inputs.columns[sf[1]])])
-        try:
-            x = zero_phase(zero_phase(x, inputs.dt, FOLLOW_BAND_HZ[1]), inputs.dt,
-                           FOLLOW_BAND_HZ[0], btype="highpass")
-        except ScenarioError:
+        x = _bandpass(np.column_stack([inputs.columns[cb], 0.5 * (inputs.columns[sf[0]]
+                                                                 + inputs.columns[sf[1]])]),
+                      inputs.dt, FOLLOW_BAND_HZ)
+        if x is None:
             continue
         if min(float(np.std(x[:, 0])), float(np.std(x[:, 1]))) < LATERAL_FOLLOW_MIN_MS2:
             continue
@@ -274,11 +272,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
         return None
     dt = inputs.dt
     rows = min(inputs.n, int(SPEED_CHECK_S / dt))      # bounded time and memory
-    x = np.column_stack([inputs.columns[n][:rows] for n in need])
-    try:
-        x = zero_phase(zero_phase(x, dt, SPEED_BAND_HZ[1]), dt, SPEED_BAND_HZ[0],
-                       btype="highpass")
-    except ScenarioError:
+    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), dt, SPEED_BAND_HZ)
+    if x is None:
         return None
     spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
     distance = inputs.distance_m()
@@ -317,14 +312,27 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
             "speed_kmh": inputs.speed_ms * 3.6 * factor}
 
 
+def no_speed_verdict(found: dict | None) -> str | None:
+    """Why :func:`speed_from_bogie_delay`'s result gives no verdict on the speed (None: it
+    does): nothing to correlate, a correlation below :data:`SPEED_MIN_CORRELATION`, or one
+    bogie's level :data:`SPEED_MAX_LEVEL_RATIO` times the other's."""
+    if found is None:
+        return "nothing to correlate"
+    if found["correlation"] < SPEED_MIN_CORRELATION:
+        return (f"best correlation {found['correlation']:.2f}, at least "
+                f"{SPEED_MIN_CORRELATION:g} needed")
+    if found["level_ratio"] > SPEED_MAX_LEVEL_RATIO:
+        return f"one bogie {found['level_ratio']:.2g} times the other's level"
+    return None
+
+
 def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str]) -> list[str]:
     """Warn where the bogies' delay says another speed than the one told
     (:func:`speed_from_bogie_delay`): a speed in m/s given as km/h, a wrong odometer."""
     if not all(n in alive for n in ch.ACC_SIDEFRAME_Z):
         return []
     found = speed_from_bogie_delay(inputs, wagon)
-    if found is None or found["correlation"] < SPEED_MIN_CORRELATION \
-            or found["level_ratio"] > SPEED_MAX_LEVEL_RATIO:
+    if no_speed_verdict(found) is not None:
         return []
     if math.isnan(found["told_correlation"]):
         # the told speed's delay beyond what the record can show (a short record, a slow
@@ -356,6 +364,15 @@ FOLLOW_MAX_MISMATCH = 0.5
 """Largest RMS of (car body − sideframes) in that band over the larger of the two."""
 
 
+def _bandpass(x: np.ndarray, dt: float, band: tuple[float, float]) -> np.ndarray | None:
+    """``x`` (n, k) band-passed to ``band`` [Hz] (zero phase, a low-pass then a high-pass);
+    None where the record is too short for the filters (nothing to judge)."""
+    try:
+        return zero_phase(zero_phase(x, dt, band[1]), dt, band[0], btype="highpass")
+    except ScenarioError:
+        return None
+
+
 def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
     """Warn where the car body does not move with its sideframes below its bounce frequency.
 
@@ -371,11 +388,9 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
         return []
     if inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
         return []
-    x = np.column_stack([inputs.columns[n] for n in need])
-    try:
-        x = zero_phase(zero_phase(x, inputs.dt, FOLLOW_BAND_HZ[1]), inputs.dt,
-                       FOLLOW_BAND_HZ[0], btype="highpass")
-    except ScenarioError:   # a record too short for the filters: nothing judged
+    x = _bandpass(np.column_stack([inputs.columns[n] for n in need]), inputs.dt,
+                  FOLLOW_BAND_HZ)
+    if x is None:
         return []
     out = []
     for b in range(2):
@@ -541,16 +556,24 @@ LIFT_WARNING = "a wheel unloads completely (predicted wheel load 0: the wheel li
 def unloading_warnings(forces: dict, time: np.ndarray | None = None) -> list[str]:
     """A warning if a predicted wheel load reaches zero: which wheels, from when, for how
     long (a wheel in the air carries no load; Newton–Euler methods report 0 there)."""
-    lifted = []
     dt = float(time[1] - time[0]) if time is not None and len(time) > 1 else None
+    return lift_warning(lifted_wheels(forces, time if dt else None), dt)
+
+
+def lifted_wheels(forces, time: np.ndarray | None) -> list[tuple[str, float | None, int, float]]:
+    """(wheel-load channel, first time at zero [s] or None without ``time``, samples at zero,
+    minimum [N]) of each wheel load in ``forces`` (a mapping or a table) that reaches zero."""
+    out = []
     for n in ch.FORCE_WR_Z:
-        q = np.asarray(forces[n])
+        if n not in forces:
+            continue
+        q = np.asarray(forces[n], dtype=float)
         off = q <= 0
         if off.any():
             first = int(np.argmax(off))
-            lifted.append((n, float(time[first]) if dt else None, int(np.count_nonzero(off)),
-                           float(q.min())))
-    return lift_warning(lifted, dt)
+            out.append((n, None if time is None else float(time[first]),
+                        int(np.count_nonzero(off)), float(q.min())))
+    return out
 
 
 def lift_warning(lifted: list[tuple[str, float | None, int, float]],

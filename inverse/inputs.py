@@ -69,9 +69,7 @@ class Inputs:
         trapezoidal rule); None at constant speed."""
         if self.speed_series_ms is None:
             return None
-        v = self.speed_series_ms
-        return self.distance_start_m + np.concatenate(
-            [[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * self.dt)])
+        return trapezoid_distance(self.speed_series_ms, self.dt, self.distance_start_m)
 
     @property
     def slowest_speed_ms(self) -> float:
@@ -121,6 +119,12 @@ class Inputs:
                    _speed_column(signals),
                    None if record is None else record["slowest_kmh"] / 3.6,
                    0.0 if record is None else record["distance_m"])
+
+
+def trapezoid_distance(v: np.ndarray, dt: float, start: float = 0.0) -> np.ndarray:
+    """Distance [m] at each sample of the speed ``v`` [m/s] (n,) sampled every ``dt`` [s], from
+    ``start`` at the first (the trapezoidal rule)."""
+    return start + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
 
 
 def record_speed(meta: Mapping[str, Any]) -> dict[str, float] | None:

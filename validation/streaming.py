@@ -336,15 +336,16 @@ class OverlapInverse:
 
     def feed(self, block: pd.DataFrame) -> list[pd.DataFrame]:
         if self.varying_speed and len(block):
+            from inverse.inputs import trapezoid_distance
+
             v = block["speed_kmh"].to_numpy(float) / 3.6
             if self.distance is None:       # the record's first row: distance 0
-                self.distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1])
-                                                                 * self.dt)])
-            else:
+                self.distance = trapezoid_distance(v, self.dt)
+            else:                           # on from the buffer's last row
                 v_prev = float(self.buffer["speed_kmh"].iloc[-1]) / 3.6
-                steps = 0.5 * (v + np.concatenate([[v_prev], v[:-1]])) * self.dt
-                self.distance = np.concatenate([self.distance,
-                                                self.distance[-1] + np.cumsum(steps)])
+                more = trapezoid_distance(np.concatenate([[v_prev], v]), self.dt,
+                                          float(self.distance[-1]))[1:]
+                self.distance = np.concatenate([self.distance, more])
         self.buffer = block if self.buffer is None else pd.concat([self.buffer, block],
                                                                   ignore_index=True)
         out = []
@@ -913,18 +914,15 @@ class _Summary:
         if wr.size:
             self.wr_max = max(self.wr_max, float(wr.max()))
             self.wr_min = min(self.wr_min, float(wr.min()))
+        from inverse.checks import lifted_wheels
+
         t = df["time"].to_numpy(float)
         if self.dt is None and t.size > 1:
             self.dt = float(t[1] - t[0])
-        for c in ch.FORCE_WR_Z:
-            if c not in df:
-                continue
-            q = df[c].to_numpy(float)
-            off = q <= 0
-            if off.any():
-                got = self.lifted.setdefault(c, [float(t[int(np.argmax(off))]), 0, math.inf])
-                got[1] += int(np.count_nonzero(off))
-                got[2] = min(got[2], float(q.min()))
+        for c, first_s, count, q_min in lifted_wheels(df, t):
+            got = self.lifted.setdefault(c, [first_s, 0, math.inf])
+            got[1] += count
+            got[2] = min(got[2], q_min)
 
     def lift_warnings(self) -> list[str]:
         """The wheel-lift warning over the whole record (each window's saw its own rows)."""
