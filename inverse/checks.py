@@ -28,6 +28,10 @@ still be right. The thresholds are physical bounds, not fitted to any run:
   (:mod:`scenarios.wiring`), and a rail-following channel must correlate positively with the
   rails' acceleration (below :data:`MIN_RAIL_CORRELATION` it reads them upside down), a
   bogie's two sideframes' lateral channels with each other;
+- channels out of sync (loggers whose clocks differ): a sideframe must move with its
+  axleboxes, and a bogie's car-body channels with its sideframes below the bounce, without a
+  delay (:func:`channel_delays`; a warning beyond :data:`SYNC_AXLEBOX_MAX_S`,
+  :data:`SYNC_CARBODY_MAX_S`);
 - speed within (0, :data:`MAX_SPEED_KMH`] km/h and a record of at least :data:`MIN_RECORD_S`;
   the speed against the delay at which the rear bogie's sideframes meet the front bogie's rails
   (:func:`speed_from_bogie_delay`): a warning where that delay says another speed;
@@ -185,6 +189,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
     warnings += _carbody_lateral_follows(inputs, alive)
+    warnings += _sync_warning(inputs, alive)
     if wagon is not None and inputs.speed_info is None:   # else it is the bogies' already
         warnings += _speed_warning(inputs, wagon, alive)
     return warnings
@@ -405,8 +410,135 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
                        f"its bounce frequency ({FOLLOW_BAND_HZ[0]:g}–{FOLLOW_BAND_HZ[1]:g} Hz: "
                        f"{100 * mismatch:.0f} % apart, RMS; within 20 % on a sound record): a "
                        f"channel of {need[2 * b][:-1]}*, {need[4 + 2 * b][:-1]}* inverted, "
-                       "mis-scaled or in other units (g)?")
+                       "mis-scaled, in other units (g) or out of sync?")
     return out
+
+
+SYNC_MAX_LAG_S = 0.5
+"""Largest delay [s] between two groups of channels the sync check searches (a half period of
+the band's top, 1 Hz, for the car body against its sideframes)."""
+
+SYNC_AXLEBOX_BAND_HZ = (2.0, 40.0)
+"""Band [Hz] in which a sideframe moves with the mean of its two axleboxes (a near-rigid
+primary: the wheelset–sideframe modes lie near 100 Hz)."""
+
+SYNC_AXLEBOX_MAX_S = 0.01
+"""Delay [s] between a sideframe and its axleboxes above which the sync check warns (truth
+runs, loaded and empty, Cases 1 and 2, FRA classes 3–5 at 10–80 km/h: −3.8 … +0.4 ms)."""
+
+SYNC_CARBODY_MAX_S = 0.08
+"""Delay [s] between a bogie's car-body channels and its sideframes' in
+:data:`FOLLOW_BAND_HZ` above which the sync check warns: the suspension's own phase below its
+bounce (the same truth runs: bounce −1 … +17 ms, lateral −27 … +29 ms; a car body bouncing at
+2 Hz, 20 % damped, driven through its spring alone, which lags more than one whose damper acts
+beside the spring: 58 ms at 80 km/h, the test fixture ``fra_run``)."""
+
+SYNC_MIN_CORRELATION = {"vertical": 0.9, "lateral": 0.8}
+"""Correlation at the delay found below which that pair gives no verdict (truth runs with
+motion in the band: vertical 0.98–1.00, lateral 0.82–0.99; Case 2's bounce is too small)."""
+
+SYNC_MIN_LEVEL_MS2 = 0.01
+"""RMS [m/s²] in the band that both signals of a pair need for a verdict."""
+
+SYNC_CHECK_S = 300.0
+"""The sync check reads at most the record's first this many seconds."""
+
+
+def delay_between(a: np.ndarray, b: np.ndarray, dt: float,
+                  max_lag_s: float = SYNC_MAX_LAG_S) -> tuple[float, float]:
+    """Delay [s] of ``b`` behind ``a`` (``b(t) ≈ a(t − delay)``) at their best normalised
+    correlation within ±``max_lag_s`` (a parabola through the peak's three samples), and that
+    correlation. Both zero-mean, the same length."""
+    n = a.size
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
+    k_max = min(int(max_lag_s / dt), n - 2)
+    lags = np.arange(-k_max, k_max + 1)
+    norm = math.sqrt(float(np.sum(a * a)) * float(np.sum(b * b)))
+    r = c[lags % size] / norm if norm > 0 else np.zeros(lags.size)
+    i = int(np.argmax(r))
+    lag = float(lags[i])
+    if 0 < i < r.size - 1:
+        curve = r[i - 1] - 2.0 * r[i] + r[i + 1]
+        if curve < 0:
+            lag += 0.5 * (r[i - 1] - r[i + 1]) / curve
+    return lag * dt, float(r[i])
+
+
+def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
+    """The delays between groups of channels that physics says move together: each sideframe
+    and the mean of its two axleboxes (:data:`SYNC_AXLEBOX_BAND_HZ`), and each bogie's car body
+    and its sideframes below the bounce (:data:`FOLLOW_BAND_HZ`: the mean of its two vertical
+    channels against its sideframes' mean, and its lateral channel against theirs). One row
+    per pair with a verdict: ``early`` and ``late`` (the channel groups), ``delay_s`` (how
+    much ``late`` lags ``early``), ``correlation``, ``limit_s``."""
+    dt = inputs.dt
+    rows = min(inputs.n, int(SYNC_CHECK_S / dt))
+    if dt * (rows - 1) < FOLLOW_MIN_S:
+        return []
+    col = {n: inputs.columns[n][:rows] for n in alive if n in inputs.columns}
+    pairs = []        # (a, b, band, direction, early name, late name, limit)
+    for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
+        sf, ab = ch.ACC_SIDEFRAME_Z[k], (ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear])
+        if all(n in col for n in (sf, *ab)):
+            pairs.append((col[sf], 0.5 * (col[ab[0]] + col[ab[1]]), SYNC_AXLEBOX_BAND_HZ,
+                          "vertical", sf, f"{ab[0]}, {ab[1]}", SYNC_AXLEBOX_MAX_S))
+    for b in range(2):
+        sf, cb = ch.ACC_SIDEFRAME_Z[2 * b:2 * b + 2], ch.ACC_CARBODY_Z[2 * b:2 * b + 2]
+        if all(n in col for n in (*sf, *cb)):
+            pairs.append((0.5 * (col[sf[0]] + col[sf[1]]), 0.5 * (col[cb[0]] + col[cb[1]]),
+                          FOLLOW_BAND_HZ, "vertical", f"{sf[0]}, {sf[1]}",
+                          f"{cb[0]}, {cb[1]}", SYNC_CARBODY_MAX_S))
+        sy, cy = ch.ACC_SIDEFRAME_Y[2 * b:2 * b + 2], ch.ACC_CARBODY_Y[b]
+        if all(n in col for n in (*sy, cy)):
+            pairs.append((0.5 * (col[sy[0]] + col[sy[1]]), col[cy], FOLLOW_BAND_HZ, "lateral",
+                          f"{sy[0]}, {sy[1]}", cy, SYNC_CARBODY_MAX_S))
+    out = []
+    for a, b, band, direction, early, late, limit in pairs:
+        x = _bandpass(np.column_stack([a, b]), dt, band)
+        if x is None:
+            continue
+        x = x - x.mean(axis=0)
+        if float(np.min(np.std(x, axis=0))) < SYNC_MIN_LEVEL_MS2:
+            continue
+        delay, corr = delay_between(x[:, 0], x[:, 1], dt)
+        if corr < SYNC_MIN_CORRELATION[direction]:
+            continue
+        out.append({"early": early, "late": late, "delay_s": delay, "correlation": corr,
+                    "limit_s": limit, "direction": direction})
+    return out
+
+
+def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
+    """Warn where two groups of channels that move together are shifted in time: loggers (or a
+    logger's channels) not synchronised. A delay of 0.1 s between the car body and its
+    sideframes took the truth's Case 2 WR peaks from 1.5 to 5.2 %, between the sideframes and
+    the car body and axleboxes to 9.3 % (``kalman`` without axleboxes), without a word. One
+    warning per kind of pair (car body and sideframes, sideframes and axleboxes), with the
+    median delay of the pairs beyond their limit."""
+    out = []
+    for kind, (first, second) in SYNC_KINDS.items():
+        rows = [r for r in channel_delays(inputs, alive)
+                if r["early"].startswith(first) and r["late"].startswith(second)
+                and abs(r["delay_s"]) > r["limit_s"]]
+        if not rows:
+            continue
+        d = float(np.median([r["delay_s"] for r in rows]))
+        late, early = (second, first) if d > 0 else (first, second)
+        pairs = "; ".join(f"{r['late']} against {r['early']} {r['delay_s']:+.3f} s "
+                          f"(correlation {r['correlation']:.2f})" for r in rows[:2])
+        more = f"; {len(rows) - 2} more" if len(rows) > 2 else ""
+        out.append(f"the channels are not in sync: the {late}* channels lag the {early}* "
+                   f"ones by {abs(d):.3f} s ({kind}: {pairs}{more}; within "
+                   f"{rows[0]['limit_s']:g} s on a sound record): loggers not synchronised? "
+                   "Every force that combines them is off: shift the late channels back (a "
+                   "sensor layout's delay_s)")
+    return out
+
+
+SYNC_KINDS = {"car body against sideframes": ("acc_sideframe_", "acc_carbody_"),
+              "axleboxes against sideframes": ("acc_sideframe_", "acc_axlebox_")}
+"""The kinds of pair :func:`_sync_warning` reports on, by the names of the two groups."""
 
 
 def _check_wiring(inputs: Inputs, alive: list[str]) -> list[str]:

@@ -4,7 +4,11 @@ A layout TOML lists the physical accelerometers. For each: the rigid ``body`` it
 (``carbody``, ``sideframe_b1l`` … ``sideframe_b2r``, ``axlebox_w1l`` … ``axlebox_w4r``), its
 ``position_m = [x, y, z]`` in the wagon frame (x forward, y left, z up, origin at the first
 axle's centre at rail level), its ``units`` ("m/s2" or "g"), its ``noise_rms`` and, if known,
-its slow ``drift_rms`` (both in those units), and its measuring ``axes``: for each the ``column`` of the user's file and the
+its slow ``drift_rms`` (both in those units), its ``delay_s`` (how late its readings are
+stamped in the file's time column, a logger whose clock runs behind the others': the reading
+stamped t is taken as the motion at t − delay_s; the inverse's input checks measure such a
+delay, ``inverse.checks.channel_delays``), and its measuring ``axes``: for each the
+``column`` of the user's file and the
 ``direction`` the positive reading points to in the wagon frame ("+z", "-y", … or a vector
 [x, y, z], normalised). The ``[speed]`` table names the speed source: a ``column`` (with
 ``units`` "km/h" or "m/s") or a constant ``value_kmh``; without it, the file's metadata.
@@ -45,6 +49,9 @@ STANDARD_GRAVITY = 9.80665
 """1 g [m/s²] (the unit's definition)."""
 
 UNITS = {"m/s2": 1.0, "m/s²": 1.0, "g": STANDARD_GRAVITY}
+
+MAX_DELAY_S = 1.0
+"""Largest |delay_s| of a sensor [s]: a logger's clock offset, not a different recording."""
 CARBODY_SENSOR_HEIGHT_M = 0.70
 """Height of the nominal car-body channels [m] (``inverse.secondary.CARBODY_SENSOR_HEIGHT_M``):
 the lateral ones refer to it."""
@@ -69,6 +76,7 @@ class Accelerometer:
     units: str = "m/s2"
     noise_rms: float = 0.0
     drift_rms: float = 0.0
+    delay_s: float = 0.0
 
     @property
     def scale(self) -> float:
@@ -96,7 +104,8 @@ class SensorLayout:
         out, columns = [], set()
         for i, a in enumerate(accs):
             w = f"{where}: accelerometer[{i}]"
-            keys = ("body", "position_m", "axes", "units", "noise_rms", "drift_rms", "name")
+            keys = ("body", "position_m", "axes", "units", "noise_rms", "drift_rms", "delay_s",
+                    "name")
             extra = set(a) - set(keys)
             if extra:
                 import difflib
@@ -135,6 +144,13 @@ class SensorLayout:
                     raise ScenarioError(f"{w}.{key} = {value!r}: must be a number >= 0 "
                                         f"(in {units})")
                 levels[key] = float(value)
+            delay = a.get("delay_s", 0.0)
+            if isinstance(delay, bool) or not (isinstance(delay, (int, float))
+                                               and math.isfinite(delay)
+                                               and abs(delay) <= MAX_DELAY_S):
+                raise ScenarioError(f"{w}.delay_s = {delay!r}: must be a number of seconds "
+                                    f"within ±{MAX_DELAY_S:g} (how late the sensor's readings "
+                                    "are stamped)")
             axes = a.get("axes")
             if not isinstance(axes, list) or not axes:
                 raise ScenarioError(f"{w}.axes: needs a list of {{column, direction}} tables")
@@ -158,7 +174,7 @@ class SensorLayout:
                             "each direction once")
                 parsed.append(Axis(col, d))
             out.append(Accelerometer(body, tuple(float(v) for v in pos), tuple(parsed), units,
-                                     levels["noise_rms"], levels["drift_rms"]))
+                                     levels["noise_rms"], levels["drift_rms"], float(delay)))
         speed = data.get("speed", {})
         if not isinstance(speed, dict) or set(speed) - {"column", "units", "value_kmh"}:
             raise ScenarioError(f"{where}: speed: a table with column (+ units) or value_kmh")
@@ -199,8 +215,10 @@ class SensorLayout:
             for a in sensors:
                 for ax in a.axes:
                     rows.append(_row(np.array(ax.direction), np.array(a.position_m)))
-                    cols.append(pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float)
-                                * a.scale)
+                    y = pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float) * a.scale
+                    if a.delay_s:      # stamped delay_s late: the motion at t is read at t + d
+                        y = np.interp(out["time"] + a.delay_s, out["time"], y)
+                    cols.append(y)
                     sig.append(a.noise_rms * a.scale)
                     sig_d.append(a.drift_rms * a.scale)
             S = np.array(rows)

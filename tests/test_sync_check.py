@@ -1,0 +1,140 @@
+"""Channels out of sync (loggers whose clocks differ): the delay between groups of channels
+that move together (inverse.checks.channel_delays), the warning, and a layout's delay_s that
+takes it out."""
+import numpy as np
+import pytest
+
+import inverse
+from inverse import checks
+from inverse.inputs import Inputs
+from scenarios.errors import ScenarioError
+from scenarios.layout import SensorLayout
+from scenarios.signals import Signals
+from scenarios.tomlio import read_toml
+from scenarios.layout import resolve_layout
+
+
+def _late(signals, prefix, delay_s):
+    """``signals`` with the ``prefix`` channels stamped ``delay_s`` late (the reading stamped
+    t is the motion at t − delay_s)."""
+    data = signals.data.copy()
+    t = data["time"].to_numpy()
+    for c in data.columns:
+        if c.startswith(prefix):
+            data[c] = np.interp(t - delay_s, t, data[c].to_numpy())
+    return Signals(data, dict(signals.meta))
+
+
+def _warnings(signals):
+    names = [c for c in signals.columns if c.startswith("acc_")]
+    inputs = Inputs.from_signals(signals, names, signals.dt, signals.speed_kmh / 3.6)
+    return checks._sync_warning(inputs, names)
+
+
+def test_the_delay_of_a_shifted_band_limited_signal_is_found():
+    """A known answer: a random signal and its copy 37.4 samples later (shifted exactly, by a
+    phase ramp), at 1 kHz."""
+    rng = np.random.default_rng(3)
+    n, dt = 8192, 1e-3
+    spec = np.fft.rfft(rng.standard_normal(n))
+    f = np.fft.rfftfreq(n, dt)
+    spec[f > 30.0] = 0.0
+    a = np.fft.irfft(spec, n)
+    b = np.fft.irfft(spec * np.exp(-2j * np.pi * f * 0.0374), n)
+    delay, corr = checks.delay_between(a - a.mean(), b - b.mean(), dt)
+    assert delay == pytest.approx(0.0374, abs=2e-4)
+    assert corr > 0.99
+    delay, _ = checks.delay_between(b - b.mean(), a - a.mean(), dt)
+    assert delay == pytest.approx(-0.0374, abs=2e-4)
+
+
+def test_the_truth_runs_are_in_sync(case1, case2, case2_empty):
+    for truth in (case1, case2, case2_empty):
+        assert _warnings(truth) == []
+        names = [c for c in truth.columns if c.startswith("acc_")]
+        rows = checks.channel_delays(
+            Inputs.from_signals(truth, names, truth.dt, truth.speed_kmh / 3.6), names)
+        assert rows                                   # every run gives some verdict
+        for r in rows:
+            assert abs(r["delay_s"]) < 0.6 * r["limit_s"]
+
+
+@pytest.mark.parametrize("speed_kmh", [20.0, 80.0])
+def test_a_suspension_driven_through_its_spring_alone_is_in_sync(fra_run, speed_kmh):
+    """The fixture's car body bounces at 2 Hz, 20 % damped, through its spring alone: it lags
+    its sideframes by 41-58 ms below 1 Hz (more than a suspension whose damper acts beside the
+    spring), inside the limit; stamped 0.1 s later still, it is caught."""
+    run = fra_run(speed_kmh=speed_kmh)
+    assert _warnings(run) == []
+    assert any("the acc_carbody_* channels lag" in w
+               for w in _warnings(_late(run, "acc_carbody_", 0.1)))
+
+
+@pytest.mark.parametrize("run, prefix, delay_s, late, early", [
+    ("case1", "acc_carbody_", 0.1, "acc_carbody_", "acc_sideframe_"),
+    ("case2", "acc_carbody_", 0.1, "acc_carbody_", "acc_sideframe_"),    # from the lateral
+    ("case2_empty", "acc_carbody_", -0.1, "acc_sideframe_", "acc_carbody_"),
+    ("case1", "acc_axlebox_", 0.02, "acc_axlebox_", "acc_sideframe_"),
+])
+def test_a_late_group_is_named_with_its_delay(request, run, prefix, delay_s, late, early):
+    truth = request.getfixturevalue(run)
+    found = [w for w in _warnings(_late(truth, prefix, delay_s))
+             if f"the {late}* channels lag the {early}* ones" in w]
+    assert len(found) == 1, _warnings(_late(truth, prefix, delay_s))
+    figure = float(found[0].split(" ones by ")[1].split(" s ")[0])
+    assert figure == pytest.approx(abs(delay_s), abs=0.045)
+
+
+def test_late_sideframes_are_named_against_both_neighbours(case1):
+    got = _warnings(_late(case1, "acc_sideframe_", 0.1))
+    assert any("the acc_sideframe_* channels lag the acc_carbody_* ones" in w for w in got)
+    assert any("the acc_sideframe_* channels lag the acc_axlebox_* ones" in w for w in got)
+
+
+def test_invert_passes_the_warning_on(case2):
+    res = inverse.invert(_late(case2, "acc_carbody_", 0.1), "kalman", axlebox=False,
+                         band_draws=0, band_parameters=False)
+    assert any("not in sync" in w for w in res.warnings)
+
+
+def _minimal(delay_carbody_s=None):
+    d = read_toml(resolve_layout("layout_minimal"))
+    if delay_carbody_s is not None:
+        for a in d["accelerometer"]:
+            if a["body"] == "carbody":
+                a["delay_s"] = delay_carbody_s
+    return SensorLayout.from_dict(d)
+
+
+def test_a_layout_delay_takes_the_delay_out(case1):
+    late = _late(case1, "acc_carbody_", 0.1)
+    as_read = _minimal().apply(late.data, late.meta)
+    assert any("not in sync" in w for w in _warnings(as_read))
+    fixed = _minimal(0.1).apply(late.data, late.meta)
+    assert _warnings(fixed) == []
+    sound = _minimal().apply(case1.data, case1.meta)
+    inner = slice(110, -110)                 # the record's first and last 0.1 s are held
+    for c in sound.columns:
+        if c.startswith("acc_carbody_"):
+            np.testing.assert_allclose(fixed[c][inner], sound[c][inner], atol=1e-9)
+
+
+@pytest.mark.parametrize("value", [2.0, "0.1", float("nan"), True])
+def test_a_bad_delay_is_refused_naming_it(value):
+    with pytest.raises(ScenarioError, match="delay_s"):
+        _minimal(value)
+
+
+def test_a_late_car_body_costs_case2_its_accuracy(case2):
+    """Why the warning: Case 2's WR peaks, kalman without axleboxes, as given and with the car
+    body 0.1 s late (the figures inverse/README.md quotes)."""
+    from validation import metrics
+
+    def wr(signals):
+        res = inverse.invert(signals, "kalman", axlebox=False, band_draws=0,
+                             band_parameters=False)
+        return metrics.summarise(metrics.compare(case2, res.forces, skip_s=0.5))[
+            "wr_peak_error_max"]
+
+    assert wr(case2) < 0.02
+    assert wr(_late(case2, "acc_carbody_", 0.1)) > 0.045
