@@ -190,8 +190,15 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     warnings += _carbody_follows_sideframes(inputs, alive)
     warnings += _carbody_lateral_follows(inputs, alive)
     warnings += _sync_warning(inputs, alive)
-    if wagon is not None and inputs.speed_info is None:   # else it is the bogies' already
-        warnings += _speed_warning(inputs, wagon, alive)
+    if wagon is not None and all(n in alive for n in ch.ACC_SIDEFRAME_Z):
+        # one delay search for both checks (where the speed is this record's bogies', it
+        # was done; a window of a chunked record has the whole record's factor only)
+        found = (dict(inputs.speed_info) if inputs.speed_info is not None
+                 and "correlation" in inputs.speed_info
+                 else speed_from_bogie_delay(inputs, wagon))
+        if inputs.speed_info is None:
+            warnings += _speed_warning(inputs, wagon, alive, found)
+        warnings += _sideframe_gain_warning(inputs, found, alive)
     return warnings
 
 
@@ -271,7 +278,9 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
 
     Returns ``factor`` (true speed / told speed), ``correlation`` at that delay and at the told
     one (``told_correlation``, NaN beyond the record), ``speed_kmh`` (the told mean times the
-    factor); None where the record has no sideframe channels or is too short for a delay."""
+    factor), and per side (left, right) the rear sideframe's RMS over the front one's where
+    both met the same rail (``side_ratio``) and their correlation (``side_correlation``); None
+    where the record has no sideframe channels or is too short for a delay."""
     need = ch.ACC_SIDEFRAME_Z
     if not all(n in inputs.columns for n in need):
         return None
@@ -310,7 +319,15 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     told = int(round(spacing / ds))
     factor = spacing / (lag * ds)
     levels = np.sqrt(np.mean(front ** 2)), np.sqrt(np.mean(rear ** 2))
+    # each side's rear sideframe against its front one where both met the same rail
+    met_f, met_r = front[:n - best], rear[best:]
+    side_level = np.sqrt(np.mean(met_f ** 2, axis=0)), np.sqrt(np.mean(met_r ** 2, axis=0))
+    side_corr = np.sum(met_f * met_r, axis=0) / np.maximum(
+        np.sqrt(np.sum(met_f ** 2, axis=0) * np.sum(met_r ** 2, axis=0)), 1e-300)
     return {"factor": factor, "correlation": float(r[best]),
+            "side_ratio": tuple(float(v) for v in side_level[1]
+                                / np.maximum(side_level[0], 1e-300)),
+            "side_correlation": tuple(float(v) for v in side_corr),
             "level_ratio": float(max(levels) / max(min(levels), 1e-12)),
             # the told delay weighed on a shorter overlap too (a fifth of the record)
             "told_correlation": float(r[told]) if told < int(0.8 * n) else float("nan"),
@@ -331,12 +348,14 @@ def no_speed_verdict(found: dict | None) -> str | None:
     return None
 
 
-def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str]) -> list[str]:
+def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str],
+                   found: dict | None = None) -> list[str]:
     """Warn where the bogies' delay says another speed than the one told
-    (:func:`speed_from_bogie_delay`): a speed in m/s given as km/h, a wrong odometer."""
+    (:func:`speed_from_bogie_delay`, or its result ``found``): a speed in m/s given as km/h,
+    a wrong odometer."""
     if not all(n in alive for n in ch.ACC_SIDEFRAME_Z):
         return []
-    found = speed_from_bogie_delay(inputs, wagon)
+    found = found if found is not None else speed_from_bogie_delay(inputs, wagon)
     if no_speed_verdict(found) is not None:
         return []
     if math.isnan(found["told_correlation"]):
@@ -412,6 +431,66 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
                        f"channel of {need[2 * b][:-1]}*, {need[4 + 2 * b][:-1]}* inverted, "
                        "mis-scaled, in other units (g) or out of sync?")
     return out
+
+
+SIDEFRAME_GAIN_MAX_RATIO = 1.25
+"""Largest ratio of a rear sideframe's vertical RMS (2–40 Hz) to the front one's on the same
+side, where both met the same rail, before the gain check warns (truth runs: 0.97–1.07 on
+Cases 1 and 2, FRA classes 3–5 at 10–80 km/h, loaded and empty, noise, a flexible track)."""
+
+SIDEFRAME_GAIN_MIN_CORRELATION = 0.7
+"""Correlation of the two sideframes of a side at the bogies' delay below which that side gives
+no verdict (truth runs: 0.68–0.99)."""
+
+
+def _sideframe_gain_warning(inputs: Inputs, found: dict | None, alive: list[str]) -> list[str]:
+    """Warn where a sideframe vertical channel's gain is off: the rear bogie's sideframe meets
+    the rail its front one met a bogie spacing earlier, so in the rails' band the two read the
+    same motion at the delay of :func:`speed_from_bogie_delay`, at the same level. A gain error
+    in one of them (×2, or one channel in g) shows as their ratio, with or without axleboxes
+    or rails (a ×2 on one sideframe took `kalman`'s Case 1 wheel unloading 18 % off, silently).
+    Which of the two it is: the one whose car-body corner below the bounce disagrees with it
+    where the other agrees (:func:`_corner_gains`); else both are named."""
+    if no_speed_verdict(found) is not None or "side_ratio" not in found:
+        return []
+    corners = _corner_gains(inputs, alive)
+    out = []
+    for side, (ratio, corr) in enumerate(zip(found["side_ratio"], found["side_correlation"])):
+        if corr < SIDEFRAME_GAIN_MIN_CORRELATION or (
+                1.0 / SIDEFRAME_GAIN_MAX_RATIO <= ratio <= SIDEFRAME_GAIN_MAX_RATIO):
+            continue
+        front, rear = ch.ACC_SIDEFRAME_Z[side], ch.ACC_SIDEFRAME_Z[2 + side]
+        which = f"{front!r} or {rear!r}"
+        if corners is not None:
+            # the other side's corners as the reference: the suspect reads the car body's
+            # motion off by about the ratio, the other one about right
+            ref = float(np.median([corners[k] for k in range(4) if k % 2 != side]))
+            off = [abs(math.log(max(corners[k], 1e-9) / ref)) if corners[k] > 0 else math.inf
+                   for k in (side, 2 + side)]
+            if min(off) < 0.5 * abs(math.log(ratio)) < max(off):
+                which = repr(rear if off[1] > off[0] else front)
+        out.append(f"a sideframe channel's gain looks off: {rear!r} reads {ratio:.2f} times "
+                   f"{front!r} where the two met the same rail (2–40 Hz, correlation "
+                   f"{corr:.2f}; within {1 / SIDEFRAME_GAIN_MAX_RATIO:.2f}–"
+                   f"{SIDEFRAME_GAIN_MAX_RATIO:g} on a sound record): {which} mis-scaled "
+                   "(a wrong sensitivity, or in g among m/s²)? Every force from it is off")
+    return out
+
+
+def _corner_gains(inputs: Inputs, alive: list[str]) -> list[float] | None:
+    """Each car-body corner's vertical acceleration regressed on its sideframe's below the
+    bounce (:data:`FOLLOW_BAND_HZ`: the car body follows its sideframes there; about 1 on Case
+    1 and the FRA tracks, 0.7–1.1); None where the record has too little motion there."""
+    need = ch.ACC_CARBODY_Z + ch.ACC_SIDEFRAME_Z
+    if not all(n in alive for n in need) or inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
+        return None
+    rows = min(inputs.n, int(SYNC_CHECK_S / inputs.dt))
+    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), inputs.dt,
+                  FOLLOW_BAND_HZ)
+    if x is None or float(np.min(np.std(x[:, 4:], axis=0))) < FOLLOW_MIN_LEVEL_MS2:
+        return None
+    return [float(np.dot(x[:, k], x[:, 4 + k]) / np.dot(x[:, 4 + k], x[:, 4 + k]))
+            for k in range(4)]
 
 
 SYNC_MAX_LAG_S = 0.5
