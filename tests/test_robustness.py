@@ -131,7 +131,7 @@ def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
     from validation import gate
 
     names = ("thresholds_robustness.toml", "thresholds_robustness_full.toml",
-             "thresholds_robustness_sensors.toml")
+             "thresholds_robustness_sensors.toml", "thresholds_robustness_faults.toml")
     limits = [lim for name in names
               for lim in gate.load_thresholds(Path(rb.__file__).with_name(name))]
     assert limits
@@ -142,6 +142,32 @@ def test_robustness_thresholds_read_and_name_metrics_the_suite_writes():
         if parts[2] == "rows":
             assert parts[3] == "*" or parts[3] in {p.name for p in rb.PERTURBATIONS}
 
+
+
+def test_fault_rows_count_the_cases_warned_and_stay_out_of_the_worst():
+    """A fault row's cells record whether the checks named it; the row gives the fraction of
+    cases, the table "k of n", and the worst over the rows leaves the faults out."""
+    res = [_fake("case1", "nominal", 0.004, 0.003, 0.01, 0.95),
+           _fake("case1", rb.CARBODY_LATE_ROW, 0.05, 0.04, 0.01, 0.60),
+           _fake("case2", "nominal", 0.02, 0.01, 0.01, 0.95),
+           _fake("case2", rb.CARBODY_LATE_ROW, 0.06, 0.04, 0.01, 0.70)]
+    res[1]["rows"][rb.CARBODY_LATE_ROW]["kalman"]["warned"] = True
+    res[3]["rows"][rb.CARBODY_LATE_ROW]["kalman"]["warned"] = False
+    m = rb.collect(res, quick=False, methods=("kalman",), names=("nominal", rb.CARBODY_LATE_ROW))
+    mm = m["methods"]["kalman"]
+    assert mm["rows"][rb.CARBODY_LATE_ROW]["warned"] == 0.5
+    assert mm["worst"]["fault_warned_min"] == 0.5
+    assert mm["worst"]["case1_wr"] == 0.004 and mm["worst"]["case2_wr"] == 0.02
+    assert "| 1 of 2 |" in rb.render(m)
+
+
+def test_a_faulty_measurement_is_late_and_mis_scaled_as_named():
+    t = np.arange(1000) * 1e-3
+    sig = Signals(pd.DataFrame({"time": t, "acc_carbody_z_b1l": np.sin(7 * t),
+                                "acc_sideframe_z_b1l": np.cos(5 * t)}), {"speed_kmh": 60.0})
+    out = rb.faulty(sig, {"acc_carbody_": 0.1}, {"acc_sideframe_z_b1l": 2.0})
+    np.testing.assert_allclose(out["acc_carbody_z_b1l"][100:], np.sin(7 * t[:-100]), atol=1e-12)
+    np.testing.assert_allclose(out["acc_sideframe_z_b1l"], 2 * np.cos(5 * t))
 
 
 def test_told_rows_share_their_truth_and_tell_the_inverse():

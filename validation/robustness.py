@@ -81,6 +81,11 @@ class Perturbation:
         right or wrong: e.g. the wedge type)
     speed_source : str  the inverse's ``speed_source`` ("bogies": the told speed scaled to the
         bogies' delay)
+    late_s : dict  channel-name prefix → seconds its channels are stamped late (a logger out of
+        sync: the reading stamped t is the motion at t − late_s)
+    gain : dict  channel → factor its reading is multiplied by (a wrong sensitivity)
+    warns : str  a fault row: the words of the input check's warning that must name it; each
+        cell records whether the inverse's warnings hold them (``warned``)
     """
 
     name: str
@@ -97,6 +102,9 @@ class Perturbation:
     speed_column: bool = True
     told: dict = field(default_factory=dict)
     speed_source: str = "told"
+    late_s: dict = field(default_factory=dict)
+    gain: dict = field(default_factory=dict)
+    warns: str = ""
 
     @property
     def truth_key(self) -> str:
@@ -143,6 +151,12 @@ speed per sample."""
 FLEXIBLE_TRACK_ROW = "track flexible (truth)"
 """The truth on a flexible track (``detail.track = "flexible"``: rail, sleeper and ballast under
 each wheel, 1.57 mm static deflection); the inverse is not told."""
+
+CARBODY_LATE_ROW = "fault: car body 0.1 s late"
+AXLEBOX_LATE_ROW = "fault: axleboxes 0.02 s late"
+SIDEFRAME_GAIN_ROW = "fault: sideframe b1l gain x2"
+"""Sensor faults (:data:`FAULT_ROWS`): the car-body channels' logger 0.1 s behind the others',
+the axleboxes' 0.02 s, one sideframe channel read twice too large."""
 
 SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
 """Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
@@ -204,8 +218,18 @@ PERTURBATIONS = (
        speed_source="bogies"),
     _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
     _p(BRAKING_MEAN_ROW, "braking, mean speed", 40.0, braking=BRAKING, speed_column=False),
+    # sensor faults the input checks must name (the forces are off: the row shows by how much,
+    # and whether the user was told)
+    _p(CARBODY_LATE_ROW, "fault: sync", 0.1, late_s={"acc_carbody_": 0.1},
+       warns="channels are not in sync"),
+    _p(AXLEBOX_LATE_ROW, "fault: sync", 0.02, late_s={"acc_axlebox_": 0.02},
+       warns="channels are not in sync"),
+    _p(SIDEFRAME_GAIN_ROW, "fault: gain", 2.0, gain={"acc_sideframe_z_b1l": 2.0},
+       warns="gain looks off"),
 )
 """The full suite."""
+
+FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW)
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
@@ -391,6 +415,21 @@ def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float
     return moved_sensors(signals, wagon, {"b1l": (dx, dy)})
 
 
+def faulty(signals: Signals, late_s: dict, gain: dict) -> Signals:
+    """``signals`` with the channels of each prefix in ``late_s`` stamped that many seconds
+    late (read at t − late_s, the first value held) and each channel in ``gain`` multiplied."""
+    d = signals.data.copy()
+    t = d["time"].to_numpy()
+    for prefix, delay in late_s.items():
+        for c in d.columns:
+            if c.startswith(prefix):
+                d[c] = np.interp(t - delay, t, d[c].to_numpy())
+    for c, factor in gain.items():
+        if c in d.columns:
+            d[c] = d[c] * factor
+    return Signals(d, dict(signals.meta))
+
+
 def run_suite_job(job: SuiteJob) -> dict[str, Any]:
     """Simulate one truth; measure, invert and compare every perturbation of it."""
     import inverse
@@ -416,6 +455,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             measured = offset_sensor(measured, wagon, *p.offset_m)
         if p.speed_factor != 1.0:
             measured.meta["speed_kmh"] = measured.meta["speed_kmh"] * p.speed_factor
+        if p.late_s or p.gain:
+            measured = faulty(measured, p.late_s, p.gain)
         if not p.speed_column and "speed_kmh" in measured.columns:
             measured = Signals(measured.data.drop(columns=["speed_kmh"]),
                                {**measured.meta, "speed_kmh": measured.speed_kmh})
@@ -442,6 +483,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
                          "wu_error": (wu_true - wu_pred) / wu_true if wu_true else math.nan,
                          "coverage95": s.get("wr_coverage95_min"),
                          "wall_s": time.perf_counter() - t1}
+            if p.warns:
+                row[name]["warned"] = any(p.warns in w for w in res.warnings)
         out["rows"][p.name] = row
     return out
 
@@ -484,6 +527,8 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                     row.setdefault("errors", {})[case] = res["error"]
                 if not res or "error" in res:
                     continue
+                if "warned" in res:
+                    row.setdefault("warned_cases", {})[case] = bool(res["warned"])
                 if res.get("coverage95") is not None:
                     if case == "joint":   # its own figure: the impacts' ring, unseen
                         row["joint_coverage95"] = res["coverage95"]  # without axleboxes
@@ -502,6 +547,9 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                 row[f"{case}_wr"] = res["wr_peak_error_max"]
                 row[f"{case}_ps"] = res["ps_peak_error_max"]
             row["class3_wu"] = wu
+            if "warned_cases" in row:
+                row["warned"] = (sum(row["warned_cases"].values())
+                                 / len(row["warned_cases"]))
             if empty_wu:
                 row["class3_empty_wu"] = empty_wu
             if cover:
@@ -509,6 +557,12 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
                 row["coverage95_max"] = max(cover)
             rows[p.name] = row
         worst: dict[str, float] = {}
+        warned = [r["warned"] for r in rows.values() if "warned" in r]
+        if warned:
+            worst["fault_warned_min"] = min(warned)
+        # the worst over what a method should survive: a sensor fault is for the checks
+        all_rows = rows
+        rows = {k: r for k, r in rows.items() if not r["family"].startswith("fault")}
         for key in ("case1_wr", "case2_ps", "case2_wr", "case1_empty_wr", "case2_empty_wr",
                     "joint_wr"):
             vals = [r[key] for r in rows.values() if key in r]
@@ -532,7 +586,7 @@ def collect(results: list[dict], quick: bool, methods, names=None) -> dict[str, 
             k = f"{case}_wr"
             if k in nom and k in nb and nom[k] > 0:
                 worst[f"{case}_noise_bias_ratio"] = nb[k] / nom[k]
-        m["methods"][name] = {"rows": rows, "worst": worst}
+        m["methods"][name] = {"rows": all_rows, "worst": worst}
     return m
 
 
@@ -561,7 +615,8 @@ def render(m: dict) -> str:
             [f"WU {s} km/h" for s in speeds] + \
             [h for s in empty for h in (f"empty WU {s} km/h", f"empty WR {s} km/h")] + \
             ["coverage 95 %"] + \
-            [f"{c[:5]} coverage" for c in covs]
+            [f"{c[:5]} coverage" for c in covs] + \
+            (["warned"] if any("warned" in r for r in rows.values()) else [])
         lines += [f"## {name}", "", "| " + " | ".join(head) + " |",
                   "|" + "---|" * len(head)]
         for pname, r in rows.items():
@@ -572,6 +627,9 @@ def render(m: dict) -> str:
                 [c for s in empty for c in (_pct(r.get("class3_empty_wu", {}).get(s)),
                                             _pct(r.get(f"class3_{s}_empty_wr")))] + [cov] + \
                 [f"{100 * r[c]:.1f} %" if c in r else "–" for c in covs]
+            if "warned" in head:
+                cells.append(f"{sum(r['warned_cases'].values())} of {len(r['warned_cases'])}"
+                             if "warned_cases" in r else "–")
             lines.append("| " + " | ".join(cells) + " |")
         failed = [f"- failed: {pname}, {case}: {err}" for pname, r in rows.items()
                   for case, err in r.get("errors", {}).items()]
@@ -580,6 +638,10 @@ def render(m: dict) -> str:
         lines += ["", "Worst over the rows: " + ", ".join(
             f"{k} {v:.3f}" if "ratio" in k or "coverage" in k else f"{k} {_pct(v)}"
             for k, v in w.items()), ""]
+    if any(n in mm["rows"] for mm in m["methods"].values() for n in FAULT_ROWS):
+        lines += ["Rows 'fault: …': a sensor fault the inverse is not told of; \"warned\": "
+                  "the cases in which the inverse's input checks named it (the forces are "
+                  "computed all the same: the row shows what an unnoticed fault costs).", ""]
     lines += [f"Row {BRAKING_ROW!r}: the truth brakes at {BRAKING['deceleration_ms2']:g} m/s² "
               "from the start of the record (Case 1 and 2 meet their irregularity at "
               f"{BRAKING['irregularity_speed_kmh']:g} km/h; Class 3 in the "
