@@ -512,12 +512,15 @@ bounce (the same truth runs: bounce −1 … +17 ms, lateral −27 … +29 ms; a
 2 Hz, 20 % damped, driven through its spring alone, which lags more than one whose damper acts
 beside the spring: 58 ms at 80 km/h, the test fixture ``fra_run``)."""
 
-SYNC_MIN_CORRELATION = {"vertical": 0.9, "lateral": 0.8}
+SYNC_MIN_CORRELATION = {"car body vertical": 0.9, "car body lateral": 0.8, "axleboxes": 0.7}
 """Correlation at the delay found below which that pair gives no verdict (truth runs with
-motion in the band: vertical 0.98–1.00, lateral 0.82–0.99; Case 2's bounce is too small)."""
+motion in the band: the car body vertical 0.98–1.00, lateral 0.82–0.99, Case 2's bounce too
+small; a sideframe and its axleboxes 0.81–1.00: the wedges kick the sideframe alone)."""
 
-SYNC_MIN_LEVEL_MS2 = 0.01
-"""RMS [m/s²] in the band that both signals of a pair need for a verdict."""
+SYNC_MIN_LEVEL_MS2 = {"car body vertical": 0.01, "car body lateral": 0.01, "axleboxes": 0.003}
+"""RMS [m/s²] in the band that both signals of a pair need for a verdict (the correlation
+bound keeps noise out; the sideframes and axleboxes of the Class 3 track at 10 km/h move by
+0.010–0.012 m/s² in theirs)."""
 
 SYNC_CHECK_S = 300.0
 """The sync check reads at most the record's first this many seconds."""
@@ -556,32 +559,33 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
     if dt * (rows - 1) < FOLLOW_MIN_S:
         return []
     col = {n: inputs.columns[n][:rows] for n in alive if n in inputs.columns}
-    pairs = []        # (a, b, band, direction, early name, late name, limit)
+    pairs = []        # (a, b, band, direction, early name, late name, limit, kind)
     for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
         sf, ab = ch.ACC_SIDEFRAME_Z[k], (ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear])
         if all(n in col for n in (sf, *ab)):
             pairs.append((col[sf], 0.5 * (col[ab[0]] + col[ab[1]]), SYNC_AXLEBOX_BAND_HZ,
-                          "vertical", sf, f"{ab[0]}, {ab[1]}", SYNC_AXLEBOX_MAX_S))
+                          "vertical", sf, f"{ab[0]}, {ab[1]}", SYNC_AXLEBOX_MAX_S,
+                          "axleboxes"))
     for b in range(2):
         sf, cb = ch.ACC_SIDEFRAME_Z[2 * b:2 * b + 2], ch.ACC_CARBODY_Z[2 * b:2 * b + 2]
         if all(n in col for n in (*sf, *cb)):
             pairs.append((0.5 * (col[sf[0]] + col[sf[1]]), 0.5 * (col[cb[0]] + col[cb[1]]),
                           FOLLOW_BAND_HZ, "vertical", f"{sf[0]}, {sf[1]}",
-                          f"{cb[0]}, {cb[1]}", SYNC_CARBODY_MAX_S))
+                          f"{cb[0]}, {cb[1]}", SYNC_CARBODY_MAX_S, "car body vertical"))
         sy, cy = ch.ACC_SIDEFRAME_Y[2 * b:2 * b + 2], ch.ACC_CARBODY_Y[b]
         if all(n in col for n in (*sy, cy)):
             pairs.append((0.5 * (col[sy[0]] + col[sy[1]]), col[cy], FOLLOW_BAND_HZ, "lateral",
-                          f"{sy[0]}, {sy[1]}", cy, SYNC_CARBODY_MAX_S))
+                          f"{sy[0]}, {sy[1]}", cy, SYNC_CARBODY_MAX_S, "car body lateral"))
     out = []
-    for a, b, band, direction, early, late, limit in pairs:
+    for a, b, band, direction, early, late, limit, kind in pairs:
         x = _bandpass(np.column_stack([a, b]), dt, band)
         if x is None:
             continue
         x = x - x.mean(axis=0)
-        if float(np.min(np.std(x, axis=0))) < SYNC_MIN_LEVEL_MS2:
+        if float(np.min(np.std(x, axis=0))) < SYNC_MIN_LEVEL_MS2[kind]:
             continue
         delay, corr = delay_between(x[:, 0], x[:, 1], dt)
-        if corr < SYNC_MIN_CORRELATION[direction]:
+        if corr < SYNC_MIN_CORRELATION[kind]:
             continue
         out.append({"early": early, "late": late, "delay_s": delay, "correlation": corr,
                     "limit_s": limit, "direction": direction})
