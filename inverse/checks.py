@@ -674,18 +674,32 @@ def _correlation(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sum(a * b)) / d if d > 0 else 0.0
 
 
+LATERAL_PAIR_BAND_HZ = (0.5, UNIT_CHECK_BAND_HZ)
+"""Band [Hz] of the lateral sideframe pair's check: above a sensor drift's (0.05 Hz), whose few
+independent waves over a short record correlate at random (Case 1, whose sideframes do not
+move sideways, with a 0.02 m/s² drift: −0.69 over 0–20 Hz, a false refusal before)."""
+
+LATERAL_PAIR_MIN_MS2 = 0.03
+"""RMS [m/s²] in that band both sideframes need for the check to judge: above what sensor
+noise leaves there (0.1 m/s² white noise at 1 kHz: 0.017; the truth runs with lateral motion
+0.07 at 10 km/h, 0.2–0.4 from 30 km/h)."""
+
+
 def _check_lateral_sideframes(inputs: Inputs, alive: list[str]) -> None:
     """Refuse a bogie whose two sideframes' lateral accelerations correlate below
-    :data:`MIN_RAIL_CORRELATION` below :data:`UNIT_CHECK_BAND_HZ`: the bolster and the
-    wheelsets tie them, so they move sideways together (+1.00 on every truth run, +0.99 with
-    0.05 m/s² of noise on the empty wagon); one of them reads inverted. Which one, nothing
-    lateral tells: both are named."""
+    :data:`MIN_RAIL_CORRELATION` in :data:`LATERAL_PAIR_BAND_HZ`, where both move by
+    :data:`LATERAL_PAIR_MIN_MS2` or more: the bolster and the wheelsets tie them, so they move
+    sideways together (+1.00 on every truth run, +0.94 with 0.1 m/s² of noise at 10 km/h);
+    one of them reads inverted. Which one, nothing lateral tells: both are named."""
     for b in range(2):
         pair = ch.ACC_SIDEFRAME_Y[2 * b:2 * b + 2]
         if not all(n in inputs.columns and n in alive for n in pair) or inputs.n < 16:
             continue
-        y = _band(inputs.block(pair), inputs.dt)
-        if min(float(np.std(y[:, 0])), float(np.std(y[:, 1]))) < MOVING_STD_MS2:
+        y = _bandpass(inputs.block(pair), inputs.dt, LATERAL_PAIR_BAND_HZ)
+        if y is None:
+            continue
+        y = y - y.mean(axis=0)
+        if min(float(np.std(y[:, 0])), float(np.std(y[:, 1]))) < LATERAL_PAIR_MIN_MS2:
             continue
         cc = _correlation(y[:, 0], y[:, 1])
         if cc < MIN_RAIL_CORRELATION:

@@ -303,3 +303,24 @@ def test_an_unreachable_drift_wavelength_is_a_clear_error(quiet_run):
     for method in ("full2d", "equilibrium"):
         with pytest.raises(ScenarioError, match="longest_wavelength_m = 1e\\+09.*3 s record"):
             inverse.invert(sig, method, longest_wavelength_m=1e9)
+
+
+@pytest.mark.parametrize("sensors", [{"drift_rms": 0.02}, {"noise_rms": 0.1},
+                                     {"noise_rms": 0.05, "bias": 0.05},
+                                     {"sample_rate_hz": 200.0},
+                                     {"quantisation": 0.01, "noise_rms": 0.02}])
+def test_a_sound_installation_is_neither_refused_nor_warned_of_a_fault(case1, case2_empty,
+                                                                       sensors):
+    """The sensor errors a real installation has (drift, noise, bias, 200 Hz, quantisation)
+    on sound records: no check calls a fault. Case 1's sideframes do not move sideways, and
+    with a 0.02 m/s² drift the lateral pair check refused it (the drifts' slow waves
+    correlated at -0.69) before it judged above 0.5 Hz only."""
+    from scenarios.sensors import SensorModel
+    from validation.pipeline import measured_inputs
+
+    benign = ("acceleration is constant", "accelerometers drift")
+    for truth in (case1, case2_empty):
+        for seed in (1, 2):
+            sig = measured_inputs(SensorModel(seed=seed, **sensors).apply(truth))
+            *_, warnings = inverse.prepare(sig, "kalman")
+            assert [w for w in warnings if not any(b in w for b in benign)] == []
