@@ -597,16 +597,19 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
     logger's channels) not synchronised. A delay of 0.1 s between the car body and its
     sideframes took the truth's Case 2 WR peaks from 1.5 to 5.2 %, between the sideframes and
     the car body and axleboxes to 9.3 % (``kalman`` without axleboxes), without a word. One
-    warning per kind of pair (car body and sideframes, sideframes and axleboxes), with the
-    median delay of the pairs beyond their limit."""
+    warning per kind of pair (car body and sideframes, sideframes and axleboxes) that has a
+    pair beyond its limit, with the median delay over the pairs of that kind judged."""
     out = []
+    found = channel_delays(inputs, alive)
     for kind, (first, second) in SYNC_KINDS.items():
-        rows = [r for r in channel_delays(inputs, alive)
-                if r["early"].startswith(first) and r["late"].startswith(second)
-                and abs(r["delay_s"]) > r["limit_s"]]
+        judged = [r for r in found
+                  if r["early"].startswith(first) and r["late"].startswith(second)]
+        rows = [r for r in judged if abs(r["delay_s"]) > r["limit_s"]]
         if not rows:
             continue
-        d = float(np.median([r["delay_s"] for r in rows]))
+        # the group's delay: the median over every pair of the kind judged (one pair beyond
+        # the limit and one within it are both the same shift, each with its own phase)
+        d = float(np.median([r["delay_s"] for r in judged]))
         late, early = (second, first) if d > 0 else (first, second)
         pairs = "; ".join(f"{r['late']} against {r['early']} {r['delay_s']:+.3f} s "
                           f"(correlation {r['correlation']:.2f})" for r in rows[:2])
