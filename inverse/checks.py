@@ -255,9 +255,11 @@ SPEED_MAX_LEVEL_RATIO = 3.0
 which one bogie has met an irregularity the other has not yet (a short record's start) shares
 no track between them (truth runs: within 1.3 of each other)."""
 
-SPEED_MAX_ERROR = 0.1
+SPEED_MAX_ERROR = 0.03
 """Relative difference of the speed found from the told one above which the check warns (the
-robustness suite's ±2 % speed error stays below)."""
+robustness suite's ±2 % speed error stays below, with the estimate's own error, ≤ 0.72 % on
+the truth runs; 10 % before, which let a logger per bogie 0.05 s out of sync pass at 60 km/h:
+6.5 %, Case 1's WR peaks 7.5 % off)."""
 
 SPEED_CHECK_S = 300.0
 """The speed check reads at most the record's first this many seconds (its FFTs' time and
@@ -365,10 +367,17 @@ def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str],
     told_fits = found["told_correlation"] >= SPEED_TOLD_FRACTION * found["correlation"]
     if abs(found["factor"] - 1.0) <= SPEED_MAX_ERROR or told_fits:
         return []
-    hint = (" (a speed in m/s given as km/h?)" if abs(found["factor"] - 3.6) < 0.36 else
-            " (a speed in km/h given as m/s?)" if abs(found["factor"] - 1 / 3.6) < 0.028 else "")
+    f = found["factor"]
+    hint = (" (a speed in m/s given as km/h?)" if abs(f - 3.6) < 0.36 else
+            " (a speed in km/h given as m/s?)" if abs(f - 1 / 3.6) < 0.028 else "")
+    if not hint:
+        # the same delay comes of the rear bogie's channels stamped late (or early)
+        spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
+        shift = spacing / inputs.speed_ms * (1.0 / f - 1.0)
+        hint = (f" (a wrong odometer, or the two bogies' channels out of sync: bogie 2's "
+                f"{abs(shift):.3f} s {'late' if shift > 0 else 'early'}, a logger per bogie?)")
     return [f"the speed looks wrong: the rear bogie's sideframes meet the front bogie's rails "
-            f"where the wagon would run at {found['factor']:.2g} times the told speed_kmh "
+            f"where the wagon would run at {f:.3g} times the told speed_kmh "
             f"(~{found['speed_kmh']:.0f} km/h){hint}: every force that depends on the speed "
             "(the delay between wheelsets, the filters' corners) is off"]
 
@@ -512,15 +521,25 @@ bounce (the same truth runs: bounce −1 … +17 ms, lateral −27 … +29 ms; a
 2 Hz, 20 % damped, driven through its spring alone, which lags more than one whose damper acts
 beside the spring: 58 ms at 80 km/h, the test fixture ``fra_run``)."""
 
-SYNC_MIN_CORRELATION = {"car body vertical": 0.9, "car body lateral": 0.8, "axleboxes": 0.7}
+SYNC_MIN_CORRELATION = {"car body vertical": 0.9, "car body lateral": 0.8, "axleboxes": 0.7,
+                        "car body ends": 0.9}
 """Correlation at the delay found below which that pair gives no verdict (truth runs with
 motion in the band: the car body vertical 0.98–1.00, lateral 0.82–0.99, Case 2's bounce too
 small; a sideframe and its axleboxes 0.81–1.00: the wedges kick the sideframe alone)."""
 
-SYNC_MIN_LEVEL_MS2 = {"car body vertical": 0.01, "car body lateral": 0.01, "axleboxes": 0.003}
+SYNC_MIN_LEVEL_MS2 = {"car body vertical": 0.01, "car body lateral": 0.01, "axleboxes": 0.003,
+                      "car body ends": 0.01}
 """RMS [m/s²] in the band that both signals of a pair need for a verdict (the correlation
 bound keeps noise out; the sideframes and axleboxes of the Class 3 track at 10 km/h move by
 0.010–0.012 m/s² in theirs)."""
+
+SYNC_ENDS_BAND_HZ = (0.5, 5.0)
+"""Band [Hz] in which the car body rolls as one body at both ends (its first torsion lies above
+8 Hz): the roll over bogie 1 (left − right vertical) against that over bogie 2."""
+
+SYNC_ENDS_MAX_S = 0.01
+"""Delay [s] between the car body's roll at its two ends above which the sync check warns (a
+logger per bogie; truth runs with roll: 0.0 ms, correlation 1.00)."""
 
 SYNC_CHECK_S = 300.0
 """The sync check reads at most the record's first this many seconds."""
@@ -549,9 +568,10 @@ def delay_between(a: np.ndarray, b: np.ndarray, dt: float,
 
 def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
     """The delays between groups of channels that physics says move together: each sideframe
-    and the mean of its two axleboxes (:data:`SYNC_AXLEBOX_BAND_HZ`), and each bogie's car body
+    and the mean of its two axleboxes (:data:`SYNC_AXLEBOX_BAND_HZ`), each bogie's car body
     and its sideframes below the bounce (:data:`FOLLOW_BAND_HZ`: the mean of its two vertical
-    channels against its sideframes' mean, and its lateral channel against theirs). One row
+    channels against its sideframes' mean, and its lateral channel against theirs), and the
+    car body's roll over its two bogies (:data:`SYNC_ENDS_BAND_HZ`). One row
     per pair with a verdict: ``early`` and ``late`` (the channel groups), ``delay_s`` (how
     much ``late`` lags ``early``), ``correlation``, ``limit_s``."""
     dt = inputs.dt
@@ -576,6 +596,11 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
         if all(n in col for n in (*sy, cy)):
             pairs.append((0.5 * (col[sy[0]] + col[sy[1]]), col[cy], FOLLOW_BAND_HZ, "lateral",
                           f"{sy[0]}, {sy[1]}", cy, SYNC_CARBODY_MAX_S, "car body lateral"))
+    cz = ch.ACC_CARBODY_Z
+    if all(n in col for n in cz):
+        pairs.append((col[cz[0]] - col[cz[1]], col[cz[2]] - col[cz[3]], SYNC_ENDS_BAND_HZ,
+                      "vertical", f"{cz[0]}, {cz[1]}", f"{cz[2]}, {cz[3]}", SYNC_ENDS_MAX_S,
+                      "car body ends"))
     out = []
     for a, b, band, direction, early, late, limit, kind in pairs:
         x = _bandpass(np.column_stack([a, b]), dt, band)
@@ -623,7 +648,9 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
 
 
 SYNC_KINDS = {"car body against sideframes": ("acc_sideframe_", "acc_carbody_"),
-              "axleboxes against sideframes": ("acc_sideframe_", "acc_axlebox_")}
+              "axleboxes against sideframes": ("acc_sideframe_", "acc_axlebox_"),
+              "the car body's roll over bogie 2 against bogie 1 (a logger per bogie?)":
+                  ("acc_carbody_z_b1", "acc_carbody_z_b2")}
 """The kinds of pair :func:`_sync_warning` reports on, by the names of the two groups."""
 
 

@@ -155,8 +155,10 @@ each wheel, 1.57 mm static deflection); the inverse is not told."""
 CARBODY_LATE_ROW = "fault: car body 0.1 s late"
 AXLEBOX_LATE_ROW = "fault: axleboxes 0.02 s late"
 SIDEFRAME_GAIN_ROW = "fault: sideframe b1l gain x2"
+BOGIE_LOGGER_LATE_ROW = "fault: bogie 2's logger 0.05 s late"
 """Sensor faults (:data:`FAULT_ROWS`): the car-body channels' logger 0.1 s behind the others',
-the axleboxes' 0.02 s, one sideframe channel read twice too large."""
+the axleboxes' 0.02 s, one sideframe channel read twice too large, a logger per bogie with
+bogie 2's (its car-body corners, sideframes, axleboxes) 0.05 s behind bogie 1's."""
 
 SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
 """Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
@@ -226,10 +228,15 @@ PERTURBATIONS = (
        warns="channels are not in sync"),
     _p(SIDEFRAME_GAIN_ROW, "fault: gain", 2.0, gain={"acc_sideframe_z_b1l": 2.0},
        warns="gain looks off"),
+    _p(BOGIE_LOGGER_LATE_ROW, "fault: sync", 0.05,
+       late_s={p: 0.05 for p in ("acc_carbody_z_b2", "acc_carbody_y_b2", "acc_sideframe_z_b2",
+                                 "acc_sideframe_y_b2", "acc_axlebox_z_w3",
+                                 "acc_axlebox_z_w4")},
+       warns="sync"),     # the roll's delay, or the speed check's (a symmetric record)
 )
 """The full suite."""
 
-FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW)
+FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW, BOGIE_LOGGER_LATE_ROW)
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
