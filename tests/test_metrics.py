@@ -104,7 +104,7 @@ def _metrics_within(limits, fraction=0.5):
     """A metrics dict that holds every limit (each value at ``fraction`` of its bound)."""
     m: dict = {}
     for lim in limits:
-        parts = lim.metric.split(".")
+        parts = gate.split_path(lim.metric)      # a quoted row name may hold a dot
         keys = [["40", "80"] if p == "*" else [p] for p in parts]
         import itertools
 

@@ -25,7 +25,7 @@ def test_report_rows_are_the_briefs_subset_of_the_quick_suite():
     assert set(rb.REPORT_ROWS) <= set(rb.QUICK)
     families = {p.family for p in rb.PERTURBATIONS if p.name in rb.REPORT_ROWS}
     assert families == {"nominal", "noise + bias", "sensor position", "car-body mass",
-                        "primary roll stiffness", "braking"}
+                        "primary roll stiffness", "braking", "fault: sync"}
 
 
 def test_an_earlier_suite_is_read_back_and_its_files_copied(tmp_path):
@@ -82,7 +82,7 @@ def test_the_gate_reads_the_robustness_section():
     limits = [lim for lim in gate.load_thresholds() if lim.metric.startswith("robustness.")]
     assert any(lim.metric.endswith(f"{rb.BRAKING_ROW}.case1_wr") for lim in limits)
     for lim in limits:
-        parts = lim.metric.split(".")
+        parts = gate.split_path(lim.metric)
         assert parts[1] == "methods" and parts[2] in rb.QUICK_METHODS
         assert parts[3] in ("rows", "worst")
         if parts[3] == "rows":
@@ -94,6 +94,7 @@ def test_the_gate_reads_the_robustness_section():
             for k in ("case1_wr", "case2_wr", "case2_ps", "joint_wr"):
                 r[k] = 1e-4
             r["class3_wu"] = {s: 1e-4 for s in r["class3_wu"]}
+            r["warned"] = 1.0
         mm["worst"] = {k: (1.0 if "ratio" in k else 1e-4) for k in mm["worst"]}
     assert gate.check(m, limits) == []
     m["robustness"]["methods"]["kalman"]["rows"][rb.BRAKING_ROW]["case1_wr"] = 0.5

@@ -240,7 +240,8 @@ FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW, BOGIE_LOGG
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
-         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW, BRAKING_MEAN_ROW)
+         "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW, BRAKING_MEAN_ROW,
+         BOGIE_LOGGER_LATE_ROW)
 """The quick suite's rows (CI-sized)."""
 
 QUICK_METHODS = ("kalman", "rigidbody")
@@ -326,9 +327,10 @@ def cases(quick: bool, kinds=None) -> list[Case]:
 
 
 REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
-               "car-body mass +5 %", "primary roll x3", BRAKING_ROW)
+               "car-body mass +5 %", "primary roll x3", BRAKING_ROW, BOGIE_LOGGER_LATE_ROW)
 """The rows of ``reproduce``'s robustness section by default (on the quick suite's cases):
-nominal, noise + bias, a sensor off its spot, payload, primary roll, braking."""
+nominal, noise + bias, a sensor off its spot, payload, primary roll, braking, and a sensor
+fault the checks must name (a logger per bogie out of sync)."""
 
 
 def perturbations(quick: bool, rows=None) -> list[Perturbation]:
