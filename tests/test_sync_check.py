@@ -15,8 +15,8 @@ from scenarios.layout import resolve_layout
 
 
 def _late(signals, prefix, delay_s):
-    """``signals`` with the ``prefix`` channels stamped ``delay_s`` late (the reading stamped
-    t is the motion at t − delay_s)."""
+    """``signals`` with the channels named ``prefix…`` (one prefix or a tuple of them) stamped
+    ``delay_s`` late (the reading stamped t is the motion at t − delay_s)."""
     data = signals.data.copy()
     t = data["time"].to_numpy()
     for c in data.columns:
@@ -125,47 +125,27 @@ def test_a_bad_delay_is_refused_naming_it(value):
         _minimal(value)
 
 
-def test_a_late_car_body_costs_case2_its_accuracy(case2):
-    """Why the warning: Case 2's WR peaks, kalman without axleboxes, as given and with the car
-    body 0.1 s late (the figures inverse/README.md quotes)."""
-    from validation import metrics
-
-    def wr(signals):
-        res = inverse.invert(signals, "kalman", axlebox=False, band_draws=0,
-                             band_parameters=False)
-        return metrics.summarise(metrics.compare(case2, res.forces, skip_s=0.5))[
-            "wr_peak_error_max"]
-
-    assert wr(case2) < 0.02
-    assert wr(_late(case2, "acc_carbody_", 0.1)) > 0.045
-
-
 BOGIE2 = ("acc_carbody_z_b2", "acc_carbody_y_b2", "acc_sideframe_z_b2", "acc_sideframe_y_b2",
           "acc_axlebox_z_w3", "acc_axlebox_z_w4")
 """The channels of a logger on bogie 2 (its car-body corners, sideframes and axleboxes)."""
-
-
-def _bogie2_late(signals, delay_s):
-    data = signals.data.copy()
-    t = data["time"].to_numpy()
-    for c in data.columns:
-        if c.startswith(BOGIE2):
-            data[c] = np.interp(t - delay_s, t, data[c].to_numpy())
-    return Signals(data, dict(signals.meta))
 
 
 def test_a_logger_per_bogie_out_of_sync_is_named_from_the_car_body_roll(case2, case2_empty):
     """Each bogie's channels agree among themselves; the car body's roll over bogie 2 lags its
     roll over bogie 1 (a rigid body below its torsion: 0.0 ms on the truth)."""
     for truth in (case2, case2_empty):
-        (w,) = [w for w in _warnings(_bogie2_late(truth, 0.05)) if "not in sync" in w]
+        (w,) = [w for w in _warnings(_late(truth, BOGIE2, 0.05)) if "not in sync" in w]
         assert "the acc_carbody_z_b2* channels lag the acc_carbody_z_b1* ones by 0.050 s" in w
         assert "a logger per bogie" in w
 
 
-def test_a_late_bogie_logger_costs_case2_its_accuracy(case2):
-    """Why: kalman without axleboxes, Case 2 WR peaks as given and with bogie 2's logger 0.05 s
-    late (inverse/README.md quotes them)."""
+@pytest.mark.parametrize("fault, worse_than", [
+    (lambda s: _late(s, "acc_carbody_", 0.1), 0.045),
+    (lambda s: _late(s, BOGIE2, 0.05), 0.05),
+], ids=["car body 0.1 s late", "bogie 2's logger 0.05 s late"])
+def test_a_fault_unnamed_costs_case2_its_accuracy(case2, fault, worse_than):
+    """Why the warnings: Case 2's WR peaks, kalman without axleboxes, as given (below 2 %) and
+    with the fault (the figures inverse/README.md quotes)."""
     from validation import metrics
 
     def wr(signals):
@@ -175,7 +155,7 @@ def test_a_late_bogie_logger_costs_case2_its_accuracy(case2):
             "wr_peak_error_max"]
 
     assert wr(case2) < 0.02
-    assert wr(_bogie2_late(case2, 0.05)) > 0.05
+    assert wr(fault(case2)) > worse_than
 
 
 def test_a_late_bogie_logger_on_a_symmetric_record_is_named_by_the_speed_check(case1):
@@ -183,7 +163,7 @@ def test_a_late_bogie_logger_on_a_symmetric_record_is_named_by_the_speed_check(c
     as a 6.5 % slower speed would: the speed warning names both causes."""
     from scenarios.wagon import WagonParameters
 
-    sig = _bogie2_late(case1, 0.05)
+    sig = _late(case1, BOGIE2, 0.05)
     names = [c for c in sig.columns if c.startswith("acc_")]
     warnings = checks.check_inputs(Inputs.from_signals(sig, names, sig.dt, sig.speed_kmh / 3.6),
                                    WagonParameters())
