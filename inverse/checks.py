@@ -642,8 +642,9 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
         out.append(f"the channels are not in sync: the {late}* channels lag the {early}* "
                    f"ones by {abs(d):.3f} s ({kind}: {pairs}{more}; within "
                    f"{rows[0]['limit_s']:g} s on a sound record): loggers not synchronised? "
-                   "Every force that combines them is off: shift the late channels back (a "
-                   "sensor layout's delay_s)")
+                   "Every force that combines them is off: shift the late channels back, "
+                   f"e.g. a copy of the shipped layout_paper.toml with delay_s = {abs(d):.3f} "
+                   "for those accelerometers, and invert --layout it")
     return out
 
 
