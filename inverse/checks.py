@@ -96,6 +96,11 @@ MIN_RAIL_CORRELATION = -0.5
 :data:`UNIT_CHECK_BAND_HZ` is below this reads them inverted (a correct one correlates at
 about +0.9; wedge kicks and noise lower that towards 0, never to a negative value)."""
 
+RAIL_SYNC_MIN_CORRELATION = 0.8
+"""A rail-following channel that fails the sign check but correlates at this or more with the
+rails' acceleration at another delay (within ±0.5 s) is out of sync, not inverted (an inverted
+channel's best match at another delay is a side lobe, well below)."""
+
 DIVERGED_ADVICE = ("check the record there (units, the load state, the rail heights), or "
                    "invert it with a method that does not time-step a bogie model (kalman, "
                    "equilibrium)")
@@ -762,6 +767,17 @@ def _check_rail_following(inputs: Inputs) -> None:
         for j, name in enumerate(names):
             cc = _correlation(meas[:, j], ref[:, j])
             if cc < MIN_RAIL_CORRELATION:
+                # the rails a moment earlier or later: the channel (or the rail recording) is
+                # out of sync, which at speed turns the rails' short waves against it
+                delay, best = delay_between(ref[:, j], meas[:, j], inputs.dt)
+                if best >= RAIL_SYNC_MIN_CORRELATION:
+                    raise SignalError(
+                        f"column {name!r} is not in sync with the rail heights: it follows "
+                        f"them {abs(delay):.3f} s {'late' if delay > 0 else 'early'} "
+                        f"(correlation {best:.2f} there, {cc:.2f} at no delay, below "
+                        f"{UNIT_CHECK_BAND_HZ:g} Hz): the rail recording and the "
+                        "accelerations (or two loggers) are not aligned in time; shift the "
+                        "late ones back (a sensor layout's delay_s for accelerometers)")
                 raise SignalError(
                     f"column {name!r} reads inverted: below {UNIT_CHECK_BAND_HZ:g} Hz it "
                     f"correlates at {cc:.2f} with the acceleration of the rails it follows "

@@ -7,7 +7,7 @@ import pytest
 import inverse
 from inverse import checks
 from inverse.inputs import Inputs
-from scenarios.errors import ScenarioError
+from scenarios.errors import ScenarioError, SignalError
 from scenarios.layout import SensorLayout
 from scenarios.signals import Signals
 from scenarios.tomlio import read_toml
@@ -170,3 +170,17 @@ def test_a_late_bogie_logger_on_a_symmetric_record_is_named_by_the_speed_check(c
     (w,) = [w for w in warnings if "speed looks wrong" in w]
     assert "0.935 times the told speed_kmh" in w
     assert "bogie 2's 0.050 s late, a logger per bogie?" in w
+
+
+def test_channels_out_of_sync_with_the_rails_are_not_called_inverted(fra_run):
+    """At 80 km/h a 0.05 s offset moves the rails under a sideframe by 1.1 m, which turns the
+    short waves' correlation negative at no delay: the refusal says out of sync, with the
+    delay; a channel really inverted is still called so."""
+    run = fra_run(speed_kmh=80.0)
+    with pytest.raises(SignalError, match=r"'acc_sideframe_z_b2l' is not in sync with the rail "
+                                          r"heights: it follows them 0.050 s late"):
+        inverse.prepare(_late(run, BOGIE2, 0.05), "rigidbody")
+    data = run.data.drop(columns=[c for c in run.columns if c.startswith("acc_axlebox_")])
+    data["acc_sideframe_z_b2l"] *= -1.0
+    with pytest.raises(SignalError, match="'acc_sideframe_z_b2l' reads inverted"):
+        inverse.prepare(Signals(data, dict(run.meta)), "rigidbody")
