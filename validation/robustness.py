@@ -690,7 +690,8 @@ def figure(m: dict, path: Path) -> Path:
         ax.grid(True, alpha=0.3)
     for ax in list(axes.flat)[len(fams):]:
         ax.axis("off")
-    axes.flat[0].legend(fontsize=7)
+    if fams:            # a suite of the nominal row alone has no curve to name
+        axes.flat[0].legend(fontsize=7)
     return save(fig, path)
 
 
