@@ -275,6 +275,13 @@ SPEED_TOLD_FRACTION = 0.8
 told speed fits as well (a periodic track, jointed rails, has several delays that fit)."""
 
 
+def _peak_offset(r: np.ndarray, i: int) -> float:
+    """Where between samples the peak of ``r`` at its interior sample ``i`` lies (a parabola
+    through the three samples about it), in samples from ``i``; 0 where they curve upward."""
+    curve = r[i - 1] - 2.0 * r[i] + r[i + 1]
+    return 0.5 * (r[i - 1] - r[i + 1]) / curve if curve < 0 else 0.0
+
+
 def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | None:
     """The wagon's speed from its accelerations alone: the rear bogie's sideframes meet the
     rails the front bogie's met a bogie spacing (11.97 m nominal) later, so the delay at which
@@ -319,10 +326,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
     best = k_lo + int(np.argmax(r[k_lo:k_hi]))
     lag = float(best)
-    if k_lo < best < k_hi - 1:      # the peak between samples: a parabola through three
-        curve = r[best - 1] - 2.0 * r[best] + r[best + 1]
-        if curve < 0:
-            lag += 0.5 * (r[best - 1] - r[best + 1]) / curve
+    if k_lo < best < k_hi - 1:      # the peak between samples
+        lag += _peak_offset(r, best)
     told = int(round(spacing / ds))
     factor = spacing / (lag * ds)
     levels = np.sqrt(np.mean(front ** 2)), np.sqrt(np.mean(rear ** 2))
@@ -467,15 +472,17 @@ def _sideframe_gain_warning(inputs: Inputs, found: dict | None, alive: list[str]
     where the other agrees (:func:`_corner_gains`); else both are named."""
     if no_speed_verdict(found) is not None or "side_ratio" not in found:
         return []
-    corners = _corner_gains(inputs, alive)
     out = []
+    corners = None
     for side, (ratio, corr) in enumerate(zip(found["side_ratio"], found["side_correlation"])):
         if corr < SIDEFRAME_GAIN_MIN_CORRELATION or (
                 1.0 / SIDEFRAME_GAIN_MAX_RATIO <= ratio <= SIDEFRAME_GAIN_MAX_RATIO):
             continue
+        if corners is None:     # only for a side that is off (a band-pass of 8 columns)
+            corners = _corner_gains(inputs, alive) or ()
         front, rear = ch.ACC_SIDEFRAME_Z[side], ch.ACC_SIDEFRAME_Z[2 + side]
         which = f"{front!r} or {rear!r}"
-        if corners is not None:
+        if corners:
             # the other side's corners as the reference: the suspect reads the car body's
             # motion off by about the ratio, the other one about right
             ref = float(np.median([corners[k] for k in range(4) if k % 2 != side]))
@@ -565,9 +572,7 @@ def delay_between(a: np.ndarray, b: np.ndarray, dt: float,
     i = int(np.argmax(r))
     lag = float(lags[i])
     if 0 < i < r.size - 1:
-        curve = r[i - 1] - 2.0 * r[i] + r[i + 1]
-        if curve < 0:
-            lag += 0.5 * (r[i - 1] - r[i + 1]) / curve
+        lag += _peak_offset(r, i)
     return lag * dt, float(r[i])
 
 

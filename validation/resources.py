@@ -178,14 +178,22 @@ INVERSE_BYTES_PER_ROW_DEFAULT = 2.0e3
 def check_inverse_memory(where: str, method: str, rows: int, how: str) -> None:
     """Refuse, before reading it, a record that ``method`` must hold whole (``how`` says why)
     when it would need more than :data:`MEMORY_FRACTION` of the available memory."""
-    need = BASE_BYTES + rows * INVERSE_BYTES_PER_ROW.get(method, INVERSE_BYTES_PER_ROW_DEFAULT)
+    _refuse_beyond_memory(
+        where, BASE_BYTES + rows * INVERSE_BYTES_PER_ROW.get(method, INVERSE_BYTES_PER_ROW_DEFAULT),
+        f"{rows:.3g} rows inverted whole ({how})", f" with method {method}",
+        "split the recording into shorter files")
+
+
+def _refuse_beyond_memory(where: str, need: float, what: str, detail: str, advice: str) -> None:
+    """A :class:`ResourceError` where ``need`` [bytes] is above :data:`MEMORY_FRACTION` of the
+    available memory: "``where``: ``what`` need about N of memory``detail``: above the limit
+    …; ``advice``"."""
     avail = available_memory()
     if need > MEMORY_FRACTION * avail:
         raise ResourceError(
-            f"{where}: {rows:.3g} rows inverted whole ({how}) need about {_size(need)} of "
-            f"memory with method {method}: above the limit of {_size(MEMORY_FRACTION * avail)} "
-            f"({MEMORY_FRACTION:.0%} of {_size(avail)} available); split the recording into "
-            "shorter files")
+            f"{where}: {what} need about {_size(need)} of memory{detail}: above the limit of "
+            f"{_size(MEMORY_FRACTION * avail)} ({MEMORY_FRACTION:.0%} of {_size(avail)} "
+            f"available); {advice}")
 
 
 COMPARE_COPIES = 4.0
@@ -196,13 +204,9 @@ table, its float arrays, the interpolated prediction, the metrics' differences).
 def check_read_memory(where: str, rows: int, bytes_per_row: float, how: str) -> None:
     """Refuse, before reading them, records held whole (``how`` says by what) that would need
     more than :data:`MEMORY_FRACTION` of the available memory at ``bytes_per_row``."""
-    need = BASE_BYTES + rows * bytes_per_row
-    avail = available_memory()
-    if need > MEMORY_FRACTION * avail:
-        raise ResourceError(
-            f"{where}: {rows:.3g} rows read whole ({how}) need about {_size(need)} of memory: "
-            f"above the limit of {_size(MEMORY_FRACTION * avail)} ({MEMORY_FRACTION:.0%} of "
-            f"{_size(avail)} available); give a shorter stretch of the recording")
+    _refuse_beyond_memory(where, BASE_BYTES + rows * bytes_per_row,
+                          f"{rows:.3g} rows read whole ({how})", "",
+                          "give a shorter stretch of the recording")
 
 
 MAX_SWEEP_RUNS = 2000
