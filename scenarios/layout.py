@@ -40,6 +40,7 @@ import pandas as pd
 
 from . import channels as ch
 from . import wiring
+from .delay import read_late
 from .errors import ScenarioError, SignalError, not_a_file
 from .signals import Signals
 from .tomlio import read_toml
@@ -217,7 +218,9 @@ class SensorLayout:
                     rows.append(_row(np.array(ax.direction), np.array(a.position_m)))
                     y = pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float) * a.scale
                     if a.delay_s:      # stamped delay_s late: the motion at t is read at t + d
-                        y = np.interp(out["time"] + a.delay_s, out["time"], y)
+                        t = out["time"]
+                        step = float(t[-1] - t[0]) / max(len(t) - 1, 1)
+                        y = read_late(y, a.delay_s / step) if step > 0 else y
                     cols.append(y)
                     sig.append(a.noise_rms * a.scale)
                     sig_d.append(a.drift_rms * a.scale)
