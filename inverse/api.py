@@ -26,7 +26,7 @@ from scenarios.signals import Signals
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
-from .inputs import Inputs, column_view, record_speed
+from .inputs import Inputs, column_view, detrend_linear, record_speed
 
 log = logging.getLogger(__name__)
 
@@ -81,17 +81,20 @@ def resolve_wagon(signals: Signals, wagon: WagonParameters | None,
     return wagon
 
 
-SPEED_SOURCES = ("told", "bogies")
+SPEED_SOURCES = ("told", "bogies", "axles")
 """Where the inverse takes the speed from: the one it is told (metadata or ``speed_kmh``
 column), or that scaled to the speed the bogies' delay gives
-(:func:`inverse.checks.speed_from_bogie_delay`: an odometer's scale error, worn wheels)."""
+(:func:`inverse.checks.speed_from_bogie_delay`: an odometer's scale error, worn wheels), or
+the axles' delay within each bogie (:func:`inverse.checks.speed_from_axle_delay`: the
+axleboxes needed; within 0.1 % and whatever the two bogies' loggers' clocks)."""
 
 
 def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms: float,
-                  speed_source: str) -> tuple[float, dict | None]:
+                  speed_source: str, delays: dict[str, float] | None = None
+                  ) -> tuple[float, dict | None]:
     """The factor the told speed is scaled by: the chunker's for the whole record
     (:data:`inverse.registry.SPEED_FACTOR_KEY`), else the bogies' delay's (``speed_source``
-    "bogies"), else 1."""
+    "bogies"), else 1; ``delays``: the channels' alignment (:func:`_alignment`)."""
     if speed_source not in SPEED_SOURCES:
         raise ScenarioError(f"speed_source = {speed_source!r}: must be one of "
                             f"{', '.join(SPEED_SOURCES)}")
@@ -107,13 +110,27 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
         return factor, {"source": "bogies (the whole record's)", "factor": factor}
     if speed_source == "told":
         return 1.0, None
+    if speed_source == "axles":
+        names = [n for n in ch.ACC_AXLEBOX_Z if n in signals]
+        if len(names) < len(ch.ACC_AXLEBOX_Z):
+            raise SignalError("speed_source = 'axles': needs the eight acc_axlebox_z_* channels "
+                              f"(missing {sorted(set(ch.ACC_AXLEBOX_Z) - set(names))[0]!r})")
+        _require(signals, names)
+        found = checks.speed_from_axle_delay(checks.aligned(
+            Inputs.from_signals(signals, names, dt, speed_ms), delays or {}), wagon)
+        if found is None:
+            raise SignalError("speed_source = 'axles': the wheelsets of a bogie meet no common "
+                              f"track in this record (correlation below "
+                              f"{checks.AXLE_SPEED_MIN_CORRELATION:g}): give the speed "
+                              "(speed_source 'told')")
+        return found["factor"], {"source": "axles", **found}
     names = [n for n in ch.ACC_SIDEFRAME_Z if n in signals]
     if len(names) < len(ch.ACC_SIDEFRAME_Z):
         raise SignalError("speed_source = 'bogies': needs the four acc_sideframe_z_* "
                           f"channels (missing {sorted(set(ch.ACC_SIDEFRAME_Z) - set(names))[0]!r})")
     _require(signals, names)
     found = checks.speed_from_bogie_delay(
-        Inputs.from_signals(signals, names, dt, speed_ms), wagon)
+        checks.aligned(Inputs.from_signals(signals, names, dt, speed_ms), delays or {}), wagon)
     level = checks.no_speed_verdict(found)
     if level is not None:
         raise SignalError(f"speed_source = 'bogies': the two bogies' sideframes meet no common "
@@ -122,9 +139,43 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
     return found["factor"], {"source": "bogies", **found}
 
 
+def _alignment(signals: Signals, inputs: Inputs, align: str, wagon: WagonParameters,
+               trust_told: bool) -> tuple[dict[str, float], str]:
+    """The delays [s] to read the channels late by: the chunker's for the whole record
+    (:data:`inverse.registry.ALIGNMENT_KEY`), else those measured on this record (``align``
+    "measured": :func:`inverse.checks.measure_alignment`, the told speed trusted unless
+    ``trust_told`` is false), else none; and where they came from."""
+    if align not in checks.ALIGN_MODES:
+        raise ScenarioError(f"align = {align!r}: must be one of {', '.join(checks.ALIGN_MODES)}")
+    given = signals.meta.get(registry.ALIGNMENT_KEY)
+    if given is not None:
+        return checks.check_alignment(given, registry.ALIGNMENT_KEY), "the whole record's"
+    if align == "measured":
+        return checks.measure_alignment(inputs, wagon, trust_told), "measured"
+    return {}, ""
+
+
+def _detrended_first(spec, opts, inputs: Inputs):
+    """Before channels are read late: the straight line the method's ``detrend`` fits to the
+    whole record (a sensor's bias and drift, in its own time) taken off its channels here, the
+    method told not to (the chunker does the same with the whole file's line). A line fitted
+    after the shift would also fit the shift's held end values (a 0.74 m/s² car-body reading
+    held 0.16 s moves the line by 0.03 m/s² across a 24 s record)."""
+    if not getattr(opts, "detrend", False) or getattr(opts, "online", False):
+        return inputs, opts
+    names = [n for n in (spec.streaming or registry.Streaming()).detrended
+             if n in inputs.columns]
+    if not names:
+        return inputs, opts
+    lines = detrend_linear(np.column_stack([inputs.columns[n] for n in names]))
+    columns = {**inputs.columns, **{n: lines[:, j] for j, n in enumerate(names)}}
+    return (dataclasses.replace(inputs, columns=MappingProxyType(columns)),
+            dataclasses.replace(opts, detrend=False))
+
+
 def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
             carbody_sensor_height_m: float | None = None, speed_source: str = "told",
-            **options):
+            align: str = "none", **options):
     """Everything :func:`invert` checks before any work.
 
     Returns
@@ -152,8 +203,15 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     if extra:
         _require(signals, extra)
     names = spec.required + (spec.optional if lateral else ()) + extra
-    factor, speed_info = _speed_factor(signals, wagon, dt, speed_ms, speed_source)
     inputs = Inputs.from_signals(signals, names, dt, speed_ms, lateral, carbody_sensor_height_m)
+    delays, source = _alignment(signals, inputs, align, wagon, speed_source == "told")
+    if delays:
+        inputs, opts = _detrended_first(spec, opts, inputs)
+        inputs = dataclasses.replace(checks.aligned(inputs, delays),
+                                     alignment=MappingProxyType(delays))
+    if source:
+        log.info("channels read late by (%s): %s", source, delays or "none")
+    factor, speed_info = _speed_factor(signals, wagon, dt, speed_ms, speed_source, delays)
     if speed_info is not None:
         # every speed of the record scaled alike: the told mean, the column, the whole
         # record's slowest and distance (a window's)
@@ -189,7 +247,7 @@ def _require(signals: Signals, names) -> None:
 
 def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | None = None,
            carbody_sensor_height_m: float | None = None, diverged: str = "raise",
-           speed_source: str = "told", **options) -> InverseResult:
+           speed_source: str = "told", align: str = "none", **options) -> InverseResult:
     """Predict the SS, PS and WR forces of a run from its accelerations.
 
     Parameters
@@ -210,7 +268,14 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         scaled to the one the delay between the two bogies' sideframes gives
         (:func:`inverse.checks.speed_from_bogie_delay`, within 0.5 % on the truth's Case 1 and
         Case 2, loaded and empty: ``tests/test_speed_check.py``): an
-        odometer's scale error (worn wheels) taken out; ``info["speed"]`` has both
+        odometer's scale error (worn wheels) taken out; "axles": scaled to the one the delay
+        between each bogie's two wheelsets' axleboxes gives
+        (:func:`inverse.checks.speed_from_axle_delay`: within 0.1 %, and unmoved by a
+        logger per bogie); ``info["speed"]`` has both
+    align : str  "none": each reading at its stamped time; "measured": each group of channels
+        the sync check finds late beyond its limit (loggers not synchronised: the car body's,
+        the axleboxes', a logger per bogie) read at its stamped time plus the delay it measures
+        (:func:`inverse.checks.measure_alignment`); ``info["alignment_s"]`` has the delays
     **options : the method's options (``inverse.options_of(method)``); one the method does not
         take is an error naming it
 
@@ -222,7 +287,7 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         raise ScenarioError(f"diverged = {diverged!r}: must be 'raise' or 'warn'")
     spec, opts, inputs, wagon, warnings = prepare(signals, method, wagon,
                                                   carbody_sensor_height_m, speed_source,
-                                                  **options)
+                                                  align, **options)
     t0 = _time.perf_counter()
     est = spec.estimate(inputs, wagon, opts)
     warnings = warnings + est.warnings
@@ -238,7 +303,14 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
                             "lateral": inputs.lateral}
     if inputs.speed_info is not None:
         info["speed"] = dict(inputs.speed_info)
+    if align == "measured" or registry.ALIGNMENT_KEY in signals.meta:
+        info["alignment_s"] = dict(inputs.alignment or {})
     info.update(est.info)
+    if inputs.alignment:          # the detrend was done before the channels were read late
+        asked = spec.make_options(**options)
+        info["options"] = asked.to_dict()
+        if "carbody_detrend" in info:
+            info["carbody_detrend"] = bool(getattr(asked, "detrend", False))
     info["warnings"] = warnings
     info["wall_s"] = _time.perf_counter() - t0
     for w in warnings:

@@ -40,11 +40,16 @@ still be right. The thresholds are physical bounds, not fitted to any run:
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from types import MappingProxyType
+from typing import Any, Mapping
+
 import numpy as np
 
 from scenarios import channels as ch
 from scenarios import wiring
+from scenarios.delay import read_late
 from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
@@ -199,10 +204,13 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
         # one delay search for both checks (where the speed is this record's bogies', it
         # was done; a window of a chunked record has the whole record's factor only)
         found = (dict(inputs.speed_info) if inputs.speed_info is not None
-                 and "correlation" in inputs.speed_info
+                 and "level_ratio" in inputs.speed_info
                  else speed_from_bogie_delay(inputs, wagon))
+        axles = (speed_from_axle_delay(inputs, wagon)
+                 if all(n in alive for n in ch.ACC_AXLEBOX_Z) else None)
         if inputs.speed_info is None:
-            warnings += _speed_warning(inputs, wagon, alive, found)
+            warnings += (_speed_warning(inputs, wagon, alive, found) if axles is None
+                         else _axle_speed_warning(inputs, wagon, found, axles, warnings))
         warnings += _sideframe_gain_warning(inputs, found, alive)
     return warnings
 
@@ -295,41 +303,12 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     factor), and per side (left, right) the rear sideframe's RMS over the front one's where
     both met the same rail (``side_ratio``) and their correlation (``side_correlation``); None
     where the record has no sideframe channels or is too short for a delay."""
-    need = ch.ACC_SIDEFRAME_Z
-    if not all(n in inputs.columns for n in need):
+    found = _delay_speed(inputs, ch.ACC_SIDEFRAME_Z[:2], ch.ACC_SIDEFRAME_Z[2:],
+                         wagon.bogie_x[0] - wagon.bogie_x[1])
+    if found is None:
         return None
-    dt = inputs.dt
-    rows = min(inputs.n, int(SPEED_CHECK_S / dt))      # bounded time and memory
-    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), dt, SPEED_BAND_HZ)
-    if x is None:
-        return None
-    spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
-    distance = inputs.distance_m()
-    distance = None if distance is None else distance[:rows]
-    ds = inputs.slowest_speed_ms * dt
-    if distance is not None:       # the told distance on a uniform grid
-        grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
-        x = np.column_stack([np.interp(grid, distance, c) for c in x.T])
-    n = x.shape[0]
-    # delays up to half the record: at least as long an overlap of the two bogies' signals
-    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), n // 2)
-    if k_hi <= k_lo + 1:
-        return None
-    front, rear = x[:, :2], x[:, 2:]
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    c = np.fft.irfft(np.conj(np.fft.rfft(front, size, axis=0)) * np.fft.rfft(rear, size, axis=0),
-                     size, axis=0)[:n].sum(axis=1)          # c[k] = Σ front[t] rear[t + k]
-    e_front = np.concatenate([[0.0], np.cumsum(np.sum(front ** 2, axis=1))])
-    e_rear = np.concatenate([[0.0], np.cumsum(np.sum(rear ** 2, axis=1))])
-    k = np.arange(n)
-    energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
-    r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
-    best = k_lo + int(np.argmax(r[k_lo:k_hi]))
-    lag = float(best)
-    if k_lo < best < k_hi - 1:      # the peak between samples
-        lag += _peak_offset(r, best)
-    told = int(round(spacing / ds))
-    factor = spacing / (lag * ds)
+    front, rear, best, r, told, factor = found
+    n = front.shape[0]
     levels = np.sqrt(np.mean(front ** 2)), np.sqrt(np.mean(rear ** 2))
     # each side's rear sideframe against its front one where both met the same rail
     met_f, met_r = front[:n - best], rear[best:]
@@ -344,6 +323,76 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
             # the told delay weighed on a shorter overlap too (a fifth of the record)
             "told_correlation": float(r[told]) if told < int(0.8 * n) else float("nan"),
             "speed_kmh": inputs.speed_ms * 3.6 * factor}
+
+
+def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
+    """The delay at which the channels ``rear_names`` read what ``front_names`` (pair by pair)
+    read ``spacing`` [m] earlier on the track, in :data:`SPEED_BAND_HZ`, searched over the told
+    distance for 1/4 to 4 times the told speed on the record's first :data:`SPEED_CHECK_S`:
+    (front, rear) band-passed on the distance grid, the best lag [grid rows], the
+    normalised correlation per lag, the told speed's lag, and the factor (true speed / told);
+    None where a channel is missing or the record is too short."""
+    need = tuple(front_names) + tuple(rear_names)
+    if not all(n in inputs.columns for n in need):
+        return None
+    dt = inputs.dt
+    rows = min(inputs.n, int(SPEED_CHECK_S / dt))      # bounded time and memory
+    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), dt, SPEED_BAND_HZ)
+    if x is None:
+        return None
+    distance = inputs.distance_m()
+    distance = None if distance is None else distance[:rows]
+    ds = inputs.slowest_speed_ms * dt
+    if distance is not None:       # the told distance on a uniform grid
+        grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
+        x = np.column_stack([np.interp(grid, distance, c) for c in x.T])
+    n = x.shape[0]
+    # delays up to half the record: at least as long an overlap of the two sets of signals
+    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), n // 2)
+    if k_hi <= k_lo + 1:
+        return None
+    m = len(front_names)
+    front, rear = x[:, :m], x[:, m:]
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    c = np.fft.irfft(np.conj(np.fft.rfft(front, size, axis=0)) * np.fft.rfft(rear, size, axis=0),
+                     size, axis=0)[:n].sum(axis=1)          # c[k] = Σ front[t] rear[t + k]
+    e_front = np.concatenate([[0.0], np.cumsum(np.sum(front ** 2, axis=1))])
+    e_rear = np.concatenate([[0.0], np.cumsum(np.sum(rear ** 2, axis=1))])
+    k = np.arange(n)
+    energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
+    r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
+    best = k_lo + int(np.argmax(r[k_lo:k_hi]))
+    lag = float(best)
+    if k_lo < best < k_hi - 1:      # the peak between samples
+        lag += _peak_offset(r, best)
+    return front, rear, best, r, int(round(spacing / ds)), spacing / (lag * ds)
+
+
+AXLE_SPEED_MIN_CORRELATION = 0.9
+"""Correlation at the delay found below which :func:`speed_from_axle_delay` gives no verdict
+(truth runs: 0.955-1.000)."""
+
+
+def speed_from_axle_delay(inputs: Inputs, wagon: WagonParameters) -> dict | None:
+    """The wagon's speed from its axleboxes: within each bogie the rear wheelset meets the
+    rails its front one met an axle spacing (1.78 m) later, so the delay at which their
+    vertical accelerations correlate best (every wheel against the one behind it on the same
+    rail, as :func:`speed_from_bogie_delay`) gives the speed, whatever the clocks of the two
+    bogies' loggers (each bogie's axleboxes on one). Within 0.05 % on 16 truth runs (Cases 1
+    and 2, loaded and empty, Class 3 at 10-80 km/h, dipped joints), against up to 0.34 % for
+    the bogies' delay. Returns ``factor`` (true speed / told) and ``correlation``; None where
+    the record has no axlebox channels, is too short, or their correlation is below
+    :data:`AXLE_SPEED_MIN_CORRELATION`."""
+    ab = ch.ACC_AXLEBOX_Z
+    front = [ab[f] for f, _ in ch.NEST_WHEEL_INDEX]
+    rear = [ab[r] for _, r in ch.NEST_WHEEL_INDEX]
+    found = _delay_speed(inputs, front, rear, wagon.axle_x[0] - wagon.axle_x[1])
+    if found is None:
+        return None
+    *_, best, r, _, factor = found
+    if r[best] < AXLE_SPEED_MIN_CORRELATION:
+        return None
+    return {"factor": factor, "correlation": float(r[best])}
 
 
 def no_speed_verdict(found: dict | None) -> str | None:
@@ -378,8 +427,7 @@ def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str],
     if abs(found["factor"] - 1.0) <= SPEED_MAX_ERROR or told_fits:
         return []
     f = found["factor"]
-    hint = (" (a speed in m/s given as km/h?)" if abs(f - 3.6) < 0.36 else
-            " (a speed in km/h given as m/s?)" if abs(f - 1 / 3.6) < 0.028 else "")
+    hint = _speed_hint(f)
     if not hint:
         # the same delay comes of the rear bogie's channels stamped late (or early)
         spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
@@ -390,6 +438,45 @@ def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str],
             f"where the wagon would run at {f:.3g} times the told speed_kmh "
             f"(~{found['speed_kmh']:.0f} km/h){hint}: every force that depends on the speed "
             "(the delay between wheelsets, the filters' corners) is off"]
+
+
+SPEED_AXLE_MAX_ERROR = 0.015
+"""Error of the told speed against the axles' (:func:`speed_from_axle_delay`, within 0.05 % on
+truth runs) beyond which the speed check warns."""
+
+
+def _speed_hint(f: float) -> str:
+    """What a speed factor (true / told) of 3.6 or 1/3.6 says."""
+    return (" (a speed in m/s given as km/h?)" if abs(f - 3.6) < 0.36 else
+            " (a speed in km/h given as m/s?)" if abs(f - 1 / 3.6) < 0.028 else "")
+
+
+def _axle_speed_warning(inputs: Inputs, wagon: WagonParameters, bogies: dict | None,
+                        axles: dict, said: list[str]) -> list[str]:
+    """With axleboxes: warn where the axles' delay within each bogie says another speed than
+    the one told (an odometer), and where the bogies' delay disagrees with the axles' speed
+    (bogie 2's channels late: a logger per bogie), unless a warning in ``said`` names bogie 2's
+    channels already."""
+    out = []
+    f = axles["factor"]
+    if abs(f - 1.0) > SPEED_AXLE_MAX_ERROR:
+        out.append(f"the speed looks wrong: within each bogie the rear wheelset meets the rails "
+                   f"its front one met where the wagon would run at {f:.3g} times the told "
+                   f"speed_kmh (~{inputs.speed_ms * 3.6 * f:.0f} km/h; within 0.1 % on a "
+                   f"sound record){_speed_hint(f) or ' (a wrong odometer, worn wheels?)'}: "
+                   "every force that depends on the speed (the delay between wheelsets, the "
+                   "filters' corners) is off; invert --speed-source axles takes it out")
+    shift = bogie2_shift(inputs, wagon, trust_told=False, bogies=bogies)
+    if shift is not None and abs(shift[0]) > SYNC_BOGIE2_MAX_S and not any(
+            "acc_carbody_z_b2" in w or "over bogie 2" in w for w in said):
+        d = shift[0]
+        out.append(f"the channels are not in sync: bogie 2's sideframes read {abs(d):.3f} s "
+                   f"{'late' if d > 0 else 'early'} against bogie 1's (the bogies' delay less "
+                   "a bogie spacing at the speed the axles' delay within each bogie gives; "
+                   f"within {SYNC_BOGIE2_MAX_S:g} s on a sound record): a logger per bogie? "
+                   "Every force that combines the two bogies is off: invert --align measured "
+                   "reads them back in step")
+    return out
 
 
 FOLLOW_BAND_HZ = (0.1, 1.0)
@@ -553,6 +640,12 @@ SYNC_ENDS_MAX_S = 0.01
 """Delay [s] between the car body's roll at its two ends above which the sync check warns (a
 logger per bogie; truth runs with roll: 0.0 ms, correlation 1.00)."""
 
+SYNC_BOGIES_MAX_S = 0.025
+"""Largest difference [s] between the two bogies' delays of the car body's vertical channels to
+their sideframes' (:data:`FOLLOW_BAND_HZ`): the same suspension at both ends (truth runs: within
+6.4 ms, 1.0-17.0 ms each). A car body's end out of sync with the other shows here where the
+record has no roll (Case 1's symmetric dip)."""
+
 SYNC_CHECK_S = 300.0
 """The sync check reads at most the record's first this many seconds."""
 
@@ -655,7 +748,34 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
                    "Every force that combines them is off: shift the late channels back, "
                    f"e.g. a copy of the shipped layout_paper.toml with delay_s = {abs(d):.3f} "
                    "for those accelerometers, and invert --layout it")
+    out += _bogies_sync_warning(found, out)
     return out
+
+
+def _vertical_bogie_delays(found: list[dict]) -> tuple[float, float] | None:
+    """Each bogie's delay [s] of its car body's vertical channels to its sideframes' (both
+    judged), else None."""
+    d = {_bogie_of(r["early"]): r["delay_s"] for r in found
+         if r["direction"] == "vertical" and r["early"].startswith("acc_sideframe_z")
+         and r["late"].startswith("acc_carbody_")}
+    return (d[0], d[1]) if 0 in d and 1 in d else None
+
+
+def _bogies_sync_warning(found: list[dict], said: list[str]) -> list[str]:
+    """Warn where the two bogies' car bodies lag their sideframes by delays more than
+    :data:`SYNC_BOGIES_MAX_S` apart (where no warning of ``said`` names the car body's ends)."""
+    both = _vertical_bogie_delays(found)
+    if both is None or abs(both[1] - both[0]) <= SYNC_BOGIES_MAX_S or any(
+            "acc_carbody_z_b2" in w for w in said):
+        return []
+    d1, d2 = both
+    return [f"the channels are not in sync: over bogie 2 the car body's vertical channels lag "
+            f"their sideframes by {d2:+.3f} s, over bogie 1 by {d1:+.3f} s (within "
+            f"{SYNC_BOGIES_MAX_S:g} s of each other on a sound record: the same suspension): "
+            f"the car body's bogie-2 end {abs(d2 - d1):.3f} s "
+            f"{'late' if d2 > d1 else 'early'} (a logger per car-body end?), or bogie 2's "
+            f"sideframes as much {'early' if d2 > d1 else 'late'}. Every force that combines "
+            "them is off: invert --align measured, or a layout's delay_s for the late ones"]
 
 
 SYNC_KINDS = {"car body against sideframes": ("acc_sideframe_", "acc_carbody_"),
@@ -663,6 +783,187 @@ SYNC_KINDS = {"car body against sideframes": ("acc_sideframe_", "acc_carbody_"),
               "the car body's roll over bogie 2 against bogie 1 (a logger per bogie?)":
                   ("acc_carbody_z_b1", "acc_carbody_z_b2")}
 """The kinds of pair :func:`_sync_warning` reports on, by the names of the two groups."""
+
+
+ALIGN_MODES = ("none", "measured")
+"""What the inverse does with the channels' clocks: "none", take each reading at its stamped time
+(the sync check warns of a delay beyond its limit); "measured", read each group of channels the
+sync check finds late beyond its limit at its stamped time plus the delay it measures
+(:func:`measure_alignment`)."""
+
+ALIGN_ROUNDS = 4
+"""Most corrections :func:`measure_alignment` makes, one kind of pair at a time (the car body's
+two ends, the car body against the sideframes, the axleboxes against the sideframes), each
+measured again on the channels shifted by the ones before."""
+
+
+def _bogie_of(name: str) -> int | None:
+    """The bogie (0, 1) an acceleration channel is mounted over (None: the axleboxes' wheelset
+    decides, see :data:`BOGIE2_CHANNELS`)."""
+    for b, tag in enumerate(("_b1", "_b2")):
+        if tag in name:
+            return b
+    return None
+
+
+BOGIE2_CHANNELS = (ch.ACC_CARBODY_Z[2:] + ch.ACC_CARBODY_Y[1:] + ch.ACC_SIDEFRAME_Z[2:]
+                   + ch.ACC_SIDEFRAME_Y[2:]
+                   + tuple(ch.ACC_AXLEBOX_Z[w] for k in (2, 3) for w in ch.NEST_WHEEL_INDEX[k]))
+"""The channels a logger per bogie records at bogie 2: its car-body corners and lateral channel,
+its sideframes, its wheelsets' axleboxes."""
+
+
+def bogie2_shift(inputs: Inputs, wagon: WagonParameters, trust_told: bool = True,
+                 bogies: dict | None = None) -> tuple[float, str] | None:
+    """How late [s] bogie 2's sideframes read against bogie 1's: the bogies' delay
+    (:func:`speed_from_bogie_delay`, or its result ``bogies``) less a bogie spacing at the
+    speed the axles' delay within each bogie gives (:func:`speed_from_axle_delay`: whatever
+    the bogies' clocks), else at the told speed (``trust_told``); and which speed. None where
+    neither gives a verdict."""
+    bogies = bogies if bogies is not None else speed_from_bogie_delay(inputs, wagon)
+    if no_speed_verdict(bogies) is not None:
+        return None
+    axles = speed_from_axle_delay(inputs, wagon)
+    if axles is None and not trust_told:
+        return None
+    ref, source = (axles["factor"], "the axles'") if axles is not None else (1.0, "the told")
+    spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
+    return spacing / inputs.speed_ms * (1.0 / bogies["factor"] - 1.0 / ref), source
+
+
+SYNC_BOGIE2_MAX_S = 0.01
+"""Shift [s] of bogie 2's sideframes against bogie 1's (:func:`bogie2_shift` at the axles'
+speed) beyond which :func:`measure_alignment` reads bogie 2 late (the bogies' delay less a
+spacing at the axles' speed: within 2.4 ms on 17 truth runs)."""
+
+
+def _bogie2_sideframes_late(inputs: Inputs, wagon: WagonParameters | None, trust_told: bool,
+                            d: float, found: list[dict]) -> bool:
+    """Whether bogie 2's sideframes are ``d`` [s] late (with its car-body corners: a logger per
+    bogie) rather than in time (the corners alone late: a logger per car-body end): the
+    sideframes' own shift (:func:`bogie2_shift`) nearer ``d`` than zero. Where it gives no
+    verdict: bogie 2's car body against its sideframes (``found``), in sync for a logger per
+    bogie, within the suspension's phase (±0.03 s)."""
+    if wagon is not None:
+        shift = bogie2_shift(inputs, wagon, trust_told)
+        if shift is not None:
+            return abs(shift[0] - d) < abs(shift[0])
+    bogie2 = [r["delay_s"] for r in found if r["early"].startswith("acc_sideframe_")
+              and r["late"].startswith("acc_carbody_") and _bogie_of(r["early"]) == 1]
+    return bool(bogie2) and abs(float(np.median(bogie2))) < 0.5 * abs(d)
+
+
+def _alignment_step(inputs: Inputs, wagon: WagonParameters | None, trust_told: bool,
+                    found: list[dict], present: set[str]) -> dict[str, float]:
+    """One correction from the sync check's pairs (:func:`channel_delays`) on ``inputs``: the
+    delay [s] to add to each channel of the group found late, or {} where every kind is within
+    its limit. The car body's two ends first (exact: a rigid body below its torsion), then the
+    car body against the sideframes (within the suspension's own phase, ±0.03 s), then the
+    axleboxes."""
+    def kind(first, second):
+        return [r for r in found if r["early"].startswith(first) and r["late"].startswith(second)]
+
+    def beyond(rows):
+        return any(abs(r["delay_s"]) > r["limit_s"] for r in rows)
+
+    corners = ch.ACC_CARBODY_Z[2:] + ch.ACC_CARBODY_Y[1:]
+    ends = kind("acc_carbody_z_b1", "acc_carbody_z_b2")
+    if beyond(ends):
+        d = float(ends[0]["delay_s"])
+        group = (BOGIE2_CHANNELS if _bogie2_sideframes_late(inputs, wagon, trust_told, d, found)
+                 else corners)
+        return {n: d for n in group if n in present}
+    both = _vertical_bogie_delays(found)
+    if both is not None and abs(both[1] - both[0]) > SYNC_BOGIES_MAX_S:
+        d = float(both[1] - both[0])
+        # the car body's bogie-2 end d late, or bogie 2's sideframes d early: the car body's
+        # ends in sync with each other (its roll) say the sideframes, as does the bogies'
+        # delay where the told speed is trusted
+        sideframes = ch.ACC_SIDEFRAME_Z[2:] + ch.ACC_SIDEFRAME_Y[2:] + tuple(
+            ch.ACC_AXLEBOX_Z[w] for k in (2, 3) for w in ch.NEST_WHEEL_INDEX[k])
+        early = bool(ends) or _bogie2_sideframes_late(inputs, wagon, trust_told, -d, [])
+        return ({n: -d for n in sideframes if n in present} if early
+                else {n: d for n in corners if n in present})
+    if wagon is not None:
+        # a logger per bogie on a record without roll: the bogies' delay against the axles'
+        # speed (not the told one, which an odometer's error would move alike)
+        shift = bogie2_shift(inputs, wagon, trust_told=False)
+        if shift is not None and abs(shift[0]) > SYNC_BOGIE2_MAX_S:
+            return {n: shift[0] for n in BOGIE2_CHANNELS if n in present}
+    for first, second, family in (("acc_sideframe_", "acc_carbody_",
+                                   ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y),
+                                  ("acc_sideframe_", "acc_axlebox_", ch.ACC_AXLEBOX_Z)):
+        rows = kind(first, second)
+        if beyond(rows):
+            # one logger for the group: the median over its pairs (as the warning gives it)
+            d = float(np.median([r["delay_s"] for r in rows]))
+            return {n: d for n in family if n in present}
+    return {}
+
+
+def alive_channels(inputs: Inputs) -> list[str]:
+    """The acceleration channels the checks judge: those that move (RMS above the dead level)."""
+    return [n for n in _acc_columns(inputs) if float(np.std(inputs.columns[n])) > DEAD_STD_MS2]
+
+
+def measure_alignment(inputs: Inputs, wagon: WagonParameters | None = None,
+                      trust_told: bool = True) -> dict[str, float]:
+    """The delay [s] of each channel the sync check (:func:`channel_delays`) finds late beyond
+    its limit: the reading stamped t is the motion at t − delay, so it is read at t + delay
+    (:func:`aligned`). Empty where the channels are in sync (or no pair gives a verdict). The car
+    body's delay to its sideframes is measured within the suspension's own phase below its
+    bounce (±0.03 s on truth runs); its two ends', a sideframe's to its axleboxes', within
+    0.004 s. With the nominal ``wagon``, the bogies' delay against the axles' speed (or the
+    told one, if ``trust_told``) tells whether bogie 2's sideframes are late with its end of
+    the car body (:func:`_bogie2_sideframes_late`), and, with axleboxes, finds a logger per
+    bogie on a record without roll (:func:`bogie2_shift`)."""
+    rows = min(inputs.n, int((SYNC_CHECK_S + SYNC_MAX_LAG_S) / inputs.dt))
+    if rows < inputs.n:       # what the sync check reads
+        inputs = dataclasses.replace(inputs, time=inputs.time[:rows], columns=MappingProxyType(
+            {n: v[:rows] for n, v in inputs.columns.items()}),
+            speed_series_ms=(None if inputs.speed_series_ms is None
+                             else inputs.speed_series_ms[:rows]))
+    alive = alive_channels(inputs)
+    present = set(alive)
+    total: dict[str, float] = {}
+    for _ in range(ALIGN_ROUNDS):
+        now = aligned(inputs, total)
+        step = _alignment_step(now, wagon, trust_told, channel_delays(now, alive), present)
+        if not step:
+            break
+        for n, d in step.items():
+            total[n] = total.get(n, 0.0) + d
+    return {n: float(d) for n, d in total.items() if abs(d) > 1e-6}
+
+
+def check_alignment(delays: Any, key: str) -> dict[str, float]:
+    """``delays`` (channel -> delay [s]) as given under the metadata ``key``, checked: acceleration
+    channel names, finite numbers within ±:data:`SYNC_MAX_LAG_S` (a logger's offset, as the sync
+    check measures it)."""
+    if not isinstance(delays, Mapping):
+        raise SignalError(f"metadata {key} = {delays!r}: must be a mapping of channel to delay [s]")
+    out = {}
+    for n, d in delays.items():
+        if n not in ch.ACCELERATIONS:
+            raise SignalError(f"metadata {key}: {n!r} is not an acceleration channel")
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) \
+                or abs(d) > SYNC_MAX_LAG_S:
+            raise SignalError(f"metadata {key}[{n!r}] = {d!r}: must be a number of seconds "
+                              f"within ±{SYNC_MAX_LAG_S:g}")
+        out[n] = float(d)
+    return out
+
+
+def aligned(inputs: Inputs, delays: Mapping[str, float]) -> Inputs:
+    """``inputs`` with each channel of ``delays`` read at t + delay [s]
+    (:func:`scenarios.delay.read_late`: a windowed-sinc interpolator between samples; the
+    record's last value held beyond its end, its first before its start); the others as they
+    are (not copied)."""
+    moved = {n: read_late(inputs.columns[n], d / inputs.dt)
+             for n, d in delays.items() if d and n in inputs.columns}
+    if not moved:
+        return inputs
+    return dataclasses.replace(inputs, columns=MappingProxyType({**inputs.columns, **moved}))
 
 
 def _check_wiring(inputs: Inputs, alive: list[str]) -> list[str]:

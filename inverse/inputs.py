@@ -39,6 +39,8 @@ class Inputs:
     distance_start_m : float  Distance run from the record's first row to this table's [m]
     speed_info : mapping or None  Where the speed came from when not as told (``speed_source``
         "bogies": the factor, the told and the used speed)
+    alignment : mapping or None  channel -> delay [s] its readings were taken late by (``align``
+        "measured": read at t + delay), where any was
     """
 
     time: np.ndarray
@@ -52,6 +54,7 @@ class Inputs:
     record_slowest_ms: float | None = None
     distance_start_m: float = 0.0
     speed_info: Mapping[str, Any] | None = None
+    alignment: Mapping[str, float] | None = None
 
     @property
     def n(self) -> int:

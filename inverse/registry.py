@@ -31,6 +31,11 @@ SPEED_FACTOR_KEY = "record_speed_factor"
 bogies' delay, ``speed_source="bogies"``), given to every window so that all scale the told
 speed alike."""
 
+ALIGNMENT_KEY = "record_alignment"
+"""Metadata key of the delays [s] a chunked inversion with ``align="measured"`` found for the
+whole record's channels (:func:`inverse.checks.measure_alignment`, on its first rows), given to
+every window so that all read the same channels late alike."""
+
 RECORD_SPEED_KEY = "record_speed"
 """Metadata key of the whole record's speed, for a window of a record whose ``speed_kmh``
 column varies (a chunked inversion gives it to every window): ``mean_kmh`` and ``slowest_kmh``

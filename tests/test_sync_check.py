@@ -160,16 +160,50 @@ def test_a_fault_unnamed_costs_case2_its_accuracy(case2, fault, worse_than):
 
 def test_a_late_bogie_logger_on_a_symmetric_record_is_named_by_the_speed_check(case1):
     """Case 1 has no roll; the rear bogie's channels 0.05 s late lengthen the bogies' delay
-    as a 6.5 % slower speed would: the speed warning names both causes."""
+    as a 6.5 % slower speed would. Without axleboxes the speed warning names both causes; with
+    them the axles' delay within each bogie gives the told speed (within 0.1 %), so the
+    warning is of bogie 2's channels 0.050 s late, and of no speed."""
     from scenarios.wagon import WagonParameters
 
+    def warnings_of(sig):
+        names = [c for c in sig.columns if c.startswith("acc_")]
+        return checks.check_inputs(
+            Inputs.from_signals(sig, names, sig.dt, sig.speed_kmh / 3.6), WagonParameters())
+
     sig = _late(case1, BOGIE2, 0.05)
-    names = [c for c in sig.columns if c.startswith("acc_")]
-    warnings = checks.check_inputs(Inputs.from_signals(sig, names, sig.dt, sig.speed_kmh / 3.6),
-                                   WagonParameters())
-    (w,) = [w for w in warnings if "speed looks wrong" in w]
+    bare = Signals(sig.data.drop(columns=[c for c in sig.columns
+                                          if c.startswith("acc_axlebox_")]), dict(sig.meta))
+    (w,) = [w for w in warnings_of(bare) if "speed looks wrong" in w]
     assert "0.935 times the told speed_kmh" in w
     assert "bogie 2's 0.050 s late, a logger per bogie?" in w
+    got = warnings_of(sig)
+    assert not any("speed looks wrong" in w for w in got)
+    (w,) = [w for w in got if "not in sync" in w]
+    assert "bogie 2's sideframes read 0.050 s late against bogie 1's" in w
+    assert "a logger per bogie?" in w
+
+
+def test_the_axles_give_the_speed_whatever_the_bogies_clocks(case1, case2, case2_empty):
+    """Within 0.1 % on the truth (each bogie's two wheelsets 1.78 m apart), unmoved by bogie
+    2's channels 0.05 s late; a told speed 3 % off is named from them."""
+    from scenarios.wagon import WagonParameters
+
+    for truth in (case1, case2, case2_empty):
+        for sig in (truth, _late(truth, BOGIE2, 0.05)):
+            names = [c for c in sig.columns if c.startswith("acc_")]
+            found = checks.speed_from_axle_delay(
+                Inputs.from_signals(sig, names, sig.dt, sig.speed_kmh / 3.6), WagonParameters())
+            assert found["factor"] == pytest.approx(1.0, abs=1e-3)
+    fast = Signals(case2.data, {**case2.meta, "speed_kmh": 1.03 * case2.speed_kmh})
+    names = [c for c in fast.columns if c.startswith("acc_")]
+    got = checks.check_inputs(Inputs.from_signals(fast, names, fast.dt, fast.speed_kmh / 3.6),
+                              WagonParameters())
+    (w,) = [w for w in got if "speed looks wrong" in w]
+    assert "within each bogie the rear wheelset" in w and "0.971 times" in w
+    res = inverse.invert(fast, "kalman", speed_source="axles", band_draws=0,
+                         band_parameters=False)
+    assert res.info["speed"]["used_kmh"] == pytest.approx(case2.speed_kmh, rel=1e-3)
+    assert not any("speed looks wrong" in w for w in res.warnings)
 
 
 def test_channels_out_of_sync_with_the_rails_are_not_called_inverted(fra_run):
@@ -184,3 +218,16 @@ def test_channels_out_of_sync_with_the_rails_are_not_called_inverted(fra_run):
     data["acc_sideframe_z_b2l"] *= -1.0
     with pytest.raises(SignalError, match="'acc_sideframe_z_b2l' reads inverted"):
         inverse.prepare(Signals(data, dict(run.meta)), "rigidbody")
+
+
+def test_a_car_body_end_out_of_sync_is_named_on_a_record_without_roll(case1):
+    """Case 1 does not roll, so the car body's two ends give no delay of their own; both
+    bogies' car bodies lag their sideframes alike (the same suspension: 7.2 and 5.0 ms), and
+    the bogie-2 end's channels 0.05 s late part them by 0.048 s. Unwarned it took Case 1's WR
+    peaks from 0.39 to 7.2 % (``kalman`` without axleboxes)."""
+    (w,) = [w for w in _warnings(_late(case1, ("acc_carbody_z_b2", "acc_carbody_y_b2"), 0.05))
+            if "not in sync" in w]
+    assert "over bogie 2 the car body's vertical channels lag their sideframes by +0.055 s" in w
+    assert "the car body's bogie-2 end 0.048 s late (a logger per car-body end?)" in w
+    # a logger per bogie moves bogie 2's car body with its sideframes: not this warning
+    assert not any("over bogie 2" in w for w in _warnings(_late(case1, BOGIE2, 0.05)))

@@ -86,6 +86,8 @@ class Perturbation:
     gain : dict  channel → factor its reading is multiplied by (a wrong sensitivity)
     warns : str  a fault row: the words of the input check's warning that must name it; each
         cell records whether the inverse's warnings hold them (``warned``)
+    align : str  the inverse's ``align`` ("measured": the channels the sync check finds late
+        read that much later); each cell records the delays applied (``aligned_s``)
     """
 
     name: str
@@ -105,6 +107,7 @@ class Perturbation:
     late_s: dict = field(default_factory=dict)
     gain: dict = field(default_factory=dict)
     warns: str = ""
+    align: str = "none"
 
     @property
     def truth_key(self) -> str:
@@ -156,6 +159,9 @@ CARBODY_LATE_ROW = "fault: car body 0.1 s late"
 AXLEBOX_LATE_ROW = "fault: axleboxes 0.02 s late"
 SIDEFRAME_GAIN_ROW = "fault: sideframe b1l gain x2"
 BOGIE_LOGGER_LATE_ROW = "fault: bogie 2's logger 0.05 s late"
+ALIGNED = ", aligned"
+"""The suffix of a sync fault's row inverted with ``align="measured"``: the delays the sync
+check measures applied."""
 """Sensor faults (:data:`FAULT_ROWS`): the car-body channels' logger 0.1 s behind the others',
 the axleboxes' 0.02 s, one sideframe channel read twice too large, a logger per bogie with
 bogie 2's (its car-body corners, sideframes, axleboxes) 0.05 s behind bogie 1's."""
@@ -234,14 +240,19 @@ PERTURBATIONS = (
                                  "acc_axlebox_z_w4")},
        warns="sync"),     # the roll's delay, or the speed check's (a symmetric record)
 )
+# each sync fault again with the inverse aligning the channels it finds late
+PERTURBATIONS += tuple(dataclasses.replace(p, name=p.name + ALIGNED, family=p.family + ALIGNED,
+                                           warns="", align="measured")
+                       for p in PERTURBATIONS if p.late_s)
 """The full suite."""
 
 FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW, BOGIE_LOGGER_LATE_ROW)
+ALIGNED_ROWS = tuple(p.name for p in PERTURBATIONS if p.align != "none")
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",
          "primary roll x3", "car-body mass +5 %", "noise 0.05 + bias 0.05 m/s²",
          "accelerometer 0.2 m off (x)", "speed +2 %", BRAKING_ROW, BRAKING_MEAN_ROW,
-         BOGIE_LOGGER_LATE_ROW)
+         BOGIE_LOGGER_LATE_ROW, BOGIE_LOGGER_LATE_ROW + ALIGNED)
 """The quick suite's rows (CI-sized)."""
 
 QUICK_METHODS = ("kalman", "rigidbody")
@@ -327,10 +338,12 @@ def cases(quick: bool, kinds=None) -> list[Case]:
 
 
 REPORT_ROWS = ("nominal", "noise 0.05 + bias 0.05 m/s²", "accelerometer 0.2 m off (x)",
-               "car-body mass +5 %", "primary roll x3", BRAKING_ROW, BOGIE_LOGGER_LATE_ROW)
+               "car-body mass +5 %", "primary roll x3", BRAKING_ROW, BOGIE_LOGGER_LATE_ROW,
+               BOGIE_LOGGER_LATE_ROW + ALIGNED)
 """The rows of ``reproduce``'s robustness section by default (on the quick suite's cases):
 nominal, noise + bias, a sensor off its spot, payload, primary roll, braking, and a sensor
-fault the checks must name (a logger per bogie out of sync)."""
+fault the checks must name (a logger per bogie out of sync), also with the inverse aligning
+the channels it finds late."""
 
 
 def perturbations(quick: bool, rows=None) -> list[Perturbation]:
@@ -426,13 +439,15 @@ def offset_sensor(signals: Signals, wagon: WagonParameters, dx: float, dy: float
 
 def faulty(signals: Signals, late_s: dict, gain: dict) -> Signals:
     """``signals`` with the channels of each prefix in ``late_s`` stamped that many seconds
-    late (read at t − late_s, the first value held) and each channel in ``gain`` multiplied."""
+    late (read at t − late_s, :func:`scenarios.delay.read_late`; the first value held) and each
+    channel in ``gain`` multiplied."""
+    from scenarios.delay import read_late
+
     d = signals.data.copy()
-    t = d["time"].to_numpy()
     for prefix, delay in late_s.items():
         for c in d.columns:
             if c.startswith(prefix):
-                d[c] = np.interp(t - delay, t, d[c].to_numpy())
+                d[c] = read_late(d[c].to_numpy(), -delay / signals.dt)
     for c, factor in gain.items():
         if c in d.columns:
             d[c] = d[c] * factor
@@ -476,7 +491,7 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
             t1 = time.perf_counter()
             try:
                 res = inverse.invert(measured, method=method, wagon=told,
-                                     speed_source=p.speed_source, **options)
+                                     speed_source=p.speed_source, align=p.align, **options)
                 rows = metrics.compare(truth, res.forces, skip_s=SKIP_S, q0=q0)
             except CELL_ERRORS as exc:
                 # a refused input, a diverged result or a prediction that cannot be compared:
@@ -494,6 +509,8 @@ def run_suite_job(job: SuiteJob) -> dict[str, Any]:
                          "wall_s": time.perf_counter() - t1}
             if p.warns:
                 row[name]["warned"] = any(p.warns in w for w in res.warnings)
+            if p.align != "none":
+                row[name]["aligned_s"] = res.info.get("alignment_s", {})
         out["rows"][p.name] = row
     return out
 
@@ -651,6 +668,10 @@ def render(m: dict) -> str:
         lines += ["Rows 'fault: …': a sensor fault the inverse is not told of; \"warned\": "
                   "the cases in which the inverse's input checks named it (the forces are "
                   "computed all the same: the row shows what an unnoticed fault costs).", ""]
+    if any(n in mm["rows"] for mm in m["methods"].values() for n in ALIGNED_ROWS):
+        lines += [f"Rows 'fault: …{ALIGNED}': the same fault, the inverse run with "
+                  "align='measured' (the channels its sync check finds late read that much "
+                  "later; `invert --align measured`).", ""]
     lines += [f"Row {BRAKING_ROW!r}: the truth brakes at {BRAKING['deceleration_ms2']:g} m/s² "
               "from the start of the record (Case 1 and 2 meet their irregularity at "
               f"{BRAKING['irregularity_speed_kmh']:g} km/h; Class 3 in the "

@@ -51,6 +51,7 @@ final, ``finish`` at the end; its latency is its own.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -72,7 +73,7 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse.registry import RECORD_SPEED_KEY, SPEED_FACTOR_KEY, Decimator
+from inverse.registry import ALIGNMENT_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY, Decimator
 
 log = logging.getLogger(__name__)
 
@@ -798,9 +799,19 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
             cols = [c for c in cols if c != "speed_kmh"]
     speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
     options = dict(options)
-    if options.pop("speed_source", "told") == "bogies":
+    speed_source = options.pop("speed_source", "told")
+    align = options.pop("align", "none")
+    delays: dict[str, float] = {}
+    if align != "none":
+        # one set of delays for the whole record, from its first rows (every window reads
+        # the same channels late alike)
+        delays = alignment_of(src, cols, meta, wagon, first.dt, method, options, align,
+                              speed_source)
+        meta[ALIGNMENT_KEY] = delays
+    if speed_source != "told":
         # one factor for the whole record, from its first rows (every window scales alike)
-        meta[SPEED_FACTOR_KEY] = speed_factor_of(src, cols, meta, wagon, first.dt)
+        meta[SPEED_FACTOR_KEY] = speed_factor_of(src, cols, meta, wagon, first.dt,
+                                                 speed_source)
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
@@ -809,6 +820,16 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     else:
         overlap = overlaps(method, wagon, speed_kmh / 3.6, options,
                            slowest_ms=(first.slowest_kmh or speed_kmh) / 3.6)
+    if delays:
+        # a channel read at t + d needs d more rows after a window (d < 0: before it), and
+        # the interpolator's half-length
+        from scenarios.delay import TAPS
+
+        late, early = max(0.0, *delays.values()), max(0.0, *(-d for d in delays.values()))
+        reach = (TAPS // 2 + 1) * first.dt
+        overlap = dataclasses.replace(
+            overlap, lead_s=overlap.lead_s + early + reach, lag_s=overlap.lag_s + late + reach,
+            sources={**overlap.sources, "alignment": max(late, early)})
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
@@ -846,28 +867,51 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
 
 
 SPEED_FACTOR_S = 120.0
-"""Rows a chunked ``speed_source="bogies"`` inversion reads from the record's start to find
+"""Rows a chunked ``speed_source="bogies"`` (or "axles") inversion reads from the record's start to find
 its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.5 % on the truth's
 4.5 s Case 1 and Case 2)."""
 
 
+def _head(src: Path, need: list[str], rows: int) -> pd.DataFrame:
+    """The record's first ``rows`` rows of the columns ``need``."""
+    parts = []
+    for block in iter_blocks(src, need):
+        parts.append(block)
+        if sum(len(p) for p in parts) >= rows:
+            break
+    return pd.concat(parts, ignore_index=True).iloc[:rows]
+
+
+def alignment_of(src: Path, cols: list[str], meta: dict, wagon: WagonParameters, dt: float,
+                 method: str, options: dict, align: str, speed_source: str) -> dict[str, float]:
+    """The delays [s] :func:`inverse.invert` with ``align`` finds on the record's first rows (what
+    its sync check reads: :data:`inverse.checks.SYNC_CHECK_S`), on the channels the method
+    reads, as it finds them on a whole record."""
+    from inverse.api import prepare
+    from inverse.checks import SYNC_CHECK_S, SYNC_MAX_LAG_S
+
+    rows = max(3, int((SYNC_CHECK_S + SYNC_MAX_LAG_S) / dt) + 1)
+    head = {k: v for k, v in meta.items() if k not in (RECORD_SPEED_KEY, ALIGNMENT_KEY)}
+    sig = Signals(_head(src, cols, rows), head)
+    *_, inputs, _, _ = prepare(sig, method, wagon, speed_source=speed_source, align=align,
+                               **{k: v for k, v in options.items() if k != "detrend"})
+    return dict(inputs.alignment or {})
+
+
 def speed_factor_of(src: Path, cols: list[str], meta: dict, wagon: WagonParameters,
-                    dt: float) -> float:
+                    dt: float, source: str = "bogies") -> float:
     """The speed factor (:func:`inverse.checks.speed_from_bogie_delay`) of the record's first
     :data:`SPEED_FACTOR_S`, as :func:`inverse.invert` with ``speed_source="bogies"`` finds it on
     a whole record."""
     from inverse.api import _speed_factor
 
-    need = ["time"] + [c for c in cols if c.startswith("acc_sideframe_z_") or c == "speed_kmh"]
-    rows, parts = max(3, int(SPEED_FACTOR_S / dt)), []
-    for block in iter_blocks(src, need):
-        parts.append(block)
-        if sum(len(p) for p in parts) >= rows:
-            break
-    data = pd.concat(parts, ignore_index=True).iloc[:rows]
-    head = {k: v for k, v in meta.items() if k != RECORD_SPEED_KEY}
+    group = "acc_axlebox_z_" if source == "axles" else "acc_sideframe_z_"
+    need = ["time"] + [c for c in cols if c.startswith(group) or c == "speed_kmh"]
+    data = _head(src, need, max(3, int(SPEED_FACTOR_S / dt)))
+    head = {k: v for k, v in meta.items() if k not in (RECORD_SPEED_KEY, ALIGNMENT_KEY)}
     sig = Signals(data, head)
-    factor, _ = _speed_factor(sig, wagon, dt, sig.speed_kmh / 3.6, "bogies")
+    factor, _ = _speed_factor(sig, wagon, dt, sig.speed_kmh / 3.6, source,
+                              meta.get(ALIGNMENT_KEY))
     return factor
 
 
@@ -883,6 +927,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta.pop(FIRST_ROW_KEY, None)
         meta.pop(RECORD_SPEED_KEY, None)
         meta.pop(SPEED_FACTOR_KEY, None)
+        meta.pop(ALIGNMENT_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
                     lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
         meta["inverse_info"] = info

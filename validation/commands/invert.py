@@ -43,11 +43,18 @@ def register(sub) -> None:
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
                         "file's carbody_sensor_height_m metadata, else 0.70)")
-    p.add_argument("--speed-source", choices=("told", "bogies"), default="told",
+    p.add_argument("--speed-source", choices=("told", "bogies", "axles"), default="told",
                    help="told: the speed as given (default); bogies: the told speed scaled to "
                         "the one the delay between the two bogies' sideframes gives (an "
                         "odometer's scale error, worn wheels, taken out; the record's first "
-                        "120 s when chunked)")
+                        "120 s when chunked); axles: to the one the delay between the two "
+                        "wheelsets of each bogie gives (the axleboxes needed; within 0.1 %%, "
+                        "whatever the two bogies' loggers' clocks)")
+    p.add_argument("--align", choices=("none", "measured"), default="none",
+                   help="none: each reading at its stamped time (default; the input check warns "
+                        "of loggers out of sync); measured: the channels the sync check finds "
+                        "late (the car body's logger, the axleboxes', a logger per bogie) read "
+                        "that much later, the delays measured on the record's first 300 s")
     p.add_argument("--layout", type=outputs.path_arg,
                    help="sensor layout TOML (or a shipped one: layout_paper, layout_minimal): "
                         "the file's own column names, sensor positions, polarity, units (g or "
@@ -129,6 +136,8 @@ def run(args) -> int:
         options["carbody_sensor_height_m"] = args.carbody_sensor_height_m
     if args.speed_source != "told":
         options["speed_source"] = args.speed_source
+    if args.align != "none":
+        options["align"] = args.align
     wagon = None
     if args.wagon:
         wagon = WagonParameters.load_toml(args.wagon)
@@ -196,5 +205,18 @@ def run(args) -> int:
         atomic_write_bytes(args.info, json.dumps(result.info, indent=2, default=str).encode())
     for w in result.warnings:
         print(f"warning: {w}")
+    if "alignment_s" in result.info:
+        print(f"aligned: {describe_alignment(result.info['alignment_s'])}")
     print(f"wrote {args.out} ({rows} rows, method {args.method}, {wall:.2f} s)")
     return 0
+
+
+def describe_alignment(delays: dict[str, float]) -> str:
+    """The channels read late, grouped by their delay: "acc_carbody_* read 0.108 s later"."""
+    if not delays:
+        return "every channel in sync, none moved"
+    groups: dict[float, list[str]] = {}
+    for name, d in delays.items():
+        groups.setdefault(round(d, 4), []).append(name)
+    return "; ".join(f"{', '.join(names)} read {abs(d):.4f} s {'later' if d > 0 else 'earlier'}"
+                     for d, names in groups.items())
