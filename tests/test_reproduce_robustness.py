@@ -25,7 +25,7 @@ def test_report_rows_are_the_briefs_subset_of_the_quick_suite():
     assert set(rb.REPORT_ROWS) <= set(rb.QUICK)
     families = {p.family for p in rb.PERTURBATIONS if p.name in rb.REPORT_ROWS}
     assert families == {"nominal", "noise + bias", "sensor position", "car-body mass",
-                        "primary roll stiffness", "braking", "fault: sync"}
+                        "primary roll stiffness", "braking", "fault: sync", "fault: sync, aligned"}
 
 
 def test_an_earlier_suite_is_read_back_and_its_files_copied(tmp_path):

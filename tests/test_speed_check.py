@@ -12,6 +12,7 @@ from scenarios import channels as ch
 from scenarios.signals import Signals
 from scenarios.track import fra_track
 from scenarios.wagon import WagonParameters
+from scenarios.errors import SignalError
 
 W = WagonParameters()
 
@@ -116,16 +117,18 @@ def test_speed_source_bogies_takes_an_odometer_error_out(fra_run):
     assert not any("speed looks wrong" in w for w in res.warnings)
 
 
-def test_speed_source_bogies_chunked_uses_one_factor(fra_run, tmp_path):
+@pytest.mark.parametrize("source", ["bogies", "axles"])
+def test_speed_source_bogies_chunked_uses_one_factor(fra_run, tmp_path, source):
     sig = fra_run(duration_s=24.0)
     fast = Signals(sig.data, {**sig.meta, "speed_kmh": 60.0 * 1.03})
     path = tmp_path / "fast.parquet"
     fast.write(path)
     from validation import streaming
 
-    whole = inverse.invert(fast, "rigidbody", speed_source="bogies")
+    whole = inverse.invert(fast, "rigidbody", speed_source=source)
+    assert whole.info["speed"]["used_kmh"] == pytest.approx(60.0, rel=2e-3)
     res = streaming.invert_file(path, tmp_path / "out.parquet", method="rigidbody",
-                                chunk_s=5.0, speed_source="bogies")
+                                chunk_s=5.0, speed_source=source)
     assert res.windows >= 3
     chunked = Signals.read(res.path)
     assert chunked.meta["speed_kmh"] == pytest.approx(whole.forces.meta["speed_kmh"], rel=1e-6)
@@ -192,3 +195,12 @@ def test_no_verdict_where_one_bogie_has_not_met_the_track_yet(constant_60):
     found = checks.speed_from_bogie_delay(_inputs(df, 75.0), W)
     assert found["level_ratio"] > checks.SPEED_MAX_LEVEL_RATIO
     assert checks._speed_warning(_inputs(df, 75.0), W, names) == []
+
+
+def test_speed_source_axles_needs_the_axleboxes(fra_run):
+    sig = fra_run(duration_s=6.0)
+    bare = Signals(sig.data.drop(columns=[c for c in sig.columns
+                                          if c.startswith("acc_axlebox_")]), dict(sig.meta))
+    with pytest.raises(SignalError, match="speed_source = 'axles': needs the eight "
+                                          "acc_axlebox_z_\\* channels"):
+        inverse.invert(bare, "kalman", speed_source="axles")

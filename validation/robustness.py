@@ -159,12 +159,14 @@ CARBODY_LATE_ROW = "fault: car body 0.1 s late"
 AXLEBOX_LATE_ROW = "fault: axleboxes 0.02 s late"
 SIDEFRAME_GAIN_ROW = "fault: sideframe b1l gain x2"
 BOGIE_LOGGER_LATE_ROW = "fault: bogie 2's logger 0.05 s late"
+CARBODY_END_LATE_ROW = "fault: car body's bogie-2 end 0.05 s late"
 ALIGNED = ", aligned"
 """The suffix of a sync fault's row inverted with ``align="measured"``: the delays the sync
 check measures applied."""
 """Sensor faults (:data:`FAULT_ROWS`): the car-body channels' logger 0.1 s behind the others',
 the axleboxes' 0.02 s, one sideframe channel read twice too large, a logger per bogie with
-bogie 2's (its car-body corners, sideframes, axleboxes) 0.05 s behind bogie 1's."""
+bogie 2's (its car-body corners, sideframes, axleboxes) 0.05 s behind bogie 1's, a logger per
+car-body end with the bogie-2 end's (its corners and lateral channel) 0.05 s behind."""
 
 SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
 """Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
@@ -239,6 +241,9 @@ PERTURBATIONS = (
                                  "acc_sideframe_y_b2", "acc_axlebox_z_w3",
                                  "acc_axlebox_z_w4")},
        warns="sync"),     # the roll's delay, or the speed check's (a symmetric record)
+    _p(CARBODY_END_LATE_ROW, "fault: sync", 0.05,
+       late_s={p: 0.05 for p in ("acc_carbody_z_b2", "acc_carbody_y_b2")},
+       warns="channels are not in sync"),
 )
 # each sync fault again with the inverse aligning the channels it finds late
 PERTURBATIONS += tuple(dataclasses.replace(p, name=p.name + ALIGNED, family=p.family + ALIGNED,
@@ -246,7 +251,8 @@ PERTURBATIONS += tuple(dataclasses.replace(p, name=p.name + ALIGNED, family=p.fa
                        for p in PERTURBATIONS if p.late_s)
 """The full suite."""
 
-FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW, BOGIE_LOGGER_LATE_ROW)
+FAULT_ROWS = (CARBODY_LATE_ROW, AXLEBOX_LATE_ROW, SIDEFRAME_GAIN_ROW, BOGIE_LOGGER_LATE_ROW,
+              CARBODY_END_LATE_ROW)
 ALIGNED_ROWS = tuple(p.name for p in PERTURBATIONS if p.align != "none")
 
 QUICK = ("nominal", "wedge friction +30 %", "wedge regularised (viscous at small velocity)",

@@ -867,9 +867,9 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
 
 
 SPEED_FACTOR_S = 120.0
-"""Rows a chunked ``speed_source="bogies"`` (or "axles") inversion reads from the record's start to find
-its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.5 % on the truth's
-4.5 s Case 1 and Case 2)."""
+"""Rows a chunked ``speed_source="bogies"`` (or "axles") inversion reads from the record's start
+to find its speed factor [s] (the bogies' delay: ~1 s at 40 km/h, found within 0.5 % on the
+truth's 4.5 s Case 1 and Case 2)."""
 
 
 def _head(src: Path, need: list[str], rows: int) -> pd.DataFrame:
