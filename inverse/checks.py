@@ -745,9 +745,10 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
         out.append(f"the channels are not in sync: the {late}* channels lag the {early}* "
                    f"ones by {abs(d):.3f} s ({kind}: {pairs}{more}; within "
                    f"{rows[0]['limit_s']:g} s on a sound record): loggers not synchronised? "
-                   "Every force that combines them is off: shift the late channels back, "
-                   f"e.g. a copy of the shipped layout_paper.toml with delay_s = {abs(d):.3f} "
-                   "for those accelerometers, and invert --layout it")
+                   "Every force that combines them is off: invert --align measured reads "
+                   "the late channels back in step (or a copy of the shipped "
+                   f"layout_paper.toml with delay_s = {abs(d):.3f} for those accelerometers, "
+                   "and invert --layout it)")
     out += _bogies_sync_warning(found, out)
     return out
 
@@ -1083,7 +1084,8 @@ def _check_rail_following(inputs: Inputs) -> None:
                         f"(correlation {best:.2f} there, {cc:.2f} at no delay, below "
                         f"{UNIT_CHECK_BAND_HZ:g} Hz): the rail recording and the "
                         "accelerations (or two loggers) are not aligned in time; shift the "
-                        "late ones back (a sensor layout's delay_s for accelerometers)")
+                        "late ones back (two loggers: invert --align measured; the rail "
+                        "recording: a sensor layout's delay_s for accelerometers)")
                 raise SignalError(
                     f"column {name!r} reads inverted: below {UNIT_CHECK_BAND_HZ:g} Hz it "
                     f"correlates at {cc:.2f} with the acceleration of the rails it follows "

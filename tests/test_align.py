@@ -146,3 +146,20 @@ def test_the_command_says_what_it_moved(case2, tmp_path, capsys):
     assert "not in sync" not in out
     assert "aligned: acc_carbody_z_b1l, " in out and " s later" in out
     assert checks.ALIGN_MODES == ("none", "measured")
+
+
+def test_a_batch_records_what_it_aligned(fra_run, tmp_path):
+    from validation import batch
+
+    folder = tmp_path / "in"
+    folder.mkdir()
+    run = fra_run(duration_s=12.0)
+    run.write(folder / "sound.parquet")
+    _late(run, ("acc_carbody_",), 0.1).write(folder / "late.parquet")
+    m = batch.invert_batch(folder / "*.parquet", tmp_path / "out", method="rigidbody",
+                           options={"align": "measured"}, workers=1, progress=False)
+    entries = {e["input"].rsplit("/", 1)[-1]: e for e in m["entries"]}
+    assert entries["sound.parquet"]["alignment_s"] == {}
+    late = entries["late.parquet"]["alignment_s"]
+    assert set(late) == {c for c in run.columns if c.startswith("acc_carbody_")}
+    assert not any("not in sync" in w for w in entries["late.parquet"]["warnings"])

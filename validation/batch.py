@@ -5,7 +5,8 @@ the dataset builds (:mod:`validation.engine`: a local process pool, or a Dask cl
 ``scheduler``). The output folder holds one forces file per input (same stem, Parquet) and
 ``manifest.json``, which lists per input: its path, size and sha256, the output's path and
 sha256, the status (``ok`` or ``failed`` with a one-line error), the summary figures (max wheel
-unloading, peak wheel load), the inverse's warnings, rows, windows and wall time.
+unloading, peak wheel load), the inverse's warnings, rows, windows and wall time (with
+``align="measured"`` also the delays applied, ``alignment_s``).
 
 One file failing never stops the others: its error is recorded and the batch goes on (a worker
 process that dies is recorded as such). The manifest is replaced atomically after every file, so
@@ -163,6 +164,8 @@ def invert_one(job: dict) -> dict:
     entry.update(status="ok", error=None, output_sha256=sha256_file(res.path), rows=res.rows,
                  windows=res.windows, wall_s=res.wall_s, warnings=res.warnings,
                  **res.summary)
+    if "alignment_s" in res.info:       # align="measured": the channels read late, and by how much
+        entry["alignment_s"] = res.info["alignment_s"]
     return entry
 
 
