@@ -151,7 +151,17 @@ def _alignment(signals: Signals, inputs: Inputs, align: str, wagon: WagonParamet
     if given is not None:
         return checks.check_alignment(given, registry.ALIGNMENT_KEY), "the whole record's"
     if align == "measured":
-        return checks.measure_alignment(inputs, wagon, trust_told), "measured"
+        # judged on every acceleration of the record, also those the method does not read
+        # (a method without axleboxes still has the axles' speed from them)
+        names = [n for n in ch.ACCELERATIONS if n in signals and n not in inputs.columns
+                 and np.isfinite(np.sum(column_view(signals, n)))]   # a gap: not judged
+        every = inputs
+        if names:
+            extra = Inputs.from_signals(signals, names, inputs.dt, inputs.speed_ms)
+            every = dataclasses.replace(inputs, columns=MappingProxyType(
+                {**inputs.columns, **extra.columns}))
+        delays = checks.measure_alignment(every, wagon, trust_told)
+        return {n: d for n, d in delays.items() if n in inputs.columns}, "measured"
     return {}, ""
 
 

@@ -163,3 +163,18 @@ def test_a_batch_records_what_it_aligned(fra_run, tmp_path):
     late = entries["late.parquet"]["alignment_s"]
     assert set(late) == {c for c in run.columns if c.startswith("acc_carbody_")}
     assert not any("not in sync" in w for w in entries["late.parquet"]["warnings"])
+
+
+def test_the_record_s_other_channels_help_a_method_that_does_not_read_them(case1):
+    """rigidbody reads no axleboxes, but the record's give the axles' speed: a logger per
+    bogie on Case 1 (no roll) is found from the bogies' delay against it, and only the
+    channels rigidbody reads are moved."""
+    late = _late(case1, BOGIE2, 0.05)
+    res = inverse.invert(late, "rigidbody", align="measured")
+    got = res.info["alignment_s"]
+    assert got and all(not c.startswith("acc_axlebox_") for c in got)
+    assert {c for c in got} == {c for c in got if c.startswith(BOGIE2)}
+    for d in got.values():
+        assert d == pytest.approx(0.05, abs=1e-3)
+    wr = metrics.summarise(metrics.compare(case1, res.forces, skip_s=0.5))["wr_peak_error_max"]
+    assert wr < 0.006            # as read 7.2 %, sound 0.37 %
