@@ -171,6 +171,9 @@ car-body end with the bogie-2 end's (its corners and lateral channel) 0.05 s beh
 SPEED_FROM_BOGIES_ROW = "speed -2 %, speed from the bogies"
 """Told 2 % slow (an odometer on worn wheels), the inverse takes the speed from the bogies'
 delay (``speed_source="bogies"``)."""
+SPEED_FROM_AXLES_ROW = "speed -2 %, speed from the axles"
+"""The same, the speed from each bogie's two axles' delay (``speed_source="axles"``: the
+record's axleboxes)."""
 
 CONSTANT_KNOWN_ROW = "wedge type constant, inverse told"
 CONSTANT_SWAP_ROW = "wedge type swapped (truth variable, inverse constant)"
@@ -226,6 +229,8 @@ PERTURBATIONS = (
     _p("speed +2 %", "speed", 0.02, speed_factor=1.02),
     _p(SPEED_FROM_BOGIES_ROW, "speed, from the bogies", -0.02, speed_factor=0.98,
        speed_source="bogies"),
+    _p(SPEED_FROM_AXLES_ROW, "speed, from the axles", -0.02, speed_factor=0.98,
+       speed_source="axles"),
     _p(BRAKING_ROW, "braking", 40.0, braking=BRAKING),
     _p(BRAKING_MEAN_ROW, "braking, mean speed", 40.0, braking=BRAKING, speed_column=False),
     # sensor faults the input checks must name (the forces are off: the row shows by how much,
