@@ -792,10 +792,11 @@ ALIGN_MODES = ("none", "measured")
 sync check finds late beyond its limit at its stamped time plus the delay it measures
 (:func:`measure_alignment`)."""
 
-ALIGN_ROUNDS = 4
-"""Most corrections :func:`measure_alignment` makes, one kind of pair at a time (the car body's
-two ends, the car body against the sideframes, the axleboxes against the sideframes), each
-measured again on the channels shifted by the ones before."""
+ALIGN_ROUNDS = 6
+"""Most corrections :func:`measure_alignment` makes, one kind at a time (the car body's two
+ends, the two bogies' car bodies, bogie 2 against the axles' speed, the car body against the
+sideframes, the axleboxes against the sideframes), each measured again on the channels
+shifted by the ones before."""
 
 
 def _bogie_of(name: str) -> int | None:

@@ -9,6 +9,7 @@ from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import Signals
 from scenarios.wagon import WagonParameters
 from validation import metrics
+from validation.robustness import faulty
 
 BOGIE2 = ("acc_carbody_z_b2", "acc_carbody_y_b2", "acc_sideframe_z_b2", "acc_sideframe_y_b2",
           "acc_axlebox_z_w3", "acc_axlebox_z_w4")
@@ -23,13 +24,8 @@ FAST = {"axlebox": False, "band_draws": 0, "band_parameters": False}
 
 def _late(signals, prefixes, delay_s):
     """``signals`` with the channels named ``prefixes…`` stamped ``delay_s`` late (the reading
-    stamped t is the motion at t − delay_s)."""
-    data = signals.data.copy()
-    t = data["time"].to_numpy()
-    for c in data.columns:
-        if c.startswith(prefixes):
-            data[c] = np.interp(t - delay_s, t, data[c].to_numpy())
-    return Signals(data, dict(signals.meta))
+    stamped t is the motion at t − delay_s), as the robustness suite's faults."""
+    return faulty(signals, {p: delay_s for p in prefixes}, {})
 
 
 def _wr(truth, signals, **kw):
