@@ -107,7 +107,8 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
         if not (math.isfinite(factor) and 0.25 <= factor <= 4.0):
             raise SignalError(f"metadata {registry.SPEED_FACTOR_KEY} = {given!r}: must be a "
                               "number in [0.25, 4]")
-        return factor, {"source": "bogies (the whole record's)", "factor": factor}
+        source = str(signals.meta.get(registry.SPEED_FACTOR_SOURCE_KEY, "bogies"))
+        return factor, {"source": f"{source} (the whole record's)", "factor": factor}
     if speed_source == "told":
         return 1.0, None
     if speed_source == "axles":

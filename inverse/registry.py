@@ -31,6 +31,9 @@ SPEED_FACTOR_KEY = "record_speed_factor"
 bogies' delay, ``speed_source="bogies"``), given to every window so that all scale the told
 speed alike."""
 
+SPEED_FACTOR_SOURCE_KEY = "record_speed_source"
+"""Metadata key of where that factor came from (``speed_source``: "bogies" or "axles")."""
+
 ALIGNMENT_KEY = "record_alignment"
 """Metadata key of the delays [s] a chunked inversion with ``align="measured"`` found for the
 whole record's channels (:func:`inverse.checks.measure_alignment`, on its first rows), given to

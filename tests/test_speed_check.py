@@ -133,6 +133,8 @@ def test_speed_source_bogies_chunked_uses_one_factor(fra_run, tmp_path, source):
     chunked = Signals.read(res.path)
     assert chunked.meta["speed_kmh"] == pytest.approx(whole.forces.meta["speed_kmh"], rel=1e-6)
     assert "record_speed_factor" not in chunked.meta
+    assert "record_speed_source" not in chunked.meta
+    assert res.info["speed"]["source"] == f"{source} (the whole record's)"
     diff = np.abs(chunked.data.to_numpy()[:, 1:] - whole.forces.data.to_numpy()[:, 1:])
     assert diff.max() / W.static_wheel_load < 1e-3
 

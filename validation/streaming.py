@@ -73,7 +73,8 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse.registry import ALIGNMENT_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY, Decimator
+from inverse.registry import (ALIGNMENT_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
+                              SPEED_FACTOR_SOURCE_KEY, Decimator)
 
 log = logging.getLogger(__name__)
 
@@ -812,6 +813,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         # one factor for the whole record, from its first rows (every window scales alike)
         meta[SPEED_FACTOR_KEY] = speed_factor_of(src, cols, meta, wagon, first.dt,
                                                  speed_source)
+        meta[SPEED_FACTOR_SOURCE_KEY] = speed_source
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
@@ -927,6 +929,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta.pop(FIRST_ROW_KEY, None)
         meta.pop(RECORD_SPEED_KEY, None)
         meta.pop(SPEED_FACTOR_KEY, None)
+        meta.pop(SPEED_FACTOR_SOURCE_KEY, None)
         meta.pop(ALIGNMENT_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
                     lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
