@@ -199,18 +199,19 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     _check_rail_following(inputs)
     warnings += _carbody_follows_sideframes(inputs, alive)
     warnings += _carbody_lateral_follows(inputs, alive)
-    warnings += _sync_warning(inputs, alive)
+    delays = channel_delays(inputs, alive)
+    warnings += _sync_warning(inputs, alive, delays)
     if wagon is not None and all(n in alive for n in ch.ACC_SIDEFRAME_Z):
         # one delay search for both checks (where the speed is this record's bogies', it
         # was done; a window of a chunked record has the whole record's factor only)
         found = (dict(inputs.speed_info) if inputs.speed_info is not None
                  and "level_ratio" in inputs.speed_info
                  else speed_from_bogie_delay(inputs, wagon))
-        axles = (speed_from_axle_delay(inputs, wagon)
-                 if all(n in alive for n in ch.ACC_AXLEBOX_Z) else None)
         if inputs.speed_info is None:
+            axles = (speed_from_axle_delay(inputs, wagon)
+                     if all(n in alive for n in ch.ACC_AXLEBOX_Z) else None)
             warnings += (_speed_warning(inputs, wagon, alive, found) if axles is None
-                         else _axle_speed_warning(inputs, wagon, found, axles, warnings))
+                         else _axle_speed_warning(inputs, wagon, found, axles, delays))
         warnings += _sideframe_gain_warning(inputs, found, alive)
     return warnings
 
@@ -452,11 +453,11 @@ def _speed_hint(f: float) -> str:
 
 
 def _axle_speed_warning(inputs: Inputs, wagon: WagonParameters, bogies: dict | None,
-                        axles: dict, said: list[str]) -> list[str]:
+                        axles: dict, delays: list[dict]) -> list[str]:
     """With axleboxes: warn where the axles' delay within each bogie says another speed than
     the one told (an odometer), and where the bogies' delay disagrees with the axles' speed
-    (bogie 2's channels late: a logger per bogie), unless a warning in ``said`` names bogie 2's
-    channels already."""
+    (bogie 2's channels late: a logger per bogie), unless the sync check's ``delays``
+    (:func:`channel_delays`) name bogie 2's channels already (:func:`_bogie2_named`)."""
     out = []
     f = axles["factor"]
     if abs(f - 1.0) > SPEED_AXLE_MAX_ERROR:
@@ -466,10 +467,8 @@ def _axle_speed_warning(inputs: Inputs, wagon: WagonParameters, bogies: dict | N
                    f"sound record){_speed_hint(f) or ' (a wrong odometer, worn wheels?)'}: "
                    "every force that depends on the speed (the delay between wheelsets, the "
                    "filters' corners) is off; invert --speed-source axles takes it out")
-    shift = bogie2_shift(inputs, wagon, trust_told=False, bogies=bogies)
-    if shift is not None and abs(shift[0]) > SYNC_BOGIE2_MAX_S and not any(
-            "acc_carbody_z_b2" in w or "over bogie 2" in w for w in said):
-        d = shift[0]
+    d = bogie2_shift(inputs, wagon, trust_told=False, bogies=bogies)
+    if d is not None and abs(d) > SYNC_BOGIE2_MAX_S and not _bogie2_named(delays):
         out.append(f"the channels are not in sync: bogie 2's sideframes read {abs(d):.3f} s "
                    f"{'late' if d > 0 else 'early'} against bogie 1's (the bogies' delay less "
                    "a bogie spacing at the speed the axles' delay within each bogie gives; "
@@ -720,24 +719,66 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
     return out
 
 
-def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
+def _pairs_of(found: list[dict], first: str, second: str) -> list[dict]:
+    """The pairs of ``found`` (:func:`channel_delays`) between the group named ``first…`` and
+    the group named ``second…``."""
+    return [r for r in found if r["early"].startswith(first) and r["late"].startswith(second)]
+
+
+def _group_delay(rows: list[dict]) -> float | None:
+    """How late [s] a group reads over its judged pairs ``rows`` (their median: one pair beyond
+    the limit and one within it are both the same shift, each with its own phase) where any
+    pair is beyond its limit; None where every one is within."""
+    if not any(abs(r["delay_s"]) > r["limit_s"] for r in rows):
+        return None
+    return float(np.median([r["delay_s"] for r in rows]))
+
+
+ENDS = ("acc_carbody_z_b1", "acc_carbody_z_b2")
+"""The car body's roll over bogie 1 and over bogie 2 (the names of the two groups)."""
+
+
+def _bogies_apart(found: list[dict]) -> float | None:
+    """How much later [s] bogie 2's car body lags its sideframes than bogie 1's does
+    (:func:`_vertical_bogie_delays`) where beyond :data:`SYNC_BOGIES_MAX_S`; else None."""
+    both = _vertical_bogie_delays(found)
+    if both is None or abs(both[1] - both[0]) <= SYNC_BOGIES_MAX_S:
+        return None
+    return float(both[1] - both[0])
+
+
+def _carbody_end2_named(found: list[dict]) -> bool:
+    """Whether the sync warnings of the pairs ``found`` name the car body's bogie-2 end: its
+    roll out of step with bogie 1's, or its vertical channels beyond their limit against their
+    sideframes."""
+    return _group_delay(_pairs_of(found, *ENDS)) is not None or any(
+        abs(r["delay_s"]) > r["limit_s"]
+        for r in _pairs_of(found, "acc_sideframe_", "acc_carbody_z_b2"))
+
+
+def _bogie2_named(found: list[dict]) -> bool:
+    """Whether the sync check's pairs ``found`` already name bogie 2's end of the car body
+    (:func:`_carbody_end2_named`, or its lag to its sideframes apart from bogie 1's)."""
+    return _carbody_end2_named(found) or _bogies_apart(found) is not None
+
+
+def _sync_warning(inputs: Inputs, alive: list[str], found: list[dict] | None = None
+                  ) -> list[str]:
     """Warn where two groups of channels that move together are shifted in time: loggers (or a
     logger's channels) not synchronised. A delay of 0.1 s between the car body and its
     sideframes took the truth's Case 2 WR peaks from 1.5 to 5.2 %, between the sideframes and
     the car body and axleboxes to 9.3 % (``kalman`` without axleboxes), without a word. One
     warning per kind of pair (car body and sideframes, sideframes and axleboxes) that has a
-    pair beyond its limit, with the median delay over the pairs of that kind judged."""
+    pair beyond its limit, with the median delay over the pairs of that kind judged
+    (``found``: :func:`channel_delays` of the inputs, if done)."""
     out = []
-    found = channel_delays(inputs, alive)
+    found = channel_delays(inputs, alive) if found is None else found
     for kind, (first, second) in SYNC_KINDS.items():
-        judged = [r for r in found
-                  if r["early"].startswith(first) and r["late"].startswith(second)]
-        rows = [r for r in judged if abs(r["delay_s"]) > r["limit_s"]]
-        if not rows:
+        judged = _pairs_of(found, first, second)
+        d = _group_delay(judged)
+        if d is None:
             continue
-        # the group's delay: the median over every pair of the kind judged (one pair beyond
-        # the limit and one within it are both the same shift, each with its own phase)
-        d = float(np.median([r["delay_s"] for r in judged]))
+        rows = [r for r in judged if abs(r["delay_s"]) > r["limit_s"]]
         late, early = (second, first) if d > 0 else (first, second)
         pairs = "; ".join(f"{r['late']} against {r['early']} {r['delay_s']:+.3f} s "
                           f"(correlation {r['correlation']:.2f})" for r in rows[:2])
@@ -749,7 +790,7 @@ def _sync_warning(inputs: Inputs, alive: list[str]) -> list[str]:
                    "the late channels back in step (or a copy of the shipped "
                    f"layout_paper.toml with delay_s = {abs(d):.3f} for those accelerometers, "
                    "and invert --layout it)")
-    out += _bogies_sync_warning(found, out)
+    out += _bogies_sync_warning(found)
     return out
 
 
@@ -762,14 +803,13 @@ def _vertical_bogie_delays(found: list[dict]) -> tuple[float, float] | None:
     return (d[0], d[1]) if 0 in d and 1 in d else None
 
 
-def _bogies_sync_warning(found: list[dict], said: list[str]) -> list[str]:
+def _bogies_sync_warning(found: list[dict]) -> list[str]:
     """Warn where the two bogies' car bodies lag their sideframes by delays more than
-    :data:`SYNC_BOGIES_MAX_S` apart (where no warning of ``said`` names the car body's ends)."""
-    both = _vertical_bogie_delays(found)
-    if both is None or abs(both[1] - both[0]) <= SYNC_BOGIES_MAX_S or any(
-            "acc_carbody_z_b2" in w for w in said):
+    :data:`SYNC_BOGIES_MAX_S` apart (:func:`_bogies_apart`), unless a sync warning names the
+    car body's bogie-2 end already (:func:`_carbody_end2_named`)."""
+    if _bogies_apart(found) is None or _carbody_end2_named(found):
         return []
-    d1, d2 = both
+    d1, d2 = _vertical_bogie_delays(found)
     return [f"the channels are not in sync: over bogie 2 the car body's vertical channels lag "
             f"their sideframes by {d2:+.3f} s, over bogie 1 by {d1:+.3f} s (within "
             f"{SYNC_BOGIES_MAX_S:g} s of each other on a sound record: the same suspension): "
@@ -781,8 +821,7 @@ def _bogies_sync_warning(found: list[dict], said: list[str]) -> list[str]:
 
 SYNC_KINDS = {"car body against sideframes": ("acc_sideframe_", "acc_carbody_"),
               "axleboxes against sideframes": ("acc_sideframe_", "acc_axlebox_"),
-              "the car body's roll over bogie 2 against bogie 1 (a logger per bogie?)":
-                  ("acc_carbody_z_b1", "acc_carbody_z_b2")}
+              "the car body's roll over bogie 2 against bogie 1 (a logger per bogie?)": ENDS}
 """The kinds of pair :func:`_sync_warning` reports on, by the names of the two groups."""
 
 
@@ -808,29 +847,33 @@ def _bogie_of(name: str) -> int | None:
     return None
 
 
-BOGIE2_CHANNELS = (ch.ACC_CARBODY_Z[2:] + ch.ACC_CARBODY_Y[1:] + ch.ACC_SIDEFRAME_Z[2:]
-                   + ch.ACC_SIDEFRAME_Y[2:]
-                   + tuple(ch.ACC_AXLEBOX_Z[w] for k in (2, 3) for w in ch.NEST_WHEEL_INDEX[k]))
-"""The channels a logger per bogie records at bogie 2: its car-body corners and lateral channel,
-its sideframes, its wheelsets' axleboxes."""
+BOGIE2_CORNERS = ch.ACC_CARBODY_Z[2:] + ch.ACC_CARBODY_Y[1:]
+"""The car body's channels over bogie 2: its corners and its lateral channel."""
+
+BOGIE2_SIDEFRAMES = (ch.ACC_SIDEFRAME_Z[2:] + ch.ACC_SIDEFRAME_Y[2:]
+                     + tuple(ch.ACC_AXLEBOX_Z[w] for k in (2, 3) for w in ch.NEST_WHEEL_INDEX[k]))
+"""Bogie 2's sideframes and its wheelsets' axleboxes."""
+
+BOGIE2_CHANNELS = BOGIE2_CORNERS + BOGIE2_SIDEFRAMES
+"""The channels a logger per bogie records at bogie 2."""
 
 
 def bogie2_shift(inputs: Inputs, wagon: WagonParameters, trust_told: bool = True,
-                 bogies: dict | None = None) -> tuple[float, str] | None:
+                 bogies: dict | None = None) -> float | None:
     """How late [s] bogie 2's sideframes read against bogie 1's: the bogies' delay
     (:func:`speed_from_bogie_delay`, or its result ``bogies``) less a bogie spacing at the
     speed the axles' delay within each bogie gives (:func:`speed_from_axle_delay`: whatever
-    the bogies' clocks), else at the told speed (``trust_told``); and which speed. None where
-    neither gives a verdict."""
+    the bogies' clocks), else at the told speed (``trust_told``). None where neither gives a
+    verdict."""
     bogies = bogies if bogies is not None else speed_from_bogie_delay(inputs, wagon)
     if no_speed_verdict(bogies) is not None:
         return None
     axles = speed_from_axle_delay(inputs, wagon)
     if axles is None and not trust_told:
         return None
-    ref, source = (axles["factor"], "the axles'") if axles is not None else (1.0, "the told")
+    ref = axles["factor"] if axles is not None else 1.0
     spacing = wagon.bogie_x[0] - wagon.bogie_x[1]
-    return spacing / inputs.speed_ms * (1.0 / bogies["factor"] - 1.0 / ref), source
+    return spacing / inputs.speed_ms * (1.0 / bogies["factor"] - 1.0 / ref)
 
 
 SYNC_BOGIE2_MAX_S = 0.01
@@ -849,7 +892,7 @@ def _bogie2_sideframes_late(inputs: Inputs, wagon: WagonParameters | None, trust
     if wagon is not None:
         shift = bogie2_shift(inputs, wagon, trust_told)
         if shift is not None:
-            return abs(shift[0] - d) < abs(shift[0])
+            return abs(shift - d) < abs(shift)
     bogie2 = [r["delay_s"] for r in found if r["early"].startswith("acc_sideframe_")
               and r["late"].startswith("acc_carbody_") and _bogie_of(r["early"]) == 1]
     return bool(bogie2) and abs(float(np.median(bogie2))) < 0.5 * abs(d)
@@ -859,47 +902,40 @@ def _alignment_step(inputs: Inputs, wagon: WagonParameters | None, trust_told: b
                     found: list[dict], present: set[str]) -> dict[str, float]:
     """One correction from the sync check's pairs (:func:`channel_delays`) on ``inputs``: the
     delay [s] to add to each channel of the group found late, or {} where every kind is within
-    its limit. The car body's two ends first (exact: a rigid body below its torsion), then the
-    car body against the sideframes (within the suspension's own phase, ±0.03 s), then the
-    axleboxes."""
-    def kind(first, second):
-        return [r for r in found if r["early"].startswith(first) and r["late"].startswith(second)]
+    its limit. In this order: the car body's two ends (exact: a rigid body below its torsion),
+    the two bogies' car-body delays to their sideframes (a record without roll), bogie 2
+    against the axles' speed (:func:`bogie2_shift`), the car body against the sideframes
+    (within the suspension's own phase, ±0.03 s), the axleboxes against the sideframes."""
+    def group(names, d):
+        return {n: d for n in names if n in present}
 
-    def beyond(rows):
-        return any(abs(r["delay_s"]) > r["limit_s"] for r in rows)
-
-    corners = ch.ACC_CARBODY_Z[2:] + ch.ACC_CARBODY_Y[1:]
-    ends = kind("acc_carbody_z_b1", "acc_carbody_z_b2")
-    if beyond(ends):
-        d = float(ends[0]["delay_s"])
-        group = (BOGIE2_CHANNELS if _bogie2_sideframes_late(inputs, wagon, trust_told, d, found)
-                 else corners)
-        return {n: d for n in group if n in present}
-    both = _vertical_bogie_delays(found)
-    if both is not None and abs(both[1] - both[0]) > SYNC_BOGIES_MAX_S:
-        d = float(both[1] - both[0])
+    ends = _pairs_of(found, *ENDS)
+    d = _group_delay(ends)
+    if d is not None:
+        late = _bogie2_sideframes_late(inputs, wagon, trust_told, d, found)
+        return group(BOGIE2_CHANNELS if late else BOGIE2_CORNERS, d)
+    d = _bogies_apart(found)
+    if d is not None:
         # the car body's bogie-2 end d late, or bogie 2's sideframes d early: the car body's
         # ends in sync with each other (its roll) say the sideframes, as does the bogies'
         # delay where the told speed is trusted
-        sideframes = ch.ACC_SIDEFRAME_Z[2:] + ch.ACC_SIDEFRAME_Y[2:] + tuple(
-            ch.ACC_AXLEBOX_Z[w] for k in (2, 3) for w in ch.NEST_WHEEL_INDEX[k])
-        early = bool(ends) or _bogie2_sideframes_late(inputs, wagon, trust_told, -d, [])
-        return ({n: -d for n in sideframes if n in present} if early
-                else {n: d for n in corners if n in present})
+        if ends or _bogie2_sideframes_late(inputs, wagon, trust_told, -d, []):
+            return group(BOGIE2_SIDEFRAMES, -d)
+        return group(BOGIE2_CORNERS, d)
     if wagon is not None:
         # a logger per bogie on a record without roll: the bogies' delay against the axles'
         # speed (not the told one, which an odometer's error would move alike)
-        shift = bogie2_shift(inputs, wagon, trust_told=False)
-        if shift is not None and abs(shift[0]) > SYNC_BOGIE2_MAX_S:
-            return {n: shift[0] for n in BOGIE2_CHANNELS if n in present}
-    for first, second, family in (("acc_sideframe_", "acc_carbody_",
-                                   ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y),
-                                  ("acc_sideframe_", "acc_axlebox_", ch.ACC_AXLEBOX_Z)):
-        rows = kind(first, second)
-        if beyond(rows):
-            # one logger for the group: the median over its pairs (as the warning gives it)
-            d = float(np.median([r["delay_s"] for r in rows]))
-            return {n: d for n in family if n in present}
+        d = bogie2_shift(inputs, wagon, trust_told=False)
+        if d is not None and abs(d) > SYNC_BOGIE2_MAX_S:
+            return group(BOGIE2_CHANNELS, d)
+    for (first, second), family in ((SYNC_KINDS["car body against sideframes"],
+                                     ch.ACC_CARBODY_Z + ch.ACC_CARBODY_Y),
+                                    (SYNC_KINDS["axleboxes against sideframes"],
+                                     ch.ACC_AXLEBOX_Z)):
+        # one logger for the group: its delay as the warning gives it
+        d = _group_delay(_pairs_of(found, first, second))
+        if d is not None:
+            return group(family, d)
     return {}
 
 

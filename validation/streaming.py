@@ -876,10 +876,11 @@ truth's 4.5 s Case 1 and Case 2)."""
 
 def _head(src: Path, need: list[str], rows: int) -> pd.DataFrame:
     """The record's first ``rows`` rows of the columns ``need``."""
-    parts = []
+    parts, got = [], 0
     for block in iter_blocks(src, need):
         parts.append(block)
-        if sum(len(p) for p in parts) >= rows:
+        got += len(block)
+        if got >= rows:
             break
     return pd.concat(parts, ignore_index=True).iloc[:rows]
 
@@ -896,7 +897,7 @@ def alignment_of(src: Path, cols: list[str], meta: dict, wagon: WagonParameters,
     head = {k: v for k, v in meta.items() if k not in (RECORD_SPEED_KEY, ALIGNMENT_KEY)}
     sig = Signals(_head(src, cols, rows), head)
     *_, inputs, _, _ = prepare(sig, method, wagon, speed_source=speed_source, align=align,
-                               **{k: v for k, v in options.items() if k != "detrend"})
+                               **options)
     return dict(inputs.alignment or {})
 
 
