@@ -938,14 +938,17 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                     wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
                     info: dict, distance_m: np.ndarray | None = None,
                     levels: Levels | None = None, first_row: int = 0,
-                    stitched: bool = False) -> tuple[dict, dict]:
+                    stitched: bool = False, fit_only: bool = False) -> tuple[dict, dict]:
     """Steps 1–4. ``acc``: "carbody_z" (n,4), "sideframe_z" (n,4) and optionally "carbody_y"
     (n,2), "sideframe_y" (n,4), "axlebox_z" (n,8) [m/s², detrended]; ``noise``: the same keys,
     noise RMS per column [m/s²]; ``distance_m`` (n,): the distance run per sample where the
     speed varies (the rail model's delay follows it; ``speed_ms`` is then the mean speed).
     ``levels``: the record's fitted levels (default: fitted here, on the calibration data);
     ``first_row``: the record's row of the first sample (the bands' noise draws);
-    ``stitched``: ``acc`` is the blocks of :func:`calibration_rows` end to end.
+    ``stitched``: ``acc`` is the blocks of :func:`calibration_rows` end to end;
+    ``fit_only``: a first pass, of which only the levels and the memories (``info``) are used:
+    the bands' kinematics are fitted as with bands (their levels, their models' memories),
+    their forces are not computed (the std is zero).
     Returns (forces per channel group, std per channel group); ``info["fit"]``: the levels."""
     online = bool(opts["online"])
     levels = levels or Levels()
@@ -1095,7 +1098,14 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
-    draws = int(opts["band_draws"])
+    draws = 0 if fit_only else int(opts["band_draws"])
+    if fit_only:
+        if opts["band_parameters"] and float(opts["band_speed"]) > 0:
+            # the speed's band term: its rail model, heights and rail band at the other speed
+            v = speed_ms * (1.0 + float(opts["band_speed"]))
+            kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"), v,
+                       rail_estimator(v))
+        opts = {**opts, "band_parameters": False}
     # the band terms' warp: by the tangent of the estimate's friction history ("linear"), or
     # each term's history solved afresh ("nonlinear")
     rb = _car_body(args[0], args[1], z_sf, wagon, dt, opts,

@@ -39,6 +39,11 @@ ALIGNMENT_KEY = "record_alignment"
 whole record's channels (:func:`inverse.checks.measure_alignment`, on its first rows), given to
 every window so that all read the same channels late alike."""
 
+FIT_PASS_KEY = "record_fit_pass"
+"""Metadata key (true) of a chunked inversion's first pass (:class:`RecordFit`): only what it
+fits and states about its memory (its ``info``) is used, not its forces, so a method may leave
+out what only its forces' bands need."""
+
 RECORD_SPEED_KEY = "record_speed"
 """Metadata key of the whole record's speed, for a window of a record whose ``speed_kmh``
 column varies (a chunked inversion gives it to every window): ``mean_kmh`` and ``slowest_kmh``

@@ -127,6 +127,29 @@ def test_kalman_overlaps_come_from_its_models(recording, tmp_path):
         np.testing.assert_allclose(got, value, rtol=1e-9)
 
 
+def test_a_fit_pass_fits_and_states_what_a_pass_with_bands_does(recording):
+    """A first pass (its forces unused) leaves out the bands' forces, but fits the levels and
+    states the memories a pass with bands does (the speed band term's rail model included):
+    the windows are given the same levels and the same overlaps."""
+    from inverse.registry import FIT_PASS_KEY
+
+    _, measured = recording
+    full = inverse.invert(measured, method="kalman")
+    fit = inverse.invert(Signals(measured.data, {**measured.meta, FIT_PASS_KEY: True}),
+                         method="kalman")
+    for key in ("fit", "memory_rates_per_s", "drift_cutoff_hz", "band_window_s"):
+        assert fit.info.get(key) == full.info.get(key), key
+    # the heights' models at the told speed and at the speed band term's
+    assert len({k.rsplit("/", 1)[1] for k in fit.info["memory_rates_per_s"]
+                if k.startswith("heights/")}) == 2
+    bare = inverse.invert(measured, method="kalman", band_draws=0, band_parameters=False)
+    forces = [c for c in bare.forces.data.columns if not c.startswith("std_")]
+    pd.testing.assert_frame_equal(fit.forces.data[forces], bare.forces.data[forces])
+    stds = fit.forces.data[[c for c in fit.forces.data.columns if c.startswith("std_")]]
+    assert full.info["band"]["parameters"] and not fit.info["band"]["parameters"]
+    assert float(stds.abs().to_numpy().max()) < 1e-9 * WagonParameters().static_wheel_load
+
+
 def test_kalman_noise_draws_are_drawn_by_row():
     from inverse import kalman
 

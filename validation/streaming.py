@@ -73,7 +73,7 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse.registry import (ALIGNMENT_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
+from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
                               SPEED_FACTOR_SOURCE_KEY, Decimator)
 
 log = logging.getLogger(__name__)
@@ -645,7 +645,7 @@ def fit_pass(path: Path, cols: list[str], meta: dict, first: FirstPass, method: 
     for name, (a0, slope) in (trend if detrend else {}).items():
         data[name] = data[name].to_numpy(float) - (a0 + slope * k)
     data["time"] = data["time"].iloc[0] + np.arange(len(data)) * first.dt
-    fit_meta = {**meta, fit.stitched_key: bool(stitched)}
+    fit_meta = {**meta, fit.stitched_key: bool(stitched), FIT_PASS_KEY: True}
     if low_cols:
         table = low_rate.result()
         fit_meta[fit.low_rate_key] = {"dt": first.dt * m,

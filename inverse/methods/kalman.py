@@ -19,7 +19,7 @@ from ..inputs import Inputs, detrend_linear
 from ..integration import LONGEST_WAVELENGTH_M, lowpass
 from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
                        RigidBodyOptions, option)
-from ..registry import Estimate, Method, RecordFit, Streaming, decimate
+from ..registry import FIT_PASS_KEY, Estimate, Method, RecordFit, Streaming, decimate
 from . import _steps
 
 
@@ -212,11 +212,12 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
         fit_info: dict = {}
         _estimate_forces({k: v[rows] for k, v in acc.items()}, groups, inputs,
                          wagon, {**opts, "band_draws": 0}, fit_info, _levels(None, preset),
-                         stitched=True)
+                         stitched=True, fit_only=True)
         given = fit_info["fit"]
     forces, std = _estimate_forces(acc, groups, inputs, wagon, opts, est.info,
                                    _levels(given, preset), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
-                                   bool(meta.get(kalman.STITCHED_KEY, False)))
+                                   bool(meta.get(kalman.STITCHED_KEY, False)),
+                                   bool(meta.get(FIT_PASS_KEY, False)))
     for names, arr in forces.items():
         est.put(names, arr)
     for names, arr in std.items():
@@ -281,10 +282,11 @@ def _calibration(dt: float, online: bool) -> slice:
 
 def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParameters,
                      opts: dict, info: dict, levels: "kalman.Levels", first_row: int = 0,
-                     stitched: bool = False):
+                     stitched: bool = False, fit_only: bool = False):
     """:func:`inverse.kalman.estimate_forces` on the (detrended) accelerations ``acc`` with
     the low-pass of the options and each channel's noise RMS: the sensor layout's where it
-    states one (> 0), the ``noise_rms`` option, else the record's level (``levels``)."""
+    states one (> 0), the ``noise_rms`` option, else the record's level (``levels``);
+    ``fit_only``: a first pass, whose levels and memories alone are used (no bands)."""
     dt = inputs.dt
     calib = _calibration(dt, opts["online"])
     stated = dict(inputs.meta.get("channel_noise_rms") or {})
@@ -304,7 +306,8 @@ def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParame
     info["smoother"] = "causal filter (online)" if opts["online"] else "RTS"
     distance = inputs.distance_m()
     return kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, info,
-                                  None if stitched else distance, levels, first_row, stitched)
+                                  None if stitched else distance, levels, first_row, stitched,
+                                  fit_only)
 
 
 def _fit_rows(n_rows: int, dt: float, options: dict):
