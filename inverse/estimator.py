@@ -208,6 +208,56 @@ def _smoother_pass(indptr, indices, values, G, Xf, keep):
 
 
 @njit(cache=True)
+def _irw_filter_pass(A, C, K, Y):
+    """:func:`_filter_pass` of a two-state model with one measurement (step 1's integrated
+    random walk), its products written out with the same operations in the same order (the
+    same numbers): Y (n, 1, batch) -> x_f (n, 2, batch)."""
+    n, _, nb = Y.shape
+    a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+    c0, c1, k0, k1 = C[0, 0], C[0, 1], K[0, 0], K[1, 0]
+    X = np.empty((n, 2, nb))
+    x0 = np.zeros(nb)
+    x1 = np.zeros(nb)
+    for k in range(n):
+        for b in range(nb):
+            p0 = a00 * x0[b] + a01 * x1[b]
+            p1 = a10 * x0[b] + a11 * x1[b]
+            e = Y[k, 0, b] - c0 * p0 - c1 * p1
+            x0[b] = p0 + k0 * e
+            x1[b] = p1 + k1 * e
+            X[k, 0, b] = x0[b]
+            X[k, 1, b] = x1[b]
+    return X
+
+
+@njit(cache=True)
+def _irw_smoother_pass(A, G, Xf, keep):
+    """:func:`_smoother_pass` of a two-state model, written out likewise."""
+    n, _, nb = Xf.shape
+    a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+    g00, g01, g10, g11 = G[0, 0], G[0, 1], G[1, 0], G[1, 1]
+    out = np.empty((n, keep.shape[0], nb))
+    s0 = np.empty(nb)
+    s1 = np.empty(nb)
+    for b in range(nb):
+        s0[b] = Xf[n - 1, 0, b]
+        s1[b] = Xf[n - 1, 1, b]
+        for q in range(keep.shape[0]):
+            out[n - 1, q, b] = s0[b] if keep[q] == 0 else s1[b]
+    for k in range(n - 2, -1, -1):
+        for b in range(nb):
+            f0 = Xf[k, 0, b]
+            f1 = Xf[k, 1, b]
+            d0 = s0[b] - (a00 * f0 + a01 * f1)
+            d1 = s1[b] - (a10 * f0 + a11 * f1)
+            s0[b] = f0 + g00 * d0 + g01 * d1
+            s1[b] = f1 + g10 * d0 + g11 * d1
+            for q in range(keep.shape[0]):
+                out[k, q, b] = s0[b] if keep[q] == 0 else s1[b]
+    return out
+
+
+@njit(cache=True)
 def _innovation_sse(A, K, C, Y, skip):
     """Sum over k ≥ skip of the squared innovations y[k] − C A x_f[k−1] of each model (A[r],
     K[r], C[r]: stacked steady-state filters of dimension d, scalar measurement) on each row
@@ -304,8 +354,12 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     if yb.shape[1] != ss.C.shape[0]:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
-    X = _filter_pass(*_sparse(ss.A), np.ascontiguousarray(ss.C), np.ascontiguousarray(ss.K),
-                     np.ascontiguousarray(yb))
+    if ss.A.shape == (2, 2) and ss.C.shape[0] == 1:
+        X = _irw_filter_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.C),
+                             np.ascontiguousarray(ss.K), np.ascontiguousarray(yb))
+    else:
+        X = _filter_pass(*_sparse(ss.A), np.ascontiguousarray(ss.C),
+                         np.ascontiguousarray(ss.K), np.ascontiguousarray(yb))
     return X[:, :, 0] if single else X
 
 
@@ -315,8 +369,13 @@ def run_smoother(ss: SteadyState, xf: np.ndarray, states=None) -> np.ndarray:
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
     keep = np.arange(xb.shape[1]) if states is None else np.asarray(states, dtype=np.int64)
-    X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
-                       np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
+    kernel = _irw_smoother_pass if ss.A.shape == (2, 2) else None
+    if kernel is not None:
+        X = kernel(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.G),
+                   np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
+    else:
+        X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
+                           np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
     return X[:, :, 0] if single else X
 
 

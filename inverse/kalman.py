@@ -215,9 +215,14 @@ def apply_smoothers(sm: dict, x: np.ndarray, online: bool) -> np.ndarray:
     columns ``x`` ((n, m) or (n, m, batch)): on the data, the estimate; on a pure noise input,
     their noise error."""
     basis = sm["basis"]
-    modes = np.matmul(basis, x[:, :, None] if x.ndim == 2 else x)
-    out = np.matmul(basis.T, _pass_noise(sm["models"], modes, online))
-    return out[:, :, 0] if x.ndim == 2 else out
+    if x.ndim == 2:
+        # one product of the record with the basis each way (not one per sample)
+        identity = np.array_equal(basis, np.eye(basis.shape[0]))
+        modes = x if identity else x @ basis.T
+        out = _pass_noise(sm["models"], modes, online)
+        return out if identity else out @ basis
+    modes = np.matmul(basis, x)
+    return np.matmul(basis.T, _pass_noise(sm["models"], modes, online))
 
 
 def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
@@ -1118,30 +1123,25 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     # sensor noise: draws through the same estimators and force equations
     window = max(1, int(round(BAND_WINDOW_S / dt)))
     info["band_window_s"] = window * dt
-    if draws > 0:
-        acc_var = {g: np.zeros_like(v) for g, v in forces.items()}
-        # the draws in the order of one draw after the other; each step-1 estimator runs
-        # over all draws at once
-        raw = [({k: row_normals((SEED, i, _DRAW_GROUPS.index(k)), first_row, *v.shape)
-                 * noise[k] for k, v in acc.items()},
-                row_normals((SEED, i, len(_DRAW_GROUPS)), first_row,
-                            *acc["sideframe_z"].shape) * sf_total)
-               for i in range(draws)]
-        passed = {k: apply_smoothers(sm[k], np.stack([r[0][k] for r in raw], axis=2), online)
-                  for k in acc}
-        for i, (_, e_sz_raw) in enumerate(raw):
-            e = {k: v[:, :, i] for k, v in passed.items()}
-            acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
-                                             a["sideframe_z"] + e["sideframe_z"],
-                                             a["axlebox_z"] + e["axlebox_z"] if has_ab
-                                             else None)
-            args2 = tuple(None if v is None else v + e[k] for k, v in
-                          zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
-            f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts, about=about)
-            for g in forces:
-                _add_squared_change(acc_var[g], f2[g], forces[g], draws)
+    for i in range(draws):
+        # one draw at a time (a record's rows hold one draw's noise, not all of them at
+        # once); the variance is summed into ``var`` (zero before: the same sum)
+        e = {k: apply_smoothers(sm[k], row_normals((SEED, i, _DRAW_GROUPS.index(k)), first_row,
+                                                   *v.shape) * noise[k], online)
+             for k, v in acc.items()}
+        e_sz_raw = row_normals((SEED, i, len(_DRAW_GROUPS)), first_row,
+                               *acc["sideframe_z"].shape) * sf_total
+        acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
+                                         a["sideframe_z"] + e["sideframe_z"],
+                                         a["axlebox_z"] + e["axlebox_z"] if has_ab else None)
+        args2 = tuple(None if v is None else v + e[k] for k, v in
+                      zip(("carbody_z", "carbody_y", "sideframe_z", "sideframe_y"), args))
+        del e, e_sz_raw
+        f2 = _forces(*args2, acc_w2, z_w2, z_sf2, wagon, dt, opts, about=about)
+        del acc_w2, z_w2, z_sf2, args2
         for g in forces:
-            var[g] += acc_var[g]
+            _add_squared_change(var[g], f2[g], forces[g], draws)
+        del f2
     # the stated parameter uncertainty: one-sided sensitivities, one standard deviation each
     carried = []
     if opts["band_parameters"]:

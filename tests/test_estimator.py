@@ -62,6 +62,25 @@ def test_filter_is_causal_and_batched():
     assert np.allclose(estimator.run_filter(ss, y[:, :, 1]), xf[:, :, 1])
 
 
+@pytest.mark.parametrize("dense", [False, True])
+def test_two_state_passes_are_the_general_passes_number_for_number(dense):
+    """The written-out passes of a two-state model with one measurement (step 1's integrated
+    random walk; a full transition too) give the general sparse passes' numbers exactly."""
+    h = 1e-3
+    A = (np.array([[0.999, h], [-0.4, 0.998]]) if dense else np.array([[1.0, h], [0.0, 1.0]]))
+    ss = estimator.steady_state(A, [[1.0, 0.0]], np.diag([1e-7, 1e-3]), [[1e-2]])
+    y = np.random.default_rng(3).standard_normal((5000, 1, 3))
+    general = estimator._filter_pass(*estimator._sparse(ss.A), np.ascontiguousarray(ss.C),
+                                     np.ascontiguousarray(ss.K), y)
+    xf = estimator.run_filter(ss, y)
+    assert np.array_equal(xf, general)
+    for keep in ([0], [1, 0]):
+        k = np.array(keep, dtype=np.int64)
+        assert np.array_equal(estimator.run_smoother(ss, xf, states=keep),
+                              estimator._smoother_pass(*estimator._sparse(ss.A),
+                                                       np.ascontiguousarray(ss.G), xf, k))
+
+
 def test_undetectable_model_is_refused():
     # an unstable mode that is not measured has no steady state: one clear error, and no
     # numpy overflow warnings from the diverging Riccati iterates before it

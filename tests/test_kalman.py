@@ -374,3 +374,22 @@ def test_lateral_nest_and_primary_forces_are_those_of_the_sideframe_frame(case2)
         std = np.asarray(res.forces[f"std_{c}"])[rest.to_numpy()]
         assert np.allclose(std, 0.5 * wagon.friction_coefficient * wagon.static_wheel_load,
                            rtol=0.02)
+
+
+def test_step_one_smoothers_on_one_draw_are_those_on_a_batch_of_draws():
+    """The bands' draws run through step 1 one at a time (the record's rows hold one draw's
+    noise): each draw's smoothed noise is its column of the batched run, for the modal groups
+    (sum/difference basis) and the sensor-by-sensor ones alike."""
+    from inverse import kalman
+
+    rng = np.random.default_rng(5)
+    t = np.arange(6000) * 1e-3
+    a = np.column_stack([np.sin(2 * np.pi * f * t) for f in (1.0, 2.5, 4.0, 7.0)])
+    a += 0.02 * rng.standard_normal(a.shape)
+    for basis in (kalman._hadamard(4), None):
+        sm = kalman.smooth_accelerations(a, 1e-3, np.full(4, 0.02), basis=basis)
+        draws = rng.standard_normal((6000, 4, 3)) * 0.02
+        batched = kalman.apply_smoothers(sm, draws, online=False)
+        for i in range(3):
+            np.testing.assert_allclose(kalman.apply_smoothers(sm, draws[:, :, i], False),
+                                       batched[:, :, i], rtol=0, atol=1e-15)
