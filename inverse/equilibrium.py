@@ -61,9 +61,11 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     def arr(x):
         return none if x is None else np.ascontiguousarray(x, dtype=float)
 
-    ps, wr, ps_y, wr_y = _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z),
-                                      arr(fss_y), arr(acc_sideframe_y), arr(axlebox_z),
-                                      lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params)
+    ps, wr = np.empty((8, n)), np.empty((8, n))
+    ps_y, wr_y = np.empty((8, n if lateral else 0)), np.empty((8, n if lateral else 0))
+    _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z), arr(fss_y),
+                 arr(acc_sideframe_y), arr(axlebox_z), lateral, _NEST_WHEELS, _WHEELSET_WHEELS,
+                 params, ps, wr, ps_y, wr_y)
     # the wheel-rail contact cannot pull: where the balance asks for a negative wheel load the
     # wheel has lifted and carries none (the balance's error, not a force)
     np.maximum(wr, 0.0, out=wr)
@@ -80,18 +82,14 @@ _WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
 
 @njit(cache=True)
 def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheels,
-                 wheelset_wheels, params):
+                 wheelset_wheels, params, ps, wr, ps_y, wr_y):
     """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given); params
-    g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Returns ps_z, wr_z, ps_y,
-    wr_y by wheel (8, n): each wheel's force contiguous, as the output table holds it
-    (the lateral ones (8, 0) without ``lateral``)."""
+    g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
+    wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
+    force contiguous, as the output table holds it (the lateral ones (8, 0) without
+    ``lateral``), allocated by the caller (:data:`inverse.estimator.ALLOCATED_BY_NUMPY`)."""
     g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params
     n = fss_z.shape[0]
-    ps = np.empty((8, n))
-    wr = np.empty((8, n))
-    n_y = n if lateral else 0
-    ps_y = np.zeros((8, n_y))
-    wr_y = np.zeros((8, n_y))
     roll_moment = np.zeros(4)
     phi = np.empty(4)
     has_sy = acc_sy.shape[1] > 0
@@ -136,4 +134,3 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
                     # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
                     wr_y[wl, t] -= conicity * wr[wl, t]
                     wr_y[wrt, t] += conicity * wr[wrt, t]
-    return ps, wr, ps_y, wr_y

@@ -120,6 +120,13 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
                         "did not converge: the model is not detectable from its measurements)")
 
 
+ALLOCATED_BY_NUMPY = True
+"""The passes write into arrays their callers allocate with numpy, not allocated inside the
+compiled loops: numpy asks the kernel for huge pages for a large array, where an array of a
+long record allocated inside a loop (38 MB for 600 s of eight channels) is faulted in 4 kB page
+by page on every call (5x the cost of filling it; ``benchmarks/inverse_speed.py --tile 132``)."""
+
+
 def _sparse(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A's non-zero entries by rows (indptr, indices, values): a delay line's transition is a
     shift, a few entries where a dense product would take dim² per sample."""
@@ -143,12 +150,12 @@ def _sparse_product(indptr, indices, values, x, out):
 
 
 @njit(cache=True)
-def _filter_pass(indptr, indices, values, C, K, Y):
+def _filter_pass(indptr, indices, values, C, K, Y, X):
     """x_f[k] = x_p + K (y[k] − C x_p), x_p = A x_f[k−1], from x_f[−1] = 0, for Y (n, m,
-    batch): fixed-gain loops (the batch innermost), nothing allocated per sample."""
+    batch), into X (n, dim, batch): fixed-gain loops (the batch innermost), nothing allocated
+    per sample. The caller allocates X (:data:`ALLOCATED_BY_NUMPY`)."""
     n, m, nb = Y.shape
     dim = K.shape[0]
-    X = np.empty((n, dim, nb))
     x = np.zeros((dim, nb))
     xp = np.empty((dim, nb))
     e = np.empty((m, nb))
@@ -169,16 +176,14 @@ def _filter_pass(indptr, indices, values, C, K, Y):
                 for b in range(nb):
                     x[i, b] += g * e[r, b]
         X[k] = x
-    return X
 
 
 @njit(cache=True)
-def _smoother_pass(indptr, indices, values, G, Xf, keep):
-    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]; returns
-    the states ``keep`` of x_s (n, len(keep), batch). The full smoothed state of the next
-    sample is all the recursion needs, so only the kept states are stored."""
+def _smoother_pass(indptr, indices, values, G, Xf, keep, out):
+    """x_s[k] = x_f[k] + G (x_s[k+1] − A x_f[k]) backwards from x_s[n−1] = x_f[n−1]; writes
+    the states ``keep`` of x_s into ``out`` (n, len(keep), batch). The full smoothed state of
+    the next sample is all the recursion needs, so only the kept states are stored."""
     n, dim, nb = Xf.shape
-    out = np.empty((n, keep.shape[0], nb))
     nxt = np.empty((dim, nb))        # x_s[k + 1]
     cur = np.empty((dim, nb))        # x_s[k]
     for i in range(dim):
@@ -204,18 +209,16 @@ def _smoother_pass(indptr, indices, values, G, Xf, keep):
             for b in range(nb):
                 out[k, q, b] = cur[keep[q], b]
         nxt, cur = cur, nxt
-    return out
 
 
 @njit(cache=True)
-def _irw_filter_pass(A, C, K, Y):
+def _irw_filter_pass(A, C, K, Y, X):
     """:func:`_filter_pass` of a two-state model with one measurement (step 1's integrated
     random walk), its products written out with the same operations in the same order (the
-    same numbers): Y (n, 1, batch) -> x_f (n, 2, batch)."""
+    same numbers): Y (n, 1, batch) -> x_f into X (n, 2, batch)."""
     n, _, nb = Y.shape
     a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
     c0, c1, k0, k1 = C[0, 0], C[0, 1], K[0, 0], K[1, 0]
-    X = np.empty((n, 2, nb))
     x0 = np.zeros(nb)
     x1 = np.zeros(nb)
     for k in range(n):
@@ -227,16 +230,14 @@ def _irw_filter_pass(A, C, K, Y):
             x1[b] = p1 + k1 * e
             X[k, 0, b] = x0[b]
             X[k, 1, b] = x1[b]
-    return X
 
 
 @njit(cache=True)
-def _irw_smoother_pass(A, G, Xf, keep):
+def _irw_smoother_pass(A, G, Xf, keep, out):
     """:func:`_smoother_pass` of a two-state model, written out likewise."""
     n, _, nb = Xf.shape
     a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
     g00, g01, g10, g11 = G[0, 0], G[0, 1], G[1, 0], G[1, 1]
-    out = np.empty((n, keep.shape[0], nb))
     s0 = np.empty(nb)
     s1 = np.empty(nb)
     for b in range(nb):
@@ -254,7 +255,6 @@ def _irw_smoother_pass(A, G, Xf, keep):
             s1[b] = f1 + g10 * d0 + g11 * d1
             for q in range(keep.shape[0]):
                 out[k, q, b] = s0[b] if keep[q] == 0 else s1[b]
-    return out
 
 
 @njit(cache=True)
@@ -354,12 +354,13 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     if yb.shape[1] != ss.C.shape[0]:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
+    X = np.empty((yb.shape[0], ss.A.shape[0], yb.shape[2]))
     if ss.A.shape == (2, 2) and ss.C.shape[0] == 1:
-        X = _irw_filter_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.C),
-                             np.ascontiguousarray(ss.K), np.ascontiguousarray(yb))
+        _irw_filter_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.C),
+                         np.ascontiguousarray(ss.K), np.ascontiguousarray(yb), X)
     else:
-        X = _filter_pass(*_sparse(ss.A), np.ascontiguousarray(ss.C),
-                         np.ascontiguousarray(ss.K), np.ascontiguousarray(yb))
+        _filter_pass(*_sparse(ss.A), np.ascontiguousarray(ss.C), np.ascontiguousarray(ss.K),
+                     np.ascontiguousarray(yb), X)
     return X[:, :, 0] if single else X
 
 
@@ -369,13 +370,14 @@ def run_smoother(ss: SteadyState, xf: np.ndarray, states=None) -> np.ndarray:
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
     keep = np.arange(xb.shape[1]) if states is None else np.asarray(states, dtype=np.int64)
-    kernel = _irw_smoother_pass if ss.A.shape == (2, 2) else None
-    if kernel is not None:
-        X = kernel(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.G),
-                   np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
+    X = np.empty((xb.shape[0], keep.shape[0], xb.shape[2]))
+    xb = np.ascontiguousarray(xb, dtype=float)
+    if ss.A.shape == (2, 2):
+        _irw_smoother_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.G), xb,
+                           keep.astype(np.int64), X)
     else:
-        X = _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G),
-                           np.ascontiguousarray(xb, dtype=float), keep.astype(np.int64))
+        _smoother_pass(*_sparse(ss.A), np.ascontiguousarray(ss.G), xb, keep.astype(np.int64),
+                       X)
     return X[:, :, 0] if single else X
 
 

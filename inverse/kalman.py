@@ -809,17 +809,20 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
     record) [N]."""
     if n <= 1:
         return np.sqrt(x)
-    return np.sqrt(np.maximum(_moving_mean(np.asarray(x, dtype=float), n), 0.0))
+    x = np.asarray(x, dtype=float)
+    out = np.empty(x.shape)
+    _moving_mean(x, n, out)
+    return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
 
 @njit(cache=True)
-def _moving_mean(x, w):
+def _moving_mean(x, w, out):
     """Mean of x[t − w // 2 … t + (w − 1) // 2] (zeros outside the record) for each column of
-    x (n, k): a running sum, summed afresh every w samples so that no rounding of a large
-    value that has left the window lingers. O(n) per column where a convolution is O(n w)."""
+    x (n, k), into ``out`` (n, k; :data:`inverse.estimator.ALLOCATED_BY_NUMPY`): a running
+    sum, summed afresh every w samples so that no rounding of a large value that has left the
+    window lingers. O(n) per column where a convolution is O(n w)."""
     n, k = x.shape
     lo, hi = w // 2, (w - 1) // 2
-    out = np.empty((n, k))
     for c in range(k):
         s = 0.0
         for t in range(n):
@@ -833,7 +836,6 @@ def _moving_mean(x, w):
                 if t - lo - 1 >= 0:
                     s -= x[t - lo - 1, c]
             out[t, c] = s / w
-    return out
 
 
 FIT_KEY = "kalman_fit"

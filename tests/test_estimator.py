@@ -70,15 +70,17 @@ def test_two_state_passes_are_the_general_passes_number_for_number(dense):
     A = (np.array([[0.999, h], [-0.4, 0.998]]) if dense else np.array([[1.0, h], [0.0, 1.0]]))
     ss = estimator.steady_state(A, [[1.0, 0.0]], np.diag([1e-7, 1e-3]), [[1e-2]])
     y = np.random.default_rng(3).standard_normal((5000, 1, 3))
-    general = estimator._filter_pass(*estimator._sparse(ss.A), np.ascontiguousarray(ss.C),
-                                     np.ascontiguousarray(ss.K), y)
+    general = np.empty((5000, 2, 3))
+    estimator._filter_pass(*estimator._sparse(ss.A), np.ascontiguousarray(ss.C),
+                           np.ascontiguousarray(ss.K), y, general)
     xf = estimator.run_filter(ss, y)
     assert np.array_equal(xf, general)
     for keep in ([0], [1, 0]):
         k = np.array(keep, dtype=np.int64)
-        assert np.array_equal(estimator.run_smoother(ss, xf, states=keep),
-                              estimator._smoother_pass(*estimator._sparse(ss.A),
-                                                       np.ascontiguousarray(ss.G), xf, k))
+        smoothed = np.empty((5000, len(keep), 3))
+        estimator._smoother_pass(*estimator._sparse(ss.A), np.ascontiguousarray(ss.G), xf, k,
+                                 smoothed)
+        assert np.array_equal(estimator.run_smoother(ss, xf, states=keep), smoothed)
 
 
 def test_undetectable_model_is_refused():
