@@ -114,7 +114,9 @@ class Decimator:
         if self.sos is not None:
             x, self.zi = sps.sosfilt(self.sos, x, axis=0, zi=self.zi)
         first = (-self.pos) % self.m
-        self._out.append(x[first::self.m])
+        # a copy: a view of every m-th row would keep the whole filtered block alive (a
+        # 2-hour record's first pass held 0.66 GB of full-rate blocks for 35 MB of rows)
+        self._out.append(x[first::self.m].copy())
         self.pos += x.shape[0]
 
     def result(self) -> np.ndarray:

@@ -306,6 +306,24 @@ def test_decimator_fed_in_blocks_equals_the_whole_record():
     np.testing.assert_array_equal(decimate(x, 1), x)
 
 
+@pytest.mark.parametrize("m", [1, 20])
+def test_decimator_holds_its_rows_not_the_blocks_it_was_fed(m):
+    """What the decimator keeps is 1 / m of what it is fed, whatever the record's length: a
+    view of every m-th row kept the whole filtered block alive (a 2-hour record's first pass
+    held 0.66 GB of blocks for 35 MB of rows)."""
+    from inverse.registry import Decimator
+
+    d = Decimator(m, 3)
+    blocks = [np.random.default_rng(i).standard_normal((6000, 3)) for i in range(4)]
+    for b in blocks:
+        d.add(b)
+    held = [a for a in d._out]
+    assert all(a.base is None for a in held)              # each owns its rows only
+    assert sum(a.nbytes for a in held) == 4 * 6000 // m * 3 * 8
+    blocks[0][:] = 0.0                                    # the caller's block reused
+    assert np.any(d.result()[0] != 0.0)
+
+
 def test_kalman_chunked_fits_the_drift_the_whole_file_fits(recording, tmp_path):
     """A 0.02 m/s² drift on every accelerometer: the whole-file inversion fits it on the
     record at 50 Hz, a chunked one on the same 50 Hz record gathered by its first pass while it
