@@ -348,12 +348,13 @@ STREAMING = Streaming(
     fit=RecordFit(meta_key=kalman.FIT_KEY, rows=_fit_rows, bias_rows=_bias_rows,
                   stitched_key=kalman.STITCHED_KEY, fit_options={"band_draws": 0},
                   low_rate=_drift_record, low_rate_key=DRIFT_RECORD_KEY))
-"""Chunked, ``kalman`` holds about 5.8 kB per row of a window (its noise draws and band terms
-for every channel) over a process of about 0.6 GB: its default chunk of 30 s with its overlaps
-(10–12 s each way at 60 km/h with axleboxes) stays under 1 GB
-(``benchmarks/long_recording.py --method kalman``: 1413 MB peak with 120 s chunks and 1068 MB
-with 60 s on 0.1 h; on 2 h 1019 MB with 40 s, 960 MB with 30 s). Its levels are fitted once
-to the record; its memory it states itself (``info["memory_rates_per_s"]``)."""
+"""Chunked, ``kalman`` holds about 3.1 kB per row of a window at its peak (its band terms for
+every channel, one noise draw at a time) over a process of about 0.6 GB: its default chunk of
+30 s with its overlaps (10–12 s each way at 60 km/h with axleboxes) stays under 1 GB, and so
+does 60 s (``benchmarks/long_recording.py --hours 2 --method kalman [--chunk-s 60]``: 952 MB
+and 965 MB peak on 2 h); 30 s keeps an online installation's latency (chunk + look-ahead)
+at half a minute. Its levels are fitted once to the record; its memory it states itself
+(``info["memory_rates_per_s"]``)."""
 
 
 METHODS = (Method(
