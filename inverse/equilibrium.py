@@ -80,14 +80,16 @@ _NEST_WHEELS = np.array(ch.NEST_WHEEL_INDEX, dtype=np.int64)
 _WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheels,
                  wheelset_wheels, params, ps, wr, ps_y, wr_y):
     """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given); params
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
     wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
     force contiguous, as the output table holds it (the lateral ones (8, 0) without
-    ``lateral``), allocated by the caller (:data:`inverse.estimator.ALLOCATED_BY_NUMPY`)."""
+    ``lateral``), allocated by the caller (:data:`inverse.estimator.ALLOCATED_BY_NUMPY`). The
+divisors are the wagon's lengths (positive, checked where the wagon is made), so the loop runs
+without zero-division checks (numba's numpy error model: the same numbers)."""
     g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params
     n = fss_z.shape[0]
     roll_moment = np.zeros(4)
