@@ -25,6 +25,8 @@ from numba import njit
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
+from .estimator import output_array
+
 
 def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebox_z: np.ndarray,
                       wagon: WagonParameters, fss_y: np.ndarray | None = None,
@@ -61,8 +63,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     def arr(x):
         return none if x is None else np.ascontiguousarray(x, dtype=float)
 
-    ps, wr = np.empty((8, n)), np.empty((8, n))
-    ps_y, wr_y = np.empty((8, n if lateral else 0)), np.empty((8, n if lateral else 0))
+    ps, wr = output_array((8, n)), output_array((8, n))
+    ps_y, wr_y = output_array((8, n if lateral else 0)), output_array((8, n if lateral else 0))
     _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z), arr(fss_y),
                  arr(acc_sideframe_y), arr(axlebox_z), lateral, _NEST_WHEELS, _WHEELSET_WHEELS,
                  params, ps, wr, ps_y, wr_y)
@@ -87,9 +89,9 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
     wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
     force contiguous, as the output table holds it (the lateral ones (8, 0) without
-    ``lateral``), allocated by the caller (:data:`inverse.estimator.ALLOCATED_BY_NUMPY`). The
-divisors are the wagon's lengths (positive, checked where the wagon is made), so the loop runs
-without zero-division checks (numba's numpy error model: the same numbers)."""
+    ``lateral``), allocated by the caller (:func:`inverse.estimator.output_array`). The
+    divisors are the wagon's lengths (positive, checked where the wagon is made), so the loop
+    runs without zero-division checks (numba's numpy error model: the same numbers)."""
     g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params
     n = fss_z.shape[0]
     roll_moment = np.zeros(4)

@@ -120,11 +120,14 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
                         "did not converge: the model is not detectable from its measurements)")
 
 
-ALLOCATED_BY_NUMPY = True
-"""The passes write into arrays their callers allocate with numpy, not allocated inside the
-compiled loops: numpy asks the kernel for huge pages for a large array, where an array of a
-long record allocated inside a loop (38 MB for 600 s of eight channels) is faulted in 4 kB page
-by page on every call (5x the cost of filling it; ``benchmarks/inverse_speed.py --tile 132``)."""
+def output_array(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised float array for a compiled loop to fill. The large outputs of the
+    passes are allocated here, by numpy, not inside the loops: numpy asks the kernel for huge
+    pages for a large array, where an array of a long record allocated inside a loop (38 MB for
+    600 s of eight channels, above the allocator's threshold for reusing freed memory) is
+    faulted in 4 kB page by page on every call, five times the cost of filling it
+    (``benchmarks/inverse_speed.py --tile 132``)."""
+    return np.empty(shape)
 
 
 def _sparse(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -153,7 +156,7 @@ def _sparse_product(indptr, indices, values, x, out):
 def _filter_pass(indptr, indices, values, C, K, Y, X):
     """x_f[k] = x_p + K (y[k] − C x_p), x_p = A x_f[k−1], from x_f[−1] = 0, for Y (n, m,
     batch), into X (n, dim, batch): fixed-gain loops (the batch innermost), nothing allocated
-    per sample. The caller allocates X (:data:`ALLOCATED_BY_NUMPY`)."""
+    per sample. The caller allocates X (:func:`output_array`)."""
     n, m, nb = Y.shape
     dim = K.shape[0]
     x = np.zeros((dim, nb))
@@ -354,7 +357,7 @@ def run_filter(ss: SteadyState, y: np.ndarray) -> np.ndarray:
     if yb.shape[1] != ss.C.shape[0]:
         raise ScenarioError(f"estimator input: {yb.shape[1]} measurements, the model has "
                             f"{ss.C.shape[0]}")
-    X = np.empty((yb.shape[0], ss.A.shape[0], yb.shape[2]))
+    X = output_array((yb.shape[0], ss.A.shape[0], yb.shape[2]))
     if ss.A.shape == (2, 2) and ss.C.shape[0] == 1:
         _irw_filter_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.C),
                          np.ascontiguousarray(ss.K), np.ascontiguousarray(yb), X)
@@ -370,7 +373,7 @@ def run_smoother(ss: SteadyState, xf: np.ndarray, states=None) -> np.ndarray:
     single = xf.ndim == 2
     xb = xf[:, :, None] if single else xf
     keep = np.arange(xb.shape[1]) if states is None else np.asarray(states, dtype=np.int64)
-    X = np.empty((xb.shape[0], keep.shape[0], xb.shape[2]))
+    X = output_array((xb.shape[0], keep.shape[0], xb.shape[2]))
     xb = np.ascontiguousarray(xb, dtype=float)
     if ss.A.shape == (2, 2):
         _irw_smoother_pass(np.ascontiguousarray(ss.A), np.ascontiguousarray(ss.G), xb,

@@ -810,7 +810,7 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
     if n <= 1:
         return np.sqrt(x)
     x = np.asarray(x, dtype=float)
-    out = np.empty(x.shape)
+    out = estimator.output_array(x.shape)
     _moving_mean(x, n, out)
     return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
@@ -818,7 +818,7 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
 @njit(cache=True)
 def _moving_mean(x, w, out):
     """Mean of x[t − w // 2 … t + (w − 1) // 2] (zeros outside the record) for each column of
-    x (n, k), into ``out`` (n, k; :data:`inverse.estimator.ALLOCATED_BY_NUMPY`): a running
+    x (n, k), into ``out`` (n, k; :func:`inverse.estimator.output_array`): a running
     sum, summed afresh every w samples so that no rounding of a large value that has left the
     window lingers. O(n) per column where a convolution is O(n w)."""
     n, k = x.shape
