@@ -25,7 +25,7 @@ from numba import njit
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
-from .estimator import output_array
+from .integration import output_array
 
 
 def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebox_z: np.ndarray,
@@ -89,7 +89,7 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
     wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
     force contiguous, as the output table holds it (the lateral ones (8, 0) without
-    ``lateral``), allocated by the caller (:func:`inverse.estimator.output_array`). The
+    ``lateral``), allocated by the caller (:func:`inverse.integration.output_array`). The
     divisors are the wagon's lengths (positive, checked where the wagon is made), so the loop
     runs without zero-division checks (numba's numpy error model: the same numbers)."""
     g, msf, jsf, mw, jwx, lw, yp, bc, r0, k_pr, conicity = params

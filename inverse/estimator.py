@@ -26,6 +26,8 @@ from scipy import linalg
 
 from scenarios.errors import ScenarioError
 
+from .integration import output_array
+
 
 @dataclass(frozen=True)
 class SteadyState:
@@ -118,16 +120,6 @@ def riccati_doubling(A, C, Q, R, tol: float = 1e-12, max_iter: int = 100) -> np.
                 break
     raise ScenarioError("estimator model: no steady-state Kalman gain (the Riccati equation "
                         "did not converge: the model is not detectable from its measurements)")
-
-
-def output_array(shape: tuple[int, ...]) -> np.ndarray:
-    """An uninitialised float array for a compiled loop to fill. The large outputs of the
-    passes are allocated here, by numpy, not inside the loops: numpy asks the kernel for huge
-    pages for a large array, where an array of a long record allocated inside a loop (38 MB for
-    600 s of eight channels, above the allocator's threshold for reusing freed memory) is
-    faulted in 4 kB page by page on every call, five times the cost of filling it
-    (``benchmarks/inverse_speed.py --tile 132``)."""
-    return np.empty(shape)
 
 
 def _sparse(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -105,6 +105,17 @@ def _catmull_rom_at(x_in, k, f, c1, c2, c3, u):
         u[c] = x_in[k, c] + 0.5 * f * (c1[c] + f * (c2[c] + f * c3[c]))
 
 
+def output_array(shape: tuple[int, ...]) -> np.ndarray:
+    """An uninitialised float array for a compiled loop to fill. The large outputs of the
+    passes are allocated here, by numpy, not inside the loops: numpy asks the kernel for huge
+    pages for a large array, where an array of a long record allocated inside a loop (38 MB for
+    600 s of eight channels, above the allocator's threshold for reusing freed memory) is
+    faulted in 4 kB page by page on every call, five times the cost of filling it
+    (``benchmarks/inverse_speed.py --tile 132``). The 28-DoF integrators keep theirs: their
+    force evaluations, not their pages, set their cost (the same CPU either way on 600 s)."""
+    return np.empty(shape)
+
+
 _VEC = types.float64[::1]
 FORCE_LAW = types.FunctionType(types.void(_VEC, _VEC, _VEC, _VEC, _VEC, _VEC))
 """Type of a model's equations of motion for :func:`zhai_substeps`, ``forces(q, v, u, p, acc,

@@ -64,7 +64,7 @@ from .carbody import rigid_body
 from .track_plane import to_track_plane
 from .warp import sideframe_from_track
 from .integration import (LONGEST_WAVELENGTH_M, _butterworth, double_integrate, drift_cutoff_hz,
-                          lowpass, zero_phase)
+                          lowpass, output_array, zero_phase)
 
 PARAMETER_FIELDS = {
     # option (one standard deviation): wagon parameter, kind
@@ -810,7 +810,7 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
     if n <= 1:
         return np.sqrt(x)
     x = np.asarray(x, dtype=float)
-    out = estimator.output_array(x.shape)
+    out = output_array(x.shape)
     _moving_mean(x, n, out)
     return np.sqrt(np.maximum(out, 0.0, out=out), out=out)
 
@@ -818,7 +818,7 @@ def _moving_rms(x: np.ndarray, n: int) -> np.ndarray:
 @njit(cache=True)
 def _moving_mean(x, w, out):
     """Mean of x[t − w // 2 … t + (w − 1) // 2] (zeros outside the record) for each column of
-    x (n, k), into ``out`` (n, k; :func:`inverse.estimator.output_array`): a running
+    x (n, k), into ``out`` (n, k; :func:`inverse.integration.output_array`): a running
     sum, summed afresh every w samples so that no rounding of a large value that has left the
     window lingers. O(n) per column where a convolution is O(n w)."""
     n, k = x.shape
