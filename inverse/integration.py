@@ -110,9 +110,11 @@ def output_array(shape: tuple[int, ...]) -> np.ndarray:
     passes are allocated here, by numpy, not inside the loops: numpy asks the kernel for huge
     pages for a large array, where an array of a long record allocated inside a loop (38 MB for
     600 s of eight channels, above the allocator's threshold for reusing freed memory) is
-    faulted in 4 kB page by page on every call, five times the cost of filling it
-    (``benchmarks/inverse_speed.py --tile 132``). The 28-DoF integrators keep theirs: their
-    force evaluations, not their pages, set their cost (the same CPU either way on 600 s)."""
+    faulted in 4 kB page by page on every call: the bogie balance's four (8, 600 000) outputs
+    took 150 ms allocated in its loop, 33 ms allocated by numpy, 17 ms to fill when already
+    faulted in (kalman with its bands calls it 25 times). The 28-DoF integrators keep theirs:
+    their force evaluations, not their pages, set their cost (the same CPU either way on
+    600 s)."""
     return np.empty(shape)
 
 
