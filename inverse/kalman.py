@@ -72,6 +72,7 @@ PARAMETER_FIELDS = {
     "band_wedge_friction": ("wedge_friction_ratio", "relative"),
     "band_nest_stiffness": ("nest_vertical_stiffness", "relative"),
     "band_carbody_mass": ("carbody", "relative"),
+    "band_centre_bowl_radius": ("centre_bowl_radius", "relative"),
 }
 """The wagon parameters whose stated uncertainty (the ``band_*`` options of the method,
 :class:`inverse.methods.kalman.BandOptions`) the bands carry: "relative" p (1 + s), "factor"

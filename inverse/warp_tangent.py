@@ -38,7 +38,8 @@ y_n, k_s, the wedge law, k_cb, r_cb, β0, k_sb y_sb², the centre plate's lever 
 afresh: the wedge law's friction limit moves every break-away and every stuck level with it,
 and along a history that breaks away every few cycles the first-order change is not the
 change (a 1 % higher μ_w: the tangent's warp change off the true one by 40 % RMS on the
-test's history, ``tests/test_warp_tangent.py``); the others no band term moves."""
+test's history, ``tests/test_warp_tangent.py``); of the others only the plate's radius r_cb
+is moved by a band term (``band_centre_bowl_radius``), solved afresh as well."""
 
 
 @dataclass(frozen=True)

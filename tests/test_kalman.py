@@ -112,7 +112,8 @@ def test_noise_and_bias_cost_at_most_half_the_noise_free_error(case1):
 
 
 NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
-                     band_nest_stiffness=0.0, band_speed=0.0, band_sensor_position_m=0.0,
+                     band_nest_stiffness=0.0, band_centre_bowl_radius=0.0, band_speed=0.0,
+                     band_sensor_position_m=0.0,
                      band_sideframe_inertia=False)
 
 
@@ -142,6 +143,23 @@ def test_parameter_band_payload_share_and_quadrature_sum(case1):
     # independent contributions add in quadrature (variances, then the same moving RMS)
     assert np.allclose(s_both ** 2, s_mass ** 2 + s_speed ** 2 - s0 ** 2, rtol=1e-6,
                        atol=1.0)
+
+
+def test_plate_radius_band_term_needs_a_roll_moment(case1, case2):
+    """The centre plate's radius (assumed) enters only where a roll moment rocks the bolster on
+    its plate: on Case 1's symmetric dip its band term adds nothing, on Case 2's cross level it
+    adds more than 0.5 % of the static wheel load (the loaded plates' rims lift there)."""
+    q0 = WagonParameters().static_wheel_load
+    for truth, lo, hi in ((case1, 0.0, 1.0), (case2, 0.005 * q0, 0.05 * q0)):
+        inp = _no_track(truth)
+        out = []
+        for sigma in (0.0, 0.1):
+            res = inverse.invert(inp, method="kalman", band_draws=0,
+                                 **{**NO_PARAMETERS, "band_centre_bowl_radius": sigma})
+            out.append(np.column_stack([res.forces[f"std_{c}"] for c in ch.FORCE_WR_Z]))
+        assert res.info["band"]["parameters"] == ["band_centre_bowl_radius"]
+        extra = np.sqrt(np.maximum(out[1] ** 2 - out[0] ** 2, 0.0)).max()
+        assert lo <= extra <= hi if lo > 0 else extra <= hi, extra
 
 
 @pytest.mark.parametrize("case", ["case1", "case2"])

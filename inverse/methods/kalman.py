@@ -39,6 +39,9 @@ class BandOptions:
     band_wedge_friction: float = option(
         "float", 0.15, "band: wedge friction relative 1-sigma uncertainty (design range "
         "0.08–0.13 about 0.10: ±30 %)", ge=0.0)
+    band_centre_bowl_radius: float = option(
+        "float", 0.1, "band: centre plate rocking radius relative 1-sigma uncertainty (an "
+        "assumed value standing for the plate's contact form too: ±20 %)", ge=0.0)
     band_nest_stiffness: float = option(
         "float", 0.05, "band: spring nest vertical stiffness relative 1-sigma uncertainty "
         "(coil tolerance ±10 %)", ge=0.0)
@@ -55,6 +58,7 @@ CALIBRATION_STD = {
     "primary_roll_stiffness_std": ("band_primary_roll_factor", "factor"),
     "wedge_friction_ratio_std": ("band_wedge_friction", "relative"),
     "nest_vertical_stiffness_std": ("band_nest_stiffness", "relative"),
+    "centre_bowl_radius_std": ("band_centre_bowl_radius", "relative"),
 }
 """Standard errors a self-calibrated wagon file may state in its ``[calibration]`` table, each
 relative to the calibrated value (0.02: ±2 % one sigma), and the band option each sets
