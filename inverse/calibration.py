@@ -1,8 +1,10 @@
 """Self-calibration: the wagon parameters the inverse's error hangs on, estimated from records.
 
 What a nominal model gets wrong and the inverse cannot check (``inverse/README.md``,
-Calibration): the car-body mass (payload), the primary roll stiffness (an *assumed* value) and
-the wedge friction level. The warp (twist) stiffness is not a parameter of its own in the
+Calibration): the car-body mass (payload), the primary roll stiffness (an *assumed* value), the
+wedge friction level and the centre plate's rocking radius (*assumed*, with the plate's contact
+form: where the bolster starts to rock on its plate, which the twist's wheel unloading hangs on,
+most on the empty wagon). The warp (twist) stiffness is not a parameter of its own in the
 inverse models: it is the nest stiffness and the wedges' friction in series with the bolsters'
 rocking on the centre plates (:func:`inverse.warp.nest_warp`), so it is calibrated through the
 wedge friction.
@@ -30,7 +32,8 @@ carry what both need):
     The inverse method's own wheel–rail forces (``kalman`` without rails, ``rigidbody`` with
     them) with the candidate wagon against the measured ones. The mean wheel load identifies
     the payload (a static offset no acceleration carries), the wheel-load differences over the
-    track's twist the primary roll stiffness, the dynamic part the wedge friction.
+    track's twist the primary roll stiffness and, where the twist rocks the bolsters on their
+    centre plates, the plate's radius; the dynamic part the wedge friction.
 
 Standard errors come from the Gauss–Newton information JᵀJ / s² at the optimum, corrected for
 the residuals' autocorrelation (the record's n samples are worth n / τ independent ones, τ the
@@ -91,9 +94,13 @@ PARAMETERS = {
                                         (0.0, 100.0), "band_primary_roll_factor", "factor"),
     "wedge_friction_ratio": Parameter("wedge_friction_ratio", 0.15, (0.2, 5.0),
                                       "band_wedge_friction", "relative"),
+    "centre_bowl_radius": Parameter("centre_bowl_radius", 0.1, (0.5, 2.0),
+                                    "band_centre_bowl_radius", "relative"),
 }
 """Calibrated parameters. Priors: payload known to ±5 % (2σ), primary roll x0.3 … x3
-plausible (an assumed value), wedge friction 0.08–0.13 about 0.10 (±30 %, 2σ)."""
+plausible (an assumed value), wedge friction 0.08–0.13 about 0.10 (±30 %, 2σ), the centre
+plate's rocking radius ±20 % (2σ; an assumed value, and the inverse's ring of contact stands for
+whatever the plate bears on: its fitted radius is an effective one, :func:`inverse.warp.nest_warp`)."""
 
 NEST_STIFFNESS_REL_SIGMA = 0.05
 """Stated 1-sigma uncertainty of the nest stiffness (coil tolerance ±10 %, 2σ): the car-body
@@ -102,7 +109,8 @@ dynamics see k / m, so this much of the mass stays unknown whatever the record."
 CRITERIA = ("dynamics", "forces")
 CRITERION_PARAMETERS = {
     "dynamics": ("wedge_friction_ratio",),
-    "forces": ("carbody_mass", "primary_roll_stiffness", "wedge_friction_ratio"),
+    "forces": ("carbody_mass", "primary_roll_stiffness", "wedge_friction_ratio",
+               "centre_bowl_radius"),
 }
 SKIP_S = 1.0
 """Warm-up left out of the output errors [s] (the car-body model starts at rest)."""
@@ -601,6 +609,15 @@ a criterion better than the nominal's to be chosen: a Bayes factor of 100 at equ
 (Jeffreys' "decisive"); on the car-body criterion it must also be better on every segment of
 the records (:func:`_segments`); else the nominal is kept."""
 
+MODEL_CHOICE_EXPLAINED = 0.5
+"""Share of the car-body acceleration's variance (below :data:`CARBODY_BAND_HZ`, after the
+warm-up) the better of the two wedge types' car-body models must explain for the car-body
+criterion to choose between them: the evidence ratio of two models that both miss most of the
+record measures which misses it less, not which wedge the wagon has. On the robustness suite's
+calibration records (``validation/calibration_suite.py``) the loaded wagon's model explains
+70–72 %, the empty wagon's 19–29 %; there, on a truth with variable wedges, constant ones had
+been chosen by Δln p = +42 on every segment."""
+
 WEDGE_LOCK_MARGIN = 0.9
 """A constant wedge's column friction is fitted up to this fraction of tan α (at tan α the
 wedge locks: its normal force F_c / (tan α − μ_c) is unbounded)."""
@@ -666,9 +683,11 @@ def _switch(ratio: float, better: int | None, segments: int | None) -> bool:
 
 
 def _verdict_text(nominal: str, other: str, ratio: float, n_eff: float, switch: bool,
-                  segments: str = "") -> str:
+                  segments: str = "", blocked: str = "") -> str:
     text = (f"{other} preferred by Δln p = {ratio:.1f} (n_eff {n_eff:.0f}{segments})"
             if ratio > 0 else f"{nominal} preferred by Δln p = {-ratio:.1f} (n_eff {n_eff:.0f})")
+    if blocked:
+        return text + f": kept {nominal} ({blocked})"
     return text + (": chosen" if switch else f": kept {nominal}" + (
         f" (switching needs Δln p ≥ {WEDGE_TYPE_EVIDENCE:.1f}"
         + (" and every segment)" if segments else ")") if ratio > 0 else ""))
@@ -694,7 +713,7 @@ def _forces_wedge_type(recs, wagon, sub, method, opts, fit, earlier):
     ratio, n_eff = _log_evidence_ratio(fit[2], float(fit[0][k]), fit_o[2], float(fit_o[0][k]))
     switch = _switch(ratio, None, None)
     verdict = {"criterion": "forces", "nominal": nominal, "chosen": other if switch else nominal,
-               "log_evidence_ratio": ratio, "n_eff": n_eff,
+               "switched": int(switch), "log_evidence_ratio": ratio, "n_eff": n_eff,
                "level_factor": {nominal: float(fit[0][k]), other: float(fit_o[0][k])},
                "rms": {nominal: fit[2]["rms"], other: fit_o[2]["rms"]},
                "verdict": _verdict_text(nominal, other, ratio, n_eff, switch)}
@@ -708,10 +727,11 @@ def choose_wedge_type(recs: Sequence[Record], wagon: WagonParameters) -> dict[st
     car-body criterion fitted with each (its friction level free), the log-evidence ratio
     Δ ln p of the other type over the nominal's (:func:`_log_evidence_ratio`: likelihood and
     the level's prior), on the whole records and on each segment. The other type is chosen
-    when Δ ln p ≥ :data:`WEDGE_TYPE_EVIDENCE` and it is better on every segment; else the
-    nominal is kept (the data cannot tell). Returns the verdict (``chosen``, ``log_evidence_ratio``,
-    ``n_eff``, per type the level factor and RMS residual, ``segments_preferring``,
-    ``verdict``)."""
+    when Δ ln p ≥ :data:`WEDGE_TYPE_EVIDENCE`, it is better on every segment and the better
+    model explains at least :data:`MODEL_CHOICE_EXPLAINED` of the car-body acceleration; else
+    the nominal is kept (the data cannot tell). Returns the verdict (``chosen``,
+    ``log_evidence_ratio``, ``n_eff``, per type the level factor and RMS residual,
+    ``signal_rms``, ``explained``, ``segments_preferring``, ``verdict``)."""
     nominal = wagon.wedge_type
     other = next(t for t in WEDGE_TYPES if t != nominal)
     fits = {t: _wedge_fit(recs, wagon.replace(wedge_type=t)) for t in (nominal, other)}
@@ -723,15 +743,38 @@ def choose_wedge_type(recs: Sequence[Record], wagon: WagonParameters) -> dict[st
         part = {t: _wedge_fit([seg], wagon.replace(wedge_type=t), fits[t][0]) for t in fits}
         better += _log_evidence_ratio(part[nominal][1], math.exp(part[nominal][0]),
                                       part[other][1], math.exp(part[other][0]))[0] > 0
+    signal = _carbody_band_rms(recs, wagon)
+    explained = 1.0 - (min(f[1]["rms"] for f in fits.values()) / signal) ** 2 if signal > 0 \
+        else 0.0
     switch = _switch(ratio, better, len(segs))
+    blocked = ""
+    if switch and explained < MODEL_CHOICE_EXPLAINED:
+        switch = False
+        blocked = (f"the car-body model explains {100 * explained:.0f} % of the car body's "
+                   f"acceleration below {CARBODY_BAND_HZ:g} Hz: a choice needs "
+                   f"{100 * MODEL_CHOICE_EXPLAINED:.0f} %")
     chosen = other if switch else nominal
     verdict = _verdict_text(nominal, other, ratio, n_eff, switch,
-                            f"; better on {better}/{len(segs)} segments")
+                            f"; better on {better}/{len(segs)} segments", blocked)
     return {"criterion": "dynamics", "nominal": nominal, "chosen": chosen,
-            "log_evidence_ratio": ratio,
+            "switched": int(switch), "log_evidence_ratio": ratio,
             "n_eff": n_eff, "segments": len(segs), "segments_preferring": better,
             "level_factor": {t: math.exp(f[0]) for t, f in fits.items()},
-            "rms": {t: f[1]["rms"] for t, f in fits.items()}, "verdict": verdict}
+            "rms": {t: f[1]["rms"] for t, f in fits.items()}, "signal_rms": signal,
+            "explained": explained, "verdict": verdict}
+
+
+def _carbody_band_rms(recs: Sequence[Record], wagon: WagonParameters) -> float:
+    """RMS [m/s²] of the measured car-body accelerations the car-body criterion compares (below
+    :data:`CARBODY_BAND_HZ`, after the warm-up), over all records."""
+    total, count = 0.0, 0
+    for rec in recs:
+        _zsf, cutoff = _sideframe_heights(rec, wagon)
+        skip = int(SKIP_S / rec.dt)
+        m = lowpass(_measured_carbody(rec, cutoff), rec.dt, CARBODY_BAND_HZ)[skip:-skip or None]
+        total += float(np.sum(m ** 2))
+        count += m.size
+    return math.sqrt(total / count) if count else 0.0
 
 
 def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "none",
@@ -877,6 +920,10 @@ _NOT_SEEN = {
     "primary_roll_stiffness": "no acceleration sees it (it shares the load between a "
                               "wheelset's wheels); a record with measured wheel loads over a "
                               "twisted track identifies it",
+    "centre_bowl_radius": "not from accelerations (the car-body model of this criterion has "
+                          "no centre plate: the plates rock under slow twist, which moves the "
+                          "car body too little); a record with measured wheel loads over a "
+                          "twisted track identifies it",
     "wedge_friction_ratio": "from accelerations the car-body model's estimate differs between "
                             "segments of the record (its misfit drives it) or moves with k/m "
                             "(payload, nest stiffness); a record with measured wheel loads "

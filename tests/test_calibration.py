@@ -86,6 +86,34 @@ def test_forces_recover_payload_and_primary_roll_of_the_inverse_itself(wagon):
     assert r.factor == pytest.approx(2.5, rel=1e-2)
 
 
+@pytest.mark.parametrize("load", ["loaded", "empty"])
+def test_forces_recover_the_centre_plate_radius_of_the_inverse_itself(load):
+    """The centre plate's rocking radius (assumed) from wheel loads made by the inverse
+    (rigidbody, rails given) with a plate 20 % larger: found, and the calibrated wagon has it;
+    the accelerations alone leave it nominal and say why."""
+    import inverse
+
+    nominal = WagonParameters().with_load(load)
+    true = cal.calibrated_wagon(nominal, {"centre_bowl_radius": 1.2})
+    assert true.centre_bowl_radius == pytest.approx(1.2 * nominal.centre_bowl_radius)
+    rec = _record(nominal, duration_s=6.0)
+    f = inverse.invert(rec, method="rigidbody", wagon=true).forces
+    for c in ch.FORCE_WR_Z:
+        rec.data[c] = f[c]
+    res = cal.calibrate([rec], nominal, rails="given", criteria=("forces",),
+                        names=("centre_bowl_radius",))
+    e = res.estimates["centre_bowl_radius"]
+    assert e.identified and e.criterion == "forces"
+    assert e.factor == pytest.approx(1.2, rel=1e-3)
+    assert res.wagon.centre_bowl_radius == pytest.approx(e.value)
+    assert res.band_options() == {"band_centre_bowl_radius": pytest.approx(e.se_relative)}
+    acc = cal.calibrate([rec], nominal, rails="given", criteria=("dynamics",),
+                        names=("centre_bowl_radius",), choose_wedge=False)
+    e = acc.estimates["centre_bowl_radius"]
+    assert not e.identified and "wheel loads" in e.note
+    assert acc.wagon.centre_bowl_radius == nominal.centre_bowl_radius
+
+
 def _own_wheel_loads(wagon, true, duration_s=6.0):
     """A record whose wheel loads are the inverse's own (rigidbody, rails given) with the
     ``true`` wagon."""
@@ -341,6 +369,26 @@ def test_wedge_type_chosen_from_a_constant_wedge_record(tmp_path, capsys, wagon)
                           tmp_path / "pred.parquet", "--info", tmp_path / "info.json"], capsys)
     assert rc == 0, err
     assert "wedge_type" not in err
+
+
+def test_wedge_type_not_chosen_by_a_car_body_model_that_misses_the_record(monkeypatch, wagon):
+    """The evidence ratio of two car-body models says which describes the record better; only
+    where the better one describes most of it (:data:`MODEL_CHOICE_EXPLAINED` of the car-body
+    acceleration's variance) does it say which wedge the wagon has. The car body's own model
+    explains all of its own constant-wedge record (chosen); asked for more than that, the same
+    record keeps the nominal and says why (the empty wagon's truth records: 19-29 %, where
+    a Δln p of +42 had chosen constant wedges for variable ones)."""
+    rec = _record(wagon.replace(wedge_type="constant"), duration_s=9.0)
+    v = cal.calibrate([rec], wagon, rails="given", names=("wedge_friction_ratio",)
+                      ).criteria["wedge_type"]
+    assert v["chosen"] == "constant" and v["switched"] == 1 and v["explained"] > 0.99, v
+    monkeypatch.setattr(cal, "MODEL_CHOICE_EXPLAINED", 1.0)
+    res = cal.calibrate([rec], wagon, rails="given", names=("wedge_friction_ratio",))
+    v = res.criteria["wedge_type"]
+    assert v["chosen"] == "variable" and v["switched"] == 0, v
+    assert v["log_evidence_ratio"] > 10 * cal.WEDGE_TYPE_EVIDENCE
+    assert "kept variable (the car-body model explains" in v["verdict"], v["verdict"]
+    assert res.wagon.wedge_type == "variable"
 
 
 @pytest.mark.parametrize("truth", [{"wedge_friction_ratio": 0.13}, {"load": "empty"}])

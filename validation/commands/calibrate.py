@@ -7,10 +7,12 @@ from validation import outputs
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "calibrate", help="estimate payload, primary roll stiffness, wedge friction and "
-                          "wedge type from calibration records; write a wagon TOML",
+        "calibrate", help="estimate payload, primary roll stiffness, wedge friction, centre "
+                          "plate radius and wedge type from calibration records; write a "
+                          "wagon TOML",
         description="Estimate the wagon parameters the inverse's error hangs on (car-body mass, "
-                    "primary roll stiffness, wedge friction level; the wedge type, variable or "
+                    "primary roll stiffness, wedge friction level, the centre plate's rocking "
+                    "radius from wheel loads; the wedge type, variable or "
                     "constant, chosen by the fit of the car body) from one or more records "
                     "(Parquet or CSV, channel names as for invert: car-body and sideframe "
                     "accelerations, speed_kmh; with --rails given the rail heights track_z_w*; "
