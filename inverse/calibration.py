@@ -615,7 +615,7 @@ warm-up) the better of the two wedge types' car-body models must explain for the
 criterion to choose between them: the evidence ratio of two models that both miss most of the
 record measures which misses it less, not which wedge the wagon has. On the robustness suite's
 calibration records (``validation/calibration_suite.py``) the loaded wagon's model explains
-70–72 %, the empty wagon's 19–29 %; there, on a truth with variable wedges, constant ones had
+67–72 %, the empty wagon's 17–29 %; there, on a truth with variable wedges, constant ones had
 been chosen by Δln p = +42 on every segment."""
 
 WEDGE_LOCK_MARGIN = 0.9

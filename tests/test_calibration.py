@@ -376,7 +376,7 @@ def test_wedge_type_not_chosen_by_a_car_body_model_that_misses_the_record(monkey
     where the better one describes most of it (:data:`MODEL_CHOICE_EXPLAINED` of the car-body
     acceleration's variance) does it say which wedge the wagon has. The car body's own model
     explains all of its own constant-wedge record (chosen); asked for more than that, the same
-    record keeps the nominal and says why (the empty wagon's truth records: 19-29 %, where
+    record keeps the nominal and says why (the empty wagon's truth records: 17-29 %, where
     a Δln p of +42 had chosen constant wedges for variable ones)."""
     rec = _record(wagon.replace(wedge_type="constant"), duration_s=9.0)
     v = cal.calibrate([rec], wagon, rails="given", names=("wedge_friction_ratio",)

@@ -2,7 +2,9 @@
 --calibrate``).
 
 For each perturbation of a parameter the error hangs on (payload ±5 %, primary roll ×0.3 / ×3 /
-none, wedge friction ±30 %, constant wedges: the wedge type), the perturbed truth runs a
+none, wedge friction ±30 %, the centre plate's radius 0.15 / 0.21 m, constant wedges: the wedge
+type; the nominal wagon and the plate's radius also empty, :data:`EMPTY_ROWS`, whose plates rock
+under a fifth of the loaded wagon's load), the perturbed truth runs a
 *calibration record*: a Class 3 stretch (:data:`CALIBRATION_TRACK_LENGTH_M` m, track seed :data:`CALIBRATION_TRACK_SEED`, a realisation
 the evaluation cases never use) at :data:`CALIBRATION_SPEED_KMH` km/h. The wagon is calibrated
 from it (:func:`inverse.calibration.calibrate`) in two ways:
@@ -27,12 +29,20 @@ import numpy as np
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError
 
+EMPTY = ", empty"
+"""Suffix of a row run on the empty wagon (its calibration record and cases empty)."""
+PLATE_ROWS = ("centre-bowl radius 0.15 m", "centre-bowl radius 0.21 m")
+EMPTY_ROWS = tuple(n + EMPTY for n in ("nominal",) + PLATE_ROWS)
+"""The rows run on the empty wagon too: the nominal truth (whose plate bears on four rim points,
+the inverse's on a ring: its calibrated radius is an effective one) and the plate's radius."""
 PERTURBATIONS = ("car-body mass -5 %", "car-body mass +5 %", "primary roll x0.3",
                  "primary roll x3", "primary roll none", "wedge friction -30 %",
-                 "wedge friction +30 %", "wedge type constant")
+                 "wedge friction +30 %") + PLATE_ROWS + ("wedge type constant",) + EMPTY_ROWS
 MODEL_FORM_ROWS = ("wedge type constant",)
 """Rows whose truth differs in a model form (the wedge type) rather than a parameter value: left
-out of ``worst``, the parameter rows' worst, and gated on their own."""
+out of ``worst``, the parameter rows' worst, and gated on their own; so are
+:data:`EMPTY_ROWS` (``worst_empty``: the empty wagon's Case 2 is a few per cent off even
+nominal, ``inverse/README.md``, The empty wagon)."""
 CALIBRATION_SPEED_KMH = 60.0
 CALIBRATION_TRACK_SEED = 11
 CALIBRATION_TRACK_LENGTH_M = 150.0
@@ -41,12 +51,19 @@ MODES = ("accelerations", "wheel loads")
 METHOD = "kalman"
 
 
-def calibration_run():
+def calibration_run(load: str = "loaded"):
     from scenarios.runs import load_sweep
 
     return load_sweep("table1").base.with_changes(**{
         "track.seed": CALIBRATION_TRACK_SEED, "track.length_m": CALIBRATION_TRACK_LENGTH_M,
-        "speed_kmh": CALIBRATION_SPEED_KMH, "name": "calibration"})
+        "speed_kmh": CALIBRATION_SPEED_KMH, "name": "calibration", "wagon.load": load})
+
+
+def _row(name: str) -> tuple[str, str]:
+    """(the robustness suite's perturbation, the load state) of a row of :data:`PERTURBATIONS`."""
+    if name.endswith(EMPTY):
+        return name[:-len(EMPTY)], "empty"
+    return name, "loaded"
 
 
 def record(truth, with_forces: bool, q0: float, seed: int = 7):
@@ -76,11 +93,12 @@ def run_job(name: str) -> dict[str, Any]:
     from validation import metrics, pipeline, robustness
 
     logging.getLogger("inverse").setLevel(logging.ERROR)
-    p = next((q for q in robustness.PERTURBATIONS if q.name == name), None)
+    base, load = _row(name)
+    p = next((q for q in robustness.PERTURBATIONS if q.name == base), None)
     if p is None:
         raise ScenarioError(f"calibration suite: perturbation {name!r} unknown")
     method, options = robustness.METHODS[METHOD]
-    crun = calibration_run()
+    crun = calibration_run(load)
     truth_w = robustness.truth_wagon(crun, p)
     ctruth = robustness._simulate(crun, truth_w, p.detail)
     nominal = WagonParameters().with_load(crun.wagon.load)
@@ -102,7 +120,7 @@ def run_job(name: str) -> dict[str, Any]:
         out["estimates"][mode] = {k: e.to_dict() for k, e in cal.estimates.items()}
         out.setdefault("wedge_type", {})[mode] = cal.criteria["wedge_type"]
     for case in ("case1", "case2"):
-        run = load_run(case)
+        run = load_run(case).with_changes(**{"wagon.load": load})
         w = robustness.truth_wagon(run, p)
         truth = robustness._simulate(run, w, p.detail)
         measured = pipeline.measured_inputs(truth)
@@ -122,9 +140,9 @@ def run_job(name: str) -> dict[str, Any]:
 
 
 def selected(names=None) -> list[str]:
-    """The rows of :data:`PERTURBATIONS` among ``names`` (None: all); none: a one-line
-    error."""
-    todo = [n for n in PERTURBATIONS if names is None or n in names]
+    """The rows of :data:`PERTURBATIONS` among ``names`` (None: all; a row named runs its empty
+    wagon's row too, where there is one); none: a one-line error."""
+    todo = [n for n in PERTURBATIONS if names is None or _row(n)[0] in names]
     if not todo:
         raise ScenarioError("calibration suite: none of the rows named is calibrated (rows: "
                             + ", ".join(PERTURBATIONS) + ")")
@@ -135,8 +153,9 @@ def run(workers: int | None = None, progress: bool | None = None,
         names=None) -> dict[str, Any]:
     """Every perturbation of :data:`PERTURBATIONS` (``names``: those of them named only):
     metrics ``rows`` (name → before, after per mode, estimates, the wedge type's verdict) and
-    ``worst`` (each column's worst over the parameter rows: all but
-    :data:`MODEL_FORM_ROWS`)."""
+    ``worst`` (each column's worst over the loaded wagon's parameter rows: all but
+    :data:`MODEL_FORM_ROWS` and :data:`EMPTY_ROWS`; those of the empty rows prefixed
+    ``empty_``)."""
     from validation.engine import map_unordered
 
     todo = selected(names)
@@ -147,12 +166,14 @@ def run(workers: int | None = None, progress: bool | None = None,
         rows[res.pop("name")] = res
     rows = {n: rows[n] for n in todo}
     worst: dict[str, float] = {}
-    for key in ("before",) + MODES:
-        for col in ("case1_wr", "case2_wr"):
-            vals = [r[key][col] for n, r in rows.items()
-                    if r.get(key, {}).get(col) is not None and n not in MODEL_FORM_ROWS]
-            if vals:
-                worst[f"{col}_{key.replace(' ', '_')}"] = max(vals)
+    for prefix, chosen in (("", lambda n: n not in MODEL_FORM_ROWS + EMPTY_ROWS),
+                           ("empty_", lambda n: n in EMPTY_ROWS)):
+        for key in ("before",) + MODES:
+            for col in ("case1_wr", "case2_wr"):
+                vals = [r[key][col] for n, r in rows.items()
+                        if r.get(key, {}).get(col) is not None and chosen(n)]
+                if vals:
+                    worst[f"{prefix}{col}_{key.replace(' ', '_')}"] = max(vals)
     return {"method": METHOD, "record": {
         "track": f"FRA class 3, seed {CALIBRATION_TRACK_SEED}, {CALIBRATION_TRACK_LENGTH_M:g} m",
         "speed_kmh": CALIBRATION_SPEED_KMH, "force_noise_fraction": FORCE_NOISE_FRACTION},
@@ -171,7 +192,7 @@ def _est(est: dict, wedge: dict | None = None) -> str:
                      f"for {other})")
     for name, e in est.items():
         short = {"carbody_mass": "mass", "primary_roll_stiffness": "roll",
-                 "wedge_friction_ratio": "wedge"}[name]
+                 "wedge_friction_ratio": "wedge", "centre_bowl_radius": "plate"}[name]
         if e["identified"] and e.get("limit_factor") is not None:
             cells.append(f"{short} ×{e['factor']:.3g} (at its bound; 2σ limit "
                          f"×{e['limit_factor']:.2g})")

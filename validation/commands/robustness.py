@@ -34,8 +34,8 @@ def register(sub) -> None:
                         "self-calibrated wagon, `wagon-inverse calibrate`)")
     p.add_argument("--calibrate", action="store_true",
                    help="also self-calibration before/after: payload ±5 %%, primary roll x0.3 / "
-                        "x3 / none, wedge friction ±30 %%, each calibrated on its own Class 3 "
-                        "record, then Case 1 and Case 2 with the calibrated wagon (metrics "
+                        "x3 / none, wedge friction ±30 %%, centre plate radius 0.15 / 0.21 m "
+                        "(also empty), each calibrated on its own Class 3 record, then Case 1 and Case 2 with the calibrated wagon (metrics "
                         "calibration.*: check them with --thresholds "
                         "validation/thresholds_calibration.toml)")
     p.add_argument("--row", action="append", metavar="NAME",
@@ -46,7 +46,7 @@ def register(sub) -> None:
     p.add_argument("--ensemble", type=_members, metavar="N",
                    help="also the band calibration: N wagons drawn from the bands' stated "
                         "uncertainties (payload, primary roll, wedge friction, nest stiffness, "
-                        "speed, accelerometer positions), each on Case 1, Case 2 and the Class 3 "
+                        "centre plate radius, speed, accelerometer positions), each on Case 1, Case 2 and the Class 3 "
                         "track at 40 and 80 km/h, inverted with the nominal wagon; the pooled "
                         "coverage of the 95 %% band (metrics ensemble.*: check them with "
                         "--thresholds validation/thresholds_ensemble.toml)")
