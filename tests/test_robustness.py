@@ -189,10 +189,13 @@ def test_told_rows_share_their_truth_and_tell_the_inverse():
     assert rb.told_wagon(nominal, by_name[rb.CONSTANT_SWAP_ROW]) == nominal.replace(
         wedge_type="constant")
     assert by_name[rb.CONSTANT_SWAP_ROW].truth_key == by_name["nominal"].truth_key
+    # a row named runs its empty wagon's calibration row too, where it has one
     assert calibration_suite.selected(("wedge type constant", "nominal")) == [
-        "wedge type constant"]
+        "wedge type constant", "nominal, empty"]
+    assert calibration_suite.selected(("centre-bowl radius 0.21 m",)) == [
+        "centre-bowl radius 0.21 m", "centre-bowl radius 0.21 m, empty"]
     with pytest.raises(rb.ScenarioError, match="none of the rows named is calibrated"):
-        calibration_suite.selected(("nominal",))
+        calibration_suite.selected(("side-bearer clearance 3 mm",))
 
 
 def _static_forces(sig, wagon):
