@@ -24,7 +24,8 @@ def test_members_are_drawn_from_the_band_s_own_stated_uncertainties():
     for attr, sigma in (("carbody_mass_factor", s.band_carbody_mass),
                         ("nest_stiffness_factor", s.band_nest_stiffness),
                         ("speed_factor", s.band_speed),
-                        ("wedge_friction_factor", s.band_wedge_friction)):
+                        ("wedge_friction_factor", s.band_wedge_friction),
+                        ("centre_bowl_radius_factor", s.band_centre_bowl_radius)):
         x = np.array([getattr(m, attr) for m in members])
         assert np.mean(x) == pytest.approx(1.0, abs=3 * sigma / math.sqrt(4000)), attr
         assert np.std(x) == pytest.approx(sigma, rel=0.05), attr
@@ -32,6 +33,12 @@ def test_members_are_drawn_from_the_band_s_own_stated_uncertainties():
     assert offs.shape == (4000, 4, 2)
     assert np.std(offs) == pytest.approx(s.band_sensor_position_m, rel=0.05)
     assert ensemble.draw_members(3, seed=5) == members[:3]          # reproducible
+    # the plate's radius from a stream of its own: the other draws are those before it was
+    # drawn (an ensemble's earlier members keep their wagons)
+    rng = np.random.default_rng(5)
+    z = rng.standard_normal(5)
+    assert members[0].primary_roll_factor == pytest.approx(s.band_primary_roll_factor ** z[0])
+    assert members[0].speed_factor == pytest.approx(1.0 + s.band_speed * z[4])
     with pytest.raises(ScenarioError, match="ensemble members"):
         ensemble.draw_members(0)
 

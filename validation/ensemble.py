@@ -15,6 +15,9 @@ Draws, one standard deviation each as the band states it:
 - primary roll stiffness: log-normal, factor ``band_primary_roll_factor`` per sigma;
 - wedge friction, nest vertical stiffness, car-body mass (payload; its inertias alike):
   normal relative changes (wedge friction kept above 0.2 of nominal);
+- the centre plate's rim radius (the truth's ``forward.detail`` value, four rim points):
+  normal relative change ``band_centre_bowl_radius``, drawn from a stream of its own (the
+  other draws stay those of the members before it was drawn);
 - speed: the inverse is told the true speed times a normal relative error;
 - each of the four car-body vertical accelerometers: off its spot by a normal dx and dy (its
   signal the rigid car body's acceleration there).
@@ -57,6 +60,7 @@ class Member:
     carbody_mass_factor: float
     speed_factor: float
     sensor_offsets_m: tuple[tuple[float, float], ...]   # (dx, dy) per BOGIE_SIDES sensor
+    centre_bowl_radius_factor: float = 1.0
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -75,6 +79,7 @@ def draw_members(n: int, seed: int = DEFAULT_SEED) -> list[Member]:
         raise ScenarioError(f"ensemble members {n!r}: must be a whole number >= 1")
     s = stated_sigmas()
     rng = np.random.default_rng(seed)
+    plate = np.random.default_rng([seed, 1]).standard_normal(n)
     out = []
     for i in range(n):
         z = rng.standard_normal(5)
@@ -86,7 +91,9 @@ def draw_members(n: int, seed: int = DEFAULT_SEED) -> list[Member]:
             nest_stiffness_factor=float(1.0 + s["band_nest_stiffness"] * z[2]),
             carbody_mass_factor=float(1.0 + s["band_carbody_mass"] * z[3]),
             speed_factor=float(1.0 + s["band_speed"] * z[4]),
-            sensor_offsets_m=tuple((float(dx), float(dy)) for dx, dy in offs)))
+            sensor_offsets_m=tuple((float(dx), float(dy)) for dx, dy in offs),
+            centre_bowl_radius_factor=float(max(1.0 + s["band_centre_bowl_radius"] * plate[i],
+                                                0.2))))
     return out
 
 
@@ -109,6 +116,16 @@ def _case(key: str):
         return rb.Case(key)
     speed = float(key.split("_")[1])
     return rb.Case("class3", speed_kmh=speed, track_length_m=rb.QUICK_CLASS3_LENGTH_M)
+
+
+def _plate_detail(member: Member) -> dict[str, float]:
+    """The truth's model detail of the member's centre plate (none: the default plate)."""
+    if member.centre_bowl_radius_factor == 1.0:
+        return {}
+    from forward.detail import ModelDetail
+
+    return {"centre_bowl_radius": ModelDetail().centre_bowl_radius
+            * member.centre_bowl_radius_factor}
 
 
 def run_member_case(job: tuple[Member, str, dict | None]) -> dict[str, Any]:
@@ -134,7 +151,7 @@ def run_member_case(job: tuple[Member, str, dict | None]) -> dict[str, Any]:
     out: dict[str, Any] = {"member": member.index, "case": key}
     t0 = time.perf_counter()
     try:
-        truth = rb._simulate(run, wagon, {})
+        truth = rb._simulate(run, wagon, _plate_detail(member))
         measured = pipeline.measured_inputs(
             dataclasses.replace(run.build_sensors(), seed=1 + member.index).apply(truth))
         measured = rb.moved_sensors(measured, wagon,
@@ -276,7 +293,8 @@ def render(m: dict) -> str:
     lines += ["", "Least covered members: " + "; ".join(
         f"#{r['index']} {100 * r['coverage95']:.1f} % (primary roll ×{r['primary_roll_factor']:.2f}, "
         f"wedge ×{r['wedge_friction_factor']:.2f}, nest ×{r['nest_stiffness_factor']:.3f}, "
-        f"payload ×{r['carbody_mass_factor']:.3f}, speed ×{r['speed_factor']:.3f}; worst WR "
+        f"payload ×{r['carbody_mass_factor']:.3f}, plate ×{r['centre_bowl_radius_factor']:.3f}, "
+        f"speed ×{r['speed_factor']:.3f}; worst WR "
         f"peak error {100 * r['wr_peak_error_max']:.1f} %)" for r in worst), ""]
     lines += [f"- failed: member {f['member']}, {f['case']}: {f['error']}" for f in m["failed"]]
     return "\n".join(lines) + "\n"
