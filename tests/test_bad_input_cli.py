@@ -99,6 +99,21 @@ def _user_file(tmp):
     return tmp / "notes.txt"
 
 
+def _copy(src, dst):
+    dst.write_bytes(Path(src).read_bytes())
+    return dst
+
+
+def _plain_csv(tmp):
+    (tmp / "plain.csv").write_text("time,acc_carbody_z_b1l\n0,1\n0.001,2\n")
+    return tmp / "plain.csv"
+
+
+def _user_json(tmp):
+    (tmp / "notes.json").write_text('{"mine": 1}')
+    return tmp / "notes.csv"
+
+
 def _symlink_to_input(tmp, runs):
     (tmp / "link.parquet").symlink_to(runs["truth"])
     return tmp / "link.parquet"
@@ -147,6 +162,23 @@ CASES = [
     ("invert onto its input through a hard link", "loss",
      lambda t, r: ["invert", r["pred"], "--out", _hardlink_to_input(t, r)],
      ["hard.parquet", "through a link"]),
+    ("invert onto a recording of the user's", "loss",
+     lambda t, r: ["invert", r["truth"], "--method", "equilibrium", "--out",
+                   _copy(r["truth"], t / "mine.parquet")],
+     ["--out", "mine.parquet", "not an earlier output of wagon-inverse invert"]),
+    ("invert onto a CSV without metadata of the user's", "loss",
+     lambda t, r: ["invert", r["truth"], "--method", "equilibrium", "--out", _plain_csv(t)],
+     ["--out", "plain.csv", "not an earlier output"]),
+    ("invert onto a CSV name whose metadata file is the user's", "loss",
+     lambda t, r: ["invert", r["truth"], "--method", "equilibrium", "--out", _user_json(t)],
+     ["--out", "notes.json", "not an earlier output"]),
+    ("simulate onto a prediction", "loss",
+     lambda t, r: ["simulate", "case1", "--duration-s", "0.5", "--out",
+                   _copy(r["pred"], t / "p.parquet")],
+     ["--out", "p.parquet", "not an earlier output of wagon-inverse simulate"]),
+    ("simulate onto a CSV of the user's", "loss",
+     lambda t, r: ["simulate", "case1", "--duration-s", "0.5", "--out", _plain_csv(t)],
+     ["--out", "plain.csv", "not an earlier output"]),
     ("compare --json with a suffix it does not write", "loss",
      lambda t, r: ["compare", r["truth"], r["pred"], "--json", t / "c.parquet"],
      ["--json", "unknown file type"]),
@@ -328,6 +360,17 @@ def test_bad_input_is_one_line_and_changes_nothing(tmp_path, monkeypatch, capsys
     assert_refused(rc, err, names)
     assert snapshot(tmp_path) == before
     assert snapshot(runs["dir"]) == before_runs
+
+
+def test_invert_and_simulate_rerun_onto_their_own_outputs(tmp_path, capsys, runs):
+    """A rerun replaces the command's own earlier output (a CSV with its metadata file too)."""
+    for _ in range(2):
+        rc, _, err = run_cli(["invert", runs["truth"], "--method", "equilibrium",
+                              "--out", tmp_path / "p.csv"], capsys)
+        assert rc == 0, err
+        rc, _, err = run_cli(["simulate", "case1", "--duration-s", "0.5", "--output-rate-hz",
+                              "200", "--out", tmp_path / "s.parquet"], capsys)
+        assert rc == 0, err
 
 
 def test_a_quoted_tilde_is_the_home_folder(tmp_path, monkeypatch, capsys):
@@ -570,8 +613,9 @@ def test_ctrl_c_while_the_command_line_starts_is_an_interrupt_too(tmp_path):
 
 
 def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
-    out = tmp_path / "s.parquet"
-    out.write_bytes(b"previous")
+    out = tmp_path / "s.parquet"          # an earlier run's output, which a rerun may replace
+    Signals(pd.DataFrame({"time": [0.0, 0.001]}), {"forward_model": "earlier"}).write(out)
+    previous = out.read_bytes()
     p = _popen(["simulate", "case1", "--step-s", "5e-5", "--out", out])
     _wait_cpu_seconds(p, 8.0)          # past the imports and the build: inside the integration
     assert p.poll() is None
@@ -579,7 +623,7 @@ def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
     _, err = p.communicate(timeout=30)
     assert p.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err and "failed" not in err
-    assert out.read_bytes() == b"previous"
+    assert out.read_bytes() == previous
     assert sorted(x.name for x in tmp_path.iterdir()) == ["s.parquet"]
 
 

@@ -10,6 +10,9 @@ with one line naming the option and the path, anything that would lose data or f
   (``os.path.samefile``), or two outputs that are the same file;
 - a CSV's metadata file (``NAME.json`` beside ``NAME.csv``) counts as written / read too.
 
+A signal file that a command replaces (``invert --out``, ``simulate --out``) must be its own
+earlier output (:func:`check_own_file`, by the metadata it writes).
+
 Nothing is created by the check. A folder that a command replaces as a whole (``reproduce
 --out``) carries a stamp file (:data:`STAMP`); :func:`check_replaceable` refuses a folder without
 one unless it is empty.
@@ -100,6 +103,36 @@ def check(outputs: Iterable[Output | None], inputs: Iterable[str | Path | None] 
                                       f"{other.option} {other.path} writes too: choose "
                                       "different names")
             seen.append((out, f))
+
+
+def check_own_file(out: Output, marker: str, what: str, absent: str | None = None) -> None:
+    """A signal file that a command replaces (``invert --out``, ``simulate --out``) must be
+    missing or an earlier output of that command: its metadata (Parquet key-value metadata, or
+    ``NAME.json`` beside a CSV, which is replaced with it) holds ``marker`` and not ``absent``.
+    Anything else there (a user's recording, another command's output) is refused, naming the
+    option: it would be lost."""
+    from scenarios.errors import SignalError
+    from scenarios.signals import read_meta
+
+    p = Path(out.path)
+    files = [f for f in out.files() if f.is_file()]
+    if not files:
+        return
+    held = p if p.is_file() else files[0]      # a CSV's metadata file left without its table
+    try:
+        if held == p:
+            meta = read_meta(p)
+        else:
+            import json
+
+            meta = json.loads(held.read_text())
+    except (SignalError, OSError, ValueError):
+        meta = None
+    ours = isinstance(meta, dict) and marker in meta and (absent is None or absent not in meta)
+    if not ours:
+        raise OutputError(f"{out.option} {held}: exists and is not an earlier output of "
+                          f"wagon-inverse {what} (its metadata has no {marker}): it would be "
+                          "replaced; choose another name or remove it yourself")
 
 
 def _check_one(out: Output) -> None:

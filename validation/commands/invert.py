@@ -158,6 +158,8 @@ def run(args) -> int:
     outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
                    outputs.Output("--info", args.info, outputs.JSON_SUFFIXES)
                    if args.info else None], inputs=[args.run] + ([args.wagon] if args.wagon else []))
+    outputs.check_own_file(outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
+                           "inverse_method", "invert")
     if options.get("step_s") is not None and options["step_s"] > 0:
         from validation.resources import check_inverse_step
 

@@ -53,7 +53,10 @@ def build_run(args) -> runs.RunConfig:
 
 def run(args) -> int:
     source = Path(args.run) if Path(args.run).is_file() else None
-    outputs.check([outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES)], inputs=[source])
+    out = outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES)
+    outputs.check([out], inputs=[source])
+    # an earlier truth record may be replaced (a rerun), a prediction or a user's file not
+    outputs.check_own_file(out, "forward_model", "simulate", absent="inverse_method")
     cfg = build_run(args)
     from validation.resources import check_run
 
