@@ -74,8 +74,11 @@ def run(args) -> int:
     # every output path checked before the suite's minutes of work
     outputs.check([outputs.Output("--out", args.out, folder=True)]
                   + [outputs.Output("--out", args.out / name, (Path(name).suffix,))
-                     for name in ("robustness.json", "robustness.md", "robustness.png")],
+                     for name in robustness.SUITE_FILES],
                   inputs=[args.wagon])
+    # written into, as dataset does: a new or empty folder, or an earlier suite's (never a
+    # folder of the user's own files)
+    outputs.check_resumable("--out", args.out, robustness.SUITE_FILES)
     methods = (tuple(m.strip() for m in args.methods.split(",") if m.strip())
                if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
