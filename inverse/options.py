@@ -21,7 +21,8 @@ KINDS = {"float": float, "int": int, "bool": bool, "str": str}
 
 
 def option(kind: str, default: Any, doc: str, unit: str = "", choices: tuple = (),
-           gt: float | None = None, ge: float | None = None, optional: bool = False):
+           gt: float | None = None, ge: float | None = None, optional: bool = False,
+           le: float | None = None):
     """A dataclass field of an option set.
 
     Parameters
@@ -32,12 +33,13 @@ def option(kind: str, default: Any, doc: str, unit: str = "", choices: tuple = (
     unit : str  SI unit of a number ("" for none), also the suffix of its CLI flag
     choices : tuple  Allowed values of a "str" option
     gt, ge : float or None  Lower bounds (exclusive, inclusive) of a number
+    le : float or None  Upper bound (inclusive) of a number; ``doc`` says why
     optional : bool  None is allowed (it means: the method's own default, named in ``doc``)
     """
     if kind not in KINDS:
         raise ValueError(f"option kind {kind!r}: must be one of {sorted(KINDS)}")
     meta = {"kind": kind, "doc": doc, "unit": unit, "choices": tuple(choices), "gt": gt,
-            "ge": ge, "optional": optional}
+            "ge": ge, "le": le, "optional": optional}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -99,6 +101,8 @@ def _check(f: dataclasses.Field, value) -> None:
             raise ScenarioError(f"option {f.name} = {value!r}: must be > {m['gt']}{unit}")
         if m["ge"] is not None and not value >= m["ge"]:
             raise ScenarioError(f"option {f.name} = {value!r}: must be >= {m['ge']}{unit}")
+        if m.get("le") is not None and not value <= m["le"]:
+            raise ScenarioError(f"option {f.name} = {value!r}: must be <= {m['le']}{unit}")
 
 
 # --- option groups, one per piece of physics a method may use ----------------------------------

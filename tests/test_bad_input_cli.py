@@ -215,6 +215,12 @@ CASES = [
     ("a sweep of 1e9 runs, even with --yes", "resources",
      lambda t, r: ["dataset", _product_sweep(t), "--out", t / "ds", "--yes"],
      ["p.toml", "1000 x 1000 x 1000", "limit"]),
+    ("robustness --ensemble of a million wagons", "resources",
+     lambda t, r: ["robustness", "--quick", "--out", t / "rb", "--ensemble", "1000000"],
+     ["--ensemble 1000000", "at most 500"]),
+    ("invert --band-draws 100000", "resources",
+     lambda t, r: ["invert", r["truth"], "--method", "kalman", "--band-draws", "100000",
+                   "--out", t / "p.parquet"], ["--band-draws", "100000", "<= 400"]),
     # 4. one-line errors
     ("track class3 of length 0", "errors",
      lambda t, r: ["track", "class3", "--length-m", "0", "--out", t / "t.csv"], ["--length-m"]),

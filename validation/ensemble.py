@@ -43,6 +43,12 @@ CASES = ("case1", "case2", "class3_40", "class3_80")
 """The ensemble's cases: Case 1, Case 2 (60 km/h) and the quick suite's 150 m Class 3 track at
 40 and 80 km/h, loaded."""
 
+MAX_MEMBERS = 500
+"""The most wagons an ensemble draws: each is a truth run and an inversion on every one of
+:data:`CASES`, so 500 wagons are 2000 runs, the most a ``dataset`` sweep starts
+(:data:`validation.resources.MAX_SWEEP_RUNS`). The pooled coverage's bootstrap interval is
+already narrow at a few dozen wagons; more only costs hours."""
+
 DEFAULT_SEED = 2026
 GOAL = (0.90, 0.98)
 """Issue goal for the pooled coverage of the 95 % band."""
@@ -71,6 +77,13 @@ def stated_sigmas() -> dict[str, float]:
     from inverse.methods.kalman import BandOptions
 
     return {f.name: float(f.default) for f in dataclasses.fields(BandOptions)}
+
+
+def check_members(n: int, where: str = "ensemble members") -> None:
+    """Refuse an ensemble of more than :data:`MAX_MEMBERS` wagons before any run."""
+    if isinstance(n, int) and n > MAX_MEMBERS:
+        raise ScenarioError(f"{where} {n}: at most {MAX_MEMBERS} wagons ({len(CASES)} truth "
+                            f"runs each: {MAX_MEMBERS * len(CASES)} runs, dataset's limit)")
 
 
 def draw_members(n: int, seed: int = DEFAULT_SEED) -> list[Member]:
@@ -256,6 +269,7 @@ def run(members: int, seed: int = DEFAULT_SEED, workers: int | None = None,
     unknown = [k for k in cases if k not in CASES]
     if unknown:
         raise ScenarioError(f"ensemble case {unknown[0]!r}: unknown; cases: {', '.join(CASES)}")
+    check_members(members)
     mems = draw_members(members, seed)
     todo = [(m, k, nominal.with_load("loaded").to_dict() if nominal is not None else None)
             for m in mems for k in cases]

@@ -755,7 +755,8 @@ def run_suite(out: Path, quick: bool = False, workers: int | None = None,
         from validation import ensemble as ensemble_mod
 
         ens_cases = ensemble_mod.cases_of(kinds)
-        ensemble_mod.draw_members(ensemble, ensemble_mod.DEFAULT_SEED)   # refused first
+        ensemble_mod.check_members(ensemble)                              # refused first
+        ensemble_mod.draw_members(ensemble, ensemble_mod.DEFAULT_SEED)
     t0 = time.perf_counter()
     results = [None] * len(todo)
     for i, res in map_unordered(run_suite_job, todo, workers=workers, desc="robustness",

@@ -102,6 +102,14 @@ def band_options_from_file(path) -> dict[str, float]:
     return band_options(read_toml(path).get("calibration"), where=f"{path}: calibration")
 
 
+MAX_BAND_DRAWS = 400
+"""The most sensor-noise draws a band takes. The draws estimate the noise part of a band's
+standard deviation by Monte Carlo: from N draws it is off by about 1/sqrt(2N) of itself, 3.5 %
+at 400 (and that part adds in quadrature to the parameter terms, so the band's error is
+smaller still), while the time grows linearly with N and with the record: 400 draws on a
+4.5 s record take about 12 s, on 600 s near half an hour."""
+
+
 @dataclass(frozen=True)
 class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                     PrimaryRollOptions, BandOptions):
@@ -130,8 +138,10 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                                     "not; without axleboxes: wheelsets), the mean of its "
                                     "wheelsets' (wheelsets) or its own (measured)",
                                     choices=("bounded", "wheelsets", "measured"))
-    band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none)",
-                             ge=0)
+    band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none; "
+                             f"at most {MAX_BAND_DRAWS}: the noise part of a band from N draws "
+                             "is off by about 1/sqrt(2N), 3.5 % of it at the limit, and the "
+                             "time grows with N)", ge=0, le=MAX_BAND_DRAWS)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
     band_sideframe_inertia: bool = option(

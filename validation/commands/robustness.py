@@ -8,7 +8,7 @@ from validation import outputs
 
 
 def register(sub) -> None:
-    from validation import robustness
+    from validation import ensemble, robustness
 
     p = sub.add_parser(
         "robustness", help="run the truth with what the inverse cannot know, invert with the "
@@ -46,8 +46,10 @@ def register(sub) -> None:
     p.add_argument("--ensemble", type=_members, metavar="N",
                    help="also the band calibration: N wagons drawn from the bands' stated "
                         "uncertainties (payload, primary roll, wedge friction, nest stiffness, "
-                        "centre plate radius, speed, accelerometer positions), each on Case 1, Case 2 and the Class 3 "
-                        "track at 40 and 80 km/h, inverted with the nominal wagon; the pooled "
+                        "centre plate radius, speed, accelerometer positions), each on Case 1, "
+                        "Case 2 and the Class 3 track at 40 and 80 km/h, inverted with the "
+                        "nominal wagon (N at most "
+                        f"{ensemble.MAX_MEMBERS}: as many runs as dataset's limit); the pooled "
                         "coverage of the 95 %% band (metrics ensemble.*: check them with "
                         "--thresholds validation/thresholds_ensemble.toml)")
     p.add_argument("--ensemble-seed", type=int, metavar="S",
@@ -69,7 +71,7 @@ def _members(text: str) -> int:
 
 
 def run(args) -> int:
-    from validation import outputs, robustness
+    from validation import ensemble, outputs, robustness
 
     # every output path checked before the suite's minutes of work
     outputs.check([outputs.Output("--out", args.out, folder=True)]
@@ -79,6 +81,8 @@ def run(args) -> int:
     # written into, as dataset does: a new or empty folder, or an earlier suite's (never a
     # folder of the user's own files)
     outputs.check_resumable("--out", args.out, robustness.SUITE_FILES)
+    if args.ensemble is not None:
+        ensemble.check_members(args.ensemble, "--ensemble")
     methods = (tuple(m.strip() for m in args.methods.split(",") if m.strip())
                if args.methods else None)
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
