@@ -159,9 +159,23 @@ def column_view(signals: Signals, name: str) -> np.ndarray:
     return values
 
 
+MAX_SPEED_CHANGE_MS2 = 5.0
+"""The fastest a ``speed_kmh`` column may change [m/s²], over :data:`SPEED_CHANGE_WINDOW_S`.
+A freight train's emergency braking decelerates it by about 1-1.5 m/s² and no traction
+accelerates it faster; 5 m/s² (a run file's largest ``deceleration_ms2`` too) leaves a wide
+margin for an odometer's noise and steps. A
+column that changes faster is not the wagon's speed (a unit or logging fault, or two
+records joined), and every force that depends on the speed would follow it."""
+
+SPEED_CHANGE_WINDOW_S = 0.5
+"""The speed column's change is that of its means over two adjacent windows this long [s]:
+an odometer's quantisation and noise average out, a step does not."""
+
+
 def _speed_column(signals: Signals) -> np.ndarray | None:
     """The ``speed_kmh`` column in m/s (None if the table has none or it is constant); every
-    sample finite and > 0, or an error naming the first that is not."""
+    sample finite and > 0, and changing no faster than :data:`MAX_SPEED_CHANGE_MS2`, or an
+    error naming the first sample that is not."""
     if "speed_kmh" not in signals:
         return None
     v = signals.data["speed_kmh"].to_numpy(dtype=float)
@@ -172,7 +186,64 @@ def _speed_column(signals: Signals) -> np.ndarray | None:
                           "must be a finite speed > 0 [km/h]")
     if np.all(v == v[0]):
         return None             # constant: as a speed given once
+    _check_speed_change(v / 3.6, signals.time)
     return np.ascontiguousarray(v / 3.6)
+
+
+def _check_speed_change(v: np.ndarray, t: np.ndarray) -> None:
+    """Refuse a speed [m/s] that changes faster than :data:`MAX_SPEED_CHANGE_MS2`
+    (:class:`SpeedChangeCheck` over the whole column)."""
+    check = SpeedChangeCheck()
+    check.add(v, t)
+    check.finish()
+
+
+class SpeedChangeCheck:
+    """The speed column's rate of change, fed block by block (a file read in chunks): the mean
+    over one window of :data:`SPEED_CHANGE_WINDOW_S` against the next window's, the record's
+    halves if it is shorter; a :class:`SignalError` naming the row, the time and the implied
+    deceleration where it exceeds :data:`MAX_SPEED_CHANGE_MS2`. Holds two windows of samples."""
+
+    def __init__(self):
+        self.v = np.empty(0)
+        self.t = np.empty(0)
+        self.row0 = 0            # the row of self.v[0]
+        self.w = None            # window [samples], from the first two time stamps
+        self.checked = False
+
+    def add(self, v_ms: np.ndarray, t: np.ndarray) -> None:
+        self.v = np.concatenate([self.v, np.asarray(v_ms, dtype=float)])
+        self.t = np.concatenate([self.t, np.asarray(t, dtype=float)])
+        if self.w is None and self.t.size >= 2:
+            dt = float(self.t[1] - self.t[0])
+            self.w = max(int(round(SPEED_CHANGE_WINDOW_S / dt)), 1) if dt > 0 else None
+        if self.w is not None and self.v.size >= 2 * self.w:
+            self._scan(self.w)
+            self.checked = True
+            keep = 2 * self.w - 1
+            self.row0 += self.v.size - keep
+            self.v, self.t = self.v[-keep:], self.t[-keep:]
+
+    def finish(self) -> None:
+        """A record shorter than two windows: its two halves."""
+        if not self.checked and self.v.size >= 4:
+            self._scan(self.v.size // 2)
+
+    def _scan(self, w: int) -> None:
+        v, t = self.v, self.t
+        dt = float(t[-1] - t[0]) / (t.size - 1)
+        c = np.concatenate(([0.0], np.cumsum(v)))
+        mean = (c[w:] - c[:-w]) / w                  # mean[i]: samples i .. i+w-1
+        rate = (mean[w:] - mean[:-w]) / (w * dt)     # window i+w against window i
+        i = int(np.argmax(np.abs(rate)))
+        if abs(rate[i]) > MAX_SPEED_CHANGE_MS2 * (1 + 1e-9):   # a run's own limit passes
+            k = i + w                                # the first sample of the later window
+            raise SignalError(
+                f"column 'speed_kmh' changes from {mean[i] * 3.6:.4g} to {mean[k] * 3.6:.4g} "
+                f"km/h within {w * dt:.3g} s at t = {t[k]:.4g} s (row {self.row0 + k}): a "
+                f"{'deceleration' if rate[i] < 0 else 'acceleration'} of {abs(rate[i]):.3g} "
+                f"m/s², above the {MAX_SPEED_CHANGE_MS2:g} m/s² no train reaches (emergency "
+                "braking is about 1.5): not the wagon's speed")
 
 
 def accelerations(inputs: Inputs, names, lowpass_hz: float | None = None,

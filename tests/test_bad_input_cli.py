@@ -816,6 +816,7 @@ def test_invert_prints_each_warning_once(tmp_path, runs):
     ("speed_zero", ["speed_kmh", "0.0", "row 100"]),
     ("speed_spike", ["speed_kmh", "6000", "row 500"]),
     ("speed_nan", ["speed_kmh", "nan", "row 0"]),
+    ("speed_step", ["speed_kmh", "60 to 30 km/h", "row 300", "deceleration of 16.7 m/s²"]),
     ("time_backwards", ["time", "does not increase", "row 1"]),
     ("text_cell", ["acc_carbody_z_b1l", "row 300", "'abc'"]),
     ("nan_cell", ["acc_carbody_z_b1l", "non-finite", "row 300"]),
@@ -829,8 +830,11 @@ def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, c
     d = sig.data.copy()
     if edit.startswith("speed"):
         v = np.full(len(d), 60.0)
-        v[{"speed_zero": 100, "speed_spike": 500, "speed_nan": 0}[edit]] = {
-            "speed_zero": 0.0, "speed_spike": 6000.0, "speed_nan": np.nan}[edit]
+        if edit == "speed_step":    # 60 -> 30 km/h from one sample to the next
+            v[300:] = 30.0
+        else:
+            v[{"speed_zero": 100, "speed_spike": 500, "speed_nan": 0}[edit]] = {
+                "speed_zero": 0.0, "speed_spike": 6000.0, "speed_nan": np.nan}[edit]
         d["speed_kmh"] = v
     elif edit == "time_backwards":
         d["time"] = d["time"].to_numpy()[::-1]

@@ -178,13 +178,13 @@ def _table(speed_kmh):
 def test_inputs_take_the_speed_per_sample():
     from inverse.inputs import Inputs
 
-    s = _table(lambda t: 80.0 - 20.0 * t)             # 80 → 40 km/h in 2 s
+    s = _table(lambda t: 80.0 - 10.0 * t)             # 80 → 60 km/h in 2 s (2.8 m/s²)
     inp = Inputs.from_signals(s, ["acc_carbody_z_b1l"], 1e-3, s.speed_kmh / 3.6)
-    assert inp.speed_ms == pytest.approx(60 / 3.6)
-    assert inp.slowest_speed_ms == pytest.approx(40 / 3.6)
+    assert inp.speed_ms == pytest.approx(70 / 3.6)
+    assert inp.slowest_speed_ms == pytest.approx(60 / 3.6)
     t = s.time
     # a linear speed: the trapezoidal distance is exact
-    assert np.allclose(inp.distance_m(), (80 * t - 10 * t * t) / 3.6, rtol=0, atol=1e-9)
+    assert np.allclose(inp.distance_m(), (80 * t - 5 * t * t) / 3.6, rtol=0, atol=1e-9)
     const = _table(lambda t: np.full(t.shape, 60.0))
     inp = Inputs.from_signals(const, ["acc_carbody_z_b1l"], 1e-3, 60 / 3.6)
     assert inp.speed_series_ms is None and inp.distance_m() is None

@@ -124,3 +124,24 @@ def test_cli_missing_speed(tmp_path, capsys, quiet_run):
     assert main(["invert", str(run), "--out", str(out)]) == 2
     assert not out.exists()
     assert "speed_kmh" in capsys.readouterr().err
+
+
+def test_a_speed_column_stepping_faster_than_a_train_brakes_is_refused(quiet_run):
+    sig = quiet_run(speed_kmh=None)
+    t = sig.time
+    sig.data["speed_kmh"] = np.where(t < 1.2, 60.0, 30.0)      # 60 -> 30 km/h in one sample
+    with pytest.raises(SignalError, match=r"speed_kmh.*60 to 30 km/h.*t = 1\.2 s \(row 1200\)"
+                                          r".*deceleration of 16\.7 m/s²"):
+        inverse.invert(sig, "rigidbody")
+
+
+def test_a_speed_column_of_emergency_braking_with_odometer_noise_passes():
+    from inverse.inputs import SpeedChangeCheck
+
+    t = np.arange(60_000) / 1000.0                             # 60 s at 1 kHz
+    v = np.maximum(80 / 3.6 - 1.5 * t, 5.0)                    # 1.5 m/s², then steady
+    v = v + np.random.default_rng(1).normal(0.0, 0.3, t.size)  # an odometer's noise [m/s]
+    check = SpeedChangeCheck()
+    for i in range(0, t.size, 7001):                           # blocks of a chunked read
+        check.add(v[i:i + 7001], t[i:i + 7001])
+    check.finish()

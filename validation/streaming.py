@@ -539,6 +539,9 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
     ska = {c: 0.0 for c in trend_columns}
     speed_sum, speed_n = 0.0, 0
     speed_lo, speed_hi = math.inf, -math.inf
+    from inverse.inputs import SpeedChangeCheck
+
+    speed_change = SpeedChangeCheck()
     plateaus: dict[str, _Plateaus] = {}
     t_first = t_last = None
     for block in iter_blocks(path, names):
@@ -581,6 +584,10 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
                 raise SignalError(f"{path}: column 'speed_kmh' = {float(v[i])!r} at row "
                                   f"{n + i} (t = {float(t[i]):.4g} s): must be a finite speed "
                                   f"> 0 and <= {MAX_SPEED_KMH:g} [km/h]")
+            try:
+                speed_change.add(v / 3.6, t)
+            except SignalError as exc:
+                raise SignalError(f"{path}: {exc}") from None
             speed_sum += float(v.sum())
             speed_n += int(v.size)
             speed_lo, speed_hi = min(speed_lo, float(v.min())), max(speed_hi, float(v.max()))
@@ -589,6 +596,11 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
         n += t.size
     if n < 3:
         raise SignalError(f"{path}: column 'time' has {n} samples: need at least 3")
+    if speed_lo < speed_hi:      # a varying column (a constant one is a speed given once)
+        try:
+            speed_change.finish()
+        except SignalError as exc:
+            raise SignalError(f"{path}: {exc}") from None
     trend = {}
     det = n * skk - sk * sk
     for c in trend_columns:
