@@ -22,7 +22,7 @@ KINDS = {"float": float, "int": int, "bool": bool, "str": str}
 
 def option(kind: str, default: Any, doc: str, unit: str = "", choices: tuple = (),
            gt: float | None = None, ge: float | None = None, optional: bool = False,
-           le: float | None = None):
+           le: float | None = None, why: str = ""):
     """A dataclass field of an option set.
 
     Parameters
@@ -34,12 +34,13 @@ def option(kind: str, default: Any, doc: str, unit: str = "", choices: tuple = (
     choices : tuple  Allowed values of a "str" option
     gt, ge : float or None  Lower bounds (exclusive, inclusive) of a number
     le : float or None  Upper bound (inclusive) of a number; ``doc`` says why
+    why : str  Why the bounds are where they are: a few words, quoted when one is crossed
     optional : bool  None is allowed (it means: the method's own default, named in ``doc``)
     """
     if kind not in KINDS:
         raise ValueError(f"option kind {kind!r}: must be one of {sorted(KINDS)}")
     meta = {"kind": kind, "doc": doc, "unit": unit, "choices": tuple(choices), "gt": gt,
-            "ge": ge, "le": le, "optional": optional}
+            "ge": ge, "le": le, "why": why, "optional": optional}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -95,6 +96,8 @@ def _check(f: dataclasses.Field, value) -> None:
                             f"{', '.join(map(repr, m['choices']))}")
     if kind in ("float", "int"):
         unit = f" {m['unit']}" if m["unit"] else ""
+        if m.get("why"):
+            unit += f" ({m['why']})"
         if not math.isfinite(value):
             raise ScenarioError(f"option {f.name} = {value!r}: must be a finite number{unit}")
         if m["gt"] is not None and not value > m["gt"]:
@@ -107,13 +110,23 @@ def _check(f: dataclasses.Field, value) -> None:
 
 # --- option groups, one per piece of physics a method may use ----------------------------------
 
+MIN_LOWPASS_HZ = 20.0
+"""The lowest ``lowpass_hz``: twice the highest of the suspension's modes that carry wheel
+load (car-body bounce, pitch and roll, the bogies' nest modes: up to about 10 Hz). A
+second-order zero-phase low-pass there keeps them: on Case 2 (kalman) the wheel loads' time
+history is then as close to the truth as at 40 Hz (9.9 % against 9.8 %), at 10 Hz it is
+13 % off and at 5 Hz 20 %, with a narrower band, and no warning could tell."""
+
+
 @dataclass(frozen=True)
 class FilterOptions(Options):
     """Every method: what is done to the accelerations before use."""
 
     lowpass_hz: float | None = option(
         "float", None, "zero-phase low-pass of every acceleration before use (noisy data; "
-        "default none)", unit="Hz", gt=0.0, optional=True)
+        f"at least {MIN_LOWPASS_HZ:g} Hz; default none)", unit="Hz", ge=MIN_LOWPASS_HZ,
+        optional=True, why="a lower cut-off takes off the suspension's modes, up to about "
+        f"10 Hz, and the forces they carry; {MIN_LOWPASS_HZ:g} Hz keeps them")
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,8 @@ def test_unknown_option_is_named(quiet_run):
     ("rigidbody", "warp", "plastic"), ("full2d", "ss_damping", "magic"),
     ("full2d", "step_s", -1.0), ("equilibrium", "longest_wavelength_m", 0.0),
     ("simplified", "lowpass_hz", float("nan")), ("rigidbody", "creep", "yes"),
+    ("kalman", "lowpass_hz", 0.5), ("rigidbody", "lowpass_hz", 2.0),
+    ("kalman", "band_draws", 100_000),
 ])
 def test_bad_option_value_is_named(method, option, value, quiet_run):
     with pytest.raises(ScenarioError, match=f"option {option} = "):
