@@ -42,7 +42,8 @@ def register(sub) -> None:
                         "(one .parquet per input and manifest.json)")
     p.add_argument("--carbody-sensor-height-m", type=float,
                    help="height of the car-body accelerometers above rail [m] (default: the "
-                        "file's carbody_sensor_height_m metadata, else 0.70)")
+                        "file's carbody_sensor_height_m metadata, else 0.70; not with "
+                        "--layout, which gives every sensor's position)")
     p.add_argument("--speed-source", choices=("told", "bogies", "axles"), default="told",
                    help="told: the speed as given (default); bogies: the told speed scaled to "
                         "the one the delay between the two bogies' sideframes gives (an "
@@ -133,6 +134,9 @@ def run(args) -> int:
         options[name] = v
         given.append(f"{spec['flag']} {v}")
     if args.carbody_sensor_height_m is not None:
+        if args.layout:
+            raise ScenarioError("--carbody-sensor-height-m with --layout: the layout states "
+                                "every sensor's position, its height too; give one of the two")
         options["carbody_sensor_height_m"] = args.carbody_sensor_height_m
     if args.speed_source != "told":
         options["speed_source"] = args.speed_source
