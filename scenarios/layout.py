@@ -239,8 +239,10 @@ class SensorLayout:
                 out[name] = Y @ w
                 noise[name] = float(math.sqrt(np.sum((w * np.array(sig)) ** 2)))
                 drift[name] = float(math.sqrt(np.sum((w * np.array(sig_d)) ** 2)))
-        for c in ch.TRACK_Z:        # rail heights (a track recording car's) pass unchanged
-            if c in df.columns:
+        # rail heights (a track recording car's) and measured forces (load-cell wheelsets: what
+        # calibrate identifies the wagon by) pass unchanged, under their channels.md names
+        for c in ch.TRACK_Z + tuple(ch.FORCES):
+            if c in df.columns and c not in out:
                 out[c] = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         if self.speed_value_kmh is not None:
             meta["speed_kmh"] = self.speed_value_kmh

@@ -76,6 +76,15 @@ def test_rail_heights_pass_through_a_layout_for_the_methods_that_need_them(case1
     assert np.abs(got[wr].to_numpy() - want[wr].to_numpy()).max() < 1e-6 * 1e5
 
 
+def test_measured_forces_pass_through_a_layout_for_calibrate(case1):
+    from inverse import calibration
+
+    sig = SensorLayout.load_toml("layout_minimal").apply(case1.data, case1.meta)
+    for c in ch.FORCE_WR_Z:
+        np.testing.assert_array_equal(sig.data[c].to_numpy(), case1.data[c].to_numpy())
+    assert calibration.prepare_record(sig, "case1", "none").forces
+
+
 def test_rotated_offset_sensor_in_g_round_trips_to_the_same_forces(case1):
     wagon = WagonParameters()
     d = case1.data
