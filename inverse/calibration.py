@@ -494,7 +494,8 @@ standard error)."""
 
 WHEEL_LOAD_LEVEL = (0.5, 2.0)
 """A calibration record's mean measured wheel load over the wagon's static wheel load must lie
-in this range (kN for N, the other load state, a wrong channel give 1e-3, 8 or 1/8)."""
+in this range (kN for N, the other load state, a wrong channel give 1e-3, 8 or 1/8), over all
+wheels and for each wheel on its own (a load cell of reversed polarity gives -1)."""
 
 
 def _fit(fun, names, x0, diff_step, log=True, bounds=None):
@@ -820,6 +821,14 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                     f"{r.name}: force_wr_z_*: mean wheel load {level:.4g} N against the "
                     f"{wagon.load} wagon's static {q0:.4g} N (x{level / q0:.3g}): forces in kN "
                     "rather than N, or the other load state (--load)?")
+            for c in ch.FORCE_WR_Z:     # one load cell reversed or on the wrong wheel
+                mean = float(np.mean(r.signals.data[c].to_numpy(float)))
+                if not WHEEL_LOAD_LEVEL[0] <= mean / q0 <= WHEEL_LOAD_LEVEL[1]:
+                    raise SignalError(
+                        f"{r.name}: {c}: mean wheel load {mean:.4g} N against the "
+                        f"{wagon.load} wagon's static {q0:.4g} N (x{mean / q0:.3g}; the "
+                        f"wheels' mean x{level / q0:.3g}): a load cell of reversed polarity, "
+                        "or another channel?")
     with_forces = all(r.forces for r in recs)
     if criteria is None:
         criteria = ("dynamics", "forces") if with_forces else ("dynamics",)

@@ -248,6 +248,28 @@ def test_wheel_loads_at_another_level_than_the_static_load_are_refused(wagon):
         cal.calibrate([Signals(d, dict(rec.meta))], wagon)
 
 
+def test_one_wheel_s_load_cell_reversed_is_refused_naming_it(wagon):
+    # the mean over all wheels is 3/4 of the static load: only the wheel's own mean shows it
+    rec = _record(wagon, duration_s=4.0)
+    d = rec.data.copy()
+    for c in ch.FORCE_WR_Z:
+        d[c] = wagon.static_wheel_load
+    d["force_wr_z_w1l"] *= -1.0
+    with pytest.raises(SignalError, match=r"force_wr_z_w1l: mean wheel load .*x-1\b.*polarity"):
+        cal.calibrate([Signals(d, dict(rec.meta))], wagon)
+
+
+def test_the_same_record_given_twice_is_refused(tmp_path, capsys, wagon):
+    path = tmp_path / "rec.parquet"
+    _record(wagon, duration_s=4.0).write(path)
+    (tmp_path / "link.parquet").symlink_to(path)
+    for twice in (path, tmp_path / "link.parquet"):
+        out = tmp_path / "cal.toml"
+        rc, _, err = _cli(["calibrate", path, twice, "--out", out], capsys)
+        _refused(rc, err, "RECORD", "given twice")
+        assert not out.exists()
+
+
 def test_a_parameter_the_criterion_barely_sees_is_not_identified():
     # two parameters; the residuals move with the second at 1e-11 of the first (the primary
     # roll on a left-right symmetric record): the second's standard error is infinite, where

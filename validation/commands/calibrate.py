@@ -48,6 +48,7 @@ def run(args) -> int:
 
     outputs.check([outputs.Output("--out", args.out, (".toml",))],
                   inputs=list(args.records) + ([args.wagon] if args.wagon else []))
+    _refuse_repeated(args.records)
     wagon = WagonParameters.load_toml(args.wagon) if args.wagon else WagonParameters()
     layout = None
     if args.layout:
@@ -92,3 +93,23 @@ def run(args) -> int:
               f"(x{e.factor:.4g}, standard error {se}): {verdict}")
     print(f"wrote {args.out} ({len(recs)} record(s), load {cal.wagon.load})")
     return 0
+
+
+def _refuse_repeated(records) -> None:
+    """The same record given twice (also through a link) would count as two independent ones:
+    the standard errors would shrink by sqrt(2) for nothing."""
+    import os
+
+    from scenarios.errors import ScenarioError
+
+    seen = []
+    for p in records:
+        for q in seen:
+            try:
+                same = os.path.samefile(p, q)
+            except OSError:
+                same = os.path.realpath(p) == os.path.realpath(q)
+            if same:
+                raise ScenarioError(f"RECORD {p}: the same file as {q}, given twice: each "
+                                    "record counts once (give each file one time)")
+        seen.append(p)
