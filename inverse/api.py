@@ -211,6 +211,13 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     warnings: list[str] = []
     wagon = resolve_wagon(signals, wagon, warnings)
     extra = spec.extra if spec.extra and all(n in signals for n in spec.extra) else ()
+    present = [n for n in spec.extra if n in signals]
+    if present and not extra and getattr(opts, "axlebox", True):
+        missing = [n for n in spec.extra if n not in signals]
+        group = spec.extra[0].rsplit("_", 1)[0] + "_*"
+        warnings.append(f"{', '.join(missing)} missing ({len(present)} of {len(spec.extra)} "
+                        f"{group} channels present): none of the {group} channels are used; "
+                        "give all of them or none")
     if extra:
         _require(signals, extra)
     names = spec.required + (spec.optional if lateral else ()) + extra

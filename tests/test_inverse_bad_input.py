@@ -147,3 +147,12 @@ def test_a_speed_column_of_emergency_braking_with_odometer_noise_passes():
     for i in range(0, t.size, 7001):                           # blocks of a chunked read
         check.add(v[i:i + 7001], t[i:i + 7001])
     check.finish()
+
+
+def test_kalman_warns_once_of_an_incomplete_set_of_axleboxes(quiet_run):
+    cols = [c for c in ch.ACCELERATIONS + ch.TRACK_Z if c != "acc_axlebox_z_w2r"]
+    res = inverse.invert(quiet_run(columns=cols), "kalman", band_draws=0)
+    said = [w for w in res.warnings if "acc_axlebox_z_w2r missing" in w]
+    assert len(said) == 1 and "7 of 8" in said[0] and "none of the" in said[0], res.warnings
+    res = inverse.invert(quiet_run(columns=cols), "kalman", band_draws=0, axlebox=False)
+    assert not [w for w in res.warnings if "axlebox" in w], res.warnings
