@@ -512,8 +512,8 @@ def test_every_command_against_an_unwritable_output(request, tmp_path, monkeypat
     # check writes nothing: it works from a read-only folder or a full disk alike
     metrics = runs["dir"] / "m.json"
     metrics.write_text(json.dumps({"cases": {}}))
-    rc, out, err = run_cli(["check", metrics], capsys)
-    assert rc == 1 and "Traceback" not in err and "limits violated" in out
+    rc, out, err = run_cli(["check", metrics], capsys)   # none of the limits' metrics in it
+    assert rc == 2 and "Traceback" not in err and "no limit's metric" in err
 
 
 # --- what the commands write --------------------------------------------------------------

@@ -1,5 +1,6 @@
 """Metrics in the paper's conventions, and the CI gate."""
 import json
+from pathlib import Path
 import math
 
 import numpy as np
@@ -179,6 +180,21 @@ def test_check_command_exit_codes(tmp_path, capsys):
     (tmp_path / "broken.json").write_text("{")
     assert main(["check", str(tmp_path / "broken.json")]) == 2
     assert main(["check", str(tmp_path / "none.json")]) == 2
+
+
+def test_check_with_the_thresholds_of_another_metrics_kind_is_refused(tmp_path, capsys):
+    good = tmp_path / "metrics.json"
+    good.write_text(json.dumps(METRICS))
+    rc = main(["check", str(good), "--thresholds",
+               str(Path(gate.DEFAULT_THRESHOLDS).with_name("thresholds_robustness.toml"))])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert len(err.strip().splitlines()) == 1 and "no limit's metric" in err
+    assert "wrong thresholds file" in err
+    m = json.loads(json.dumps(METRICS))      # some limits' metrics missing: still violations
+    del m["cases"]["case2"]
+    good.write_text(json.dumps(m))
+    assert main(["check", str(good)]) == 1
 
 
 @pytest.mark.parametrize("text, message", [

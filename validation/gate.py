@@ -129,6 +129,17 @@ def _resolve(node: Any, parts: list[str], prefix: str, speeds) -> list[tuple[str
     return _resolve(node[head], rest, f"{prefix}.{head}" if prefix else head, speeds)
 
 
+def check_applies(metrics: dict, limits: list[Limit], metrics_path, thresholds_path) -> None:
+    """Refuse a thresholds file none of whose limits' metrics is in the metrics file: the
+    thresholds of another kind of metrics (robustness against a reproduction's metrics.json),
+    not limits crossed. A limit missing beside found ones stays a violation (:func:`check`)."""
+    if limits and not any(_resolve(metrics, split_path(lim.metric), "", lim.speeds_kmh)
+                          for lim in limits):
+        raise GateError(f"{metrics_path}: no limit's metric of --thresholds {thresholds_path} "
+                        f"is in the file (none of {len(limits)}, e.g. {limits[0].metric}): "
+                        "the wrong thresholds file for this metrics file?")
+
+
 def check(metrics: dict, limits: list[Limit]) -> list[str]:
     """Every violated limit, as a line naming the metric, its value and the bound."""
     bad = []
