@@ -22,7 +22,7 @@ import pandas as pd
 
 from scenarios import channels as ch
 from scenarios.errors import InversionError, ScenarioError, SignalError
-from scenarios.signals import Signals
+from scenarios.signals import Signals, meta_number
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
@@ -101,8 +101,8 @@ def _speed_factor(signals: Signals, wagon: WagonParameters, dt: float, speed_ms:
     given = signals.meta.get(registry.SPEED_FACTOR_KEY)
     if given is not None:
         try:
-            factor = float(given)
-        except (TypeError, ValueError):
+            factor = meta_number(given, registry.SPEED_FACTOR_KEY)
+        except SignalError:
             factor = math.nan
         if not (math.isfinite(factor) and 0.25 <= factor <= 4.0):
             raise SignalError(f"metadata {registry.SPEED_FACTOR_KEY} = {given!r}: must be a "

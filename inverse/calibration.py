@@ -275,7 +275,8 @@ def prepare_record(signals: Signals, name: str, rails: str) -> Record:
     speed = signals.meta.get("speed_kmh")
     if speed is None and "speed_kmh" in signals.data.columns:
         speed = float(signals.data["speed_kmh"].median())
-    if speed is None or not (isinstance(speed, (int, float)) and 0 < float(speed) <= 200):
+    if speed is None or isinstance(speed, bool) or not (isinstance(speed, (int, float))
+                                                        and 0 < float(speed) <= 200):
         raise SignalError(f"{name}: speed_kmh = {speed!r}: must be a number in (0, 200] km/h "
                           "(metadata or column)")
     cols = list(need)

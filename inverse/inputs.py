@@ -14,7 +14,7 @@ import numpy as np
 
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
-from scenarios.signals import Signals
+from scenarios.signals import Signals, meta_number
 
 from .integration import line_slope, lowpass
 
@@ -109,10 +109,7 @@ class Inputs:
         if height is None:
             height = signals.meta.get("carbody_sensor_height_m", ch.CARBODY_SENSOR_HEIGHT_M)
             where = "metadata carbody_sensor_height_m"
-        try:
-            height = float(height)
-        except (TypeError, ValueError):
-            raise ScenarioError(f"{where} = {height!r}: must be a number [m]") from None
+        height = meta_number(height, where, ScenarioError)
         if not (np.isfinite(height) and 0.0 <= height <= 5.0):
             raise ScenarioError(f"{where} = {height!r}: must be a height above rail in "
                                 "[0, 5] m")
@@ -140,8 +137,8 @@ def record_speed(meta: Mapping[str, Any]) -> dict[str, float] | None:
     if record is None:
         return None
     try:
-        out = {k: float(record[k]) for k in ("mean_kmh", "slowest_kmh", "distance_m")}
-    except (TypeError, KeyError, ValueError):
+        out = {k: meta_number(record[k], k) for k in ("mean_kmh", "slowest_kmh", "distance_m")}
+    except (TypeError, KeyError, ValueError, SignalError):
         raise SignalError(f"metadata {RECORD_SPEED_KEY} = {record!r}: must give mean_kmh, "
                           "slowest_kmh [km/h] and distance_m [m] as numbers") from None
     if not (0 < out["slowest_kmh"] <= out["mean_kmh"] <= 200 and np.isfinite(out["distance_m"])):

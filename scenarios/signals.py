@@ -81,13 +81,9 @@ class Signals:
         if "speed_kmh" in self.data.columns:
             v = float(np.nanmean(self.data["speed_kmh"].to_numpy(float)))
         elif "speed_kmh" in self.meta:
-            v = self.meta["speed_kmh"]
+            v = meta_number(self.meta["speed_kmh"], "speed_kmh")
         else:
             raise SignalError("speed_kmh is missing: give it as metadata or as a column")
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise SignalError(f"speed_kmh = {v!r}: must be a number") from None
         if not np.isfinite(v) or v <= 0:
             raise SignalError(f"speed_kmh = {v!r}: must be a finite number > 0")
         return v
@@ -222,6 +218,19 @@ class Signals:
         if len(head) < 2 or not head[1] > head[0]:
             raise SignalError(f"{path}: column 'time' must increase from its first row")
         return rows, float(head[1] - head[0])
+
+
+def meta_number(value: Any, where: str, error: type[Exception] = SignalError) -> float:
+    """A number read from a run's metadata or a JSON sidecar (``speed_kmh``,
+    ``carbody_sensor_height_m`` ...): a JSON number, or a string of one as a spreadsheet writes
+    it; a JSON boolean (``true`` is 1 to Python) or anything else is an ``error`` naming
+    ``where``."""
+    if isinstance(value, bool):
+        raise error(f"{where} = {json.dumps(value)}: must be a number, not true/false")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise error(f"{where} = {value!r}: must be a number") from None
 
 
 def read_meta(path: str | Path) -> dict[str, Any]:

@@ -279,6 +279,16 @@ CASES = [
     ("simulate an unknown run", "errors",
      lambda t, r: ["simulate", "nosuchrun4711", "--out", t / "s.parquet"],
      ["nosuchrun4711", "shipped runs: case1", "sensor layouts: layout_minimal"]),
+    ("invert a CSV whose metadata speed is true (1 km/h to Python)", "silently-wrong",
+     lambda t, r: ["invert", _csv_like(t, r, "sbool", meta='{"speed_kmh": true, "load": '
+                                                          '"loaded"}'),
+                   "--method", "rigidbody", "--out", t / "p.parquet"],
+     ["speed_kmh = true", "must be a number"]),
+    ("invert a CSV whose metadata car-body height is false", "silently-wrong",
+     lambda t, r: ["invert", _csv_like(t, r, "hbool", meta='{"speed_kmh": 60, "load": "loaded", '
+                                                          '"carbody_sensor_height_m": false}'),
+                   "--method", "rigidbody", "--out", t / "p.parquet"],
+     ["carbody_sensor_height_m = false", "must be a number"]),
     ("invert a CSV without a load state", "silently-wrong",
      lambda t, r: ["invert", _csv_like(t, r, "noload", meta='{"speed_kmh": 60.0}'), "--out",
                    t / "p.parquet"], ["noload.csv", "load state unknown", "--load"]),

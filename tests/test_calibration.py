@@ -259,6 +259,12 @@ def test_one_wheel_s_load_cell_reversed_is_refused_naming_it(wagon):
         cal.calibrate([Signals(d, dict(rec.meta))], wagon)
 
 
+def test_a_metadata_speed_of_true_is_refused(wagon):
+    rec = _record(wagon, duration_s=4.0)
+    with pytest.raises(SignalError, match="speed_kmh = True"):
+        cal.prepare_record(Signals(rec.data, {**rec.meta, "speed_kmh": True}), "r", "none")
+
+
 def test_the_same_record_given_twice_is_refused(tmp_path, capsys, wagon):
     path = tmp_path / "rec.parquet"
     _record(wagon, duration_s=4.0).write(path)

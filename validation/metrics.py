@@ -156,10 +156,12 @@ def check_same_run(truth_meta: dict, pred_meta: dict) -> None:
 
 def _speed_of(meta: dict) -> float | None:
     """A metadata ``speed_kmh`` as a positive number, else None (not compared)."""
-    v = meta.get("speed_kmh")
+    from scenarios.errors import SignalError
+    from scenarios.signals import meta_number
+
     try:
-        v = float(v)
-    except (TypeError, ValueError):
+        v = meta_number(meta.get("speed_kmh"), "speed_kmh")
+    except SignalError:
         return None
     return v if np.isfinite(v) and v > 0 else None
 

@@ -56,6 +56,10 @@ def run(args) -> int:
     # the one it was inverted with); never a guess (an empty wagon's Q0 is a fifth of loaded)
     load = args.load or truth.meta.get("load") or pred.meta.get("load")
     q0 = truth.meta.get("static_wheel_load_N")
+    if q0 is not None:
+        from scenarios.signals import meta_number
+
+        q0 = meta_number(q0, f"{args.truth}: metadata static_wheel_load_N")
     if q0 is None:
         if load is None:
             raise ScenarioError(f"{args.truth}: load state unknown (no 'load' or "
