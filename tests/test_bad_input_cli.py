@@ -175,6 +175,10 @@ CASES = [
     ("invert onto a CSV name whose metadata file is the user's", "loss",
      lambda t, r: ["invert", r["truth"], "--method", "equilibrium", "--out", _user_json(t)],
      ["--out", "notes.json", "not an earlier output"]),
+    ("invert --info onto a JSON file of the user's", "loss",
+     lambda t, r: ["invert", r["truth"], "--method", "equilibrium", "--out", t / "p.parquet",
+                   "--info", _user_json(t).with_suffix(".json")],
+     ["--info", "notes.json", "not an earlier output"]),
     ("simulate onto a prediction", "loss",
      lambda t, r: ["simulate", "case1", "--duration-s", "0.5", "--out",
                    _copy(r["pred"], t / "p.parquet")],
@@ -392,7 +396,7 @@ def test_invert_and_simulate_rerun_onto_their_own_outputs(tmp_path, capsys, runs
     """A rerun replaces the command's own earlier output (a CSV with its metadata file too)."""
     for _ in range(2):
         rc, _, err = run_cli(["invert", runs["truth"], "--method", "equilibrium",
-                              "--out", tmp_path / "p.csv"], capsys)
+                              "--out", tmp_path / "p.csv", "--info", tmp_path / "i.json"], capsys)
         assert rc == 0, err
         rc, _, err = run_cli(["simulate", "case1", "--duration-s", "0.5", "--output-rate-hz",
                               "200", "--out", tmp_path / "s.parquet"], capsys)

@@ -106,9 +106,10 @@ def check(outputs: Iterable[Output | None], inputs: Iterable[str | Path | None] 
 
 
 def check_own_file(out: Output, marker: str, what: str, absent: str | None = None) -> None:
-    """A signal file that a command replaces (``invert --out``, ``simulate --out``) must be
-    missing or an earlier output of that command: its metadata (Parquet key-value metadata, or
-    ``NAME.json`` beside a CSV, which is replaced with it) holds ``marker`` and not ``absent``.
+    """A file that a command replaces (``invert --out`` and ``--info``, ``simulate --out``) must
+    be missing or an earlier output of that command: its metadata (Parquet key-value metadata,
+    ``NAME.json`` beside a CSV, which is replaced with it, or a JSON output's own keys) holds
+    ``marker`` and not ``absent``.
     Anything else there (a user's recording, another command's output) is refused, naming the
     option: it would be lost."""
     from scenarios.errors import SignalError
@@ -130,9 +131,10 @@ def check_own_file(out: Output, marker: str, what: str, absent: str | None = Non
         meta = None
     ours = isinstance(meta, dict) and marker in meta and (absent is None or absent not in meta)
     if not ours:
+        has = "it has no key" if p.suffix.lower() == ".json" else "its metadata has no"
         raise OutputError(f"{out.option} {held}: exists and is not an earlier output of "
-                          f"wagon-inverse {what} (its metadata has no {marker}): it would be "
-                          "replaced; choose another name or remove it yourself")
+                          f"wagon-inverse {what} ({has} {marker}): it would be replaced; "
+                          "choose another name or remove it yourself")
 
 
 def _check_one(out: Output) -> None:

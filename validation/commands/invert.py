@@ -164,6 +164,9 @@ def run(args) -> int:
                    if args.info else None], inputs=[args.run] + ([args.wagon] if args.wagon else []))
     outputs.check_own_file(outputs.Output("--out", args.out, outputs.SIGNAL_SUFFIXES),
                            "inverse_method", "invert")
+    if args.info:     # what an earlier run's --info wrote: the result's info, timed
+        outputs.check_own_file(outputs.Output("--info", args.info, outputs.JSON_SUFFIXES),
+                               "wall_s", "invert")
     if options.get("step_s") is not None and options["step_s"] > 0:
         from validation.resources import check_inverse_step
 
