@@ -34,7 +34,8 @@ def option(kind: str, default: Any, doc: str, unit: str = "", choices: tuple = (
     choices : tuple  Allowed values of a "str" option
     gt, ge : float or None  Lower bounds (exclusive, inclusive) of a number
     le : float or None  Upper bound (inclusive) of a number; ``doc`` says why
-    why : str  Why the bounds are where they are: a few words, quoted when one is crossed
+    why : str  Why the bound is where it is (the upper one if given, else the lower): a few
+        words, quoted when it is crossed
     optional : bool  None is allowed (it means: the method's own default, named in ``doc``)
     """
     if kind not in KINDS:
@@ -96,16 +97,17 @@ def _check(f: dataclasses.Field, value) -> None:
                             f"{', '.join(map(repr, m['choices']))}")
     if kind in ("float", "int"):
         unit = f" {m['unit']}" if m["unit"] else ""
-        if m.get("why"):
-            unit += f" ({m['why']})"
+        # the reason goes with the bound it explains: the upper one where there is one
+        why = f" ({m['why']})" if m.get("why") else ""
+        low, high = (unit, unit + why) if m.get("le") is not None else (unit + why, unit)
         if not math.isfinite(value):
             raise ScenarioError(f"option {f.name} = {value!r}: must be a finite number{unit}")
         if m["gt"] is not None and not value > m["gt"]:
-            raise ScenarioError(f"option {f.name} = {value!r}: must be > {m['gt']}{unit}")
+            raise ScenarioError(f"option {f.name} = {value!r}: must be > {m['gt']}{low}")
         if m["ge"] is not None and not value >= m["ge"]:
-            raise ScenarioError(f"option {f.name} = {value!r}: must be >= {m['ge']}{unit}")
+            raise ScenarioError(f"option {f.name} = {value!r}: must be >= {m['ge']}{low}")
         if m.get("le") is not None and not value <= m["le"]:
-            raise ScenarioError(f"option {f.name} = {value!r}: must be <= {m['le']}{unit}")
+            raise ScenarioError(f"option {f.name} = {value!r}: must be <= {m['le']}{high}")
 
 
 # --- option groups, one per piece of physics a method may use ----------------------------------

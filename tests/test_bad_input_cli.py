@@ -224,7 +224,7 @@ CASES = [
      ["--ensemble 1000000", "at most 500"]),
     ("invert --band-draws 100000", "resources",
      lambda t, r: ["invert", r["truth"], "--method", "kalman", "--band-draws", "100000",
-                   "--out", t / "p.parquet"], ["--band-draws", "100000", "<= 400"]),
+                   "--out", t / "p.parquet"], ["--band-draws", "100000", "<= 400", "1/sqrt(2N)"]),
     # 4. one-line errors
     ("track class3 of length 0", "errors",
      lambda t, r: ["track", "class3", "--length-m", "0", "--out", t / "t.csv"], ["--length-m"]),

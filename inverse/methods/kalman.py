@@ -141,7 +141,9 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
     band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none; "
                              f"at most {MAX_BAND_DRAWS}: the noise part of a band from N draws "
                              "is off by about 1/sqrt(2N), 3.5 % of it at the limit, and the "
-                             "time grows with N)", ge=0, le=MAX_BAND_DRAWS)
+                             "time grows with N)", ge=0, le=MAX_BAND_DRAWS,
+                             why="a band from N draws is off by about 1/sqrt(2N) of its noise "
+                                 f"part, 3.5 % at {MAX_BAND_DRAWS}; more only take time")
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
     band_sideframe_inertia: bool = option(
