@@ -287,7 +287,7 @@ CASES = [
      lambda t, r: ["invert", _csv_like(t, r, "sbool", meta='{"speed_kmh": true, "load": '
                                                           '"loaded"}'),
                    "--method", "rigidbody", "--out", t / "p.parquet"],
-     ["speed_kmh = true", "must be a number"]),
+     ["sbool.csv", "metadata speed_kmh = true", "must be a number"]),
     ("invert a CSV whose metadata car-body height is false", "silently-wrong",
      lambda t, r: ["invert", _csv_like(t, r, "hbool", meta='{"speed_kmh": 60, "load": "loaded", '
                                                           '"carbody_sensor_height_m": false}'),

@@ -810,7 +810,10 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
                                       "slowest_kmh": first.slowest_kmh, "distance_m": 0.0}
         else:
             cols = [c for c in cols if c != "speed_kmh"]
-    speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
+    try:
+        speed_kmh = Signals(pd.DataFrame({"time": [0.0]}), meta).speed_kmh
+    except SignalError as exc:      # a metadata speed that is no number: its file named
+        raise SignalError(f"{src}: metadata {exc}") from None
     options = dict(options)
     speed_source = options.pop("speed_source", "told")
     align = options.pop("align", "none")
