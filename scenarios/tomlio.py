@@ -15,13 +15,21 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
+UTF8_BOM = b"\xef\xbb\xbf"
+
+
 def read_toml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: {not_a_file(path)}")
+    raw = path.read_bytes()
+    if raw.startswith(UTF8_BOM):
+        raw = raw[len(UTF8_BOM):]   # an editor's byte-order mark (CSV files are read with one too)
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 

@@ -197,6 +197,16 @@ def test_check_with_the_thresholds_of_another_metrics_kind_is_refused(tmp_path, 
     assert main(["check", str(good)]) == 1
 
 
+def test_a_toml_file_with_a_byte_order_mark_is_read(tmp_path):
+    """An editor that saves UTF-8 with a byte-order mark: the file is read as without it."""
+    p = tmp_path / "t.toml"
+    p.write_bytes(b"\xef\xbb\xbf[[limit]]\nmetric = 'a'\nmax = 1\n")
+    assert [(x.metric, x.bound, x.value) for x in gate.load_thresholds(p)] == [("a", "max", 1.0)]
+    p.write_bytes(b"[[limit]]\nmetric = '\xff'\nmax = 1\n")
+    with pytest.raises(ScenarioError, match="not UTF-8"):
+        gate.load_thresholds(p)
+
+
 @pytest.mark.parametrize("text, message", [
     ("[[limit]]\nabs_max = 0.1\n", "metric: missing"),
     ("[[limit]]\nmetric = 'a'\n", "exactly one of"),
@@ -207,6 +217,8 @@ def test_check_with_the_thresholds_of_another_metrics_kind_is_refused(tmp_path, 
     ("[[limit]]\nmetric = 'a.\"b c'\nmax = 1\n", "quoted key is not closed"),
     ("[[limit]]\nmetric = 'a.\"b\"c'\nmax = 1\n", "followed by a dot"),
     ("[[limit]]\nmetric = 'a..b'\nmax = 1\n", "an empty key"),
+    ("[[limit]]\nmetric = 'a'\nabs_max = -0.01\n", "could never hold"),
+    ("[[limit]]\nmetric = 'a'\nmax = nan\n", "must be a finite number"),
 ])
 def test_bad_thresholds_file_is_an_error(tmp_path, text, message):
     p = tmp_path / "t.toml"
