@@ -67,6 +67,10 @@ def load_thresholds(path: str | Path = DEFAULT_THRESHOLDS) -> list[Limit]:
         value = item[bounds[0]]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{where}.{bounds[0]} = {value!r}: must be a number")
+        if not math.isfinite(value) or (bounds[0] == "abs_max" and value < 0):
+            raise ScenarioError(f"{where}.{bounds[0]} = {value!r}: must be a finite number"
+                                + (" >= 0 (|x| is never below 0: the limit could never hold)"
+                                   if bounds[0] == "abs_max" else ""))
         sp = item.get("speeds_kmh")
         if sp is not None and (len(sp) != 2 or sp[0] > sp[1]):
             raise ScenarioError(f"{where}.speeds_kmh = {sp!r}: must be [low, high]")
