@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from scenarios.errors import ScenarioError
 from scenarios.wagon import WagonParameters
 from validation import outputs
 
@@ -84,7 +85,10 @@ def run(args) -> int:
     if args.ensemble is not None:
         ensemble.check_members(args.ensemble, "--ensemble")
     methods = (tuple(m.strip() for m in args.methods.split(",") if m.strip())
-               if args.methods else None)
+               if args.methods is not None else None)
+    if methods == ():
+        raise ScenarioError(f"--methods {args.methods!r}: names no method (give a "
+                            "comma-separated list, or leave --methods out for all)")
     nominal = WagonParameters.load_toml(args.wagon) if args.wagon else None
     m = robustness.run_suite(args.out, quick=args.quick, workers=args.workers,
                              methods=methods, nominal=nominal, calibrate=args.calibrate,
