@@ -489,8 +489,13 @@ judges (a track whose bounce input is this small leaves the two to noise and rol
 FOLLOW_MIN_S = 2.0
 """Shortest record the check judges [s] (a dip's passage, about one bounce period)."""
 
-FOLLOW_MAX_MISMATCH = 0.5
-"""Largest RMS of (car body − sideframes) in that band over the larger of the two."""
+FOLLOW_MAX_MISMATCH = 0.4
+"""Largest RMS of (car body − sideframes) in that band over the larger of the two. A gain g on
+the car body's channels (or 1/g on the sideframes') leaves |g − 1| / max(g, 1): ×2 or ×½ 50 %,
+×1.67 40 %; 168 sound bogie-records (every truth run at hand, clean and with 0.1 m/s² noise,
+0.02 m/s² drift or 0.05 m/s² noise + bias) stay within 25 %. At 50 % before, a car body read
+×½ or ×2 (a wrong sensitivity on its logger) sat at the limit, and Case 1's ×½ passed. A record
+of cross level alone (Case 2) has too little bounce below 1 Hz to be judged at all."""
 
 
 def _bandpass(x: np.ndarray, dt: float, band: tuple[float, float]) -> np.ndarray | None:

@@ -28,10 +28,12 @@ def test_the_undoctored_truth_passes_every_check(case1, case2, case2_empty, meth
         assert not any("lateral acceleration moves against" in w for w in warnings)
 
 
-@pytest.mark.parametrize("fault", ["sideframe inverted", "car body in g"])
+@pytest.mark.parametrize("fault", ["sideframe inverted", "car body in g", "car body x2",
+                                   "car body x0.5"])
 def test_a_car_body_that_does_not_follow_its_sideframes_is_warned_about(case1, fault):
     # without axleboxes or rails nothing else sees these: below the bounce frequency the car
-    # body moves with its sideframes (Case 1: within 7 % RMS), here 90-100 % apart
+    # body moves with its sideframes (Case 1: within 7 % RMS), here 90-100 % apart; all the
+    # car body's channels read x2 or x0.5 (a logger's sensitivity wrong): 50 % apart
     sig = measured(case1)
     keep = [c for c in sig.columns if not c.startswith(("acc_axlebox", "track_"))]
     sig = Signals(sig.data[keep].copy(), sig.meta)
@@ -39,8 +41,9 @@ def test_a_car_body_that_does_not_follow_its_sideframes_is_warned_about(case1, f
         sig.data["acc_sideframe_z_b1l"] *= -1.0
         bogies = ["bogie 1"]
     else:
+        gain = {"car body in g": 1 / GRAVITY, "car body x2": 2.0, "car body x0.5": 0.5}[fault]
         for c in ch.ACC_CARBODY_Z:
-            sig.data[c] = sig.data[c] / GRAVITY
+            sig.data[c] = sig.data[c] * gain
         bogies = ["bogie 1", "bogie 2"]
     *_, warnings = inverse.prepare(sig, "kalman")
     found = [w for w in warnings if "does not move with its sideframes" in w]
