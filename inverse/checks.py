@@ -279,6 +279,14 @@ SPEED_CHECK_S = 300.0
 """The speed check reads at most the record's first this many seconds (its FFTs' time and
 memory bounded whatever the record's length)."""
 
+SPEED_FAR_FACTOR = 4.0
+"""True speed over told beyond which the bogies' delay gives a verdict even where the told
+speed's own delay lies beyond the record (told 1-10 km/h on a 60 km/h record: the bogies meet
+the same rails 0.7 s apart where the told speed would take 4-43 s). Whole and cut truth runs
+told their own speed (173 records, 3 s, 6 s and whole) put their best delay at more than 4
+times the told speed's only at correlations up to 0.40, below :data:`SPEED_MIN_CORRELATION`;
+the delay search reaches down to :data:`MAX_SPEED_KMH`'s delay for this."""
+
 SPEED_TOLD_FRACTION = 0.8
 """The correlation at the told speed's delay, as a fraction of the best one, above which the
 told speed fits as well (a periodic track, jointed rails, has several delays that fit)."""
@@ -348,8 +356,13 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
         grid = distance[0] + np.arange(int((distance[-1] - distance[0]) / ds) + 1) * ds
         x = np.column_stack([np.interp(grid, distance, c) for c in x.T])
     n = x.shape[0]
-    # delays up to half the record: at least as long an overlap of the two sets of signals
-    k_lo, k_hi = max(1, int(0.25 * spacing / ds)), min(int(4.0 * spacing / ds), n // 2)
+    # delays up to half the record: at least as long an overlap of the two sets of signals;
+    # down to the shortest a wagon's speed allows (MAX_SPEED_KMH) where that is below a
+    # quarter of the told delay (a told speed far too low: its own delay beyond the record)
+    k_fast = int(spacing / (MAX_SPEED_KMH / 3.6 * dt) * inputs.slowest_speed_ms
+                 / inputs.speed_ms)
+    k_lo = max(1, min(int(0.25 * spacing / ds), k_fast))
+    k_hi = min(int(4.0 * spacing / ds), n // 2)
     if k_hi <= k_lo + 1:
         return None
     m = len(front_names)
@@ -420,15 +433,18 @@ def _speed_warning(inputs: Inputs, wagon: WagonParameters, alive: list[str],
     found = found if found is not None else speed_from_bogie_delay(inputs, wagon)
     if no_speed_verdict(found) is not None:
         return []
-    if math.isnan(found["told_correlation"]):
+    if math.isnan(found["told_correlation"]) and found["factor"] <= SPEED_FAR_FACTOR:
         # the told speed's delay beyond what the record can show (a short record, a slow
-        # speed): nothing to weigh the best delay against, no verdict
+        # speed): nothing to weigh the best delay against, no verdict; unless the bogies meet
+        # the same rails more than SPEED_FAR_FACTOR times sooner than the told speed allows
         return []
     told_fits = found["told_correlation"] >= SPEED_TOLD_FRACTION * found["correlation"]
     if abs(found["factor"] - 1.0) <= SPEED_MAX_ERROR or told_fits:
         return []
     f = found["factor"]
     hint = _speed_hint(f)
+    if not hint and not 1.0 / SPEED_FAR_FACTOR <= f <= SPEED_FAR_FACTOR:
+        hint = " (far more than an odometer's error: a unit or typing error in speed_kmh?)"
     if not hint:
         # the same delay comes of the rear bogie's channels stamped late (or early)
         spacing = wagon.bogie_x[0] - wagon.bogie_x[1]

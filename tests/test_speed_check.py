@@ -63,6 +63,18 @@ def test_a_wrong_speed_is_warned_about_and_a_close_one_is_not(constant_60):
     assert "0.8 times" in w and "(a speed" not in w
 
 
+@pytest.mark.parametrize("told", [1.0, 5.0, 10.0])
+def test_a_told_speed_far_too_low_is_warned_about(constant_60, told):
+    """Told 1-10 km/h on a 60 km/h record: the told speed's own bogie delay (4-43 s) lies
+    beyond the 12 s record, but the bogies meet the same rails 0.72 s apart, a speed the
+    search reaches (down to MAX_SPEED_KMH's delay); before, the search stopped at 4 times the
+    told speed and said nothing."""
+    found = checks.speed_from_bogie_delay(_inputs(constant_60, told), W)
+    assert found["speed_kmh"] == pytest.approx(60.0, rel=0.01) and found["correlation"] > 0.9
+    (w,) = checks._speed_warning(_inputs(constant_60, told), W, list(ch.ACC_SIDEFRAME_Z))
+    assert "(~60 km/h)" in w and "a unit or typing error in speed_kmh?" in w
+
+
 def test_a_braking_record_is_judged_on_its_distance():
     """80 → 50 km/h at 1.5 m/s²: the column integrated gives the distance, on which the delay
     is a bogie spacing; the column scaled by 1/3.6 is found out."""
