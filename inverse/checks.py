@@ -304,7 +304,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     rails the front bogie's met a bogie spacing (11.97 m nominal) later, so the delay at which
     their vertical accelerations (:data:`SPEED_BAND_HZ`, left with left, right with right)
     correlate best gives the speed. Searched over the told distance run (the ``speed_kmh``
-    column integrated where the speed varies) for speeds from 1/4 to 4 times the told one, on
+    column integrated where the speed varies) for speeds from 1/4 to 4 times the told one (up
+    to :data:`MAX_SPEED_KMH` where that is more: a told speed far too low), on
     the record's first :data:`SPEED_CHECK_S` at most.
 
     Returns ``factor`` (true speed / told speed), ``correlation`` at that delay and at the told
@@ -337,7 +338,8 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
 def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
     """The delay at which the channels ``rear_names`` read what ``front_names`` (pair by pair)
     read ``spacing`` [m] earlier on the track, in :data:`SPEED_BAND_HZ`, searched over the told
-    distance for 1/4 to 4 times the told speed on the record's first :data:`SPEED_CHECK_S`:
+    distance for 1/4 to 4 times the told speed (up to :data:`MAX_SPEED_KMH` where that is
+    more) on the record's first :data:`SPEED_CHECK_S`:
     (front, rear) band-passed on the distance grid, the best lag [grid rows], the
     normalised correlation per lag, the told speed's lag, and the factor (true speed / told);
     None where a channel is missing or the record is too short."""
