@@ -290,11 +290,18 @@ def prepare_record(signals: Signals, name: str, rails: str) -> Record:
     return Record(name, signals, dt, float(speed) / 3.6, rails == "given", forces)
 
 
+def _drift_cutoff(rec: Record, wagon: WagonParameters) -> float | None:
+    """The drift high-pass corner [Hz] of a record's sideframe heights (None: from its rails)."""
+    if rec.rails:
+        return None
+    return drift_cutoff_hz(rec.speed_ms, wagon.bounce_frequency, LONGEST_WAVELENGTH_M)
+
+
 def _sideframe_heights(rec: Record, wagon: WagonParameters) -> tuple[np.ndarray, float | None]:
     d = rec.signals.data
-    if rec.rails:
+    cutoff = _drift_cutoff(rec, wagon)
+    if cutoff is None:
         return sideframe_from_track(d[list(ch.TRACK_Z)].to_numpy(float)), None
-    cutoff = drift_cutoff_hz(rec.speed_ms, wagon.bounce_frequency, LONGEST_WAVELENGTH_M)
     a = d[list(ch.ACC_SIDEFRAME_Z)].to_numpy(float)
     return np.column_stack([double_integrate(a[:, m], rec.dt, cutoff)[0]
                             for m in range(4)]), cutoff
@@ -771,7 +778,7 @@ def _carbody_band_rms(recs: Sequence[Record], wagon: WagonParameters) -> float:
     :data:`CARBODY_BAND_HZ`, after the warm-up), over all records."""
     total, count = 0.0, 0
     for rec in recs:
-        _zsf, cutoff = _sideframe_heights(rec, wagon)
+        cutoff = _drift_cutoff(rec, wagon)
         skip = int(SKIP_S / rec.dt)
         m = lowpass(_measured_carbody(rec, cutoff), rec.dt, CARBODY_BAND_HZ)[skip:-skip or None]
         total += float(np.sum(m ** 2))

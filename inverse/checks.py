@@ -361,8 +361,7 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
     # delays up to half the record: at least as long an overlap of the two sets of signals;
     # down to the shortest a wagon's speed allows (MAX_SPEED_KMH) where that is below a
     # quarter of the told delay (a told speed far too low: its own delay beyond the record)
-    k_fast = int(spacing / (MAX_SPEED_KMH / 3.6 * dt) * inputs.slowest_speed_ms
-                 / inputs.speed_ms)
+    k_fast = int(spacing / (MAX_SPEED_KMH / 3.6) * inputs.speed_ms / ds)  # told distance rows
     k_lo = max(1, min(int(0.25 * spacing / ds), k_fast))
     k_hi = min(int(4.0 * spacing / ds), n // 2)
     if k_hi <= k_lo + 1:

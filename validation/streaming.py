@@ -73,7 +73,6 @@ from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
 from scenarios.wagon import WagonParameters
-from inverse import checks
 from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
                               SPEED_FACTOR_SOURCE_KEY, Decimator)
 
@@ -784,10 +783,12 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     chunk_s = default_chunk_s(method) if chunk_s is None else chunk_s
     if not (isinstance(chunk_s, (int, float)) and chunk_s > 0):
         raise SignalError(f"chunk_s = {chunk_s!r}: must be a number > 0 [s]")
-    if chunk_s < checks.MIN_RECORD_S:
+    from inverse.checks import MIN_RECORD_S
+
+    if chunk_s < MIN_RECORD_S:
         # a record's last window may be a chunk alone: each window must be a record the
         # methods invert
-        raise SignalError(f"chunk_s = {chunk_s!r}: must be at least {checks.MIN_RECORD_S:g} s, "
+        raise SignalError(f"chunk_s = {chunk_s!r}: must be at least {MIN_RECORD_S:g} s, "
                           "the shortest record a method inverts [s]")
     meta = read_meta(src)
     cols = input_columns(src)

@@ -108,6 +108,8 @@ standard deviation by Monte Carlo: from N draws it is off by about 1/sqrt(2N) of
 at 400 (and that part adds in quadrature to the parameter terms, so the band's error is
 smaller still), while the time grows linearly with N and with the record: 400 draws on a
 4.5 s record take about 12 s, on 600 s near half an hour."""
+_BAND_DRAWS_WHY = (f"a band from N draws is off by about 1/sqrt(2N) of its noise part, 3.5 % at "
+                   f"{MAX_BAND_DRAWS}; more only take time")
 
 
 @dataclass(frozen=True)
@@ -139,11 +141,8 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                                     "wheelsets' (wheelsets) or its own (measured)",
                                     choices=("bounded", "wheelsets", "measured"))
     band_draws: int = option("int", 4, "sensor-noise draws for the uncertainty bands (0: none; "
-                             f"at most {MAX_BAND_DRAWS}: the noise part of a band from N draws "
-                             "is off by about 1/sqrt(2N), 3.5 % of it at the limit, and the "
-                             "time grows with N)", ge=0, le=MAX_BAND_DRAWS,
-                             why="a band from N draws is off by about 1/sqrt(2N) of its noise "
-                                 f"part, 3.5 % at {MAX_BAND_DRAWS}; more only take time")
+                             f"at most {MAX_BAND_DRAWS}: {_BAND_DRAWS_WHY})", ge=0,
+                             le=MAX_BAND_DRAWS, why=_BAND_DRAWS_WHY)
     band_parameters: bool = option("bool", True, "bands include the stated parameter "
                                                  "uncertainty (the band_* options)")
     band_sideframe_inertia: bool = option(

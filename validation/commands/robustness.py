@@ -36,7 +36,8 @@ def register(sub) -> None:
     p.add_argument("--calibrate", action="store_true",
                    help="also self-calibration before/after: payload ±5 %%, primary roll x0.3 / "
                         "x3 / none, wedge friction ±30 %%, centre plate radius 0.15 / 0.21 m "
-                        "(also empty), each calibrated on its own Class 3 record, then Case 1 and Case 2 with the calibrated wagon (metrics "
+                        "(also empty), each calibrated on its own Class 3 record, then Case 1 "
+                        "and Case 2 with the calibrated wagon (metrics "
                         "calibration.*: check them with --thresholds "
                         "validation/thresholds_calibration.toml)")
     p.add_argument("--row", action="append", metavar="NAME",
