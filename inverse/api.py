@@ -15,7 +15,7 @@ import math
 import time as _time
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
@@ -244,10 +244,28 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
             speed_info=MappingProxyType(speed_info))
         checks.check_record(float(t[-1] - t[0]), inputs.speed_ms * 3.6)
     warnings += checks.check_inputs(inputs, wagon)
+    warnings += _unread_axleboxes(signals, inputs, spec.name, delays)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
                         "taken as zero")
     return spec, opts, inputs, wagon, warnings
+
+
+def _unread_axleboxes(signals: Signals, inputs: Inputs, method: str,
+                      delays: Mapping[str, float]) -> list[str]:
+    """:func:`inverse.checks.unread_wiring_warning` where the record has axlebox channels the
+    method does not read (finite ones) and the method reads the sideframes'."""
+    if not all(n in inputs.columns for n in ch.ACC_SIDEFRAME_Z):
+        return []
+    unread = [n for n in ch.ACC_AXLEBOX_Z if n not in inputs.columns and n in signals
+              and np.isfinite(np.sum(column_view(signals, n)))]
+    if not unread:
+        return []
+    both = Inputs.from_signals(signals, ch.ACC_SIDEFRAME_Z + tuple(unread), inputs.dt,
+                               inputs.speed_ms)
+    if delays:
+        both = checks.aligned(both, delays)
+    return checks.unread_wiring_warning(both, inputs.columns, method)
 
 
 def _require(signals: Signals, names) -> None:

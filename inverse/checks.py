@@ -43,7 +43,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -1043,6 +1043,37 @@ def _check_wiring(inputs: Inputs, alive: list[str]) -> list[str]:
         raise SignalError(found.describe())
     scaled = wiring.find_scaling(given, relations, inputs.dt)
     return [] if scaled is None else [scaled.describe()]
+
+
+def unread_wiring_warning(inputs: Inputs, read: Iterable[str], method: str) -> list[str]:
+    """Warn of a wiring fault the axleboxes show in a record whose method does not read them.
+
+    ``inputs`` holds the sideframes' and the axleboxes' vertical channels; ``read``: the
+    channels the method reads. Each sideframe with its two axleboxes is one rigid motion below
+    :data:`scenarios.wiring.BAND_HZ` (:func:`_check_wiring`), so a swap or an inversion among
+    them shows there: bogie 1's sideframes labelled bogie 2's gave ``full2d`` 12.5 % and
+    ``rigidbody`` 3.1 % of Q0 off, in silence. A warning, not a refusal: the fault may lie in
+    an axlebox channel, which leaves this method's forces as they are."""
+    read = set(read)
+    relations = [wiring.Relation(
+        f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
+        (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear]),
+        wiring.sideframe_axlebox_design()) for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX)]
+    alive = alive_channels(inputs)
+    found = wiring.find_fault({n: inputs.columns[n] for n in alive}, relations, inputs.dt)
+    if found is None:
+        return []
+    named = {c for cand in found.candidates for c in cand}
+    if named <= read:
+        what = (f"the axlebox channels, which {method} does not read, show a wiring fault in "
+                "channels it reads (its forces are wrong)")
+    elif named.isdisjoint(read):
+        what = (f"a wiring fault in the axlebox channels, which {method} does not read (its "
+                "forces are unaffected)")
+    else:
+        what = (f"the axlebox channels, which {method} does not read, show a wiring fault in "
+                "them or in channels it reads (if the latter, its forces are wrong)")
+    return [f"{what}: {found.describe()}"]
 
 
 def runs_at(x: np.ndarray, level: float) -> int:

@@ -192,6 +192,37 @@ def test_a_sideframe_swapped_with_an_axlebox_of_another_bogie_is_refused(case2):
         inverse.prepare(sig, "kalman")
 
 
+@pytest.mark.parametrize("method", ["rigidbody", "full2d"])
+def test_bogie_labels_swapped_are_warned_of_by_the_axleboxes_the_method_does_not_read(case2,
+                                                                                      method):
+    """Every bogie-1 channel labelled bogie 2's and back (the axleboxes named by wheelset):
+    rigidbody 3.1 %, full2d 12.5 % of Q0 off in silence before; the axleboxes in the file show
+    it, though these methods do not read them."""
+    sig = measured(case2)
+    for a in [c for c in sig.columns if c.startswith("acc_") and "_b1" in c]:
+        b = a.replace("_b1", "_b2")
+        sig.data[a], sig.data[b] = sig.data[b].to_numpy().copy(), sig.data[a].to_numpy().copy()
+    *_, warnings = inverse.prepare(sig, method)
+    found = [w for w in warnings if w.startswith(
+        f"the axlebox channels, which {method} does not read, show a wiring fault in channels "
+        "it reads (its forces are wrong): ")]
+    assert len(found) == 1
+    assert "'acc_sideframe_z_b1l' and 'acc_sideframe_z_b2l' look swapped" in found[0]
+
+
+def test_a_fault_in_an_axlebox_the_method_does_not_read_is_warned_of_not_refused(case2):
+    sig = measured(case2)
+    sig.data["acc_axlebox_z_w4l"] = -sig.data["acc_axlebox_z_w4l"]
+    *_, warnings = inverse.prepare(sig, "rigidbody")
+    assert [w for w in warnings if "wiring fault" in w] == [
+        w for w in warnings if w.startswith(
+            "a wiring fault in the axlebox channels, which rigidbody does not read (its forces "
+            "are unaffected): 'acc_axlebox_z_w4l' reads inverted")]
+    assert any("wiring fault" in w for w in warnings)
+    with pytest.raises(SignalError, match="'acc_axlebox_z_w4l' reads inverted"):
+        inverse.prepare(sig, "kalman")
+
+
 def test_an_inverted_sideframe_is_refused_by_the_rails(case2):
     """rigidbody reads no axleboxes: the rails it is given show the sign."""
     sig = measured(case2)
