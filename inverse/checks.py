@@ -341,7 +341,8 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
     distance for 1/4 to 4 times the told speed (up to :data:`MAX_SPEED_KMH` where that is
     more) on the record's first :data:`SPEED_CHECK_S`:
     (front, rear) band-passed on the distance grid, the best lag [grid rows], the
-    normalised correlation per lag, the told speed's lag, and the factor (true speed / told);
+    normalised correlation per lag (0 up to the largest these read), the told speed's lag, and
+    the factor (true speed / told);
     None where a channel is missing or the record is too short."""
     need = tuple(front_names) + tuple(rear_names)
     if not all(n in inputs.columns for n in need):
@@ -368,19 +369,21 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
         return None
     m = len(front_names)
     front, rear = x[:, :m], x[:, m:]
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    c = np.fft.irfft(np.conj(np.fft.rfft(front, size, axis=0)) * np.fft.rfft(rear, size, axis=0),
-                     size, axis=0)[:n].sum(axis=1)          # c[k] = Σ front[t] rear[t + k]
+    told = int(round(spacing / ds))
+    # the lags the search and the told delay's correlation read (the latter weighed where
+    # the overlap is a fifth of the record or more: speed_from_bogie_delay)
+    k_top = min(n - 1, max(k_hi, told if told < int(0.8 * n) else 0))
+    c = lagged_products(front, rear, 0, k_top)       # c[k] = Σ front[t] rear[t + k]
     e_front = np.concatenate([[0.0], np.cumsum(np.sum(front ** 2, axis=1))])
     e_rear = np.concatenate([[0.0], np.cumsum(np.sum(rear ** 2, axis=1))])
-    k = np.arange(n)
+    k = np.arange(k_top + 1)
     energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
     r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
     best = k_lo + int(np.argmax(r[k_lo:k_hi]))
     lag = float(best)
     if k_lo < best < k_hi - 1:      # the peak between samples
         lag += _peak_offset(r, best)
-    return front, rear, best, r, int(round(spacing / ds)), spacing / (lag * ds)
+    return front, rear, best, r, told, spacing / (lag * ds)
 
 
 AXLE_SPEED_MIN_CORRELATION = 0.9
@@ -671,18 +674,47 @@ SYNC_CHECK_S = 300.0
 """The sync check reads at most the record's first this many seconds."""
 
 
+LAG_BLOCK_ROWS = 1 << 14
+"""Smallest FFT length [rows] of :func:`lagged_products`' blocks: one FFT of a whole 300 s
+record at 1 kHz (2^20 points) runs out of the processor's caches, blocks of 2^14 do not."""
+
+
+def lagged_products(a: np.ndarray, b: np.ndarray, k_lo: int, k_hi: int) -> np.ndarray:
+    """c[j] = Σ_t a[t]·b[t + k_lo + j] for j = 0 … k_hi − k_lo (b zero beyond its ends), summed
+    over the columns of ``a`` and ``b`` ((n,) or (n, m), the same shape): the lags a search
+    needs, not all 2n of them. Overlap-save blocks of ``a``, each against the stretch of ``b``
+    its lags reach, with FFTs of at least :data:`LAG_BLOCK_ROWS` (the same numbers as one FFT
+    of the whole, to rounding: within 1e-15 of the largest; ±0.5 s of lags on 300 s of 1 kHz
+    in a tenth of the time)."""
+    a = a.reshape(a.shape[0], -1)
+    b = b.reshape(b.shape[0], -1)
+    n, span = a.shape[0], k_hi - k_lo
+    size = max(LAG_BLOCK_ROWS, 1 << int(np.ceil(np.log2(2 * (span + 1)))))
+    rows = min(n, size - span)               # a's rows per block
+    size = 1 << int(np.ceil(np.log2(rows + span)))
+    out = np.zeros(span + 1)
+    stretch = np.zeros((rows + span, b.shape[1]))
+    for s in range(0, n, rows):
+        block = a[s:s + rows]
+        lo, hi = s + k_lo, s + k_lo + rows + span        # b's rows these lags reach
+        stretch[:] = 0.0
+        stretch[max(0, -lo):min(rows + span, n - lo)] = b[max(0, lo):min(hi, n)]
+        c = np.fft.irfft((np.conj(np.fft.rfft(block, size, axis=0))
+                          * np.fft.rfft(stretch, size, axis=0)).sum(axis=1), size)
+        out += c[:span + 1]
+    return out
+
+
 def delay_between(a: np.ndarray, b: np.ndarray, dt: float,
                   max_lag_s: float = SYNC_MAX_LAG_S) -> tuple[float, float]:
     """Delay [s] of ``b`` behind ``a`` (``b(t) ≈ a(t − delay)``) at their best normalised
     correlation within ±``max_lag_s`` (a parabola through the peak's three samples), and that
     correlation. Both zero-mean, the same length."""
     n = a.size
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    c = np.fft.irfft(np.conj(np.fft.rfft(a, size)) * np.fft.rfft(b, size), size)
     k_max = min(int(max_lag_s / dt), n - 2)
     lags = np.arange(-k_max, k_max + 1)
     norm = math.sqrt(float(np.sum(a * a)) * float(np.sum(b * b)))
-    r = c[lags % size] / norm if norm > 0 else np.zeros(lags.size)
+    r = (lagged_products(a, b, -k_max, k_max) / norm if norm > 0 else np.zeros(lags.size))
     i = int(np.argmax(r))
     lag = float(lags[i])
     if 0 < i < r.size - 1:

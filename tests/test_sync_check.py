@@ -231,3 +231,18 @@ def test_a_car_body_end_out_of_sync_is_named_on_a_record_without_roll(case1):
     assert "the car body's bogie-2 end 0.048 s late (a logger per car-body end?)" in w
     # a logger per bogie moves bogie 2's car body with its sideframes: not this warning
     assert not any("over bogie 2" in w for w in _warnings(_late(case1, BOGIE2, 0.05)))
+
+
+@pytest.mark.parametrize("k_lo, k_hi, m", [(-40, 40, 1), (0, 150, 2), (-7, 300, 3), (0, 999, 1)])
+def test_lagged_products_are_the_direct_sums_over_many_blocks(monkeypatch, k_lo, k_hi, m):
+    """The overlap-save blocks (forced small: many blocks, a short last one) against the sums
+    written out, lag by lag, b zero beyond its ends."""
+    monkeypatch.setattr(checks, "LAG_BLOCK_ROWS", 64)
+    rng = np.random.default_rng(k_hi)
+    n = 1000
+    a, b = rng.normal(size=(n, m)), rng.normal(size=(n, m))
+    direct = [sum(float(np.dot(a[max(0, -k):min(n, n - k), c], b[max(0, k):min(n, n + k), c]))
+                  for c in range(m)) for k in range(k_lo, k_hi + 1)]
+    got = checks.lagged_products(a if m > 1 else a[:, 0], b if m > 1 else b[:, 0], k_lo, k_hi)
+    assert got.shape == (k_hi - k_lo + 1,)
+    np.testing.assert_allclose(got, direct, rtol=0, atol=1e-10 * np.max(np.abs(direct)))
