@@ -46,6 +46,7 @@ from types import MappingProxyType
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+from numba import njit
 
 from scenarios import channels as ch
 from scenarios import wiring
@@ -141,10 +142,11 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
     if not names:
         return warnings
     g = GRAVITY
-    std = {n: float(np.std(inputs.columns[n])) for n in names}
+    summary = {n: column_summary(inputs.columns[n]) for n in names}
+    std = {n: summary[n][1] for n in names}
     alive = [n for n in names if std[n] > DEAD_STD_MS2]
     for n in names:
-        mean = float(np.mean(inputs.columns[n]))
+        mean = summary[n][0]
         if "_z_" in n and abs(mean) > MAX_VERTICAL_MEAN_G * g:
             what = ("gravity left in (subtract it)" if abs(abs(mean) - g) < 0.25 * g
                     else "in g with gravity left in? (give m/s², gravity not included)"
@@ -156,7 +158,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
                               f"(> {MAX_RMS_G:g} g): not in m/s²?")
     for group in (ch.ACC_CARBODY_Z, ch.ACC_SIDEFRAME_Z, ch.ACC_AXLEBOX_Z):
         present = [n for n in group if n in inputs.columns]
-        means = [float(np.mean(inputs.columns[n])) for n in present]
+        means = [summary[n][0] for n in present]
         if present and all(abs(abs(m) - 1.0) < G_UNIT_MEAN_TOLERANCE for m in means):
             raise SignalError(f"column {present[0]!r} has a mean of {means[0]:.3g} m/s², and "
                               f"every {group[0].rsplit('_', 1)[0]}_* channel one of ±1: in g "
@@ -168,7 +170,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
             continue
         moving = [n for n in family if std[n] >= MOVING_STD_MS2]
         if moving:
-            level = float(np.mean(inputs.columns[dead[0]]))
+            level = summary[dead[0]][0]
             raise SignalError(f"column {dead[0]!r} is constant ({level:.3g} m/s²) while "
                               f"{moving[0]!r} moves (RMS {std[moving[0]]:.3g} m/s²): a dead "
                               "sensor (leave the column out if the method can do without it)")
@@ -176,7 +178,7 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
             warnings.append(f"every {direction} acceleration is constant: no {direction} "
                             "excitation, or dead sensors")
     for n in alive:
-        plateaus = _extreme_plateaus(inputs.columns[n])
+        plateaus = summary[n][2]
         if plateaus >= CLIP_MIN_PLATEAUS:
             warnings.append(f"column {n!r} looks clipped: its extreme value is held flat in "
                             f"{plateaus} separate runs; forces near those peaks are too small")
@@ -1116,9 +1118,34 @@ def runs_at(x: np.ndarray, level: float) -> int:
     return int(np.count_nonzero(ends - starts >= 1))
 
 
-def _extreme_plateaus(x: np.ndarray) -> int:
-    """Largest number of separate runs (≥ 2 samples) at the top or the bottom value."""
-    return max(runs_at(x, x.max()), runs_at(x, x.min()))
+def column_summary(x: np.ndarray) -> tuple[float, float, int]:
+    """A channel's mean, standard deviation and the largest number of separate runs (≥ 2
+    samples) at its top or its bottom value (a clipped channel's plateaus), in two passes
+    over it, not one per figure (the numbers of ``np.mean``, ``np.std`` and :func:`runs_at`,
+    to the summation's rounding)."""
+    mean, std, top, bottom = _summary(np.ascontiguousarray(x, dtype=float))
+    return float(mean), float(std), int(max(top, bottom))
+
+
+@njit(cache=True)
+def _summary(x):
+    """(mean, std, runs at the top, runs at the bottom) of ``x`` (n ≥ 1,)."""
+    n = x.shape[0]
+    total, hi, lo = 0.0, x[0], x[0]
+    for v in x:
+        total += v
+        hi = max(hi, v)
+        lo = min(lo, v)
+    mean = total / n
+    sq = 0.0
+    top = bottom = 0
+    for t in range(n):
+        d = x[t] - mean
+        sq += d * d
+        if t > 0:       # a run counted at its second sample
+            top += x[t] == hi and x[t - 1] == hi and (t < 2 or x[t - 2] != hi)
+            bottom += x[t] == lo and x[t - 1] == lo and (t < 2 or x[t - 2] != lo)
+    return mean, math.sqrt(sq / n), top, bottom
 
 
 def _rail_acceleration(z: np.ndarray, dt: float) -> np.ndarray:
