@@ -358,3 +358,17 @@ def test_a_sound_installation_is_neither_refused_nor_warned_of_a_fault(case1, ca
             sig = measured_inputs(SensorModel(seed=seed, **sensors).apply(truth))
             *_, warnings = inverse.prepare(sig, "kalman")
             assert [w for w in warnings if not any(b in w for b in benign)] == []
+
+
+def test_a_channel_s_summary_is_numpy_s_mean_std_and_its_plateau_count():
+    """column_summary's two passes against np.mean, np.std and runs_at at the top and the
+    bottom value, on short series of few levels (runs at both ends, single samples, ties)."""
+    from inverse.checks import column_summary, runs_at
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        x = rng.integers(-2, 3, size=int(rng.integers(1, 60))).astype(float)
+        mean, std, plateaus = column_summary(x)
+        assert plateaus == max(runs_at(x, x.max()), runs_at(x, x.min()))
+        assert mean == pytest.approx(np.mean(x), abs=1e-12)
+        assert std == pytest.approx(np.std(x), abs=1e-12)
