@@ -96,22 +96,51 @@ PARAMETERS = {
                                       "band_wedge_friction", "relative"),
     "centre_bowl_radius": Parameter("centre_bowl_radius", 0.1, (0.5, 2.0),
                                     "band_centre_bowl_radius", "relative"),
+    "primary_vertical_stiffness": Parameter("primary_vertical_stiffness", 0.5 * math.log(2.0),
+                                            (0.1, 10.0), "band_primary_vertical_stiffness",
+                                            "relative"),
 }
 """Calibrated parameters. Priors: payload known to ±5 % (2σ), primary roll x0.3 … x3
 plausible (an assumed value), wedge friction 0.08–0.13 about 0.10 (±30 %, 2σ), the centre
 plate's rocking radius ±20 % (2σ; an assumed value, and the inverse's ring of contact stands for
-whatever the plate bears on: its fitted radius is an effective one, :func:`inverse.warp.nest_warp`)."""
+whatever the plate bears on: its fitted radius is an effective one, :func:`inverse.warp.nest_warp`),
+the primary pads' vertical stiffness ×0.5 … ×2 (2σ; an assumed value: "near rigid", on which
+the sideframe's pitch over a rail impact hangs, :func:`inverse.equilibrium.sideframe_pitch`)."""
 
 NEST_STIFFNESS_REL_SIGMA = 0.05
 """Stated 1-sigma uncertainty of the nest stiffness (coil tolerance ±10 %, 2σ): the car-body
 dynamics see k / m, so this much of the mass stays unknown whatever the record."""
 
-CRITERIA = ("dynamics", "forces")
+CRITERIA = ("dynamics", "forces", "primary")
 CRITERION_PARAMETERS = {
     "dynamics": ("wedge_friction_ratio",),
     "forces": ("carbody_mass", "primary_roll_stiffness", "wedge_friction_ratio",
                "centre_bowl_radius"),
+    "primary": ("primary_vertical_stiffness",),
 }
+
+PRIMARY_BAND_HZ = (40.0, 400.0)
+"""Band [Hz] of the ``primary`` criterion: the sideframe's bounce on its primary pads (about
+100 Hz nominal) and the wheelsets' ring on their Hertz contacts (~250 Hz) that drives it, above
+the car body's and the bolster's motions (the nest's coils pass almost nothing up there; the
+wedges' break-away kicks are what the criterion's misfit is made of). Its top is held below
+0.4 of the sample rate."""
+
+PRIMARY_GRID = 41
+"""Points of the ``primary`` criterion's grid over ln k_p (its bounds ×0.1 … ×10: steps of
+×1.12) from whose best the least squares starts."""
+
+PRIMARY_SKIP_S = 0.1
+"""The ends of each record the ``primary`` criterion leaves out [s]: the pads' model starts at
+rest and the band's filters at the ends (its memory: 0.01 s)."""
+
+PRIMARY_SEGMENT_MIN_S = 1.0
+"""Its consistency check's segments (as :data:`SEGMENT_MIN_S`), at least this long [s]: the
+pads' bounce rings about 100 times a second."""
+
+PRIMARY_MIN_BAND_HZ = 80.0
+"""A record sampled too slowly to put this much of :data:`PRIMARY_BAND_HZ`'s top above its
+bottom (below 200 Hz) does not see the pads' bounce: the criterion skips it."""
 SKIP_S = 1.0
 """Warm-up left out of the output errors [s] (the car-body model starts at rest)."""
 
@@ -314,6 +343,101 @@ def _measured_carbody(rec: Record, cutoff: float | None) -> np.ndarray:
         # the same drift band as the sideframe heights that drive the model
         a = a - lowpass(a, rec.dt, cutoff)
     return a
+
+
+def _primary_band(rec: Record) -> tuple[float, float] | None:
+    lo, hi = PRIMARY_BAND_HZ
+    hi = min(hi, 0.4 / rec.dt)
+    return (lo, hi) if hi >= PRIMARY_MIN_BAND_HZ and hi > lo else None
+
+
+def _has_axleboxes(rec: Record) -> bool:
+    d = rec.signals.data
+    return all(c in d.columns and np.all(np.isfinite(d[c].to_numpy(float)))
+               for c in ch.ACC_AXLEBOX_Z)
+
+
+def _residuals_primary(records, wagon, names, build=None):
+    """The ``primary`` criterion's residuals as a function of x = ln f: each sideframe's
+    measured acceleration (at its centre, where its pitch does not show) against that of a
+    body of the sideframe's mass on its two pads, k_p and c_p each, driven by the mean of its
+    two axleboxes (:func:`inverse.equilibrium.follower_filter`), both in the record's
+    :data:`PRIMARY_BAND_HZ`. Its nest acts on it too: with the wedges stuck (a loaded nest's
+    usual state at these amplitudes) their sticking stiffness and the coils, k_n, tie it to the
+    heavy bolster above, which stands still up there: ω² = (2 k_p + k_n) / m_sf. Without k_n the
+    nominal truth's Class 3 records gave ×1.25 … ×1.33, the nest's 54 MN/m over the pads' 200.
+    Where the wedges slide instead the estimate comes out low (the truth's pads ×0.5, a 15 mm
+    dipped joint: ×0.5 of them), the benign side of the pitch's sensitivity
+    (:func:`inverse.equilibrium.sideframe_pitch`)."""
+    from .equilibrium import follower_filter
+    from scipy import signal as sps
+
+    build = build or calibrated_wagon
+    prepared = []
+    for rec in records:
+        band = _primary_band(rec)
+        if band is None or not _has_axleboxes(rec):
+            continue
+        d = rec.signals.data
+        ab = d[list(ch.ACC_AXLEBOX_Z)].to_numpy(float)
+        base = np.column_stack([0.5 * (ab[:, f] + ab[:, r]) for f, r in ch.NEST_WHEEL_INDEX])
+        sf = d[list(ch.ACC_SIDEFRAME_Z)].to_numpy(float)
+
+        def banded(x, band=band, dt=rec.dt):
+            return lowpass(x, dt, band[1]) - lowpass(x, dt, band[0])
+
+        skip = int(PRIMARY_SKIP_S / rec.dt)
+        prepared.append((rec, base, banded(sf)[skip:-skip or None], banded, skip))
+    if not prepared:
+        return None
+
+    def fun(x):
+        w = build(wagon, dict(zip(names, np.exp(x))))
+        m = float(w.sideframe.mass)
+        out = []
+        for rec, base, meas, banded, skip in prepared:
+            k_n = float(w.nest_vertical_stiffness) + float(w.wedge_sticking_stiffness)
+            b, a = follower_filter((2.0 * float(w.primary_vertical_stiffness) + k_n) / m,
+                                   2.0 * float(w.primary_vertical_damping) / m, rec.dt)
+            pred = banded(sps.lfilter(b, a, base, axis=0))[skip:-skip or None]
+            out.append(pred - meas)
+        return out
+    return fun
+
+
+def _fit_primary(recs, wagon, sub):
+    """The ``primary`` criterion on ln k_p, with the spread of its estimates over segments of
+    the records added to the standard error in quadrature (the wedges' kicks, which the pads'
+    model lacks, move it). On the nominal truth: Case 1, Case 2 and Class 3 records ×0.87 …
+    ×1.08, a dipped joint and a 30 mm dip at 80 km/h ×0.88, ×0.77; with the truth's pads ×2,
+    ×1.86 on the joint; ×0.5, ×0.22 and ×0.26 (its wedges slide). Returns factors, their
+    standard errors and info; None where no record has the axleboxes at a rate that sees the
+    pads."""
+    fun = _residuals_primary(recs, wagon, sub)
+    if fun is None:
+        return None
+    # the misfit is not convex in k_p (the model's bounce mode passes the wheelsets' ring):
+    # least squares from the best of a grid over the bounds (from the nominal, a truth with
+    # pads x2 ran to the lower bound)
+    lo, hi = (math.log(b) for b in PARAMETERS[sub[0]].bounds)
+    # the nominal exactly on it (least squares' first trust region is |x0| wide: at 4e-16,
+    # linspace's rounding of 0, it never moved)
+    grid = np.round(np.linspace(lo, hi, PRIMARY_GRID), 12)
+    cost = [sum(float(np.sum(r * r)) for r in fun(np.array([g]))) for g in grid]
+    x, se, info = _fit(fun, sub, np.array([grid[int(np.argmin(cost))]]), 1e-3)
+    segs = [s for rec in recs for s in _segments(rec, PRIMARY_SEGMENT_MIN_S)]
+    fits = [_residuals_primary([s], wagon, sub) for s in segs]
+    fits = [f for f in fits if f is not None]
+    if len(fits) >= 2:
+        xs = np.array([_fit(f, sub, x, 1e-3)[0] for f in fits])
+        spread = xs.std(axis=0, ddof=1) / math.sqrt(len(fits))
+    else:
+        spread = np.full(len(sub), math.inf)
+    f = np.exp(x)
+    info["segments"] = len(fits)
+    info["segment_spread"] = {n: float(spread[i] * f[i]) for i, n in enumerate(sub)}
+    info["band_hz"] = list(PRIMARY_BAND_HZ)
+    return f, f * np.sqrt(se ** 2 + spread ** 2), info
 
 
 # --- the criterion and its minimum -------------------------------------------------------------
@@ -594,10 +718,10 @@ SEGMENT_MIN_S = 3.0
 of at least this length [s]."""
 
 
-def _segments(rec: Record) -> list[Record]:
+def _segments(rec: Record, min_s: float = SEGMENT_MIN_S) -> list[Record]:
     d = rec.signals.data
     n = len(d)
-    k = min(SEGMENTS, int(n * rec.dt // SEGMENT_MIN_S))
+    k = min(SEGMENTS, int(n * rec.dt // min_s))
     out = []
     for i in range(k if k >= 2 else 0):
         part = d.iloc[i * n // k:(i + 1) * n // k].reset_index(drop=True)
@@ -839,7 +963,8 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
                         "or another channel?")
     with_forces = all(r.forces for r in recs)
     if criteria is None:
-        criteria = ("dynamics", "forces") if with_forces else ("dynamics",)
+        criteria = (("dynamics", "forces") if with_forces else ("dynamics",)) + (
+            ("primary",) if any(_has_axleboxes(r) and _primary_band(r) for r in recs) else ())
     for c in criteria:
         if c not in CRITERIA:
             raise ScenarioError(f"calibration criterion {c!r}: must be one of {CRITERIA}")
@@ -858,6 +983,12 @@ def calibrate(records: Sequence[Signals], wagon: WagonParameters, rails: str = "
             continue
         if c == "dynamics":
             f, se, info = _fit_dynamics(recs, wagon, sub)
+        elif c == "primary":
+            fitted = _fit_primary(recs, wagon, sub)
+            if fitted is None:
+                raise ScenarioError("calibration criterion 'primary': needs a record with the "
+                                    "eight acc_axlebox_z_* channels sampled at 200 Hz or more")
+            f, se, info = fitted
         else:
             method = "rigidbody" if rails == "given" else "kalman"
             opts = dict(method_options or {})
@@ -941,6 +1072,9 @@ _NOT_SEEN = {
                           "no centre plate: the plates rock under slow twist, which moves the "
                           "car body too little); a record with measured wheel loads over a "
                           "twisted track identifies it",
+    "primary_vertical_stiffness": "needs the axleboxes (the sideframes' bounce on their pads "
+                                  "against them, about 100 Hz: a record sampled at 200 Hz or "
+                                  "more)",
     "wedge_friction_ratio": "from accelerations the car-body model's estimate differs between "
                             "segments of the record (its misfit drives it) or moves with k/m "
                             "(payload, nest stiffness); a record with measured wheel loads "

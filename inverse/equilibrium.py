@@ -13,14 +13,19 @@ integrated:
 
 No track input, no drift, no step-size limit; it needs axlebox accelerometers. The primary roll
 stiffness's moment on each wheelset comes from the wheelsets' roll (the integrated axlebox
-accelerations). Neglected: the
-longitudinal (H_wSf) term of the sideframe pitch, the gyroscopic moment and the primary's
-compliance between sideframe and axlebox.
+accelerations). The sideframe's pitch is its own motion on its primary pads, driven by its
+axleboxes' pitch (:func:`sideframe_pitch`): it follows them below its pitch mode on the pads
+(about 180 Hz) and not above it, where a rail impact rings the wheelsets on their Hertz contacts
+(~250 Hz, ±150 m/s² at the axleboxes). Neglected: the longitudinal (H_wSf) term of the
+sideframe pitch, the gyroscopic moment and the primary's compliance in the sideframe's bounce.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
+from scipy import signal as sps
 
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
@@ -28,10 +33,68 @@ from scenarios.wagon import WagonParameters
 from .integration import output_array
 
 
+def sideframe_pitch(acc_axlebox_z: np.ndarray, dt: float, wagon: WagonParameters) -> np.ndarray:
+    """Each sideframe's pitch acceleration as the front-minus-rear difference it puts in its
+    balance, 2 L_w θ̈_sf (n, 4) b1l … b2r [m/s²], from its axleboxes' a_f − a_r = 2 L_w θ̈_w.
+
+    The sideframe pitches on its two primary pads (k_p, c_p each, ±L_w from its centre, where
+    its nest acts and exerts no pitch moment): J_sf θ̈_sf = −k_θ (θ_sf − θ_w) − c_θ (θ̇_sf − θ̇_w),
+    k_θ = 2 k_p L_w², c_θ = 2 c_p L_w²; with e = θ_sf − θ_w, θ̈_sf = −(k_θ e + c_θ ė) / J_sf, a
+    second-order low-pass of θ̈_w with a zero (:func:`follower_filter`), stepped causally (the
+    sideframe's motion follows its cause). Nominal pads: the pitch mode at 181 Hz, 11 %
+    damped. Below it the sideframe pitches with its axleboxes (the rigid reading, as before, to
+    within (f / 181 Hz)²); above it, where a rail impact rings each wheelset on its Hertz contacts
+    at ~250 Hz, it does not: the rigid reading put that ring into the sideframe's pitch, whose
+    moment J_sf θ̈ / L_w then shared the primary forces between the wheelsets the wrong way
+    (a 5 m, 15 mm triangular dipped joint at 30 km/h: the front wheels' unloading 11.2 % of
+    the truth's off by equilibrium, 1.3 % by this; the front and rear primary forces' difference
+    at the impact +4.5 kN true, −9.4 kN rigid). The result depends on k_p, an *assumed* value
+    (100 MN/m): a model pitch mode too high against the truth's brings the error back (the
+    truth's pads at the nominal, the inverse's ×2: 10.6 %; ×0.5: 2.8 %); ``calibrate`` fits it
+    from the sideframes' bounce on the same pads (its ``primary`` criterion).
+    """
+    k_p, c_p = float(wagon.primary_vertical_stiffness), float(wagon.primary_vertical_damping)
+    arm = 2.0 * float(wagon.half_wheelbase) ** 2 / float(wagon.sideframe.iyy)
+    b, a = follower_filter(k_p * arm, c_p * arm, float(dt))
+    ab = np.asarray(acc_axlebox_z, dtype=float)
+    d = np.column_stack([ab[:, f] - ab[:, r] for f, r in _NEST_WHEELS])
+    return sps.lfilter(b, a, d, axis=0)
+
+
+@functools.lru_cache(maxsize=32)
+def follower_filter(omega2: float, two_zeta_omega: float,
+                    dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The discrete filter (b, a) from the acceleration of a base to that of a body on a spring
+    and damper to it, ü = −ω² e − 2ζω ė with e the body's motion relative to the base
+    (ë + 2ζω ė + ω² e = −base acceleration): ω² = k / m, 2ζω = c / m [1/s², 1/s], at the step
+    ``dt``, the input held first-order (the accelerations are samples of a continuous motion:
+    exact for a piecewise-linear input; to samples of a sine of frequency f it responds as the
+    continuous system times sinc²(f dt), the linear interpolation's: 0.81 at 250 Hz sampled at
+    1 kHz; on the dipped joint this hold gave the wheel loads closest to the truth's, the
+    bilinear and the impulse-invariant ones 1.1–3.4 % against 0.8–1.3 %). The sideframe's
+    pitch on its pads (:func:`sideframe_pitch`), its bounce (the calibration's ``primary``
+    criterion)."""
+    A = np.array([[0.0, 1.0], [-omega2, -two_zeta_omega]])
+    B = np.array([[0.0], [-1.0]])
+    C = np.array([[-omega2, -two_zeta_omega]])
+    D = np.array([[0.0]])
+    Ad, Bd, Cd, Dd, _ = sps.cont2discrete((A, B, C, D), dt, method="foh")
+    b, a = sps.ss2tf(Ad, Bd, Cd, Dd)
+    return np.asarray(b[0], dtype=float), np.asarray(a, dtype=float)
+
+
+def pitch_decay_rate(wagon: WagonParameters) -> float:
+    """The rate [1/s] at which :func:`sideframe_pitch` forgets: ζω = c_p L_w² / J_sf (the
+    chunked inversion's overlap)."""
+    return (float(wagon.primary_vertical_damping) * float(wagon.half_wheelbase) ** 2
+            / float(wagon.sideframe.iyy))
+
+
 def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebox_z: np.ndarray,
                       wagon: WagonParameters, fss_y: np.ndarray | None = None,
                       acc_sideframe_y: np.ndarray | None = None,
-                      axlebox_z: np.ndarray | None = None) -> dict:
+                      axlebox_z: np.ndarray | None = None,
+                      pitch: np.ndarray | None = None) -> dict:
     """PS and WR forces per wheel (w1l … w4r) from equilibrium.
 
     Parameters
@@ -46,6 +109,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
         moment of the primary roll stiffness: each sideframe rolls with the mean of its two
         wheelsets (as in :mod:`inverse.bogie`) and each axlebox passes k_pr (φ_sf − φ_w) to its
         wheelset; None leaves it out
+    pitch : array (n, 4) or None  Each sideframe's pitch as 2 L_w θ̈_sf [m/s²]
+        (:func:`sideframe_pitch`); None: its axleboxes' own a_f − a_r (a rigid primary)
 
     Returns
     -------
@@ -63,11 +128,14 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     def arr(x):
         return none if x is None else np.ascontiguousarray(x, dtype=float)
 
+    ab = arr(acc_axlebox_z)
+    if pitch is None:
+        pitch = np.column_stack([ab[:, f] - ab[:, r] for f, r in _NEST_WHEELS])
     ps, wr = output_array((8, n)), output_array((8, n))
     ps_y, wr_y = output_array((8, n if lateral else 0)), output_array((8, n if lateral else 0))
-    _equilibrium(arr(fss_z), arr(acc_sideframe_z), arr(acc_axlebox_z), arr(fss_y),
-                 arr(acc_sideframe_y), arr(axlebox_z), lateral, _NEST_WHEELS, _WHEELSET_WHEELS,
-                 params, ps, wr, ps_y, wr_y)
+    _equilibrium(arr(fss_z), arr(acc_sideframe_z), ab, arr(fss_y), arr(acc_sideframe_y),
+                 arr(axlebox_z), arr(pitch), lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params,
+                 ps, wr, ps_y, wr_y)
     # the wheel-rail contact cannot pull: where the balance asks for a negative wheel load the
     # wheel has lifted and carries none (the balance's error, not a force)
     np.maximum(wr, 0.0, out=wr)
@@ -83,9 +151,10 @@ _WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
 
 
 @njit(cache=True, error_model="numpy")
-def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheels,
+def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, lateral, nest_wheels,
                  wheelset_wheels, params, ps, wr, ps_y, wr_y):
-    """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given); params
+    """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given; ``pitch``
+    (n, 4) each sideframe's 2 L_w θ̈); params
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
     wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
     force contiguous, as the output table holds it (the lateral ones (8, 0) without
@@ -113,9 +182,9 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, lateral, nest_wheel
                 nest = 2 * i + s
                 wf, wrr = nest_wheels[nest, 0], nest_wheels[nest, 1]
                 total = fss_z[t, nest] + msf * (acc_sz[t, nest] + g)
-                pitch = jsf * (acc_ab[t, wf] - acc_ab[t, wrr]) / (4 * lw * lw)
-                ps[wf, t] = 0.5 * total + pitch
-                ps[wrr, t] = 0.5 * total - pitch
+                moment = jsf * pitch[t, nest] / (4 * lw * lw)
+                ps[wf, t] = 0.5 * total + moment
+                ps[wrr, t] = 0.5 * total - moment
                 if lateral:
                     ay = acc_sy[t, nest] if has_sy else 0.0
                     ps_y[wf, t] = ps_y[wrr, t] = 0.5 * (fss_y[t, nest] + msf * ay)

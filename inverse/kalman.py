@@ -73,6 +73,7 @@ PARAMETER_FIELDS = {
     "band_nest_stiffness": ("nest_vertical_stiffness", "relative"),
     "band_carbody_mass": ("carbody", "relative"),
     "band_centre_bowl_radius": ("centre_bowl_radius", "relative"),
+    "band_primary_vertical_stiffness": ("primary_vertical_stiffness", "relative"),
 }
 """The wagon parameters whose stated uncertainty (the ``band_*`` options of the method,
 :class:`inverse.methods.kalman.BandOptions`) the bands carry: "relative" p (1 + s), "factor"
@@ -708,7 +709,8 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     elif reading == "bounded":
         acc_sz = bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
-                                       z_w if opts["primary_roll"] else None)
+                                       z_w if opts["primary_roll"] else None,
+                                       equilibrium.sideframe_pitch(acc_w, dt, wagon))
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
@@ -962,12 +964,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     levels = levels or Levels()
     memory = info.setdefault("memory_rates_per_s", {})
 
-    def note(name, causal, anticausal=None, amplitude=1.0):
+    def note(name, causal, anticausal=None, amplitude=1.0, causal_only=False):
         # the decay rates [1/s] of what a sample's estimate remembers of the samples before
-        # it and (offline) after it, and the size of that memory (the state's RMS) relative
-        # to its group's largest: the overlaps of a chunked inversion
-        memory[name] = [float(causal), None if online else float(anticausal or causal),
-                        float(amplitude)]
+        # it and (offline, unless a causal filter's) after it, and the size of that memory
+        # (the state's RMS) relative to its group's largest: the overlaps of a chunked
+        # inversion
+        memory[name] = [float(causal), None if online or causal_only
+                        else float(anticausal or causal), float(amplitude)]
 
     n = acc["carbody_z"].shape[0]
     calib = max(2, int(ONLINE_CALIBRATION_S / dt)) if online else n
@@ -1105,6 +1108,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         return acc_w, heights(acc_w, v, w_noise, "wheelsets"), z_sf
 
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
+    # the sideframes' pitch on their pads (causal: nothing of the samples after)
+    note("sideframe_pitch", equilibrium.pitch_decay_rate(wagon), causal_only=True)
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
     draws = 0 if fit_only else int(opts["band_draws"])
     if fit_only:
@@ -1225,10 +1230,8 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
                 name == "primary_roll_stiffness" and not opts["primary_roll"]):
             continue
         carried.append(option)
-        # the car body and its nests do not see the primary roll stiffness: their forces
-        # are reused
         yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
-                      rb=rb if name == "primary_roll_stiffness" else None, about=about)
+                      rb=rb if name in _BOGIE_ONLY else None, about=about)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -1242,6 +1245,10 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         carried.append("band_sensor_position_m")
         for moved in _moved_sensors(args[0], wagon, sigma):
             yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about)
+
+
+_BOGIE_ONLY = ("primary_roll_stiffness", "primary_vertical_stiffness")
+"""The band parameters the car body and its nests do not see: their forces are reused."""
 
 
 def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about):

@@ -64,6 +64,29 @@ def _simulated(name, **changes):
 
 
 @pytest.fixture(scope="session")
+def joint():
+    """The robustness suite's dipped joint at its speed (Case 1's dip made a 5 m, 15 mm
+    triangle, 30 km/h: its kinks ring the wheelsets on their Hertz contacts), simulated."""
+    from validation.robustness import Case
+
+    from forward.simulation import simulate_model
+
+    return simulate_model(Case("joint", speed_kmh=30.0).run())[1]
+
+
+@pytest.fixture(scope="session")
+def joint_stiff_pads():
+    """The same with the primary pads twice as stiff as the nominal wagon's."""
+    from validation.robustness import Case
+
+    from forward.simulation import simulate_model
+
+    run = Case("joint", speed_kmh=30.0).run()
+    return simulate_model(run.with_changes(**{
+        "wagon.overrides": {"primary_vertical_stiffness": 2.0e8}}))[1]
+
+
+@pytest.fixture(scope="session")
 def case1_model():
     """(WagonModel, Signals) of Case 1 of the paper (isolated dip, loaded, 60 km/h), simulated
     once per test session for every test file."""

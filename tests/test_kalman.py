@@ -112,7 +112,8 @@ def test_noise_and_bias_cost_at_most_half_the_noise_free_error(case1):
 
 
 NO_PARAMETERS = dict(band_carbody_mass=0.0, band_primary_roll_factor=1.0, band_wedge_friction=0.0,
-                     band_nest_stiffness=0.0, band_centre_bowl_radius=0.0, band_speed=0.0,
+                     band_nest_stiffness=0.0, band_centre_bowl_radius=0.0,
+                     band_primary_vertical_stiffness=0.0, band_speed=0.0,
                      band_sensor_position_m=0.0,
                      band_sideframe_inertia=False)
 

@@ -240,6 +240,11 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     stepped = any(c in ch.TRACK_Z for c in inverse.get(method).required)
     if stepped:
         causal["bogie_model"] = ln / bogie_decay_rate(wagon, speed_ms)
+    if any(c in ch.ACC_AXLEBOX_Z for c in inverse.get(method).required):
+        # the sideframes' pitch on their pads (inverse.equilibrium.sideframe_pitch)
+        from inverse.equilibrium import pitch_decay_rate
+
+        causal["sideframe_pitch"] = ln / pitch_decay_rate(wagon)
     sources = {**both, **causal}
     return Overlaps(max(sources.values()), max(both.values()), RAMP_S if stepped else 0.0,
                     sources)

@@ -42,6 +42,10 @@ class BandOptions:
     band_centre_bowl_radius: float = option(
         "float", 0.1, "band: centre plate rocking radius relative 1-sigma uncertainty (an "
         "assumed value standing for the plate's contact form too: ±20 %)", ge=0.0)
+    band_primary_vertical_stiffness: float = option(
+        "float", 0.4, "band: primary pads' vertical stiffness relative 1-sigma uncertainty (an "
+        "assumed value, near rigid: x0.5 … x2; it moves the forces only where a rail impact "
+        "rings the wheelsets above the sideframe's pitch mode on its pads)", ge=0.0)
     band_nest_stiffness: float = option(
         "float", 0.05, "band: spring nest vertical stiffness relative 1-sigma uncertainty "
         "(coil tolerance ±10 %)", ge=0.0)
@@ -59,6 +63,7 @@ CALIBRATION_STD = {
     "wedge_friction_ratio_std": ("band_wedge_friction", "relative"),
     "nest_vertical_stiffness_std": ("band_nest_stiffness", "relative"),
     "centre_bowl_radius_std": ("band_centre_bowl_radius", "relative"),
+    "primary_vertical_stiffness_std": ("band_primary_vertical_stiffness", "relative"),
 }
 """Standard errors a self-calibrated wagon file may state in its ``[calibration]`` table, each
 relative to the calibrated value (0.02: ±2 % one sigma), and the band option each sets
