@@ -1,5 +1,6 @@
 """Batch inversion: one bad file among good ones, the manifest, resuming."""
 import json
+import os
 
 import numpy as np
 import pytest
@@ -96,7 +97,71 @@ def test_a_second_batch_into_a_busy_folder_is_refused(folder, tmp_path):
     with FolderLock(out, "batch inversion"):
         with pytest.raises(OutputError, match="another batch inversion is working on this"):
             batch.invert_batch(folder / "*.parquet", out, method="simplified", workers=1)
-    assert sorted(p.name for p in out.iterdir()) == [".lock"]
+        assert sorted(p.name for p in out.iterdir()) == [".lock"]   # the holder's, untouched
+    assert list(out.iterdir()) == []      # its holder removed it; the folder was the user's
+
+
+def test_the_lock_goes_and_an_empty_folder_it_made_too_however_the_block_ends(tmp_path):
+    from validation.outputs import LOCK_NAME, FolderLock
+
+    made = tmp_path / "new" / "out"
+    with pytest.raises(RuntimeError):
+        with FolderLock(made, "batch inversion"):
+            assert (made / LOCK_NAME).is_file()
+            raise RuntimeError("stopped before the first file")
+    assert not (tmp_path / "new").exists()          # made here and left empty: removed
+    with pytest.raises(KeyboardInterrupt):
+        with FolderLock(made, "batch inversion"):
+            (made / "a.parquet").write_text("an output")
+            raise KeyboardInterrupt
+    assert sorted(p.name for p in made.iterdir()) == ["a.parquet"]   # holds an output: kept
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    with FolderLock(mine, "batch inversion"):
+        pass
+    assert mine.is_dir() and list(mine.iterdir()) == []   # the user's folder stays
+    # the lock removed while held: a second lock opened on the old file takes the new one
+    with FolderLock(mine, "batch inversion") as first:
+        old = open(first.path, "a+")
+    with FolderLock(mine, "batch inversion") as second:
+        assert os.path.samestat(os.fstat(second.fh.fileno()), os.stat(second.path))
+        assert not os.path.samestat(os.fstat(old.fileno()), os.stat(second.path))
+    old.close()
+
+
+def test_a_batch_stopped_early_leaves_no_lock_and_no_empty_folder(folder, tmp_path, capsys,
+                                                                    monkeypatch):
+    from validation import engine
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+        yield
+
+    monkeypatch.setattr(engine, "map_unordered", stopped)
+    out = tmp_path / "out"
+    code = main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                 "simplified", "--workers", "1"])
+    assert code == 130 and "interrupted" in capsys.readouterr().err
+    assert not out.exists()
+    out.mkdir()                                      # a folder of the user's: kept, empty
+    assert main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                 "simplified", "--workers", "1"]) == 130
+    assert out.is_dir() and list(out.iterdir()) == []
+
+
+@pytest.mark.dask
+def test_an_unreachable_scheduler_leaves_no_lock_and_no_empty_folder(folder, tmp_path, capsys):
+    import dask
+    import dask.distributed  # noqa: F401 - its config loaded first, so that the set below
+    #                          restores it and does not drop it for the tests after this one
+
+    out = tmp_path / "out"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        code = main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                     "simplified", "--scheduler", "tcp://127.0.0.1:9"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot connect to a Dask scheduler" in err, err
+    assert not out.exists()
 
 
 def test_a_prediction_the_manifest_missed_is_replaced(folder, tmp_path):

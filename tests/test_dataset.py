@@ -313,10 +313,12 @@ def test_a_second_build_on_a_busy_folder_is_refused(tmp_path):
     import fcntl
 
     build(tmp_path)
+    assert not (tmp_path / ".lock").exists()        # a finished build leaves no lock behind
     with open(tmp_path / ".lock", "a+") as fh:
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
         with pytest.raises(datasets.DatasetError, match="another dataset build"):
             build(tmp_path)
+        assert (tmp_path / ".lock").is_file()       # the holder's lock: left to it
 
 
 # --- the command line ------------------------------------------------------------------------
@@ -542,6 +544,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
                        "--scheduler", "tcp://127.0.0.1:1"])
     err = capsys.readouterr().err
     assert rc == 2 and "cannot connect to a Dask scheduler" in err, err
+    assert not (tmp_path / "out" / ".lock").exists()
 
 
 def test_bad_sweep_exit_status_of_the_command(tmp_path):

@@ -15,6 +15,8 @@ an interrupted batch loses nothing that finished. A rerun skips a file whose man
 checksum; it computes again a file that failed, changed, or whose output is missing or damaged.
 Before any work, a batch that would write over one of its inputs or a user's file is refused
 (:func:`check_outputs`), and so is a second batch into a folder that one is working on (a lock).
+The lock file goes when the batch ends, however it ends (an unreachable scheduler, Ctrl-C,
+SIGTERM), and so does an output folder the batch made and left empty.
 """
 from __future__ import annotations
 
@@ -192,7 +194,6 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
                                 "would overwrite each other")
         stems[f.stem] = f
     check_outputs(files, out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     with outputs.FolderLock(out_dir, "batch inversion"):     # checked again, now alone in it
         return _invert_files(files, out_dir, method, options, load, chunk_s, workers, scheduler,
                              progress, check_outputs(files, out_dir))
@@ -265,8 +266,11 @@ def run_command(args, options: dict) -> int:
         raise ScenarioError("--info: not for a batch (the manifest holds what each file did)")
     if args.workers is not None and args.workers < 1:
         raise ScenarioError(f"--workers {args.workers}: must be >= 1")
-    out = invert_batch(args.run, args.out, args.method, options, args.load, args.chunk_s,
-                       args.workers, args.scheduler)
+    from . import interrupts
+
+    with interrupts.sigterm_stops():   # workers ended, manifest current, the lock removed
+        out = invert_batch(args.run, args.out, args.method, options, args.load, args.chunk_s,
+                           args.workers, args.scheduler)
     for e in out["entries"]:
         if e["status"] == "failed":
             print(f"failed: {e['input']}: {e['error']}")

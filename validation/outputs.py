@@ -275,31 +275,78 @@ def describe_os_error(exc: OSError) -> str:
 class FolderLock:
     """An exclusive lock on a folder that a command writes into and resumes (``dataset --out``,
     a batch ``invert --out``): a second command on the same folder is refused at once instead
-    of writing over the first one's manifest. Held through a lock file, :data:`LOCK_NAME`."""
+    of writing over the first one's manifest. Held through a lock file, :data:`LOCK_NAME`.
+
+    The folder is made here where it is missing. When the block ends, however it ends (done,
+    an error, Ctrl-C), the lock file is removed, and so is the folder (and any parents made
+    with it) where this lock made it and the block left it empty: a batch whose scheduler
+    could not be reached, or one stopped before its first file, left an empty folder holding
+    only a stale ``.lock`` before. A folder that existed, or that holds anything else, is left
+    as it is.
+
+    The lock file is removed while it is still held, and a command that took it checks that
+    the file it holds is still the one of that name (else it opens the new one): a second
+    command that opened the old file just before it went cannot then hold a lock that nobody
+    else sees.
+    """
 
     def __init__(self, folder: str | Path, what: str, error: type[Exception] | None = None):
-        self.path = Path(folder) / LOCK_NAME
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_NAME
         self.what = what
         self.error = error or OutputError
+        self.made: list[Path] = []
 
     def __enter__(self):
-        self.fh = open(self.path, "a+")
+        self.made = [p for p in (self.folder, *self.folder.parents) if not p.exists()][::-1]
+        self.folder.mkdir(parents=True, exist_ok=True)
         try:
-            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self.fh.close()
-            raise self.error(f"{self.path.parent}: another {self.what} is working on this "
-                             f"folder (lock file {LOCK_NAME} is held)") from None
+            self.fh = self._take()
+        except BaseException:
+            self._remove_made()
+            raise
         self.fh.seek(0)
         self.fh.truncate()
         self.fh.write(f"{os.getpid()}\n")
         self.fh.flush()
         return self
 
+    def _take(self):
+        """The open lock file, locked; refused where another command holds it."""
+        while True:
+            fh = open(self.path, "a+")
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                raise self.error(f"{self.folder}: another {self.what} is working on this "
+                                 f"folder (lock file {LOCK_NAME} is held)") from None
+            try:
+                same = os.path.samestat(os.fstat(fh.fileno()), os.stat(self.path))
+            except FileNotFoundError:
+                same = False
+            if same:
+                return fh
+            fh.close()         # its holder removed it as we opened it: take the new one
+
     def __exit__(self, *exc):
+        try:
+            self.path.unlink(missing_ok=True)
+        except OSError:        # pragma: no cover - a folder made read-only meanwhile
+            pass
         fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
         self.fh.close()
+        self._remove_made()
         return False
+
+    def _remove_made(self) -> None:
+        """Remove the folders this lock made, innermost first, as far as they are empty."""
+        for p in reversed(self.made):
+            try:
+                p.rmdir()
+            except OSError:    # not empty (the command's output), or gone: leave it
+                return
+        self.made = []
 
 
 LOCK_NAME = ".lock"

@@ -181,7 +181,6 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     s_hash = sweep_hash(pairs)
     session = uuid.uuid4().hex[:12]
 
-    folder.mkdir(parents=True, exist_ok=True)
     with outputs.FolderLock(folder, "dataset build", DatasetError):
         old_rows, old_meta = _existing(folder)
         keep_clean = keep_clean or bool(old_meta.get("keep_clean"))   # once kept, always kept
