@@ -42,7 +42,7 @@ from . import channels as ch
 from . import wiring
 from .delay import read_late
 from .errors import ScenarioError, SignalError, not_a_file
-from .signals import Signals
+from .signals import Signals, numeric_column
 from .tomlio import read_toml
 from .wagon import WagonParameters
 
@@ -207,7 +207,7 @@ class SensorLayout:
                 if ax.column not in df.columns:
                     raise SignalError(f"{where}: column {ax.column!r} (layout: {a.body} "
                                       f"accelerometer at {list(a.position_m)}) is missing")
-        out = {"time": pd.to_numeric(df["time"], errors="coerce").to_numpy(float)}
+        out = {"time": numeric_column(df["time"], "time", where).to_numpy(float)}
         noise: dict[str, float] = {}
         drift: dict[str, float] = {}
         for body in dict.fromkeys(a.body for a in self.accelerometers):
@@ -216,7 +216,9 @@ class SensorLayout:
             for a in sensors:
                 for ax in a.axes:
                     rows.append(_row(np.array(ax.direction), np.array(a.position_m)))
-                    y = pd.to_numeric(df[ax.column], errors="coerce").to_numpy(float) * a.scale
+                    y = numeric_column(df[ax.column], ax.column, where,
+                                       unit="m/s²" if a.scale == 1.0 else a.units
+                                       ).to_numpy(float) * a.scale
                     if a.delay_s:      # stamped delay_s late: the motion at t is read at t + d
                         t = out["time"]
                         step = float(t[-1] - t[0]) / max(len(t) - 1, 1)
@@ -243,14 +245,15 @@ class SensorLayout:
         # calibrate identifies the wagon by) pass unchanged, under their channels.md names
         for c in ch.TRACK_Z + tuple(ch.FORCES):
             if c in df.columns and c not in out:
-                out[c] = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
+                out[c] = numeric_column(df[c], c, where).to_numpy(float)
         if self.speed_value_kmh is not None:
             meta["speed_kmh"] = self.speed_value_kmh
         elif self.speed_column is not None:
             if self.speed_column not in df.columns:
                 raise SignalError(f"{where}: speed column {self.speed_column!r} (layout) is "
                                   "missing")
-            v = pd.to_numeric(df[self.speed_column], errors="coerce").to_numpy(float)
+            v = numeric_column(df[self.speed_column], self.speed_column, where,
+                               unit=self.speed_units).to_numpy(float)
             out["speed_kmh"] = v * (3.6 if self.speed_units == "m/s" else 1.0)
         meta["channel_noise_rms"] = noise
         meta["channel_drift_rms"] = drift

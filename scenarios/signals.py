@@ -109,6 +109,7 @@ class Signals:
     def check_time_base(self, min_rate_hz: float | None = None, rtol: float = 1e-3) -> float:
         """Check that ``time`` is finite, increasing and uniform (and, if given, sampled at least
         at ``min_rate_hz``); return the step [s]."""
+        numeric_column(self.data["time"], "time", "table")   # a date-time column, named
         self.require(["time"])
         t = self.time
         if t.size < 3:
@@ -182,12 +183,8 @@ class Signals:
         except Exception as exc:
             raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
         for c in df.columns:
-            if not pd.api.types.is_numeric_dtype(df[c]):   # text (object or str dtype)
-                num = pd.to_numeric(df[c], errors="coerce")
-                bad = np.flatnonzero(num.isna().to_numpy() & df[c].notna().to_numpy())
-                if bad.size:
-                    raise SignalError(f"{path}: column {_short(c)!r}, row {bad[0]}: "
-                                      f"{_short(df[c].iloc[bad[0]])!r} is not a number")
+            num = numeric_column(df[c], c, path)
+            if num is not df[c]:
                 df[c] = num
         try:
             return cls(df, meta)
@@ -208,16 +205,88 @@ class Signals:
                 with pq.ParquetFile(path) as pf:
                     rows = pf.metadata.num_rows
                     first = next(pf.iter_batches(batch_size=2, columns=["time"]), None)
-                    head = first.column(0).to_numpy() if first is not None else []
+                    head = first.column(0).to_pandas() if first is not None else pd.Series([])
             else:
-                head = pd.read_csv(path, usecols=["time"], nrows=2, skipinitialspace=True)["time"].to_numpy(float)
+                head = pd.read_csv(path, usecols=["time"], nrows=2, skipinitialspace=True)["time"]
                 with open(path, "rb") as fh:
                     rows = sum(1 for _ in fh) - 1
         except Exception as exc:
             raise SignalError(f"{path}: cannot read: {_first_line(exc)}") from None
+        head = numeric_column(head, "time", path).to_numpy(float)
         if len(head) < 2 or not head[1] > head[0]:
             raise SignalError(f"{path}: column 'time' must increase from its first row")
         return rows, float(head[1] - head[0])
+
+
+UNIT_WORDS = {"time": "seconds", "speed_kmh": "km/h", "distance": "m", "acc_": "m/s²",
+              "track_": "m", "force_": "N", "std_force_": "N"}
+"""What a column's numbers are, by its name (or its name's prefix), for the messages that
+refuse a column of another type."""
+
+
+def unit_of(name: str) -> str:
+    """The unit a column's numbers are in (:data:`UNIT_WORDS`), "" where the name gives none."""
+    for key, unit in sorted(UNIT_WORDS.items(), key=lambda kv: -len(kv[0])):
+        if name == key or (key.endswith("_") and name.startswith(key)):
+            return unit
+    return ""
+
+
+def numeric_column(values: pd.Series, name: str, where: Any, start: int = 0,
+                   unit: str | None = None) -> pd.Series:
+    """One column of a file as numbers, or a :class:`SignalError` naming ``where`` (the
+    file), the column and the problem; ``start`` is the row number of ``values``' first row
+    (a block of a file read block by block). Numbers are returned as they are (the same
+    object); text of numbers (a CSV) converted.
+
+    Refused: text that is not a number (its row and value named), and a date-time or duration
+    column (Parquet ``timestamp``/``duration``, pandas ``datetime64``/``timedelta64``, or the
+    text of a date in a CSV's ``time`` column): ``time`` is seconds as numbers. Read as
+    numbers before, such a column was its nanoseconds, or ended as a time base "of 2 samples" on
+    a 4486-row file, which named nothing of the cause.
+    """
+    unit = unit_of(name) if unit is None else unit
+    what = "seconds as numbers (float, e.g. 0.001, 0.002, ...)" if unit == "seconds" else \
+        f"numbers{' in ' + unit if unit else ''}"
+    dtype = values.dtype
+    if pd.api.types.is_datetime64_any_dtype(dtype) or pd.api.types.is_timedelta64_dtype(dtype) \
+            or isinstance(dtype, pd.PeriodDtype):
+        kind = "a duration" if pd.api.types.is_timedelta64_dtype(dtype) else "a date-time"
+        raise SignalError(f"{where}: column {_short(name)!r} is {kind} column ({dtype}): must "
+                          f"be {what}, not {kind} type"
+                          + (": write the seconds from the record's start" if unit == "seconds"
+                             else ""))
+    if pd.api.types.is_numeric_dtype(dtype):
+        return values
+    num = pd.to_numeric(values, errors="coerce")          # text (object or str dtype)
+    bad = np.flatnonzero(num.isna().to_numpy() & values.notna().to_numpy())
+    if bad.size:
+        value = values.iloc[bad[0]]
+        if unit == "seconds" and _is_date_text(value):
+            raise SignalError(f"{where}: column {_short(name)!r}, row {start + bad[0]}: "
+                              f"{_short(value)!r} is a date-time: must be {what}, not "
+                              "date-time text: write the seconds from the record's start")
+        raise SignalError(f"{where}: column {_short(name)!r}, row {start + bad[0]}: "
+                          f"{_short(value)!r} is not a number")
+    return num
+
+
+def _is_date_text(value: Any) -> bool:
+    """Whether a text cell reads as a date-time or a duration ("2026-01-01 00:00:00.001",
+    "00:00:00.001", "0 days 00:00:00.001")."""
+    import warnings
+
+    if not isinstance(value, str):
+        return False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for convert in (pd.to_datetime, pd.to_timedelta):
+            try:
+                convert(value)
+                return True
+            except (ValueError, TypeError, OverflowError):
+                pass
+    return False
 
 
 def meta_number(value: Any, where: str, error: type[Exception] = SignalError) -> float:

@@ -848,6 +848,8 @@ def test_invert_prints_each_warning_once(tmp_path, runs):
     ("time_backwards", ["time", "does not increase", "row 1"]),
     ("text_cell", ["acc_carbody_z_b1l", "row 300", "'abc'"]),
     ("nan_cell", ["acc_carbody_z_b1l", "non-finite", "row 300"]),
+    ("time_datetime", ["column 'time'", "date-time", "seconds as numbers"]),
+    ("time_duration", ["column 'time'", "duration", "seconds as numbers"]),
 ])
 def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, capsys, runs,
                                                                        edit, names):
@@ -866,6 +868,10 @@ def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, c
         d["speed_kmh"] = v
     elif edit == "time_backwards":
         d["time"] = d["time"].to_numpy()[::-1]
+    elif edit == "time_datetime":    # Parquet timestamp[ns]: "has 2 samples: need at least 3"
+        d["time"] = pd.Timestamp("2026-01-01") + pd.to_timedelta(d["time"], unit="s")
+    elif edit == "time_duration":    # Parquet duration[ns]
+        d["time"] = pd.to_timedelta(d["time"], unit="s")
     elif edit == "nan_cell":         # a detrended channel: its line was NaN at every row
         d.loc[300, "acc_carbody_z_b1l"] = np.nan
     else:

@@ -78,3 +78,58 @@ def test_unreadable_file_is_an_error(tmp_path):
         Signals.read(p)
     with pytest.raises(SignalError, match="unknown file type"):
         make().write(tmp_path / "run.xlsx")
+
+
+def _time_as(kind: str, t: np.ndarray):
+    if kind == "datetime":
+        return pd.Timestamp("2026-01-01") + pd.to_timedelta(t, unit="s")
+    return pd.to_timedelta(t, unit="s")
+
+
+@pytest.mark.parametrize("kind, word", [("datetime", "date-time"), ("duration", "duration")])
+def test_a_date_time_or_duration_time_column_is_named_so_whole_and_chunked(tmp_path, kind,
+                                                                          word):
+    """A Parquet ``timestamp``/``duration`` time column (and a CSV of date text) said "has 2
+    samples: need at least 3" on a 4486-row file; read whole and read block by block it is
+    the same one line naming the column and what it must be."""
+    from validation import streaming
+
+    s = make(n=400)
+    s.data["time"] = _time_as(kind, s.data["time"].to_numpy())
+    p = tmp_path / "run.parquet"
+    s.data.to_parquet(p)
+    messages = []
+    for read in (lambda: Signals.read(p),
+                 lambda: list(streaming.iter_blocks(p, ["time", "acc_carbody_z_b1l"], rows=64)),
+                 lambda: Signals.time_extent(p)):
+        with pytest.raises(SignalError) as err:
+            read()
+        messages.append(str(err.value))
+    assert len(set(messages)) == 1, messages
+    assert "column 'time'" in messages[0] and word in messages[0]
+    assert "seconds as numbers" in messages[0] and "samples" not in messages[0]
+    with pytest.raises(SignalError, match=f"column 'time' is a {word} column"):
+        Signals(s.data, s.meta).check_time_base()         # a table made in code
+    if kind == "datetime":          # the same in a CSV: date text in its time column
+        c = tmp_path / "run.csv"
+        s.data.to_csv(c, index=False)
+        for read in (lambda: Signals.read(c),
+                     lambda: list(streaming.iter_blocks(c, ["time", "acc_carbody_z_b1l"]))):
+            with pytest.raises(SignalError, match=r"column 'time', row 0: '2026-01-01 "
+                                                  r"00:00:00.000'.* seconds as numbers"):
+                read()
+
+
+def test_a_layout_file_with_a_date_time_column_is_named_so(tmp_path):
+    from scenarios.layout import SensorLayout
+
+    layout = SensorLayout.from_dict({"accelerometer": [
+        {"body": "carbody", "position_m": [0.0, 0.0, 0.7],
+         "axes": [{"column": "a1", "direction": "+z"}]}]})
+    t = np.arange(200) / 1000.0
+    df = pd.DataFrame({"time": _time_as("datetime", t), "a1": np.sin(t)})
+    with pytest.raises(SignalError, match="rec: column 'time' is a date-time column"):
+        layout.apply(df, where="rec")
+    df = pd.DataFrame({"time": t, "a1": ["x"] * 200})
+    with pytest.raises(SignalError, match="rec: column 'a1', row 0: 'x' is not a number"):
+        layout.apply(df, where="rec")

@@ -71,7 +71,8 @@ from scenarios import channels as ch
 from scenarios.errors import SignalError, not_a_file
 from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
-from scenarios.signals import META_KEY, Signals, column_names, read_meta as _read_meta
+from scenarios.signals import (META_KEY, Signals, column_names, numeric_column,
+                               read_meta as _read_meta)
 from scenarios.wagon import WagonParameters
 from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
                               SPEED_FACTOR_SOURCE_KEY, Decimator)
@@ -476,15 +477,12 @@ def iter_blocks(path: Path, columns: list[str], rows: int = READ_ROWS) -> Iterat
 
 
 def _numeric(block: pd.DataFrame, path: Path, start: int) -> pd.DataFrame:
-    """A CSV block as numbers; text in a column is an error naming the column, row and value
-    (as :meth:`Signals.read`)."""
+    """A block as numbers; text in a column, or a date-time or duration column, is an error
+    naming the column (and the row and value), as :meth:`Signals.read` gives it
+    (:func:`scenarios.signals.numeric_column`)."""
     for c in block.columns:
-        if not pd.api.types.is_numeric_dtype(block[c]):
-            num = pd.to_numeric(block[c], errors="coerce")
-            bad = np.flatnonzero(num.isna().to_numpy() & block[c].notna().to_numpy())
-            if bad.size:
-                raise SignalError(f"{path}: column {c!r}, row {start + bad[0]}: "
-                                  f"{block[c].iloc[bad[0]]!r} is not a number")
+        num = numeric_column(block[c], c, path, start)
+        if num is not block[c]:
             block = block.assign(**{c: num})
     return block
 
