@@ -199,7 +199,8 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     opts = spec.make_options(**options)
     record = record_speed(signals.meta)     # a window of a record: the whole record's mean
     speed_ms = (signals.speed_kmh if record is None else record["mean_kmh"]) / 3.6
-    dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
+    dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ,
+                                 step=signals.meta.get(registry.RECORD_STEP_KEY))
     t = signals.time
     checks.check_record(float(t[-1] - t[0]), speed_ms * 3.6)
     _require(signals, spec.required)

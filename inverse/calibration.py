@@ -292,12 +292,11 @@ def prepare_record(signals: Signals, name: str, rails: str) -> Record:
             raise SignalError(f"{name}: column {c!r} is missing"
                               + (" (rails given: the record must carry the rail heights; "
                                  "use rails none without them)" if c in ch.TRACK_Z else ""))
+    try:               # as every inversion judges it (stamps jittered by a logger pass)
+        dt = signals.check_time_base()
+    except SignalError as exc:
+        raise SignalError(f"{name}: {exc}") from None
     t = signals.data["time"].to_numpy(float)
-    if len(t) < 3 or not np.all(np.isfinite(t)):
-        raise SignalError(f"{name}: time: needs at least 3 finite samples")
-    dt = float(np.median(np.diff(t)))
-    if not dt > 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-6 * max(dt, 1.0):
-        raise SignalError(f"{name}: time: not uniform and increasing")
     if t[-1] - t[0] < 2 * SKIP_S + 1.0:
         raise SignalError(f"{name}: time: {t[-1] - t[0]:g} s long, calibration needs at least "
                           f"{2 * SKIP_S + 1.0:g} s")

@@ -39,6 +39,13 @@ ALIGNMENT_KEY = "record_alignment"
 whole record's channels (:func:`inverse.checks.measure_alignment`, on its first rows), given to
 every window so that all read the same channels late alike."""
 
+RECORD_STEP_KEY = "record_time_step"
+"""Metadata key of the whole record's time step [s] (its uniform grid's), for a part of a
+record (a chunked inversion's windows, its first rows): its time base was judged whole
+(:class:`scenarios.signals.TimeBaseCheck`), and the part is read at that step without judging
+its own stamps again; judged on their own grid, jittered stamps lie up to twice as far off it
+as off the record's, so a window could refuse what the whole file passed."""
+
 FIT_PASS_KEY = "record_fit_pass"
 """Metadata key (true) of a chunked inversion's first pass (:class:`RecordFit`): only what it
 fits and states about its memory (its ``info``) is used, not its forces, so a method may leave

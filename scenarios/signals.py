@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -106,25 +107,21 @@ class Signals:
                 raise SignalError(f"column {n!r} has a non-finite value at row {bad[0]} "
                                   f"(time {self.time[bad[0]]:.6g} s)")
 
-    def check_time_base(self, min_rate_hz: float | None = None, rtol: float = 1e-3) -> float:
-        """Check that ``time`` is finite, increasing and uniform (and, if given, sampled at least
-        at ``min_rate_hz``); return the step [s]."""
+    def check_time_base(self, min_rate_hz: float | None = None,
+                        step: float | None = None) -> float:
+        """Check that ``time`` is seconds as numbers, finite, increasing and uniform within
+        :data:`MAX_TIME_JITTER` (:class:`TimeBaseCheck`), and, if given, sampled at least at
+        ``min_rate_hz``; return the step [s] of its uniform grid.
+
+        ``step``: the step of the record this table is a part of (a window of a chunked
+        inversion, its first rows), whose whole time base was judged already: the part's stamps
+        are not judged against their own grid again (they lie up to twice as far from it as
+        from the record's), only that they increase; the record's step is returned."""
         numeric_column(self.data["time"], "time", "table")   # a date-time column, named
         self.require(["time"])
-        t = self.time
-        if t.size < 3:
-            raise SignalError(f"column 'time' has {t.size} samples: need at least 3")
-        d = np.diff(t)
-        if np.any(d <= 0):
-            i = int(np.flatnonzero(d <= 0)[0])
-            raise SignalError(f"column 'time' must increase: row {i + 1} ({t[i + 1]} s) "
-                              f"follows {t[i]} s")
-        h = self.dt
-        dev = np.max(np.abs(d - h))
-        if dev > rtol * h:
-            i = int(np.argmax(np.abs(d - h)))
-            raise SignalError(f"column 'time' is not uniform: step {d[i]:.6g} s at row {i + 1} "
-                              f"against the mean {h:.6g} s (resample first)")
+        check = TimeBaseCheck()
+        check.add(self.time)
+        h = check.finish() if step is None else check.finish_part(step)
         if min_rate_hz is not None and 1.0 / h < min_rate_hz * (1 - 1e-6):
             raise SignalError(f"sample rate {1.0 / h:.6g} Hz is too low: this method needs at "
                               f"least {min_rate_hz:g} Hz")
@@ -216,6 +213,110 @@ class Signals:
         if len(head) < 2 or not head[1] > head[0]:
             raise SignalError(f"{path}: column 'time' must increase from its first row")
         return rows, float(head[1] - head[0])
+
+
+MAX_TIME_JITTER = 0.01
+"""The farthest a time stamp may lie from the record's uniform grid, as a fraction of its step
+[-]. The grid runs through the first and last stamps (t0 + i dt, dt = (t[-1] - t[0]) / (n - 1)),
+and the methods read sample i as taken at t0 + i dt: a logger's stamps jitter (±1 µs at 1 kHz
+is 0.1 % of the step, and was refused before as "not uniform: step 0.000998019 s"), which
+moves no sample. At 1 % of a 1 ms step a 20 Hz signal's phase error is 2π 20 Hz 1e-5 s =
+1.3e-3 rad (a wheelset's 190 Hz ring's 0.012 rad), far below what a sensor's own phase does.
+Stamps within ±0.5 % of a step of any uniform grid always pass (the grid's ends are stamps
+too). A sample missing (a gap), a stamp repeated or out of order, or a rate that changes
+puts stamps a good part of a step off: refused, with what to do (resample)."""
+
+MAX_GAP_STEPS = 1.5
+"""A step this many times the grid's or longer is named as a gap (samples missing) [-]."""
+
+
+class TimeBaseCheck:
+    """The time base's check, fed a record's ``time`` column whole or block by block (a chunked
+    inversion's first pass), with the same verdict and message either way: finite and
+    increasing, and every stamp within :data:`MAX_TIME_JITTER` of a step of the uniform grid
+    through the first and last stamps.
+
+    Block by block without holding the column: stamp i (i >= 1) lies within J dt of t0 + i dt
+    exactly when (t_i - t0) / (i + J) <= dt <= (t_i - t0) / (i - J); the largest lower bound
+    and the smallest upper bound (and their rows) are kept, and dt is known at the end."""
+
+    def __init__(self, where: Any = None):
+        self.where = f"{where}: " if where else ""
+        self.n = 0
+        self.t0 = self.last = None
+        self.lo, self.lo_row, self.lo_t = -math.inf, 0, 0.0
+        self.hi, self.hi_row, self.hi_t = math.inf, 0, 0.0
+        self.step_max, self.step_row = 0.0, 0
+
+    def add(self, t: np.ndarray) -> None:
+        """The next rows' stamps [s]."""
+        t = np.asarray(t, dtype=float)
+        if t.size == 0:
+            return
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise SignalError(f"{self.where}column 'time' has a non-finite value at row "
+                              f"{self.n + bad[0]}")
+        full = t if self.last is None else np.concatenate([[self.last], t])
+        step = np.diff(full)
+        bad = np.flatnonzero(~(step > 0))
+        if bad.size:
+            i = int(bad[0])
+            row = self.n + i + (0 if self.last is not None else 1)
+            raise SignalError(f"{self.where}column 'time' does not increase at row {row} "
+                              f"({full[i]:.6g} s, then {full[i + 1]:.6g} s): time must "
+                              "increase sample by sample")
+        if step.size:
+            j = int(np.argmax(step))
+            if step[j] > self.step_max:
+                self.step_max = float(step[j])
+                self.step_row = self.n + j + (0 if self.last is not None else 1)
+        if self.t0 is None:
+            self.t0 = float(t[0])
+        i = np.arange(self.n, self.n + t.size, dtype=float)
+        k = i >= 1
+        if k.any():
+            rise, ik, tk = t[k] - self.t0, i[k], t[k]
+            lo = rise / (ik + MAX_TIME_JITTER)
+            hi = rise / (ik - MAX_TIME_JITTER)
+            a, b = int(np.argmax(lo)), int(np.argmin(hi))
+            if lo[a] > self.lo:
+                self.lo, self.lo_row, self.lo_t = float(lo[a]), int(ik[a]), float(tk[a])
+            if hi[b] < self.hi:
+                self.hi, self.hi_row, self.hi_t = float(hi[b]), int(ik[b]), float(tk[b])
+        self.last = float(t[-1])
+        self.n += t.size
+
+    def _enough(self) -> None:
+        if self.n < 3:
+            raise SignalError(f"{self.where}column 'time' has {self.n} samples: need at "
+                              "least 3")
+
+    def finish(self) -> float:
+        """The grid's step dt [s]; an error naming the first stamp found off the grid."""
+        self._enough()
+        dt = (self.last - self.t0) / (self.n - 1)
+        if self.lo <= dt <= self.hi:
+            return dt
+        row, t = (self.lo_row, self.lo_t) if dt < self.lo else (self.hi_row, self.hi_t)
+        off = (t - self.t0 - row * dt) / dt
+        tol = (f"a stamp may lie at most {MAX_TIME_JITTER:g} of a step "
+               f"({100 * MAX_TIME_JITTER:g} %) off the grid (logger jitter)")
+        if self.step_max >= MAX_GAP_STEPS * dt:
+            raise SignalError(
+                f"{self.where}column 'time' is not uniform: a gap of {self.step_max:.6g} s "
+                f"({self.step_max / dt:.3g} steps of the grid's {dt:.6g} s) before row "
+                f"{self.step_row}: samples missing? The record must be sampled uniformly; "
+                f"{tol}: resample first")
+        raise SignalError(
+            f"{self.where}column 'time' is not uniform: row {row} ({t:.6g} s) lies "
+            f"{abs(off):.3g} of a step {'late' if off > 0 else 'early'} on the uniform grid "
+            f"through the first and last stamps (step {dt:.6g} s); {tol}: resample first")
+
+    def finish_part(self, step: float) -> float:
+        """``step``, the record's [s], for a part of a record judged whole already."""
+        self._enough()
+        return float(step)
 
 
 UNIT_WORDS = {"time": "seconds", "speed_kmh": "km/h", "distance": "m", "acc_": "m/s²",

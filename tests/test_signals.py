@@ -53,11 +53,64 @@ def test_time_base_checks():
     with pytest.raises(SignalError, match="too low"):
         s.check_time_base(min_rate_hz=2000)
     s.data.loc[50, "time"] += 3e-4
-    with pytest.raises(SignalError, match="not uniform"):
+    with pytest.raises(SignalError, match="not uniform.*row 50.*0.3 of a step late.*1 %"):
         s.check_time_base()
     s.data.loc[50, "time"] = 0.0
     with pytest.raises(SignalError, match="must increase"):
         s.check_time_base()
+
+
+def _jittered(n=4000, fs=1000.0, jitter_s=1e-6, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.arange(n) / fs + rng.uniform(-jitter_s, jitter_s, n)
+
+
+def _verdict(t, blocks=None):
+    """The step or the message of the check fed ``t`` whole (``blocks`` None) or in blocks of
+    those sizes."""
+    from scenarios.signals import TimeBaseCheck
+
+    check = TimeBaseCheck("rec")
+    try:
+        for part in (np.split(t, np.cumsum(blocks)[:-1]) if blocks else [t]):
+            check.add(part)
+        return check.finish()
+    except SignalError as exc:
+        return str(exc)
+
+
+@pytest.mark.parametrize("case, expect", [
+    ("jitter 1 us", None),             # a logger's stamps at 1 kHz: refused before
+    ("jitter 4 us", None),             # within 0.5 % of a step: always passes
+    ("jitter 200 us", "0.01 of a step (1 %)"),
+    ("gap", "a gap of 0.002 s (2 steps"),
+    ("repeated", "does not increase at row 2000 (1.999 s, then 1.999 s)"),
+    ("reversed", "does not increase at row 1"),
+    ("rate change", "not uniform: row"),
+    ("slow drift", "not uniform: row"),  # 1 kHz to 1.01 kHz over the record: a drifting clock
+])
+def test_jittered_stamps_pass_and_gaps_repeats_and_other_rates_do_not(case, expect):
+    n = 4000
+    t = {"jitter 1 us": lambda: _jittered(n, jitter_s=1e-6),
+         "jitter 4 us": lambda: _jittered(n, jitter_s=4e-6),
+         "jitter 200 us": lambda: _jittered(n, jitter_s=2e-4),
+         "gap": lambda: np.delete(np.arange(n + 1) / 1e3, 1500),
+         "repeated": lambda: np.insert(np.arange(n - 1) / 1e3, 2000, 1.999),
+         "reversed": lambda: np.arange(n)[::-1] / 1e3,
+         "rate change": lambda: np.concatenate([np.arange(2000) / 1e3,
+                                                1.999 + np.arange(1, n - 1999) / 500.0]),
+         "slow drift": lambda: np.cumsum(np.linspace(1e-3, 1e-3 / 1.01, n)),
+         }[case]()
+    whole = _verdict(t)
+    blocks = _verdict(t, blocks=[1, 999, 37, 1500, n - 2537])   # block by block, as chunked
+    assert whole == blocks                   # the same verdict and message either way
+    if expect is None:
+        assert whole == pytest.approx(1e-3, rel=1e-5)
+        s = Signals(pd.DataFrame({"time": t, "acc_carbody_z_b1l": np.zeros(n)}))
+        assert s.check_time_base() == whole
+    else:
+        assert isinstance(whole, str) and expect in whole, whole
+        assert whole.startswith("rec: column 'time'")
 
 
 def test_speed_from_metadata_or_column():

@@ -456,3 +456,37 @@ def test_wheel_lifts_are_summed_over_the_whole_record():
     (w,) = s.lift_warnings()
     assert w == ("a wheel unloads completely (predicted wheel load 0: the wheel lifts): w2r from "
                  "0.002 s, 0.003 s in all")
+
+
+def test_jittered_stamps_are_read_on_the_record_grid_whole_and_chunked(tmp_path, fra_run):
+    """Stamps jittered within 0.9 % of a step (the record's ends exact) pass the whole-file
+    check; a window judged on its own grid (through its own first and last stamps, here both
+    0.9 % late) saw its other stamps 1.8 % off and refused them. Chunked, the windows are read
+    at the whole record's step: the forces equal the whole file's, on the input's own stamps."""
+    sig = fra_run(duration_s=12.0)
+    t = sig.data["time"].to_numpy()
+    dt = float(t[1] - t[0])
+    jitter = 0.009 * dt * np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)
+    jitter[[0, -1]] = 0.0
+    sig.data["time"] = t + jitter
+    path = tmp_path / "jittered.parquet"
+    sig.write(path)
+    whole = inverse.invert(Signals.read(path), method="rigidbody").forces.data
+    res = streaming.invert_file(path, tmp_path / "out.parquet", method="rigidbody",
+                                chunk_s=2.0, read_rows=1501)
+    assert res.windows >= 3
+    chunked = Signals.read(res.path).data
+    np.testing.assert_array_equal(chunked["time"].to_numpy(), sig.data["time"].to_numpy())
+    np.testing.assert_array_equal(whole["time"].to_numpy(), sig.data["time"].to_numpy())
+    q0 = WagonParameters().static_wheel_load
+    assert np.abs(chunked.to_numpy()[:, 1:] - whole.to_numpy()[:, 1:]).max() / q0 < TOLERANCE
+    # 1.1 % of a step: refused, by both, with the same message
+    sig.data["time"] = t + jitter * 1.1 / 0.9
+    sig.write(path)
+    with pytest.raises(SignalError) as by_whole:
+        inverse.invert(Signals.read(path), method="rigidbody")
+    with pytest.raises(SignalError) as by_chunks:
+        streaming.invert_file(path, tmp_path / "out2.parquet", method="rigidbody", chunk_s=2.0,
+                              read_rows=1501)
+    assert str(by_chunks.value) == f"{path}: {by_whole.value}"
+    assert "0.011 of a step" in str(by_whole.value) and not (tmp_path / "out2.parquet").exists()

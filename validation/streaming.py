@@ -40,7 +40,11 @@ are inverted (the inverse is then told ``detrend=False``); a constant ``speed_km
 taken as one speed; a varying one stays a column (the speed per sample), and each window is told
 the whole record's mean and slowest speed and the distance run to its first row
 (:data:`inverse.registry.RECORD_SPEED_KEY`), so that it uses them where the whole-file
-inversion does. The time base is checked by the inverse window by window (windows overlap).
+inversion does. The time base is judged whole in the first pass, as a whole table's
+(:class:`scenarios.signals.TimeBaseCheck`: stamps within 1 % of a step of the uniform grid
+through the first and last), and every window is read at the whole record's step
+(:data:`inverse.registry.RECORD_STEP_KEY`); the forces carry the input's own stamps, as the
+whole-file inversion's do.
 
 The latency of this overlap-and-discard form, for an online installation, is ``chunk_s +
 lag_s``: a sample's forces are final once the look-ahead after its chunk has arrived (the
@@ -71,11 +75,11 @@ from scenarios import channels as ch
 from scenarios.errors import SignalError, not_a_file
 from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
-from scenarios.signals import (META_KEY, Signals, column_names, numeric_column,
-                               read_meta as _read_meta)
+from scenarios.signals import (META_KEY, Signals, TimeBaseCheck, column_names,
+                               numeric_column, read_meta as _read_meta)
 from scenarios.wagon import WagonParameters
-from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, SPEED_FACTOR_KEY,
-                              SPEED_FACTOR_SOURCE_KEY, Decimator)
+from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, RECORD_STEP_KEY,
+                              SPEED_FACTOR_KEY, SPEED_FACTOR_SOURCE_KEY, Decimator)
 
 log = logging.getLogger(__name__)
 
@@ -546,21 +550,14 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
 
     speed_change = SpeedChangeCheck()
     plateaus: dict[str, _Plateaus] = {}
-    t_first = t_last = None
+    # the whole record's time base, judged here as Signals.check_time_base judges a whole
+    # table (the windows are told its step and do not judge their own stamps again)
+    time_base = TimeBaseCheck(path)
     for block in iter_blocks(path, names):
         t = block["time"].to_numpy(float)
         if t.size == 0:
             continue
-        step = np.diff(np.concatenate([[t_last], t]) if t_last is not None else t)
-        bad = np.flatnonzero(~(step > 0))
-        if bad.size:
-            # the windows check the time base, but a record that runs backwards gave them
-            # negative lengths first (an internal error)
-            i = int(bad[0]) + (0 if t_last is not None else 1)
-            prev = float(t[i - 1]) if i > 0 else float(t_last)
-            raise SignalError(f"{path}: column 'time' does not increase at row {n + i} "
-                              f"({prev:.6g} s, then {float(t[i]):.6g} s): time must increase "
-                              "sample by sample")
+        time_base.add(t)
         k = np.arange(n, n + t.size, dtype=float)
         for c in trend_columns:
             a = block[c].to_numpy(float)
@@ -594,11 +591,8 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
             speed_sum += float(v.sum())
             speed_n += int(v.size)
             speed_lo, speed_hi = min(speed_lo, float(v.min())), max(speed_hi, float(v.max()))
-        t_first = t[0] if t_first is None else t_first
-        t_last = t[-1]
         n += t.size
-    if n < 3:
-        raise SignalError(f"{path}: column 'time' has {n} samples: need at least 3")
+    dt = time_base.finish()
     if speed_lo < speed_hi:      # a varying column (a constant one is a speed given once)
         try:
             speed_change.finish()
@@ -616,7 +610,7 @@ def first_pass(path: Path, trend_columns: list[str]) -> FirstPass:
                 "separate runs; forces near those peaks are too small"
                 for c, p in plateaus.items() if p.count() >= CLIP_MIN_PLATEAUS
                 and p.top - p.bottom > DEAD_STD_MS2]
-    return FirstPass(n, float((t_last - t_first) / (n - 1)), speed, trend, warnings,
+    return FirstPass(n, float(dt), speed, trend, warnings,
                      speed_lo if speed_n else None, bool(speed_n and speed_hi > speed_lo))
 
 
@@ -801,6 +795,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     detrend = not whole and bool(opts.get("detrend", False))
     trend_cols = [c for c in spec.detrended if c in cols] if detrend else []
     first = first_pass(src, trend_cols)     # the file's contents are checked first
+    meta[RECORD_STEP_KEY] = first.dt        # its parts read at the whole record's step
     if wagon is None:
         from scenarios.wagon import LOAD_STATES
 
@@ -957,6 +952,7 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta.pop(SPEED_FACTOR_KEY, None)
         meta.pop(SPEED_FACTOR_SOURCE_KEY, None)
         meta.pop(ALIGNMENT_KEY, None)
+        meta.pop(RECORD_STEP_KEY, None)
         info.update(carbody_detrend=detrend, chunk_s=stream.chunk * info["input_step_s"],
                     lead_rows=stream.lead, lag_rows=stream.lag, latency_s=stream.latency_s)
         meta["inverse_info"] = info
