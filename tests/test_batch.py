@@ -174,6 +174,33 @@ def test_a_prediction_the_manifest_missed_is_replaced(folder, tmp_path):
     assert (again["ok"], again["failed"], again["skipped"]) == (3, 1, 0)
 
 
+def test_a_csvs_metadata_sidecar_matched_by_the_glob_is_not_a_run(tmp_path, capsys, fra_run):
+    """``'DIR/run.*'`` matches run.csv and its run.json: the batch took the sidecar for a run
+    and refused the two as "the same file name"."""
+    src = tmp_path / "in"
+    fra_run(duration_s=3.0).write(src / "run.csv")          # and run.json beside it
+    (src / "notes.txt").write_text("a user's notes")
+    out = tmp_path / "out"
+    code = main(["invert", str(src / "run.*"), "--out", str(out), "--method", "simplified",
+                 "--workers", "1"])
+    text = capsys.readouterr()
+    assert code == 0, text.err
+    assert "left out" not in text.out                        # the sidecar: without a word
+    assert [e["input"] for e in _manifest(out)["files"]] == [str(src / "run.csv")]
+    got = batch.invert_batch(src / "*", tmp_path / "out2", method="simplified", workers=1)
+    assert got["ok"] == 1 and got["not_runs"] == [src / "notes.txt"]
+    code = main(["invert", str(src / "*"), "--out", str(tmp_path / "out3"), "--method",
+                 "simplified", "--workers", "1"])
+    assert code == 0 and f"left out (not run files: a run is .parquet or .csv): {src / 'notes.txt'}" \
+        in capsys.readouterr().out
+    # a pattern that matches only other files: the extensions of a run named
+    code = main(["invert", str(src / "*.j*"), "--out", str(tmp_path / "out4")])
+    err = capsys.readouterr().err
+    assert code == 2 and "matches no run file, only" in err and "run.json" in err
+    assert ".parquet or .csv" in err and "Traceback" not in err
+    assert not (tmp_path / "out4").exists()
+
+
 def test_no_matching_file_is_a_one_line_error(tmp_path, capsys):
     code = main(["invert", str(tmp_path / "*.parquet"), "--out", str(tmp_path / "o")])
     assert code != 0

@@ -49,13 +49,37 @@ def is_batch(run: str | Path) -> bool:
 
 
 def expand_inputs(pattern: str | Path) -> list[Path]:
-    """Input files of a batch: the files a glob pattern matches, sorted; an error naming the
-    pattern if there are none."""
+    """Input files of a batch: the run files a glob pattern matches, sorted; an error naming the
+    pattern if there are none (:func:`match_inputs`)."""
+    return match_inputs(pattern)[0]
+
+
+def match_inputs(pattern: str | Path) -> tuple[list[Path], list[Path]]:
+    """The run files (``.parquet``, ``.csv``) a glob pattern matches, sorted, and the other
+    files it matches, which are not inverted: a CSV's metadata sidecar (``run.json`` beside
+    ``run.csv``, which ``'DIR/run.*'`` matches too: it was taken for a run and refused as "the
+    same file name" as its CSV) is left out without a word, any other file is listed.
+    An error naming the pattern if it matches no run file (and what it did match)."""
+    from scenarios.signals import FILE_TYPES
+
     s = str(pattern)
-    files = sorted(Path(p) for p in glob.glob(s, recursive=True) if Path(p).is_file())
-    if not files:
+    found = sorted(Path(p) for p in glob.glob(s, recursive=True) if Path(p).is_file())
+    runs = [f for f in found if f.suffix.lower() in FILE_TYPES]
+    csvs = {f.with_suffix("") for f in runs if f.suffix.lower() == ".csv"}
+    others = [f for f in found if f.suffix.lower() not in FILE_TYPES
+              and not (f.suffix.lower() == ".json" and f.with_suffix("") in csvs)]
+    if not runs:
+        if found:
+            raise ScenarioError(f"{s}: matches no run file, only {_listed(found)}: a run is a "
+                                f"{' or '.join(FILE_TYPES)} file (a CSV's metadata is the .json "
+                                "beside it)")
         raise ScenarioError(f"{s}: no input files match")
-    return files
+    return runs, others
+
+
+def _listed(paths: list[Path], most: int = 3) -> str:
+    names = ", ".join(str(p) for p in paths[:most])
+    return names + (f" and {len(paths) - most} more" if len(paths) > most else "")
 
 
 def sha256_file(path: str | Path, block: int = 1 << 20) -> str:
@@ -179,9 +203,14 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
 
     Returns
     -------
-    dict with ``manifest`` (path), ``ok``, ``failed``, ``skipped`` (counts), ``entries``
+    dict with ``manifest`` (path), ``ok``, ``failed``, ``skipped`` (counts), ``entries``,
+    ``not_runs`` (files the pattern matched that are not run files, left out; a CSV's
+    metadata sidecar is not one of them)
     """
-    files = expand_inputs(pattern)
+    files, others = match_inputs(pattern)
+    if others:
+        log.info("%s: not run files (a run is .parquet or .csv), left out: %s", pattern,
+                 _listed(others))
     out_dir = Path(out_dir)
     if out_dir.suffix.lower() in outputs.SIGNAL_SUFFIXES + outputs.JSON_SUFFIXES \
             and not out_dir.is_dir():
@@ -195,8 +224,9 @@ def invert_batch(pattern: str | Path, out_dir: str | Path, method: str = "full2d
         stems[f.stem] = f
     check_outputs(files, out_dir)
     with outputs.FolderLock(out_dir, "batch inversion"):     # checked again, now alone in it
-        return _invert_files(files, out_dir, method, options, load, chunk_s, workers, scheduler,
-                             progress, check_outputs(files, out_dir))
+        done = _invert_files(files, out_dir, method, options, load, chunk_s, workers,
+                             scheduler, progress, check_outputs(files, out_dir))
+    return {**done, "not_runs": others}
 
 
 def _invert_files(files, out_dir, method, options, load, chunk_s, workers, scheduler, progress,
@@ -271,6 +301,8 @@ def run_command(args, options: dict) -> int:
     with interrupts.sigterm_stops():   # workers ended, manifest current, the lock removed
         out = invert_batch(args.run, args.out, args.method, options, args.load, args.chunk_s,
                            args.workers, args.scheduler)
+    if out["not_runs"]:
+        print(f"left out (not run files: a run is .parquet or .csv): {_listed(out['not_runs'])}")
     for e in out["entries"]:
         if e["status"] == "failed":
             print(f"failed: {e['input']}: {e['error']}")
