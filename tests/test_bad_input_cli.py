@@ -785,6 +785,45 @@ def test_an_internal_error_says_so_without_a_traceback(monkeypatch, capsys, tmp_
     assert "Traceback" not in err and "--debug" in err
     rc, _, err = run_cli(["--debug", "track", "case1", "--out", tmp_path / "t.csv"], capsys)
     assert rc == 3 and "Traceback" in err
+    # after the subcommand, as a user types it ("unrecognized arguments: --debug" before)
+    rc, _, err = run_cli(["track", "case1", "--out", tmp_path / "t.csv", "--debug"], capsys)
+    assert rc == 3 and "Traceback" in err
+
+
+@pytest.mark.parametrize("command", [
+    ["track", "case1", "--out", "t.csv"], ["simulate", "case1", "--out", "r.parquet"],
+    ["invert", "r.parquet", "--out", "p.parquet"], ["compare", "r.parquet", "p.parquet"],
+    ["reproduce", "--out", "results"], ["check", "metrics.json"],
+    ["dataset", "ml_small", "--out", "data"], ["study", "--out", "studies"],
+    ["robustness", "--out", "rob"], ["calibrate", "rec.parquet", "--out", "wagon.toml"],
+], ids=lambda c: c[0])
+def test_the_global_flags_are_taken_after_every_subcommand(command):
+    from validation.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    assert command[0] in COMMANDS
+    for flags in ([], ["--debug"], ["-v"], ["--verbose", "--debug"]):
+        for args in (flags + command, command + flags, command[:1] + flags + command[1:]):
+            ns = parser.parse_args(args)
+            assert ns.command == command[0]
+            assert ns.debug == ("--debug" in flags), args
+            assert ns.verbose == any(f in ("-v", "--verbose") for f in flags), args
+
+
+def test_a_negative_number_in_e_notation_is_an_options_value(tmp_path, capsys, runs):
+    """``--c-eq -1e5`` gave argparse's "expected one argument" (``-100`` and ``--c-eq=-1e5``
+    were read); now it reaches the option's own check."""
+    out = tmp_path / "p.parquet"
+    for value in ("-1e5", "-1.5E+5", "-.5e1"):
+        rc, _, err = run_cli(["invert", runs["truth"], "--method", "full2d", "--out", out,
+                              "--c-eq", value], capsys)
+        assert_refused(rc, err, ["--c-eq", f"= {float(value)}", "must be >= 0"])
+    rc, _, err = run_cli(["compare", runs["truth"], runs["pred"], "--skip-s", "-5e0"], capsys)
+    assert_refused(rc, err, ["--skip-s", "-5"])
+    rc, _, err = run_cli(["invert", runs["truth"], "--method", "full2d", "--out", out,
+                          "--c-eq", "-inf"], capsys)
+    assert_refused(rc, err, ["--c-eq", "must be a finite number"])
+    assert not out.exists()
 
 
 # --- the size estimates, by hand ------------------------------------------------------------

@@ -15,6 +15,7 @@ import importlib
 import logging
 import math
 import os
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -31,18 +32,42 @@ EXIT_ERROR = 2
 EXIT_INTERNAL = 3
 
 
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.I)
+"""A negative number in any notation Python's ``float`` reads (``-1e5``, ``-2.5E-3``, ``-inf``).
+argparse reads ``-100`` and ``-0.5`` as an option's value but took ``-1e5`` for an option of
+its own ("--c-eq: expected one argument"); no option of this command line looks like one."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser (and every subcommand's: argparse makes them of the same class), with
+    :data:`NEGATIVE_NUMBER` as what it reads as a negative number."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
+
+
+GLOBAL_FLAGS = (
+    (("-v", "--verbose"), dict(action="store_true", help="log progress details")),
+    (("--debug",), dict(action="store_true",
+                        help="show the traceback of an internal error (also "
+                             "WAGON_INVERSE_DEBUG=1)")),
+)
+"""The flags of the command line as a whole, taken before the subcommand or after it
+(``wagon-inverse invert run.parquet --out p.parquet --debug``: "unrecognized arguments"
+before)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="wagon-inverse",
         description="Wheel-rail contact forces of a three-piece-bogie freight wagon from "
                     "accelerations: truth model (Exudyn), inverse models, validation. "
                     "Units: SI inside; speeds in km/h (speed_kmh), forces in files in N. "
                     "Channel names and the run-file format: scenarios/channels.md in the "
                     "installed package.")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    parser.add_argument("--debug", action="store_true",
-                        help="show the traceback of an internal error (also "
-                             "WAGON_INVERSE_DEBUG=1)")
+    for flags, kwargs in GLOBAL_FLAGS:
+        parser.add_argument(*flags, **kwargs)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         try:
@@ -52,6 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         mod.register(sub)
+    for command in sub.choices.values():
+        # after the subcommand too; unset there unless given, so that one given before it stays
+        group = command.add_argument_group("options of every command")
+        for flags, kwargs in GLOBAL_FLAGS:
+            group.add_argument(*flags, **{**kwargs, "default": argparse.SUPPRESS})
     return parser
 
 
