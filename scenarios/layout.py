@@ -185,6 +185,16 @@ class SensorLayout:
         value = speed.get("value_kmh")
         if value is not None and not (isinstance(value, (int, float)) and value > 0):
             raise ScenarioError(f"{where}: speed.value_kmh = {value!r}: must be > 0")
+        if value is not None and ("column" in speed or "units" in speed):
+            # value_kmh won without a word: the column the user meant was never read
+            other = "column" if "column" in speed else "units"
+            raise ScenarioError(f"{where}: speed.value_kmh = {value!r} and speed.{other} = "
+                                f"{speed[other]!r}: give one speed source, a constant "
+                                "value_kmh or a column (with its units), not both")
+        if "units" in speed and "column" not in speed:
+            raise ScenarioError(f"{where}: speed.units = {s_units!r} without speed.column: the "
+                                "units of which column? (without a [speed] source the file's "
+                                "metadata speed_kmh is read)")
         return cls(tuple(out), speed.get("column"), s_units,
                    None if value is None else float(value), str(data.get("name", "layout")))
 

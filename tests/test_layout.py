@@ -48,6 +48,22 @@ def test_bad_layout_is_one_line_naming_the_field(change, message):
         SensorLayout.from_dict(d)
 
 
+@pytest.mark.parametrize("speed, names", [
+    ({"value_kmh": 30.0, "column": "speed_kmh"}, ["speed.value_kmh = 30.0", "speed.column"]),
+    ({"value_kmh": 30.0, "units": "m/s"}, ["speed.value_kmh = 30.0", "speed.units"]),
+    ({"units": "m/s"}, ["speed.units = 'm/s' without speed.column"]),
+])
+def test_a_speed_given_both_as_a_constant_and_a_column_is_refused(speed, names):
+    """value_kmh won over the column without a word."""
+    d = _layout_dict("minimal")
+    d["speed"] = speed
+    with pytest.raises(ScenarioError) as err:
+        SensorLayout.from_dict(d)
+    assert all(n in str(err.value) for n in names), err.value
+    SensorLayout.from_dict({**d, "speed": {"column": "speed_kmh", "units": "m/s"}})
+    SensorLayout.from_dict({**d, "speed": {"value_kmh": 30.0}})
+
+
 def test_missing_column_is_named(case1):
     layout = SensorLayout.load_toml("layout_minimal")
     df = case1.data.drop(columns=["acc_sideframe_z_b2r"])
