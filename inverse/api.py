@@ -36,6 +36,17 @@ step, and a 1.5 m rail wavelength (the shortest of the FRA band) at 80 km/h is 1
 loads respond up to the sideframe and wheelset modes (tens of Hz)."""
 
 
+STATED_NOISE_MAX = 2.0
+"""Largest ratio of a channel's stated noise RMS (a sensor layout's ``noise_rms``, through its
+fit: ``meta["channel_noise_rms"]``) to the channel's own RMS about its mean [-] before a
+warning. A reading holds the sensor's noise and the motion, so its RMS is at least the noise's
+(independent of the motion): a noise stated larger cannot be the channel's (units, mg for g, a
+figure of another sensor). The margin of 2 leaves room for a noise figure stated over a wider
+band than the logger records. Unwarned, ``noise_rms = 50`` m/s² on a 0.2 m/s² car-body
+reading took ``kalman``'s wheel loads 24 % of Q0 off: the filter weighed the car body as
+noise and trusted its models instead."""
+
+
 @dataclass
 class InverseResult:
     """Predicted forces and what the method did.
@@ -246,6 +257,7 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
         checks.check_record(float(t[-1] - t[0]), inputs.speed_ms * 3.6)
     warnings += checks.check_inputs(inputs, wagon)
     warnings += _unread_axleboxes(signals, inputs, spec.name, delays)
+    warnings += _stated_noise_warnings(signals.meta, inputs, opts)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
                         "taken as zero")
@@ -267,6 +279,29 @@ def _unread_axleboxes(signals: Signals, inputs: Inputs, method: str,
     if delays:
         both = checks.aligned(both, delays)
     return checks.unread_wiring_warning(both, inputs.columns, method)
+
+
+def _stated_noise_warnings(meta: Mapping, inputs: Inputs, opts) -> list[str]:
+    """A warning naming the channels whose stated noise RMS (``meta["channel_noise_rms"]``, > 0)
+    is more than :data:`STATED_NOISE_MAX` times their own RMS about the mean, where the method
+    weighs its channels by the stated noise (it has a ``noise_rms`` option, left unset:
+    ``kalman``; the option, where given, replaces every stated level)."""
+    stated = meta.get("channel_noise_rms") or {}
+    if not stated or not hasattr(opts, "noise_rms") or opts.noise_rms is not None:
+        return []
+    off = []
+    for name, sigma in stated.items():
+        if name in inputs.columns and isinstance(sigma, (int, float)) and sigma > 0:
+            rms = float(np.std(inputs.columns[name]))
+            if sigma > STATED_NOISE_MAX * rms:
+                off.append(f"{name} {sigma:.3g} against {rms:.3g}")
+    if not off:
+        return []
+    listed = ", ".join(off[:4]) + (f" and {len(off) - 4} more channels" if len(off) > 4 else "")
+    return [f"stated noise RMS above what the channel itself measures (m/s², stated against "
+            f"its RMS about the mean): {listed}: a reading holds its noise and the "
+            "motion, so the stated noise cannot be right (the sensor layout's noise_rms: units? "
+            "another sensor's figure?); it weighs these channels as mostly noise"]
 
 
 def _require(signals: Signals, names) -> None:

@@ -171,6 +171,33 @@ def test_layout_noise_reaches_the_estimator(case1):
     assert res.info["noise_rms_m_s2"]["sideframe_z"] == pytest.approx([0.05] * 4)
 
 
+def test_a_stated_noise_above_the_channels_own_rms_is_warned_of(case1):
+    """``noise_rms = 50`` m/s² on channels that move by a fraction of that was weighed as
+    stated, without a word; a stated level below the channel's RMS is not warned of, nor one
+    that the method does not read (``noise_rms`` given as an option, or a method without it)."""
+    layout = _layout_dict("minimal")
+    for a in layout["accelerometer"]:
+        a["noise_rms"] = 0.05
+    layout["accelerometer"][0]["noise_rms"] = 50.0
+    got = SensorLayout.from_dict(layout).apply(case1.data, case1.meta)
+    column = layout["accelerometer"][0]["axes"][0]["column"]
+    res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
+    stated = [w for w in res.warnings if w.startswith("stated noise RMS above")]
+    assert len(stated) == 1 and column in stated[0] and "cannot be right" in stated[0]
+    # the car body's fit carries that sensor's noise into each of its channels; the
+    # sideframes' stated 0.05 m/s² is below what they measure
+    assert "acc_carbody_z_" in stated[0] and "acc_sideframe" not in stated[0]
+    for method, options in (("kalman", {"noise_rms": 0.05}), ("rigidbody", {})):
+        res = inverse.invert(got, method=method, **options,
+                             **({"band_draws": 0, "band_parameters": False}
+                                if method == "kalman" else {}))
+        assert not any(w.startswith("stated noise RMS") for w in res.warnings), method
+    layout["accelerometer"][0]["noise_rms"] = 0.05
+    got = SensorLayout.from_dict(layout).apply(case1.data, case1.meta)
+    res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
+    assert not any(w.startswith("stated noise RMS") for w in res.warnings)
+
+
 def test_layout_drift_reaches_the_estimator(case1):
     """A drift the layout states is the heights' drift state (none stated: fitted, and on a
     record as short as Case 1 none is fitted)."""
