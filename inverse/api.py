@@ -22,7 +22,7 @@ import pandas as pd
 
 from scenarios import channels as ch
 from scenarios.errors import InversionError, ScenarioError, SignalError
-from scenarios.signals import Signals, meta_number
+from scenarios.signals import Signals, meta_number, sample_rate_warnings
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
@@ -215,12 +215,14 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     t = signals.time
     checks.check_record(float(t[-1] - t[0]), speed_ms * 3.6)
     _require(signals, spec.required)
+    warnings: list[str] = []
+    if registry.RECORD_STEP_KEY not in signals.meta:   # a part: its record's first pass said it
+        warnings += sample_rate_warnings(signals.meta, dt)
     lateral = False
     if spec.optional and getattr(opts, "lateral", True):
         if all(n in signals for n in spec.optional):
             _require(signals, spec.optional)
             lateral = True
-    warnings: list[str] = []
     wagon = resolve_wagon(signals, wagon, warnings)
     extra = spec.extra if spec.extra and all(n in signals for n in spec.extra) else ()
     present = [n for n in spec.extra if n in signals]
@@ -389,6 +391,8 @@ def invert(signals: Signals, method: str = "full2d", wagon: WagonParameters | No
         log.warning(w)
     data = _force_table(inputs.time, est.forces)
     meta = dict(signals.meta)
+    if "sample_rate_hz" in meta:      # the forces' file states the rate of its time column
+        meta["sample_rate_hz"] = 1.0 / inputs.dt
     meta.update({"inverse_method": spec.name, "load": wagon.load,
                  "speed_kmh": inputs.speed_ms * 3.6,
                  "inverse_info": {k: v for k, v in info.items() if k != "warnings"}})

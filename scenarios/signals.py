@@ -319,6 +319,31 @@ class TimeBaseCheck:
         return float(step)
 
 
+SAMPLE_RATE_RTOL = 0.01
+"""Largest relative difference between a file's metadata ``sample_rate_hz`` and the rate of its
+time column before a warning [-]: a logger's clock may run a little off its nominal rate (the
+time column is what the methods use), a rate of another setting (500 Hz stated, 1 kHz stamps)
+or a time column in other units is not."""
+
+
+def sample_rate_warnings(meta: dict, dt: float) -> list[str]:
+    """A warning where the metadata's ``sample_rate_hz`` disagrees with the time column's step
+    ``dt`` [s] by more than :data:`SAMPLE_RATE_RTOL` (or is not a number): nothing reads it, so
+    it was ignored in silence; one of the two is wrong."""
+    if "sample_rate_hz" not in meta:
+        return []
+    rate = 1.0 / dt
+    try:
+        stated = meta_number(meta["sample_rate_hz"], "sample_rate_hz")
+    except SignalError as exc:
+        return [f"metadata {exc}: ignored (the time column's {rate:.6g} Hz is used)"]
+    if math.isfinite(stated) and abs(stated - rate) <= SAMPLE_RATE_RTOL * rate:
+        return []
+    return [f"metadata sample_rate_hz = {stated:g} disagrees with the time column's "
+            f"{rate:.6g} Hz (step {dt:.6g} s): the time column is used; one of the two is wrong "
+            "(a logger's other setting, or a time column not in seconds?)"]
+
+
 UNIT_WORDS = {"time": "seconds", "speed_kmh": "km/h", "distance": "m", "acc_": "m/s²",
               "track_": "m", "force_": "N", "std_force_": "N"}
 """What a column's numbers are, by its name (or its name's prefix), for the messages that

@@ -490,3 +490,27 @@ def test_jittered_stamps_are_read_on_the_record_grid_whole_and_chunked(tmp_path,
                               read_rows=1501)
     assert str(by_chunks.value) == f"{path}: {by_whole.value}"
     assert "0.011 of a step" in str(by_whole.value) and not (tmp_path / "out2.parquet").exists()
+
+
+def test_a_metadata_sample_rate_the_time_column_contradicts_is_warned_of_once(tmp_path,
+                                                                             fra_run):
+    """``sample_rate_hz = 500`` on a 1 kHz time column was ignored in silence (nothing reads
+    it): warned of once, whole and chunked alike, and the forces' file states its own rate."""
+    sig = fra_run(duration_s=8.0)
+    for stated, warned in ((500.0, True), (1000.0, False), (1000.5, False)):
+        sig.meta["sample_rate_hz"] = stated
+        path = tmp_path / "in.parquet"
+        sig.write(path)
+        whole = inverse.invert(Signals.read(path), method="rigidbody")
+        res = streaming.invert_file(path, tmp_path / "out.parquet", method="rigidbody",
+                                    chunk_s=2.0)
+        assert res.windows >= 3
+        for warnings in (whole.warnings, res.warnings):
+            said = [w for w in warnings if "sample_rate_hz" in w]
+            assert len(said) == (1 if warned else 0), warnings
+        if warned:
+            assert [w for w in whole.warnings if "sample_rate_hz" in w] == \
+                [w for w in res.warnings if "sample_rate_hz" in w]
+            assert "sample_rate_hz = 500 disagrees with the time column's 1000 Hz" in said[0]
+        assert whole.forces.meta["sample_rate_hz"] == pytest.approx(1000.0)
+        assert Signals.read(res.path).meta["sample_rate_hz"] == pytest.approx(1000.0)

@@ -76,7 +76,7 @@ from scenarios.errors import SignalError, not_a_file
 from scenarios.atomic import atomic_write_bytes
 from scenarios.jsonable import jsonable
 from scenarios.signals import (META_KEY, Signals, TimeBaseCheck, column_names,
-                               numeric_column, read_meta as _read_meta)
+                               numeric_column, read_meta as _read_meta, sample_rate_warnings)
 from scenarios.wagon import WagonParameters
 from inverse.registry import (ALIGNMENT_KEY, FIT_PASS_KEY, RECORD_SPEED_KEY, RECORD_STEP_KEY,
                               SPEED_FACTOR_KEY, SPEED_FACTOR_SOURCE_KEY, Decimator)
@@ -795,6 +795,7 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
     detrend = not whole and bool(opts.get("detrend", False))
     trend_cols = [c for c in spec.detrended if c in cols] if detrend else []
     first = first_pass(src, trend_cols)     # the file's contents are checked first
+    first.warnings += sample_rate_warnings(meta, first.dt)   # as a whole table's, said once
     meta[RECORD_STEP_KEY] = first.dt        # its parts read at the whole record's step
     if wagon is None:
         from scenarios.wagon import LOAD_STATES
