@@ -22,7 +22,7 @@ import pandas as pd
 
 from scenarios import channels as ch
 from scenarios.errors import InversionError, ScenarioError, SignalError
-from scenarios.signals import Signals, meta_number, sample_rate_warnings
+from scenarios.signals import Signals, meta_number, numeric_column, sample_rate_warnings
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
 from . import checks, registry
@@ -307,7 +307,8 @@ def _stated_noise_warnings(meta: Mapping, inputs: Inputs, opts) -> list[str]:
 
 
 def _require(signals: Signals, names) -> None:
-    """``Signals.require`` (names the first missing or non-finite column) on the columns.
+    """``Signals.require`` (names the first missing or non-finite column) on the columns,
+    each of numbers (:func:`scenarios.signals.numeric_column`: not booleans, not dates).
 
     Read in place (no copy of the table): a column's sum is finite exactly when every value is,
     unless finite values overflow it, where the column-by-column check decides."""
@@ -315,6 +316,7 @@ def _require(signals: Signals, names) -> None:
     if missing:
         raise SignalError(f"column {missing[0]!r} is missing")
     for n in names:
+        numeric_column(signals.data[n], n, None)   # booleans or dates: not numbers
         if not np.isfinite(np.sum(column_view(signals, n))):
             signals.require([n])
 

@@ -117,7 +117,7 @@ class Signals:
         inversion, its first rows), whose whole time base was judged already: the part's stamps
         are not judged against their own grid again (they lie up to twice as far from it as
         from the record's), only that they increase; the record's step is returned."""
-        numeric_column(self.data["time"], "time", "table")   # a date-time column, named
+        numeric_column(self.data["time"], "time", None)   # a date-time column, named
         self.require(["time"])
         check = TimeBaseCheck()
         check.add(self.time)
@@ -361,27 +361,32 @@ def unit_of(name: str) -> str:
 def numeric_column(values: pd.Series, name: str, where: Any, start: int = 0,
                    unit: str | None = None) -> pd.Series:
     """One column of a file as numbers, or a :class:`SignalError` naming ``where`` (the
-    file), the column and the problem; ``start`` is the row number of ``values``' first row
+    file; None: a table made in code), the column and the problem; ``start`` is the row number of ``values``' first row
     (a block of a file read block by block). Numbers are returned as they are (the same
     object); text of numbers (a CSV) converted.
 
-    Refused: text that is not a number (its row and value named), and a date-time or duration
-    column (Parquet ``timestamp``/``duration``, pandas ``datetime64``/``timedelta64``, or the
+    Refused: text that is not a number (its row and value named), a boolean column (read as
+    0 and 1 before: a car-body lateral channel of booleans passed as "clipped" and took the
+    forces 13.5 % of Q0 off), and a date-time or duration column (Parquet ``timestamp``/``duration``, pandas ``datetime64``/``timedelta64``, or the
     text of a date in a CSV's ``time`` column): ``time`` is seconds as numbers. Read as
     numbers before, such a column was its nanoseconds, or ended as a time base "of 2 samples" on
     a 4486-row file, which named nothing of the cause.
     """
     unit = unit_of(name) if unit is None else unit
+    at = f"{where}: " if where else ""
     what = "seconds as numbers (float, e.g. 0.001, 0.002, ...)" if unit == "seconds" else \
         f"numbers{' in ' + unit if unit else ''}"
     dtype = values.dtype
     if pd.api.types.is_datetime64_any_dtype(dtype) or pd.api.types.is_timedelta64_dtype(dtype) \
             or isinstance(dtype, pd.PeriodDtype):
         kind = "a duration" if pd.api.types.is_timedelta64_dtype(dtype) else "a date-time"
-        raise SignalError(f"{where}: column {_short(name)!r} is {kind} column ({dtype}): must "
+        raise SignalError(f"{at}column {_short(name)!r} is {kind} column ({dtype}): must "
                           f"be {what}, not {kind} type"
                           + (": write the seconds from the record's start" if unit == "seconds"
                              else ""))
+    if pd.api.types.is_bool_dtype(dtype):
+        raise SignalError(f"{at}column {_short(name)!r} holds booleans (true/false): "
+                          f"must be {what}, not booleans")
     if pd.api.types.is_numeric_dtype(dtype):
         return values
     num = pd.to_numeric(values, errors="coerce")          # text (object or str dtype)
@@ -389,10 +394,10 @@ def numeric_column(values: pd.Series, name: str, where: Any, start: int = 0,
     if bad.size:
         value = values.iloc[bad[0]]
         if unit == "seconds" and _is_date_text(value):
-            raise SignalError(f"{where}: column {_short(name)!r}, row {start + bad[0]}: "
+            raise SignalError(f"{at}column {_short(name)!r}, row {start + bad[0]}: "
                               f"{_short(value)!r} is a date-time: must be {what}, not "
                               "date-time text: write the seconds from the record's start")
-        raise SignalError(f"{where}: column {_short(name)!r}, row {start + bad[0]}: "
+        raise SignalError(f"{at}column {_short(name)!r}, row {start + bad[0]}: "
                           f"{_short(value)!r} is not a number")
     return num
 

@@ -889,6 +889,7 @@ def test_invert_prints_each_warning_once(tmp_path, runs):
     ("nan_cell", ["acc_carbody_z_b1l", "non-finite", "row 300"]),
     ("time_datetime", ["column 'time'", "date-time", "seconds as numbers"]),
     ("time_duration", ["column 'time'", "duration", "seconds as numbers"]),
+    ("bool_channel", ["acc_carbody_z_b1l", "booleans", "numbers in m/s²"]),
 ])
 def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, capsys, runs,
                                                                        edit, names):
@@ -911,6 +912,8 @@ def test_invert_refuses_a_broken_speed_column_time_base_or_text_cell(tmp_path, c
         d["time"] = pd.Timestamp("2026-01-01") + pd.to_timedelta(d["time"], unit="s")
     elif edit == "time_duration":    # Parquet duration[ns]
         d["time"] = pd.to_timedelta(d["time"], unit="s")
+    elif edit == "bool_channel":     # read as 0 and 1 before ("looks clipped" at most)
+        d["acc_carbody_z_b1l"] = d["acc_carbody_z_b1l"] > 0
     elif edit == "nan_cell":         # a detrended channel: its line was NaN at every row
         d.loc[300, "acc_carbody_z_b1l"] = np.nan
     else:

@@ -186,3 +186,25 @@ def test_a_layout_file_with_a_date_time_column_is_named_so(tmp_path):
     df = pd.DataFrame({"time": t, "a1": ["x"] * 200})
     with pytest.raises(SignalError, match="rec: column 'a1', row 0: 'x' is not a number"):
         layout.apply(df, where="rec")
+
+
+def test_a_boolean_column_is_refused_naming_it_whole_chunked_and_in_code(tmp_path):
+    """A channel of true/false was read as 0 and 1 (a car-body lateral channel of booleans
+    passed, warned of as "clipped" at most)."""
+    from inverse.api import _require
+    from validation import streaming
+
+    s = make(n=400)
+    s.data["acc_carbody_y_b1"] = s.data["acc_carbody_z_b1l"] > 0.1
+    p = tmp_path / "run.parquet"
+    s.data.to_parquet(p)
+    c = tmp_path / "run.csv"
+    s.data.to_csv(c, index=False)                    # True/False, read back as booleans
+    for path in (p, c):
+        for read in (lambda: Signals.read(path),
+                     lambda: list(streaming.iter_blocks(path, list(s.data.columns)))):
+            with pytest.raises(SignalError, match=f"{path}: column 'acc_carbody_y_b1' holds "
+                                                  "booleans .*numbers in m/s², not booleans"):
+                read()
+    with pytest.raises(SignalError, match="^column 'acc_carbody_y_b1' holds booleans"):
+        _require(s, ["acc_carbody_z_b1l", "acc_carbody_y_b1"])    # a table made in code
