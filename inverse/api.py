@@ -47,6 +47,17 @@ reading took ``kalman``'s wheel loads 24 % of Q0 off: the filter weighed the car
 noise and trusted its models instead."""
 
 
+RAIL_CONSTANT_M = 1e-6
+"""A rail-height column whose standard deviation is below this [m] is constant: a track
+recording car's heights vary by tenths of a millimetre even on new track."""
+
+RAIL_DRIVEN_MS2 = 0.02
+"""Vertical RMS [m/s²] of the sideframes (else the car body) from which they move more than a
+wagon on level rails can: the floor of the rails' own acceleration at which the unit check
+compares them (``inverse.checks``); a sensor's noise is ~1e-3 m/s², Case 2's sideframes move
+by 0.2 m/s²."""
+
+
 @dataclass
 class InverseResult:
     """Predicted forces and what the method did.
@@ -260,6 +271,7 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     warnings += checks.check_inputs(inputs, wagon)
     warnings += _unread_axleboxes(signals, inputs, spec.name, delays)
     warnings += _stated_noise_warnings(signals.meta, inputs, opts)
+    warnings += _constant_rails_warnings(inputs, spec)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
                         "taken as zero")
@@ -281,6 +293,33 @@ def _unread_axleboxes(signals: Signals, inputs: Inputs, method: str,
     if delays:
         both = checks.aligned(both, delays)
     return checks.unread_wiring_warning(both, inputs.columns, method)
+
+
+def _constant_rails_warnings(inputs: Inputs, spec) -> list[str]:
+    """A warning where a method that reads the rail heights is given every ``track_z_*``
+    constant (a user without rail data fills them with zeros) while the sideframes (else the
+    car body) move by :data:`RAIL_DRIVEN_MS2` or more: the method then takes the record for a
+    wagon on level rails and its wheel loads miss what the rails did (``rigidbody`` on Case 2
+    with the rails zero: 8.2 % of Q0 off in silence before). The methods that need no rails
+    are named."""
+    rails = [n for n in ch.TRACK_Z if n in spec.required and n in inputs.columns]
+    if not rails or any(np.std(inputs.columns[n]) > RAIL_CONSTANT_M for n in rails):
+        return []
+    for group in (ch.ACC_SIDEFRAME_Z, ch.ACC_CARBODY_Z):
+        moving = [n for n in group if n in inputs.columns]
+        if moving:
+            break
+    if not moving:
+        return []
+    rms = max(float(np.std(inputs.columns[n])) for n in moving)
+    if rms < RAIL_DRIVEN_MS2:
+        return []
+    level = float(np.mean(inputs.columns[rails[0]]))
+    free = [m for m in registry.METHODS if ch.TRACK_Z[0] not in registry.get(m).required]
+    return [f"every rail height track_z_* is constant ({level:.6g} m) while "
+            f"{moving[0].rsplit('_', 1)[0]}_* move by up to {rms:.3g} m/s² RMS: no track "
+            f"geometry given? Method {spec.name} reads the rails and takes them as level; "
+            f"{' and '.join(free)} need no rail heights"]
 
 
 def _stated_noise_warnings(meta: Mapping, inputs: Inputs, opts) -> list[str]:

@@ -156,3 +156,30 @@ def test_kalman_warns_once_of_an_incomplete_set_of_axleboxes(quiet_run):
     assert len(said) == 1 and "7 of 8" in said[0] and "none of the" in said[0], res.warnings
     res = inverse.invert(quiet_run(columns=cols), "kalman", band_draws=0, axlebox=False)
     assert not [w for w in res.warnings if "axlebox" in w], res.warnings
+
+
+def test_constant_rail_heights_under_moving_sideframes_are_warned_of(fra_run, quiet_run):
+    """Every track_z_* zero (a user without rail data) with a method that reads the rails:
+    rigidbody took Case 2's wheel loads 8.2 % of Q0 off in silence. Not warned: rails given,
+    a method that reads none, a wagon that does not move."""
+    from inverse.api import prepare
+
+    def said(sig, method):
+        return [w for w in prepare(sig, method)[-1] if "rail height track_z_* is constant" in w]
+
+    sig = fra_run(duration_s=3.0)
+    for method in ("rigidbody", "full2d", "simplified", "kalman", "equilibrium"):
+        assert said(sig, method) == [], method
+    for c in ch.TRACK_Z:
+        sig.data[c] = 0.0
+    for method in ("rigidbody", "full2d", "simplified", "simplified_nominal"):
+        got = said(sig, method)
+        assert len(got) == 1, method
+        moving = "acc_carbody_z_*" if method.startswith("simplified") else "acc_sideframe_z_*"
+        assert f"{moving} move by" in got[0] and f"Method {method} reads the rails" in got[0]
+        assert "equilibrium and kalman need no rail heights" in got[0]
+    for method in ("kalman", "equilibrium"):
+        assert said(sig, method) == [], method
+    assert said(quiet_run(), "rigidbody") == []
+    res = inverse.invert(sig, "rigidbody")              # the result carries it too
+    assert sum("rail height track_z_* is constant" in w for w in res.warnings) == 1
