@@ -544,7 +544,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
                        "--scheduler", "tcp://127.0.0.1:1"])
     err = capsys.readouterr().err
     assert rc == 2 and "cannot connect to a Dask scheduler" in err, err
-    assert not (tmp_path / "out" / ".lock").exists()
+    assert not (tmp_path / "out").exists()     # its manifest, README, sweep and log were left
 
 
 def test_bad_sweep_exit_status_of_the_command(tmp_path):

@@ -280,16 +280,30 @@ def _stop(pool, finished: bool) -> None:
     log.info("process pool stopped early: %d workers ended", len(procs))
 
 
-def _dask(func, items, scheduler, bar):
-    from dask.distributed import Client, as_completed as dask_completed
+def _connect(scheduler: str):
+    """A Dask client of ``scheduler``, or an error naming the address."""
+    from dask.distributed import Client
 
     from scenarios.errors import WagonInverseError
 
     try:
-        client = Client(scheduler)
+        return Client(scheduler)
     except (OSError, TimeoutError, ValueError) as exc:
         raise WagonInverseError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
                                 f"there ({type(exc).__name__}: {exc})") from None
+
+
+def check_scheduler(scheduler: str) -> None:
+    """Connect to ``scheduler`` once and leave: a command that writes its folder's files before
+    its first job (a dataset's manifest, README, sweep and log) finds an address that cannot
+    be reached before it writes anything (it left them all behind, nothing computed)."""
+    _connect(scheduler).close()
+
+
+def _dask(func, items, scheduler, bar):
+    from dask.distributed import as_completed as dask_completed
+
+    client = _connect(scheduler)
     with client:
         from distributed.scheduler import KilledWorker
 

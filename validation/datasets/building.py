@@ -169,6 +169,7 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         except ImportError:
             raise DatasetError(f"--scheduler {scheduler}: needs Dask, which is not installed: "
                                "pip install 'wagon-inverse[dask]'") from None
+        engine.check_scheduler(scheduler)      # before the folder's files are written
     n_workers = 1 if scheduler else (workers or engine.default_workers())
     pairs, durations = _preflight(sweep)   # every error before anything is written
     if not scheduler:                      # fewer workers where memory is short
