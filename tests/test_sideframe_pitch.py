@@ -68,8 +68,8 @@ def test_the_dipped_joint_s_wheel_loads_take_the_sideframe_s_own_pitch(joint, me
 
 def test_the_pads_stiffness_is_calibrated_from_the_sideframes_bounce(joint_stiff_pads):
     """Pads twice the nominal wagon's: the bounce on them gives x1.86, and the joint's WR
-    peaks with it 1.0 %, against 5.3 % with the nominal wagon's pads (11 % before the
-    sideframe's own pitch)."""
+    peaks with it 0.8 %, against 5.3 % with the nominal wagon's pads (3.9 % with the
+    sideframes pitching as their axleboxes)."""
     res = calibration.calibrate([measured_inputs(joint_stiff_pads)], WagonParameters(),
                                 names=("primary_vertical_stiffness",), criteria=("primary",))
     e = res.estimates["primary_vertical_stiffness"]

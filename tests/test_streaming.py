@@ -109,7 +109,11 @@ def test_kalman_overlaps_come_from_its_models(recording, tmp_path):
     rates = info["memory_rates_per_s"]
     cross = min(r[0] for k, r in rates.items() if k.startswith("heights/wheelsets/crosslevel"))
     assert ov.sources["heights (past)"] == pytest.approx(np.log(1e4) / cross)
-    assert ov.lead_s >= ov.sources["heights (past)"] and ov.lag_s == pytest.approx(ov.lead_s)
+    # the one causal-only stage, the sideframes' pitch on their pads, in the lead alone
+    pitch = ov.sources["sideframe_pitch (past)"]
+    assert 0 < pitch < 0.1 and "sideframe_pitch (future)" not in ov.sources
+    assert ov.lead_s >= ov.sources["heights (past)"]
+    assert ov.lag_s == pytest.approx(ov.lead_s - pitch)
     # the noise-only modes (a rigid car body has no a_1l - a_1r - a_2l + a_2r) forget nothing
     assert ov.sources["acceleration (past)"] < 0.1
     off = streaming.fitted_overlaps(inverse.invert(measured, method="kalman", band_draws=0,
