@@ -364,9 +364,9 @@ def _residuals_primary(records, wagon, names, build=None):
     :data:`PRIMARY_BAND_HZ`. Its nest acts on it too: with the wedges stuck (a loaded nest's
     usual state at these amplitudes) their sticking stiffness and the coils, k_n, tie it to the
     heavy bolster above, which stands still up there: ω² = (2 k_p + k_n) / m_sf. Without k_n the
-    nominal truth's Class 3 records gave ×1.25 … ×1.33, the nest's 54 MN/m over the pads' 200.
+    nominal truth's Class 3 records gave ×1.26 … ×1.33, the nest's 54 MN/m over the pads' 200.
     Where the wedges slide instead the estimate comes out low (the truth's pads ×0.5, a 15 mm
-    dipped joint: ×0.5 of them), the benign side of the pitch's sensitivity
+    dipped joint: ×0.22, 0.43 of them), the benign side of the pitch's sensitivity
     (:func:`inverse.equilibrium.sideframe_pitch`)."""
     from .equilibrium import follower_filter
     from scipy import signal as sps
