@@ -291,3 +291,39 @@ def test_compare_refuses_the_same_case_at_another_speed():
     metrics.compare(_signals(values, **case1, speed_kmh=60.0),
                     _signals(values, **case1, speed_kmh=61.2))
     metrics.compare(_signals(values, **case1, speed_kmh=60.0), _signals(values, **case1))
+
+
+def _wheel_loads(seed, meta=None, n=4000):
+    """A table of the eight wheel loads: 120 kN plus a random 2-20 Hz motion of 20 kN RMS."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-3
+    data = {"time": t}
+    for w in ("w1l", "w1r", "w2l", "w2r", "w3l", "w3r", "w4l", "w4r"):
+        x = np.convolve(rng.normal(size=n), np.hanning(41), mode="same")
+        data[f"force_wr_z_{w}"] = 120e3 + 20e3 * x / x.std()
+    return Signals(pd.DataFrame(data), dict(meta or {}))
+
+
+def test_a_prediction_that_does_not_follow_its_truth_is_warned_of():
+    """Two records whose metadata cannot tell them apart: the wheel loads of one against the
+    other's correlate near 0, their time-history error above 100 %; a prediction of the same
+    record (its truth with 30 % noise of the motion) is not warned of."""
+    truth, other = _wheel_loads(1), _wheel_loads(2)
+    warned = metrics.unrelated_warning(metrics.compare(truth, other))
+    assert len(warned) == 1 and warned[0].startswith(
+        "the predicted wheel loads do not follow the true ones (median correlation ")
+    noisy = Signals(truth.data.copy(), {})
+    rng = np.random.default_rng(3)
+    for c in noisy.columns[1:]:
+        noisy.data[c] = noisy.data[c] + 6e3 * rng.normal(size=len(noisy.data))
+    assert metrics.unrelated_warning(metrics.compare(truth, noisy)) == []
+
+
+def test_a_truth_and_a_prediction_given_the_other_way_round_are_refused():
+    truth = _wheel_loads(1, {"load": "loaded"})
+    pred = _wheel_loads(1, {"load": "loaded", "inverse_method": "kalman"})
+    metrics.compare(truth, pred)
+    with pytest.raises(SignalError, match="the first file is a prediction .*'kalman'.* give the "
+                                          "truth .* first"):
+        metrics.compare(pred, truth)
+    metrics.compare(pred, pred)          # two predictions: each may stand for the other

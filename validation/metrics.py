@@ -154,6 +154,49 @@ def check_same_run(truth_meta: dict, pred_meta: dict) -> None:
                           "record it was inverted from")
 
 
+PREDICTION_KEY = "inverse_method"
+"""The metadata key an inversion's output carries (``inverse.invert``): a prediction."""
+
+
+def check_order(truth_meta: dict, pred_meta: dict) -> None:
+    """Refuse a truth and a prediction given the other way round: the first file's metadata
+    names the inverse method it came from (a prediction) and the second's does not. Compared
+    so, every error has its sign flipped and its scale the prediction's."""
+    if PREDICTION_KEY in truth_meta and PREDICTION_KEY not in pred_meta:
+        raise SignalError(f"the first file is a prediction (metadata {PREDICTION_KEY} "
+                          f"{truth_meta[PREDICTION_KEY]!r}) and the second is not: give the "
+                          "truth (or measurement) first, then the prediction")
+
+
+UNRELATED_MAX_CORRELATION = 0.3
+"""Median correlation of the wheel loads (``force_wr_z_*``) below which, together with a median
+time-history error above :data:`UNRELATED_MIN_TH_ERROR`, a comparison is warned of as of two
+records that do not belong together: a prediction of its own truth followed it at 0.65 or more
+on the runs tried, the worst the dipped joint without axleboxes (77 % off: 0.68, time-history
+error 73 %), while Case 1's prediction against Case 2's truth gave 0.02 and 121 %."""
+
+UNRELATED_MIN_TH_ERROR = 1.0
+"""... and the median time-history error above this (the error's RMS over the truth's)."""
+
+
+def unrelated_warning(channel_metrics: dict[str, dict]) -> list[str]:
+    """A warning where the predicted wheel loads do not follow the true ones at all (their
+    median correlation below :data:`UNRELATED_MAX_CORRELATION` and median time-history error
+    above :data:`UNRELATED_MIN_TH_ERROR`): files of different records whose metadata is too
+    sparse for :func:`check_same_run`, or a time base shifted between them."""
+    rows = [r for c, r in channel_metrics.items() if c.startswith("force_wr_z_")]
+    if not rows:
+        return []
+    corr = float(np.median([r["corr"] for r in rows]))
+    th = float(np.median([r["th_error"] for r in rows]))
+    if corr >= UNRELATED_MAX_CORRELATION or th <= UNRELATED_MIN_TH_ERROR:
+        return []
+    return [f"the predicted wheel loads do not follow the true ones (median correlation "
+            f"{corr:.2f}, time-history error {100 * th:.0f} % over the {len(rows)} wheels): "
+            "are the two files of the same record, on the same time base? Compare a "
+            "prediction with the truth of the record it was inverted from"]
+
+
 def _speed_of(meta: dict) -> float | None:
     """A metadata ``speed_kmh`` as a positive number, else None (not compared)."""
     from scenarios.errors import SignalError
@@ -176,6 +219,7 @@ def compare(truth: Signals, pred: Signals, channels: Iterable[str] | None = None
     one standard deviation), ``coverage95`` is the fraction of true samples inside its 95 %
     band.
     """
+    check_order(truth.meta, pred.meta)
     check_same_run(truth.meta, pred.meta)
     t = truth.time
     shared = [c for c in pred.columns if c.startswith("force_") and c in truth]

@@ -68,6 +68,7 @@ def run(args) -> int:
         q0 = WagonParameters(load=load).static_wheel_load
     rows = metrics.compare(truth, pred, skip_s=args.skip_s, q0=q0)
     summary = metrics.summarise(rows)
+    warnings = metrics.unrelated_warning(rows)
     print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>8} {'true max':>9} "
           f"{'pred max':>9} {'err':>8} {'TH err':>7} {'corr':>6} {'lag ms':>7}")
     for c, r in rows.items():
@@ -94,8 +95,10 @@ def run(args) -> int:
     if covered:
         print("95 % band coverage (fraction of true samples inside pred ± 1.96 std_*): "
               + ", ".join(f"{c} {100 * v:.1f} %" for c, v in covered.items()))
+    for w in warnings:
+        print(f"warning: {w}")
     if args.json:
         out = {"kind": "compare", "channels": rows, "summary": summary, "q0_N": q0,
-               "truth": str(args.truth), "pred": str(args.pred)}
+               "truth": str(args.truth), "pred": str(args.pred), "warnings": warnings}
         atomic_write_bytes(args.json, json.dumps(out, indent=2).encode())
     return 0
