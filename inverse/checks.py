@@ -1065,18 +1065,22 @@ def _check_wiring(inputs: Inputs, alive: list[str]) -> list[str]:
     the car body and of each sideframe with its axleboxes shows it; warn of a channel whose
     gain is off (:func:`scenarios.wiring.find_scaling`: the same redundancy, a warning since a
     gain error, unlike a sign, has no exact undoing to check)."""
-    relations = [wiring.Relation("the car body", ch.ACC_CARBODY_Z, wiring.rectangle_design())]
-    for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX):
-        relations.append(wiring.Relation(
-            f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
-            (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear]),
-            wiring.sideframe_axlebox_design()))
+    relations = [wiring.Relation("the car body", ch.ACC_CARBODY_Z, wiring.rectangle_design()),
+                 *_sideframe_relations()]
     given = {n: inputs.columns[n] for n in alive if n in inputs.columns}
     found = wiring.find_fault(given, relations, inputs.dt)
     if found is not None:
         raise SignalError(found.describe())
     scaled = wiring.find_scaling(given, relations, inputs.dt)
     return [] if scaled is None else [scaled.describe()]
+
+
+def _sideframe_relations() -> list[wiring.Relation]:
+    """Each sideframe with its two axleboxes: one rigid motion (:mod:`scenarios.wiring`)."""
+    return [wiring.Relation(f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
+                            (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front],
+                             ch.ACC_AXLEBOX_Z[rear]), wiring.sideframe_axlebox_design())
+            for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX)]
 
 
 def unread_wiring_warning(inputs: Inputs, read: Iterable[str], method: str) -> list[str]:
@@ -1089,12 +1093,9 @@ def unread_wiring_warning(inputs: Inputs, read: Iterable[str], method: str) -> l
     ``rigidbody`` 3.1 % of Q0 off, in silence. A warning, not a refusal: the fault may lie in
     an axlebox channel, which leaves this method's forces as they are."""
     read = set(read)
-    relations = [wiring.Relation(
-        f"sideframe {ch.BOGIE_SIDES[k]} and its axleboxes",
-        (ch.ACC_SIDEFRAME_Z[k], ch.ACC_AXLEBOX_Z[front], ch.ACC_AXLEBOX_Z[rear]),
-        wiring.sideframe_axlebox_design()) for k, (front, rear) in enumerate(ch.NEST_WHEEL_INDEX)]
     alive = alive_channels(inputs)
-    found = wiring.find_fault({n: inputs.columns[n] for n in alive}, relations, inputs.dt)
+    found = wiring.find_fault({n: inputs.columns[n] for n in alive}, _sideframe_relations(),
+                              inputs.dt)
     if found is None:
         return []
     named = {c for cand in found.candidates for c in cand}

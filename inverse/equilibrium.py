@@ -56,9 +56,12 @@ def sideframe_pitch(acc_axlebox_z: np.ndarray, dt: float, wagon: WagonParameters
     k_p, c_p = float(wagon.primary_vertical_stiffness), float(wagon.primary_vertical_damping)
     arm = 2.0 * float(wagon.half_wheelbase) ** 2 / float(wagon.sideframe.iyy)
     b, a = follower_filter(k_p * arm, c_p * arm, float(dt))
-    ab = np.asarray(acc_axlebox_z, dtype=float)
-    d = np.column_stack([ab[:, f] - ab[:, r] for f, r in _NEST_WHEELS])
-    return sps.lfilter(b, a, d, axis=0)
+    return sps.lfilter(b, a, _axlebox_pitch(np.asarray(acc_axlebox_z, dtype=float)), axis=0)
+
+
+def _axlebox_pitch(ab: np.ndarray) -> np.ndarray:
+    """Each sideframe's axleboxes' a_f − a_r (n, 4) b1l … b2r from the axleboxes (n, 8)."""
+    return np.column_stack([ab[:, f] - ab[:, r] for f, r in _NEST_WHEELS])
 
 
 @functools.lru_cache(maxsize=32)
@@ -130,7 +133,7 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
 
     ab = arr(acc_axlebox_z)
     if pitch is None:
-        pitch = np.column_stack([ab[:, f] - ab[:, r] for f, r in _NEST_WHEELS])
+        pitch = _axlebox_pitch(ab)
     ps, wr = output_array((8, n)), output_array((8, n))
     ps_y, wr_y = output_array((8, n if lateral else 0)), output_array((8, n if lateral else 0))
     _equilibrium(arr(fss_z), arr(acc_sideframe_z), ab, arr(fss_y), arr(acc_sideframe_y),
