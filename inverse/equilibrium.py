@@ -8,8 +8,9 @@ integrated:
   primary is near rigid): F_P,front/rear = [F_S + m_sf (a_sf + g)] / 2 ± J_sf (a_f − a_r) / (4 L_w²);
 - wheelset bounce and roll: Q_l + Q_r = F_Pl + F_Pr + m_w (a_w + g) and
   B (Q_l − Q_r) = J_wx φ̈ + y_p (F_Pl − F_Pr) − r0 ΣF_Cy, with φ̈ = (a_l − a_r) / (2 y_p) and the
-  lateral creep force of the wheelset from the bogie's lateral balance (zero without lateral
-  signals).
+  wheelset's lateral contact force ΣF_Cy = ΣF_Py + m_w ÿ_w from the bogie's lateral balance
+  (the primary's lateral forces; none without lateral signals) and the wheelset's own lateral
+  acceleration, that of a wheelset rolling on its rails (:func:`wheelset_lateral`).
 
 No track input, no drift, no step-size limit; it needs axlebox accelerometers. The primary roll
 stiffness's moment on each wheelset comes from the wheelsets' roll (the integrated axlebox
@@ -22,6 +23,7 @@ sideframe pitch, the gyroscopic moment and the primary's compliance in the sidef
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from numba import njit
@@ -86,6 +88,90 @@ def follower_filter(omega2: float, two_zeta_omega: float,
     return np.asarray(b[0], dtype=float), np.asarray(a, dtype=float)
 
 
+def wheelset_lateral(acc_wheels_z: np.ndarray, dt: float, speed_ms, wagon: WagonParameters,
+                     above_primary: bool = False) -> np.ndarray:
+    """Each wheelset's lateral acceleration ÿ_w (n, 4) w1 … w4 [m/s²] from its roll on its
+    rails, its wheels' vertical accelerations (n, 8) w1l … w4r [m/s²] at ±y_p.
+
+    A wheelset that rolls by φ about its centre moves its contact points, r0 below it,
+    sideways by r0 φ; the rails' creep forces hold them (a slip of the contact point over
+    the rail is a lateral creepage, whose force 2 f22 ε_y is hundreds of kN per m/s), so
+    the wheelset rolls about its contact line instead and its centre moves by −r0 φ:
+    ÿ_w = −r0 φ̈, as the creep's relaxation lets it: the slip rate's decay time
+    τ = m_w V / (2 f22), f22 the lateral creep coefficient at the static wheel load (0.5 ms
+    loaded at 40 km/h, 1.6 ms empty; :func:`creep_relaxation_time`). The contact force that
+    moves it, m_w ÿ_w, enters the roll balance as −r0 ΣF_Cy: at a rail impact the wheelset's
+    roll rings at ~250 Hz and this force swings by tens of kN within a few samples (a 12 mm
+    triangular cross level at 40 km/h: −46, −21, +31 kN in the truth, −38, −10, +29 kN by
+    this; the sideframe's lateral acceleration, which the balance took for the wheelset's
+    before, carries none of it, and the wheel loads' left/right split was up to 28 kN off).
+    The contact's own slow motion over the track (the kinematic oscillation, an aligned
+    track's lateral) is left out: taking the part below 1 Hz from the sideframes' lateral
+    acceleration instead changed the wheelsets' lateral forces' RMS error by under 1 % on
+    Class 3 track with alignment at 60 km/h.
+
+    ``speed_ms``: a number or one per sample [m/s]. ``above_primary``: only the part above
+    the wheelset's lateral mode on its primary pads (√(2 k_py / m_w), 20 Hz nominal),
+    causally high-passed (2nd-order Butterworth): for a balance without the primary's
+    lateral forces (no lateral signals), which below it carry the wheelset's inertia and
+    more; above it the wheelset moves alone.
+    """
+    ab = np.asarray(acc_wheels_z, dtype=float)
+    two_yp = 2.0 * float(wagon.sideframe_y)
+    roll = np.column_stack([(ab[:, left] - ab[:, right]) / two_yp
+                            for left, right in _WHEELSET_WHEELS])
+    tau = creep_relaxation_time(np.broadcast_to(np.asarray(speed_ms, dtype=float),
+                                                (ab.shape[0],)), wagon)
+    out = output_array(roll.shape)
+    _relaxed(roll, float(dt), np.ascontiguousarray(tau), out)
+    out *= -float(wagon.wheel_radius)
+    if above_primary:
+        sos = sps.butter(2, primary_lateral_hz(wagon) * 2.0 * float(dt), "highpass",
+                         output="sos")
+        out = sps.sosfilt(sos, out, axis=0)
+    return out
+
+
+def creep_relaxation_time(speed_ms, wagon: WagonParameters):
+    """τ = m_w V / (2 f22) [s] (:func:`wheelset_lateral`) at the speed(s) ``speed_ms`` [m/s]:
+    f22 is Kalker's at the loaded wagon's static wheel load, scaled by (Q / Q_loaded)^(2/3)
+    to this wagon's static wheel load Q (as the truth's contact scales it)."""
+    q_ref = float(wagon.with_load("loaded").static_wheel_load)
+    f22 = float(wagon.creep_lateral) * (float(wagon.static_wheel_load) / q_ref) ** (2.0 / 3.0)
+    return float(wagon.wheelset.mass) * np.asarray(speed_ms, dtype=float) / (2.0 * f22)
+
+
+def primary_lateral_hz(wagon: WagonParameters) -> float:
+    """The wheelset's lateral mode on its two primary pads, √(2 k_py / m_w) / 2π [Hz]."""
+    return math.sqrt(2.0 * float(wagon.primary_lateral_stiffness)
+                     / float(wagon.wheelset.mass)) / (2.0 * math.pi)
+
+
+def lateral_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
+    """The rate [1/s] at which :func:`wheelset_lateral` forgets at the speed ``speed_ms``
+    [m/s] (the chunked inversion's overlap): the slower of the creep's relaxation and the
+    high-pass's slowest poles."""
+    creep = 1.0 / float(creep_relaxation_time(speed_ms, wagon))
+    highpass = 2.0 * math.pi * primary_lateral_hz(wagon) * math.sin(math.pi / 4.0)
+    return min(creep, highpass)
+
+
+@njit(cache=True)
+def _relaxed(u, dt, tau, out):
+    """The first-order lag ẋ = (u − x) / τ(t) of each column of ``u`` (n, k), the input held
+    first-order between samples (exact for a piecewise-linear u; τ at a step: the mean of its
+    ends'), started at rest on the first sample, into ``out``."""
+    n, k = u.shape
+    for c in range(k):
+        out[0, c] = u[0, c]
+    for t in range(n - 1):
+        ta = 0.5 * (tau[t] + tau[t + 1])
+        a = np.exp(-dt / ta)
+        b = ta / dt * (1.0 - a)
+        for c in range(k):
+            out[t + 1, c] = a * out[t, c] + (1.0 - b) * u[t + 1, c] + (b - a) * u[t, c]
+
+
 def pitch_decay_rate(wagon: WagonParameters) -> float:
     """The rate [1/s] at which :func:`sideframe_pitch` forgets: ζω = c_p L_w² / J_sf (the
     chunked inversion's overlap)."""
@@ -97,7 +183,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
                       wagon: WagonParameters, fss_y: np.ndarray | None = None,
                       acc_sideframe_y: np.ndarray | None = None,
                       axlebox_z: np.ndarray | None = None,
-                      pitch: np.ndarray | None = None) -> dict:
+                      pitch: np.ndarray | None = None,
+                      wheelset_y: np.ndarray | None = None) -> dict:
     """PS and WR forces per wheel (w1l … w4r) from equilibrium.
 
     Parameters
@@ -114,6 +201,9 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
         wheelset; None leaves it out
     pitch : array (n, 4) or None  Each sideframe's pitch as 2 L_w θ̈_sf [m/s²]
         (:func:`sideframe_pitch`); None: its axleboxes' own a_f − a_r (a rigid primary)
+    wheelset_y : array (n, 4) or None  Each wheelset's lateral acceleration [m/s²]
+        (:func:`wheelset_lateral`) in its lateral balance; None: its sideframes' mean (with
+        lateral signals), nothing (without)
 
     Returns
     -------
@@ -137,7 +227,7 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     ps, wr = output_array((8, n)), output_array((8, n))
     ps_y, wr_y = output_array((8, n if lateral else 0)), output_array((8, n if lateral else 0))
     _equilibrium(arr(fss_z), arr(acc_sideframe_z), ab, arr(fss_y), arr(acc_sideframe_y),
-                 arr(axlebox_z), arr(pitch), lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params,
+                 arr(axlebox_z), arr(pitch), arr(wheelset_y), lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params,
                  ps, wr, ps_y, wr_y)
     # the wheel-rail contact cannot pull: where the balance asks for a negative wheel load the
     # wheel has lifted and carries none (the balance's error, not a force)
@@ -154,10 +244,12 @@ _WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
 
 
 @njit(cache=True, error_model="numpy")
-def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, lateral, nest_wheels,
+def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, acc_wy, lateral,
+                 nest_wheels,
                  wheelset_wheels, params, ps, wr, ps_y, wr_y):
     """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given; ``pitch``
-    (n, 4) each sideframe's 2 L_w θ̈); params
+    (n, 4) each sideframe's 2 L_w θ̈; ``acc_wy`` (n, 4) each wheelset's lateral acceleration);
+    params
     g, m_sf, J_sf, m_w, J_wx, L_w, y_p, B, r0, k_pr, conicity [SI]. Writes ps_z, wr_z, ps_y,
     wr_y by wheel, every element, into ``ps``, ``wr``, ``ps_y``, ``wr_y`` (8, n): each wheel's
     force contiguous, as the output table holds it (the lateral ones (8, 0) without
@@ -169,6 +261,7 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, lateral, nes
     roll_moment = np.zeros(4)
     phi = np.empty(4)
     has_sy = acc_sy.shape[1] > 0
+    has_wy = acc_wy.shape[1] > 0
     for t in range(n):
         if z_ab.shape[1] > 0:
             # each sideframe rolls with the mean of its two wheelsets; each axlebox passes
@@ -196,17 +289,20 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, lateral, nes
                 wl, wrt = wheelset_wheels[k, 0], wheelset_wheels[k, 1]
                 al, ar = acc_ab[t, wl], acc_ab[t, wrt]
                 total = ps[wl, t] + ps[wrt, t] + mw * (0.5 * (al + ar) + g)
-                creep_y = 0.0
+                creep_y = mw * acc_wy[t, k] if has_wy else 0.0
                 if lateral:
-                    ay = (0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1]) if has_sy else 0.0)
-                    creep_y = ps_y[wl, t] + ps_y[wrt, t] + mw * ay
-                    wr_y[wl, t] = 0.5 * creep_y
-                    wr_y[wrt, t] = 0.5 * creep_y
+                    if not has_wy:
+                        creep_y = mw * (0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1])
+                                        if has_sy else 0.0)
+                    creep_y += ps_y[wl, t] + ps_y[wrt, t]
                 diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[wl, t] - ps[wrt, t])
                         - r0 * creep_y - roll_moment[k]) / bc
                 wr[wl, t] = 0.5 * (total + diff)
                 wr[wrt, t] = 0.5 * (total - diff)
                 if lateral:
-                    # the tread's cone angle tilts the normal forces inwards (see inverse.bogie)
-                    wr_y[wl, t] -= conicity * wr[wl, t]
-                    wr_y[wrt, t] += conicity * wr[wrt, t]
+                    # the balance's force is the rails' whole lateral force on the wheelset:
+                    # the creep forces (shared equally) and the normal forces' lateral parts,
+                    # which the tread's cone angle tilts inwards (−λ Q_l, +λ Q_r; see
+                    # inverse.bogie): each wheel's is ½ (ΣF_Cy ∓ λ (Q_l + Q_r))
+                    wr_y[wl, t] = 0.5 * (creep_y - conicity * total)
+                    wr_y[wrt, t] = 0.5 * (creep_y + conicity * total)

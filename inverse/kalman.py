@@ -710,7 +710,10 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
         acc_sz = bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None,
-                                       equilibrium.sideframe_pitch(acc_w, dt, wagon))
+                                       equilibrium.sideframe_pitch(acc_w, dt, wagon),
+                                       equilibrium.wheelset_lateral(
+                                           acc_w, dt, opts[SPEED_KEY], wagon,
+                                           above_primary=rb["y"] is None))
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
@@ -721,6 +724,10 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
         out = to_track_plane(out, z_w, wagon.sideframe_y)
     return out
 
+
+SPEED_KEY = "_speed_ms"
+"""Key of the options dict :func:`estimate_forces` hands its steps: the speed [m/s], a number
+or one per sample (the wheelsets' creep relaxation, :func:`inverse.equilibrium.wheelset_lateral`)."""
 
 MEASURED_WHEELSETS_KEY = "_wheelsets_measured"
 """Key of the options dict :func:`estimate_forces` hands its steps: whether the wheelsets'
@@ -992,7 +999,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     info["acc_error_std_m_s2"] = {k: [float(x) for x in v["std"]] for k, v in sm.items()}
 
     has_ab = "axlebox_z" in acc
-    opts = {**opts, MEASURED_WHEELSETS_KEY: has_ab}
+    opts = {**opts, MEASURED_WHEELSETS_KEY: has_ab,
+            SPEED_KEY: speed_ms if distance_m is None else np.gradient(distance_m, dt)}
     sf_noise = float(np.max(noise["sideframe_z"]))
     rms_sf = levels.get("rms_sideframe_z", lambda: _rms(a["sideframe_z"][:calib]))
     sf_total = math.hypot(sf_noise, MODEL_ERROR_FRACTION * rms_sf)
@@ -1110,6 +1118,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     acc_w, z_w, z_sf = kinematics(acc["sideframe_z"], a["sideframe_z"], a.get("axlebox_z"))
     # the sideframes' pitch on their pads (causal: nothing of the samples after)
     note("sideframe_pitch", equilibrium.pitch_decay_rate(wagon), causal_only=True)
+    # the wheelsets' lateral motion on their rails (causal as well)
+    note("wheelset_lateral", equilibrium.lateral_decay_rate(
+        wagon, float(np.max(opts[SPEED_KEY]))), causal_only=True)
     args = (a["carbody_z"], a.get("carbody_y"), a["sideframe_z"], a.get("sideframe_y"))
     draws = 0 if fit_only else int(opts["band_draws"])
     if fit_only:

@@ -75,6 +75,20 @@ def joint():
 
 
 @pytest.fixture(scope="session")
+def kink():
+    """Case 2's cross level made a triangle, 8 m long and 12 mm high, at 40 km/h: its kinks
+    roll each wheelset abruptly (its roll rings at ~250 Hz on the Hertz contacts), simulated."""
+    from scenarios.runs import load_run
+
+    from forward.simulation import simulate_model
+
+    run = load_run("case2").with_changes(**{"track.length_m": 8.0, "track.depth_mm": 12.0,
+                                            "track.shape": "triangle", "speed_kmh": 40.0,
+                                            "name": "kink"})
+    return simulate_model(run)[1]
+
+
+@pytest.fixture(scope="session")
 def joint_stiff_pads():
     """The same with the primary pads twice as stiff as the nominal wagon's."""
     from validation.robustness import Case

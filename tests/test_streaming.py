@@ -109,11 +109,15 @@ def test_kalman_overlaps_come_from_its_models(recording, tmp_path):
     rates = info["memory_rates_per_s"]
     cross = min(r[0] for k, r in rates.items() if k.startswith("heights/wheelsets/crosslevel"))
     assert ov.sources["heights (past)"] == pytest.approx(np.log(1e4) / cross)
-    # the one causal-only stage, the sideframes' pitch on their pads, in the lead alone
-    pitch = ov.sources["sideframe_pitch (past)"]
-    assert 0 < pitch < 0.1 and "sideframe_pitch (future)" not in ov.sources
+    # the causal-only stages, the sideframes' pitch on their pads and the wheelsets' lateral
+    # motion on their rails, in the lead alone
+    causal = 0.0
+    for stage in ("sideframe_pitch", "wheelset_lateral"):
+        past = ov.sources[f"{stage} (past)"]
+        assert 0 < past < 0.2 and f"{stage} (future)" not in ov.sources
+        causal += past
     assert ov.lead_s >= ov.sources["heights (past)"]
-    assert ov.lag_s == pytest.approx(ov.lead_s - pitch)
+    assert ov.lag_s == pytest.approx(ov.lead_s - causal)
     # the noise-only modes (a rigid car body has no a_1l - a_1r - a_2l + a_2r) forget nothing
     assert ov.sources["acceleration (past)"] < 0.1
     off = streaming.fitted_overlaps(inverse.invert(measured, method="kalman", band_draws=0,
