@@ -116,15 +116,14 @@ def wheelset_lateral(acc_wheels_z: np.ndarray, dt: float, speed_ms, wagon: Wagon
     lateral forces (no lateral signals), which below it carry the wheelset's inertia and
     more; above it the wheelset moves alone.
     """
-    ab = np.asarray(acc_wheels_z, dtype=float)
-    two_yp = 2.0 * float(wagon.sideframe_y)
-    roll = np.column_stack([(ab[:, left] - ab[:, right]) / two_yp
-                            for left, right in _WHEELSET_WHEELS])
-    tau = creep_relaxation_time(np.broadcast_to(np.asarray(speed_ms, dtype=float),
-                                                (ab.shape[0],)), wagon)
-    out = output_array(roll.shape)
-    _relaxed(roll, float(dt), np.ascontiguousarray(tau), out)
-    out *= -float(wagon.wheel_radius)
+    ab = np.ascontiguousarray(acc_wheels_z, dtype=float)
+    speed = np.asarray(speed_ms, dtype=float)
+    tau = creep_relaxation_time(speed.ravel() if speed.ndim else speed.reshape(1), wagon)
+    if tau.size not in (1, ab.shape[0]):
+        raise ValueError(f"speed_ms: {tau.size} values for {ab.shape[0]} samples")
+    out = output_array((ab.shape[0], 4))
+    _relaxed_roll(ab, _WHEELSET_WHEELS, 2.0 * float(wagon.sideframe_y), float(dt),
+                  np.ascontiguousarray(tau, dtype=float), -float(wagon.wheel_radius), out)
     if above_primary:
         sos = sps.butter(2, primary_lateral_hz(wagon) * 2.0 * float(dt), "highpass",
                          output="sos")
@@ -157,19 +156,30 @@ def lateral_decay_rate(wagon: WagonParameters, speed_ms: float) -> float:
 
 
 @njit(cache=True)
-def _relaxed(u, dt, tau, out):
-    """The first-order lag ẋ = (u − x) / τ(t) of each column of ``u`` (n, k), the input held
-    first-order between samples (exact for a piecewise-linear u; τ at a step: the mean of its
-    ends'), started at rest on the first sample, into ``out``."""
-    n, k = u.shape
+def _relaxed_roll(ab, wheels, two_yp, dt, tau, scale, out):
+    """``scale`` times each wheelset's roll acceleration φ̈ = (a_l − a_r) / (2 y_p) (wheels
+    (k, 2) the columns of ``ab``), through the first-order lag ẋ = (φ̈ − x) / τ with the
+    input held first-order between samples (exact for a piecewise-linear φ̈; τ at a step: the
+    mean of its ends'; ``tau`` (1,) at a constant speed, else (n,)), started at rest on the
+    first sample, into ``out`` (n, k)."""
+    n, k = ab.shape[0], wheels.shape[0]
+    ta = tau[0]
+    a = np.exp(-dt / ta)
+    b = ta / dt * (1.0 - a)
+    x = np.empty(k)
     for c in range(k):
-        out[0, c] = u[0, c]
+        x[c] = (ab[0, wheels[c, 0]] - ab[0, wheels[c, 1]]) / two_yp
+        out[0, c] = scale * x[c]
     for t in range(n - 1):
-        ta = 0.5 * (tau[t] + tau[t + 1])
-        a = np.exp(-dt / ta)
-        b = ta / dt * (1.0 - a)
+        if tau.shape[0] > 1:
+            ta = 0.5 * (tau[t] + tau[t + 1])
+            a = np.exp(-dt / ta)
+            b = ta / dt * (1.0 - a)
         for c in range(k):
-            out[t + 1, c] = a * out[t, c] + (1.0 - b) * u[t + 1, c] + (b - a) * u[t, c]
+            u0 = (ab[t, wheels[c, 0]] - ab[t, wheels[c, 1]]) / two_yp
+            u1 = (ab[t + 1, wheels[c, 0]] - ab[t + 1, wheels[c, 1]]) / two_yp
+            x[c] = a * x[c] + (1.0 - b) * u1 + (b - a) * u0
+            out[t + 1, c] = scale * x[c]
 
 
 def pitch_decay_rate(wagon: WagonParameters) -> float:

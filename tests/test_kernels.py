@@ -307,8 +307,24 @@ def test_compiled_equilibrium_equals_the_equations_by_hand():
     np.testing.assert_allclose(out["ps_z"][:, 0], ps_l, rtol=1e-12)
     np.testing.assert_allclose(out["ps_z"][:, 1], ps_r, rtol=1e-12)
     np.testing.assert_allclose(out["wr_z"][:, 0], q_l, rtol=1e-12)
-    np.testing.assert_allclose(out["wr_y"][:, 0], 0.5 * creep - wagon.conicity * q_l,
+    # the rails' whole lateral force (the balance's) less the tread's tilt of the two normal
+    # forces, shared equally, plus this wheel's tilt: ½ (ΣF_y − λ (Q_l + Q_r))
+    np.testing.assert_allclose(out["wr_y"][:, 0], 0.5 * (creep - wagon.conicity * total),
                                rtol=1e-9, atol=1e-6)
+    # the wheelset's own lateral acceleration given: in its balance instead of its sideframes'
+    ay = rng.normal(0, 2, (n, 4))
+    own = equilibrium.bogie_equilibrium(fz, asz, aab, wagon, fy, asy, zab, wheelset_y=ay)
+    creep = psy + ws.mass * ay[:, 0]
+    diff = (ws.ixx * (aab[:, 0] - aab[:, 1]) / (2 * yp) + yp * (ps_l - ps_r)
+            - wagon.wheel_radius * creep - roll) / bc
+    np.testing.assert_allclose(own["wr_z"][:, 0], 0.5 * (total + diff), rtol=1e-12)
+    np.testing.assert_allclose(own["wr_y"][:, 0] + own["wr_y"][:, 1], creep, rtol=1e-9,
+                               atol=1e-6)
+    # and without lateral signals it is the wheelset's whole lateral force
+    alone = equilibrium.bogie_equilibrium(fz, asz, aab, wagon, axlebox_z=zab, wheelset_y=ay)
+    diff = (ws.ixx * (aab[:, 0] - aab[:, 1]) / (2 * yp) + yp * (ps_l - ps_r)
+            - wagon.wheel_radius * ws.mass * ay[:, 0] - roll) / bc
+    np.testing.assert_allclose(alone["wr_z"][:, 0], 0.5 * (total + diff), rtol=1e-12)
     plain = equilibrium.bogie_equilibrium(fz, asz, aab, wagon)
     assert set(plain) == {"ps_z", "wr_z"}
     np.testing.assert_allclose(plain["ps_z"], out["ps_z"], rtol=1e-12)

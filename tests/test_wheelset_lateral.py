@@ -33,6 +33,9 @@ def test_the_creep_lag_is_exact_for_a_ramp():
     exact = -w.wheel_radius * 3.0 * (t - tau * (1.0 - np.exp(-t / tau)))
     for k in range(4):
         np.testing.assert_allclose(got[:, k], exact, rtol=0, atol=1e-12)
+    # one speed per sample, all the same: the same numbers
+    np.testing.assert_array_equal(wheelset_lateral(_rolling(3.0 * t), dt, np.full(t.size, v), w),
+                                  got)
 
 
 def test_the_relaxation_time_follows_speed_and_load():
