@@ -58,7 +58,27 @@ def sideframe_pitch(acc_axlebox_z: np.ndarray, dt: float, wagon: WagonParameters
     k_p, c_p = float(wagon.primary_vertical_stiffness), float(wagon.primary_vertical_damping)
     arm = 2.0 * float(wagon.half_wheelbase) ** 2 / float(wagon.sideframe.iyy)
     b, a = follower_filter(k_p * arm, c_p * arm, float(dt))
-    return sps.lfilter(b, a, _axlebox_pitch(np.asarray(acc_axlebox_z, dtype=float)), axis=0)
+    out = output_array((np.shape(acc_axlebox_z)[0], 4))
+    _pitch_filter(np.ascontiguousarray(acc_axlebox_z, dtype=float), _NEST_WHEELS, b / a[0],
+                  a / a[0], out)
+    return out
+
+
+@njit(cache=True)
+def _pitch_filter(ab, nest_wheels, b, a, out):
+    """Each sideframe's axleboxes' a_f − a_r (``nest_wheels`` (4, 2): the columns of ``ab``)
+    through the second-order filter (b, a), a[0] = 1, from rest: scipy's ``lfilter`` (direct
+    form II transposed) row by row, into ``out`` (n, 4)."""
+    n, k = ab.shape[0], nest_wheels.shape[0]
+    z0 = np.zeros(k)
+    z1 = np.zeros(k)
+    for t in range(n):
+        for c in range(k):
+            x = ab[t, nest_wheels[c, 0]] - ab[t, nest_wheels[c, 1]]
+            y = b[0] * x + z0[c]
+            z0[c] = b[1] * x - a[1] * y + z1[c]
+            z1[c] = b[2] * x - a[2] * y
+            out[t, c] = y
 
 
 def _axlebox_pitch(ab: np.ndarray) -> np.ndarray:
