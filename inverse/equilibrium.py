@@ -257,8 +257,8 @@ def bogie_equilibrium(fss_z: np.ndarray, acc_sideframe_z: np.ndarray, acc_axlebo
     ps, wr = output_array((8, n)), output_array((8, n))
     ps_y, wr_y = output_array((8, n if lateral else 0)), output_array((8, n if lateral else 0))
     _equilibrium(arr(fss_z), arr(acc_sideframe_z), ab, arr(fss_y), arr(acc_sideframe_y),
-                 arr(axlebox_z), arr(pitch), arr(wheelset_y), lateral, _NEST_WHEELS, _WHEELSET_WHEELS, params,
-                 ps, wr, ps_y, wr_y)
+                 arr(axlebox_z), arr(pitch), arr(wheelset_y), lateral, _NEST_WHEELS,
+                 _WHEELSET_WHEELS, params, ps, wr, ps_y, wr_y)
     # the wheel-rail contact cannot pull: where the balance asks for a negative wheel load the
     # wheel has lifted and carries none (the balance's error, not a force)
     np.maximum(wr, 0.0, out=wr)
@@ -275,8 +275,7 @@ _WHEELSET_WHEELS = np.array(ch.WHEELSET_WHEELS, dtype=np.int64)
 
 @njit(cache=True, error_model="numpy")
 def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, acc_wy, lateral,
-                 nest_wheels,
-                 wheelset_wheels, params, ps, wr, ps_y, wr_y):
+                 nest_wheels, wheelset_wheels, params, ps, wr, ps_y, wr_y):
     """:func:`bogie_equilibrium` sample by sample (arrays with 0 columns: not given; ``pitch``
     (n, 4) each sideframe's 2 L_w θ̈; ``acc_wy`` (n, 4) each wheelset's lateral acceleration);
     params

@@ -727,7 +727,8 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
 
 SPEED_KEY = "_speed_ms"
 """Key of the options dict :func:`estimate_forces` hands its steps: the speed [m/s], a number
-or one per sample (the wheelsets' creep relaxation, :func:`inverse.equilibrium.wheelset_lateral`)."""
+or one per sample (the wheelsets' creep relaxation,
+:func:`inverse.equilibrium.wheelset_lateral`)."""
 
 MEASURED_WHEELSETS_KEY = "_wheelsets_measured"
 """Key of the options dict :func:`estimate_forces` hands its steps: whether the wheelsets'
