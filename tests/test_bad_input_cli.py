@@ -114,6 +114,18 @@ def _user_json(tmp):
     return tmp / "notes.csv"
 
 
+def _user_figure(tmp):
+    """A PNG of the user's (a photograph, a figure from another program)."""
+    (tmp / "photo.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\x00" * 64)
+    return tmp / "photo.png"
+
+
+def _user_wagon(tmp):
+    """A wagon parameter file of the user's, written by hand."""
+    (tmp / "my_wagon.toml").write_text('load = "empty"\nprimary_roll_stiffness = 2.0e6\n')
+    return tmp / "my_wagon.toml"
+
+
 def _symlink_to_input(tmp, runs):
     (tmp / "link.parquet").symlink_to(runs["truth"])
     return tmp / "link.parquet"
@@ -186,6 +198,19 @@ CASES = [
     ("simulate onto a CSV of the user's", "loss",
      lambda t, r: ["simulate", "case1", "--duration-s", "0.5", "--out", _plain_csv(t)],
      ["--out", "plain.csv", "not an earlier output"]),
+    ("track onto a CSV of the user's", "loss",
+     lambda t, r: ["track", "case1", "--out", _plain_csv(t)],
+     ["--out", "plain.csv", "not an earlier output of wagon-inverse track"]),
+    ("track --plot onto a figure of the user's", "loss",
+     lambda t, r: ["track", "case1", "--out", t / "t.csv", "--plot", _user_figure(t)],
+     ["--plot", "photo.png", "not an earlier output of wagon-inverse track"]),
+    ("compare --json onto a JSON file of the user's", "loss",
+     lambda t, r: ["compare", r["truth"], r["pred"], "--json",
+                   _user_json(t).with_suffix(".json")],
+     ["--json", "notes.json", "not an earlier output of wagon-inverse compare"]),
+    ("calibrate onto a wagon file of the user's", "loss",
+     lambda t, r: ["calibrate", r["truth"], "--out", _user_wagon(t)],
+     ["--out", "my_wagon.toml", "not an earlier output of wagon-inverse calibrate"]),
     ("compare --json with a suffix it does not write", "loss",
      lambda t, r: ["compare", r["truth"], r["pred"], "--json", t / "c.parquet"],
      ["--json", "unknown file type"]),
@@ -407,6 +432,21 @@ def test_invert_and_simulate_rerun_onto_their_own_outputs(tmp_path, capsys, runs
         assert rc == 0, err
         rc, _, err = run_cli(["simulate", "case1", "--duration-s", "0.5", "--output-rate-hz",
                               "200", "--out", tmp_path / "s.parquet"], capsys)
+        assert rc == 0, err
+
+
+def test_track_and_compare_rerun_onto_their_own_outputs(tmp_path, capsys, runs):
+    """track's table and figure and compare's JSON are replaced by a rerun, in every figure
+    type; before, a user's file of that name was replaced too."""
+    for _ in range(2):
+        for suffix in (".png", ".jpg", ".pdf", ".svg"):
+            rc, _, err = run_cli(["track", "case1", "--out", tmp_path / "t.parquet",
+                                  "--plot", tmp_path / f"t{suffix}"], capsys)
+            assert rc == 0, err
+        rc, _, err = run_cli(["track", "case1", "--out", tmp_path / "t.csv"], capsys)
+        assert rc == 0, err
+        rc, _, err = run_cli(["compare", runs["truth"], runs["pred"], "--json",
+                              tmp_path / "c.json"], capsys)
         assert rc == 0, err
 
 

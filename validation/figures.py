@@ -24,6 +24,20 @@ FORMATS = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".pdf": "pdf", ".svg"
 """Figure file types, by suffix (the written bytes follow the suffix)."""
 
 
+CREATOR = "wagon-inverse"
+"""The creator every figure file names in its own metadata (PNG ``Software``, PDF and SVG
+``Creator``, a JPEG comment): how a later run knows a figure it may replace
+(:func:`is_own_figure`) from a user's."""
+
+_CREATOR_KWARGS = {"png": {"metadata": {"Software": CREATOR}},
+                   "pdf": {"metadata": {"Creator": CREATOR}},
+                   "svg": {"metadata": {"Creator": CREATOR}},
+                   "jpeg": {"pil_kwargs": {"comment": CREATOR.encode()}}}
+
+MAX_FIGURE_BYTES = 50e6
+"""A file larger than this [bytes] is no figure of ours (they are tens of kB): not read."""
+
+
 def save(fig, path: str | Path, dpi: int = 120) -> Path:
     fmt = FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
@@ -33,9 +47,15 @@ def save(fig, path: str | Path, dpi: int = 120) -> Path:
                           + ", ".join(FORMATS))
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
+    fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight", **_CREATOR_KWARGS[fmt])
     atomic_write_bytes(path, buf.getvalue())
     return Path(path)
+
+
+def is_own_figure(path: str | Path) -> bool:
+    """``path`` is a figure file this toolkit drew (it names :data:`CREATOR` in its metadata)."""
+    p = Path(path)
+    return p.stat().st_size <= MAX_FIGURE_BYTES and CREATOR.encode() in p.read_bytes()
 
 
 def _track_axis(ax, df, title: str, fontsize=None) -> None:

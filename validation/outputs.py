@@ -11,7 +11,9 @@ with one line naming the option and the path, anything that would lose data or f
 - a CSV's metadata file (``NAME.json`` beside ``NAME.csv``) counts as written / read too.
 
 A signal file that a command replaces (``invert --out``, ``simulate --out``) must be its own
-earlier output (:func:`check_own_file`, by the metadata it writes).
+earlier output (:func:`check_own_file`, by the metadata it writes); any other file a command
+replaces (``track --out`` and ``--plot``, ``compare --json``, ``calibrate --out``) likewise, by
+its content (:func:`check_own_output`).
 
 Nothing is created by the check. A folder that a command replaces as a whole (``reproduce
 --out``) carries a stamp file (:data:`STAMP`); :func:`check_replaceable` refuses a folder without
@@ -135,6 +137,34 @@ def check_own_file(out: Output, marker: str, what: str, absent: str | None = Non
         raise OutputError(f"{out.option} {held}: exists and is not an earlier output of "
                           f"wagon-inverse {what} ({has} {marker}): it would be replaced; "
                           "choose another name or remove it yourself")
+
+
+def check_own_output(out: Output, ours, what: str, how: str) -> None:
+    """A file that a command replaces and whose own kind is known by its content, not by run-file
+    metadata (``track --out`` and ``--plot``, ``compare --json``, ``calibrate --out``), must be
+    missing or one that ``ours(path)`` recognises as that command's earlier output; ``how``
+    says what it lacks. Anything else there (a user's wagon file, notes, a figure of their own)
+    is refused, naming the option: it would be lost."""
+    p = Path(out.path)
+    if not p.is_file():
+        return
+    try:
+        mine = bool(ours(p))
+    except (WagonInverseError, OSError, ValueError, UnicodeError):
+        mine = False
+    if not mine:
+        raise OutputError(f"{out.option} {p}: exists and is not an earlier output of "
+                          f"wagon-inverse {what} ({how}): it would be replaced; choose another "
+                          "name or remove it yourself")
+
+
+def is_json_of_kind(path: Path, kind: str) -> bool:
+    """``path`` is a JSON object whose ``kind`` is ``kind`` (``compare --json`` writes
+    ``"kind": "compare"``)."""
+    import json
+
+    data = json.loads(path.read_text(encoding="utf-8"))
+    return isinstance(data, dict) and data.get("kind") == kind
 
 
 def _check_one(out: Output) -> None:

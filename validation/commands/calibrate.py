@@ -46,8 +46,11 @@ def run(args) -> int:
     from scenarios.signals import Signals
     from scenarios.wagon import WagonParameters
 
-    outputs.check([outputs.Output("--out", args.out, (".toml",))],
-                  inputs=list(args.records) + ([args.wagon] if args.wagon else []))
+    out = outputs.Output("--out", args.out, (".toml",))
+    outputs.check([out], inputs=list(args.records) + ([args.wagon] if args.wagon else []))
+    # a rerun replaces its own calibrated wagon; a user's wagon or run file is kept
+    outputs.check_own_output(out, _is_calibrated_wagon, "calibrate",
+                             "it has no [calibration] table")
     _refuse_repeated(args.records)
     wagon = WagonParameters.load_toml(args.wagon) if args.wagon else WagonParameters()
     layout = None
@@ -93,6 +96,13 @@ def run(args) -> int:
               f"(x{e.factor:.4g}, standard error {se}): {verdict}")
     print(f"wrote {args.out} ({len(recs)} record(s), load {cal.wagon.load})")
     return 0
+
+
+def _is_calibrated_wagon(path) -> bool:
+    """``path`` is a TOML file with a ``[calibration]`` table (an earlier ``calibrate --out``)."""
+    from scenarios.tomlio import read_toml
+
+    return isinstance(read_toml(path).get("calibration"), dict)
 
 
 def _refuse_repeated(records) -> None:

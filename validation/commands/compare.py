@@ -38,8 +38,11 @@ def register(sub) -> None:
 def run(args) -> int:
     if not (math.isfinite(args.skip_s) and args.skip_s >= 0):
         raise ScenarioError(f"--skip-s = {args.skip_s}: must be a finite number >= 0")
-    outputs.check([outputs.Output("--json", args.json, outputs.JSON_SUFFIXES)
-                   if args.json else None], inputs=[args.truth, args.pred])
+    json_out = outputs.Output("--json", args.json, outputs.JSON_SUFFIXES) if args.json else None
+    outputs.check([json_out], inputs=[args.truth, args.pred])
+    if json_out is not None:   # a rerun replaces its own numbers, a user's JSON is kept
+        outputs.check_own_output(json_out, lambda p: outputs.is_json_of_kind(p, "compare"),
+                                 "compare", "it is no JSON object of kind 'compare'")
     from scenarios.signals import column_names
     from validation.resources import COMPARE_COPIES, check_read_memory
 

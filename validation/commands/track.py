@@ -60,13 +60,31 @@ def resolve_track(name: str, length_m: float | None = None, seed: int | None = N
     return base.build_track(), base.name
 
 
+TRACK_COLUMNS = ("distance_m", "left_m", "right_m")
+"""The columns of the table ``track --out`` writes, in order."""
+
+
+def _is_track_table(path: Path) -> bool:
+    """``path`` is a table of :data:`TRACK_COLUMNS` (an earlier ``track --out``)."""
+    from scenarios.signals import column_names
+
+    return tuple(column_names(path)) == TRACK_COLUMNS
+
+
 def run(args) -> int:
     if not (math.isfinite(args.dx_m) and args.dx_m > 0):
         raise ScenarioError(f"--dx-m = {args.dx_m}: must be a finite number > 0")
     source = Path(args.track) if Path(args.track).is_file() else None
-    outputs.check([outputs.Output("--out", args.out, TABLE_SUFFIXES),
-                   outputs.Output("--plot", args.plot, outputs.PLOT_SUFFIXES)
-                   if args.plot else None], inputs=[source])
+    out = outputs.Output("--out", args.out, TABLE_SUFFIXES)
+    plot = outputs.Output("--plot", args.plot, outputs.PLOT_SUFFIXES) if args.plot else None
+    outputs.check([out, plot], inputs=[source])
+    # a rerun replaces its own table and figure; a user's file of that name is kept
+    outputs.check_own_output(out, _is_track_table, "track",
+                             "its columns are not " + ", ".join(TRACK_COLUMNS))
+    if plot is not None:
+        from validation.figures import is_own_figure
+
+        outputs.check_own_output(plot, is_own_figure, "track", "not a figure it drew")
     track, label = resolve_track(args.track, args.length_m, args.seed)
     df = track.to_frame(dx=args.dx_m)
     if args.out.suffix.lower() == ".parquet":
