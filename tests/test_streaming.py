@@ -283,6 +283,34 @@ def test_a_record_held_whole_that_would_exhaust_memory_is_refused_first(tmp_path
     assert list(tmp_path.iterdir()) == [src]
 
 
+def test_a_chunk_that_would_exhaust_memory_is_refused_first(tmp_path, fra_run, monkeypatch,
+                                                            capsys):
+    """--chunk-s sets the rows a window holds whole: a chunk far beyond the default (an hour,
+    to invert a long record "at once") asked for many times the memory there is, unchecked.
+    Refused before any pass, naming chunk_s and the longest chunk that fits; the default chunk
+    of the same record runs."""
+    from validation import resources
+    from validation.cli import main
+
+    sig = fra_run(duration_s=120.0)
+    src = tmp_path / "k.parquet"
+    sig.write(src)
+    per_row = resources.INVERSE_BYTES_PER_ROW["kalman"]
+    # room for 60 s at 1 kHz: the default chunk and its overlaps fit, 120 s does not
+    avail = (resources.BASE_BYTES + 60_000 * per_row) / resources.MEMORY_FRACTION
+    monkeypatch.setattr(resources, "available_memory", lambda: avail)
+    code = main(["invert", str(src), "--method", "kalman", "--chunk-s", "120",
+                 "--out", str(tmp_path / "p.parquet")])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err, err
+    assert "chunk_s = 120 s" in err and "above the limit" in err, err
+    assert "chunk_s of at most 60 s" in err, err
+    assert list(tmp_path.iterdir()) == [src]
+    res = streaming.invert_file(src, tmp_path / "d.parquet", method="kalman", band_draws=0,
+                                band_parameters=False)
+    assert res.rows == len(sig.data)
+
+
 @pytest.mark.slow
 def test_kalman_chunked_equals_whole_file_on_a_class_3_truth_run(tmp_path):
     """The truth model (elasto-plastic wedges) on 600 m of an FRA class 3 track at 60 km/h:

@@ -184,6 +184,31 @@ def check_inverse_memory(where: str, method: str, rows: int, how: str) -> None:
         "split the recording into shorter files")
 
 
+def check_window_memory(where: str, method: str, rows: int, dt: float, chunk_s: float,
+                        overlap_s: float = 0.0) -> None:
+    """Refuse, before the first window is inverted, a chunked inversion whose windows (``chunk_s``
+    kept [s] and ``overlap_s`` of overlaps, at most the record's ``rows`` at step ``dt`` [s])
+    would need more than :data:`MEMORY_FRACTION` of the available memory: a window is held
+    whole as a record is (``invert --chunk-s 7200`` on a 2-hour kalman record asked for some
+    40 GB). The advice names the longest chunk that fits."""
+    per_row = INVERSE_BYTES_PER_ROW.get(method, INVERSE_BYTES_PER_ROW_DEFAULT)
+    window = min(rows, int(round((chunk_s + overlap_s) / dt)))
+    need = BASE_BYTES + window * per_row
+    limit = MEMORY_FRACTION * available_memory()
+    if need <= limit:
+        return
+    longest = ((limit - BASE_BYTES) / per_row) * dt - overlap_s
+    advice = (f"give a chunk_s of at most {longest:.0f} s" if longest >= 1.0 else
+              f"its overlaps alone ({overlap_s:.3g} s) do not fit: split the recording into "
+              "shorter files")
+    raise ResourceError(
+        f"{where}: chunk_s = {chunk_s:g} s: windows of {window:.3g} rows"
+        + (f" ({overlap_s:.3g} s of overlaps included)" if overlap_s > 0 else "")
+        + f" need about {_size(need)} of memory with method {method}: above the limit of "
+        f"{_size(limit)} ({MEMORY_FRACTION:.0%} of {_size(limit / MEMORY_FRACTION)} available); "
+        + advice)
+
+
 def _refuse_beyond_memory(where: str, need: float, what: str, detail: str, advice: str) -> None:
     """A :class:`ResourceError` where ``need`` [bytes] is above :data:`MEMORY_FRACTION` of the
     available memory: "``where``: ``what`` need about N of memory``detail``: above the limit

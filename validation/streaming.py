@@ -840,6 +840,10 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         meta[SPEED_FACTOR_KEY] = speed_factor_of(src, cols, meta, wagon, first.dt,
                                                  speed_source)
         meta[SPEED_FACTOR_SOURCE_KEY] = speed_source
+    from validation.resources import check_window_memory
+
+    if not whole:      # a chunk far longer than the default: refused before the fit's pass
+        check_window_memory(str(src), method, first.rows, first.dt, chunk_s)
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
@@ -858,6 +862,9 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
         overlap = dataclasses.replace(
             overlap, lead_s=overlap.lead_s + early + reach, lag_s=overlap.lag_s + late + reach,
             sources={**overlap.sources, "alignment": max(late, early)})
+    if not whole:      # the overlaps too (a slow record's drift high-pass settles long)
+        check_window_memory(str(src), method, first.rows, first.dt, chunk_s,
+                            overlap.lead_s + overlap.lag_s)
     stream = OverlapInverse(method, wagon, options, meta, first.dt,
                             math.inf if whole else chunk_s, overlap,
                             first.trend if detrend else None)
