@@ -87,6 +87,15 @@ track geometry is measured and classed (FRA, 1.524 m); above V / 1.5 m its accel
 off. Without that roll-off the prior would put rail motion at every frequency where the
 sideframe cannot see it (the wheelsets 2 L_w apart in antiphase: (2k + 1) V / (4 L_w))."""
 
+RAIL_DELAY_STATES_MAX = 160
+"""Most states of a bogie's rail delay line (:class:`RailEstimator`) [-]: its samples over
+τ = 2 L_w / V. At 100 Hz, the model's rate, τ takes 100 τ of them, as many as a slow speed
+makes it (1.78 m at 0.5 km/h: 1282; at 0.001 km/h 640 800, a dense 3 TB matrix), and the
+Riccati solve grows with their cube (a 4.5 s record at 0.5 km/h ran for more than 10 minutes).
+Below τ = 1.6 s (4 km/h) the rate is lowered instead, to this many samples over τ: the rail
+band V / 1.5 m then lies 0.005 of the rate (2 L_w / (1.5 m × 160)) below it, as at 4 km/h, and
+every speed above 4 km/h keeps the rate it had."""
+
 MODEL_ERROR_FRACTION = 0.05
 """Model error of "the sideframe moves as the mean of its wheelsets", as a fraction of the RMS
 sideframe acceleration, added to the sensor noise of that measurement: the primary and Hertz
@@ -242,6 +251,14 @@ def _pass_noise(models, eps: np.ndarray, online: bool) -> np.ndarray:
     return out[:, :, 0] if eps.ndim == 2 else out
 
 
+def rail_decimation(dt: float, tau: float) -> int:
+    """The rail delay line's decimation of a record at step ``dt`` [s] with the wheelsets
+    ``tau`` [s] apart: at least 24 samples over τ, 100 Hz where that is more, and at most
+    :data:`RAIL_DELAY_STATES_MAX` samples over τ."""
+    fs = 1.0 / dt
+    return max(1, int(fs // max(100.0, 24.0 / tau)), math.ceil(fs * tau / RAIL_DELAY_STATES_MAX))
+
+
 class RailEstimator:
     """Step 2 for one bogie: the delay-line model of its two rails (left, right share it).
 
@@ -266,8 +283,7 @@ class RailEstimator:
                  shortest_wavelength_m=SHORTEST_WAVELENGTH_M):
         self.speed_ms = speed_ms
         tau = 2 * wagon.half_wheelbase / speed_ms
-        fs = 1.0 / dt
-        self.decimation = max(1, int(fs // max(100.0, 24.0 / tau)))
+        self.decimation = rail_decimation(dt, tau)
         self.h = h = dt * self.decimation
         self.delay = N = max(2, int(round(tau / h)))
         dim = N + 2                     # u_k … u_k-N and u_k-N-1 (the AR(2) memory)

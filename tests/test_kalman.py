@@ -412,3 +412,27 @@ def test_step_one_smoothers_on_one_draw_are_those_on_a_batch_of_draws():
         for i in range(3):
             np.testing.assert_allclose(kalman.apply_smoothers(sm, draws[:, :, i], False),
                                        batched[:, :, i], rtol=0, atol=1e-15)
+
+
+def test_a_slow_told_speed_keeps_the_rail_delay_line_bounded(fra_run):
+    """The rail delay line held 100 samples per second of τ = 2 L_w / V: a told 0.001 km/h
+    (a unit slip, a yard movement) asked for a dense 640 802-state model (a 3 TB matrix, an
+    internal error), 0.5 km/h ran a 4.5 s record for more than 10 minutes. Its states are
+    bounded now; above 4 km/h, at the usual rates, the model is the one it was."""
+    from inverse import kalman
+
+    w = WagonParameters()
+    for kmh in (0.001, 0.2, 1.0):
+        tau = 2 * w.half_wheelbase / (kmh / 3.6)
+        assert tau / (1e-3 * kalman.rail_decimation(1e-3, tau)) <= kalman.RAIL_DELAY_STATES_MAX
+    for fs in (200.0, 500.0, 1000.0, 2000.0):
+        for kmh in (5.0, 10.0, 40.0, 120.0):
+            tau = 2 * w.half_wheelbase / (kmh / 3.6)
+            before = max(1, int(fs // max(100.0, 24.0 / tau)))
+            assert kalman.rail_decimation(1.0 / fs, tau) == before
+    sig = fra_run(duration_s=4.0)
+    sig = Signals(sig.data[[c for c in sig.columns if not c.startswith("acc_axlebox")]],
+                  dict(sig.meta, speed_kmh=0.001))
+    res = inverse.invert(sig, method="kalman", band_draws=0, band_parameters=False)
+    assert any("the speed looks wrong" in w for w in res.warnings), res.warnings
+    assert all(np.isfinite(res.forces.data[c]).all() for c in ch.FORCE_WR_Z)
