@@ -24,7 +24,7 @@ from .errors import ScenarioError
 from .sensors import SensorModel
 from .speedprofile import SpeedProfile
 from .tomlio import read_toml
-from .wagon import WagonParameters
+from .wagon import WagonParameters, stated_load
 
 DATA_DIR = Path(__file__).parent / "data"
 
@@ -133,6 +133,12 @@ class WagonSpec(_Strict):
             if not p.is_absolute() and base is not None:
                 p = base / p
             w = WagonParameters.load_toml(p)
+            stated = stated_load(p)
+            if "load" not in self.model_fields_set and stated not in (None, self.load):
+                # the default "loaded" replaced the file's load state without a word
+                raise ScenarioError(f"wagon.parameters = {self.parameters!r} states load = "
+                                    f"{stated!r}, the run's wagon.load is {self.load!r} (its "
+                                    "default, not given): give wagon.load in the run file")
         else:
             w = WagonParameters()
         w = w.with_load(self.load)

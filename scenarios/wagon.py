@@ -253,6 +253,14 @@ class WagonParameters(ParameterSet):
         write_toml_atomic(path, self.to_dict())
 
 
+def stated_load(path: str | Path) -> str | None:
+    """The load state a wagon parameter file states (its ``load`` key), or None where it gives
+    parameters alone: then the load state is the record's (or ``--load``), not the dataclass's
+    default "loaded" (an empty wagon's record inverted as loaded is 4x off)."""
+    load = read_toml(path).get("load")
+    return None if load is None else str(load)
+
+
 PLAUSIBLE_FACTOR = 10.0
 """A parameter given in a wagon file within this factor of the nominal wagon's, either way, for
 the quantities whose units are easily slipped (:data:`_UNIT_SLIPS`): a wagon other than the

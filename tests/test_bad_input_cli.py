@@ -126,6 +126,20 @@ def _user_wagon(tmp):
     return tmp / "my_wagon.toml"
 
 
+def _wagon_without_load(tmp):
+    """A wagon file that gives a parameter alone (no load state)."""
+    (tmp / "roll.toml").write_text("primary_roll_stiffness = 1.2e6\n")
+    return tmp / "roll.toml"
+
+
+def _run_with_wagon_file(tmp):
+    """A run file naming an empty wagon's parameter file, without wagon.load."""
+    (tmp / "empty_wagon.toml").write_text('load = "empty"\n')
+    (tmp / "run.toml").write_text('name = "r"\nduration_s = 0.5\n[wagon]\n'
+                                  'parameters = "empty_wagon.toml"\n[track]\nkind = "case1"\n')
+    return tmp / "run.toml"
+
+
 def _symlink_to_input(tmp, runs):
     (tmp / "link.parquet").symlink_to(runs["truth"])
     return tmp / "link.parquet"
@@ -331,6 +345,19 @@ CASES = [
     ("calibrate records that carry no load state", "silently-wrong",
      lambda t, r: ["calibrate", _csv_like(t, r, "noload4", meta='{"speed_kmh": 60.0}'),
                    "--out", t / "w.toml"], ["noload4.csv", "load state unknown", "--load"]),
+    ("invert with a wagon file that states no load, of a record that carries none",
+     "silently-wrong",
+     lambda t, r: ["invert", _csv_like(t, r, "noload5", meta='{"speed_kmh": 60.0}'),
+                   "--method", "equilibrium", "--wagon", _wagon_without_load(t), "--out",
+                   t / "p.parquet"], ["noload5.csv", "load state unknown", "--wagon", "--load"]),
+    ("calibrate with a wagon file that states no load, of records that carry none",
+     "silently-wrong",
+     lambda t, r: ["calibrate", _csv_like(t, r, "noload6", meta='{"speed_kmh": 60.0}'),
+                   "--wagon", _wagon_without_load(t), "--out", t / "w.toml"],
+     ["noload6.csv", "load state unknown", "--wagon", "--load"]),
+    ("simulate a run whose wagon file's load the run's default replaces", "silently-wrong",
+     lambda t, r: ["simulate", _run_with_wagon_file(t), "--out", t / "s.parquet"],
+     ["wagon.parameters", "empty", "give wagon.load"]),
     ("compare files that carry no load state", "silently-wrong",
      lambda t, r: ["compare", _csv_like(t, r, "noload2", meta='{"speed_kmh": 60.0}'),
                    _csv_like(t, r, "noload3", meta='{"speed_kmh": 60.0}')],
@@ -433,6 +460,30 @@ def test_invert_and_simulate_rerun_onto_their_own_outputs(tmp_path, capsys, runs
         rc, _, err = run_cli(["simulate", "case1", "--duration-s", "0.5", "--output-rate-hz",
                               "200", "--out", tmp_path / "s.parquet"], capsys)
         assert rc == 0, err
+
+
+def test_a_wagon_file_without_load_takes_the_records_load(tmp_path, capsys, runs):
+    """invert --wagon with a file that states no load state inverted an empty record as loaded
+    (the dataclass's default, "differs from wagon.load 'loaded': using the wagon's"): the
+    record's load is taken; a load the file states, or --load, still wins."""
+    from scenarios.signals import read_meta
+
+    sig = Signals.read(runs["truth"])
+    sig.meta = dict(sig.meta, load="empty")
+    src = tmp_path / "empty.parquet"
+    sig.write(src)
+    wagon = _wagon_without_load(tmp_path)
+    for extra, load in (([], "empty"), (["--load", "loaded"], "loaded")):
+        rc, out, err = run_cli(["invert", src, "--method", "equilibrium", "--wagon", wagon,
+                                "--out", tmp_path / "p.parquet", *extra], capsys)
+        assert rc == 0, err
+        assert read_meta(tmp_path / "p.parquet")["load"] == load
+        assert ("differs from wagon.load" in out) == (load == "loaded"), out
+    (tmp_path / "stated.toml").write_text('load = "loaded"\n')
+    rc, out, err = run_cli(["invert", src, "--method", "equilibrium", "--wagon",
+                            tmp_path / "stated.toml", "--out", tmp_path / "p.parquet"], capsys)
+    assert rc == 0 and read_meta(tmp_path / "p.parquet")["load"] == "loaded", err
+    assert "differs from wagon.load 'loaded'" in out
 
 
 def test_track_and_compare_rerun_onto_their_own_outputs(tmp_path, capsys, runs):

@@ -44,7 +44,7 @@ def run(args) -> int:
     from inverse import calibration
     from scenarios.errors import ScenarioError
     from scenarios.signals import Signals
-    from scenarios.wagon import WagonParameters
+    from scenarios.wagon import WagonParameters, stated_load
 
     out = outputs.Output("--out", args.out, (".toml",))
     outputs.check([out], inputs=list(args.records) + ([args.wagon] if args.wagon else []))
@@ -77,9 +77,14 @@ def run(args) -> int:
                             "calibrate each load state on its own")
     elif loads:
         wagon = wagon.with_load(loads.pop())
-    elif not args.wagon:   # as invert: an empty wagon calibrated as loaded is 4x off
+    elif not (args.wagon and stated_load(args.wagon)):
+        # as invert: an empty wagon calibrated as loaded is 4x off (a wagon file that gives
+        # parameters alone does not state the load: its "loaded" is the dataclass's default)
         raise ScenarioError(f"{args.records[0]}: load state unknown: the records have no "
-                            "'load' metadata; give --load (loaded or empty) or --wagon")
+                            "'load' metadata"
+                            + (f" and --wagon {args.wagon} states none" if args.wagon else "")
+                            + "; give --load (loaded or empty)"
+                            + ("" if args.wagon else " or --wagon"))
     recs = [calibration.prepare_record(s, str(p), args.rails)
             for s, p in zip(records, args.records)]
     cal = calibration.calibrate(recs, wagon, rails=args.rails)

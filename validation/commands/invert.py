@@ -145,7 +145,8 @@ def run(args) -> int:
     wagon = None
     if args.wagon:
         wagon = WagonParameters.load_toml(args.wagon)
-        wagon = wagon.with_load(args.load) if args.load else wagon
+        if not batch.is_batch(args.run):       # (a batch is refused --wagon below)
+            wagon = wagon.with_load(_load_of(args.load, args.wagon, args.run))
         if args.method == "kalman":
             from inverse.calibration import band_options_of
 
@@ -218,6 +219,28 @@ def run(args) -> int:
         print(f"aligned: {describe_alignment(result.info['alignment_s'])}")
     print(f"wrote {args.out} ({rows} rows, method {args.method}, {wall:.2f} s)")
     return 0
+
+
+def _load_of(load: str | None, wagon_file, run) -> str:
+    """The load state of a record inverted with ``--wagon``: ``--load``, else the one the wagon
+    file states, else the record's ``load`` metadata. A wagon file that gives parameters
+    alone took the dataclass's "loaded" over an empty record's metadata before (warned of as
+    "differs from wagon.load 'loaded': using the wagon's", which no one had given)."""
+    from scenarios.errors import SignalError
+    from scenarios.signals import read_meta
+    from scenarios.wagon import LOAD_STATES, stated_load
+
+    load = load or stated_load(wagon_file)
+    if load is not None:
+        return load
+    load = read_meta(run).get("load")
+    if load is None:
+        raise SignalError(f"{run}: load state unknown: the file has no 'load' metadata and "
+                          f"--wagon {wagon_file} states none; give --load "
+                          f"({', '.join(LOAD_STATES)}) or load in the wagon file")
+    if load not in LOAD_STATES:
+        raise SignalError(f"{run}: metadata load = {load!r}: must be one of {LOAD_STATES}")
+    return load
 
 
 def describe_alignment(delays: dict[str, float]) -> str:
