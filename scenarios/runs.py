@@ -24,7 +24,7 @@ from .errors import ScenarioError
 from .sensors import SensorModel
 from .speedprofile import SpeedProfile
 from .tomlio import read_toml
-from .wagon import WagonParameters, stated_load
+from .wagon import WagonParameters, check_overrides, stated_load
 
 DATA_DIR = Path(__file__).parent / "data"
 
@@ -144,6 +144,7 @@ class WagonSpec(_Strict):
         w = w.with_load(self.load)
         if self.overrides:
             w = w.replace(**self.overrides)
+            check_overrides(w, self.overrides, "wagon.overrides")
         if self.scales:
             for k, f in self.scales.items():
                 if not (f > 0):

@@ -275,9 +275,29 @@ _UNIT_SLIPS = {"mass": "kg (a value in tonnes is 1000 times too small)",
                "hertz_coefficient": "N/m^1.5"}
 
 
+MAX_CLEARANCE_M = 0.2
+"""Largest clearance (``*_clearance``: side bearers, gibs, coil bind, primary, flange) [m] a
+wagon file may give: the nominal ones are 5-40 mm, and one in millimetres (6 for 0.006 m) is
+metres of play; a zero (constant-contact side bearers) is allowed, so no factor of the nominal
+is asked for. Unchecked, side_bearer_clearance = 6 took kalman's wheel loads on the empty
+wagon's Case 2 up to 198 % off, two wheels at zero, without a word."""
+
+FRACTIONS = {"wedge_friction_ratio": "0.10", "wedge_column_friction": "0.25",
+             "friction_coefficient": "0.3", "conicity": "0.05"}
+"""Dimensionless coefficients [-] a wagon file gives as fractions (at most 1, with the nominal
+as the example): a value in per cent (10 for 0.10) is refused."""
+
+GRAVITY_RANGE = (9.7, 9.9)
+"""The gravity [m/s²] a wagon file may state: the Earth's at its surface (9.78-9.83); 1.0 is
+a value in g, and every static load scales with it."""
+
+
 def _check_plausible(wagon: "WagonParameters", data: dict[str, Any], where: str) -> None:
-    """Refuse a value a wagon file gives far from the nominal wagon's (:data:`PLAUSIBLE_FACTOR`):
-    almost always a unit slip, which would scale every force silently."""
+    """Refuse a value a wagon file gives far from the nominal wagon's (:data:`PLAUSIBLE_FACTOR`),
+    a clearance beyond :data:`MAX_CLEARANCE_M`, a wedge angle not in (0, 90°) radians, a
+    fraction (:data:`FRACTIONS`) above 1 or a gravity outside :data:`GRAVITY_RANGE`: almost
+    always a unit slip, which would scale every force silently."""
+    _check_units(wagon, data, where)
     nominal = WagonParameters()
 
     def check(name: str, field: str, got: float, ref: float) -> None:
@@ -299,6 +319,37 @@ def _check_plausible(wagon: "WagonParameters", data: dict[str, Any], where: str)
     if "axle_x" in data and not ref / PLAUSIBLE_FACTOR <= span <= ref * PLAUSIBLE_FACTOR:
         raise ScenarioError(f"{where}.axle_x = {list(wagon.axle_x)}: the axles span {span:g}, "
                             f"against the nominal wagon's {ref:g}; the units are m")
+
+
+def _check_units(wagon: "WagonParameters", data: dict[str, Any], where: str) -> None:
+    """The unit slips no factor of the nominal catches (:func:`_check_plausible`), of the keys
+    ``data`` gives."""
+    for key in data:
+        value = getattr(wagon, key, None)
+        if not isinstance(value, float):
+            continue
+        if key.endswith("_clearance") and value > MAX_CLEARANCE_M:
+            raise ScenarioError(f"{where}.{key} = {value:g}: a clearance of more than "
+                                f"{MAX_CLEARANCE_M:g} m; the units are m (a value in mm is "
+                                "1000 times too large)")
+        if key == "wedge_angle" and not 0.0 < value < math.pi / 2:
+            raise ScenarioError(f"{where}.wedge_angle = {value:g}: must be in (0, "
+                                f"{math.pi / 2:.4g}) rad; the units are radians "
+                                f"({math.degrees(WagonParameters().wedge_angle):.1f}° is "
+                                f"{WagonParameters().wedge_angle:.4g}): a value in degrees?")
+        if key in FRACTIONS and value > 1.0:
+            raise ScenarioError(f"{where}.{key} = {value:g}: above 1; it is a fraction "
+                                f"(the nominal {FRACTIONS[key]}), not a value in per cent")
+        if key == "gravity" and not GRAVITY_RANGE[0] <= value <= GRAVITY_RANGE[1]:
+            raise ScenarioError(f"{where}.gravity = {value:g}: outside {GRAVITY_RANGE[0]:g} … "
+                                f"{GRAVITY_RANGE[1]:g} m/s² (the Earth's at its surface); the "
+                                "units are m/s², not g")
+
+
+def check_overrides(wagon: "WagonParameters", overrides: dict[str, Any], where: str) -> None:
+    """A run file's ``[wagon] overrides`` held to a wagon file's plausibility
+    (:func:`_check_plausible`)."""
+    _check_plausible(wagon, overrides, where)
 
 
 def _number(value: Any, where: str) -> float:

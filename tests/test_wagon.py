@@ -100,6 +100,14 @@ def test_primary_roll_stiffness_is_a_nominal_parameter(wagon):
     ({"wheel_radius": 457.5}, r"wheel_radius = 457.5: .*units are m"),
     ({"nest_vertical_stiffness": 4360.0}, r"nest_vertical_stiffness = 4360: .*kN/m"),
     ({"axle_x": [0.0, -1780.0, -11970.0, -13750.0]}, r"axle_x = .*span 13750"),
+    # no factor of the nominal caught these: millimetres, degrees, per cent, g
+    ({"side_bearer_clearance": 6.0}, r"side_bearer_clearance = 6: .*units are m .*mm"),
+    ({"coil_bind_clearance": 40.0}, r"coil_bind_clearance = 40: .*units are m"),
+    ({"wedge_angle": 36.3}, r"wedge_angle = 36.3: .*radians .*degrees"),
+    ({"wedge_angle": -0.6}, r"wedge_angle = -0.6: must be in \(0, "),
+    ({"wedge_friction_ratio": 10.0}, r"wedge_friction_ratio = 10: .*fraction .*per cent"),
+    ({"conicity": 5.0}, r"conicity = 5: .*per cent"),
+    ({"gravity": 1.0}, r"gravity = 1: .*not g"),
 ])
 def test_a_wagon_file_with_a_unit_slip_is_refused_naming_the_units(data, message):
     with pytest.raises(ScenarioError, match=message):
@@ -108,3 +116,21 @@ def test_a_wagon_file_with_a_unit_slip_is_refused_naming_the_units(data, message
     other = WagonParameters.from_dict({"carbody_loaded": {"mass": 60000.0},
                                        "nest_vertical_stiffness": 1.2e7})
     assert other.carbody_loaded.mass == 60000.0
+    # constant-contact side bearers, a worn tread, another angle and latitude: as given
+    other = WagonParameters.from_dict({"side_bearer_clearance": 0.0, "conicity": 0.2,
+                                       "wedge_angle": 0.7, "gravity": 9.80665,
+                                       "wedge_friction_ratio": 0.13})
+    assert other.side_bearer_clearance == 0.0 and other.wedge_angle == 0.7
+
+
+def test_a_run_files_overrides_with_a_unit_slip_are_refused():
+    """[wagon] overrides replaced a parameter without the wagon file's check (the truth run
+    with metres of side-bearer play)."""
+    from scenarios.runs import parse_run
+
+    run = {"name": "r", "wagon": {"overrides": {"side_bearer_clearance": 6.0}},
+           "track": {"kind": "case1"}}
+    with pytest.raises(ScenarioError, match=r"wagon.overrides.side_bearer_clearance = 6"):
+        parse_run(run, where="r.toml")
+    run["wagon"]["overrides"] = {"side_bearer_clearance": 0.012}
+    assert parse_run(run, where="r.toml").build_wagon().side_bearer_clearance == 0.012
