@@ -323,26 +323,44 @@ def _constant_rails_warnings(inputs: Inputs, spec) -> list[str]:
 
 
 def _stated_noise_warnings(meta: Mapping, inputs: Inputs, opts) -> list[str]:
-    """A warning naming the channels whose stated noise RMS (``meta["channel_noise_rms"]``, > 0)
-    is more than :data:`STATED_NOISE_MAX` times their own RMS about the mean, where the method
-    weighs its channels by the stated noise (it has a ``noise_rms`` option, left unset:
-    ``kalman``; the option, where given, replaces every stated level)."""
-    stated = meta.get("channel_noise_rms") or {}
-    if not stated or not hasattr(opts, "noise_rms") or opts.noise_rms is not None:
-        return []
-    off = []
-    for name, sigma in stated.items():
-        if name in inputs.columns and isinstance(sigma, (int, float)) and sigma > 0:
-            rms = float(np.std(inputs.columns[name]))
-            if sigma > STATED_NOISE_MAX * rms:
-                off.append(f"{name} {sigma:.3g} against {rms:.3g}")
-    if not off:
-        return []
-    listed = ", ".join(off[:4]) + (f" and {len(off) - 4} more channels" if len(off) > 4 else "")
-    return [f"stated noise RMS above what the channel itself measures (m/s², stated against "
-            f"its RMS about the mean): {listed}: a reading holds its noise and the "
-            "motion, so the stated noise cannot be right (the sensor layout's noise_rms: units? "
-            "another sensor's figure?); it weighs these channels as mostly noise"]
+    """Warnings naming the channels whose stated noise or drift RMS is more than
+    :data:`STATED_NOISE_MAX` times their own RMS about the mean, where the method weighs its
+    channels by it (it has the ``noise_rms``, ``drift_rms`` option: ``kalman``). Stated by the
+    option, where given (one level for every channel it applies to: the noise for each
+    acceleration the method reads, the drift for the sideframes' and axleboxes' it carries as a
+    state; a dead channel is left to the dead-channel check), else by the sensor layout
+    (``meta["channel_noise_rms"]``, ``meta["channel_drift_rms"]``, > 0). A reading holds its
+    noise, its drift and the motion: ``--noise-rms 50`` on Case 2 took ``kalman``'s wheel loads
+    29 % of Q0 off in silence, ``--drift-rms 0.5`` made the time-history error 48 % (10 %)."""
+    out = []
+    for kind, option, key, prefixes in (
+            ("noise", "noise_rms", "channel_noise_rms", ("acc_",)),
+            ("drift", "drift_rms", "channel_drift_rms", ("acc_sideframe_z_", "acc_axlebox_z_"))):
+        if not hasattr(opts, option):
+            continue
+        given = getattr(opts, option)
+        if given is not None:
+            stated = {n: float(given) for n in inputs.columns if n.startswith(prefixes)
+                      and float(np.std(inputs.columns[n])) > checks.DEAD_STD_MS2}
+            source = f"the {option} option (--{option.replace('_', '-')})"
+        else:
+            stated = meta.get(key) or {}
+            source = f"the sensor layout's {option}"
+        off = []
+        for name, sigma in stated.items():
+            if name in inputs.columns and isinstance(sigma, (int, float)) and sigma > 0:
+                rms = float(np.std(inputs.columns[name]))
+                if sigma > STATED_NOISE_MAX * rms:
+                    off.append(f"{name} {sigma:.3g} against {rms:.3g}")
+        if not off:
+            continue
+        listed = ", ".join(off[:4]) + (f" and {len(off) - 4} more channels" if len(off) > 4
+                                       else "")
+        out.append(f"stated {kind} RMS above what the channel itself measures (m/s², stated "
+                   f"against its RMS about the mean): {listed}: a reading holds its {kind} and "
+                   f"the motion, so the stated {kind} cannot be right ({source}: units? another "
+                   f"sensor's figure?); it weighs these channels as mostly {kind}")
+    return out
 
 
 def _require(signals: Signals, names) -> None:

@@ -198,6 +198,32 @@ def test_a_stated_noise_above_the_channels_own_rms_is_warned_of(case1):
     assert not any(w.startswith("stated noise RMS") for w in res.warnings)
 
 
+def test_a_stated_noise_or_drift_option_above_the_channels_own_rms_is_warned_of(case1):
+    """The noise_rms and drift_rms options (--noise-rms, --drift-rms) replace every stated level
+    and were taken as given: noise_rms = 50 m/s² (29 % of Q0 off on Case 2) and drift_rms =
+    2 m/s² on channels that move by a fraction of that, without a word; a layout's drift_rms
+    likewise. A level below the channels' RMS is not warned of."""
+    base = {"band_draws": 0, "band_parameters": False}
+    res = inverse.invert(case1, method="kalman", noise_rms=50.0, **base)
+    (noise,) = [w for w in res.warnings if w.startswith("stated noise RMS above")]
+    assert "acc_carbody_z_b1l 50 against" in noise and "noise_rms option" in noise
+    assert "acc_carbody_y" not in noise      # dead on Case 1: the dead-channel check's
+    res = inverse.invert(case1, method="kalman", drift_rms=2.0, **base)
+    (drift,) = [w for w in res.warnings if w.startswith("stated drift RMS above")]
+    assert "acc_sideframe_z_b1l 2 against" in drift and "drift_rms option" in drift
+    assert "acc_carbody" not in drift        # the drift is a state of the heights' models
+    res = inverse.invert(case1, method="kalman", noise_rms=0.05, drift_rms=0.02, **base)
+    assert not any(w.startswith("stated ") for w in res.warnings), res.warnings
+    layout = _layout_dict("minimal")
+    for a in layout["accelerometer"]:
+        a["drift_rms"] = 2.0 if a["body"] == "sideframe_b1l" else 0.01
+    got = SensorLayout.from_dict(layout).apply(case1.data, case1.meta)
+    res = inverse.invert(got, method="kalman", **base)
+    (drift,) = [w for w in res.warnings if w.startswith("stated drift RMS above")]
+    assert "acc_sideframe_z_b1l" in drift and "layout's drift_rms" in drift
+    assert "acc_sideframe_z_b1r" not in drift
+
+
 def test_layout_drift_reaches_the_estimator(case1):
     """A drift the layout states is the heights' drift state (none stated: fitted, and on a
     record as short as Case 1 none is fitted)."""
