@@ -183,8 +183,12 @@ class SensorLayout:
         if s_units not in ("km/h", "m/s"):
             raise ScenarioError(f"{where}: speed.units = {s_units!r}: must be 'km/h' or 'm/s'")
         value = speed.get("value_kmh")
-        if value is not None and not (isinstance(value, (int, float)) and value > 0):
-            raise ScenarioError(f"{where}: speed.value_kmh = {value!r}: must be > 0")
+        if value is not None and (isinstance(value, bool) or not (
+                isinstance(value, (int, float)) and math.isfinite(value) and value > 0)):
+            # true was read as 1 km/h (a sixtieth of a usual speed)
+            raise ScenarioError(f"{where}: speed.value_kmh = {value!r}: must be a number "
+                                "> 0 [km/h]" + (", not true/false" if isinstance(value, bool)
+                                               else ""))
         if value is not None and ("column" in speed or "units" in speed):
             # value_kmh won without a word: the column the user meant was never read
             other = "column" if "column" in speed else "units"

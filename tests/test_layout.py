@@ -64,6 +64,15 @@ def test_a_speed_given_both_as_a_constant_and_a_column_is_refused(speed, names):
     SensorLayout.from_dict({**d, "speed": {"value_kmh": 30.0}})
 
 
+@pytest.mark.parametrize("value", [True, False, float("inf"), "60"])
+def test_a_constant_speed_that_is_no_number_is_refused(value):
+    """speed.value_kmh = true was taken for 1 km/h (and a minute's run for an hour's)."""
+    d = _layout_dict("minimal")
+    d["speed"] = {"value_kmh": value}
+    with pytest.raises(ScenarioError, match=r"speed.value_kmh = .*must be a number > 0"):
+        SensorLayout.from_dict(d)
+
+
 def test_missing_column_is_named(case1):
     layout = SensorLayout.load_toml("layout_minimal")
     df = case1.data.drop(columns=["acc_sideframe_z_b2r"])
