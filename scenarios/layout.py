@@ -23,7 +23,8 @@ body's sensors do not determine is left out (a method that needs it names it); a
 sensors measure a channel's direction but cannot give it at its nominal spot (one vertical
 sensor on a sideframe, away from the nest) is an error that says what to add. The rail heights
 ``track_z_w1l`` … ``track_z_w4r`` that the paper's methods and ``rigidbody`` need are read from
-the file's columns of those names, unchanged. The noise and drift of
+the file's columns of those names, unchanged, and so is its ``speed_kmh`` column where the
+layout names no speed source. The noise and drift of
 each channel follow from the sensors' through the same fit (``meta["channel_noise_rms"]``,
 ``meta["channel_drift_rms"]``).
 """
@@ -269,6 +270,11 @@ class SensorLayout:
             v = numeric_column(df[self.speed_column], self.speed_column, where,
                                unit=self.speed_units).to_numpy(float)
             out["speed_kmh"] = v * (3.6 if self.speed_units == "m/s" else 1.0)
+        elif "speed_kmh" in df.columns:
+            # no [speed] source: the file's speed per sample under its channels.md name (a
+            # braking run's), as the rail heights; dropped before, the metadata's mean was used
+            out["speed_kmh"] = numeric_column(df["speed_kmh"], "speed_kmh", where,
+                                              unit="km/h").to_numpy(float)
         meta["channel_noise_rms"] = noise
         meta["channel_drift_rms"] = drift
         meta["layout"] = self.name

@@ -73,6 +73,24 @@ def test_a_constant_speed_that_is_no_number_is_refused(value):
         SensorLayout.from_dict(d)
 
 
+def test_a_speed_column_passes_where_the_layout_names_no_speed(fra_run):
+    """A file's speed_kmh column (a braking run's speed per sample) was dropped by a layout
+    without a [speed] table, and the methods took the metadata's mean speed (equilibrium on a
+    braking record 80 -> 40 km/h: 4.5 -> 5.3 % of Q0 off); a file without the metadata speed
+    was refused as having none. It passes now, as the rail heights do; a layout's own speed
+    source still wins."""
+    sig = fra_run(duration_s=4.0)
+    df = sig.data.copy()
+    df["speed_kmh"] = np.linspace(70.0, 50.0, len(df))
+    meta = {k: v for k, v in sig.meta.items() if k != "speed_kmh"}
+    got = SensorLayout.load_toml("layout_paper").apply(df, meta)
+    np.testing.assert_array_equal(got.data["speed_kmh"], df["speed_kmh"])
+    d = _layout_dict("paper")
+    d["speed"] = {"value_kmh": 60.0}
+    got = SensorLayout.from_dict(d).apply(df, meta)
+    assert "speed_kmh" not in got.data and got.meta["speed_kmh"] == 60.0
+
+
 def test_missing_column_is_named(case1):
     layout = SensorLayout.load_toml("layout_minimal")
     df = case1.data.drop(columns=["acc_sideframe_z_b2r"])
