@@ -140,6 +140,12 @@ def _run_with_wagon_file(tmp):
     return tmp / "run.toml"
 
 
+def _truth_with_q0(tmp, runs, q0):
+    """The shared truth (CSV) with its metadata's static_wheel_load_N replaced."""
+    meta = json.loads(runs["csv"].with_suffix(".json").read_text())
+    return _csv_like(tmp, runs, "q0kn", meta=json.dumps(dict(meta, static_wheel_load_N=q0)))
+
+
 def _symlink_to_input(tmp, runs):
     (tmp / "link.parquet").symlink_to(runs["truth"])
     return tmp / "link.parquet"
@@ -358,6 +364,9 @@ CASES = [
     ("simulate a run whose wagon file's load the run's default replaces", "silently-wrong",
      lambda t, r: ["simulate", _run_with_wagon_file(t), "--out", t / "s.parquet"],
      ["wagon.parameters", "empty", "give wagon.load"]),
+    ("compare with a truth whose metadata Q0 is in kN", "silently-wrong",
+     lambda t, r: ["compare", _truth_with_q0(t, r, 127.4), r["pred"]],
+     ["q0kn.csv", "static_wheel_load_N = 127.4", "127.4 kN", "in kN"]),
     ("compare files that carry no load state", "silently-wrong",
      lambda t, r: ["compare", _csv_like(t, r, "noload2", meta='{"speed_kmh": 60.0}'),
                    _csv_like(t, r, "noload3", meta='{"speed_kmh": 60.0}')],
@@ -484,6 +493,20 @@ def test_a_wagon_file_without_load_takes_the_records_load(tmp_path, capsys, runs
                             tmp_path / "stated.toml", "--out", tmp_path / "p.parquet"], capsys)
     assert rc == 0 and read_meta(tmp_path / "p.parquet")["load"] == "loaded", err
     assert "differs from wagon.load 'loaded'" in out
+
+
+def test_compare_takes_load_over_the_truths_q0_and_warns_where_its_wheels_disagree(
+        tmp_path, capsys, runs):
+    """--load was ignored where the truth's metadata states its Q0, and the truth's Q0 printed
+    as the given load state's ("Q0 = 127.41 kN (empty)"); now --load's Q0 is used and, far
+    from the truth's own mean wheel load, warned of. The truth's own Q0 agrees: no warning."""
+    rc, out, err = run_cli(["compare", runs["truth"], runs["pred"], "--load", "empty"], capsys)
+    assert rc == 0, err
+    assert "Q0 = 24.59 kN (empty)" in out
+    assert "warning: the nominal empty wagon's Q0 = 24.59 kN against the true wheel loads' " \
+           "mean of 127.4 kN" in out
+    rc, out, err = run_cli(["compare", runs["truth"], runs["pred"]], capsys)
+    assert rc == 0 and "Q0 = 127.41 kN (loaded)" in out and "warning: the nominal" not in out
 
 
 def test_track_and_compare_rerun_onto_their_own_outputs(tmp_path, capsys, runs):

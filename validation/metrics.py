@@ -14,6 +14,7 @@ import numpy as np
 
 from scenarios.errors import SignalError
 from scenarios.signals import Signals
+from scenarios import channels as ch
 
 
 def peak_errors(true: np.ndarray, pred: np.ndarray) -> dict[str, float]:
@@ -177,6 +178,27 @@ error 73 %), while Case 1's prediction against Case 2's truth gave 0.02 and 121 
 
 UNRELATED_MIN_TH_ERROR = 1.0
 """... and the median time-history error above this (the error's RMS over the truth's)."""
+
+
+Q0_AGREEMENT = 1.25
+"""Largest factor, either way, between the static wheel load Q0 a comparison's wheel unloading
+is taken against and the true wheel loads' own mean (over every wheel and the record) [-]: the
+wagon's weight rests on its wheels whatever the track does, so its mean is Q0 (a truth run's
+within 1 %); a Q0 stated in kN (127.4 for 127 400 N), or the other load state's (an empty
+wagon's 24.6 kN on a loaded record), is far outside it."""
+
+
+def q0_disagreement(truth: Signals, q0: float) -> str | None:
+    """What is wrong with ``q0`` [N] against the truth's own wheel loads (all eight
+    ``force_wr_z_*``, their mean over the record): None where it agrees within
+    :data:`Q0_AGREEMENT`, or where the truth does not carry every wheel load."""
+    if not all(c in truth for c in ch.FORCE_WR_Z):
+        return None
+    mean = float(np.mean([np.mean(truth[c]) for c in ch.FORCE_WR_Z]))
+    if mean > 0 and 1.0 / Q0_AGREEMENT <= q0 / mean <= Q0_AGREEMENT:
+        return None
+    return (f"Q0 = {q0 / 1e3:.4g} kN against the true wheel loads' mean of {mean / 1e3:.4g} kN, "
+            f"more than {Q0_AGREEMENT:g} times apart")
 
 
 def unrelated_warning(channel_metrics: dict[str, dict]) -> list[str]:

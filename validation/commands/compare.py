@@ -30,8 +30,8 @@ def register(sub) -> None:
     p.add_argument("--skip-s", type=float, default=0.0,
                    help="leave out the first seconds (filter warm-up) [s], >= 0")
     p.add_argument("--load", choices=["loaded", "empty"],
-                   help="load state for Q0 (default: the truth file's metadata, else the "
-                        "prediction's)")
+                   help="load state for Q0, the nominal wagon's (default: the truth file's "
+                        "static_wheel_load_N or load metadata, else the prediction's load)")
     p.set_defaults(func=run)
 
 
@@ -55,23 +55,37 @@ def run(args) -> int:
     if args.skip_s >= duration:
         raise ScenarioError(f"--skip-s = {args.skip_s:g}: not shorter than the truth's "
                             f"{duration:g} s")
-    # the wheel unloading's Q0: the truth's, else its load state's (the prediction carries
-    # the one it was inverted with); never a guess (an empty wagon's Q0 is a fifth of loaded)
+    # the wheel unloading's Q0: --load's, else the truth's, else its load state's (the
+    # prediction carries the one it was inverted with); never a guess (an empty wagon's Q0 is
+    # a fifth of loaded). --load was ignored where the truth states its Q0 (and printed
+    # beside the truth's Q0 as though it were its)
     load = args.load or truth.meta.get("load") or pred.meta.get("load")
-    q0 = truth.meta.get("static_wheel_load_N")
+    q0 = None if args.load else truth.meta.get("static_wheel_load_N")
     if q0 is not None:
         from scenarios.signals import meta_number
 
         q0 = meta_number(q0, f"{args.truth}: metadata static_wheel_load_N")
-    if q0 is None:
+    q0_warnings = []
+    if q0 is not None:
+        # a stated Q0 its own wheel loads contradict (kN for N) put every WU far off
+        off = metrics.q0_disagreement(truth, q0)
+        if off is not None:
+            raise ScenarioError(f"{args.truth}: metadata static_wheel_load_N = {q0:g}: "
+                                f"{off}: given in kN (it is in N), or another wagon's?")
+    else:
         if load is None:
             raise ScenarioError(f"{args.truth}: load state unknown (no 'load' or "
                                 "'static_wheel_load_N' metadata in either file): give --load "
                                 "(loaded or empty)")
         q0 = WagonParameters(load=load).static_wheel_load
+        off = metrics.q0_disagreement(truth, q0)
+        if off is not None:       # a wagon loaded partly, or the other load state
+            q0_warnings.append(f"the nominal {load} wagon's {off}: the wheel unloading is "
+                               "against that Q0 (the other --load? state the truth's "
+                               "static_wheel_load_N in its metadata)")
     rows = metrics.compare(truth, pred, skip_s=args.skip_s, q0=q0)
     summary = metrics.summarise(rows)
-    warnings = metrics.unrelated_warning(rows)
+    warnings = q0_warnings + metrics.unrelated_warning(rows)
     print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>8} {'true max':>9} "
           f"{'pred max':>9} {'err':>8} {'TH err':>7} {'corr':>6} {'lag ms':>7}")
     for c, r in rows.items():
