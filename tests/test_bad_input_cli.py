@@ -778,6 +778,26 @@ def test_ctrl_c_in_simulate_is_an_interrupt_and_keeps_the_old_output(tmp_path):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["s.parquet"]
 
 
+def test_sigterm_in_a_chunked_invert_leaves_no_partial_output(tmp_path, fra_run):
+    """SIGTERM (a batch system's stop, ``timeout``) killed a single invert outright and left
+    its hidden temporary output, the windows written so far, beside --out for good; it stops
+    as Ctrl-C does now (exit 130), removing it, and an earlier output stays as it was."""
+    src = tmp_path / "long.parquet"
+    fra_run(duration_s=300.0).write(src)
+    out = tmp_path / "out" / "f.parquet"
+    out.parent.mkdir()
+    p = _popen(["invert", src, "--method", "kalman", "--out", out])
+    t0 = time.time()
+    while not list(out.parent.glob(".*.tmp")) and p.poll() is None and time.time() - t0 < 300:
+        time.sleep(0.05)
+    assert p.poll() is None, p.communicate()
+    os.kill(p.pid, signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert list(out.parent.iterdir()) == []
+
+
 def test_ctrl_c_in_dataset_records_no_failure_and_a_rerun_computes_the_rest(tmp_path):
     # 10 runs of 1.5 s on 2 workers: at least 7.5 s of work, so that the interrupt (sent once
     # the first run is written) always arrives before the end, however loaded the machine

@@ -94,7 +94,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_ERROR
     prefix = f"wagon-inverse {args.command}"
-    with interrupts.watch():
+    # SIGTERM (a batch system's stop, ``timeout``, ``kill``) stops every command as Ctrl-C
+    # does: its cleanup runs (a chunked invert's temporary output file was left behind)
+    with interrupts.watch(), interrupts.sigterm_stops():
         try:
             check_arguments(args)
             return int(args.func(args) or 0)
