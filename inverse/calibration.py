@@ -393,9 +393,9 @@ def _residuals_primary(records, wagon, names, build=None):
     def fun(x):
         w = build(wagon, dict(zip(names, np.exp(x))))
         m = float(w.sideframe.mass)
+        k_n = float(w.nest_vertical_stiffness) + float(w.wedge_sticking_stiffness)
         out = []
         for rec, base, meas, banded, skip in prepared:
-            k_n = float(w.nest_vertical_stiffness) + float(w.wedge_sticking_stiffness)
             b, a = follower_filter((2.0 * float(w.primary_vertical_stiffness) + k_n) / m,
                                    2.0 * float(w.primary_vertical_damping) / m, rec.dt)
             pred = banded(sps.lfilter(b, a, base, axis=0))[skip:-skip or None]

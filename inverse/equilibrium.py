@@ -151,6 +151,18 @@ def wheelset_lateral(acc_wheels_z: np.ndarray, dt: float, speed_ms, wagon: Wagon
     return out
 
 
+def wheel_motion(acc_wheels_z: np.ndarray, dt: float, speed_ms, wagon: WagonParameters,
+                 lateral: bool) -> dict:
+    """What :func:`bogie_equilibrium` takes of the wheels' motion besides their accelerations,
+    from their vertical accelerations (n, 8) w1l … w4r [m/s²]: each sideframe's ``pitch``
+    (:func:`sideframe_pitch`) and each wheelset's lateral acceleration ``wheelset_y``
+    (:func:`wheelset_lateral`; ``lateral``: the balance has the primary's lateral forces, so
+    the whole of it, else the part above the wheelset's lateral mode on its pads)."""
+    return {"pitch": sideframe_pitch(acc_wheels_z, dt, wagon),
+            "wheelset_y": wheelset_lateral(acc_wheels_z, dt, speed_ms, wagon,
+                                           above_primary=not lateral)}
+
+
 def creep_relaxation_time(speed_ms, wagon: WagonParameters):
     """τ = m_w V / (2 f22) [s] (:func:`wheelset_lateral`) at the speed(s) ``speed_ms`` [m/s]:
     f22 is Kalker's at the loaded wagon's static wheel load, scaled by (Q / Q_loaded)^(2/3)
@@ -318,11 +330,17 @@ def _equilibrium(fss_z, acc_sz, acc_ab, fss_y, acc_sy, z_ab, pitch, acc_wy, late
                 wl, wrt = wheelset_wheels[k, 0], wheelset_wheels[k, 1]
                 al, ar = acc_ab[t, wl], acc_ab[t, wrt]
                 total = ps[wl, t] + ps[wrt, t] + mw * (0.5 * (al + ar) + g)
-                creep_y = mw * acc_wy[t, k] if has_wy else 0.0
+                # the rails' lateral force on the wheelset: its own inertia (its sideframes'
+                # acceleration where its own is not given) and, with lateral signals, the
+                # primary's lateral forces
+                if has_wy:
+                    ay = acc_wy[t, k]
+                elif lateral and has_sy:
+                    ay = 0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1])
+                else:
+                    ay = 0.0
+                creep_y = mw * ay
                 if lateral:
-                    if not has_wy:
-                        creep_y = mw * (0.5 * (acc_sy[t, 2 * i] + acc_sy[t, 2 * i + 1])
-                                        if has_sy else 0.0)
                     creep_y += ps_y[wl, t] + ps_y[wrt, t]
                 diff = (jwx * (al - ar) / (2 * yp) + yp * (ps[wl, t] - ps[wrt, t])
                         - r0 * creep_y - roll_moment[k]) / bc

@@ -726,10 +726,8 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
         acc_sz = bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
     eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None,
-                                       equilibrium.sideframe_pitch(acc_w, dt, wagon),
-                                       equilibrium.wheelset_lateral(
-                                           acc_w, dt, opts[SPEED_KEY], wagon,
-                                           above_primary=rb["y"] is None))
+                                       **equilibrium.wheel_motion(acc_w, dt, opts[SPEED_KEY],
+                                                                  wagon, rb["y"] is not None))
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],

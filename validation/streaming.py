@@ -246,14 +246,12 @@ def overlaps(method: str, wagon: WagonParameters, speed_ms: float, options: dict
     if stepped:
         causal["bogie_model"] = ln / bogie_decay_rate(wagon, speed_ms)
     if any(c in ch.ACC_AXLEBOX_Z for c in inverse.get(method).required):
-        # the sideframes' pitch on their pads (inverse.equilibrium.sideframe_pitch)
-        from inverse.equilibrium import pitch_decay_rate
+        # the sideframes' pitch on their pads (inverse.equilibrium.sideframe_pitch) and the
+        # wheelsets' lateral motion on their rails (wheelset_lateral), slowest at the highest
+        # speed
+        from inverse.equilibrium import lateral_decay_rate, pitch_decay_rate
 
         causal["sideframe_pitch"] = ln / pitch_decay_rate(wagon)
-        # and the wheelsets' lateral motion on their rails (inverse.equilibrium.wheelset_lateral),
-        # slowest at the highest speed
-        from inverse.equilibrium import lateral_decay_rate
-
         causal["wheelset_lateral"] = ln / lateral_decay_rate(wagon, speed_ms)
     sources = {**both, **causal}
     return Overlaps(max(sources.values()), max(both.values()), RAMP_S if stepped else 0.0,

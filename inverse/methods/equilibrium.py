@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from scenarios import channels as ch
 from scenarios.wagon import WagonParameters
 
-from ..equilibrium import bogie_equilibrium, sideframe_pitch, wheelset_lateral
+from ..equilibrium import bogie_equilibrium, wheel_motion
 from ..inputs import Inputs, accelerations
 from ..integration import double_integrate
 from ..options import (DetrendOptions, DriftOptions, FilterOptions, LateralOptions,
@@ -41,9 +41,8 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: EquilibriumOptions
     acc_sy = accelerations(inputs, ch.ACC_SIDEFRAME_Y, lp) if inputs.lateral else None
     eq = bogie_equilibrium(fss_z, accelerations(inputs, ch.ACC_SIDEFRAME_Z, lp), acc_ab, wagon,
                            fss_y, acc_sy, z_ab if options.primary_roll else None,
-                           sideframe_pitch(acc_ab, inputs.dt, wagon),
-                           wheelset_lateral(acc_ab, inputs.dt, inputs.speed_at_samples(), wagon,
-                                            above_primary=fss_y is None))
+                           **wheel_motion(acc_ab, inputs.dt, inputs.speed_at_samples(), wagon,
+                                          lateral=fss_y is not None))
     est.info["bogie_model"] = "Newton-Euler of sideframes and wheelsets (no integration)"
     est.put(ch.FORCE_PS_Z, eq["ps_z"])
     est.put(ch.FORCE_WR_Z, eq["wr_z"])
