@@ -164,6 +164,61 @@ def test_an_unreachable_scheduler_leaves_no_lock_and_no_empty_folder(folder, tmp
     assert not out.exists()
 
 
+def _tight_memory(monkeypatch, method, per_row, processes, rows):
+    """Room for ``processes`` workers holding ``rows`` each, at ``per_row`` bytes; 4 cores."""
+    from validation import engine, resources
+
+    monkeypatch.setattr(resources, "INVERSE_BYTES_PER_ROW", {method: per_row})
+    avail = processes * (resources.BASE_BYTES + rows * per_row) / resources.MEMORY_FRACTION
+    monkeypatch.setattr(resources, "available_memory", lambda: avail)
+    monkeypatch.setattr(engine, "default_workers", lambda: 4)
+
+
+def test_workers_whose_windows_do_not_fit_together_are_refused_before_any_work(
+        folder, tmp_path, capsys, monkeypatch):
+    """--chunk-s was checked against the memory for one window, in each worker as its file
+    started: --workers 4 held four windows at once, each of which fitted alone. Refused before
+    any file is inverted, naming --chunk-s, --workers, the memory needed and there, the longest
+    chunk that fits four workers and the most workers that fit this chunk."""
+    from validation import engine
+
+    # four workers fit with 1 s windows (1000 rows), two with 3 s ones (the whole 3 s files)
+    _tight_memory(monkeypatch, "simplified", 1e5, 4, 1000)
+    started = []
+    monkeypatch.setattr(engine, "map_unordered", lambda *a, **k: started.append(1) or iter(()))
+    out = tmp_path / "out"
+    code = main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                 "simplified", "--workers", "4", "--chunk-s", "3"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for part in ("--workers 4", "--chunk-s 3 s", "above the limit of 1.6 GB",
+                 "need about 2.4 GB", "--chunk-s of at most 1 s for --workers 4",
+                 "or --workers 2 with --chunk-s 3"):
+        assert part in err, (part, err)
+    assert not started and not out.exists()
+    # as many as fit: the batch runs (one worker here, in this process, with the same memory)
+    monkeypatch.undo()
+    _tight_memory(monkeypatch, "simplified", 1e5, 4, 1000)
+    assert main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method",
+                 "simplified", "--workers", "1", "--chunk-s", "3"]) == 1     # run_bad fails
+    assert _manifest(out)["counts"] == {"ok": 3, "failed": 1}
+
+
+def test_workers_holding_whole_records_are_refused_when_they_do_not_fit_together(
+        folder, tmp_path, monkeypatch):
+    """A method without chunk overlaps holds each record whole: --workers N, N records."""
+    from validation import resources, streaming
+
+    _tight_memory(monkeypatch, "simplified", 1e5, 2, 3001)
+    monkeypatch.setattr(streaming, "chunked", lambda method: False)
+    with pytest.raises(resources.ResourceError) as err:
+        batch.invert_batch(folder / "*.parquet", tmp_path / "out", method="simplified",
+                           workers=3)
+    msg = str(err.value)
+    assert "--workers 3: 3 records held whole" in msg and "give --workers 2" in msg, msg
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_prediction_the_manifest_missed_is_replaced(folder, tmp_path):
     """A batch interrupted after a file's output but before its manifest entry: the rerun
     takes the output for its own."""

@@ -14,7 +14,8 @@ an interrupted batch loses nothing that finished. A rerun skips a file whose man
 ``ok`` for the same input checksum, method and options and whose output still has the recorded
 checksum; it computes again a file that failed, changed, or whose output is missing or damaged.
 Before any work, a batch that would write over one of its inputs or a user's file is refused
-(:func:`check_outputs`), and so is a second batch into a folder that one is working on (a lock).
+(:func:`check_outputs`), and so is a second batch into a folder that one is working on (a lock),
+and local workers whose windows would not fit in memory together (:func:`check_memory`).
 The lock file goes when the batch ends, however it ends (an unreachable scheduler, Ctrl-C,
 SIGTERM), and so does an output folder the batch made and left empty.
 """
@@ -252,6 +253,8 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
                      "settings": settings})
     for key, e in old.items():          # inputs of earlier batches into the same folder
         entries.setdefault(key, e)
+    if not scheduler:       # a cluster's workers have memory of their own, not this machine's
+        check_memory(jobs, method, settings["chunk_s"], workers)
     for i, rec in engine.map_unordered(invert_one, jobs, workers=workers, scheduler=scheduler,
                                        desc="files", progress=progress, preload=WORKER_PRELOAD,
                                        worker_died="yield"):
@@ -271,6 +274,28 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
     return {"manifest": path, "ok": sum(e["status"] == "ok" for e in this),
             "failed": sum(e["status"] == "failed" for e in this), "skipped": skipped,
             "entries": this}
+
+
+def check_memory(jobs: list[dict], method: str, chunk_s: float, workers: int | None) -> None:
+    """Refuse, before any file is inverted, local workers whose windows would not fit in memory
+    together (:func:`validation.resources.check_workers_memory`): each file's own check saw
+    the memory there was as it started, before the other workers had taken theirs. A file
+    that cannot be read is left to fail on its own."""
+    from scenarios.signals import Signals
+
+    from . import engine, resources, streaming
+
+    cores = engine.default_workers()
+    at_once = min(cores, workers or cores, len(jobs))
+    records = []
+    for job in jobs:
+        try:
+            rows, dt = Signals.time_extent(job["input_path"])
+        except WagonInverseError:
+            continue
+        records.append(resources.Record(job["input"], rows, dt))
+    resources.check_workers_memory(records, method, at_once,
+                                   chunk_s if streaming.chunked(method) else None)
 
 
 # --- the command-line hook (``wagon-inverse invert``) -------------------------------------------

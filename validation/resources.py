@@ -209,6 +209,71 @@ def check_window_memory(where: str, method: str, rows: int, dt: float, chunk_s: 
         + advice)
 
 
+@dataclasses.dataclass(frozen=True)
+class Record:
+    """A record a worker will invert: ``label`` (its path), ``rows`` and time step ``dt`` [s]."""
+
+    label: str
+    rows: int
+    dt: float
+
+
+def check_workers_memory(records: list[Record], method: str, workers: int,
+                         chunk_s: float | None, chunk_flag: str = "--chunk-s",
+                         workers_flag: str = "--workers") -> None:
+    """Refuse, before any record is inverted, ``workers`` processes that would together need
+    more than :data:`MEMORY_FRACTION` of the available memory: each holds the toolkit
+    (:data:`BASE_BYTES`) and a window of its record, ``chunk_s`` [s] of it (None: the record
+    whole, a method without chunk overlaps), so ``workers`` windows are held at once where
+    :func:`check_window_memory` checked one (``invert 'DIR/*.parquet' --workers 8 --chunk-s
+    600`` on kalman records: eight 4 GB windows, refused by none). The processes at once are
+    taken to hold the largest of the windows. The advice names the longest chunk that fits for
+    that many workers and the most workers that fit with this chunk. A window's overlaps are
+    not known before its record's first pass: :func:`check_window_memory` checks them as each
+    record starts."""
+    if not records:
+        return
+    workers = max(1, min(int(workers), len(records)))
+    per_row = INVERSE_BYTES_PER_ROW.get(method, INVERSE_BYTES_PER_ROW_DEFAULT)
+
+    def window(r: Record) -> int:
+        return r.rows if chunk_s is None else min(r.rows, int(round(chunk_s / r.dt)))
+
+    needs = sorted((BASE_BYTES + window(r) * per_row for r in records), reverse=True)
+    need = sum(needs[:workers])
+    avail = available_memory()
+    limit = MEMORY_FRACTION * avail
+    if need <= limit:
+        return
+    fit = 0
+    while fit < workers and sum(needs[:fit + 1]) <= limit:
+        fit += 1
+    fewer = (f"{workers_flag} {fit}" if fit >= 1 else None)
+    share = limit / workers
+    largest = max(window(r) for r in records)
+    held = (f"{workers} windows of up to {largest:.3g} rows ({chunk_flag} {chunk_s:g} s)"
+            if chunk_s is not None else
+            f"{workers} records held whole (up to {largest:.3g} rows: no chunk overlap is "
+            "derived for the method)")
+    if chunk_s is not None:
+        # the longest chunk whose windows fit in a share: a record that fits whole in it
+        # sets no bound
+        bounds = [((share - BASE_BYTES) / per_row) * r.dt for r in records
+                  if BASE_BYTES + r.rows * per_row > share]
+        longest = min(bounds, default=chunk_s)
+        advice = (f"give {chunk_flag} of at most {longest:.0f} s for {workers_flag} {workers}"
+                  if longest >= 1.0 else f"no chunk fits {workers} workers at once")
+        if fewer:
+            advice += f", or {fewer} with {chunk_flag} {chunk_s:g}"
+    else:
+        advice = (f"give {fewer}" if fewer else "split the recordings into shorter files")
+    raise ResourceError(
+        f"{workers_flag} {workers}: {held} at once need about {_size(need)} of memory with "
+        f"method {method} ({workers} worker processes of up to {_size(needs[0])}): above the "
+        f"limit of {_size(limit)} ({MEMORY_FRACTION:.0%} of {_size(avail)} available); "
+        + advice)
+
+
 def _refuse_beyond_memory(where: str, need: float, what: str, detail: str, advice: str) -> None:
     """A :class:`ResourceError` where ``need`` [bytes] is above :data:`MEMORY_FRACTION` of the
     available memory: "``where``: ``what`` need about N of memory``detail``: above the limit
