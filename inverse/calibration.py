@@ -160,7 +160,8 @@ roll ×0.33 … ×3). An estimate at a bound of f is identified when its one-sid
 many standard errors lies outside that range (the data exclude what the prior allowed)."""
 
 BAND_FACTOR_CAP = 100.0
-"""Largest narrowed factor band (a primary roll stiffness calibrated to about zero)."""
+"""Largest narrowed factor band (a primary roll stiffness calibrated to about zero): the
+largest the option takes (``inverse.methods.kalman.MAX_BAND_FACTOR``)."""
 
 
 def calibrated_wagon(wagon: WagonParameters, factors: dict[str, float]) -> WagonParameters:
@@ -576,14 +577,19 @@ class Calibration:
     def band_options(self) -> dict[str, float]:
         """``kalman`` band options narrowed to the calibrated standard errors (identified
         parameters only): the stated uncertainty after calibration."""
+        from .methods.kalman import MAX_BAND_RELATIVE
+
         out = {}
         for e in self.estimates.values():
             if not e.identified:
                 continue
             p = PARAMETERS[e.name]
-            # a factor band: one standard error up (capped where the estimate is near zero)
+            # a factor band: one standard error up (capped where the estimate is near zero);
+            # a relative one within what the band option takes (an estimate pinned at the
+            # edge of its range)
             out[p.band_option] = (min(1.0 + e.se_relative, BAND_FACTOR_CAP)
-                                  if p.band_kind == "factor" else e.se_relative)
+                                  if p.band_kind == "factor"
+                                  else min(e.se_relative, MAX_BAND_RELATIVE))
         return out
 
     def provenance(self) -> dict[str, Any]:
@@ -1099,13 +1105,18 @@ def band_options_of(path) -> dict[str, float]:
     where = f"{path}: calibration.band_options"
     if not isinstance(opts, dict):
         raise ScenarioError(f"{where}: must be a table")
+    from .methods.kalman import KalmanOptions
+    from .options import check_value
+
     known = {p.band_option for p in PARAMETERS.values()}
     out = {}
     for k, v in opts.items():
         if k not in known:
             raise ScenarioError(f"{where}.{k}: unknown; one of {', '.join(sorted(known))}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                or v < 0:
-            raise ScenarioError(f"{where}.{k} = {v!r}: must be a finite number >= 0")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ScenarioError(f"{where}.{k} = {v!r}: must be a number")
+        # the option's own bounds, the file's key named (a hand-edited 15 for 0.15 was refused
+        # as the --band-* flag no one had given, a factor below 1 not at all here)
+        check_value(KalmanOptions, k, float(v), f"{where}.{k}")
         out[k] = float(v)
     return out

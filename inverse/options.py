@@ -75,6 +75,27 @@ class Options:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
+def option_problem(options: type, name: str, value) -> str | None:
+    """What is wrong with ``value`` for option ``name`` of the option set ``options`` (a
+    dataclass of :func:`option` fields), as the option set says when it is built ("must be
+    <= 2.0 (…)"); None where it is right."""
+    field = {f.name: f for f in dataclasses.fields(options)}[name]
+    try:
+        _check(field, value)
+    except ScenarioError as exc:
+        return str(exc).split(": ", 1)[1]
+    return None
+
+
+def check_value(options: type, name: str, value, where: str) -> None:
+    """Check ``value`` of option ``name`` as the option set does when it is built, for a value
+    given elsewhere (a wagon file's ``[calibration]`` table): the error names ``where`` (the
+    file's key) and the option."""
+    problem = option_problem(options, name, value)
+    if problem is not None:
+        raise ScenarioError(f"{where} = {value!r}: {problem} (it sets option {name})")
+
+
 def _check(f: dataclasses.Field, value) -> None:
     m = f.metadata
     kind = m["kind"]

@@ -164,6 +164,18 @@ def test_an_unreachable_scheduler_leaves_no_lock_and_no_empty_folder(folder, tmp
     assert not out.exists()
 
 
+def test_a_method_option_out_of_its_range_is_refused_before_any_file(folder, tmp_path, capsys):
+    """--band-wedge-friction 15 (15 % given as a number) was passed to every file's inversion,
+    and the batch recorded each file as failed with the library's name for the option."""
+    out = tmp_path / "out"
+    code = main(["invert", str(folder / "*.parquet"), "--out", str(out), "--method", "kalman",
+                 "--band-wedge-friction", "15", "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert "--band-wedge-friction = 15.0: must be <= 2.0" in err, err
+    assert not out.exists()
+
+
 def _tight_memory(monkeypatch, method, per_row, processes, rows):
     """Room for ``processes`` workers holding ``rows`` each, at ``per_row`` bytes; 4 cores."""
     from validation import engine, resources

@@ -329,6 +329,28 @@ def test_cli_calibrate_and_invert_with_the_wagon(tmp_path, capsys, wagon):
         cal.band_options_of(out)["band_wedge_friction"])
 
 
+def test_a_wagon_files_band_option_out_of_its_range_is_refused_naming_its_key(tmp_path, capsys,
+                                                                              wagon):
+    """A calibrated wagon file's band_options edited by hand (15 for 15 %, a factor below 1):
+    refused as the --band-* flag no one had given (or, below 1, not here at all); now the
+    file's key is named, before any record is read."""
+    rec = _record(wagon, duration_s=2.0)
+    path = tmp_path / "rec.parquet"
+    rec.write(path)
+    pred = tmp_path / "pred.parquet"
+    for key, value, problem in (("band_wedge_friction", 15, "must be <= 2.0"),
+                                ("band_primary_roll_factor", 0.5, "must be >= 1.0")):
+        w = tmp_path / f"{key}.toml"
+        w.write_text(f'load = "loaded"\n[calibration]\nrecords = ["r"]\n'
+                     f"[calibration.band_options]\n{key} = {value}\n")
+        rc, _, err = _cli(["invert", path, "--method", "kalman", "--wagon", w, "--out", pred],
+                          capsys)
+        _refused(rc, err, f"{w}: calibration.band_options.{key} = {float(value)}", problem,
+                 f"(it sets option {key})")
+        assert "--band" not in err
+    assert not pred.exists()
+
+
 def test_cli_calibrate_errors(tmp_path, capsys, wagon):
     rec = _record(wagon, duration_s=4.0)
     path = tmp_path / "rec.parquet"

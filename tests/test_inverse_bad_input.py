@@ -1,10 +1,13 @@
 """Bad input gets a clear error before any work, and the CLI writes nothing and exits != 0."""
+import re
+
 import numpy as np
 import pytest
 
 import inverse
 from scenarios import channels as ch
 from scenarios.errors import ScenarioError, SignalError
+from scenarios.wagon import WagonParameters
 from validation.cli import main
 
 
@@ -29,6 +32,73 @@ def test_unknown_option_is_named(quiet_run):
 def test_bad_option_value_is_named(method, option, value, quiet_run):
     with pytest.raises(ScenarioError, match=f"option {option} = "):
         inverse.invert(quiet_run(), method, **{option: value})
+
+
+def _numeric_options():
+    """(method, option description) of every numeric option of every method."""
+    return [(m, d) for m in inverse.METHODS for d in inverse.options_of(m).describe()
+            if d["kind"] in ("float", "int")]
+
+
+@pytest.mark.parametrize("method, desc", _numeric_options(),
+                         ids=[f"{m}-{d['name']}" for m, d in _numeric_options()])
+def test_every_numeric_option_is_range_checked(method, desc):
+    """No number is taken unchecked: each option has a lower bound, and NaN, infinity, a value
+    below the bound and one above an upper bound are each refused naming the option."""
+    name = desc["name"]
+    assert desc["gt"] is not None or desc["ge"] is not None, f"{method}.{name}: no lower bound"
+    low = desc["gt"] if desc["gt"] is not None else desc["ge"]
+    kind = float if desc["kind"] == "float" else int
+    bad = [low - 1] + ([low] if desc["gt"] is not None else [])
+    bad += [desc["le"] + 1] if desc["le"] is not None else []
+    bad += [float("nan"), float("inf")] if kind is float else [1.5]
+    cls = inverse.options_of(method)
+    for value in bad:
+        value = kind(value) if not (kind is int and isinstance(value, float)) else value
+        with pytest.raises(ScenarioError, match=f"option {name} = "):
+            cls.from_kwargs(method, **{name: value})
+    if desc["le"] is not None:
+        cls.from_kwargs(method, **{name: kind(desc["le"])})        # the bound itself is taken
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("band_wedge_friction", 15.0, "must be <= 2.0 (a fraction, 0.15 for 15 %"),
+    ("band_carbody_mass", 5.0, "must be <= 2.0"),
+    ("band_nest_stiffness", -0.05, "must be >= 0"),
+    ("band_centre_bowl_radius", float("nan"), "must be a finite number"),
+    ("band_primary_vertical_stiffness", 40.0, "must be <= 2.0"),
+    ("band_primary_roll_factor", 0.7, "must be >= 1"),
+    ("band_primary_roll_factor", 1e4, "must be <= 100"),
+    ("band_speed", 2.0, "must be <= 0.5 (a fraction, 0.01 for 1 %"),
+    ("band_sensor_position_m", 10.0, "must be <= 1.0 m"),
+    ("band_draws", -1, "must be >= 0"),
+    ("drift_bandwidth_hz", 1e4, "must be <= 0.5 Hz"),
+    ("drift_bandwidth_hz", 0.0, "must be > 0"),
+    ("track_class", 9, "must be <= 6 (the FRA track classes)"),
+])
+def test_a_band_option_out_of_its_range_is_named(option, value, message):
+    """The bands' stated uncertainties had no upper bound: a percentage given as a number
+    (``band_wedge_friction = 15`` for 15 %) made a band a hundred times wide without a word,
+    ``band_primary_roll_factor = 1e9`` one of 5e12 N, ``drift_bandwidth_hz = 1e4`` took the
+    car body's motion for the sensors' drift."""
+    with pytest.raises(ScenarioError, match=f"option {option} = .*: {re.escape(message)}"):
+        inverse.options_of("kalman").from_kwargs("kalman", **{option: value})
+
+
+def test_band_options_a_calibration_writes_are_within_the_options_bounds():
+    """A calibration pins a parameter at the edge of its range with a relative standard error
+    of up to about 2 (a primary pad stiffness at x0.1): it is capped at what the option takes,
+    as the factor band is, so that its wagon file is never refused by the invert it is for."""
+    from inverse import calibration as cal
+    from inverse.methods import kalman as method
+
+    assert cal.BAND_FACTOR_CAP == method.MAX_BAND_FACTOR
+    est = {n: cal.Estimate(n, 1.0, 0.1, 50.0, p.prior_sigma, True, "test")
+           for n, p in cal.PARAMETERS.items()}
+    bands = cal.Calibration(WagonParameters(), est, ["r"]).band_options()
+    assert bands["band_primary_vertical_stiffness"] == method.MAX_BAND_RELATIVE
+    assert bands["band_primary_roll_factor"] == method.MAX_BAND_FACTOR
+    inverse.options_of("kalman").from_kwargs("kalman", **bands)
 
 
 @pytest.mark.parametrize("method, column", [

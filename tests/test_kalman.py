@@ -287,6 +287,14 @@ def test_calibration_table_sets_the_parameter_bands(tmp_path, case1):
         method.band_options({"payload_std": 0.01})
     with pytest.raises(ScenarioError, match=r"carbody_mass_std = -0.1: must be a number >= 0"):
         method.band_options({"carbody_mass_std": -0.1})
+    # a percentage given as a number: the band option's own bound, the file's key named
+    with pytest.raises(ScenarioError, match=r"calibration\.wedge_friction_ratio_std = 15: a "
+                                            r"relative standard error; it sets option "
+                                            r"band_wedge_friction = 15, which must be <= 2"):
+        method.band_options({"wedge_friction_ratio_std": 15})
+    with pytest.raises(ScenarioError, match=r"calibration\.band_options\.band_speed = 3.0: "
+                                            r"must be <= 0.5 .*\(it sets option band_speed\)"):
+        method.band_options({"band_options": {"band_speed": 3.0}})
     # a weighed payload narrows the band at rest to its own share (hand calculation as above)
     from scenarios.wagon import GRAVITY
 

@@ -18,9 +18,30 @@ from .. import kalman
 from ..inputs import Inputs, detrend_linear
 from ..integration import LONGEST_WAVELENGTH_M, lowpass
 from ..options import (DetrendOptions, FilterOptions, LateralOptions, PrimaryRollOptions,
-                       RigidBodyOptions, option)
+                       RigidBodyOptions, check_value, option,
+                       option_problem)
 from ..registry import FIT_PASS_KEY, Estimate, Method, RecordFit, Streaming, decimate
 from . import _steps
+
+
+MAX_BAND_RELATIVE = 2.0
+"""Largest relative 1-sigma uncertainty of a band parameter [-]: twice the parameter itself (its
+band term takes it at three times its value). A calibration that pins a parameter at the edge
+of its range states up to about that much (a primary pad stiffness at x0.1: 2.0); beyond, the
+figure is a percentage given as a number (15 for 15 %) and the band is that many times wide."""
+_BAND_RELATIVE_WHY = (f"a fraction, 0.15 for 15 %: {MAX_BAND_RELATIVE:g} "
+                      f"({100 * MAX_BAND_RELATIVE:.0f} %) the most a calibration states")
+MAX_BAND_FACTOR = 100.0
+"""Largest 1-sigma factor of a factor band parameter [-] (the primary roll stiffness): what a
+calibration states at most (a stiffness calibrated to about zero)."""
+_BAND_FACTOR_WHY = (f"a factor per sigma, x{MAX_BAND_FACTOR:g} the most a calibration states; a "
+                    "relative uncertainty r is the factor 1 + r")
+MAX_BAND_SPEED = 0.5
+"""Largest relative 1-sigma uncertainty of the speed [-]: ±2 sigma are then ±100 % of the told
+speed (odometry is within a few per cent; the speed check warns far sooner)."""
+MAX_BAND_SENSOR_POSITION_M = 1.0
+"""Largest 1-sigma uncertainty of the car-body accelerometers' position [m]: ±2 m at 2 sigma is
+no known spot on the car body (a figure in centimetres given as metres: 10 for 0.1 m)."""
 
 
 @dataclass(frozen=True)
@@ -32,28 +53,39 @@ class BandOptions:
 
     band_carbody_mass: float = option(
         "float", 0.025, "band: car-body mass (payload) relative 1-sigma uncertainty (payload "
-        "known to ±5 %)", ge=0.0)
+        "known to ±5 %)", ge=0.0,
+        le=MAX_BAND_RELATIVE, why=_BAND_RELATIVE_WHY)
     band_primary_roll_factor: float = option(
         "float", math.sqrt(3.0), "band: primary roll stiffness 1-sigma factor (an assumed "
-        "value, x0.3 … x3 plausible; 1: known)", ge=1.0)
+        "value, x0.3 … x3 plausible; 1: known)", ge=1.0,
+        le=MAX_BAND_FACTOR, why=_BAND_FACTOR_WHY)
     band_wedge_friction: float = option(
         "float", 0.15, "band: wedge friction relative 1-sigma uncertainty (design range "
-        "0.08–0.13 about 0.10: ±30 %)", ge=0.0)
+        "0.08–0.13 about 0.10: ±30 %)", ge=0.0,
+        le=MAX_BAND_RELATIVE, why=_BAND_RELATIVE_WHY)
     band_centre_bowl_radius: float = option(
         "float", 0.1, "band: centre plate rocking radius relative 1-sigma uncertainty (an "
-        "assumed value standing for the plate's contact form too: ±20 %)", ge=0.0)
+        "assumed value standing for the plate's contact form too: ±20 %)", ge=0.0,
+        le=MAX_BAND_RELATIVE, why=_BAND_RELATIVE_WHY)
     band_primary_vertical_stiffness: float = option(
         "float", 0.4, "band: primary pads' vertical stiffness relative 1-sigma uncertainty (an "
         "assumed value, near rigid: x0.5 … x2; it moves the forces only where a rail impact "
-        "rings the wheelsets above the sideframe's pitch mode on its pads)", ge=0.0)
+        "rings the wheelsets above the sideframe's pitch mode on its pads)", ge=0.0,
+        le=MAX_BAND_RELATIVE, why=_BAND_RELATIVE_WHY)
     band_nest_stiffness: float = option(
         "float", 0.05, "band: spring nest vertical stiffness relative 1-sigma uncertainty "
-        "(coil tolerance ±10 %)", ge=0.0)
+        "(coil tolerance ±10 %)", ge=0.0,
+        le=MAX_BAND_RELATIVE, why=_BAND_RELATIVE_WHY)
     band_speed: float = option(
-        "float", 0.01, "band: speed relative 1-sigma uncertainty (odometry/GNSS ±2 %)", ge=0.0)
+        "float", 0.01, "band: speed relative 1-sigma uncertainty (odometry/GNSS ±2 %)", ge=0.0,
+        le=MAX_BAND_SPEED, why=f"a fraction, 0.01 for 1 %: ±2 sigma of more than "
+        f"±{200 * MAX_BAND_SPEED:.0f} % is no known speed")
     band_sensor_position_m: float = option(
         "float", 0.1, "band: car-body accelerometer position 1-sigma uncertainty along x and "
-        "y (mounted within ±0.2 m of its nominal spot)", unit="m", ge=0.0)
+        "y (mounted within ±0.2 m of its nominal spot)", unit="m", ge=0.0,
+        le=MAX_BAND_SENSOR_POSITION_M, why=f"±2 sigma of more than "
+        f"±{2 * MAX_BAND_SENSOR_POSITION_M:g} m is no known spot on the car body: metres, not "
+        "centimetres?")
 
 
 CALIBRATION_STD = {
@@ -83,8 +115,10 @@ def band_options(calibration: dict | None, where: str = "calibration") -> dict[s
     if isinstance(narrowed, dict):
         # the table `wagon-inverse calibrate` writes: its narrowed band options as they are
         fields = {f.name for f in dataclasses.fields(BandOptions)}
-        out.update({k: float(v) for k, v in narrowed.items() if k in fields
-                    and isinstance(v, (int, float)) and not isinstance(v, bool)})
+        for k, v in narrowed.items():
+            if k in fields and isinstance(v, (int, float)) and not isinstance(v, bool):
+                check_value(BandOptions, k, float(v), f"{where}.band_options.{k}")
+                out[k] = float(v)
     for key, value in (calibration or {}).items():
         if not key.endswith("_std"):
             continue
@@ -97,6 +131,12 @@ def band_options(calibration: dict | None, where: str = "calibration") -> dict[s
                                 "standard error)")
         option_name, kind = CALIBRATION_STD[key]
         out[option_name] = 1.0 + float(value) if kind == "factor" else float(value)
+        # within the band option's bounds (a percentage given as a number: 15 for 15 %)
+        problem = option_problem(BandOptions, option_name, out[option_name])
+        if problem is not None:
+            raise ScenarioError(f"{where}.{key} = {value!r}: a relative standard error; it "
+                                f"sets option {option_name} = {out[option_name]:g}, which "
+                                f"{problem}")
     return out
 
 
@@ -117,6 +157,15 @@ _BAND_DRAWS_WHY = (f"a band from N draws is off by about 1/sqrt(2N) of its noise
                    f"{MAX_BAND_DRAWS}; more only take time")
 
 
+MAX_DRIFT_BANDWIDTH_HZ = 0.5
+"""Highest ``drift_bandwidth_hz`` [Hz]: a fifth of the loaded car body's bounce (about 2 Hz;
+its pitch and roll on the nests 1.5–3 Hz, the drift high-pass's own bound,
+:func:`inverse.integration.drift_cutoff_hz`). A drift that wide is the car body's own motion,
+which the heights' model would then carry as the sensors' error (10 kHz was taken as given)."""
+_DRIFT_BANDWIDTH_WHY = ("a drift is slower than the car body's bounce, about 2 Hz: wider, its "
+                        "motion is taken for the sensors' drift")
+
+
 @dataclass(frozen=True)
 class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOptions,
                     PrimaryRollOptions, BandOptions):
@@ -129,7 +178,8 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
         "(default: the value of greatest likelihood on the record; online 0.01)", unit="m/s²",
         ge=0.0, optional=True)
     drift_bandwidth_hz: float = option("float", kalman.DRIFT_CUTOFF_HZ, "bandwidth of the "
-                                       "accelerometer drift", unit="Hz", gt=0.0)
+                                       "accelerometer drift", unit="Hz", gt=0.0,
+                                       le=MAX_DRIFT_BANDWIDTH_HZ, why=_DRIFT_BANDWIDTH_WHY)
     online: bool = option("bool", False, "causal filter only (online mode) instead of the RTS "
                                          "smoother")
     axlebox: bool = option("bool", True, "use the axlebox accelerations when all are present")
@@ -166,7 +216,8 @@ class KalmanOptions(FilterOptions, DetrendOptions, LateralOptions, RigidBodyOpti
                               "the sideframe twist (both), or none (off)",
                               choices=("wheelsets", "both", "off"))
     track_class: int = option("int", kalman.TRACK_CLASS, "FRA class of the track prior "
-                              "(1 roughest … 6)", ge=1)
+                              "(1 roughest … 6)", ge=min(fra.FRA_CLASSES),
+                              le=max(fra.FRA_CLASSES), why="the FRA track classes")
     longest_wavelength_m: float = option("float", LONGEST_WAVELENGTH_M, "longest track "
                                          "wavelength kept by the drift high-pass", unit="m",
                                          gt=0.0)

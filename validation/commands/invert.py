@@ -154,6 +154,8 @@ def run(args) -> int:
                 options.setdefault(name, v)
     elif args.load:
         wagon = WagonParameters(load=args.load)
+    flags = method_flags()
+    _check_options(args.method, options, flags)
     if batch.is_batch(args.run):
         if args.wagon:
             raise ScenarioError("--wagon: not for a batch (invert the files one by one)")
@@ -173,7 +175,6 @@ def run(args) -> int:
 
         rows, dt = Signals.time_extent(args.run)
         check_inverse_step("--step-s", options["step_s"], (rows - 1) * dt, dt)
-    flags = method_flags()
     # the command prints the result's warnings once, below: the library's log of each one (and
     # of the chunker's first pass, which inverts the fit record) would repeat them
     api_log = logging.getLogger("inverse.api")
@@ -197,10 +198,7 @@ def run(args) -> int:
             rows, wall = result.rows, result.wall_s
     except ScenarioError as exc:
         # the library names options as Python does; here they are flags, and the file is named
-        msg = str(exc)
-        for name, spec in flags.items():
-            msg = msg.replace(f"option {name} =", f"{spec['flag']} =")
-        raise ScenarioError(f"{args.run}: {msg}") from None
+        raise ScenarioError(f"{args.run}: {_flag_names(str(exc), flags)}") from None
     except (np.linalg.LinAlgError, FloatingPointError) as exc:
         # numerics that break on an option far outside its useful range: name what was given
         raise SignalError(f"{args.run}: method {args.method} failed numerically "
@@ -219,6 +217,31 @@ def run(args) -> int:
         print(f"aligned: {describe_alignment(result.info['alignment_s'])}")
     print(f"wrote {args.out} ({rows} rows, method {args.method}, {wall:.2f} s)")
     return 0
+
+
+NOT_METHOD_OPTIONS = ("carbody_sensor_height_m", "speed_source", "align")
+"""Keyword arguments of :func:`inverse.invert` the command gathers with the method's options."""
+
+
+def _check_options(method: str, options: dict, flags: dict) -> None:
+    """Refuse, before any file is read, a method option out of its range (``--band-wedge-friction
+    15``): a batch inverted every file to record the same error against each."""
+    import inverse
+    from scenarios.errors import ScenarioError
+
+    try:
+        inverse.get(method).make_options(
+            **{k: v for k, v in options.items() if k not in NOT_METHOD_OPTIONS})
+    except ScenarioError as exc:
+        raise ScenarioError(_flag_names(str(exc), flags)) from None
+
+
+def _flag_names(msg: str, flags: dict) -> str:
+    """``msg`` with the options named as their flags (``option lowpass_hz =`` ->
+    ``--lowpass-hz =``)."""
+    for name, spec in flags.items():
+        msg = msg.replace(f"option {name} =", f"{spec['flag']} =")
+    return msg
 
 
 def _load_of(load: str | None, wagon_file, run) -> str:
