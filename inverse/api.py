@@ -22,6 +22,7 @@ import pandas as pd
 
 from scenarios import channels as ch
 from scenarios.errors import InversionError, ScenarioError, SignalError
+from scenarios.layout import unread_warning
 from scenarios.signals import Signals, meta_number, numeric_column, sample_rate_warnings
 from scenarios.wagon import LOAD_STATES, WagonParameters
 
@@ -272,6 +273,8 @@ def prepare(signals: Signals, method: str = "full2d", wagon: WagonParameters | N
     warnings += _unread_axleboxes(signals, inputs, spec.name, delays)
     warnings += _stated_noise_warnings(signals.meta, inputs, opts)
     warnings += _constant_rails_warnings(inputs, spec)
+    # a file's channels a sensor layout did not read, where the method reads them
+    warnings += unread_warning(signals.meta, spec.required + spec.optional + spec.extra)
     if spec.optional and not lateral:
         warnings.append("lateral accelerations absent (or lateral=False): lateral SS forces "
                         "taken as zero")

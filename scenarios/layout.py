@@ -24,7 +24,13 @@ sensors measure a channel's direction but cannot give it at its nominal spot (on
 sensor on a sideframe, away from the nest) is an error that says what to add. The rail heights
 ``track_z_w1l`` … ``track_z_w4r`` that the paper's methods and ``rigidbody`` need are read from
 the file's columns of those names, unchanged, and so is its ``speed_kmh`` column where the
-layout names no speed source. The noise and drift of
+layout names no speed source (a ``speed_kmh`` column beside a layout's own speed source is an
+error naming both). An acceleration column of the file under its channels.md name that no
+sensor of the layout reads is left out (a layout reads what it lists; ``layout_minimal`` on a
+file with every channel is the minimal installation), named in the methods' warnings
+(:func:`unread_warning`); one that the layout also gives from its own sensors' columns is an
+error naming both, and so is a layout axis on a column whose channels.md name is not an
+acceleration's (a rail height read as one). The noise and drift of
 each channel follow from the sensors' through the same fit (``meta["channel_noise_rms"]``,
 ``meta["channel_drift_rms"]``).
 """
@@ -57,6 +63,28 @@ MAX_DELAY_S = 1.0
 CARBODY_SENSOR_HEIGHT_M = 0.70
 """Height of the nominal car-body channels [m] (``inverse.secondary.CARBODY_SENSOR_HEIGHT_M``):
 the lateral ones refer to it."""
+
+UNREAD_KEY = "layout_unread_channels"
+"""Metadata key of a table read through a layout: the acceleration channels the file had under
+their channels.md names that the layout does not read (:func:`unread_warning`)."""
+NOT_ACCELERATIONS = ("time",) + tuple(c for c in ch.EXTRA_COLUMNS if c != "time") + \
+    ch.TRACK_Z + tuple(ch.FORCES)
+"""Columns whose channels.md names say they hold something other than a sensor's acceleration."""
+
+
+def unread_warning(meta: dict, read: tuple[str, ...] | None = None) -> list[str]:
+    """The warning that a table read through a layout left out channels of the file
+    (:data:`UNREAD_KEY`): those of them in ``read`` (the channels a method reads; None: all)."""
+    names = [n for n in meta.get(UNREAD_KEY) or () if read is None or n in read]
+    if not names:
+        return []
+    listed = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6 else "")
+    return [f"{listed}: in the file under {'its' if len(names) == 1 else 'their'} channels.md "
+            f"name{'s' if len(names) > 1 else ''} but not in the sensor layout "
+            f"{meta.get('layout', '')!r}: left out (a layout reads only the sensors it lists; "
+            "to read one, list it as an [[accelerometer]] with that column at its nominal "
+            "spot)"]
+
 
 _DIRECTIONS = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0),
                "+z": (0, 0, 1), "-z": (0, 0, -1)}
@@ -166,6 +194,10 @@ class SensorLayout:
                     raise ScenarioError(f"{wa}.column: missing (the column in the data file)")
                 if col in columns:
                     raise ScenarioError(f"{wa}.column = {col!r}: used twice")
+                if col in NOT_ACCELERATIONS:
+                    # a rail height read as an acceleration (and passed on as a rail height)
+                    raise ScenarioError(f"{wa}.column = {col!r}: the channels.md name of "
+                                        f"{_what(col)}, not of an accelerometer's reading")
                 columns.add(col)
                 d = _direction(ax.get("direction"), f"{wa}.direction")
                 for k, other in enumerate(parsed):
@@ -222,7 +254,9 @@ class SensorLayout:
                 if ax.column not in df.columns:
                     raise SignalError(f"{where}: column {ax.column!r} (layout: {a.body} "
                                       f"accelerometer at {list(a.position_m)}) is missing")
+        read = {ax.column for a in self.accelerometers for ax in a.axes}
         out = {"time": numeric_column(df["time"], "time", where).to_numpy(float)}
+        made: dict[str, list[str]] = {}       # a channel the layout gives: the columns it is from
         noise: dict[str, float] = {}
         drift: dict[str, float] = {}
         for body in dict.fromkeys(a.body for a in self.accelerometers):
@@ -254,13 +288,39 @@ class SensorLayout:
                     continue   # a direction this body's sensors do not measure: left out
                 w = t @ S_pinv
                 out[name] = Y @ w
+                made[name] = [ax.column for a in sensors for ax in a.axes]
                 noise[name] = float(math.sqrt(np.sum((w * np.array(sig)) ** 2)))
                 drift[name] = float(math.sqrt(np.sum((w * np.array(sig_d)) ** 2)))
+        # a channel the file has under its channels.md name, unread by the layout: the layout's
+        # own is one more source of it (which is right no one can tell), else it is left out
+        # (warned of: the layout reads what it lists) where it was left out in silence
+        own = [c for c in ch.ACCELERATIONS if c in df.columns and c not in read]
+        both = [c for c in own if c in made]
+        if both:
+            c = both[0]
+            raise SignalError(
+                f"{where}: column {c!r} and the layout's {c} (from its columns "
+                f"{', '.join(map(repr, made[c]))}): two sources of one channel"
+                + (f" ({len(both) - 1} more: {', '.join(both[1:4])}"
+                   f"{' …' if len(both) > 4 else ''})" if len(both) > 1 else "")
+                + "; remove the column from the file or its sensors from the layout")
+        meta.pop(UNREAD_KEY, None)
+        if any(c not in made for c in own):
+            meta[UNREAD_KEY] = [c for c in own if c not in made]
         # rail heights (a track recording car's) and measured forces (load-cell wheelsets: what
         # calibrate identifies the wagon by) pass unchanged, under their channels.md names
         for c in ch.TRACK_Z + tuple(ch.FORCES):
             if c in df.columns and c not in out:
                 out[c] = numeric_column(df[c], c, where).to_numpy(float)
+        if "speed_kmh" in df.columns and (self.speed_value_kmh is not None or (
+                self.speed_column is not None and self.speed_column != "speed_kmh")):
+            # the layout's source won without a word (a braking run's column for a constant)
+            source = (f"speed.value_kmh = {self.speed_value_kmh:g}"
+                      if self.speed_value_kmh is not None
+                      else f"speed.column = {self.speed_column!r}")
+            raise SignalError(f"{where}: column 'speed_kmh' and the layout's {source}: two "
+                              "sources of the speed; remove the layout's [speed] table (the "
+                              "column is read) or the column from the file")
         if self.speed_value_kmh is not None:
             meta["speed_kmh"] = self.speed_value_kmh
         elif self.speed_column is not None:
@@ -285,6 +345,15 @@ class SensorLayout:
         df = pd.DataFrame({"time": [0.0, 1.0], **{ax.column: [0.0, 0.0] for a in
                                                    self.accelerometers for ax in a.axes}})
         return [c for c in self.apply(df, wagon=wagon).columns if c.startswith("acc_")]
+
+
+def _what(column: str) -> str:
+    """What a column of a channels.md name other than an acceleration holds."""
+    if column in ch.TRACK_Z:
+        return "a rail height"
+    if column in ch.FORCES:
+        return "a measured force"
+    return {"time": "the time", "speed_kmh": "the speed"}.get(column, "a distance")
 
 
 def _refuse_undetermined(name: str, direction, pos, sensors, where: str) -> None:

@@ -78,7 +78,7 @@ def test_a_speed_column_passes_where_the_layout_names_no_speed(fra_run):
     without a [speed] table, and the methods took the metadata's mean speed (equilibrium on a
     braking record 80 -> 40 km/h: 4.5 -> 5.3 % of Q0 off); a file without the metadata speed
     was refused as having none. It passes now, as the rail heights do; a layout's own speed
-    source still wins."""
+    source is read where the file has no such column (beside one: refused, below)."""
     sig = fra_run(duration_s=4.0)
     df = sig.data.copy()
     df["speed_kmh"] = np.linspace(70.0, 50.0, len(df))
@@ -87,8 +87,106 @@ def test_a_speed_column_passes_where_the_layout_names_no_speed(fra_run):
     np.testing.assert_array_equal(got.data["speed_kmh"], df["speed_kmh"])
     d = _layout_dict("paper")
     d["speed"] = {"value_kmh": 60.0}
-    got = SensorLayout.from_dict(d).apply(df, meta)
+    got = SensorLayout.from_dict(d).apply(df.drop(columns=["speed_kmh"]), meta)
     assert "speed_kmh" not in got.data and got.meta["speed_kmh"] == 60.0
+
+
+def test_standard_channels_the_layout_does_not_read_are_named_not_dropped_in_silence(case1):
+    """layout_minimal (car body and sideframes, vertical) on a file with every channel: its
+    lateral and axlebox channels were left out without a word. They are still left out (the
+    layout states the installation), and a method that would read them says which."""
+    got = SensorLayout.load_toml("layout_minimal").apply(case1.data, case1.meta)
+    unread = ch.ACC_CARBODY_Y + ch.ACC_SIDEFRAME_Y + ch.ACC_AXLEBOX_Z
+    assert got.meta["layout_unread_channels"] == list(unread)       # in channels.md's order
+    assert not any(c in got.data for c in unread)
+    res = inverse.invert(got, method="kalman", band_draws=0, band_parameters=False)
+    said = [w for w in res.warnings if "not in the sensor layout 'minimal'" in w]
+    assert len(said) == 1 and said[0].startswith("acc_carbody_y_b1, acc_carbody_y_b2, "), said
+    assert "and 8 more" in said[0] and "[[accelerometer]]" in said[0]
+    # simplified reads no lateral nor axlebox channel: nothing to say; every channel read: none
+    assert not any("sensor layout" in w for w in
+                   inverse.invert(got, method="simplified").warnings)
+    full = SensorLayout.load_toml("layout_paper").apply(case1.data, case1.meta)
+    assert "layout_unread_channels" not in full.meta
+
+
+def test_a_channel_both_in_the_file_and_given_by_the_layout_is_refused_naming_both(case1):
+    """A layout that reads its own column names (CB1Z …) for the car body, on a file that also
+    has acc_carbody_z_b1l: the layout's channel replaced the file's in silence."""
+    d = _layout_dict("minimal")
+    df = case1.data.copy()
+    for a in d["accelerometer"]:
+        if a["body"] == "carbody":
+            col = a["axes"][0]["column"]
+            a["axes"][0]["column"] = "CB_" + col[-3:]
+            df["CB_" + col[-3:]] = df[col]
+    with pytest.raises(SignalError, match=r"column 'acc_carbody_z_b1l' and the layout's "
+                                          r"acc_carbody_z_b1l \(from its columns 'CB_b1l', .*"
+                                          r"two sources of one channel \(3 more"):
+        SensorLayout.from_dict(d).apply(df, case1.meta)
+    got = SensorLayout.from_dict(d).apply(df.drop(columns=list(ch.ACC_CARBODY_Z)), case1.meta)
+    np.testing.assert_allclose(got.data["acc_carbody_z_b1l"], case1.data["acc_carbody_z_b1l"])
+
+
+def test_a_speed_column_beside_the_layouts_own_speed_source_is_refused_naming_both(fra_run):
+    sig = fra_run(duration_s=4.0)
+    df = sig.data.copy()
+    df["speed_kmh"] = np.linspace(70.0, 50.0, len(df))
+    df["v"] = df["speed_kmh"] / 3.6
+    for speed, source in (({"value_kmh": 60.0}, "speed.value_kmh = 60"),
+                          ({"column": "v", "units": "m/s"}, "speed.column = 'v'")):
+        d = _layout_dict("paper")
+        d["speed"] = speed
+        with pytest.raises(SignalError, match=f"column 'speed_kmh' and the layout's {source}: "
+                                              "two sources of the speed"):
+            SensorLayout.from_dict(d).apply(df, sig.meta)
+        got = SensorLayout.from_dict(d).apply(df.drop(columns=["speed_kmh"]), sig.meta)
+        assert got.speed_kmh == pytest.approx(60.0, rel=0.01)
+    d["speed"] = {"column": "speed_kmh"}            # the layout reads that column itself
+    np.testing.assert_allclose(SensorLayout.from_dict(d).apply(df, sig.meta).data["speed_kmh"],
+                               df["speed_kmh"])
+
+
+def test_invert_with_a_layout_says_what_it_left_out_and_refuses_two_sources(tmp_path, capsys,
+                                                                            fra_run):
+    from validation.cli import main
+
+    sig = fra_run(duration_s=4.0)
+    src = tmp_path / "run.parquet"
+    sig.write(src)
+    out = tmp_path / "p.parquet"
+    assert main(["invert", str(src), "--layout", "layout_minimal", "--method", "kalman",
+                 "--band-draws", "0", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "warning: acc_carbody_y_b1, " in text and "not in the sensor layout" in text, text
+    d = _layout_dict("minimal")
+    d["speed"] = {"value_kmh": 60.0}
+    lay = tmp_path / "lay.toml"
+    from scenarios.tomlio import write_toml_atomic
+
+    write_toml_atomic(lay, d)
+    df = sig.data.copy()
+    df["speed_kmh"] = 60.0
+    from scenarios.signals import Signals
+
+    Signals(df, sig.meta).write(src)
+    out.unlink()
+    assert main(["invert", str(src), "--layout", str(lay), "--method", "kalman",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "column 'speed_kmh' and the layout's speed.value_kmh = 60" in err, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("column, what", [("track_z_w1l", "a rail height"),
+                                          ("force_wr_z_w1l", "a measured force"),
+                                          ("speed_kmh", "the speed"), ("time", "the time")])
+def test_a_layout_axis_on_a_column_that_is_no_acceleration_is_refused(column, what):
+    d = _layout_dict("minimal")
+    d["accelerometer"][0]["axes"][0]["column"] = column
+    with pytest.raises(ScenarioError, match=f"column = '{column}': the channels.md name of "
+                                            f"{what}, not of an accelerometer's reading"):
+        SensorLayout.from_dict(d)
 
 
 def test_missing_column_is_named(case1):

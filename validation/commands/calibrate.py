@@ -67,6 +67,11 @@ def run(args) -> int:
     records, loads = [], set()
     for path in args.records:
         sig = read_with_layout(path, layout) if layout else Signals.read(path)
+        if layout:
+            from scenarios.layout import unread_warning
+
+            for w in unread_warning(sig.meta):
+                print(f"warning: {path}: {w}")
         if sig.meta.get("load") is not None:
             loads.add(sig.meta["load"])
         records.append(sig)
