@@ -96,6 +96,8 @@ def method_spec(text: str) -> tuple[str, dict]:
             raise argparse.ArgumentTypeError(f"{text!r}: options must be OPTION=VALUE") from None
         if isinstance(value, str) and value.lower() in ("true", "false"):
             value = value.lower() == "true"
+        elif item.partition("=")[2].strip().lstrip("+-").isdigit():
+            value = int(value)           # a count (band_draws=0), not a float
         options[key] = value
     return name, options
 
