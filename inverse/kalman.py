@@ -1063,6 +1063,14 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
         # with the drift as a state (unless the prior is off): the drift high-pass of a
         # double integration cannot tell a drift from a long rail wave
         if key in prior or (key == "sideframes" and prior and sensor_drift() > 0):
+            if key == "sideframes" and key in prior:
+                # the rail band only, as the axleboxes' below: above it the sideframe rings
+                # on its primary and takes the wedges' kicks, content of tens of m/s² that
+                # is not rail motion; as measurement noise it would swamp the long waves of
+                # the twist (Class 3 at 30 km/h: its variance 0.29 against 1e-4 m²/s⁴ in
+                # the band, the warp 14 against 4.5 kN RMS off), and the prior would put
+                # level track there (online by a causal low-pass: the heights' filter is)
+                acc_ = rail_band_lowpass(acc_, v, causal=online)
             est = height_estimators.get((key, v))
             if est is None:
                 var = levels.get(f"height_variance/{key}/{v!r}", lambda: HeightEstimator.
@@ -1086,9 +1094,15 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             info.get("drift_cutoff_hz", {}).get(key, math.inf), drift_cutoff(v))
         return _integrate_twice(acc_, dt, drift_cutoff(v), online)
 
-    def rail_band_lowpass(x, v):
-        # zero-phase, online too (a few ms)
+    def rail_band_lowpass(x, v, causal=False):
+        # zero-phase, online too (a few ms), unless ``causal``: one forward pass, from rest at
+        # the first sample
         fc = min(v / SHORTEST_WAVELENGTH_M, 0.4 / dt)
+        if causal:
+            memory[f"rail_band_causal/{v!r}"] = [butterworth_rate(fc, 2), None, 1.0]
+            sos, zi = _butterworth(2, fc * 2 * dt, "lowpass")
+            x = np.asarray(x, dtype=float)
+            return sps.sosfilt(sos, x, axis=0, zi=zi[:, :, None] * x[0])[0]
         memory[f"rail_band/{v!r}"] = [butterworth_rate(fc, 2)] * 2 + [1.0]
         return lowpass(x, dt, fc)
 

@@ -60,7 +60,8 @@ def test_static_wheel_loads_are_weight_over_eight(case1):
     assert total == pytest.approx(8 * q0, rel=1e-3)
 
 
-def test_online_mode_is_causal(case1):
+@pytest.mark.parametrize("prior", ["wheelsets", "both"])
+def test_online_mode_is_causal(case1, prior):
     inp = _no_track(case1)
     d = inp.data.copy()
     t_change = 3.0
@@ -68,7 +69,8 @@ def test_online_mode_is_causal(case1):
     for c in [c for c in d.columns if c.startswith("acc_")]:
         d.loc[late, c] += 0.5
     changed = Signals(d, inp.meta)
-    kw = dict(method="kalman", online=True, band_draws=0, band_parameters=False)
+    kw = dict(method="kalman", online=True, band_draws=0, band_parameters=False,
+              track_prior=prior)
     a = inverse.invert(inp, **kw).forces
     b = inverse.invert(changed, **kw).forces
     before = a.time < t_change - 0.01               # interpolation: one reduced-rate step
@@ -313,7 +315,8 @@ def test_calibration_table_sets_the_parameter_bands(tmp_path, case1):
 def test_track_class_outside_the_fra_classes_is_refused(case1):
     from scenarios.errors import ScenarioError
 
-    with pytest.raises(ScenarioError, match=r"option track_class = 7: must be one of 1\.\.6"):
+    with pytest.raises(ScenarioError, match=r"option track_class = 7: must be <= 6 \(the FRA "
+                                            r"track classes\)"):
         inverse.invert(_no_track(case1), method="kalman", track_class=7)
 
 
@@ -338,6 +341,34 @@ def test_a_wedge_kick_on_a_sideframe_is_internal_to_nest_and_sideframe(case1):
     # the front wheel of that sideframe gets about half the kick's m_sf a (the rest of the
     # pitch and roll split among the other wheels)
     assert abs(step) > 0.25 * wagon.sideframe.mass * 40.0
+
+
+def _warp(forces) -> np.ndarray:
+    """W = (F_1l − F_1r) − (F_2l − F_2r) of the nest forces [N]."""
+    d = [np.asarray(forces[f"force_ss_z_{b}l"]) - np.asarray(forces[f"force_ss_z_{b}r"])
+         for b in ch.BOGIES]
+    return d[0] - d[1]
+
+
+@pytest.mark.parametrize("case, share", [("case2", 0.33), ("case2_empty", 0.4)])
+def test_sideframe_twist_through_the_track_prior_keeps_the_warp(case, share, request):
+    # without axleboxes the sideframes' twist sets the nests' warp; integrated twice with the
+    # drift high-pass it loses the twist's long waves, which the nests feel as much as the
+    # short ones (Case 2 loaded: 15.3 kN RMS off a 27.9 kN RMS warp). Through the track
+    # prior on the sideframes' rail band it keeps them (4.2 kN); on the sideframe's whole
+    # band the wedge kicks and its ring on the primary, counted as measurement noise, put
+    # level track in their place (5.5 kN loaded, 6.8 of 8.2 kN empty)
+    truth = request.getfixturevalue(case)
+    load = truth.meta.get("load", "loaded")
+    kw = dict(wagon=WagonParameters().with_load(load), band_draws=0, band_parameters=False)
+    true = _warp(truth)
+    skip = int(0.5 / (truth.time[1] - truth.time[0]))
+
+    def error(**opts):
+        res = inverse.invert(_no_track(truth), method="kalman", **kw, **opts)
+        return float(np.sqrt(np.mean((_warp(res.forces) - true)[skip:] ** 2)))
+
+    assert error(track_prior="both") < share * error(track_prior="off")
 
 
 def test_empty_wagon_case2_without_track(case2_empty):

@@ -75,13 +75,15 @@ def test_kalman_chunked_equals_whole_file_with_a_seam_on_the_peak(recording, tmp
 
 
 @pytest.mark.slow
-def test_kalman_chunked_with_its_defaults_equals_whole_file(tmp_path, fra_run):
+@pytest.mark.parametrize("prior", ["wheelsets", "both"])
+def test_kalman_chunked_with_its_defaults_equals_whole_file(tmp_path, fra_run, prior):
     """The track prior's cross level smoother (13 s of memory each way at 60 km/h) sets the
-    overlaps: a 40 s record, forces and bands."""
+    overlaps: a 40 s record, forces and bands (``both``: the sideframes' rail band and their
+    twist through the prior too)."""
     sig = fra_run(duration_s=40.0)
     path = tmp_path / "fra40.parquet"
     sig.write(path)
-    worst, at_seam = _worst_seam_error((path, sig), tmp_path, "kalman")
+    worst, at_seam = _worst_seam_error((path, sig), tmp_path, "kalman", track_prior=prior)
     assert worst < TOLERANCE
     assert at_seam < TOLERANCE
 
