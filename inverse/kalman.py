@@ -700,11 +700,36 @@ def _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about=None, record=False) -
                       warp_about=about, record_warp=record)
 
 
+def _sideframe_reading(acc_sz, acc_w, dt, opts) -> np.ndarray:
+    """The sideframes' acceleration (n, 4) [m/s²] their balances take by
+    ``opts["sideframe_inertia"]`` (:func:`_forces`), from their own (``acc_sz``) and their
+    wheelsets' (``acc_w``, (n, 8)) accelerations."""
+    reading = opts["sideframe_inertia"]
+    if reading == "bounded" and not opts.get(MEASURED_WHEELSETS_KEY, False):
+        reading = "wheelsets"      # the bound needs the wheelsets' own measured motion
+    if reading == "wheelsets":
+        return _sideframe_of(acc_w)
+    if reading == "bounded":
+        return bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
+    return acc_sz
+
+
+def _wheel_motion(acc_w, wagon, dt, opts, lateral: bool) -> dict:
+    """:func:`inverse.equilibrium.wheel_motion` of the wheelsets' accelerations ``acc_w`` at
+    the options' speed (``lateral``: the balance has the primary's lateral forces)."""
+    return equilibrium.wheel_motion(acc_w, dt, opts[SPEED_KEY], wagon, lateral)
+
+
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
-            rb=None, about=None) -> dict:
+            rb=None, about=None, motion=None) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
     car body's nest forces, if already known for these kinematics; ``about``: a band term's
-    warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`).
+    warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`; ``motion``: the
+    wheels' pitch and lateral motion, :func:`_wheel_motion`, if already known for these
+    wheelset accelerations, this speed and the wagon parameters it reads
+    (:data:`_WHEEL_MOTION_FREE`)). The band terms that change none of what it is made of take
+    the estimate's: the same numbers, without the pitch filter's and the creep relaxation's
+    passes over the record (18 of the 26 force steps of an estimate with its default bands).
 
     The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is by
     default (``sideframe_inertia="bounded"``, with axleboxes) its own measured acceleration
@@ -717,17 +742,11 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     on the primary (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 % on the
     bristle-wedge truth)."""
     rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about)
-    reading = opts["sideframe_inertia"]
-    if reading == "bounded" and not opts.get(MEASURED_WHEELSETS_KEY, False):
-        reading = "wheelsets"      # the bound needs the wheelsets' own measured motion
-    if reading == "wheelsets":
-        acc_sz = _sideframe_of(acc_w)
-    elif reading == "bounded":
-        acc_sz = bounded_sideframe(acc_sz, _sideframe_of(acc_w), dt)
-    eq = equilibrium.bogie_equilibrium(rb["z"], acc_sz, acc_w, wagon, rb["y"], acc_sy,
-                                       z_w if opts["primary_roll"] else None,
-                                       **equilibrium.wheel_motion(acc_w, dt, opts[SPEED_KEY],
-                                                                  wagon, rb["y"] is not None))
+    sideframe_z = _sideframe_reading(acc_sz, acc_w, dt, opts)
+    if motion is None:
+        motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
+    eq = equilibrium.bogie_equilibrium(rb["z"], sideframe_z, acc_w, wagon, rb["y"], acc_sy,
+                                       z_w if opts["primary_roll"] else None, **motion)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
         out.update({ch.FORCE_SS_Y: rb["y"], ch.FORCE_PS_Y: eq["ps_y"],
@@ -1165,7 +1184,11 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                    record=opts["band_warp"] == "linear" and (draws > 0
                                                              or opts["band_parameters"]))
     about = rb.get("warp_path")
-    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb)
+    # the wheels' motion of the estimate's kinematics: each band term that changes neither
+    # the wheelsets' accelerations, nor the speed, nor what of the wagon it reads takes it as
+    # it is (:func:`_forces`)
+    motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
+    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb, motion=motion)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
@@ -1194,7 +1217,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     carried = []
     if opts["band_parameters"]:
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
-                                    kinematics, rail_estimator, carried, rb, about):
+                                    kinematics, rail_estimator, carried, rb, about, motion):
             for g in forces:
                 _add_squared_change(var[g], f2[g], forces[g])
         if opts["band_sideframe_inertia"]:
@@ -1215,8 +1238,9 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             for other in readings:
                 if other == own or (not has_ab and own == "bounded" and other == "wheelsets"):
                     continue
+                # the wheels' motion is the estimate's (the reading does not enter it)
                 f2 = _forces(*args, acc_w, z_w, z_sf, wagon, dt,
-                             {**opts, "sideframe_inertia": other}, rb=rb)
+                             {**opts, "sideframe_inertia": other}, rb=rb, motion=motion)
                 for g in forces:
                     d = np.abs(f2[g] - forces[g])
                     change[g] = d if g not in change else np.maximum(change[g], d)
@@ -1226,7 +1250,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
             for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb,
-                                     about):
+                                     about, motion):
                 for g in forces:
                     _add_squared_change(var[g], f2[g], forces[g])
     if wheelsets == "estimated" and rails is not None:
@@ -1260,18 +1284,23 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
 
 def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
-                      rail_estimator, carried, rb, about):
+                      rail_estimator, carried, rb, about, motion):
     """The forces with each stated uncertainty at one standard deviation (one at a time);
     ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces,
-    ``about`` its warp's recorded solution (None: each term's warp solved afresh)."""
+    ``about`` its warp's recorded solution (None: each term's warp solved afresh);
+    ``motion`` the nominal wheels' motion (:func:`_forces`), taken by each term that leaves
+    its inputs as they are."""
     for option, (name, kind) in PARAMETER_FIELDS.items():
         sigma = float(opts[option])
         if sigma == (1.0 if kind == "factor" else 0.0) or (
                 name == "primary_roll_stiffness" and not opts["primary_roll"]):
             continue
         carried.append(option)
+        # the wheels' motion reads the pads' stiffness (the pitch filter) and the car body's
+        # mass (the wheel load, the creep)
         yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
-                      rb=rb if name in _BOGIE_ONLY else None, about=about)
+                      rb=rb if name in _BOGIE_ONLY else None, about=about,
+                      motion=motion if name in _WHEEL_MOTION_FREE else None)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -1279,34 +1308,47 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         v = speed_ms * (1.0 + sigma)
         acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"], a["sideframe_z"],
                                          a.get("axlebox_z"), v, rail_estimator(v))
+        # its own wheelsets' accelerations (the rail estimator's at that speed): its own motion
         yield _forces(*args, acc_w2, z_w2, z_sf2, wagon, dt, opts, about=about)
     sigma = float(opts["band_sensor_position_m"])
     if sigma > 0:
         carried.append("band_sensor_position_m")
         for moved in _moved_sensors(args[0], wagon, sigma):
-            yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about)
+            # the car body's sensors only: the bogies' motion is the estimate's
+            yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about,
+                          motion=motion)
 
 
 _BOGIE_ONLY = ("primary_roll_stiffness", "primary_vertical_stiffness")
 """The band parameters the car body and its nests do not see: their forces are reused."""
 
+_WHEEL_MOTION_FREE = ("primary_roll_stiffness", "wedge_friction_ratio",
+                      "nest_vertical_stiffness", "centre_bowl_radius")
+"""The band parameters :func:`inverse.equilibrium.wheel_motion` does not read: the wheels'
+motion is reused. It reads the pads' vertical stiffness and damping (the sideframe's pitch on
+them), the sideframe's pitch inertia, the wheelbase, the wheelset's mass, the wheel radius,
+the sideframes' lateral position, the lateral creep coefficient at the static wheel load
+(the car body's mass) and the pads' lateral stiffness: a parameter not listed here (one added
+to :data:`PARAMETER_FIELDS` too) has its term's motion computed afresh."""
 
-def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about):
+
+def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about, motion):
     """The forces with one pair's estimated cross level moved by its error std (one at a
     time): each bogie's sideframes (``about``: their warp by the estimate's tangent), then
-    each wheelset."""
+    each wheelset. The heights do not enter the wheels' motion: the estimate's, ``motion``
+    (:func:`_forces`), is taken."""
     s_sf = cross_std.get("sideframes", 0.0)
     for b in range(2 if s_sf > 0 else 0):
         z2 = z_sf.copy()
         z2[:, 2 * b] += 0.5 * s_sf
         z2[:, 2 * b + 1] -= 0.5 * s_sf
-        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about)
+        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about, motion=motion)
     s_w = cross_std.get("wheelsets", 0.0)
     for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
         z2 = z_w.copy()
         z2[:, 2 * k] += 0.5 * s_w
         z2[:, 2 * k + 1] -= 0.5 * s_w
-        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb)
+        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb, motion=motion)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

@@ -475,3 +475,107 @@ def test_a_slow_told_speed_keeps_the_rail_delay_line_bounded(fra_run):
     res = inverse.invert(sig, method="kalman", band_draws=0, band_parameters=False)
     assert any("the speed looks wrong" in w for w in res.warnings), res.warnings
     assert all(np.isfinite(res.forces.data[c]).all() for c in ch.FORCE_WR_Z)
+
+
+def _without_axleboxes(sig: Signals) -> Signals:
+    return Signals(sig.data[[c for c in sig.columns if not c.startswith("acc_axlebox")]].copy(),
+                   sig.meta)
+
+
+def _forces_calls(monkeypatch, change):
+    """Every force step of an estimate through ``change(kwargs, calls)`` first (``calls``: the
+    keyword arguments of the calls before, as changed): the band terms' reuse of the
+    estimate's wheel motion switched off, or forced on."""
+    from inverse import kalman
+
+    original, calls = kalman._forces, []
+
+    def wrapped(*args, **kw):
+        kw = change(dict(kw), calls)
+        calls.append(kw)
+        return original(*args, **kw)
+
+    monkeypatch.setattr(kalman, "_forces", wrapped)
+    return calls
+
+
+def test_band_terms_reuse_the_estimates_wheel_motion_bit_for_bit(fra_run, monkeypatch):
+    """The band terms that change neither the wheelsets' accelerations, nor the speed, nor a
+    wagon parameter the wheels' motion reads take the estimate's wheel motion instead of
+    passing over the record again: the forces and every band are those of each term
+    computing its own, bit for bit (with axleboxes, and without: the rail estimator's
+    wheelsets, the sideframes' within the rail band)."""
+    sig = fra_run(duration_s=3.0)
+    for s, kw in ((sig, {}), (_without_axleboxes(sig), {}),
+                  (_without_axleboxes(sig), {"wheelsets": "sideframe"})):
+        reused = inverse.invert(s, method="kalman", **kw).forces.data
+        with monkeypatch.context() as m:
+            calls = _forces_calls(m, lambda kw, calls: {**kw, "motion": None})
+            afresh = inverse.invert(s, method="kalman", **kw).forces.data
+        assert len(calls) > 20              # the estimate and its band terms
+        assert list(reused.columns) == list(afresh.columns)
+        assert sum(c.startswith("std_") for c in reused.columns) == 40
+        for c in reused.columns:
+            assert np.array_equal(reused[c].to_numpy(), afresh[c].to_numpy()), (kw, c)
+
+
+@pytest.mark.parametrize("load, term", [("loaded", {"band_speed": 0.03}),
+                                        ("loaded", {"band_primary_vertical_stiffness": 0.4}),
+                                        ("empty", {"band_carbody_mass": 0.1})])
+def test_a_band_term_that_moves_the_wheel_motion_computes_its_own(fra_run, monkeypatch, load,
+                                                                  term):
+    """A band term whose wheelset accelerations (the speed's: the rail estimator at the other
+    speed), or a wagon parameter the wheels' motion reads (the pads' stiffness: the
+    sideframe's pitch filter; the car body's mass: the empty wagon's wheel load, the creep's
+    relaxation) differ from the estimate's computes its own motion: given the estimate's
+    instead, its band would be another."""
+    sig = _without_axleboxes(fra_run(duration_s=3.0))
+    sig = Signals(sig.data, dict(sig.meta, load=load))
+    kw = dict(method="kalman", band_draws=0, **{**NO_PARAMETERS, **term})
+
+    forced_terms = []
+
+    def nominal_motion(kw, calls):
+        # the first call is the estimate's, which hands its motion on where it is right
+        if kw.get("motion") is None and calls:
+            forced_terms.append(len(calls))
+            kw["motion"] = calls[0]["motion"]
+        return kw
+
+    own = inverse.invert(sig, **kw)
+    with monkeypatch.context() as m:
+        _forces_calls(m, nominal_motion)
+        forced = inverse.invert(sig, **kw)
+    assert own.info["band"]["parameters"] == forced.info["band"]["parameters"] == list(term)
+    assert forced_terms == [1]          # the term's own (the track prior's terms reuse it)
+    assert np.array_equal(own.forces[ch.FORCE_WR_Z[0]], forced.forces[ch.FORCE_WR_Z[0]])
+    std = [f"std_{c}" for c in ch.FORCE_WR_Z + ch.FORCE_WR_Y]
+    assert not np.array_equal(own.forces.data[std].to_numpy(), forced.forces.data[std].to_numpy())
+
+
+def test_wheel_motion_free_band_parameters_leave_it_bit_for_bit():
+    """The band parameters whose terms reuse the estimate's wheel motion
+    (kalman._WHEEL_MOTION_FREE) are none that :func:`inverse.equilibrium.wheel_motion`
+    reads, loaded or empty, with and without the primary's lateral forces, at a constant or
+    a varying speed; the others move it on one wagon at least."""
+    from inverse import equilibrium, kalman
+
+    rng = np.random.default_rng(7)
+    acc_w = rng.standard_normal((3000, 8))
+    moved = set()
+    for load in ("loaded", "empty"):
+        wagon = WagonParameters(load=load)
+        for speed in (16.7, np.linspace(10.0, 20.0, acc_w.shape[0])):
+            for lateral in (True, False):
+                nominal = equilibrium.wheel_motion(acc_w, 1e-3, speed, wagon, lateral)
+                for option, (name, kind) in kalman.PARAMETER_FIELDS.items():
+                    sigma = 3.0 if kind == "factor" else 0.3
+                    other = equilibrium.wheel_motion(
+                        acc_w, 1e-3, speed, kalman._perturbed(wagon, option, sigma), lateral)
+                    same = all(np.array_equal(other[k], nominal[k]) for k in nominal)
+                    if name in kalman._WHEEL_MOTION_FREE:
+                        assert same, (option, load, lateral)
+                    elif not same:
+                        moved.add(name)
+    assert moved == set(n for n, _ in kalman.PARAMETER_FIELDS.values()) - set(
+        kalman._WHEEL_MOTION_FREE)
