@@ -721,15 +721,18 @@ def _wheel_motion(acc_w, wagon, dt, opts, lateral: bool) -> dict:
 
 
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
-            rb=None, about=None, motion=None) -> dict:
+            rb=None, about=None, motion=None, sideframe_z=None) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
     car body's nest forces, if already known for these kinematics; ``about``: a band term's
     warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`; ``motion``: the
     wheels' pitch and lateral motion, :func:`_wheel_motion`, if already known for these
     wheelset accelerations, this speed and the wagon parameters it reads
-    (:data:`_WHEEL_MOTION_FREE`)). The band terms that change none of what it is made of take
-    the estimate's: the same numbers, without the pitch filter's and the creep relaxation's
-    passes over the record (18 of the 26 force steps of an estimate with its default bands).
+    (:data:`_WHEEL_MOTION_FREE`); ``sideframe_z``: the sideframes' acceleration as their
+    balances read it, :func:`_sideframe_reading`, if already known for these sideframe and
+    wheelset accelerations and this reading). The band terms that change none of what these
+    are made of take the estimate's: the same numbers, without the pitch filter's, the creep
+    relaxation's and the bound's moving maximum's passes over the record (18 of the 26 force
+    steps of an estimate with its default bands).
 
     The sideframe's inertia in its Newton–Euler balance, F_P = F_S + m_sf (a_sf + g), is by
     default (``sideframe_inertia="bounded"``, with axleboxes) its own measured acceleration
@@ -742,7 +745,8 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     on the primary (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 % on the
     bristle-wedge truth)."""
     rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about)
-    sideframe_z = _sideframe_reading(acc_sz, acc_w, dt, opts)
+    if sideframe_z is None:
+        sideframe_z = _sideframe_reading(acc_sz, acc_w, dt, opts)
     if motion is None:
         motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
     eq = equilibrium.bogie_equilibrium(rb["z"], sideframe_z, acc_w, wagon, rb["y"], acc_sy,
@@ -1184,11 +1188,13 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                    record=opts["band_warp"] == "linear" and (draws > 0
                                                              or opts["band_parameters"]))
     about = rb.get("warp_path")
-    # the wheels' motion of the estimate's kinematics: each band term that changes neither
-    # the wheelsets' accelerations, nor the speed, nor what of the wagon it reads takes it as
-    # it is (:func:`_forces`)
+    # the wheels' motion and the sideframes' reading of the estimate's kinematics: each band
+    # term that changes neither the wheelsets' nor the sideframes' accelerations, nor the
+    # speed, nor what of the wagon they read takes them as they are (:func:`_forces`)
     motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
-    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb, motion=motion)
+    sf_read = _sideframe_reading(args[2], acc_w, dt, opts)
+    forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb, motion=motion,
+                     sideframe_z=sf_read)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
@@ -1217,7 +1223,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     carried = []
     if opts["band_parameters"]:
         for f2 in _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
-                                    kinematics, rail_estimator, carried, rb, about, motion):
+                                    kinematics, rail_estimator, carried, rb, about, motion,
+                                    sf_read):
             for g in forces:
                 _add_squared_change(var[g], f2[g], forces[g])
         if opts["band_sideframe_inertia"]:
@@ -1250,7 +1257,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
             # the track prior's error: each bogie's sideframe cross level (the warp) and each
             # wheelset's (the primary roll moment) moved by its error std, one at a time
             for f2 in _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb,
-                                     about, motion):
+                                     about, motion, sf_read):
                 for g in forces:
                     _add_squared_change(var[g], f2[g], forces[g])
     if wheelsets == "estimated" and rails is not None:
@@ -1284,23 +1291,24 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
 
 
 def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms, kinematics,
-                      rail_estimator, carried, rb, about, motion):
+                      rail_estimator, carried, rb, about, motion, sf_read):
     """The forces with each stated uncertainty at one standard deviation (one at a time);
     ``carried`` gets the names of those carried; ``rb`` the nominal car body's nest forces,
     ``about`` its warp's recorded solution (None: each term's warp solved afresh);
-    ``motion`` the nominal wheels' motion (:func:`_forces`), taken by each term that leaves
-    its inputs as they are."""
+    ``motion``, ``sf_read`` the nominal wheels' motion and sideframes' reading
+    (:func:`_forces`), taken by each term that leaves their inputs as they are."""
     for option, (name, kind) in PARAMETER_FIELDS.items():
         sigma = float(opts[option])
         if sigma == (1.0 if kind == "factor" else 0.0) or (
                 name == "primary_roll_stiffness" and not opts["primary_roll"]):
             continue
         carried.append(option)
-        # the wheels' motion reads the pads' stiffness (the pitch filter) and the car body's
-        # mass (the wheel load, the creep)
+        # the sideframes' reading takes no wagon parameter; the wheels' motion the pads'
+        # stiffness (the pitch filter) and the car body's mass (the wheel load, the creep)
         yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
                       rb=rb if name in _BOGIE_ONLY else None, about=about,
-                      motion=motion if name in _WHEEL_MOTION_FREE else None)
+                      motion=motion if name in _WHEEL_MOTION_FREE else None,
+                      sideframe_z=sf_read)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -1316,7 +1324,7 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         for moved in _moved_sensors(args[0], wagon, sigma):
             # the car body's sensors only: the bogies' motion is the estimate's
             yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about,
-                          motion=motion)
+                          motion=motion, sideframe_z=sf_read)
 
 
 _BOGIE_ONLY = ("primary_roll_stiffness", "primary_vertical_stiffness")
@@ -1332,23 +1340,26 @@ the sideframes' lateral position, the lateral creep coefficient at the static wh
 to :data:`PARAMETER_FIELDS` too) has its term's motion computed afresh."""
 
 
-def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about, motion):
+def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about, motion,
+                   sf_read):
     """The forces with one pair's estimated cross level moved by its error std (one at a
     time): each bogie's sideframes (``about``: their warp by the estimate's tangent), then
-    each wheelset. The heights do not enter the wheels' motion: the estimate's, ``motion``
-    (:func:`_forces`), is taken."""
+    each wheelset. The heights enter neither the wheels' motion nor the sideframes' reading:
+    the estimate's, ``motion`` and ``sf_read`` (:func:`_forces`), are taken."""
     s_sf = cross_std.get("sideframes", 0.0)
     for b in range(2 if s_sf > 0 else 0):
         z2 = z_sf.copy()
         z2[:, 2 * b] += 0.5 * s_sf
         z2[:, 2 * b + 1] -= 0.5 * s_sf
-        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about, motion=motion)
+        yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about, motion=motion,
+                      sideframe_z=sf_read)
     s_w = cross_std.get("wheelsets", 0.0)
     for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
         z2 = z_w.copy()
         z2[:, 2 * k] += 0.5 * s_w
         z2[:, 2 * k + 1] -= 0.5 * s_w
-        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb, motion=motion)
+        yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb, motion=motion,
+                      sideframe_z=sf_read)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

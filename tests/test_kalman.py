@@ -485,7 +485,7 @@ def _without_axleboxes(sig: Signals) -> Signals:
 def _forces_calls(monkeypatch, change):
     """Every force step of an estimate through ``change(kwargs, calls)`` first (``calls``: the
     keyword arguments of the calls before, as changed): the band terms' reuse of the
-    estimate's wheel motion switched off, or forced on."""
+    estimate's wheel motion and sideframe reading switched off, or forced on."""
     from inverse import kalman
 
     original, calls = kalman._forces, []
@@ -500,17 +500,18 @@ def _forces_calls(monkeypatch, change):
 
 
 def test_band_terms_reuse_the_estimates_wheel_motion_bit_for_bit(fra_run, monkeypatch):
-    """The band terms that change neither the wheelsets' accelerations, nor the speed, nor a
-    wagon parameter the wheels' motion reads take the estimate's wheel motion instead of
-    passing over the record again: the forces and every band are those of each term
-    computing its own, bit for bit (with axleboxes, and without: the rail estimator's
-    wheelsets, the sideframes' within the rail band)."""
+    """The band terms that change neither the wheelsets' nor the sideframes' accelerations,
+    nor the speed, nor a wagon parameter the wheels' motion reads take the estimate's wheel
+    motion and sideframe reading instead of passing over the record again: the forces and
+    every band are those of each term computing its own, bit for bit (with axleboxes, and
+    without: the rail estimator's wheelsets, the sideframes' within the rail band)."""
     sig = fra_run(duration_s=3.0)
     for s, kw in ((sig, {}), (_without_axleboxes(sig), {}),
                   (_without_axleboxes(sig), {"wheelsets": "sideframe"})):
         reused = inverse.invert(s, method="kalman", **kw).forces.data
         with monkeypatch.context() as m:
-            calls = _forces_calls(m, lambda kw, calls: {**kw, "motion": None})
+            calls = _forces_calls(m, lambda kw, calls: {**kw, "motion": None,
+                                                        "sideframe_z": None})
             afresh = inverse.invert(s, method="kalman", **kw).forces.data
         assert len(calls) > 20              # the estimate and its band terms
         assert list(reused.columns) == list(afresh.columns)
@@ -519,16 +520,20 @@ def test_band_terms_reuse_the_estimates_wheel_motion_bit_for_bit(fra_run, monkey
             assert np.array_equal(reused[c].to_numpy(), afresh[c].to_numpy()), (kw, c)
 
 
-@pytest.mark.parametrize("load, term", [("loaded", {"band_speed": 0.03}),
-                                        ("loaded", {"band_primary_vertical_stiffness": 0.4}),
-                                        ("empty", {"band_carbody_mass": 0.1})])
-def test_a_band_term_that_moves_the_wheel_motion_computes_its_own(fra_run, monkeypatch, load,
-                                                                  term):
+@pytest.mark.parametrize("load, term, given", [
+    ("loaded", {"band_speed": 0.03}, "motion"),
+    ("loaded", {"band_primary_vertical_stiffness": 0.4}, "motion"),
+    ("empty", {"band_carbody_mass": 0.1}, "motion"),
+    ("loaded", {"band_speed": 0.03}, "sideframe_z"),
+    ("loaded", {"band_sideframe_inertia": True}, "sideframe_z")])
+def test_a_band_term_that_moves_what_the_balance_reads_computes_its_own(fra_run, monkeypatch,
+                                                                      load, term, given):
     """A band term whose wheelset accelerations (the speed's: the rail estimator at the other
     speed), or a wagon parameter the wheels' motion reads (the pads' stiffness: the
     sideframe's pitch filter; the car body's mass: the empty wagon's wheel load, the creep's
-    relaxation) differ from the estimate's computes its own motion: given the estimate's
-    instead, its band would be another."""
+    relaxation) differ from the estimate's computes its own motion, and one whose wheelsets
+    or reading differ (the speed's; the sideframe inertia's other reading) its own sideframe
+    reading: given the estimate's instead, its band would be another."""
     sig = _without_axleboxes(fra_run(duration_s=3.0))
     sig = Signals(sig.data, dict(sig.meta, load=load))
     kw = dict(method="kalman", band_draws=0, **{**NO_PARAMETERS, **term})
@@ -536,10 +541,10 @@ def test_a_band_term_that_moves_the_wheel_motion_computes_its_own(fra_run, monke
     forced_terms = []
 
     def nominal_motion(kw, calls):
-        # the first call is the estimate's, which hands its motion on where it is right
-        if kw.get("motion") is None and calls:
+        # the first call is the estimate's, which hands its own on where it is right
+        if kw.get(given) is None and calls:
             forced_terms.append(len(calls))
-            kw["motion"] = calls[0]["motion"]
+            kw[given] = calls[0][given]
         return kw
 
     own = inverse.invert(sig, **kw)
