@@ -721,13 +721,13 @@ def _wheel_motion(acc_w, wagon, dt, opts, lateral: bool) -> dict:
 
 
 def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
-            rb=None, about=None, motion=None, sideframe_z=None) -> dict:
+            rb=None, about=None, motion=None, sideframe_acc=None) -> dict:
     """Step 3: nest, primary and wheel–rail forces from (estimated) kinematics (``rb``: the
     car body's nest forces, if already known for these kinematics; ``about``: a band term's
     warp by the tangent of the estimate's, :mod:`inverse.warp_tangent`; ``motion``: the
     wheels' pitch and lateral motion, :func:`_wheel_motion`, if already known for these
     wheelset accelerations, this speed and the wagon parameters it reads
-    (:data:`_WHEEL_MOTION_FREE`); ``sideframe_z``: the sideframes' acceleration as their
+    (:data:`_WHEEL_MOTION_FREE`); ``sideframe_acc``: the sideframes' acceleration as their
     balances read it, :func:`_sideframe_reading`, if already known for these sideframe and
     wheelset accelerations and this reading). The band terms that change none of what these
     are made of take the estimate's: the same numbers, without the pitch filter's, the creep
@@ -745,11 +745,11 @@ def _forces(acc_cz, acc_cy, acc_sz, acc_sy, acc_w, z_w, z_sf, wagon, dt, opts,
     on the primary (Class 3, 20–50 km/h: wheel unloading over-predicted by 27–40 % on the
     bristle-wedge truth)."""
     rb = rb or _car_body(acc_cz, acc_cy, z_sf, wagon, dt, opts, about)
-    if sideframe_z is None:
-        sideframe_z = _sideframe_reading(acc_sz, acc_w, dt, opts)
+    if sideframe_acc is None:
+        sideframe_acc = _sideframe_reading(acc_sz, acc_w, dt, opts)
     if motion is None:
         motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
-    eq = equilibrium.bogie_equilibrium(rb["z"], sideframe_z, acc_w, wagon, rb["y"], acc_sy,
+    eq = equilibrium.bogie_equilibrium(rb["z"], sideframe_acc, acc_w, wagon, rb["y"], acc_sy,
                                        z_w if opts["primary_roll"] else None, **motion)
     out = {ch.FORCE_SS_Z: rb["z"], ch.FORCE_PS_Z: eq["ps_z"], ch.FORCE_WR_Z: eq["wr_z"]}
     if rb["y"] is not None:
@@ -1194,7 +1194,7 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     motion = _wheel_motion(acc_w, wagon, dt, opts, rb["y"] is not None)
     sf_read = _sideframe_reading(args[2], acc_w, dt, opts)
     forces = _forces(*args, acc_w, z_w, z_sf, wagon, dt, opts, rb=rb, motion=motion,
-                     sideframe_z=sf_read)
+                     sideframe_acc=sf_read)
 
     var = {g: np.zeros_like(v) for g, v in forces.items()}
     # sensor noise: draws through the same estimators and force equations
@@ -1308,7 +1308,7 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         yield _forces(*args, acc_w, z_w, z_sf, _perturbed(wagon, option, sigma), dt, opts,
                       rb=rb if name in _BOGIE_ONLY else None, about=about,
                       motion=motion if name in _WHEEL_MOTION_FREE else None,
-                      sideframe_z=sf_read)
+                      sideframe_acc=sf_read)
     sigma = float(opts["band_speed"])
     if sigma > 0:
         # the speed sets the rail delay line (2 L_w / V), the rail band and the drift cutoff
@@ -1324,7 +1324,7 @@ def _parameter_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, acc, a, speed_ms,
         for moved in _moved_sensors(args[0], wagon, sigma):
             # the car body's sensors only: the bogies' motion is the estimate's
             yield _forces(moved, *args[1:], acc_w, z_w, z_sf, wagon, dt, opts, about=about,
-                          motion=motion, sideframe_z=sf_read)
+                          motion=motion, sideframe_acc=sf_read)
 
 
 _BOGIE_ONLY = ("primary_roll_stiffness", "primary_vertical_stiffness")
@@ -1352,14 +1352,14 @@ def _height_forces(args, acc_w, z_w, z_sf, wagon, dt, opts, cross_std, rb, about
         z2[:, 2 * b] += 0.5 * s_sf
         z2[:, 2 * b + 1] -= 0.5 * s_sf
         yield _forces(*args, acc_w, z_w, z2, wagon, dt, opts, about=about, motion=motion,
-                      sideframe_z=sf_read)
+                      sideframe_acc=sf_read)
     s_w = cross_std.get("wheelsets", 0.0)
     for k in range(4 if s_w > 0 and opts["primary_roll"] else 0):
         z2 = z_w.copy()
         z2[:, 2 * k] += 0.5 * s_w
         z2[:, 2 * k + 1] -= 0.5 * s_w
         yield _forces(*args, acc_w, z2, z_sf, wagon, dt, opts, rb=rb, motion=motion,
-                      sideframe_z=sf_read)
+                      sideframe_acc=sf_read)
 
 
 WHEEL_SIDEFRAME = np.array([0, 1, 0, 1, 2, 3, 2, 3])

@@ -511,7 +511,7 @@ def test_band_terms_reuse_the_estimates_wheel_motion_bit_for_bit(fra_run, monkey
         reused = inverse.invert(s, method="kalman", **kw).forces.data
         with monkeypatch.context() as m:
             calls = _forces_calls(m, lambda kw, calls: {**kw, "motion": None,
-                                                        "sideframe_z": None})
+                                                        "sideframe_acc": None})
             afresh = inverse.invert(s, method="kalman", **kw).forces.data
         assert len(calls) > 20              # the estimate and its band terms
         assert list(reused.columns) == list(afresh.columns)
@@ -524,8 +524,8 @@ def test_band_terms_reuse_the_estimates_wheel_motion_bit_for_bit(fra_run, monkey
     ("loaded", {"band_speed": 0.03}, "motion"),
     ("loaded", {"band_primary_vertical_stiffness": 0.4}, "motion"),
     ("empty", {"band_carbody_mass": 0.1}, "motion"),
-    ("loaded", {"band_speed": 0.03}, "sideframe_z"),
-    ("loaded", {"band_sideframe_inertia": True}, "sideframe_z")])
+    ("loaded", {"band_speed": 0.03}, "sideframe_acc"),
+    ("loaded", {"band_sideframe_inertia": True}, "sideframe_acc")])
 def test_a_band_term_that_moves_what_the_balance_reads_computes_its_own(fra_run, monkeypatch,
                                                                       load, term, given):
     """A band term whose wheelset accelerations (the speed's: the rail estimator at the other
