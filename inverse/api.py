@@ -203,7 +203,9 @@ def _detrended_first(spec, opts, inputs: Inputs):
         return inputs, opts
     lines = detrend_linear(np.column_stack([inputs.columns[n] for n in names]))
     columns = {**inputs.columns, **{n: lines[:, j] for j, n in enumerate(names)}}
-    return (dataclasses.replace(inputs, columns=MappingProxyType(columns)),
+    meta = {**inputs.meta, registry.RECORD_DETREND_KEY: {"rows": len(inputs.time)}}
+    return (dataclasses.replace(inputs, columns=MappingProxyType(columns),
+                                meta=MappingProxyType(meta)),
             dataclasses.replace(opts, detrend=False))
 
 

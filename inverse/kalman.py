@@ -64,7 +64,7 @@ from .carbody import rigid_body
 from .track_plane import to_track_plane
 from .warp import sideframe_from_track
 from .integration import (LONGEST_WAVELENGTH_M, _butterworth, double_integrate, drift_cutoff_hz,
-                          lowpass, output_array, zero_phase)
+                          line_slope, lowpass, output_array, zero_phase)
 
 PARAMETER_FIELDS = {
     # option (one standard deviation): wagon parameter, kind
@@ -890,7 +890,8 @@ FIT_KEY = "kalman_fit"
 """Metadata key of a record's fitted levels (:class:`Levels`, from a first pass over the whole
 record), given to each window of a chunked inversion."""
 
-from .registry import FIRST_ROW_KEY  # noqa: E402  (a window's first row: the bands' draws)
+from .registry import FIRST_ROW_KEY, RECORD_DETREND_KEY  # noqa: E402,F401  (a window's first
+# row and what was taken off the record before: the bands' draws)
 
 STITCHED_KEY = "kalman_calibration_record"
 """Metadata key (true) of a record made of the blocks of :func:`calibration_rows` end to end,
@@ -937,6 +938,73 @@ def row_normals(seed: tuple[int, ...], first_row: int, n: int, m: int) -> np.nda
     out = np.concatenate([np.random.default_rng((*seed, b)).standard_normal((DRAW_BLOCK_ROWS, m))
                           for b in range(b0, b1)])
     return out[first_row - b0 * DRAW_BLOCK_ROWS:][:n]
+
+
+def record_trend(meta: dict, detrend: bool, online: bool, n: int,
+                 calibration_rows: int) -> tuple[str, int] | None:
+    """What was taken off the record's accelerations, as its noise draws take it off theirs:
+    ("rows", N) the straight line over the record's N rows, ("bias_rows", k) the mean of its
+    first k rows, None nothing. ``detrend``: the method takes it off here (``online``: the
+    bias of the first ``calibration_rows``, else the line of these ``n`` rows); else what the
+    metadata says was taken off before (:data:`inverse.registry.RECORD_DETREND_KEY`)."""
+    if detrend:
+        return ("bias_rows", min(n, calibration_rows)) if online else ("rows", n)
+    told = meta.get(RECORD_DETREND_KEY)
+    if not told:
+        return None
+    try:
+        (kind, rows), = dict(told).items()
+        rows = int(rows)
+    except (TypeError, ValueError):
+        kind, rows = None, 0
+    if kind not in ("rows", "bias_rows") or rows < 1:
+        raise ScenarioError(f"metadata {RECORD_DETREND_KEY} = {told!r}: must be {{'rows': N}} "
+                            "or {'bias_rows': k} with a count of rows ≥ 1")
+    return str(kind), int(rows)
+
+
+@functools.lru_cache(maxsize=64)
+def _draw_line(seed: tuple[int, ...], trend: tuple[str, int], m: int):
+    """Mean and slope per row (m,) of the draws :func:`row_normals` gives the record's rows
+    for ``seed``, as ``trend`` fits them (:func:`record_trend`), block by block (a long
+    record's draws are never held whole)."""
+    kind, rows = trend
+    centre = 0.5 * (rows - 1)
+    total, moment = np.zeros(m), np.zeros(m)
+    for b in range(-(-rows // DRAW_BLOCK_ROWS)):
+        x = np.random.default_rng((*seed, b)).standard_normal((DRAW_BLOCK_ROWS, m))
+        x = x[:rows - b * DRAW_BLOCK_ROWS]
+        total += x.sum(axis=0)
+        if kind == "rows":
+            moment += (np.arange(b * DRAW_BLOCK_ROWS, b * DRAW_BLOCK_ROWS + len(x))
+                       - centre) @ x
+    slope = moment / (rows * (rows * rows - 1.0) / 12.0) if kind == "rows" and rows > 1 \
+        else np.zeros(m)
+    mean = total / rows
+    mean.flags.writeable = slope.flags.writeable = False
+    return mean, slope
+
+
+def detrended_normals(seed: tuple[int, ...], first_row: int, n: int, m: int,
+                      trend: tuple[str, int] | None) -> np.ndarray:
+    """:func:`row_normals` less what ``trend`` took off the record's data
+    (:func:`record_trend`), fitted to the whole record's draws: the noise of the data was
+    taken off with it (a draw's mean and slope over a 20 s record, σ/√n and so, are what a
+    smoother of a mode without signal makes a slow ramp of, and the track prior mm of
+    twist)."""
+    x = row_normals(seed, first_row, n, m)
+    if trend is not None and first_row == 0 and n >= trend[1]:
+        # the whole record (or, online, its first rows) at hand: fitted on these draws
+        if trend[0] == "rows" and n == trend[1]:
+            return x - x.mean(axis=0) - np.multiply.outer(
+                np.arange(n, dtype=float) - 0.5 * (n - 1), line_slope(x))
+        if trend[0] == "bias_rows":
+            return x - x[:trend[1]].mean(axis=0)
+    if trend is not None:
+        mean, slope = _draw_line(tuple(seed), trend, m)
+        k = np.arange(first_row, first_row + n, dtype=float) - 0.5 * (trend[1] - 1)
+        x -= mean + np.multiply.outer(k, slope)
+    return x
 
 
 _DRAW_GROUPS = ("carbody_z", "carbody_y", "sideframe_z", "sideframe_y", "axlebox_z")
@@ -993,7 +1061,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
                     wagon: WagonParameters, opts: dict, noise: dict[str, np.ndarray],
                     info: dict, distance_m: np.ndarray | None = None,
                     levels: Levels | None = None, first_row: int = 0,
-                    stitched: bool = False, fit_only: bool = False) -> tuple[dict, dict]:
+                    stitched: bool = False, fit_only: bool = False,
+                    trend: tuple[str, int] | None = None) -> tuple[dict, dict]:
     """Steps 1–4. ``acc``: "carbody_z" (n,4), "sideframe_z" (n,4) and optionally "carbody_y"
     (n,2), "sideframe_y" (n,4), "axlebox_z" (n,8) [m/s², detrended]; ``noise``: the same keys,
     noise RMS per column [m/s²]; ``distance_m`` (n,): the distance run per sample where the
@@ -1003,7 +1072,8 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     ``stitched``: ``acc`` is the blocks of :func:`calibration_rows` end to end;
     ``fit_only``: a first pass, of which only the levels and the memories (``info``) are used:
     the bands' kinematics are fitted as with bands (their levels, their models' memories),
-    their forces are not computed (the std is zero).
+    their forces are not computed (the std is zero); ``trend``: what was taken off the
+    record's accelerations (:func:`record_trend`), which its noise draws take off theirs.
     Returns (forces per channel group, std per channel group); ``info["fit"]``: the levels."""
     online = bool(opts["online"])
     levels = levels or Levels()
@@ -1203,11 +1273,12 @@ def estimate_forces(acc: dict[str, np.ndarray], dt: float, speed_ms: float,
     for i in range(draws):
         # one draw at a time (a record's rows hold one draw's noise, not all of them at
         # once); the variance is summed into ``var`` (zero before: the same sum)
-        e = {k: apply_smoothers(sm[k], row_normals((SEED, i, _DRAW_GROUPS.index(k)), first_row,
-                                                   *v.shape) * noise[k], online)
+        e = {k: apply_smoothers(sm[k], detrended_normals((SEED, i, _DRAW_GROUPS.index(k)),
+                                                         first_row, *v.shape, trend)
+                                * noise[k], online)
              for k, v in acc.items()}
-        e_sz_raw = row_normals((SEED, i, len(_DRAW_GROUPS)), first_row,
-                               *acc["sideframe_z"].shape) * sf_total
+        e_sz_raw = detrended_normals((SEED, i, len(_DRAW_GROUPS)), first_row,
+                                     *acc["sideframe_z"].shape, trend) * sf_total
         acc_w2, z_w2, z_sf2 = kinematics(acc["sideframe_z"] + e_sz_raw,
                                          a["sideframe_z"] + e["sideframe_z"],
                                          a["axlebox_z"] + e["axlebox_z"] if has_ab else None)

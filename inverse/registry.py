@@ -26,6 +26,13 @@ FIRST_ROW_KEY = "record_first_row"
 """Metadata key of a window's first row in the record it comes from (a chunked inversion gives
 it to every window; a method that draws noise by row of the record reads it)."""
 
+RECORD_DETREND_KEY = "record_detrend"
+"""Metadata key of what was taken off the accelerations over the whole record before a method
+saw them, where the method was told not to detrend itself (a chunked inversion's windows and
+fit pass, channels read late): ``{"rows": N}`` the straight line fitted over the record's N
+rows, ``{"bias_rows": k}`` the mean of its first k rows (online). A method whose bands draw
+noise by row of the record takes the same off its draws."""
+
 SPEED_FACTOR_KEY = "record_speed_factor"
 """Metadata key of the factor a chunked inversion found for the whole record's speed (the
 bogies' delay, ``speed_source="bogies"``), given to every window so that all scale the told

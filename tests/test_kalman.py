@@ -80,13 +80,20 @@ def test_online_mode_is_causal(case1, prior):
         assert not np.allclose(a[c][after], b[c][after])
 
 
-def test_bands_cover_and_grow_with_noise(case1):
+@pytest.mark.parametrize("options", [{}, {"axlebox": False, "track_prior": "both"}],
+                         ids=["defaults", "no-axleboxes-both"])
+def test_bands_cover_and_grow_with_noise(case1, options):
+    """With the sideframes' twist through the track prior (``both``) the noise draws must be
+    detrended as the data are: a draw's mean and slope over the record, which the smoother of
+    a mode without signal (Case 1's twist) turns into a ramp and the prior into mm of twist,
+    made the band 2.4x what the noise did."""
     from scenarios.sensors import SensorModel
 
     # the sensor-noise part of the band alone (the parameter part: the tests below)
-    clean = inverse.invert(_no_track(case1), method="kalman", band_parameters=False)
+    kw = dict(method="kalman", band_parameters=False, **options)
+    clean = inverse.invert(_no_track(case1), **kw)
     noisy_in = _no_track(SensorModel(noise_rms=0.2, seed=3).apply(case1))
-    noisy = inverse.invert(noisy_in, method="kalman", band_parameters=False)
+    noisy = inverse.invert(noisy_in, **kw)
     for c in ch.FORCE_WR_Z:
         assert np.all(clean.forces[f"std_{c}"] > 0)
         assert np.mean(noisy.forces[f"std_{c}"]) > np.mean(clean.forces[f"std_{c}"])

@@ -8,7 +8,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import inverse
-from scenarios.errors import SignalError
+from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import META_KEY, Signals
 from scenarios.wagon import WagonParameters
 from validation import streaming
@@ -167,6 +167,64 @@ def test_kalman_noise_draws_are_drawn_by_row():
     np.testing.assert_array_equal(kalman.row_normals((1, 2), 5_000, 9_000, 3),
                                   whole[5_000:14_000])
     assert abs(whole.std() - 1.0) < 0.02
+
+
+def test_kalman_noise_draws_are_detrended_as_the_record_is():
+    """The data lose the record's straight line (online: its first rows' mean) before the
+    estimate; each noise draw loses its own, fitted to the whole record's draws, and a window
+    of the record draws on its rows what the whole record draws there."""
+    from inverse import kalman
+    from inverse.inputs import detrend_linear
+
+    n, seed = 20_000, (1, 2)
+    whole = kalman.detrended_normals(seed, 0, n, 3, ("rows", n))
+    np.testing.assert_allclose(whole, detrend_linear(kalman.row_normals(seed, 0, n, 3)),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kalman.detrended_normals(seed, 5_000, 9_000, 3, ("rows", n)),
+                               whole[5_000:14_000], rtol=0, atol=1e-12)
+    bias = kalman.detrended_normals(seed, 0, n, 3, ("bias_rows", 3_000))
+    np.testing.assert_allclose(bias[:3_000].mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(bias - kalman.row_normals(seed, 0, n, 3),
+                               -np.broadcast_to(kalman.row_normals(seed, 0, 3_000, 3)
+                                                .mean(axis=0), (n, 3)), atol=1e-12)
+    assert kalman.detrended_normals(seed, 0, 10, 3, None).tolist() == \
+        kalman.row_normals(seed, 0, 10, 3).tolist()
+    # what was taken off: here (the method detrends), or told by the metadata (a window)
+    assert kalman.record_trend({}, True, False, 500, 100) == ("rows", 500)
+    assert kalman.record_trend({}, True, True, 500, 100) == ("bias_rows", 100)
+    assert kalman.record_trend({}, False, False, 500, 100) is None
+    told = {kalman.RECORD_DETREND_KEY: {"rows": 9000}}
+    assert kalman.record_trend(told, False, False, 500, 100) == ("rows", 9000)
+    for bad in ({"days": 3}, {"rows": 0}, {"rows": "many"}, {"rows": 9, "bias_rows": 3}, [1]):
+        with pytest.raises(ScenarioError, match="record_detrend"):
+            kalman.record_trend({kalman.RECORD_DETREND_KEY: bad}, False, False, 500, 100)
+
+
+@pytest.mark.parametrize("online", [False, True])
+def test_chunked_windows_are_told_what_the_record_lost(recording, tmp_path, monkeypatch,
+                                                       online):
+    """Every window of a chunked ``kalman`` (and its fit pass) is told the whole record's
+    detrend (its rows, or online the rows of its bias), which its noise draws take off; the
+    output's metadata does not keep it."""
+    from inverse.registry import RECORD_DETREND_KEY
+
+    path, measured = recording
+    told = []
+    real = streaming._invert
+
+    def spy(signals, *args, **kwargs):
+        told.append(signals.meta.get(RECORD_DETREND_KEY))
+        return real(signals, *args, **kwargs)
+
+    monkeypatch.setattr(streaming, "_invert", spy)
+    res = streaming.invert_file(path, tmp_path / "k.parquet", method="kalman", chunk_s=6.0,
+                                read_rows=3001, online=online, track_prior="off",
+                                band_draws=1, band_parameters=False)
+    assert res.windows >= 3 and len(told) > res.windows
+    expect = ({"bias_rows": int(inverse.kalman.ONLINE_CALIBRATION_S * 1000)} if online
+              else {"rows": len(measured.data)})
+    assert all(t == expect for t in told)
+    assert RECORD_DETREND_KEY not in Signals.read(res.path).meta
 
 
 def test_a_long_record_fits_its_levels_on_the_search_blocks():

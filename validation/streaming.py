@@ -842,6 +842,15 @@ def invert_file(src: str | Path, dst: str | Path, method: str = "full2d",
 
     if not whole:      # a chunk far longer than the default: refused before the fit's pass
         check_window_memory(str(src), method, first.rows, first.dt, chunk_s)
+    if detrend:
+        # what the windows are given taken off (the line, or online the first rows' mean):
+        # a method's noise draws by row of the record take off theirs alike
+        from inverse.registry import RECORD_DETREND_KEY
+
+        bias = (spec.fit.bias_rows(first.rows, first.dt, opts) if spec.fit is not None
+                else None)
+        meta[RECORD_DETREND_KEY] = ({"bias_rows": int(bias)} if bias is not None
+                                    else {"rows": int(first.rows)})
     if not whole and spec.fit is not None:
         info, trend = fit_pass(src, cols, meta, first, method, wagon, options, detrend)
         first.trend = trend
@@ -956,9 +965,10 @@ def _emit(writer, dst, out, stream, summary, detrend):
         meta = dict(stream.result_meta)
         info = dict(meta.get("inverse_info", {}))
         info.pop("wall_s", None)
-        from inverse.registry import FIRST_ROW_KEY
+        from inverse.registry import FIRST_ROW_KEY, RECORD_DETREND_KEY
 
         meta.pop(FIRST_ROW_KEY, None)
+        meta.pop(RECORD_DETREND_KEY, None)
         meta.pop(RECORD_SPEED_KEY, None)
         meta.pop(SPEED_FACTOR_KEY, None)
         meta.pop(SPEED_FACTOR_SOURCE_KEY, None)

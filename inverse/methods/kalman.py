@@ -285,10 +285,13 @@ def estimate(inputs: Inputs, wagon: WagonParameters, options: KalmanOptions) -> 
                          wagon, {**opts, "band_draws": 0}, fit_info, _levels(None, preset),
                          stitched=True, fit_only=True)
         given = fit_info["fit"]
+    # what was taken off the record (here or before), which the bands' noise draws take off
+    trend = kalman.record_trend(meta, options.detrend, options.online, len(inputs.time),
+                                _calibration_rows(dt))
     forces, std = _estimate_forces(acc, groups, inputs, wagon, opts, est.info,
                                    _levels(given, preset), int(meta.get(kalman.FIRST_ROW_KEY, 0)),
                                    bool(meta.get(kalman.STITCHED_KEY, False)),
-                                   bool(meta.get(FIT_PASS_KEY, False)))
+                                   bool(meta.get(FIT_PASS_KEY, False)), trend)
     for names, arr in forces.items():
         est.put(names, arr)
     for names, arr in std.items():
@@ -353,11 +356,12 @@ def _calibration(dt: float, online: bool) -> slice:
 
 def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParameters,
                      opts: dict, info: dict, levels: "kalman.Levels", first_row: int = 0,
-                     stitched: bool = False, fit_only: bool = False):
+                     stitched: bool = False, fit_only: bool = False, trend=None):
     """:func:`inverse.kalman.estimate_forces` on the (detrended) accelerations ``acc`` with
     the low-pass of the options and each channel's noise RMS: the sensor layout's where it
     states one (> 0), the ``noise_rms`` option, else the record's level (``levels``);
-    ``fit_only``: a first pass, whose levels and memories alone are used (no bands)."""
+    ``fit_only``: a first pass, whose levels and memories alone are used (no bands);
+    ``trend``: what was taken off the record (:func:`inverse.kalman.record_trend`)."""
     dt = inputs.dt
     calib = _calibration(dt, opts["online"])
     stated = dict(inputs.meta.get("channel_noise_rms") or {})
@@ -378,7 +382,7 @@ def _estimate_forces(acc: dict, groups: dict, inputs: Inputs, wagon: WagonParame
     distance = inputs.distance_m()
     return kalman.estimate_forces(acc, dt, inputs.speed_ms, wagon, opts, noise, info,
                                   None if stitched else distance, levels, first_row, stitched,
-                                  fit_only)
+                                  fit_only, trend)
 
 
 def _fit_rows(n_rows: int, dt: float, options: dict):
