@@ -54,6 +54,7 @@ from scenarios.delay import read_late
 from scenarios.errors import InversionError, ScenarioError, SignalError
 from scenarios.wagon import GRAVITY, WagonParameters
 
+from . import reductions
 from .inputs import Inputs
 from .integration import zero_phase
 from .warp import sideframe_from_track
@@ -324,9 +325,9 @@ def speed_from_bogie_delay(inputs: Inputs, wagon: WagonParameters) -> dict | Non
     levels = np.sqrt(np.mean(front ** 2)), np.sqrt(np.mean(rear ** 2))
     # each side's rear sideframe against its front one where both met the same rail
     met_f, met_r = front[:n - best], rear[best:]
-    side_level = np.sqrt(np.mean(met_f ** 2, axis=0)), np.sqrt(np.mean(met_r ** 2, axis=0))
-    side_corr = np.sum(met_f * met_r, axis=0) / np.maximum(
-        np.sqrt(np.sum(met_f ** 2, axis=0) * np.sum(met_r ** 2, axis=0)), 1e-300)
+    e_f, e_r, e_fr = reductions.column_energies(met_f, met_r)    # numpy's sums, one pass
+    side_level = np.sqrt(e_f / met_f.shape[0]), np.sqrt(e_r / met_r.shape[0])  # np.mean's
+    side_corr = e_fr / np.maximum(np.sqrt(e_f * e_r), 1e-300)
     return {"factor": factor, "correlation": float(r[best]),
             "side_ratio": tuple(float(v) for v in side_level[1]
                                 / np.maximum(side_level[0], 1e-300)),
@@ -376,8 +377,8 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
     # the overlap is a fifth of the record or more: speed_from_bogie_delay)
     k_top = min(n - 1, max(k_hi, told if told < int(0.8 * n) else 0))
     c = lagged_products(front, rear, 0, k_top)       # c[k] = Σ front[t] rear[t + k]
-    e_front = np.concatenate([[0.0], np.cumsum(np.sum(front ** 2, axis=1))])
-    e_rear = np.concatenate([[0.0], np.cumsum(np.sum(rear ** 2, axis=1))])
+    e_front = reductions.cumulative_row_energy(front)
+    e_rear = reductions.cumulative_row_energy(rear)
     k = np.arange(k_top + 1)
     energy = e_front[n - k] * (e_rear[n] - e_rear[k])       # over the overlap of the two
     r = np.where(energy > 0, c / np.sqrt(np.maximum(energy, 1e-300)), 0.0)
@@ -759,13 +760,22 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
         pairs.append((col[cz[0]] - col[cz[1]], col[cz[2]] - col[cz[3]], SYNC_ENDS_BAND_HZ,
                       "vertical", f"{cz[0]}, {cz[1]}", f"{cz[2]}, {cz[3]}", SYNC_ENDS_MAX_S,
                       "car body ends"))
-    out = []
-    for a, b, band, direction, early, late, limit, kind in pairs:
-        x = _bandpass(np.column_stack([a, b]), dt, band)
+    # the pairs of one band filtered together, every column on its own (the same numbers as
+    # pair by pair, in one pass of the filter), centred with numpy's numbers
+    centred: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for band in dict.fromkeys(p[2] for p in pairs):
+        group = [j for j, p in enumerate(pairs) if p[2] == band]
+        x = _bandpass(np.column_stack([c for j in group for c in pairs[j][:2]]), dt, band)
         if x is None:
             continue
-        x = x - x.mean(axis=0)
-        if float(np.min(np.std(x, axis=0))) < SYNC_MIN_LEVEL_MS2[kind]:
+        for i, j in enumerate(group):
+            centred[j] = reductions.centred_std(np.ascontiguousarray(x[:, 2 * i:2 * i + 2]))
+    out = []
+    for j, (a, b, band, direction, early, late, limit, kind) in enumerate(pairs):
+        if j not in centred:
+            continue
+        x, std = centred[j]
+        if float(np.min(std)) < SYNC_MIN_LEVEL_MS2[kind]:
             continue
         delay, corr = delay_between(x[:, 0], x[:, 1], dt)
         if corr < SYNC_MIN_CORRELATION[kind]:

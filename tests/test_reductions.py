@@ -1,0 +1,52 @@
+"""The compiled column reductions give numpy's numbers to the last bit."""
+import numpy as np
+import pytest
+
+from inverse import reductions as R
+
+
+def _arrays(seed):
+    rng = np.random.default_rng(seed)
+    for n in (1, 2, 7, 8, 9, 1000, 91_003):
+        for k in (1, 2, 3, 4, 8, 9):
+            scale = 10.0 ** rng.uniform(-6, 4, size=k)
+            yield rng.standard_normal((n, k)) * scale + rng.uniform(-3, 3, size=k) * scale
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_centred_std_is_numpys(seed):
+    for x in _arrays(seed):
+        for a in (x, np.column_stack([x[:, j] for j in range(x.shape[1])]), np.asfortranarray(x)):
+            c, s = R.centred_std(a)
+            ref = a - a.mean(axis=0)
+            assert np.array_equal(c, ref)
+            assert np.array_equal(s, np.std(ref, axis=0))
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_column_energies_are_numpys(seed):
+    for x in _arrays(seed):
+        if x.shape[0] < 2:
+            continue
+        m = max(1, x.shape[1] // 2)
+        # views of one array, as the speed check's are (its columns' halves: not contiguous)
+        for f, r in ((x[:-1], x[1:] * 0.7), (x[:-1, :m], x[1:, x.shape[1] - m:])):
+            got = R.column_energies(f, r)
+            want = np.sum(f ** 2, axis=0), np.sum(r ** 2, axis=0), np.sum(f * r, axis=0)
+            for g, w in zip(got, want):
+                assert np.array_equal(g, w)
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_cumulative_row_energy_is_numpys(seed):
+    for x in _arrays(seed):
+        for a in (x, x[:, : max(1, x.shape[1] // 2)]):     # contiguous and a column slice
+            want = np.concatenate([[0.0], np.cumsum(np.sum(a ** 2, axis=1))])
+            assert np.array_equal(R.cumulative_row_energy(a), want)
+
+
+def test_sequential_shapes():
+    assert R.sequential(np.zeros((5, 2)))
+    assert not R.sequential(np.zeros((5, 1)))
+    assert not R.sequential(np.asfortranarray(np.zeros((5, 3))))
+    assert not R.sequential(np.zeros((5, 3), dtype=np.float32))
