@@ -38,6 +38,8 @@ from scipy import signal as sps
 
 from scenarios.errors import ScenarioError
 
+from .reductions import column_mean
+
 ZHAI_PSI = 0.5
 ZHAI_PHI = 0.5
 
@@ -342,7 +344,7 @@ def highpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.n
     j = np.arange(1, pad + 1, dtype=float).reshape((pad,) + (1,) * (x.ndim - 1))
     head = x[pad:0:-1] - 2.0 * line_slope(x[:pad + 1]) * j[::-1]
     tail = x[-2:-pad - 2:-1] + 2.0 * line_slope(x[-pad - 1:]) * j
-    y = _filtfilt(sos, zi, np.concatenate([head, x, tail]))
+    y = _filtfilt(sos, zi, np.concatenate([head, x, tail]), overwrite=True)
     return y[pad:pad + n]
 
 
@@ -355,14 +357,21 @@ def _butterworth(order: int, wn: float, btype: str) -> tuple[np.ndarray, np.ndar
     return sos, sps.sosfilt_zi(sos)
 
 
-def _filtfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray) -> np.ndarray:
+def _filtfilt(sos: np.ndarray, zi: np.ndarray, x: np.ndarray,
+              overwrite: bool = False) -> np.ndarray:
     """``scipy.signal.sosfiltfilt(sos, x, padtype=None)`` along the first axis of x ((n,) or
     (n, k, …), every column in one pass) with the initial state ``zi`` given: forwards from
-    x[0], backwards from the forward pass's end."""
+    x[0], backwards from the forward pass's end. ``overwrite``: x is the caller's temporary
+    (a padded copy), filtered in place where it is a C-contiguous float array; else the result
+    is a new array (allocated by numpy: its pages come faster than a compiled loop's)."""
     x = np.asarray(x, dtype=float)
-    flat = np.ascontiguousarray(x.reshape(x.shape[0], -1))
-    return _sos_filtfilt(np.ascontiguousarray(sos), np.ascontiguousarray(zi), flat).reshape(
-        x.shape)
+    if overwrite and x.flags.c_contiguous and x.flags.writeable:
+        y = x
+    else:
+        y = np.array(x, dtype=float, order="C")
+    _sos_filtfilt_inplace(np.ascontiguousarray(sos), np.ascontiguousarray(zi),
+                          y.reshape(y.shape[0], -1))
+    return y
 
 
 @njit(cache=True)
@@ -391,12 +400,10 @@ def _sos_pass(sos, zi, y, reverse):
 
 
 @njit(cache=True)
-def _sos_filtfilt(sos, zi, x):
-    """Forwards then backwards over the columns of x (n, k): a new array."""
-    y = x.copy()
+def _sos_filtfilt_inplace(sos, zi, y):
+    """Forwards then backwards over the columns of y (n, k), in place."""
     _sos_pass(sos, zi, y, False)
     _sos_pass(sos, zi, y, True)
-    return y
 
 
 def line_slope(x: np.ndarray) -> float | np.ndarray:
@@ -427,7 +434,8 @@ def zero_phase(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2,
         head, tail = 2.0 * x[0] - head, 2.0 * x[-1] - tail
     elif padtype != "even":
         raise ScenarioError(f"zero-phase filter padtype = {padtype!r}: must be 'even' or 'odd'")
-    return _filtfilt(sos, zi, np.concatenate([head, x, tail]))[edge:edge + x.shape[0]]
+    return _filtfilt(sos, zi, np.concatenate([head, x, tail]), overwrite=True)[
+        edge:edge + x.shape[0]]
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
@@ -469,20 +477,90 @@ def double_integrate(acc: np.ndarray, dt: float, cutoff_hz: float | None,
     acc = np.asarray(acc, dtype=float)
     if cutoff_hz is None:
         return _integrate_columns(acc, dt, scheme)
-    u_a = v_a = 0.0
     if anchor is not None:
         u_a = np.asarray(anchor, dtype=float)
         if u_a.shape != acc.shape:
             raise ScenarioError(f"drift anchor: {u_a.shape} samples for an acceleration of "
                                 f"{acc.shape}")
         v_a = np.gradient(u_a, dt, axis=0)
-    _, v = _integrate_columns(acc - acc.mean(axis=0), dt, scheme)
-    v = v_a + highpass(v - v_a, dt, cutoff_hz)
+    # the velocity alone (the first integral's displacement is not used), from the
+    # acceleration less its mean (numpy's numbers, in one compiled pass where it has columns)
+    v = _velocity_columns(acc - column_mean(acc), dt, scheme)
+    if anchor is None:
+        # without an anchor its terms are zeros: x − 0 is x to the bit, 0 + y is y but for
+        # the sign of a zero, which the in-place addition keeps as it was
+        v = highpass(v, dt, cutoff_hz)
+        np.add(v, 0.0, out=v)
+    else:
+        v = v_a + highpass(v - v_a, dt, cutoff_hz)
     # integrate the filtered velocity (trapezoid = Newmark's displacement for this velocity)
-    u = np.concatenate((np.zeros((1,) + v.shape[1:]),
-                        np.cumsum(0.5 * (v[1:] + v[:-1]) * dt, axis=0)))
-    u = u_a + highpass(u - u_a, dt, cutoff_hz)
-    return u, v
+    u = _trapezoid(v, dt)
+    if anchor is None:
+        u = highpass(u, dt, cutoff_hz)
+        return np.add(u, 0.0, out=u), v
+    return u_a + highpass(u - u_a, dt, cutoff_hz), v
+
+
+def _velocity_columns(acc: np.ndarray, dt: float, scheme: str) -> np.ndarray:
+    """The velocity of :func:`_integrate_columns` alone (the same step formulas, from rest),
+    into an array allocated by numpy."""
+    acc = np.ascontiguousarray(acc, dtype=float)
+    flat = acc.reshape(acc.shape[0], -1)
+    v = output_array(flat.shape)
+    if scheme == "newmark":
+        _velocity_newmark(flat, float(dt), v)
+    elif scheme == "zhai":
+        _velocity_zhai(flat, float(dt), ZHAI_PSI, ZHAI_PHI, v)
+    else:
+        raise ScenarioError(f"integration scheme = {scheme!r}: must be 'newmark' or 'zhai'")
+    return v.reshape(acc.shape)
+
+
+@njit(cache=True)
+def _velocity_newmark(acc, h, v):
+    """The velocity of :func:`_integrate_newmark` from rest, into ``v`` (n, k)."""
+    n, k = acc.shape
+    for c in range(k):
+        v[0, c] = 0.0
+    for i in range(n - 1):
+        for c in range(k):
+            _u, v[i + 1, c] = newmark_step(0.0, v[i, c], acc[i, c], acc[i + 1, c], h, 0.5, 0.25)
+
+
+@njit(cache=True)
+def _velocity_zhai(acc, h, psi, phi, v):
+    """The velocity of :func:`_integrate_zhai` from rest, into ``v`` (n, k)."""
+    n, k = acc.shape
+    for c in range(k):
+        v[0, c] = 0.0
+    for i in range(n - 1):
+        for c in range(k):
+            if i == 0:
+                _u, v[1, c] = zhai_step(0.0, v[0, c], acc[0, c], acc[0, c], h, 0.0, 0.0)
+            else:
+                _u, v[i + 1, c] = zhai_step(0.0, v[i, c], acc[i, c], acc[i - 1, c], h, psi, phi)
+
+
+def _trapezoid(v: np.ndarray, dt: float) -> np.ndarray:
+    """``concatenate((0, cumsum(0.5 * (v[1:] + v[:-1]) * dt, axis=0)))``: the displacement of
+    the velocity v ((n,) or (n, k, …)) by the trapezoid rule from 0, the same numbers (each
+    column summed in order, as numpy's cumulative sum does) in one pass."""
+    vc = np.ascontiguousarray(v, dtype=float)
+    flat = vc.reshape(vc.shape[0], -1)
+    u = output_array(flat.shape)
+    _trapezoid_columns(flat, float(dt), u)
+    return u.reshape(vc.shape)
+
+
+@njit(cache=True)
+def _trapezoid_columns(v, dt, u):
+    n, k = v.shape
+    for c in range(k):
+        u[0, c] = 0.0
+    for i in range(n - 1):
+        for c in range(k):
+            step = 0.5 * (v[i + 1, c] + v[i, c]) * dt
+            u[i + 1, c] = step if i == 0 else u[i, c] + step
 
 
 def substeps(dt_in: float, h_max: float) -> int:

@@ -21,6 +21,15 @@ def sequential(x: np.ndarray) -> bool:
             and x.flags.c_contiguous)
 
 
+def column_mean(x: np.ndarray) -> np.ndarray | float:
+    """``x.mean(axis=0)``, the same numbers (compiled where numpy sums in row order)."""
+    if not sequential(x):
+        return x.mean(axis=0)
+    out = np.empty(x.shape[1])
+    _column_mean(x, out)
+    return out
+
+
 def centred_std(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``c = x - x.mean(axis=0)`` and ``np.std(c, axis=0)``, the same numbers."""
     if not sequential(x):
@@ -51,6 +60,18 @@ def cumulative_row_energy(x: np.ndarray) -> np.ndarray:
     out = np.empty(x.shape[0] + 1)
     _cumulative_row_energy(np.asarray(x, dtype=float), out)
     return out
+
+
+@njit(cache=True)
+def _column_mean(x, out):
+    n, k = x.shape
+    for j in range(k):
+        out[j] = x[0, j]
+    for i in range(1, n):
+        for j in range(k):
+            out[j] += x[i, j]
+    for j in range(k):
+        out[j] = out[j] / n
 
 
 @njit(cache=True)
