@@ -691,10 +691,14 @@ def lagged_products(a: np.ndarray, b: np.ndarray, k_lo: int, k_hi: int) -> np.nd
     in a tenth of the time)."""
     a = a.reshape(a.shape[0], -1)
     b = b.reshape(b.shape[0], -1)
-    n, span = a.shape[0], k_hi - k_lo
-    size = max(LAG_BLOCK_ROWS, 1 << int(np.ceil(np.log2(2 * (span + 1)))))
-    rows = min(n, size - span)               # a's rows per block
-    size = 1 << int(np.ceil(np.log2(rows + span)))
+    if a.shape[1] <= 2:
+        return _lagged_products_by_column(a, b, k_lo, k_hi)
+    return _lagged_products_blocks(a, b, k_lo, k_hi)
+
+
+def _lagged_products_blocks(a: np.ndarray, b: np.ndarray, k_lo: int, k_hi: int) -> np.ndarray:
+    """:func:`lagged_products` of (n, m) arrays, the columns' transforms in one call each."""
+    n, span, size, rows = _lag_blocks(a.shape[0], k_lo, k_hi)
     out = np.zeros(span + 1)
     stretch = np.zeros((rows + span, b.shape[1]))
     for s in range(0, n, rows):
@@ -705,6 +709,36 @@ def lagged_products(a: np.ndarray, b: np.ndarray, k_lo: int, k_hi: int) -> np.nd
         c = np.fft.irfft((np.conj(np.fft.rfft(block, size, axis=0))
                           * np.fft.rfft(stretch, size, axis=0)).sum(axis=1), size)
         out += c[:span + 1]
+    return out
+
+
+def _lag_blocks(n: int, k_lo: int, k_hi: int) -> tuple[int, int, int, int]:
+    """(n, span, FFT size, a's rows per block) of :func:`lagged_products`' blocks."""
+    span = k_hi - k_lo
+    size = max(LAG_BLOCK_ROWS, 1 << int(np.ceil(np.log2(2 * (span + 1)))))
+    rows = min(n, size - span)               # a's rows per block
+    size = 1 << int(np.ceil(np.log2(rows + span)))
+    return n, span, size, rows
+
+
+def _lagged_products_by_column(a: np.ndarray, b: np.ndarray, k_lo: int,
+                               k_hi: int) -> np.ndarray:
+    """:func:`lagged_products` of (n, 1) or (n, 2) arrays, the same numbers: each column's
+    transforms one-dimensional (numpy's transform of a column of a 2-D array is the same as of
+    the column alone, at two thirds of the time), the two columns' products added as the sum
+    over them adds them."""
+    n, span, size, rows = _lag_blocks(a.shape[0], k_lo, k_hi)
+    out = np.zeros(span + 1)
+    stretch = np.zeros(rows + span)
+    for s in range(0, n, rows):
+        lo, hi = s + k_lo, s + k_lo + rows + span        # b's rows these lags reach
+        spectrum = None
+        for j in range(a.shape[1]):
+            stretch[:] = 0.0
+            stretch[max(0, -lo):min(rows + span, n - lo)] = b[max(0, lo):min(hi, n), j]
+            p = np.conj(np.fft.rfft(a[s:s + rows, j], size)) * np.fft.rfft(stretch, size)
+            spectrum = p if spectrum is None else spectrum + p
+        out += np.fft.irfft(spectrum, size)[:span + 1]
     return out
 
 

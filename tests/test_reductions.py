@@ -50,3 +50,20 @@ def test_sequential_shapes():
     assert not R.sequential(np.zeros((5, 1)))
     assert not R.sequential(np.asfortranarray(np.zeros((5, 3))))
     assert not R.sequential(np.zeros((5, 3), dtype=np.float32))
+
+
+@pytest.mark.parametrize("columns", [1, 2])
+def test_lagged_products_by_column_are_the_blocks(columns):
+    """The sync and speed checks' lagged products of one or two columns (1-D transforms per
+    column) are the block path's numbers to the last bit."""
+    from inverse import checks
+
+    rng = np.random.default_rng(columns)
+    for n, k_lo, k_hi in ((91_000, -500, 500), (40_000, 0, 2873), (3_000, -40, 900),
+                          (20_000, 5, 17_000)):
+        x = rng.standard_normal((n, 2 * columns))
+        a, b = x[:, :columns], x[:, columns:]
+        want = checks._lagged_products_blocks(a, b, k_lo, k_hi)
+        assert np.array_equal(checks.lagged_products(a, b, k_lo, k_hi), want)
+        if columns == 1:
+            assert np.array_equal(checks.lagged_products(a[:, 0], b[:, 0], k_lo, k_hi), want)
