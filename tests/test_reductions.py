@@ -67,3 +67,20 @@ def test_lagged_products_by_column_are_the_blocks(columns):
         assert np.array_equal(checks.lagged_products(a, b, k_lo, k_hi), want)
         if columns == 1:
             assert np.array_equal(checks.lagged_products(a[:, 0], b[:, 0], k_lo, k_hi), want)
+
+
+@pytest.mark.parametrize("columns", [1, 2, 3, 4, 5, 7, 8, 9, 12, 16, 19])
+def test_section_passes_are_the_sections_loop(columns):
+    """The one-section filter pass with its states in locals, 8/4/2/1 columns at a time, is
+    the generic sections' loop to the last bit, forwards and backwards."""
+    from inverse import integration
+
+    rng = np.random.default_rng(columns)
+    x = rng.standard_normal((5_000, columns)).cumsum(axis=0)
+    for btype, wn in (("lowpass", 0.08), ("highpass", 0.0008)):
+        sos, zi = integration._butterworth(2, wn, btype)
+        for reverse in (False, True):
+            want, got = x.copy(), x.copy()
+            integration._sos_pass(sos, zi, want, reverse)
+            integration._section_passes(sos, zi, got, reverse)
+            assert np.array_equal(got, want)
