@@ -1300,7 +1300,10 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
     q0 = wagon.static_wheel_load
     limit = DIVERGED_LOAD_FACTOR * q0
     for name, f in forces.items():
-        bad = ~np.isfinite(np.asarray(f, dtype=float))
+        f = np.asarray(f, dtype=float)
+        if np.isfinite(np.sum(f)):      # every value finite (a NaN or ±inf makes the sum one)
+            continue
+        bad = ~np.isfinite(f)           # or finite values whose sum overflows: read them
         if bad.any():
             i = int(np.argmax(bad))
             raise InversionError(f"method {method!r} diverged: {name} is not finite from time "
@@ -1313,9 +1316,10 @@ def check_result(forces: dict, time: np.ndarray, wagon: WagonParameters, method:
         i = int(np.argmax(f))
         if f[i] > worst:
             worst_name, worst_i, worst = name, i, float(f[i])
-        over = f > limit
-        if over.any() and int(np.argmax(over)) < first_i:
-            first_name, first_i = name, int(np.argmax(over))
+        if f[i] > limit:                # f[i] the largest: some value beyond the limit
+            over = int(np.argmax(f > limit))
+            if over < first_i:
+                first_name, first_i = name, over
     if worst > limit:
         wheel = worst_name.rsplit('_', 1)[-1]
         onset = (f" (first beyond it: {first_name.rsplit('_', 1)[-1]} at {time[first_i]:.4g} s)"

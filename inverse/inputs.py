@@ -17,6 +17,7 @@ from scenarios.errors import ScenarioError, SignalError
 from scenarios.signals import Signals, meta_number
 
 from .integration import line_slope, lowpass
+from .reductions import detrended
 
 
 @dataclass(frozen=True)
@@ -265,5 +266,4 @@ def detrend_linear(a: np.ndarray) -> np.ndarray:
     ``scipy.signal.detrend(a, axis=0)``, in closed form: the mean and the slope about the
     record's middle) [same units as a]."""
     a = np.asarray(a, dtype=float)
-    k = np.arange(a.shape[0], dtype=float) - 0.5 * (a.shape[0] - 1)
-    return a - a.mean(axis=0) - np.multiply.outer(k, line_slope(a))
+    return detrended(a, line_slope(a))

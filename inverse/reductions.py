@@ -77,6 +77,9 @@ def _column_mean(x, out):
 @njit(cache=True)
 def _centred_std(x, c, std):
     n, k = x.shape
+    if k == 2:          # the sync check's pairs: the sums in locals (the same order)
+        _centred_std_2(x, c, std)
+        return
     total = np.zeros(k)
     for j in range(k):
         total[j] = x[0, j]
@@ -104,6 +107,56 @@ def _centred_std(x, c, std):
             sq[j] += d * d
     for j in range(k):
         std[j] = math.sqrt(sq[j] / n)
+
+
+@njit(cache=True)
+def _centred_std_2(x, c, std):
+    n = x.shape[0]
+    s0, s1 = x[0, 0], x[0, 1]
+    for i in range(1, n):
+        s0 += x[i, 0]
+        s1 += x[i, 1]
+    m0, m1 = s0 / n, s1 / n
+    for i in range(n):
+        c[i, 0] = x[i, 0] - m0
+        c[i, 1] = x[i, 1] - m1
+    s0, s1 = c[0, 0], c[0, 1]
+    for i in range(1, n):
+        s0 += c[i, 0]
+        s1 += c[i, 1]
+    m0, m1 = s0 / n, s1 / n
+    d0, d1 = c[0, 0] - m0, c[0, 1] - m1
+    q0, q1 = d0 * d0, d1 * d1
+    for i in range(1, n):
+        d0, d1 = c[i, 0] - m0, c[i, 1] - m1
+        q0 += d0 * d0
+        q1 += d1 * d1
+    std[0] = math.sqrt(q0 / n)
+    std[1] = math.sqrt(q1 / n)
+
+
+def detrended(a: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """``a - a.mean(axis=0) - np.multiply.outer(k, slope)`` with k = arange(n) − (n − 1) / 2:
+    a (n, k) less its mean and the line of slope ``slope`` (k,) about its middle, the same
+    numbers in one pass (numpy's where a is not C-contiguous with two columns or more)."""
+    if not sequential(a):
+        k = np.arange(a.shape[0], dtype=float) - 0.5 * (a.shape[0] - 1)
+        return a - a.mean(axis=0) - np.multiply.outer(k, slope)
+    out = np.empty_like(a)
+    mean = np.empty(a.shape[1])
+    _column_mean(a, mean)
+    _detrended(a, mean, np.ascontiguousarray(slope, dtype=float), out)
+    return out
+
+
+@njit(cache=True)
+def _detrended(a, mean, slope, out):
+    n, k = a.shape
+    half = 0.5 * (n - 1)
+    for i in range(n):
+        ki = float(i) - half
+        for j in range(k):
+            out[i, j] = (a[i, j] - mean[j]) - ki * slope[j]
 
 
 @njit(cache=True)

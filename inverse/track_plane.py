@@ -69,6 +69,27 @@ def to_track_plane(forces: dict, wheel_z: np.ndarray | None, half_span: float) -
     return out
 
 
+def turn_channels(forces, wheel_z: np.ndarray, half_span: float) -> dict[str, np.ndarray]:
+    """:func:`to_track_plane` on forces kept channel by channel (``forces``: channel name ->
+    array (n,), as an estimate holds them): the turned lateral nest and primary channels, each
+    a new array, the same numbers, without stacking the groups into (n, k) tables first. A
+    group is turned where every channel of it and of its vertical partner is present."""
+    out: dict[str, np.ndarray] = {}
+    phi_b = None
+    for lat, vert, bogie in ((ch.FORCE_SS_Y, ch.FORCE_SS_Z, BOGIE_OF_NEST),
+                             (ch.FORCE_PS_Y, ch.FORCE_PS_Z, BOGIE_OF_WHEEL)):
+        if not all(c in forces for c in lat + vert):
+            continue
+        if phi_b is None:
+            phi_b = output_array((2, np.shape(wheel_z)[0]))
+            _bogie_rolls(np.asarray(wheel_z, dtype=float), float(half_span), phi_b)
+        for j, b in enumerate(bogie):
+            turned = np.multiply(np.asarray(forces[vert[j]], dtype=float), phi_b[b])
+            np.add(np.asarray(forces[lat[j]], dtype=float), turned, out=turned)
+            out[lat[j]] = turned
+    return out
+
+
 @njit(cache=True)
 def _bogie_rolls(z, half_span, out):
     """Each bogie's sideframe roll [rad] into ``out`` (2, n): the mean of its two wheelsets'

@@ -84,3 +84,37 @@ def test_section_passes_are_the_sections_loop(columns):
             integration._sos_pass(sos, zi, want, reverse)
             integration._section_passes(sos, zi, got, reverse)
             assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("seed", [6, 7])
+def test_detrended_is_numpys(seed):
+    from inverse.integration import line_slope
+    from inverse.inputs import detrend_linear
+
+    for x in _arrays(seed):
+        for a in (x, x[:, 0], np.asfortranarray(x)):
+            k = np.arange(a.shape[0], dtype=float) - 0.5 * (a.shape[0] - 1)
+            want = a - a.mean(axis=0) - np.multiply.outer(k, line_slope(a))
+            assert np.array_equal(detrend_linear(a), want)
+
+
+def test_turn_channels_is_to_track_plane():
+    """The lateral forces turned channel by channel are the stacked groups' numbers."""
+    from inverse.track_plane import to_track_plane, turn_channels
+    from scenarios import channels as ch
+
+    rng = np.random.default_rng(8)
+    n = 3_000
+    names = ch.FORCE_SS_Z + ch.FORCE_SS_Y + ch.FORCE_PS_Z + ch.FORCE_PS_Y
+    forces = {c: rng.standard_normal(n) * 1e4 for c in names}
+    wheel_z = rng.standard_normal((n, 8)) * 1e-3
+    groups = {g: np.column_stack([forces[c] for c in g])
+              for g in (ch.FORCE_SS_Z, ch.FORCE_SS_Y, ch.FORCE_PS_Z, ch.FORCE_PS_Y)}
+    want = to_track_plane(groups, wheel_z, 1.0)
+    got = turn_channels(forces, wheel_z, 1.0)
+    assert set(got) == set(ch.FORCE_SS_Y + ch.FORCE_PS_Y)
+    for g in (ch.FORCE_SS_Y, ch.FORCE_PS_Y):
+        for j, c in enumerate(g):
+            assert np.array_equal(got[c], want[g][:, j])
+    del forces[ch.FORCE_PS_Z[3]]           # a group without its vertical partner: left as is
+    assert set(turn_channels(forces, wheel_z, 1.0)) == set(ch.FORCE_SS_Y)

@@ -15,7 +15,7 @@ from ..integration import drift_cutoff_hz
 from ..nest import nest_stiffness
 from ..options import BogieOptions, DriftOptions, FilterOptions
 from ..registry import Estimate
-from ..track_plane import to_track_plane
+from ..track_plane import turn_channels
 from ..warp import sideframe_from_track
 
 MIN_CUTOFF_CYCLES = 0.1
@@ -144,13 +144,8 @@ def lateral_to_track_plane(est: Estimate, wheel_z: np.ndarray, half_span: float)
     """The lateral nest and primary forces in ``est`` turned from the balances' inertial frame
     into their sideframe's (:func:`inverse.track_plane.to_track_plane`), by the rolls of the
     wheelsets whose heights ``wheel_z`` (n, 8) are, ``half_span`` [m] off the centre line."""
-    groups = {g: np.column_stack([est.forces[c] for c in g])
-              for g in (ch.FORCE_SS_Z, ch.FORCE_SS_Y, ch.FORCE_PS_Z, ch.FORCE_PS_Y)
-              if all(c in est.forces for c in g)}
-    turned = to_track_plane(groups, wheel_z, half_span)
-    for g in (ch.FORCE_SS_Y, ch.FORCE_PS_Y):
-        if g in turned:
-            est.put(g, turned[g])
+    # channel by channel (turn_channels: to_track_plane's numbers without stacking the groups)
+    est.forces.update(turn_channels(est.forces, wheel_z, half_span))
     est.info["lateral_frame"] = "sideframe (track plane under the bogie)"
 
 
