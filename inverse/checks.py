@@ -56,7 +56,7 @@ from scenarios.wagon import GRAVITY, WagonParameters
 
 from . import reductions
 from .inputs import Inputs
-from .integration import zero_phase
+from .integration import zero_phase, zero_phase_band
 from .warp import sideframe_from_track
 
 MAX_SPEED_KMH = 200.0
@@ -525,7 +525,7 @@ def _bandpass(x: np.ndarray, dt: float, band: tuple[float, float]) -> np.ndarray
     """``x`` (n, k) band-passed to ``band`` [Hz] (zero phase, a low-pass then a high-pass);
     None where the record is too short for the filters (nothing to judge)."""
     try:
-        return zero_phase(zero_phase(x, dt, band[1]), dt, band[0], btype="highpass")
+        return zero_phase_band(x, dt, band)
     except ScenarioError:
         return None
 

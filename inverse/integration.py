@@ -579,7 +579,7 @@ def zero_phase(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2,
     nyq = 0.5 / dt
     sos, zi = _butterworth(order, cutoff_hz / nyq, btype)
     x = np.asarray(x, dtype=float)
-    edge = 3 * (2 * sos.shape[0] + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+    edge = _edge(sos)
     if x.shape[0] <= edge:
         raise ScenarioError(f"zero-phase filter: a record of {x.shape[0]} samples, needs more "
                             f"than {edge}")
@@ -590,6 +590,34 @@ def zero_phase(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2,
         raise ScenarioError(f"zero-phase filter padtype = {padtype!r}: must be 'even' or 'odd'")
     return _filtfilt(sos, zi, np.concatenate([head, x, tail]), overwrite=True)[
         edge:edge + x.shape[0]]
+
+
+def _edge(sos: np.ndarray) -> int:
+    """The samples :func:`zero_phase` pads each end with (scipy's default for the sections)."""
+    return 3 * (2 * sos.shape[0] + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
+
+
+def zero_phase_band(x: np.ndarray, dt: float, band: tuple[float, float],
+                    order: int = 2) -> np.ndarray:
+    """``zero_phase(zero_phase(x, dt, band[1], order), dt, band[0], order, "highpass")``, the
+    same numbers (errors too), with the high-pass padded and run in the low-pass's padded
+    buffer (its reflections written over the low-pass's padding) where the two pad alike: one
+    copy of x, not two."""
+    nyq = 0.5 / dt
+    sos_lp, zi_lp = _butterworth(order, band[1] / nyq, "lowpass")
+    x = np.asarray(x, dtype=float)
+    n, edge = x.shape[0], _edge(sos_lp)
+    if n <= edge:
+        return zero_phase(x, dt, band[1], order)          # its refusal
+    sos_hp, zi_hp = _butterworth(order, band[0] / nyq, "highpass")
+    if _edge(sos_hp) != edge:
+        return zero_phase(zero_phase(x, dt, band[1], order), dt, band[0], order, "highpass")
+    y = _filtfilt(sos_lp, zi_lp, np.concatenate([x[edge:0:-1], x, x[-2:-edge - 2:-1]]),
+                  overwrite=True)
+    # the low-passed record y[edge:edge + n], padded again by its own even reflections
+    y[:edge] = y[2 * edge:edge:-1]
+    y[edge + n:] = y[edge + n - 2:n - 2:-1]
+    return _filtfilt(sos_hp, zi_hp, y, overwrite=True)[edge:edge + n]
 
 
 def lowpass(x: np.ndarray, dt: float, cutoff_hz: float, order: int = 2) -> np.ndarray:

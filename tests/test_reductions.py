@@ -118,3 +118,19 @@ def test_turn_channels_is_to_track_plane():
             assert np.array_equal(got[c], want[g][:, j])
     del forces[ch.FORCE_PS_Z[3]]           # a group without its vertical partner: left as is
     assert set(turn_channels(forces, wheel_z, 1.0)) == set(ch.FORCE_SS_Y)
+
+
+@pytest.mark.parametrize("band", [(2.0, 40.0), (0.1, 1.0), (0.5, 5.0), (0.5, 20.0)])
+def test_zero_phase_band_is_two_zero_phase_filters(band):
+    """The band-pass in one padded buffer is the low-pass then the high-pass, to the bit; a
+    record too short for them is refused alike."""
+    from inverse.integration import zero_phase, zero_phase_band
+    from scenarios.errors import ScenarioError
+
+    rng = np.random.default_rng(9)
+    for shape in ((4_000, 3), (4_000,), (10, 2), (11, 1)):
+        x = rng.standard_normal(shape).cumsum(axis=0)
+        want = zero_phase(zero_phase(x, 1e-3, band[1]), 1e-3, band[0], btype="highpass")
+        assert np.array_equal(zero_phase_band(x, 1e-3, band), want)
+    with pytest.raises(ScenarioError, match="zero-phase filter"):
+        zero_phase_band(np.zeros(9), 1e-3, band)
