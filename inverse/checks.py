@@ -241,8 +241,8 @@ def _carbody_lateral_follows(inputs: Inputs, alive: list[str]) -> list[str]:
         cb = ch.ACC_CARBODY_Y[b]
         if not all(n in inputs.columns and n in alive for n in (*sf, cb)):
             continue
-        x = _bandpass(np.column_stack([inputs.columns[cb], 0.5 * (inputs.columns[sf[0]]
-                                                                 + inputs.columns[sf[1]])]),
+        x = _bandpass([inputs.columns[cb], 0.5 * (inputs.columns[sf[0]]
+                                                  + inputs.columns[sf[1]])],
                       inputs.dt, FOLLOW_BAND_HZ)
         if x is None:
             continue
@@ -352,7 +352,7 @@ def _delay_speed(inputs: Inputs, front_names, rear_names, spacing: float):
         return None
     dt = inputs.dt
     rows = min(inputs.n, int(SPEED_CHECK_S / dt))      # bounded time and memory
-    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), dt, SPEED_BAND_HZ)
+    x = _bandpass([inputs.columns[n][:rows] for n in need], dt, SPEED_BAND_HZ)
     if x is None:
         return None
     distance = inputs.distance_m()
@@ -521,9 +521,10 @@ the car body's channels (or 1/g on the sideframes') leaves |g − 1| / max(g, 1)
 of cross level alone (Case 2) has too little bounce below 1 Hz to be judged at all."""
 
 
-def _bandpass(x: np.ndarray, dt: float, band: tuple[float, float]) -> np.ndarray | None:
-    """``x`` (n, k) band-passed to ``band`` [Hz] (zero phase, a low-pass then a high-pass);
-    None where the record is too short for the filters (nothing to judge)."""
+def _bandpass(x, dt: float, band: tuple[float, float]) -> np.ndarray | None:
+    """``x`` (n, k), or a list of its k columns, band-passed to ``band`` [Hz] (zero phase, a
+    low-pass then a high-pass); None where the record is too short for the filters (nothing
+    to judge)."""
     try:
         return zero_phase_band(x, dt, band)
     except ScenarioError:
@@ -545,8 +546,7 @@ def _carbody_follows_sideframes(inputs: Inputs, alive: list[str]) -> list[str]:
         return []
     if inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
         return []
-    x = _bandpass(np.column_stack([inputs.columns[n] for n in need]), inputs.dt,
-                  FOLLOW_BAND_HZ)
+    x = _bandpass([inputs.columns[n] for n in need], inputs.dt, FOLLOW_BAND_HZ)
     if x is None:
         return []
     out = []
@@ -620,8 +620,7 @@ def _corner_gains(inputs: Inputs, alive: list[str]) -> list[float] | None:
     if not all(n in alive for n in need) or inputs.dt * (inputs.n - 1) < FOLLOW_MIN_S:
         return None
     rows = min(inputs.n, int(SYNC_CHECK_S / inputs.dt))
-    x = _bandpass(np.column_stack([inputs.columns[n][:rows] for n in need]), inputs.dt,
-                  FOLLOW_BAND_HZ)
+    x = _bandpass([inputs.columns[n][:rows] for n in need], inputs.dt, FOLLOW_BAND_HZ)
     if x is None or float(np.min(np.std(x[:, 4:], axis=0))) < FOLLOW_MIN_LEVEL_MS2:
         return None
     return [float(np.dot(x[:, k], x[:, 4 + k]) / np.dot(x[:, 4 + k], x[:, 4 + k]))
@@ -799,7 +798,7 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
     centred: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for band in dict.fromkeys(p[2] for p in pairs):
         group = [j for j, p in enumerate(pairs) if p[2] == band]
-        x = _bandpass(np.column_stack([c for j in group for c in pairs[j][:2]]), dt, band)
+        x = _bandpass([c for j in group for c in pairs[j][:2]], dt, band)
         if x is None:
             continue
         for i, j in enumerate(group):

@@ -602,18 +602,28 @@ def zero_phase_band(x: np.ndarray, dt: float, band: tuple[float, float],
     """``zero_phase(zero_phase(x, dt, band[1], order), dt, band[0], order, "highpass")``, the
     same numbers (errors too), with the high-pass padded and run in the low-pass's padded
     buffer (its reflections written over the low-pass's padding) where the two pad alike: one
-    copy of x, not two."""
+    copy of x, not two. ``x``: an array (n,) or (n, k), or a list of k columns (n,), stacked
+    as ``np.column_stack`` stacks them, straight into the padded buffer."""
     nyq = 0.5 / dt
     sos_lp, zi_lp = _butterworth(order, band[1] / nyq, "lowpass")
-    x = np.asarray(x, dtype=float)
-    n, edge = x.shape[0], _edge(sos_lp)
-    if n <= edge:
-        return zero_phase(x, dt, band[1], order)          # its refusal
-    sos_hp, zi_hp = _butterworth(order, band[0] / nyq, "highpass")
-    if _edge(sos_hp) != edge:
+    columns = isinstance(x, (list, tuple))
+    n = (len(x[0]) if columns else np.shape(x)[0])
+    edge = _edge(sos_lp)
+    sos_hp, zi_hp = (_butterworth(order, band[0] / nyq, "highpass") if n > edge
+                     else (None, None))
+    if n <= edge or _edge(sos_hp) != edge:      # zero_phase's refusal, or padded unlike
+        x = np.column_stack(x) if columns else x
         return zero_phase(zero_phase(x, dt, band[1], order), dt, band[0], order, "highpass")
-    y = _filtfilt(sos_lp, zi_lp, np.concatenate([x[edge:0:-1], x, x[-2:-edge - 2:-1]]),
-                  overwrite=True)
+    if columns:
+        y = np.empty((n + 2 * edge, len(x)))
+        for j, c in enumerate(x):
+            y[edge:edge + n, j] = c
+        y[:edge] = y[2 * edge:edge:-1]
+        y[edge + n:] = y[edge + n - 2:n - 2:-1]
+    else:
+        x = np.asarray(x, dtype=float)
+        y = np.concatenate([x[edge:0:-1], x, x[-2:-edge - 2:-1]])
+    y = _filtfilt(sos_lp, zi_lp, y, overwrite=True)
     # the low-passed record y[edge:edge + n], padded again by its own even reflections
     y[:edge] = y[2 * edge:edge:-1]
     y[edge + n:] = y[edge + n - 2:n - 2:-1]

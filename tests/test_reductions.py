@@ -132,5 +132,9 @@ def test_zero_phase_band_is_two_zero_phase_filters(band):
         x = rng.standard_normal(shape).cumsum(axis=0)
         want = zero_phase(zero_phase(x, 1e-3, band[1]), 1e-3, band[0], btype="highpass")
         assert np.array_equal(zero_phase_band(x, 1e-3, band), want)
+        if x.ndim == 2:         # the columns stacked straight into the padded buffer
+            assert np.array_equal(zero_phase_band(list(x.T), 1e-3, band), want)
     with pytest.raises(ScenarioError, match="zero-phase filter"):
         zero_phase_band(np.zeros(9), 1e-3, band)
+    with pytest.raises(ScenarioError, match="zero-phase filter"):
+        zero_phase_band([np.zeros(9), np.ones(9)], 1e-3, band)
