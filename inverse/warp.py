@@ -58,7 +58,7 @@ def _ring_tables(n: int = RING_TABLE_SIZE):
 _RING_G, _RING_RHO = _ring_tables()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _interp_monotonic(x, xs, ys, direction):
     """Linear interpolation in a monotonic table (clamped): xs increasing with direction = 1.0,
     decreasing with −1.0 (the search runs on direction × xs, which increases)."""
@@ -125,7 +125,7 @@ def _root_step(state, value):
     return (lo, hi, xn, x, value, slope, tol, left, 1.0 if done else 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bowl_moment(beta, load, kb, r, ring_g, ring_rho):
     """Roll moment [N m] the centre plate carries at rotation β ≥ 0 under load P (ring of
     compression-only springs, total vertical stiffness kb; kb = inf: rigid plate)."""
@@ -140,7 +140,7 @@ def _bowl_moment(beta, load, kb, r, ring_g, ring_rho):
     return load * r * _interp_monotonic(x, ring_g, ring_rho, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bolster_roll(t, load, kb, r, beta0, k_sb, ring_g, ring_rho):
     """Roll of the bolster relative to the car body [rad] under roll moment t [N m]: on the
     centre plate (``_bowl_moment``), then through the side-bearer clearance β0 against the side
@@ -241,7 +241,7 @@ def _nest_compression(force, c_prev, f_prev, f0, k, ks, wedge):
     return c, force - f0 - k * c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _compatibility(t1, d, s1, s2, load1, load2, state_c, state_f, yn, f0, k, ks, wedge, kb, r,
                    beta0, k_sb, ring_g, ring_rho):
     """ρ_1 + β_1 − (ρ_2 + β_2) [rad] at T_1 = t1, T_2 = d − t1 (``friction_warp``), each nest's
