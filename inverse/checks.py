@@ -802,7 +802,7 @@ def channel_delays(inputs: Inputs, alive: list[str]) -> list[dict]:
         if x is None:
             continue
         for i, j in enumerate(group):
-            centred[j] = reductions.centred_std(np.ascontiguousarray(x[:, 2 * i:2 * i + 2]))
+            centred[j] = reductions.centred_std(x[:, 2 * i:2 * i + 2])   # as on a copy
     out = []
     for j, (a, b, band, direction, early, late, limit, kind) in enumerate(pairs):
         if j not in centred:

@@ -31,11 +31,14 @@ def column_mean(x: np.ndarray) -> np.ndarray | float:
 
 
 def centred_std(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``c = x - x.mean(axis=0)`` and ``np.std(c, axis=0)``, the same numbers."""
-    if not sequential(x):
+    """``c = x - x.mean(axis=0)`` and ``np.std(c, axis=0)`` of ``np.ascontiguousarray(x)``,
+    the same numbers (c C-contiguous), without that copy: x (n, k ≥ 2) may be a view of a
+    wider table's columns (the kernel's order does not depend on the layout)."""
+    if not (x.ndim == 2 and x.shape[1] >= 2 and x.shape[0] >= 1 and x.dtype == np.float64):
+        x = np.ascontiguousarray(x)
         c = x - x.mean(axis=0)
         return c, np.std(c, axis=0)
-    c = np.empty_like(x)
+    c = np.empty(x.shape)
     std = np.empty(x.shape[1])
     _centred_std(x, c, std)
     return c, std

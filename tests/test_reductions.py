@@ -16,9 +16,12 @@ def _arrays(seed):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_centred_std_is_numpys(seed):
     for x in _arrays(seed):
-        for a in (x, np.column_stack([x[:, j] for j in range(x.shape[1])]), np.asfortranarray(x)):
+        views = (x, np.column_stack([x[:, j] for j in range(x.shape[1])]), np.asfortranarray(x),
+                 x[:, :2], x[:, -2:], x[::2])       # the numbers of numpy on a C copy
+        for a in views:
             c, s = R.centred_std(a)
-            ref = a - a.mean(axis=0)
+            copy = np.ascontiguousarray(a)
+            ref = copy - copy.mean(axis=0)
             assert np.array_equal(c, ref)
             assert np.array_equal(s, np.std(ref, axis=0))
 
