@@ -131,6 +131,7 @@ class WagonParameters(ParameterSet):
                                         "number >= 0")
         if len(self.axle_x) != 4:
             raise ScenarioError(f"wagon.axle_x = {self.axle_x!r}: needs 4 axle positions")
+        _check_axles(self.axle_x)
 
     # --- load state ------------------------------------------------------------------------
     @property
@@ -241,7 +242,10 @@ class WagonParameters(ParameterSet):
                 kwargs[key] = str(value)
             else:
                 kwargs[key] = _number(value, f"{where}.{key}")
-        wagon = cls(**kwargs)
+        try:
+            wagon = cls(**kwargs)
+        except ScenarioError as exc:    # which file's value it was
+            raise (ScenarioError(f"{where}: {exc}") if where != "wagon" else exc) from None
         _check_plausible(wagon, data, where)
         return wagon
 
@@ -251,6 +255,31 @@ class WagonParameters(ParameterSet):
 
     def save_toml(self, path: str | Path) -> None:
         write_toml_atomic(path, self.to_dict())
+
+
+WHEELBASE_TOLERANCE_M = 1e-3
+"""How far apart [m] the two bogies' wheelbases (``axle_x``) may be: the inverse models take
+one wheelbase for both bogies (:attr:`WagonParameters.half_wheelbase`, the first bogie's),
+the truth places every axle where it is given."""
+
+
+def _check_axles(axle_x) -> None:
+    """Refuse axle positions no wagon has: not finite, not from the front axle to the rear one
+    (x forward, so decreasing), a wheelbase of zero, the two bogies overlapping, or bogies of
+    different wheelbases (the inverse takes the first one's for both: the rear bogie's forces
+    came out silently wrong; a zero wheelbase ended in a division by zero)."""
+    a = [float(v) for v in axle_x]
+    where = f"wagon.axle_x = {list(a)}"
+    if not all(math.isfinite(v) for v in a):
+        raise ScenarioError(f"{where}: must be finite numbers [m]")
+    if not (a[0] > a[1] > a[2] > a[3]):
+        raise ScenarioError(f"{where}: must decrease from the front axle to the rear one (x "
+                            "forward, in metres: the nominal wagon's are 0, -1.78, -11.97, "
+                            "-13.75), the first bogie's two axles before the second's")
+    front, rear = a[0] - a[1], a[2] - a[3]
+    if abs(front - rear) > WHEELBASE_TOLERANCE_M:
+        raise ScenarioError(f"{where}: the bogies' wheelbases differ ({front:g} m and {rear:g} "
+                            "m): the inverse models take one wheelbase for both bogies")
 
 
 def stated_load(path: str | Path) -> str | None:

@@ -134,3 +134,25 @@ def test_a_run_files_overrides_with_a_unit_slip_are_refused():
         parse_run(run, where="r.toml")
     run["wagon"]["overrides"] = {"side_bearer_clearance": 0.012}
     assert parse_run(run, where="r.toml").build_wagon().side_bearer_clearance == 0.012
+
+
+@pytest.mark.parametrize("axle_x, message", [
+    # a zero wheelbase: a division by zero deep in the chunked inversion's overlaps
+    ([0.0, 0.0, -11.97, -11.97], r"must decrease from the front axle"),
+    # the rear axle first: taken as given, a negative wheelbase in the inverse models
+    ([0.0, 1.78, 11.97, 13.75], r"must decrease from the front axle"),
+    # bogies overlapping
+    ([0.0, -1.78, -1.0, -2.78], r"must decrease from the front axle"),
+    # the inverse models take the first bogie's wheelbase for both: the rear one's forces off
+    ([0.0, -1.78, -11.97, -14.25], r"wheelbases differ \(1.78 m and 2.28 m\)"),
+])
+def test_axle_positions_no_wagon_has_are_refused_naming_the_file(tmp_path, axle_x, message):
+    path = tmp_path / "w.toml"
+    path.write_text(f"axle_x = {axle_x}\n")
+    with pytest.raises(ScenarioError, match=r"w\.toml: wagon\.axle_x = .*" + message):
+        WagonParameters.load_toml(path)
+    with pytest.raises(ScenarioError, match=message):
+        WagonParameters(axle_x=tuple(axle_x))
+    # another wagon's axles, shifted or with another (common) wheelbase: as given
+    w = WagonParameters.from_dict({"axle_x": [6.0, 4.0, -4.0, -6.0]})
+    assert w.half_wheelbase == pytest.approx(1.0)
