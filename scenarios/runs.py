@@ -24,7 +24,7 @@ from .errors import ScenarioError
 from .sensors import SensorModel
 from .speedprofile import SpeedProfile
 from .tomlio import read_toml
-from .wagon import WagonParameters, check_overrides, stated_load
+from .wagon import PLAUSIBLE_FACTOR, WagonParameters, check_overrides, stated_load
 
 DATA_DIR = Path(__file__).parent / "data"
 
@@ -120,6 +120,12 @@ class SolverSpec(_Strict):
     max_duration_s: float = Field(default=600.0, gt=0)
 
 
+MAX_SCALE = PLAUSIBLE_FACTOR
+"""The largest factor (and the inverse of the smallest) a run file's ``[wagon] scales`` may
+give: the wagon file's plausibility window (:data:`scenarios.wagon.PLAUSIBLE_FACTOR`); a scale
+in per cent (110 for +10 %) falls far outside it."""
+
+
 class WagonSpec(_Strict):
     load: Literal["loaded", "empty"] = "loaded"
     parameters: Optional[str] = None  # path of a parameter TOML (relative to the run file)
@@ -143,6 +149,13 @@ class WagonSpec(_Strict):
             w = WagonParameters()
         w = w.with_load(self.load)
         if self.overrides:
+            for k in self.overrides:
+                # a table (carbody_loaded), the axle list or a name: an overrides' number
+                # replaced it whole and broke the wagon in the truth model (an internal error)
+                if hasattr(w, k) and not isinstance(getattr(w, k), float):
+                    raise ScenarioError(f"wagon.overrides.{k}: not a scalar wagon parameter "
+                                        "(give tables, axle_x and names in a parameter file, "
+                                        "wagon.parameters, or the load as wagon.load)")
             w = w.replace(**self.overrides)
             check_overrides(w, self.overrides, "wagon.overrides")
         if self.scales:
@@ -151,7 +164,16 @@ class WagonSpec(_Strict):
                     raise ScenarioError(f"wagon.scales.{k} = {f!r}: must be > 0")
                 if not isinstance(getattr(w, k, None), float):
                     raise ScenarioError(f"wagon.scales.{k}: not a scalar wagon parameter")
-            w = w.replace(**{k: getattr(w, k) * f for k, f in self.scales.items()})
+                if not 1.0 / MAX_SCALE <= f <= MAX_SCALE:
+                    raise ScenarioError(
+                        f"wagon.scales.{k} = {f:g}: a factor outside {1.0 / MAX_SCALE:g} … "
+                        f"{MAX_SCALE:g} (1.1 is +10 %: a value in per cent?); give another "
+                        "wagon's value as wagon.overrides or in a parameter file")
+            scaled = {k: getattr(w, k) * f for k, f in self.scales.items()}
+            w = w.replace(**scaled)
+            # the scaled value held to a wagon file's checks (a fraction above 1, a wedge
+            # angle beyond 90°), as overrides are
+            check_overrides(w, scaled, "wagon.scales")
         return w
 
 

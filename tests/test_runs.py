@@ -56,6 +56,28 @@ def test_sweep_seeds_derive_from_the_sweep_seed():
     assert parse_sweep(data).runs()[0][1].track.seed != s1[0][1].track.seed
 
 
+@pytest.mark.parametrize("wagon, message", [
+    # a number for a table or the axle list: an internal TypeError in the truth model before
+    ({"overrides": {"axle_x": 3.0}}, r"wagon\.overrides\.axle_x: not a scalar wagon parameter"),
+    ({"overrides": {"carbody_loaded": 3.0}}, r"wagon\.overrides\.carbody_loaded: not a scalar"),
+    # a scale in per cent: a nest 110 times stiffer, simulated without a word
+    ({"scales": {"nest_vertical_stiffness": 110.0}},
+     r"wagon\.scales\.nest_vertical_stiffness = 110: a factor outside 0\.1 … 10 .*per cent"),
+    ({"scales": {"primary_roll_stiffness": 300.0}}, r"primary_roll_stiffness = 300: a factor"),
+    # a scaled value a wagon file may not give: a wedge angle beyond 90°, a fraction above 1
+    ({"scales": {"wedge_angle": 3.0}}, r"wagon\.scales\.wedge_angle = 1\.9.*: must be in \(0, "),
+    ({"scales": {"wedge_friction_ratio": 9.0, "friction_coefficient": 5.0}},
+     r"wagon\.scales\.friction_coefficient = 1\.5: .*per cent"),
+])
+def test_wagon_overrides_and_scales_held_to_a_wagon_files_checks(wagon, message):
+    with pytest.raises(ScenarioError, match=message):
+        parse_run({"wagon": wagon}, where="r.toml")
+    # the robustness suite's factors and another wagon's friction: as given
+    w = parse_run({"wagon": {"scales": {"primary_roll_stiffness": 0.3,
+                                        "wedge_friction_ratio": 1.3}}}).build_wagon()
+    assert w.primary_roll_stiffness == pytest.approx(3e5)
+
+
 def test_wagon_scales_and_overrides():
     r = parse_run({"wagon": {"load": "empty", "scales": {"nest_vertical_stiffness": 1.1},
                              "overrides": {"wedge_friction_ratio": 0.12}}})
