@@ -995,6 +995,52 @@ def test_sweep_above_the_limits_needs_yes(tmp_path):
     huge = rs.RunEstimate(1, 1, 1.0, 1.0, file_bytes=1e18)     # more than any disk holds
     with pytest.raises(rs.ResourceError, match="free on the disk"):
         rs.check_sweep([huge], 1, tmp_path, "s")
+    # --yes lifts the runs and time limits, not the disk's: the sweep went on until the disk
+    # was full, every run after that recorded as failed
+    with pytest.raises(rs.ResourceError, match="free on the disk.*not this one"):
+        rs.check_sweep([huge], 1, tmp_path, "s", yes=True)
+
+
+def _little_free_space(monkeypatch, d: Path, free: int) -> None:
+    """The disk of ``d`` reports ``free`` bytes free (writes still succeed)."""
+    import shutil
+
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=free)
+                        if str(os.path.abspath(p)).startswith(str(d)) else real(p))
+
+
+def test_outputs_larger_than_the_free_disk_are_refused_before_any_work(tmp_path, monkeypatch,
+                                                                       capsys, runs):
+    """invert (one file, a batch) and dataset --yes checked no free space: they wrote until
+    the disk was full, starving everything else that writes to it (a batch and a dataset then
+    recorded every later file or run as failed). Now refused up front, nothing written."""
+    d = tmp_path / "disk"
+    d.mkdir()
+    _little_free_space(monkeypatch, d, 10_000)      # a few kB: less than any output here
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("a", "b"):
+        (src / f"{name}.parquet").write_bytes(runs["truth"].read_bytes())
+    cases = [
+        (["invert", runs["truth"], "--method", "equilibrium", "--out", d / "p.parquet"],
+         ["--out", "MB needed"]),
+        (["invert", runs["truth"], "--method", "kalman", "--out", d / "p.csv"],
+         ["--out", "MB needed"]),
+        (["invert", str(src / "*.parquet"), "--method", "equilibrium", "--out", d / "batch"],
+         ["--out", "MB needed"]),
+        (["dataset", tiny_sweep(tmp_path / "s.toml"), "--out", d / "ds", "--yes",
+          "--simulate", FAKE], ["free on the disk", "not this one"]),
+    ]
+    for args, names in cases:
+        rc, _, err = run_cli(args, capsys)
+        assert_refused(rc, err, names)
+        assert list(d.iterdir()) == [], (args, list(d.iterdir()))
+    # with the space there, the same inversion writes its file
+    _little_free_space(monkeypatch, d, 10 ** 12)
+    rc, _, err = run_cli(cases[0][0], capsys)
+    assert rc == 0, err
+    assert (d / "p.parquet").is_file()
 
 
 def test_invert_prints_each_warning_once(tmp_path, runs):

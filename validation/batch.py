@@ -253,6 +253,7 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
                      "settings": settings})
     for key, e in old.items():          # inputs of earlier batches into the same folder
         entries.setdefault(key, e)
+    check_disk(jobs, method, out_dir)
     if not scheduler:       # a cluster's workers have memory of their own, not this machine's
         check_memory(jobs, method, settings["chunk_s"], workers)
     for i, rec in engine.map_unordered(invert_one, jobs, workers=workers, scheduler=scheduler,
@@ -296,6 +297,24 @@ def check_memory(jobs: list[dict], method: str, chunk_s: float, workers: int | N
         records.append(resources.Record(job["input"], rows, dt))
     resources.check_workers_memory(records, method, at_once,
                                    chunk_s if streaming.chunked(method) else None)
+
+
+def check_disk(jobs: list[dict], method: str, out_dir: Path) -> None:
+    """Refuse, before any file is inverted, a batch whose outputs would not fit on the disk of
+    ``out_dir``: it went on until the disk was full, each file after that failing. A file
+    that cannot be read is left to fail on its own."""
+    from scenarios.signals import Signals
+
+    from . import resources
+
+    need = 0.0
+    for job in jobs:
+        try:
+            need += resources.inverse_output_bytes(
+                method, Signals.time_extent(job["input_path"])[0])
+        except WagonInverseError:
+            continue
+    outputs.check_free_space("--out", out_dir, need)
 
 
 # --- the command-line hook (``wagon-inverse invert``) -------------------------------------------

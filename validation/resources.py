@@ -175,6 +175,22 @@ INVERSE_BYTES_PER_ROW = {"kalman": 6.0e3}
 INVERSE_BYTES_PER_ROW_DEFAULT = 2.0e3
 
 
+INVERSE_OUTPUT_COLUMNS = {"kalman": 81}
+"""Columns of an inverse method's forces file, at most (``time``, 40 force channels, and for
+``kalman`` a ``std_*`` band beside each): :func:`inverse_output_bytes`."""
+INVERSE_OUTPUT_COLUMNS_DEFAULT = 41
+OUTPUT_BYTES_PER_VALUE = {".parquet": 9.0, ".csv": 25.0}
+"""Bytes one float64 value takes in a forces file, an upper estimate: Parquet stores the
+forces' doubles uncompressed in effect (measured 8.4), a CSV's text up to some 20 digits
+and a comma (measured 19)."""
+
+
+def inverse_output_bytes(method: str, rows: int, suffix: str = ".parquet") -> float:
+    """What an inversion of ``rows`` input rows writes [bytes], an upper estimate."""
+    per_value = OUTPUT_BYTES_PER_VALUE.get(suffix.lower(), max(OUTPUT_BYTES_PER_VALUE.values()))
+    return rows * INVERSE_OUTPUT_COLUMNS.get(method, INVERSE_OUTPUT_COLUMNS_DEFAULT) * per_value
+
+
 def check_inverse_memory(where: str, method: str, rows: int, how: str) -> None:
     """Refuse, before reading it, a record that ``method`` must hold whole (``how`` says why)
     when it would need more than :data:`MEMORY_FRACTION` of the available memory."""
@@ -307,21 +323,25 @@ MAX_SWEEP_WALL_S = 24 * 3600.0
 
 def check_sweep(estimates: list[RunEstimate], workers: int, folder: str | Path, name: str,
                 yes: bool = False, keep_clean: bool = False) -> SweepEstimate:
-    """Sum the runs' estimates; refuse (unless ``yes``) a sweep above :data:`MAX_SWEEP_RUNS`,
-    :data:`MAX_SWEEP_WALL_S` or the free space of ``folder``'s disk."""
+    """Sum the runs' estimates; refuse a sweep above the free space of ``folder``'s disk, and
+    (unless ``yes``) one above :data:`MAX_SWEEP_RUNS` or :data:`MAX_SWEEP_WALL_S`."""
     disk = sum(e.file_bytes for e in estimates) * (2 if keep_clean else 1)
     total = SweepEstimate(len(estimates), sum(e.wall_s for e in estimates) / max(1, workers),
                           disk, workers)
+    free = _free_space(folder)
+    if total.disk_bytes > free:
+        # not lifted by --yes: a sweep that fills the disk fails every run after the disk is
+        # full (each recorded as failed) and starves whatever else writes to that disk
+        raise ResourceError(f"{total.line(name)}: more than the {_size(free)} free on the disk "
+                            f"of {folder}; free space or choose another --out (--yes lifts the "
+                            "limits on runs and time, not this one)")
     if yes:
         return total
-    free = _free_space(folder)
     why = []
     if total.runs > MAX_SWEEP_RUNS:
         why.append(f"more than {MAX_SWEEP_RUNS} runs")
     if total.wall_s > MAX_SWEEP_WALL_S:
         why.append(f"longer than {_duration(MAX_SWEEP_WALL_S)}")
-    if total.disk_bytes > free:
-        why.append(f"more than the {_size(free)} free on the disk of {folder}")
     if why:
         raise ResourceError(f"{total.line(name)}: {', '.join(why)}; give --yes to start anyway")
     return total

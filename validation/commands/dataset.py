@@ -14,7 +14,8 @@ def register(sub) -> None:
                     "write one Parquet file per run (measured accelerations, true forces), "
                     "manifest.parquet and README.md into --out. Before starting it prints the "
                     "number of runs and estimates of time and disk, and refuses a sweep above "
-                    "2000 runs, 24 h or the free disk space unless --yes. Run the same command "
+                    "2000 runs or 24 h unless --yes, and one above the free disk space even then. "
+                    "Run the same command "
                     "again to resume: only missing or damaged runs are computed (an interrupted "
                     "run is computed again, it is not a failure). Exit code 0 when every run is "
                     "done, 1 when some failed (they are listed in the manifest), 2 on a bad "
@@ -37,7 +38,8 @@ def register(sub) -> None:
     p.add_argument("--simulate", metavar="MODULE:FUNCTION", default="forward:simulate",
                    help="truth model: a function run -> Signals (default forward:simulate)")
     p.add_argument("--yes", action="store_true",
-                   help="start a sweep above the size limits (runs, time, free disk)")
+                   help="start a sweep above the size limits on runs and time (never one above "
+                        "the free disk space)")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="always show the progress bar")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 
 import numpy as np
 
@@ -170,6 +171,7 @@ def run(args) -> int:
     if args.info:     # what an earlier run's --info wrote: the result's info, timed
         outputs.check_own_file(outputs.Output("--info", args.info, outputs.JSON_SUFFIXES),
                                "wall_s", "invert")
+    _check_output_space(args.run, args.out, args.method)
     if options.get("step_s") is not None and options["step_s"] > 0:
         from validation.resources import check_inverse_step
 
@@ -217,6 +219,23 @@ def run(args) -> int:
         print(f"aligned: {describe_alignment(result.info['alignment_s'])}")
     print(f"wrote {args.out} ({rows} rows, method {args.method}, {wall:.2f} s)")
     return 0
+
+
+def _check_output_space(run, out, method: str) -> None:
+    """Refuse, before any work, a forces file larger than the free space of its disk (the
+    inversion wrote until the disk was full). An input that is no regular file or cannot be
+    read is left to the inversion's own check, which names what is wrong with it."""
+    from scenarios.errors import WagonInverseError
+    from validation.resources import inverse_output_bytes
+
+    if not os.path.isfile(run):       # a named pipe would block here; refused below
+        return
+    try:
+        rows = Signals.time_extent(run)[0]
+    except WagonInverseError:
+        return
+    outputs.check_free_space("--out", out, inverse_output_bytes(
+        method, rows, os.path.splitext(str(out))[1]))
 
 
 NOT_METHOD_OPTIONS = ("carbody_sensor_height_m", "speed_source", "align")

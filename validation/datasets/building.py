@@ -139,8 +139,8 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
         finished runs without one are computed again
     progress : bool  Progress bar; default: only on a terminal
     on_result : callable, optional  Called with each run's record as it finishes
-    yes : bool  Start even above the limits of :func:`validation.resources.check_sweep`
-        (number of runs, estimated time, free disk)
+    yes : bool  Start even above the limits of :func:`validation.resources.check_sweep` on the
+        number of runs and the estimated time (never above the free disk)
     announce : callable, optional  Called with one line (runs, time and disk estimates)
         before anything is computed
 
