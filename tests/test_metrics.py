@@ -327,3 +327,38 @@ def test_a_truth_and_a_prediction_given_the_other_way_round_are_refused():
                                           "truth .* first"):
         metrics.compare(pred, truth)
     metrics.compare(pred, pred)          # two predictions: each may stand for the other
+
+
+def test_compare_warns_of_a_prediction_in_part_or_at_another_level(tmp_path, capsys):
+    """compare took the channels the two files share without a word: a prediction without
+    two wheels' loads gave a maximum WU over six wheels, and one in kN its table of -99.9 %
+    errors with no hint why. Now each is warned of, on the screen and in --json; a whole
+    prediction at the truth's level is not."""
+    import json
+
+    from validation.cli import main
+
+    truth = _wheel_loads(1, {"load": "loaded"})
+    truth.write(tmp_path / "truth.parquet")
+    part = Signals(truth.data.drop(columns=["force_wr_z_w4l", "force_wr_z_w4r"]), {})
+    part.write(tmp_path / "part.parquet")
+    kn = Signals(truth.data.copy(), {})
+    for c in kn.columns[1:]:
+        kn.data[c] = kn.data[c] / 1e3
+    kn.write(tmp_path / "kn.parquet")
+    Signals(truth.data.copy(), {}).write(tmp_path / "whole.parquet")
+    expected = {"part": "the prediction has 6 of the 8 force_wr_z_* channels, not "
+                        "force_wr_z_w4l, force_wr_z_w4r",
+                "kn": "the predicted wheel loads' mean is 0.119 kN against the true 119 kN",
+                "whole": None}
+    for name, warning in expected.items():
+        out_json = tmp_path / f"{name}.json"
+        assert main(["compare", str(tmp_path / "truth.parquet"), str(tmp_path / f"{name}.parquet"),
+                     "--json", str(out_json)]) == 0
+        out = capsys.readouterr().out
+        warned = json.loads(out_json.read_text())["warnings"]
+        if warning is None:
+            assert "warning:" not in out and warned == []
+        else:
+            assert f"warning: {warning}" in out, out
+            assert len(warned) == 1 and warned[0].startswith(warning)

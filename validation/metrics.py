@@ -219,6 +219,44 @@ def unrelated_warning(channel_metrics: dict[str, dict]) -> list[str]:
             "prediction with the truth of the record it was inverted from"]
 
 
+FORCE_GROUPS = (ch.FORCE_SS_Z, ch.FORCE_SS_Y, ch.FORCE_PS_Z, ch.FORCE_PS_Y, ch.FORCE_WR_Z,
+                ch.FORCE_WR_Y)
+"""The force channels that come as a set (every nest, axlebox or wheel): a method predicts all
+of a set or none of it."""
+
+
+def incomplete_warnings(truth: Signals, pred: Signals) -> list[str]:
+    """A warning per set of :data:`FORCE_GROUPS` the truth has whole and the prediction only in
+    part: the comparison (its group errors, the maximum wheel unloading) is over the channels
+    they share, and a prediction without two wheels' loads read as one of every wheel."""
+    out = []
+    for group in FORCE_GROUPS:
+        missing = [c for c in group if c not in pred]
+        if all(c in truth for c in group) and 0 < len(missing) < len(group):
+            out.append(f"the prediction has {len(group) - len(missing)} of the {len(group)} "
+                       f"{group[0].rsplit('_', 1)[0]}_* channels, not {', '.join(missing)}: "
+                       "their group's errors (and for the wheel loads the maximum WU) are "
+                       "over the others only")
+    return out
+
+
+def level_warning(truth: Signals, pred: Signals) -> list[str]:
+    """A warning where the predicted wheel loads' mean is more than :data:`Q0_AGREEMENT` times
+    off the true ones' (over the wheels both have): a prediction in kN, or of the other load
+    state; the wagon's weight rests on its wheels, so any inversion of its record gives its
+    mean within a few per cent."""
+    shared = [c for c in ch.FORCE_WR_Z if c in truth and c in pred]
+    if not shared:
+        return []
+    true = float(np.mean([np.mean(truth[c]) for c in shared]))
+    got = float(np.mean([np.mean(pred[c]) for c in shared]))
+    if true > 0 and got > 0 and 1.0 / Q0_AGREEMENT <= got / true <= Q0_AGREEMENT:
+        return []
+    return [f"the predicted wheel loads' mean is {got / 1e3:.4g} kN against the true "
+            f"{true / 1e3:.4g} kN, more than {Q0_AGREEMENT:g} times apart: a prediction in kN "
+            "(forces are in N), of the other load state or of another wagon?"]
+
+
 def _speed_of(meta: dict) -> float | None:
     """A metadata ``speed_kmh`` as a positive number, else None (not compared)."""
     from scenarios.errors import SignalError

@@ -85,7 +85,8 @@ def run(args) -> int:
                                "static_wheel_load_N in its metadata)")
     rows = metrics.compare(truth, pred, skip_s=args.skip_s, q0=q0)
     summary = metrics.summarise(rows)
-    warnings = q0_warnings + metrics.unrelated_warning(rows)
+    warnings = (q0_warnings + metrics.incomplete_warnings(truth, pred)
+                + metrics.level_warning(truth, pred) + metrics.unrelated_warning(rows))
     print(f"{'channel':<18} {'true min':>9} {'pred min':>9} {'err':>8} {'true max':>9} "
           f"{'pred max':>9} {'err':>8} {'TH err':>7} {'corr':>6} {'lag ms':>7}")
     for c, r in rows.items():
