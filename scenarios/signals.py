@@ -466,7 +466,9 @@ def column_names(path: str | Path) -> list[str]:
         if path.suffix.lower() == ".parquet":
             import pyarrow.parquet as pq
 
-            names = pq.read_schema(path).names
+            schema = pq.read_schema(path)
+            names = schema.names
+            _check_pandas_index(path, schema)
         else:
             names = _csv_header(path)
     except SignalError:
@@ -492,7 +494,23 @@ def _csv_header(path: Path) -> list[str]:
             if sep in first:
                 raise SignalError(f"{path}: columns separated by {word}: write the CSV with "
                                   "commas (a dot as the decimal mark)")
-    return [n.strip() for n in names]
+    # the space after a comma is skipped as the readers skip it (", " between fields); one
+    # before a comma stays part of the name, as it does for them, and is named as such (the
+    # name was stripped here, passed every check, and the readers then failed in pandas)
+    return [n.lstrip() for n in names]
+
+
+def _check_pandas_index(path: Path, schema) -> None:
+    """Refuse a Parquet file whose ``time`` (or another named column) pandas stores as the
+    frame's index (``df.set_index("time").to_parquet(...)``): its readers restore it as the
+    index, not a column, and every reader then missed it (an internal KeyError)."""
+    meta = schema.pandas_metadata or {}
+    named = [c for c in meta.get("index_columns", []) if isinstance(c, str)
+             and not c.startswith("__index_level_")]
+    if named:
+        raise SignalError(f"{path}: column {named[0]!r} is stored as the table's pandas index "
+                          "(a frame indexed by it, written with to_parquet): write it as a "
+                          "column, df.reset_index().to_parquet(...)")
 
 
 def _short(value, width: int = 40) -> str:

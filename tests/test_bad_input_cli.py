@@ -1156,3 +1156,34 @@ def test_a_csv_separated_by_comma_and_space_reads_as_with_commas(tmp_path, capsy
     assert rc == 0, err
     a, b = Signals.read(tmp_path / "a.parquet").data, Signals.read(tmp_path / "b.parquet").data
     np.testing.assert_array_equal(a.to_numpy(), b.to_numpy())
+
+
+def test_a_time_index_or_a_name_with_a_trailing_space_is_named_by_every_reader(tmp_path,
+                                                                               capsys, runs):
+    """A Parquet file of a frame indexed by time (df.set_index("time").to_parquet) ended
+    invert in an internal KeyError and compare and a layout read in "column 'time' is
+    missing"; a CSV column "acc_carbody_z_b1l " (a space before the comma) passed the name
+    checks stripped and failed in pandas ("Usecols do not match columns"). Each is now one
+    line naming the file and the column, whichever command reads it."""
+    truth = Signals.read(runs["truth"])
+    df = truth.data.assign(speed_kmh=truth.speed_kmh)     # files without metadata
+    indexed = tmp_path / "indexed.parquet"
+    df.set_index("time").to_parquet(indexed)
+    spaced = tmp_path / "spaced.csv"
+    df.rename(columns={"acc_carbody_z_b1l": "acc_carbody_z_b1l "}).to_csv(spaced, index=False)
+    for src, names in ((indexed, ["indexed.parquet", "column 'time'", "pandas index"]),
+                       (spaced, ["spaced.csv", "unknown column name 'acc_carbody_z_b1l '"])):
+        for args in (["invert", src, "--method", "equilibrium", "--load", "loaded",
+                      "--out", tmp_path / "p.parquet"],
+                     ["compare", src, runs["pred"], "--load", "loaded"]):
+            rc, _, err = run_cli(args, capsys)
+            assert_refused(rc, err, names)
+    assert not (tmp_path / "p.parquet").exists()
+    # a frame written with its default index, or with a space after each comma: read as before
+    df.to_parquet(tmp_path / "plain.parquet")
+    (tmp_path / "comma_space.csv").write_text(
+        df.to_csv(index=False).replace(",", ", "))
+    for src in (tmp_path / "plain.parquet", tmp_path / "comma_space.csv"):
+        rc, _, err = run_cli(["invert", src, "--method", "equilibrium", "--load", "loaded",
+                              "--out", tmp_path / "p.parquet"], capsys)
+        assert rc == 0, err
