@@ -293,8 +293,12 @@ def prepare_record(signals: Signals, name: str, rails: str) -> Record:
             raise SignalError(f"{name}: column {c!r} is missing"
                               + (" (rails given: the record must carry the rail heights; "
                                  "use rails none without them)" if c in ch.TRACK_Z else ""))
-    try:               # as every inversion judges it (stamps jittered by a logger pass)
-        dt = signals.check_time_base()
+    from .api import MIN_RATE_HZ
+
+    try:               # as every inversion judges it (stamps jittered by a logger pass; the
+        # rate too: a time column in milliseconds ended in a low-pass's "cut-off 5.0 Hz: must
+        # be in (0, 0.5) Hz", the record read as sampled at 1 Hz)
+        dt = signals.check_time_base(min_rate_hz=MIN_RATE_HZ)
     except SignalError as exc:
         raise SignalError(f"{name}: {exc}") from None
     t = signals.data["time"].to_numpy(float)

@@ -119,12 +119,12 @@ class Signals:
         from the record's), only that they increase; the record's step is returned."""
         numeric_column(self.data["time"], "time", None)   # a date-time column, named
         self.require(["time"])
+        if step is not None:      # the record's rate first: a window of a record stamped in
+            _check_rate(step, min_rate_hz)     # microseconds holds a sample or two
         check = TimeBaseCheck()
         check.add(self.time)
         h = check.finish() if step is None else check.finish_part(step)
-        if min_rate_hz is not None and 1.0 / h < min_rate_hz * (1 - 1e-6):
-            raise SignalError(f"sample rate {1.0 / h:.6g} Hz is too low: this method needs at "
-                              f"least {min_rate_hz:g} Hz")
+        _check_rate(h, min_rate_hz)
         return h
 
     # --- files -----------------------------------------------------------------------------
@@ -228,6 +228,18 @@ puts stamps a good part of a step off: refused, with what to do (resample)."""
 
 MAX_GAP_STEPS = 1.5
 """A step this many times the grid's or longer is named as a gap (samples missing) [-]."""
+
+
+def _check_rate(h: float, min_rate_hz: float | None) -> None:
+    """Refuse a time step ``h`` [s] below ``min_rate_hz``, naming a time column that looks
+    like milliseconds or microseconds (1 Hz or 0.001 Hz of a 1 kHz record)."""
+    if min_rate_hz is None or 1.0 / h >= min_rate_hz * (1 - 1e-6):
+        return
+    units = next((f" (column 'time' in {name}? it must be seconds)"
+                  for name, f in (("milliseconds", 1e3), ("microseconds", 1e6))
+                  if 1.0 / h < 0.1 * min_rate_hz and min_rate_hz <= f / h <= 20_000), "")
+    raise SignalError(f"sample rate {1.0 / h:.6g} Hz is too low: this method needs at least "
+                      f"{min_rate_hz:g} Hz{units}")
 
 
 class TimeBaseCheck:

@@ -1187,3 +1187,33 @@ def test_a_time_index_or_a_name_with_a_trailing_space_is_named_by_every_reader(t
         rc, _, err = run_cli(["invert", src, "--method", "equilibrium", "--load", "loaded",
                               "--out", tmp_path / "p.parquet"], capsys)
         assert rc == 0, err
+
+
+def test_a_time_column_in_milliseconds_or_microseconds_is_named_so(tmp_path, capsys, runs):
+    """A record stamped in microseconds said "column 'time' has 2 samples: need at least 3"
+    (a chunk's window held a sample or two), calibrate of one in milliseconds "low-pass
+    cut-off 5.0 Hz: must be in (0, 0.5) Hz", and invert of one in milliseconds "sample rate
+    1 Hz is too low" only. Each now says the rate and that the time column looks like
+    milliseconds or microseconds; a record truly sampled too slowly gets no such hint."""
+    truth = Signals.read(runs["truth"])
+    files = {}
+    for name, factor in (("ms", 1e3), ("us", 1e6)):
+        s = Signals(truth.data.assign(time=truth.data["time"] * factor), dict(truth.meta))
+        files[name] = s.write(tmp_path / f"{name}.parquet")
+    slow = Signals(truth.data.iloc[::5].reset_index(drop=True), dict(truth.meta))  # 100 Hz
+    slow.meta.pop("sample_rate_hz", None)
+    files["slow"] = slow.write(tmp_path / "slow.parquet")
+    out = tmp_path / "p.parquet"
+    for name, unit in (("ms", "milliseconds"), ("us", "microseconds")):
+        for args in (["invert", files[name], "--method", "equilibrium", "--out", out],
+                     ["invert", files[name], "--method", "kalman", "--layout", "layout_minimal",
+                      "--out", out],
+                     ["calibrate", files[name], "--out", tmp_path / "w.toml"]):
+            rc, _, err = run_cli(args, capsys)
+            assert_refused(rc, err, ["is too low", f"column 'time' in {unit}? it must be "
+                                                   "seconds"])
+    rc, _, err = run_cli(["invert", files["slow"], "--method", "equilibrium", "--out", out],
+                         capsys)
+    assert_refused(rc, err, ["sample rate 100 Hz is too low"])
+    assert "milliseconds" not in err
+    assert not out.exists() and not (tmp_path / "w.toml").exists()
