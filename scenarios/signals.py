@@ -513,12 +513,13 @@ def _csv_header(path: Path) -> list[str]:
 
 
 def _check_pandas_index(path: Path, schema) -> None:
-    """Refuse a Parquet file whose ``time`` (or another named column) pandas stores as the
-    frame's index (``df.set_index("time").to_parquet(...)``): its readers restore it as the
+    """Refuse a Parquet file whose ``time`` (or another column of the channel scheme) pandas
+    stores as the frame's index (``df.set_index("time").to_parquet(...)``): its readers restore it as the
     index, not a column, and every reader then missed it (an internal KeyError)."""
     meta = schema.pandas_metadata or {}
+    # a name of the channel scheme only: a user's own index (a sample counter) is not read
     named = [c for c in meta.get("index_columns", []) if isinstance(c, str)
-             and not c.startswith("__index_level_")]
+             and (c in channels.EXTRA_COLUMNS or channels.is_channel(c))]
     if named:
         raise SignalError(f"{path}: column {named[0]!r} is stored as the table's pandas index "
                           "(a frame indexed by it, written with to_parquet): write it as a "

@@ -999,6 +999,9 @@ def test_sweep_above_the_limits_needs_yes(tmp_path):
     # was full, every run after that recorded as failed
     with pytest.raises(rs.ResourceError, match="free on the disk.*not this one"):
         rs.check_sweep([huge], 1, tmp_path, "s", yes=True)
+    # a resumed sweep needs the disk of the runs not yet on it only (its finished runs' files
+    # already take their space): with them on disk it starts, the announced size the whole
+    assert rs.check_sweep([huge], 1, tmp_path, "s", on_disk_bytes=1e18).disk_bytes == 1e18
 
 
 def _little_free_space(monkeypatch, d: Path, free: int) -> None:
@@ -1179,11 +1182,15 @@ def test_a_time_index_or_a_name_with_a_trailing_space_is_named_by_every_reader(t
             rc, _, err = run_cli(args, capsys)
             assert_refused(rc, err, names)
     assert not (tmp_path / "p.parquet").exists()
-    # a frame written with its default index, or with a space after each comma: read as before
+    # a frame written with its default index, an index of its own (a sample counter), or
+    # with a space after each comma: read as before
     df.to_parquet(tmp_path / "plain.parquet")
+    df.set_axis(pd.Index(2 * np.arange(len(df)), name="sample")).to_parquet(
+        tmp_path / "own_index.parquet")
     (tmp_path / "comma_space.csv").write_text(
         df.to_csv(index=False).replace(",", ", "))
-    for src in (tmp_path / "plain.parquet", tmp_path / "comma_space.csv"):
+    for src in (tmp_path / "plain.parquet", tmp_path / "own_index.parquet",
+                tmp_path / "comma_space.csv"):
         rc, _, err = run_cli(["invert", src, "--method", "equilibrium", "--load", "loaded",
                               "--out", tmp_path / "p.parquet"], capsys)
         assert rc == 0, err

@@ -322,14 +322,18 @@ MAX_SWEEP_WALL_S = 24 * 3600.0
 
 
 def check_sweep(estimates: list[RunEstimate], workers: int, folder: str | Path, name: str,
-                yes: bool = False, keep_clean: bool = False) -> SweepEstimate:
-    """Sum the runs' estimates; refuse a sweep above the free space of ``folder``'s disk, and
-    (unless ``yes``) one above :data:`MAX_SWEEP_RUNS` or :data:`MAX_SWEEP_WALL_S`."""
-    disk = sum(e.file_bytes for e in estimates) * (2 if keep_clean else 1)
+                yes: bool = False, keep_clean: bool = False,
+                on_disk_bytes: float = 0.0) -> SweepEstimate:
+    """Sum the runs' estimates; refuse a sweep whose runs not yet on the disk (their estimates
+    less ``on_disk_bytes``, those of the runs whose files a resumed sweep finds) exceed the
+    free space of ``folder``'s disk, and (unless ``yes``) one above :data:`MAX_SWEEP_RUNS` or
+    :data:`MAX_SWEEP_WALL_S`."""
+    factor = 2 if keep_clean else 1
+    disk = sum(e.file_bytes for e in estimates) * factor
     total = SweepEstimate(len(estimates), sum(e.wall_s for e in estimates) / max(1, workers),
                           disk, workers)
     free = _free_space(folder)
-    if total.disk_bytes > free:
+    if total.disk_bytes - on_disk_bytes * factor > free:
         # not lifted by --yes: a sweep that fills the disk fails every run after the disk is
         # full (each recorded as failed) and starves whatever else writes to that disk
         raise ResourceError(f"{total.line(name)}: more than the {_size(free)} free on the disk "

@@ -174,9 +174,13 @@ def build(sweep: SweepConfig | str | Path, folder: str | Path, *, workers: int |
     pairs, durations = _preflight(sweep)   # every error before anything is written
     if not scheduler:                      # fewer workers where memory is short
         n_workers = workers = fitting_workers(sweep, pairs, durations, n_workers)
-    size = resources.check_sweep(
-        [resources.estimate(run, durations[run.name]) for _, run in pairs], n_workers, folder,
-        f"sweep {sweep.name}", yes=yes, keep_clean=keep_clean)
+    estimates = [resources.estimate(run, durations[run.name]) for _, run in pairs]
+    # a resumed sweep needs the disk of its runs not yet on it only
+    runs_dir = Path(folder) / mf.RUNS_DIR
+    on_disk = sum(e.file_bytes for (_, run), e in zip(pairs, estimates)
+                  if (runs_dir / f"{run.name}.parquet").is_file())
+    size = resources.check_sweep(estimates, n_workers, folder, f"sweep {sweep.name}", yes=yes,
+                                 keep_clean=keep_clean, on_disk_bytes=on_disk)
     if announce:
         announce(size.line(f"sweep {sweep.name}"))
     s_hash = sweep_hash(pairs)
