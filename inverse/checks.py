@@ -216,7 +216,46 @@ def check_inputs(inputs: Inputs, wagon: WagonParameters | None = None) -> list[s
             warnings += (_speed_warning(inputs, wagon, alive, found) if axles is None
                          else _axle_speed_warning(inputs, wagon, found, axles, delays))
         warnings += _sideframe_gain_warning(inputs, found, alive)
+        warnings += _sideframe_swap_warning(inputs, wagon, found)
     return warnings
+
+
+SIDEFRAME_SWAP_MIN_MARGIN = 0.2
+"""How far the crossed pairing's correlation must lie above the straight one's (and reach
+:data:`SPEED_MIN_CORRELATION`) for :func:`_sideframe_swap_warning` to warn. On 47 truth runs
+(Cases 1 and 2, FRA classes 3–5 and Table 1's track at 10–80 km/h, loaded and empty, dips,
+joints, a 12 mm cross-level kink, braking, noise) the crossed pairing reads 0.02–0.99 where
+the straight one reads 0.50–0.99, never above it (on a symmetric track the two are alike,
+and a swap changes no force); with one bogie swapped the two exchange (Case 2:
+0.55 straight, 0.95 crossed)."""
+
+
+def _sideframe_swap_warning(inputs: Inputs, wagon: WagonParameters,
+                            found: dict | None) -> list[str]:
+    """Warn where one bogie's sideframes have their sides swapped (a cable on the wrong
+    connector, a layout with left and right crossed). The rear bogie's sideframes meet the
+    rails the front bogie's met, left with left: in the rails' band (2–40 Hz) the two rails
+    are not alike, so with one bogie's sides swapped the delay search of
+    :func:`speed_from_bogie_delay` finds nothing (Table 1's track at 60 km/h: correlation
+    0.09 against 0.97), and pairing left with right finds it. Searched only where the straight
+    pairing gave no verdict. Without axleboxes nothing else shows it (with them the wiring
+    check does): on Table 1's track at 60 km/h, bogie 2 swapped, ``kalman``'s WR peak error
+    went from 3.6 to 9.9 %, its wheel unloading from +2.6 to −7.2 % and its WR time-history
+    error from 18 to 53 %, in silence."""
+    if found is None or found["correlation"] >= SPEED_MIN_CORRELATION:
+        return []
+    b1, b2 = ch.ACC_SIDEFRAME_Z[:2], ch.ACC_SIDEFRAME_Z[2:]
+    crossed = _delay_speed(inputs, b1, b2[::-1], wagon.bogie_x[0] - wagon.bogie_x[1])
+    if crossed is None:
+        return []
+    corr = float(crossed[3][crossed[2]])
+    if corr < max(SPEED_MIN_CORRELATION, found["correlation"] + SIDEFRAME_SWAP_MIN_MARGIN):
+        return []
+    return [f"one bogie's sideframes look swapped left for right: bogie 2's read bogie 1's "
+            f"rails crossed ({b1[0]!r} with {b2[1]!r}, {b1[1]!r} with {b2[0]!r}: correlation "
+            f"{corr:.2f} at the bogies' delay, 2–40 Hz, against {found['correlation']:.2f} "
+            f"left with left): {b1[0]!r} and {b1[1]!r}, or {b2[0]!r} and {b2[1]!r}, "
+            "exchanged? Every left/right force of that bogie is off"]
 
 
 LATERAL_FOLLOW_MIN_MS2 = 0.02

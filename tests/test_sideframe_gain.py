@@ -71,3 +71,36 @@ def test_invert_passes_it_on_and_why(case1):
     assert abs(off) > 0.12
     assert any("gain looks off" in w and "'acc_sideframe_z_b1l' mis-scaled" in w
                for w in warned)
+
+
+def _swap_warnings(signals, bogie=None):
+    """The sideframe-swap warnings of ``signals`` without axleboxes (with ``bogie``'s left and
+    right sideframe columns exchanged)."""
+    sig = _car_body_and_sideframes(signals)
+    if bogie is not None:
+        data = sig.data.copy()
+        left, right = f"acc_sideframe_z_b{bogie}l", f"acc_sideframe_z_b{bogie}r"
+        data[[left, right]] = data[[right, left]].to_numpy()
+        sig = Signals(data, dict(sig.meta))
+    names = [c for c in sig.columns if c.startswith("acc_")]
+    inputs = Inputs.from_signals(sig, names, sig.dt, sig.speed_kmh / 3.6)
+    wagon = WagonParameters(load=sig.meta["load"])
+    return [w for w in checks.check_inputs(inputs, wagon) if "swapped left for right" in w]
+
+
+@pytest.mark.parametrize("bogie", [1, 2])
+def test_a_bogie_with_its_sideframes_sides_swapped_is_named(case2, case2_empty, fra_run,
+                                                             bogie):
+    """Without axleboxes a bogie whose left and right sideframe channels are exchanged was
+    inverted in silence (its left/right forces off); the rear bogie's sideframes then read
+    the front one's rails crossed, which the check names. Sound records stay quiet."""
+    for truth in (case2, case2_empty, fra_run(duration_s=24.0)):
+        assert _swap_warnings(truth) == []
+        (w,) = _swap_warnings(truth, bogie)
+        assert "acc_sideframe_z_b1l" in w and "acc_sideframe_z_b2r" in w
+
+
+def test_a_swap_on_a_symmetric_track_changes_nothing_and_is_not_named(case1):
+    """On Case 1's symmetric dip the two rails are alike: a swap changes no force, and the
+    crossed pairing reads what the straight one reads."""
+    assert _swap_warnings(case1, 2) == []
