@@ -4,7 +4,9 @@ numpy reduces a C-contiguous (n, k) array along its first axis row by row (``out
 x[i, j]``, in order: its inner loop runs over the k columns), so on a few columns it spends far
 more on the loop than on the additions (``np.std(x, axis=0)`` of 91 000 × 2 samples: 6 ms).
 These kernels add in the same order and divide as numpy does, so their results are numpy's to
-the last bit (``tests/test_reductions.py``), for the shapes where that order is numpy's: C
+the last bit on the numpy they were written against (2.4; ``tests/test_reductions.py`` allows
+a few units in the last place, should a later numpy order its additions otherwise), for the
+shapes where that order is numpy's: C
 contiguous with at least two columns (a single column, or a Fortran-ordered array, numpy sums
 pairwise; those fall back to numpy here)."""
 from __future__ import annotations
