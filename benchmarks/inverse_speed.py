@@ -198,7 +198,11 @@ def main() -> None:
     if args.tile > 1:
         sig, what = tiled(sig, args.tile), f"{what} tiled {args.tile} times"
     duration = sig.time[-1] - sig.time[0]
-    short = Signals(sig.data.iloc[:1100].reset_index(drop=True), dict(sig.meta))  # >= 1 s
+    # long enough for every input check to run (the car body / sideframe and speed checks
+    # judge 2 s and more): on 1.1 s their compiled loops were compiled inside the first timed
+    # run of a cold cache (kalman timed at 0.12x its baseline)
+    short = Signals(sig.data.iloc[:min(len(sig.data), 3000)].reset_index(drop=True),
+                    dict(sig.meta))
     configs = [c for c in CONFIGS if not args.methods or c[0] in args.methods]
     base = (Baseline(args.baseline, sig, short, configs)
             if args.baseline.lower() != "none" else None)
