@@ -63,8 +63,9 @@ from . import equilibrium, estimator
 from .carbody import rigid_body
 from .track_plane import to_track_plane
 from .warp import sideframe_from_track
+from .inputs import detrend_linear
 from .integration import (LONGEST_WAVELENGTH_M, _butterworth, double_integrate, drift_cutoff_hz,
-                          line_slope, lowpass, output_array, zero_phase)
+                          lowpass, output_array, zero_phase)
 
 PARAMETER_FIELDS = {
     # option (one standard deviation): wagon parameter, kind
@@ -960,7 +961,7 @@ def record_trend(meta: dict, detrend: bool, online: bool, n: int,
     if kind not in ("rows", "bias_rows") or rows < 1:
         raise ScenarioError(f"metadata {RECORD_DETREND_KEY} = {told!r}: must be {{'rows': N}} "
                             "or {'bias_rows': k} with a count of rows ≥ 1")
-    return str(kind), int(rows)
+    return str(kind), rows
 
 
 @functools.lru_cache(maxsize=64)
@@ -996,8 +997,7 @@ def detrended_normals(seed: tuple[int, ...], first_row: int, n: int, m: int,
     if trend is not None and first_row == 0 and n >= trend[1]:
         # the whole record (or, online, its first rows) at hand: fitted on these draws
         if trend[0] == "rows" and n == trend[1]:
-            return x - x.mean(axis=0) - np.multiply.outer(
-                np.arange(n, dtype=float) - 0.5 * (n - 1), line_slope(x))
+            return detrend_linear(x)
         if trend[0] == "bias_rows":
             return x - x[:trend[1]].mean(axis=0)
     if trend is not None:

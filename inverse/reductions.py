@@ -85,23 +85,14 @@ def _centred_std(x, c, std):
     if k == 2:          # the sync check's pairs: the sums in locals (the same order)
         _centred_std_2(x, c, std)
         return
-    total = np.zeros(k)
-    for j in range(k):
-        total[j] = x[0, j]
-    for i in range(1, n):
-        for j in range(k):
-            total[j] += x[i, j]
-    mean = total / n
+    mean = np.empty(k)
+    _column_mean(x, mean)
     for i in range(n):
         for j in range(k):
             c[i, j] = x[i, j] - mean[j]
     # np.std: the mean of c (not exactly zero) taken off again, the squares summed in order
-    for j in range(k):
-        total[j] = c[0, j]
-    for i in range(1, n):
-        for j in range(k):
-            total[j] += c[i, j]
-    mean_c = total / n
+    mean_c = np.empty(k)
+    _column_mean(c, mean_c)
     sq = np.empty(k)
     for j in range(k):
         d = c[0, j] - mean_c[j]

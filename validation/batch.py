@@ -253,9 +253,10 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
                      "settings": settings})
     for key, e in old.items():          # inputs of earlier batches into the same folder
         entries.setdefault(key, e)
-    check_disk(jobs, method, out_dir)
+    records = _records(jobs)            # each file's rows and step, read once for both checks
+    check_disk(records, method, out_dir)
     if not scheduler:       # a cluster's workers have memory of their own, not this machine's
-        check_memory(jobs, method, settings["chunk_s"], workers)
+        check_memory(records, len(jobs), method, settings["chunk_s"], workers)
     for i, rec in engine.map_unordered(invert_one, jobs, workers=workers, scheduler=scheduler,
                                        desc="files", progress=progress, preload=WORKER_PRELOAD,
                                        worker_died="yield"):
@@ -277,17 +278,14 @@ def _invert_files(files, out_dir, method, options, load, chunk_s, workers, sched
             "entries": this}
 
 
-def check_memory(jobs: list[dict], method: str, chunk_s: float, workers: int | None) -> None:
-    """Refuse, before any file is inverted, local workers whose windows would not fit in memory
-    together (:func:`validation.resources.check_workers_memory`): each file's own check saw
-    the memory there was as it started, before the other workers had taken theirs. A file
-    that cannot be read is left to fail on its own."""
+def _records(jobs: list[dict]) -> list:
+    """Each file's rows and first step (:class:`validation.resources.Record`), its header read
+    once for the checks before the batch; a file that cannot be read is left out, to fail on
+    its own."""
     from scenarios.signals import Signals
 
-    from . import engine, resources, streaming
+    from . import resources
 
-    cores = engine.default_workers()
-    at_once = min(cores, workers or cores, len(jobs))
     records = []
     for job in jobs:
         try:
@@ -295,25 +293,30 @@ def check_memory(jobs: list[dict], method: str, chunk_s: float, workers: int | N
         except WagonInverseError:
             continue
         records.append(resources.Record(job["input"], rows, dt))
+    return records
+
+
+def check_memory(records: list, files: int, method: str, chunk_s: float,
+                 workers: int | None) -> None:
+    """Refuse, before any file is inverted, local workers whose windows would not fit in memory
+    together (:func:`validation.resources.check_workers_memory`): each file's own check saw
+    the memory there was as it started, before the other workers had taken theirs.
+    ``records``: the readable files' (:func:`_records`), of ``files`` in the batch."""
+    from . import engine, resources, streaming
+
+    cores = engine.default_workers()
+    at_once = min(cores, workers or cores, files)
     resources.check_workers_memory(records, method, at_once,
                                    chunk_s if streaming.chunked(method) else None)
 
 
-def check_disk(jobs: list[dict], method: str, out_dir: Path) -> None:
+def check_disk(records: list, method: str, out_dir: Path) -> None:
     """Refuse, before any file is inverted, a batch whose outputs would not fit on the disk of
-    ``out_dir``: it went on until the disk was full, each file after that failing. A file
-    that cannot be read is left to fail on its own."""
-    from scenarios.signals import Signals
-
+    ``out_dir``: it went on until the disk was full, each file after that failing.
+    ``records``: the readable files' (:func:`_records`)."""
     from . import resources
 
-    need = 0.0
-    for job in jobs:
-        try:
-            need += resources.inverse_output_bytes(
-                method, Signals.time_extent(job["input_path"])[0])
-        except WagonInverseError:
-            continue
+    need = sum(resources.inverse_output_bytes(method, r.rows) for r in records)
     outputs.check_free_space("--out", out_dir, need)
 
 

@@ -171,11 +171,12 @@ def run(args) -> int:
     if args.info:     # what an earlier run's --info wrote: the result's info, timed
         outputs.check_own_file(outputs.Output("--info", args.info, outputs.JSON_SUFFIXES),
                                "wall_s", "invert")
-    _check_output_space(args.run, args.out, args.method)
+    extent = _extent(args.run)     # the file's rows and step, read once for the checks below
+    _check_output_space(extent, args.out, args.method)
     if options.get("step_s") is not None and options["step_s"] > 0:
         from validation.resources import check_inverse_step
 
-        rows, dt = Signals.time_extent(args.run)
+        rows, dt = extent or Signals.time_extent(args.run)     # unreadable: its error
         check_inverse_step("--step-s", options["step_s"], (rows - 1) * dt, dt)
     # the command prints the result's warnings once, below: the library's log of each one (and
     # of the chunker's first pass, which inverts the fit record) would repeat them
@@ -187,7 +188,8 @@ def run(args) -> int:
             from scenarios.layout import SensorLayout, read_with_layout
             from validation.resources import check_inverse_memory
 
-            check_inverse_memory(str(args.run), args.method, Signals.time_extent(args.run)[0],
+            check_inverse_memory(str(args.run), args.method,
+                                 (extent or Signals.time_extent(args.run))[0],
                                  "a file read with --layout")
 
             signals = read_with_layout(args.run, SensorLayout.load_toml(args.layout))
@@ -221,21 +223,30 @@ def run(args) -> int:
     return 0
 
 
-def _check_output_space(run, out, method: str) -> None:
-    """Refuse, before any work, a forces file larger than the free space of its disk (the
-    inversion wrote until the disk was full). An input that is no regular file or cannot be
-    read is left to the inversion's own check, which names what is wrong with it."""
+def _extent(run) -> tuple[int, float] | None:
+    """The run file's rows and first step (:meth:`Signals.time_extent`); None for an input
+    that is no regular file (a named pipe would block here) or cannot be read: left to the
+    inversion's own check, which names what is wrong with it."""
     from scenarios.errors import WagonInverseError
+
+    if not os.path.isfile(run):
+        return None
+    try:
+        return Signals.time_extent(run)
+    except WagonInverseError:
+        return None
+
+
+def _check_output_space(extent: tuple[int, float] | None, out, method: str) -> None:
+    """Refuse, before any work, a forces file larger than the free space of its disk (the
+    inversion wrote until the disk was full); ``extent``: the input's (:func:`_extent`),
+    None: left to the inversion."""
     from validation.resources import inverse_output_bytes
 
-    if not os.path.isfile(run):       # a named pipe would block here; refused below
-        return
-    try:
-        rows = Signals.time_extent(run)[0]
-    except WagonInverseError:
+    if extent is None:
         return
     outputs.check_free_space("--out", out, inverse_output_bytes(
-        method, rows, os.path.splitext(str(out))[1]))
+        method, extent[0], os.path.splitext(str(out))[1]))
 
 
 NOT_METHOD_OPTIONS = ("carbody_sensor_height_m", "speed_source", "align")
